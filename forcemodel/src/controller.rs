@@ -1,0 +1,623 @@
+//! The whole PIA cycle as one pure step: perception → environment forces →
+//! human intention → explicit intentions → situation awareness → PD → limits.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::environment::{EnvironmentForce, ObstacleForce, attraction_vector, eq3_obstacle_repulsion, eq5_environment_force};
+use crate::error::InputError;
+use crate::geometry::{Pose2, Vec2};
+use crate::human::{ImplicitIntention, Role, WrenchReading, eq10_human_force_at_c, eq11_implicit_intention, saturate_human_force};
+use crate::intention::{ActiveIntention, ButtonPress, Configuration, Effect, Intentions, PressContext, RejectedPress};
+use crate::map::Map;
+use crate::params::{Params, RobotRole};
+use crate::perception::{Obstacle, PartnerZone, Perception, PerceptionStats, Scan};
+use crate::planner::{Disk, PlanOutcome, PlanRequest, PlanStatus, Planner};
+use crate::situation::{Pd, TaskForce, eq14_task_force, eq15_normalised_task_force};
+
+/// A velocity command or measurement of a differential-drive base.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Command {
+    /// Linear velocity [m/s], forward positive.
+    pub linear: f64,
+    /// Angular velocity [rad/s], counter-clockwise positive.
+    pub angular: f64,
+}
+
+/// How the environment is perceived this step.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum ObstacleInput {
+    /// Nothing perceived.
+    #[default]
+    None,
+    /// Obstacles' nearest points, world frame [m] (already processed).
+    Points(Vec<Vec2>),
+    /// Raw scans, run through the perception pipeline (Sec. 4.2.1).
+    Scans(Vec<Scan>),
+}
+
+/// The human's force this step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum HumanInput {
+    /// No force sensor reading.
+    #[default]
+    None,
+    /// The human's force at frame C, already in the world frame [N].
+    AtC(Vec2),
+    /// A wrist force/torque reading, sensor frame [N] (eq. 8–10 are applied).
+    Wrench(Vector3<f64>),
+}
+
+/// Everything one control step reads.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Inputs {
+    /// Time [s], monotonic (simulated or wall clock); intentions expire on it.
+    pub time_s: f64,
+    /// The robot's pose, world frame.
+    pub pose: Pose2,
+    /// The robot's measured velocity (odometry).
+    pub velocity: Command,
+    /// The task's goal, world frame [m].
+    pub goal: Vec2,
+    /// Obstacles.
+    pub obstacles: ObstacleInput,
+    /// The human's force.
+    pub human: HumanInput,
+    /// The human's position, world frame [m], if tracked (motion capture); else the configured offset.
+    pub human_position: Option<Vec2>,
+    /// Buttons pressed since the last step.
+    pub buttons: Vec<ButtonPress>,
+    /// Where a predictor expects the human to head (Sec. 5.3): conditions the planner's start.
+    pub plan_hint: Option<Vec2>,
+}
+
+/// Why the controller commanded a stop.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "reason")]
+pub enum StopReason {
+    /// An input could not be used.
+    InputFault {
+        /// The error.
+        error: String,
+    },
+    /// The human was adversarial for longer than configured (`stop_on_adversarial`).
+    Adversarial {
+        /// For how long [s].
+        for_s: f64,
+    },
+}
+
+/// Every intermediate quantity of one step, so users can see why the robot moved.
+/// Vectors are `[x, y]` in the world frame, SI units.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Diagnostics {
+    /// Step time [s].
+    pub time_s: f64,
+    /// The obstacle pipeline's counts (scans only).
+    pub perception: Option<PerceptionStats>,
+    /// Each obstacle's nearest point and raw repulsion (eq. 3).
+    pub obstacles: Vec<ObstacleForce>,
+    /// `Σ f_obs^norm` (eq. 18–19) [N].
+    pub repulsive: Vec2,
+    /// `f_goal` (eq. 4) [N].
+    pub attractive: Vec2,
+    /// `w_obs` (eq. 17).
+    pub w_obs: f64,
+    /// `F_E,C` (eq. 5) [N].
+    pub env_force: Vec2,
+    /// `F_E,C^norm` (eq. 7) [N].
+    pub env_force_norm: Vec2,
+    /// The human's force at C before saturation [N].
+    pub human_force_raw: Vec2,
+    /// `f_h,C` saturated (eq. 10) [N].
+    pub human_force_c: Vec2,
+    /// `φ_h,C;goal` [deg], when defined.
+    pub phi_deg: Option<f64>,
+    /// `i_im` (eq. 11).
+    pub i_im: f64,
+    /// The human's role.
+    pub role: Role,
+    /// `w_H` used.
+    pub w_h: f64,
+    /// `F_H,C` (eq. 13) [N].
+    pub human_contribution: Vec2,
+    /// One task force per active explicit intention (eq. 14–15), or one for `none`.
+    pub task_forces: Vec<TaskForce>,
+    /// `F_Task,C` of the intentions in force (eq. 14) [N].
+    pub task_force: Vec2,
+    /// `F_Task,C^norm` (eq. 15) [N].
+    pub task_force_norm: Vec2,
+    /// `F_Task,C^norm` in the robot frame [N] (x forward, y left): the PD's input.
+    pub task_force_robot: Vec2,
+    /// The waypoint attracted to.
+    pub waypoint: Option<Vec2>,
+    /// Planner status.
+    pub plan: PlanStatus,
+    /// Remaining path length [m].
+    pub remaining_m: Option<f64>,
+    /// True if the planner ran this step.
+    pub replanned: bool,
+    /// The pair's configuration.
+    pub configuration: Configuration,
+    /// The explicit intentions in force.
+    pub intentions: Vec<ActiveIntention>,
+    /// Presses this step that had no effect.
+    pub rejected_buttons: Vec<RejectedPress>,
+    /// The PD output before limits.
+    pub cmd_raw: Command,
+    /// The command sent (after acceleration and velocity limits).
+    pub cmd_vel: Command,
+    /// True if a limit changed the command.
+    pub limited: bool,
+    /// Set when the step commanded a stop.
+    pub stop: Option<StopReason>,
+}
+
+/// Running counts of what the controller did (each fallback counted).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct Counters {
+    /// Steps run.
+    pub steps: u64,
+    /// Steps refused for bad input.
+    pub input_faults: u64,
+    /// Steps stopped for an adversarial human.
+    pub adversarial_stops: u64,
+    /// Steps whose command was limited.
+    pub limited: u64,
+    /// A* runs.
+    pub plans: u64,
+    /// Presses rejected.
+    pub rejected_buttons: u64,
+}
+
+/// The PIA controller: owns its state (plan, intentions, PD memory, last command)
+/// and buffers; `step` is a pure function of that state and the inputs.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    params: Params,
+    map: Option<Map>,
+    perception: Perception,
+    planner: Planner,
+    intentions: Intentions,
+    pd: Pd,
+    last_cmd: Command,
+    prev_velocity: Option<Command>,
+    adversarial_since: Option<f64>,
+    counters: Counters,
+    // scratch
+    detected: Vec<Obstacle>,
+    rep_dirs: Vec<(Vec2, f64, Vec2, bool)>,
+    repulsion: Vec<Vec2>,
+    virtuals: Vec<Disk>,
+    vias: Vec<Vec2>,
+}
+
+impl Controller {
+    /// A controller for validated `params` on a known `map` (or none).
+    pub fn new(params: Params, map: Option<Map>) -> Self {
+        let perception = Perception::new(&params.perception, &params.environment);
+        let planner = Planner::new(map.as_ref(), &params.planner);
+        Self {
+            params,
+            map,
+            perception,
+            planner,
+            intentions: Intentions::default(),
+            pd: Pd::default(),
+            last_cmd: Command::default(),
+            prev_velocity: None,
+            adversarial_since: None,
+            counters: Counters::default(),
+            detected: Vec::new(),
+            rep_dirs: Vec::new(),
+            repulsion: Vec::new(),
+            virtuals: Vec::new(),
+            vias: Vec::new(),
+        }
+    }
+
+    /// The parameters in use.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// The counters so far.
+    pub fn counters(&self) -> Counters {
+        Counters { plans: self.planner.plans, ..self.counters }
+    }
+
+    /// The planner's current waypoints.
+    pub fn waypoints(&self) -> &[Vec2] {
+        self.planner.waypoints()
+    }
+
+    /// The last command sent.
+    pub fn last_command(&self) -> Command {
+        self.last_cmd
+    }
+
+    /// One cycle of the PIA model. Never panics; bad input yields a stop with the
+    /// reason in the diagnostics.
+    pub fn step(&mut self, inputs: &Inputs, dt: f64) -> (Command, Diagnostics) {
+        self.counters.steps += 1;
+        if let Err(e) = validate(inputs, dt) {
+            self.counters.input_faults += 1;
+            return self.stop_with(inputs.time_s, StopReason::InputFault { error: e.to_string() });
+        }
+        let p = &self.params;
+        let t = inputs.time_s;
+        let pos = inputs.pose.position();
+
+        // Explicit intentions: expire, then apply this step's presses (eq. 12).
+        self.intentions.expire(t);
+        let point_ahead = self
+            .planner
+            .point_ahead(&pos, p.intentions.virtual_obstacle_ahead_m)
+            .or_else(|| Some(inputs.pose.to_world(Vec2::new(p.intentions.virtual_obstacle_ahead_m, 0.0))));
+        let map = self.map.as_ref();
+        let route = |name: &str| map.and_then(|m| m.route(name));
+        let ctx = PressContext { time_s: t, point_ahead, route: &route };
+        let mut rejected = Vec::new();
+        for b in &inputs.buttons {
+            if let Err(r) = self.intentions.press(b, &ctx, &p.intentions) {
+                rejected.push(r);
+            }
+        }
+        self.counters.rejected_buttons += rejected.len() as u64;
+        let configuration = self.intentions.configuration();
+        let take_control = self.intentions.take_control();
+        self.intentions.virtual_obstacles(&mut self.virtuals);
+
+        // Perception (Sec. 4.2.1): directions and distances of every obstacle.
+        let d_max = p.environment.d_max_m;
+        self.rep_dirs.clear();
+        let mut stats = None;
+        match &inputs.obstacles {
+            ObstacleInput::None => {}
+            ObstacleInput::Points(points) => {
+                for q in points {
+                    let r = pos - q;
+                    let d = r.norm();
+                    if d <= d_max {
+                        self.rep_dirs.push((r.try_normalize(1e-9).unwrap_or_else(Vec2::zeros), d, *q, false));
+                    }
+                }
+            }
+            ObstacleInput::Scans(scans) => {
+                let pp = &p.perception.partner;
+                let human_base = match inputs.human_position {
+                    Some(h) => inputs.pose.vector_to_body(h - pos),
+                    None => Vec2::from(match configuration {
+                        Configuration::SideBySide => pp.human_side_by_side_m,
+                        Configuration::HumanBehind => pp.human_behind_m,
+                    }),
+                };
+                let zone = PartnerZone {
+                    human: human_base,
+                    grasp: Vec2::from(pp.grasp_point_m),
+                    human_radius: pp.human_radius_m,
+                    bar_margin: pp.bar_margin_m,
+                };
+                stats = Some(self.perception.process(scans, Some(&zone), &mut self.detected));
+                for o in &self.detected {
+                    let q = inputs.pose.to_world(Vec2::from(o.nearest));
+                    let r = pos - q;
+                    self.rep_dirs.push((r.try_normalize(1e-9).unwrap_or_else(Vec2::zeros), o.distance_m, q, false));
+                }
+            }
+        }
+        // Virtual obstacles repel from their nearest border.
+        for d in &self.virtuals {
+            let r = pos - d.center;
+            let u = r.try_normalize(1e-9).unwrap_or_else(|| inputs.pose.vector_to_world(Vec2::new(-1.0, 0.0)));
+            let dist = (r.norm() - d.radius).max(0.0);
+            if dist <= d_max {
+                self.rep_dirs.push((u, dist, d.center + u * d.radius, true));
+            }
+        }
+
+        // Planner: route vias, then the predictor's hint first (quantised to 0.25 m so it does not re-plan every tick).
+        self.vias.clear();
+        if let Some(h) = inputs.plan_hint {
+            let q = Vec2::new((h.x / 0.25).round() * 0.25, (h.y / 0.25).round() * 0.25);
+            if (q - pos).norm() > p.planner.via_reached_m {
+                self.vias.push(q);
+            }
+        }
+        let route_vias = self.intentions.route_vias(&pos, p.planner.via_reached_m);
+        self.vias.extend_from_slice(route_vias);
+        let clearance = match configuration {
+            Configuration::SideBySide => p.planner.clearance_side_by_side_m,
+            Configuration::HumanBehind => p.planner.clearance_behind_m,
+        };
+        let plan: PlanOutcome = self.planner.update(&PlanRequest {
+            position: pos,
+            goal: inputs.goal,
+            vias: &self.vias,
+            clearance_m: clearance,
+            virtual_obstacles: &self.virtuals,
+            time_s: t,
+        });
+
+        // Environment forces (eq. 3–7, 16–19).
+        let env_p = &p.environment;
+        let f_goal = plan.waypoint.map_or(Vec2::zeros(), |wp| attraction_vector(&pos, &wp, plan.remaining_m, env_p));
+        let w_att = if p.situation.robot_role == RobotRole::Follower { p.situation.w_att_follower } else { env_p.w_att };
+        self.repulsion.clear();
+        let mut obstacle_diag = Vec::with_capacity(self.rep_dirs.len());
+        for (u, d, q, virt) in &self.rep_dirs {
+            let f = u * eq3_obstacle_repulsion(*d, env_p);
+            self.repulsion.push(f);
+            obstacle_diag.push(ObstacleForce { point: [q.x, q.y], distance_m: *d, force: [f.x, f.y], is_virtual: *virt });
+        }
+        let env: EnvironmentForce = eq5_environment_force(&mut self.repulsion, f_goal, env_p.w_rep, w_att, env_p.f_max_n);
+
+        // The human (eq. 8–11).
+        let accel = match self.prev_velocity {
+            Some(prev) => Vec2::new((inputs.velocity.linear - prev.linear) / dt, inputs.velocity.linear * inputs.velocity.angular),
+            None => Vec2::zeros(),
+        };
+        self.prev_velocity = Some(inputs.velocity);
+        let human_raw = match inputs.human {
+            HumanInput::None => Vec2::zeros(),
+            HumanInput::AtC(f) => f,
+            HumanInput::Wrench(f) => inputs
+                .pose
+                .vector_to_world(eq10_human_force_at_c(&WrenchReading { force_sensor: f, robot_accel: accel }, &p.human)),
+        };
+        let f_h = saturate_human_force(human_raw, &p.human);
+        let implicit: ImplicitIntention = eq11_implicit_intention(&f_h, &f_goal, &p.human, p.situation.robot_role, take_control);
+
+        // Situation awareness (eq. 13–15).
+        let s = &p.situation;
+        let w_h = if take_control { s.w_h_take_control } else { s.w_h };
+        let task = eq14_task_force(&env.normalised, &f_h, implicit.i_im, s.w_e, w_h);
+        let task_norm = eq15_normalised_task_force(&task, s.w_e, w_h);
+        let task_forces = self.task_forces(&f_goal, w_att, &f_h, &implicit, task, task_norm);
+
+        // The PD (eq. 20) on the robot-frame, f_max-normalised task force.
+        let c = &p.controller;
+        let task_robot = inputs.pose.vector_to_body(task_norm);
+        let f_hat = task_robot / env_p.f_max_n;
+        let u = self.pd.step(&f_hat, c.kp, c.kd, dt);
+        let raw = Command { linear: c.linear_gain * u.x, angular: c.angular_gain * u.y };
+
+        // Stop on a persistent adversarial role, where configured.
+        let mut stop = None;
+        if implicit.role == Role::Adversarial {
+            let since = *self.adversarial_since.get_or_insert(t);
+            if c.stop_on_adversarial && t - since >= c.adversarial_stop_s {
+                stop = Some(StopReason::Adversarial { for_s: t - since });
+            }
+        } else {
+            self.adversarial_since = None;
+        }
+        let (cmd, limited) = if stop.is_some() {
+            self.counters.adversarial_stops += 1;
+            self.pd.reset();
+            (Command::default(), true)
+        } else {
+            self.limit(raw, dt)
+        };
+        if limited {
+            self.counters.limited += 1;
+        }
+        self.last_cmd = cmd;
+        let diag = Diagnostics {
+            time_s: t,
+            perception: stats,
+            obstacles: obstacle_diag,
+            repulsive: env.repulsive,
+            attractive: env.attractive,
+            w_obs: env.w_obs,
+            env_force: env.total,
+            env_force_norm: env.normalised,
+            human_force_raw: human_raw,
+            human_force_c: f_h,
+            phi_deg: implicit.phi.map(f64::to_degrees),
+            i_im: implicit.i_im,
+            role: implicit.role,
+            w_h,
+            human_contribution: f_h * (1.0 + implicit.i_im),
+            task_forces,
+            task_force: task,
+            task_force_norm: task_norm,
+            task_force_robot: task_robot,
+            waypoint: plan.waypoint,
+            plan: plan.status,
+            remaining_m: plan.remaining_m.is_finite().then_some(plan.remaining_m),
+            replanned: plan.replanned,
+            configuration,
+            intentions: self.intentions.active().to_vec(),
+            rejected_buttons: rejected,
+            cmd_raw: raw,
+            cmd_vel: cmd,
+            limited,
+            stop,
+        };
+        (cmd, diag)
+    }
+
+    /// One task force per active explicit intention (eq. 14–15): each with the
+    /// environment modified by that intention alone; `none` when there is none.
+    fn task_forces(
+        &self,
+        f_goal: &Vec2,
+        w_att: f64,
+        f_h: &Vec2,
+        implicit: &ImplicitIntention,
+        task: Vec2,
+        task_norm: Vec2,
+    ) -> Vec<TaskForce> {
+        let active = self.intentions.active();
+        let s = &self.params.situation;
+        let env_p = &self.params.environment;
+        if active.len() <= 1 {
+            let name = active.first().map_or("none", |a| a.button.as_str());
+            return vec![TaskForce { intention: name.into(), task_force: [task.x, task.y], task_force_norm: [task_norm.x, task_norm.y] }];
+        }
+        active
+            .iter()
+            .map(|a| {
+                // Real obstacles plus only this intention's virtual obstacle.
+                let mut rep: Vec<Vec2> = Vec::with_capacity(self.rep_dirs.len());
+                for (u, d, q, virt) in &self.rep_dirs {
+                    let mine = match a.effect {
+                        Effect::VirtualObstacle { disk } => (disk.center + u * disk.radius - q).norm() < 1e-9,
+                        _ => false,
+                    };
+                    if !virt || mine {
+                        rep.push(u * eq3_obstacle_repulsion(*d, env_p));
+                    }
+                }
+                let e = eq5_environment_force(&mut rep, *f_goal, env_p.w_rep, w_att, env_p.f_max_n);
+                let w_h = if a.effect == Effect::TakeControl { s.w_h_take_control } else { s.w_h };
+                let tf = eq14_task_force(&e.normalised, f_h, implicit.i_im, s.w_e, w_h);
+                let tn = eq15_normalised_task_force(&tf, s.w_e, w_h);
+                TaskForce { intention: a.button.as_str().into(), task_force: [tf.x, tf.y], task_force_norm: [tn.x, tn.y] }
+            })
+            .collect()
+    }
+
+    /// Acceleration limits against the last command, then velocity limits. Always
+    /// within `[-v_lin_back_max, v_lin_max]` and `±v_ang_max`.
+    fn limit(&self, raw: Command, dt: f64) -> (Command, bool) {
+        let c = &self.params.controller;
+        let (mut lin, mut ang) = (raw.linear, raw.angular);
+        if !lin.is_finite() || !ang.is_finite() {
+            return (Command::default(), true);
+        }
+        let dl = c.a_lin_max * dt;
+        let da = c.a_ang_max * dt;
+        lin = lin.clamp(self.last_cmd.linear - dl, self.last_cmd.linear + dl);
+        ang = ang.clamp(self.last_cmd.angular - da, self.last_cmd.angular + da);
+        lin = lin.clamp(-c.v_lin_back_max, c.v_lin_max);
+        ang = ang.clamp(-c.v_ang_max, c.v_ang_max);
+        let cmd = Command { linear: lin, angular: ang };
+        (cmd, cmd != raw)
+    }
+
+    fn stop_with(&mut self, t: f64, reason: StopReason) -> (Command, Diagnostics) {
+        self.pd.reset();
+        self.last_cmd = Command::default();
+        let z = Vec2::zeros();
+        let diag = Diagnostics {
+            time_s: if t.is_finite() { t } else { 0.0 },
+            perception: None,
+            obstacles: Vec::new(),
+            repulsive: z,
+            attractive: z,
+            w_obs: 1.0,
+            env_force: z,
+            env_force_norm: z,
+            human_force_raw: z,
+            human_force_c: z,
+            phi_deg: None,
+            i_im: 0.0,
+            role: Role::Neutral,
+            w_h: self.params.situation.w_h,
+            human_contribution: z,
+            task_forces: Vec::new(),
+            task_force: z,
+            task_force_norm: z,
+            task_force_robot: z,
+            waypoint: None,
+            plan: PlanStatus::NoRoute,
+            remaining_m: None,
+            replanned: false,
+            configuration: self.intentions.configuration(),
+            intentions: self.intentions.active().to_vec(),
+            rejected_buttons: Vec::new(),
+            cmd_raw: Command::default(),
+            cmd_vel: Command::default(),
+            limited: true,
+            stop: Some(reason),
+        };
+        (Command::default(), diag)
+    }
+}
+
+fn check(field: &str, v: f64) -> Result<(), InputError> {
+    if v.is_finite() { Ok(()) } else { Err(InputError::NotFinite { field: field.into(), value: v.to_string() }) }
+}
+
+/// Checks that every number a step uses is finite and in range.
+pub fn validate(inputs: &Inputs, dt: f64) -> Result<(), InputError> {
+    check("dt", dt)?;
+    if dt <= 0.0 || dt > 1.0 {
+        return Err(InputError::OutOfRange { field: "dt".into(), reason: format!("{dt} s is not in (0, 1]") });
+    }
+    check("time_s", inputs.time_s)?;
+    check("robot.x", inputs.pose.x)?;
+    check("robot.y", inputs.pose.y)?;
+    check("robot.yaw", inputs.pose.yaw)?;
+    check("robot.linear", inputs.velocity.linear)?;
+    check("robot.angular", inputs.velocity.angular)?;
+    check("goal.x", inputs.goal.x)?;
+    check("goal.y", inputs.goal.y)?;
+    match &inputs.obstacles {
+        ObstacleInput::None => {}
+        ObstacleInput::Points(pts) => {
+            for (i, q) in pts.iter().enumerate() {
+                check(&format!("obstacles[{i}].x"), q.x)?;
+                check(&format!("obstacles[{i}].y"), q.y)?;
+            }
+        }
+        ObstacleInput::Scans(scans) => {
+            for (i, s) in scans.iter().enumerate() {
+                check(&format!("scan[{i}].angle_min"), s.angle_min)?;
+                check(&format!("scan[{i}].angle_increment"), s.angle_increment)?;
+                check(&format!("scan[{i}].range_min"), s.range_min)?;
+                check(&format!("scan[{i}].range_max"), s.range_max)?;
+                check(&format!("scan[{i}].mount.x"), s.mount.x)?;
+                check(&format!("scan[{i}].mount.y"), s.mount.y)?;
+                check(&format!("scan[{i}].mount.yaw"), s.mount.yaw)?;
+                if s.range_min < 0.0 || s.range_max < s.range_min {
+                    return Err(InputError::OutOfRange {
+                        field: format!("scan[{i}].range_min/range_max"),
+                        reason: "need 0 <= range_min <= range_max".into(),
+                    });
+                }
+                if s.ranges.len() > 100_000 {
+                    return Err(InputError::OutOfRange { field: format!("scan[{i}].ranges"), reason: "more than 100000 beams".into() });
+                }
+            }
+        }
+    }
+    match inputs.human {
+        HumanInput::None => {}
+        HumanInput::AtC(f) => {
+            check("human_force[0]", f.x)?;
+            check("human_force[1]", f.y)?;
+        }
+        HumanInput::Wrench(f) => {
+            check("wrench.force.x", f.x)?;
+            check("wrench.force.y", f.y)?;
+            check("wrench.force.z", f.z)?;
+        }
+    }
+    if let Some(h) = inputs.human_position {
+        check("human.x", h.x)?;
+        check("human.y", h.y)?;
+    }
+    if let Some(h) = inputs.plan_hint {
+        check("plan_hint.x", h.x)?;
+        check("plan_hint.y", h.y)?;
+    }
+    for (i, b) in inputs.buttons.iter().enumerate() {
+        if let Some(v) = b.validity_s {
+            check(&format!("buttons[{i}].validity_s"), v)?;
+        }
+    }
+    Ok(())
+}
+
+/// True if a command is finite and within the configured velocity limits.
+pub fn within_limits(cmd: &Command, p: &Params) -> bool {
+    let c = &p.controller;
+    cmd.linear <= c.v_lin_max + 1e-12
+        && cmd.linear >= -c.v_lin_back_max - 1e-12
+        && cmd.angular.abs() <= c.v_ang_max + 1e-12
+        && cmd.linear.is_finite()
+        && cmd.angular.is_finite()
+}

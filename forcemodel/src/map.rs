@@ -1,0 +1,258 @@
+//! The known map (prior task knowledge, Sec. 4): walls as segments, columns as
+//! boxes, named routes as via points; ray casting for virtual scans.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::MapError;
+use crate::geometry::{Pose2, Vec2, point_segment};
+
+fn default_true() -> bool {
+    true
+}
+fn default_thickness() -> f64 {
+    0.1
+}
+
+/// A map as written in a scenario file's `[map]` table. Coordinates in metres,
+/// the stage spans `[0, width_m] × [0, height_m]`.
+///
+/// ```toml
+/// [map]
+/// width_m = 7.8
+/// height_m = 5.7
+/// wall_thickness_m = 0.1          # walls are built of modules this thick
+/// walls = [[3.0, 0.0, 3.0, 4.0]]  # x1, y1, x2, y2 (centre line)
+/// boxes = [[5.0, 2.0, 5.4, 2.4]]  # x_min, y_min, x_max, y_max (columns)
+/// [map.routes]                    # via points a route must pass, for left/middle/right
+/// left = [[3.5, 5.0]]
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapSpec {
+    /// Stage width (x extent) [m].
+    pub width_m: f64,
+    /// Stage height (y extent) [m].
+    pub height_m: f64,
+    /// Add the four outer walls of the stage.
+    #[serde(default = "default_true")]
+    pub boundary_walls: bool,
+    /// Wall thickness [m].
+    #[serde(default = "default_thickness")]
+    pub wall_thickness_m: f64,
+    /// Wall centre lines `[x1, y1, x2, y2]`.
+    #[serde(default)]
+    pub walls: Vec<[f64; 4]>,
+    /// Solid boxes `[x_min, y_min, x_max, y_max]`.
+    #[serde(default)]
+    pub boxes: Vec<[f64; 4]>,
+    /// Named routes (`left`, `middle`, `right`, …) as via points, in order.
+    #[serde(default)]
+    pub routes: BTreeMap<String, Vec<[f64; 2]>>,
+}
+
+#[derive(Deserialize)]
+struct MapFile {
+    map: MapSpec,
+}
+
+/// A validated map, ready for ray casting and planning.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Map {
+    spec: MapSpec,
+    /// Solid shapes' outlines (for ray casting).
+    outline: Vec<(Vec2, Vec2)>,
+    /// Wall centre lines with their half thickness; boxes as zero-thickness outlines (for distances).
+    solids: Vec<(Vec2, Vec2, f64)>,
+}
+
+impl Map {
+    /// Validates a spec and builds the map.
+    pub fn new(spec: MapSpec) -> Result<Self, MapError> {
+        let pos = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(MapError::Invalid(format!("{name} must be positive and finite, got {v}"))) }
+        };
+        pos("width_m", spec.width_m)?;
+        pos("height_m", spec.height_m)?;
+        if spec.width_m > 200.0 || spec.height_m > 200.0 {
+            return Err(MapError::Invalid("maps larger than 200 m are not supported".into()));
+        }
+        if !(spec.wall_thickness_m.is_finite() && spec.wall_thickness_m >= 0.0) {
+            return Err(MapError::Invalid("wall_thickness_m must be finite and >= 0".into()));
+        }
+        for (i, w) in spec.walls.iter().enumerate() {
+            if w.iter().any(|v| !v.is_finite()) {
+                return Err(MapError::Invalid(format!("walls[{i}] has a non-finite coordinate")));
+            }
+        }
+        for (i, b) in spec.boxes.iter().enumerate() {
+            if b.iter().any(|v| !v.is_finite()) || b[0] >= b[2] || b[1] >= b[3] {
+                return Err(MapError::Invalid(format!("boxes[{i}] must be finite with x_min < x_max and y_min < y_max")));
+            }
+        }
+        for (name, vias) in &spec.routes {
+            if vias.is_empty() || vias.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(MapError::Invalid(format!("routes.{name} must list finite via points")));
+            }
+        }
+        let half = spec.wall_thickness_m / 2.0;
+        let mut centre: Vec<(Vec2, Vec2)> =
+            spec.walls.iter().map(|w| (Vec2::new(w[0], w[1]), Vec2::new(w[2], w[3]))).collect();
+        if spec.boundary_walls {
+            let (w, h) = (spec.width_m, spec.height_m);
+            let c = [Vec2::new(0.0, 0.0), Vec2::new(w, 0.0), Vec2::new(w, h), Vec2::new(0.0, h)];
+            for i in 0..4 {
+                centre.push((c[i], c[(i + 1) % 4]));
+            }
+        }
+        let mut outline = Vec::new();
+        let mut solids = Vec::new();
+        for (a, b) in &centre {
+            solids.push((*a, *b, half));
+            let d = b - a;
+            match d.try_normalize(1e-12) {
+                Some(u) if half > 0.0 => {
+                    let n = Vec2::new(-u.y, u.x) * half;
+                    let (a0, b0) = (a - u * half, b + u * half);
+                    let q = [a0 + n, b0 + n, b0 - n, a0 - n];
+                    for i in 0..4 {
+                        outline.push((q[i], q[(i + 1) % 4]));
+                    }
+                }
+                _ => outline.push((*a, *b)),
+            }
+        }
+        for b in &spec.boxes {
+            let q = [Vec2::new(b[0], b[1]), Vec2::new(b[2], b[1]), Vec2::new(b[2], b[3]), Vec2::new(b[0], b[3])];
+            for i in 0..4 {
+                outline.push((q[i], q[(i + 1) % 4]));
+                solids.push((q[i], q[(i + 1) % 4], 0.0));
+            }
+        }
+        Ok(Self { spec, outline, solids })
+    }
+
+    /// Parses the `[map]` table of a scenario file (TOML; other tables are ignored).
+    pub fn from_toml_str(text: &str) -> Result<Self, MapError> {
+        let f: MapFile = toml::from_str(text).map_err(|e| MapError::Parse(e.to_string()))?;
+        Self::new(f.map)
+    }
+
+    /// Reads a scenario file's `[map]` table.
+    pub fn from_file(path: &Path) -> Result<Self, MapError> {
+        let text = std::fs::read_to_string(path).map_err(|e| MapError::Parse(format!("{}: {e}", path.display())))?;
+        Self::from_toml_str(&text)
+    }
+
+    /// The spec it was built from.
+    pub fn spec(&self) -> &MapSpec {
+        &self.spec
+    }
+
+    /// A named route's via points.
+    pub fn route(&self, name: &str) -> Option<Vec<Vec2>> {
+        self.spec.routes.get(name).map(|v| v.iter().map(|p| Vec2::new(p[0], p[1])).collect())
+    }
+
+    /// Distance from `p` to the nearest solid surface [m] (0 inside a wall).
+    pub fn distance_to_solid(&self, p: &Vec2) -> f64 {
+        let mut best = f64::INFINITY;
+        for (a, b, half) in &self.solids {
+            let (d, _) = point_segment(p, a, b);
+            best = best.min((d - half).max(0.0));
+        }
+        for b in &self.spec.boxes {
+            if p.x >= b[0] && p.x <= b[2] && p.y >= b[1] && p.y <= b[3] {
+                return 0.0;
+            }
+        }
+        best
+    }
+
+    /// The range along a ray from `origin` in direction `angle` (world) to the first
+    /// solid surface, if any within `max_range`.
+    pub fn raycast(&self, origin: &Vec2, angle: f64, max_range: f64) -> Option<f64> {
+        let dir = Vec2::new(angle.cos(), angle.sin());
+        let mut best = max_range;
+        let mut hit = false;
+        for (a, b) in &self.outline {
+            if let Some(t) = ray_segment(origin, &dir, a, b) {
+                if t < best {
+                    best = t;
+                    hit = true;
+                }
+            }
+        }
+        hit.then_some(best)
+    }
+
+    /// A virtual LiDAR scan from `pose` (world) with `beams` rays over `[angle_min, angle_min + (beams−1)·inc]`
+    /// (sensor frame = pose frame); misses read `f32::INFINITY`, as ROS 2 drivers report them.
+    pub fn scan(&self, pose: &Pose2, angle_min: f64, angle_increment: f64, beams: usize, max_range: f64) -> Vec<f32> {
+        (0..beams)
+            .map(|i| {
+                let a = pose.yaw + angle_min + angle_increment * i as f64;
+                self.raycast(&pose.position(), a, max_range).map_or(f32::INFINITY, |r| r as f32)
+            })
+            .collect()
+    }
+}
+
+/// Ray (origin o, unit direction d) against segment a–b: the ray parameter t ≥ 0 of the hit.
+fn ray_segment(o: &Vec2, d: &Vec2, a: &Vec2, b: &Vec2) -> Option<f64> {
+    let e = b - a;
+    let denom = d.x * e.y - d.y * e.x;
+    if denom.abs() < 1e-12 {
+        return None;
+    }
+    let w = a - o;
+    let t = (w.x * e.y - w.y * e.x) / denom;
+    let s = (w.x * d.y - w.y * d.x) / denom;
+    (t >= 0.0 && (0.0..=1.0).contains(&s)).then_some(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stage() -> Map {
+        Map::from_toml_str(
+            "[map]\nwidth_m = 4.0\nheight_m = 3.0\nwall_thickness_m = 0.2\nwalls = [[2.0, 0.0, 2.0, 2.0]]\n[map.routes]\nleft = [[2.0, 2.5]]\n",
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn raycast_hits_wall_surface() {
+        let m = stage();
+        // from (1, 1) towards +x: the wall at x = 2 has its surface at 2 − 0.1 = 1.9
+        let r = m.raycast(&Vec2::new(1.0, 1.0), 0.0, 10.0).unwrap();
+        assert!((r - 0.9).abs() < 1e-9, "{r}");
+        // towards −x: the boundary wall at x = 0, surface at 0.1 → 0.9
+        let r = m.raycast(&Vec2::new(1.0, 1.0), std::f64::consts::PI, 10.0).unwrap();
+        assert!((r - 0.9).abs() < 1e-9, "{r}");
+        // out of range
+        assert!(m.raycast(&Vec2::new(1.0, 1.0), 0.0, 0.5).is_none());
+    }
+
+    #[test]
+    fn distance_and_routes() {
+        let m = stage();
+        assert!((m.distance_to_solid(&Vec2::new(1.0, 1.0)) - 0.9).abs() < 1e-9);
+        assert_eq!(m.distance_to_solid(&Vec2::new(2.0, 1.0)), 0.0);
+        assert_eq!(m.route("left").unwrap(), vec![Vec2::new(2.0, 2.5)]);
+        assert!(m.route("right").is_none());
+    }
+
+    #[test]
+    fn invalid_maps_are_named() {
+        let e = Map::from_toml_str("[map]\nwidth_m = -1.0\nheight_m = 3.0\n").unwrap_err();
+        assert!(e.to_string().contains("width_m"), "{e}");
+        let e = Map::from_toml_str("[map]\nwidth_m = 1.0\nheight_m = 3.0\nboxes = [[1.0, 1.0, 0.5, 2.0]]\n").unwrap_err();
+        assert!(e.to_string().contains("boxes[0]"), "{e}");
+        let e = Map::from_toml_str("[map]\nwidth_m = 1.0\n").unwrap_err();
+        assert!(e.to_string().contains("height_m"), "{e}");
+    }
+}

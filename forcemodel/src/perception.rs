@@ -1,0 +1,414 @@
+//! Obstacle processing from LiDAR (Sec. 4.2.1): range limit `d_max`, merge of one
+//! or several scans in the base frame, removal of the partner (human and bar),
+//! statistical outlier removal on k neighbours, an occupancy grid, 8-neighbourhood
+//! clustering with a minimum size, and the nearest point of each obstacle.
+//!
+//! All buffers are owned and reused: a step allocates nothing once warm.
+
+use serde::Serialize;
+
+use crate::geometry::{Pose2, Vec2, point_segment};
+use crate::params::{EnvironmentParams, PerceptionParams};
+
+/// The largest `k` of the outlier filter.
+pub const MAX_SOR_K: usize = 32;
+
+/// One LiDAR scan, as in `sensor_msgs/LaserScan`, with the sensor's mounting pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scan {
+    /// Angle of the first beam [rad], sensor frame.
+    pub angle_min: f64,
+    /// Angle between beams [rad].
+    pub angle_increment: f64,
+    /// Shorter ranges are invalid [m].
+    pub range_min: f64,
+    /// Longer ranges are invalid [m].
+    pub range_max: f64,
+    /// Ranges [m]; NaN / inf / out of `[range_min, range_max]` mean no return.
+    pub ranges: Vec<f32>,
+    /// The sensor's pose in the robot base frame.
+    pub mount: Pose2,
+}
+
+/// Where the partner is, in the base frame, so its points are not obstacles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PartnerZone {
+    /// The human's position [m].
+    pub human: Vec2,
+    /// The robot's grasp point (one end of the bar) [m].
+    pub grasp: Vec2,
+    /// Radius around the human to remove [m].
+    pub human_radius: f64,
+    /// Distance around the bar (grasp → human) to remove [m].
+    pub bar_margin: f64,
+}
+
+impl PartnerZone {
+    fn contains(&self, p: &Vec2) -> bool {
+        (p - self.human).norm() <= self.human_radius || point_segment(p, &self.grasp, &self.human).0 <= self.bar_margin
+    }
+}
+
+/// One detected obstacle: a cluster of occupied cells and its nearest point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Obstacle {
+    /// The nearest point of the obstacle, base frame [m].
+    pub nearest: [f64; 2],
+    /// Its distance from the base origin [m].
+    pub distance_m: f64,
+    /// Cells in the cluster.
+    pub cells: usize,
+}
+
+/// What each stage kept, for diagnostics (never silent data loss).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct PerceptionStats {
+    /// Beams received.
+    pub beams: usize,
+    /// Beams with a valid return within `d_max`.
+    pub in_range: usize,
+    /// Points removed as the partner (human, bar).
+    pub partner: usize,
+    /// Points removed by the statistical outlier filter.
+    pub outliers: usize,
+    /// Clusters found.
+    pub clusters: usize,
+    /// Clusters dropped as smaller than the minimum.
+    pub small_clusters: usize,
+}
+
+/// The obstacle pipeline with its reusable buffers.
+#[derive(Debug, Clone)]
+pub struct Perception {
+    d_max: f64,
+    sor_k: usize,
+    sor_std_ratio: f64,
+    sor_radius: f64,
+    cell: f64,
+    min_cluster: usize,
+    // points and filter
+    points: Vec<Vec2>,
+    mean_knn: Vec<f64>,
+    // SOR buckets
+    nb: usize,
+    bucket_of: Vec<u32>,
+    bucket_start: Vec<u32>,
+    bucket_items: Vec<u32>,
+    bucket_fill: Vec<u32>,
+    // occupancy grid
+    n: usize,
+    stamp: u32,
+    cell_stamp: Vec<u32>,
+    label: Vec<u32>,
+    occupied: Vec<u32>,
+    point_cell: Vec<u32>,
+    stack: Vec<u32>,
+    cluster_size: Vec<u32>,
+    cluster_best: Vec<(f64, Vec2)>,
+}
+
+impl Perception {
+    /// A pipeline for validated parameters (see [`crate::Params::validate`]).
+    pub fn new(p: &PerceptionParams, env: &EnvironmentParams) -> Self {
+        let d_max = env.d_max_m;
+        let n = ((2.0 * d_max / p.cell_m).ceil() as usize).max(1);
+        let nb = ((2.0 * d_max / p.sor_radius_m).ceil() as usize).max(1);
+        Self {
+            d_max,
+            sor_k: p.sor_k.clamp(1, MAX_SOR_K),
+            sor_std_ratio: p.sor_std_ratio,
+            sor_radius: p.sor_radius_m,
+            cell: p.cell_m,
+            min_cluster: p.min_cluster_cells,
+            points: Vec::new(),
+            mean_knn: Vec::new(),
+            nb,
+            bucket_of: Vec::new(),
+            bucket_start: vec![0; nb * nb + 1],
+            bucket_items: Vec::new(),
+            bucket_fill: Vec::new(),
+            n,
+            stamp: 0,
+            cell_stamp: vec![0; n * n],
+            label: vec![0; n * n],
+            occupied: Vec::new(),
+            point_cell: Vec::new(),
+            stack: Vec::new(),
+            cluster_size: Vec::new(),
+            cluster_best: Vec::new(),
+        }
+    }
+
+    /// Runs the pipeline on scans (merged in the base frame), writing obstacles into `out`.
+    pub fn process(&mut self, scans: &[Scan], partner: Option<&PartnerZone>, out: &mut Vec<Obstacle>) -> PerceptionStats {
+        let mut stats = PerceptionStats::default();
+        self.points.clear();
+        // 1. Range limit and merge in the base frame.
+        for s in scans {
+            stats.beams += s.ranges.len();
+            let (c, sn) = (s.mount.yaw.cos(), s.mount.yaw.sin());
+            for (i, r) in s.ranges.iter().enumerate() {
+                let r = f64::from(*r);
+                if !r.is_finite() || r < s.range_min || r > s.range_max {
+                    continue;
+                }
+                let a = s.angle_min + s.angle_increment * i as f64;
+                let ps = Vec2::new(r * a.cos(), r * a.sin());
+                let pb = Vec2::new(s.mount.x + c * ps.x - sn * ps.y, s.mount.y + sn * ps.x + c * ps.y);
+                if pb.norm() > self.d_max {
+                    continue;
+                }
+                stats.in_range += 1;
+                // 2. The partner is not an obstacle.
+                if partner.is_some_and(|z| z.contains(&pb)) {
+                    stats.partner += 1;
+                    continue;
+                }
+                self.points.push(pb);
+            }
+        }
+        // 3. Statistical outlier removal.
+        stats.outliers = self.remove_outliers();
+        // 4–6. Occupancy grid, clustering, nearest point per obstacle.
+        self.cluster(out, &mut stats);
+        stats
+    }
+
+    fn bucket(&self, p: &Vec2) -> usize {
+        let f = |v: f64| (((v + self.d_max) / self.sor_radius).floor().max(0.0) as usize).min(self.nb - 1);
+        f(p.y) * self.nb + f(p.x)
+    }
+
+    /// Mean distance to the k nearest neighbours within `sor_radius` (missing ones
+    /// count at `sor_radius`); points above `μ + std_ratio·σ` are removed.
+    fn remove_outliers(&mut self) -> usize {
+        let m = self.points.len();
+        if m == 0 {
+            return 0;
+        }
+        // counting sort into buckets
+        self.bucket_of.clear();
+        for i in 0..m {
+            let b = self.bucket(&self.points[i]) as u32;
+            self.bucket_of.push(b);
+        }
+        self.bucket_start.iter_mut().for_each(|v| *v = 0);
+        for b in &self.bucket_of {
+            self.bucket_start[*b as usize + 1] += 1;
+        }
+        for i in 1..self.bucket_start.len() {
+            self.bucket_start[i] += self.bucket_start[i - 1];
+        }
+        self.bucket_items.clear();
+        self.bucket_items.resize(m, 0);
+        self.bucket_fill.clear();
+        self.bucket_fill.extend_from_slice(&self.bucket_start[..self.bucket_start.len() - 1]);
+        for (i, b) in self.bucket_of.iter().enumerate() {
+            let slot = &mut self.bucket_fill[*b as usize];
+            self.bucket_items[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+        let k = self.sor_k;
+        let r2 = self.sor_radius * self.sor_radius;
+        self.mean_knn.clear();
+        let nb = self.nb as i64;
+        for i in 0..m {
+            let p = self.points[i];
+            let mut best = [f64::INFINITY; MAX_SOR_K];
+            let b = self.bucket_of[i] as i64;
+            let (bx, by) = (b % nb, b / nb);
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let (x, y) = (bx + dx, by + dy);
+                    if x < 0 || y < 0 || x >= nb || y >= nb {
+                        continue;
+                    }
+                    let cb = (y * nb + x) as usize;
+                    for &j in &self.bucket_items[self.bucket_start[cb] as usize..self.bucket_start[cb + 1] as usize] {
+                        if j as usize == i {
+                            continue;
+                        }
+                        let d2 = (self.points[j as usize] - p).norm_squared();
+                        if d2 < r2 && d2 < best[k - 1] {
+                            // insertion into the sorted k best
+                            let mut pos = k - 1;
+                            while pos > 0 && best[pos - 1] > d2 {
+                                best[pos] = best[pos - 1];
+                                pos -= 1;
+                            }
+                            best[pos] = d2;
+                        }
+                    }
+                }
+            }
+            let mean = best[..k].iter().map(|d2| if d2.is_finite() { d2.sqrt() } else { self.sor_radius }).sum::<f64>() / k as f64;
+            self.mean_knn.push(mean);
+        }
+        let mu = self.mean_knn.iter().sum::<f64>() / m as f64;
+        let var = self.mean_knn.iter().map(|v| (v - mu) * (v - mu)).sum::<f64>() / m as f64;
+        let threshold = mu + self.sor_std_ratio * var.sqrt();
+        let mut w = 0;
+        for i in 0..m {
+            if self.mean_knn[i] <= threshold {
+                self.points[w] = self.points[i];
+                w += 1;
+            }
+        }
+        self.points.truncate(w);
+        m - w
+    }
+
+    fn cluster(&mut self, out: &mut Vec<Obstacle>, stats: &mut PerceptionStats) {
+        out.clear();
+        if self.stamp == u32::MAX {
+            self.cell_stamp.iter_mut().for_each(|v| *v = 0);
+            self.stamp = 0;
+        }
+        self.stamp += 1;
+        let stamp = self.stamp;
+        let n = self.n;
+        const UNLABELED: u32 = u32::MAX;
+        self.occupied.clear();
+        self.point_cell.clear();
+        for p in &self.points {
+            let f = |v: f64| (((v + self.d_max) / self.cell).floor().max(0.0) as usize).min(n - 1);
+            let c = f(p.y) * n + f(p.x);
+            self.point_cell.push(c as u32);
+            if self.cell_stamp[c] != stamp {
+                self.cell_stamp[c] = stamp;
+                self.label[c] = UNLABELED;
+                self.occupied.push(c as u32);
+            }
+        }
+        self.cluster_size.clear();
+        for idx in 0..self.occupied.len() {
+            let start = self.occupied[idx] as usize;
+            if self.label[start] != UNLABELED {
+                continue;
+            }
+            let id = self.cluster_size.len() as u32;
+            self.cluster_size.push(0);
+            self.label[start] = id;
+            self.stack.clear();
+            self.stack.push(start as u32);
+            while let Some(c) = self.stack.pop() {
+                self.cluster_size[id as usize] += 1;
+                let (ci, cj) = ((c as usize % n) as i64, (c as usize / n) as i64);
+                for dj in -1..=1i64 {
+                    for di in -1..=1i64 {
+                        let (i, j) = (ci + di, cj + dj);
+                        if (di == 0 && dj == 0) || i < 0 || j < 0 || i >= n as i64 || j >= n as i64 {
+                            continue;
+                        }
+                        let nc = j as usize * n + i as usize;
+                        if self.cell_stamp[nc] == stamp && self.label[nc] == UNLABELED {
+                            self.label[nc] = id;
+                            self.stack.push(nc as u32);
+                        }
+                    }
+                }
+            }
+        }
+        stats.clusters = self.cluster_size.len();
+        self.cluster_best.clear();
+        self.cluster_best.resize(self.cluster_size.len(), (f64::INFINITY, Vec2::zeros()));
+        for (p, c) in self.points.iter().zip(&self.point_cell) {
+            let id = self.label[*c as usize] as usize;
+            let d = p.norm();
+            if d < self.cluster_best[id].0 {
+                self.cluster_best[id] = (d, *p);
+            }
+        }
+        for (id, size) in self.cluster_size.iter().enumerate() {
+            if (*size as usize) < self.min_cluster {
+                stats.small_clusters += 1;
+                continue;
+            }
+            let (d, p) = self.cluster_best[id];
+            out.push(Obstacle { nearest: [p.x, p.y], distance_m: d, cells: *size as usize });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::Map;
+    use crate::params::Params;
+
+    fn scan_from(map: &Map, pose: &Pose2) -> Scan {
+        // TIAGo-like: 666 beams over ~190°
+        let inc = 190f64.to_radians() / 665.0;
+        let amin = -95f64.to_radians();
+        Scan {
+            angle_min: amin,
+            angle_increment: inc,
+            range_min: 0.05,
+            range_max: 25.0,
+            ranges: map.scan(pose, amin, inc, 666, 25.0),
+            mount: Pose2::default(),
+        }
+    }
+
+    #[test]
+    fn one_wall_is_one_obstacle_with_its_nearest_point() {
+        let p = Params::default();
+        let map = Map::from_toml_str("[map]\nwidth_m = 10.0\nheight_m = 10.0\nboundary_walls = false\nwall_thickness_m = 0.0\nwalls = [[6.0, 3.0, 6.0, 7.0]]\n").unwrap();
+        let pose = Pose2::new(5.0, 5.0, 0.0);
+        let mut per = Perception::new(&p.perception, &p.environment);
+        let mut out = Vec::new();
+        let st = per.process(&[scan_from(&map, &pose)], None, &mut out);
+        assert_eq!(out.len(), 1, "{out:?} {st:?}");
+        // nearest point of the wall x = 6 from (5, 5) is (1, 0) in the base frame
+        assert!((out[0].nearest[0] - 1.0).abs() < 0.01 && out[0].nearest[1].abs() < 0.01, "{:?}", out[0]);
+        assert!(st.outliers < st.in_range / 10, "{st:?}");
+    }
+
+    #[test]
+    fn isolated_noise_and_partner_are_removed() {
+        let p = Params::default();
+        let mut per = Perception::new(&p.perception, &p.environment);
+        // A dense wall segment at x = 1.5 plus one isolated return at (−1, 1) and legs at (0.3, −1.3).
+        let mut pts: Vec<(f64, f64)> = (0..40).map(|i| (1.5, -0.5 + i as f64 * 0.025)).collect();
+        pts.push((-1.0, 1.0));
+        pts.extend((0..10).map(|i| (0.3 + i as f64 * 0.01, -1.3)));
+        let ranges: Vec<f32> = pts.iter().map(|(x, y)| (x * x + y * y).sqrt() as f32).collect();
+        // Build as several one-beam scans so any point set can be fed.
+        let scans: Vec<Scan> = pts
+            .iter()
+            .zip(&ranges)
+            .map(|((x, y), r)| Scan {
+                angle_min: y.atan2(*x),
+                angle_increment: 0.0,
+                range_min: 0.05,
+                range_max: 10.0,
+                ranges: vec![*r],
+                mount: Pose2::default(),
+            })
+            .collect();
+        let zone = PartnerZone { human: Vec2::new(0.35, -1.3), grasp: Vec2::new(0.35, -0.25), human_radius: 0.45, bar_margin: 0.12 };
+        let mut out = Vec::new();
+        let st = per.process(&scans, Some(&zone), &mut out);
+        assert_eq!(st.partner, 10, "{st:?}");
+        assert!(st.outliers >= 1, "{st:?}");
+        assert_eq!(out.len(), 1, "{out:?}");
+        assert!((out[0].distance_m - 1.5).abs() < 0.03, "{:?}", out[0]);
+    }
+
+    #[test]
+    fn two_scans_merge_in_base_frame() {
+        let p = Params::default();
+        let mut per = Perception::new(&p.perception, &p.environment);
+        // The same wall seen by a front LiDAR and a rear LiDAR (yaw π) mounted 0.2 m back.
+        let map = Map::from_toml_str("[map]\nwidth_m = 10.0\nheight_m = 10.0\nboundary_walls = false\nwall_thickness_m = 0.0\nwalls = [[6.0, 3.0, 6.0, 7.0], [3.6, 3.0, 3.6, 7.0]]\n").unwrap();
+        let front = scan_from(&map, &Pose2::new(5.0, 5.0, 0.0));
+        let mut rear = scan_from(&map, &Pose2::new(4.8, 5.0, std::f64::consts::PI));
+        rear.mount = Pose2::new(-0.2, 0.0, std::f64::consts::PI);
+        let mut out = Vec::new();
+        per.process(&[front, rear], None, &mut out);
+        out.sort_by(|a, b| a.nearest[0].total_cmp(&b.nearest[0]));
+        assert_eq!(out.len(), 2, "{out:?}");
+        assert!((out[0].nearest[0] + 1.4).abs() < 0.02, "{out:?}");
+        assert!((out[1].nearest[0] - 1.0).abs() < 0.02, "{out:?}");
+    }
+}
