@@ -1,0 +1,155 @@
+//! Safety limits hold on every path: velocity and acceleration saturation, NaN
+//! rejection, stop on an adversarial human where configured.
+
+use nalgebra::Vector3;
+use pia_forcemodel::{
+    Button, ButtonPress, Command, Controller, HumanInput, Inputs, ObstacleInput, Params, Pose2, Role, Scan, StopReason, Vec2,
+    within_limits,
+};
+use proptest::prelude::*;
+
+fn finite() -> impl Strategy<Value = f64> {
+    prop_oneof![-1e3f64..1e3, -1e12f64..1e12, Just(0.0)]
+}
+
+fn button() -> impl Strategy<Value = Button> {
+    prop::sample::select(Button::ALL.to_vec())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// For any finite input, every command is within the velocity limits and
+    /// changes by at most the acceleration limit per step.
+    #[test]
+    fn commands_always_within_limits(
+        steps in prop::collection::vec((
+            (finite(), finite(), finite()),
+            (finite(), finite()),
+            (finite(), finite()),
+            prop::collection::vec((finite(), finite()), 0..20),
+            prop::option::of(button()),
+            prop::collection::vec(prop_oneof![Just(f32::NAN), Just(f32::INFINITY), 0.0f32..30.0], 0..50),
+        ), 1..12),
+        wrench in any::<bool>(),
+    ) {
+        let p = Params::default();
+        let mut c = Controller::new(p.clone(), None);
+        let mut last = Command::default();
+        for (k, ((x, y, yaw), (gx, gy), (fx, fy), obs, b, ranges)) in steps.into_iter().enumerate() {
+            let obstacles = if k % 2 == 0 {
+                ObstacleInput::Points(obs.iter().map(|(a, b)| Vec2::new(*a, *b)).collect())
+            } else {
+                ObstacleInput::Scans(vec![Scan { angle_min: -1.6, angle_increment: 0.05, range_min: 0.05, range_max: 25.0, ranges, mount: Pose2::default() }])
+            };
+            let human = if wrench { HumanInput::Wrench(Vector3::new(fx, fy, 3.0)) } else { HumanInput::AtC(Vec2::new(fx, fy)) };
+            let inputs = Inputs {
+                time_s: k as f64 * 0.1,
+                pose: Pose2::new(x, y, yaw),
+                velocity: last,
+                goal: Vec2::new(gx, gy),
+                obstacles,
+                human,
+                buttons: b.map(|button| ButtonPress { button, validity_s: None }).into_iter().collect(),
+                ..Inputs::default()
+            };
+            let (cmd, d) = c.step(&inputs, 0.1);
+            prop_assert!(within_limits(&cmd, &p), "{:?}", cmd);
+            prop_assert!((cmd.linear - last.linear).abs() <= p.controller.a_lin_max * 0.1 + 1e-9 || d.stop.is_some());
+            prop_assert!((cmd.angular - last.angular).abs() <= p.controller.a_ang_max * 0.1 + 1e-9 || d.stop.is_some());
+            prop_assert!(d.task_force_norm.iter().all(|v| v.is_finite()));
+            prop_assert!(d.human_force_c.norm() <= p.human.saturation_n + 1e-9);
+            last = cmd;
+        }
+    }
+
+    /// NaN or infinite inputs are rejected: the command is zero and the stop names the field.
+    #[test]
+    fn non_finite_inputs_never_reach_a_command(which in 0usize..9, bad in prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(f64::NEG_INFINITY)]) {
+        let mut c = Controller::new(Params::default(), None);
+        let good = Inputs { goal: Vec2::new(3.0, 0.0), human: HumanInput::AtC(Vec2::new(2.0, 0.0)), ..Inputs::default() };
+        let (cmd, _) = c.step(&good, 0.1);
+        prop_assert!(cmd.linear > 0.0);
+        let mut i = good.clone();
+        let mut dt = 0.1;
+        match which {
+            0 => i.pose.x = bad,
+            1 => i.pose.yaw = bad,
+            2 => i.goal.y = bad,
+            3 => i.human = HumanInput::AtC(Vec2::new(bad, 0.0)),
+            4 => i.obstacles = ObstacleInput::Points(vec![Vec2::new(1.0, bad)]),
+            5 => i.velocity.angular = bad,
+            6 => i.time_s = bad,
+            7 => dt = bad,
+            _ => i.human = HumanInput::Wrench(Vector3::new(0.0, 0.0, bad)),
+        }
+        let (cmd, d) = c.step(&i, dt);
+        prop_assert_eq!(cmd, Command::default());
+        let is_fault = matches!(d.stop, Some(StopReason::InputFault { .. }));
+        prop_assert!(is_fault);
+        prop_assert_eq!(c.counters().input_faults, 1);
+    }
+}
+
+#[test]
+fn fault_message_names_the_field() {
+    let mut c = Controller::new(Params::default(), None);
+    let i = Inputs { goal: Vec2::new(f64::NAN, 0.0), ..Inputs::default() };
+    let (_, d) = c.step(&i, 0.1);
+    match d.stop {
+        Some(StopReason::InputFault { error }) => assert!(error.contains("goal.x"), "{error}"),
+        other => panic!("expected a fault, got {other:?}"),
+    }
+    let (_, d) = c.step(&Inputs::default(), 0.0);
+    assert!(matches!(d.stop, Some(StopReason::InputFault { ref error }) if error.contains("dt")));
+}
+
+#[test]
+fn stops_on_persistent_adversarial_role_when_configured() {
+    let mut p = Params::default();
+    p.controller.stop_on_adversarial = true;
+    p.controller.adversarial_stop_s = 0.5;
+    let mut c = Controller::new(p, None);
+    let mut i = Inputs { goal: Vec2::new(5.0, 0.0), human: HumanInput::AtC(Vec2::new(-3.0, 0.0)), ..Inputs::default() };
+    let mut stopped_at = None;
+    for k in 0..20 {
+        i.time_s = k as f64 * 0.1;
+        let (cmd, d) = c.step(&i, 0.1);
+        assert_eq!(d.role, Role::Adversarial);
+        if let Some(StopReason::Adversarial { for_s }) = d.stop {
+            assert!(for_s >= 0.5 - 1e-9);
+            assert_eq!(cmd, Command::default());
+            stopped_at.get_or_insert(k);
+        } else {
+            assert!(stopped_at.is_none(), "once stopped, it stays stopped while adversarial");
+        }
+    }
+    assert_eq!(stopped_at, Some(5), "stops after 0.5 s of adversarial role");
+
+    // Without the option, the robot is not stopped by the role itself.
+    let mut c = Controller::new(Params::default(), None);
+    i.time_s = 0.0;
+    for k in 0..20 {
+        i.time_s = k as f64 * 0.1;
+        let (_, d) = c.step(&i, 0.1);
+        assert!(d.stop.is_none());
+    }
+}
+
+#[test]
+fn acceleration_limit_ramps_the_command() {
+    let p = Params::default();
+    let mut c = Controller::new(p.clone(), None);
+    let i = Inputs { goal: Vec2::new(10.0, 0.0), human: HumanInput::AtC(Vec2::new(12.0, 0.0)), ..Inputs::default() };
+    let (cmd, d) = c.step(&i, 0.1);
+    // a_lin_max = 0.8 m/s² → at most 0.08 m/s after one step from rest
+    assert!((cmd.linear - 0.08).abs() < 1e-12, "{cmd:?}");
+    assert!(d.cmd_raw.linear > cmd.linear && d.limited);
+    let mut v = cmd.linear;
+    for _ in 0..20 {
+        let (cmd, _) = c.step(&i, 0.1);
+        assert!(cmd.linear <= p.controller.v_lin_max + 1e-12);
+        v = cmd.linear;
+    }
+    assert!((v - p.controller.v_lin_max).abs() < 1e-12, "saturates at v_lin_max: {v}");
+}
