@@ -1,0 +1,257 @@
+//! ROS 2 topic names and the Zenoh key expressions they map to.
+
+use serde::{Deserialize, Serialize};
+
+/// Why a topic (or namespace) cannot become a Zenoh key expression.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum KeyError {
+    /// The topic is empty (or only `/`).
+    #[error("empty topic name {topic:?}")]
+    EmptyTopic {
+        /// The topic as given.
+        topic: String,
+    },
+    /// Two `/` in a row, or a trailing `/`: Zenoh keys have no empty chunks.
+    #[error("{what} {name:?} has an empty chunk (`//` or a trailing `/`)")]
+    EmptyChunk {
+        /// `"topic"` or `"namespace"`.
+        what: &'static str,
+        /// The name as given.
+        name: String,
+    },
+    /// A character a concrete Zenoh key cannot hold: the wildcards and
+    /// reserved `*`, `$`, `?`, `#`, the verbatim-chunk marker `@`,
+    /// whitespace or a control character.
+    #[error("{what} {name:?} contains {ch:?}, which a Zenoh key expression cannot hold")]
+    ForbiddenChar {
+        /// `"topic"` or `"namespace"`.
+        what: &'static str,
+        /// The name as given.
+        name: String,
+        /// The offending character.
+        ch: char,
+    },
+}
+
+/// Checks `body` (a name with its leading `/` already stripped) as one or
+/// more Zenoh key chunks.
+fn check_chunks(what: &'static str, name: &str, body: &str) -> Result<(), KeyError> {
+    if let Some(ch) = body.chars().find(|&c| matches!(c, '*' | '$' | '?' | '#' | '@') || c.is_whitespace() || c.is_control()) {
+        return Err(KeyError::ForbiddenChar { what, name: name.to_owned(), ch });
+    }
+    if body.split('/').any(str::is_empty) {
+        return Err(KeyError::EmptyChunk { what, name: name.to_owned() });
+    }
+    Ok(())
+}
+
+/// The Zenoh key zenoh-bridge-ros2dds uses for a ROS 2 topic: the topic
+/// without its leading `/`, prefixed with the bridge's namespace (without
+/// its leading and trailing `/`) when there is one.
+///
+/// `/scan` → `scan`; with namespace `/tiago`: `tiago/scan`, and
+/// `/pia/env_force` → `tiago/pia/env_force`. A namespace of `None`, `""` or
+/// `"/"` adds nothing.
+///
+/// # Errors
+/// [`KeyError`] for an empty topic, an empty chunk (`a//b`, `scan/`) or a
+/// character a Zenoh key cannot hold, in the topic or the namespace.
+pub fn topic_to_key(namespace: Option<&str>, topic: &str) -> Result<String, KeyError> {
+    let body = topic.strip_prefix('/').unwrap_or(topic);
+    if body.is_empty() {
+        return Err(KeyError::EmptyTopic { topic: topic.to_owned() });
+    }
+    check_chunks("topic", topic, body)?;
+    match namespace.map(|ns| (ns, ns.trim_matches('/'))) {
+        Some((ns, prefix)) if !prefix.is_empty() => {
+            check_chunks("namespace", ns, prefix)?;
+            Ok(format!("{prefix}/{body}"))
+        }
+        _ => Ok(body.to_owned()),
+    }
+}
+
+macro_rules! topics {
+    ($($field:ident = $default:literal: $doc:literal;)*) => {
+        /// The ROS 2 topics pia uses. Every field has a default, so a TOML or
+        /// JSON table that names only some topics overrides only those.
+        #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+        #[serde(default, deny_unknown_fields)]
+        pub struct Topics {
+            $(
+                #[doc = $doc]
+                #[doc = concat!("\n\nDefault `", $default, "`.")]
+                pub $field: String,
+            )*
+        }
+
+        impl Default for Topics {
+            fn default() -> Self {
+                Topics { $($field: $default.to_owned(),)* }
+            }
+        }
+
+        /// The Zenoh key of each of [`Topics`] for one robot namespace, as
+        /// [`topic_to_key`] maps them.
+        #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+        pub struct Keys {
+            $(
+                #[doc = concat!("Key of ", $doc)]
+                pub $field: String,
+            )*
+        }
+
+        impl Topics {
+            /// `(field name, topic)` of every topic, in declaration order.
+            pub fn entries(&self) -> Vec<(&'static str, &str)> {
+                vec![$((stringify!($field), self.$field.as_str()),)*]
+            }
+
+            /// Every topic's Zenoh key under `namespace` (see [`topic_to_key`]).
+            ///
+            /// # Errors
+            /// The first topic (or the namespace) that [`topic_to_key`] refuses.
+            pub fn keys(&self, namespace: Option<&str>) -> Result<Keys, KeyError> {
+                Ok(Keys { $($field: topic_to_key(namespace, &self.$field)?,)* })
+            }
+        }
+
+        impl Keys {
+            /// `(field name, key)` of every key, in declaration order.
+            pub fn entries(&self) -> Vec<(&'static str, &str)> {
+                vec![$((stringify!($field), self.$field.as_str()),)*]
+            }
+        }
+    };
+}
+
+topics! {
+    scan = "/scan": "the laser scans (`sensor_msgs/LaserScan`).";
+    wrist_ft = "/wrist_right_ft": "the wrist force/torque sensor (`geometry_msgs/WrenchStamped`).";
+    odom = "/mobile_base_controller/odom": "the base odometry (`nav_msgs/Odometry`).";
+    cmd_vel = "/cmd_vel": "the base velocity command (`geometry_msgs/Twist`).";
+    tf = "/tf": "the transforms (`tf2_msgs/TFMessage`).";
+    tf_static = "/tf_static": "the static transforms (`tf2_msgs/TFMessage`).";
+    env_force = "/pia/env_force": "the environment force pia computes (`geometry_msgs/WrenchStamped`).";
+    goal = "/pia/goal": "the goal (`geometry_msgs/PoseStamped`).";
+    buttons = "/pia/buttons": "the handle's buttons (`pia_msgs/ButtonCommand`).";
+    prediction = "/pia/prediction": "the human force prediction (`pia_msgs/ForcePrediction`).";
+    human_pose = "/pia/human_pose": "the person's pose (`geometry_msgs/PoseStamped`).";
+    robot_pose = "/pia/robot_pose": "the robot's pose (`geometry_msgs/PoseStamped`).";
+    run_info = "/pia/run_info": "the run metadata (`pia_msgs/RunInfo`).";
+    diagnostics = "/pia/diagnostics": "pia's diagnostics.";
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn no_namespace_strips_the_leading_slash() {
+        assert_eq!(topic_to_key(None, "/scan").unwrap(), "scan");
+        assert_eq!(topic_to_key(None, "/mobile_base_controller/odom").unwrap(), "mobile_base_controller/odom");
+        // A relative name maps the same way.
+        assert_eq!(topic_to_key(None, "scan").unwrap(), "scan");
+        assert_eq!(topic_to_key(Some(""), "/scan").unwrap(), "scan");
+        assert_eq!(topic_to_key(Some("/"), "/scan").unwrap(), "scan");
+    }
+
+    #[test]
+    fn namespace_prefixes_without_slashes() {
+        assert_eq!(topic_to_key(Some("/tiago"), "/scan").unwrap(), "tiago/scan");
+        assert_eq!(topic_to_key(Some("tiago"), "/scan").unwrap(), "tiago/scan");
+        assert_eq!(topic_to_key(Some("/tiago/"), "/scan").unwrap(), "tiago/scan");
+        assert_eq!(topic_to_key(Some("/tiago"), "/pia/env_force").unwrap(), "tiago/pia/env_force");
+        assert_eq!(topic_to_key(Some("/lab/tiago"), "/cmd_vel").unwrap(), "lab/tiago/cmd_vel");
+    }
+
+    #[test]
+    fn empty_topics_are_rejected() {
+        assert!(matches!(topic_to_key(None, ""), Err(KeyError::EmptyTopic { .. })));
+        assert!(matches!(topic_to_key(Some("/tiago"), "/"), Err(KeyError::EmptyTopic { .. })));
+    }
+
+    #[test]
+    fn empty_chunks_are_rejected() {
+        for topic in ["/a//b", "//scan", "/scan/", "a/"] {
+            assert_eq!(topic_to_key(None, topic), Err(KeyError::EmptyChunk { what: "topic", name: topic.into() }), "{topic}");
+        }
+        assert_eq!(topic_to_key(Some("/a//b"), "/scan"), Err(KeyError::EmptyChunk { what: "namespace", name: "/a//b".into() }));
+    }
+
+    #[test]
+    fn forbidden_characters_are_rejected() {
+        for ch in ['*', '$', '?', '#', '@', ' ', '\n'] {
+            let topic = format!("/sc{ch}an");
+            assert_eq!(topic_to_key(None, &topic), Err(KeyError::ForbiddenChar { what: "topic", name: topic.clone(), ch }));
+        }
+        assert!(matches!(topic_to_key(None, "/**"), Err(KeyError::ForbiddenChar { ch: '*', .. })));
+        assert_eq!(
+            topic_to_key(Some("/robot*"), "/scan"),
+            Err(KeyError::ForbiddenChar { what: "namespace", name: "/robot*".into(), ch: '*' })
+        );
+    }
+
+    #[test]
+    fn default_topics() {
+        let t = Topics::default();
+        assert_eq!(t.scan, "/scan");
+        assert_eq!(t.wrist_ft, "/wrist_right_ft");
+        assert_eq!(t.odom, "/mobile_base_controller/odom");
+        assert_eq!(t.cmd_vel, "/cmd_vel");
+        assert_eq!(t.tf, "/tf");
+        assert_eq!(t.tf_static, "/tf_static");
+        assert_eq!(t.env_force, "/pia/env_force");
+        assert_eq!(t.goal, "/pia/goal");
+        assert_eq!(t.buttons, "/pia/buttons");
+        assert_eq!(t.prediction, "/pia/prediction");
+        assert_eq!(t.human_pose, "/pia/human_pose");
+        assert_eq!(t.robot_pose, "/pia/robot_pose");
+        assert_eq!(t.run_info, "/pia/run_info");
+        assert_eq!(t.diagnostics, "/pia/diagnostics");
+        assert_eq!(t.entries().len(), 14);
+    }
+
+    #[test]
+    fn keys_for_a_namespace() {
+        let keys = Topics::default().keys(Some("/tiago")).unwrap();
+        assert_eq!(keys.scan, "tiago/scan");
+        assert_eq!(keys.wrist_ft, "tiago/wrist_right_ft");
+        assert_eq!(keys.odom, "tiago/mobile_base_controller/odom");
+        assert_eq!(keys.cmd_vel, "tiago/cmd_vel");
+        assert_eq!(keys.env_force, "tiago/pia/env_force");
+        assert_eq!(keys.diagnostics, "tiago/pia/diagnostics");
+        for ((field, topic), (key_field, key)) in Topics::default().entries().into_iter().zip(keys.entries()) {
+            assert_eq!(field, key_field);
+            assert_eq!(key, format!("tiago{topic}"));
+        }
+        let plain = Topics::default().keys(None).unwrap();
+        assert_eq!(plain.scan, "scan");
+        assert_eq!(plain.tf_static, "tf_static");
+    }
+
+    #[test]
+    fn keys_report_a_bad_topic() {
+        let topics = Topics { scan: "/bad//scan".into(), ..Topics::default() };
+        assert!(matches!(topics.keys(None), Err(KeyError::EmptyChunk { .. })));
+    }
+
+    #[test]
+    fn partial_json_overrides_only_some() {
+        let t: Topics = serde_json::from_str(r#"{"scan": "/base_scan", "cmd_vel": "/nav_vel"}"#).unwrap();
+        assert_eq!(t.scan, "/base_scan");
+        assert_eq!(t.cmd_vel, "/nav_vel");
+        assert_eq!(t.odom, Topics::default().odom);
+        assert_eq!(Topics { scan: "/scan".into(), cmd_vel: "/cmd_vel".into(), ..t }, Topics::default());
+        assert!(serde_json::from_str::<Topics>(r#"{"scna": "/x"}"#).is_err());
+    }
+
+    #[test]
+    fn partial_toml_overrides_only_some() {
+        let t: Topics = toml::from_str("wrist_ft = \"/wrist_left_ft\"\n").unwrap();
+        assert_eq!(t.wrist_ft, "/wrist_left_ft");
+        assert_eq!(t.scan, "/scan");
+        let empty: Topics = toml::from_str("").unwrap();
+        assert_eq!(empty, Topics::default());
+    }
+}

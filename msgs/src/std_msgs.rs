@@ -1,0 +1,24 @@
+//! `std_msgs/msg/Header`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::builtin_interfaces::Time;
+use crate::message::ros_message;
+
+/// `std_msgs/msg/Header`: when and in which frame (ROS 2 has no `seq`).
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub struct Header {
+    /// When the data was acquired.
+    pub stamp: Time,
+    /// The coordinate frame the data is expressed in.
+    pub frame_id: String,
+}
+
+impl Header {
+    /// A header with the given stamp and frame.
+    pub fn new(stamp: Time, frame_id: impl Into<String>) -> Self {
+        Header { stamp, frame_id: frame_id.into() }
+    }
+}
+
+ros_message!(Header, "std_msgs/msg/Header", "builtin_interfaces/Time stamp\nstring frame_id\n", [Time]);
