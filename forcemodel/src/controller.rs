@@ -278,7 +278,7 @@ impl Controller {
                 )
             });
         let map = self.map.as_ref();
-        let route = |name: &str| map.and_then(|m| m.route(name));
+        let route = |name: &str| map.and_then(|m| m.route_at(name, &pos));
         let ctx = PressContext {
             time_s: t,
             point_ahead,

@@ -58,7 +58,7 @@ pub use intention::{
     ActiveIntention, Button, ButtonPress, Configuration, Effect, Intentions, PressContext,
     RejectedPress, UnknownButton,
 };
-pub use map::{Map, MapSpec};
+pub use map::{Decision, Map, MapSpec};
 pub use params::{
     ControllerParams, EnvironmentParams, HumanParams, IntentionParams, Params, PartnerParams,
     PerceptionParams, PlannerParams, RobotRole, SituationParams,

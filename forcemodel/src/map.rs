@@ -51,6 +51,20 @@ pub struct MapSpec {
     /// Named routes (`left`, `middle`, `right`, …) as via points, in order.
     #[serde(default)]
     pub routes: BTreeMap<String, Vec<[f64; 2]>>,
+    /// Decision points, each with its named options (via points): where the pair
+    /// chooses a route. A route button names an option of the nearest decision point.
+    #[serde(default)]
+    pub decisions: Vec<Decision>,
+}
+
+/// A place where the pair chooses among routes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Decision {
+    /// Where the choice is made [m].
+    pub at: [f64; 2],
+    /// Options by name (`left`, `middle`, `right`, …): the via points of each.
+    pub options: BTreeMap<String, Vec<[f64; 2]>>,
 }
 
 #[derive(Deserialize)]
@@ -111,6 +125,20 @@ impl Map {
                 return Err(MapError::Invalid(format!(
                     "routes.{name} must list finite via points"
                 )));
+            }
+        }
+        for (i, d) in spec.decisions.iter().enumerate() {
+            if d.at.iter().any(|v| !v.is_finite()) || d.options.is_empty() {
+                return Err(MapError::Invalid(format!(
+                    "decisions[{i}] needs a finite `at` and at least one option"
+                )));
+            }
+            for (name, vias) in &d.options {
+                if vias.is_empty() || vias.iter().flatten().any(|v| !v.is_finite()) {
+                    return Err(MapError::Invalid(format!(
+                        "decisions[{i}].options.{name} must list finite via points"
+                    )));
+                }
             }
         }
         let half = spec.wall_thickness_m / 2.0;
@@ -191,6 +219,25 @@ impl Map {
             .routes
             .get(name)
             .map(|v| v.iter().map(|p| Vec2::new(p[0], p[1])).collect())
+    }
+
+    /// The via points of option `name` at the decision point nearest to `position`
+    /// that offers it; else the global route of that name.
+    pub fn route_at(&self, name: &str, position: &Vec2) -> Option<Vec<Vec2>> {
+        let best = self
+            .spec
+            .decisions
+            .iter()
+            .filter(|d| d.options.contains_key(name))
+            .min_by(|a, b| {
+                let da = (Vec2::from(a.at) - position).norm();
+                let db = (Vec2::from(b.at) - position).norm();
+                da.total_cmp(&db)
+            });
+        match best.and_then(|d| d.options.get(name)) {
+            Some(v) => Some(v.iter().map(|p| Vec2::new(p[0], p[1])).collect()),
+            None => self.route(name),
+        }
     }
 
     /// Distance from `p` to the nearest solid surface [m] (0 inside a wall).
@@ -291,6 +338,30 @@ mod tests {
         assert_eq!(m.distance_to_solid(&Vec2::new(2.0, 1.0)), 0.0);
         assert_eq!(m.route("left").unwrap(), vec![Vec2::new(2.0, 2.5)]);
         assert!(m.route("right").is_none());
+    }
+
+    #[test]
+    fn route_at_picks_the_nearest_decision() {
+        let m = Map::from_toml_str(
+            "[map]\nwidth_m = 8.0\nheight_m = 4.0\n\
+             [[map.decisions]]\nat = [2.0, 2.0]\noptions = { left = [[2.0, 3.0]], right = [[2.0, 1.0]] }\n\
+             [[map.decisions]]\nat = [6.0, 2.0]\noptions = { left = [[6.0, 3.5]], middle = [[6.0, 2.0]] }\n",
+        )
+        .unwrap();
+        assert_eq!(
+            m.route_at("left", &Vec2::new(1.0, 2.0)).unwrap(),
+            vec![Vec2::new(2.0, 3.0)]
+        );
+        assert_eq!(
+            m.route_at("left", &Vec2::new(5.0, 2.0)).unwrap(),
+            vec![Vec2::new(6.0, 3.5)]
+        );
+        // only the second offers `middle`
+        assert_eq!(
+            m.route_at("middle", &Vec2::new(1.0, 2.0)).unwrap(),
+            vec![Vec2::new(6.0, 2.0)]
+        );
+        assert!(m.route_at("north", &Vec2::new(1.0, 2.0)).is_none());
     }
 
     #[test]
