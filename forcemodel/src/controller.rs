@@ -635,6 +635,41 @@ impl Controller {
     }
 }
 
+/// A virtual scan of the known map over the angles no LiDAR covers (1° beams),
+/// mounted at the base origin; `None` when the scans cover the full circle.
+fn blind_sector_scan(map: &Map, pose: &Pose2, scans: &[Scan], range: f64) -> Option<Scan> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in scans {
+        if s.ranges.is_empty() {
+            continue;
+        }
+        let a0 = s.mount.yaw + s.angle_min;
+        let a1 = a0 + s.angle_increment * (s.ranges.len() - 1) as f64;
+        lo = lo.min(a0.min(a1));
+        hi = hi.max(a0.max(a1));
+    }
+    let tau = std::f64::consts::TAU;
+    let (start, span) = if lo.is_finite() {
+        (hi, tau - (hi - lo))
+    } else {
+        (0.0, tau)
+    };
+    let step = 1f64.to_radians();
+    if span <= step {
+        return None;
+    }
+    let beams = (span / step).floor() as usize;
+    let from = Pose2::new(pose.x, pose.y, pose.yaw);
+    Some(Scan {
+        angle_min: start + step,
+        angle_increment: step,
+        range_min: 0.0,
+        range_max: range,
+        ranges: map.scan(&from, start + step, step, beams, range),
+        mount: Pose2::default(),
+    })
+}
+
 fn check(field: &str, v: f64) -> Result<(), InputError> {
     if v.is_finite() {
         Ok(())

@@ -271,7 +271,7 @@ impl Default for PartnerParams {
         Self {
             grasp_point_m: [0.35, -0.25],
             human_side_by_side_m: [0.35, -1.3],
-            human_behind_m: [-1.3, 0.0],
+            human_behind_m: [-1.35, 0.0],
             human_radius_m: 0.45,
             bar_margin_m: 0.12,
         }
@@ -294,6 +294,9 @@ pub struct PerceptionParams {
     pub min_cluster_cells: usize,
     /// Geometry of the partner to exclude.
     pub partner: PartnerParams,
+    /// With a known map, ray-cast the LiDARs' blind sector from it (1° beams) and merge
+    /// it with the scans, so the robot does not back blindly into a known wall.
+    pub map_fills_blind_sector: bool,
 }
 
 impl Default for PerceptionParams {
@@ -305,6 +308,7 @@ impl Default for PerceptionParams {
             cell_m: 0.05,
             min_cluster_cells: 2,
             partner: PartnerParams::default(),
+            map_fills_blind_sector: true,
         }
     }
 }
@@ -315,7 +319,7 @@ impl Default for PerceptionParams {
 pub struct PlannerParams {
     /// Grid resolution [m]. pia default 0.05.
     pub resolution_m: f64,
-    /// Clearance kept from walls when carrying side by side [m]. pia default 0.6.
+    /// Clearance kept from walls when carrying side by side [m]. pia default 0.7.
     pub clearance_side_by_side_m: f64,
     /// Clearance when the human walks behind the robot [m]. pia default 0.35.
     pub clearance_behind_m: f64,
@@ -331,7 +335,7 @@ impl Default for PlannerParams {
     fn default() -> Self {
         Self {
             resolution_m: 0.05,
-            clearance_side_by_side_m: 0.6,
+            clearance_side_by_side_m: 0.7,
             clearance_behind_m: 0.35,
             replan_period_s: 1.0,
             waypoint_reached_m: 0.3,

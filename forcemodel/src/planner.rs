@@ -105,6 +105,7 @@ pub struct Planner {
     grid: Option<Grid>,
     blocked: Vec<bool>,
     mask_key: Option<MaskKey>,
+    clearance: f64,
     plan_key: Option<PlanKey>,
     waypoints: Vec<Vec2>,
     /// Waypoints that are via points: reached only by coming close, never skipped by sight.
@@ -138,6 +139,7 @@ impl Planner {
             grid,
             blocked: Vec::new(),
             mask_key: None,
+            clearance: 0.0,
             plan_key: None,
             waypoints: Vec::new(),
             must_reach: Vec::new(),
@@ -268,6 +270,7 @@ impl Planner {
     }
 
     fn build_mask(&mut self, grid: &Grid, clearance: f64, virtuals: &[Disk]) {
+        self.clearance = clearance;
         self.blocked.clear();
         self.blocked
             .extend(grid.dist.iter().map(|d| (*d as f64) < clearance));
@@ -434,18 +437,21 @@ impl Planner {
         }
     }
 
-    /// True if the straight segment stays on free cells (blocked cells at its start,
-    /// where the robot may stand inside the clearance band, are tolerated).
+    /// True if the straight segment stays on free cells. Blocked cells are tolerated
+    /// only at its start, within one clearance of `a` (the robot may stand inside the
+    /// clearance band), and never closer than `HARD_M` to a solid.
     fn line_of_sight(&self, grid: &Grid, a: &Vec2, b: &Vec2) -> bool {
+        const HARD_M: f32 = 0.25;
         let d = b - a;
         let len = d.norm();
         let steps = ((len / (grid.res * 0.5)).ceil() as usize).max(1);
         let mut left_start = false;
         for s in 0..=steps {
-            let p = a + d * (s as f64 / steps as f64);
+            let f = s as f64 / steps as f64;
+            let p = a + d * f;
             let Some(c) = grid.cell(&p) else { return false };
             if self.blocked[c] {
-                if left_start {
+                if left_start || grid.dist[c] < HARD_M || len * f > self.clearance {
                     return false;
                 }
             } else {

@@ -1,0 +1,521 @@
+//! The controller node state machine.
+
+use std::fmt;
+use std::str::FromStr;
+
+use nalgebra::Vector3;
+use pia_forcemodel::{
+    Button, ButtonPress, Command, Controller, Diagnostics, Effect, HumanInput, Inputs, Map, ObstacleInput, Params, Pose2, Scan,
+    Vec2,
+};
+use pia_msgs::{ButtonCommand, ForcePrediction, LaserScan, Odometry, PoseStamped, Twist, Vector3 as RosVector3, WrenchStamped};
+use serde::{Deserialize, Serialize};
+
+/// What the controller merges (the paper's round 2, Sec. 5.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+pub enum Condition {
+    /// The force model alone: no predictor, no buttons.
+    #[default]
+    Baseline,
+    /// The force model conditioned by the predictor's hint.
+    Predictor,
+    /// The force model with explicit intentions from the buttons.
+    Buttons,
+    /// Both: the predictor first, the explicit route choice overriding after a second.
+    Both,
+}
+
+impl Condition {
+    /// Every condition in the paper's order.
+    pub const ALL: [Condition; 4] = [Condition::Baseline, Condition::Predictor, Condition::Buttons, Condition::Both];
+
+    /// True if the predictor's output is merged.
+    pub fn uses_predictor(&self) -> bool {
+        matches!(self, Condition::Predictor | Condition::Both)
+    }
+
+    /// True if button presses are merged.
+    pub fn uses_buttons(&self) -> bool {
+        matches!(self, Condition::Buttons | Condition::Both)
+    }
+
+    /// The snake_case name.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Condition::Baseline => "baseline",
+            Condition::Predictor => "predictor",
+            Condition::Buttons => "buttons",
+            Condition::Both => "both",
+        }
+    }
+}
+
+impl fmt::Display for Condition {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// An unknown condition name.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown condition {0:?}: expected baseline, predictor, buttons or both")]
+pub struct UnknownCondition(pub String);
+
+impl FromStr for Condition {
+    type Err = UnknownCondition;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Condition::ALL.iter().copied().find(|c| c.as_str() == s).ok_or_else(|| UnknownCondition(s.into()))
+    }
+}
+
+/// ROS frame names the node reads and writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FrameIds {
+    /// The fixed world frame.
+    pub map: String,
+    /// The odometry frame.
+    pub odom: String,
+    /// The robot's base (frame C).
+    pub base: String,
+    /// The LiDAR.
+    pub laser: String,
+    /// The wrist force/torque sensor.
+    pub wrist_ft: String,
+}
+
+impl Default for FrameIds {
+    fn default() -> Self {
+        Self {
+            map: "map".into(),
+            odom: "odom".into(),
+            base: "base_footprint".into(),
+            laser: "base_laser_link".into(),
+            wrist_ft: "wrist_right_ft_link".into(),
+        }
+    }
+}
+
+/// The node's configuration (safety timeouts, condition, frames).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NodeConfig {
+    /// What is merged.
+    pub condition: Condition,
+    /// No scan or odometry for this long → zero velocity [s].
+    pub sensor_timeout_s: f64,
+    /// Predictions older than this are ignored [s].
+    pub prediction_max_age_s: f64,
+    /// The predicted force's mean direction places the human's heading this far ahead [m].
+    pub hint_distance_m: f64,
+    /// Below this mean predicted force the prediction gives no heading [N].
+    pub hint_min_force_n: f64,
+    /// With both: a route button overrides the predictor this long after its press [s].
+    pub explicit_override_s: f64,
+    /// The LiDAR's mounting pose on the base `[x, y, yaw]` (TIAGo: 0.202 m forward).
+    pub laser_mount: [f64; 3],
+    /// Frame names.
+    pub frames: FrameIds,
+}
+
+impl Default for NodeConfig {
+    fn default() -> Self {
+        Self {
+            condition: Condition::Baseline,
+            sensor_timeout_s: 0.3,
+            prediction_max_age_s: 0.2,
+            hint_distance_m: 1.0,
+            hint_min_force_n: 2.0,
+            explicit_override_s: 1.0,
+            laser_mount: [0.202, 0.0, 0.0],
+            frames: FrameIds::default(),
+        }
+    }
+}
+
+/// A message the node could not use (counted and dropped by the caller).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NodeError {
+    /// A number was NaN or infinite.
+    #[error("{topic}: non-finite value in {field}")]
+    NotFinite {
+        /// The message kind.
+        topic: &'static str,
+        /// The field.
+        field: &'static str,
+    },
+    /// Older than the newest message of its kind already held.
+    #[error("{topic}: out of order (stamp {stamp_s:.3} s < newest {newest_s:.3} s)")]
+    OutOfOrder {
+        /// The message kind.
+        topic: &'static str,
+        /// Its stamp [s].
+        stamp_s: f64,
+        /// The newest held [s].
+        newest_s: f64,
+    },
+    /// A button code the node does not know.
+    #[error("buttons: unknown command code {0}")]
+    UnknownButton(u8),
+    /// A prediction whose arrays disagree with its horizon.
+    #[error("prediction: {0}")]
+    BadPrediction(String),
+    /// A scan whose geometry is impossible.
+    #[error("scan: {0}")]
+    BadScan(String),
+}
+
+/// Why a tick did not use everything (each is counted).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "fallback")]
+pub enum Fallback {
+    /// No goal set: zero velocity.
+    NoGoal,
+    /// A sensor is missing or stale: zero velocity.
+    StaleSensor {
+        /// Which sensor.
+        sensor: &'static str,
+        /// Its age [s], or infinity if never received.
+        age_s: f64,
+    },
+    /// The newest prediction is too old: force model alone.
+    StalePrediction {
+        /// Its age [s].
+        age_s: f64,
+    },
+    /// The predictor is not alive: force model alone.
+    PredictorLost,
+}
+
+/// Running counts of the node's fallbacks and drops.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct NodeCounters {
+    /// Ticks run.
+    pub ticks: u64,
+    /// Ticks with zero velocity for a stale or missing sensor.
+    pub stale_sensor: u64,
+    /// Ticks without a goal.
+    pub no_goal: u64,
+    /// Ticks whose prediction was too old.
+    pub stale_prediction: u64,
+    /// Ticks without a live predictor (in a predictor condition).
+    pub predictor_lost: u64,
+    /// Ticks that used a prediction.
+    pub prediction_used: u64,
+    /// Button presses ignored (condition without buttons).
+    pub ignored_buttons: u64,
+    /// Messages dropped as out of order.
+    pub out_of_order: u64,
+    /// Messages dropped as malformed (NaN, bad geometry, unknown code).
+    pub malformed: u64,
+}
+
+/// One tick's result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TickOutput {
+    /// The velocity command (zero on a safety fallback).
+    pub twist: Twist,
+    /// The controller's diagnostics, when it ran.
+    pub diagnostics: Option<Diagnostics>,
+    /// The fallback taken, if any.
+    pub fallback: Option<Fallback>,
+    /// The planner hint used this tick, if any.
+    pub hint: Option<Vec2>,
+}
+
+/// Maps a wire button code to the force model's button.
+pub fn button_from_wire(code: u8) -> Option<Button> {
+    match code {
+        ButtonCommand::TAKE_CONTROL => Some(Button::TakeControl),
+        ButtonCommand::NOT_THIS_PATH => Some(Button::NotThisPath),
+        ButtonCommand::CHANGE_CONFIGURATION => Some(Button::ChangeConfiguration),
+        ButtonCommand::LEFT => Some(Button::Left),
+        ButtonCommand::MIDDLE => Some(Button::Middle),
+        ButtonCommand::RIGHT => Some(Button::Right),
+        _ => None,
+    }
+}
+
+/// The controller node.
+#[derive(Debug, Clone)]
+pub struct ControlNode {
+    controller: Controller,
+    cfg: NodeConfig,
+    goal: Option<Vec2>,
+    scan: Option<(f64, Scan)>,
+    odom: Option<(f64, Pose2, Command)>,
+    wrench: Option<(f64, Vector3<f64>)>,
+    human: Option<(f64, Vec2)>,
+    prediction: Option<(f64, ForcePrediction)>,
+    predictor_alive: bool,
+    buttons: Vec<ButtonPress>,
+    route_pressed_at: Option<f64>,
+    last_route_active: bool,
+    counters: NodeCounters,
+}
+
+fn stamp_s(t: &pia_msgs::Time) -> f64 {
+    t.to_secs_f64()
+}
+
+fn finite3(v: &RosVector3) -> bool {
+    v.x.is_finite() && v.y.is_finite() && v.z.is_finite()
+}
+
+impl ControlNode {
+    /// A node running `params` on `map` (or none) with `cfg`.
+    pub fn new(params: Params, map: Option<Map>, cfg: NodeConfig) -> Self {
+        Self {
+            controller: Controller::new(params, map),
+            cfg,
+            goal: None,
+            scan: None,
+            odom: None,
+            wrench: None,
+            human: None,
+            prediction: None,
+            predictor_alive: true,
+            buttons: Vec::new(),
+            route_pressed_at: None,
+            last_route_active: false,
+            counters: NodeCounters::default(),
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &NodeConfig {
+        &self.cfg
+    }
+
+    /// The controller (for its parameters, counters and plan).
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    /// The counters so far.
+    pub fn counters(&self) -> NodeCounters {
+        self.counters
+    }
+
+    /// Sets the task's goal (world frame).
+    pub fn set_goal(&mut self, goal: Vec2) {
+        self.goal = Some(goal);
+    }
+
+    /// The goal, if set.
+    pub fn goal(&self) -> Option<Vec2> {
+        self.goal
+    }
+
+    /// Tells the node whether the predictor's liveliness token is present.
+    pub fn set_predictor_alive(&mut self, alive: bool) {
+        self.predictor_alive = alive;
+    }
+
+    fn order<T>(&mut self, topic: &'static str, held: &Option<(f64, T)>, t: f64) -> Result<(), NodeError> {
+        if let Some((newest, _)) = held
+            && t < *newest
+        {
+            self.counters.out_of_order += 1;
+            return Err(NodeError::OutOfOrder { topic, stamp_s: t, newest_s: *newest });
+        }
+        Ok(())
+    }
+
+    fn malformed(&mut self, e: NodeError) -> Result<(), NodeError> {
+        self.counters.malformed += 1;
+        Err(e)
+    }
+
+    /// A new LiDAR scan (its header stamp is its time).
+    pub fn on_scan(&mut self, msg: &LaserScan) -> Result<(), NodeError> {
+        let t = stamp_s(&msg.header.stamp);
+        let vals = [msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max];
+        if vals.iter().any(|v| !v.is_finite()) {
+            return self.malformed(NodeError::NotFinite { topic: "scan", field: "angle/range limits" });
+        }
+        if msg.range_min < 0.0 || msg.range_max < msg.range_min {
+            return self.malformed(NodeError::BadScan("need 0 <= range_min <= range_max".into()));
+        }
+        self.order("scan", &self.scan.clone(), t)?;
+        let [x, y, yaw] = self.cfg.laser_mount;
+        let scan = Scan {
+            angle_min: f64::from(msg.angle_min),
+            angle_increment: f64::from(msg.angle_increment),
+            range_min: f64::from(msg.range_min),
+            range_max: f64::from(msg.range_max),
+            ranges: msg.ranges.clone(),
+            mount: Pose2::new(x, y, yaw),
+        };
+        self.scan = Some((t, scan));
+        Ok(())
+    }
+
+    /// New odometry (pose in the odometry frame, taken as the world frame).
+    pub fn on_odom(&mut self, msg: &Odometry) -> Result<(), NodeError> {
+        let t = stamp_s(&msg.header.stamp);
+        let p = &msg.pose.pose;
+        let tw = &msg.twist.twist;
+        let q = &p.orientation;
+        let ok = [p.position.x, p.position.y, q.x, q.y, q.z, q.w, tw.linear.x, tw.angular.z].iter().all(|v| v.is_finite());
+        if !ok {
+            return self.malformed(NodeError::NotFinite { topic: "odom", field: "pose/twist" });
+        }
+        self.order("odom", &self.odom.map(|(t, _, _)| (t, ())), t)?;
+        let pose = Pose2::new(p.position.x, p.position.y, q.yaw());
+        self.odom = Some((t, pose, Command { linear: tw.linear.x, angular: tw.angular.z }));
+        Ok(())
+    }
+
+    /// A new wrist wrench (sensor frame).
+    pub fn on_wrench(&mut self, msg: &WrenchStamped) -> Result<(), NodeError> {
+        let t = stamp_s(&msg.header.stamp);
+        if !finite3(&msg.wrench.force) {
+            return self.malformed(NodeError::NotFinite { topic: "wrist_ft", field: "wrench.force" });
+        }
+        self.order("wrist_ft", &self.wrench.map(|(t, _)| (t, ())), t)?;
+        let f = &msg.wrench.force;
+        self.wrench = Some((t, Vector3::new(f.x, f.y, f.z)));
+        Ok(())
+    }
+
+    /// A new pose of the human (motion capture), to keep them out of the obstacles.
+    pub fn on_human_pose(&mut self, msg: &PoseStamped) -> Result<(), NodeError> {
+        let t = stamp_s(&msg.header.stamp);
+        let p = &msg.pose.position;
+        if !(p.x.is_finite() && p.y.is_finite()) {
+            return self.malformed(NodeError::NotFinite { topic: "human_pose", field: "pose.position" });
+        }
+        self.order("human_pose", &self.human.map(|(t, _)| (t, ())), t)?;
+        self.human = Some((t, Vec2::new(p.x, p.y)));
+        Ok(())
+    }
+
+    /// A button press. Ignored (and counted) when the condition has no buttons.
+    pub fn on_button(&mut self, msg: &ButtonCommand) -> Result<(), NodeError> {
+        let Some(button) = button_from_wire(msg.command) else {
+            return self.malformed(NodeError::UnknownButton(msg.command));
+        };
+        if !self.cfg.condition.uses_buttons() {
+            self.counters.ignored_buttons += 1;
+            return Ok(());
+        }
+        let validity = f64::from(msg.validity_s);
+        let validity_s = if validity.is_finite() && validity > 0.0 { Some(validity) } else { None };
+        if matches!(button, Button::Left | Button::Middle | Button::Right) {
+            self.route_pressed_at = Some(stamp_s(&msg.header.stamp));
+        }
+        self.buttons.push(ButtonPress { button, validity_s });
+        Ok(())
+    }
+
+    /// A new prediction from the predictor service.
+    pub fn on_prediction(&mut self, msg: &ForcePrediction) -> Result<(), NodeError> {
+        if let Err(e) = msg.validate() {
+            return self.malformed(NodeError::BadPrediction(e.to_string()));
+        }
+        let t = stamp_s(&msg.header.stamp);
+        self.order("prediction", &self.prediction.as_ref().map(|(t, _)| (*t, ())), t)?;
+        self.prediction = Some((t, msg.clone()));
+        Ok(())
+    }
+
+    fn zero(&mut self, fallback: Fallback) -> TickOutput {
+        TickOutput { twist: Twist::default(), diagnostics: None, fallback: Some(fallback), hint: None }
+    }
+
+    /// The planner hint from the newest prediction, if it may be used now.
+    fn hint(&mut self, now: f64, pose: &Pose2) -> (Option<Vec2>, Option<Fallback>) {
+        if !self.cfg.condition.uses_predictor() {
+            return (None, None);
+        }
+        if !self.predictor_alive {
+            self.counters.predictor_lost += 1;
+            return (None, Some(Fallback::PredictorLost));
+        }
+        let Some((t, pred)) = &self.prediction else {
+            self.counters.stale_prediction += 1;
+            return (None, Some(Fallback::StalePrediction { age_s: f64::INFINITY }));
+        };
+        let age = now - t;
+        if age > self.cfg.prediction_max_age_s {
+            self.counters.stale_prediction += 1;
+            return (None, Some(Fallback::StalePrediction { age_s: age }));
+        }
+        // With both systems, the explicit route choice overrides after its first second.
+        if self.cfg.condition == Condition::Both
+            && let Some(tp) = self.route_pressed_at
+            && now - tp >= self.cfg.explicit_override_s
+            && self.route_in_force()
+        {
+            return (None, None);
+        }
+        self.counters.prediction_used += 1;
+        let n = pred.force_x.len().max(1) as f64;
+        let mean = Vec2::new(
+            pred.force_x.iter().map(|v| f64::from(*v)).sum::<f64>() / n,
+            pred.force_y.iter().map(|v| f64::from(*v)).sum::<f64>() / n,
+        );
+        if mean.norm() < self.cfg.hint_min_force_n {
+            return (None, None);
+        }
+        // Frame C is the base frame unless the prediction says the world frame.
+        let dir_world = if pred.header.frame_id == self.cfg.frames.map { mean } else { pose.vector_to_world(mean) };
+        let hint = dir_world.try_normalize(1e-9).map(|u| pose.position() + u * self.cfg.hint_distance_m);
+        (hint, None)
+    }
+
+    /// True if the last step had a route intention in force.
+    fn route_in_force(&self) -> bool {
+        self.last_route_active
+    }
+
+    /// Runs one control cycle at time `now` [s] (the clock all processes follow).
+    pub fn tick(&mut self, now: f64) -> TickOutput {
+        self.counters.ticks += 1;
+        let Some(goal) = self.goal else {
+            self.counters.no_goal += 1;
+            return self.zero(Fallback::NoGoal);
+        };
+        let timeout = self.cfg.sensor_timeout_s;
+        let scan_age = self.scan.as_ref().map_or(f64::INFINITY, |(t, _)| now - t);
+        let odom_age = self.odom.map_or(f64::INFINITY, |(t, _, _)| now - t);
+        for (sensor, age) in [("scan", scan_age), ("odom", odom_age)] {
+            if !(age <= timeout) {
+                self.counters.stale_sensor += 1;
+                return self.zero(Fallback::StaleSensor { sensor, age_s: age });
+            }
+        }
+        let Some((_, pose, velocity)) = self.odom else {
+            return self.zero(Fallback::StaleSensor { sensor: "odom", age_s: f64::INFINITY });
+        };
+        let (hint, fallback) = self.hint(now, &pose);
+        let human = match self.wrench {
+            Some((t, f)) if now - t <= timeout => HumanInput::Wrench(f),
+            _ => HumanInput::None,
+        };
+        let human_position = self.human.and_then(|(t, p)| (now - t <= timeout).then_some(p));
+        let obstacles = match &self.scan {
+            Some((_, s)) => ObstacleInput::Scans(vec![s.clone()]),
+            None => ObstacleInput::None,
+        };
+        let inputs = Inputs {
+            time_s: now,
+            pose,
+            velocity,
+            goal,
+            obstacles,
+            human,
+            human_position,
+            buttons: std::mem::take(&mut self.buttons),
+            plan_hint: hint,
+        };
+        let (cmd, diag) = self.controller.step(&inputs, 1.0 / self.controller.params().controller.rate_hz);
+        self.last_route_active = diag.intentions.iter().any(|a| matches!(a.effect, Effect::Route { .. }));
+        let mut twist = Twist::default();
+        twist.linear.x = cmd.linear;
+        twist.angular.z = cmd.angular;
+        TickOutput { twist, diagnostics: Some(diag), fallback, hint }
+    }
+}

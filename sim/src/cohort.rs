@@ -1,0 +1,193 @@
+//! Simulated volunteers: a seeded cohort generator with hidden traits.
+//!
+//! Each trait is drawn uniformly from a documented, configurable range. None of the
+//! ranges was tuned to reproduce the paper's numbers; they are plausible values for
+//! people walking with a light bar.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::SimError;
+
+/// A closed range `[lo, hi]` a trait is drawn from.
+pub type Range = [f64; 2];
+
+/// The ranges of every trait (`[trait_ranges]` in an experiment plan).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TraitRanges {
+    /// Preferred walking speed of the object [m/s].
+    pub preferred_speed_mps: Range,
+    /// Force per velocity error of the object (N per m/s): how hard they push to correct.
+    pub force_gain: Range,
+    /// Strength: the most force they exert [N].
+    pub strength_n: Range,
+    /// Reaction delay: they act on what they saw this long ago [s].
+    pub reaction_delay_s: Range,
+    /// Standard deviation of the force's tremor noise [N].
+    pub force_noise_n: Range,
+    /// Patience: after this long against the robot, they push harder (up to 2×) [s].
+    pub patience_s: Range,
+    /// Preference for shorter routes: weight of each metre of extra length in the route choice.
+    pub shortest_bias: Range,
+    /// Probability of using a button when one would help.
+    pub button_readiness: Range,
+    /// Time from wanting to press to pressing [s].
+    pub button_delay_s: Range,
+    /// Probability that a press is the wrong button.
+    pub wrong_button_rate: Range,
+    /// How far they read a sign [m].
+    pub sight_range_m: Range,
+}
+
+impl Default for TraitRanges {
+    fn default() -> Self {
+        Self {
+            preferred_speed_mps: [0.30, 0.50],
+            force_gain: [20.0, 45.0],
+            strength_n: [10.0, 25.0],
+            reaction_delay_s: [0.15, 0.40],
+            force_noise_n: [0.2, 0.8],
+            patience_s: [1.5, 5.0],
+            shortest_bias: [0.5, 3.0],
+            button_readiness: [0.6, 1.0],
+            button_delay_s: [0.5, 2.5],
+            wrong_button_rate: [0.0, 0.08],
+            sight_range_m: [2.5, 3.5],
+        }
+    }
+}
+
+impl TraitRanges {
+    fn all(&self) -> [(&'static str, Range); 11] {
+        [
+            ("preferred_speed_mps", self.preferred_speed_mps),
+            ("force_gain", self.force_gain),
+            ("strength_n", self.strength_n),
+            ("reaction_delay_s", self.reaction_delay_s),
+            ("force_noise_n", self.force_noise_n),
+            ("patience_s", self.patience_s),
+            ("shortest_bias", self.shortest_bias),
+            ("button_readiness", self.button_readiness),
+            ("button_delay_s", self.button_delay_s),
+            ("wrong_button_rate", self.wrong_button_rate),
+            ("sight_range_m", self.sight_range_m),
+        ]
+    }
+
+    /// Checks every range is finite, ordered and physically meaningful.
+    pub fn validate(&self) -> Result<(), SimError> {
+        for (name, [lo, hi]) in self.all() {
+            if !(lo.is_finite() && hi.is_finite() && lo <= hi && lo >= 0.0) {
+                return Err(SimError::Cohort(format!("trait_ranges.{name} must be finite with 0 <= lo <= hi, got [{lo}, {hi}]")));
+            }
+        }
+        for (name, [_, hi]) in [("button_readiness", self.button_readiness), ("wrong_button_rate", self.wrong_button_rate)] {
+            if hi > 1.0 {
+                return Err(SimError::Cohort(format!("trait_ranges.{name} is a probability: at most 1, got {hi}")));
+            }
+        }
+        if self.preferred_speed_mps[0] <= 0.0 || self.strength_n[0] <= 0.0 {
+            return Err(SimError::Cohort("trait_ranges: speeds and strengths must be positive".into()));
+        }
+        Ok(())
+    }
+}
+
+/// One volunteer's hidden traits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Traits {
+    /// See [`TraitRanges::preferred_speed_mps`].
+    pub preferred_speed_mps: f64,
+    /// See [`TraitRanges::force_gain`].
+    pub force_gain: f64,
+    /// See [`TraitRanges::strength_n`].
+    pub strength_n: f64,
+    /// See [`TraitRanges::reaction_delay_s`].
+    pub reaction_delay_s: f64,
+    /// See [`TraitRanges::force_noise_n`].
+    pub force_noise_n: f64,
+    /// See [`TraitRanges::patience_s`].
+    pub patience_s: f64,
+    /// See [`TraitRanges::shortest_bias`].
+    pub shortest_bias: f64,
+    /// See [`TraitRanges::button_readiness`].
+    pub button_readiness: f64,
+    /// See [`TraitRanges::button_delay_s`].
+    pub button_delay_s: f64,
+    /// See [`TraitRanges::wrong_button_rate`].
+    pub wrong_button_rate: f64,
+    /// See [`TraitRanges::sight_range_m`].
+    pub sight_range_m: f64,
+    /// One uniform number per decision point: which route they prefer there (with `shortest_bias`).
+    pub route_draws: Vec<f64>,
+}
+
+/// A simulated volunteer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Volunteer {
+    /// Pseudonymous id (`v01`, `v02`, …).
+    pub id: String,
+    /// The volunteer's own seed (runs derive theirs from it).
+    pub seed: u64,
+    /// Hidden traits.
+    pub traits: Traits,
+}
+
+/// The maximum number of decision points a volunteer has preferences for.
+pub const MAX_DECISIONS: usize = 16;
+
+/// Draws `n` volunteers from `ranges` with `seed`; the same arguments give the same cohort.
+pub fn cohort(n: usize, seed: u64, ranges: &TraitRanges) -> Result<Vec<Volunteer>, SimError> {
+    ranges.validate()?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let draw = |r: Range, rng: &mut ChaCha8Rng| if r[1] > r[0] { rng.random_range(r[0]..=r[1]) } else { r[0] };
+    (0..n)
+        .map(|i| {
+            let traits = Traits {
+                preferred_speed_mps: draw(ranges.preferred_speed_mps, &mut rng),
+                force_gain: draw(ranges.force_gain, &mut rng),
+                strength_n: draw(ranges.strength_n, &mut rng),
+                reaction_delay_s: draw(ranges.reaction_delay_s, &mut rng),
+                force_noise_n: draw(ranges.force_noise_n, &mut rng),
+                patience_s: draw(ranges.patience_s, &mut rng),
+                shortest_bias: draw(ranges.shortest_bias, &mut rng),
+                button_readiness: draw(ranges.button_readiness, &mut rng),
+                button_delay_s: draw(ranges.button_delay_s, &mut rng),
+                wrong_button_rate: draw(ranges.wrong_button_rate, &mut rng),
+                sight_range_m: draw(ranges.sight_range_m, &mut rng),
+                route_draws: (0..MAX_DECISIONS).map(|_| rng.random::<f64>()).collect(),
+            };
+            Ok(Volunteer { id: format!("v{:02}", i + 1), seed: rng.random(), traits })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn same_seed_same_cohort_and_traits_in_range() {
+        let r = TraitRanges::default();
+        let a = cohort(13, 7, &r).unwrap();
+        assert_eq!(a, cohort(13, 7, &r).unwrap());
+        assert_ne!(a, cohort(13, 8, &r).unwrap());
+        assert_eq!(a[12].id, "v13");
+        for v in &a {
+            let t = &v.traits;
+            assert!((0.30..=0.50).contains(&t.preferred_speed_mps));
+            assert!((10.0..=25.0).contains(&t.strength_n));
+            assert!((0.0..=0.08).contains(&t.wrong_button_rate));
+        }
+    }
+
+    #[test]
+    fn bad_ranges_are_named() {
+        let r = TraitRanges { strength_n: [5.0, 1.0], ..TraitRanges::default() };
+        assert!(cohort(1, 0, &r).unwrap_err().to_string().contains("strength_n"));
+        let r = TraitRanges { button_readiness: [0.5, 1.5], ..TraitRanges::default() };
+        assert!(cohort(1, 0, &r).unwrap_err().to_string().contains("button_readiness"));
+    }
+}

@@ -1,0 +1,36 @@
+//! The simulated lab: the paper's six scenarios, a robot–human pair carrying a bar, simulated volunteers, and every sensor as a ROS 2 message.
+//!
+//! There is no recorded data to train on and no volunteers to compare conditions
+//! with; this crate makes both. A run ([`run_episode`]) integrates the pair at
+//! 100 Hz, senses and controls at 10 Hz through the same [`pia_control::ControlNode`]
+//! the live controller runs, and hands every message to a sink (an MCAP recorder, a
+//! Zenoh publisher, a test). It does no I/O itself except reading scenario files.
+//!
+//! ```
+//! use pia_sim::{EpisodeOptions, RunCondition, ConditionName, RunId, Scenario, TraitRanges, cohort, run_episode};
+//!
+//! let scn = Scenario::load("1")?;
+//! let v = &cohort(1, 7, &TraitRanges::default())?[0];
+//! let cond = RunCondition::resolve(ConditionName::Paper, &scn);
+//! let id = RunId { volunteer: v.id.clone(), condition: cond.label(&scn), seed: 1 };
+//! let mut n = 0;
+//! let r = run_episode(&scn, v, &cond, &id, &EpisodeOptions::default(), None, &mut |_, _| n += 1)?;
+//! assert!(r.duration_s > 0.0 && n > 100);
+//! # Ok::<(), pia_sim::SimError>(())
+//! ```
+
+mod cohort;
+mod episode;
+mod error;
+mod human;
+mod pair;
+mod scenario;
+mod sensors;
+
+pub use cohort::{MAX_DECISIONS, Range, TraitRanges, Traits, Volunteer, cohort};
+pub use episode::{EpisodeOptions, EpisodeResult, Observation, Outcome, PredictorHook, RunId, SimMessage, run_episode};
+pub use error::SimError;
+pub use human::Human;
+pub use pair::{BETA_BEHIND, BETA_SIDE, Contact, Pair, PairConfig};
+pub use scenario::{ButtonSet, ConditionName, RunCondition, Scenario, ScenarioCondition, Sign, Task};
+pub use sensors::{SensorConfig, frames, lidar, odometry, pose_stamped, ros_time, tf, tf_static, wrist_ft};
