@@ -69,7 +69,8 @@ fn narrow_pass_example_takes_the_narrow_route_after_the_button() {
     let wp = vec2(&v, "waypoint");
     assert!(wp[1] < 1.6, "waypoint {wp:?}");
     assert_eq!(v["intentions"].as_array().unwrap().len(), 1);
-    assert_eq!(v["perception"]["beams"], 666);
+    // 666 virtual LiDAR beams plus the blind sector filled from the known map at 1°
+    assert_eq!(v["perception"]["beams"], 666 + 169);
 }
 
 #[test]

@@ -482,7 +482,7 @@ impl ControlNode {
         let scan_age = self.scan.as_ref().map_or(f64::INFINITY, |(t, _)| now - t);
         let odom_age = self.odom.map_or(f64::INFINITY, |(t, _, _)| now - t);
         for (sensor, age) in [("scan", scan_age), ("odom", odom_age)] {
-            if !(age <= timeout) {
+            if age.is_nan() || age > timeout {
                 self.counters.stale_sensor += 1;
                 return self.zero(Fallback::StaleSensor { sensor, age_s: age });
             }

@@ -4,9 +4,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use pia_forcemodel::{
-    Controller, HumanInput, Inputs, Map, ObstacleInput, Params, Perception, Pose2, Scan, Vec2,
-};
+use pia_forcemodel::{Controller, HumanInput, Inputs, Map, ObstacleInput, Params, Perception, Pose2, Scan, Vec2};
 use std::hint::black_box;
 
 fn lab() -> Map {
@@ -28,14 +26,7 @@ fn scan(map: &Map, pose: &Pose2) -> Scan {
         *r = 1.3;
     }
     ranges[400] = 0.7;
-    Scan {
-        angle_min: amin,
-        angle_increment: inc,
-        range_min: 0.05,
-        range_max: 25.0,
-        ranges,
-        mount: Pose2::default(),
-    }
+    Scan { angle_min: amin, angle_increment: inc, range_min: 0.05, range_max: 25.0, ranges, mount: Pose2::default() }
 }
 
 fn bench(c: &mut Criterion) {
@@ -70,9 +61,7 @@ fn bench(c: &mut Criterion) {
         _ => unreachable!(),
     };
     let mut out = Vec::new();
-    c.bench_function("perception_666_beams", |b| {
-        b.iter(|| black_box(per.process(black_box(&scans), None, &mut out)))
-    });
+    c.bench_function("perception_666_beams", |b| b.iter(|| black_box(per.process(black_box(&scans), None, &mut out))));
 
     let mut ctl2 = Controller::new(params.clone(), Some(map.clone()));
     let mut k = 0u64;
@@ -86,14 +75,10 @@ fn bench(c: &mut Criterion) {
         })
     });
 
-    let inputs_pts = Inputs {
-        obstacles: ObstacleInput::Points(vec![Vec2::new(1.5, 3.5), Vec2::new(2.0, 2.0)]),
-        ..inputs.clone()
-    };
+    let inputs_pts =
+        Inputs { obstacles: ObstacleInput::Points(vec![Vec2::new(1.5, 3.5), Vec2::new(2.0, 2.0)]), ..inputs.clone() };
     let mut ctl3 = Controller::new(params, None);
-    c.bench_function("controller_step_points_no_map", |b| {
-        b.iter(|| black_box(ctl3.step(black_box(&inputs_pts), 0.1)))
-    });
+    c.bench_function("controller_step_points_no_map", |b| b.iter(|| black_box(ctl3.step(black_box(&inputs_pts), 0.1))));
 }
 
 criterion_group!(benches, bench);

@@ -4,19 +4,13 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::environment::{
-    EnvironmentForce, ObstacleForce, attraction_vector, eq3_obstacle_repulsion,
-    eq5_environment_force,
-};
+use crate::environment::{EnvironmentForce, ObstacleForce, attraction_vector, eq3_obstacle_repulsion, eq5_environment_force};
 use crate::error::InputError;
 use crate::geometry::{Pose2, Vec2};
 use crate::human::{
-    ImplicitIntention, Role, WrenchReading, eq10_human_force_at_c, eq11_implicit_intention,
-    saturate_human_force,
+    ImplicitIntention, Role, WrenchReading, eq10_human_force_at_c, eq11_implicit_intention, saturate_human_force,
 };
-use crate::intention::{
-    ActiveIntention, ButtonPress, Configuration, Effect, Intentions, PressContext, RejectedPress,
-};
+use crate::intention::{ActiveIntention, ButtonPress, Configuration, Effect, Intentions, PressContext, RejectedPress};
 use crate::map::Map;
 use crate::params::{Params, RobotRole};
 use crate::perception::{Obstacle, PartnerZone, Perception, PerceptionStats, Scan};
@@ -232,10 +226,7 @@ impl Controller {
 
     /// The counters so far.
     pub fn counters(&self) -> Counters {
-        Counters {
-            plans: self.planner.plans,
-            ..self.counters
-        }
+        Counters { plans: self.planner.plans, ..self.counters }
     }
 
     /// The planner's current waypoints.
@@ -254,12 +245,7 @@ impl Controller {
         self.counters.steps += 1;
         if let Err(e) = validate(inputs, dt) {
             self.counters.input_faults += 1;
-            return self.stop_with(
-                inputs.time_s,
-                StopReason::InputFault {
-                    error: e.to_string(),
-                },
-            );
+            return self.stop_with(inputs.time_s, StopReason::InputFault { error: e.to_string() });
         }
         let p = &self.params;
         let t = inputs.time_s;
@@ -270,20 +256,10 @@ impl Controller {
         let point_ahead = self
             .planner
             .point_ahead(&pos, p.intentions.virtual_obstacle_ahead_m)
-            .or_else(|| {
-                Some(
-                    inputs
-                        .pose
-                        .to_world(Vec2::new(p.intentions.virtual_obstacle_ahead_m, 0.0)),
-                )
-            });
+            .or_else(|| Some(inputs.pose.to_world(Vec2::new(p.intentions.virtual_obstacle_ahead_m, 0.0))));
         let map = self.map.as_ref();
         let route = |name: &str| map.and_then(|m| m.route_at(name, &pos));
-        let ctx = PressContext {
-            time_s: t,
-            point_ahead,
-            route: &route,
-        };
+        let ctx = PressContext { time_s: t, point_ahead, route: &route };
         let mut rejected = Vec::new();
         for b in &inputs.buttons {
             if let Err(r) = self.intentions.press(b, &ctx, &p.intentions) {
@@ -306,12 +282,7 @@ impl Controller {
                     let r = pos - q;
                     let d = r.norm();
                     if d <= d_max {
-                        self.rep_dirs.push((
-                            r.try_normalize(1e-9).unwrap_or_else(Vec2::zeros),
-                            d,
-                            *q,
-                            false,
-                        ));
+                        self.rep_dirs.push((r.try_normalize(1e-9).unwrap_or_else(Vec2::zeros), d, *q, false));
                     }
                 }
             }
@@ -330,28 +301,29 @@ impl Controller {
                     human_radius: pp.human_radius_m,
                     bar_margin: pp.bar_margin_m,
                 };
-                stats = Some(
-                    self.perception
-                        .process(scans, Some(&zone), &mut self.detected),
-                );
+                let blind = match (&self.map, p.perception.map_fills_blind_sector) {
+                    (Some(map), true) => blind_sector_scan(map, &inputs.pose, scans, d_max),
+                    _ => None,
+                };
+                stats = Some(match blind {
+                    Some(b) => {
+                        let mut all = scans.clone();
+                        all.push(b);
+                        self.perception.process(&all, Some(&zone), &mut self.detected)
+                    }
+                    None => self.perception.process(scans, Some(&zone), &mut self.detected),
+                });
                 for o in &self.detected {
                     let q = inputs.pose.to_world(Vec2::from(o.nearest));
                     let r = pos - q;
-                    self.rep_dirs.push((
-                        r.try_normalize(1e-9).unwrap_or_else(Vec2::zeros),
-                        o.distance_m,
-                        q,
-                        false,
-                    ));
+                    self.rep_dirs.push((r.try_normalize(1e-9).unwrap_or_else(Vec2::zeros), o.distance_m, q, false));
                 }
             }
         }
         // Virtual obstacles repel from their nearest border.
         for d in &self.virtuals {
             let r = pos - d.center;
-            let u = r
-                .try_normalize(1e-9)
-                .unwrap_or_else(|| inputs.pose.vector_to_world(Vec2::new(-1.0, 0.0)));
+            let u = r.try_normalize(1e-9).unwrap_or_else(|| inputs.pose.vector_to_world(Vec2::new(-1.0, 0.0)));
             let dist = (r.norm() - d.radius).max(0.0);
             if dist <= d_max {
                 self.rep_dirs.push((u, dist, d.center + u * d.radius, true));
@@ -383,70 +355,38 @@ impl Controller {
 
         // Environment forces (eq. 3–7, 16–19).
         let env_p = &p.environment;
-        let f_goal = plan.waypoint.map_or(Vec2::zeros(), |wp| {
-            attraction_vector(&pos, &wp, plan.remaining_m, env_p)
-        });
-        let w_att = if p.situation.robot_role == RobotRole::Follower {
-            p.situation.w_att_follower
-        } else {
-            env_p.w_att
-        };
+        let f_goal = plan.waypoint.map_or(Vec2::zeros(), |wp| attraction_vector(&pos, &wp, plan.remaining_m, env_p));
+        let w_att = if p.situation.robot_role == RobotRole::Follower { p.situation.w_att_follower } else { env_p.w_att };
         self.repulsion.clear();
         let mut obstacle_diag = Vec::with_capacity(self.rep_dirs.len());
         for (u, d, q, virt) in &self.rep_dirs {
             let f = u * eq3_obstacle_repulsion(*d, env_p);
             self.repulsion.push(f);
-            obstacle_diag.push(ObstacleForce {
-                point: [q.x, q.y],
-                distance_m: *d,
-                force: [f.x, f.y],
-                is_virtual: *virt,
-            });
+            obstacle_diag.push(ObstacleForce { point: [q.x, q.y], distance_m: *d, force: [f.x, f.y], is_virtual: *virt });
         }
-        let env: EnvironmentForce = eq5_environment_force(
-            &mut self.repulsion,
-            f_goal,
-            env_p.w_rep,
-            w_att,
-            env_p.f_max_n,
-        );
+        let env: EnvironmentForce = eq5_environment_force(&mut self.repulsion, f_goal, env_p.w_rep, w_att, env_p.f_max_n);
 
         // The human (eq. 8–11).
         let accel = match self.prev_velocity {
-            Some(prev) => Vec2::new(
-                (inputs.velocity.linear - prev.linear) / dt,
-                inputs.velocity.linear * inputs.velocity.angular,
-            ),
+            Some(prev) => {
+                Vec2::new((inputs.velocity.linear - prev.linear) / dt, inputs.velocity.linear * inputs.velocity.angular)
+            }
             None => Vec2::zeros(),
         };
         self.prev_velocity = Some(inputs.velocity);
         let human_raw = match inputs.human {
             HumanInput::None => Vec2::zeros(),
             HumanInput::AtC(f) => f,
-            HumanInput::Wrench(f) => inputs.pose.vector_to_world(eq10_human_force_at_c(
-                &WrenchReading {
-                    force_sensor: f,
-                    robot_accel: accel,
-                },
-                &p.human,
-            )),
+            HumanInput::Wrench(f) => inputs
+                .pose
+                .vector_to_world(eq10_human_force_at_c(&WrenchReading { force_sensor: f, robot_accel: accel }, &p.human)),
         };
         let f_h = saturate_human_force(human_raw, &p.human);
-        let implicit: ImplicitIntention = eq11_implicit_intention(
-            &f_h,
-            &f_goal,
-            &p.human,
-            p.situation.robot_role,
-            take_control,
-        );
+        let implicit: ImplicitIntention = eq11_implicit_intention(&f_h, &f_goal, &p.human, p.situation.robot_role, take_control);
 
         // Situation awareness (eq. 13–15).
         let s = &p.situation;
-        let w_h = if take_control {
-            s.w_h_take_control
-        } else {
-            s.w_h
-        };
+        let w_h = if take_control { s.w_h_take_control } else { s.w_h };
         let task = eq14_task_force(&env.normalised, &f_h, implicit.i_im, s.w_e, w_h);
         let task_norm = eq15_normalised_task_force(&task, s.w_e, w_h);
         let task_forces = self.task_forces(&f_goal, w_att, &f_h, &implicit, task, task_norm);
@@ -456,10 +396,7 @@ impl Controller {
         let task_robot = inputs.pose.vector_to_body(task_norm);
         let f_hat = task_robot / env_p.f_max_n;
         let u = self.pd.step(&f_hat, c.kp, c.kd, dt);
-        let raw = Command {
-            linear: c.linear_gain * u.x,
-            angular: c.angular_gain * u.y,
-        };
+        let raw = Command { linear: c.linear_gain * u.x, angular: c.angular_gain * u.y };
 
         // Stop on a persistent adversarial role, where configured.
         let mut stop = None;
@@ -546,9 +483,7 @@ impl Controller {
                 let mut rep: Vec<Vec2> = Vec::with_capacity(self.rep_dirs.len());
                 for (u, d, q, virt) in &self.rep_dirs {
                     let mine = match a.effect {
-                        Effect::VirtualObstacle { disk } => {
-                            (disk.center + u * disk.radius - q).norm() < 1e-9
-                        }
+                        Effect::VirtualObstacle { disk } => (disk.center + u * disk.radius - q).norm() < 1e-9,
                         _ => false,
                     };
                     if !virt || mine {
@@ -556,18 +491,10 @@ impl Controller {
                     }
                 }
                 let e = eq5_environment_force(&mut rep, *f_goal, env_p.w_rep, w_att, env_p.f_max_n);
-                let w_h = if a.effect == Effect::TakeControl {
-                    s.w_h_take_control
-                } else {
-                    s.w_h
-                };
+                let w_h = if a.effect == Effect::TakeControl { s.w_h_take_control } else { s.w_h };
                 let tf = eq14_task_force(&e.normalised, f_h, implicit.i_im, s.w_e, w_h);
                 let tn = eq15_normalised_task_force(&tf, s.w_e, w_h);
-                TaskForce {
-                    intention: a.button.as_str().into(),
-                    task_force: [tf.x, tf.y],
-                    task_force_norm: [tn.x, tn.y],
-                }
+                TaskForce { intention: a.button.as_str().into(), task_force: [tf.x, tf.y], task_force_norm: [tn.x, tn.y] }
             })
             .collect()
     }
@@ -588,10 +515,7 @@ impl Controller {
         ang = ang.clamp(reference.angular - da, reference.angular + da);
         lin = lin.clamp(-c.v_lin_back_max, c.v_lin_max);
         ang = ang.clamp(-c.v_ang_max, c.v_ang_max);
-        let cmd = Command {
-            linear: lin,
-            angular: ang,
-        };
+        let cmd = Command { linear: lin, angular: ang };
         (cmd, cmd != raw)
     }
 
@@ -649,11 +573,7 @@ fn blind_sector_scan(map: &Map, pose: &Pose2, scans: &[Scan], range: f64) -> Opt
         hi = hi.max(a0.max(a1));
     }
     let tau = std::f64::consts::TAU;
-    let (start, span) = if lo.is_finite() {
-        (hi, tau - (hi - lo))
-    } else {
-        (0.0, tau)
-    };
+    let (start, span) = if lo.is_finite() { (hi, tau - (hi - lo)) } else { (0.0, tau) };
     let step = 1f64.to_radians();
     if span <= step {
         return None;
@@ -671,24 +591,14 @@ fn blind_sector_scan(map: &Map, pose: &Pose2, scans: &[Scan], range: f64) -> Opt
 }
 
 fn check(field: &str, v: f64) -> Result<(), InputError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(InputError::NotFinite {
-            field: field.into(),
-            value: v.to_string(),
-        })
-    }
+    if v.is_finite() { Ok(()) } else { Err(InputError::NotFinite { field: field.into(), value: v.to_string() }) }
 }
 
 /// Checks that every number a step uses is finite and in range.
 pub fn validate(inputs: &Inputs, dt: f64) -> Result<(), InputError> {
     check("dt", dt)?;
     if dt <= 0.0 || dt > 1.0 {
-        return Err(InputError::OutOfRange {
-            field: "dt".into(),
-            reason: format!("{dt} s is not in (0, 1]"),
-        });
+        return Err(InputError::OutOfRange { field: "dt".into(), reason: format!("{dt} s is not in (0, 1]") });
     }
     check("time_s", inputs.time_s)?;
     check("robot.x", inputs.pose.x)?;

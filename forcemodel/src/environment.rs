@@ -34,11 +34,7 @@ pub fn eq3_obstacle_repulsion(d: f64, p: &EnvironmentParams) -> f64 {
 /// `f_att,max` beyond `d_goal`, `f_att,max · d / d_goal` within it.
 pub fn eq4_goal_attraction(d: f64, p: &EnvironmentParams) -> f64 {
     let f_att_max = p.f_att_max();
-    if d > p.d_goal_m {
-        f_att_max
-    } else {
-        f_att_max * d.max(0.0) / p.d_goal_m
-    }
+    if d > p.d_goal_m { f_att_max } else { f_att_max * d.max(0.0) / p.d_goal_m }
 }
 
 /// The normalisation coefficient of eq. 16–17:
@@ -93,12 +89,7 @@ pub struct EnvironmentForce {
 
 /// Repulsion vectors (eq. 3) of obstacles given as nearest points, pointing from
 /// each obstacle towards the robot at `robot` — written into `out`.
-pub fn repulsion_vectors(
-    robot: &Vec2,
-    points: &[Vec2],
-    p: &EnvironmentParams,
-    out: &mut Vec<Vec2>,
-) {
+pub fn repulsion_vectors(robot: &Vec2, points: &[Vec2], p: &EnvironmentParams, out: &mut Vec<Vec2>) {
     out.clear();
     for q in points {
         let r = robot - q; // from the obstacle to the robot
@@ -118,34 +109,17 @@ pub fn repulsion_vectors(
 
 /// Eq. 5 and 7: `F_E,C = w_Rep · Σ f_obs^norm + w_Att · f_goal`, `F_E,C^norm = F_E,C / (w_Rep + w_Att)`.
 /// `repulsion` holds the raw eq. 3 vectors; they are normalised in place (eq. 18).
-pub fn eq5_environment_force(
-    repulsion: &mut [Vec2],
-    attractive: Vec2,
-    w_rep: f64,
-    w_att: f64,
-    f_max: f64,
-) -> EnvironmentForce {
+pub fn eq5_environment_force(repulsion: &mut [Vec2], attractive: Vec2, w_rep: f64, w_att: f64, f_max: f64) -> EnvironmentForce {
     let w_obs = eq18_normalise_repulsion(repulsion, f_max);
     let repulsive: Vec2 = repulsion.iter().fold(Vec2::zeros(), |a, f| a + f);
     let total = w_rep * repulsive + w_att * attractive;
     let normalised = total / (w_rep + w_att);
-    EnvironmentForce {
-        repulsive,
-        attractive,
-        w_obs,
-        total,
-        normalised,
-    }
+    EnvironmentForce { repulsive, attractive, w_obs, total, normalised }
 }
 
 /// The attractive vector: eq. 4's magnitude, evaluated at `dist_to_goal` (the
 /// remaining path length to the task's goal), pointing to `waypoint`.
-pub fn attraction_vector(
-    robot: &Vec2,
-    waypoint: &Vec2,
-    dist_to_goal: f64,
-    p: &EnvironmentParams,
-) -> Vec2 {
+pub fn attraction_vector(robot: &Vec2, waypoint: &Vec2, dist_to_goal: f64, p: &EnvironmentParams) -> Vec2 {
     let mag = eq4_goal_attraction(dist_to_goal, p);
     match (waypoint - robot).try_normalize(1e-9) {
         Some(u) => u * mag,
@@ -201,11 +175,7 @@ mod tests {
     #[test]
     fn eq16_to_19_by_hand() {
         // three obstacles of 12, 6, 6 N: R̄ = 24/3 = 8, w_obs = max(8/12·3, 1) = 2
-        let mut f = vec![
-            Vec2::new(12.0, 0.0),
-            Vec2::new(0.0, 6.0),
-            Vec2::new(0.0, -6.0),
-        ];
+        let mut f = vec![Vec2::new(12.0, 0.0), Vec2::new(0.0, 6.0), Vec2::new(0.0, -6.0)];
         let w = eq18_normalise_repulsion(&mut f, 12.0);
         assert!((w - 2.0).abs() < 1e-12);
         assert!((f[0] - Vec2::new(6.0, 0.0)).norm() < 1e-12);
@@ -229,12 +199,7 @@ mod tests {
     #[test]
     fn repulsion_points_away_from_obstacle() {
         let mut out = Vec::new();
-        repulsion_vectors(
-            &Vec2::zeros(),
-            &[Vec2::new(1.0, 0.0), Vec2::zeros()],
-            &p(),
-            &mut out,
-        );
+        repulsion_vectors(&Vec2::zeros(), &[Vec2::new(1.0, 0.0), Vec2::zeros()], &p(), &mut out);
         assert!(out[0].x < 0.0 && out[0].y.abs() < 1e-12);
         assert_eq!(out[1], Vec2::zeros());
     }

@@ -84,11 +84,7 @@ pub fn saturate(v: Vec2, max: f64) -> Vec2 {
 pub fn point_segment(p: &Vec2, a: &Vec2, b: &Vec2) -> (f64, Vec2) {
     let ab = b - a;
     let len2 = ab.norm_squared();
-    let t = if len2 <= f64::EPSILON {
-        0.0
-    } else {
-        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
-    };
+    let t = if len2 <= f64::EPSILON { 0.0 } else { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) };
     let c = a + ab * t;
     ((p - c).norm(), c)
 }

@@ -32,13 +32,7 @@ pub enum Role {
 
 impl Role {
     /// Every role, in a fixed order (for tables).
-    pub const ALL: [Role; 5] = [
-        Role::Collaborative,
-        Role::Neutral,
-        Role::Adversarial,
-        Role::Leader,
-        Role::Follower,
-    ];
+    pub const ALL: [Role; 5] = [Role::Collaborative, Role::Neutral, Role::Adversarial, Role::Leader, Role::Follower];
 
     /// The snake_case name used on the wire and in JSON.
     pub fn as_str(&self) -> &'static str {
@@ -108,11 +102,7 @@ pub fn eq11_implicit_intention(
     robot_role: RobotRole,
     take_control: bool,
 ) -> ImplicitIntention {
-    let phi = if f_h_c.norm() < p.deadband_n {
-        None
-    } else {
-        signed_angle(f_goal, f_h_c)
-    };
+    let phi = if f_h_c.norm() < p.deadband_n { None } else { signed_angle(f_goal, f_h_c) };
     let collab = p.phi_collab_deg.to_radians();
     let adver = p.phi_adver_deg.to_radians();
     let by_angle = match phi {
@@ -137,11 +127,7 @@ pub fn eq11_implicit_intention(
         }
     };
     // k = 1 only for a collaborating human; leader/follower runs force i_im = 0 (Sec. 5.2).
-    let k = if role == Role::Collaborative {
-        1.0
-    } else {
-        0.0
-    };
+    let k = if role == Role::Collaborative { 1.0 } else { 0.0 };
     let i_im = match phi {
         Some(a) => k * a.cos(),
         None => 0.0,
@@ -154,24 +140,14 @@ mod tests {
     use super::*;
 
     fn hp() -> HumanParams {
-        HumanParams {
-            object_mass_kg: 0.0,
-            inertial_mass_kg: 0.0,
-            ..HumanParams::default()
-        }
+        HumanParams { object_mass_kg: 0.0, inertial_mass_kg: 0.0, ..HumanParams::default() }
     }
 
     #[test]
     fn eq10_rotates_sensor_frame_to_c() {
         // Sensor yawed +90° in the base: a reading along sensor x is base +y.
-        let p = HumanParams {
-            sensor_rpy_deg: [0.0, 0.0, 90.0],
-            ..hp()
-        };
-        let r = WrenchReading {
-            force_sensor: Vector3::new(5.0, 0.0, 0.0),
-            robot_accel: Vec2::zeros(),
-        };
+        let p = HumanParams { sensor_rpy_deg: [0.0, 0.0, 90.0], ..hp() };
+        let r = WrenchReading { force_sensor: Vector3::new(5.0, 0.0, 0.0), robot_accel: Vec2::zeros() };
         let f = eq10_human_force_at_c(&r, &p);
         assert!((f - Vec2::new(0.0, 5.0)).norm() < 1e-9, "{f}");
     }
@@ -181,32 +157,18 @@ mod tests {
         // Sensor pitched 90°: its x axis points down (−z of the base). The weight
         // m g = 1 kg · 9.80665 reads as +9.80665 along sensor x. Discounting it leaves
         // only the human's horizontal 3 N along sensor z → base x.
-        let p = HumanParams {
-            sensor_rpy_deg: [0.0, 90.0, 0.0],
-            object_mass_kg: 1.0,
-            ..hp()
-        };
+        let p = HumanParams { sensor_rpy_deg: [0.0, 90.0, 0.0], object_mass_kg: 1.0, ..hp() };
         let rot = Rotation3::from_euler_angles(0.0, 90f64.to_radians(), 0.0);
         let weight_in_sensor = rot.inverse() * Vector3::new(0.0, 0.0, -GRAVITY);
         let human_in_sensor = rot.inverse() * Vector3::new(3.0, 0.0, 0.0);
-        let r = WrenchReading {
-            force_sensor: weight_in_sensor + human_in_sensor,
-            robot_accel: Vec2::zeros(),
-        };
+        let r = WrenchReading { force_sensor: weight_in_sensor + human_in_sensor, robot_accel: Vec2::zeros() };
         let f = eq10_human_force_at_c(&r, &p);
         assert!((f - Vec2::new(3.0, 0.0)).norm() < 1e-9, "{f}");
 
         // Bias 1 N on x removed; robot accelerating 2 m/s² forward with 0.5 kg reads
         // −1 N at the sensor (eq. 8); f_human = −1 + 1 (bias) − 1 + 0.5·2 → 0 net + human 4 N.
-        let p = HumanParams {
-            sensor_bias_n: [1.0, 0.0, 0.0],
-            inertial_mass_kg: 0.5,
-            ..hp()
-        };
-        let r = WrenchReading {
-            force_sensor: Vector3::new(4.0 + 1.0 - 1.0, 0.0, 0.0),
-            robot_accel: Vec2::new(2.0, 0.0),
-        };
+        let p = HumanParams { sensor_bias_n: [1.0, 0.0, 0.0], inertial_mass_kg: 0.5, ..hp() };
+        let r = WrenchReading { force_sensor: Vector3::new(4.0 + 1.0 - 1.0, 0.0, 0.0), robot_accel: Vec2::new(2.0, 0.0) };
         let f = eq10_human_force_at_c(&r, &p);
         // (4 + 1 − 1) − 1 (bias) = 3, + 0.5·2 = 4 N
         assert!((f - Vec2::new(4.0, 0.0)).norm() < 1e-9, "{f}");
@@ -230,13 +192,7 @@ mod tests {
         assert!((i.i_im - 0.866_025_403_784_438_6).abs() < 1e-12);
         assert!((i.phi.unwrap() - 30f64.to_radians()).abs() < 1e-12);
         // 90°: neutral, k = 0
-        let i = eq11_implicit_intention(
-            &Vec2::new(0.0, 5.0),
-            &goal,
-            &p,
-            RobotRole::Collaborative,
-            false,
-        );
+        let i = eq11_implicit_intention(&Vec2::new(0.0, 5.0), &goal, &p, RobotRole::Collaborative, false);
         assert_eq!((i.role, i.i_im), (Role::Neutral, 0.0));
         // 150°: adversarial, k = 0
         let f = Vec2::new(150f64.to_radians().cos(), 150f64.to_radians().sin()) * 5.0;
@@ -244,37 +200,16 @@ mod tests {
         assert_eq!((i.role, i.i_im), (Role::Adversarial, 0.0));
         // exactly on the thresholds: 45° collaborative, 120° adversarial
         let at = |deg: f64| Vec2::new(deg.to_radians().cos(), deg.to_radians().sin()) * 5.0;
-        assert_eq!(
-            eq11_implicit_intention(&at(44.999), &goal, &p, RobotRole::Collaborative, false).role,
-            Role::Collaborative
-        );
-        assert_eq!(
-            eq11_implicit_intention(&at(-120.001), &goal, &p, RobotRole::Collaborative, false).role,
-            Role::Adversarial
-        );
+        assert_eq!(eq11_implicit_intention(&at(44.999), &goal, &p, RobotRole::Collaborative, false).role, Role::Collaborative);
+        assert_eq!(eq11_implicit_intention(&at(-120.001), &goal, &p, RobotRole::Collaborative, false).role, Role::Adversarial);
         // below the dead band: neutral, no angle
-        let i = eq11_implicit_intention(
-            &Vec2::new(0.5, 0.0),
-            &goal,
-            &p,
-            RobotRole::Collaborative,
-            false,
-        );
+        let i = eq11_implicit_intention(&Vec2::new(0.5, 0.0), &goal, &p, RobotRole::Collaborative, false);
         assert_eq!((i.role, i.phi), (Role::Neutral, None));
         // take control → leader; robot follower → human leader; robot leader → human follower
-        assert_eq!(
-            eq11_implicit_intention(&at(10.0), &goal, &p, RobotRole::Collaborative, true).role,
-            Role::Leader
-        );
-        assert_eq!(
-            eq11_implicit_intention(&at(10.0), &goal, &p, RobotRole::Follower, false).role,
-            Role::Leader
-        );
+        assert_eq!(eq11_implicit_intention(&at(10.0), &goal, &p, RobotRole::Collaborative, true).role, Role::Leader);
+        assert_eq!(eq11_implicit_intention(&at(10.0), &goal, &p, RobotRole::Follower, false).role, Role::Leader);
         let i = eq11_implicit_intention(&at(10.0), &goal, &p, RobotRole::Leader, false);
         assert_eq!((i.role, i.i_im), (Role::Follower, 0.0));
-        assert_eq!(
-            eq11_implicit_intention(&at(170.0), &goal, &p, RobotRole::Leader, false).role,
-            Role::Adversarial
-        );
+        assert_eq!(eq11_implicit_intention(&at(170.0), &goal, &p, RobotRole::Leader, false).role, Role::Adversarial);
     }
 }

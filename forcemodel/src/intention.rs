@@ -31,14 +31,8 @@ pub enum Button {
 
 impl Button {
     /// Every button.
-    pub const ALL: [Button; 6] = [
-        Button::TakeControl,
-        Button::NotThisPath,
-        Button::ChangeConfiguration,
-        Button::Left,
-        Button::Middle,
-        Button::Right,
-    ];
+    pub const ALL: [Button; 6] =
+        [Button::TakeControl, Button::NotThisPath, Button::ChangeConfiguration, Button::Left, Button::Middle, Button::Right];
 
     /// The snake_case name.
     pub fn as_str(&self) -> &'static str {
@@ -61,19 +55,13 @@ impl fmt::Display for Button {
 
 /// An unknown button name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error(
-    "unknown button {0:?}: expected one of take_control, not_this_path, change_configuration, left, middle, right"
-)]
+#[error("unknown button {0:?}: expected one of take_control, not_this_path, change_configuration, left, middle, right")]
 pub struct UnknownButton(pub String);
 
 impl FromStr for Button {
     type Err = UnknownButton;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Button::ALL
-            .iter()
-            .copied()
-            .find(|b| b.as_str() == s)
-            .ok_or_else(|| UnknownButton(s.to_string()))
+        Button::ALL.iter().copied().find(|b| b.as_str() == s).ok_or_else(|| UnknownButton(s.to_string()))
     }
 }
 
@@ -169,25 +157,12 @@ impl Intentions {
 
     /// Drops the intentions that expired at `time_s`, and routes whose vias are all passed.
     pub fn expire(&mut self, time_s: f64) {
-        self.active.retain(|a| {
-            a.until_s > time_s
-                && !matches!(&a.effect, Effect::Route { vias, .. } if vias.is_empty())
-        });
+        self.active.retain(|a| a.until_s > time_s && !matches!(&a.effect, Effect::Route { vias, .. } if vias.is_empty()));
     }
 
     /// Applies one press; returns why not if it had no effect.
-    pub fn press(
-        &mut self,
-        press: &ButtonPress,
-        ctx: &PressContext<'_>,
-        p: &IntentionParams,
-    ) -> Result<(), RejectedPress> {
-        let reject = |reason: &str| {
-            Err(RejectedPress {
-                button: press.button,
-                reason: reason.to_string(),
-            })
-        };
+    pub fn press(&mut self, press: &ButtonPress, ctx: &PressContext<'_>, p: &IntentionParams) -> Result<(), RejectedPress> {
+        let reject = |reason: &str| Err(RejectedPress { button: press.button, reason: reason.to_string() });
         let default = match press.button {
             Button::TakeControl => p.take_control_s,
             Button::NotThisPath => p.not_this_path_s,
@@ -206,45 +181,28 @@ impl Intentions {
                 Effect::TakeControl
             }
             Button::NotThisPath => match ctx.point_ahead {
-                Some(c) => Effect::VirtualObstacle {
-                    disk: Disk {
-                        center: c,
-                        radius: p.virtual_obstacle_radius_m,
-                    },
-                },
+                Some(c) => Effect::VirtualObstacle { disk: Disk { center: c, radius: p.virtual_obstacle_radius_m } },
                 None => return reject("no current path to block"),
             },
             Button::ChangeConfiguration => {
                 let before = self.active.len();
-                self.active
-                    .retain(|a| !matches!(a.effect, Effect::Configuration { .. }));
+                self.active.retain(|a| !matches!(a.effect, Effect::Configuration { .. }));
                 if self.active.len() != before {
                     // A second press ends the change: back to side by side.
                     return Ok(());
                 }
-                Effect::Configuration {
-                    configuration: Configuration::HumanBehind,
-                }
+                Effect::Configuration { configuration: Configuration::HumanBehind }
             }
             Button::Left | Button::Middle | Button::Right => {
                 let name = press.button.as_str();
                 let Some(vias) = (ctx.route)(name) else {
                     return reject("the map defines no such route");
                 };
-                self.active
-                    .retain(|a| !matches!(a.effect, Effect::Route { .. }));
-                Effect::Route {
-                    name: name.to_string(),
-                    vias,
-                }
+                self.active.retain(|a| !matches!(a.effect, Effect::Route { .. }));
+                Effect::Route { name: name.to_string(), vias }
             }
         };
-        self.active.push(ActiveIntention {
-            button: press.button,
-            since_s: t,
-            until_s: t + validity,
-            effect,
-        });
+        self.active.push(ActiveIntention { button: press.button, since_s: t, until_s: t + validity, effect });
         Ok(())
     }
 
@@ -279,10 +237,7 @@ impl Intentions {
     pub fn route_vias(&mut self, position: &Vec2, reached_m: f64) -> &[Vec2] {
         for a in self.active.iter_mut() {
             if let Effect::Route { vias, .. } = &mut a.effect {
-                while vias
-                    .first()
-                    .is_some_and(|v| (v - position).norm() < reached_m)
-                {
+                while vias.first().is_some_and(|v| (v - position).norm() < reached_m) {
                     vias.remove(0);
                 }
                 return vias;
@@ -305,10 +260,7 @@ mod tests {
     }
 
     fn press(b: Button) -> ButtonPress {
-        ButtonPress {
-            button: b,
-            validity_s: None,
-        }
+        ButtonPress { button: b, validity_s: None }
     }
 
     #[test]
@@ -329,13 +281,7 @@ mod tests {
         assert!(i.take_control());
         let mut d = Vec::new();
         i.virtual_obstacles(&mut d);
-        assert_eq!(
-            d,
-            vec![Disk {
-                center: Vec2::new(2.0, 0.0),
-                radius: 0.5
-            }]
-        );
+        assert_eq!(d, vec![Disk { center: Vec2::new(2.0, 0.0), radius: 0.5 }]);
         i.expire(4.9);
         assert!(i.take_control());
         i.expire(5.0); // take control lasts 5 s
@@ -351,37 +297,20 @@ mod tests {
     fn configuration_toggles_and_routes_consume_vias() {
         let p = IntentionParams::default();
         let mut i = Intentions::default();
-        i.press(&press(Button::ChangeConfiguration), &ctx(0.0), &p)
-            .unwrap();
+        i.press(&press(Button::ChangeConfiguration), &ctx(0.0), &p).unwrap();
         assert_eq!(i.configuration(), Configuration::HumanBehind);
-        i.press(&press(Button::ChangeConfiguration), &ctx(1.0), &p)
-            .unwrap();
+        i.press(&press(Button::ChangeConfiguration), &ctx(1.0), &p).unwrap();
         assert_eq!(i.configuration(), Configuration::SideBySide);
 
         i.press(&press(Button::Left), &ctx(0.0), &p).unwrap();
         assert_eq!(i.route_vias(&Vec2::new(0.0, 0.0), 0.6).len(), 2);
-        assert_eq!(
-            i.route_vias(&Vec2::new(1.1, 3.0), 0.6),
-            &[Vec2::new(4.0, 3.0)]
-        );
+        assert_eq!(i.route_vias(&Vec2::new(1.1, 3.0), 0.6), &[Vec2::new(4.0, 3.0)]);
         assert_eq!(i.route_vias(&Vec2::new(4.0, 3.2), 0.6).len(), 0);
         i.expire(1.0);
-        assert!(
-            i.active().is_empty(),
-            "a route whose vias are passed is done"
-        );
+        assert!(i.active().is_empty(), "a route whose vias are passed is done");
         let r = i.press(&press(Button::Right), &ctx(0.0), &p).unwrap_err();
         assert!(r.reason.contains("no such route"));
-        let r = i
-            .press(
-                &ButtonPress {
-                    button: Button::TakeControl,
-                    validity_s: Some(f64::NAN),
-                },
-                &ctx(0.0),
-                &p,
-            )
-            .unwrap_err();
+        let r = i.press(&ButtonPress { button: Button::TakeControl, validity_s: Some(f64::NAN) }, &ctx(0.0), &p).unwrap_err();
         assert!(r.reason.contains("validity"));
     }
 }

@@ -40,31 +40,25 @@ mod planner;
 mod situation;
 
 pub use controller::{
-    Command, Controller, Counters, Diagnostics, HumanInput, Inputs, ObstacleInput, StopReason,
-    validate, within_limits,
+    Command, Controller, Counters, Diagnostics, HumanInput, Inputs, ObstacleInput, StopReason, validate, within_limits,
 };
 pub use environment::{
-    EnvironmentForce, ObstacleForce, attraction_vector, eq3_obstacle_repulsion,
-    eq4_goal_attraction, eq5_environment_force, eq17_normalisation_weight,
-    eq18_normalise_repulsion, repulsion_vectors,
+    EnvironmentForce, ObstacleForce, attraction_vector, eq3_obstacle_repulsion, eq4_goal_attraction, eq5_environment_force,
+    eq17_normalisation_weight, eq18_normalise_repulsion, repulsion_vectors,
 };
 pub use error::{InputError, MapError, ParamsError};
 pub use geometry::{Pose2, Vec2, point_segment, saturate, signed_angle, wrap_angle};
 pub use human::{
-    GRAVITY, ImplicitIntention, Role, WrenchReading, eq10_human_force_at_c,
-    eq11_implicit_intention, saturate_human_force,
+    GRAVITY, ImplicitIntention, Role, WrenchReading, eq10_human_force_at_c, eq11_implicit_intention, saturate_human_force,
 };
 pub use intention::{
-    ActiveIntention, Button, ButtonPress, Configuration, Effect, Intentions, PressContext,
-    RejectedPress, UnknownButton,
+    ActiveIntention, Button, ButtonPress, Configuration, Effect, Intentions, PressContext, RejectedPress, UnknownButton,
 };
 pub use map::{Decision, Map, MapSpec};
 pub use params::{
-    ControllerParams, EnvironmentParams, HumanParams, IntentionParams, Params, PartnerParams,
-    PerceptionParams, PlannerParams, RobotRole, SituationParams,
+    ControllerParams, EnvironmentParams, HumanParams, IntentionParams, Params, PartnerParams, PerceptionParams, PlannerParams,
+    RobotRole, SituationParams,
 };
 pub use perception::{MAX_SOR_K, Obstacle, PartnerZone, Perception, PerceptionStats, Scan};
 pub use planner::{Disk, PlanOutcome, PlanRequest, PlanStatus, Planner, path_length};
-pub use situation::{
-    Pd, TaskForce, eq13_human_contribution, eq14_task_force, eq15_normalised_task_force,
-};
+pub use situation::{Pd, TaskForce, eq13_human_contribution, eq14_task_force, eq15_normalised_task_force};

@@ -89,72 +89,47 @@ impl Map {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(MapError::Invalid(format!(
-                    "{name} must be positive and finite, got {v}"
-                )))
+                Err(MapError::Invalid(format!("{name} must be positive and finite, got {v}")))
             }
         };
         pos("width_m", spec.width_m)?;
         pos("height_m", spec.height_m)?;
         if spec.width_m > 200.0 || spec.height_m > 200.0 {
-            return Err(MapError::Invalid(
-                "maps larger than 200 m are not supported".into(),
-            ));
+            return Err(MapError::Invalid("maps larger than 200 m are not supported".into()));
         }
         if !(spec.wall_thickness_m.is_finite() && spec.wall_thickness_m >= 0.0) {
-            return Err(MapError::Invalid(
-                "wall_thickness_m must be finite and >= 0".into(),
-            ));
+            return Err(MapError::Invalid("wall_thickness_m must be finite and >= 0".into()));
         }
         for (i, w) in spec.walls.iter().enumerate() {
             if w.iter().any(|v| !v.is_finite()) {
-                return Err(MapError::Invalid(format!(
-                    "walls[{i}] has a non-finite coordinate"
-                )));
+                return Err(MapError::Invalid(format!("walls[{i}] has a non-finite coordinate")));
             }
         }
         for (i, b) in spec.boxes.iter().enumerate() {
             if b.iter().any(|v| !v.is_finite()) || b[0] >= b[2] || b[1] >= b[3] {
-                return Err(MapError::Invalid(format!(
-                    "boxes[{i}] must be finite with x_min < x_max and y_min < y_max"
-                )));
+                return Err(MapError::Invalid(format!("boxes[{i}] must be finite with x_min < x_max and y_min < y_max")));
             }
         }
         for (name, vias) in &spec.routes {
             if vias.is_empty() || vias.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(MapError::Invalid(format!(
-                    "routes.{name} must list finite via points"
-                )));
+                return Err(MapError::Invalid(format!("routes.{name} must list finite via points")));
             }
         }
         for (i, d) in spec.decisions.iter().enumerate() {
             if d.at.iter().any(|v| !v.is_finite()) || d.options.is_empty() {
-                return Err(MapError::Invalid(format!(
-                    "decisions[{i}] needs a finite `at` and at least one option"
-                )));
+                return Err(MapError::Invalid(format!("decisions[{i}] needs a finite `at` and at least one option")));
             }
             for (name, vias) in &d.options {
                 if vias.is_empty() || vias.iter().flatten().any(|v| !v.is_finite()) {
-                    return Err(MapError::Invalid(format!(
-                        "decisions[{i}].options.{name} must list finite via points"
-                    )));
+                    return Err(MapError::Invalid(format!("decisions[{i}].options.{name} must list finite via points")));
                 }
             }
         }
         let half = spec.wall_thickness_m / 2.0;
-        let mut centre: Vec<(Vec2, Vec2)> = spec
-            .walls
-            .iter()
-            .map(|w| (Vec2::new(w[0], w[1]), Vec2::new(w[2], w[3])))
-            .collect();
+        let mut centre: Vec<(Vec2, Vec2)> = spec.walls.iter().map(|w| (Vec2::new(w[0], w[1]), Vec2::new(w[2], w[3]))).collect();
         if spec.boundary_walls {
             let (w, h) = (spec.width_m, spec.height_m);
-            let c = [
-                Vec2::new(0.0, 0.0),
-                Vec2::new(w, 0.0),
-                Vec2::new(w, h),
-                Vec2::new(0.0, h),
-            ];
+            let c = [Vec2::new(0.0, 0.0), Vec2::new(w, 0.0), Vec2::new(w, h), Vec2::new(0.0, h)];
             for i in 0..4 {
                 centre.push((c[i], c[(i + 1) % 4]));
             }
@@ -177,22 +152,13 @@ impl Map {
             }
         }
         for b in &spec.boxes {
-            let q = [
-                Vec2::new(b[0], b[1]),
-                Vec2::new(b[2], b[1]),
-                Vec2::new(b[2], b[3]),
-                Vec2::new(b[0], b[3]),
-            ];
+            let q = [Vec2::new(b[0], b[1]), Vec2::new(b[2], b[1]), Vec2::new(b[2], b[3]), Vec2::new(b[0], b[3])];
             for i in 0..4 {
                 outline.push((q[i], q[(i + 1) % 4]));
                 solids.push((q[i], q[(i + 1) % 4], 0.0));
             }
         }
-        Ok(Self {
-            spec,
-            outline,
-            solids,
-        })
+        Ok(Self { spec, outline, solids })
     }
 
     /// Parses the `[map]` table of a scenario file (TOML; other tables are ignored).
@@ -203,8 +169,7 @@ impl Map {
 
     /// Reads a scenario file's `[map]` table.
     pub fn from_file(path: &Path) -> Result<Self, MapError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| MapError::Parse(format!("{}: {e}", path.display())))?;
+        let text = std::fs::read_to_string(path).map_err(|e| MapError::Parse(format!("{}: {e}", path.display())))?;
         Self::from_toml_str(&text)
     }
 
@@ -215,25 +180,17 @@ impl Map {
 
     /// A named route's via points.
     pub fn route(&self, name: &str) -> Option<Vec<Vec2>> {
-        self.spec
-            .routes
-            .get(name)
-            .map(|v| v.iter().map(|p| Vec2::new(p[0], p[1])).collect())
+        self.spec.routes.get(name).map(|v| v.iter().map(|p| Vec2::new(p[0], p[1])).collect())
     }
 
     /// The via points of option `name` at the decision point nearest to `position`
     /// that offers it; else the global route of that name.
     pub fn route_at(&self, name: &str, position: &Vec2) -> Option<Vec<Vec2>> {
-        let best = self
-            .spec
-            .decisions
-            .iter()
-            .filter(|d| d.options.contains_key(name))
-            .min_by(|a, b| {
-                let da = (Vec2::from(a.at) - position).norm();
-                let db = (Vec2::from(b.at) - position).norm();
-                da.total_cmp(&db)
-            });
+        let best = self.spec.decisions.iter().filter(|d| d.options.contains_key(name)).min_by(|a, b| {
+            let da = (Vec2::from(a.at) - position).norm();
+            let db = (Vec2::from(b.at) - position).norm();
+            da.total_cmp(&db)
+        });
         match best.and_then(|d| d.options.get(name)) {
             Some(v) => Some(v.iter().map(|p| Vec2::new(p[0], p[1])).collect()),
             None => self.route(name),
@@ -274,19 +231,11 @@ impl Map {
 
     /// A virtual LiDAR scan from `pose` (world) with `beams` rays over `[angle_min, angle_min + (beams−1)·inc]`
     /// (sensor frame = pose frame); misses read `f32::INFINITY`, as ROS 2 drivers report them.
-    pub fn scan(
-        &self,
-        pose: &Pose2,
-        angle_min: f64,
-        angle_increment: f64,
-        beams: usize,
-        max_range: f64,
-    ) -> Vec<f32> {
+    pub fn scan(&self, pose: &Pose2, angle_min: f64, angle_increment: f64, beams: usize, max_range: f64) -> Vec<f32> {
         (0..beams)
             .map(|i| {
                 let a = pose.yaw + angle_min + angle_increment * i as f64;
-                self.raycast(&pose.position(), a, max_range)
-                    .map_or(f32::INFINITY, |r| r as f32)
+                self.raycast(&pose.position(), a, max_range).map_or(f32::INFINITY, |r| r as f32)
             })
             .collect()
     }
@@ -323,9 +272,7 @@ mod tests {
         let r = m.raycast(&Vec2::new(1.0, 1.0), 0.0, 10.0).unwrap();
         assert!((r - 0.9).abs() < 1e-9, "{r}");
         // towards −x: the boundary wall at x = 0, surface at 0.1 → 0.9
-        let r = m
-            .raycast(&Vec2::new(1.0, 1.0), std::f64::consts::PI, 10.0)
-            .unwrap();
+        let r = m.raycast(&Vec2::new(1.0, 1.0), std::f64::consts::PI, 10.0).unwrap();
         assert!((r - 0.9).abs() < 1e-9, "{r}");
         // out of range
         assert!(m.raycast(&Vec2::new(1.0, 1.0), 0.0, 0.5).is_none());
@@ -348,19 +295,10 @@ mod tests {
              [[map.decisions]]\nat = [6.0, 2.0]\noptions = { left = [[6.0, 3.5]], middle = [[6.0, 2.0]] }\n",
         )
         .unwrap();
-        assert_eq!(
-            m.route_at("left", &Vec2::new(1.0, 2.0)).unwrap(),
-            vec![Vec2::new(2.0, 3.0)]
-        );
-        assert_eq!(
-            m.route_at("left", &Vec2::new(5.0, 2.0)).unwrap(),
-            vec![Vec2::new(6.0, 3.5)]
-        );
+        assert_eq!(m.route_at("left", &Vec2::new(1.0, 2.0)).unwrap(), vec![Vec2::new(2.0, 3.0)]);
+        assert_eq!(m.route_at("left", &Vec2::new(5.0, 2.0)).unwrap(), vec![Vec2::new(6.0, 3.5)]);
         // only the second offers `middle`
-        assert_eq!(
-            m.route_at("middle", &Vec2::new(1.0, 2.0)).unwrap(),
-            vec![Vec2::new(6.0, 2.0)]
-        );
+        assert_eq!(m.route_at("middle", &Vec2::new(1.0, 2.0)).unwrap(), vec![Vec2::new(6.0, 2.0)]);
         assert!(m.route_at("north", &Vec2::new(1.0, 2.0)).is_none());
     }
 
@@ -368,10 +306,7 @@ mod tests {
     fn invalid_maps_are_named() {
         let e = Map::from_toml_str("[map]\nwidth_m = -1.0\nheight_m = 3.0\n").unwrap_err();
         assert!(e.to_string().contains("width_m"), "{e}");
-        let e = Map::from_toml_str(
-            "[map]\nwidth_m = 1.0\nheight_m = 3.0\nboxes = [[1.0, 1.0, 0.5, 2.0]]\n",
-        )
-        .unwrap_err();
+        let e = Map::from_toml_str("[map]\nwidth_m = 1.0\nheight_m = 3.0\nboxes = [[1.0, 1.0, 0.5, 2.0]]\n").unwrap_err();
         assert!(e.to_string().contains("boxes[0]"), "{e}");
         let e = Map::from_toml_str("[map]\nwidth_m = 1.0\n").unwrap_err();
         assert!(e.to_string().contains("height_m"), "{e}");

@@ -156,13 +156,7 @@ pub struct SituationParams {
 
 impl Default for SituationParams {
     fn default() -> Self {
-        Self {
-            w_e: 1.0,
-            w_h: 1.0,
-            w_h_take_control: 3.0,
-            w_att_follower: 0.1,
-            robot_role: RobotRole::Collaborative,
-        }
+        Self { w_e: 1.0, w_h: 1.0, w_h_take_control: 3.0, w_att_follower: 0.1, robot_role: RobotRole::Collaborative }
     }
 }
 
@@ -345,19 +339,11 @@ impl Default for PlannerParams {
 }
 
 fn positive(field: &'static str, v: f64) -> Result<(), ParamsError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(ParamsError::NotPositive { field, value: v })
-    }
+    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(ParamsError::NotPositive { field, value: v }) }
 }
 
 fn finite(field: &'static str, v: f64) -> Result<(), ParamsError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(ParamsError::NotFinite { field })
-    }
+    if v.is_finite() { Ok(()) } else { Err(ParamsError::NotFinite { field }) }
 }
 
 impl Params {
@@ -383,33 +369,24 @@ impl Params {
         positive("environment.w_att", e.w_att)?;
         positive("environment.f_rep_min_n", e.f_rep_min_n)?;
         if e.f_rep_min_n >= e.f_rep_max() {
-            return Err(ParamsError::Inconsistent(
-                "environment.f_rep_min_n must be below f_rep,max = f_max_n / w_r".into(),
-            ));
+            return Err(ParamsError::Inconsistent("environment.f_rep_min_n must be below f_rep,max = f_max_n / w_r".into()));
         }
         positive("environment.d_min_m", e.d_min_m)?;
         positive("environment.d_max_m", e.d_max_m)?;
         if e.d_min_m >= e.d_max_m {
-            return Err(ParamsError::Inconsistent(
-                "environment.d_min_m must be below d_max_m".into(),
-            ));
+            return Err(ParamsError::Inconsistent("environment.d_min_m must be below d_max_m".into()));
         }
         positive("environment.d_goal_m", e.d_goal_m)?;
         let h = &self.human;
         positive("human.saturation_n", h.saturation_n)?;
         finite("human.deadband_n", h.deadband_n)?;
         if h.deadband_n < 0.0 {
-            return Err(ParamsError::NotPositive {
-                field: "human.deadband_n",
-                value: h.deadband_n,
-            });
+            return Err(ParamsError::NotPositive { field: "human.deadband_n", value: h.deadband_n });
         }
         positive("human.phi_collab_deg", h.phi_collab_deg)?;
         positive("human.phi_adver_deg", h.phi_adver_deg)?;
         if !(h.phi_collab_deg < h.phi_adver_deg && h.phi_adver_deg <= 180.0) {
-            return Err(ParamsError::Inconsistent(
-                "need 0 < human.phi_collab_deg < human.phi_adver_deg <= 180".into(),
-            ));
+            return Err(ParamsError::Inconsistent("need 0 < human.phi_collab_deg < human.phi_adver_deg <= 180".into()));
         }
         for v in h.sensor_rpy_deg.iter().chain(h.sensor_bias_n.iter()) {
             finite("human.sensor_rpy_deg / sensor_bias_n", *v)?;
@@ -424,19 +401,10 @@ impl Params {
         let i = &self.intentions;
         positive("intentions.take_control_s", i.take_control_s)?;
         positive("intentions.not_this_path_s", i.not_this_path_s)?;
-        positive(
-            "intentions.change_configuration_s",
-            i.change_configuration_s,
-        )?;
+        positive("intentions.change_configuration_s", i.change_configuration_s)?;
         positive("intentions.route_s", i.route_s)?;
-        positive(
-            "intentions.virtual_obstacle_ahead_m",
-            i.virtual_obstacle_ahead_m,
-        )?;
-        positive(
-            "intentions.virtual_obstacle_radius_m",
-            i.virtual_obstacle_radius_m,
-        )?;
+        positive("intentions.virtual_obstacle_ahead_m", i.virtual_obstacle_ahead_m)?;
+        positive("intentions.virtual_obstacle_radius_m", i.virtual_obstacle_radius_m)?;
         let c = &self.controller;
         finite("controller.kp", c.kp)?;
         finite("controller.kd", c.kd)?;
@@ -446,10 +414,7 @@ impl Params {
         positive("controller.v_lin_max", c.v_lin_max)?;
         finite("controller.v_lin_back_max", c.v_lin_back_max)?;
         if c.v_lin_back_max < 0.0 {
-            return Err(ParamsError::NotPositive {
-                field: "controller.v_lin_back_max",
-                value: c.v_lin_back_max,
-            });
+            return Err(ParamsError::NotPositive { field: "controller.v_lin_back_max", value: c.v_lin_back_max });
         }
         positive("controller.v_ang_max", c.v_ang_max)?;
         positive("controller.a_lin_max", c.a_lin_max)?;
@@ -457,9 +422,7 @@ impl Params {
         finite("controller.adversarial_stop_s", c.adversarial_stop_s)?;
         let p = &self.perception;
         if p.sor_k == 0 {
-            return Err(ParamsError::Inconsistent(
-                "perception.sor_k must be at least 1".into(),
-            ));
+            return Err(ParamsError::Inconsistent("perception.sor_k must be at least 1".into()));
         }
         positive("perception.sor_std_ratio", p.sor_std_ratio)?;
         positive("perception.sor_radius_m", p.sor_radius_m)?;
@@ -470,26 +433,14 @@ impl Params {
                 "perception grid of {cells}x{cells} cells is too large: raise perception.cell_m or lower environment.d_max_m"
             )));
         }
-        for v in p
-            .partner
-            .grasp_point_m
-            .iter()
-            .chain(&p.partner.human_side_by_side_m)
-            .chain(&p.partner.human_behind_m)
-        {
+        for v in p.partner.grasp_point_m.iter().chain(&p.partner.human_side_by_side_m).chain(&p.partner.human_behind_m) {
             finite("perception.partner positions", *v)?;
         }
-        positive(
-            "perception.partner.human_radius_m",
-            p.partner.human_radius_m,
-        )?;
+        positive("perception.partner.human_radius_m", p.partner.human_radius_m)?;
         positive("perception.partner.bar_margin_m", p.partner.bar_margin_m)?;
         let pl = &self.planner;
         positive("planner.resolution_m", pl.resolution_m)?;
-        positive(
-            "planner.clearance_side_by_side_m",
-            pl.clearance_side_by_side_m,
-        )?;
+        positive("planner.clearance_side_by_side_m", pl.clearance_side_by_side_m)?;
         positive("planner.clearance_behind_m", pl.clearance_behind_m)?;
         positive("planner.replan_period_s", pl.replan_period_s)?;
         positive("planner.waypoint_reached_m", pl.waypoint_reached_m)?;

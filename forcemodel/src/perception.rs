@@ -45,8 +45,7 @@ pub struct PartnerZone {
 
 impl PartnerZone {
     fn contains(&self, p: &Vec2) -> bool {
-        (p - self.human).norm() <= self.human_radius
-            || point_segment(p, &self.grasp, &self.human).0 <= self.bar_margin
+        (p - self.human).norm() <= self.human_radius || point_segment(p, &self.grasp, &self.human).0 <= self.bar_margin
     }
 }
 
@@ -141,12 +140,7 @@ impl Perception {
     }
 
     /// Runs the pipeline on scans (merged in the base frame), writing obstacles into `out`.
-    pub fn process(
-        &mut self,
-        scans: &[Scan],
-        partner: Option<&PartnerZone>,
-        out: &mut Vec<Obstacle>,
-    ) -> PerceptionStats {
+    pub fn process(&mut self, scans: &[Scan], partner: Option<&PartnerZone>, out: &mut Vec<Obstacle>) -> PerceptionStats {
         let mut stats = PerceptionStats::default();
         self.points.clear();
         // 1. Range limit and merge in the base frame.
@@ -160,10 +154,7 @@ impl Perception {
                 }
                 let a = s.angle_min + s.angle_increment * i as f64;
                 let ps = Vec2::new(r * a.cos(), r * a.sin());
-                let pb = Vec2::new(
-                    s.mount.x + c * ps.x - sn * ps.y,
-                    s.mount.y + sn * ps.x + c * ps.y,
-                );
+                let pb = Vec2::new(s.mount.x + c * ps.x - sn * ps.y, s.mount.y + sn * ps.x + c * ps.y);
                 if pb.norm() > self.d_max {
                     continue;
                 }
@@ -184,9 +175,7 @@ impl Perception {
     }
 
     fn bucket(&self, p: &Vec2) -> usize {
-        let f = |v: f64| {
-            (((v + self.d_max) / self.sor_radius).floor().max(0.0) as usize).min(self.nb - 1)
-        };
+        let f = |v: f64| (((v + self.d_max) / self.sor_radius).floor().max(0.0) as usize).min(self.nb - 1);
         f(p.y) * self.nb + f(p.x)
     }
 
@@ -213,8 +202,7 @@ impl Perception {
         self.bucket_items.clear();
         self.bucket_items.resize(m, 0);
         self.bucket_fill.clear();
-        self.bucket_fill
-            .extend_from_slice(&self.bucket_start[..self.bucket_start.len() - 1]);
+        self.bucket_fill.extend_from_slice(&self.bucket_start[..self.bucket_start.len() - 1]);
         for (i, b) in self.bucket_of.iter().enumerate() {
             let slot = &mut self.bucket_fill[*b as usize];
             self.bucket_items[*slot as usize] = i as u32;
@@ -236,9 +224,7 @@ impl Perception {
                         continue;
                     }
                     let cb = (y * nb + x) as usize;
-                    for &j in &self.bucket_items
-                        [self.bucket_start[cb] as usize..self.bucket_start[cb + 1] as usize]
-                    {
+                    for &j in &self.bucket_items[self.bucket_start[cb] as usize..self.bucket_start[cb + 1] as usize] {
                         if j as usize == i {
                             continue;
                         }
@@ -255,26 +241,12 @@ impl Perception {
                     }
                 }
             }
-            let mean = best[..k]
-                .iter()
-                .map(|d2| {
-                    if d2.is_finite() {
-                        d2.sqrt()
-                    } else {
-                        self.sor_radius
-                    }
-                })
-                .sum::<f64>()
-                / k as f64;
+            let mean =
+                best[..k].iter().map(|d2| if d2.is_finite() { d2.sqrt() } else { self.sor_radius }).sum::<f64>() / k as f64;
             self.mean_knn.push(mean);
         }
         let mu = self.mean_knn.iter().sum::<f64>() / m as f64;
-        let var = self
-            .mean_knn
-            .iter()
-            .map(|v| (v - mu) * (v - mu))
-            .sum::<f64>()
-            / m as f64;
+        let var = self.mean_knn.iter().map(|v| (v - mu) * (v - mu)).sum::<f64>() / m as f64;
         let threshold = mu + self.sor_std_ratio * var.sqrt();
         let mut w = 0;
         for i in 0..m {
@@ -326,8 +298,7 @@ impl Perception {
                 for dj in -1..=1i64 {
                     for di in -1..=1i64 {
                         let (i, j) = (ci + di, cj + dj);
-                        if (di == 0 && dj == 0) || i < 0 || j < 0 || i >= n as i64 || j >= n as i64
-                        {
+                        if (di == 0 && dj == 0) || i < 0 || j < 0 || i >= n as i64 || j >= n as i64 {
                             continue;
                         }
                         let nc = j as usize * n + i as usize;
@@ -341,8 +312,7 @@ impl Perception {
         }
         stats.clusters = self.cluster_size.len();
         self.cluster_best.clear();
-        self.cluster_best
-            .resize(self.cluster_size.len(), (f64::INFINITY, Vec2::zeros()));
+        self.cluster_best.resize(self.cluster_size.len(), (f64::INFINITY, Vec2::zeros()));
         for (p, c) in self.points.iter().zip(&self.point_cell) {
             let id = self.label[*c as usize] as usize;
             let d = p.norm();
@@ -356,11 +326,7 @@ impl Perception {
                 continue;
             }
             let (d, p) = self.cluster_best[id];
-            out.push(Obstacle {
-                nearest: [p.x, p.y],
-                distance_m: d,
-                cells: *size as usize,
-            });
+            out.push(Obstacle { nearest: [p.x, p.y], distance_m: d, cells: *size as usize });
         }
     }
 }
@@ -395,11 +361,7 @@ mod tests {
         let st = per.process(&[scan_from(&map, &pose)], None, &mut out);
         assert_eq!(out.len(), 1, "{out:?} {st:?}");
         // nearest point of the wall x = 6 from (5, 5) is (1, 0) in the base frame
-        assert!(
-            (out[0].nearest[0] - 1.0).abs() < 0.01 && out[0].nearest[1].abs() < 0.01,
-            "{:?}",
-            out[0]
-        );
+        assert!((out[0].nearest[0] - 1.0).abs() < 0.01 && out[0].nearest[1].abs() < 0.01, "{:?}", out[0]);
         assert!(st.outliers < st.in_range / 10, "{st:?}");
     }
 
@@ -411,10 +373,7 @@ mod tests {
         let mut pts: Vec<(f64, f64)> = (0..40).map(|i| (1.5, -0.5 + i as f64 * 0.025)).collect();
         pts.push((-1.0, 1.0));
         pts.extend((0..10).map(|i| (0.3 + i as f64 * 0.01, -1.3)));
-        let ranges: Vec<f32> = pts
-            .iter()
-            .map(|(x, y)| (x * x + y * y).sqrt() as f32)
-            .collect();
+        let ranges: Vec<f32> = pts.iter().map(|(x, y)| (x * x + y * y).sqrt() as f32).collect();
         // Build as several one-beam scans so any point set can be fed.
         let scans: Vec<Scan> = pts
             .iter()
@@ -428,12 +387,8 @@ mod tests {
                 mount: Pose2::default(),
             })
             .collect();
-        let zone = PartnerZone {
-            human: Vec2::new(0.35, -1.3),
-            grasp: Vec2::new(0.35, -0.25),
-            human_radius: 0.45,
-            bar_margin: 0.12,
-        };
+        let zone =
+            PartnerZone { human: Vec2::new(0.35, -1.3), grasp: Vec2::new(0.35, -0.25), human_radius: 0.45, bar_margin: 0.12 };
         let mut out = Vec::new();
         let st = per.process(&scans, Some(&zone), &mut out);
         assert_eq!(st.partner, 10, "{st:?}");

@@ -91,10 +91,7 @@ impl Grid {
     }
 
     fn center(&self, c: usize) -> Vec2 {
-        Vec2::new(
-            ((c % self.nx) as f64 + 0.5) * self.res,
-            ((c / self.nx) as f64 + 0.5) * self.res,
-        )
+        Vec2::new(((c % self.nx) as f64 + 0.5) * self.res, ((c / self.nx) as f64 + 0.5) * self.res)
     }
 }
 
@@ -196,12 +193,7 @@ impl Planner {
             self.index = 0;
             let wp = self.waypoints[0];
             let remaining = path_length(&req.position, &self.waypoints);
-            return PlanOutcome {
-                status: PlanStatus::NoMap,
-                waypoint: Some(wp),
-                remaining_m: remaining,
-                replanned: false,
-            };
+            return PlanOutcome { status: PlanStatus::NoMap, waypoint: Some(wp), remaining_m: remaining, replanned: false };
         };
         let out = self.update_on(&grid, req);
         self.grid = Some(grid);
@@ -211,16 +203,7 @@ impl Planner {
     fn update_on(&mut self, grid: &Grid, req: &PlanRequest<'_>) -> PlanOutcome {
         let mkey = (
             req.clearance_m.to_bits(),
-            req.virtual_obstacles
-                .iter()
-                .map(|d| {
-                    (
-                        d.center.x.to_bits(),
-                        d.center.y.to_bits(),
-                        d.radius.to_bits(),
-                    )
-                })
-                .collect(),
+            req.virtual_obstacles.iter().map(|d| (d.center.x.to_bits(), d.center.y.to_bits(), d.radius.to_bits())).collect(),
         );
         let mut mask_changed = false;
         if self.mask_key.as_ref() != Some(&mkey) {
@@ -228,19 +211,13 @@ impl Planner {
             self.mask_key = Some(mkey);
             mask_changed = true;
         }
-        let pkey = PlanKey {
-            goal: bits(&req.goal),
-            vias: req.vias.iter().map(bits).collect(),
-        };
+        let pkey = PlanKey { goal: bits(&req.goal), vias: req.vias.iter().map(bits).collect() };
         let periodic = req.time_s - self.last_plan_s >= self.params.replan_period_s;
         let key_changed = self.plan_key.as_ref() != Some(&pkey);
         // Advance along the plan, then check we still see the waypoint.
         self.advance(grid, &req.position);
         let lost = self.status == PlanStatus::Ok
-            && self
-                .waypoints
-                .get(self.index)
-                .is_some_and(|w| !self.line_of_sight(grid, &req.position, w));
+            && self.waypoints.get(self.index).is_some_and(|w| !self.line_of_sight(grid, &req.position, w));
         let mut replanned = false;
         if mask_changed || key_changed || periodic || lost {
             self.plan(grid, req);
@@ -251,8 +228,7 @@ impl Planner {
         }
         match self.status {
             PlanStatus::Ok => {
-                let rest =
-                    &self.waypoints[self.index.min(self.waypoints.len().saturating_sub(1))..];
+                let rest = &self.waypoints[self.index.min(self.waypoints.len().saturating_sub(1))..];
                 PlanOutcome {
                     status: PlanStatus::Ok,
                     waypoint: rest.first().copied(),
@@ -260,30 +236,20 @@ impl Planner {
                     replanned,
                 }
             }
-            s => PlanOutcome {
-                status: s,
-                waypoint: None,
-                remaining_m: f64::INFINITY,
-                replanned,
-            },
+            s => PlanOutcome { status: s, waypoint: None, remaining_m: f64::INFINITY, replanned },
         }
     }
 
     fn build_mask(&mut self, grid: &Grid, clearance: f64, virtuals: &[Disk]) {
         self.clearance = clearance;
         self.blocked.clear();
-        self.blocked
-            .extend(grid.dist.iter().map(|d| (*d as f64) < clearance));
+        self.blocked.extend(grid.dist.iter().map(|d| (*d as f64) < clearance));
         for d in virtuals {
             let r = d.radius + clearance;
-            let (i0, i1) = (
-                ((d.center.x - r) / grid.res).floor().max(0.0) as usize,
-                ((d.center.x + r) / grid.res).ceil() as usize,
-            );
-            let (j0, j1) = (
-                ((d.center.y - r) / grid.res).floor().max(0.0) as usize,
-                ((d.center.y + r) / grid.res).ceil() as usize,
-            );
+            let (i0, i1) =
+                (((d.center.x - r) / grid.res).floor().max(0.0) as usize, ((d.center.x + r) / grid.res).ceil() as usize);
+            let (j0, j1) =
+                (((d.center.y - r) / grid.res).floor().max(0.0) as usize, ((d.center.y + r) / grid.res).ceil() as usize);
             for j in j0..j1.min(grid.ny) {
                 for i in i0..i1.min(grid.nx) {
                     let c = j * grid.nx + i;
@@ -327,10 +293,8 @@ impl Planner {
         let (nx, ny) = (grid.nx as i64, grid.ny as i64);
         let blocked = &self.blocked;
         let heuristic = |c: &usize| -> u32 {
-            let (dx, dy) = (
-                ((*c % grid.nx) as i64 - (to % grid.nx) as i64).abs(),
-                ((*c / grid.nx) as i64 - (to / grid.nx) as i64).abs(),
-            );
+            let (dx, dy) =
+                (((*c % grid.nx) as i64 - (to % grid.nx) as i64).abs(), ((*c / grid.nx) as i64 - (to / grid.nx) as i64).abs());
             let (lo, hi) = (dx.min(dy), dx.max(dy));
             (14 * lo + 10 * (hi - lo)) as u32
         };
@@ -339,16 +303,9 @@ impl Planner {
             |c| {
                 let (ci, cj) = ((*c % grid.nx) as i64, (*c / grid.nx) as i64);
                 let mut v = Vec::with_capacity(8);
-                for (di, dj, cost) in [
-                    (1, 0, 10),
-                    (-1, 0, 10),
-                    (0, 1, 10),
-                    (0, -1, 10),
-                    (1, 1, 14),
-                    (1, -1, 14),
-                    (-1, 1, 14),
-                    (-1, -1, 14),
-                ] {
+                for (di, dj, cost) in
+                    [(1, 0, 10), (-1, 0, 10), (0, 1, 10), (0, -1, 10), (1, 1, 14), (1, -1, 14), (-1, 1, 14), (-1, -1, 14)]
+                {
                     let (i, j) = (ci + di, cj + dj);
                     if i < 0 || j < 0 || i >= nx || j >= ny {
                         continue;
@@ -379,10 +336,7 @@ impl Planner {
         points.extend_from_slice(req.vias);
         points.push(req.goal);
         for leg in points.windows(2) {
-            let (Some(a), Some(b)) = (
-                self.nearest_free(grid, &leg[0]),
-                self.nearest_free(grid, &leg[1]),
-            ) else {
+            let (Some(a), Some(b)) = (self.nearest_free(grid, &leg[0]), self.nearest_free(grid, &leg[1])) else {
                 self.status = PlanStatus::NoRoute;
                 self.waypoints.clear();
                 return;
@@ -422,14 +376,8 @@ impl Planner {
         while self.index + 1 < self.waypoints.len() {
             let d = (self.waypoints[self.index] - position).norm();
             let must = self.must_reach.get(self.index).copied().unwrap_or(false);
-            let close = d < if must {
-                self.params.via_reached_m
-            } else {
-                self.params.waypoint_reached_m
-            };
-            if close
-                || (!must && self.line_of_sight(grid, position, &self.waypoints[self.index + 1]))
-            {
+            let close = d < if must { self.params.via_reached_m } else { self.params.waypoint_reached_m };
+            if close || (!must && self.line_of_sight(grid, position, &self.waypoints[self.index + 1])) {
                 self.index += 1;
             } else {
                 break;
@@ -479,8 +427,7 @@ mod tests {
 
     /// 6 × 4 m with a wall from (3, 0) to (3, 3): the route goes over its top end.
     fn map() -> Map {
-        Map::from_toml_str("[map]\nwidth_m = 6.0\nheight_m = 4.0\nwalls = [[3.0, 0.0, 3.0, 3.0]]\n")
-            .unwrap()
+        Map::from_toml_str("[map]\nwidth_m = 6.0\nheight_m = 4.0\nwalls = [[3.0, 0.0, 3.0, 3.0]]\n").unwrap()
     }
 
     fn req<'a>(vias: &'a [Vec2], disks: &'a [Disk], t: f64) -> PlanRequest<'a> {
@@ -513,11 +460,7 @@ mod tests {
             prev = *w;
         }
         // longer than the straight line (4 m), shorter than a silly detour
-        assert!(
-            out.remaining_m > 5.0 && out.remaining_m < 8.0,
-            "{}",
-            out.remaining_m
-        );
+        assert!(out.remaining_m > 5.0 && out.remaining_m < 8.0, "{}", out.remaining_m);
         // cached: the same request a moment later does not re-plan
         let out2 = p.update(&req(&[], &[], 0.1));
         assert!(!out2.replanned);
@@ -529,10 +472,7 @@ mod tests {
         // Close the gap above the wall with a virtual obstacle: no route.
         let m = map();
         let mut p = Planner::new(Some(&m), &PlannerParams::default());
-        let d = [Disk {
-            center: Vec2::new(3.0, 3.5),
-            radius: 0.6,
-        }];
+        let d = [Disk { center: Vec2::new(3.0, 3.5), radius: 0.6 }];
         let out = p.update(&req(&[], &d, 0.0));
         assert_eq!(out.status, PlanStatus::NoRoute);
         assert!(out.waypoint.is_none());

@@ -67,23 +67,14 @@ mod tests {
     #[test]
     fn eq13_to_15_by_hand() {
         // f_h = (2, 0), i_im = 0.5 → F_H = 1.5·(2, 0) = (3, 0)
-        assert_eq!(
-            eq13_human_contribution(&Vec2::new(2.0, 0.0), 0.5),
-            Vec2::new(3.0, 0.0)
-        );
+        assert_eq!(eq13_human_contribution(&Vec2::new(2.0, 0.0), 0.5), Vec2::new(3.0, 0.0));
         // F_E^norm = (6, 3), w_E = 1, w_H = 1: F_Task = (6, 3) + (3, 0) = (9, 3); /2 = (4.5, 1.5)
         let t = eq14_task_force(&Vec2::new(6.0, 3.0), &Vec2::new(2.0, 0.0), 0.5, 1.0, 1.0);
         assert_eq!(t, Vec2::new(9.0, 3.0));
-        assert_eq!(
-            eq15_normalised_task_force(&t, 1.0, 1.0),
-            Vec2::new(4.5, 1.5)
-        );
+        assert_eq!(eq15_normalised_task_force(&t, 1.0, 1.0), Vec2::new(4.5, 1.5));
         // take control, w_H = 3: F_Task = (6, 3) + 3·(3, 0) = (15, 3); /4 = (3.75, 0.75)
         let t = eq14_task_force(&Vec2::new(6.0, 3.0), &Vec2::new(2.0, 0.0), 0.5, 1.0, 3.0);
-        assert_eq!(
-            eq15_normalised_task_force(&t, 1.0, 3.0),
-            Vec2::new(3.75, 0.75)
-        );
+        assert_eq!(eq15_normalised_task_force(&t, 1.0, 3.0), Vec2::new(3.75, 0.75));
     }
 
     #[test]

@@ -5,8 +5,8 @@
 
 use nalgebra::Vector3;
 use pia_forcemodel::{
-    Button, ButtonPress, Command, Controller, HumanInput, Inputs, ObstacleInput, Params, Pose2,
-    Role, Scan, StopReason, Vec2, within_limits,
+    Button, ButtonPress, Command, Controller, HumanInput, Inputs, ObstacleInput, Params, Pose2, Role, Scan, StopReason, Vec2,
+    within_limits,
 };
 use proptest::prelude::*;
 
@@ -96,10 +96,7 @@ proptest! {
 #[test]
 fn fault_message_names_the_field() {
     let mut c = Controller::new(Params::default(), None);
-    let i = Inputs {
-        goal: Vec2::new(f64::NAN, 0.0),
-        ..Inputs::default()
-    };
+    let i = Inputs { goal: Vec2::new(f64::NAN, 0.0), ..Inputs::default() };
     let (_, d) = c.step(&i, 0.1);
     match d.stop {
         Some(StopReason::InputFault { error }) => assert!(error.contains("goal.x"), "{error}"),
@@ -115,11 +112,7 @@ fn stops_on_persistent_adversarial_role_when_configured() {
     p.controller.stop_on_adversarial = true;
     p.controller.adversarial_stop_s = 0.5;
     let mut c = Controller::new(p, None);
-    let mut i = Inputs {
-        goal: Vec2::new(5.0, 0.0),
-        human: HumanInput::AtC(Vec2::new(-3.0, 0.0)),
-        ..Inputs::default()
-    };
+    let mut i = Inputs { goal: Vec2::new(5.0, 0.0), human: HumanInput::AtC(Vec2::new(-3.0, 0.0)), ..Inputs::default() };
     let mut stopped_at = None;
     for k in 0..20 {
         i.time_s = k as f64 * 0.1;
@@ -130,10 +123,7 @@ fn stops_on_persistent_adversarial_role_when_configured() {
             assert_eq!(cmd, Command::default());
             stopped_at.get_or_insert(k);
         } else {
-            assert!(
-                stopped_at.is_none(),
-                "once stopped, it stays stopped while adversarial"
-            );
+            assert!(stopped_at.is_none(), "once stopped, it stays stopped while adversarial");
         }
     }
     assert_eq!(stopped_at, Some(5), "stops after 0.5 s of adversarial role");
@@ -152,11 +142,7 @@ fn stops_on_persistent_adversarial_role_when_configured() {
 fn acceleration_limit_ramps_the_command() {
     let p = Params::default();
     let mut c = Controller::new(p.clone(), None);
-    let i = Inputs {
-        goal: Vec2::new(10.0, 0.0),
-        human: HumanInput::AtC(Vec2::new(12.0, 0.0)),
-        ..Inputs::default()
-    };
+    let i = Inputs { goal: Vec2::new(10.0, 0.0), human: HumanInput::AtC(Vec2::new(12.0, 0.0)), ..Inputs::default() };
     let (cmd, d) = c.step(&i, 0.1);
     // a_lin_max = 0.8 m/s² → at most 0.08 m/s after one step from rest
     assert!((cmd.linear - 0.08).abs() < 1e-12, "{cmd:?}");
@@ -167,8 +153,5 @@ fn acceleration_limit_ramps_the_command() {
         assert!(cmd.linear <= p.controller.v_lin_max + 1e-12);
         v = cmd.linear;
     }
-    assert!(
-        (v - p.controller.v_lin_max).abs() < 1e-12,
-        "saturates at v_lin_max: {v}"
-    );
+    assert!((v - p.controller.v_lin_max).abs() < 1e-12, "saturates at v_lin_max: {v}");
 }

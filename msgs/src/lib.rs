@@ -6,7 +6,7 @@
 //! - [`RosMessage`]: every message type's ROS 2 name, `.msg` definition,
 //!   `ros2msg` schema text ([`RosMessage::schema_text`]) and
 //!   [`encode`](RosMessage::encode) / [`decode`](RosMessage::decode).
-//! - Standard types: [`Time`], [`Header`], [`LaserScan`], the
+//! - Standard types: [`Time`], [`Header`], [`StringMsg`] (`std_msgs/String`), [`LaserScan`], the
 //!   `geometry_msgs` ([`WrenchStamped`], [`Twist`], [`PoseStamped`], ...),
 //!   [`Odometry`], [`TFMessage`]; pia's own (`pia_msgs`, `.msg` files in
 //!   `msgs/msg/`): [`ButtonCommand`], [`ForcePrediction`], [`RunInfo`].
@@ -47,6 +47,7 @@ mod pia_msgs;
 mod sensor_msgs;
 mod std_msgs;
 mod tf2_msgs;
+mod topic_message;
 
 pub use builtin_interfaces::{Time, TimeError};
 pub use cdr::{CDR_LE_HEADER, CdrError, ENCAPSULATION_HEADER_LEN, from_cdr, to_cdr};
@@ -59,14 +60,16 @@ pub use message::{MessageSchema, RosMessage, SCHEMA_SEPARATOR};
 pub use nav_msgs::Odometry;
 pub use pia_msgs::{Button, ButtonCommand, ButtonError, ForcePrediction, ForcePredictionError, RunInfo};
 pub use sensor_msgs::LaserScan;
-pub use std_msgs::Header;
+pub use std_msgs::{Header, StringMsg};
 pub use tf2_msgs::TFMessage;
+pub use topic_message::{RunMessage, TopicKind};
 
 /// The schema of every message type this crate defines, standard types
 /// first (for registering schemas up front, e.g. in an MCAP writer).
 pub const ALL_SCHEMAS: &[&MessageSchema] = &[
     &<Time as RosMessage>::SCHEMA,
     &<Header as RosMessage>::SCHEMA,
+    &<StringMsg as RosMessage>::SCHEMA,
     &<LaserScan as RosMessage>::SCHEMA,
     &<Vector3 as RosMessage>::SCHEMA,
     &<Point as RosMessage>::SCHEMA,

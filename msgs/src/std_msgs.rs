@@ -1,4 +1,4 @@
-//! `std_msgs/msg/Header`.
+//! `std_msgs/msg/Header` and `std_msgs/msg/String`.
 
 use serde::{Deserialize, Serialize};
 
@@ -22,3 +22,20 @@ impl Header {
 }
 
 ros_message!(Header, "std_msgs/msg/Header", "builtin_interfaces/Time stamp\nstring frame_id\n", [Time]);
+
+/// `std_msgs/msg/String`: one UTF-8 string (pia's diagnostics carry JSON
+/// text in it). Named `StringMsg` so it does not shadow [`String`].
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub struct StringMsg {
+    /// The text.
+    pub data: String,
+}
+
+impl StringMsg {
+    /// A message carrying `data`.
+    pub fn new(data: impl Into<String>) -> Self {
+        StringMsg { data: data.into() }
+    }
+}
+
+ros_message!(StringMsg, "std_msgs/msg/String", "string data\n", []);

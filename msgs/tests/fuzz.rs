@@ -20,6 +20,7 @@ fn decode_all(bytes: &[u8]) {
     }
     one::<Time>(bytes);
     one::<Header>(bytes);
+    one::<StringMsg>(bytes);
     one::<LaserScan>(bytes);
     one::<Vector3>(bytes);
     one::<Point>(bytes);

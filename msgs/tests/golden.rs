@@ -6,7 +6,7 @@
 #![allow(clippy::unwrap_used)]
 
 use pia_msgs::{
-    ButtonCommand, Header, LaserScan, Odometry, PoseWithCovariance, Quaternion, RosMessage, RunInfo, Time, Twist,
+    ButtonCommand, Header, LaserScan, Odometry, PoseWithCovariance, Quaternion, RosMessage, RunInfo, StringMsg, Time, Twist,
     TwistWithCovariance, Vector3, Wrench, WrenchStamped, from_cdr,
 };
 
@@ -157,6 +157,22 @@ fn run_info_aligns_u64_and_f64() {
     ];
     assert_eq!(golden.len(), 4 + 79);
     check(&msg, &golden);
+}
+
+#[test]
+fn string_msg() {
+    let msg = StringMsg::new("{\"a\":1}");
+    #[rustfmt::skip]
+    let golden = [
+        0x00, 0x01, 0x00, 0x00,                         // encapsulation header
+        0x08, 0x00, 0x00, 0x00,                         // @0  data length 8: 7 bytes + NUL
+        b'{', b'"', b'a', b'"', b':', b'1', b'}', 0x00, // @4  "{\"a\":1}\0"; ends at 12
+    ];
+    assert_eq!(golden.len(), 4 + 12);
+    check(&msg, &golden);
+    // The empty string is its NUL alone.
+    check(&StringMsg::default(), &[0x00, 0x01, 0x00, 0x00, 0x01, 0x00, 0x00, 0x00, 0x00]);
+    assert_eq!(StringMsg::TYPE_NAME, "std_msgs/msg/String");
 }
 
 #[test]

@@ -25,6 +25,8 @@ proptest! {
     #[test]
     fn rt_header(m in header()) { round_trip(&m)?; }
     #[test]
+    fn rt_string_msg(m in string_msg()) { round_trip(&m)?; }
+    #[test]
     fn rt_laser_scan(m in laser_scan()) { round_trip(&m)?; }
     #[test]
     fn rt_vector3(m in vector3()) { round_trip(&m)?; }
@@ -89,6 +91,7 @@ fn defaults_round_trip() {
     }
     check::<Time>();
     check::<Header>();
+    check::<StringMsg>();
     check::<LaserScan>();
     check::<Vector3>();
     check::<Point>();

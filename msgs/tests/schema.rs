@@ -88,6 +88,8 @@ fn leaf_and_pia_schemas() {
     assert_eq!(ForcePrediction::TYPE_NAME, "pia_msgs/msg/ForcePrediction");
     assert_eq!(RunInfo::TYPE_NAME, "pia_msgs/msg/RunInfo");
     assert_eq!(LaserScan::TYPE_NAME, "sensor_msgs/msg/LaserScan");
+    assert_eq!(StringMsg::schema_text(), "string data\n");
+    assert_eq!(StringMsg::TYPE_NAME, "std_msgs/msg/String");
 }
 
 const PRIMITIVES: &[&str] = &[
@@ -173,6 +175,7 @@ fn check_fields<T: RosMessage + Default + Serialize>() {
 fn msg_field_names_match_the_rust_structs() {
     check_fields::<Time>();
     check_fields::<Header>();
+    check_fields::<StringMsg>();
     check_fields::<LaserScan>();
     check_fields::<Vector3>();
     check_fields::<Point>();
@@ -196,7 +199,7 @@ fn msg_field_names_match_the_rust_structs() {
 
 #[test]
 fn all_schemas_lists_every_type() {
-    assert_eq!(ALL_SCHEMAS.len(), 21);
+    assert_eq!(ALL_SCHEMAS.len(), 22);
     assert_eq!(
         ALL_SCHEMAS.iter().find(|s| s.type_name == "geometry_msgs/msg/WrenchStamped").unwrap().schema_text(),
         WrenchStamped::schema_text()

@@ -124,6 +124,27 @@ pub struct Traits {
     pub route_draws: Vec<f64>,
 }
 
+impl Traits {
+    /// A typical volunteer: every trait at the middle of its range, route draws at 0.5.
+    pub fn typical(r: &TraitRanges) -> Self {
+        let m = |x: Range| (x[0] + x[1]) / 2.0;
+        Traits {
+            preferred_speed_mps: m(r.preferred_speed_mps),
+            force_gain: m(r.force_gain),
+            strength_n: m(r.strength_n),
+            reaction_delay_s: m(r.reaction_delay_s),
+            force_noise_n: m(r.force_noise_n),
+            patience_s: m(r.patience_s),
+            shortest_bias: m(r.shortest_bias),
+            button_readiness: m(r.button_readiness),
+            button_delay_s: m(r.button_delay_s),
+            wrong_button_rate: m(r.wrong_button_rate),
+            sight_range_m: m(r.sight_range_m),
+            route_draws: vec![0.5; MAX_DECISIONS],
+        }
+    }
+}
+
 /// A simulated volunteer.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Volunteer {

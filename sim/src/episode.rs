@@ -8,8 +8,8 @@ use nalgebra::Vector3;
 use pia_control::{ControlNode, NodeConfig, NodeCounters};
 use pia_forcemodel::{Button, Diagnostics, Params, Pose2, RobotRole, Role, Vec2};
 use pia_msgs::{
-    ButtonCommand, ForcePrediction, Header, LaserScan, Odometry, PoseStamped, RunInfo, TFMessage, Twist, Vector3 as RosVector3,
-    Wrench, WrenchStamped,
+    ButtonCommand, ForcePrediction, Header, LaserScan, RunInfo, RunMessage, StringMsg, Twist, Vector3 as RosVector3, Wrench,
+    WrenchStamped,
 };
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -22,39 +22,6 @@ use crate::human::Human;
 use crate::pair::{Contact, Pair, PairConfig};
 use crate::scenario::{RunCondition, Scenario};
 use crate::sensors::{self, SensorConfig, frames, ros_time};
-
-/// A message the simulated robot puts on one of its topics.
-#[derive(Debug, Clone, PartialEq)]
-pub enum SimMessage {
-    /// `/scan`.
-    Scan(LaserScan),
-    /// `/wrist_right_ft`.
-    WristFt(WrenchStamped),
-    /// `/mobile_base_controller/odom`.
-    Odom(Odometry),
-    /// `/cmd_vel`.
-    CmdVel(Twist),
-    /// `/tf`.
-    Tf(TFMessage),
-    /// `/tf_static`.
-    TfStatic(TFMessage),
-    /// `/pia/env_force`: `F_E,C^norm` in the map frame.
-    EnvForce(WrenchStamped),
-    /// `/pia/goal`.
-    Goal(PoseStamped),
-    /// `/pia/buttons`.
-    Buttons(ButtonCommand),
-    /// `/pia/prediction`.
-    Prediction(ForcePrediction),
-    /// `/pia/human_pose` (motion capture).
-    HumanPose(PoseStamped),
-    /// `/pia/robot_pose` (motion capture).
-    RobotPose(PoseStamped),
-    /// `/pia/run_info`.
-    RunInfo(RunInfo),
-    /// `/pia/diagnostics`: the controller's key quantities as compact JSON.
-    Diagnostics(String),
-}
 
 /// What a predictor sees at a tick (the sim's hook for the learned predictor).
 #[derive(Debug, Clone, Copy)]
@@ -124,6 +91,8 @@ pub struct EpisodeOptions {
     pub goal_tolerance_m: f64,
     /// Override of the scenario's timeout [s].
     pub timeout_s: Option<f64>,
+    /// `false` runs the robot alone: no human, no bar, no force (the "robot alone" check).
+    pub human_present: bool,
 }
 
 impl Default for EpisodeOptions {
@@ -135,8 +104,9 @@ impl Default for EpisodeOptions {
             sensors: SensorConfig::default(),
             substeps: 10,
             control_dt_s: 0.1,
-            goal_tolerance_m: 0.3,
+            goal_tolerance_m: 0.4,
             timeout_s: None,
+            human_present: true,
         }
     }
 }
@@ -172,6 +142,10 @@ pub struct EpisodeResult {
     pub node: NodeCounters,
     /// Routes the human ended up choosing, per decision point.
     pub routes: Vec<String>,
+    /// When the human first saw a sign blocking their route [s].
+    pub sign_seen_s: Option<f64>,
+    /// Every press `(time [s], button)`.
+    pub presses: Vec<(f64, String)>,
     /// The robot's trajectory at 10 Hz `[t, x, y]`.
     #[serde(skip)]
     pub trajectory: Vec<[f64; 3]>,
@@ -230,7 +204,7 @@ pub fn run_episode(
     id: &RunId,
     opts: &EpisodeOptions,
     mut predictor: Option<&mut dyn PredictorHook>,
-    sink: &mut dyn FnMut(u64, SimMessage),
+    sink: &mut dyn FnMut(u64, RunMessage),
 ) -> Result<EpisodeResult, SimError> {
     let map = scn.build_map()?;
     let mut rng = ChaCha8Rng::seed_from_u64(id.seed);
@@ -269,9 +243,9 @@ pub fn run_episode(
     let mut first = run_info("", 0.0, 0.0);
     first.config_json =
         serde_json::json!({ "scenario": scn, "traits": volunteer.traits, "options": opts, "condition": condition }).to_string();
-    sink(0, SimMessage::RunInfo(first));
-    sink(0, SimMessage::TfStatic(sensors::tf_static(&pair, &opts.sensors)));
-    sink(0, SimMessage::Goal(sensors::pose_stamped(&Pose2::new(goal.x, goal.y, 0.0), 0.0)));
+    sink(0, RunMessage::RunInfo(first));
+    sink(0, RunMessage::TfStatic(sensors::tf_static(&pair, &opts.sensors)));
+    sink(0, RunMessage::Goal(sensors::pose_stamped(&Pose2::new(goal.x, goal.y, 0.0), 0.0)));
 
     let mut cmd: Twist;
     let mut last_cmd_t: f64;
@@ -284,6 +258,8 @@ pub fn run_episode(
     let outcome: Outcome;
     let mut contact: Option<Contact> = None;
     let mut human_contact_s = 0.0;
+    let mut sign_seen_s: Option<f64> = None;
+    let mut press_log: Vec<(f64, String)> = Vec::new();
     let mut bar_contact_s = 0.0;
     let mut t: f64;
     let mut k: u64 = 0;
@@ -291,7 +267,7 @@ pub fn run_episode(
         t = k as f64 * dt_ctrl;
         let tn = ns(t);
         // --- sensing (10 Hz) ---
-        let scan = sensors::lidar(&map, &pair, &opts.sensors, t, &mut rng);
+        let scan = sensors::lidar(&map, &pair, &opts.sensors, opts.human_present, t, &mut rng);
         let wrench = sensors::wrist_ft(&pair, &human.force, &bias, &opts.sensors, t, &mut rng);
         let odom = sensors::odometry(&pair, t);
         let hpos = pair.human();
@@ -308,9 +284,13 @@ pub fn run_episode(
         let human_pose = sensors::pose_stamped(&hpose, t);
         let _ = node.on_human_pose(&human_pose);
         // --- the human decides, the predictor predicts ---
-        let presses = human.tick(t, scn, &map, &pair, &mut rng);
+        let presses = if opts.human_present { human.tick(t, scn, &map, &pair, &mut rng) } else { Vec::new() };
+        if sign_seen_s.is_none() && human.rerouted() {
+            sign_seen_s = Some(t);
+        }
         let mut button_msgs = Vec::new();
         for b in presses {
+            press_log.push((t, b.as_str().to_string()));
             let m = ButtonCommand::new(Header::new(ros_time(t), "handle"), to_wire(b), 0.0, "handle");
             let _ = node.on_button(&m);
             button_msgs.push(m);
@@ -339,38 +319,38 @@ pub fn run_episode(
         if out.fallback.is_some() {
             fallbacks += 1;
         }
-        cmd = out.twist.clone();
+        cmd = out.twist;
         last_cmd_t = t;
         if let Some(d) = &out.diagnostics {
             *roles.entry(d.role.as_str().to_string()).or_default() += 1;
         }
         // --- record, in time order within the tick ---
         if let Some(s) = scan {
-            sink(tn, SimMessage::Scan(s));
+            sink(tn, RunMessage::Scan(s));
         }
-        sink(tn, SimMessage::WristFt(wrench));
-        sink(tn, SimMessage::Odom(odom));
-        sink(tn, SimMessage::Tf(sensors::tf(&pair, t)));
-        sink(tn, SimMessage::RobotPose(sensors::pose_stamped(&pair.pose, t)));
-        sink(tn, SimMessage::HumanPose(human_pose));
+        sink(tn, RunMessage::WristFt(wrench));
+        sink(tn, RunMessage::Odom(Box::new(odom)));
+        sink(tn, RunMessage::Tf(sensors::tf(&pair, t)));
+        sink(tn, RunMessage::RobotPose(sensors::pose_stamped(&pair.pose, t)));
+        sink(tn, RunMessage::HumanPose(human_pose));
         for m in button_msgs {
-            sink(tn, SimMessage::Buttons(m));
+            sink(tn, RunMessage::Buttons(m));
         }
         if let Some(p) = prediction {
-            sink(tn, SimMessage::Prediction(p));
+            sink(tn, RunMessage::Prediction(p));
         }
         if let Some(d) = &out.diagnostics {
             let e = d.env_force_norm;
             sink(
                 tn,
-                SimMessage::EnvForce(WrenchStamped {
+                RunMessage::EnvForce(WrenchStamped {
                     header: Header::new(ros_time(t), frames::MAP),
                     wrench: Wrench { force: RosVector3::new(e.x, e.y, 0.0), torque: RosVector3::new(0.0, 0.0, 0.0) },
                 }),
             );
-            sink(tn, SimMessage::Diagnostics(diag_json(d, out.fallback.as_ref(), out.hint)));
+            sink(tn, RunMessage::Diagnostics(StringMsg { data: diag_json(d, out.fallback.as_ref(), out.hint) }));
         }
-        sink(tn, SimMessage::CmdVel(cmd.clone()));
+        sink(tn, RunMessage::CmdVel(cmd));
         last_diag = out.diagnostics;
         if (pair.pose.position() - goal).norm() < opts.goal_tolerance_m {
             outcome = Outcome::Goal;
@@ -385,12 +365,14 @@ pub fn run_episode(
         for s in 0..substeps {
             let ts = t + dt * f64::from(s);
             let c = if ts - last_cmd_t > opts.pair.watchdog_s { [0.0, 0.0] } else { [cmd.linear.x, cmd.angular.z] };
-            human.update_force(&pair, dt, &mut rng);
+            if opts.human_present {
+                human.update_force(&pair, dt, &mut rng);
+            }
             pair.integrate(c, beta_target, dt);
-            if pair.human_contact(&map) {
+            if opts.human_present && pair.human_contact(&map) {
                 human_contact_s += dt;
             }
-            if pair.bar_contact(&map) {
+            if opts.human_present && pair.bar_contact(&map) {
                 bar_contact_s += dt;
             }
             if let Some(c) = pair.contact(&map) {
@@ -403,7 +385,7 @@ pub fn run_episode(
         k += 1;
     }
     let duration = t;
-    sink(ns(t), SimMessage::RunInfo(run_info(outcome.as_str(), duration, t)));
+    sink(ns(t), RunMessage::RunInfo(run_info(outcome.as_str(), duration, t)));
     let n = forces.len().max(1) as f64;
     let mean = forces.iter().sum::<f64>() / n;
     let max = forces.iter().copied().fold(0.0, f64::max);
@@ -426,6 +408,8 @@ pub fn run_episode(
         fallbacks,
         node: node.counters(),
         routes: human.chosen().to_vec(),
+        sign_seen_s,
+        presses: press_log,
         trajectory,
         force_series: forces,
     })

@@ -160,6 +160,11 @@ impl Human {
         &self.chosen
     }
 
+    /// True once a sign made them change route.
+    pub fn rerouted(&self) -> bool {
+        self.blocked.iter().any(|b| !b.is_empty())
+    }
+
     /// Which signs still stand.
     pub fn signs_standing(&self) -> &[bool] {
         &self.sign_standing
@@ -244,6 +249,12 @@ impl Human {
                     self.press(now, Button::ChangeConfiguration, rng);
                 }
             }
+        }
+        // A removed sign no longer blocks its option (they see it gone).
+        for (d, blocked) in self.blocked.iter_mut().enumerate() {
+            blocked.retain(|o| {
+                scn.signs.iter().enumerate().any(|(i, s)| s.decision == d && s.option == *o && self.sign_standing[i])
+            });
         }
         // Signs: seen within sight range with a clear line of sight.
         for (i, s) in scn.signs.iter().enumerate() {

@@ -28,7 +28,7 @@ mod scenario;
 mod sensors;
 
 pub use cohort::{MAX_DECISIONS, Range, TraitRanges, Traits, Volunteer, cohort};
-pub use episode::{EpisodeOptions, EpisodeResult, Observation, Outcome, PredictorHook, RunId, SimMessage, run_episode};
+pub use episode::{EpisodeOptions, EpisodeResult, Observation, Outcome, PredictorHook, RunId, run_episode};
 pub use error::SimError;
 pub use human::Human;
 pub use pair::{BETA_BEHIND, BETA_SIDE, Contact, Pair, PairConfig};

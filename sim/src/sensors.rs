@@ -110,7 +110,8 @@ fn ray_segment(o: &Vec2, d: &Vec2, a: &Vec2, b: &Vec2) -> Option<f64> {
 }
 
 /// The LiDAR's scan at time `t`, or `None` if this frame is dropped.
-pub fn lidar(map: &Map, pair: &Pair, cfg: &SensorConfig, t: f64, rng: &mut ChaCha8Rng) -> Option<LaserScan> {
+/// With `partner` false the human and the bar are absent (the robot alone).
+pub fn lidar(map: &Map, pair: &Pair, cfg: &SensorConfig, partner: bool, t: f64, rng: &mut ChaCha8Rng) -> Option<LaserScan> {
     if rng.random::<f64>() < cfg.frame_drop {
         return None;
     }
@@ -131,13 +132,15 @@ pub fn lidar(map: &Map, pair: &Pair, cfg: &SensorConfig, t: f64, rng: &mut ChaCh
             let a = sensor.yaw + amin + inc * i as f64;
             let d = Vec2::new(a.cos(), a.sin());
             let mut r = map.raycast(&o, a, cfg.range_max_m).unwrap_or(f64::INFINITY);
-            for leg in &legs {
-                if let Some(t) = ray_circle(&o, &d, leg, cfg.leg_radius_m) {
+            if partner {
+                for leg in &legs {
+                    if let Some(t) = ray_circle(&o, &d, leg, cfg.leg_radius_m) {
+                        r = r.min(t);
+                    }
+                }
+                if let Some(t) = ray_segment(&o, &d, &wrist, &hand) {
                     r = r.min(t);
                 }
-            }
-            if let Some(t) = ray_segment(&o, &d, &wrist, &hand) {
-                r = r.min(t);
             }
             if rng.random::<f64>() < cfg.beam_dropout || !r.is_finite() || r > cfg.range_max_m {
                 return f32::INFINITY;
@@ -247,7 +250,7 @@ mod tests {
         let pair = Pair::new(PairConfig::default(), Pose2::new(5.0, 5.0, 0.0), &m);
         let cfg = SensorConfig { range_noise_m: 0.0, beam_dropout: 0.0, frame_drop: 0.0, ..SensorConfig::default() };
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let s = lidar(&m, &pair, &cfg, 1.0, &mut rng).unwrap();
+        let s = lidar(&m, &pair, &cfg, true, 1.0, &mut rng).unwrap();
         assert_eq!(s.ranges.len(), 666);
         assert_eq!(s.header.frame_id, "base_laser_link");
         // straight ahead: the wall at x = 10 from the laser at x = 5.202
@@ -276,7 +279,7 @@ mod tests {
         let pair = Pair::new(PairConfig::default(), Pose2::new(5.0, 5.0, 0.0), &m);
         let cfg = SensorConfig { frame_drop: 0.5, beams: 10, ..SensorConfig::default() };
         let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let dropped = (0..1000).filter(|_| lidar(&m, &pair, &cfg, 0.0, &mut rng).is_none()).count();
+        let dropped = (0..1000).filter(|_| lidar(&m, &pair, &cfg, true, 0.0, &mut rng).is_none()).count();
         assert!((400..600).contains(&dropped), "{dropped}");
     }
 }

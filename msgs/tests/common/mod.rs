@@ -25,6 +25,10 @@ pub fn header() -> impl Strategy<Value = Header> {
     (time(), text()).prop_map(|(stamp, frame_id)| Header { stamp, frame_id })
 }
 
+pub fn string_msg() -> impl Strategy<Value = StringMsg> {
+    ".{0,40}".prop_map(|data| StringMsg { data })
+}
+
 pub fn vector3() -> impl Strategy<Value = Vector3> {
     (f64s(), f64s(), f64s()).prop_map(|(x, y, z)| Vector3 { x, y, z })
 }

@@ -1,0 +1,196 @@
+//! The controller node's safety fallbacks and merging rules.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+use pia_control::{Condition, ControlNode, Fallback, NodeConfig, NodeError};
+use pia_forcemodel::{Map, Params, Vec2};
+use pia_msgs::{ButtonCommand, ForcePrediction, Header, LaserScan, Odometry, Quaternion, Time, Vector3, Wrench, WrenchStamped};
+use proptest::prelude::*;
+
+fn t(s: f64) -> Time {
+    Time::from_secs_f64(s).unwrap()
+}
+
+fn scan(s: f64) -> LaserScan {
+    LaserScan {
+        header: Header::new(t(s), "base_laser_link"),
+        angle_min: -1.6,
+        angle_max: 1.6,
+        angle_increment: 0.01,
+        range_min: 0.05,
+        range_max: 10.0,
+        ranges: vec![f32::INFINITY; 321],
+        ..LaserScan::default()
+    }
+}
+
+fn odom(s: f64, x: f64, y: f64, yaw: f64) -> Odometry {
+    let mut o = Odometry { header: Header::new(t(s), "odom"), ..Odometry::default() };
+    o.pose.pose.position.x = x;
+    o.pose.pose.position.y = y;
+    o.pose.pose.orientation = Quaternion::from_yaw(yaw);
+    o
+}
+
+fn wrench(s: f64, fx: f64, fy: f64) -> WrenchStamped {
+    WrenchStamped {
+        header: Header::new(t(s), "wrist_right_ft_link"),
+        wrench: Wrench { force: Vector3::new(fx, fy, -0.75 * 9.80665), torque: Vector3::new(0.0, 0.0, 0.0) },
+    }
+}
+
+fn prediction(s: f64, fx: f32, fy: f32) -> ForcePrediction {
+    ForcePrediction {
+        header: Header::new(t(s), "base_footprint"),
+        dt_s: 0.1,
+        horizon: 10,
+        force_x: vec![fx; 10],
+        force_y: vec![fy; 10],
+        model_id: "test".into(),
+        ..ForcePrediction::default()
+    }
+}
+
+fn node(condition: Condition, map: Option<Map>) -> ControlNode {
+    let mut n = ControlNode::new(Params::default(), map, NodeConfig { condition, ..NodeConfig::default() });
+    n.set_goal(Vec2::new(5.0, 0.0));
+    n
+}
+
+fn feed(n: &mut ControlNode, s: f64) {
+    n.on_scan(&scan(s)).unwrap();
+    n.on_odom(&odom(s, 0.0, 0.0, 0.0)).unwrap();
+    n.on_wrench(&wrench(s, 2.0, 0.0)).unwrap();
+}
+
+#[test]
+fn moves_with_fresh_sensors_and_stops_when_they_go_stale() {
+    let mut n = node(Condition::Baseline, None);
+    feed(&mut n, 0.0);
+    let out = n.tick(0.1);
+    assert!(out.fallback.is_none());
+    assert!(out.twist.linear.x > 0.0);
+    // 0.35 s after the last scan and odometry: older than 300 ms → zero velocity
+    let out = n.tick(0.35);
+    assert_eq!(out.twist.linear.x, 0.0);
+    assert_eq!(out.twist.angular.z, 0.0);
+    assert!(matches!(out.fallback, Some(Fallback::StaleSensor { sensor: "scan", .. })), "{:?}", out.fallback);
+    assert_eq!(n.counters().stale_sensor, 1);
+    // a fresh scan but stale odometry still stops
+    n.on_scan(&scan(0.4)).unwrap();
+    let out = n.tick(0.45);
+    assert!(matches!(out.fallback, Some(Fallback::StaleSensor { sensor: "odom", .. })));
+}
+
+#[test]
+fn no_goal_no_motion() {
+    let mut n = ControlNode::new(Params::default(), None, NodeConfig::default());
+    feed(&mut n, 0.0);
+    let out = n.tick(0.0);
+    assert_eq!(out.fallback, Some(Fallback::NoGoal));
+    assert_eq!(out.twist.linear.x, 0.0);
+}
+
+#[test]
+fn stale_or_lost_predictions_fall_back_to_the_force_model() {
+    let map = Map::from_toml_str("[map]\nwidth_m = 12.0\nheight_m = 12.0\nwalls = [[2.0, 6.0, 9.0, 6.0]]\n").unwrap();
+    let mut n =
+        ControlNode::new(Params::default(), Some(map), NodeConfig { condition: Condition::Predictor, ..NodeConfig::default() });
+    n.set_goal(Vec2::new(5.5, 9.0));
+    let feed_at = |n: &mut ControlNode, s: f64| {
+        n.on_scan(&scan(s)).unwrap();
+        n.on_odom(&odom(s, 5.5, 3.0, std::f64::consts::FRAC_PI_2)).unwrap();
+    };
+    feed_at(&mut n, 0.0);
+    // no prediction yet
+    let out = n.tick(0.0);
+    assert!(matches!(out.fallback, Some(Fallback::StalePrediction { .. })));
+    assert!(out.hint.is_none() && out.twist.linear.x >= 0.0);
+    // a fresh prediction pointing to the robot's right (−y in the base frame) gives a hint
+    n.on_prediction(&prediction(0.05, 0.0, -6.0)).unwrap();
+    feed_at(&mut n, 0.1);
+    let out = n.tick(0.1);
+    let hint = out.hint.expect("a hint from a fresh prediction");
+    assert!(hint.x > 5.5 + 0.9, "robot faces +y, its right is +x: {hint}");
+    assert_eq!(n.counters().prediction_used, 1);
+    // 250 ms later the same prediction is too old
+    feed_at(&mut n, 0.3);
+    let out = n.tick(0.3);
+    assert!(matches!(out.fallback, Some(Fallback::StalePrediction { age_s }) if age_s > 0.2));
+    assert!(out.hint.is_none());
+    // liveliness lost: the force model alone, and the robot still moves
+    n.on_prediction(&prediction(0.35, 0.0, -6.0)).unwrap();
+    n.set_predictor_alive(false);
+    feed_at(&mut n, 0.4);
+    let out = n.tick(0.4);
+    assert_eq!(out.fallback, Some(Fallback::PredictorLost));
+    assert!(out.hint.is_none());
+    assert!(out.diagnostics.is_some());
+    assert_eq!(n.counters().predictor_lost, 1);
+}
+
+#[test]
+fn buttons_only_count_in_conditions_with_buttons() {
+    let press = ButtonCommand::new(Header::new(t(0.0), "handle"), pia_msgs::Button::TakeControl, 0.0, "handle");
+    let mut n = node(Condition::Baseline, None);
+    n.on_button(&press).unwrap();
+    feed(&mut n, 0.0);
+    let out = n.tick(0.0);
+    assert_eq!(n.counters().ignored_buttons, 1);
+    assert!(out.diagnostics.unwrap().intentions.is_empty());
+    let mut n = node(Condition::Buttons, None);
+    n.on_button(&press).unwrap();
+    feed(&mut n, 0.0);
+    let out = n.tick(0.0);
+    assert_eq!(out.diagnostics.unwrap().intentions.len(), 1);
+    let mut bad = press.clone();
+    bad.command = 42;
+    assert_eq!(n.on_button(&bad), Err(NodeError::UnknownButton(42)));
+    assert_eq!(n.counters().malformed, 1);
+}
+
+#[test]
+fn out_of_order_and_non_finite_messages_are_dropped_and_counted() {
+    let mut n = node(Condition::Baseline, None);
+    feed(&mut n, 1.0);
+    assert!(matches!(n.on_scan(&scan(0.5)), Err(NodeError::OutOfOrder { .. })));
+    assert!(matches!(n.on_wrench(&wrench(0.5, 1.0, 0.0)), Err(NodeError::OutOfOrder { .. })));
+    assert!(matches!(n.on_wrench(&wrench(1.1, f64::NAN, 0.0)), Err(NodeError::NotFinite { .. })));
+    assert!(matches!(n.on_odom(&odom(1.1, f64::INFINITY, 0.0, 0.0)), Err(NodeError::NotFinite { .. })));
+    let mut p = prediction(1.1, 1.0, 0.0);
+    p.force_x.pop();
+    assert!(matches!(n.on_prediction(&p), Err(NodeError::BadPrediction(_))));
+    let c = n.counters();
+    assert_eq!((c.out_of_order, c.malformed), (2, 3));
+    // the newest good data still drives the robot
+    let out = n.tick(1.1);
+    assert!(out.fallback.is_none() && out.twist.linear.x > 0.0);
+}
+
+proptest! {
+    /// Whatever arrives (garbage values, any order), the command is finite and within limits.
+    #[test]
+    fn any_message_sequence_keeps_the_limits(
+        events in prop::collection::vec((0u8..6, -5.0f64..5.0, prop_oneof![-50.0f64..50.0, Just(f64::NAN)], -50.0f64..50.0), 1..60)
+    ) {
+        let p = Params::default();
+        let mut n = node(Condition::Both, None);
+        let mut now = 0.0;
+        for (kind, dt, a, b) in events {
+            now += dt.abs() * 0.05;
+            let _ = match kind {
+                0 => n.on_scan(&scan(now)),
+                1 => n.on_odom(&odom(now, a, b, a)),
+                2 => n.on_wrench(&wrench(now, a, b)),
+                3 => n.on_prediction(&prediction(now, a as f32, b as f32)),
+                4 => n.on_button(&ButtonCommand { command: (a.abs() as u8) % 8, ..ButtonCommand::default() }),
+                _ => Ok(()),
+            };
+            let out = n.tick(now);
+            let (v, w) = (out.twist.linear.x, out.twist.angular.z);
+            prop_assert!(v.is_finite() && w.is_finite());
+            prop_assert!(v <= p.controller.v_lin_max + 1e-9 && v >= -p.controller.v_lin_back_max - 1e-9);
+            prop_assert!(w.abs() <= p.controller.v_ang_max + 1e-9);
+        }
+    }
+}

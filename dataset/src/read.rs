@@ -1,0 +1,523 @@
+//! Reading a run back: [`RunReader`].
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use mcap::MAGIC;
+use mcap::records::op;
+use pia_msgs::{CdrError, Topics};
+
+use crate::message::{RunMessage, Stamped, TopicKind};
+use crate::meta::{RUN_METADATA, RunMetadata};
+use crate::record::MESSAGE_ENCODING;
+use crate::wire::{self, Framed};
+
+/// Why a run could not be read (or one of its messages decoded).
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    /// The file could not be read.
+    #[error("cannot read run file {}: {source}", path.display())]
+    Io {
+        /// The path given.
+        path: PathBuf,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// The bytes do not start with the MCAP magic.
+    #[error("not an MCAP file: it does not start with the MCAP magic (89 4d 43 41 50 30 0d 0a)")]
+    NotMcap,
+    /// A well-formed MCAP feature this reader does not handle (compressed chunks).
+    #[error("MCAP: {0}")]
+    Mcap(String),
+    /// The file ends early or is damaged: its writer died (no summary or
+    /// footer, a chunk cut short) or bytes were changed. Every message of
+    /// the complete chunks before the damage was recovered; the messages
+    /// iterator ends with this error.
+    #[error(
+        "run file is truncated or damaged: {detail}; recovered {messages_recovered} messages from {complete_chunks} complete chunks"
+    )]
+    Truncated {
+        /// Chunks read whole, CRC checked.
+        complete_chunks: u64,
+        /// Messages recovered (all topics).
+        messages_recovered: u64,
+        /// What was wrong, and where.
+        detail: String,
+    },
+    /// A topic that must be in the run has no messages.
+    #[error("run has no messages on {topic}; topics with messages: [{}]", available.join(", "))]
+    MissingTopic {
+        /// The topic asked for.
+        topic: String,
+        /// The topics that do have messages.
+        available: Vec<String>,
+    },
+    /// A known topic's channel has another schema than its type.
+    #[error("{topic} carries schema {found:?}, expected {expected}")]
+    WrongSchema {
+        /// The topic.
+        topic: String,
+        /// The schema name its configured role needs.
+        expected: String,
+        /// The channel's schema name (empty when it has none).
+        found: String,
+    },
+    /// A known topic's channel is not CDR-encoded.
+    #[error("{topic} has message encoding {found:?}, expected cdr")]
+    WrongEncoding {
+        /// The topic.
+        topic: String,
+        /// The channel's message encoding.
+        found: String,
+    },
+    /// A message's CDR bytes do not decode as its topic's type.
+    #[error("message on {topic} at log time {log_time_ns} ns does not decode: {source}")]
+    BadCdr {
+        /// The topic.
+        topic: String,
+        /// Its log time, ns.
+        log_time_ns: u64,
+        /// The decoder's error.
+        source: CdrError,
+    },
+}
+
+/// One topic of a run: its channel and the messages on it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TopicInfo {
+    /// The topic.
+    pub topic: String,
+    /// The channel's schema name, e.g. `sensor_msgs/msg/LaserScan` (empty when none).
+    pub schema_name: String,
+    /// The schema's encoding, `ros2msg` for pia's runs (empty when none).
+    pub schema_encoding: String,
+    /// The channel's message encoding, `cdr` for pia's runs.
+    pub message_encoding: String,
+    /// The channel's metadata (`offered_qos_profiles`, ...).
+    pub metadata: BTreeMap<String, String>,
+    /// Messages recovered on the topic.
+    pub count: u64,
+    /// Log time of the first of them, ns (0 when `count` is 0).
+    pub first_ns: u64,
+    /// Log time of the last of them, ns (0 when `count` is 0).
+    pub last_ns: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct SchemaInfo {
+    name: String,
+    encoding: String,
+    data: Vec<u8>,
+}
+
+#[derive(Debug, Clone)]
+struct RawMessage {
+    channel_id: u16,
+    log_time: u64,
+    data: Vec<u8>,
+}
+
+/// Records read from one chunk (or one record outside chunks), kept apart
+/// until the whole chunk has been read.
+#[derive(Debug, Default)]
+struct Batch {
+    schemas: BTreeMap<u16, SchemaInfo>,
+    channels: BTreeMap<u16, wire::Channel>,
+    messages: Vec<RawMessage>,
+}
+
+/// Why loading stopped early.
+enum Stop {
+    /// Truncated or damaged here: keep what was read before.
+    Damaged(String),
+    /// Not readable at all.
+    Fatal(ReadError),
+}
+
+/// A run file read into memory: its metadata, topics and messages.
+///
+/// Reading never panics. A file whose writer died keeps every message of
+/// its complete chunks: [`RunReader::open`] succeeds, and
+/// [`messages`](RunReader::messages) yields them, then one
+/// [`ReadError::Truncated`].
+pub struct RunReader {
+    profile: String,
+    library: String,
+    schemas: BTreeMap<u16, SchemaInfo>,
+    channels: BTreeMap<u16, wire::Channel>,
+    /// Sorted by log time, file order among equal times.
+    messages: Vec<RawMessage>,
+    metadata_records: BTreeMap<String, BTreeMap<String, String>>,
+    run: Option<RunMetadata>,
+    complete_chunks: u64,
+    damage: Option<String>,
+}
+
+impl std::fmt::Debug for RunReader {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunReader")
+            .field("profile", &self.profile)
+            .field("library", &self.library)
+            .field("channels", &self.channels.len())
+            .field("messages", &self.messages.len())
+            .field("metadata", &self.run)
+            .field("complete_chunks", &self.complete_chunks)
+            .field("damage", &self.damage)
+            .finish_non_exhaustive()
+    }
+}
+
+impl RunReader {
+    /// Reads the run file at `path` whole into memory.
+    ///
+    /// # Errors
+    /// [`ReadError::Io`] if it cannot be read; as [`RunReader::from_bytes`].
+    pub fn open(path: &Path) -> Result<RunReader, ReadError> {
+        let bytes = std::fs::read(path).map_err(|source| ReadError::Io { path: path.to_owned(), source })?;
+        RunReader::from_bytes(bytes)
+    }
+
+    /// Reads a run from the bytes of an MCAP file. A truncated or damaged
+    /// file is not an error here (see [`RunReader::check_complete`]).
+    ///
+    /// # Errors
+    /// [`ReadError::NotMcap`] if the bytes do not start with the MCAP magic;
+    /// [`ReadError::Mcap`] for a compressed chunk.
+    pub fn from_bytes(bytes: Vec<u8>) -> Result<RunReader, ReadError> {
+        let mut run = RunReader {
+            profile: String::new(),
+            library: String::new(),
+            schemas: BTreeMap::new(),
+            channels: BTreeMap::new(),
+            messages: Vec::new(),
+            metadata_records: BTreeMap::new(),
+            run: None,
+            complete_chunks: 0,
+            damage: None,
+        };
+        let start = bytes.get(..MAGIC.len()).unwrap_or(&bytes);
+        if !MAGIC.starts_with(start) {
+            return Err(ReadError::NotMcap);
+        }
+        if bytes.len() < MAGIC.len() {
+            run.damage = Some(format!("the file ends after {} bytes, inside the MCAP magic", bytes.len()));
+        } else {
+            match run.load(&bytes) {
+                Ok(()) => {}
+                Err(Stop::Damaged(detail)) => run.damage = Some(detail),
+                Err(Stop::Fatal(err)) => return Err(err),
+            }
+        }
+        run.messages.sort_by_key(|m| m.log_time);
+        run.run = run.metadata_records.get(RUN_METADATA).and_then(RunMetadata::from_map);
+        Ok(run)
+    }
+
+    /// The run's [`RunMetadata`], from the `pia_run` record (`None` when the
+    /// record is missing or malformed; its raw map is then in
+    /// [`metadata_records`](RunReader::metadata_records)).
+    pub fn metadata(&self) -> Option<&RunMetadata> {
+        self.run.as_ref()
+    }
+
+    /// Every MCAP metadata record by name (`pia_run` included); of records
+    /// sharing a name, the last.
+    pub fn metadata_records(&self) -> &BTreeMap<String, BTreeMap<String, String>> {
+        &self.metadata_records
+    }
+
+    /// The MCAP header's profile (`ros2` for pia's runs).
+    pub fn profile(&self) -> &str {
+        &self.profile
+    }
+
+    /// The MCAP header's library string.
+    pub fn library(&self) -> &str {
+        &self.library
+    }
+
+    /// The topics, sorted by name: one entry per topic, schema and message
+    /// encoding, with the message counts and times.
+    pub fn topics(&self) -> Vec<TopicInfo> {
+        let mut stats: BTreeMap<u16, (u64, u64, u64)> = BTreeMap::new();
+        for m in &self.messages {
+            let entry = stats.entry(m.channel_id).or_insert((0, m.log_time, m.log_time));
+            entry.0 += 1;
+            entry.1 = entry.1.min(m.log_time);
+            entry.2 = entry.2.max(m.log_time);
+        }
+        let mut topics: BTreeMap<(String, String, String), TopicInfo> = BTreeMap::new();
+        for (id, channel) in &self.channels {
+            let schema = self.schemas.get(&channel.schema_id);
+            let schema_name = schema.map(|s| s.name.clone()).unwrap_or_default();
+            let (count, first_ns, last_ns) = stats.get(id).copied().unwrap_or_default();
+            let key = (channel.topic.clone(), schema_name.clone(), channel.message_encoding.clone());
+            let info = topics.entry(key).or_insert_with(|| TopicInfo {
+                topic: channel.topic.clone(),
+                schema_name,
+                schema_encoding: schema.map(|s| s.encoding.clone()).unwrap_or_default(),
+                message_encoding: channel.message_encoding.clone(),
+                metadata: channel.metadata.clone(),
+                count: 0,
+                first_ns,
+                last_ns,
+            });
+            if count > 0 {
+                if info.count == 0 {
+                    (info.first_ns, info.last_ns) = (first_ns, last_ns);
+                }
+                info.first_ns = info.first_ns.min(first_ns);
+                info.last_ns = info.last_ns.max(last_ns);
+                info.count += count;
+            }
+        }
+        topics.into_values().collect()
+    }
+
+    /// The `ros2msg` text of the schema named `schema_name`, if the run has
+    /// one and it is UTF-8.
+    pub fn schema_text(&self, schema_name: &str) -> Option<&str> {
+        self.schemas.values().find(|s| s.name == schema_name).and_then(|s| std::str::from_utf8(&s.data).ok())
+    }
+
+    /// Messages recovered (all topics).
+    pub fn message_count(&self) -> u64 {
+        self.messages.len() as u64
+    }
+
+    /// Log time of the last message minus that of the first, ns (0 without messages).
+    pub fn duration_ns(&self) -> u64 {
+        match (self.messages.first(), self.messages.last()) {
+            (Some(first), Some(last)) => last.log_time - first.log_time,
+            _ => 0,
+        }
+    }
+
+    /// Chunks read whole and CRC checked.
+    pub fn complete_chunks(&self) -> u64 {
+        self.complete_chunks
+    }
+
+    /// Whether the file is complete: footer and end magic present, nothing damaged.
+    pub fn is_complete(&self) -> bool {
+        self.damage.is_none()
+    }
+
+    /// `Ok` for a complete file.
+    ///
+    /// # Errors
+    /// [`ReadError::Truncated`] for a truncated or damaged one.
+    pub fn check_complete(&self) -> Result<(), ReadError> {
+        match &self.damage {
+            None => Ok(()),
+            Some(detail) => Err(ReadError::Truncated {
+                complete_chunks: self.complete_chunks,
+                messages_recovered: self.message_count(),
+                detail: detail.clone(),
+            }),
+        }
+    }
+
+    /// Every message in log-time order (file order among equal times),
+    /// decoded by the topic it is on: the topics of `topics` as their
+    /// [`RunMessage`] variant, any other as [`RunMessage::Other`]. For a
+    /// truncated or damaged file the last item is [`ReadError::Truncated`].
+    ///
+    /// Each item is decoded when it is reached; a message that fails is an
+    /// `Err` item ([`ReadError::WrongSchema`], [`ReadError::WrongEncoding`],
+    /// [`ReadError::BadCdr`]) and the iteration goes on.
+    pub fn messages<'a>(&'a self, topics: &Topics) -> impl Iterator<Item = Result<Stamped, ReadError>> + use<'a> {
+        let kinds = TopicKind::map(topics);
+        let tail = self.check_complete().err();
+        self.messages.iter().map(move |m| self.decode(&kinds, m)).chain(tail.map(Err))
+    }
+
+    /// `Ok` if every one of `names` has at least one message.
+    ///
+    /// # Errors
+    /// [`ReadError::MissingTopic`] naming the first that has none.
+    pub fn require_topics(&self, names: &[&str]) -> Result<(), ReadError> {
+        let mut available: Vec<String> = self.topics().into_iter().filter(|t| t.count > 0).map(|t| t.topic).collect();
+        available.dedup();
+        match names.iter().find(|name| !available.iter().any(|t| t == *name)) {
+            None => Ok(()),
+            Some(missing) => Err(ReadError::MissingTopic { topic: (*missing).to_owned(), available }),
+        }
+    }
+
+    fn schema_name(&self, schema_id: u16) -> &str {
+        self.schemas.get(&schema_id).map(|s| s.name.as_str()).unwrap_or_default()
+    }
+
+    fn decode(&self, kinds: &BTreeMap<String, TopicKind>, m: &RawMessage) -> Result<Stamped, ReadError> {
+        let Some(channel) = self.channels.get(&m.channel_id) else {
+            // Loading keeps only messages whose channel it has read.
+            return Err(ReadError::Mcap(format!("message on unknown channel {}", m.channel_id)));
+        };
+        let topic = channel.topic.clone();
+        let schema_name = self.schema_name(channel.schema_id);
+        let msg = match kinds.get(&channel.topic) {
+            None => RunMessage::Other { topic: topic.clone(), schema_name: schema_name.to_owned() },
+            Some(kind) => {
+                if schema_name != kind.type_name() {
+                    return Err(ReadError::WrongSchema {
+                        topic,
+                        expected: kind.type_name().to_owned(),
+                        found: schema_name.to_owned(),
+                    });
+                }
+                if channel.message_encoding != MESSAGE_ENCODING {
+                    return Err(ReadError::WrongEncoding { topic, found: channel.message_encoding.clone() });
+                }
+                kind.decode(&m.data).map_err(|source| ReadError::BadCdr {
+                    topic: topic.clone(),
+                    log_time_ns: m.log_time,
+                    source,
+                })?
+            }
+        };
+        Ok(Stamped { log_time_ns: m.log_time, topic, msg })
+    }
+
+    /// Reads the records after the magic up to the footer and end magic.
+    fn load(&mut self, bytes: &[u8]) -> Result<(), Stop> {
+        let mut pos = MAGIC.len();
+        let mut in_data_section = true;
+        loop {
+            let Some(record) = wire::frame(bytes, pos).map_err(Stop::Damaged)? else {
+                let section = if in_data_section { "data section (no data end, summary or footer)" } else { "summary section" };
+                return Err(Stop::Damaged(format!("the file ends at offset {pos}, inside the {section}")));
+            };
+            let damaged = |detail: String| Stop::Damaged(format!("at offset {}: {detail}", record.offset));
+            if pos == MAGIC.len() {
+                if record.opcode != op::HEADER {
+                    return Err(damaged(format!("the first record is a {}, not a header", wire::opcode_name(record.opcode))));
+                }
+                let header = wire::header(record.body).map_err(damaged)?;
+                (self.profile, self.library) = (header.profile, header.library);
+                pos = record.end;
+                continue;
+            }
+            match record.opcode {
+                op::HEADER => return Err(damaged("a second header record".into())),
+                op::FOOTER => {
+                    wire::footer(record.body).map_err(damaged)?;
+                    let tail = bytes.get(record.end..).unwrap_or_default();
+                    if tail == MAGIC {
+                        return Ok(());
+                    }
+                    return Err(damaged(format!("the footer is followed by {} bytes, not the 8-byte end magic", tail.len())));
+                }
+                // The summary repeats schemas and channels and indexes the
+                // data section; reading the data section gave all of it.
+                _ if !in_data_section => {}
+                op::CHUNK => self.chunk(record)?,
+                op::SCHEMA | op::CHANNEL | op::MESSAGE => {
+                    let mut batch = Batch::default();
+                    self.add_to(&mut batch, record).map_err(damaged)?;
+                    self.commit(batch);
+                }
+                op::METADATA => {
+                    let metadata = wire::metadata(record.body).map_err(damaged)?;
+                    self.metadata_records.insert(metadata.name, metadata.metadata);
+                }
+                op::DATA_END => {
+                    let saved = wire::data_end_crc(record.body).map_err(damaged)?;
+                    let covered = bytes.get(..record.offset).unwrap_or_default();
+                    let computed = crc32fast::hash(covered);
+                    if saved != 0 && saved != computed {
+                        return Err(damaged(format!("data section CRC mismatch (saved {saved:08x}, computed {computed:08x})")));
+                    }
+                    in_data_section = false;
+                }
+                // Message indexes, attachments, private records.
+                _ => {}
+            }
+            pos = record.end;
+        }
+    }
+
+    /// Reads one chunk whole: its records count only if all of them parse.
+    fn chunk(&mut self, record: Framed<'_>) -> Result<(), Stop> {
+        let at = record.offset;
+        let damaged = |detail: String| Stop::Damaged(format!("in the chunk at offset {at}: {detail}"));
+        let chunk = wire::chunk(record.body).map_err(damaged)?;
+        if !chunk.compression.is_empty() {
+            return Err(Stop::Fatal(ReadError::Mcap(format!(
+                "the chunk at offset {at} is {}-compressed; pia-dataset reads uncompressed chunks only (mcap built without zstd/lz4)",
+                chunk.compression
+            ))));
+        }
+        if chunk.uncompressed_size != chunk.records.len() as u64 {
+            return Err(damaged(format!(
+                "uncompressed size {} differs from its {} bytes of records",
+                chunk.uncompressed_size,
+                chunk.records.len()
+            )));
+        }
+        let computed = crc32fast::hash(chunk.records);
+        if chunk.uncompressed_crc != 0 && chunk.uncompressed_crc != computed {
+            return Err(damaged(format!("CRC mismatch (saved {:08x}, computed {computed:08x})", chunk.uncompressed_crc)));
+        }
+        let mut batch = Batch::default();
+        let mut pos = 0;
+        while let Some(inner) = wire::frame(chunk.records, pos).map_err(damaged)? {
+            if matches!(inner.opcode, op::SCHEMA | op::CHANNEL | op::MESSAGE) {
+                self.add_to(&mut batch, inner).map_err(|d| damaged(format!("record at {}: {d}", inner.offset)))?;
+            }
+            pos = inner.end;
+        }
+        self.commit(batch);
+        self.complete_chunks += 1;
+        Ok(())
+    }
+
+    /// Parses a schema, channel or message record into `batch`, checking it
+    /// against what was read before.
+    fn add_to(&self, batch: &mut Batch, record: Framed<'_>) -> Result<(), String> {
+        match record.opcode {
+            op::SCHEMA => {
+                let s = wire::schema(record.body)?;
+                if s.id == 0 {
+                    return Err("a schema with id 0".into());
+                }
+                let info = SchemaInfo { name: s.name, encoding: s.encoding, data: s.data };
+                match self.schemas.get(&s.id).or_else(|| batch.schemas.get(&s.id)) {
+                    Some(known) if *known != info => return Err(format!("schema {} redefined differently", s.id)),
+                    Some(_) => {}
+                    None => {
+                        batch.schemas.insert(s.id, info);
+                    }
+                }
+            }
+            op::CHANNEL => {
+                let c = wire::channel(record.body)?;
+                if c.schema_id != 0 && !self.schemas.contains_key(&c.schema_id) && !batch.schemas.contains_key(&c.schema_id) {
+                    return Err(format!("channel {} ({}) uses unknown schema {}", c.id, c.topic, c.schema_id));
+                }
+                match self.channels.get(&c.id).or_else(|| batch.channels.get(&c.id)) {
+                    Some(known) if *known != c => return Err(format!("channel {} redefined differently", c.id)),
+                    Some(_) => {}
+                    None => {
+                        batch.channels.insert(c.id, c);
+                    }
+                }
+            }
+            op::MESSAGE => {
+                let m = wire::message(record.body)?;
+                if !self.channels.contains_key(&m.channel_id) && !batch.channels.contains_key(&m.channel_id) {
+                    return Err(format!("a message on unknown channel {}", m.channel_id));
+                }
+                batch.messages.push(RawMessage { channel_id: m.channel_id, log_time: m.log_time, data: m.data.to_vec() });
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn commit(&mut self, batch: Batch) {
+        self.schemas.extend(batch.schemas);
+        self.channels.extend(batch.channels);
+        self.messages.extend(batch.messages);
+    }
+}

@@ -1,0 +1,323 @@
+//! MCAP records framed and parsed from bytes in memory: bounded, never
+//! panicking, every failure a description of what and where.
+//!
+//! The mcap crate's readers are not used for reading run files: its
+//! streaming readers hand out the messages of a chunk before the whole
+//! chunk (and its CRC) has been read, so a chunk cut by a crash leaks a
+//! partial, unverified prefix; and with mcap 0.26 a corrupt record length
+//! inside a chunk overflows an addition in `ChunkReader` (a panic in debug
+//! builds) and `parse_record` slices out of bounds on a short attachment.
+//! Layouts follow the MCAP specification (<https://mcap.dev/spec>); opcodes
+//! come from `mcap::records::op`.
+
+use std::collections::BTreeMap;
+
+/// Opcode (1 byte) and record length (u64) before every record body.
+pub(crate) const RECORD_PREFIX_LEN: usize = 9;
+
+/// One framed record: opcode, body, and where it starts.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Framed<'a> {
+    pub(crate) opcode: u8,
+    pub(crate) body: &'a [u8],
+    /// Offset of the opcode byte in the buffer framed.
+    pub(crate) offset: usize,
+    /// Offset just after the body.
+    pub(crate) end: usize,
+}
+
+/// The record at `buf[pos..]`: `Ok(None)` at the end of `buf`, `Err` when
+/// the record's prefix or body does not fit in what is left.
+pub(crate) fn frame(buf: &[u8], pos: usize) -> Result<Option<Framed<'_>>, String> {
+    let rest = buf.get(pos..).unwrap_or_default();
+    if rest.is_empty() {
+        return Ok(None);
+    }
+    let Some((prefix, after)) = rest.split_at_checked(RECORD_PREFIX_LEN) else {
+        return Err(format!("record at offset {pos} is cut inside its 9-byte opcode and length ({} bytes left)", rest.len()));
+    };
+    let opcode = prefix.first().copied().unwrap_or_default();
+    let len = u64::from_le_bytes(prefix.get(1..9).and_then(|b| b.try_into().ok()).unwrap_or_default());
+    let body = usize::try_from(len)
+        .ok()
+        .and_then(|len| after.get(..len))
+        .ok_or_else(|| format!("{} record at offset {pos} needs {len} bytes, {} left", opcode_name(opcode), after.len()))?;
+    Ok(Some(Framed { opcode, body, offset: pos, end: pos + RECORD_PREFIX_LEN + body.len() }))
+}
+
+/// The record type's name, for messages.
+pub(crate) fn opcode_name(opcode: u8) -> String {
+    use mcap::records::op;
+    match opcode {
+        op::HEADER => "header".into(),
+        op::FOOTER => "footer".into(),
+        op::SCHEMA => "schema".into(),
+        op::CHANNEL => "channel".into(),
+        op::MESSAGE => "message".into(),
+        op::CHUNK => "chunk".into(),
+        op::MESSAGE_INDEX => "message index".into(),
+        op::CHUNK_INDEX => "chunk index".into(),
+        op::ATTACHMENT => "attachment".into(),
+        op::ATTACHMENT_INDEX => "attachment index".into(),
+        op::STATISTICS => "statistics".into(),
+        op::METADATA => "metadata".into(),
+        op::METADATA_INDEX => "metadata index".into(),
+        op::SUMMARY_OFFSET => "summary offset".into(),
+        op::DATA_END => "data end".into(),
+        other => format!("opcode {other:#04x}"),
+    }
+}
+
+/// Little-endian reads from a record body.
+struct Fields<'a> {
+    buf: &'a [u8],
+    pos: usize,
+    what: &'static str,
+}
+
+impl<'a> Fields<'a> {
+    fn new(buf: &'a [u8], what: &'static str) -> Self {
+        Fields { buf, pos: 0, what }
+    }
+
+    fn bytes(&mut self, n: usize) -> Result<&'a [u8], String> {
+        let out = self.pos.checked_add(n).and_then(|end| self.buf.get(self.pos..end)).ok_or_else(|| {
+            format!(
+                "{} record too short: {n} bytes needed at {}, {} left",
+                self.what,
+                self.pos,
+                self.buf.len() - self.pos.min(self.buf.len())
+            )
+        })?;
+        self.pos += n;
+        Ok(out)
+    }
+
+    fn array<const N: usize>(&mut self) -> Result<[u8; N], String> {
+        let bytes = self.bytes(N)?;
+        bytes.try_into().map_err(|_| format!("{} record: bad field width", self.what))
+    }
+
+    fn u16(&mut self) -> Result<u16, String> {
+        self.array().map(u16::from_le_bytes)
+    }
+
+    fn u32(&mut self) -> Result<u32, String> {
+        self.array().map(u32::from_le_bytes)
+    }
+
+    fn u64(&mut self) -> Result<u64, String> {
+        self.array().map(u64::from_le_bytes)
+    }
+
+    /// A `u32`-prefixed byte string.
+    fn prefixed(&mut self) -> Result<&'a [u8], String> {
+        let len = self.u32()?;
+        let len = usize::try_from(len).map_err(|_| format!("{} record: length {len} too large", self.what))?;
+        self.bytes(len)
+    }
+
+    /// A `u32`-prefixed UTF-8 string.
+    fn string(&mut self) -> Result<String, String> {
+        let at = self.pos;
+        let bytes = self.prefixed()?;
+        String::from_utf8(bytes.to_vec()).map_err(|_| format!("{} record: string at {at} is not UTF-8", self.what))
+    }
+
+    /// A `u32` byte length, then key/value string pairs filling it exactly.
+    fn string_map(&mut self) -> Result<BTreeMap<String, String>, String> {
+        let what = self.what;
+        let mut inner = Fields::new(self.prefixed()?, what);
+        let mut map = BTreeMap::new();
+        while inner.pos < inner.buf.len() {
+            let key = inner.string()?;
+            let value = inner.string()?;
+            if map.contains_key(&key) {
+                return Err(format!("{what} record: duplicate key {key:?}"));
+            }
+            map.insert(key, value);
+        }
+        Ok(map)
+    }
+
+    fn rest(&mut self) -> &'a [u8] {
+        let rest = self.buf.get(self.pos..).unwrap_or_default();
+        self.pos = self.buf.len();
+        rest
+    }
+}
+
+/// Header: profile and library.
+#[derive(Debug)]
+pub(crate) struct Header {
+    pub(crate) profile: String,
+    pub(crate) library: String,
+}
+
+pub(crate) fn header(body: &[u8]) -> Result<Header, String> {
+    let mut f = Fields::new(body, "header");
+    Ok(Header { profile: f.string()?, library: f.string()? })
+}
+
+/// Schema record.
+#[derive(Debug)]
+pub(crate) struct Schema {
+    pub(crate) id: u16,
+    pub(crate) name: String,
+    pub(crate) encoding: String,
+    pub(crate) data: Vec<u8>,
+}
+
+pub(crate) fn schema(body: &[u8]) -> Result<Schema, String> {
+    let mut f = Fields::new(body, "schema");
+    Ok(Schema { id: f.u16()?, name: f.string()?, encoding: f.string()?, data: f.prefixed()?.to_vec() })
+}
+
+/// Channel record.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct Channel {
+    pub(crate) id: u16,
+    pub(crate) schema_id: u16,
+    pub(crate) topic: String,
+    pub(crate) message_encoding: String,
+    pub(crate) metadata: BTreeMap<String, String>,
+}
+
+pub(crate) fn channel(body: &[u8]) -> Result<Channel, String> {
+    let mut f = Fields::new(body, "channel");
+    Ok(Channel {
+        id: f.u16()?,
+        schema_id: f.u16()?,
+        topic: f.string()?,
+        message_encoding: f.string()?,
+        metadata: f.string_map()?,
+    })
+}
+
+/// Message record.
+#[derive(Debug)]
+pub(crate) struct Message<'a> {
+    pub(crate) channel_id: u16,
+    pub(crate) log_time: u64,
+    pub(crate) data: &'a [u8],
+}
+
+/// A message record; its sequence number and publish time are skipped.
+pub(crate) fn message(body: &[u8]) -> Result<Message<'_>, String> {
+    let mut f = Fields::new(body, "message");
+    let channel_id = f.u16()?;
+    let _sequence = f.u32()?;
+    let log_time = f.u64()?;
+    let _publish_time = f.u64()?;
+    Ok(Message { channel_id, log_time, data: f.rest() })
+}
+
+/// Chunk record: its header fields and its (possibly compressed) records.
+#[derive(Debug)]
+pub(crate) struct Chunk<'a> {
+    pub(crate) uncompressed_size: u64,
+    pub(crate) uncompressed_crc: u32,
+    pub(crate) compression: String,
+    pub(crate) records: &'a [u8],
+}
+
+pub(crate) fn chunk(body: &[u8]) -> Result<Chunk<'_>, String> {
+    let mut f = Fields::new(body, "chunk");
+    let _message_start_time = f.u64()?;
+    let _message_end_time = f.u64()?;
+    let uncompressed_size = f.u64()?;
+    let uncompressed_crc = f.u32()?;
+    let compression = f.string()?;
+    let compressed_size = f.u64()?;
+    let size = usize::try_from(compressed_size).map_err(|_| format!("chunk record: size {compressed_size} too large"))?;
+    Ok(Chunk { uncompressed_size, uncompressed_crc, compression, records: f.bytes(size)? })
+}
+
+/// Metadata record.
+#[derive(Debug)]
+pub(crate) struct Metadata {
+    pub(crate) name: String,
+    pub(crate) metadata: BTreeMap<String, String>,
+}
+
+pub(crate) fn metadata(body: &[u8]) -> Result<Metadata, String> {
+    let mut f = Fields::new(body, "metadata");
+    Ok(Metadata { name: f.string()?, metadata: f.string_map()? })
+}
+
+/// The data section CRC of a data end record.
+pub(crate) fn data_end_crc(body: &[u8]) -> Result<u32, String> {
+    Fields::new(body, "data end").u32()
+}
+
+/// Checks a footer record parses (summary start, summary offset start, CRC).
+pub(crate) fn footer(body: &[u8]) -> Result<(), String> {
+    let mut f = Fields::new(body, "footer");
+    f.u64()?;
+    f.u64()?;
+    f.u32()?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(opcode: u8, body: &[u8]) -> Vec<u8> {
+        let mut out = vec![opcode];
+        out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        out.extend_from_slice(body);
+        out
+    }
+
+    fn string(s: &str) -> Vec<u8> {
+        let mut out = (s.len() as u32).to_le_bytes().to_vec();
+        out.extend_from_slice(s.as_bytes());
+        out
+    }
+
+    #[test]
+    fn frames_records_and_reports_cuts() {
+        let mut buf = record(0x01, &[string("ros2"), string("x")].concat());
+        buf.extend(record(0x0f, &[0, 0, 0, 0]));
+        let first = frame(&buf, 0).unwrap().unwrap();
+        assert_eq!((first.opcode, first.offset, first.end), (0x01, 0, 9 + 13));
+        let h = header(first.body).unwrap();
+        assert_eq!((h.profile.as_str(), h.library.as_str()), ("ros2", "x"));
+        let second = frame(&buf, first.end).unwrap().unwrap();
+        assert_eq!(data_end_crc(second.body).unwrap(), 0);
+        assert!(frame(&buf, second.end).unwrap().is_none());
+        assert!(frame(&buf, buf.len() + 5).unwrap().is_none());
+        let err = frame(&buf[..buf.len() - 1], first.end).unwrap_err();
+        assert!(err.contains("data end record at offset 22 needs 4 bytes, 3 left"), "{err}");
+        let err = frame(&buf[..first.end + 3], first.end).unwrap_err();
+        assert!(err.contains("cut inside"), "{err}");
+    }
+
+    #[test]
+    fn huge_lengths_are_errors_not_allocations() {
+        let mut buf = vec![0x05];
+        buf.extend_from_slice(&u64::MAX.to_le_bytes());
+        assert!(frame(&buf, 0).is_err());
+        // A string claiming 4 GiB inside a small record.
+        let mut body = vec![0xff, 0xff, 0xff, 0xff];
+        body.extend_from_slice(b"abc");
+        assert!(header(&body).is_err());
+        let mut map = 12u32.to_le_bytes().to_vec();
+        map.extend(string("k"));
+        map.extend(string("v"));
+        map.extend_from_slice(&[0, 0]);
+        let mut body = string("m");
+        body.extend(map);
+        assert!(metadata(&body).is_err());
+    }
+
+    #[test]
+    fn duplicate_map_keys_are_errors() {
+        let pairs = [string("k"), string("a"), string("k"), string("b")].concat();
+        let mut body = string("m");
+        body.extend((pairs.len() as u32).to_le_bytes());
+        body.extend(pairs);
+        assert!(metadata(&body).unwrap_err().contains("duplicate key"));
+    }
+}

@@ -1,0 +1,185 @@
+//! The simulated lab's behaviour on the paper's scenarios.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+use pia_forcemodel::Vec2;
+use pia_msgs::RunMessage;
+use pia_sim::{
+    ConditionName, EpisodeOptions, EpisodeResult, Outcome, RunCondition, RunId, Scenario, TraitRanges, Traits, Volunteer, cohort,
+    run_episode,
+};
+
+fn typical() -> Volunteer {
+    Volunteer { id: "typical".into(), seed: 11, traits: Traits::typical(&TraitRanges::default()) }
+}
+
+fn run_with(
+    scn: &Scenario,
+    v: &Volunteer,
+    cond: ConditionName,
+    opts: &EpisodeOptions,
+    seed: u64,
+) -> (EpisodeResult, Vec<(u64, RunMessage)>) {
+    let c = RunCondition::resolve(cond, scn);
+    let id = RunId { volunteer: v.id.clone(), condition: c.label(scn), seed };
+    let mut msgs = Vec::new();
+    let r = run_episode(scn, v, &c, &id, opts, None, &mut |t, m| msgs.push((t, m))).unwrap();
+    (r, msgs)
+}
+
+fn run(scn: &Scenario, v: &Volunteer, cond: ConditionName) -> (EpisodeResult, Vec<(u64, RunMessage)>) {
+    run_with(scn, v, cond, &EpisodeOptions::default(), v.seed)
+}
+
+#[test]
+fn every_scenario_is_solved_by_the_robot_alone() {
+    let alone = EpisodeOptions { human_present: false, ..EpisodeOptions::default() };
+    for scn in Scenario::builtins().unwrap() {
+        let (r, _) = run_with(&scn, &typical(), ConditionName::Leader, &alone, 1);
+        assert_eq!(r.outcome, Outcome::Goal, "{}: {:?} after {:.1} s", scn.name, r.outcome, r.duration_s);
+        assert!(r.duration_s < 60.0, "{} took {:.1} s", scn.name, r.duration_s);
+        assert!(r.max_force_n < 2.0, "{}: no human, only sensor noise: {}", scn.name, r.max_force_n);
+    }
+}
+
+#[test]
+fn every_scenario_is_solved_with_a_cooperative_human() {
+    for scn in Scenario::builtins().unwrap() {
+        let (r, _) = run(&scn, &typical(), ConditionName::Paper);
+        assert_eq!(r.outcome, Outcome::Goal, "{}: {:?} after {:.1} s, routes {:?}", scn.name, r.outcome, r.duration_s, r.routes);
+        assert!(r.duration_s < scn.task.timeout_s, "{}", scn.name);
+    }
+}
+
+fn force_series(msgs: &[(u64, RunMessage)]) -> Vec<(f64, f64)> {
+    msgs.iter()
+        .filter_map(|(t, m)| match m {
+            RunMessage::WristFt(w) => Some((*t as f64 * 1e-9, Vec2::new(w.wrench.force.x, w.wrench.force.y).norm())),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn exp3_without_buttons_the_human_pushes_harder_after_the_sign() {
+    let scn = Scenario::load("3").unwrap();
+    let vols = cohort(8, 3, &TraitRanges::default()).unwrap();
+    let mut compared = 0;
+    for v in &vols {
+        let (r, msgs) = run(&scn, v, ConditionName::Paper);
+        let Some(ts) = r.sign_seen_s else { continue };
+        assert_eq!(r.button_presses, 0, "no buttons in Exp. 3");
+        let f = force_series(&msgs);
+        let mean = |a: f64, b: f64| {
+            let xs: Vec<f64> = f.iter().filter(|(t, _)| *t >= a && *t < b).map(|(_, x)| *x).collect();
+            xs.iter().sum::<f64>() / xs.len().max(1) as f64
+        };
+        let before = mean(0.0, ts);
+        let after = mean(ts, ts + 8.0);
+        assert!(after > before, "{}: mean force {before:.2} N before the sign, {after:.2} N after", v.id);
+        compared += 1;
+    }
+    assert!(compared >= 6, "most volunteers meet a sign on their route: {compared}");
+}
+
+fn waypoints(msgs: &[(u64, RunMessage)]) -> Vec<(f64, Option<[f64; 2]>)> {
+    msgs.iter()
+        .filter_map(|(t, m)| match m {
+            RunMessage::Diagnostics(d) => {
+                let v: serde_json::Value = serde_json::from_str(&d.data).unwrap();
+                let wp = v["waypoint"].as_array().map(|a| [a[0].as_f64().unwrap(), a[1].as_f64().unwrap()]);
+                Some((*t as f64 * 1e-9, wp))
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn exp4_one_not_this_path_press_makes_the_robot_replan() {
+    let scn = Scenario::load("4").unwrap();
+    let mut v = typical();
+    v.traits.button_readiness = 1.0;
+    v.traits.wrong_button_rate = 0.0;
+    let (r, msgs) = run(&scn, &v, ConditionName::Paper);
+    let (tp, _) = r.presses.iter().find(|(_, b)| b == "not_this_path").expect("the human presses not_this_path").clone();
+    assert_eq!(r.presses.iter().filter(|(_, b)| b == "not_this_path").count(), 1);
+    let wps = waypoints(&msgs);
+    let before = wps.iter().rev().find(|(t, w)| *t < tp && w.is_some()).unwrap().1.unwrap();
+    let after = wps.iter().find(|(t, w)| *t >= tp && w.is_some()).unwrap().1.unwrap();
+    // The central block spans x 2.6–5.2, y 2.1–3.6: the routes pass above (y > 3.6) and below (y < 2.1).
+    let above = before[1] > 2.85;
+    assert!(
+        (after[0] - before[0]).abs() + (after[1] - before[1]).abs() > 1.0,
+        "the waypoint jumps at the press: {before:?} → {after:?}"
+    );
+    let other_side = wps
+        .iter()
+        .filter(|(t, _)| *t >= tp && *t < tp + 30.0)
+        .filter_map(|(_, w)| *w)
+        .any(|w| (2.6..5.2).contains(&w[0]) && if above { w[1] < 2.1 } else { w[1] > 3.6 });
+    assert!(other_side, "within 30 s the robot follows the other route");
+    assert_eq!(r.outcome, Outcome::Goal);
+}
+
+fn entered_corridor(msgs: &[(u64, RunMessage)]) -> bool {
+    msgs.iter().any(|(_, m)| match m {
+        RunMessage::RobotPose(p) => {
+            let (x, y) = (p.pose.position.x, p.pose.position.y);
+            (2.8..5.2).contains(&x) && y < 1.65
+        }
+        _ => false,
+    })
+}
+
+#[test]
+fn exp5_the_narrow_corridor_needs_the_configuration_change() {
+    let scn = Scenario::load("5").unwrap();
+    let mut v = typical();
+    v.traits.button_readiness = 1.0;
+    v.traits.wrong_button_rate = 0.0;
+    // Without buttons the human cannot ask to walk behind: the corridor is not taken.
+    let (r, msgs) = run(&scn, &v, ConditionName::Baseline);
+    assert!(!entered_corridor(&msgs), "no configuration change, no corridor");
+    assert_eq!(r.outcome, Outcome::Goal);
+    assert_eq!(r.routes, vec!["long".to_string()]);
+    // With the round-1 buttons the human asks, walks behind, and the pair takes it.
+    let (r2, msgs2) = run(&scn, &v, ConditionName::Paper);
+    assert!(r2.presses.iter().any(|(_, b)| b == "change_configuration"));
+    assert!(entered_corridor(&msgs2), "the corridor is taken after change_configuration");
+    assert_eq!(r2.outcome, Outcome::Goal);
+    assert!(r2.duration_s < r.duration_s, "the short route is faster: {} vs {}", r2.duration_s, r.duration_s);
+}
+
+#[test]
+fn same_seed_same_messages_other_seed_other_messages() {
+    let scn = Scenario::load("6").unwrap();
+    let v = &cohort(2, 5, &TraitRanges::default()).unwrap()[1];
+    let (a, ma) = run_with(&scn, v, ConditionName::Baseline, &EpisodeOptions::default(), 42);
+    let (b, mb) = run_with(&scn, v, ConditionName::Baseline, &EpisodeOptions::default(), 42);
+    assert_eq!(ma, mb);
+    assert_eq!(a, b);
+    let (_, mc) = run_with(&scn, v, ConditionName::Baseline, &EpisodeOptions::default(), 43);
+    assert_ne!(ma, mc);
+    // time order within the stream
+    assert!(ma.windows(2).all(|w| w[0].0 <= w[1].0));
+}
+
+#[test]
+fn runs_report_their_measures_consistently() {
+    let scn = Scenario::load("6").unwrap();
+    let (r, msgs) = run(&scn, &typical(), ConditionName::Baseline);
+    let f = force_series(&msgs);
+    let mean = f.iter().map(|x| x.1).sum::<f64>() / f.len() as f64;
+    assert!((r.mean_force_n - mean).abs() < 1e-9);
+    assert!(r.max_force_n >= r.mean_force_n);
+    let roles: f64 = r.role_fraction.values().sum();
+    assert!((roles - 1.0).abs() < 1e-9, "role fractions sum to 1: {roles}");
+    assert!(r.path_length_m > (scn.goal() - scn.start().position()).norm() - 0.5);
+    // one run_info at the start and one with the outcome at the end
+    let infos: Vec<_> =
+        msgs.iter().filter_map(|(_, m)| if let RunMessage::RunInfo(i) = m { Some(i.clone()) } else { None }).collect();
+    assert_eq!(infos.len(), 2);
+    assert_eq!(infos[1].outcome, "goal");
+    assert!(infos[0].outcome.is_empty());
+}
