@@ -1,6 +1,9 @@
 //! `pia`: the command-line interface and glue of the pia toolkit; the work is done in the library crates.
 
 mod cli;
+mod inspect;
+mod plot;
+mod simulate;
 mod step;
 
 use std::process::ExitCode;

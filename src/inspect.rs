@@ -1,0 +1,123 @@
+//! `pia inspect`: what a run file holds — topics, counts, rates, duration, metadata, outcome.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use pia_dataset::{ReadError, RunReader};
+use pia_msgs::{RunMessage, Topics};
+use serde::Serialize;
+
+/// One topic's line.
+#[derive(Debug, Clone, Serialize)]
+pub struct TopicLine {
+    /// Topic name.
+    pub topic: String,
+    /// ROS 2 type.
+    pub schema: String,
+    /// Messages.
+    pub count: u64,
+    /// Mean rate [Hz].
+    pub rate_hz: f64,
+}
+
+/// Everything `pia inspect` reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct Inspection {
+    /// The file.
+    pub file: String,
+    /// File size [bytes].
+    pub bytes: u64,
+    /// MCAP profile.
+    pub profile: String,
+    /// The writing library.
+    pub library: String,
+    /// True if the file has its summary and footer.
+    pub complete: bool,
+    /// What was wrong, if not complete.
+    pub truncation: Option<String>,
+    /// Messages recovered.
+    pub messages: u64,
+    /// From the first to the last message [s].
+    pub duration_s: f64,
+    /// Metadata records by name.
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// The run's outcome (from `pia_outcome` or the last `/pia/run_info`), if known.
+    pub outcome: Option<String>,
+    /// Per topic.
+    pub topics: Vec<TopicLine>,
+}
+
+/// Reads a run file and summarises it.
+pub fn inspect(path: &Path) -> Result<Inspection> {
+    let reader = RunReader::open(path).with_context(|| format!("reading {}", path.display()))?;
+    let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    let topics: Vec<TopicLine> = reader
+        .topics()
+        .into_iter()
+        .map(|t| {
+            let span = (t.last_ns.saturating_sub(t.first_ns)) as f64 * 1e-9;
+            let rate = if t.count > 1 && span > 0.0 { (t.count - 1) as f64 / span } else { 0.0 };
+            TopicLine { topic: t.topic, schema: t.schema_name, count: t.count, rate_hz: rate }
+        })
+        .collect();
+    let mut outcome = reader.metadata_records().get("pia_outcome").and_then(|m| m.get("outcome").cloned());
+    let mut truncation = None;
+    for m in reader.messages(&Topics::default()) {
+        match m {
+            Ok(s) => {
+                if let RunMessage::RunInfo(info) = &s.msg
+                    && !info.outcome.is_empty()
+                {
+                    outcome.get_or_insert(info.outcome.clone());
+                }
+            }
+            Err(ReadError::Truncated { .. }) => {}
+            Err(e) => {
+                truncation.get_or_insert(e.to_string());
+            }
+        }
+    }
+    if let Err(e) = reader.check_complete() {
+        truncation = Some(e.to_string());
+    }
+    Ok(Inspection {
+        file: path.display().to_string(),
+        bytes,
+        profile: reader.profile().to_string(),
+        library: reader.library().to_string(),
+        complete: reader.is_complete(),
+        truncation,
+        messages: reader.message_count(),
+        duration_s: reader.duration_ns() as f64 * 1e-9,
+        metadata: reader.metadata_records().clone(),
+        outcome,
+        topics,
+    })
+}
+
+/// The human-readable form.
+pub fn render(i: &Inspection) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "file      {} ({} bytes, profile {:?}, {})", i.file, i.bytes, i.profile, i.library);
+    match &i.truncation {
+        None => {
+            let _ = writeln!(s, "status    complete");
+        }
+        Some(t) => {
+            let _ = writeln!(s, "status    TRUNCATED: {t}");
+        }
+    }
+    let _ = writeln!(s, "messages  {} over {:.1} s", i.messages, i.duration_s);
+    let _ = writeln!(s, "outcome   {}", i.outcome.as_deref().unwrap_or("(unknown)"));
+    for (name, rec) in &i.metadata {
+        let kv: Vec<String> = rec.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        let _ = writeln!(s, "metadata  {name}: {}", kv.join(", "));
+    }
+    let _ = writeln!(s, "\n{:<32} {:<36} {:>8} {:>8}", "topic", "type", "count", "Hz");
+    for t in &i.topics {
+        let _ = writeln!(s, "{:<32} {:<36} {:>8} {:>8.1}", t.topic, t.schema, t.count, t.rate_hz);
+    }
+    s
+}
