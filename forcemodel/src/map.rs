@@ -231,11 +231,26 @@ impl Map {
 
     /// A virtual LiDAR scan from `pose` (world) with `beams` rays over `[angle_min, angle_min + (beams−1)·inc]`
     /// (sensor frame = pose frame); misses read `f32::INFINITY`, as ROS 2 drivers report them.
+    /// Only the outline segments within `max_range` of the pose are tested.
     pub fn scan(&self, pose: &Pose2, angle_min: f64, angle_increment: f64, beams: usize, max_range: f64) -> Vec<f32> {
+        let o = pose.position();
+        let near: Vec<(Vec2, Vec2)> =
+            self.outline.iter().filter(|(a, b)| point_segment(&o, a, b).0 <= max_range).copied().collect();
         (0..beams)
             .map(|i| {
-                let a = pose.yaw + angle_min + angle_increment * i as f64;
-                self.raycast(&pose.position(), a, max_range).map_or(f32::INFINITY, |r| r as f32)
+                let angle = pose.yaw + angle_min + angle_increment * i as f64;
+                let dir = Vec2::new(angle.cos(), angle.sin());
+                let mut best = max_range;
+                let mut hit = false;
+                for (a, b) in &near {
+                    if let Some(t) = ray_segment(&o, &dir, a, b)
+                        && t < best
+                    {
+                        best = t;
+                        hit = true;
+                    }
+                }
+                if hit { best as f32 } else { f32::INFINITY }
             })
             .collect()
     }
