@@ -152,17 +152,21 @@ pub fn record_run(
     dir: &Path,
 ) -> Result<(ManifestRun, EpisodeResult)> {
     let label = cond.label(scn);
-    let file = format!("{}_{}_{}_r{}.mcap", scn.name, label, v.id, run);
+    let file = format!("{}_{}_{}_r{}.mcap", scn.name, cond.name, v.id, run);
     let path = dir.join(&file);
     let meta = RunMetadata {
         scenario: scn.name.clone(),
         volunteer: v.id.clone(),
         condition: label.clone(),
         seed,
-        extra: BTreeMap::from([("run".to_string(), run.to_string()), ("pia_version".to_string(), env!("CARGO_PKG_VERSION").to_string())]),
+        extra: BTreeMap::from([
+            ("run".to_string(), run.to_string()),
+            ("pia_version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
+        ]),
     };
     let topics = Topics::default();
-    let mut rec = Recorder::create(&path, &meta, RecorderOptions::for_topics(&topics)).with_context(|| format!("creating {}", path.display()))?;
+    let mut rec = Recorder::create(&path, &meta, RecorderOptions::for_topics(&topics))
+        .with_context(|| format!("creating {}", path.display()))?;
     let id = RunId { volunteer: v.id.clone(), condition: label.clone(), seed };
     let mut write_err = None;
     let result = run_episode(scn, v, cond, &id, opts, None, &mut |t, m| {
@@ -217,7 +221,10 @@ pub fn simulate(job: &SimulateJob) -> Result<Manifest> {
     let vols = cohort(job.volunteers, job.seed, &job.config.trait_ranges)?;
     let cond = RunCondition::resolve(job.condition, &job.scenario);
     if cond.predictor {
-        bail!("--condition {} needs a predictor in the loop; `pia simulate` records runs without one (use baseline or buttons)", job.condition);
+        bail!(
+            "--condition {} needs a predictor in the loop; `pia simulate` records runs without one (use baseline or buttons)",
+            job.condition
+        );
     }
     let tasks: Vec<(usize, usize)> = (0..vols.len()).flat_map(|v| (1..=job.runs).map(move |r| (v, r))).collect();
     let bar = if job.progress { ProgressBar::new(tasks.len() as u64) } else { ProgressBar::hidden() };

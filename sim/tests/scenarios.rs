@@ -183,3 +183,41 @@ fn runs_report_their_measures_consistently() {
     assert_eq!(infos[1].outcome, "goal");
     assert!(infos[0].outcome.is_empty());
 }
+
+/// A predictor that always predicts the human pushing towards the robot's left.
+struct LeftPusher;
+
+impl pia_sim::PredictorHook for LeftPusher {
+    fn predict(&mut self, obs: &pia_sim::Observation<'_>) -> Option<pia_msgs::ForcePrediction> {
+        Some(pia_msgs::ForcePrediction {
+            header: pia_msgs::Header::new(pia_sim::ros_time(obs.time_s), "base_footprint"),
+            dt_s: 0.1,
+            horizon: 10,
+            force_x: vec![1.0; 10],
+            force_y: vec![6.0; 10],
+            model_id: "left-pusher".into(),
+            ..pia_msgs::ForcePrediction::default()
+        })
+    }
+}
+
+#[test]
+fn the_predictor_hook_reaches_the_controller_and_the_log() {
+    let scn = Scenario::load("6").unwrap();
+    let v = typical();
+    let c = RunCondition::resolve(ConditionName::Predictor, &scn);
+    let id = RunId { volunteer: v.id.clone(), condition: "predictor".into(), seed: 5 };
+    let mut msgs = Vec::new();
+    let mut p = LeftPusher;
+    let r = run_episode(&scn, &v, &c, &id, &EpisodeOptions::default(), Some(&mut p), &mut |t, m| msgs.push((t, m))).unwrap();
+    assert!(r.node.prediction_used > 0, "{:?}", r.node);
+    let preds = msgs.iter().filter(|(_, m)| matches!(m, RunMessage::Prediction(_))).count();
+    assert!(preds > 10);
+    // the hint shows up in the diagnostics
+    let hinted = msgs.iter().any(|(_, m)| matches!(m, RunMessage::Diagnostics(d) if !d.data.contains("\"hint\":null")));
+    assert!(hinted);
+    // without the predictor condition the hook is not called
+    let c0 = RunCondition::resolve(ConditionName::Baseline, &scn);
+    let r0 = run_episode(&scn, &v, &c0, &id, &EpisodeOptions::default(), Some(&mut p), &mut |_, _| {}).unwrap();
+    assert_eq!(r0.node.prediction_used, 0);
+}
