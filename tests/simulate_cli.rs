@@ -18,7 +18,8 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn simulate(out: &Path, seed: &str) -> serde_json::Value {
-    let o = pia(&["simulate", "--scenario", "4", "--volunteers", "2", "--runs", "2", "--seed", seed, "--out", out.to_str().unwrap()]);
+    let o =
+        pia(&["simulate", "--scenario", "4", "--volunteers", "2", "--runs", "2", "--seed", seed, "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap()
 }
@@ -31,8 +32,19 @@ fn simulate_writes_runs_and_a_manifest_that_keeps_its_contract() {
     assert_eq!(runs.len(), 4);
     for r in runs {
         for key in [
-            "file", "scenario", "volunteer", "run", "condition", "seed", "outcome", "duration_s", "path_length_m", "mean_force_n",
-            "max_force_n", "mean_force_last25_n", "button_presses",
+            "file",
+            "scenario",
+            "volunteer",
+            "run",
+            "condition",
+            "seed",
+            "outcome",
+            "duration_s",
+            "path_length_m",
+            "mean_force_n",
+            "max_force_n",
+            "mean_force_last25_n",
+            "button_presses",
         ] {
             assert!(r.get(key).is_some(), "missing {key} in {r}");
         }
@@ -49,7 +61,9 @@ fn simulate_writes_runs_and_a_manifest_that_keeps_its_contract() {
         assert_eq!(i["complete"], true);
         assert_eq!(i["metadata"]["pia_run"]["volunteer"], r["volunteer"]);
         let topics: Vec<&str> = i["topics"].as_array().unwrap().iter().map(|t| t["topic"].as_str().unwrap()).collect();
-        for t in ["/scan", "/wrist_right_ft", "/mobile_base_controller/odom", "/cmd_vel", "/tf", "/pia/env_force", "/pia/run_info"] {
+        for t in
+            ["/scan", "/wrist_right_ft", "/mobile_base_controller/odom", "/cmd_vel", "/tf", "/pia/env_force", "/pia/run_info"]
+        {
             assert!(topics.contains(&t), "{t} missing from {topics:?}");
         }
     }
