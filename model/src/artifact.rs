@@ -1,0 +1,124 @@
+//! A self-describing model artifact: `model.bpk` (burnpack weights),
+//! `model_config.json`, `artifact.json` (layout version, normalisation, model id),
+//! and `linear.json` (the linear baseline fitted on the same training split).
+
+use std::path::Path;
+
+use burn::config::Config;
+use burn::module::Module;
+use burn::tensor::Device;
+use serde::{Deserialize, Serialize};
+
+use crate::baselines::LinearAr;
+use crate::cnn_lstm::{CnnLstm, CnnLstmConfig};
+use crate::error::ModelError;
+use crate::predictor::{CnnLstmPredictor, SCALARS};
+
+/// Version of the artifact folder's format.
+pub const ARTIFACT_VERSION: u32 = 1;
+
+/// The statistics the inputs were normalised with (from the training split only).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Normalisation {
+    /// Mean of each scalar feature.
+    pub scalar_mean: [f32; SCALARS],
+    /// Standard deviation of each scalar feature.
+    pub scalar_std: [f32; SCALARS],
+    /// Standard deviation of the human force (x, y) [N]: the residual's scale.
+    pub force_std: [f32; 2],
+    /// Mean future velocity (linear, angular).
+    pub velocity_mean: [f32; 2],
+    /// Standard deviation of the future velocity.
+    pub velocity_std: [f32; 2],
+}
+
+/// `artifact.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArtifactMeta {
+    /// [`ARTIFACT_VERSION`].
+    pub artifact_version: u32,
+    /// The dataset layout the model was trained on.
+    pub layout_version: u32,
+    /// A name for the model (shown in predictions).
+    pub model_id: String,
+    /// Input normalisation.
+    pub normalisation: Normalisation,
+    /// Grid side the model expects.
+    pub map_cells: usize,
+    /// Anything else worth keeping (training summary, dataset manifest digest).
+    #[serde(default)]
+    pub notes: serde_json::Value,
+}
+
+/// A loaded artifact.
+#[derive(Debug, Clone)]
+pub struct Artifact {
+    /// Its metadata.
+    pub meta: ArtifactMeta,
+    /// The model's sizes.
+    pub config: CnnLstmConfig,
+    /// The CNN-LSTM ready to predict.
+    pub predictor: CnnLstmPredictor,
+    /// The linear baseline, if saved with it.
+    pub linear: Option<LinearAr>,
+}
+
+fn err(path: &Path, reason: impl Into<String>) -> ModelError {
+    ModelError::Artifact { path: path.display().to_string(), reason: reason.into() }
+}
+
+impl Artifact {
+    /// Saves weights, config and metadata into `dir` (created).
+    pub fn save(
+        dir: &Path,
+        model: &CnnLstm,
+        config: &CnnLstmConfig,
+        meta: &ArtifactMeta,
+        linear: Option<&LinearAr>,
+    ) -> Result<(), ModelError> {
+        std::fs::create_dir_all(dir).map_err(|e| err(dir, e.to_string()))?;
+        model.clone().save_file(dir.join("model.bpk")).map_err(|e| err(dir, format!("writing model.bpk: {e:?}")))?;
+        config.save(dir.join("model_config.json")).map_err(|e| err(dir, format!("writing model_config.json: {e}")))?;
+        let m = serde_json::to_string_pretty(meta).map_err(|e| err(dir, e.to_string()))?;
+        std::fs::write(dir.join("artifact.json"), m).map_err(|e| err(dir, e.to_string()))?;
+        if let Some(l) = linear {
+            let t = serde_json::to_string(l).map_err(|e| err(dir, e.to_string()))?;
+            std::fs::write(dir.join("linear.json"), t).map_err(|e| err(dir, e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    /// Loads an artifact for data layout `expected_layout` on `device`.
+    pub fn load(dir: &Path, expected_layout: u32, device: &Device) -> Result<Self, ModelError> {
+        let text = std::fs::read_to_string(dir.join("artifact.json")).map_err(|e| err(dir, format!("artifact.json: {e}")))?;
+        let meta: ArtifactMeta = serde_json::from_str(&text).map_err(|e| err(dir, format!("artifact.json: {e}")))?;
+        if meta.artifact_version != ARTIFACT_VERSION {
+            return Err(err(dir, format!("artifact format {} (this build reads {ARTIFACT_VERSION})", meta.artifact_version)));
+        }
+        if meta.layout_version != expected_layout {
+            return Err(ModelError::Layout {
+                path: dir.display().to_string(),
+                found: meta.layout_version,
+                expected: expected_layout,
+            });
+        }
+        let config =
+            CnnLstmConfig::load(dir.join("model_config.json")).map_err(|e| err(dir, format!("model_config.json: {e}")))?;
+        if config.map_cells != meta.map_cells {
+            return Err(err(dir, format!("model_config.json says {} cells, artifact.json {}", config.map_cells, meta.map_cells)));
+        }
+        let model =
+            config.init(device).try_load_file(dir.join("model.bpk")).map_err(|e| err(dir, format!("model.bpk: {e:?}")))?;
+        let linear = match std::fs::read_to_string(dir.join("linear.json")) {
+            Ok(t) => Some(serde_json::from_str(&t).map_err(|e| err(dir, format!("linear.json: {e}")))?),
+            Err(_) => None,
+        };
+        let predictor = CnnLstmPredictor {
+            model,
+            norm: meta.normalisation.clone(),
+            device: device.clone(),
+            predict_velocity: config.predict_velocity,
+        };
+        Ok(Self { meta, config, predictor, linear })
+    }
+}

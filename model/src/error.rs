@@ -1,0 +1,34 @@
+//! Typed errors of the model crate.
+
+use thiserror::Error;
+
+/// What can go wrong building, loading or running a predictor.
+#[derive(Debug, Error)]
+pub enum ModelError {
+    /// A batch whose buffers disagree with its size.
+    #[error("batch: {0}")]
+    Shape(String),
+    /// An artifact that cannot be read.
+    #[error("artifact {path}: {reason}")]
+    Artifact {
+        /// The artifact folder or file.
+        path: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// An artifact made for another data layout.
+    #[error(
+        "artifact {path} was trained on data layout {found}, this build reads layout {expected}: rebuild the windows or retrain"
+    )]
+    Layout {
+        /// The artifact folder.
+        path: String,
+        /// Its layout.
+        found: u32,
+        /// This build's layout.
+        expected: u32,
+    },
+    /// The least-squares fit had no data or a singular system.
+    #[error("fit: {0}")]
+    Fit(String),
+}

@@ -1,0 +1,21 @@
+//! The learned intent predictor: a Burn CNN-LSTM that predicts the next second of human force, with its baselines.
+//!
+//! - [`CnnLstm`] / [`CnnLstmConfig`]: the network (device-agnostic: the binary picks
+//!   `Device::flex()` on CPU, `Device::cuda(0)` behind the `cuda` feature).
+//! - [`Predictor`]: the interface every predictor implements — [`CnnLstmPredictor`],
+//!   [`Persistence`] (the last force held for 1 s) and [`LinearAr`] (a linear
+//!   autoregressive model fitted by least squares).
+//! - [`Artifact`]: weights (burnpack), model config and the dataset's normalisation and
+//!   layout version side by side; loading one made for another layout is an error.
+
+mod artifact;
+mod baselines;
+mod cnn_lstm;
+mod error;
+mod predictor;
+
+pub use artifact::{ARTIFACT_VERSION, Artifact, ArtifactMeta, Normalisation};
+pub use baselines::{LINEAR_FEATURES, LinearAr, LinearArFit, Persistence};
+pub use cnn_lstm::{CnnLstm, CnnLstmConfig};
+pub use error::ModelError;
+pub use predictor::{CnnLstmPredictor, HORIZON, PAST, Prediction, Predictor, SCALARS, WindowBatch};
