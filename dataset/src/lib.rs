@@ -1,4 +1,4 @@
-//! pia's run logs: one ROS 2 MCAP file per run, written and read back with named errors.
+//! pia's run logs (one ROS 2 MCAP file per run, written and read back with named errors) and the training windows built from them.
 //!
 //! The recording half of the crate:
 //!
@@ -19,6 +19,33 @@
 //!   nothing panics on any input.
 //!
 //! Foxglove opens the files as they are (`cdr` + `ros2msg`).
+//!
+//! The learning half: training windows in the layout of the authors' public
+//! human-force dataset (10 Hz; 20 past frames of a 100 × 100 local occupancy
+//! grid, human force, SFM force, velocity and distance to the goal; targets
+//! the next 10 frames' human force and velocity):
+//!
+//! - [`WindowConfig`] (serde, every key optional; [`GapPolicy`], split
+//!   fractions and seed, topics, eq. 10's sensor parameters, the laser mount).
+//! - [`WindowSet::build_from_runs`] reads runs onto a `dt_s` grid from the
+//!   first odometry message: per grid time the scan as an occupancy grid in
+//!   the base frame, the human force by eq. 10
+//!   ([`eq10_human_force_at_c`](pia_forcemodel::eq10_human_force_at_c)),
+//!   the environment force rotated into the base frame, odometry's twist,
+//!   and the goal's distance and bearing. Gaps (a dropped scan) are dropped
+//!   or repaired and counted; [`Splits`] are by volunteer, never by window;
+//!   [`Normalisation`] comes from the training split alone.
+//! - Frames are stored once (maps bit-packed, 1282 bytes a frame) and shared
+//!   by the windows that overlap them: about 1.45 kB per window, 210 MB for
+//!   the paper's 246 runs of 60 s. [`WindowSet::fill_batch`] makes the f32
+//!   tensors a trainer needs; [`WindowSet::raw_past_force`] and friends
+//!   serve baselines without maps.
+//! - [`WindowSet::save`] / [`WindowSet::load`]: a folder with
+//!   `manifest.json` ([`WindowManifest`]) and `windows.bin` (versioned by
+//!   [`LAYOUT_VERSION`], magic, lengths and CRC checked).
+//! - [`import_h5`] reads a file of the public dataset (pure-Rust HDF5).
+//! - [`build_dir`] and [`import_h5_to_dir`] are the CLI's steps; both
+//!   return a [`WindowReport`]. Every failure is a [`WindowError`].
 //!
 //! ```
 //! use std::io::Cursor;
@@ -43,15 +70,32 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod frames;
+mod h5;
 mod message;
 mod meta;
+mod norm;
+mod pipeline;
 mod qos;
 mod read;
 mod record;
+mod split;
+mod store;
+mod window_config;
+mod window_error;
+mod window_set;
 mod wire;
 
+pub use h5::import_h5;
 pub use message::{RunMessage, Stamped};
 pub use meta::{OUTCOME_METADATA, RESERVED_KEYS, RUN_METADATA, RunMetadata};
+pub use norm::{MIN_STD, Normalisation};
+pub use pipeline::{WindowReport, build_dir, import_h5_to_dir};
 pub use qos::{Durability, QOS_METADATA_KEY, offered_qos_profiles};
 pub use read::{ReadError, RunReader, TopicInfo};
 pub use record::{LIBRARY, MESSAGE_ENCODING, PROFILE, RecordError, RecordStats, Recorder, RecorderOptions, SCHEMA_ENCODING};
+pub use split::Splits;
+pub use store::{BINARY_FILE, LAYOUT_VERSION, MANIFEST_FILE, MAP_INDEX_DOC, MemoryUse, WindowManifest, read_manifest};
+pub use window_config::{GapPolicy, N_SCALARS, SCALAR_FEATURES, Split, WINDOW_INDEX_BYTES, WindowConfig};
+pub use window_error::WindowError;
+pub use window_set::{Batch, Counts, RunSummary, Window, WindowSet};

@@ -1,0 +1,330 @@
+//! One run's frames on the 10 Hz grid: occupancy map and scalars per grid time.
+
+use std::collections::BTreeMap;
+
+use nalgebra::Vector3;
+use pia_forcemodel::{Pose2, Vec2, WrenchReading, eq10_human_force_at_c};
+use pia_msgs::LaserScan;
+
+use crate::message::RunMessage;
+use crate::read::{ReadError, RunReader};
+use crate::window_config::{GapPolicy, N_SCALARS, WindowConfig};
+use crate::window_error::WindowError;
+
+/// A run's frames: one per grid time from the first odometry message to the last.
+#[derive(Debug, Default)]
+pub(crate) struct RunFrames {
+    /// Grid frames.
+    pub n: usize,
+    /// `n × map_bytes` bit-packed maps (zero for incomplete frames).
+    pub maps: Vec<u8>,
+    /// Raw scalars per frame (zero for incomplete frames).
+    pub scalars: Vec<[f32; N_SCALARS]>,
+    /// Every topic present (possibly by repair).
+    pub complete: Vec<bool>,
+    /// Some topic held over from an earlier frame.
+    pub repaired: Vec<bool>,
+    /// Frames at which each topic had no message (before repair), by topic name.
+    pub missing: BTreeMap<String, u64>,
+    /// The file was cut short (the messages of its complete chunks were used).
+    pub truncated: bool,
+    /// Messages that did not decode (skipped).
+    pub undecodable: u64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct OdomSample {
+    t: u64,
+    pose: Pose2,
+    linear: f64,
+    angular: f64,
+}
+
+/// The messages a window needs, by topic.
+#[derive(Default)]
+struct Series {
+    odom: Vec<OdomSample>,
+    scans: Vec<(u64, LaserScan)>,
+    wrench: Vec<(u64, Vector3<f64>)>,
+    env: Vec<(u64, Vec2)>,
+    goal: Vec<(u64, Vec2)>,
+}
+
+/// The most grid frames of one run (about 28 h at 10 Hz; 1.25 GB of maps while it is read).
+const MAX_RUN_FRAMES: u64 = 1_000_000;
+
+const ODOM: usize = 0;
+const SCAN: usize = 1;
+const WRENCH: usize = 2;
+const ENV: usize = 3;
+const GOAL: usize = 4;
+
+/// For each grid time, the index of the message that counts for it: the
+/// newest at or before `g + skew`, if it is not older than `g − skew`
+/// (`latched`: however old).
+fn match_grid(times: &[u64], t0: u64, dt: u64, n: usize, skew: u64, latched: bool) -> Vec<Option<usize>> {
+    let mut out = Vec::with_capacity(n);
+    let mut next = 0usize; // first message after g + skew
+    for k in 0..n {
+        let g = t0 + k as u64 * dt;
+        while next < times.len() && times[next] <= g + skew {
+            next += 1;
+        }
+        let m = next.checked_sub(1).filter(|&i| latched || times[i] + skew >= g);
+        out.push(m);
+    }
+    out
+}
+
+/// Holds the last message through gaps of at most `max` frames that follow a
+/// message; returns which frames were filled.
+fn repair(matches: &mut [Option<usize>], max: usize) -> Vec<bool> {
+    let mut filled = vec![false; matches.len()];
+    let mut k = 0;
+    while k < matches.len() {
+        if matches[k].is_some() {
+            k += 1;
+            continue;
+        }
+        let start = k;
+        while k < matches.len() && matches[k].is_none() {
+            k += 1;
+        }
+        if start > 0 && k - start <= max {
+            let held = matches[start - 1];
+            for i in start..k {
+                matches[i] = held;
+                filled[i] = true;
+            }
+        }
+    }
+    filled
+}
+
+/// Sets the cell of each valid beam of `scan`, in the base frame through the
+/// laser mount, in `bits` (`map_cells²` bits, cell `ix · map_cells + iy`).
+fn rasterise(scan: &LaserScan, cfg: &WindowConfig, bits: &mut [u8]) -> Result<(), &'static str> {
+    let (amin, inc) = (f64::from(scan.angle_min), f64::from(scan.angle_increment));
+    if !amin.is_finite() {
+        return Err("scan.angle_min");
+    }
+    if !inc.is_finite() {
+        return Err("scan.angle_increment");
+    }
+    let (rmin, rmax) = (f64::from(scan.range_min), f64::from(scan.range_max));
+    let [mx, my, myaw] = cfg.laser_mount;
+    let (c, s) = (myaw.cos(), myaw.sin());
+    let cells = cfg.map_cells as f64;
+    let half = cells / 2.0;
+    let res = cfg.map_resolution_m;
+    for (i, &r) in scan.ranges.iter().enumerate() {
+        let r = f64::from(r);
+        // ROS: a range outside [range_min, range_max] (or NaN / inf) is no return.
+        if !(r.is_finite() && r >= rmin && r <= rmax) {
+            continue;
+        }
+        let a = amin + inc * i as f64;
+        let (lx, ly) = (r * a.cos(), r * a.sin());
+        let (bx, by) = (mx + c * lx - s * ly, my + s * lx + c * ly);
+        let (fx, fy) = ((bx / res + half).floor(), (by / res + half).floor());
+        if fx >= 0.0 && fx < cells && fy >= 0.0 && fy < cells {
+            let idx = fx as usize * cfg.map_cells + fy as usize;
+            if let Some(b) = bits.get_mut(idx / 8) {
+                *b |= 1 << (idx % 8);
+            }
+        }
+    }
+    Ok(())
+}
+
+fn finite2(v: &Vec2) -> bool {
+    v.x.is_finite() && v.y.is_finite()
+}
+
+/// Reads a run's frames.
+///
+/// Messages are taken by their MCAP log time. Required topics: odometry,
+/// scan, wrist F/T, environment force and goal; a run without any message on
+/// one is [`WindowError::MissingTopic`]. A truncated file gives the frames
+/// of what was recovered (`truncated`); a message that does not decode is
+/// skipped and counted.
+pub(crate) fn extract(reader: &RunReader, run: &str, cfg: &WindowConfig) -> Result<RunFrames, WindowError> {
+    let topics = &cfg.topics;
+    // Decode only the five topics the windows need: the others stay
+    // undecoded, so a robot's other types (a TwistStamped cmd_vel, ...) cannot fail a build.
+    let mut wanted = topics.clone();
+    for (i, t) in [
+        &mut wanted.cmd_vel,
+        &mut wanted.tf,
+        &mut wanted.tf_static,
+        &mut wanted.buttons,
+        &mut wanted.prediction,
+        &mut wanted.human_pose,
+        &mut wanted.robot_pose,
+        &mut wanted.run_info,
+        &mut wanted.diagnostics,
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        *t = format!("\u{0}pia-dataset-unused-{i}");
+    }
+    let mut series = Series::default();
+    let mut frames = RunFrames::default();
+    let non_finite = |t: u64, field: &str| WindowError::NonFinite {
+        run: run.to_owned(),
+        at: format!("log time {:.3} s", t as f64 * 1e-9),
+        field: field.to_owned(),
+    };
+    for item in reader.messages(&wanted) {
+        let m = match item {
+            Ok(m) => m,
+            Err(ReadError::Truncated { .. }) => {
+                frames.truncated = true;
+                continue;
+            }
+            Err(ReadError::BadCdr { .. }) => {
+                frames.undecodable += 1;
+                continue;
+            }
+            Err(source) => return Err(WindowError::Read { path: run.into(), source }),
+        };
+        let t = m.log_time_ns;
+        match m.msg {
+            RunMessage::Odom(o) => {
+                let p = &o.pose.pose;
+                let pose = Pose2::new(p.position.x, p.position.y, p.orientation.yaw());
+                let (linear, angular) = (o.twist.twist.linear.x, o.twist.twist.angular.z);
+                if ![pose.x, pose.y, pose.yaw, linear, angular].iter().all(|v| v.is_finite()) {
+                    return Err(non_finite(t, &format!("odometry on {}", topics.odom)));
+                }
+                series.odom.push(OdomSample { t, pose, linear, angular });
+            }
+            RunMessage::Scan(s) => series.scans.push((t, s)),
+            RunMessage::WristFt(w) => {
+                let f = &w.wrench.force;
+                let v = Vector3::new(f.x, f.y, f.z);
+                if !v.iter().all(|x| x.is_finite()) {
+                    return Err(non_finite(t, &format!("force on {}", topics.wrist_ft)));
+                }
+                series.wrench.push((t, v));
+            }
+            RunMessage::EnvForce(w) => {
+                let v = Vec2::new(w.wrench.force.x, w.wrench.force.y);
+                if !finite2(&v) {
+                    return Err(non_finite(t, &format!("force on {}", topics.env_force)));
+                }
+                series.env.push((t, v));
+            }
+            RunMessage::Goal(g) => {
+                let v = Vec2::new(g.pose.position.x, g.pose.position.y);
+                if !finite2(&v) {
+                    return Err(non_finite(t, &format!("position on {}", topics.goal)));
+                }
+                series.goal.push((t, v));
+            }
+            _ => {}
+        }
+    }
+    let required = [
+        (&topics.odom, series.odom.is_empty()),
+        (&topics.scan, series.scans.is_empty()),
+        (&topics.wrist_ft, series.wrench.is_empty()),
+        (&topics.env_force, series.env.is_empty()),
+        (&topics.goal, series.goal.is_empty()),
+    ];
+    if let Some((topic, _)) = required.iter().find(|(_, empty)| *empty) {
+        return Err(WindowError::MissingTopic { topic: (*topic).clone(), run: run.to_owned() });
+    }
+    let (dt, skew) = (cfg.dt_ns(), cfg.skew_ns());
+    let (t0, t_end) = match (series.odom.first(), series.odom.last()) {
+        (Some(a), Some(b)) => (a.t, b.t),
+        _ => return Err(WindowError::MissingTopic { topic: topics.odom.clone(), run: run.to_owned() }),
+    };
+    let n64 = (t_end - t0 + skew) / dt + 1;
+    if n64 > MAX_RUN_FRAMES {
+        return Err(WindowError::TooManyFrames { run: run.to_owned(), frames: n64, max: MAX_RUN_FRAMES });
+    }
+    let n = n64 as usize;
+    let times = [
+        series.odom.iter().map(|o| o.t).collect::<Vec<_>>(),
+        series.scans.iter().map(|s| s.0).collect(),
+        series.wrench.iter().map(|s| s.0).collect(),
+        series.env.iter().map(|s| s.0).collect(),
+        series.goal.iter().map(|s| s.0).collect(),
+    ];
+    let names = [&topics.odom, &topics.scan, &topics.wrist_ft, &topics.env_force, &topics.goal];
+    let mut matches: Vec<Vec<Option<usize>>> =
+        times.iter().enumerate().map(|(i, ts)| match_grid(ts, t0, dt, n, skew, i == GOAL)).collect();
+    frames.repaired = vec![false; n];
+    for (i, m) in matches.iter_mut().enumerate() {
+        let missing = m.iter().filter(|x| x.is_none()).count() as u64;
+        *frames.missing.entry(names[i].clone()).or_default() += missing;
+        if cfg.gap_policy == GapPolicy::Repair {
+            for (k, filled) in repair(m, cfg.max_repair_frames).into_iter().enumerate() {
+                frames.repaired[k] |= filled;
+            }
+        }
+    }
+    let map_bytes = cfg.map_bytes();
+    frames.n = n;
+    frames.maps = vec![0u8; n * map_bytes];
+    frames.scalars = vec![[0f32; N_SCALARS]; n];
+    frames.complete = vec![false; n];
+    let per_frame: Vec<[Option<usize>; 5]> = (0..n).map(|k| std::array::from_fn(|i| matches[i][k])).collect();
+    for (k, m) in per_frame.iter().enumerate() {
+        let (Some(io), Some(is), Some(iw), Some(ie), Some(ig)) = (m[ODOM], m[SCAN], m[WRENCH], m[ENV], m[GOAL]) else {
+            continue;
+        };
+        let g = t0 + k as u64 * dt;
+        let at = || format!("t = {:.3} s (grid frame {k}, log time {:.3} s)", (g - t0) as f64 * 1e-9, g as f64 * 1e-9);
+        let bad = |field: &str| WindowError::NonFinite { run: run.to_owned(), at: at(), field: field.to_owned() };
+        let o = series.odom[io];
+        // The robot's acceleration by a backward difference to the previous
+        // odometry message, and the centripetal term v·ω, as the controller does.
+        let a_lin = match io.checked_sub(1).map(|i| series.odom[i]) {
+            Some(prev) if o.t > prev.t => (o.linear - prev.linear) / ((o.t - prev.t) as f64 * 1e-9),
+            _ => 0.0,
+        };
+        let accel = Vec2::new(a_lin, o.linear * o.angular);
+        let human = eq10_human_force_at_c(&WrenchReading { force_sensor: series.wrench[iw].1, robot_accel: accel }, &cfg.human);
+        let sfm = o.pose.vector_to_body(series.env[ie].1);
+        let to_goal = o.pose.vector_to_body(series.goal[ig].1 - o.pose.position());
+        let dist = to_goal.norm();
+        let angle = if dist > 0.0 { to_goal.y.atan2(to_goal.x) } else { 0.0 };
+        let values = [human.x, human.y, sfm.x, sfm.y, o.linear, o.angular, dist, angle];
+        if let Some(j) = values.iter().position(|v| !v.is_finite()) {
+            return Err(bad(crate::window_config::SCALAR_FEATURES[j]));
+        }
+        frames.scalars[k] = values.map(|v| v as f32);
+        let bits = &mut frames.maps[k * map_bytes..(k + 1) * map_bytes];
+        rasterise(&series.scans[is].1, cfg, bits).map_err(bad)?;
+        frames.complete[k] = true;
+    }
+    Ok(frames)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_matching_with_skew_and_latch() {
+        // Messages at 0, 100, 300 ms (200 dropped), 390 ms; grid every 100 ms, skew 50.
+        let t = [0, 100, 300, 390];
+        let m = match_grid(&t, 0, 100, 5, 50, false);
+        assert_eq!(m, [Some(0), Some(1), None, Some(2), Some(3)]);
+        let m = match_grid(&[0], 0, 100, 3, 50, true);
+        assert_eq!(m, [Some(0), Some(0), Some(0)]);
+        // A message 60 ms late counts for neither neighbour.
+        assert_eq!(match_grid(&[0, 160], 0, 100, 2, 50, false), [Some(0), None]);
+    }
+
+    #[test]
+    fn repair_holds_short_gaps_after_a_message() {
+        let mut m = vec![None, Some(0), None, None, Some(1), None, None, None, Some(2)];
+        let filled = repair(&mut m, 2);
+        assert_eq!(m, [None, Some(0), Some(0), Some(0), Some(1), None, None, None, Some(2)]);
+        assert_eq!(filled.iter().filter(|f| **f).count(), 2);
+    }
+}

@@ -1,0 +1,168 @@
+//! The CLI-facing steps: [`build_dir`], [`import_h5_to_dir`] and their [`WindowReport`].
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::h5::import_h5;
+use crate::split::Splits;
+use crate::store::MANIFEST_FILE;
+use crate::window_config::{Split, WindowConfig};
+use crate::window_error::WindowError;
+use crate::window_set::{Counts, WindowSet};
+
+/// What a build or import produced, for printing (its [`Display`](fmt::Display)) or as JSON.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WindowReport {
+    /// The folder the window set was written to.
+    pub out: PathBuf,
+    /// Windows per split, gaps dropped and repaired, frames missing each topic, ...
+    pub counts: Counts,
+    /// The volunteers of each split.
+    pub splits: Splits,
+    /// The runs whose file was truncated.
+    pub truncated_runs: Vec<String>,
+    /// Memory per window, amortised over the shared frames (bytes).
+    pub bytes_per_window: f64,
+    /// Memory of the whole set (bytes).
+    pub memory_bytes: u64,
+    /// Whether the set has normalisation statistics.
+    pub normalised: bool,
+}
+
+impl WindowReport {
+    /// The report of `set`, written to `out`.
+    pub fn of(set: &WindowSet, out: &Path) -> WindowReport {
+        WindowReport {
+            out: out.to_owned(),
+            counts: set.counts(),
+            splits: set.splits().clone(),
+            truncated_runs: set.runs().iter().filter(|r| r.truncated).map(|r| r.file.clone()).collect(),
+            bytes_per_window: set.bytes_per_window(),
+            memory_bytes: set.memory_bytes(),
+            normalised: set.normalisation().is_some(),
+        }
+    }
+}
+
+impl fmt::Display for WindowReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let c = &self.counts;
+        writeln!(f, "window set: {}", self.out.display())?;
+        writeln!(
+            f,
+            "  runs: {} ({} truncated, {} without windows), frames {} ({} stored)",
+            c.runs, c.runs_truncated, c.runs_without_windows, c.frames, c.frames_stored
+        )?;
+        writeln!(f, "  windows: {} (train {}, val {}, test {})", c.windows, c.windows_train, c.windows_val, c.windows_test)?;
+        writeln!(
+            f,
+            "  gaps: {} windows dropped, {} kept repaired ({} frames repaired)",
+            c.dropped_for_gaps, c.repaired, c.frames_repaired
+        )?;
+        let missing: Vec<String> = c.frames_missing.iter().filter(|(_, n)| **n > 0).map(|(t, n)| format!("{t} {n}")).collect();
+        writeln!(f, "  frames missing a topic: {}", if missing.is_empty() { "none".into() } else { missing.join(", ") })?;
+        if c.undecodable_messages > 0 {
+            writeln!(f, "  undecodable messages skipped: {}", c.undecodable_messages)?;
+        }
+        for r in &self.truncated_runs {
+            writeln!(f, "  truncated run (recovered part used): {r}")?;
+        }
+        for split in Split::ALL {
+            writeln!(f, "  {split} volunteers: [{}]", self.splits.get(split).join(", "))?;
+        }
+        writeln!(
+            f,
+            "  memory: {:.1} MB, {:.0} bytes per window (frames shared)",
+            self.memory_bytes as f64 / 1e6,
+            self.bytes_per_window
+        )?;
+        write!(f, "  normalisation: {}", if self.normalised { "from the training split" } else { "none (no training windows)" })
+    }
+}
+
+/// Volunteer and scenario of each run file named in a runs folder's `manifest.json`.
+fn manifest_lookup(dir: &Path) -> Result<BTreeMap<String, (String, String)>, WindowError> {
+    let path = dir.join(MANIFEST_FILE);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(BTreeMap::new()),
+        Err(source) => return Err(WindowError::Io { path, source }),
+    };
+    let value: serde_json::Value = serde_json::from_str(&text).map_err(|source| WindowError::Json { path, source })?;
+    let runs = value.get("runs").and_then(serde_json::Value::as_array).map(Vec::as_slice).unwrap_or_default();
+    let field = |r: &serde_json::Value, k: &str| r.get(k).and_then(serde_json::Value::as_str).map(str::to_owned);
+    Ok(runs
+        .iter()
+        .filter_map(|r| Some((field(r, "file")?, (field(r, "volunteer")?, field(r, "scenario").unwrap_or_default()))))
+        .collect())
+}
+
+fn same_dir(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}
+
+/// Builds the windows of every `*.mcap` in `runs_dir` (sorted by name) and
+/// writes them to `out` (see [`WindowSet::save`]), replacing a set there.
+///
+/// A run's volunteer and scenario come from its `pia_run` metadata; for a
+/// run without it, from the folder's `manifest.json` (as `pia simulate`
+/// writes it) when there is one. The manifest is optional.
+///
+/// # Errors
+/// [`WindowError::NoRuns`]; [`WindowError::OutIsRunsDir`]; as
+/// [`WindowSet::build_from_runs`] and [`WindowSet::save`].
+pub fn build_dir(runs_dir: &Path, out: &Path, cfg: &WindowConfig) -> Result<WindowReport, WindowError> {
+    cfg.validate()?;
+    if same_dir(runs_dir, out) {
+        return Err(WindowError::OutIsRunsDir { dir: out.to_owned() });
+    }
+    let entries = std::fs::read_dir(runs_dir).map_err(|source| WindowError::Io { path: runs_dir.to_owned(), source })?;
+    let mut paths = Vec::new();
+    for entry in entries {
+        let entry = entry.map_err(|source| WindowError::Io { path: runs_dir.to_owned(), source })?;
+        let path = entry.path();
+        if path.is_file() && path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")) {
+            paths.push(path);
+        }
+    }
+    if paths.is_empty() {
+        return Err(WindowError::NoRuns { dir: runs_dir.to_owned() });
+    }
+    paths.sort();
+    let rows = manifest_lookup(runs_dir)?;
+    let lookup = |p: &Path| p.file_name().and_then(|n| rows.get(n.to_string_lossy().as_ref())).cloned();
+    let set = WindowSet::build_with(&paths, cfg, &lookup)?;
+    set.save(out)?;
+    Ok(WindowReport::of(&set, out))
+}
+
+/// Imports one file of the public dataset as `split` ([`import_h5`]) into
+/// the window set in `out`: a new set if `out` holds none; otherwise the
+/// import is merged into it ([`WindowSet::merge`]), replacing an earlier
+/// import of the same file name, so `train_dataset.h5`, `val_dataset.h5`
+/// and `test_dataset.h5` imported into one folder make one set with the
+/// three splits and the training file's normalisation.
+///
+/// # Errors
+/// As [`import_h5`], [`WindowSet::load`] (of the set already in `out`),
+/// [`WindowSet::merge`] and [`WindowSet::save`].
+pub fn import_h5_to_dir(file: &Path, split: Split, out: &Path, cfg: &WindowConfig) -> Result<WindowReport, WindowError> {
+    let imported = import_h5(file, split, cfg)?;
+    let set = if out.join(MANIFEST_FILE).exists() {
+        let mut existing = WindowSet::load(out)?;
+        for r in imported.runs() {
+            existing = existing.without_volunteer(&r.volunteer);
+        }
+        WindowSet::merge(existing, imported)?
+    } else {
+        imported
+    };
+    set.save(out)?;
+    Ok(WindowReport::of(&set, out))
+}

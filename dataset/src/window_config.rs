@@ -1,0 +1,365 @@
+//! How runs become training windows: [`WindowConfig`], [`GapPolicy`], [`Split`].
+
+use std::fmt;
+use std::str::FromStr;
+
+use pia_forcemodel::{HumanParams, Params};
+use pia_msgs::Topics;
+use serde::{Deserialize, Serialize};
+
+use crate::window_error::WindowError;
+
+/// Scalar features per frame, in the order of a frame's scalars, of
+/// [`Normalisation`](crate::Normalisation) and of
+/// [`WindowSet::fill_batch`](crate::WindowSet::fill_batch)'s `scalars`.
+pub const SCALAR_FEATURES: [&str; N_SCALARS] = [
+    "human_force_x",
+    "human_force_y",
+    "sfm_force_x",
+    "sfm_force_y",
+    "velocity_linear",
+    "velocity_angular",
+    "distance_goal_magnitude",
+    "distance_goal_angle",
+];
+
+/// Number of scalar features per frame: human force (x, y) in N, SFM force
+/// (x, y) in N, velocity (linear \[m/s\], angular \[rad/s\]), distance to the goal
+/// (magnitude \[m\], angle \[rad\]), in [`SCALAR_FEATURES`] order.
+pub const N_SCALARS: usize = 8;
+
+/// Bytes of a window's index entry in memory and on disk: first frame (u32),
+/// run (u32), split (u8) and padding.
+pub const WINDOW_INDEX_BYTES: usize = 12;
+
+/// What to do with a grid time at which a topic has no message (a gap, e.g.
+/// one of the simulator's 0.5 % dropped LiDAR frames).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GapPolicy {
+    /// Drop every window that contains the gap (counted as `dropped_for_gaps`).
+    Drop,
+    /// Hold the topic's last message (the last scan's map, the last value)
+    /// through a gap of at most [`WindowConfig::max_repair_frames`] frames;
+    /// windows containing a repaired frame are kept and counted as
+    /// `repaired`. Longer gaps, and gaps before a topic's first message, are
+    /// dropped as with [`GapPolicy::Drop`]. The default: a 0.5 % frame loss would
+    /// otherwise drop about 13 % of the windows.
+    #[default]
+    Repair,
+}
+
+/// The split a window belongs to (by its run's volunteer).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Split {
+    /// Training data: normalisation statistics come from it alone.
+    Train,
+    /// Validation data.
+    Val,
+    /// Test data.
+    Test,
+}
+
+impl Split {
+    /// The three splits.
+    pub const ALL: [Split; 3] = [Split::Train, Split::Val, Split::Test];
+
+    /// `train`, `val` or `test`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Split::Train => "train",
+            Split::Val => "val",
+            Split::Test => "test",
+        }
+    }
+
+    pub(crate) fn code(self) -> u8 {
+        match self {
+            Split::Train => 0,
+            Split::Val => 1,
+            Split::Test => 2,
+        }
+    }
+
+    pub(crate) fn from_code(code: u8) -> Option<Split> {
+        Split::ALL.get(usize::from(code)).copied()
+    }
+}
+
+impl fmt::Display for Split {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Split {
+    type Err = WindowError;
+
+    /// `train`, `val` (or `validation`) or `test`, any case.
+    fn from_str(s: &str) -> Result<Split, WindowError> {
+        match s.to_ascii_lowercase().as_str() {
+            "train" | "training" => Ok(Split::Train),
+            "val" | "valid" | "validation" => Ok(Split::Val),
+            "test" => Ok(Split::Test),
+            _ => Err(WindowError::UnknownSplit { name: s.to_owned() }),
+        }
+    }
+}
+
+/// How runs become training windows, in the layout of the authors' public
+/// dataset (10 Hz, 20 past frames, 10 future frames, 100 × 100 maps).
+///
+/// Every key is optional in TOML or JSON (`#[serde(default)]`); unknown keys
+/// are rejected. [`WindowConfig::validate`] checks the values once; every
+/// entry point that takes a config calls it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WindowConfig {
+    /// Past frames per window (the model's input). Public dataset: 20.
+    pub past: usize,
+    /// Future frames per window (the targets). Public dataset: 10.
+    pub future: usize,
+    /// Grid period \[s\]. Public dataset: 0.1 (10 Hz).
+    pub dt_s: f64,
+    /// Frames between the first frames of consecutive windows of a run (1: every frame).
+    pub stride: usize,
+    /// Cells per side of the local occupancy grid. Public dataset: 100.
+    pub map_cells: usize,
+    /// Cell size \[m\]: 0.05 → a 5 m × 5 m grid centred on the robot, axes
+    /// along the robot's heading (x forward, y left).
+    pub map_resolution_m: f64,
+    /// What to do with a grid time that lacks a topic.
+    pub gap_policy: GapPolicy,
+    /// With [`GapPolicy::Repair`]: the longest gap \[frames\] that is repaired.
+    pub max_repair_frames: usize,
+    /// A topic's message counts for a grid time `t` if its log time is within
+    /// this of `t` \[s\]: the newest at or before `t + max_skew_s`, if it is not
+    /// older than `t − max_skew_s`. At most `dt_s / 2`. The goal is latched:
+    /// its newest message at or before `t + max_skew_s` counts however old.
+    pub max_skew_s: f64,
+    /// Fraction of the volunteers in the training split.
+    pub train_fraction: f64,
+    /// Fraction of the volunteers in the validation split (0: no validation split).
+    pub val_fraction: f64,
+    /// Fraction of the volunteers in the test split (0: no test split).
+    pub test_fraction: f64,
+    /// Seed of the shuffle of the volunteers before they are split.
+    pub split_seed: u64,
+    /// The topics read from each run (a real robot's bag may name them differently).
+    pub topics: Topics,
+    /// The wrist sensor's parameters for eq. 10 (orientation, bias, object mass).
+    pub human: HumanParams,
+    /// The LiDAR's pose on the base `[x m, y m, yaw rad]` (TIAGo: 0.202 m forward).
+    pub laser_mount: [f64; 3],
+}
+
+impl Default for WindowConfig {
+    fn default() -> Self {
+        Self {
+            past: 20,
+            future: 10,
+            dt_s: 0.1,
+            stride: 1,
+            map_cells: 100,
+            map_resolution_m: 0.05,
+            gap_policy: GapPolicy::Repair,
+            max_repair_frames: 2,
+            max_skew_s: 0.05,
+            train_fraction: 0.7,
+            val_fraction: 0.15,
+            test_fraction: 0.15,
+            split_seed: 0,
+            topics: Topics::default(),
+            human: HumanParams::default(),
+            laser_mount: [0.202, 0.0, 0.0],
+        }
+    }
+}
+
+/// The largest `map_cells` accepted (a 1000 × 1000 grid is 125 kB per frame).
+const MAX_MAP_CELLS: usize = 1000;
+/// The largest `past` or `future` accepted.
+const MAX_FRAMES: usize = 10_000;
+
+impl WindowConfig {
+    /// Checks every value.
+    ///
+    /// # Errors
+    /// [`WindowError::Config`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), WindowError> {
+        let bad = |field: &str, reason: String| Err(WindowError::Config { field: field.to_owned(), reason });
+        for (field, v) in [("past", self.past), ("future", self.future)] {
+            if v == 0 || v > MAX_FRAMES {
+                return bad(field, format!("{v} frames; must be 1..={MAX_FRAMES}"));
+            }
+        }
+        if self.stride == 0 {
+            return bad("stride", "0; must be at least 1 frame".into());
+        }
+        if self.map_cells == 0 || self.map_cells > MAX_MAP_CELLS {
+            return bad("map_cells", format!("{}; must be 1..={MAX_MAP_CELLS}", self.map_cells));
+        }
+        for (field, v) in [("dt_s", self.dt_s), ("map_resolution_m", self.map_resolution_m)] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(field, format!("{v}; must be finite and positive"));
+            }
+        }
+        if self.dt_s > 3600.0 {
+            return bad("dt_s", format!("{}; must be at most 3600 s", self.dt_s));
+        }
+        if !(self.max_skew_s.is_finite() && self.max_skew_s >= 0.0 && self.max_skew_s <= self.dt_s / 2.0) {
+            return bad("max_skew_s", format!("{}; must be in [0, dt_s / 2 = {}]", self.max_skew_s, self.dt_s / 2.0));
+        }
+        let fractions =
+            [("train_fraction", self.train_fraction), ("val_fraction", self.val_fraction), ("test_fraction", self.test_fraction)];
+        for (field, v) in fractions {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return bad(field, format!("{v}; must be in [0, 1]"));
+            }
+        }
+        if self.train_fraction <= 0.0 {
+            return bad("train_fraction", "0; the training split is required".into());
+        }
+        let sum = self.train_fraction + self.val_fraction + self.test_fraction;
+        if (sum - 1.0).abs() > 1e-6 {
+            return bad("train_fraction", format!("train + val + test fractions sum to {sum}, not 1"));
+        }
+        if let Some(v) = self.laser_mount.iter().find(|v| !v.is_finite()) {
+            return bad("laser_mount", format!("{v}; must be finite"));
+        }
+        let params = Params { human: self.human.clone(), ..Params::default() };
+        params.validate().map_err(|e| WindowError::Config { field: "human".into(), reason: e.to_string() })?;
+        let h = &self.human;
+        let sensor = h.sensor_rpy_deg.iter().chain(&h.sensor_bias_n).chain([&h.object_mass_kg, &h.inertial_mass_kg]);
+        if let Some(v) = sensor.into_iter().find(|v| !v.is_finite()) {
+            return bad("human", format!("{v}: sensor orientation, bias and masses must be finite"));
+        }
+        Ok(())
+    }
+
+    /// Bits of one frame's map (`map_cells²`).
+    pub fn map_bits(&self) -> usize {
+        self.map_cells * self.map_cells
+    }
+
+    /// Bytes of one frame's bit-packed map (`⌈map_cells² / 8⌉`: 1250 for 100 × 100).
+    pub fn map_bytes(&self) -> usize {
+        self.map_bits().div_ceil(8)
+    }
+
+    /// Bytes of one stored frame: its packed map and [`N_SCALARS`] f32 (1282 for 100 × 100).
+    pub fn frame_bytes(&self) -> usize {
+        self.map_bytes() + N_SCALARS * 4
+    }
+
+    /// Bytes of one window besides its frames: the index entry and its
+    /// targets (`future` × (force x, y + velocity linear, angular) f32): 172 for 10 future frames.
+    pub fn window_bytes(&self) -> usize {
+        WINDOW_INDEX_BYTES + self.future * 4 * 4
+    }
+
+    /// Estimated memory (bytes) of a window set built from `runs` runs of
+    /// `seconds_per_run` each with this config and no gaps: every past frame
+    /// stored once (frames are shared by the windows that overlap them), plus
+    /// [`window_bytes`](WindowConfig::window_bytes) per window.
+    pub fn estimate_bytes(&self, runs: u64, seconds_per_run: f64) -> u64 {
+        let frames = if seconds_per_run.is_finite() && seconds_per_run > 0.0 {
+            (seconds_per_run / self.dt_s).floor() as u64 + 1
+        } else {
+            0
+        };
+        let (past, total, stride) = (self.past as u64, (self.past + self.future) as u64, self.stride as u64);
+        if frames < total {
+            return 0;
+        }
+        let windows = (frames - total) / stride + 1;
+        // Frames used as past frames of some window.
+        let stored = ((windows - 1) * stride + past).min(frames);
+        runs * (stored * self.frame_bytes() as u64 + windows * self.window_bytes() as u64)
+    }
+
+    /// The grid period \[ns\].
+    pub(crate) fn dt_ns(&self) -> u64 {
+        (self.dt_s * 1e9).round() as u64
+    }
+
+    /// The skew \[ns\].
+    pub(crate) fn skew_ns(&self) -> u64 {
+        (self.max_skew_s * 1e9).round() as u64
+    }
+
+    /// Whether `other` has the same window layout (frames, grid, map).
+    pub(crate) fn same_layout(&self, other: &WindowConfig) -> bool {
+        self.past == other.past
+            && self.future == other.future
+            && self.dt_s == other.dt_s
+            && self.map_cells == other.map_cells
+            && self.map_resolution_m == other.map_resolution_m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_sized_like_the_public_dataset() {
+        let cfg = WindowConfig::default();
+        cfg.validate().unwrap();
+        assert_eq!(cfg.map_bytes(), 1250);
+        assert_eq!(cfg.frame_bytes(), 1282);
+        assert_eq!(cfg.window_bytes(), 172);
+    }
+
+    #[test]
+    fn bad_values_name_their_field() {
+        let cases: [(&str, WindowConfig); 6] = [
+            ("past", WindowConfig { past: 0, ..WindowConfig::default() }),
+            ("stride", WindowConfig { stride: 0, ..WindowConfig::default() }),
+            ("map_resolution_m", WindowConfig { map_resolution_m: f64::NAN, ..WindowConfig::default() }),
+            ("max_skew_s", WindowConfig { max_skew_s: 0.2, ..WindowConfig::default() }),
+            ("train_fraction", WindowConfig { val_fraction: 0.5, ..WindowConfig::default() }),
+            ("laser_mount", WindowConfig { laser_mount: [f64::INFINITY, 0.0, 0.0], ..WindowConfig::default() }),
+        ];
+        for (field, cfg) in cases {
+            match cfg.validate() {
+                Err(WindowError::Config { field: f, .. }) => assert_eq!(f, field),
+                other => panic!("{field}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn json_with_some_keys() {
+        let cfg: WindowConfig = from_json(r#"{"gap_policy": "repair", "stride": 2, "topics": {"scan": "/base_scan"}}"#);
+        assert_eq!(cfg.gap_policy, GapPolicy::Repair);
+        assert_eq!(cfg.stride, 2);
+        assert_eq!(cfg.topics.scan, "/base_scan");
+        assert_eq!(cfg.topics.odom, "/mobile_base_controller/odom");
+        assert_eq!(cfg.past, 20);
+    }
+
+    fn from_json(json: &str) -> WindowConfig {
+        serde_json::from_str(json).unwrap()
+    }
+
+    #[test]
+    fn splits_parse() {
+        assert_eq!("validation".parse::<Split>().unwrap(), Split::Val);
+        assert_eq!("TEST".parse::<Split>().unwrap(), Split::Test);
+        assert!(matches!("dev".parse::<Split>(), Err(WindowError::UnknownSplit { .. })));
+        for s in Split::ALL {
+            assert_eq!(Split::from_code(s.code()), Some(s));
+        }
+    }
+
+    #[test]
+    fn estimate_for_the_papers_runs() {
+        // 246 runs of 60 s: 601 frames, 572 windows, 591 stored frames each.
+        let cfg = WindowConfig::default();
+        let bytes = cfg.estimate_bytes(246, 60.0);
+        assert_eq!(bytes, 246 * (591 * 1282 + 572 * 172));
+        assert!(bytes < 256 << 20, "{bytes}");
+    }
+}

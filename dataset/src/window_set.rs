@@ -1,0 +1,697 @@
+//! Training windows in memory: [`WindowSet`], frames stored once and shared by the windows that overlap them.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::frames::{self, RunFrames};
+use crate::norm::Normalisation;
+use crate::read::RunReader;
+use crate::split::Splits;
+use crate::window_config::{N_SCALARS, Split, WindowConfig};
+use crate::window_error::WindowError;
+
+/// One training window: `past` consecutive stored frames from
+/// `first_frame` (the input) and its targets (stored with it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Window {
+    /// Index of its first past frame in the set's frames.
+    pub first_frame: u32,
+    /// Index of its run in [`WindowSet::runs`].
+    pub run: u32,
+    /// Its split (its run's volunteer's).
+    pub split: Split,
+}
+
+/// One run (or one imported HDF5 file) of a window set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// The run file (as given) or the HDF5 file.
+    pub file: String,
+    /// The volunteer (`h5:<file stem>` for an HDF5 import).
+    pub volunteer: String,
+    /// The scenario (`h5` for an HDF5 import).
+    pub scenario: String,
+    /// The split of its windows.
+    pub split: Split,
+    /// Grid frames (HDF5: frames read, 20 per case).
+    pub frames: u64,
+    /// Windows kept.
+    pub windows: u64,
+    /// The file was cut short; the frames of what was recovered were used.
+    pub truncated: bool,
+    /// Windows dropped because a frame of theirs lacked a topic.
+    pub dropped_for_gaps: u64,
+    /// Windows kept with a repaired frame ([`GapPolicy::Repair`](crate::GapPolicy::Repair)).
+    pub repaired: u64,
+    /// Frames with a topic held over from an earlier frame.
+    pub frames_repaired: u64,
+    /// Frames at which each topic had no message (before any repair), by topic.
+    pub frames_missing: BTreeMap<String, u64>,
+    /// Messages that did not decode and were skipped.
+    pub undecodable_messages: u64,
+    /// HDF5 import: the case id of each of its windows, in window order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub case_ids: Vec<String>,
+}
+
+impl RunSummary {
+    pub(crate) fn new(file: String, volunteer: String, scenario: String) -> RunSummary {
+        RunSummary {
+            file,
+            volunteer,
+            scenario,
+            split: Split::Train,
+            frames: 0,
+            windows: 0,
+            truncated: false,
+            dropped_for_gaps: 0,
+            repaired: 0,
+            frames_repaired: 0,
+            frames_missing: BTreeMap::new(),
+            undecodable_messages: 0,
+            case_ids: Vec::new(),
+        }
+    }
+}
+
+/// What a window set holds and what was left out building it, summed over its runs.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Counts {
+    /// Runs (HDF5 files count one each).
+    pub runs: u64,
+    /// Runs whose file was truncated.
+    pub runs_truncated: u64,
+    /// Runs too short (or too gappy) for a single window.
+    pub runs_without_windows: u64,
+    /// Grid frames of all runs.
+    pub frames: u64,
+    /// Frames stored (each shared by the windows that overlap it).
+    pub frames_stored: u64,
+    /// Windows in all.
+    pub windows: u64,
+    /// Training windows.
+    pub windows_train: u64,
+    /// Validation windows.
+    pub windows_val: u64,
+    /// Test windows.
+    pub windows_test: u64,
+    /// Windows dropped because a frame of theirs lacked a topic.
+    pub dropped_for_gaps: u64,
+    /// Windows kept with a repaired frame.
+    pub repaired: u64,
+    /// Frames with a topic held over from an earlier frame.
+    pub frames_repaired: u64,
+    /// Frames at which each topic had no message (before any repair), by topic.
+    pub frames_missing: BTreeMap<String, u64>,
+    /// Messages that did not decode and were skipped.
+    pub undecodable_messages: u64,
+}
+
+/// A batch for the trainer (see [`WindowSet::fill_batch`] for the layout).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Batch {
+    /// Windows in the batch (`B`).
+    pub size: usize,
+    /// `B × past × map_cells × map_cells`, 0 or 1.
+    pub maps: Vec<f32>,
+    /// `B × past × 8`, normalised.
+    pub scalars: Vec<f32>,
+    /// `B × future × 2` future human force \[N\], not normalised.
+    pub targets: Vec<f32>,
+    /// `B × future × 2` future velocity (linear m/s, angular rad/s), not normalised.
+    pub future_velocity: Vec<f32>,
+}
+
+/// Training windows: frames stored once, windows as (first frame, run,
+/// split) plus their targets.
+///
+/// # Memory
+///
+/// A frame is its bit-packed map (`⌈map_cells² / 8⌉` bytes: 1250 for
+/// 100 × 100) and 8 f32 scalars: 1282 bytes. A window adds a 12-byte index
+/// entry and its targets (10 × 2 force + 10 × 2 velocity f32, 160 bytes):
+/// 172 bytes. Windows of a run overlap and share its frames, so a long run
+/// costs about 1282 + 172 = 1454 bytes per window with stride 1 (the 20 maps
+/// of a window as f32 would be 800 kB). The paper's 246 runs of about 60 s
+/// (601 frames, 572 windows each) need about 210 MB
+/// ([`WindowConfig::estimate_bytes`]). Maps become f32 only in
+/// [`fill_batch`](WindowSet::fill_batch), per batch.
+///
+/// A window's frames are its *past* frames; its targets are the human force
+/// and velocity of the `future` frames after them (each force in its own
+/// frame's base frame, as the sensor measures it), copied into the window.
+#[derive(Clone, PartialEq)]
+pub struct WindowSet {
+    pub(crate) config: WindowConfig,
+    /// `frames × map_bytes`: bit `i` of a frame (byte `i / 8`, bit `i % 8`)
+    /// is cell `i = ix · map_cells + iy`.
+    pub(crate) maps: Vec<u8>,
+    /// Raw scalars per frame.
+    pub(crate) scalars: Vec<[f32; N_SCALARS]>,
+    pub(crate) windows: Vec<Window>,
+    /// `windows × future × 2`.
+    pub(crate) future_force: Vec<f32>,
+    /// `windows × future × 2`.
+    pub(crate) future_velocity: Vec<f32>,
+    pub(crate) runs: Vec<RunSummary>,
+    pub(crate) splits: Splits,
+    pub(crate) normalisation: Option<Normalisation>,
+}
+
+impl std::fmt::Debug for WindowSet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WindowSet")
+            .field("windows", &self.windows.len())
+            .field("frames", &self.scalars.len())
+            .field("runs", &self.runs.len())
+            .field("splits", &self.splits)
+            .field("normalisation", &self.normalisation)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The run's volunteer and scenario from somewhere other than its metadata.
+pub(crate) type Lookup<'a> = &'a dyn Fn(&Path) -> Option<(String, String)>;
+
+impl WindowSet {
+    pub(crate) fn empty(config: WindowConfig) -> WindowSet {
+        WindowSet {
+            config,
+            maps: Vec::new(),
+            scalars: Vec::new(),
+            windows: Vec::new(),
+            future_force: Vec::new(),
+            future_velocity: Vec::new(),
+            runs: Vec::new(),
+            splits: Splits::default(),
+            normalisation: None,
+        }
+    }
+
+    /// Builds the windows of the run files `paths` (ROS 2 MCAP, as `pia
+    /// simulate` writes them), splits them by volunteer (the runs' `pia_run`
+    /// metadata) and computes the normalisation on the training split.
+    ///
+    /// Each run's frames lie on a `dt_s` grid from its first odometry
+    /// message (messages are matched by their MCAP log time). Per frame: the
+    /// scan's occupancy grid; the human force at frame C by eq. 10 from the
+    /// wrist reading and the robot's acceleration (odometry's backward
+    /// difference and `v·ω`), before the 12 N saturation; the environment
+    /// force rotated from the world into the base frame; odometry's linear and
+    /// angular velocity; the goal's distance and bearing in the base frame.
+    /// A grid time missing a topic is a gap, handled by
+    /// [`WindowConfig::gap_policy`] and counted. A truncated run gives the
+    /// windows of what was recovered and is counted as truncated.
+    ///
+    /// # Errors
+    /// [`WindowError::Config`]; [`WindowError::Read`] for a file that is not
+    /// a readable run; [`WindowError::MissingTopic`] naming the topic and the
+    /// run; [`WindowError::MissingVolunteer`]; [`WindowError::NonFinite`];
+    /// [`WindowError::EmptySplit`].
+    pub fn build_from_runs<P: AsRef<Path>>(paths: &[P], cfg: &WindowConfig) -> Result<WindowSet, WindowError> {
+        WindowSet::build_with(paths, cfg, &|_| None)
+    }
+
+    pub(crate) fn build_with<P: AsRef<Path>>(
+        paths: &[P],
+        cfg: &WindowConfig,
+        lookup: Lookup<'_>,
+    ) -> Result<WindowSet, WindowError> {
+        cfg.validate()?;
+        let mut set = WindowSet::empty(cfg.clone());
+        for path in paths {
+            let path = path.as_ref();
+            let name = path.display().to_string();
+            let reader = RunReader::open(path).map_err(|source| WindowError::Read { path: path.to_owned(), source })?;
+            let (volunteer, scenario) = match (reader.metadata(), lookup(path)) {
+                (Some(m), _) if !m.volunteer.is_empty() => (m.volunteer.clone(), m.scenario.clone()),
+                (_, Some(found)) => found,
+                _ => return Err(WindowError::MissingVolunteer { run: name }),
+            };
+            let frames = frames::extract(&reader, &name, cfg)?;
+            drop(reader);
+            set.push_run(&frames, RunSummary::new(name, volunteer, scenario))?;
+        }
+        let volunteers: Vec<&str> = set.runs.iter().map(|r| r.volunteer.as_str()).collect();
+        set.splits = Splits::by_volunteer(&volunteers, cfg)?;
+        for run in &mut set.runs {
+            run.split = set.splits.of(&run.volunteer).unwrap_or(Split::Train);
+        }
+        for w in &mut set.windows {
+            w.split = set.runs[w.run as usize].split;
+        }
+        set.normalisation = set.compute_normalisation();
+        Ok(set)
+    }
+
+    /// Appends a run's windows: every `stride`-th start whose `past + future`
+    /// frames are all complete; stores the frames they use as past frames.
+    fn push_run(&mut self, f: &RunFrames, mut summary: RunSummary) -> Result<(), WindowError> {
+        let (past, future, stride) = (self.config.past, self.config.future, self.config.stride);
+        let total = past + future;
+        let run = u32::try_from(self.runs.len()).map_err(|_| self.too_many(&summary.file))?;
+        let prefix = |flags: &[bool]| {
+            let mut p = Vec::with_capacity(flags.len() + 1);
+            p.push(0usize);
+            for (i, &b) in flags.iter().enumerate() {
+                p.push(p[i] + usize::from(b));
+            }
+            p
+        };
+        let incomplete: Vec<bool> = f.complete.iter().map(|c| !c).collect();
+        let (bad, rep) = (prefix(&incomplete), prefix(&f.repaired));
+        let mut kept = Vec::new();
+        if f.n >= total {
+            for s in (0..=f.n - total).step_by(stride) {
+                if bad[s + total] == bad[s] {
+                    kept.push(s);
+                    if rep[s + total] > rep[s] {
+                        summary.repaired += 1;
+                    }
+                } else {
+                    summary.dropped_for_gaps += 1;
+                }
+            }
+        }
+        let mut used = vec![false; f.n];
+        for &s in &kept {
+            used[s..s + past].fill(true);
+        }
+        let map_bytes = self.config.map_bytes();
+        let mut new_index = vec![0u32; f.n];
+        for k in (0..f.n).filter(|&k| used[k]) {
+            new_index[k] = u32::try_from(self.scalars.len()).map_err(|_| self.too_many(&summary.file))?;
+            self.maps.extend_from_slice(&f.maps[k * map_bytes..(k + 1) * map_bytes]);
+            self.scalars.push(f.scalars[k]);
+        }
+        for &s in &kept {
+            self.windows.push(Window { first_frame: new_index[s], run, split: summary.split });
+            for k in s + past..s + total {
+                let v = &f.scalars[k];
+                self.future_force.extend_from_slice(&[v[0], v[1]]);
+                self.future_velocity.extend_from_slice(&[v[4], v[5]]);
+            }
+        }
+        debug_assert_eq!(self.future_force.len(), self.windows.len() * future * 2);
+        summary.frames = f.n as u64;
+        summary.windows = kept.len() as u64;
+        summary.truncated = f.truncated;
+        summary.frames_repaired = f.repaired.iter().filter(|r| **r).count() as u64;
+        summary.frames_missing = f.missing.clone();
+        summary.undecodable_messages = f.undecodable;
+        self.runs.push(summary);
+        Ok(())
+    }
+
+    fn too_many(&self, run: &str) -> WindowError {
+        WindowError::TooManyFrames { run: run.to_owned(), frames: self.scalars.len() as u64, max: u64::from(u32::MAX) }
+    }
+
+    /// Normalisation over the distinct past frames of the training windows.
+    pub(crate) fn compute_normalisation(&self) -> Option<Normalisation> {
+        let mut used = vec![false; self.scalars.len()];
+        for w in self.windows.iter().filter(|w| w.split == Split::Train) {
+            let first = w.first_frame as usize;
+            used[first..first + self.config.past].fill(true);
+        }
+        Normalisation::from_frames(self.scalars.iter().zip(&used).filter(|(_, u)| **u).map(|(s, _)| s))
+    }
+
+    /// The same set with `normalisation` (e.g. a training set's, for a
+    /// validation or test set imported alone).
+    pub fn with_normalisation(mut self, normalisation: &Normalisation) -> WindowSet {
+        self.normalisation = Some(normalisation.clone());
+        self
+    }
+
+    /// The normalisation statistics: the training split's, or those given by
+    /// [`with_normalisation`](WindowSet::with_normalisation); `None` for a
+    /// set without training windows until they are given.
+    pub fn normalisation(&self) -> Option<&Normalisation> {
+        self.normalisation.as_ref()
+    }
+
+    /// The config the windows were built with.
+    pub fn config(&self) -> &WindowConfig {
+        &self.config
+    }
+
+    /// The volunteers of each split.
+    pub fn splits(&self) -> &Splits {
+        &self.splits
+    }
+
+    /// The runs (or imported files), indexed by [`Window::run`].
+    pub fn runs(&self) -> &[RunSummary] {
+        &self.runs
+    }
+
+    /// Every window.
+    pub fn windows(&self) -> &[Window] {
+        &self.windows
+    }
+
+    /// Windows in all.
+    pub fn len(&self) -> usize {
+        self.windows.len()
+    }
+
+    /// Whether the set has no window.
+    pub fn is_empty(&self) -> bool {
+        self.windows.is_empty()
+    }
+
+    /// Windows in `split`.
+    pub fn len_split(&self, split: Split) -> usize {
+        self.windows.iter().filter(|w| w.split == split).count()
+    }
+
+    /// The indices of the windows in `split`, ascending.
+    pub fn indices(&self, split: Split) -> Vec<usize> {
+        self.windows.iter().enumerate().filter(|(_, w)| w.split == split).map(|(i, _)| i).collect()
+    }
+
+    /// Frames stored.
+    pub fn frame_count(&self) -> usize {
+        self.scalars.len()
+    }
+
+    /// Bytes the frames and windows take in memory (and on disk, less headers).
+    pub fn memory_bytes(&self) -> u64 {
+        self.scalars.len() as u64 * self.config.frame_bytes() as u64
+            + self.windows.len() as u64 * self.config.window_bytes() as u64
+    }
+
+    /// [`memory_bytes`](WindowSet::memory_bytes) per window (0 without windows).
+    pub fn bytes_per_window(&self) -> f64 {
+        if self.windows.is_empty() { 0.0 } else { self.memory_bytes() as f64 / self.windows.len() as f64 }
+    }
+
+    /// The counts over all runs.
+    pub fn counts(&self) -> Counts {
+        let mut c = Counts {
+            runs: self.runs.len() as u64,
+            frames_stored: self.scalars.len() as u64,
+            windows: self.windows.len() as u64,
+            ..Counts::default()
+        };
+        for r in &self.runs {
+            c.runs_truncated += u64::from(r.truncated);
+            c.runs_without_windows += u64::from(r.windows == 0);
+            c.frames += r.frames;
+            c.dropped_for_gaps += r.dropped_for_gaps;
+            c.repaired += r.repaired;
+            c.frames_repaired += r.frames_repaired;
+            c.undecodable_messages += r.undecodable_messages;
+            for (topic, n) in &r.frames_missing {
+                *c.frames_missing.entry(topic.clone()).or_default() += n;
+            }
+        }
+        for w in &self.windows {
+            match w.split {
+                Split::Train => c.windows_train += 1,
+                Split::Val => c.windows_val += 1,
+                Split::Test => c.windows_test += 1,
+            }
+        }
+        c
+    }
+
+    fn get(&self, index: usize) -> Result<&Window, WindowError> {
+        self.windows.get(index).ok_or(WindowError::WindowIndex { index, len: self.windows.len() })
+    }
+
+    /// Window `index`.
+    ///
+    /// # Errors
+    /// [`WindowError::WindowIndex`] past the end.
+    pub fn window(&self, index: usize) -> Result<&Window, WindowError> {
+        self.get(index)
+    }
+
+    /// The run (or imported file) window `index` comes from.
+    ///
+    /// # Errors
+    /// [`WindowError::WindowIndex`] past the end.
+    pub fn run_of(&self, index: usize) -> Result<&RunSummary, WindowError> {
+        let w = self.get(index)?;
+        self.runs.get(w.run as usize).ok_or(WindowError::WindowIndex { index, len: self.windows.len() })
+    }
+
+    fn past_frames(&self, index: usize) -> Result<&[[f32; N_SCALARS]], WindowError> {
+        let first = self.get(index)?.first_frame as usize;
+        Ok(&self.scalars[first..first + self.config.past])
+    }
+
+    /// The raw (not normalised) scalars of window `index`'s past frames, oldest first.
+    ///
+    /// # Errors
+    /// [`WindowError::WindowIndex`] past the end.
+    pub fn raw_past_scalars(&self, index: usize) -> Result<Vec<[f32; N_SCALARS]>, WindowError> {
+        Ok(self.past_frames(index)?.to_vec())
+    }
+
+    /// The human force at frame C \[N\] of window `index`'s past frames, oldest
+    /// first (for baselines that need no maps: persistence, linear AR).
+    ///
+    /// # Errors
+    /// [`WindowError::WindowIndex`] past the end.
+    pub fn raw_past_force(&self, index: usize) -> Result<Vec<[f32; 2]>, WindowError> {
+        Ok(self.past_frames(index)?.iter().map(|s| [s[0], s[1]]).collect())
+    }
+
+    /// The velocity (linear m/s, angular rad/s) of window `index`'s past frames, oldest first.
+    ///
+    /// # Errors
+    /// [`WindowError::WindowIndex`] past the end.
+    pub fn raw_past_velocity(&self, index: usize) -> Result<Vec<[f32; 2]>, WindowError> {
+        Ok(self.past_frames(index)?.iter().map(|s| [s[4], s[5]]).collect())
+    }
+
+    fn pairs(v: &[f32]) -> Vec<[f32; 2]> {
+        v.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
+    }
+
+    /// The targets of window `index`: the human force \[N\] of the `future`
+    /// frames after its past frames, each in its own frame's base frame.
+    ///
+    /// # Errors
+    /// [`WindowError::WindowIndex`] past the end.
+    pub fn future_force(&self, index: usize) -> Result<Vec<[f32; 2]>, WindowError> {
+        self.get(index)?;
+        let n = self.config.future * 2;
+        Ok(Self::pairs(&self.future_force[index * n..(index + 1) * n]))
+    }
+
+    /// The velocity (linear m/s, angular rad/s) of the `future` frames after window `index`'s past frames.
+    ///
+    /// # Errors
+    /// [`WindowError::WindowIndex`] past the end.
+    pub fn future_velocity(&self, index: usize) -> Result<Vec<[f32; 2]>, WindowError> {
+        self.get(index)?;
+        let n = self.config.future * 2;
+        Ok(Self::pairs(&self.future_velocity[index * n..(index + 1) * n]))
+    }
+
+    fn map_of(&self, index: usize, frame: usize) -> Result<&[u8], WindowError> {
+        let past = self.config.past;
+        if frame >= past {
+            return Err(WindowError::FrameIndex { frame, past });
+        }
+        let f = self.get(index)?.first_frame as usize + frame;
+        let b = self.config.map_bytes();
+        Ok(&self.maps[f * b..(f + 1) * b])
+    }
+
+    /// The occupied cells of past frame `frame` (0 = oldest) of window
+    /// `index`, ascending. Cell `ix · map_cells + iy`: `ix` along the robot's
+    /// heading (x forward; 0 is `map_cells/2` cells behind the robot), `iy`
+    /// to its left (0 is `map_cells/2` cells to its right); the robot's base
+    /// is at the corner between cells `map_cells/2 − 1` and `map_cells/2` on each axis.
+    ///
+    /// # Errors
+    /// [`WindowError::WindowIndex`], [`WindowError::FrameIndex`].
+    pub fn occupied_cells(&self, index: usize, frame: usize) -> Result<Vec<usize>, WindowError> {
+        let bits = self.config.map_bits();
+        let map = self.map_of(index, frame)?;
+        Ok((0..bits).filter(|&i| map[i / 8] & (1 << (i % 8)) != 0).collect())
+    }
+
+    /// Fills a batch of `windows` (indices into the set) for the trainer:
+    ///
+    /// - `maps`: `B × past × map_cells × map_cells`, 1.0 occupied, 0.0 free
+    ///   (cell order as [`occupied_cells`](WindowSet::occupied_cells));
+    /// - `scalars`: `B × past × 8`, normalised ([`normalisation`](WindowSet::normalisation)),
+    ///   [`SCALAR_FEATURES`](crate::SCALAR_FEATURES) order;
+    /// - `targets`: `B × future × 2`, the future human force \[N\], not normalised;
+    /// - `future_velocity`: `B × future × 2` (m/s, rad/s), not normalised.
+    ///
+    /// Row-major, oldest frame first.
+    ///
+    /// # Errors
+    /// [`WindowError::BatchShape`] for a buffer of the wrong length,
+    /// [`WindowError::WindowIndex`], [`WindowError::NoNormalisation`].
+    pub fn fill_batch(
+        &self,
+        windows: &[usize],
+        maps: &mut [f32],
+        scalars: &mut [f32],
+        targets: &mut [f32],
+        future_velocity: &mut [f32],
+    ) -> Result<(), WindowError> {
+        let (past, future, bits) = (self.config.past, self.config.future, self.config.map_bits());
+        let b = windows.len();
+        for (buffer, expected, found) in [
+            ("maps", b * past * bits, maps.len()),
+            ("scalars", b * past * N_SCALARS, scalars.len()),
+            ("targets", b * future * 2, targets.len()),
+            ("future_velocity", b * future * 2, future_velocity.len()),
+        ] {
+            if expected != found {
+                return Err(WindowError::BatchShape { buffer, expected, found });
+            }
+        }
+        let norm = self.normalisation.as_ref().ok_or(WindowError::NoNormalisation)?;
+        let map_bytes = self.config.map_bytes();
+        for (i, &index) in windows.iter().enumerate() {
+            let first = self.get(index)?.first_frame as usize;
+            for k in 0..past {
+                let f = first + k;
+                let packed = &self.maps[f * map_bytes..(f + 1) * map_bytes];
+                let out = &mut maps[(i * past + k) * bits..(i * past + k + 1) * bits];
+                for (chunk, &byte) in out.chunks_mut(8).zip(packed) {
+                    for (bit, o) in chunk.iter_mut().enumerate() {
+                        *o = f32::from((byte >> bit) & 1);
+                    }
+                }
+                let s = (i * past + k) * N_SCALARS;
+                scalars[s..s + N_SCALARS].copy_from_slice(&norm.apply(&self.scalars[f]));
+            }
+            let n = future * 2;
+            targets[i * n..(i + 1) * n].copy_from_slice(&self.future_force[index * n..(index + 1) * n]);
+            future_velocity[i * n..(i + 1) * n].copy_from_slice(&self.future_velocity[index * n..(index + 1) * n]);
+        }
+        Ok(())
+    }
+
+    /// [`fill_batch`](WindowSet::fill_batch) into new buffers.
+    ///
+    /// # Errors
+    /// As [`fill_batch`](WindowSet::fill_batch).
+    pub fn batch(&self, windows: &[usize]) -> Result<Batch, WindowError> {
+        let (past, future, b) = (self.config.past, self.config.future, windows.len());
+        let mut batch = Batch {
+            size: b,
+            maps: vec![0.0; b * past * self.config.map_bits()],
+            scalars: vec![0.0; b * past * N_SCALARS],
+            targets: vec![0.0; b * future * 2],
+            future_velocity: vec![0.0; b * future * 2],
+        };
+        self.fill_batch(windows, &mut batch.maps, &mut batch.scalars, &mut batch.targets, &mut batch.future_velocity)?;
+        Ok(batch)
+    }
+
+    /// Both sets in one: `a`'s windows, then `b`'s (indices shift by
+    /// `a.len()`). The normalisation is recomputed on the merged training
+    /// split when it has windows, else `a`'s (or `b`'s) is kept. The config is `a`'s.
+    ///
+    /// # Errors
+    /// [`WindowError::Incompatible`] for another window layout (past,
+    /// future, dt, map size or resolution); [`WindowError::VolunteerInTwoSplits`].
+    pub fn merge(a: WindowSet, b: WindowSet) -> Result<WindowSet, WindowError> {
+        let mut a = a;
+        if !a.config.same_layout(&b.config) {
+            let (x, y) = (&a.config, &b.config);
+            return Err(WindowError::Incompatible {
+                detail: format!(
+                    "past/future {}/{} vs {}/{}, dt {} vs {} s, map {} x {} m vs {} x {} m",
+                    x.past,
+                    x.future,
+                    y.past,
+                    y.future,
+                    x.dt_s,
+                    y.dt_s,
+                    x.map_cells,
+                    x.map_resolution_m,
+                    y.map_cells,
+                    y.map_resolution_m
+                ),
+            });
+        }
+        for split in Split::ALL {
+            for v in b.splits.get(split) {
+                match a.splits.of(v) {
+                    Some(first) if first != split => {
+                        return Err(WindowError::VolunteerInTwoSplits { volunteer: v.clone(), first, second: split });
+                    }
+                    _ => a.splits.insert(split, v),
+                }
+            }
+        }
+        let too_many = || WindowError::TooManyFrames {
+            run: "merged set".into(),
+            frames: (a.scalars.len() + b.scalars.len()) as u64,
+            max: u64::from(u32::MAX),
+        };
+        let frame_offset = u32::try_from(a.scalars.len()).map_err(|_| too_many())?;
+        let run_offset = u32::try_from(a.runs.len()).map_err(|_| too_many())?;
+        u32::try_from(a.scalars.len() + b.scalars.len()).map_err(|_| too_many())?;
+        a.maps.extend_from_slice(&b.maps);
+        a.scalars.extend_from_slice(&b.scalars);
+        a.windows.extend(b.windows.iter().map(|w| Window {
+            first_frame: w.first_frame + frame_offset,
+            run: w.run + run_offset,
+            split: w.split,
+        }));
+        a.future_force.extend_from_slice(&b.future_force);
+        a.future_velocity.extend_from_slice(&b.future_velocity);
+        a.runs.extend(b.runs);
+        a.normalisation = a.compute_normalisation().or(a.normalisation).or(b.normalisation);
+        Ok(a)
+    }
+
+    /// The set without the runs of `volunteer` (their windows and the frames
+    /// only they use). The normalisation is recomputed when training windows remain.
+    pub fn without_volunteer(self, volunteer: &str) -> WindowSet {
+        let mut out = WindowSet::empty(self.config.clone());
+        let mut run_index = vec![None; self.runs.len()];
+        for (i, r) in self.runs.iter().enumerate() {
+            if r.volunteer != volunteer {
+                run_index[i] = Some(out.runs.len() as u32);
+                out.runs.push(r.clone());
+            }
+        }
+        let past = self.config.past;
+        let mut used = vec![false; self.scalars.len()];
+        let keep: Vec<usize> = (0..self.windows.len())
+            .filter(|&i| run_index.get(self.windows[i].run as usize).copied().flatten().is_some())
+            .collect();
+        for &i in &keep {
+            let first = self.windows[i].first_frame as usize;
+            used[first..first + past].fill(true);
+        }
+        let map_bytes = self.config.map_bytes();
+        let mut new_index = vec![0u32; self.scalars.len()];
+        for f in (0..self.scalars.len()).filter(|&f| used[f]) {
+            new_index[f] = out.scalars.len() as u32;
+            out.maps.extend_from_slice(&self.maps[f * map_bytes..(f + 1) * map_bytes]);
+            out.scalars.push(self.scalars[f]);
+        }
+        let n = self.config.future * 2;
+        for &i in &keep {
+            let w = self.windows[i];
+            let run = run_index[w.run as usize].unwrap_or_default();
+            out.windows.push(Window { first_frame: new_index[w.first_frame as usize], run, split: w.split });
+            out.future_force.extend_from_slice(&self.future_force[i * n..(i + 1) * n]);
+            out.future_velocity.extend_from_slice(&self.future_velocity[i * n..(i + 1) * n]);
+        }
+        out.splits = self.splits;
+        for split in Split::ALL {
+            out.splits.get_mut(split).retain(|v| v != volunteer);
+        }
+        out.normalisation = out.compute_normalisation().or(self.normalisation);
+        out
+    }
+}

@@ -1,0 +1,51 @@
+//! Evaluation of the CNN-LSTM and both baselines on a split (`evaluation.json`).
+
+use std::collections::BTreeMap;
+
+use pia_model::Predictor;
+use serde::{Deserialize, Serialize};
+
+use crate::error::TrainError;
+use crate::metrics::{HorizonMetrics, MetricsAccumulator};
+use crate::source::{BatchBuffers, Split, WindowSource};
+
+/// One predictor's result.
+pub type PredictorEval = HorizonMetrics;
+
+/// The `evaluation.json` contract.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// The split evaluated.
+    pub split: String,
+    /// Windows evaluated.
+    pub windows: usize,
+    /// Success tolerance [N].
+    pub tolerance_n: f64,
+    /// By predictor name: `cnn_lstm`, `persistence`, `linear`.
+    pub predictors: BTreeMap<String, PredictorEval>,
+}
+
+/// Evaluates `predictors` on a split, batch by batch.
+pub fn evaluate(
+    src: &dyn WindowSource,
+    split: Split,
+    predictors: &[&dyn Predictor],
+    tolerance_n: f64,
+    batch: usize,
+) -> Result<Evaluation, TrainError> {
+    let idx = src.indices(split);
+    if idx.is_empty() {
+        return Err(TrainError::Data(format!("the {} split has no windows", split.as_str())));
+    }
+    let mut accs: Vec<MetricsAccumulator> = predictors.iter().map(|_| MetricsAccumulator::new(tolerance_n)).collect();
+    let mut buf = BatchBuffers::default();
+    for chunk in idx.chunks(batch.max(1)) {
+        src.fill(chunk, &mut buf).map_err(TrainError::Data)?;
+        let view = buf.view(src.map_cells());
+        for (p, acc) in predictors.iter().zip(accs.iter_mut()) {
+            acc.add(&p.predict(&view)?, &buf.targets);
+        }
+    }
+    let predictors = predictors.iter().zip(&accs).map(|(p, a)| (p.name().to_string(), a.finish())).collect();
+    Ok(Evaluation { split: split.as_str().into(), windows: idx.len(), tolerance_n, predictors })
+}

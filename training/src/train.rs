@@ -1,0 +1,290 @@
+//! The training loop: Adam on the normalised residual over persistence, validation
+//! each epoch, early stopping, the best checkpoint kept, resumable.
+
+use std::path::Path;
+use std::time::Instant;
+
+use burn::config::Config;
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::{Device, Tensor, TensorData};
+use pia_model::{
+    ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstm, CnnLstmConfig, CnnLstmPredictor, HORIZON, LinearArFit, Normalisation,
+    Predictor, batch_tensors,
+};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::TrainError;
+use crate::metrics::MetricsAccumulator;
+use crate::source::{BatchBuffers, Split, WindowSource};
+
+/// The training configuration (saved as `train_config.json` beside the weights).
+#[derive(Config, Debug, PartialEq)]
+pub struct TrainConfig {
+    /// The model's sizes.
+    pub model: CnnLstmConfig,
+    /// Maximum epochs.
+    #[config(default = 30)]
+    pub epochs: usize,
+    /// Windows per batch.
+    #[config(default = 32)]
+    pub batch_size: usize,
+    /// Adam's learning rate.
+    #[config(default = 2e-3)]
+    pub learning_rate: f64,
+    /// Seed of the weights and of the batch order.
+    #[config(default = 7)]
+    pub seed: u64,
+    /// Stop after this many epochs without a better validation MAE.
+    #[config(default = 5)]
+    pub patience: usize,
+    /// Use at most this many training windows per epoch (a random subset, 0 = all).
+    #[config(default = 0)]
+    pub max_train_windows: usize,
+    /// Weight of the velocity loss when the head predicts velocity.
+    #[config(default = 0.2)]
+    pub velocity_weight: f64,
+    /// Ridge λ of the linear baseline (per window).
+    #[config(default = 1e-4)]
+    pub linear_ridge: f64,
+}
+
+/// One epoch's figures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpochReport {
+    /// Epoch (1-based).
+    pub epoch: usize,
+    /// Mean training loss (normalised units).
+    pub train_loss: f64,
+    /// Validation MAE averaged over the horizon [N].
+    pub val_mae_n: f64,
+    /// Validation MAE at 1 s [N].
+    pub val_mae_1s_n: f64,
+    /// True if this epoch is the best so far (its weights are kept).
+    pub best: bool,
+    /// Training windows per second this epoch.
+    pub windows_per_s: f64,
+    /// Wall time of the epoch [s].
+    pub seconds: f64,
+}
+
+/// The whole run's summary (saved as `training.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainReport {
+    /// Every epoch, including those of an interrupted run that was resumed.
+    pub epochs: Vec<EpochReport>,
+    /// The best epoch.
+    pub best_epoch: usize,
+    /// Its validation MAE [N].
+    pub best_val_mae_n: f64,
+    /// True if early stopping ended it.
+    pub early_stopped: bool,
+    /// Training windows.
+    pub train_windows: usize,
+    /// Validation windows.
+    pub val_windows: usize,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct State {
+    report: TrainReport,
+    since_best: usize,
+}
+
+fn io(path: &Path, e: impl std::fmt::Display) -> TrainError {
+    TrainError::Io { path: path.display().to_string(), reason: e.to_string() }
+}
+
+fn mean_mae(m: &MetricsAccumulator) -> (f64, f64) {
+    let h = m.finish();
+    (h.mae_n.iter().sum::<f64>() / h.mae_n.len().max(1) as f64, h.mae_n.last().copied().unwrap_or(f64::NAN))
+}
+
+/// Validation MAE of a model (inference copy) on a split.
+fn validate(
+    model: &CnnLstm,
+    norm: &Normalisation,
+    src: &dyn WindowSource,
+    split: Split,
+    batch: usize,
+    device: &Device,
+) -> Result<(f64, f64), TrainError> {
+    let pred = CnnLstmPredictor { model: model.clone(), norm: norm.clone(), device: device.clone(), predict_velocity: false };
+    let mut acc = MetricsAccumulator::new(1.0);
+    let mut buf = BatchBuffers::default();
+    for chunk in src.indices(split).chunks(batch.max(1)) {
+        src.fill(chunk, &mut buf).map_err(TrainError::Data)?;
+        let p = pred.predict(&buf.view(src.map_cells()))?;
+        acc.add(&p, &buf.targets);
+    }
+    Ok(mean_mae(&acc))
+}
+
+/// Normalised training targets: `(future − last) / force_std`, plus velocity.
+fn target_tensor(buf: &BatchBuffers, norm: &Normalisation, per_step: usize, device: &Device) -> Tensor<3> {
+    let b = buf.batch;
+    let mut t = Vec::with_capacity(b * HORIZON * per_step);
+    for i in 0..b {
+        let view = buf.view(0);
+        let last = view.last_force(i);
+        for k in 0..HORIZON {
+            for d in 0..2 {
+                t.push((buf.targets[(i * HORIZON + k) * 2 + d] - last[d]) / norm.force_std[d].max(1e-6));
+            }
+            if per_step == 4 {
+                for d in 0..2 {
+                    let v = buf.future_velocity.get((i * HORIZON + k) * 2 + d).copied().unwrap_or(0.0);
+                    t.push((v - norm.velocity_mean[d]) / norm.velocity_std[d].max(1e-6));
+                }
+            }
+        }
+    }
+    Tensor::<3>::from_data(TensorData::new(t, [b, HORIZON, per_step]), device)
+}
+
+/// Trains on `src` and writes the artifact (the best epoch) into `out`; with
+/// `resume`, continues from `out/checkpoint/` after an interruption.
+#[allow(clippy::too_many_arguments)]
+pub fn train(
+    src: &dyn WindowSource,
+    norm: &Normalisation,
+    layout_version: u32,
+    cfg: &TrainConfig,
+    out: &Path,
+    resume: bool,
+    device: &Device,
+    on_epoch: &mut dyn FnMut(&EpochReport, usize),
+) -> Result<TrainReport, TrainError> {
+    let train_idx = src.indices(Split::Train);
+    let val_idx = src.indices(Split::Val);
+    if train_idx.is_empty() {
+        return Err(TrainError::Data("no training windows".into()));
+    }
+    if val_idx.is_empty() {
+        return Err(TrainError::Data("no validation windows: early stopping needs a validation split".into()));
+    }
+    let ckpt = out.join("checkpoint");
+    std::fs::create_dir_all(&ckpt).map_err(|e| io(&ckpt, e))?;
+    cfg.save(out.join("train_config.json")).map_err(|e| io(&out.join("train_config.json"), e))?;
+    let ad = device.clone().autodiff();
+    // The backend's RNG is process-global: seed it right before drawing the weights.
+    ad.seed(cfg.seed);
+    let per_step = cfg.model.outputs_per_step();
+    let mut model = cfg.model.init(&ad);
+    let mut optim = AdamConfig::new().init();
+    let mut state = State {
+        report: TrainReport {
+            epochs: Vec::new(),
+            best_epoch: 0,
+            best_val_mae_n: f64::INFINITY,
+            early_stopped: false,
+            train_windows: train_idx.len(),
+            val_windows: val_idx.len(),
+        },
+        since_best: 0,
+    };
+    let state_path = ckpt.join("state.json");
+    if resume && state_path.exists() {
+        let text = std::fs::read_to_string(&state_path).map_err(|e| io(&state_path, e))?;
+        state = serde_json::from_str(&text).map_err(|e| io(&state_path, e))?;
+        model = model.try_load_file(ckpt.join("last.bpk")).map_err(|e| io(&ckpt.join("last.bpk"), format!("{e:?}")))?;
+        optim = optim.load(ckpt.join("optim.bpk")).map_err(|e| io(&ckpt.join("optim.bpk"), format!("{e:?}")))?;
+        tracing_like(&format!("resuming after epoch {}", state.report.epochs.len()));
+    }
+    // The linear baseline, fitted once on the same training split.
+    let mut linear = LinearArFit::default();
+    let mut buf = BatchBuffers::default();
+    for chunk in train_idx.chunks(256) {
+        src.fill(chunk, &mut buf).map_err(TrainError::Data)?;
+        linear.add(&buf.view(src.map_cells()), &buf.targets)?;
+    }
+    let linear = linear.finish(cfg.linear_ridge)?;
+
+    let first = state.report.epochs.len() + 1;
+    for epoch in first..=cfg.epochs {
+        if state.report.early_stopped {
+            break;
+        }
+        let started = Instant::now();
+        let mut order = train_idx.clone();
+        // The batch order depends only on (seed, epoch): a resumed run sees the same batches.
+        let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ (epoch as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        order.shuffle(&mut rng);
+        if cfg.max_train_windows > 0 {
+            order.truncate(cfg.max_train_windows);
+        }
+        let mut loss_sum = 0.0;
+        let mut batches = 0usize;
+        for chunk in order.chunks(cfg.batch_size.max(1)) {
+            src.fill(chunk, &mut buf).map_err(TrainError::Data)?;
+            let view = buf.view(src.map_cells());
+            let (maps, scalars) = batch_tensors(&view, &ad);
+            let target = target_tensor(&buf, norm, per_step, &ad);
+            let pred = model.forward(maps, scalars);
+            let diff = pred - target;
+            let loss = if per_step == 4 {
+                let [b, h, _] = diff.dims();
+                let f = diff.clone().slice(burn::prelude::s![.., .., 0..2]).reshape([b * h * 2]);
+                let v = diff.slice(burn::prelude::s![.., .., 2..4]).reshape([b * h * 2]);
+                f.powf_scalar(2.0).mean() + v.powf_scalar(2.0).mean().mul_scalar(cfg.velocity_weight)
+            } else {
+                diff.powf_scalar(2.0).mean()
+            };
+            let l = f64::from(loss.clone().into_scalar::<f32>());
+            if !l.is_finite() {
+                return Err(TrainError::Diverged { epoch, loss: l });
+            }
+            loss_sum += l;
+            batches += 1;
+            let grads = GradientsParams::from_grads(loss.backward(), &model);
+            model = optim.step(cfg.learning_rate, model, grads);
+        }
+        let seconds = started.elapsed().as_secs_f64();
+        let valid = model.valid();
+        let (val_mae, val_1s) = validate(&valid, norm, src, Split::Val, 64, device)?;
+        let best = val_mae < state.report.best_val_mae_n;
+        if best {
+            state.report.best_val_mae_n = val_mae;
+            state.report.best_epoch = epoch;
+            state.since_best = 0;
+            let meta = ArtifactMeta {
+                artifact_version: ARTIFACT_VERSION,
+                layout_version,
+                model_id: format!("cnn_lstm-seed{}-epoch{}", cfg.seed, epoch),
+                normalisation: norm.clone(),
+                map_cells: cfg.model.map_cells,
+                notes: serde_json::json!({ "val_mae_n": val_mae, "val_mae_1s_n": val_1s, "epoch": epoch }),
+            };
+            Artifact::save(out, &valid, &cfg.model, &meta, Some(&linear))?;
+        } else {
+            state.since_best += 1;
+        }
+        let rep = EpochReport {
+            epoch,
+            train_loss: loss_sum / batches.max(1) as f64,
+            val_mae_n: val_mae,
+            val_mae_1s_n: val_1s,
+            best,
+            windows_per_s: order.len() as f64 / seconds.max(1e-9),
+            seconds,
+        };
+        on_epoch(&rep, cfg.epochs);
+        state.report.epochs.push(rep);
+        if state.since_best >= cfg.patience {
+            state.report.early_stopped = true;
+        }
+        // Checkpoint: the last weights, the optimiser's moments and the state.
+        model.clone().save_file(ckpt.join("last.bpk")).map_err(|e| io(&ckpt.join("last.bpk"), format!("{e:?}")))?;
+        optim.save(ckpt.join("optim.bpk")).map_err(|e| io(&ckpt.join("optim.bpk"), format!("{e:?}")))?;
+        let text = serde_json::to_string_pretty(&state).map_err(|e| io(&state_path, e))?;
+        std::fs::write(&state_path, text).map_err(|e| io(&state_path, e))?;
+    }
+    let text = serde_json::to_string_pretty(&state.report).map_err(|e| io(out, e))?;
+    std::fs::write(out.join("training.json"), text).map_err(|e| io(&out.join("training.json"), e))?;
+    Ok(state.report)
+}
+
+fn tracing_like(_msg: &str) {}

@@ -1,0 +1,203 @@
+//! The training loop on a synthetic, learnable task: one step lowers the loss,
+//! training beats persistence, same seed → same model, resume continues.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::tensor::{Device, Tensor, TensorData};
+use pia_model::{Artifact, CnnLstmConfig, HORIZON, Normalisation, PAST, Persistence, Predictor, SCALARS, batch_tensors};
+use pia_training::{BatchBuffers, Split, TrainConfig, WindowSource, evaluate, train};
+
+const CELLS: usize = 12;
+
+/// The backend's RNG is process-global: tests that draw weights take turns.
+static RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Windows where the human keeps pushing in a direction that rotates at a rate set
+/// by one scalar, and an obstacle cell in the map adds a constant push: learnable,
+/// and persistence is wrong.
+struct Synthetic {
+    n: usize,
+}
+
+impl Synthetic {
+    fn params(w: usize) -> (f32, f32, usize) {
+        let phase = (w as f32 * 0.37) % 6.283;
+        let rate = ((w * 7919) % 11) as f32 / 10.0 - 0.5; // rad per step
+        let cell = (w * 31) % (CELLS * CELLS);
+        (phase, rate, cell)
+    }
+}
+
+impl WindowSource for Synthetic {
+    fn map_cells(&self) -> usize {
+        CELLS
+    }
+    fn indices(&self, split: Split) -> Vec<usize> {
+        (0..self.n)
+            .filter(|w| match split {
+                Split::Train => w % 5 < 3,
+                Split::Val => w % 5 == 3,
+                Split::Test => w % 5 == 4,
+            })
+            .collect()
+    }
+    fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), String> {
+        let b = windows.len();
+        buf.batch = b;
+        buf.maps = vec![0.0; b * PAST * CELLS * CELLS];
+        buf.scalars = vec![0.0; b * PAST * SCALARS];
+        buf.past_force = vec![0.0; b * PAST * 2];
+        buf.targets = vec![0.0; b * HORIZON * 2];
+        buf.future_velocity = vec![0.0; b * HORIZON * 2];
+        for (i, &w) in windows.iter().enumerate() {
+            let (phase, rate, cell) = Self::params(w);
+            let push = if cell % 2 == 0 { 1.5 } else { -1.5 };
+            for k in 0..PAST + HORIZON {
+                let a = phase + rate * 0.1 * k as f32;
+                let f = [5.0 * a.cos() + push * (k as f32 / 10.0), 5.0 * a.sin()];
+                if k < PAST {
+                    buf.past_force[(i * PAST + k) * 2] = f[0];
+                    buf.past_force[(i * PAST + k) * 2 + 1] = f[1];
+                    buf.scalars[(i * PAST + k) * SCALARS] = f[0] / 5.0;
+                    buf.scalars[(i * PAST + k) * SCALARS + 1] = f[1] / 5.0;
+                    buf.scalars[(i * PAST + k) * SCALARS + 2] = rate;
+                    buf.maps[((i * PAST + k) * CELLS * CELLS) + cell] = 1.0;
+                } else {
+                    let j = k - PAST;
+                    buf.targets[(i * HORIZON + j) * 2] = f[0];
+                    buf.targets[(i * HORIZON + j) * 2 + 1] = f[1];
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn norm() -> Normalisation {
+    Normalisation {
+        scalar_mean: [0.0; SCALARS],
+        scalar_std: [1.0; SCALARS],
+        force_std: [3.0, 3.0],
+        velocity_mean: [0.0; 2],
+        velocity_std: [1.0; 2],
+    }
+}
+
+fn cfg(epochs: usize) -> TrainConfig {
+    TrainConfig::new(CnnLstmConfig::new().with_map_cells(CELLS).with_hidden(32))
+        .with_epochs(epochs)
+        .with_batch_size(16)
+        .with_learning_rate(5e-3)
+        .with_patience(50)
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("pia-train-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn one_step_lowers_the_loss_on_a_fixed_batch() {
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let src = Synthetic { n: 64 };
+    let device = Device::flex().autodiff();
+    device.seed(3);
+    let mut model = CnnLstmConfig::new().with_map_cells(CELLS).init(&device);
+    let mut optim = AdamConfig::new().init();
+    let mut buf = BatchBuffers::default();
+    src.fill(&(0..16).collect::<Vec<_>>(), &mut buf).unwrap();
+    let view = buf.view(CELLS);
+    let mut target = Vec::new();
+    for i in 0..16 {
+        let last = view.last_force(i);
+        for k in 0..HORIZON {
+            for d in 0..2 {
+                target.push((buf.targets[(i * HORIZON + k) * 2 + d] - last[d]) / 3.0);
+            }
+        }
+    }
+    let loss_of = |m: &pia_model::CnnLstm| {
+        let (maps, scalars) = batch_tensors(&view, &device);
+        let t = Tensor::<3>::from_data(TensorData::new(target.clone(), [16, HORIZON, 2]), &device);
+        (m.forward(maps, scalars) - t).powf_scalar(2.0).mean()
+    };
+    let before = f64::from(loss_of(&model).into_scalar::<f32>());
+    for _ in 0..3 {
+        let loss = loss_of(&model);
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        model = optim.step(1e-2, model, grads);
+    }
+    let after = f64::from(loss_of(&model).into_scalar::<f32>());
+    assert!(after < before, "loss {before} → {after}");
+}
+
+#[test]
+fn training_learns_the_task_is_deterministic_and_resumes() {
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let src = Synthetic { n: 400 };
+    let device = Device::flex();
+    let out = tmp("a");
+    let mut seen = Vec::new();
+    let rep = train(&src, &norm(), 1, &cfg(6), &out, false, &device, &mut |r, _| seen.push(r.epoch)).unwrap();
+    assert_eq!(seen, (1..=6).collect::<Vec<_>>());
+    assert!(rep.best_val_mae_n.is_finite());
+    for f in ["model.bpk", "model_config.json", "artifact.json", "linear.json", "train_config.json", "training.json"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    // It learnt: better than persistence on unseen windows.
+    let a = Artifact::load(&out, 1, &device).unwrap();
+    let linear = a.linear.clone().unwrap();
+    let preds: Vec<&dyn Predictor> = vec![&a.predictor, &Persistence, &linear];
+    let ev = evaluate(&src, Split::Test, &preds, 1.0, 64).unwrap();
+    let mae = |n: &str| ev.predictors[n].mae_n[HORIZON - 1];
+    assert!(mae("cnn_lstm") < 0.8 * mae("persistence"), "cnn {} vs persistence {}", mae("cnn_lstm"), mae("persistence"));
+
+    // Same seed and data → the same model.
+    let out2 = tmp("b");
+    train(&src, &norm(), 1, &cfg(6), &out2, false, &device, &mut |_, _| {}).unwrap();
+    let b = Artifact::load(&out2, 1, &device).unwrap();
+    let mut buf = BatchBuffers::default();
+    src.fill(&[401 % 400, 7, 9], &mut buf).unwrap();
+    assert_eq!(a.predictor.predict(&buf.view(CELLS)).unwrap(), b.predictor.predict(&buf.view(CELLS)).unwrap());
+
+    // Interrupted after 3 epochs, resumed to 6: the same as an uninterrupted run.
+    let out3 = tmp("c");
+    train(&src, &norm(), 1, &cfg(3), &out3, false, &device, &mut |_, _| {}).unwrap();
+    let mut resumed = Vec::new();
+    let rep3 = train(&src, &norm(), 1, &cfg(6), &out3, true, &device, &mut |r, _| resumed.push(r.epoch)).unwrap();
+    assert_eq!(resumed, vec![4, 5, 6]);
+    assert_eq!(rep3.epochs.len(), 6);
+    let c = Artifact::load(&out3, 1, &device).unwrap();
+    let pc = c.predictor.predict(&buf.view(CELLS)).unwrap();
+    let pa = a.predictor.predict(&buf.view(CELLS)).unwrap();
+    for (x, y) in pc.iter().zip(&pa) {
+        for k in 0..HORIZON {
+            for d in 0..2 {
+                assert!((x.force[k][d] - y.force[k][d]).abs() < 1e-3, "resumed {:?} vs straight {:?}", x.force[k], y.force[k]);
+            }
+        }
+    }
+    let _ = Module::num_params(&a.predictor.model);
+}
+
+#[test]
+fn no_validation_windows_is_a_clear_error() {
+    struct OnlyTrain(Synthetic);
+    impl WindowSource for OnlyTrain {
+        fn map_cells(&self) -> usize {
+            CELLS
+        }
+        fn indices(&self, split: Split) -> Vec<usize> {
+            if split == Split::Train { self.0.indices(Split::Train) } else { Vec::new() }
+        }
+        fn fill(&self, w: &[usize], b: &mut BatchBuffers) -> Result<(), String> {
+            self.0.fill(w, b)
+        }
+    }
+    let e = train(&OnlyTrain(Synthetic { n: 50 }), &norm(), 1, &cfg(1), &tmp("d"), false, &Device::flex(), &mut |_, _| {})
+        .unwrap_err();
+    assert!(e.to_string().contains("validation"), "{e}");
+}
