@@ -109,7 +109,7 @@ fn a_dropped_scan_drops_exactly_the_windows_that_contain_it() {
     let dir = temp_dir("drop");
     let (n, lost) = (70, 35);
     let spec = RunSpec { frames: n, drop_scans: vec![lost], ..RunSpec::default() };
-    let set = build(&dir, &spec, &one_split());
+    let set = build(&dir, &spec, &WindowConfig { gap_policy: GapPolicy::Drop, ..one_split() });
     let candidates = n - 30 + 1;
     let containing = (0..candidates).filter(|s| (*s..*s + 30).contains(&lost)).count();
     assert_eq!(containing, 30);
