@@ -87,9 +87,112 @@ pub enum Command {
         #[arg(long, value_name = "FILE", default_value = "run.png")]
         out: PathBuf,
     },
+    /// Training windows: build them from recorded runs, or import the public HDF5 dataset.
+    Dataset {
+        /// What to do with the windows.
+        #[command(subcommand)]
+        action: DatasetAction,
+    },
+    /// Train the CNN-LSTM intent predictor on a window folder (the best epoch is kept).
+    Train {
+        /// The windows folder (`pia dataset build` / `import-h5`).
+        #[arg(long, value_name = "DIR")]
+        data: PathBuf,
+        /// Where the model artifact goes (weights, configs, normalisation, checkpoints).
+        #[arg(long, value_name = "DIR", default_value = "model")]
+        out: PathBuf,
+        /// Training config (JSON, as saved in train_config.json); flags below override it.
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Maximum epochs.
+        #[arg(long)]
+        epochs: Option<usize>,
+        /// Windows per batch.
+        #[arg(long)]
+        batch_size: Option<usize>,
+        /// Adam's learning rate.
+        #[arg(long)]
+        lr: Option<f64>,
+        /// Seed of the weights and the batch order (same seed and data → same model).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Stop after this many epochs without a better validation MAE.
+        #[arg(long)]
+        patience: Option<usize>,
+        /// Use at most this many (random) training windows per epoch; 0 = all.
+        #[arg(long)]
+        max_train_windows: Option<usize>,
+        /// Validate on at most this many windows per epoch (evenly spaced); 0 = all.
+        #[arg(long)]
+        max_val_windows: Option<usize>,
+        /// Also predict the next 10 velocities.
+        #[arg(long)]
+        predict_velocity: bool,
+        /// Continue from OUT/checkpoint after an interruption.
+        #[arg(long)]
+        resume: bool,
+        /// cpu (Burn flex) or cuda (with the `cuda` feature).
+        #[arg(long, default_value = "cpu")]
+        device: String,
+    },
+    /// Evaluate the CNN-LSTM and both baselines per horizon step: evaluation.json and error_vs_horizon.png.
+    Evaluate {
+        /// The model artifact folder (omit with --baselines-only).
+        #[arg(long, value_name = "DIR", required_unless_present = "baselines_only")]
+        model: Option<PathBuf>,
+        /// The windows folder.
+        #[arg(long, value_name = "DIR")]
+        data: PathBuf,
+        /// Which split to evaluate: train, val or test.
+        #[arg(long, default_value = "test")]
+        split: String,
+        /// Output folder.
+        #[arg(long, value_name = "DIR", default_value = "eval")]
+        out: PathBuf,
+        /// A prediction succeeds when its error norm is within this many newtons.
+        #[arg(long, default_value_t = 2.0)]
+        tolerance_n: f64,
+        /// Evaluate only persistence and the linear baseline (no model needed).
+        #[arg(long)]
+        baselines_only: bool,
+        /// cpu (Burn flex) or cuda (with the `cuda` feature).
+        #[arg(long, default_value = "cpu")]
+        device: String,
+    },
     /// Print the parameters (the paper's defaults, or FILE's values) as TOML.
     Params {
         /// A TOML file to validate and print with every default filled in.
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+    },
+}
+
+/// `pia dataset` actions.
+#[derive(Debug, Subcommand)]
+pub enum DatasetAction {
+    /// Build windows from a folder of run MCAPs (ours, or a real robot's with a topic map in --config).
+    Build {
+        /// Folder of *.mcap runs.
+        #[arg(long, value_name = "DIR")]
+        runs: PathBuf,
+        /// Output windows folder (replaced).
+        #[arg(long, value_name = "DIR", default_value = "windows")]
+        out: PathBuf,
+        /// Window config as TOML (grid, gap policy, splits, topics, sensor frame).
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+    },
+    /// Import one file of the authors' public HDF5 dataset as one split.
+    ImportH5 {
+        /// The .h5 file (train_dataset.h5, val_dataset.h5 or test_dataset.h5).
+        file: PathBuf,
+        /// The split it is: train, val or test.
+        #[arg(long)]
+        split: String,
+        /// Output windows folder (added to if it exists).
+        #[arg(long, value_name = "DIR", default_value = "windows")]
+        out: PathBuf,
+        /// Window config as TOML.
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
     },
@@ -157,6 +260,70 @@ pub fn run(cli: Cli) -> Result<()> {
             let s = crate::plot::plot_run(&run, &out)?;
             println!("{}: {s:?}", out.display());
             Ok(())
+        }
+        Command::Dataset { action } => match action {
+            DatasetAction::Build { runs, out, config } => {
+                crate::learn::dataset_build(&runs, &out, &crate::learn::window_config(config.as_deref())?)
+            }
+            DatasetAction::ImportH5 { file, split, out, config } => {
+                crate::learn::dataset_import(&file, split.parse()?, &out, &crate::learn::window_config(config.as_deref())?)
+            }
+        },
+        Command::Train {
+            data,
+            out,
+            config,
+            epochs,
+            batch_size,
+            lr,
+            seed,
+            patience,
+            max_train_windows,
+            max_val_windows,
+            predict_velocity,
+            resume,
+            device,
+        } => {
+            use burn::config::Config;
+            let mut cfg = match config {
+                Some(p) => pia_training::TrainConfig::load(&p).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?,
+                None => pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new()),
+            };
+            if let Some(v) = epochs {
+                cfg.epochs = v;
+            }
+            if let Some(v) = batch_size {
+                cfg.batch_size = v;
+            }
+            if let Some(v) = lr {
+                cfg.learning_rate = v;
+            }
+            if let Some(v) = seed {
+                cfg.seed = v;
+            }
+            if let Some(v) = patience {
+                cfg.patience = v;
+            }
+            if let Some(v) = max_train_windows {
+                cfg.max_train_windows = v;
+            }
+            if let Some(v) = max_val_windows {
+                cfg.max_val_windows = v;
+            }
+            if predict_velocity {
+                cfg.model.predict_velocity = true;
+            }
+            if cfg.batch_size == 0 || cfg.epochs == 0 || !(cfg.learning_rate.is_finite() && cfg.learning_rate > 0.0) {
+                anyhow::bail!("--epochs and --batch-size must be at least 1 and --lr positive");
+            }
+            crate::learn::train_cmd(&data, &out, &cfg, resume, &device)
+        }
+        Command::Evaluate { model, data, split, out, tolerance_n, baselines_only, device } => {
+            if !(tolerance_n.is_finite() && tolerance_n > 0.0) {
+                anyhow::bail!("--tolerance-n must be positive");
+            }
+            let model = if baselines_only { None } else { model };
+            crate::learn::evaluate_cmd(model.as_deref(), &data, split.parse()?, &out, tolerance_n, &device).map(|_| ())
         }
         Command::Params { config } => {
             let params = load_params(config.as_ref())?;

@@ -2,6 +2,7 @@
 
 mod cli;
 mod inspect;
+mod learn;
 mod plot;
 mod simulate;
 mod step;

@@ -189,7 +189,7 @@ pub fn plot_run(mcap: &Path, out: &Path) -> Result<PlotSummary> {
 }
 
 /// Registers the embedded DejaVu Sans as `sans-serif` (once per process).
-fn register_font() -> Result<()> {
+pub(crate) fn register_font() -> Result<()> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     let ok = *REGISTERED.get_or_init(|| {
         plotters::style::register_font(FONT, FontStyle::Normal, include_bytes!("../assets/DejaVuSans.ttf")).is_ok()
@@ -198,12 +198,12 @@ fn register_font() -> Result<()> {
 }
 
 /// A plotting error as an `anyhow` error.
-fn draw_err<E: std::error::Error + Send + Sync + 'static>(e: DrawingAreaErrorKind<E>) -> anyhow::Error {
+pub(crate) fn draw_err<E: std::error::Error + Send + Sync + 'static>(e: DrawingAreaErrorKind<E>) -> anyhow::Error {
     anyhow!("drawing the plot: {e}")
 }
 
 /// The embedded font at `size` px, black.
-fn font(size: u32) -> TextStyle<'static> {
+pub(crate) fn font(size: u32) -> TextStyle<'static> {
     TextStyle::from((FONT, size).into_font()).color(&BLACK)
 }
 

@@ -1,3 +1,55 @@
-//! placeholder
-#![allow(missing_docs)]
-fn main() {}
+//! Inference latency of the CNN-LSTM on Burn's `flex` CPU backend: a full window
+//! at batch 1 and 32 with 1 and 2 threads, and a serving tick (one new frame's
+//! convolution plus the LSTM over 20 cached feature vectors).
+
+#![allow(clippy::unwrap_used, missing_docs)]
+
+use std::hint::black_box;
+
+use burn::tensor::{Device, Tensor, TensorData};
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use pia_model::{CnnLstmConfig, PAST, SCALARS};
+
+fn bench(c: &mut Criterion) {
+    let device = Device::flex();
+    let cfg = CnnLstmConfig::new();
+    let model = cfg.init(&device);
+    let cells = cfg.map_cells;
+    let mut g = c.benchmark_group("cnn_lstm");
+    g.sample_size(20);
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        for batch in [1usize, 32] {
+            let maps: Vec<f32> = (0..batch * PAST * cells * cells).map(|i| if i % 37 == 0 { 1.0 } else { 0.0 }).collect();
+            let scal: Vec<f32> = (0..batch * PAST * SCALARS).map(|i| (i % 5) as f32 * 0.1).collect();
+            g.throughput(Throughput::Elements(batch as u64));
+            g.bench_with_input(BenchmarkId::new(format!("full_window_{threads}t"), batch), &batch, |b, &batch| {
+                b.iter(|| {
+                    pool.install(|| {
+                        let m = Tensor::<4>::from_data(TensorData::new(maps.clone(), [batch, PAST, cells, cells]), &device);
+                        let s = Tensor::<3>::from_data(TensorData::new(scal.clone(), [batch, PAST, SCALARS]), &device);
+                        black_box(model.forward(m, s).into_data())
+                    })
+                })
+            });
+        }
+        // A serving tick: one new frame's features, then the LSTM over the cached 20.
+        let frame: Vec<f32> = (0..cells * cells).map(|i| if i % 37 == 0 { 1.0 } else { 0.0 }).collect();
+        let feats: Vec<f32> = (0..PAST * (cfg.channels[2] + SCALARS)).map(|i| (i % 7) as f32 * 0.1).collect();
+        g.throughput(Throughput::Elements(1));
+        g.bench_function(format!("serving_tick_one_new_frame_{threads}t"), |b| {
+            b.iter(|| {
+                pool.install(|| {
+                    let m = Tensor::<4>::from_data(TensorData::new(frame.clone(), [1, 1, cells, cells]), &device);
+                    let enc = model.encode_frames(m).into_data();
+                    let f = Tensor::<3>::from_data(TensorData::new(feats.clone(), [1, PAST, cfg.channels[2] + SCALARS]), &device);
+                    black_box((enc, model.forward_features(f).into_data()))
+                })
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -77,8 +77,8 @@ impl LinearArFit {
             self.xtx += &xv * xv.transpose();
             for o in 0..HORIZON * 2 {
                 let y = f64::from(targets[i * HORIZON * 2 + o] - last[o % 2]);
-                for f in 0..LINEAR_FEATURES {
-                    self.xty[(f, o)] += x[f] * y;
+                for (f, xf) in x.iter().enumerate() {
+                    self.xty[(f, o)] += xf * y;
                 }
             }
             self.n += 1;

@@ -102,7 +102,7 @@ mod tests {
         let p = Prediction { force: [[3.0, 0.0]; HORIZON], velocity: None };
         let t: Vec<f32> = (0..HORIZON).flat_map(|_| [0.0, 4.0]).collect();
         let mut a = MetricsAccumulator::new(5.0);
-        a.add(&[p.clone()], &t);
+        a.add(std::slice::from_ref(&p), &t);
         // a second, perfect window
         let p2 = Prediction { force: [[0.0, 4.0]; HORIZON], velocity: None };
         a.add(&[p2], &t);

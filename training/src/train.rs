@@ -44,6 +44,9 @@ pub struct TrainConfig {
     /// Use at most this many training windows per epoch (a random subset, 0 = all).
     #[config(default = 0)]
     pub max_train_windows: usize,
+    /// Validate on at most this many windows (an evenly spaced subset, 0 = all).
+    #[config(default = 0)]
+    pub max_val_windows: usize,
     /// Weight of the velocity loss when the head predicts velocity.
     #[config(default = 0.2)]
     pub velocity_weight: f64,
@@ -108,14 +111,14 @@ fn validate(
     model: &CnnLstm,
     norm: &Normalisation,
     src: &dyn WindowSource,
-    split: Split,
+    idx: &[usize],
     batch: usize,
     device: &Device,
 ) -> Result<(f64, f64), TrainError> {
     let pred = CnnLstmPredictor { model: model.clone(), norm: norm.clone(), device: device.clone(), predict_velocity: false };
     let mut acc = MetricsAccumulator::new(1.0);
     let mut buf = BatchBuffers::default();
-    for chunk in src.indices(split).chunks(batch.max(1)) {
+    for chunk in idx.chunks(batch.max(1)) {
         src.fill(chunk, &mut buf).map_err(TrainError::Data)?;
         let p = pred.predict(&buf.view(src.map_cells()))?;
         acc.add(&p, &buf.targets);
@@ -131,13 +134,13 @@ fn target_tensor(buf: &BatchBuffers, norm: &Normalisation, per_step: usize, devi
         let view = buf.view(0);
         let last = view.last_force(i);
         for k in 0..HORIZON {
-            for d in 0..2 {
-                t.push((buf.targets[(i * HORIZON + k) * 2 + d] - last[d]) / norm.force_std[d].max(1e-6));
+            for (d, (l, sd)) in last.iter().zip(&norm.force_std).enumerate() {
+                t.push((buf.targets[(i * HORIZON + k) * 2 + d] - l) / sd.max(1e-6));
             }
             if per_step == 4 {
-                for d in 0..2 {
+                for (d, (m, sd)) in norm.velocity_mean.iter().zip(&norm.velocity_std).enumerate() {
                     let v = buf.future_velocity.get((i * HORIZON + k) * 2 + d).copied().unwrap_or(0.0);
-                    t.push((v - norm.velocity_mean[d]) / norm.velocity_std[d].max(1e-6));
+                    t.push((v - m) / sd.max(1e-6));
                 }
             }
         }
@@ -159,7 +162,11 @@ pub fn train(
     on_epoch: &mut dyn FnMut(&EpochReport, usize),
 ) -> Result<TrainReport, TrainError> {
     let train_idx = src.indices(Split::Train);
-    let val_idx = src.indices(Split::Val);
+    let mut val_idx = src.indices(Split::Val);
+    if cfg.max_val_windows > 0 && val_idx.len() > cfg.max_val_windows {
+        let step = val_idx.len() as f64 / cfg.max_val_windows as f64;
+        val_idx = (0..cfg.max_val_windows).map(|i| val_idx[(i as f64 * step) as usize]).collect();
+    }
     if train_idx.is_empty() {
         return Err(TrainError::Data("no training windows".into()));
     }
@@ -192,7 +199,6 @@ pub fn train(
         state = serde_json::from_str(&text).map_err(|e| io(&state_path, e))?;
         model = model.try_load_file(ckpt.join("last.bpk")).map_err(|e| io(&ckpt.join("last.bpk"), format!("{e:?}")))?;
         optim = optim.load(ckpt.join("optim.bpk")).map_err(|e| io(&ckpt.join("optim.bpk"), format!("{e:?}")))?;
-        tracing_like(&format!("resuming after epoch {}", state.report.epochs.len()));
     }
     // The linear baseline, fitted once on the same training split.
     let mut linear = LinearArFit::default();
@@ -244,7 +250,7 @@ pub fn train(
         }
         let seconds = started.elapsed().as_secs_f64();
         let valid = model.valid();
-        let (val_mae, val_1s) = validate(&valid, norm, src, Split::Val, 64, device)?;
+        let (val_mae, val_1s) = validate(&valid, norm, src, &val_idx, 64, device)?;
         let best = val_mae < state.report.best_val_mae_n;
         if best {
             state.report.best_val_mae_n = val_mae;
@@ -286,5 +292,3 @@ pub fn train(
     std::fs::write(out.join("training.json"), text).map_err(|e| io(&out.join("training.json"), e))?;
     Ok(state.report)
 }
-
-fn tracing_like(_msg: &str) {}

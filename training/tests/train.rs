@@ -1,7 +1,7 @@
 //! The training loop on a synthetic, learnable task: one step lowers the loss,
 //! training beats persistence, same seed → same model, resume continues.
 
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::needless_range_loop, missing_docs)]
 
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
@@ -23,7 +23,7 @@ struct Synthetic {
 
 impl Synthetic {
     fn params(w: usize) -> (f32, f32, usize) {
-        let phase = (w as f32 * 0.37) % 6.283;
+        let phase = (w as f32 * 0.37) % std::f32::consts::TAU;
         let rate = ((w * 7919) % 11) as f32 / 10.0 - 0.5; // rad per step
         let cell = (w * 31) % (CELLS * CELLS);
         (phase, rate, cell)

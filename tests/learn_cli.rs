@@ -1,0 +1,114 @@
+//! End-to-end tests of `pia dataset`, `pia train` and `pia evaluate`: contracts,
+//! self-describing artifacts, and bad input.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn pia(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pia")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().expect("run pia")
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = pia(args);
+    assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("pia-learn-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn check_contract(ev: &serde_json::Value, names: &[&str]) {
+    for k in ["split", "windows", "tolerance_n", "predictors"] {
+        assert!(ev.get(k).is_some(), "missing {k}");
+    }
+    for n in names {
+        let p = &ev["predictors"][n];
+        for k in ["mae_n", "rmse_n", "direction_err_deg", "success_rate"] {
+            assert_eq!(p[k].as_array().unwrap_or_else(|| panic!("{n}.{k}")).len(), 10, "{n}.{k}");
+        }
+        let mae: Vec<f64> = p["mae_n"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let rmse: Vec<f64> = p["rmse_n"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        assert!(mae.iter().zip(&rmse).all(|(m, r)| *r >= *m - 1e-9), "{n}: RMSE ≥ MAE");
+    }
+}
+
+#[test]
+fn windows_baselines_training_and_evaluation_end_to_end() {
+    let d = tmp("e2e");
+    let (runs, win, model, eval) = (d.join("runs"), d.join("windows"), d.join("model"), d.join("eval"));
+    ok(&["simulate", "--scenario", "1", "--volunteers", "4", "--runs", "1", "--seed", "5", "--out", s(&runs)]);
+    let report = ok(&["dataset", "build", "--runs", s(&runs), "--out", s(&win)]);
+    assert!(report.contains("windows:"), "{report}");
+    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(win.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["layout_version"], 1);
+
+    ok(&["evaluate", "--baselines-only", "--data", s(&win), "--split", "test", "--out", s(&eval)]);
+    let ev: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(eval.join("evaluation.json")).unwrap()).unwrap();
+    check_contract(&ev, &["persistence", "linear"]);
+    assert!(ev["predictors"].get("cnn_lstm").is_none());
+    assert!(eval.join("error_vs_horizon.png").exists());
+
+    ok(&[
+        "train",
+        "--data",
+        s(&win),
+        "--out",
+        s(&model),
+        "--epochs",
+        "1",
+        "--max-train-windows",
+        "48",
+        "--max-val-windows",
+        "32",
+        "--batch-size",
+        "16",
+    ]);
+    for f in ["model.bpk", "model_config.json", "artifact.json", "linear.json", "train_config.json", "dataset_manifest.json"] {
+        assert!(model.join(f).exists(), "{f}");
+    }
+    ok(&["evaluate", "--model", s(&model), "--data", s(&win), "--split", "test", "--out", s(&eval)]);
+    let ev: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(eval.join("evaluation.json")).unwrap()).unwrap();
+    check_contract(&ev, &["cnn_lstm", "persistence", "linear"]);
+
+    // A model trained on another layout is a clear error.
+    let meta = model.join("artifact.json");
+    let text = std::fs::read_to_string(&meta).unwrap().replace("\"layout_version\": 1", "\"layout_version\": 7");
+    std::fs::write(&meta, text).unwrap();
+    let o = pia(&["evaluate", "--model", s(&model), "--data", s(&win), "--out", s(&eval)]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("layout 7") && err.contains("layout 1"), "{err}");
+}
+
+#[test]
+fn import_h5_and_bad_input() {
+    let d = tmp("h5");
+    let win = d.join("windows");
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("dataset/tests/fixtures/public_layout.h5");
+    let out = ok(&["dataset", "import-h5", s(&fixture), "--split", "train", "--out", s(&win)]);
+    assert!(out.contains("windows"), "{out}");
+    let bad = Path::new(env!("CARGO_MANIFEST_DIR")).join("dataset/tests/fixtures/bad_shape.h5");
+    let o = pia(&["dataset", "import-h5", s(&bad), "--split", "test", "--out", s(&d.join("w2"))]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("Human_force"), "{}", String::from_utf8_lossy(&o.stderr));
+    for (args, says) in [
+        (vec!["dataset", "import-h5", s(&fixture), "--split", "holdout", "--out", s(&win)], "holdout"),
+        (vec!["evaluate", "--baselines-only", "--data", s(&d.join("nope")), "--out", s(&d)], "nope"),
+        (vec!["train", "--data", s(&win), "--out", s(&d.join("m")), "--lr", "-1"], "--lr"),
+    ] {
+        let o = pia(&args);
+        assert!(!o.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+}
