@@ -104,7 +104,7 @@ fn import_h5_and_bad_input() {
     for (args, says) in [
         (vec!["dataset", "import-h5", s(&fixture), "--split", "holdout", "--out", s(&win)], "holdout"),
         (vec!["evaluate", "--baselines-only", "--data", s(&d.join("nope")), "--out", s(&d)], "nope"),
-        (vec!["train", "--data", s(&win), "--out", s(&d.join("m")), "--lr", "-1"], "--lr"),
+        (vec!["train", "--data", s(&win), "--out", s(&d.join("m")), "--lr=-1"], "--lr"),
     ] {
         let o = pia(&args);
         assert!(!o.status.success(), "{args:?}");
