@@ -85,20 +85,6 @@ fn finite(field: &str, v: f64) -> Result<()> {
     Ok(())
 }
 
-/// A TIAGo-like virtual LiDAR: 666 beams over 190°, as a scan of `map` from `pose`.
-pub fn virtual_scan(map: &Map, pose: &Pose2) -> Scan {
-    let inc = 190f64.to_radians() / 665.0;
-    let amin = -95f64.to_radians();
-    Scan {
-        angle_min: amin,
-        angle_increment: inc,
-        range_min: 0.05,
-        range_max: 25.0,
-        ranges: map.scan(pose, amin, inc, 666, 25.0),
-        mount: Pose2::default(),
-    }
-}
-
 /// Parses, validates and runs one step from a JSON file.
 pub fn run_file(path: &Path, params: Params) -> Result<Diagnostics> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
@@ -160,7 +146,7 @@ fn build(i: StepIn, base: &Path) -> Result<(Inputs, f64, Option<Map>)> {
         }
         (None, Some(s)) => ObstacleInput::Scans(vec![scan(s)?]),
         (None, None) => match &map {
-            Some(m) => ObstacleInput::Scans(vec![virtual_scan(m, &pose)]),
+            Some(m) => ObstacleInput::Scans(vec![m.tiago_scan(&pose)]),
             None => bail!("obstacles, scan, map: give at least one of them (an empty list `\"obstacles\": []` for open space)"),
         },
     };

@@ -28,5 +28,5 @@ mod node;
 
 pub use node::{
     Condition, ControlNode, Fallback, FrameIds, NodeConfig, NodeCounters, NodeError, TickOutput, UnknownCondition,
-    button_from_wire,
+    button_from_wire, button_to_wire,
 };

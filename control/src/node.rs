@@ -237,6 +237,18 @@ pub fn button_from_wire(code: u8) -> Option<Button> {
     }
 }
 
+/// Maps the force model's button to its wire code (the inverse of [`button_from_wire`]).
+pub fn button_to_wire(b: Button) -> u8 {
+    match b {
+        Button::TakeControl => ButtonCommand::TAKE_CONTROL,
+        Button::NotThisPath => ButtonCommand::NOT_THIS_PATH,
+        Button::ChangeConfiguration => ButtonCommand::CHANGE_CONFIGURATION,
+        Button::Left => ButtonCommand::LEFT,
+        Button::Middle => ButtonCommand::MIDDLE,
+        Button::Right => ButtonCommand::RIGHT,
+    }
+}
+
 /// The controller node.
 #[derive(Debug, Clone)]
 pub struct ControlNode {

@@ -194,3 +194,11 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn button_wire_codes_round_trip() {
+    for b in pia_forcemodel::Button::ALL {
+        assert_eq!(pia_control::button_from_wire(pia_control::button_to_wire(b)), Some(b));
+    }
+    assert_eq!(pia_control::button_from_wire(6), None);
+}

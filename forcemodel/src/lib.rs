@@ -54,7 +54,7 @@ pub use human::{
 pub use intention::{
     ActiveIntention, Button, ButtonPress, Configuration, Effect, Intentions, PressContext, RejectedPress, UnknownButton,
 };
-pub use map::{Decision, Map, MapSpec};
+pub use map::{Decision, Map, MapSpec, ray_segment};
 pub use params::{
     ControllerParams, EnvironmentParams, HumanParams, IntentionParams, Params, PartnerParams, PerceptionParams, PlannerParams,
     RobotRole, SituationParams,

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::MapError;
 use crate::geometry::{Pose2, Vec2, point_segment};
+use crate::perception::Scan;
 
 fn default_true() -> bool {
     true
@@ -229,6 +230,21 @@ impl Map {
         hit.then_some(best)
     }
 
+    /// A TIAGo-like virtual LiDAR (666 beams over 190°, 25 m) at `pose`, as a [`Scan`]
+    /// mounted at the base origin: what `pia step` and the tests ray-cast from a map.
+    pub fn tiago_scan(&self, pose: &Pose2) -> Scan {
+        let inc = 190f64.to_radians() / 665.0;
+        let amin = -95f64.to_radians();
+        Scan {
+            angle_min: amin,
+            angle_increment: inc,
+            range_min: 0.05,
+            range_max: 25.0,
+            ranges: self.scan(pose, amin, inc, 666, 25.0),
+            mount: Pose2::default(),
+        }
+    }
+
     /// A virtual LiDAR scan from `pose` (world) with `beams` rays over `[angle_min, angle_min + (beams−1)·inc]`
     /// (sensor frame = pose frame); misses read `f32::INFINITY`, as ROS 2 drivers report them.
     /// Only the outline segments within `max_range` of the pose are tested.
@@ -257,7 +273,7 @@ impl Map {
 }
 
 /// Ray (origin o, unit direction d) against segment a–b: the ray parameter t ≥ 0 of the hit.
-fn ray_segment(o: &Vec2, d: &Vec2, a: &Vec2, b: &Vec2) -> Option<f64> {
+pub fn ray_segment(o: &Vec2, d: &Vec2, a: &Vec2, b: &Vec2) -> Option<f64> {
     let e = b - a;
     let denom = d.x * e.y - d.y * e.x;
     if denom.abs() < 1e-12 {

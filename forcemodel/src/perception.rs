@@ -338,17 +338,7 @@ mod tests {
     use crate::params::Params;
 
     fn scan_from(map: &Map, pose: &Pose2) -> Scan {
-        // TIAGo-like: 666 beams over ~190°
-        let inc = 190f64.to_radians() / 665.0;
-        let amin = -95f64.to_radians();
-        Scan {
-            angle_min: amin,
-            angle_increment: inc,
-            range_min: 0.05,
-            range_max: 25.0,
-            ranges: map.scan(pose, amin, inc, 666, 25.0),
-            mount: Pose2::default(),
-        }
+        map.tiago_scan(pose)
     }
 
     #[test]

@@ -11,16 +11,7 @@ use pia_forcemodel::{
 const DT: f64 = 0.1;
 
 fn tiago_scan(map: &Map, pose: &Pose2) -> Scan {
-    let inc = 190f64.to_radians() / 665.0;
-    let amin = -95f64.to_radians();
-    Scan {
-        angle_min: amin,
-        angle_increment: inc,
-        range_min: 0.05,
-        range_max: 25.0,
-        ranges: map.scan(pose, amin, inc, 666, 25.0),
-        mount: Pose2::default(),
-    }
+    map.tiago_scan(pose)
 }
 
 struct Run {

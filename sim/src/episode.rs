@@ -185,17 +185,6 @@ fn diag_json(d: &Diagnostics, fallback: Option<&pia_control::Fallback>, hint: Op
     .to_string()
 }
 
-fn wire_code(b: Button) -> u8 {
-    match b {
-        Button::TakeControl => ButtonCommand::TAKE_CONTROL,
-        Button::NotThisPath => ButtonCommand::NOT_THIS_PATH,
-        Button::ChangeConfiguration => ButtonCommand::CHANGE_CONFIGURATION,
-        Button::Left => ButtonCommand::LEFT,
-        Button::Middle => ButtonCommand::MIDDLE,
-        Button::Right => ButtonCommand::RIGHT,
-    }
-}
-
 /// Runs one episode, handing every message to `sink` in time order.
 pub fn run_episode(
     scn: &Scenario,
@@ -417,7 +406,7 @@ pub fn run_episode(
 
 fn to_wire(b: Button) -> pia_msgs::Button {
     // Both enums name the same six commands; the wire code is the contract.
-    match pia_msgs::Button::try_from(wire_code(b)) {
+    match pia_msgs::Button::try_from(pia_control::button_to_wire(b)) {
         Ok(w) => w,
         Err(_) => pia_msgs::Button::TakeControl,
     }

@@ -3,7 +3,7 @@
 //! capture poses of both agents.
 
 use nalgebra::{Rotation3, Vector3};
-use pia_forcemodel::{Map, Pose2, Vec2};
+use pia_forcemodel::{Map, Pose2, Vec2, ray_segment};
 use pia_msgs::{
     Header, LaserScan, Odometry, Point, Pose, PoseStamped, Quaternion, TFMessage, Time, Transform, TransformStamped, Twist,
     Vector3 as RosVector3, Wrench, WrenchStamped,
@@ -95,18 +95,6 @@ fn ray_circle(o: &Vec2, d: &Vec2, c: &Vec2, r: f64) -> Option<f64> {
     }
     let t = -b - disc.sqrt();
     (t > 0.0).then_some(t)
-}
-
-fn ray_segment(o: &Vec2, d: &Vec2, a: &Vec2, b: &Vec2) -> Option<f64> {
-    let e = b - a;
-    let denom = d.x * e.y - d.y * e.x;
-    if denom.abs() < 1e-12 {
-        return None;
-    }
-    let w = a - o;
-    let t = (w.x * e.y - w.y * e.x) / denom;
-    let s = (w.x * d.y - w.y * d.x) / denom;
-    (t >= 0.0 && (0.0..=1.0).contains(&s)).then_some(t)
 }
 
 /// The LiDAR's scan at time `t`, or `None` if this frame is dropped.
