@@ -1,0 +1,11 @@
+//! Serving the intent predictor: per-robot streaming windows whose per-frame CNN features are cached, batched across robots.
+//!
+//! Each new frame is encoded once ([`pia_model::CnnLstm::encode_frames`] on one
+//! grid) and its features kept in the robot's 20-frame ring, so a tick costs one
+//! frame's convolutions plus the LSTM — not twenty. Robots due in the same tick
+//! are predicted in one batched LSTM pass. The transport (Zenoh) is an adapter
+//! around [`StreamingPredictor`]; this crate does no I/O.
+
+mod streaming;
+
+pub use streaming::{FrameInput, InferenceError, StreamStats, StreamingPredictor};

@@ -1,0 +1,201 @@
+//! The streaming predictor.
+
+use std::collections::{BTreeMap, VecDeque};
+
+use burn::tensor::{Tensor, TensorData};
+use pia_model::{CnnLstmPredictor, PAST, Prediction, SCALARS, WindowBatch, decode_output};
+use thiserror::Error;
+
+/// A frame that cannot be used (counted, the robot's window is kept).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum InferenceError {
+    /// A grid of the wrong size.
+    #[error("robot {robot}: grid has {found} cells, the model expects {expected}")]
+    GridSize {
+        /// The robot.
+        robot: String,
+        /// Cells given.
+        found: usize,
+        /// Cells expected.
+        expected: usize,
+    },
+    /// A NaN or infinite value.
+    #[error("robot {robot}: non-finite value in the frame at {stamp_ns} ns")]
+    NotFinite {
+        /// The robot.
+        robot: String,
+        /// The frame's stamp.
+        stamp_ns: u64,
+    },
+    /// Older than the robot's newest frame.
+    #[error("robot {robot}: frame at {stamp_ns} ns is older than the newest ({newest_ns} ns)")]
+    OutOfOrder {
+        /// The robot.
+        robot: String,
+        /// The frame's stamp.
+        stamp_ns: u64,
+        /// The newest kept.
+        newest_ns: u64,
+    },
+    /// The model failed.
+    #[error("model: {0}")]
+    Model(String),
+}
+
+/// One 10 Hz frame of a robot, as the training windows build it.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameInput<'a> {
+    /// Stamp of the newest input of the frame [ns].
+    pub stamp_ns: u64,
+    /// The local occupancy grid, `cells × cells`, 0 or 1.
+    pub grid: &'a [f32],
+    /// Raw scalars: human force (2), environment force (2), velocity (2), goal distance/angle (2).
+    pub scalars: [f32; SCALARS],
+}
+
+#[derive(Debug, Clone)]
+struct Frame {
+    stamp_ns: u64,
+    features: Vec<f32>,
+    scalars_norm: [f32; SCALARS],
+    force: [f32; 2],
+}
+
+/// Counts of what happened to the inputs (never silent).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct StreamStats {
+    /// Frames encoded.
+    pub frames: u64,
+    /// Frames rejected (size, NaN, order).
+    pub rejected: u64,
+    /// Predictions made.
+    pub predictions: u64,
+    /// Robots forgotten after going quiet.
+    pub forgotten: u64,
+}
+
+/// Per-robot streaming windows over one CNN-LSTM.
+#[derive(Debug)]
+pub struct StreamingPredictor {
+    predictor: CnnLstmPredictor,
+    cells: usize,
+    feature_dim: usize,
+    robots: BTreeMap<String, VecDeque<Frame>>,
+    stats: StreamStats,
+}
+
+impl StreamingPredictor {
+    /// Serves `predictor` (its normalisation comes with it) for grids of `cells × cells`.
+    pub fn new(predictor: CnnLstmPredictor, cells: usize) -> Self {
+        let probe = Tensor::<4>::zeros([1, 1, cells, cells], &predictor.device);
+        let [_, feature_dim] = predictor.model.encode_frames(probe).dims();
+        Self { predictor, cells, feature_dim, robots: BTreeMap::new(), stats: StreamStats::default() }
+    }
+
+    /// What happened so far.
+    pub fn stats(&self) -> StreamStats {
+        self.stats
+    }
+
+    /// Robots with at least one frame.
+    pub fn robots(&self) -> Vec<String> {
+        self.robots.keys().cloned().collect()
+    }
+
+    /// True if the robot has a full 2 s window.
+    pub fn ready(&self, robot: &str) -> bool {
+        self.robots.get(robot).is_some_and(|w| w.len() == PAST)
+    }
+
+    /// Encodes one new frame of `robot` (its convolutions run once, here).
+    pub fn push_frame(&mut self, robot: &str, frame: &FrameInput<'_>) -> Result<(), InferenceError> {
+        let reject = |s: &mut StreamStats, e: InferenceError| {
+            s.rejected += 1;
+            Err(e)
+        };
+        if frame.grid.len() != self.cells * self.cells {
+            return reject(
+                &mut self.stats,
+                InferenceError::GridSize { robot: robot.into(), found: frame.grid.len(), expected: self.cells * self.cells },
+            );
+        }
+        if frame.scalars.iter().chain(frame.grid).any(|v| !v.is_finite()) {
+            return reject(&mut self.stats, InferenceError::NotFinite { robot: robot.into(), stamp_ns: frame.stamp_ns });
+        }
+        if let Some(newest) = self.robots.get(robot).and_then(|w| w.back())
+            && frame.stamp_ns <= newest.stamp_ns
+        {
+            let newest_ns = newest.stamp_ns;
+            return reject(
+                &mut self.stats,
+                InferenceError::OutOfOrder { robot: robot.into(), stamp_ns: frame.stamp_ns, newest_ns },
+            );
+        }
+        let device = &self.predictor.device;
+        let grid = Tensor::<4>::from_data(TensorData::new(frame.grid.to_vec(), [1, 1, self.cells, self.cells]), device);
+        let features: Vec<f32> = self
+            .predictor
+            .model
+            .encode_frames(grid)
+            .into_data()
+            .try_to_vec::<f32>()
+            .map_err(|e| InferenceError::Model(format!("{e:?}")))?;
+        let n = &self.predictor.norm;
+        let mut scalars_norm = [0.0; SCALARS];
+        for (i, v) in scalars_norm.iter_mut().enumerate() {
+            *v = (frame.scalars[i] - n.scalar_mean[i]) / n.scalar_std[i];
+        }
+        let w = self.robots.entry(robot.to_string()).or_default();
+        if w.len() == PAST {
+            w.pop_front();
+        }
+        w.push_back(Frame { stamp_ns: frame.stamp_ns, features, scalars_norm, force: [frame.scalars[0], frame.scalars[1]] });
+        self.stats.frames += 1;
+        Ok(())
+    }
+
+    /// Predicts every ready robot among `robots` in one batched LSTM pass; robots
+    /// without a full window are skipped. Returns `(robot, newest stamp, prediction)`.
+    pub fn predict(&mut self, robots: &[&str]) -> Result<Vec<(String, u64, Prediction)>, InferenceError> {
+        let ready: Vec<(&str, &VecDeque<Frame>)> =
+            robots.iter().filter_map(|r| self.robots.get(*r).filter(|w| w.len() == PAST).map(|w| (*r, w))).collect();
+        if ready.is_empty() {
+            return Ok(Vec::new());
+        }
+        let b = ready.len();
+        let d = self.feature_dim + SCALARS;
+        let mut feats = Vec::with_capacity(b * PAST * d);
+        let mut past_force = Vec::with_capacity(b * PAST * 2);
+        for (_, w) in &ready {
+            for f in w.iter() {
+                feats.extend_from_slice(&f.features);
+                feats.extend_from_slice(&f.scalars_norm);
+                past_force.extend_from_slice(&f.force);
+            }
+        }
+        let device = &self.predictor.device;
+        let x = Tensor::<3>::from_data(TensorData::new(feats, [b, PAST, d]), device);
+        let out = self.predictor.model.forward_features(x);
+        let [_, _, k] = out.dims();
+        let values = out.into_data().try_to_vec::<f32>().map_err(|e| InferenceError::Model(format!("{e:?}")))?;
+        let view = WindowBatch { batch: b, map_cells: self.cells, maps: &[], scalars: &[], past_force: &past_force };
+        let preds = decode_output(values, &view, k, &self.predictor.norm);
+        self.stats.predictions += b as u64;
+        Ok(ready.iter().zip(preds).map(|((r, w), p)| (r.to_string(), w.back().map_or(0, |f| f.stamp_ns), p)).collect())
+    }
+
+    /// Forgets robots whose newest frame is older than `now_ns − timeout_ns`.
+    pub fn forget_quiet(&mut self, now_ns: u64, timeout_ns: u64) -> Vec<String> {
+        let quiet: Vec<String> = self
+            .robots
+            .iter()
+            .filter(|(_, w)| w.back().is_none_or(|f| now_ns.saturating_sub(f.stamp_ns) > timeout_ns))
+            .map(|(r, _)| r.clone())
+            .collect();
+        for r in &quiet {
+            self.robots.remove(r);
+        }
+        self.stats.forgotten += quiet.len() as u64;
+        quiet
+    }
+}
