@@ -24,7 +24,7 @@ fn predictor() -> CnnLstmPredictor {
 }
 
 fn frame(seed: usize, k: usize) -> (Vec<f32>, [f32; SCALARS]) {
-    let grid = (0..CELLS * CELLS).map(|i| if (i + 3 * k + seed) % 11 == 0 { 1.0 } else { 0.0 }).collect();
+    let grid = (0..CELLS * CELLS).map(|i| if (i + 3 * k + seed).is_multiple_of(11) { 1.0 } else { 0.0 }).collect();
     let mut s = [0.0; SCALARS];
     for (i, v) in s.iter_mut().enumerate() {
         *v = ((i + k + seed) % 7) as f32 - 3.0;
@@ -58,9 +58,7 @@ fn streaming_equals_the_full_window_and_robots_batch_independently() {
         for k in first..first + PAST {
             let (g, s) = frame(seed, k);
             maps.extend(g);
-            for i in 0..SCALARS {
-                scalars.push((s[i] - 0.5) / 2.0);
-            }
+            scalars.extend(s.iter().map(|v| (v - 0.5) / 2.0));
             past.extend([s[0], s[1]]);
         }
         let full =
