@@ -159,6 +159,21 @@ pub enum Command {
         #[arg(long, default_value = "cpu")]
         device: String,
     },
+    /// The predictor service on Zenoh: per robot, the last 2 s of inputs in, a ForcePrediction out at each control tick.
+    ///
+    /// Subscribes `<robot>/{scan, wrist_right_ft, mobile_base_controller/odom, pia/env_force, pia/goal}`,
+    /// publishes `<robot>/pia/prediction`, answers `pia/predict` queries (a JSON window), and holds the
+    /// liveliness token `pia/predictor/<name>`. Bad input is counted and dropped, never fatal.
+    Serve(crate::live::ServeArgs),
+    /// The controller process on Zenoh: the force model at 10 Hz, merged with the buttons and the fresh prediction.
+    ///
+    /// Subscribes `<robot>/{scan, mobile_base_controller/odom, wrist_right_ft, pia/buttons, pia/prediction}`,
+    /// publishes `<robot>/cmd_vel` (geometry_msgs/Twist, CDR), `<robot>/pia/env_force`, `<robot>/pia/goal`
+    /// and `<robot>/pia/diagnostics`. No scan or odometry for 300 ms: zero velocity; a prediction older than
+    /// 200 ms or a predictor whose liveliness is lost: the force model alone.
+    Control(crate::live::ControlArgs),
+    /// One simulated run: with --live, the lab as a TIAGo on Zenoh (sensors and /clock out, cmd_vel in), recorded to MCAP.
+    Sim(crate::live::SimArgs),
     /// Print the parameters (the paper's defaults, or FILE's values) as TOML.
     Params {
         /// A TOML file to validate and print with every default filled in.
@@ -324,6 +339,20 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             let model = if baselines_only { None } else { model };
             crate::learn::evaluate_cmd(model.as_deref(), &data, split.parse()?, &out, tolerance_n, &device).map(|_| ())
+        }
+        Command::Serve(a) => crate::live::serve(&a),
+        Command::Control(a) => crate::live::control(&a),
+        Command::Sim(a) => {
+            let r = crate::live::sim(&a)?;
+            println!(
+                "{}: {} in {:.1} s, mean force {:.2} N: {}",
+                r.result.outcome.as_str(),
+                a.scenario,
+                r.result.duration_s,
+                r.result.mean_force_n,
+                a.out.join(&r.file).display()
+            );
+            Ok(())
         }
         Command::Params { config } => {
             let params = load_params(config.as_ref())?;

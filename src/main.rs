@@ -3,6 +3,7 @@
 mod cli;
 mod inspect;
 mod learn;
+mod live;
 mod plot;
 mod simulate;
 mod step;

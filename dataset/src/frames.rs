@@ -32,12 +32,61 @@ pub(crate) struct RunFrames {
     pub undecodable: u64,
 }
 
-#[derive(Debug, Clone, Copy)]
-struct OdomSample {
-    t: u64,
-    pose: Pose2,
-    linear: f64,
-    angular: f64,
+/// One odometry reading, as the frame transform takes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OdomSample {
+    /// Its time [ns].
+    pub t: u64,
+    /// The robot's pose in the odometry (world) frame.
+    pub pose: Pose2,
+    /// Linear velocity [m/s].
+    pub linear: f64,
+    /// Angular velocity [rad/s].
+    pub angular: f64,
+}
+
+/// The [`N_SCALARS`] raw scalars of one frame, exactly as the training windows
+/// compute them (the predictor service uses the same function on live messages):
+/// the human force at C by eq. 10 from the wrist force and the robot's
+/// acceleration (a backward difference to `prev`, and the centripetal term v·ω),
+/// the environment force and the goal in the robot's frame, and the velocity.
+///
+/// # Errors
+/// The name of the first non-finite scalar.
+pub fn frame_scalars(
+    odom: &OdomSample,
+    prev: Option<&OdomSample>,
+    wrist_force: Vector3<f64>,
+    env_world: Vec2,
+    goal_world: Vec2,
+    cfg: &WindowConfig,
+) -> Result<[f32; N_SCALARS], &'static str> {
+    let o = odom;
+    let a_lin = match prev {
+        Some(p) if o.t > p.t => (o.linear - p.linear) / ((o.t - p.t) as f64 * 1e-9),
+        _ => 0.0,
+    };
+    let accel = Vec2::new(a_lin, o.linear * o.angular);
+    let human = eq10_human_force_at_c(&WrenchReading { force_sensor: wrist_force, robot_accel: accel }, &cfg.human);
+    let sfm = o.pose.vector_to_body(env_world);
+    let to_goal = o.pose.vector_to_body(goal_world - o.pose.position());
+    let dist = to_goal.norm();
+    let angle = if dist > 0.0 { to_goal.y.atan2(to_goal.x) } else { 0.0 };
+    let values = [human.x, human.y, sfm.x, sfm.y, o.linear, o.angular, dist, angle];
+    if let Some(j) = values.iter().position(|v| !v.is_finite()) {
+        return Err(crate::window_config::SCALAR_FEATURES[j]);
+    }
+    Ok(values.map(|v| v as f32))
+}
+
+/// Unpacks a bit-packed grid (as [`rasterise`] writes it) into 0.0 / 1.0 cells, the
+/// model's input order.
+pub fn unpack_grid(packed: &[u8], out: &mut [f32]) {
+    for (chunk, &byte) in out.chunks_mut(8).zip(packed) {
+        for (bit, o) in chunk.iter_mut().enumerate() {
+            *o = f32::from((byte >> bit) & 1);
+        }
+    }
 }
 
 /// The messages a window needs, by topic.
@@ -103,7 +152,10 @@ fn repair(matches: &mut [Option<usize>], max: usize) -> Vec<bool> {
 
 /// Sets the cell of each valid beam of `scan`, in the base frame through the
 /// laser mount, in `bits` (`map_cells²` bits, cell `ix · map_cells + iy`).
-fn rasterise(scan: &LaserScan, cfg: &WindowConfig, bits: &mut [u8]) -> Result<(), &'static str> {
+///
+/// # Errors
+/// The name of a non-finite angle field.
+pub fn rasterise(scan: &LaserScan, cfg: &WindowConfig, bits: &mut [u8]) -> Result<(), &'static str> {
     let (amin, inc) = (f64::from(scan.angle_min), f64::from(scan.angle_increment));
     if !amin.is_finite() {
         return Err("scan.angle_min");
@@ -280,23 +332,9 @@ pub(crate) fn extract(reader: &RunReader, run: &str, cfg: &WindowConfig) -> Resu
         let at = || format!("t = {:.3} s (grid frame {k}, log time {:.3} s)", (g - t0) as f64 * 1e-9, g as f64 * 1e-9);
         let bad = |field: &str| WindowError::NonFinite { run: run.to_owned(), at: at(), field: field.to_owned() };
         let o = series.odom[io];
-        // The robot's acceleration by a backward difference to the previous
-        // odometry message, and the centripetal term v·ω, as the controller does.
-        let a_lin = match io.checked_sub(1).map(|i| series.odom[i]) {
-            Some(prev) if o.t > prev.t => (o.linear - prev.linear) / ((o.t - prev.t) as f64 * 1e-9),
-            _ => 0.0,
-        };
-        let accel = Vec2::new(a_lin, o.linear * o.angular);
-        let human = eq10_human_force_at_c(&WrenchReading { force_sensor: series.wrench[iw].1, robot_accel: accel }, &cfg.human);
-        let sfm = o.pose.vector_to_body(series.env[ie].1);
-        let to_goal = o.pose.vector_to_body(series.goal[ig].1 - o.pose.position());
-        let dist = to_goal.norm();
-        let angle = if dist > 0.0 { to_goal.y.atan2(to_goal.x) } else { 0.0 };
-        let values = [human.x, human.y, sfm.x, sfm.y, o.linear, o.angular, dist, angle];
-        if let Some(j) = values.iter().position(|v| !v.is_finite()) {
-            return Err(bad(crate::window_config::SCALAR_FEATURES[j]));
-        }
-        frames.scalars[k] = values.map(|v| v as f32);
+        let prev = io.checked_sub(1).map(|i| &series.odom[i]);
+        let values = frame_scalars(&o, prev, series.wrench[iw].1, series.env[ie].1, series.goal[ig].1, cfg).map_err(bad)?;
+        frames.scalars[k] = values;
         let bits = &mut frames.maps[k * map_bytes..(k + 1) * map_bytes];
         rasterise(&series.scans[is].1, cfg, bits).map_err(bad)?;
         frames.complete[k] = true;

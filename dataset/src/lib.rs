@@ -86,6 +86,7 @@ mod window_error;
 mod window_set;
 mod wire;
 
+pub use frames::{OdomSample, frame_scalars, rasterise, unpack_grid};
 pub use h5::import_h5;
 pub use message::{RunMessage, Stamped};
 pub use meta::{OUTCOME_METADATA, RESERVED_KEYS, RUN_METADATA, RunMetadata};

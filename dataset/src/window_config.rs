@@ -280,12 +280,12 @@ impl WindowConfig {
     }
 
     /// The grid period \[ns\].
-    pub(crate) fn dt_ns(&self) -> u64 {
+    pub fn dt_ns(&self) -> u64 {
         (self.dt_s * 1e9).round() as u64
     }
 
     /// The skew \[ns\].
-    pub(crate) fn skew_ns(&self) -> u64 {
+    pub fn skew_ns(&self) -> u64 {
         (self.max_skew_s * 1e9).round() as u64
     }
 

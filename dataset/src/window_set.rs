@@ -561,11 +561,7 @@ impl WindowSet {
                 let f = first + k;
                 let packed = &self.maps[f * map_bytes..(f + 1) * map_bytes];
                 let out = &mut maps[(i * past + k) * bits..(i * past + k + 1) * bits];
-                for (chunk, &byte) in out.chunks_mut(8).zip(packed) {
-                    for (bit, o) in chunk.iter_mut().enumerate() {
-                        *o = f32::from((byte >> bit) & 1);
-                    }
-                }
+                crate::frames::unpack_grid(packed, out);
                 let s = (i * past + k) * N_SCALARS;
                 scalars[s..s + N_SCALARS].copy_from_slice(&norm.apply(&self.scalars[f]));
             }

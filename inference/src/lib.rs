@@ -4,8 +4,11 @@
 //! grid) and its features kept in the robot's 20-frame ring, so a tick costs one
 //! frame's convolutions plus the LSTM — not twenty. Robots due in the same tick
 //! are predicted in one batched LSTM pass. The transport (Zenoh) is an adapter
-//! around [`StreamingPredictor`]; this crate does no I/O.
+//! around [`Service`] (CDR payloads in, `pia_msgs/ForcePrediction` out, frames
+//! built with the training windows' own transform); this crate does no I/O.
 
+mod service;
 mod streaming;
 
+pub use service::{InputError, InputKind, Service, ServiceConfig, ServiceCounters, ServiceError, WindowFrame, to_message};
 pub use streaming::{FrameInput, InferenceError, StreamStats, StreamingPredictor};

@@ -184,6 +184,11 @@ impl StreamingPredictor {
         Ok(ready.iter().zip(preds).map(|((r, w), p)| (r.to_string(), w.back().map_or(0, |f| f.stamp_ns), p)).collect())
     }
 
+    /// Forgets `robot`'s window (after a gap: windows never span one).
+    pub fn forget(&mut self, robot: &str) {
+        self.robots.remove(robot);
+    }
+
     /// Forgets robots whose newest frame is older than `now_ns − timeout_ns`.
     pub fn forget_quiet(&mut self, now_ns: u64, timeout_ns: u64) -> Vec<String> {
         let quiet: Vec<String> = self

@@ -60,7 +60,7 @@ pub use message::{MessageSchema, RosMessage, SCHEMA_SEPARATOR};
 pub use nav_msgs::Odometry;
 pub use pia_msgs::{Button, ButtonCommand, ButtonError, ForcePrediction, ForcePredictionError, RunInfo};
 pub use sensor_msgs::LaserScan;
-pub use std_msgs::{Header, StringMsg};
+pub use std_msgs::{Clock, Header, StringMsg};
 pub use tf2_msgs::TFMessage;
 pub use topic_message::{RunMessage, TopicKind};
 

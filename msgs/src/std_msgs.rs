@@ -39,3 +39,13 @@ impl StringMsg {
 }
 
 ros_message!(StringMsg, "std_msgs/msg/String", "string data\n", []);
+
+/// `rosgraph_msgs/msg/Clock`: the simulated time a ROS 2 graph follows with
+/// `use_sim_time` (published on `/clock`).
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub struct Clock {
+    /// The current simulated time.
+    pub clock: Time,
+}
+
+ros_message!(Clock, "rosgraph_msgs/msg/Clock", "builtin_interfaces/Time clock\n", [Time]);

@@ -116,7 +116,7 @@ impl RunMessage {
 }
 
 /// Which of [`Topics`] a topic is, and so which type it must carry.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 #[allow(missing_docs)]
 pub enum TopicKind {
     Scan,

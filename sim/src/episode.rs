@@ -8,8 +8,8 @@ use nalgebra::Vector3;
 use pia_control::{ControlNode, NodeConfig, NodeCounters};
 use pia_forcemodel::{Button, Diagnostics, Params, Pose2, RobotRole, Role, Vec2};
 use pia_msgs::{
-    ButtonCommand, ForcePrediction, Header, LaserScan, RunInfo, RunMessage, StringMsg, Twist, Vector3 as RosVector3, Wrench,
-    WrenchStamped,
+    ButtonCommand, ForcePrediction, Header, LaserScan, Odometry, PoseStamped, RunInfo, RunMessage, StringMsg,
+    Vector3 as RosVector3, Wrench, WrenchStamped,
 };
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -43,9 +43,18 @@ pub struct Observation<'a> {
 }
 
 /// A source of force predictions in the loop (the CNN-LSTM in later stages).
+///
+/// In the predictor conditions the hook sees every message of the run as it is
+/// recorded ([`PredictorHook::observe`]: the tick's sensors, then the controller's
+/// environment force and goal), and is asked for a prediction at the start of each
+/// tick — so a prediction made from tick *k*'s messages is used at tick *k* + 1,
+/// as with the live service in lock-step.
 pub trait PredictorHook {
     /// A prediction for this tick, or none.
     fn predict(&mut self, obs: &Observation<'_>) -> Option<ForcePrediction>;
+
+    /// One message of the run, at its log time \[ns\] (default: ignored).
+    fn observe(&mut self, _log_time_ns: u64, _msg: &RunMessage) {}
 }
 
 /// How an episode ended.
@@ -185,6 +194,379 @@ fn diag_json(d: &Diagnostics, fallback: Option<&pia_control::Fallback>, hint: Op
     .to_string()
 }
 
+/// One tick's sensor readings and the volunteer's button presses, as ROS 2 messages.
+#[derive(Debug, Clone)]
+pub struct Sensed {
+    /// Tick time [s].
+    pub t: f64,
+    /// The laser scan (none when the frame was lost).
+    pub scan: Option<LaserScan>,
+    /// The wrist force/torque reading.
+    pub wrench: WrenchStamped,
+    /// Odometry.
+    pub odom: Odometry,
+    /// `/tf` (odom → base).
+    pub tf: pia_msgs::TFMessage,
+    /// The robot's pose (motion capture).
+    pub robot_pose: PoseStamped,
+    /// The person's pose (motion capture).
+    pub human_pose: PoseStamped,
+    /// Buttons pressed at this tick.
+    pub buttons: Vec<ButtonCommand>,
+}
+
+impl Sensed {
+    /// Every message of the tick in recording order (scan, wrist, odometry, tf, poses, buttons).
+    pub fn messages(&self) -> Vec<RunMessage> {
+        let mut out = Vec::with_capacity(6 + self.buttons.len());
+        if let Some(s) = &self.scan {
+            out.push(RunMessage::Scan(s.clone()));
+        }
+        out.push(RunMessage::WristFt(self.wrench.clone()));
+        out.push(RunMessage::Odom(Box::new(self.odom.clone())));
+        out.push(RunMessage::Tf(self.tf.clone()));
+        out.push(RunMessage::RobotPose(self.robot_pose.clone()));
+        out.push(RunMessage::HumanPose(self.human_pose.clone()));
+        out.extend(self.buttons.iter().cloned().map(RunMessage::Buttons));
+        out
+    }
+}
+
+/// The simulated lab of one run as a steppable world: the pair, the volunteer and the
+/// sensors, without the controller. [`run_episode`] drives it with an in-process
+/// [`ControlNode`]; the live simulator drives it with commands from the wire.
+///
+/// A tick is: [`World::sense`] (sensors at the tick time, the human decides),
+/// [`World::end`] (goal or timeout?), [`World::command`] (the newest `cmd_vel`),
+/// [`World::advance`] (physics to the next tick, with the base's watchdog).
+pub struct World {
+    scn: Scenario,
+    id: RunId,
+    opts: EpisodeOptions,
+    map: pia_forcemodel::Map,
+    rng: ChaCha8Rng,
+    params: Params,
+    pair: Pair,
+    human: Human,
+    bias: Vector3<f64>,
+    goal: Vec2,
+    timeout: f64,
+    k: u64,
+    t: f64,
+    cmd: [f64; 2],
+    last_cmd_t: Option<f64>,
+    roles: BTreeMap<String, u64>,
+    role_ticks: u64,
+    fallbacks: u64,
+    forces: Vec<f64>,
+    trajectory: Vec<[f64; 3]>,
+    contact: Option<Contact>,
+    human_contact_s: f64,
+    bar_contact_s: f64,
+    sign_seen_s: Option<f64>,
+    press_log: Vec<(f64, String)>,
+    config_json: String,
+}
+
+impl World {
+    /// Builds the run's world. The force model's parameters for the controller
+    /// (the condition's robot role set) are [`World::params`].
+    pub fn new(
+        scn: &Scenario,
+        volunteer: &Volunteer,
+        condition: &RunCondition,
+        id: &RunId,
+        opts: &EpisodeOptions,
+    ) -> Result<World, SimError> {
+        let map = scn.build_map()?;
+        let mut rng = ChaCha8Rng::seed_from_u64(id.seed);
+        let mut params = opts.params.clone();
+        params.situation.robot_role = condition.robot_role;
+        if condition.robot_role == RobotRole::Follower {
+            params.situation.w_att_follower = opts.params.situation.w_att_follower;
+        }
+        params.validate().map_err(|e| SimError::Scenario(e.to_string()))?;
+        let pair = Pair::new(opts.pair.clone(), scn.start(), &map);
+        let human = Human::new(&volunteer.traits, scn, &map, condition.buttons, &params.planner, &mut rng);
+        let bias_noise = Normal::new(0.0, opts.sensors.force_bias_n.max(1e-12)).map_err(|e| SimError::Scenario(e.to_string()))?;
+        let bias = Vector3::new(bias_noise.sample(&mut rng), bias_noise.sample(&mut rng), bias_noise.sample(&mut rng));
+        let config_json =
+            serde_json::json!({ "scenario": scn, "traits": volunteer.traits, "options": opts, "condition": condition })
+                .to_string();
+        Ok(World {
+            scn: scn.clone(),
+            id: id.clone(),
+            opts: opts.clone(),
+            goal: scn.goal(),
+            timeout: opts.timeout_s.unwrap_or(scn.task.timeout_s),
+            map,
+            rng,
+            params,
+            pair,
+            human,
+            bias,
+            k: 0,
+            t: 0.0,
+            cmd: [0.0, 0.0],
+            last_cmd_t: None,
+            roles: Role::ALL.iter().map(|r| (r.as_str().to_string(), 0)).collect(),
+            role_ticks: 0,
+            fallbacks: 0,
+            forces: Vec::new(),
+            trajectory: Vec::new(),
+            contact: None,
+            human_contact_s: 0.0,
+            bar_contact_s: 0.0,
+            sign_seen_s: None,
+            press_log: Vec::new(),
+            config_json,
+        })
+    }
+
+    /// The controller's force-model parameters (the condition's robot role set).
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// The lab's map.
+    pub fn map(&self) -> &pia_forcemodel::Map {
+        &self.map
+    }
+
+    /// The task's goal.
+    pub fn goal(&self) -> Vec2 {
+        self.goal
+    }
+
+    /// The current tick's time [s].
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// The current tick's time [ns].
+    pub fn time_ns(&self) -> u64 {
+        ns(self.t)
+    }
+
+    /// The robot's pose now (ground truth).
+    pub fn robot_pose(&self) -> Pose2 {
+        self.pair.pose
+    }
+
+    /// The robot's velocity now `[linear, angular]` (ground truth).
+    pub fn velocity(&self) -> [f64; 2] {
+        self.pair.velocity
+    }
+
+    fn run_info(&self, outcome: &str, duration: f64) -> RunInfo {
+        RunInfo {
+            header: Header::new(ros_time(self.t), frames::MAP),
+            scenario: self.scn.name.clone(),
+            volunteer: self.id.volunteer.clone(),
+            condition: self.id.condition.clone(),
+            seed: self.id.seed,
+            outcome: outcome.into(),
+            duration_s: duration,
+            config_json: String::new(),
+        }
+    }
+
+    /// The messages of time 0, before the first tick: run info (with the whole
+    /// configuration as JSON), static transforms and the goal.
+    pub fn preamble(&self) -> Vec<RunMessage> {
+        let mut first = self.run_info("", 0.0);
+        first.config_json = self.config_json.clone();
+        let g = self.goal;
+        vec![
+            RunMessage::RunInfo(first),
+            RunMessage::TfStatic(sensors::tf_static(&self.pair, &self.opts.sensors)),
+            RunMessage::Goal(sensors::pose_stamped(&Pose2::new(g.x, g.y, 0.0), 0.0)),
+        ]
+    }
+
+    /// Senses at the current tick: LiDAR, wrist F/T, odometry, poses; the volunteer
+    /// looks around and may press buttons.
+    pub fn sense(&mut self) -> Sensed {
+        let t = self.t;
+        let opts = &self.opts;
+        let scan = sensors::lidar(&self.map, &self.pair, &opts.sensors, opts.human_present, t, &mut self.rng);
+        let wrench = sensors::wrist_ft(&self.pair, &self.human.force, &self.bias, &opts.sensors, t, &mut self.rng);
+        let odom = sensors::odometry(&self.pair, t);
+        let hpos = self.pair.human();
+        let hpose = Pose2::new(hpos.x, hpos.y, self.pair.pose.yaw);
+        self.forces.push(Vec2::new(wrench.wrench.force.x, wrench.wrench.force.y).norm());
+        self.trajectory.push([t, self.pair.pose.x, self.pair.pose.y]);
+        let presses =
+            if opts.human_present { self.human.tick(t, &self.scn, &self.map, &self.pair, &mut self.rng) } else { Vec::new() };
+        if self.sign_seen_s.is_none() && self.human.rerouted() {
+            self.sign_seen_s = Some(t);
+        }
+        let mut buttons = Vec::new();
+        for b in presses {
+            self.press_log.push((t, b.as_str().to_string()));
+            buttons.push(ButtonCommand::new(Header::new(ros_time(t), "handle"), to_wire(b), 0.0, "handle"));
+        }
+        Sensed {
+            t,
+            scan,
+            wrench,
+            odom,
+            tf: sensors::tf(&self.pair, t),
+            robot_pose: sensors::pose_stamped(&self.pair.pose, t),
+            human_pose: sensors::pose_stamped(&hpose, t),
+            buttons,
+        }
+    }
+
+    /// Whether the run ends at this tick: the goal is reached or time is up.
+    pub fn end(&self) -> Option<Outcome> {
+        if (self.pair.pose.position() - self.goal).norm() < self.opts.goal_tolerance_m {
+            Some(Outcome::Goal)
+        } else if self.t >= self.timeout {
+            Some(Outcome::Timeout)
+        } else {
+            None
+        }
+    }
+
+    /// The base receives `cmd_vel` `[linear, angular]` now. A non-finite command is
+    /// refused (the base keeps its last valid one; its watchdog still runs).
+    pub fn command(&mut self, cmd: [f64; 2]) -> bool {
+        if !(cmd[0].is_finite() && cmd[1].is_finite()) {
+            return false;
+        }
+        self.cmd = cmd;
+        self.last_cmd_t = Some(self.t);
+        true
+    }
+
+    /// Seconds since the last command (infinite before the first).
+    pub fn command_age_s(&self) -> f64 {
+        self.last_cmd_t.map_or(f64::INFINITY, |c| self.t - c)
+    }
+
+    /// Counts the controller's role at this tick (for the role percentages).
+    pub fn record_role(&mut self, role: &str) {
+        *self.roles.entry(role.to_string()).or_default() += 1;
+    }
+
+    /// Counts a controller tick, and whether it was a safety fallback.
+    pub fn record_tick(&mut self, fallback: bool) {
+        self.role_ticks += 1;
+        if fallback {
+            self.fallbacks += 1;
+        }
+    }
+
+    /// Integrates the physics to the next tick (100 Hz): the base follows its last
+    /// command unless it is older than its watchdog, then stops. A collision ends the run.
+    pub fn advance(&mut self) -> Option<Outcome> {
+        let substeps = self.opts.substeps.max(1);
+        let dt = self.opts.control_dt_s / f64::from(substeps);
+        let present = self.opts.human_present;
+        let beta_target = self.pair.clear_beta(&self.map, self.human.behind());
+        for s in 0..substeps {
+            let ts = self.t + dt * f64::from(s);
+            let fresh = self.last_cmd_t.is_some_and(|c| ts - c <= self.opts.pair.watchdog_s);
+            let c = if fresh { self.cmd } else { [0.0, 0.0] };
+            if present {
+                self.human.update_force(&self.pair, dt, &mut self.rng);
+            }
+            self.pair.integrate(c, beta_target, dt);
+            if present && self.pair.human_contact(&self.map) {
+                self.human_contact_s += dt;
+            }
+            if present && self.pair.bar_contact(&self.map) {
+                self.bar_contact_s += dt;
+            }
+            if let Some(c) = self.pair.contact(&self.map) {
+                self.contact = Some(c);
+                self.t = ts + dt;
+                return Some(Outcome::Collision);
+            }
+        }
+        self.k += 1;
+        self.t = self.k as f64 * self.opts.control_dt_s;
+        None
+    }
+
+    /// Ends the run: the final run info message (at the end time) and the measures.
+    pub fn finish(self, outcome: Outcome, node: NodeCounters) -> (RunMessage, EpisodeResult) {
+        let duration = self.t;
+        let last = RunMessage::RunInfo(self.run_info(outcome.as_str(), duration));
+        let forces = &self.forces;
+        let n = forces.len().max(1) as f64;
+        let mean = forces.iter().sum::<f64>() / n;
+        let max = forces.iter().copied().fold(0.0, f64::max);
+        let tail_start = (forces.len() as f64 * 0.75).floor() as usize;
+        let tail = &forces[tail_start.min(forces.len())..];
+        let mean_last = if tail.is_empty() { mean } else { tail.iter().sum::<f64>() / tail.len() as f64 };
+        let ticks = self.role_ticks.max(1) as f64;
+        let role_fraction = self.roles.into_iter().map(|(r, c)| (r, c as f64 / ticks)).collect();
+        let result = EpisodeResult {
+            outcome,
+            contact: self.contact.map(|c| format!("{c:?}").to_lowercase()),
+            duration_s: duration,
+            path_length_m: self.pair.path_length_m,
+            mean_force_n: mean,
+            max_force_n: max,
+            mean_force_last25_n: mean_last,
+            role_fraction,
+            button_presses: self.human.presses,
+            human_contact_s: self.human_contact_s,
+            bar_contact_s: self.bar_contact_s,
+            fallbacks: self.fallbacks,
+            node,
+            routes: self.human.chosen().to_vec(),
+            sign_seen_s: self.sign_seen_s,
+            presses: self.press_log,
+            trajectory: self.trajectory,
+            force_series: self.forces,
+        };
+        (last, result)
+    }
+}
+
+fn ns(t: f64) -> u64 {
+    (t.max(0.0) * 1e9).round() as u64
+}
+
+/// The environment force of a tick's diagnostics as the `/pia/env_force` message (map frame).
+pub fn env_force_msg(d: &Diagnostics, t: f64) -> WrenchStamped {
+    let e = d.env_force_norm;
+    WrenchStamped {
+        header: Header::new(ros_time(t), frames::MAP),
+        wrench: Wrench { force: RosVector3::new(e.x, e.y, 0.0), torque: RosVector3::new(0.0, 0.0, 0.0) },
+    }
+}
+
+/// A tick's diagnostics as the JSON of `/pia/diagnostics`.
+pub fn diagnostics_json(d: &Diagnostics, fallback: Option<&pia_control::Fallback>, hint: Option<Vec2>) -> String {
+    diag_json(d, fallback, hint)
+}
+
+/// The controller node a run uses: the scenario's map and goal, the condition's
+/// robot role and node condition, the sensors' laser mount. The live controller
+/// process builds its node with this too, so both run the same controller.
+///
+/// # Errors
+/// [`SimError::Scenario`] for a map that does not build or invalid parameters.
+pub fn controller_node(scn: &Scenario, condition: &RunCondition, opts: &EpisodeOptions) -> Result<ControlNode, SimError> {
+    let map = scn.build_map()?;
+    let mut params = opts.params.clone();
+    params.situation.robot_role = condition.robot_role;
+    if condition.robot_role == RobotRole::Follower {
+        params.situation.w_att_follower = opts.params.situation.w_att_follower;
+    }
+    params.validate().map_err(|e| SimError::Scenario(e.to_string()))?;
+    let mut node_cfg = opts.node.clone();
+    node_cfg.condition = condition.node_condition();
+    node_cfg.laser_mount = opts.sensors.laser_mount;
+    let mut node = ControlNode::new(params, Some(map), node_cfg);
+    node.set_goal(scn.goal());
+    Ok(node)
+}
+
 /// Runs one episode, handing every message to `sink` in time order.
 pub fn run_episode(
     scn: &Scenario,
@@ -195,94 +577,26 @@ pub fn run_episode(
     mut predictor: Option<&mut dyn PredictorHook>,
     sink: &mut dyn FnMut(u64, RunMessage),
 ) -> Result<EpisodeResult, SimError> {
-    let map = scn.build_map()?;
-    let mut rng = ChaCha8Rng::seed_from_u64(id.seed);
-    let mut params = opts.params.clone();
-    params.situation.robot_role = condition.robot_role;
-    if condition.robot_role == RobotRole::Follower {
-        params.situation.w_att_follower = opts.params.situation.w_att_follower;
+    let mut world = World::new(scn, volunteer, condition, id, opts)?;
+    let mut node = controller_node(scn, condition, opts)?;
+    let goal = world.goal();
+    for m in world.preamble() {
+        sink(0, m);
     }
-    params.validate().map_err(|e| SimError::Scenario(e.to_string()))?;
-    let mut node_cfg = opts.node.clone();
-    node_cfg.condition = condition.node_condition();
-    node_cfg.laser_mount = opts.sensors.laser_mount;
-    let mut node = ControlNode::new(params.clone(), Some(map.clone()), node_cfg);
-    let goal = scn.goal();
-    node.set_goal(goal);
-    let mut pair = Pair::new(opts.pair.clone(), scn.start(), &map);
-    let mut human = Human::new(&volunteer.traits, scn, &map, condition.buttons, &params.planner, &mut rng);
-    let bias_noise = Normal::new(0.0, opts.sensors.force_bias_n.max(1e-12)).map_err(|e| SimError::Scenario(e.to_string()))?;
-    let bias = Vector3::new(bias_noise.sample(&mut rng), bias_noise.sample(&mut rng), bias_noise.sample(&mut rng));
-    let timeout = opts.timeout_s.unwrap_or(scn.task.timeout_s);
-    let dt_ctrl = opts.control_dt_s;
-    let substeps = opts.substeps.max(1);
-    let dt = dt_ctrl / f64::from(substeps);
-    let ns = |t: f64| (t.max(0.0) * 1e9).round() as u64;
-
-    let run_info = |outcome: &str, duration: f64, t: f64| RunInfo {
-        header: Header::new(ros_time(t), frames::MAP),
-        scenario: scn.name.clone(),
-        volunteer: id.volunteer.clone(),
-        condition: id.condition.clone(),
-        seed: id.seed,
-        outcome: outcome.into(),
-        duration_s: duration,
-        config_json: String::new(),
-    };
-    let mut first = run_info("", 0.0, 0.0);
-    first.config_json =
-        serde_json::json!({ "scenario": scn, "traits": volunteer.traits, "options": opts, "condition": condition }).to_string();
-    sink(0, RunMessage::RunInfo(first));
-    sink(0, RunMessage::TfStatic(sensors::tf_static(&pair, &opts.sensors)));
-    sink(0, RunMessage::Goal(sensors::pose_stamped(&Pose2::new(goal.x, goal.y, 0.0), 0.0)));
-
-    let mut cmd: Twist;
-    let mut last_cmd_t: f64;
-    let mut roles: BTreeMap<String, u64> = Role::ALL.iter().map(|r| (r.as_str().to_string(), 0)).collect();
-    let mut ticks = 0u64;
-    let mut fallbacks = 0u64;
-    let mut forces: Vec<f64> = Vec::new();
-    let mut trajectory = Vec::new();
     let mut last_diag: Option<Diagnostics> = None;
-    let outcome: Outcome;
-    let mut contact: Option<Contact> = None;
-    let mut human_contact_s = 0.0;
-    let mut sign_seen_s: Option<f64> = None;
-    let mut press_log: Vec<(f64, String)> = Vec::new();
-    let mut bar_contact_s = 0.0;
-    let mut t: f64;
-    let mut k: u64 = 0;
-    'run: loop {
-        t = k as f64 * dt_ctrl;
+    let outcome = loop {
+        let sensed = world.sense();
+        let t = sensed.t;
         let tn = ns(t);
-        // --- sensing (10 Hz) ---
-        let scan = sensors::lidar(&map, &pair, &opts.sensors, opts.human_present, t, &mut rng);
-        let wrench = sensors::wrist_ft(&pair, &human.force, &bias, &opts.sensors, t, &mut rng);
-        let odom = sensors::odometry(&pair, t);
-        let hpos = pair.human();
-        let hpose = Pose2::new(hpos.x, hpos.y, pair.pose.yaw);
-        let f_meas = Vec2::new(wrench.wrench.force.x, wrench.wrench.force.y).norm();
-        forces.push(f_meas);
-        trajectory.push([t, pair.pose.x, pair.pose.y]);
-        if let Some(s) = &scan {
+        if let Some(s) = &sensed.scan {
             // Malformed input is counted by the node; the simulator's own never is.
             let _ = node.on_scan(s);
         }
-        let _ = node.on_odom(&odom);
-        let _ = node.on_wrench(&wrench);
-        let human_pose = sensors::pose_stamped(&hpose, t);
-        let _ = node.on_human_pose(&human_pose);
-        // --- the human decides, the predictor predicts ---
-        let presses = if opts.human_present { human.tick(t, scn, &map, &pair, &mut rng) } else { Vec::new() };
-        if sign_seen_s.is_none() && human.rerouted() {
-            sign_seen_s = Some(t);
-        }
-        let mut button_msgs = Vec::new();
-        for b in presses {
-            press_log.push((t, b.as_str().to_string()));
-            let m = ButtonCommand::new(Header::new(ros_time(t), "handle"), to_wire(b), 0.0, "handle");
-            let _ = node.on_button(&m);
-            button_msgs.push(m);
+        let _ = node.on_odom(&sensed.odom);
+        let _ = node.on_wrench(&sensed.wrench);
+        let _ = node.on_human_pose(&sensed.human_pose);
+        for m in &sensed.buttons {
+            let _ = node.on_button(m);
         }
         let mut prediction = None;
         if condition.predictor
@@ -290,12 +604,12 @@ pub fn run_episode(
         {
             let obs = Observation {
                 time_s: t,
-                pose: pair.pose,
-                velocity: pair.velocity,
+                pose: world.robot_pose(),
+                velocity: world.velocity(),
                 human_force_c: last_diag.as_ref().map_or(Vec2::zeros(), |d| d.human_force_c),
                 env_force_norm: last_diag.as_ref().map_or(Vec2::zeros(), |d| d.env_force_norm),
                 goal,
-                scan: scan.as_ref(),
+                scan: sensed.scan.as_ref(),
             };
             prediction = p.predict(&obs);
             if let Some(pr) = &prediction {
@@ -304,104 +618,45 @@ pub fn run_episode(
         }
         // --- control (10 Hz) ---
         let out = node.tick(t);
-        ticks += 1;
-        if out.fallback.is_some() {
-            fallbacks += 1;
-        }
-        cmd = out.twist;
-        last_cmd_t = t;
+        world.record_tick(out.fallback.is_some());
+        world.command([out.twist.linear.x, out.twist.angular.z]);
         if let Some(d) = &out.diagnostics {
-            *roles.entry(d.role.as_str().to_string()).or_default() += 1;
+            world.record_role(d.role.as_str());
         }
         // --- record, in time order within the tick ---
-        if let Some(s) = scan {
-            sink(tn, RunMessage::Scan(s));
-        }
-        sink(tn, RunMessage::WristFt(wrench));
-        sink(tn, RunMessage::Odom(Box::new(odom)));
-        sink(tn, RunMessage::Tf(sensors::tf(&pair, t)));
-        sink(tn, RunMessage::RobotPose(sensors::pose_stamped(&pair.pose, t)));
-        sink(tn, RunMessage::HumanPose(human_pose));
-        for m in button_msgs {
-            sink(tn, RunMessage::Buttons(m));
+        let mut observed = |m: RunMessage, sink: &mut dyn FnMut(u64, RunMessage)| {
+            if condition.predictor
+                && let Some(p) = predictor.as_deref_mut()
+            {
+                p.observe(tn, &m);
+            }
+            sink(tn, m);
+        };
+        for m in sensed.messages() {
+            observed(m, sink);
         }
         if let Some(p) = prediction {
-            sink(tn, RunMessage::Prediction(p));
+            observed(RunMessage::Prediction(p), sink);
         }
         if let Some(d) = &out.diagnostics {
-            let e = d.env_force_norm;
-            sink(
-                tn,
-                RunMessage::EnvForce(WrenchStamped {
-                    header: Header::new(ros_time(t), frames::MAP),
-                    wrench: Wrench { force: RosVector3::new(e.x, e.y, 0.0), torque: RosVector3::new(0.0, 0.0, 0.0) },
-                }),
-            );
-            sink(tn, RunMessage::Diagnostics(StringMsg { data: diag_json(d, out.fallback.as_ref(), out.hint) }));
+            observed(RunMessage::EnvForce(env_force_msg(d, t)), sink);
+            let g = goal;
+            observed(RunMessage::Goal(sensors::pose_stamped(&Pose2::new(g.x, g.y, 0.0), t)), sink);
+            observed(RunMessage::Diagnostics(StringMsg { data: diag_json(d, out.fallback.as_ref(), out.hint) }), sink);
         }
-        sink(tn, RunMessage::CmdVel(cmd));
+        observed(RunMessage::CmdVel(out.twist), sink);
         last_diag = out.diagnostics;
-        if (pair.pose.position() - goal).norm() < opts.goal_tolerance_m {
-            outcome = Outcome::Goal;
-            break 'run;
-        }
-        if t >= timeout {
-            outcome = Outcome::Timeout;
-            break 'run;
+        if let Some(o) = world.end() {
+            break o;
         }
         // --- physics (100 Hz) ---
-        let beta_target = pair.clear_beta(&map, human.behind());
-        for s in 0..substeps {
-            let ts = t + dt * f64::from(s);
-            let c = if ts - last_cmd_t > opts.pair.watchdog_s { [0.0, 0.0] } else { [cmd.linear.x, cmd.angular.z] };
-            if opts.human_present {
-                human.update_force(&pair, dt, &mut rng);
-            }
-            pair.integrate(c, beta_target, dt);
-            if opts.human_present && pair.human_contact(&map) {
-                human_contact_s += dt;
-            }
-            if opts.human_present && pair.bar_contact(&map) {
-                bar_contact_s += dt;
-            }
-            if let Some(c) = pair.contact(&map) {
-                contact = Some(c);
-                outcome = Outcome::Collision;
-                t = ts + dt;
-                break 'run;
-            }
+        if let Some(o) = world.advance() {
+            break o;
         }
-        k += 1;
-    }
-    let duration = t;
-    sink(ns(t), RunMessage::RunInfo(run_info(outcome.as_str(), duration, t)));
-    let n = forces.len().max(1) as f64;
-    let mean = forces.iter().sum::<f64>() / n;
-    let max = forces.iter().copied().fold(0.0, f64::max);
-    let tail_start = (forces.len() as f64 * 0.75).floor() as usize;
-    let tail = &forces[tail_start.min(forces.len())..];
-    let mean_last = if tail.is_empty() { mean } else { tail.iter().sum::<f64>() / tail.len() as f64 };
-    let role_fraction = roles.into_iter().map(|(r, c)| (r, c as f64 / ticks.max(1) as f64)).collect();
-    Ok(EpisodeResult {
-        outcome,
-        contact: contact.map(|c| format!("{c:?}").to_lowercase()),
-        duration_s: duration,
-        path_length_m: pair.path_length_m,
-        mean_force_n: mean,
-        max_force_n: max,
-        mean_force_last25_n: mean_last,
-        role_fraction,
-        button_presses: human.presses,
-        human_contact_s,
-        bar_contact_s,
-        fallbacks,
-        node: node.counters(),
-        routes: human.chosen().to_vec(),
-        sign_seen_s,
-        presses: press_log,
-        trajectory,
-        force_series: forces,
-    })
+    };
+    let (last, result) = world.finish(outcome, node.counters());
+    sink(ns(result.duration_s), last);
+    Ok(result)
 }
 
 fn to_wire(b: Button) -> pia_msgs::Button {

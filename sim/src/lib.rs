@@ -28,7 +28,10 @@ mod scenario;
 mod sensors;
 
 pub use cohort::{MAX_DECISIONS, Range, TraitRanges, Traits, Volunteer, cohort};
-pub use episode::{EpisodeOptions, EpisodeResult, Observation, Outcome, PredictorHook, RunId, run_episode};
+pub use episode::{
+    EpisodeOptions, EpisodeResult, Observation, Outcome, PredictorHook, RunId, Sensed, World, controller_node, diagnostics_json,
+    env_force_msg, run_episode,
+};
 pub use error::SimError;
 pub use human::Human;
 pub use pair::{BETA_BEHIND, BETA_SIDE, Contact, Pair, PairConfig};

@@ -1,0 +1,590 @@
+//! The predictor service's I/O-free core: CDR payloads from the wire in, frames on
+//! the 10 Hz grid built with the training windows' own transform
+//! ([`pia_dataset::frame_scalars`], [`pia_dataset::rasterise`]), the
+//! [`StreamingPredictor`], and `pia_msgs/ForcePrediction` out.
+//!
+//! A robot's frame for a control tick is assembled when the controller's
+//! environment force for that tick arrives (`<robot>/pia/env_force`, stamped
+//! with the tick): the newest scan, odometry and wrist reading within the
+//! dataset's skew of the stamp, the latched goal. A scan lost for at most the
+//! dataset's repair limit is held over, as the windows are repaired; a longer
+//! gap restarts the robot's window (counted). Nothing is dropped silently:
+//! every refusal is counted in [`ServiceCounters`] and returned as an [`InputError`].
+
+use std::collections::{BTreeMap, VecDeque};
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use pia_dataset::{OdomSample, WindowConfig, frame_scalars, rasterise, unpack_grid};
+use pia_forcemodel::{Pose2, Vec2};
+use pia_model::{Artifact, HORIZON, Prediction};
+use pia_msgs::{ForcePrediction, Header, LaserScan, Odometry, PoseStamped, RosMessage, Time, WrenchStamped};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::streaming::{FrameInput, InferenceError, StreamingPredictor};
+
+/// The inputs the service subscribes to, per robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InputKind {
+    /// `sensor_msgs/LaserScan`.
+    Scan,
+    /// `geometry_msgs/WrenchStamped` from the wrist.
+    WristFt,
+    /// `nav_msgs/Odometry`.
+    Odom,
+    /// `geometry_msgs/WrenchStamped`: the controller's `F_E^norm` (map frame); triggers the tick's frame.
+    EnvForce,
+    /// `geometry_msgs/PoseStamped`: the goal (latched).
+    Goal,
+}
+
+impl InputKind {
+    /// Every kind.
+    pub const ALL: [InputKind; 5] = [InputKind::Scan, InputKind::WristFt, InputKind::Odom, InputKind::EnvForce, InputKind::Goal];
+
+    /// A short name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            InputKind::Scan => "scan",
+            InputKind::WristFt => "wrist_ft",
+            InputKind::Odom => "odom",
+            InputKind::EnvForce => "env_force",
+            InputKind::Goal => "goal",
+        }
+    }
+}
+
+/// The service's settings (saved with its logs; every field has a default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ServiceConfig {
+    /// A robot with no input for this long is forgotten [s].
+    pub quiet_timeout_s: f64,
+    /// The most robots served at once (a robot beyond it is refused, counted).
+    pub max_robots: usize,
+}
+
+impl Default for ServiceConfig {
+    fn default() -> Self {
+        Self { quiet_timeout_s: 5.0, max_robots: 1024 }
+    }
+}
+
+/// Counts of everything the service received and refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct ServiceCounters {
+    /// Payloads received.
+    pub received: u64,
+    /// Payloads that did not decode as the key's message type (wrong schema, garbage).
+    pub bad_cdr: u64,
+    /// Messages with NaN or infinite values where a number is required.
+    pub non_finite: u64,
+    /// Messages older than the newest of their kind for the robot (late or out of order).
+    pub out_of_order: u64,
+    /// Messages from a robot beyond `max_robots`.
+    pub refused_robots: u64,
+    /// Frames assembled and encoded.
+    pub frames: u64,
+    /// Ticks whose frame could not be assembled (a sensor missing beyond repair): the window restarts.
+    pub gaps: u64,
+    /// Frames whose scan was held over from an earlier tick (repair).
+    pub repaired: u64,
+    /// Predictions made.
+    pub predictions: u64,
+    /// Robots forgotten after going quiet.
+    pub forgotten: u64,
+}
+
+/// Why one input was refused (the service keeps running; the refusal is counted).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum InputError {
+    /// The payload is not the key's message type.
+    #[error("robot {robot}: {kind} payload does not decode: {reason}")]
+    BadCdr {
+        /// The robot.
+        robot: String,
+        /// The key's input.
+        kind: &'static str,
+        /// The decoder's reason.
+        reason: String,
+    },
+    /// A NaN or infinite value.
+    #[error("robot {robot}: {kind} has a non-finite {field}")]
+    NonFinite {
+        /// The robot.
+        robot: String,
+        /// The key's input.
+        kind: &'static str,
+        /// Which value.
+        field: String,
+    },
+    /// Older than the newest message of its kind.
+    #[error("robot {robot}: {kind} stamped {stamp_ns} ns is older than the newest ({newest_ns} ns)")]
+    OutOfOrder {
+        /// The robot.
+        robot: String,
+        /// The key's input.
+        kind: &'static str,
+        /// Its stamp.
+        stamp_ns: i64,
+        /// The newest seen.
+        newest_ns: i64,
+    },
+    /// The tick's values are not finite (a frame the model must not see).
+    #[error("robot {robot}: frame at {stamp_ns} ns has a non-finite {field}")]
+    BadFrame {
+        /// The robot.
+        robot: String,
+        /// The tick.
+        stamp_ns: u64,
+        /// Which value.
+        field: String,
+    },
+    /// Too many robots.
+    #[error("robot {robot}: refused, the service already serves {max} robots")]
+    TooManyRobots {
+        /// The robot.
+        robot: String,
+        /// The limit.
+        max: usize,
+    },
+    /// The tick's frame could not be assembled.
+    #[error("robot {robot}: no frame at {stamp_ns} ns: {missing} missing; the robot's window restarts")]
+    Gap {
+        /// The robot.
+        robot: String,
+        /// The tick.
+        stamp_ns: u64,
+        /// What was missing.
+        missing: &'static str,
+    },
+    /// The model refused the frame.
+    #[error(transparent)]
+    Model(#[from] InferenceError),
+}
+
+/// Why the service could not start or predict.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ServiceError {
+    /// The model and the dataset config disagree.
+    #[error("the model expects {model} × {model} grids but the dataset config makes {config} × {config}")]
+    GridMismatch {
+        /// The model's.
+        model: usize,
+        /// The config's.
+        config: usize,
+    },
+    /// The dataset config is not valid.
+    #[error("dataset config: {0}")]
+    Config(String),
+    /// The model failed.
+    #[error(transparent)]
+    Model(#[from] InferenceError),
+}
+
+#[derive(Debug, Default)]
+struct RobotState {
+    scans: VecDeque<(u64, LaserScan)>,
+    odom: VecDeque<OdomSample>,
+    wrench: VecDeque<(u64, Vector3<f64>)>,
+    goal: Option<(u64, Vec2)>,
+    env_newest: Option<u64>,
+    /// A tick whose environment force came before one of its sensor messages: `(stamp, env, since)`.
+    pending: Option<(u64, Vec2, Instant)>,
+    last_frame: Option<u64>,
+    last_seen: Option<Instant>,
+}
+
+const KEEP: usize = 8;
+
+fn push_bounded<T>(q: &mut VecDeque<T>, v: T) {
+    if q.len() == KEEP {
+        q.pop_front();
+    }
+    q.push_back(v);
+}
+
+/// The predictor service's core: one per process, any number of robots.
+#[derive(Debug)]
+pub struct Service {
+    cfg: ServiceConfig,
+    window: WindowConfig,
+    model_id: String,
+    stream: StreamingPredictor,
+    robots: BTreeMap<String, RobotState>,
+    counters: ServiceCounters,
+    bits: Vec<u8>,
+    grid: Vec<f32>,
+    encode_ms: BTreeMap<String, f64>,
+}
+
+fn stamp_ns(t: &Time) -> i64 {
+    t.to_nanos()
+}
+
+fn finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+impl Service {
+    /// A service for `artifact`, assembling frames as `window` (the training
+    /// dataset's config, saved beside the model as `dataset_manifest.json`) says.
+    ///
+    /// # Errors
+    /// [`ServiceError::GridMismatch`] when the model was trained on other grids.
+    pub fn new(artifact: Artifact, window: WindowConfig, cfg: ServiceConfig) -> Result<Self, ServiceError> {
+        window.validate().map_err(|e| ServiceError::Config(e.to_string()))?;
+        if artifact.meta.map_cells != window.map_cells {
+            return Err(ServiceError::GridMismatch { model: artifact.meta.map_cells, config: window.map_cells });
+        }
+        let cells = window.map_cells;
+        let model_id = artifact.meta.model_id.clone();
+        Ok(Self {
+            cfg,
+            bits: vec![0; window.map_bytes()],
+            grid: vec![0.0; cells * cells],
+            window,
+            model_id,
+            stream: StreamingPredictor::new(artifact.predictor, cells),
+            robots: BTreeMap::new(),
+            counters: ServiceCounters::default(),
+            encode_ms: BTreeMap::new(),
+        })
+    }
+
+    /// What happened so far.
+    pub fn counters(&self) -> ServiceCounters {
+        self.counters
+    }
+
+    /// The model's id (in every prediction).
+    pub fn model_id(&self) -> &str {
+        &self.model_id
+    }
+
+    /// The robots the service knows.
+    pub fn robots(&self) -> Vec<String> {
+        self.robots.keys().cloned().collect()
+    }
+
+    /// True if `robot` has a full 2 s window.
+    pub fn ready(&self, robot: &str) -> bool {
+        self.stream.ready(robot)
+    }
+
+    /// Takes one payload from `robot`'s `kind` key. Returns `true` when it
+    /// completed the robot's frame for a tick (the robot is due for a prediction).
+    ///
+    /// # Errors
+    /// [`InputError`] for a refused input (counted; the robot's state is kept).
+    pub fn on_payload(&mut self, robot: &str, kind: InputKind, payload: &[u8]) -> Result<bool, InputError> {
+        self.counters.received += 1;
+        if !self.robots.contains_key(robot) && self.robots.len() >= self.cfg.max_robots {
+            self.counters.refused_robots += 1;
+            return Err(InputError::TooManyRobots { robot: robot.into(), max: self.cfg.max_robots });
+        }
+        let r = self.decode_and_store(robot, kind, payload);
+        match &r {
+            Err(InputError::BadCdr { .. }) => self.counters.bad_cdr += 1,
+            Err(InputError::NonFinite { .. }) => self.counters.non_finite += 1,
+            Err(InputError::OutOfOrder { .. }) => self.counters.out_of_order += 1,
+            _ => {}
+        }
+        r
+    }
+
+    fn decode_and_store(&mut self, robot: &str, kind: InputKind, payload: &[u8]) -> Result<bool, InputError> {
+        let name = kind.as_str();
+        let bad = |e: pia_msgs::CdrError| InputError::BadCdr { robot: robot.into(), kind: name, reason: e.to_string() };
+        let nonfinite = |field: &str| InputError::NonFinite { robot: robot.into(), kind: name, field: field.into() };
+        let order = |stamp: i64, newest: u64| InputError::OutOfOrder {
+            robot: robot.into(),
+            kind: name,
+            stamp_ns: stamp,
+            newest_ns: i64::try_from(newest).unwrap_or(i64::MAX),
+        };
+        let check_order = |stamp: i64, newest: Option<u64>| -> Result<u64, InputError> {
+            match (u64::try_from(stamp), newest) {
+                (Err(_), n) => Err(order(stamp, n.unwrap_or(0))),
+                (Ok(s), Some(n)) if s <= n => Err(order(stamp, n)),
+                (Ok(s), _) => Ok(s),
+            }
+        };
+        let state = self.robots.entry(robot.to_string()).or_default();
+        state.last_seen = Some(Instant::now());
+        match kind {
+            InputKind::Scan => {
+                let s = LaserScan::decode(payload).map_err(bad)?;
+                if !(s.angle_min.is_finite() && s.angle_increment.is_finite()) {
+                    return Err(nonfinite("angle"));
+                }
+                let t = check_order(stamp_ns(&s.header.stamp), state.scans.back().map(|x| x.0))?;
+                push_bounded(&mut state.scans, (t, s));
+                self.try_pending(robot, false)
+            }
+            InputKind::WristFt => {
+                let w = WrenchStamped::decode(payload).map_err(bad)?;
+                let f = &w.wrench.force;
+                if !finite(&[f.x, f.y, f.z]) {
+                    return Err(nonfinite("force"));
+                }
+                let t = check_order(stamp_ns(&w.header.stamp), state.wrench.back().map(|x| x.0))?;
+                push_bounded(&mut state.wrench, (t, Vector3::new(f.x, f.y, f.z)));
+                self.try_pending(robot, false)
+            }
+            InputKind::Odom => {
+                let o = Odometry::decode(payload).map_err(bad)?;
+                let p = &o.pose.pose;
+                let pose = Pose2::new(p.position.x, p.position.y, p.orientation.yaw());
+                let (linear, angular) = (o.twist.twist.linear.x, o.twist.twist.angular.z);
+                if !finite(&[pose.x, pose.y, pose.yaw, linear, angular]) {
+                    return Err(nonfinite("pose or twist"));
+                }
+                let t = check_order(stamp_ns(&o.header.stamp), state.odom.back().map(|x| x.t))?;
+                push_bounded(&mut state.odom, OdomSample { t, pose, linear, angular });
+                self.try_pending(robot, false)
+            }
+            InputKind::Goal => {
+                let g = PoseStamped::decode(payload).map_err(bad)?;
+                let v = Vec2::new(g.pose.position.x, g.pose.position.y);
+                if !finite(&[v.x, v.y]) {
+                    return Err(nonfinite("position"));
+                }
+                // The goal is latched: a re-sent goal with an older stamp still replaces it.
+                let t = u64::try_from(stamp_ns(&g.header.stamp)).unwrap_or(0);
+                state.goal = Some((t, v));
+                self.try_pending(robot, false)
+            }
+            InputKind::EnvForce => {
+                let w = WrenchStamped::decode(payload).map_err(bad)?;
+                let e = Vec2::new(w.wrench.force.x, w.wrench.force.y);
+                if !finite(&[e.x, e.y]) {
+                    return Err(nonfinite("force"));
+                }
+                let t = check_order(stamp_ns(&w.header.stamp), state.env_newest)?;
+                state.env_newest = Some(t);
+                // The tick before, if still waiting, is assembled with what there is.
+                let earlier = self.try_pending(robot, true);
+                if let Some(st) = self.robots.get_mut(robot) {
+                    st.pending = Some((t, e, Instant::now()));
+                }
+                let now = self.try_pending(robot, false)?;
+                Ok(now || earlier.unwrap_or(false))
+            }
+        }
+    }
+
+    /// Assembles `robot`'s pending tick if it can: `Ok(true)` when a frame was pushed.
+    /// Not `last`: a missing sensor message may still come, so the tick keeps waiting.
+    fn try_pending(&mut self, robot: &str, last: bool) -> Result<bool, InputError> {
+        let Some((t, env, _)) = self.robots.get(robot).and_then(|s| s.pending) else { return Ok(false) };
+        let r = self.assemble(robot, t, env, last);
+        match &r {
+            Ok(None) => return Ok(false),
+            Err(InputError::Gap { .. }) => self.counters.gaps += 1,
+            Err(InputError::BadFrame { .. }) => self.counters.non_finite += 1,
+            _ => {}
+        }
+        if let Some(s) = self.robots.get_mut(robot) {
+            s.pending = None;
+        }
+        r.map(|pushed| pushed.is_some())
+    }
+
+    /// Assembles every pending tick that has waited longer than `max_wait` with
+    /// what there is (a lost scan is held over, as the windows repair it). Returns
+    /// the robots whose frame was pushed (due for a prediction); refusals are counted.
+    pub fn flush_pending(&mut self, max_wait: std::time::Duration) -> Vec<String> {
+        let waiting: Vec<String> = self
+            .robots
+            .iter()
+            .filter(|(_, s)| s.pending.is_some_and(|(_, _, since)| since.elapsed() >= max_wait))
+            .map(|(r, _)| r.clone())
+            .collect();
+        waiting.into_iter().filter(|r| matches!(self.try_pending(r, true), Ok(true))).collect()
+    }
+
+    /// True if some robot's tick waits for a sensor message.
+    pub fn has_pending(&self) -> bool {
+        self.robots.values().any(|s| s.pending.is_some())
+    }
+
+    /// Builds and encodes `robot`'s frame for the tick at `t`; `Ok(None)` when a
+    /// sensor message is missing and this is not the `last` try.
+    fn assemble(&mut self, robot: &str, t: u64, env: Vec2, last: bool) -> Result<Option<()>, InputError> {
+        let (dt, skew) = (self.window.dt_ns(), self.window.skew_ns());
+        let repair_ns = dt * self.window.max_repair_frames as u64 + skew;
+        let Some(state) = self.robots.get_mut(robot) else { return Ok(None) };
+        let gap = |state: &mut RobotState, stream: &mut StreamingPredictor, missing: &'static str| {
+            if !last {
+                return Ok(None);
+            }
+            state.last_frame = None;
+            stream.forget(robot);
+            Err(InputError::Gap { robot: robot.into(), stamp_ns: t, missing })
+        };
+        // The newest message at or before t + skew, if not older than t − limit.
+        fn pick<T>(q: &VecDeque<T>, time: impl Fn(&T) -> u64, t: u64, skew: u64, limit: u64) -> Option<usize> {
+            let i = q.iter().rposition(|m| time(m) <= t + skew)?;
+            (time(&q[i]) + limit >= t).then_some(i)
+        }
+        let Some(io) = pick(&state.odom, |o| o.t, t, skew, skew) else {
+            return gap(state, &mut self.stream, "odometry");
+        };
+        let Some(iw) = pick(&state.wrench, |w| w.0, t, skew, skew) else {
+            return gap(state, &mut self.stream, "wrist force");
+        };
+        let repairable = self.window.gap_policy == pia_dataset::GapPolicy::Repair;
+        let scan_limit = if repairable && last { repair_ns } else { skew };
+        let Some(is) = pick(&state.scans, |s| s.0, t, skew, scan_limit) else {
+            return gap(state, &mut self.stream, "scan");
+        };
+        let Some((_, goal)) = state.goal else {
+            return gap(state, &mut self.stream, "goal");
+        };
+        if state.scans[is].0 + skew < t {
+            self.counters.repaired += 1;
+        }
+        // A skipped tick leaves a hole in the window: restart it, as the windows never span gaps.
+        if let Some(last) = state.last_frame
+            && t > last + dt + skew
+        {
+            state.last_frame = None;
+            self.stream.forget(robot);
+            self.counters.gaps += 1;
+        }
+        let odom = state.odom[io];
+        let prev = io.checked_sub(1).map(|i| state.odom[i]);
+        let scalars = frame_scalars(&odom, prev.as_ref(), state.wrench[iw].1, env, goal, &self.window)
+            .map_err(|field| InputError::BadFrame { robot: robot.into(), stamp_ns: t, field: field.into() })?;
+        self.bits.fill(0);
+        rasterise(&state.scans[is].1, &self.window, &mut self.bits).map_err(|field| InputError::BadFrame {
+            robot: robot.into(),
+            stamp_ns: t,
+            field: field.into(),
+        })?;
+        unpack_grid(&self.bits, &mut self.grid);
+        state.last_frame = Some(t);
+        let start = Instant::now();
+        self.stream.push_frame(robot, &FrameInput { stamp_ns: t, grid: &self.grid, scalars })?;
+        self.encode_ms.insert(robot.to_string(), start.elapsed().as_secs_f64() * 1e3);
+        self.counters.frames += 1;
+        Ok(Some(()))
+    }
+
+    /// Predicts every robot of `due` with a full window, in one batched pass.
+    /// Each prediction's stamp is its newest frame's; its inference time is
+    /// the robot's frame encoding plus the batch's LSTM pass.
+    ///
+    /// # Errors
+    /// [`ServiceError::Model`] if the model fails.
+    pub fn predict(&mut self, due: &[String]) -> Result<Vec<(String, ForcePrediction)>, ServiceError> {
+        let refs: Vec<&str> = due.iter().map(String::as_str).collect();
+        let start = Instant::now();
+        let preds = self.stream.predict(&refs)?;
+        let lstm_ms = start.elapsed().as_secs_f64() * 1e3;
+        self.counters.predictions += preds.len() as u64;
+        Ok(preds
+            .into_iter()
+            .map(|(robot, stamp, p)| {
+                let ms = lstm_ms + self.encode_ms.get(&robot).copied().unwrap_or(0.0);
+                let msg = to_message(&p, stamp, &self.model_id, ms as f32);
+                (robot, msg)
+            })
+            .collect())
+    }
+
+    /// Predicts one window given whole (the queryable's on-demand path), without
+    /// touching any robot's stream: `frames` oldest first, each `(occupied cells, raw scalars)`.
+    ///
+    /// # Errors
+    /// [`ServiceError::Model`] for a window of the wrong length or bad values.
+    pub fn predict_window(&mut self, frames: &[WindowFrame]) -> Result<ForcePrediction, ServiceError> {
+        let past = self.window.past;
+        if frames.len() != past {
+            return Err(ServiceError::Model(InferenceError::Model(format!(
+                "a window has {past} frames, the query gave {}",
+                frames.len()
+            ))));
+        }
+        const QUERY: &str = "\u{0}query";
+        self.stream.forget(QUERY);
+        let cells = self.window.map_cells;
+        let start = Instant::now();
+        let mut result = Ok(());
+        for (k, f) in frames.iter().enumerate() {
+            let mut grid = vec![0.0f32; cells * cells];
+            for &c in &f.occupied {
+                match grid.get_mut(c) {
+                    Some(g) => *g = 1.0,
+                    None => {
+                        result = Err(InferenceError::GridSize { robot: "query".into(), found: c + 1, expected: cells * cells });
+                    }
+                }
+            }
+            if result.is_err() {
+                break;
+            }
+            let stamp = (k as u64 + 1) * self.window.dt_ns();
+            if let Err(e) = self.stream.push_frame(QUERY, &FrameInput { stamp_ns: stamp, grid: &grid, scalars: f.scalars }) {
+                result = Err(e);
+                break;
+            }
+        }
+        let out = result.and_then(|()| self.stream.predict(&[QUERY]));
+        self.stream.forget(QUERY);
+        let preds = out?;
+        let (_, _, p) = preds.into_iter().next().ok_or_else(|| InferenceError::Model("no prediction for the window".into()))?;
+        let ms = start.elapsed().as_secs_f64() * 1e3;
+        Ok(to_message(&p, 0, &self.model_id, ms as f32))
+    }
+
+    /// Forgets robots with no input for the configured timeout; returns them.
+    pub fn forget_quiet(&mut self) -> Vec<String> {
+        let timeout = self.cfg.quiet_timeout_s;
+        let quiet: Vec<String> = self
+            .robots
+            .iter()
+            .filter(|(_, s)| s.last_seen.is_none_or(|t| t.elapsed().as_secs_f64() > timeout))
+            .map(|(r, _)| r.clone())
+            .collect();
+        for r in &quiet {
+            self.robots.remove(r);
+            self.stream.forget(r);
+            self.encode_ms.remove(r);
+        }
+        self.counters.forgotten += quiet.len() as u64;
+        quiet
+    }
+}
+
+/// One frame of an on-demand window: occupied cell indices (`ix · cells + iy`) and the raw scalars.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WindowFrame {
+    /// Occupied cells.
+    pub occupied: Vec<usize>,
+    /// Raw scalars in [`pia_dataset::SCALAR_FEATURES`] order.
+    pub scalars: [f32; pia_model::SCALARS],
+}
+
+/// A prediction as its wire message.
+pub fn to_message(p: &Prediction, stamp_ns: u64, model_id: &str, inference_ms: f32) -> ForcePrediction {
+    let stamp = Time::from_nanos(stamp_ns).unwrap_or_default();
+    let (vl, va) = match &p.velocity {
+        Some(v) => (v.iter().map(|s| s[0]).collect(), v.iter().map(|s| s[1]).collect()),
+        None => (Vec::new(), Vec::new()),
+    };
+    ForcePrediction {
+        header: Header::new(stamp, "base_footprint"),
+        dt_s: 0.1,
+        horizon: HORIZON as u32,
+        force_x: p.force.iter().map(|f| f[0]).collect(),
+        force_y: p.force.iter().map(|f| f[1]).collect(),
+        velocity_linear: vl,
+        velocity_angular: va,
+        model_id: model_id.to_string(),
+        inference_time_ms: inference_ms,
+    }
+}

@@ -1,0 +1,321 @@
+//! `pia serve`, `pia control`, `pia sim`: the three live processes, thin over `pia-live`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, Result};
+use clap::Args;
+use pia_dataset::{Recorder, RecorderOptions, RunMetadata, WindowManifest};
+use pia_live::{ControlOptions, Mode, RobotKeys, ServeOptions, SimLiveOptions, ZenohOptions};
+use pia_msgs::Topics;
+use pia_sim::{ConditionName, RunCondition, RunId, Scenario, World, cohort};
+use serde::Serialize;
+
+/// How a process joins Zenoh (every live command takes these).
+#[derive(Debug, Clone, Args)]
+pub struct ZenohArgs {
+    /// Zenoh endpoint to connect to, e.g. `tcp/192.168.1.10:7447` (a robot's zenoh-bridge-ros2dds or a zenohd router). Repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// Zenoh endpoint to listen on, e.g. `tcp/127.0.0.1:7447`. Repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+    /// A Zenoh JSON5 configuration file (TLS, access control, ...); --connect/--listen/--mode override it.
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
+    /// Zenoh mode: peer (default), client (of a router) or router.
+    #[arg(long, default_value = "peer")]
+    pub mode: String,
+}
+
+impl ZenohArgs {
+    /// The options, with `default` (listen or connect) when neither endpoint nor file is given.
+    fn options(&self, default_listen: bool) -> Result<ZenohOptions> {
+        let mode = match self.mode.as_str() {
+            "peer" => Mode::Peer,
+            "client" => Mode::Client,
+            "router" => Mode::Router,
+            m => anyhow::bail!("--mode {m:?}: expected peer, client or router"),
+        };
+        let mut o = ZenohOptions {
+            mode,
+            connect: self.connect.clone(),
+            listen: self.listen.clone(),
+            config_file: self.zenoh_config.clone(),
+        };
+        if o.connect.is_empty() && o.listen.is_empty() && o.config_file.is_none() {
+            if default_listen {
+                o.listen.push(pia_live::DEFAULT_ENDPOINT.into());
+            } else {
+                o.connect.push(pia_live::DEFAULT_ENDPOINT.into());
+            }
+        }
+        // A process that connects also listens on a free loopback port, so peers
+        // that meet through the same endpoint can connect to each other (gossip).
+        if o.listen.is_empty() && o.config_file.is_none() && mode == Mode::Peer {
+            o.listen.push("tcp/127.0.0.1:0".into());
+        }
+        Ok(o)
+    }
+}
+
+/// Topic names: the defaults, or a TOML file naming some of them.
+fn load_topics(path: Option<&Path>) -> Result<Topics> {
+    match path {
+        None => Ok(Topics::default()),
+        Some(p) => toml::from_str(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
+            .with_context(|| format!("in {}", p.display())),
+    }
+}
+
+/// Sets `stop` on Ctrl-C or SIGTERM.
+fn stop_flag() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    if let Err(e) = ctrlc::set_handler(move || s.store(true, Ordering::Relaxed)) {
+        tracing::warn!(%e, "no Ctrl-C handler: stop the process with a signal");
+    }
+    stop
+}
+
+/// `pia serve`.
+#[derive(Debug, Clone, Args)]
+pub struct ServeArgs {
+    /// The model artifact folder (`pia train --out`); its dataset_manifest.json says how frames are built.
+    #[arg(long, value_name = "DIR", default_value = "model")]
+    pub model: PathBuf,
+    /// A robot to serve (its keys are `<robot>/scan`, ...). Repeatable; none: discover robots by key.
+    #[arg(long = "robot", value_name = "NAME")]
+    pub robots: Vec<String>,
+    /// The service's name: its liveliness token is `pia/predictor/<name>`.
+    #[arg(long, default_value = "default")]
+    pub name: String,
+    /// Forget a robot after this many seconds without input.
+    #[arg(long, default_value_t = 5.0)]
+    pub quiet_timeout_s: f64,
+    /// Topic names as TOML (`scan = "/scan_raw"`, ...); keys follow them.
+    #[arg(long, value_name = "FILE")]
+    pub topics: Option<PathBuf>,
+    /// cpu (Burn flex) or cuda (with the `cuda` feature).
+    #[arg(long, default_value = "cpu")]
+    pub device: String,
+    /// Write the service's counters as JSON here when it stops.
+    #[arg(long, value_name = "FILE")]
+    pub report: Option<PathBuf>,
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}
+
+/// Loads the model and the window config saved beside it.
+pub fn load_service(model: &Path, device: &str, quiet_timeout_s: f64) -> Result<pia_inference::Service> {
+    let device = crate::learn::device(device)?;
+    let artifact = pia_model::Artifact::load(model, pia_dataset::LAYOUT_VERSION, &device)
+        .with_context(|| format!("loading the model in {}", model.display()))?;
+    let manifest_path = model.join("dataset_manifest.json");
+    let window = match std::fs::read_to_string(&manifest_path) {
+        Ok(text) => {
+            serde_json::from_str::<WindowManifest>(&text).with_context(|| format!("in {}", manifest_path.display()))?.config
+        }
+        Err(_) => {
+            tracing::warn!("{} not found: frames use the default window config", manifest_path.display());
+            pia_dataset::WindowConfig::default()
+        }
+    };
+    if !(quiet_timeout_s.is_finite() && quiet_timeout_s > 0.0) {
+        anyhow::bail!("--quiet-timeout-s must be positive");
+    }
+    let cfg = pia_inference::ServiceConfig { quiet_timeout_s, ..Default::default() };
+    Ok(pia_inference::Service::new(artifact, window, cfg)?)
+}
+
+/// Runs `pia serve`.
+pub fn serve(a: &ServeArgs) -> Result<()> {
+    let service = load_service(&a.model, &a.device, a.quiet_timeout_s)?;
+    let opts = ServeOptions {
+        robots: a.robots.clone(),
+        topics: load_topics(a.topics.as_deref())?,
+        name: a.name.clone(),
+        log_every_s: 10.0,
+    };
+    let session = a.zenoh.options(false)?.open()?;
+    let stop = stop_flag();
+    let counters = pia_live::run_service(&session, service, &opts, &stop)?;
+    if let Some(p) = &a.report {
+        std::fs::write(p, serde_json::to_string_pretty(&counters)?).with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(())
+}
+
+/// `pia control`.
+#[derive(Debug, Clone, Args)]
+pub struct ControlArgs {
+    /// The robot (its keys are `<robot>/scan`, `<robot>/cmd_vel`, ...).
+    #[arg(long, default_value = "tiago")]
+    pub robot: String,
+    /// The scenario whose map and goal the controller uses: 1–6, exp1–exp6, or a scenario file.
+    #[arg(long, default_value = "6")]
+    pub scenario: String,
+    /// What is merged: baseline (force model alone), predictor, buttons, both; or paper, leader, follower.
+    #[arg(long, default_value = "both")]
+    pub condition: String,
+    /// Follow the simulated clock on `<robot>/clock` (with `pia sim --live`) instead of the system clock.
+    #[arg(long)]
+    pub sim_time: bool,
+    /// Simulation config TOML ([episode]: force model, node timeouts) as `pia simulate --config`.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Topic names as TOML; keys follow them.
+    #[arg(long, value_name = "FILE")]
+    pub topics: Option<PathBuf>,
+    /// Write the controller's counters as JSON here when it stops.
+    #[arg(long, value_name = "FILE")]
+    pub report: Option<PathBuf>,
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}
+
+/// Runs `pia control`.
+pub fn control(a: &ControlArgs) -> Result<()> {
+    let scn = Scenario::load(&a.scenario)?;
+    let name: ConditionName = a.condition.parse()?;
+    let cond = RunCondition::resolve(name, &scn);
+    let sim_cfg = crate::simulate::SimConfig::load(a.config.as_deref())?;
+    let node = pia_sim::controller_node(&scn, &cond, &sim_cfg.episode)?;
+    let topics = load_topics(a.topics.as_deref())?;
+    let keys = RobotKeys::new(&a.robot, &topics)?;
+    let session = a.zenoh.options(false)?.open()?;
+    let stop = stop_flag();
+    let opts = ControlOptions { sim_time: a.sim_time, ..Default::default() };
+    let report = pia_live::run_controller(&session, node, &keys, &opts, &stop)?;
+    if let Some(p) = &a.report {
+        std::fs::write(p, serde_json::to_string_pretty(&report)?).with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(())
+}
+
+/// `pia sim`.
+#[derive(Debug, Clone, Args)]
+pub struct SimArgs {
+    /// Run the lab as a robot on Zenoh (sensors out, cmd_vel in); without it the run is in-process.
+    #[arg(long)]
+    pub live: bool,
+    /// The robot's name (its keys are `<robot>/scan`, ...).
+    #[arg(long, default_value = "tiago")]
+    pub robot: String,
+    /// Scenario: 1–6, exp1–exp6, or a scenario file.
+    #[arg(long, default_value = "6")]
+    pub scenario: String,
+    /// The volunteer: an index into the cohort drawn with --seed (0-based).
+    #[arg(long, default_value_t = 0)]
+    pub volunteer: usize,
+    /// Cohort seed (as `pia simulate --seed`).
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// Run number (the run's seed derives from the volunteer's seed, the run and the scenario).
+    #[arg(long, default_value_t = 0)]
+    pub run: usize,
+    /// The condition (which buttons the volunteer has; the controller's own flag says what it merges).
+    #[arg(long, default_value = "both")]
+    pub condition: String,
+    /// 0: lock-step with the controller (as fast as the processes go, repeatable); else the real-time factor.
+    #[arg(long, default_value_t = 0.0)]
+    pub rate: f64,
+    /// Lock-step: the most wall time to wait for the controller each tick [s].
+    #[arg(long, default_value_t = 0.25)]
+    pub step_timeout_s: f64,
+    /// Wait for a predictor's liveliness token before the first tick.
+    #[arg(long)]
+    pub wait_for_predictor: bool,
+    /// Simulation config TOML as `pia simulate --config`.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Output folder: the session's MCAP and result.json.
+    #[arg(long, value_name = "DIR", default_value = "live")]
+    pub out: PathBuf,
+    /// Topic names as TOML; keys follow them.
+    #[arg(long, value_name = "FILE")]
+    pub topics: Option<PathBuf>,
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}
+
+/// What `pia sim` writes in result.json.
+#[derive(Debug, Serialize)]
+pub struct SimReport {
+    /// The MCAP.
+    pub file: String,
+    /// The run's measures.
+    pub result: pia_sim::EpisodeResult,
+    /// What the lab saw on the wire (live only).
+    pub live: Option<pia_live::SimLiveCounters>,
+}
+
+/// Runs `pia sim`.
+pub fn sim(a: &SimArgs) -> Result<SimReport> {
+    let scn = Scenario::load(&a.scenario)?;
+    let cond = RunCondition::resolve(a.condition.parse()?, &scn);
+    let cfg = crate::simulate::SimConfig::load(a.config.as_deref())?;
+    let vols = cohort(a.volunteer + 1, a.seed, &cfg.trait_ranges)?;
+    let v = vols.get(a.volunteer).context("--volunteer is beyond the cohort")?;
+    let seed = crate::simulate::run_seed(v.seed, a.run, &scn.name);
+    let label = cond.label(&scn);
+    let id = RunId { volunteer: v.id.clone(), condition: label.clone(), seed };
+    let topics = load_topics(a.topics.as_deref())?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let file = format!("{}_{}_{}_r{}{}.mcap", scn.name, cond.name, v.id, a.run, if a.live { "_live" } else { "" });
+    let path = a.out.join(&file);
+    let meta = RunMetadata {
+        scenario: scn.name.clone(),
+        volunteer: v.id.clone(),
+        condition: label,
+        seed,
+        extra: BTreeMap::from([
+            ("run".to_string(), a.run.to_string()),
+            ("live".to_string(), a.live.to_string()),
+            ("pia_version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
+        ]),
+    };
+    let mut rec = Recorder::create(&path, &meta, RecorderOptions::for_topics(&topics))
+        .with_context(|| format!("creating {}", path.display()))?;
+    let mut write_err = None;
+    let mut record = |t: u64, m: &pia_msgs::RunMessage| {
+        if write_err.is_none()
+            && let Err(e) = rec.write_run(&topics, t, m)
+        {
+            write_err = Some(e);
+        }
+    };
+    let (result, live) = if a.live {
+        let keys = RobotKeys::new(&a.robot, &topics)?;
+        let session = a.zenoh.options(true)?.open()?;
+        let stop = stop_flag();
+        let world = World::new(&scn, v, &cond, &id, &cfg.episode)?;
+        let opts = SimLiveOptions {
+            rate: a.rate.max(0.0),
+            step_timeout_s: a.step_timeout_s,
+            wait_for_predictor: a.wait_for_predictor,
+            ..Default::default()
+        };
+        let (r, c) = pia_live::run_live_episode(&session, world, &keys, &topics, &opts, &stop, &mut record)?;
+        (r, Some(c))
+    } else {
+        let r = pia_sim::run_episode(&scn, v, &cond, &id, &cfg.episode, None, &mut |t, m| record(t, &m))?;
+        (r, None)
+    };
+    if let Some(e) = write_err {
+        return Err(e).with_context(|| format!("recording {}", path.display()));
+    }
+    let outcome = BTreeMap::from([
+        ("outcome".to_string(), result.outcome.as_str().to_string()),
+        ("duration_s".to_string(), format!("{:.3}", result.duration_s)),
+        ("mean_force_n".to_string(), format!("{:.4}", result.mean_force_n)),
+    ]);
+    rec.add_metadata("pia_outcome", &outcome)?;
+    rec.finish().with_context(|| format!("finishing {}", path.display()))?;
+    let report = SimReport { file, result, live };
+    let json = a.out.join("result.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&report)?).with_context(|| format!("writing {}", json.display()))?;
+    Ok(report)
+}
