@@ -172,14 +172,33 @@ pub enum Command {
     /// and `<robot>/pia/diagnostics`. No scan or odometry for 300 ms: zero velocity; a prediction older than
     /// 200 ms or a predictor whose liveliness is lost: the force model alone.
     Control(crate::live::ControlArgs),
+    /// The main job end to end on embedded defaults: simulate, build windows, train, evaluate, then run live over Zenoh.
+    ///
+    /// Simulates a cohort in scenario 6, trains a small CNN-LSTM, evaluates it against persistence and the
+    /// linear baseline, and drives the simulated robot through scenario 6 with `pia serve` and `pia control`
+    /// as separate processes on loopback (peer mode, no router). Prints where everything is.
+    Demo(crate::demo::DemoArgs),
     /// One simulated run: with --live, the lab as a TIAGo on Zenoh (sensors and /clock out, cmd_vel in), recorded to MCAP.
     Sim(crate::live::SimArgs),
+    /// Benchmarks that need the whole system (the component benchmarks are criterion: `cargo bench`).
+    Bench {
+        /// Which benchmark.
+        #[command(subcommand)]
+        which: BenchWhich,
+    },
     /// Print the parameters (the paper's defaults, or FILE's values) as TOML.
     Params {
         /// A TOML file to validate and print with every default filled in.
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
     },
+}
+
+/// `pia bench` benchmarks.
+#[derive(Debug, Subcommand)]
+pub enum BenchWhich {
+    /// Latency from a sensor message's publication to the prediction's arrival, on loopback, for N robots at 10 Hz.
+    Live(crate::live::BenchLiveArgs),
 }
 
 /// `pia dataset` actions.
@@ -340,6 +359,8 @@ pub fn run(cli: Cli) -> Result<()> {
             let model = if baselines_only { None } else { model };
             crate::learn::evaluate_cmd(model.as_deref(), &data, split.parse()?, &out, tolerance_n, &device).map(|_| ())
         }
+        Command::Demo(a) => crate::demo::demo(&a),
+        Command::Bench { which: BenchWhich::Live(a) } => crate::live::bench_live(&a),
         Command::Serve(a) => crate::live::serve(&a),
         Command::Control(a) => crate::live::control(&a),
         Command::Sim(a) => {

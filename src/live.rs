@@ -225,6 +225,9 @@ pub struct SimArgs {
     /// Lock-step: the most wall time to wait for the controller each tick [s].
     #[arg(long, default_value_t = 0.25)]
     pub step_timeout_s: f64,
+    /// End the run as a timeout after this many simulated seconds (default: the scenario's own).
+    #[arg(long)]
+    pub timeout_s: Option<f64>,
     /// Wait for a predictor's liveliness token before the first tick.
     #[arg(long)]
     pub wait_for_predictor: bool,
@@ -256,7 +259,11 @@ pub struct SimReport {
 pub fn sim(a: &SimArgs) -> Result<SimReport> {
     let scn = Scenario::load(&a.scenario)?;
     let cond = RunCondition::resolve(a.condition.parse()?, &scn);
-    let cfg = crate::simulate::SimConfig::load(a.config.as_deref())?;
+    let mut cfg = crate::simulate::SimConfig::load(a.config.as_deref())?;
+    if let Some(t) = a.timeout_s {
+        anyhow::ensure!(t.is_finite() && t > 0.0, "--timeout-s must be positive");
+        cfg.episode.timeout_s = Some(t);
+    }
     let vols = cohort(a.volunteer + 1, a.seed, &cfg.trait_ranges)?;
     let v = vols.get(a.volunteer).context("--volunteer is beyond the cohort")?;
     let seed = crate::simulate::run_seed(v.seed, a.run, &scn.name);
@@ -318,4 +325,81 @@ pub fn sim(a: &SimArgs) -> Result<SimReport> {
     let json = a.out.join("result.json");
     std::fs::write(&json, serde_json::to_string_pretty(&report)?).with_context(|| format!("writing {}", json.display()))?;
     Ok(report)
+}
+
+/// `pia bench live`.
+#[derive(Debug, Clone, Args)]
+pub struct BenchLiveArgs {
+    /// Robot counts to measure, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,10,100")]
+    pub robots: Vec<usize>,
+    /// Seconds of load per case (after a 2 s warm-up).
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// The model artifact to serve (default: an untrained CNN-LSTM of the default size: same cost).
+    #[arg(long, value_name = "DIR")]
+    pub model: Option<PathBuf>,
+    /// Publish every robot's tick at the same instant instead of spreading them over the period.
+    #[arg(long)]
+    pub synchronised: bool,
+    /// First loopback port (one per case).
+    #[arg(long, default_value_t = 17800)]
+    pub port: u16,
+    /// Write the reports as JSON here.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+fn untrained_service() -> Result<pia_inference::Service> {
+    use pia_model::{ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstmConfig, CnnLstmPredictor, Normalisation};
+    let device = burn::tensor::Device::flex();
+    let config = CnnLstmConfig::new();
+    let model = config.init(&device);
+    let norm = Normalisation {
+        scalar_mean: [0.0; 8],
+        scalar_std: [1.0; 8],
+        force_std: [1.0; 2],
+        velocity_mean: [0.0; 2],
+        velocity_std: [1.0; 2],
+    };
+    let meta = ArtifactMeta {
+        artifact_version: ARTIFACT_VERSION,
+        layout_version: pia_dataset::LAYOUT_VERSION,
+        model_id: "untrained".into(),
+        normalisation: norm.clone(),
+        map_cells: config.map_cells,
+        notes: serde_json::Value::Null,
+    };
+    let predictor = CnnLstmPredictor { model, norm, device, predict_velocity: false };
+    let artifact = Artifact { meta, config, predictor, linear: None };
+    Ok(pia_inference::Service::new(artifact, pia_dataset::WindowConfig::default(), Default::default())?)
+}
+
+/// Runs `pia bench live`.
+pub fn bench_live(a: &BenchLiveArgs) -> Result<()> {
+    anyhow::ensure!(a.seconds.is_finite() && a.seconds > 0.0, "--seconds must be positive");
+    let load = pia_live::recorded_ticks(400)?;
+    let mut reports = Vec::new();
+    println!(
+        "{:>7} {:>8} {:>8} {:>11} {:>11} {:>11} {:>13} {:>13}",
+        "robots", "ticks", "missed", "p50 [ms]", "p99 [ms]", "max [ms]", "model p50", "model p99"
+    );
+    for (i, &n) in a.robots.iter().enumerate() {
+        anyhow::ensure!(n > 0, "--robots: a case needs at least one robot");
+        let service = match &a.model {
+            Some(m) => load_service(m, "cpu", 5.0)?,
+            None => untrained_service()?,
+        };
+        let opts = pia_live::LatencyOptions { robots: n, seconds: a.seconds, port: a.port + i as u16, stagger: !a.synchronised };
+        let r = pia_live::latency(service, &load, &opts)?;
+        println!(
+            "{:>7} {:>8} {:>8} {:>11.2} {:>11.2} {:>11.2} {:>10.2} ms {:>10.2} ms",
+            n, r.ticks, r.missed, r.latency_p50_ms, r.latency_p99_ms, r.latency_max_ms, r.inference_p50_ms, r.inference_p99_ms
+        );
+        reports.push(r);
+    }
+    if let Some(p) = &a.out {
+        std::fs::write(p, serde_json::to_string_pretty(&reports)?).with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(())
 }

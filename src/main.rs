@@ -1,6 +1,7 @@
 //! `pia`: the command-line interface and glue of the pia toolkit; the work is done in the library crates.
 
 mod cli;
+mod demo;
 mod inspect;
 mod learn;
 mod live;

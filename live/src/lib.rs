@@ -14,12 +14,14 @@
 //! (zenoh-bridge-ros2dds), so the same controller runs against the simulated
 //! lab and a real robot's bridge.
 
+pub mod bench;
 pub mod control;
 pub mod keys;
 pub mod net;
 pub mod serve;
 pub mod sim;
 
+pub use bench::{LatencyOptions, LatencyReport, latency, recorded_ticks};
 pub use control::{ControlCounters, ControlOptions, ControlReport, run_controller};
 pub use keys::{CONTROLLER_TOKEN_PREFIX, PREDICT_QUERY_KEY, PREDICTOR_TOKEN_PREFIX, RobotKeys, robot_of};
 pub use net::{DEFAULT_ENDPOINT, Mode, ZenohOptions, wait_for_peers};

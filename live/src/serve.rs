@@ -123,19 +123,27 @@ pub fn run_service(
         let mut event = first;
         while let Some(e) = event.take() {
             match e {
-                Event::Input { robot, kind, payload } => match service.on_payload(&robot, kind, &payload) {
-                    Ok(true) => {
-                        due.insert(robot);
+                Event::Input { robot, kind, payload } => {
+                    // A robot's next tick in the same pass: predict the one due before its window
+                    // moves on, so every tick gets its prediction.
+                    if kind == InputKind::EnvForce && due.contains(&robot) {
+                        let batch: Vec<String> = std::mem::take(&mut due).into_iter().collect();
+                        publish(session, &mut service, &batch, opts, &mut publishers)?;
                     }
-                    Ok(false) => {}
-                    Err(err) => {
-                        errors_logged += 1;
-                        // Every refusal is counted; the first ones and then every 100th are logged.
-                        if errors_logged <= 20 || errors_logged.is_multiple_of(100) {
-                            tracing::warn!(%err, "input dropped");
+                    match service.on_payload(&robot, kind, &payload) {
+                        Ok(true) => {
+                            due.insert(robot);
+                        }
+                        Ok(false) => {}
+                        Err(err) => {
+                            errors_logged += 1;
+                            // Every refusal is counted; the first ones and then every 100th are logged.
+                            if errors_logged <= 20 || errors_logged.is_multiple_of(100) {
+                                tracing::warn!(%err, "input dropped");
+                            }
                         }
                     }
-                },
+                }
                 Event::Query(q) => answer_query(&mut service, &q),
             }
             event = rx.try_recv().ok();
@@ -146,34 +154,43 @@ pub fn run_service(
             continue;
         }
         let due: Vec<String> = due.into_iter().collect();
-        let preds = service.predict(&due)?;
-        for (robot, msg) in preds {
-            let key = match topic_to_key(Some(&robot), &opts.topics.prediction) {
-                Ok(k) => k,
-                Err(e) => {
-                    tracing::warn!(%robot, %e, "no prediction key for robot");
-                    continue;
-                }
-            };
-            if !publishers.contains_key(&robot) {
-                let p = session
-                    .declare_publisher(key.clone())
-                    .wait()
-                    .map_err(|e| LiveError::Zenoh(format!("publisher {key}: {e}")))?;
-                publishers.insert(robot.clone(), p);
-            }
-            let bytes = msg.encode().map_err(|e| LiveError::Zenoh(format!("encoding a prediction: {e}")))?;
-            if let Some(p) = publishers.get(&robot)
-                && let Err(e) = p.put(bytes).wait()
-            {
-                tracing::warn!(%robot, %e, "publishing a prediction failed");
-            }
-        }
+        publish(session, &mut service, &due, opts, &mut publishers)?;
         housekeeping(&mut service, &mut last_forget, &mut last_log, opts, &mut publishers);
     }
     let c = service.counters();
     tracing::info!(?c, "predictor service stopped");
     Ok(c)
+}
+
+/// Predicts `due` in one batch and publishes each robot's prediction.
+fn publish(
+    session: &Session,
+    service: &mut Service,
+    due: &[String],
+    opts: &ServeOptions,
+    publishers: &mut BTreeMap<String, zenoh::pubsub::Publisher<'static>>,
+) -> Result<(), LiveError> {
+    for (robot, msg) in service.predict(due)? {
+        let key = match topic_to_key(Some(&robot), &opts.topics.prediction) {
+            Ok(k) => k,
+            Err(e) => {
+                tracing::warn!(%robot, %e, "no prediction key for robot");
+                continue;
+            }
+        };
+        if !publishers.contains_key(&robot) {
+            let p =
+                session.declare_publisher(key.clone()).wait().map_err(|e| LiveError::Zenoh(format!("publisher {key}: {e}")))?;
+            publishers.insert(robot.clone(), p);
+        }
+        let bytes = msg.encode().map_err(|e| LiveError::Zenoh(format!("encoding a prediction: {e}")))?;
+        if let Some(p) = publishers.get(&robot)
+            && let Err(e) = p.put(bytes).wait()
+        {
+            tracing::warn!(%robot, %e, "publishing a prediction failed");
+        }
+    }
+    Ok(())
 }
 
 fn housekeeping(

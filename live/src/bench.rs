@@ -1,0 +1,245 @@
+//! The live latency benchmark: from a sensor message's publication to the
+//! prediction's arrival at a subscriber (where a controller would be), on
+//! loopback, for N simulated robots at 10 Hz, with the service's own inference
+//! time beside it so the transport's share is visible.
+//!
+//! Two Zenoh sessions in one process, connected over TCP on loopback: the
+//! service (the real [`run_service`] loop) and a load generator that replays
+//! recorded sensor messages of a simulated run for every robot, each robot at
+//! its own phase of the 100 ms period, and subscribes to every prediction.
+
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use pia_inference::Service;
+use pia_msgs::{ForcePrediction, RosMessage, RunMessage, Time, Topics};
+use serde::{Deserialize, Serialize};
+use zenoh::Wait;
+
+use crate::serve::{ServeOptions, run_service};
+use crate::{LiveError, ZenohOptions, wait_for_peers};
+
+/// One benchmark case.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LatencyOptions {
+    /// Simulated robots.
+    pub robots: usize,
+    /// Seconds of load after the 2 s warm-up.
+    pub seconds: f64,
+    /// Loopback port of the service's session.
+    pub port: u16,
+    /// Spread the robots' ticks over the period (robots are not synchronised); false: all at once.
+    pub stagger: bool,
+}
+
+/// What one case measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LatencyReport {
+    /// The case.
+    pub options: LatencyOptions,
+    /// Ticks published (robots × ticks), after the warm-up.
+    pub ticks: u64,
+    /// Of those, ticks whose prediction arrived before the robot's next tick.
+    pub on_time: u64,
+    /// Ticks whose prediction never came or came after the next tick.
+    pub missed: u64,
+    /// Latency from the tick's first sensor message (scan) publication to the prediction's arrival [ms].
+    pub latency_p50_ms: f64,
+    /// 99th percentile [ms].
+    pub latency_p99_ms: f64,
+    /// Maximum [ms].
+    pub latency_max_ms: f64,
+    /// The model's own time per prediction (frame encoding + its share of the LSTM batch), median [ms].
+    pub inference_p50_ms: f64,
+    /// 99th percentile of the model's time [ms].
+    pub inference_p99_ms: f64,
+    /// Predictions per tick batch on average (robots due together share one forward pass).
+    pub service_counters: pia_inference::ServiceCounters,
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((sorted.len() as f64 - 1.0) * q).round() as usize;
+    sorted[i.min(sorted.len() - 1)]
+}
+
+/// One tick's inputs of a recorded run, CDR-encoded, in publication order.
+pub type TickPayloads = Vec<(&'static str, Vec<u8>)>;
+
+/// Records `ticks` ticks of scenario 6 with a typical volunteer (sensors, and the
+/// controller's environment force and goal) as the load to replay.
+///
+/// # Errors
+/// [`LiveError::Config`] if the simulation fails.
+pub fn recorded_ticks(ticks: usize) -> Result<Vec<TickPayloads>, LiveError> {
+    let scn = pia_sim::Scenario::load("6").map_err(|e| LiveError::Config(e.to_string()))?;
+    let vol =
+        pia_sim::Volunteer { id: "bench".into(), seed: 1, traits: pia_sim::Traits::typical(&pia_sim::TraitRanges::default()) };
+    let cond = pia_sim::RunCondition::resolve(pia_sim::ConditionName::Baseline, &scn);
+    let id = pia_sim::RunId { volunteer: "bench".into(), condition: "baseline".into(), seed: 1 };
+    let mut by_tick: BTreeMap<u64, TickPayloads> = BTreeMap::new();
+    let mut sink = |t: u64, m: RunMessage| {
+        let name = match &m {
+            RunMessage::Scan(_) => "scan",
+            RunMessage::WristFt(_) => "wrist_ft",
+            RunMessage::Odom(_) => "odom",
+            RunMessage::Goal(_) if t > 0 => "goal",
+            RunMessage::EnvForce(_) => "env_force",
+            _ => return,
+        };
+        if let Ok(b) = m.encode() {
+            by_tick.entry(t).or_default().push((name, b));
+        }
+    };
+    pia_sim::run_episode(&scn, &vol, &cond, &id, &pia_sim::EpisodeOptions::default(), None, &mut sink)
+        .map_err(|e| LiveError::Config(e.to_string()))?;
+    // Complete ticks only (a lost scan frame would make a gap), in order: sensors, goal, then the trigger.
+    let order = ["scan", "wrist_ft", "odom", "goal", "env_force"];
+    let mut out: Vec<TickPayloads> = by_tick
+        .into_values()
+        .filter(|v| order.iter().all(|n| v.iter().any(|(m, _)| m == n)))
+        .map(|mut v| {
+            v.sort_by_key(|(n, _)| order.iter().position(|o| o == n));
+            v
+        })
+        .collect();
+    out.truncate(ticks);
+    if out.is_empty() {
+        return Err(LiveError::Config("the recorded run has no complete tick".into()));
+    }
+    Ok(out)
+}
+
+/// Restamps a CDR message's header (every input type starts with a header): the stamp is
+/// the first 8 bytes after the 4-byte encapsulation.
+fn restamp(cdr: &mut [u8], stamp: Time) {
+    if cdr.len() >= 12 {
+        cdr[4..8].copy_from_slice(&stamp.sec.to_le_bytes());
+        cdr[8..12].copy_from_slice(&stamp.nanosec.to_le_bytes());
+    }
+}
+
+type Arrivals = Arc<Mutex<Vec<(String, i64, Instant, f32)>>>;
+
+/// Runs one case against `service`.
+///
+/// # Errors
+/// [`LiveError`] if a session cannot be opened or a key declared.
+pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -> Result<LatencyReport, LiveError> {
+    let endpoint = format!("tcp/127.0.0.1:{}", opts.port);
+    let service_session = ZenohOptions::listening(&endpoint).open()?;
+    let load_session = ZenohOptions::connecting(&endpoint).open()?;
+    if wait_for_peers(&load_session, 1, Duration::from_secs(10)) < 1 {
+        return Err(LiveError::Zenoh(format!("the load generator could not reach {endpoint}")));
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let topics = Topics::default();
+    let serve_opts = ServeOptions { log_every_s: 0.0, ..Default::default() };
+    let s2 = stop.clone();
+    let service_thread = std::thread::spawn(move || run_service(&service_session, service, &serve_opts, &s2));
+    let arrivals: Arrivals = Arc::new(Mutex::new(Vec::new()));
+    let a2 = arrivals.clone();
+    let _sub = load_session
+        .declare_subscriber("*/pia/prediction")
+        .callback(move |s| {
+            let now = Instant::now();
+            if let Ok(p) = ForcePrediction::decode(&s.payload().to_bytes()) {
+                let robot = s.key_expr().as_str().split('/').next().unwrap_or_default().to_string();
+                if let Ok(mut v) = a2.lock() {
+                    v.push((robot, p.header.stamp.to_nanos(), now, p.inference_time_ms));
+                }
+            }
+        })
+        .wait()
+        .map_err(|e| LiveError::Zenoh(e.to_string()))?;
+    let names: Vec<String> = (0..opts.robots).map(|i| format!("r{i:03}")).collect();
+    let mut pubs: Vec<BTreeMap<&'static str, zenoh::pubsub::Publisher<'static>>> = Vec::new();
+    for n in &names {
+        let keys = topics.keys(Some(n)).map_err(|e| LiveError::Config(e.to_string()))?;
+        let mut m = BTreeMap::new();
+        for (name, key) in [
+            ("scan", keys.scan),
+            ("wrist_ft", keys.wrist_ft),
+            ("odom", keys.odom),
+            ("goal", keys.goal),
+            ("env_force", keys.env_force),
+        ] {
+            m.insert(name, load_session.declare_publisher(key).wait().map_err(|e| LiveError::Zenoh(e.to_string()))?);
+        }
+        pubs.push(m);
+    }
+    // Let the subscriptions propagate before the clock starts.
+    std::thread::sleep(Duration::from_millis(500));
+    let period = Duration::from_millis(100);
+    let warmup = 20u64;
+    let total_ticks = warmup + (opts.seconds * 10.0).ceil() as u64;
+    let mut published: BTreeMap<(usize, i64), Instant> = BTreeMap::new();
+    let start = Instant::now() + Duration::from_millis(50);
+    // Every (tick, robot) event in time order.
+    let mut events: Vec<(Duration, u64, usize)> = Vec::new();
+    for k in 0..total_ticks {
+        for r in 0..opts.robots {
+            let phase = if opts.stagger { period.mul_f64(r as f64 / opts.robots as f64) } else { Duration::ZERO };
+            events.push((period * (k as u32) + phase, k, r));
+        }
+    }
+    events.sort();
+    for (at, k, r) in events {
+        let when = start + at;
+        let now = Instant::now();
+        if when > now {
+            std::thread::sleep(when - now);
+        }
+        let tick = &load[(k as usize + r * 7) % load.len()];
+        let stamp_ns = (k + 1) * 100_000_000;
+        let stamp = Time::from_nanos(stamp_ns).unwrap_or_default();
+        if k >= warmup {
+            published.insert((r, stamp_ns as i64), Instant::now());
+        }
+        for (name, cdr) in tick {
+            let mut b = cdr.clone();
+            restamp(&mut b, stamp);
+            if let Some(p) = pubs[r].get(name) {
+                let _ = p.put(b).wait();
+            }
+        }
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    stop.store(true, Ordering::Relaxed);
+    let counters = service_thread.join().map_err(|_| LiveError::Service("the service thread panicked".into()))??;
+    let arrivals = arrivals.lock().map(|v| v.clone()).unwrap_or_default();
+    let index: BTreeMap<&str, usize> = names.iter().enumerate().map(|(i, n)| (n.as_str(), i)).collect();
+    let mut lat = Vec::new();
+    let mut inf = Vec::new();
+    let mut on_time = 0u64;
+    for (robot, stamp, at, ms) in &arrivals {
+        let Some(&r) = index.get(robot.as_str()) else { continue };
+        if let Some(sent) = published.get(&(r, *stamp)) {
+            let l = at.saturating_duration_since(*sent).as_secs_f64() * 1e3;
+            lat.push(l);
+            inf.push(f64::from(*ms));
+            if l < 100.0 {
+                on_time += 1;
+            }
+        }
+    }
+    lat.sort_by(f64::total_cmp);
+    inf.sort_by(f64::total_cmp);
+    let ticks = published.len() as u64;
+    Ok(LatencyReport {
+        options: opts.clone(),
+        ticks,
+        on_time,
+        missed: ticks - on_time.min(ticks),
+        latency_p50_ms: percentile(&lat, 0.5),
+        latency_p99_ms: percentile(&lat, 0.99),
+        latency_max_ms: lat.last().copied().unwrap_or(f64::NAN),
+        inference_p50_ms: percentile(&inf, 0.5),
+        inference_p99_ms: percentile(&inf, 0.99),
+        service_counters: counters,
+    })
+}

@@ -1,0 +1,211 @@
+//! `pia demo`: the main job end to end on embedded defaults — simulate a cohort,
+//! build windows, train a small model, evaluate it, then run the three live
+//! processes (service, controller, simulated robot) over Zenoh on loopback.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+/// `pia demo`.
+#[derive(Debug, Clone, Args)]
+pub struct DemoArgs {
+    /// Output folder (default: a new `pia-demo-<time>` folder in the current one).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Simulated volunteers to train on (scenario 6, baseline condition).
+    #[arg(long, default_value_t = 10)]
+    pub volunteers: usize,
+    /// Runs per volunteer.
+    #[arg(long, default_value_t = 2)]
+    pub runs: usize,
+    /// Seed of the cohort, the runs and the training.
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// Training epochs.
+    #[arg(long, default_value_t = 4)]
+    pub epochs: usize,
+    /// Training windows drawn per epoch (0: all).
+    #[arg(long, default_value_t = 512)]
+    pub max_train_windows: usize,
+    /// The live run's condition: predictor or both.
+    #[arg(long, default_value = "both")]
+    pub condition: String,
+    /// The simulated robot's loopback port (0: a free one).
+    #[arg(long, default_value_t = 0)]
+    pub port: u16,
+}
+
+struct Kid(Child);
+
+impl Kid {
+    /// SIGINT so the process writes its report, then SIGKILL if it lingers.
+    fn stop(&mut self) {
+        let _ = Command::new("kill").args(["-INT", &self.0.id().to_string()]).status();
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(5) {
+            if matches!(self.0.try_wait(), Ok(Some(_))) {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl Drop for Kid {
+    fn drop(&mut self) {
+        if matches!(self.0.try_wait(), Ok(None)) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
+fn spawn(exe: &Path, args: &[&str], log: &Path) -> Result<Kid> {
+    let file = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
+    let child = Command::new(exe)
+        .arg("-v")
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(file)
+        .spawn()
+        .with_context(|| format!("starting {} {}", exe.display(), args.join(" ")))?;
+    Ok(Kid(child))
+}
+
+fn free_port() -> Result<u16> {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").context("finding a free loopback port")?;
+    Ok(l.local_addr()?.port())
+}
+
+/// Runs the demo.
+pub fn demo(a: &DemoArgs) -> Result<()> {
+    let started = Instant::now();
+    let out = match &a.out {
+        Some(o) => o.clone(),
+        None => {
+            let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+            PathBuf::from(format!("pia-demo-{secs}"))
+        }
+    };
+    anyhow::ensure!(a.condition == "predictor" || a.condition == "both", "--condition must be predictor or both");
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let (data, windows, model, eval, live) =
+        (out.join("data"), out.join("windows"), out.join("model"), out.join("eval"), out.join("live"));
+
+    println!("[1/5] simulating {} volunteers × {} runs of scenario 6 (baseline) → {}", a.volunteers, a.runs, data.display());
+    let job = crate::simulate::SimulateJob {
+        scenario: pia_sim::Scenario::load("6")?,
+        volunteers: a.volunteers,
+        runs: a.runs,
+        seed: a.seed,
+        condition: pia_sim::ConditionName::Baseline,
+        out: data.clone(),
+        jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        config: crate::simulate::SimConfig::load(None)?,
+        progress: true,
+    };
+    let m = crate::simulate::simulate(&job)?;
+    println!("      {} runs, {} reached the goal", m.runs.len(), m.runs.iter().filter(|r| r.outcome == "goal").count());
+
+    println!("[2/5] building training windows → {}", windows.display());
+    crate::learn::dataset_build(&data, &windows, &pia_dataset::WindowConfig::default())?;
+
+    println!("[3/5] training the CNN-LSTM ({} epochs × {} windows) → {}", a.epochs, a.max_train_windows, model.display());
+    let mut cfg = pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new());
+    cfg.epochs = a.epochs;
+    cfg.seed = a.seed;
+    cfg.max_train_windows = a.max_train_windows;
+    cfg.max_val_windows = 256;
+    crate::learn::train_cmd(&windows, &model, &cfg, false, "cpu")?;
+
+    println!("[4/5] evaluating against persistence and the linear baseline → {}", eval.display());
+    crate::learn::evaluate_cmd(Some(&model), &windows, pia_dataset::Split::Test, &eval, 2.0, "cpu")?;
+
+    let port = if a.port == 0 { free_port()? } else { a.port };
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    println!("[5/5] live on Zenoh ({endpoint}): pia sim --live, pia serve, pia control ({})", a.condition);
+    std::fs::create_dir_all(&live)?;
+    let exe = std::env::current_exe().context("locating the pia binary")?;
+    let (model_s, live_s) = (model.to_string_lossy().to_string(), live.to_string_lossy().to_string());
+    let serve_report = live.join("serve.json").to_string_lossy().to_string();
+    let control_report = live.join("control.json").to_string_lossy().to_string();
+    let mut sim = spawn(
+        &exe,
+        &[
+            "sim",
+            "--live",
+            "--scenario",
+            "6",
+            "--condition",
+            &a.condition,
+            "--volunteer",
+            "0",
+            "--seed",
+            &(a.seed + 1000).to_string(),
+            "--listen",
+            &endpoint,
+            "--wait-for-predictor",
+            "--out",
+            &live_s,
+        ],
+        &live.join("sim.log"),
+    )?;
+    let mut serve =
+        spawn(&exe, &["serve", "--model", &model_s, "--connect", &endpoint, "--report", &serve_report], &live.join("serve.log"))?;
+    let mut control = spawn(
+        &exe,
+        &[
+            "control",
+            "--scenario",
+            "6",
+            "--condition",
+            &a.condition,
+            "--sim-time",
+            "--connect",
+            &endpoint,
+            "--report",
+            &control_report,
+        ],
+        &live.join("control.log"),
+    )?;
+    let deadline = Instant::now() + Duration::from_secs(300);
+    let status = loop {
+        if let Some(s) = sim.0.try_wait()? {
+            break s;
+        }
+        anyhow::ensure!(Instant::now() < deadline, "the live run took over 5 minutes: see {}", live.join("sim.log").display());
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    control.stop();
+    serve.stop();
+    anyhow::ensure!(status.success(), "the live run failed: see {}", live.join("sim.log").display());
+    let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(live.join("result.json"))?)?;
+    let file = result["file"].as_str().unwrap_or_default().to_string();
+    let png = live.join("run.png");
+    crate::plot::plot_run(&live.join(&file), &png)?;
+    let r = &result["result"];
+    let l = &result["live"];
+    println!();
+    println!(
+        "live run: {} in {:.1} s simulated, mean force {:.2} N, {} ticks, {} predictions, {} fallback ticks",
+        r["outcome"].as_str().unwrap_or("?"),
+        r["duration_s"].as_f64().unwrap_or(0.0),
+        r["mean_force_n"].as_f64().unwrap_or(0.0),
+        l["ticks"],
+        l["predictions"],
+        r["fallbacks"]
+    );
+    println!("done in {:.0} s. Files:", started.elapsed().as_secs_f64());
+    println!("  runs:        {}", data.join("manifest.json").display());
+    println!("  windows:     {}", windows.display());
+    println!("  model:       {}", model.display());
+    println!("  evaluation:  {} and {}", eval.join("evaluation.json").display(), eval.join("error_vs_horizon.png").display());
+    println!("  live run:    {} (plot {})", live.join(&file).display(), png.display());
+    println!("  live logs:   {} (service, controller, sim; counters in serve.json, control.json)", live.display());
+    Ok(())
+}
