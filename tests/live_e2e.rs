@@ -307,6 +307,22 @@ fn garbage_and_nan_on_every_key_are_counted_and_survived() {
     put(&k.scan, Clock { clock: Time::new(3, 0) }.encode().unwrap());
     std::thread::sleep(Duration::from_millis(1500));
     assert!(p.alive() && c.alive(), "a process died on bad input");
+    // The queryable: a whole window gives a prediction, a malformed one an error reply.
+    let frames: Vec<Value> = (0..20)
+        .map(|k| serde_json::json!({ "occupied": [k * 100 + 50, 5050], "scalars": [1.0, 0.5, 0.2, 0.0, 0.3, 0.0, 4.0, 0.1] }))
+        .collect();
+    let ask = |body: Vec<u8>| {
+        let replies = session.get(pia_live::PREDICT_QUERY_KEY).payload(body).timeout(Duration::from_secs(10)).wait().unwrap();
+        let reply = replies.recv().expect("a reply");
+        reply.result().map(|s| s.payload().to_bytes().into_owned()).map_err(|e| e.payload().try_to_string().unwrap().into_owned())
+    };
+    let ok = ask(serde_json::to_vec(&serde_json::json!({ "frames": frames })).unwrap()).expect("a prediction");
+    let pred = ForcePrediction::decode(&ok).unwrap();
+    assert_eq!((pred.horizon, pred.force_x.len(), pred.model_id.as_str()), (10, 10, "e2e-untrained"));
+    assert!(pred.force_x.iter().chain(&pred.force_y).all(|f| f.is_finite()));
+    let err = ask(serde_json::to_vec(&serde_json::json!({ "frames": &frames[..3] })).unwrap()).unwrap_err();
+    assert!(err.contains("20 frames"), "{err}");
+    assert!(ask(b"not json".to_vec()).unwrap_err().contains("not a window"));
     p.interrupt();
     c.interrupt();
     let served = json(&dir.join("serve.json"));

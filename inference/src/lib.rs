@@ -10,5 +10,7 @@
 mod service;
 mod streaming;
 
-pub use service::{InputError, InputKind, Service, ServiceConfig, ServiceCounters, ServiceError, WindowFrame, to_message};
+pub use service::{
+    AssembledFrame, InputError, InputKind, Service, ServiceConfig, ServiceCounters, ServiceError, WindowFrame, to_message,
+};
 pub use streaming::{FrameInput, InferenceError, StreamStats, StreamingPredictor};

@@ -195,6 +195,25 @@ struct RobotState {
     pending: Option<(u64, Vec2, Instant)>,
     last_frame: Option<u64>,
     last_seen: Option<Instant>,
+    newest: Option<AssembledFrame>,
+}
+
+/// The newest frame assembled for a robot, as the model saw it (for checks and diagnostics).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AssembledFrame {
+    /// The tick's stamp [ns].
+    pub stamp_ns: u64,
+    /// The raw scalars ([`pia_dataset::SCALAR_FEATURES`] order).
+    pub scalars: [f32; pia_model::SCALARS],
+    /// The bit-packed occupancy grid (cell `ix · cells + iy`, as the windows store it).
+    pub packed: Vec<u8>,
+}
+
+impl AssembledFrame {
+    /// Occupied cells, ascending.
+    pub fn occupied_cells(&self) -> Vec<usize> {
+        (0..self.packed.len() * 8).filter(|&i| (self.packed[i / 8] >> (i % 8)) & 1 == 1).collect()
+    }
 }
 
 const KEEP: usize = 8;
@@ -267,6 +286,11 @@ impl Service {
     /// The robots the service knows.
     pub fn robots(&self) -> Vec<String> {
         self.robots.keys().cloned().collect()
+    }
+
+    /// The newest frame assembled for `robot`.
+    pub fn newest_frame(&self, robot: &str) -> Option<&AssembledFrame> {
+        self.robots.get(robot).and_then(|s| s.newest.as_ref())
     }
 
     /// True if `robot` has a full 2 s window.
@@ -467,6 +491,7 @@ impl Service {
         })?;
         unpack_grid(&self.bits, &mut self.grid);
         state.last_frame = Some(t);
+        state.newest = Some(AssembledFrame { stamp_ns: t, scalars, packed: self.bits.clone() });
         let start = Instant::now();
         self.stream.push_frame(robot, &FrameInput { stamp_ns: t, grid: &self.grid, scalars })?;
         self.encode_ms.insert(robot.to_string(), start.elapsed().as_secs_f64() * 1e3);
