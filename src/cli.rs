@@ -180,6 +180,12 @@ pub enum Command {
     Demo(crate::demo::DemoArgs),
     /// One simulated run: with --live, the lab as a TIAGo on Zenoh (sensors and /clock out, cmd_vel in), recorded to MCAP.
     Sim(crate::live::SimArgs),
+    /// A/B-compare baseline, predictor, buttons and both as the paper's experiments do: runs, statistics, report.
+    ///
+    /// Runs a plan (round1: Exp. 1–5; round2: scenario 6 with the four conditions, counterbalanced) on a
+    /// simulated cohort, keeps every run's MCAP, and writes results.csv, stats.json (Shapiro–Wilk, ANOVA,
+    /// repeated measures, Tukey HSD, Mann–Whitney U, Wilcoxon) and report.md / report.html with figures.
+    Ab(crate::ab::AbArgs),
     /// Benchmarks that need the whole system (the component benchmarks are criterion: `cargo bench`).
     Bench {
         /// Which benchmark.
@@ -360,6 +366,7 @@ pub fn run(cli: Cli) -> Result<()> {
             crate::learn::evaluate_cmd(model.as_deref(), &data, split.parse()?, &out, tolerance_n, &device).map(|_| ())
         }
         Command::Demo(a) => crate::demo::demo(&a),
+        Command::Ab(a) => crate::ab::ab(&a),
         Command::Bench { which: BenchWhich::Live(a) } => crate::live::bench_live(&a),
         Command::Serve(a) => crate::live::serve(&a),
         Command::Control(a) => crate::live::control(&a),

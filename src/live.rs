@@ -216,6 +216,9 @@ pub struct SimArgs {
     /// Run number (the run's seed derives from the volunteer's seed, the run and the scenario).
     #[arg(long, default_value_t = 0)]
     pub run: usize,
+    /// The run's seed, overriding the one derived from the volunteer, the run and the scenario.
+    #[arg(long)]
+    pub run_seed: Option<u64>,
     /// The condition (which buttons the volunteer has; the controller's own flag says what it merges).
     #[arg(long, default_value = "both")]
     pub condition: String,
@@ -266,7 +269,7 @@ pub fn sim(a: &SimArgs) -> Result<SimReport> {
     }
     let vols = cohort(a.volunteer + 1, a.seed, &cfg.trait_ranges)?;
     let v = vols.get(a.volunteer).context("--volunteer is beyond the cohort")?;
-    let seed = crate::simulate::run_seed(v.seed, a.run, &scn.name);
+    let seed = a.run_seed.unwrap_or_else(|| crate::simulate::run_seed(v.seed, a.run, &scn.name));
     let label = cond.label(&scn);
     let id = RunId { volunteer: v.id.clone(), condition: label.clone(), seed };
     let topics = load_topics(a.topics.as_deref())?;

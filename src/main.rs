@@ -1,5 +1,6 @@
 //! `pia`: the command-line interface and glue of the pia toolkit; the work is done in the library crates.
 
+mod ab;
 mod cli;
 mod demo;
 mod inspect;

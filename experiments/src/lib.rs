@@ -1,4 +1,18 @@
 //! The paper's experiments as plans: cohorts, conditions, counterbalancing,
 //! statistics and the A/B report.
+//!
+//! The `pia ab` command calls, in order: [`plan::Plan::load`], [`runner::run_plan`] (or
+//! [`runner::run_plan_with`] and a live [`runner::RunExecutor`]), then
+//! [`report::write_report`].
 
+pub mod plan;
+pub mod report;
+pub mod runner;
 pub mod stats;
+
+pub use plan::{OrderPolicy, Plan, PlanError, ScheduledRun, schedule};
+pub use report::{ReportError, write_report};
+pub use runner::{
+    InProcess, PlanResults, RunContext, RunExecutor, RunOptions, RunOutput, RunRecord, RunnerError, ServiceHook, StatsFile,
+    run_plan, run_plan_with,
+};
