@@ -306,6 +306,8 @@ pub fn sim(a: &SimArgs) -> Result<SimReport> {
             rate: a.rate.max(0.0),
             step_timeout_s: a.step_timeout_s,
             wait_for_predictor: a.wait_for_predictor,
+            // Only a run whose controller uses the prediction waits for it.
+            wait_prediction: cond.predictor,
             ..Default::default()
         };
         let (r, c) = pia_live::run_live_episode(&session, world, &keys, &topics, &opts, &stop, &mut record)?;

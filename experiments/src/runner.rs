@@ -350,6 +350,18 @@ impl ServiceHook {
     pub fn counters(&self) -> PredictorCounters {
         self.counters
     }
+
+    fn predict_now(&mut self) {
+        match self.service.predict(std::slice::from_ref(&self.robot)) {
+            Ok(preds) => {
+                if let Some((_, p)) = preds.into_iter().next() {
+                    self.counters.predictions += 1;
+                    self.latest = Some(p);
+                }
+            }
+            Err(_) => self.counters.model_errors += 1,
+        }
+    }
 }
 
 impl PredictorHook for ServiceHook {
@@ -364,6 +376,14 @@ impl PredictorHook for ServiceHook {
             RunMessage::Odom(_) => InputKind::Odom,
             RunMessage::EnvForce(_) => InputKind::EnvForce,
             RunMessage::Goal(_) => InputKind::Goal,
+            // The tick's last message: a frame still waiting (its scan was lost) is
+            // assembled now with the scan held over, as `pia serve` does after its short wait.
+            RunMessage::CmdVel(_) => {
+                if !self.service.flush_pending(std::time::Duration::ZERO).is_empty() {
+                    self.predict_now();
+                }
+                return;
+            }
             _ => return,
         };
         let Ok(bytes) = msg.encode() else {
@@ -371,15 +391,7 @@ impl PredictorHook for ServiceHook {
             return;
         };
         match self.service.on_payload(&self.robot, kind, &bytes) {
-            Ok(true) => match self.service.predict(std::slice::from_ref(&self.robot)) {
-                Ok(preds) => {
-                    if let Some((_, p)) = preds.into_iter().next() {
-                        self.counters.predictions += 1;
-                        self.latest = Some(p);
-                    }
-                }
-                Err(_) => self.counters.model_errors += 1,
-            },
+            Ok(true) => self.predict_now(),
             Ok(false) => {}
             Err(_) => self.counters.refused_inputs += 1,
         }

@@ -174,7 +174,9 @@ pub fn run_controller(
                             if t.is_finite() {
                                 let due = next_tick.unwrap_or(t);
                                 if t + 1e-9 >= due {
-                                    *tick_at = Some(t);
+                                    // On the tick grid exactly as the in-process run computes it
+                                    // (k · period), so both make the same time comparisons.
+                                    *tick_at = Some((t / period).round() * period);
                                     next_tick = Some(((t + 1e-9) / period).floor() * period + period);
                                 }
                             }

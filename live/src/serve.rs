@@ -39,7 +39,7 @@ impl Default for ServeOptions {
 }
 
 /// How long a tick waits for a sensor message that has not come yet.
-const PENDING_WAIT: Duration = Duration::from_millis(20);
+const PENDING_WAIT: Duration = Duration::from_millis(60);
 
 enum Event {
     Input { robot: String, kind: InputKind, payload: Vec<u8> },

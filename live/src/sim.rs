@@ -177,6 +177,14 @@ pub fn run_live_episode(
     if st.controllers == 0 {
         tracing::warn!("no controller came up: the robot will stand still (watchdog)");
     }
+    // The tokens arrive with the peers' declarations; give the subscriptions of a
+    // service reached through a third peer a moment to settle before the first tick.
+    if opts.wait_for_predictor && st.predictors > 0 {
+        let settle = Instant::now() + Duration::from_millis(200);
+        while Instant::now() < settle {
+            st.drain(&rx, &mut world, record, settle.saturating_duration_since(Instant::now()));
+        }
+    }
     let publish = |publishers: &BTreeMap<TopicKind, zenoh::pubsub::Publisher<'static>>, m: &RunMessage| {
         if let (Some(kind), Ok(bytes)) = (m.kind(), m.encode())
             && let Some(p) = publishers.get(&kind)
