@@ -132,14 +132,15 @@ impl StreamingPredictor {
             );
         }
         let device = &self.predictor.device;
-        let grid = Tensor::<4>::from_data(TensorData::new(frame.grid.to_vec(), [1, 1, self.cells, self.cells]), device);
-        let features: Vec<f32> = self
-            .predictor
-            .model
-            .encode_frames(grid)
-            .into_data()
-            .try_to_vec::<f32>()
-            .map_err(|e| InferenceError::Model(format!("{e:?}")))?;
+        // A binary grid (as the service builds them) takes the sparse first convolution.
+        let encoded = match pia_model::occupied_frames(frame.grid, self.cells) {
+            Some(occupied) => self.predictor.model.encode_sparse(&occupied, self.cells),
+            None => self.predictor.model.encode_frames(Tensor::<4>::from_data(
+                TensorData::new(frame.grid.to_vec(), [1, 1, self.cells, self.cells]),
+                device,
+            )),
+        };
+        let features: Vec<f32> = encoded.into_data().try_to_vec::<f32>().map_err(|e| InferenceError::Model(format!("{e:?}")))?;
         let n = &self.predictor.norm;
         let mut scalars_norm = [0.0; SCALARS];
         for (i, v) in scalars_norm.iter_mut().enumerate() {

@@ -8,13 +8,21 @@ use std::hint::black_box;
 
 use burn::tensor::{Device, Tensor, TensorData};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use pia_model::{CnnLstmConfig, PAST, SCALARS};
+use pia_model::{CnnLstmConfig, CnnLstmPredictor, Normalisation, PAST, Predictor, SCALARS, WindowBatch, occupied_frames};
 
 fn bench(c: &mut Criterion) {
     let device = Device::flex();
     let cfg = CnnLstmConfig::new();
     let model = cfg.init(&device);
     let cells = cfg.map_cells;
+    let norm = Normalisation {
+        scalar_mean: [0.0; SCALARS],
+        scalar_std: [1.0; SCALARS],
+        force_std: [1.0; 2],
+        velocity_mean: [0.0; 2],
+        velocity_std: [1.0; 2],
+    };
+    let predictor = CnnLstmPredictor { model: model.clone(), norm, device: device.clone(), predict_velocity: false };
     let mut g = c.benchmark_group("cnn_lstm");
     g.sample_size(20);
     for threads in [1usize, 2] {
@@ -33,6 +41,29 @@ fn bench(c: &mut Criterion) {
                 })
             });
         }
+        // The predictor's path: binary grids take the sparse first convolution.
+        for batch in [1usize, 32] {
+            let maps: Vec<f32> = (0..batch * PAST * cells * cells).map(|i| if i % 37 == 0 { 1.0 } else { 0.0 }).collect();
+            let scal: Vec<f32> = (0..batch * PAST * SCALARS).map(|i| (i % 5) as f32 * 0.1).collect();
+            let past: Vec<f32> = vec![0.5; batch * PAST * 2];
+            g.throughput(Throughput::Elements(batch as u64));
+            g.bench_with_input(BenchmarkId::new(format!("full_window_sparse_{threads}t"), batch), &batch, |b, &batch| {
+                let w = WindowBatch { batch, map_cells: cells, maps: &maps, scalars: &scal, past_force: &past };
+                b.iter(|| pool.install(|| black_box(predictor.predict(&w).unwrap())))
+            });
+        }
+        let frame: Vec<f32> = (0..cells * cells).map(|i| if i % 37 == 0 { 1.0 } else { 0.0 }).collect();
+        let feats: Vec<f32> = (0..PAST * (cfg.channels[2] + SCALARS)).map(|i| (i % 7) as f32 * 0.1).collect();
+        g.bench_function(format!("serving_tick_sparse_{threads}t"), |b| {
+            b.iter(|| {
+                pool.install(|| {
+                    let occupied = occupied_frames(&frame, cells).unwrap();
+                    let enc = model.encode_sparse(&occupied, cells).into_data();
+                    let f = Tensor::<3>::from_data(TensorData::new(feats.clone(), [1, PAST, cfg.channels[2] + SCALARS]), &device);
+                    black_box((enc, model.forward_features(f).into_data()))
+                })
+            })
+        });
         // A serving tick: one new frame's features, then the LSTM over the cached 20.
         let frame: Vec<f32> = (0..cells * cells).map(|i| if i % 37 == 0 { 1.0 } else { 0.0 }).collect();
         let feats: Vec<f32> = (0..PAST * (cfg.channels[2] + SCALARS)).map(|i| (i % 7) as f32 * 0.1).collect();

@@ -98,6 +98,69 @@ impl CnnLstm {
         x.reshape([n, c, h * w]).mean_dim(2).reshape([n, c])
     }
 
+    /// [`encode_frames`](CnnLstm::encode_frames) for binary grids given by their
+    /// occupied cells (row-major `r · cells + c`, as the grids are laid out): the
+    /// first convolution is computed by scattering its kernel from each occupied
+    /// cell (a grid of 10,000 cells has a few hundred occupied), the rest as usual.
+    /// Equal to the dense path up to float rounding; the serving and evaluation
+    /// paths use it, training keeps the dense one (autodiff).
+    pub fn encode_sparse(&self, frames: &[Vec<usize>], cells: usize) -> Tensor<2> {
+        let device = self.conv1.weight.val().device();
+        let [c1, _, k, _] = self.conv1.weight.val().dims();
+        let w: Vec<f32> = self.conv1.weight.val().into_data().try_to_vec::<f32>().unwrap_or_default();
+        let b: Vec<f32> = match &self.conv1.bias {
+            Some(b) => b.val().into_data().try_to_vec::<f32>().unwrap_or_default(),
+            None => vec![0.0; c1],
+        };
+        // Stride 2, padding k/2 on each side (as `CnnLstmConfig::init` builds it).
+        let p = k / 2;
+        let o = (cells + 2 * p - k) / 2 + 1;
+        let n = frames.len();
+        let plane = o * o;
+        let mut out = vec![0.0f32; n * c1 * plane];
+        for (f, occupied) in frames.iter().enumerate() {
+            let base = f * c1 * plane;
+            for ch in 0..c1 {
+                out[base + ch * plane..base + (ch + 1) * plane].fill(b.get(ch).copied().unwrap_or(0.0));
+            }
+            for &cell in occupied {
+                let (r, c) = (cell / cells, cell % cells);
+                if r >= cells {
+                    continue;
+                }
+                for ky in 0..k {
+                    // Output row oy sees input row 2·oy + ky − p.
+                    let y2 = r + p;
+                    if y2 < ky || !(y2 - ky).is_multiple_of(2) {
+                        continue;
+                    }
+                    let oy = (y2 - ky) / 2;
+                    if oy >= o {
+                        continue;
+                    }
+                    for kx in 0..k {
+                        let x2 = c + p;
+                        if x2 < kx || !(x2 - kx).is_multiple_of(2) {
+                            continue;
+                        }
+                        let ox = (x2 - kx) / 2;
+                        if ox >= o {
+                            continue;
+                        }
+                        for ch in 0..c1 {
+                            out[base + ch * plane + oy * o + ox] += w[(ch * k + ky) * k + kx];
+                        }
+                    }
+                }
+            }
+        }
+        let x = relu(Tensor::<4>::from_data(burn::tensor::TensorData::new(out, [n, c1, o, o]), &device));
+        let x = relu(self.conv2.forward(x));
+        let x = relu(self.conv3.forward(x));
+        let [n, c, h, w] = x.dims();
+        x.reshape([n, c, h * w]).mean_dim(2).reshape([n, c])
+    }
+
     /// Runs the LSTM over per-step features `[B, T, C + S]` and returns the head's
     /// output `[B, horizon, per_step]`.
     pub fn forward_features(&self, features: Tensor<3>) -> Tensor<3> {
@@ -132,5 +195,37 @@ impl CnnLstm {
     /// Number of predicted steps.
     pub fn horizon(&self) -> usize {
         self.horizon
+    }
+}
+
+#[cfg(test)]
+mod sparse_tests {
+    use super::*;
+    use burn::tensor::TensorData;
+
+    #[test]
+    fn sparse_first_convolution_equals_the_dense_one() {
+        let device = Device::flex();
+        device.seed(4);
+        for (cells, kernels) in [(100, [5, 3, 3]), (21, [3, 3, 3]), (20, [5, 3, 3])] {
+            let model = CnnLstmConfig::new().with_map_cells(cells).with_kernels(kernels).init(&device);
+            // Three frames: empty, a few cells including the corners, a dense blob.
+            let mut frames: Vec<Vec<usize>> =
+                vec![vec![], vec![0, cells - 1, cells * cells - 1, cells * (cells - 1), cells * 7 + 3]];
+            frames.push((0..cells * cells).filter(|i| (i % 7 == 0) || (i / cells == cells / 2)).collect());
+            let mut dense = vec![0.0f32; frames.len() * cells * cells];
+            for (f, occ) in frames.iter().enumerate() {
+                for &i in occ {
+                    dense[f * cells * cells + i] = 1.0;
+                }
+            }
+            let x = Tensor::<4>::from_data(TensorData::new(dense, [frames.len(), 1, cells, cells]), &device);
+            let a: Vec<f32> = model.encode_frames(x).into_data().try_to_vec().unwrap();
+            let b: Vec<f32> = model.encode_sparse(&frames, cells).into_data().try_to_vec().unwrap();
+            assert_eq!(a.len(), b.len());
+            for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+                assert!((x - y).abs() <= 1e-5 * (1.0 + x.abs()), "cells {cells} feature {i}: dense {x} sparse {y}");
+            }
+        }
     }
 }

@@ -18,4 +18,6 @@ pub use artifact::{ARTIFACT_VERSION, Artifact, ArtifactMeta, Normalisation};
 pub use baselines::{LINEAR_FEATURES, LinearAr, LinearArFit, Persistence};
 pub use cnn_lstm::{CnnLstm, CnnLstmConfig};
 pub use error::ModelError;
-pub use predictor::{CnnLstmPredictor, HORIZON, PAST, Prediction, Predictor, SCALARS, WindowBatch, batch_tensors, decode_output};
+pub use predictor::{
+    CnnLstmPredictor, HORIZON, PAST, Prediction, Predictor, SCALARS, WindowBatch, batch_tensors, decode_output, occupied_frames,
+};

@@ -106,6 +106,29 @@ pub fn decode_output(out: Vec<f32>, batch: &WindowBatch<'_>, per_step: usize, no
         .collect()
 }
 
+/// The occupied cells of each `cells × cells` frame of `maps`, when every value is
+/// 0 or 1 (then [`CnnLstm::encode_sparse`](crate::CnnLstm::encode_sparse) applies);
+/// `None` for any other value.
+pub fn occupied_frames(maps: &[f32], cells: usize) -> Option<Vec<Vec<usize>>> {
+    let plane = cells * cells;
+    if plane == 0 || !maps.len().is_multiple_of(plane) {
+        return None;
+    }
+    let mut out = Vec::with_capacity(maps.len() / plane);
+    for frame in maps.chunks(plane) {
+        let mut occupied = Vec::new();
+        for (i, &v) in frame.iter().enumerate() {
+            if v == 1.0 {
+                occupied.push(i);
+            } else if v != 0.0 {
+                return None;
+            }
+        }
+        out.push(occupied);
+    }
+    Some(out)
+}
+
 /// Builds the input tensors of a batch.
 pub fn batch_tensors(batch: &WindowBatch<'_>, device: &Device) -> (Tensor<4>, Tensor<3>) {
     let (b, n) = (batch.batch, batch.map_cells);
@@ -125,7 +148,16 @@ impl Predictor for CnnLstmPredictor {
             return Ok(Vec::new());
         }
         let (maps, scalars) = batch_tensors(batch, &self.device);
-        let out = self.model.forward(maps, scalars);
+        // Binary grids (all of the datasets'): the sparse first convolution.
+        let out = match occupied_frames(batch.maps, batch.map_cells) {
+            Some(frames) => {
+                let enc = self.model.encode_sparse(&frames, batch.map_cells);
+                let [_, c] = enc.dims();
+                let features = Tensor::cat(vec![enc.reshape([batch.batch, PAST, c]), scalars], 2);
+                self.model.forward_features(features)
+            }
+            None => self.model.forward(maps, scalars),
+        };
         let [_, _, k] = out.dims();
         let values: Vec<f32> = out.into_data().try_to_vec::<f32>().map_err(|e| ModelError::Shape(format!("{e:?}")))?;
         Ok(decode_output(values, batch, k, &self.norm))
