@@ -515,7 +515,9 @@ fn markdown(r: &PlanResults, fig10: &[String], verdicts: &[Verdict]) -> String {
             };
             let s = cmp.measures.iter().find(|s| s.measure == m);
             let (pa, fa) = match s.and_then(|s| s.anova) {
-                Some(a) => (fmt_p(a.p), format!("{} ({}), {}", fmt_num(a.f, 2), a.df_between + a.df_within, fmt_num(a.eta2, 3))),
+                Some(a) => {
+                    (fmt_p(a.p), format!("{} ({}, {}), {}", fmt_num(a.f, 2), a.df_between, a.df_within, fmt_num(a.eta2, 3)))
+                }
                 None => ("–".into(), "–".into()),
             };
             let pw = paired(r, m, "exp3", "exp4").map_or("–".into(), |t| fmt_p(t.p));
