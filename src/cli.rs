@@ -99,7 +99,7 @@ pub enum Command {
         #[arg(long, value_name = "DIR")]
         data: PathBuf,
         /// Where the model artifact goes (weights, configs, normalisation, checkpoints).
-        #[arg(long, value_name = "DIR", default_value = "model")]
+        #[arg(long, value_name = "DIR", default_value = "trained-model")]
         out: PathBuf,
         /// Training config (JSON, as saved in train_config.json); flags below override it.
         #[arg(long, value_name = "FILE")]

@@ -84,7 +84,7 @@ fn stop_flag() -> Arc<AtomicBool> {
 #[derive(Debug, Clone, Args)]
 pub struct ServeArgs {
     /// The model artifact folder (`pia train --out`); its dataset_manifest.json says how frames are built.
-    #[arg(long, value_name = "DIR", default_value = "model")]
+    #[arg(long, value_name = "DIR", default_value = "trained-model")]
     pub model: PathBuf,
     /// A robot to serve (its keys are `<robot>/scan`, ...). Repeatable; none: discover robots by key.
     #[arg(long = "robot", value_name = "NAME")]
