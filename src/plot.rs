@@ -509,12 +509,17 @@ fn draw_map(
         }
     }
 
+    // Each step as its own segment: a thick polyline's miter joins turn the sharp
+    // reversals of the human's swing around the bar into long spikes.
+    fn segments(points: &[TimedPoint], color: RGBColor) -> impl Iterator<Item = PathElement<(f64, f64)>> + '_ {
+        points.windows(2).map(move |w| PathElement::new(vec![(w[0].1, w[0].2), (w[1].1, w[1].2)], color.stroke_width(2)))
+    }
     if !robot.is_empty() {
-        chart.draw_series(LineSeries::new(robot.iter().map(|p| (p.1, p.2)), ROBOT.stroke_width(2))).map_err(draw_err)?;
+        chart.draw_series(segments(robot, ROBOT)).map_err(draw_err)?;
         legend.push((Swatch::Line(ROBOT), "robot".into()));
     }
     if !data.human.is_empty() {
-        chart.draw_series(LineSeries::new(data.human.iter().map(|p| (p.1, p.2)), HUMAN.stroke_width(2))).map_err(draw_err)?;
+        chart.draw_series(segments(&data.human, HUMAN)).map_err(draw_err)?;
         legend.push((Swatch::Line(HUMAN), "human".into()));
     }
     if let Some(p) = start {
