@@ -151,3 +151,39 @@ fn bad_payloads_are_counted_and_refused_without_touching_the_window() {
         .unwrap_err();
     assert!(e.to_string().contains("20 × 20"), "{e}");
 }
+
+#[test]
+fn a_robot_that_goes_quiet_is_forgotten() {
+    let window = WindowConfig { map_cells: 20, ..WindowConfig::default() };
+    let device = Device::flex();
+    let config = CnnLstmConfig::new().with_map_cells(20);
+    let norm = Normalisation {
+        scalar_mean: [0.0; 8],
+        scalar_std: [1.0; 8],
+        force_std: [1.0; 2],
+        velocity_mean: [0.0; 2],
+        velocity_std: [1.0; 2],
+    };
+    let predictor = CnnLstmPredictor { model: config.init(&device), norm: norm.clone(), device, predict_velocity: false };
+    let meta = ArtifactMeta {
+        artifact_version: ARTIFACT_VERSION,
+        layout_version: 1,
+        model_id: "t".into(),
+        normalisation: norm,
+        map_cells: 20,
+        notes: serde_json::Value::Null,
+    };
+    let cfg = ServiceConfig { quiet_timeout_s: 0.05, ..ServiceConfig::default() };
+    let mut svc = Service::new(Artifact { meta, config, predictor, linear: None }, window, cfg).unwrap();
+    let mut w = WrenchStamped::default();
+    for (robot, sec) in [("quiet", 1), ("busy", 1)] {
+        w.header.stamp = pia_msgs::Time::new(sec, 0);
+        svc.on_payload(robot, InputKind::WristFt, &w.encode().unwrap()).unwrap();
+    }
+    std::thread::sleep(std::time::Duration::from_millis(80));
+    w.header.stamp = pia_msgs::Time::new(2, 0);
+    svc.on_payload("busy", InputKind::WristFt, &w.encode().unwrap()).unwrap();
+    assert_eq!(svc.forget_quiet(), vec!["quiet".to_string()]);
+    assert_eq!(svc.robots(), vec!["busy".to_string()]);
+    assert_eq!(svc.counters().forgotten, 1);
+}
