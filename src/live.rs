@@ -238,7 +238,7 @@ pub struct SimArgs {
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Output folder: the session's MCAP and result.json.
-    #[arg(long, value_name = "DIR", default_value = "live")]
+    #[arg(long, value_name = "DIR", default_value = "live-run")]
     pub out: PathBuf,
     /// Topic names as TOML; keys follow them.
     #[arg(long, value_name = "FILE")]

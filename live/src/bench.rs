@@ -55,7 +55,7 @@ pub struct LatencyReport {
     pub inference_p50_ms: f64,
     /// 99th percentile of the model's time [ms].
     pub inference_p99_ms: f64,
-    /// Predictions per tick batch on average (robots due together share one forward pass).
+    /// The service's counters at the end of the case.
     pub service_counters: pia_inference::ServiceCounters,
 }
 

@@ -27,7 +27,7 @@ use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
 
 use crate::LiveError;
-use crate::keys::{CONTROLLER_TOKEN_PREFIX, PREDICTOR_TOKEN_PREFIX, RobotKeys};
+use crate::keys::{PREDICTOR_TOKEN_PREFIX, RobotKeys};
 
 /// How the live lab runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -147,7 +147,6 @@ pub fn run_live_episode(
         })
         .wait()
         .map_err(|e| zerr(PREDICTOR_TOKEN_PREFIX, e))?;
-    let _ = CONTROLLER_TOKEN_PREFIX;
     let mut publishers: BTreeMap<TopicKind, zenoh::pubsub::Publisher<'static>> = BTreeMap::new();
     for kind in [
         TopicKind::Scan,
