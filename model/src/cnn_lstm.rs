@@ -101,9 +101,10 @@ impl CnnLstm {
     /// [`encode_frames`](CnnLstm::encode_frames) for binary grids given by their
     /// occupied cells (row-major `r · cells + c`, as the grids are laid out): the
     /// first convolution is computed by scattering its kernel from each occupied
-    /// cell (a grid of 10,000 cells has a few hundred occupied), the rest as usual.
-    /// Equal to the dense path up to float rounding; the serving and evaluation
-    /// paths use it, training keeps the dense one (autodiff).
+    /// cell (a grid of 10,000 cells has a few hundred occupied), the second and
+    /// third as im2col and one matrix product each ([`crate::gemm_conv`]), on the
+    /// CPU. Equal to the dense path up to float rounding; the serving and
+    /// evaluation paths use it, training keeps Burn's `conv2d` (autodiff).
     pub fn encode_sparse(&self, frames: &[Vec<usize>], cells: usize) -> Tensor<2> {
         let device = self.conv1.weight.val().device();
         let [c1, _, k, _] = self.conv1.weight.val().dims();
@@ -154,11 +155,28 @@ impl CnnLstm {
                 }
             }
         }
-        let x = relu(Tensor::<4>::from_data(burn::tensor::TensorData::new(out, [n, c1, o, o]), &device));
-        let x = relu(self.conv2.forward(x));
-        let x = relu(self.conv3.forward(x));
-        let [n, c, h, w] = x.dims();
-        x.reshape([n, c, h * w]).mean_dim(2).reshape([n, c])
+        for v in &mut out {
+            *v = v.max(0.0);
+        }
+        // The second and third convolutions as im2col + one matrix product each.
+        let (mut x, mut side, mut ch) = (out, o, c1);
+        for conv in [&self.conv2, &self.conv3] {
+            let [c_out, c_in, k, _] = conv.weight.val().dims();
+            if c_in != ch {
+                break;
+            }
+            let w: Vec<f32> = conv.weight.val().into_data().try_to_vec::<f32>().unwrap_or_default();
+            let b: Vec<f32> = match &conv.bias {
+                Some(b) => b.val().into_data().try_to_vec::<f32>().unwrap_or_default(),
+                None => vec![0.0; c_out],
+            };
+            let (y, oh, _) = crate::gemm_conv::conv_relu(&x, n, c_in, side, side, &w, &b, c_out, k);
+            (x, side, ch) = (y, oh, c_out);
+        }
+        // Global average pooling per frame and channel.
+        let plane = (side * side).max(1);
+        let pooled: Vec<f32> = x.chunks(plane).map(|c| c.iter().sum::<f32>() / plane as f32).collect();
+        Tensor::<2>::from_data(burn::tensor::TensorData::new(pooled, [n, ch]), &device)
     }
 
     /// Runs the LSTM over per-step features `[B, T, C + S]` and returns the head's

@@ -12,6 +12,7 @@ mod artifact;
 mod baselines;
 mod cnn_lstm;
 mod error;
+pub mod gemm_conv;
 mod predictor;
 
 pub use artifact::{ARTIFACT_VERSION, Artifact, ArtifactMeta, Normalisation};
