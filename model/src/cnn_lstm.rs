@@ -106,77 +106,24 @@ impl CnnLstm {
     /// CPU. Equal to the dense path up to float rounding; the serving and
     /// evaluation paths use it, training keeps Burn's `conv2d` (autodiff).
     pub fn encode_sparse(&self, frames: &[Vec<usize>], cells: usize) -> Tensor<2> {
+        use rayon::prelude::*;
         let device = self.conv1.weight.val().device();
-        let [c1, _, k, _] = self.conv1.weight.val().dims();
-        let w: Vec<f32> = self.conv1.weight.val().into_data().try_to_vec::<f32>().unwrap_or_default();
-        let b: Vec<f32> = match &self.conv1.bias {
-            Some(b) => b.val().into_data().try_to_vec::<f32>().unwrap_or_default(),
-            None => vec![0.0; c1],
-        };
-        // Stride 2, padding k/2 on each side (as `CnnLstmConfig::init` builds it).
-        let p = k / 2;
-        let o = (cells + 2 * p - k) / 2 + 1;
-        let n = frames.len();
-        let plane = o * o;
-        let mut out = vec![0.0f32; n * c1 * plane];
-        for (f, occupied) in frames.iter().enumerate() {
-            let base = f * c1 * plane;
-            for ch in 0..c1 {
-                out[base + ch * plane..base + (ch + 1) * plane].fill(b.get(ch).copied().unwrap_or(0.0));
-            }
-            for &cell in occupied {
-                let (r, c) = (cell / cells, cell % cells);
-                if r >= cells {
-                    continue;
-                }
-                for ky in 0..k {
-                    // Output row oy sees input row 2·oy + ky − p.
-                    let y2 = r + p;
-                    if y2 < ky || !(y2 - ky).is_multiple_of(2) {
-                        continue;
-                    }
-                    let oy = (y2 - ky) / 2;
-                    if oy >= o {
-                        continue;
-                    }
-                    for kx in 0..k {
-                        let x2 = c + p;
-                        if x2 < kx || !(x2 - kx).is_multiple_of(2) {
-                            continue;
-                        }
-                        let ox = (x2 - kx) / 2;
-                        if ox >= o {
-                            continue;
-                        }
-                        for ch in 0..c1 {
-                            out[base + ch * plane + oy * o + ox] += w[(ch * k + ky) * k + kx];
-                        }
-                    }
-                }
-            }
-        }
-        for v in &mut out {
-            *v = v.max(0.0);
-        }
-        // The second and third convolutions as im2col + one matrix product each.
-        let (mut x, mut side, mut ch) = (out, o, c1);
-        for conv in [&self.conv2, &self.conv3] {
-            let [c_out, c_in, k, _] = conv.weight.val().dims();
-            if c_in != ch {
-                break;
-            }
+        let layer = |conv: &Conv2d| {
+            let dims = conv.weight.val().dims();
             let w: Vec<f32> = conv.weight.val().into_data().try_to_vec::<f32>().unwrap_or_default();
             let b: Vec<f32> = match &conv.bias {
                 Some(b) => b.val().into_data().try_to_vec::<f32>().unwrap_or_default(),
-                None => vec![0.0; c_out],
+                None => vec![0.0; dims[0]],
             };
-            let (y, oh, _) = crate::gemm_conv::conv_relu(&x, n, c_in, side, side, &w, &b, c_out, k);
-            (x, side, ch) = (y, oh, c_out);
-        }
-        // Global average pooling per frame and channel.
-        let plane = (side * side).max(1);
-        let pooled: Vec<f32> = x.chunks(plane).map(|c| c.iter().sum::<f32>() / plane as f32).collect();
-        Tensor::<2>::from_data(burn::tensor::TensorData::new(pooled, [n, ch]), &device)
+            (dims, w, b)
+        };
+        let layers = [layer(&self.conv1), layer(&self.conv2), layer(&self.conv3)];
+        let features = layers[2].0[0];
+        // A few frames per matrix product keeps im2col's buffer in cache; chunks run in parallel.
+        const CHUNK: usize = 2;
+        let pooled: Vec<f32> =
+            frames.par_chunks(CHUNK).map(|chunk| encode_chunk(chunk, cells, &layers)).collect::<Vec<_>>().concat();
+        Tensor::<2>::from_data(burn::tensor::TensorData::new(pooled, [frames.len(), features]), &device)
     }
 
     /// Runs the LSTM over per-step features `[B, T, C + S]` and returns the head's
@@ -214,6 +161,72 @@ impl CnnLstm {
     pub fn horizon(&self) -> usize {
         self.horizon
     }
+}
+
+type Layer = ([usize; 4], Vec<f32>, Vec<f32>);
+
+/// [`CnnLstm::encode_sparse`] on a few frames: the first convolution by scatter, the
+/// others by im2col + gemm, ReLU after each, global average pooling.
+fn encode_chunk(frames: &[Vec<usize>], cells: usize, layers: &[Layer; 3]) -> Vec<f32> {
+    let ([c1, _, k, _], w, b) = &layers[0];
+    let (c1, k) = (*c1, *k);
+    // Stride 2, padding k/2 on each side (as `CnnLstmConfig::init` builds it).
+    let p = k / 2;
+    let o = (cells + 2 * p - k) / 2 + 1;
+    let n = frames.len();
+    let plane = o * o;
+    let mut out = vec![0.0f32; n * c1 * plane];
+    for (f, occupied) in frames.iter().enumerate() {
+        let base = f * c1 * plane;
+        for ch in 0..c1 {
+            out[base + ch * plane..base + (ch + 1) * plane].fill(b.get(ch).copied().unwrap_or(0.0));
+        }
+        for &cell in occupied {
+            let (r, c) = (cell / cells, cell % cells);
+            if r >= cells {
+                continue;
+            }
+            for ky in 0..k {
+                // Output row oy sees input row 2·oy + ky − p.
+                let y2 = r + p;
+                if y2 < ky || !(y2 - ky).is_multiple_of(2) {
+                    continue;
+                }
+                let oy = (y2 - ky) / 2;
+                if oy >= o {
+                    continue;
+                }
+                for kx in 0..k {
+                    let x2 = c + p;
+                    if x2 < kx || !(x2 - kx).is_multiple_of(2) {
+                        continue;
+                    }
+                    let ox = (x2 - kx) / 2;
+                    if ox >= o {
+                        continue;
+                    }
+                    for ch in 0..c1 {
+                        if let Some(v) = w.get((ch * k + ky) * k + kx) {
+                            out[base + ch * plane + oy * o + ox] += v;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    for v in &mut out {
+        *v = v.max(0.0);
+    }
+    let (mut x, mut side, mut ch) = (out, o, c1);
+    for ([c_out, c_in, k, _], w, b) in &layers[1..] {
+        if *c_in != ch {
+            break;
+        }
+        let (y, oh, _) = crate::gemm_conv::conv_relu(&x, n, *c_in, side, side, w, b, *c_out, *k);
+        (x, side, ch) = (y, oh, *c_out);
+    }
+    let plane = (side * side).max(1);
+    x.chunks(plane).map(|c| c.iter().sum::<f32>() / plane as f32).collect()
 }
 
 #[cfg(test)]

@@ -147,16 +147,20 @@ impl Predictor for CnnLstmPredictor {
         if batch.batch == 0 {
             return Ok(Vec::new());
         }
-        let (maps, scalars) = batch_tensors(batch, &self.device);
         // Binary grids (all of the datasets'): the sparse first convolution.
         let out = match occupied_frames(batch.maps, batch.map_cells) {
             Some(frames) => {
+                let scalars =
+                    Tensor::<3>::from_data(TensorData::new(batch.scalars.to_vec(), [batch.batch, PAST, SCALARS]), &self.device);
                 let enc = self.model.encode_sparse(&frames, batch.map_cells);
                 let [_, c] = enc.dims();
                 let features = Tensor::cat(vec![enc.reshape([batch.batch, PAST, c]), scalars], 2);
                 self.model.forward_features(features)
             }
-            None => self.model.forward(maps, scalars),
+            None => {
+                let (maps, scalars) = batch_tensors(batch, &self.device);
+                self.model.forward(maps, scalars)
+            }
         };
         let [_, _, k] = out.dims();
         let values: Vec<f32> = out.into_data().try_to_vec::<f32>().map_err(|e| ModelError::Shape(format!("{e:?}")))?;
