@@ -360,13 +360,7 @@ fn untrained_service() -> Result<pia_inference::Service> {
     let device = burn::tensor::Device::flex();
     let config = CnnLstmConfig::new();
     let model = config.init(&device);
-    let norm = Normalisation {
-        scalar_mean: [0.0; 8],
-        scalar_std: [1.0; 8],
-        force_std: [1.0; 2],
-        velocity_mean: [0.0; 2],
-        velocity_std: [1.0; 2],
-    };
+    let norm = Normalisation::identity();
     let meta = ArtifactMeta {
         artifact_version: ARTIFACT_VERSION,
         layout_version: pia_dataset::LAYOUT_VERSION,

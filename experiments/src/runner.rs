@@ -281,17 +281,7 @@ pub struct PlanResults {
     pub wall_s: f64,
 }
 
-/// SplitMix64: a run's seed from the volunteer's seed, the run and the scenario (as `pia simulate`).
-pub fn run_seed(volunteer_seed: u64, run: usize, scenario: &str) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in scenario.bytes() {
-        h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
-    }
-    let mut z = volunteer_seed ^ h ^ (run as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
+pub use pia_sim::run_seed;
 
 /// The seed of a scheduled run: [`run_seed`] of the volunteer's seed, the repetition and
 /// `"<scenario>:<condition>"` — independent of the run's position, so counterbalancing

@@ -15,13 +15,7 @@ fn service(cells: usize, window: WindowConfig) -> Service {
     device.seed(3);
     let config = CnnLstmConfig::new().with_map_cells(cells);
     let model = config.init(&device);
-    let norm = Normalisation {
-        scalar_mean: [0.0; 8],
-        scalar_std: [1.0; 8],
-        force_std: [1.0; 2],
-        velocity_mean: [0.0; 2],
-        velocity_std: [1.0; 2],
-    };
+    let norm = Normalisation::identity();
     let meta = ArtifactMeta {
         artifact_version: ARTIFACT_VERSION,
         layout_version: pia_dataset::LAYOUT_VERSION,
@@ -127,18 +121,8 @@ fn bad_payloads_are_counted_and_refused_without_touching_the_window() {
     // A model trained on other grids is refused.
     let device = Device::flex();
     let config = CnnLstmConfig::new().with_map_cells(20);
-    let predictor = CnnLstmPredictor {
-        model: config.init(&device),
-        norm: Normalisation {
-            scalar_mean: [0.0; 8],
-            scalar_std: [1.0; 8],
-            force_std: [1.0; 2],
-            velocity_mean: [0.0; 2],
-            velocity_std: [1.0; 2],
-        },
-        device,
-        predict_velocity: false,
-    };
+    let predictor =
+        CnnLstmPredictor { model: config.init(&device), norm: Normalisation::identity(), device, predict_velocity: false };
     let meta = ArtifactMeta {
         artifact_version: ARTIFACT_VERSION,
         layout_version: 1,
@@ -157,13 +141,7 @@ fn a_robot_that_goes_quiet_is_forgotten() {
     let window = WindowConfig { map_cells: 20, ..WindowConfig::default() };
     let device = Device::flex();
     let config = CnnLstmConfig::new().with_map_cells(20);
-    let norm = Normalisation {
-        scalar_mean: [0.0; 8],
-        scalar_std: [1.0; 8],
-        force_std: [1.0; 2],
-        velocity_mean: [0.0; 2],
-        velocity_std: [1.0; 2],
-    };
+    let norm = Normalisation::identity();
     let predictor = CnnLstmPredictor { model: config.init(&device), norm: norm.clone(), device, predict_velocity: false };
     let meta = ArtifactMeta {
         artifact_version: ARTIFACT_VERSION,

@@ -15,13 +15,7 @@ fn bench(c: &mut Criterion) {
     let cfg = CnnLstmConfig::new();
     let model = cfg.init(&device);
     let cells = cfg.map_cells;
-    let norm = Normalisation {
-        scalar_mean: [0.0; SCALARS],
-        scalar_std: [1.0; SCALARS],
-        force_std: [1.0; 2],
-        velocity_mean: [0.0; 2],
-        velocity_std: [1.0; 2],
-    };
+    let norm = Normalisation::identity();
     let predictor = CnnLstmPredictor { model: model.clone(), norm, device: device.clone(), predict_velocity: false };
     let mut g = c.benchmark_group("cnn_lstm");
     g.sample_size(20);

@@ -32,6 +32,19 @@ pub struct Normalisation {
     pub velocity_std: [f32; 2],
 }
 
+impl Normalisation {
+    /// No normalisation: zero means, unit deviations (untrained models, tests, benchmarks).
+    pub fn identity() -> Self {
+        Normalisation {
+            scalar_mean: [0.0; SCALARS],
+            scalar_std: [1.0; SCALARS],
+            force_std: [1.0; 2],
+            velocity_mean: [0.0; 2],
+            velocity_std: [1.0; 2],
+        }
+    }
+}
+
 /// `artifact.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ArtifactMeta {

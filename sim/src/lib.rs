@@ -27,7 +27,7 @@ mod pair;
 mod scenario;
 mod sensors;
 
-pub use cohort::{MAX_DECISIONS, Range, TraitRanges, Traits, Volunteer, cohort};
+pub use cohort::{MAX_DECISIONS, Range, TraitRanges, Traits, Volunteer, cohort, run_seed};
 pub use episode::{
     EpisodeOptions, EpisodeResult, Observation, Outcome, PredictorHook, RunId, Sensed, World, controller_node, diagnostics_json,
     env_force_msg, run_episode,
