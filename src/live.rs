@@ -356,21 +356,13 @@ pub struct BenchLiveArgs {
 }
 
 fn untrained_service() -> Result<pia_inference::Service> {
-    use pia_model::{ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstmConfig, CnnLstmPredictor, Normalisation};
     let device = burn::tensor::Device::flex();
-    let config = CnnLstmConfig::new();
-    let model = config.init(&device);
-    let norm = Normalisation::identity();
-    let meta = ArtifactMeta {
-        artifact_version: ARTIFACT_VERSION,
-        layout_version: pia_dataset::LAYOUT_VERSION,
-        model_id: "untrained".into(),
-        normalisation: norm.clone(),
-        map_cells: config.map_cells,
-        notes: serde_json::Value::Null,
-    };
-    let predictor = CnnLstmPredictor { model, norm, device, predict_velocity: false };
-    let artifact = Artifact { meta, config, predictor, linear: None };
+    let artifact = pia_model::Artifact::untrained(
+        pia_model::CnnLstmConfig::new(),
+        "untrained",
+        pia_dataset::LAYOUT_VERSION,
+        &device,
+    );
     Ok(pia_inference::Service::new(artifact, pia_dataset::WindowConfig::default(), Default::default())?)
 }
 

@@ -2,7 +2,7 @@
 
 use std::collections::{BTreeMap, VecDeque};
 
-use burn::tensor::{Tensor, TensorData};
+use burn::tensor::Tensor;
 use pia_model::{CnnLstmPredictor, PAST, Prediction, SCALARS, WindowBatch, decode_output};
 use thiserror::Error;
 
@@ -87,8 +87,8 @@ pub struct StreamingPredictor {
 impl StreamingPredictor {
     /// Serves `predictor` (its normalisation comes with it) for grids of `cells × cells`.
     pub fn new(predictor: CnnLstmPredictor, cells: usize) -> Self {
-        let probe = Tensor::<4>::zeros([1, 1, cells, cells], &predictor.device);
-        let [_, feature_dim] = predictor.model.encode_frames(probe).dims();
+        let probe = Tensor::<4>::zeros([1, 1, cells, cells], predictor.device());
+        let [_, feature_dim] = predictor.model().encode_frames(probe).dims();
         Self { predictor, cells, feature_dim, robots: BTreeMap::new(), stats: StreamStats::default() }
     }
 
@@ -131,17 +131,10 @@ impl StreamingPredictor {
                 InferenceError::OutOfOrder { robot: robot.into(), stamp_ns: frame.stamp_ns, newest_ns },
             );
         }
-        let device = &self.predictor.device;
-        // A binary grid (as the service builds them) takes the sparse first convolution.
-        let encoded = match pia_model::occupied_frames(frame.grid, self.cells) {
-            Some(occupied) => self.predictor.model.encode_sparse(&occupied, self.cells),
-            None => self.predictor.model.encode_frames(Tensor::<4>::from_data(
-                TensorData::new(frame.grid.to_vec(), [1, 1, self.cells, self.cells]),
-                device,
-            )),
-        };
-        let features: Vec<f32> = encoded.into_data().try_to_vec::<f32>().map_err(|e| InferenceError::Model(format!("{e:?}")))?;
-        let n = &self.predictor.norm;
+        // The convolutions run once per frame, here (on the CPU, the packed host path).
+        let features =
+            self.predictor.encode_grid(frame.grid, self.cells).map_err(|e| InferenceError::Model(e.to_string()))?;
+        let n = self.predictor.norm();
         let mut scalars_norm = [0.0; SCALARS];
         for (i, v) in scalars_norm.iter_mut().enumerate() {
             *v = (frame.scalars[i] - n.scalar_mean[i]) / n.scalar_std[i];
@@ -174,13 +167,10 @@ impl StreamingPredictor {
                 past_force.extend_from_slice(&f.force);
             }
         }
-        let device = &self.predictor.device;
-        let x = Tensor::<3>::from_data(TensorData::new(feats, [b, PAST, d]), device);
-        let out = self.predictor.model.forward_features(x);
-        let [_, _, k] = out.dims();
-        let values = out.into_data().try_to_vec::<f32>().map_err(|e| InferenceError::Model(format!("{e:?}")))?;
+        let (values, k) =
+            self.predictor.forward_features(feats, b).map_err(|e| InferenceError::Model(e.to_string()))?;
         let view = WindowBatch { batch: b, map_cells: self.cells, maps: &[], scalars: &[], past_force: &past_force };
-        let preds = decode_output(values, &view, k, &self.predictor.norm);
+        let preds = decode_output(values, &view, k, self.predictor.norm());
         self.stats.predictions += b as u64;
         Ok(ready.iter().zip(preds).map(|((r, w), p)| (r.to_string(), w.back().map_or(0, |f| f.stamp_ns), p)).collect())
     }

@@ -6,26 +6,15 @@
 use burn::tensor::Device;
 use pia_dataset::{Recorder, RecorderOptions, RunMetadata, WindowConfig, WindowSet};
 use pia_inference::{InputError, InputKind, Service, ServiceConfig};
-use pia_model::{ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstmConfig, CnnLstmPredictor, Normalisation};
+use pia_model::{Artifact, CnnLstmConfig};
 use pia_msgs::{RosMessage, RunMessage, Topics, WrenchStamped};
 use pia_sim::{ConditionName, EpisodeOptions, RunCondition, RunId, Scenario, cohort};
 
 fn service(cells: usize, window: WindowConfig) -> Service {
     let device = Device::flex();
     device.seed(3);
-    let config = CnnLstmConfig::new().with_map_cells(cells);
-    let model = config.init(&device);
-    let norm = Normalisation::identity();
-    let meta = ArtifactMeta {
-        artifact_version: ARTIFACT_VERSION,
-        layout_version: pia_dataset::LAYOUT_VERSION,
-        model_id: "t".into(),
-        normalisation: norm.clone(),
-        map_cells: cells,
-        notes: serde_json::Value::Null,
-    };
-    let predictor = CnnLstmPredictor { model, norm, device, predict_velocity: false };
-    Service::new(Artifact { meta, config, predictor, linear: None }, window, ServiceConfig::default()).unwrap()
+    let artifact = Artifact::untrained(CnnLstmConfig::new().with_map_cells(cells), "t", pia_dataset::LAYOUT_VERSION, &device);
+    Service::new(artifact, window, ServiceConfig::default()).unwrap()
 }
 
 fn kind(m: &RunMessage) -> Option<InputKind> {
@@ -121,18 +110,8 @@ fn bad_payloads_are_counted_and_refused_without_touching_the_window() {
     // A model trained on other grids is refused.
     let device = Device::flex();
     let config = CnnLstmConfig::new().with_map_cells(20);
-    let predictor =
-        CnnLstmPredictor { model: config.init(&device), norm: Normalisation::identity(), device, predict_velocity: false };
-    let meta = ArtifactMeta {
-        artifact_version: ARTIFACT_VERSION,
-        layout_version: 1,
-        model_id: "t".into(),
-        normalisation: predictor.norm.clone(),
-        map_cells: 20,
-        notes: serde_json::Value::Null,
-    };
-    let e = Service::new(Artifact { meta, config, predictor, linear: None }, WindowConfig::default(), ServiceConfig::default())
-        .unwrap_err();
+    let artifact = Artifact::untrained(config, "t", 1, &device);
+    let e = Service::new(artifact, WindowConfig::default(), ServiceConfig::default()).unwrap_err();
     assert!(e.to_string().contains("20 × 20"), "{e}");
 }
 
@@ -140,19 +119,9 @@ fn bad_payloads_are_counted_and_refused_without_touching_the_window() {
 fn a_robot_that_goes_quiet_is_forgotten() {
     let window = WindowConfig { map_cells: 20, ..WindowConfig::default() };
     let device = Device::flex();
-    let config = CnnLstmConfig::new().with_map_cells(20);
-    let norm = Normalisation::identity();
-    let predictor = CnnLstmPredictor { model: config.init(&device), norm: norm.clone(), device, predict_velocity: false };
-    let meta = ArtifactMeta {
-        artifact_version: ARTIFACT_VERSION,
-        layout_version: 1,
-        model_id: "t".into(),
-        normalisation: norm,
-        map_cells: 20,
-        notes: serde_json::Value::Null,
-    };
+    let artifact = Artifact::untrained(CnnLstmConfig::new().with_map_cells(20), "t", 1, &device);
     let cfg = ServiceConfig { quiet_timeout_s: 0.05, ..ServiceConfig::default() };
-    let mut svc = Service::new(Artifact { meta, config, predictor, linear: None }, window, cfg).unwrap();
+    let mut svc = Service::new(artifact, window, cfg).unwrap();
     let mut w = WrenchStamped::default();
     for (robot, sec) in [("quiet", 1), ("busy", 1)] {
         w.header.stamp = pia_msgs::Time::new(sec, 0);

@@ -1,6 +1,8 @@
-//! Inference latency of the CNN-LSTM on Burn's `flex` CPU backend: a full window
-//! at batch 1 and 32 with 1 and 2 threads, and a serving tick (one new frame's
-//! convolution plus the LSTM over 20 cached feature vectors).
+//! Inference latency of the CNN-LSTM on the CPU, 1 and 2 threads: a full window at
+//! batch 1 and 32, a serving tick (one new frame's convolutions plus the LSTM over 20
+//! cached feature vectors) and the LSTM with its head alone; `predictor_*` is the
+//! path `CnnLstmPredictor` takes (`CpuCnnLstm`), `full_window` and
+//! `serving_tick_one_new_frame` Burn's own `flex` forward, for comparison.
 
 #![allow(clippy::unwrap_used, missing_docs)]
 
@@ -8,7 +10,7 @@ use std::hint::black_box;
 
 use burn::tensor::{Device, Tensor, TensorData};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use pia_model::{CnnLstmConfig, CnnLstmPredictor, Normalisation, PAST, Predictor, SCALARS, WindowBatch, occupied_frames};
+use pia_model::{CnnLstmConfig, CnnLstmPredictor, Normalisation, PAST, Predictor, SCALARS, WindowBatch};
 
 fn bench(c: &mut Criterion) {
     let device = Device::flex();
@@ -16,7 +18,7 @@ fn bench(c: &mut Criterion) {
     let model = cfg.init(&device);
     let cells = cfg.map_cells;
     let norm = Normalisation::identity();
-    let predictor = CnnLstmPredictor { model: model.clone(), norm, device: device.clone(), predict_velocity: false };
+    let predictor = CnnLstmPredictor::new(model.clone(), cells, norm, device.clone(), false);
     let mut g = c.benchmark_group("cnn_lstm");
     g.sample_size(20);
     for threads in [1usize, 2] {
@@ -35,33 +37,32 @@ fn bench(c: &mut Criterion) {
                 })
             });
         }
-        // The predictor's path: binary grids take the sparse first convolution.
+        // The predictor's path (binary grids on the CPU: `CpuCnnLstm`).
         for batch in [1usize, 32] {
             let maps: Vec<f32> = (0..batch * PAST * cells * cells).map(|i| if i % 37 == 0 { 1.0 } else { 0.0 }).collect();
             let scal: Vec<f32> = (0..batch * PAST * SCALARS).map(|i| (i % 5) as f32 * 0.1).collect();
             let past: Vec<f32> = vec![0.5; batch * PAST * 2];
             g.throughput(Throughput::Elements(batch as u64));
-            g.bench_with_input(BenchmarkId::new(format!("full_window_sparse_{threads}t"), batch), &batch, |b, &batch| {
+            g.bench_with_input(BenchmarkId::new(format!("predictor_full_window_{threads}t"), batch), &batch, |b, &batch| {
                 let w = WindowBatch { batch, map_cells: cells, maps: &maps, scalars: &scal, past_force: &past };
                 b.iter(|| pool.install(|| black_box(predictor.predict(&w).unwrap())))
             });
         }
         let frame: Vec<f32> = (0..cells * cells).map(|i| if i % 37 == 0 { 1.0 } else { 0.0 }).collect();
         let feats: Vec<f32> = (0..PAST * (cfg.channels[2] + SCALARS)).map(|i| (i % 7) as f32 * 0.1).collect();
-        g.bench_function(format!("serving_tick_sparse_{threads}t"), |b| {
+        g.throughput(Throughput::Elements(1));
+        g.bench_function(format!("predictor_serving_tick_{threads}t"), |b| {
             b.iter(|| {
                 pool.install(|| {
-                    let occupied = occupied_frames(&frame, cells).unwrap();
-                    let enc = model.encode_sparse(&occupied, cells).into_data();
-                    let f = Tensor::<3>::from_data(TensorData::new(feats.clone(), [1, PAST, cfg.channels[2] + SCALARS]), &device);
-                    black_box((enc, model.forward_features(f).into_data()))
+                    let enc = predictor.encode_grid(&frame, cells).unwrap();
+                    black_box((enc, predictor.forward_features(feats.clone(), 1).unwrap()))
                 })
             })
         });
+        g.bench_function(format!("predictor_lstm_head_{threads}t"), |b| {
+            b.iter(|| pool.install(|| black_box(predictor.forward_features(feats.clone(), 1).unwrap())))
+        });
         // A serving tick: one new frame's features, then the LSTM over the cached 20.
-        let frame: Vec<f32> = (0..cells * cells).map(|i| if i % 37 == 0 { 1.0 } else { 0.0 }).collect();
-        let feats: Vec<f32> = (0..PAST * (cfg.channels[2] + SCALARS)).map(|i| (i % 7) as f32 * 0.1).collect();
-        g.throughput(Throughput::Elements(1));
         g.bench_function(format!("serving_tick_one_new_frame_{threads}t"), |b| {
             b.iter(|| {
                 pool.install(|| {

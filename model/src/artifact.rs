@@ -81,6 +81,23 @@ fn err(path: &Path, reason: impl Into<String>) -> ModelError {
 }
 
 impl Artifact {
+    /// An artifact with fresh (untrained) weights and identity normalisation, for data
+    /// layout `layout_version`: benchmarks, tests and dry runs of the serving path.
+    pub fn untrained(config: CnnLstmConfig, model_id: &str, layout_version: u32, device: &Device) -> Self {
+        let norm = Normalisation::identity();
+        let meta = ArtifactMeta {
+            artifact_version: ARTIFACT_VERSION,
+            layout_version,
+            model_id: model_id.into(),
+            normalisation: norm.clone(),
+            map_cells: config.map_cells,
+            notes: serde_json::Value::Null,
+        };
+        let predictor =
+            CnnLstmPredictor::new(config.init(device), config.map_cells, norm, device.clone(), config.predict_velocity);
+        Self { meta, config, predictor, linear: None }
+    }
+
     /// Saves weights, config and metadata into `dir` (created).
     pub fn save(
         dir: &Path,
@@ -126,12 +143,13 @@ impl Artifact {
             Ok(t) => Some(serde_json::from_str(&t).map_err(|e| err(dir, format!("linear.json: {e}")))?),
             Err(_) => None,
         };
-        let predictor = CnnLstmPredictor {
+        let predictor = CnnLstmPredictor::new(
             model,
-            norm: meta.normalisation.clone(),
-            device: device.clone(),
-            predict_velocity: config.predict_velocity,
-        };
+            config.map_cells,
+            meta.normalisation.clone(),
+            device.clone(),
+            config.predict_velocity,
+        );
         Ok(Self { meta, config, predictor, linear })
     }
 }

@@ -73,17 +73,17 @@ impl CnnLstmConfig {
 /// The CNN-LSTM predictor network.
 #[derive(Module, Debug)]
 pub struct CnnLstm {
-    conv1: Conv2d,
-    conv2: Conv2d,
-    conv3: Conv2d,
+    pub(crate) conv1: Conv2d,
+    pub(crate) conv2: Conv2d,
+    pub(crate) conv3: Conv2d,
     /// Input projection of all four gates at once, for every step in one matmul.
-    gates_x: Linear,
+    pub(crate) gates_x: Linear,
     /// Recurrent projection of all four gates: one matmul per step (a fused cell).
-    gates_h: Linear,
-    head: Linear,
-    hidden: usize,
-    horizon: usize,
-    per_step: usize,
+    pub(crate) gates_h: Linear,
+    pub(crate) head: Linear,
+    pub(crate) hidden: usize,
+    pub(crate) horizon: usize,
+    pub(crate) per_step: usize,
 }
 
 impl CnnLstm {
@@ -96,34 +96,6 @@ impl CnnLstm {
         let x = relu(self.conv3.forward(x));
         let [n, c, h, w] = x.dims();
         x.reshape([n, c, h * w]).mean_dim(2).reshape([n, c])
-    }
-
-    /// [`encode_frames`](CnnLstm::encode_frames) for binary grids given by their
-    /// occupied cells (row-major `r · cells + c`, as the grids are laid out): the
-    /// first convolution is computed by scattering its kernel from each occupied
-    /// cell (a grid of 10,000 cells has a few hundred occupied), the second and
-    /// third as im2col and one matrix product each ([`crate::gemm_conv`]), on the
-    /// CPU. Equal to the dense path up to float rounding; the serving and
-    /// evaluation paths use it, training keeps Burn's `conv2d` (autodiff).
-    pub fn encode_sparse(&self, frames: &[Vec<usize>], cells: usize) -> Tensor<2> {
-        use rayon::prelude::*;
-        let device = self.conv1.weight.val().device();
-        let layer = |conv: &Conv2d| {
-            let dims = conv.weight.val().dims();
-            let w: Vec<f32> = conv.weight.val().into_data().try_to_vec::<f32>().unwrap_or_default();
-            let b: Vec<f32> = match &conv.bias {
-                Some(b) => b.val().into_data().try_to_vec::<f32>().unwrap_or_default(),
-                None => vec![0.0; dims[0]],
-            };
-            (dims, w, b)
-        };
-        let layers = [layer(&self.conv1), layer(&self.conv2), layer(&self.conv3)];
-        let features = layers[2].0[0];
-        // A few frames per matrix product keeps im2col's buffer in cache; chunks run in parallel.
-        const CHUNK: usize = 2;
-        let pooled: Vec<f32> =
-            frames.par_chunks(CHUNK).map(|chunk| encode_chunk(chunk, cells, &layers)).collect::<Vec<_>>().concat();
-        Tensor::<2>::from_data(burn::tensor::TensorData::new(pooled, [frames.len(), features]), &device)
     }
 
     /// Runs the LSTM over per-step features `[B, T, C + S]` and returns the head's
@@ -160,103 +132,5 @@ impl CnnLstm {
     /// Number of predicted steps.
     pub fn horizon(&self) -> usize {
         self.horizon
-    }
-}
-
-type Layer = ([usize; 4], Vec<f32>, Vec<f32>);
-
-/// [`CnnLstm::encode_sparse`] on a few frames: the first convolution by scatter, the
-/// others by im2col + gemm, ReLU after each, global average pooling.
-fn encode_chunk(frames: &[Vec<usize>], cells: usize, layers: &[Layer; 3]) -> Vec<f32> {
-    let ([c1, _, k, _], w, b) = &layers[0];
-    let (c1, k) = (*c1, *k);
-    // Stride 2, padding k/2 on each side (as `CnnLstmConfig::init` builds it).
-    let p = k / 2;
-    let o = (cells + 2 * p - k) / 2 + 1;
-    let n = frames.len();
-    let plane = o * o;
-    let mut out = vec![0.0f32; n * c1 * plane];
-    for (f, occupied) in frames.iter().enumerate() {
-        let base = f * c1 * plane;
-        for ch in 0..c1 {
-            out[base + ch * plane..base + (ch + 1) * plane].fill(b.get(ch).copied().unwrap_or(0.0));
-        }
-        for &cell in occupied {
-            let (r, c) = (cell / cells, cell % cells);
-            if r >= cells {
-                continue;
-            }
-            for ky in 0..k {
-                // Output row oy sees input row 2·oy + ky − p.
-                let y2 = r + p;
-                if y2 < ky || !(y2 - ky).is_multiple_of(2) {
-                    continue;
-                }
-                let oy = (y2 - ky) / 2;
-                if oy >= o {
-                    continue;
-                }
-                for kx in 0..k {
-                    let x2 = c + p;
-                    if x2 < kx || !(x2 - kx).is_multiple_of(2) {
-                        continue;
-                    }
-                    let ox = (x2 - kx) / 2;
-                    if ox >= o {
-                        continue;
-                    }
-                    for ch in 0..c1 {
-                        if let Some(v) = w.get((ch * k + ky) * k + kx) {
-                            out[base + ch * plane + oy * o + ox] += v;
-                        }
-                    }
-                }
-            }
-        }
-    }
-    for v in &mut out {
-        *v = v.max(0.0);
-    }
-    let (mut x, mut side, mut ch) = (out, o, c1);
-    for ([c_out, c_in, k, _], w, b) in &layers[1..] {
-        if *c_in != ch {
-            break;
-        }
-        let (y, oh, _) = crate::gemm_conv::conv_relu(&x, n, *c_in, side, side, w, b, *c_out, *k);
-        (x, side, ch) = (y, oh, *c_out);
-    }
-    let plane = (side * side).max(1);
-    x.chunks(plane).map(|c| c.iter().sum::<f32>() / plane as f32).collect()
-}
-
-#[cfg(test)]
-mod sparse_tests {
-    use super::*;
-    use burn::tensor::TensorData;
-
-    #[test]
-    fn sparse_first_convolution_equals_the_dense_one() {
-        let device = Device::flex();
-        device.seed(4);
-        for (cells, kernels) in [(100, [5, 3, 3]), (21, [3, 3, 3]), (20, [5, 3, 3])] {
-            let model = CnnLstmConfig::new().with_map_cells(cells).with_kernels(kernels).init(&device);
-            // Three frames: empty, a few cells including the corners, a dense blob.
-            let mut frames: Vec<Vec<usize>> =
-                vec![vec![], vec![0, cells - 1, cells * cells - 1, cells * (cells - 1), cells * 7 + 3]];
-            frames.push((0..cells * cells).filter(|i| (i % 7 == 0) || (i / cells == cells / 2)).collect());
-            let mut dense = vec![0.0f32; frames.len() * cells * cells];
-            for (f, occ) in frames.iter().enumerate() {
-                for &i in occ {
-                    dense[f * cells * cells + i] = 1.0;
-                }
-            }
-            let x = Tensor::<4>::from_data(TensorData::new(dense, [frames.len(), 1, cells, cells]), &device);
-            let a: Vec<f32> = model.encode_frames(x).into_data().try_to_vec().unwrap();
-            let b: Vec<f32> = model.encode_sparse(&frames, cells).into_data().try_to_vec().unwrap();
-            assert_eq!(a.len(), b.len());
-            for (i, (x, y)) in a.iter().zip(&b).enumerate() {
-                assert!((x - y).abs() <= 1e-5 * (1.0 + x.abs()), "cells {cells} feature {i}: dense {x} sparse {y}");
-            }
-        }
     }
 }

@@ -5,19 +5,23 @@
 //! - [`Predictor`]: the interface every predictor implements — [`CnnLstmPredictor`],
 //!   [`Persistence`] (the last force held for 1 s) and [`LinearAr`] (a linear
 //!   autoregressive model fitted by least squares).
+//! - [`CpuCnnLstm`]: the network's inference path on the CPU outside Burn (explicit
+//!   SIMD, sparse first convolution, fused LSTM), which [`CnnLstmPredictor`] uses on
+//!   `flex`; equal to Burn's forward up to float rounding.
 //! - [`Artifact`]: weights (burnpack), model config and the dataset's normalisation and
 //!   layout version side by side; loading one made for another layout is an error.
 
 mod artifact;
 mod baselines;
 mod cnn_lstm;
+mod cpu;
 mod error;
-pub mod gemm_conv;
 mod predictor;
 
 pub use artifact::{ARTIFACT_VERSION, Artifact, ArtifactMeta, Normalisation};
 pub use baselines::{LINEAR_FEATURES, LinearAr, LinearArFit, Persistence};
 pub use cnn_lstm::{CnnLstm, CnnLstmConfig};
+pub use cpu::CpuCnnLstm;
 pub use error::ModelError;
 pub use predictor::{
     CnnLstmPredictor, HORIZON, PAST, Prediction, Predictor, SCALARS, WindowBatch, batch_tensors, decode_output, occupied_frames,

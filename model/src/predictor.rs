@@ -1,9 +1,12 @@
 //! The `Predictor` interface and the CNN-LSTM behind it.
 
+use std::sync::Arc;
+
 use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::artifact::Normalisation;
 use crate::cnn_lstm::CnnLstm;
+use crate::cpu::CpuCnnLstm;
 use crate::error::ModelError;
 
 /// Past steps in a window (2 s at 10 Hz).
@@ -71,16 +74,80 @@ pub trait Predictor {
 
 /// The CNN-LSTM as a [`Predictor`]: its output is a normalised residual over
 /// persistence, `force_k = last_force + out_k · force_std`.
+///
+/// On the CPU (`Device::flex()`) and binary grids it runs [`CpuCnnLstm`], a host copy
+/// of the weights packed once here; otherwise (a GPU, or grids with other values)
+/// Burn's forward.
 #[derive(Debug, Clone)]
 pub struct CnnLstmPredictor {
+    model: CnnLstm,
+    norm: Normalisation,
+    device: Device,
+    predict_velocity: bool,
+    cpu: Option<Arc<CpuCnnLstm>>,
+}
+
+impl CnnLstmPredictor {
+    /// Wraps a network trained with `norm` for grids of `map_cells × map_cells`.
+    pub fn new(model: CnnLstm, map_cells: usize, norm: Normalisation, device: Device, predict_velocity: bool) -> Self {
+        let cpu = (device == Device::flex()).then(|| CpuCnnLstm::from_model(&model, map_cells)).flatten().map(Arc::new);
+        Self { model, norm, device, predict_velocity, cpu }
+    }
+
     /// The network.
-    pub model: CnnLstm,
+    pub fn model(&self) -> &CnnLstm {
+        &self.model
+    }
+
     /// The statistics it was trained with.
-    pub norm: Normalisation,
+    pub fn norm(&self) -> &Normalisation {
+        &self.norm
+    }
+
     /// The device it runs on.
-    pub device: Device,
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
     /// Whether the head also predicts velocity.
-    pub predict_velocity: bool,
+    pub fn predict_velocity(&self) -> bool {
+        self.predict_velocity
+    }
+
+    /// True when inference runs on [`CpuCnnLstm`] (binary grids on the CPU).
+    pub fn uses_cpu_path(&self) -> bool {
+        self.cpu.is_some()
+    }
+
+    /// Encodes one `cells × cells` grid into its per-frame features (the serving
+    /// path calls this once per new frame and caches the result).
+    pub fn encode_grid(&self, grid: &[f32], cells: usize) -> Result<Vec<f32>, ModelError> {
+        if grid.len() != cells * cells {
+            return Err(ModelError::Shape(format!("grid has {} values, expected {cells} × {cells}", grid.len())));
+        }
+        if let Some(cpu) = self.cpu.as_ref().filter(|c| c.cells() == cells)
+            && let Some(frames) = occupied_frames(grid, cells)
+        {
+            return Ok(cpu.encode(&frames));
+        }
+        let x = Tensor::<4>::from_data(TensorData::new(grid.to_vec(), [1, 1, cells, cells]), &self.device);
+        self.model.encode_frames(x).into_data().try_to_vec::<f32>().map_err(|e| ModelError::Shape(format!("{e:?}")))
+    }
+
+    /// Runs the LSTM and head over per-step features `[batch, PAST, features + SCALARS]`;
+    /// returns the raw output `[batch, HORIZON, per_step]` and `per_step`.
+    pub fn forward_features(&self, features: Vec<f32>, batch: usize) -> Result<(Vec<f32>, usize), ModelError> {
+        if let Some(cpu) = &self.cpu {
+            return Ok((cpu.forward_features(&features, batch, PAST)?, cpu.per_step()));
+        }
+        let d = if batch == 0 { 0 } else { features.len() / (batch * PAST) };
+        if features.len() != batch * PAST * d {
+            return Err(ModelError::Shape(format!("features have {} values for {batch} windows", features.len())));
+        }
+        let out = self.model.forward_features(Tensor::<3>::from_data(TensorData::new(features, [batch, PAST, d]), &self.device));
+        let [_, _, k] = out.dims();
+        Ok((out.into_data().try_to_vec::<f32>().map_err(|e| ModelError::Shape(format!("{e:?}")))?, k))
+    }
 }
 
 /// Turns the network's output `[B, horizon, k]` into predictions.
@@ -107,7 +174,7 @@ pub fn decode_output(out: Vec<f32>, batch: &WindowBatch<'_>, per_step: usize, no
 }
 
 /// The occupied cells of each `cells × cells` frame of `maps`, when every value is
-/// 0 or 1 (then [`CnnLstm::encode_sparse`](crate::CnnLstm::encode_sparse) applies);
+/// 0 or 1 (then [`CpuCnnLstm`] applies);
 /// `None` for any other value.
 pub fn occupied_frames(maps: &[f32], cells: usize) -> Option<Vec<Vec<usize>>> {
     let plane = cells * cells;
@@ -115,13 +182,20 @@ pub fn occupied_frames(maps: &[f32], cells: usize) -> Option<Vec<Vec<usize>>> {
         return None;
     }
     let mut out = Vec::with_capacity(maps.len() / plane);
+    const RUN: usize = 16;
     for frame in maps.chunks(plane) {
         let mut occupied = Vec::new();
-        for (i, &v) in frame.iter().enumerate() {
-            if v == 1.0 {
-                occupied.push(i);
-            } else if v != 0.0 {
-                return None;
+        for (r, run) in frame.chunks(RUN).enumerate() {
+            // Most runs of a grid are all +0.0: one vectorised OR skips them.
+            if run.iter().fold(0u32, |a, v| a | v.to_bits()) == 0 {
+                continue;
+            }
+            for (i, &v) in run.iter().enumerate() {
+                if v == 1.0 {
+                    occupied.push(r * RUN + i);
+                } else if v != 0.0 {
+                    return None;
+                }
             }
         }
         out.push(occupied);
@@ -147,21 +221,22 @@ impl Predictor for CnnLstmPredictor {
         if batch.batch == 0 {
             return Ok(Vec::new());
         }
-        // Binary grids (all of the datasets'): the sparse first convolution.
-        let out = match occupied_frames(batch.maps, batch.map_cells) {
-            Some(frames) => {
-                let scalars =
-                    Tensor::<3>::from_data(TensorData::new(batch.scalars.to_vec(), [batch.batch, PAST, SCALARS]), &self.device);
-                let enc = self.model.encode_sparse(&frames, batch.map_cells);
-                let [_, c] = enc.dims();
-                let features = Tensor::cat(vec![enc.reshape([batch.batch, PAST, c]), scalars], 2);
-                self.model.forward_features(features)
+        // Binary grids (all of the datasets') on the CPU: the packed host path.
+        if let Some(cpu) = self.cpu.as_ref().filter(|c| c.cells() == batch.map_cells)
+            && let Some(frames) = occupied_frames(batch.maps, batch.map_cells)
+        {
+            let enc = cpu.encode(&frames);
+            let c = cpu.features();
+            let mut features = Vec::with_capacity(batch.batch * PAST * (c + SCALARS));
+            for (e, s) in enc.chunks_exact(c).zip(batch.scalars.chunks_exact(SCALARS)) {
+                features.extend_from_slice(e);
+                features.extend_from_slice(s);
             }
-            None => {
-                let (maps, scalars) = batch_tensors(batch, &self.device);
-                self.model.forward(maps, scalars)
-            }
-        };
+            let values = cpu.forward_features(&features, batch.batch, PAST)?;
+            return Ok(decode_output(values, batch, cpu.per_step(), &self.norm));
+        }
+        let (maps, scalars) = batch_tensors(batch, &self.device);
+        let out = self.model.forward(maps, scalars);
         let [_, _, k] = out.dims();
         let values: Vec<f32> = out.into_data().try_to_vec::<f32>().map_err(|e| ModelError::Shape(format!("{e:?}")))?;
         Ok(decode_output(values, batch, k, &self.norm))
@@ -201,13 +276,50 @@ mod tests {
         let (m, s) = batch_tensors(&batch, &device);
         let out = model.forward(m, s);
         assert_eq!(out.dims(), [3, HORIZON, 2]);
-        let p = CnnLstmPredictor { model, norm: norm(), device, predict_velocity: false };
+        let p = CnnLstmPredictor::new(model, 20, norm(), device, false);
         let preds = p.predict(&batch).unwrap();
         assert_eq!(preds.len(), 3);
         assert!(preds.iter().all(|q| q.force.iter().flatten().all(|v| v.is_finite())));
         // A wrong buffer is an error naming it, not a panic.
         let bad = WindowBatch { batch: 4, ..batch };
         assert!(p.predict(&bad).unwrap_err().to_string().contains("maps"));
+    }
+
+    #[test]
+    fn the_predictor_runs_the_cpu_path_and_it_equals_burns() {
+        let device = Device::flex();
+        let cfg = CnnLstmConfig::new().with_map_cells(20).with_predict_velocity(true);
+        let model = cfg.init(&device);
+        let (maps, scalars, past) = inputs(3, 20);
+        let batch = WindowBatch { batch: 3, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+        let (m, s) = batch_tensors(&batch, &device);
+        let burn: Vec<f32> = model.forward(m, s).into_data().try_to_vec().unwrap();
+        let burn = decode_output(burn, &batch, 4, &norm());
+        let p = CnnLstmPredictor::new(model, 20, norm(), device, true);
+        assert!(p.uses_cpu_path());
+        let cpu = p.predict(&batch).unwrap();
+        for (a, b) in burn.iter().zip(&cpu) {
+            let (va, vb) = (a.velocity.unwrap(), b.velocity.unwrap());
+            for k in 0..HORIZON {
+                for d in 0..2 {
+                    assert!((a.force[k][d] - b.force[k][d]).abs() < 1e-4, "{a:?} {b:?}");
+                    assert!((va[k][d] - vb[k][d]).abs() < 1e-4, "{a:?} {b:?}");
+                }
+            }
+        }
+        // Grids that are not binary take Burn's forward, and still agree with it.
+        let grey: Vec<f32> = maps.iter().map(|v| v * 0.5).collect();
+        let gb = WindowBatch { maps: &grey, ..batch };
+        let (m, s) = batch_tensors(&gb, &p.device);
+        let burn: Vec<f32> = p.model.forward(m, s).into_data().try_to_vec().unwrap();
+        assert_eq!(p.predict(&gb).unwrap(), decode_output(burn, &gb, 4, &norm()));
+        // The serving path's pieces: one grid's features, the LSTM over cached features.
+        let feats = p.encode_grid(&maps[..400], 20).unwrap();
+        assert_eq!(feats.len(), 32);
+        assert!(p.encode_grid(&maps[..399], 20).unwrap_err().to_string().contains("399"));
+        let (out, k) = p.forward_features(vec![0.1; PAST * 40], 1).unwrap();
+        assert_eq!((out.len(), k), (HORIZON * 4, 4));
+        assert!(p.forward_features(vec![0.1; 7], 1).is_err());
     }
 
     #[test]
@@ -239,7 +351,7 @@ mod tests {
         let (maps, scalars, past) = inputs(2, 20);
         let batch = WindowBatch { batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
         let before =
-            CnnLstmPredictor { model, norm: norm(), device: device.clone(), predict_velocity: false }.predict(&batch).unwrap();
+            CnnLstmPredictor::new(model, 20, norm(), device.clone(), false).predict(&batch).unwrap();
         let a = Artifact::load(&dir, 1, &device).unwrap();
         assert_eq!(a.predictor.predict(&batch).unwrap(), before);
         let e = Artifact::load(&dir, 2, &device).unwrap_err();

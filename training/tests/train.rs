@@ -180,7 +180,7 @@ fn training_learns_the_task_is_deterministic_and_resumes() {
             }
         }
     }
-    let _ = Module::num_params(&a.predictor.model);
+    let _ = Module::num_params(a.predictor.model());
 }
 
 #[test]

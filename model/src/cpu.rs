@@ -1,0 +1,734 @@
+//! The CNN-LSTM's inference path on the CPU, outside Burn.
+//!
+//! Burn's `flex` backend runs the encoder's small convolutions and the LSTM's 20
+//! steps op by op; at batch 1 that is dominated by per-op overhead, by im2col and by
+//! copying weights out of the module. [`CpuCnnLstm`] holds a host copy of a trained
+//! [`CnnLstm`]'s weights, packed once when the predictor is built, and runs the same
+//! network with explicit SIMD ([`pulp`]: AVX2/FMA picked at run time on x86-64, NEON
+//! on aarch64, scalar elsewhere):
+//!
+//! - **first convolution**: the grids are binary, so its kernel is scattered from the
+//!   occupied cells (a 100 × 100 grid has a few hundred) into a channels-last buffer;
+//! - **second and third**: direct stride-2 convolutions, channels-last, with the
+//!   output channels in SIMD registers and a few output positions per block (one
+//!   fused multiply-add per weight and output, no im2col, no packing per call);
+//! - **global average pooling** fused into the third convolution;
+//! - **LSTM**: the four gates' input projection for all steps, then one fused
+//!   recurrent projection per step, on host vectors; the linear head;
+//! - frames, and windows of a batch, in parallel with rayon.
+//!
+//! Equal to Burn's forward up to float rounding (the tests check 1e-5 against
+//! [`CnnLstm::forward`]). Training keeps Burn (autodiff).
+
+use burn::nn::PaddingConfig2d;
+use burn::nn::conv::Conv2d;
+use burn::nn::Linear;
+use pulp::{Arch, Simd, WithSimd};
+use rayon::prelude::*;
+
+use crate::cnn_lstm::CnnLstm;
+use crate::error::ModelError;
+
+/// Output widths of the SIMD layers are padded to a multiple of this, which every
+/// SIMD width divides (zero weights and bias in the padding).
+const LANE_PAD: usize = 16;
+
+/// A stride-2 convolution packed channels-last: `w[ky][kx][ci][co]`.
+#[derive(Debug, Clone)]
+struct ConvLayer {
+    k: usize,
+    /// Input channels as stored (the previous layer's padded width).
+    cin: usize,
+    /// Real output channels.
+    cout: usize,
+    /// Output channels as computed and stored.
+    cout_pad: usize,
+    w: Vec<f32>,
+    b: Vec<f32>,
+}
+
+/// A linear layer packed `w[i][o]` with `o` padded to [`LANE_PAD`].
+#[derive(Debug, Clone)]
+struct DenseLayer {
+    d_in: usize,
+    d_out_pad: usize,
+    w: Vec<f32>,
+    b: Vec<f32>,
+}
+
+/// A host copy of a [`CnnLstm`] for inference on the CPU (see the module docs).
+#[derive(Debug, Clone)]
+pub struct CpuCnnLstm {
+    cells: usize,
+    conv: [ConvLayer; 3],
+    /// Output side of each convolution.
+    sides: [usize; 3],
+    gates_x: DenseLayer,
+    gates_h: DenseLayer,
+    head: DenseLayer,
+    hidden: usize,
+    horizon: usize,
+    per_step: usize,
+}
+
+fn host(t: burn::tensor::Tensor<1>) -> Option<Vec<f32>> {
+    t.into_data().try_to_vec::<f32>().ok()
+}
+
+/// Packs a convolution if it is one this path computes: square kernel, stride 2,
+/// no dilation or groups, zero padding `k / 2` on every side.
+fn pack_conv(conv: &Conv2d, cin_stored: usize, pad_out: bool) -> Option<ConvLayer> {
+    let [cout, cin, kh, kw] = conv.weight.val().dims();
+    let k = kh;
+    let p = k / 2;
+    let padding_ok = matches!(conv.padding, PaddingConfig2d::Explicit(a, b, c, d) if [a, b, c, d] == [p; 4]);
+    if kw != k || conv.stride != [2, 2] || conv.dilation != [1, 1] || conv.groups != 1 || !padding_ok || cin > cin_stored {
+        return None;
+    }
+    let raw = host(conv.weight.val().reshape([cout * cin * k * k]))?;
+    let bias = match &conv.bias {
+        Some(b) => host(b.val())?,
+        None => vec![0.0; cout],
+    };
+    let cout_pad = if pad_out { cout.div_ceil(LANE_PAD) * LANE_PAD } else { cout };
+    let mut w = vec![0.0f32; k * k * cin_stored * cout_pad];
+    for co in 0..cout {
+        for ci in 0..cin {
+            for ky in 0..k {
+                for kx in 0..k {
+                    w[((ky * k + kx) * cin_stored + ci) * cout_pad + co] = raw[((co * cin + ci) * k + ky) * k + kx];
+                }
+            }
+        }
+    }
+    let mut b = vec![0.0f32; cout_pad];
+    b[..cout].copy_from_slice(&bias);
+    Some(ConvLayer { k, cin: cin_stored, cout, cout_pad, w, b })
+}
+
+fn pack_dense(linear: &Linear) -> Option<DenseLayer> {
+    let [d_in, d_out] = linear.weight.val().dims();
+    let raw = host(linear.weight.val().reshape([d_in * d_out]))?;
+    let d_out_pad = d_out.div_ceil(LANE_PAD) * LANE_PAD;
+    let mut w = vec![0.0f32; d_in * d_out_pad];
+    for i in 0..d_in {
+        w[i * d_out_pad..i * d_out_pad + d_out].copy_from_slice(&raw[i * d_out..(i + 1) * d_out]);
+    }
+    let mut b = vec![0.0f32; d_out_pad];
+    if let Some(bias) = &linear.bias {
+        b[..d_out].copy_from_slice(&host(bias.val())?);
+    }
+    Some(DenseLayer { d_in, d_out_pad, w, b })
+}
+
+thread_local! {
+    /// Each thread's encoder buffers, kept between calls (a serving tick encodes one
+    /// frame; allocating and zeroing 150 kB for it would cost a third of its time).
+    static SCRATCH: std::cell::RefCell<Option<([usize; 7], Scratch)>> = const { std::cell::RefCell::new(None) };
+}
+
+/// Per-thread buffers of the encoder: the first and second convolutions' outputs,
+/// channels-last, with the next layer's zero padding around them (never written).
+struct Scratch {
+    /// The first convolution's sums, `s1 × s1 × c1` (all zero between frames).
+    acc: Vec<f32>,
+    a: Vec<f32>,
+    b: Vec<f32>,
+    c: Vec<f32>,
+}
+
+impl CpuCnnLstm {
+    /// Packs `model` for grids of `cells × cells`; `None` when a layer is not one
+    /// this path computes (then the caller keeps Burn's forward).
+    pub fn from_model(model: &CnnLstm, cells: usize) -> Option<Self> {
+        let c1 = pack_conv(&model.conv1, 1, false)?;
+        let c2 = pack_conv(&model.conv2, c1.cout_pad, true)?;
+        let c3 = pack_conv(&model.conv3, c2.cout_pad, true)?;
+        let side = |n: usize, k: usize| (n + 2 * (k / 2)).checked_sub(k).map(|v| v / 2 + 1);
+        let s1 = side(cells, c1.k)?;
+        let s2 = side(s1, c2.k)?;
+        let s3 = side(s2, c3.k)?;
+        let gates_x = pack_dense(&model.gates_x)?;
+        let gates_h = pack_dense(&model.gates_h)?;
+        let head = pack_dense(&model.head)?;
+        let hidden = model.hidden;
+        if cells == 0
+            || gates_x.d_in != c3.cout + crate::SCALARS
+            || gates_x.d_out_pad < 4 * hidden
+            || gates_h.d_in != hidden
+            || gates_h.d_out_pad != gates_x.d_out_pad
+            || head.d_in != hidden
+            || head.d_out_pad < model.horizon * model.per_step
+        {
+            return None;
+        }
+        Some(Self {
+            cells,
+            conv: [c1, c2, c3],
+            sides: [s1, s2, s3],
+            gates_x,
+            gates_h,
+            head,
+            hidden,
+            horizon: model.horizon,
+            per_step: model.per_step,
+        })
+    }
+
+    /// Grid side this copy was packed for.
+    pub fn cells(&self) -> usize {
+        self.cells
+    }
+
+    /// Features per encoded frame.
+    pub fn features(&self) -> usize {
+        self.conv[2].cout
+    }
+
+    /// Outputs per predicted step (2, or 4 with velocity).
+    pub fn per_step(&self) -> usize {
+        self.per_step
+    }
+
+    /// What a [`Scratch`] was laid out for (its zero borders depend on all of it).
+    fn scratch_key(&self) -> [usize; 7] {
+        let [a, b, c] = &self.conv;
+        [self.sides[0], self.sides[1], self.sides[2], a.cout_pad, b.cout_pad, b.k, c.k]
+    }
+
+    fn scratch(&self) -> Scratch {
+        let pad = |i: usize| self.conv[i].k / 2;
+        let a = (self.sides[0] + 2 * pad(1)).pow(2) * self.conv[0].cout_pad;
+        let b = (self.sides[1] + 2 * pad(2)).pow(2) * self.conv[1].cout_pad;
+        let c = self.sides[2].pow(2) * self.conv[2].cout_pad;
+        let acc = self.sides[0].pow(2) * self.conv[0].cout_pad;
+        Scratch { acc: vec![0.0; acc], a: vec![0.0; a], b: vec![0.0; b], c: vec![0.0; c] }
+    }
+
+    /// Encodes binary grids given by their occupied cells (row-major `r · cells + c`;
+    /// indices past the grid are ignored) into features `[frames, features()]`.
+    pub fn encode(&self, frames: &[Vec<usize>]) -> Vec<f32> {
+        let c = self.features();
+        let mut out = vec![0.0f32; frames.len() * c];
+        let one = |dst: &mut [f32], occupied: &Vec<usize>| {
+            SCRATCH.with_borrow_mut(|slot| {
+                let key = self.scratch_key();
+                let scratch = match slot {
+                    Some((k, s)) if *k == key => s,
+                    _ => &mut slot.insert((key, self.scratch())).1,
+                };
+                Arch::new().dispatch(Encode { net: self, occupied, scratch, out: dst })
+            })
+        };
+        if frames.len() == 1 {
+            // A serving tick's one new frame: no hand-off to the thread pool.
+            out.chunks_mut(c).zip(frames).for_each(|(d, f)| one(d, f));
+        } else {
+            out.par_chunks_mut(c).zip(frames.par_iter()).for_each(|(d, f)| one(d, f));
+        }
+        out
+    }
+
+    /// Runs the LSTM and the head over per-step features `[batch, steps, features() + 8]`
+    /// (row-major) and returns `[batch, horizon, per_step]`.
+    pub fn forward_features(&self, features: &[f32], batch: usize, steps: usize) -> Result<Vec<f32>, ModelError> {
+        let d = self.gates_x.d_in;
+        if features.len() != batch * steps * d || steps == 0 {
+            return Err(ModelError::Shape(format!(
+                "features have {} values, expected {batch} × {steps} × {d}",
+                features.len()
+            )));
+        }
+        let y = self.horizon * self.per_step;
+        let mut out = vec![0.0f32; batch * y];
+        let one = |dst: &mut [f32], window: &[f32]| Arch::new().dispatch(Lstm { net: self, window, steps, out: dst });
+        if batch == 1 {
+            one(&mut out, features);
+        } else {
+            out.par_chunks_mut(y).zip(features.par_chunks(steps * d)).for_each(|(o, w)| one(o, w));
+        }
+        Ok(out)
+    }
+}
+
+struct Encode<'a> {
+    net: &'a CpuCnnLstm,
+    occupied: &'a [usize],
+    scratch: &'a mut Scratch,
+    out: &'a mut [f32],
+}
+
+impl WithSimd for Encode<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) {
+        let Encode { net, occupied, scratch, out } = self;
+        let [l1, l2, l3] = &net.conv;
+        let [s1, s2, s3] = net.sides;
+        let cells = net.cells;
+        // First convolution: each occupied cell adds its kernel taps to the outputs
+        // that see it (output row oy sees input row 2·oy + ky − p1, so only taps of
+        // one parity reach a given cell).
+        let (p1, p2, p3) = (l1.k / 2, l2.k / 2, l3.k / 2);
+        let (row_a, c1) = (s1 + 2 * p2, l1.cout_pad);
+        let acc = &mut scratch.acc;
+        for &cell in occupied {
+            let (r, c) = (cell / cells, cell % cells);
+            if r >= cells {
+                continue;
+            }
+            let mut ky = (r + p1) % 2;
+            while ky < l1.k && ky <= r + p1 {
+                let oy = (r + p1 - ky) / 2;
+                if oy < s1 {
+                    let mut kx = (c + p1) % 2;
+                    while kx < l1.k && kx <= c + p1 {
+                        let ox = (c + p1 - kx) / 2;
+                        if ox < s1 {
+                            let at = (oy * s1 + ox) * c1;
+                            add_into(simd, &mut acc[at..at + c1], &l1.w[(ky * l1.k + kx) * c1..][..c1]);
+                        }
+                        kx += 2;
+                    }
+                }
+                ky += 2;
+            }
+        }
+        // Bias and ReLU into the second convolution's padded input; the sums are reset.
+        let zero = simd.splat_f32s(0.0);
+        let (bias, bias_tail) = S::as_simd_f32s(&l1.b);
+        for (oy, sums) in acc.chunks_exact_mut(s1 * c1).enumerate() {
+            let start = ((oy + p2) * row_a + p2) * c1;
+            for (px, dst) in sums.chunks_exact_mut(c1).zip(scratch.a[start..start + s1 * c1].chunks_exact_mut(c1)) {
+                {
+                    let (sv, st) = S::as_mut_simd_f32s(px);
+                    let (dv, dt) = S::as_mut_simd_f32s(dst);
+                    for ((d, v), b) in dv.iter_mut().zip(sv.iter_mut()).zip(bias) {
+                        *d = simd.max_f32s(simd.add_f32s(*v, *b), zero);
+                        *v = zero;
+                    }
+                    for ((d, v), b) in dt.iter_mut().zip(st.iter_mut()).zip(bias_tail) {
+                        *d = (*v + b).max(0.0);
+                        *v = 0.0;
+                    }
+                }
+            }
+        }
+        // Second convolution, ReLU, into the third's padded input.
+        let row_b = s2 + 2 * p3;
+        let nv2 = l2.cout_pad / S::F32_LANES;
+        let (b, _) = S::as_mut_simd_f32s(&mut scratch.b);
+        conv_layer(simd, l2, &scratch.a, row_a, s2, &mut b[(p3 * row_b + p3) * nv2..], row_b);
+        // Third convolution, ReLU, then global average pooling.
+        let nv3 = l3.cout_pad / S::F32_LANES;
+        let (c, _) = S::as_mut_simd_f32s(&mut scratch.c);
+        conv_layer(simd, l3, &scratch.b, row_b, s3, c, s3);
+        let mut pooled = vec![zero; nv3];
+        for px in c.chunks_exact(nv3) {
+            for (p, v) in pooled.iter_mut().zip(px) {
+                *p = simd.add_f32s(*p, *v);
+            }
+        }
+        let scale = 1.0 / (s3 * s3).max(1) as f32;
+        let mut sums = vec![0.0f32; l3.cout_pad];
+        S::as_mut_simd_f32s(&mut sums).0.copy_from_slice(&pooled);
+        for (o, s) in out.iter_mut().zip(&sums) {
+            *o = s * scale;
+        }
+    }
+}
+
+/// `dst += src`, element-wise.
+#[inline(always)]
+fn add_into<S: Simd>(simd: S, dst: &mut [f32], src: &[f32]) {
+    let (dv, dt) = S::as_mut_simd_f32s(dst);
+    let (sv, st) = S::as_simd_f32s(src);
+    for (d, s) in dv.iter_mut().zip(sv) {
+        *d = simd.add_f32s(*d, *s);
+    }
+    for (d, s) in dt.iter_mut().zip(st) {
+        *d += s;
+    }
+}
+
+/// Runs a stride-2 convolution over a padded channels-last `input` whose rows hold
+/// `row` cells, and stores the ReLU of each of the `side × side` outputs (all
+/// channels) at vector `(oy · row_out + ox) · nv` of `dst`.
+#[inline(always)]
+fn conv_layer<S: Simd>(
+    simd: S,
+    layer: &ConvLayer,
+    input: &[f32],
+    row: usize,
+    side: usize,
+    dst: &mut [S::f32s],
+    row_out: usize,
+) {
+    let (w, _) = S::as_simd_f32s(&layer.w);
+    let (b, _) = S::as_simd_f32s(&layer.b);
+    let g = Geometry { row, side, cin: layer.cin, k: layer.k, row_out };
+    match layer.cout_pad / S::F32_LANES {
+        1 => conv_rows::<S, 1, 8>(simd, &g, input, w, b, dst),
+        2 => conv_rows::<S, 2, 5>(simd, &g, input, w, b, dst),
+        4 => conv_rows::<S, 4, 2>(simd, &g, input, w, b, dst),
+        8 => conv_rows::<S, 8, 1>(simd, &g, input, w, b, dst),
+        nv => conv_any(simd, &g, input, w, b, nv, dst),
+    }
+}
+
+/// Sizes of one convolution's input and output.
+struct Geometry {
+    /// Cells per padded input row.
+    row: usize,
+    /// Output side.
+    side: usize,
+    /// Input channels (as stored).
+    cin: usize,
+    /// Kernel side.
+    k: usize,
+    /// Cells per output row in the destination.
+    row_out: usize,
+}
+
+/// [`conv_layer`] with `NV` output vectors per position and `P` positions per block;
+/// the positions run row-major over the whole output, so a block may wrap to the
+/// next row and only the last one can be short.
+#[inline(always)]
+fn conv_rows<S: Simd, const NV: usize, const P: usize>(
+    simd: S,
+    g: &Geometry,
+    input: &[f32],
+    w: &[S::f32s],
+    b: &[S::f32s],
+    dst: &mut [S::f32s],
+) {
+    let bias: [S::f32s; NV] = std::array::from_fn(|v| b[v]);
+    let zero = simd.splat_f32s(0.0);
+    let total = g.side * g.side;
+    // Input offset (cells) of output position `i`'s window, and where it is stored.
+    let src = |i: usize| 2 * (i / g.side) * g.row + 2 * (i % g.side);
+    let at = |i: usize| ((i / g.side) * g.row_out + i % g.side) * NV;
+    let mut i = 0;
+    while i < total {
+        if i + P <= total {
+            let acc = conv_block::<S, NV, P>(simd, g, input, w, bias, std::array::from_fn(|j| src(i + j)));
+            for (j, a) in acc.iter().enumerate() {
+                let o = at(i + j);
+                for (d, v) in dst[o..o + NV].iter_mut().zip(a) {
+                    *d = simd.max_f32s(*v, zero);
+                }
+            }
+            i += P;
+        } else {
+            let acc = conv_block::<S, NV, 1>(simd, g, input, w, bias, [src(i)]);
+            let o = at(i);
+            for (d, v) in dst[o..o + NV].iter_mut().zip(&acc[0]) {
+                *d = simd.max_f32s(*v, zero);
+            }
+            i += 1;
+        }
+    }
+}
+
+/// `P` outputs whose windows start at input cells `base`: every output channel in
+/// `NV` registers, one broadcast input value times one weight vector per multiply-add.
+#[inline(always)]
+fn conv_block<S: Simd, const NV: usize, const P: usize>(
+    simd: S,
+    g: &Geometry,
+    input: &[f32],
+    w: &[S::f32s],
+    bias: [S::f32s; NV],
+    base: [usize; P],
+) -> [[S::f32s; NV]; P] {
+    let (k, cin) = (g.k, g.cin);
+    let mut acc = [bias; P];
+    for ky in 0..k {
+        for kx in 0..k {
+            let wt = &w[(ky * k + kx) * cin * NV..][..cin * NV];
+            let tap = ky * g.row + kx;
+            let mut xs: [&[f32]; P] = [&[]; P];
+            for (x, b) in xs.iter_mut().zip(base) {
+                let at = (b + tap) * cin;
+                *x = &input[at..at + cin];
+            }
+            for (ci, wv) in wt.chunks_exact(NV).enumerate() {
+                for j in 0..P {
+                    let x = simd.splat_f32s(xs[j][ci]);
+                    for v in 0..NV {
+                        acc[j][v] = simd.mul_add_e_f32s(x, wv[v], acc[j][v]);
+                    }
+                }
+            }
+        }
+    }
+    acc
+}
+
+/// [`conv_layer`] for any number of output vectors (narrow SIMD or scalar).
+#[inline(always)]
+fn conv_any<S: Simd>(simd: S, g: &Geometry, input: &[f32], w: &[S::f32s], b: &[S::f32s], nv: usize, dst: &mut [S::f32s]) {
+    let (k, cin) = (g.k, g.cin);
+    let zero = simd.splat_f32s(0.0);
+    for oy in 0..g.side {
+        for ox in 0..g.side {
+            let at = (oy * g.row_out + ox) * nv;
+            let acc = &mut dst[at..at + nv];
+            acc.copy_from_slice(&b[..nv]);
+            for ky in 0..k {
+                for kx in 0..k {
+                    let src = ((2 * oy + ky) * g.row + 2 * ox + kx) * cin;
+                    for (ci, &xv) in input[src..src + cin].iter().enumerate() {
+                        let x = simd.splat_f32s(xv);
+                        let wv = &w[((ky * k + kx) * cin + ci) * nv..][..nv];
+                        for (a, wq) in acc.iter_mut().zip(wv) {
+                            *a = simd.mul_add_e_f32s(x, *wq, *a);
+                        }
+                    }
+                }
+            }
+            for a in acc.iter_mut() {
+                *a = simd.max_f32s(*a, zero);
+            }
+        }
+    }
+}
+
+/// `out = init + x · W` for a packed linear layer (`init` is its bias, or the
+/// precomputed input projection), output vectors four at a time in registers.
+#[inline(always)]
+fn dense<S: Simd>(simd: S, x: &[f32], layer: &DenseLayer, init: &[f32], out: &mut [f32]) {
+    let nvec = layer.d_out_pad / S::F32_LANES;
+    let (w, _) = S::as_simd_f32s(&layer.w);
+    let (init, _) = S::as_simd_f32s(init);
+    let (out, _) = S::as_mut_simd_f32s(out);
+    let mut v0 = 0;
+    while v0 + 4 <= nvec {
+        let mut acc: [S::f32s; 4] = std::array::from_fn(|i| init[v0 + i]);
+        for (i, &xi) in x.iter().enumerate().take(layer.d_in) {
+            let xs = simd.splat_f32s(xi);
+            let wr = &w[i * nvec + v0..][..4];
+            for q in 0..4 {
+                acc[q] = simd.mul_add_e_f32s(xs, wr[q], acc[q]);
+            }
+        }
+        out[v0..v0 + 4].copy_from_slice(&acc);
+        v0 += 4;
+    }
+    while v0 < nvec {
+        let mut acc = init[v0];
+        for (i, &xi) in x.iter().enumerate().take(layer.d_in) {
+            acc = simd.mul_add_e_f32s(simd.splat_f32s(xi), w[i * nvec + v0], acc);
+        }
+        out[v0] = acc;
+        v0 += 1;
+    }
+}
+
+struct Lstm<'a> {
+    net: &'a CpuCnnLstm,
+    window: &'a [f32],
+    steps: usize,
+    out: &'a mut [f32],
+}
+
+/// `tanh` as a rational function (the odd 13/6 minimax fit Eigen uses for float):
+/// within 3e-7 of the exact value everywhere, branch-free and vectorisable.
+mod rational_tanh {
+    pub const CLAMP: f32 = 7.998_811_7;
+    pub const ALPHA: [f32; 7] = [
+        4.893_524_6e-3,
+        6.372_619_3e-4,
+        1.485_722_4e-5,
+        5.122_297e-8,
+        -8.604_672e-11,
+        2.000_188e-13,
+        -2.760_768_5e-16,
+    ];
+    pub const BETA: [f32; 4] = [4.893_525e-3, 2.268_434_6e-3, 1.185_347_1e-4, 1.198_258_4e-6];
+}
+
+#[inline(always)]
+fn tanh_s<S: Simd>(simd: S, x: S::f32s) -> S::f32s {
+    use rational_tanh::{ALPHA, BETA, CLAMP};
+    let x = simd.min_f32s(simd.max_f32s(x, simd.splat_f32s(-CLAMP)), simd.splat_f32s(CLAMP));
+    let x2 = simd.mul_f32s(x, x);
+    let mut p = simd.splat_f32s(ALPHA[6]);
+    for a in ALPHA[..6].iter().rev() {
+        p = simd.mul_add_e_f32s(x2, p, simd.splat_f32s(*a));
+    }
+    let mut q = simd.splat_f32s(BETA[3]);
+    for b in BETA[..3].iter().rev() {
+        q = simd.mul_add_e_f32s(x2, q, simd.splat_f32s(*b));
+    }
+    simd.div_f32s(simd.mul_f32s(x, p), q)
+}
+
+/// `sigmoid(x) = (1 + tanh(x / 2)) / 2`.
+#[inline(always)]
+fn sigmoid_s<S: Simd>(simd: S, x: S::f32s) -> S::f32s {
+    let half = simd.splat_f32s(0.5);
+    simd.mul_add_e_f32s(tanh_s(simd, simd.mul_f32s(x, half)), half, half)
+}
+
+/// Scalar [`tanh_s`] (the same function, for hidden sizes that are not a multiple
+/// of the SIMD width).
+fn tanh_1(x: f32) -> f32 {
+    use rational_tanh::{ALPHA, BETA, CLAMP};
+    let x = x.clamp(-CLAMP, CLAMP);
+    let x2 = x * x;
+    let p = ALPHA[..6].iter().rev().fold(ALPHA[6], |p, a| x2 * p + a);
+    let q = BETA[..3].iter().rev().fold(BETA[3], |q, b| x2 * q + b);
+    x * p / q
+}
+
+fn sigmoid_1(x: f32) -> f32 {
+    0.5 + 0.5 * tanh_1(0.5 * x)
+}
+
+impl WithSimd for Lstm<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) {
+        let Lstm { net, window, steps, out } = self;
+        let (d, g4, hd) = (net.gates_x.d_in, net.gates_x.d_out_pad, net.hidden);
+        let mut xg = vec![0.0f32; steps * g4];
+        for (x, dst) in window.chunks_exact(d).zip(xg.chunks_exact_mut(g4)) {
+            dense(simd, x, &net.gates_x, &net.gates_x.b, dst);
+        }
+        let mut h = vec![0.0f32; hd];
+        let mut c = vec![0.0f32; hd];
+        let mut g = vec![0.0f32; g4];
+        let lanes = S::F32_LANES;
+        for x in xg.chunks_exact(g4) {
+            dense(simd, &h, &net.gates_h, x, &mut g);
+            if hd.is_multiple_of(lanes) {
+                let (gv, _) = S::as_simd_f32s(&g);
+                let (hv, _) = S::as_mut_simd_f32s(&mut h);
+                let (cv, _) = S::as_mut_simd_f32s(&mut c);
+                let n = hd / lanes;
+                for (j, (hj, cj)) in hv.iter_mut().zip(cv.iter_mut()).enumerate() {
+                    let i = sigmoid_s(simd, gv[j]);
+                    let f = sigmoid_s(simd, gv[n + j]);
+                    let gg = tanh_s(simd, gv[2 * n + j]);
+                    let o = sigmoid_s(simd, gv[3 * n + j]);
+                    *cj = simd.mul_add_e_f32s(f, *cj, simd.mul_f32s(i, gg));
+                    *hj = simd.mul_f32s(o, tanh_s(simd, *cj));
+                }
+            } else {
+                for j in 0..hd {
+                    let i = sigmoid_1(g[j]);
+                    let f = sigmoid_1(g[hd + j]);
+                    let gg = tanh_1(g[2 * hd + j]);
+                    let o = sigmoid_1(g[3 * hd + j]);
+                    c[j] = f * c[j] + i * gg;
+                    h[j] = o * tanh_1(c[j]);
+                }
+            }
+        }
+        let mut y = vec![0.0f32; net.head.d_out_pad];
+        dense(simd, &h, &net.head, &net.head.b, &mut y);
+        let n = out.len();
+        out.copy_from_slice(&y[..n]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cnn_lstm::CnnLstmConfig;
+    use burn::tensor::{Device, Tensor, TensorData};
+
+    fn frames(cells: usize, n: usize) -> Vec<Vec<usize>> {
+        // Empty, the corners and a few cells, a dense blob, then pseudo-random sparse ones.
+        let mut f: Vec<Vec<usize>> = vec![vec![], vec![0, cells - 1, cells * cells - 1, cells * (cells - 1), cells * 7 + 3]];
+        f.push((0..cells * cells).filter(|i| (i % 7 == 0) || (i / cells == cells / 2)).collect());
+        let mut s = 12345u64;
+        while f.len() < n {
+            let mut occ = Vec::new();
+            for i in 0..cells * cells {
+                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                if (s >> 33) % 19 == 0 {
+                    occ.push(i);
+                }
+            }
+            f.push(occ);
+        }
+        f.truncate(n);
+        f
+    }
+
+    fn dense_maps(frames: &[Vec<usize>], cells: usize) -> Vec<f32> {
+        let mut m = vec![0.0f32; frames.len() * cells * cells];
+        for (k, occ) in frames.iter().enumerate() {
+            for &i in occ {
+                m[k * cells * cells + i] = 1.0;
+            }
+        }
+        m
+    }
+
+    fn close(a: &[f32], b: &[f32], what: &str) {
+        assert_eq!(a.len(), b.len(), "{what}: lengths");
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            assert!((x - y).abs() <= 1e-5 * (1.0 + x.abs()), "{what}[{i}]: burn {x} cpu {y}");
+        }
+    }
+
+    #[test]
+    fn the_cpu_path_equals_burns_forward() {
+        let device = Device::flex();
+        device.seed(4);
+        let configs = [
+            CnnLstmConfig::new(),
+            CnnLstmConfig::new().with_map_cells(21).with_kernels([3, 3, 3]),
+            // Widths that are not multiples of the SIMD width, a velocity head.
+            CnnLstmConfig::new().with_map_cells(20).with_channels([6, 12, 20]).with_hidden(30).with_predict_velocity(true),
+        ];
+        for cfg in configs {
+            let cells = cfg.map_cells;
+            let model = cfg.init(&device);
+            let cpu = CpuCnnLstm::from_model(&model, cells).expect("packs");
+            let b = 2;
+            let fr = frames(cells, b * cfg.past);
+            let maps = dense_maps(&fr, cells);
+            let x = Tensor::<4>::from_data(TensorData::new(maps.clone(), [fr.len(), 1, cells, cells]), &device);
+            let enc_burn: Vec<f32> = model.encode_frames(x).into_data().try_to_vec().unwrap();
+            let enc_cpu = cpu.encode(&fr);
+            close(&enc_burn, &enc_cpu, "features");
+
+            let scalars: Vec<f32> = (0..b * cfg.past * cfg.scalar_features).map(|i| ((i % 11) as f32 - 5.0) / 3.0).collect();
+            let m = Tensor::<4>::from_data(TensorData::new(maps, [b, cfg.past, cells, cells]), &device);
+            let s = Tensor::<3>::from_data(TensorData::new(scalars.clone(), [b, cfg.past, cfg.scalar_features]), &device);
+            let out_burn: Vec<f32> = model.forward(m, s).into_data().try_to_vec().unwrap();
+            let c = cpu.features();
+            let mut feats = Vec::new();
+            for t in 0..b * cfg.past {
+                feats.extend_from_slice(&enc_cpu[t * c..(t + 1) * c]);
+                feats.extend_from_slice(&scalars[t * cfg.scalar_features..(t + 1) * cfg.scalar_features]);
+            }
+            let out_cpu = cpu.forward_features(&feats, b, cfg.past).unwrap();
+            close(&out_burn, &out_cpu, "output");
+        }
+    }
+
+    #[test]
+    fn cells_past_the_grid_are_ignored_and_shapes_are_checked() {
+        let device = Device::flex();
+        let model = CnnLstmConfig::new().with_map_cells(20).init(&device);
+        let cpu = CpuCnnLstm::from_model(&model, 20).unwrap();
+        assert_eq!(cpu.encode(&[vec![3, 400, 10_000]]), cpu.encode(&[vec![3]]));
+        let e = cpu.forward_features(&[0.0; 7], 1, 20).unwrap_err();
+        assert!(e.to_string().contains("expected 1 × 20 × 40"), "{e}");
+    }
+
+    #[test]
+    fn layers_this_path_does_not_compute_are_refused() {
+        let device = Device::flex();
+        let mut model = CnnLstmConfig::new().with_map_cells(20).init(&device);
+        model.conv2.stride = [1, 1];
+        assert!(CpuCnnLstm::from_model(&model, 20).is_none());
+    }
+}
