@@ -143,13 +143,8 @@ impl Artifact {
             Ok(t) => Some(serde_json::from_str(&t).map_err(|e| err(dir, format!("linear.json: {e}")))?),
             Err(_) => None,
         };
-        let predictor = CnnLstmPredictor::new(
-            model,
-            config.map_cells,
-            meta.normalisation.clone(),
-            device.clone(),
-            config.predict_velocity,
-        );
+        let predictor =
+            CnnLstmPredictor::new(model, config.map_cells, meta.normalisation.clone(), device.clone(), config.predict_velocity);
         Ok(Self { meta, config, predictor, linear })
     }
 }

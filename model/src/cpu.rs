@@ -20,9 +20,9 @@
 //! Equal to Burn's forward up to float rounding (the tests check 1e-5 against
 //! [`CnnLstm::forward`]). Training keeps Burn (autodiff).
 
+use burn::nn::Linear;
 use burn::nn::PaddingConfig2d;
 use burn::nn::conv::Conv2d;
-use burn::nn::Linear;
 use pulp::{Arch, Simd, WithSimd};
 use rayon::prelude::*;
 
@@ -45,6 +45,8 @@ struct ConvLayer {
     cout_pad: usize,
     w: Vec<f32>,
     b: Vec<f32>,
+    /// The bias repeated for a row of outputs (the first layer adds it row by row).
+    bias_row: Vec<f32>,
 }
 
 /// A linear layer packed `w[i][o]` with `o` padded to [`LANE_PAD`].
@@ -69,6 +71,41 @@ pub struct CpuCnnLstm {
     hidden: usize,
     horizon: usize,
     per_step: usize,
+    isa: Isa,
+}
+
+/// Which instruction set runs the kernels: the best the CPU has (always, outside
+/// tests), or a fixed one so that tests cover every code path on any machine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Isa {
+    /// pulp's run-time choice: AVX-512, AVX2/FMA, NEON or scalar.
+    Best,
+    /// One lane (the generic kernels).
+    #[cfg_attr(not(test), allow(dead_code))]
+    Scalar,
+    /// Four emulated lanes (NEON's width).
+    #[cfg_attr(not(test), allow(dead_code))]
+    Scalar128,
+    /// AVX2/FMA, if the CPU has it.
+    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+    #[cfg_attr(not(test), allow(dead_code))]
+    Avx2,
+}
+
+impl Isa {
+    #[inline]
+    fn run<Op: WithSimd>(self, op: Op) -> Op::Output {
+        match self {
+            Isa::Best => Arch::new().dispatch(op),
+            Isa::Scalar => Simd::vectorize(pulp::Scalar, op),
+            Isa::Scalar128 => Simd::vectorize(pulp::Scalar128b, op),
+            #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+            Isa::Avx2 => match pulp::x86::V3::try_new() {
+                Some(v3) => Simd::vectorize(v3, op),
+                None => Arch::new().dispatch(op),
+            },
+        }
+    }
 }
 
 fn host(t: burn::tensor::Tensor<1>) -> Option<Vec<f32>> {
@@ -103,7 +140,7 @@ fn pack_conv(conv: &Conv2d, cin_stored: usize, pad_out: bool) -> Option<ConvLaye
     }
     let mut b = vec![0.0f32; cout_pad];
     b[..cout].copy_from_slice(&bias);
-    Some(ConvLayer { k, cin: cin_stored, cout, cout_pad, w, b })
+    Some(ConvLayer { k, cin: cin_stored, cout, cout_pad, w, b, bias_row: Vec::new() })
 }
 
 fn pack_dense(linear: &Linear) -> Option<DenseLayer> {
@@ -141,13 +178,14 @@ impl CpuCnnLstm {
     /// Packs `model` for grids of `cells × cells`; `None` when a layer is not one
     /// this path computes (then the caller keeps Burn's forward).
     pub fn from_model(model: &CnnLstm, cells: usize) -> Option<Self> {
-        let c1 = pack_conv(&model.conv1, 1, false)?;
+        let mut c1 = pack_conv(&model.conv1, 1, false)?;
         let c2 = pack_conv(&model.conv2, c1.cout_pad, true)?;
         let c3 = pack_conv(&model.conv3, c2.cout_pad, true)?;
         let side = |n: usize, k: usize| (n + 2 * (k / 2)).checked_sub(k).map(|v| v / 2 + 1);
         let s1 = side(cells, c1.k)?;
         let s2 = side(s1, c2.k)?;
         let s3 = side(s2, c3.k)?;
+        c1.bias_row = c1.b.repeat(s1);
         let gates_x = pack_dense(&model.gates_x)?;
         let gates_h = pack_dense(&model.gates_h)?;
         let head = pack_dense(&model.head)?;
@@ -172,6 +210,7 @@ impl CpuCnnLstm {
             hidden,
             horizon: model.horizon,
             per_step: model.per_step,
+            isa: Isa::Best,
         })
     }
 
@@ -217,7 +256,7 @@ impl CpuCnnLstm {
                     Some((k, s)) if *k == key => s,
                     _ => &mut slot.insert((key, self.scratch())).1,
                 };
-                Arch::new().dispatch(Encode { net: self, occupied, scratch, out: dst })
+                self.isa.run(Encode { net: self, occupied, scratch, out: dst })
             })
         };
         if frames.len() == 1 {
@@ -234,14 +273,11 @@ impl CpuCnnLstm {
     pub fn forward_features(&self, features: &[f32], batch: usize, steps: usize) -> Result<Vec<f32>, ModelError> {
         let d = self.gates_x.d_in;
         if features.len() != batch * steps * d || steps == 0 {
-            return Err(ModelError::Shape(format!(
-                "features have {} values, expected {batch} × {steps} × {d}",
-                features.len()
-            )));
+            return Err(ModelError::Shape(format!("features have {} values, expected {batch} × {steps} × {d}", features.len())));
         }
         let y = self.horizon * self.per_step;
         let mut out = vec![0.0f32; batch * y];
-        let one = |dst: &mut [f32], window: &[f32]| Arch::new().dispatch(Lstm { net: self, window, steps, out: dst });
+        let one = |dst: &mut [f32], window: &[f32]| self.isa.run(Lstm { net: self, window, steps, out: dst });
         if batch == 1 {
             one(&mut out, features);
         } else {
@@ -297,22 +333,18 @@ impl WithSimd for Encode<'_> {
         }
         // Bias and ReLU into the second convolution's padded input; the sums are reset.
         let zero = simd.splat_f32s(0.0);
-        let (bias, bias_tail) = S::as_simd_f32s(&l1.b);
         for (oy, sums) in acc.chunks_exact_mut(s1 * c1).enumerate() {
             let start = ((oy + p2) * row_a + p2) * c1;
-            for (px, dst) in sums.chunks_exact_mut(c1).zip(scratch.a[start..start + s1 * c1].chunks_exact_mut(c1)) {
-                {
-                    let (sv, st) = S::as_mut_simd_f32s(px);
-                    let (dv, dt) = S::as_mut_simd_f32s(dst);
-                    for ((d, v), b) in dv.iter_mut().zip(sv.iter_mut()).zip(bias) {
-                        *d = simd.max_f32s(simd.add_f32s(*v, *b), zero);
-                        *v = zero;
-                    }
-                    for ((d, v), b) in dt.iter_mut().zip(st.iter_mut()).zip(bias_tail) {
-                        *d = (*v + b).max(0.0);
-                        *v = 0.0;
-                    }
-                }
+            let (dv, dt) = S::as_mut_simd_f32s(&mut scratch.a[start..start + s1 * c1]);
+            let (sv, st) = S::as_mut_simd_f32s(sums);
+            let (bv, bt) = S::as_simd_f32s(&l1.bias_row);
+            for ((d, v), b) in dv.iter_mut().zip(sv.iter_mut()).zip(bv) {
+                *d = simd.max_f32s(simd.add_f32s(*v, *b), zero);
+                *v = zero;
+            }
+            for ((d, v), b) in dt.iter_mut().zip(st.iter_mut()).zip(bt) {
+                *d = (*v + b).max(0.0);
+                *v = 0.0;
             }
         }
         // Second convolution, ReLU, into the third's padded input.
@@ -342,6 +374,12 @@ impl WithSimd for Encode<'_> {
 /// `dst += src`, element-wise.
 #[inline(always)]
 fn add_into<S: Simd>(simd: S, dst: &mut [f32], src: &[f32]) {
+    if dst.len() < S::F32_LANES {
+        // Fewer channels than lanes (8 on AVX-512): one masked load and store.
+        let v = simd.add_f32s(simd.partial_load_f32s(dst), simd.partial_load_f32s(src));
+        simd.partial_store_f32s(dst, v);
+        return;
+    }
     let (dv, dt) = S::as_mut_simd_f32s(dst);
     let (sv, st) = S::as_simd_f32s(src);
     for (d, s) in dv.iter_mut().zip(sv) {
@@ -356,15 +394,7 @@ fn add_into<S: Simd>(simd: S, dst: &mut [f32], src: &[f32]) {
 /// `row` cells, and stores the ReLU of each of the `side × side` outputs (all
 /// channels) at vector `(oy · row_out + ox) · nv` of `dst`.
 #[inline(always)]
-fn conv_layer<S: Simd>(
-    simd: S,
-    layer: &ConvLayer,
-    input: &[f32],
-    row: usize,
-    side: usize,
-    dst: &mut [S::f32s],
-    row_out: usize,
-) {
+fn conv_layer<S: Simd>(simd: S, layer: &ConvLayer, input: &[f32], row: usize, side: usize, dst: &mut [S::f32s], row_out: usize) {
     let (w, _) = S::as_simd_f32s(&layer.w);
     let (b, _) = S::as_simd_f32s(&layer.b);
     let g = Geometry { row, side, cin: layer.cin, k: layer.k, row_out };
@@ -537,15 +567,8 @@ struct Lstm<'a> {
 /// within 3e-7 of the exact value everywhere, branch-free and vectorisable.
 mod rational_tanh {
     pub const CLAMP: f32 = 7.998_811_7;
-    pub const ALPHA: [f32; 7] = [
-        4.893_524_6e-3,
-        6.372_619_3e-4,
-        1.485_722_4e-5,
-        5.122_297e-8,
-        -8.604_672e-11,
-        2.000_188e-13,
-        -2.760_768_5e-16,
-    ];
+    pub const ALPHA: [f32; 7] =
+        [4.893_524_6e-3, 6.372_619_3e-4, 1.485_722_4e-5, 5.122_297e-8, -8.604_672e-11, 2.000_188e-13, -2.760_768_5e-16];
     pub const BETA: [f32; 4] = [4.893_525e-3, 2.268_434_6e-3, 1.185_347_1e-4, 1.198_258_4e-6];
 }
 
@@ -650,7 +673,7 @@ mod tests {
             let mut occ = Vec::new();
             for i in 0..cells * cells {
                 s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                if (s >> 33) % 19 == 0 {
+                if (s >> 33).is_multiple_of(19) {
                     occ.push(i);
                 }
             }
@@ -690,28 +713,44 @@ mod tests {
         for cfg in configs {
             let cells = cfg.map_cells;
             let model = cfg.init(&device);
-            let cpu = CpuCnnLstm::from_model(&model, cells).expect("packs");
-            let b = 2;
-            let fr = frames(cells, b * cfg.past);
-            let maps = dense_maps(&fr, cells);
-            let x = Tensor::<4>::from_data(TensorData::new(maps.clone(), [fr.len(), 1, cells, cells]), &device);
-            let enc_burn: Vec<f32> = model.encode_frames(x).into_data().try_to_vec().unwrap();
-            let enc_cpu = cpu.encode(&fr);
-            close(&enc_burn, &enc_cpu, "features");
-
-            let scalars: Vec<f32> = (0..b * cfg.past * cfg.scalar_features).map(|i| ((i % 11) as f32 - 5.0) / 3.0).collect();
-            let m = Tensor::<4>::from_data(TensorData::new(maps, [b, cfg.past, cells, cells]), &device);
-            let s = Tensor::<3>::from_data(TensorData::new(scalars.clone(), [b, cfg.past, cfg.scalar_features]), &device);
-            let out_burn: Vec<f32> = model.forward(m, s).into_data().try_to_vec().unwrap();
-            let c = cpu.features();
-            let mut feats = Vec::new();
-            for t in 0..b * cfg.past {
-                feats.extend_from_slice(&enc_cpu[t * c..(t + 1) * c]);
-                feats.extend_from_slice(&scalars[t * cfg.scalar_features..(t + 1) * cfg.scalar_features]);
+            let best = CpuCnnLstm::from_model(&model, cells).expect("packs");
+            for isa in isas() {
+                check_against_burn(&model, &cfg, &CpuCnnLstm { isa, ..best.clone() });
             }
-            let out_cpu = cpu.forward_features(&feats, b, cfg.past).unwrap();
-            close(&out_burn, &out_cpu, "output");
         }
+    }
+
+    /// Every instruction set this machine can run, the emulated ones included.
+    fn isas() -> Vec<Isa> {
+        let mut v = vec![Isa::Best, Isa::Scalar, Isa::Scalar128];
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        v.push(Isa::Avx2);
+        v
+    }
+
+    fn check_against_burn(model: &CnnLstm, cfg: &CnnLstmConfig, cpu: &CpuCnnLstm) {
+        let device = Device::flex();
+        let cells = cfg.map_cells;
+        let b = 2;
+        let fr = frames(cells, b * cfg.past);
+        let maps = dense_maps(&fr, cells);
+        let x = Tensor::<4>::from_data(TensorData::new(maps.clone(), [fr.len(), 1, cells, cells]), &device);
+        let enc_burn: Vec<f32> = model.encode_frames(x).into_data().try_to_vec().unwrap();
+        let enc_cpu = cpu.encode(&fr);
+        close(&enc_burn, &enc_cpu, &format!("{:?} features", cpu.isa));
+
+        let scalars: Vec<f32> = (0..b * cfg.past * cfg.scalar_features).map(|i| ((i % 11) as f32 - 5.0) / 3.0).collect();
+        let m = Tensor::<4>::from_data(TensorData::new(maps, [b, cfg.past, cells, cells]), &device);
+        let s = Tensor::<3>::from_data(TensorData::new(scalars.clone(), [b, cfg.past, cfg.scalar_features]), &device);
+        let out_burn: Vec<f32> = model.forward(m, s).into_data().try_to_vec().unwrap();
+        let c = cpu.features();
+        let mut feats = Vec::new();
+        for t in 0..b * cfg.past {
+            feats.extend_from_slice(&enc_cpu[t * c..(t + 1) * c]);
+            feats.extend_from_slice(&scalars[t * cfg.scalar_features..(t + 1) * cfg.scalar_features]);
+        }
+        let out_cpu = cpu.forward_features(&feats, b, cfg.past).unwrap();
+        close(&out_burn, &out_cpu, &format!("{:?} output", cpu.isa));
     }
 
     #[test]

@@ -186,15 +186,16 @@ pub fn occupied_frames(maps: &[f32], cells: usize) -> Option<Vec<Vec<usize>>> {
     for frame in maps.chunks(plane) {
         let mut occupied = Vec::new();
         for (r, run) in frame.chunks(RUN).enumerate() {
-            // Most runs of a grid are all +0.0: one vectorised OR skips them.
-            if run.iter().fold(0u32, |a, v| a | v.to_bits()) == 0 {
-                continue;
-            }
-            for (i, &v) in run.iter().enumerate() {
-                if v == 1.0 {
-                    occupied.push(r * RUN + i);
-                } else if v != 0.0 {
-                    return None;
+            // A bit per value that is not +0.0 (one vectorised compare for the run);
+            // most runs of a grid have none.
+            let mut mask = run.iter().enumerate().fold(0u32, |m, (i, v)| m | (u32::from(v.to_bits() != 0) << i));
+            while mask != 0 {
+                let i = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                match run[i] {
+                    1.0 => occupied.push(r * RUN + i),
+                    0.0 => {} // −0.0
+                    _ => return None,
                 }
             }
         }
@@ -350,8 +351,7 @@ mod tests {
         Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();
         let (maps, scalars, past) = inputs(2, 20);
         let batch = WindowBatch { batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
-        let before =
-            CnnLstmPredictor::new(model, 20, norm(), device.clone(), false).predict(&batch).unwrap();
+        let before = CnnLstmPredictor::new(model, 20, norm(), device.clone(), false).predict(&batch).unwrap();
         let a = Artifact::load(&dir, 1, &device).unwrap();
         assert_eq!(a.predictor.predict(&batch).unwrap(), before);
         let e = Artifact::load(&dir, 2, &device).unwrap_err();
