@@ -357,12 +357,8 @@ pub struct BenchLiveArgs {
 
 fn untrained_service() -> Result<pia_inference::Service> {
     let device = burn::tensor::Device::flex();
-    let artifact = pia_model::Artifact::untrained(
-        pia_model::CnnLstmConfig::new(),
-        "untrained",
-        pia_dataset::LAYOUT_VERSION,
-        &device,
-    );
+    let artifact =
+        pia_model::Artifact::untrained(pia_model::CnnLstmConfig::new(), "untrained", pia_dataset::LAYOUT_VERSION, &device);
     Ok(pia_inference::Service::new(artifact, pia_dataset::WindowConfig::default(), Default::default())?)
 }
 

@@ -132,8 +132,7 @@ impl StreamingPredictor {
             );
         }
         // The convolutions run once per frame, here (on the CPU, the packed host path).
-        let features =
-            self.predictor.encode_grid(frame.grid, self.cells).map_err(|e| InferenceError::Model(e.to_string()))?;
+        let features = self.predictor.encode_grid(frame.grid, self.cells).map_err(|e| InferenceError::Model(e.to_string()))?;
         let n = self.predictor.norm();
         let mut scalars_norm = [0.0; SCALARS];
         for (i, v) in scalars_norm.iter_mut().enumerate() {
@@ -167,8 +166,7 @@ impl StreamingPredictor {
                 past_force.extend_from_slice(&f.force);
             }
         }
-        let (values, k) =
-            self.predictor.forward_features(feats, b).map_err(|e| InferenceError::Model(e.to_string()))?;
+        let (values, k) = self.predictor.forward_features(feats, b).map_err(|e| InferenceError::Model(e.to_string()))?;
         let view = WindowBatch { batch: b, map_cells: self.cells, maps: &[], scalars: &[], past_force: &past_force };
         let preds = decode_output(values, &view, k, self.predictor.norm());
         self.stats.predictions += b as u64;
