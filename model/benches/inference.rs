@@ -20,6 +20,9 @@ fn bench(c: &mut Criterion) {
     let norm = Normalisation::identity();
     let predictor = CnnLstmPredictor::new(model.clone(), cells, norm, device.clone(), false);
     let mut g = c.benchmark_group("cnn_lstm");
+    // Each measurement loop runs on a thread of its pool (`pool.install` around
+    // `b.iter`): a hand-off to the pool per call would add a thread wake-up (tens of
+    // µs on this machine) to every sample, which PyTorch's reference does not pay.
     g.sample_size(20);
     for threads in [1usize, 2] {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
@@ -28,8 +31,8 @@ fn bench(c: &mut Criterion) {
             let scal: Vec<f32> = (0..batch * PAST * SCALARS).map(|i| (i % 5) as f32 * 0.1).collect();
             g.throughput(Throughput::Elements(batch as u64));
             g.bench_with_input(BenchmarkId::new(format!("full_window_{threads}t"), batch), &batch, |b, &batch| {
-                b.iter(|| {
-                    pool.install(|| {
+                pool.install(|| {
+                    b.iter(|| {
                         let m = Tensor::<4>::from_data(TensorData::new(maps.clone(), [batch, PAST, cells, cells]), &device);
                         let s = Tensor::<3>::from_data(TensorData::new(scal.clone(), [batch, PAST, SCALARS]), &device);
                         black_box(model.forward(m, s).into_data())
@@ -45,27 +48,27 @@ fn bench(c: &mut Criterion) {
             g.throughput(Throughput::Elements(batch as u64));
             g.bench_with_input(BenchmarkId::new(format!("predictor_full_window_{threads}t"), batch), &batch, |b, &batch| {
                 let w = WindowBatch { batch, map_cells: cells, maps: &maps, scalars: &scal, past_force: &past };
-                b.iter(|| pool.install(|| black_box(predictor.predict(&w).unwrap())))
+                pool.install(|| b.iter(|| black_box(predictor.predict(&w).unwrap())))
             });
         }
         let frame: Vec<f32> = (0..cells * cells).map(|i| if i % 37 == 0 { 1.0 } else { 0.0 }).collect();
         let feats: Vec<f32> = (0..PAST * (cfg.channels[2] + SCALARS)).map(|i| (i % 7) as f32 * 0.1).collect();
         g.throughput(Throughput::Elements(1));
         g.bench_function(format!("predictor_serving_tick_{threads}t"), |b| {
-            b.iter(|| {
-                pool.install(|| {
+            pool.install(|| {
+                b.iter(|| {
                     let enc = predictor.encode_grid(&frame, cells).unwrap();
                     black_box((enc, predictor.forward_features(feats.clone(), 1).unwrap()))
                 })
             })
         });
         g.bench_function(format!("predictor_lstm_head_{threads}t"), |b| {
-            b.iter(|| pool.install(|| black_box(predictor.forward_features(feats.clone(), 1).unwrap())))
+            pool.install(|| b.iter(|| black_box(predictor.forward_features(feats.clone(), 1).unwrap())))
         });
         // A serving tick: one new frame's features, then the LSTM over the cached 20.
         g.bench_function(format!("serving_tick_one_new_frame_{threads}t"), |b| {
-            b.iter(|| {
-                pool.install(|| {
+            pool.install(|| {
+                b.iter(|| {
                     let m = Tensor::<4>::from_data(TensorData::new(frame.clone(), [1, 1, cells, cells]), &device);
                     let enc = model.encode_frames(m).into_data();
                     let f = Tensor::<3>::from_data(TensorData::new(feats.clone(), [1, PAST, cfg.channels[2] + SCALARS]), &device);

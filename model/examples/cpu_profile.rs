@@ -43,6 +43,9 @@ fn main() {
         time("LSTM + head, 20 steps, batch 1", 2000, || {
             std::hint::black_box(cpu.forward_features(&feats, 1, PAST).unwrap());
         });
+        time("CnnLstmPredictor::forward_features, batch 1", 2000, || {
+            std::hint::black_box(predictor.forward_features(feats.clone(), 1).unwrap());
+        });
         time("occupied cells of 20 grids", 2000, || {
             std::hint::black_box(pia_model::occupied_frames(&maps, cells));
         });
