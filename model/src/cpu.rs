@@ -53,6 +53,7 @@ struct ConvLayer {
 #[derive(Debug, Clone)]
 struct DenseLayer {
     d_in: usize,
+    d_out: usize,
     d_out_pad: usize,
     w: Vec<f32>,
     b: Vec<f32>,
@@ -114,17 +115,24 @@ fn host(t: burn::tensor::Tensor<1>) -> Option<Vec<f32>> {
 
 /// Packs a convolution if it is one this path computes: square kernel, stride 2,
 /// no dilation or groups, zero padding `k / 2` on every side.
-fn pack_conv(conv: &Conv2d, cin_stored: usize, pad_out: bool) -> Option<ConvLayer> {
+fn pack_conv(conv: &Conv2d, cin_real: usize, cin_stored: usize, pad_out: bool) -> Option<ConvLayer> {
     let [cout, cin, kh, kw] = conv.weight.val().dims();
     let k = kh;
     let p = k / 2;
     let padding_ok = matches!(conv.padding, PaddingConfig2d::Explicit(a, b, c, d) if [a, b, c, d] == [p; 4]);
-    if kw != k || conv.stride != [2, 2] || conv.dilation != [1, 1] || conv.groups != 1 || !padding_ok || cin > cin_stored {
+    if kw != k
+        || conv.stride != [2, 2]
+        || conv.dilation != [1, 1]
+        || conv.groups != 1
+        || !padding_ok
+        || cin != cin_real
+        || cout == 0
+    {
         return None;
     }
     let raw = host(conv.weight.val().reshape([cout * cin * k * k]))?;
     let bias = match &conv.bias {
-        Some(b) => host(b.val())?,
+        Some(b) => host(b.val()).filter(|b| b.len() == cout)?,
         None => vec![0.0; cout],
     };
     let cout_pad = if pad_out { cout.div_ceil(LANE_PAD) * LANE_PAD } else { cout };
@@ -153,15 +161,15 @@ fn pack_dense(linear: &Linear) -> Option<DenseLayer> {
     }
     let mut b = vec![0.0f32; d_out_pad];
     if let Some(bias) = &linear.bias {
-        b[..d_out].copy_from_slice(&host(bias.val())?);
+        b[..d_out].copy_from_slice(&host(bias.val()).filter(|b| b.len() == d_out)?);
     }
-    Some(DenseLayer { d_in, d_out_pad, w, b })
+    Some(DenseLayer { d_in, d_out, d_out_pad, w, b })
 }
 
 thread_local! {
     /// Each thread's encoder buffers, kept between calls (a serving tick encodes one
     /// frame; allocating and zeroing 150 kB for it would cost a third of its time).
-    static SCRATCH: std::cell::RefCell<Option<([usize; 7], Scratch)>> = const { std::cell::RefCell::new(None) };
+    static SCRATCH: std::cell::RefCell<Option<([usize; 8], Scratch)>> = const { std::cell::RefCell::new(None) };
 }
 
 /// Per-thread buffers of the encoder: the first and second convolutions' outputs,
@@ -178,9 +186,9 @@ impl CpuCnnLstm {
     /// Packs `model` for grids of `cells × cells`; `None` when a layer is not one
     /// this path computes (then the caller keeps Burn's forward).
     pub fn from_model(model: &CnnLstm, cells: usize) -> Option<Self> {
-        let mut c1 = pack_conv(&model.conv1, 1, false)?;
-        let c2 = pack_conv(&model.conv2, c1.cout_pad, true)?;
-        let c3 = pack_conv(&model.conv3, c2.cout_pad, true)?;
+        let mut c1 = pack_conv(&model.conv1, 1, 1, false)?;
+        let c2 = pack_conv(&model.conv2, c1.cout, c1.cout_pad, true)?;
+        let c3 = pack_conv(&model.conv3, c2.cout, c2.cout_pad, true)?;
         let side = |n: usize, k: usize| (n + 2 * (k / 2)).checked_sub(k).map(|v| v / 2 + 1);
         let s1 = side(cells, c1.k)?;
         let s2 = side(s1, c2.k)?;
@@ -192,11 +200,13 @@ impl CpuCnnLstm {
         let hidden = model.hidden;
         if cells == 0
             || gates_x.d_in != c3.cout + crate::SCALARS
-            || gates_x.d_out_pad < 4 * hidden
+            || hidden == 0
+            || gates_x.d_out != 4 * hidden
             || gates_h.d_in != hidden
-            || gates_h.d_out_pad != gates_x.d_out_pad
+            || gates_h.d_out != 4 * hidden
             || head.d_in != hidden
-            || head.d_out_pad < model.horizon * model.per_step
+            || head.d_out != model.horizon * model.per_step
+            || head.d_out == 0
         {
             return None;
         }
@@ -230,9 +240,9 @@ impl CpuCnnLstm {
     }
 
     /// What a [`Scratch`] was laid out for (its zero borders depend on all of it).
-    fn scratch_key(&self) -> [usize; 7] {
+    fn scratch_key(&self) -> [usize; 8] {
         let [a, b, c] = &self.conv;
-        [self.sides[0], self.sides[1], self.sides[2], a.cout_pad, b.cout_pad, b.k, c.k]
+        [self.sides[0], self.sides[1], self.sides[2], a.cout_pad, b.cout_pad, c.cout_pad, b.k, c.k]
     }
 
     fn scratch(&self) -> Scratch {
@@ -244,8 +254,9 @@ impl CpuCnnLstm {
         Scratch { acc: vec![0.0; acc], a: vec![0.0; a], b: vec![0.0; b], c: vec![0.0; c] }
     }
 
-    /// Encodes binary grids given by their occupied cells (row-major `r · cells + c`;
-    /// indices past the grid are ignored) into features `[frames, features()]`.
+    /// Encodes binary grids given by their occupied cells (row-major `r · cells + c`,
+    /// each once, as [`crate::occupied_frames`] lists them; indices past the grid are
+    /// ignored) into features `[frames, features()]`.
     pub fn encode(&self, frames: &[Vec<usize>]) -> Vec<f32> {
         let c = self.features();
         let mut out = vec![0.0f32; frames.len() * c];
@@ -274,6 +285,10 @@ impl CpuCnnLstm {
         let d = self.gates_x.d_in;
         if features.len() != batch * steps * d || steps == 0 {
             return Err(ModelError::Shape(format!("features have {} values, expected {batch} × {steps} × {d}", features.len())));
+        }
+        if let Some(i) = features.iter().position(|v| !v.is_finite()) {
+            // The SIMD clamp in tanh would turn a NaN into ±1 on some instruction sets.
+            return Err(ModelError::Shape(format!("feature {i} is not finite ({})", features[i])));
         }
         let y = self.horizon * self.per_step;
         let mut out = vec![0.0f32; batch * y];
@@ -357,7 +372,7 @@ impl WithSimd for Encode<'_> {
         let (c, _) = S::as_mut_simd_f32s(&mut scratch.c);
         conv_layer(simd, l3, &scratch.b, row_b, s3, c, s3);
         let mut pooled = vec![zero; nv3];
-        for px in c.chunks_exact(nv3) {
+        for px in c[..s3 * s3 * nv3].chunks_exact(nv3) {
             for (p, v) in pooled.iter_mut().zip(px) {
                 *p = simd.add_f32s(*p, *v);
             }
@@ -769,5 +784,41 @@ mod tests {
         let mut model = CnnLstmConfig::new().with_map_cells(20).init(&device);
         model.conv2.stride = [1, 1];
         assert!(CpuCnnLstm::from_model(&model, 20).is_none());
+        let mut model = CnnLstmConfig::new().with_map_cells(20).init(&device);
+        model.conv3.dilation = [2, 2];
+        assert!(CpuCnnLstm::from_model(&model, 20).is_none());
+        // A head that does not give horizon × per_step outputs.
+        let mut model = CnnLstmConfig::new().with_map_cells(20).init(&device);
+        model.per_step = 4;
+        assert!(CpuCnnLstm::from_model(&model, 20).is_none());
+    }
+
+    #[test]
+    fn models_of_different_widths_share_a_thread_safely() {
+        // Same grid and kernels, conv3 of 32 then 64 channels then 32 again, on one
+        // thread: each must get buffers of its own layout (thread-local scratch).
+        let device = Device::flex();
+        device.seed(11);
+        let narrow = CnnLstmConfig::new().with_map_cells(20).init(&device);
+        let wide = CnnLstmConfig::new().with_map_cells(20).with_channels([8, 16, 64]).init(&device);
+        let fr = vec![frames(20, 4).swap_remove(3)];
+        let x = || Tensor::<4>::from_data(TensorData::new(dense_maps(&fr, 20), [1, 1, 20, 20]), &device);
+        let (n, w) = (CpuCnnLstm::from_model(&narrow, 20).unwrap(), CpuCnnLstm::from_model(&wide, 20).unwrap());
+        let first = n.encode(&fr);
+        close(&wide.encode_frames(x()).into_data().try_to_vec::<f32>().unwrap(), &w.encode(&fr), "wide");
+        assert_eq!(n.encode(&fr), first);
+        close(&narrow.encode_frames(x()).into_data().try_to_vec::<f32>().unwrap(), &first, "narrow");
+    }
+
+    #[test]
+    fn non_finite_features_are_an_error_on_every_path() {
+        let device = Device::flex();
+        let cpu = CpuCnnLstm::from_model(&CnnLstmConfig::new().with_map_cells(20).init(&device), 20).unwrap();
+        let mut feats = vec![0.1f32; 20 * 40];
+        feats[17] = f32::NAN;
+        for isa in isas() {
+            let e = CpuCnnLstm { isa, ..cpu.clone() }.forward_features(&feats, 1, 20).unwrap_err();
+            assert!(e.to_string().contains("feature 17"), "{e}");
+        }
     }
 }

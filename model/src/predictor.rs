@@ -114,6 +114,14 @@ impl CnnLstmPredictor {
         self.predict_velocity
     }
 
+    /// Predictions hold [`HORIZON`] steps: a network built for another horizon is an error.
+    fn check_horizon(&self) -> Result<(), ModelError> {
+        match self.model.horizon() {
+            HORIZON => Ok(()),
+            h => Err(ModelError::Shape(format!("the network predicts {h} steps, predictions hold {HORIZON}"))),
+        }
+    }
+
     /// True when inference runs on [`CpuCnnLstm`] (binary grids on the CPU).
     pub fn uses_cpu_path(&self) -> bool {
         self.cpu.is_some()
@@ -137,6 +145,7 @@ impl CnnLstmPredictor {
     /// Runs the LSTM and head over per-step features `[batch, PAST, features + SCALARS]`;
     /// returns the raw output `[batch, HORIZON, per_step]` and `per_step`.
     pub fn forward_features(&self, features: Vec<f32>, batch: usize) -> Result<(Vec<f32>, usize), ModelError> {
+        self.check_horizon()?;
         if let Some(cpu) = &self.cpu {
             return Ok((cpu.forward_features(&features, batch, PAST)?, cpu.per_step()));
         }
@@ -219,6 +228,7 @@ impl Predictor for CnnLstmPredictor {
 
     fn predict(&self, batch: &WindowBatch<'_>) -> Result<Vec<Prediction>, ModelError> {
         batch.check()?;
+        self.check_horizon()?;
         if batch.batch == 0 {
             return Ok(Vec::new());
         }
