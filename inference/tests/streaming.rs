@@ -20,7 +20,7 @@ fn predictor() -> CnnLstmPredictor {
         velocity_mean: [0.0; 2],
         velocity_std: [1.0; 2],
     };
-    CnnLstmPredictor::new(model, CELLS, norm, device, false)
+    CnnLstmPredictor::new(model, CELLS, norm, device)
 }
 
 fn frame(seed: usize, k: usize) -> (Vec<f32>, [f32; SCALARS]) {

@@ -18,7 +18,7 @@ fn bench(c: &mut Criterion) {
     let model = cfg.init(&device);
     let cells = cfg.map_cells;
     let norm = Normalisation::identity();
-    let predictor = CnnLstmPredictor::new(model.clone(), cells, norm, device.clone(), false);
+    let predictor = CnnLstmPredictor::new(model.clone(), cells, norm, device.clone());
     let mut g = c.benchmark_group("cnn_lstm");
     // Each measurement loop runs on a thread of its pool (`pool.install` around
     // `b.iter`): a hand-off to the pool per call would add a thread wake-up (tens of

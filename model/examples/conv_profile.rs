@@ -66,7 +66,7 @@ fn cpu_path() {
     let cells = cfg.map_cells;
     let model = cfg.init(&device);
     let cpu = CpuCnnLstm::from_model(&model, cells).unwrap();
-    let predictor = CnnLstmPredictor::new(model, cells, Normalisation::identity(), device, false);
+    let predictor = CnnLstmPredictor::new(model, cells, Normalisation::identity(), device);
     let maps: Vec<f32> = (0..PAST * cells * cells).map(|i| if i % 37 == 0 { 1.0 } else { 0.0 }).collect();
     let scalars: Vec<f32> = (0..PAST * SCALARS).map(|i| (i % 5) as f32 * 0.1).collect();
     let past = vec![0.5f32; PAST * 2];

@@ -93,8 +93,7 @@ impl Artifact {
             map_cells: config.map_cells,
             notes: serde_json::Value::Null,
         };
-        let predictor =
-            CnnLstmPredictor::new(config.init(device), config.map_cells, norm, device.clone(), config.predict_velocity);
+        let predictor = CnnLstmPredictor::new(config.init(device), config.map_cells, norm, device.clone());
         Self { meta, config, predictor, linear: None }
     }
 
@@ -143,8 +142,7 @@ impl Artifact {
             Ok(t) => Some(serde_json::from_str(&t).map_err(|e| err(dir, format!("linear.json: {e}")))?),
             Err(_) => None,
         };
-        let predictor =
-            CnnLstmPredictor::new(model, config.map_cells, meta.normalisation.clone(), device.clone(), config.predict_velocity);
+        let predictor = CnnLstmPredictor::new(model, config.map_cells, meta.normalisation.clone(), device.clone());
         Ok(Self { meta, config, predictor, linear })
     }
 }

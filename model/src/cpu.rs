@@ -449,7 +449,6 @@ fn conv_rows<S: Simd, const NV: usize, const P: usize>(
     dst: &mut [S::f32s],
 ) {
     let bias: [S::f32s; NV] = std::array::from_fn(|v| b[v]);
-    let zero = simd.splat_f32s(0.0);
     let total = g.side * g.side;
     // Input offset (cells) of output position `i`'s window, and where it is stored.
     let src = |i: usize| 2 * (i / g.side) * g.row + 2 * (i % g.side);
@@ -459,20 +458,23 @@ fn conv_rows<S: Simd, const NV: usize, const P: usize>(
         if i + P <= total {
             let acc = conv_block::<S, NV, P>(simd, g, input, w, bias, std::array::from_fn(|j| src(i + j)));
             for (j, a) in acc.iter().enumerate() {
-                let o = at(i + j);
-                for (d, v) in dst[o..o + NV].iter_mut().zip(a) {
-                    *d = simd.max_f32s(*v, zero);
-                }
+                store_relu(simd, &mut dst[at(i + j)..], a);
             }
             i += P;
         } else {
-            let acc = conv_block::<S, NV, 1>(simd, g, input, w, bias, [src(i)]);
-            let o = at(i);
-            for (d, v) in dst[o..o + NV].iter_mut().zip(&acc[0]) {
-                *d = simd.max_f32s(*v, zero);
-            }
+            let [a] = conv_block::<S, NV, 1>(simd, g, input, w, bias, [src(i)]);
+            store_relu(simd, &mut dst[at(i)..], &a);
             i += 1;
         }
+    }
+}
+
+/// The ReLU of one output's `NV` channel vectors, at the start of `dst`.
+#[inline(always)]
+fn store_relu<S: Simd, const NV: usize>(simd: S, dst: &mut [S::f32s], acc: &[S::f32s; NV]) {
+    let zero = simd.splat_f32s(0.0);
+    for (d, v) in dst[..NV].iter_mut().zip(acc) {
+        *d = simd.max_f32s(*v, zero);
     }
 }
 

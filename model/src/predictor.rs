@@ -83,15 +83,14 @@ pub struct CnnLstmPredictor {
     model: CnnLstm,
     norm: Normalisation,
     device: Device,
-    predict_velocity: bool,
     cpu: Option<Arc<CpuCnnLstm>>,
 }
 
 impl CnnLstmPredictor {
     /// Wraps a network trained with `norm` for grids of `map_cells × map_cells`.
-    pub fn new(model: CnnLstm, map_cells: usize, norm: Normalisation, device: Device, predict_velocity: bool) -> Self {
+    pub fn new(model: CnnLstm, map_cells: usize, norm: Normalisation, device: Device) -> Self {
         let cpu = (device == Device::flex()).then(|| CpuCnnLstm::from_model(&model, map_cells)).flatten().map(Arc::new);
-        Self { model, norm, device, predict_velocity, cpu }
+        Self { model, norm, device, cpu }
     }
 
     /// The network.
@@ -111,7 +110,7 @@ impl CnnLstmPredictor {
 
     /// Whether the head also predicts velocity.
     pub fn predict_velocity(&self) -> bool {
-        self.predict_velocity
+        self.model.per_step == 4
     }
 
     /// Predictions hold [`HORIZON`] steps: a network built for another horizon is an error.
@@ -243,8 +242,8 @@ impl Predictor for CnnLstmPredictor {
                 features.extend_from_slice(e);
                 features.extend_from_slice(s);
             }
-            let values = cpu.forward_features(&features, batch.batch, PAST)?;
-            return Ok(decode_output(values, batch, cpu.per_step(), &self.norm));
+            let (values, k) = self.forward_features(features, batch.batch)?;
+            return Ok(decode_output(values, batch, k, &self.norm));
         }
         let (maps, scalars) = batch_tensors(batch, &self.device);
         let out = self.model.forward(maps, scalars);
@@ -287,7 +286,7 @@ mod tests {
         let (m, s) = batch_tensors(&batch, &device);
         let out = model.forward(m, s);
         assert_eq!(out.dims(), [3, HORIZON, 2]);
-        let p = CnnLstmPredictor::new(model, 20, norm(), device, false);
+        let p = CnnLstmPredictor::new(model, 20, norm(), device);
         let preds = p.predict(&batch).unwrap();
         assert_eq!(preds.len(), 3);
         assert!(preds.iter().all(|q| q.force.iter().flatten().all(|v| v.is_finite())));
@@ -306,8 +305,8 @@ mod tests {
         let (m, s) = batch_tensors(&batch, &device);
         let burn: Vec<f32> = model.forward(m, s).into_data().try_to_vec().unwrap();
         let burn = decode_output(burn, &batch, 4, &norm());
-        let p = CnnLstmPredictor::new(model, 20, norm(), device, true);
-        assert!(p.uses_cpu_path());
+        let p = CnnLstmPredictor::new(model, 20, norm(), device);
+        assert!(p.uses_cpu_path() && p.predict_velocity());
         let cpu = p.predict(&batch).unwrap();
         for (a, b) in burn.iter().zip(&cpu) {
             let (va, vb) = (a.velocity.unwrap(), b.velocity.unwrap());
@@ -361,7 +360,7 @@ mod tests {
         Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();
         let (maps, scalars, past) = inputs(2, 20);
         let batch = WindowBatch { batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
-        let before = CnnLstmPredictor::new(model, 20, norm(), device.clone(), false).predict(&batch).unwrap();
+        let before = CnnLstmPredictor::new(model, 20, norm(), device.clone()).predict(&batch).unwrap();
         let a = Artifact::load(&dir, 1, &device).unwrap();
         assert_eq!(a.predictor.predict(&batch).unwrap(), before);
         let e = Artifact::load(&dir, 2, &device).unwrap_err();

@@ -115,7 +115,7 @@ fn validate(
     batch: usize,
     device: &Device,
 ) -> Result<(f64, f64), TrainError> {
-    let pred = CnnLstmPredictor::new(model.clone(), src.map_cells(), norm.clone(), device.clone(), false);
+    let pred = CnnLstmPredictor::new(model.clone(), src.map_cells(), norm.clone(), device.clone());
     let mut acc = MetricsAccumulator::new(1.0);
     let mut buf = BatchBuffers::default();
     for chunk in idx.chunks(batch.max(1)) {
