@@ -39,8 +39,8 @@ pub struct AbArgs {
     /// Run every run through the live processes (pia serve, pia control, pia sim --live) over Zenoh, one at a time.
     #[arg(long)]
     pub live: bool,
-    /// With --live: the service's loopback port (each run's robot gets the next ones).
-    #[arg(long, default_value_t = 17600)]
+    /// With --live: the loopback port the live processes meet at (0: a free one).
+    #[arg(long, default_value_t = 0)]
     pub port: u16,
 }
 
@@ -134,8 +134,7 @@ impl LiveRuns {
         let exe = std::env::current_exe().context("locating the pia binary")?;
         let work = out.join("live");
         std::fs::create_dir_all(&work).with_context(|| format!("creating {}", work.display()))?;
-        let endpoint = format!("tcp/127.0.0.1:{port}");
-        let hub = pia_live::ZenohOptions::listening(&endpoint).open()?;
+        let (hub, endpoint) = pia_live::open_rendezvous(port)?;
         let serve = if plan.needs_predictor()? {
             let log = std::fs::File::create(work.join("serve.log"))?;
             let report = work.join("serve.json");
@@ -257,7 +256,10 @@ impl LiveRuns {
             let t = m.log_time_ns as f64 * 1e-9;
             match m.msg {
                 RunMessage::RobotPose(p) => result.trajectory.push([t, p.pose.position.x, p.pose.position.y]),
-                RunMessage::WristFt(w) => result.force_series.push(w.wrench.force.x.hypot(w.wrench.force.y)),
+                // As the lab computes it (`World::sense`), to the last bit.
+                RunMessage::WristFt(w) => {
+                    result.force_series.push(pia_forcemodel::Vec2::new(w.wrench.force.x, w.wrench.force.y).norm())
+                }
                 _ => {}
             }
         }

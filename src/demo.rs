@@ -33,7 +33,7 @@ pub struct DemoArgs {
     /// The live run's condition: predictor or both.
     #[arg(long, default_value = "both")]
     pub condition: String,
-    /// The simulated robot's loopback port (0: a free one).
+    /// The loopback port the live processes meet at (0: a free one).
     #[arg(long, default_value_t = 0)]
     pub port: u16,
 }
@@ -75,11 +75,6 @@ fn spawn(exe: &Path, args: &[&str], log: &Path) -> Result<Kid> {
         .spawn()
         .with_context(|| format!("starting {} {}", exe.display(), args.join(" ")))?;
     Ok(Kid(child))
-}
-
-fn free_port() -> Result<u16> {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").context("finding a free loopback port")?;
-    Ok(l.local_addr()?.port())
 }
 
 /// Runs the demo.
@@ -126,8 +121,8 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     println!("[4/5] evaluating against persistence and the linear baseline → {}", eval.display());
     crate::learn::evaluate_cmd(Some(&model), &windows, pia_dataset::Split::Test, &eval, 2.0, "cpu")?;
 
-    let port = if a.port == 0 { free_port()? } else { a.port };
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+    // The demo itself is the rendezvous: the three processes connect to it, then to each other.
+    let (_hub, endpoint) = pia_live::open_rendezvous(a.port)?;
     println!("[5/5] live on Zenoh ({endpoint}): pia sim --live, pia serve, pia control ({})", a.condition);
     std::fs::create_dir_all(&live)?;
     let exe = std::env::current_exe().context("locating the pia binary")?;
@@ -147,7 +142,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             "0",
             "--seed",
             &(a.seed + 1000).to_string(),
-            "--listen",
+            "--connect",
             &endpoint,
             "--wait-for-predictor",
             "--out",

@@ -225,13 +225,13 @@ pub struct SimArgs {
     /// 0: lock-step with the controller (as fast as the processes go, repeatable); else the real-time factor.
     #[arg(long, default_value_t = 0.0)]
     pub rate: f64,
-    /// Lock-step: the most wall time to wait for the controller each tick [s].
-    #[arg(long, default_value_t = 0.25)]
+    /// Lock-step: the most wall time a tick waits for a peer that is still alive but does not answer (a hung process) [s]. A peer that dies ends the wait at once (its liveliness token goes).
+    #[arg(long, default_value_t = 10.0)]
     pub step_timeout_s: f64,
     /// End the run as a timeout after this many simulated seconds (default: the scenario's own).
     #[arg(long)]
     pub timeout_s: Option<f64>,
-    /// Wait for a predictor's liveliness token before the first tick.
+    /// Before the first tick, wait (up to a minute) for a predictor service that answers the lab's hello and that the controller sees too: needed for a repeatable run with the predictor.
     #[arg(long)]
     pub wait_for_predictor: bool,
     /// Simulation config TOML as `pia simulate --config`.

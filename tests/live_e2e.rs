@@ -1,21 +1,33 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 //! End to end on loopback: `pia sim --live`, `pia serve` and `pia control` as three
-//! processes over Zenoh, each test on its own ports.
+//! processes over Zenoh.
+//!
+//! No test depends on timing: each opens its own rendezvous (a Zenoh session of the
+//! test on a free loopback port; the processes connect to it, then to each other),
+//! waits for conditions it can see on the wire — never for a fixed time — and the
+//! lock-step runs are compared exactly with the in-process run of the same seed. The
+//! processes are killed when a test ends, passes or fails.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::OnceLock;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
 use pia_dataset::RunReader;
+use pia_experiments::ServiceHook;
 use pia_msgs::{
     ButtonCommand, Clock, ForcePrediction, Header, LaserScan, Odometry, PoseStamped, RosMessage, RunMessage, Time, Topics,
     Wrench, WrenchStamped,
 };
+use pia_sim::{EpisodeOptions, EpisodeResult, RunCondition, RunId, Scenario, TraitRanges};
 use serde_json::Value;
 use zenoh::Wait;
 
 const PIA: &str = env!("CARGO_BIN_EXE_pia");
+
+/// A deadline only a real failure exceeds (a loaded 2-core machine included).
+const PATIENCE: Duration = Duration::from_secs(300);
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("pia-live-{name}-{}", std::process::id()));
@@ -54,12 +66,12 @@ fn model() -> &'static Path {
 }
 
 struct Proc {
-    name: &'static str,
+    name: String,
     child: Child,
 }
 
 impl Proc {
-    fn spawn(name: &'static str, dir: &Path, args: &[&str]) -> Proc {
+    fn spawn(name: &str, dir: &Path, args: &[&str]) -> Proc {
         let log = std::fs::File::create(dir.join(format!("{name}.log"))).unwrap();
         let child = Command::new(PIA)
             .arg("-v")
@@ -68,7 +80,7 @@ impl Proc {
             .stderr(log)
             .spawn()
             .unwrap_or_else(|e| panic!("starting {name}: {e}"));
-        Proc { name, child }
+        Proc { name: name.to_string(), child }
     }
 
     fn alive(&mut self) -> bool {
@@ -84,7 +96,7 @@ impl Proc {
     fn interrupt(&mut self) {
         let _ = Command::new("kill").args(["-INT", &self.child.id().to_string()]).status();
         let start = Instant::now();
-        while start.elapsed() < Duration::from_secs(10) {
+        while start.elapsed() < Duration::from_secs(60) {
             if !self.alive() {
                 return;
             }
@@ -93,6 +105,7 @@ impl Proc {
         panic!("{} did not stop on SIGINT", self.name);
     }
 
+    /// Waits for the process to end; true if it succeeded.
     fn wait(&mut self, timeout: Duration) -> bool {
         let start = Instant::now();
         while start.elapsed() < timeout {
@@ -118,48 +131,103 @@ fn json(path: &Path) -> Value {
     serde_json::from_str(&text).unwrap()
 }
 
-fn ep(port: u16) -> String {
-    format!("tcp/127.0.0.1:{port}")
+/// The test's rendezvous: a session on a free loopback port every process connects to.
+struct Lab {
+    session: zenoh::Session,
+    endpoint: String,
+    dir: PathBuf,
 }
 
-fn serve(dir: &Path, port: u16, extra: &[&str]) -> Proc {
-    let report = dir.join("serve.json");
-    let mut args = vec!["serve", "--model", model().to_str().unwrap(), "--report", report.to_str().unwrap()];
-    let e = ep(port);
-    args.extend(["--connect", &e]);
-    args.extend(extra);
-    Proc::spawn("serve", dir, &args)
+impl Lab {
+    fn new(name: &str) -> Lab {
+        let (session, endpoint) = pia_live::open_rendezvous(0).unwrap();
+        Lab { session, endpoint, dir: tmp(name) }
+    }
+
+    fn serve(&self, extra: &[&str]) -> Proc {
+        let report = self.dir.join("serve.json");
+        let mut args = vec!["serve", "--model", model().to_str().unwrap(), "--report", report.to_str().unwrap()];
+        args.extend(["--connect", &self.endpoint]);
+        args.extend(extra);
+        Proc::spawn("serve", &self.dir, &args)
+    }
+
+    fn control(&self, robot: &str, condition: &str) -> Proc {
+        let report = self.dir.join(format!("control_{robot}.json"));
+        let args = [
+            "control",
+            "--robot",
+            robot,
+            "--scenario",
+            "6",
+            "--condition",
+            condition,
+            "--sim-time",
+            "--connect",
+            &self.endpoint,
+            "--report",
+            report.to_str().unwrap(),
+        ];
+        Proc::spawn(&format!("control_{robot}"), &self.dir, &args)
+    }
+
+    fn sim(&self, robot: &str, volunteer: usize, condition: &str, extra: &[&str]) -> Proc {
+        let out = self.dir.join(format!("sim_{robot}"));
+        let v = volunteer.to_string();
+        let mut args = vec![
+            "sim",
+            "--live",
+            "--robot",
+            robot,
+            "--scenario",
+            "6",
+            "--volunteer",
+            &v,
+            "--condition",
+            condition,
+            "--out",
+            out.to_str().unwrap(),
+            "--connect",
+            &self.endpoint,
+        ];
+        args.extend(extra);
+        Proc::spawn(&format!("sim_{robot}"), &self.dir, &args)
+    }
+
+    fn result(&self, robot: &str) -> Value {
+        json(&self.dir.join(format!("sim_{robot}/result.json")))
+    }
+
+    /// Counts the samples on `key` (and keeps the newest payload).
+    fn watch(&self, key: &str) -> Watch {
+        let w = Watch { count: Arc::new(AtomicU64::new(0)), newest: Arc::new(Mutex::new(Vec::new())), _sub: None };
+        let (count, newest) = (w.count.clone(), w.newest.clone());
+        let sub = self
+            .session
+            .declare_subscriber(key.to_string())
+            .callback(move |s| {
+                count.fetch_add(1, Ordering::SeqCst);
+                *newest.lock().unwrap() = s.payload().to_bytes().into_owned();
+            })
+            .wait()
+            .unwrap();
+        Watch { _sub: Some(sub), ..w }
+    }
 }
 
-fn control(dir: &Path, port: u16, robot: &str, condition: &str) -> Proc {
-    let report = dir.join(format!("control_{robot}.json"));
-    let e = ep(port);
-    let args =
-        ["control", "--robot", robot, "--scenario", "6", "--condition", condition, "--sim-time", "--connect", &e, "--report"];
-    let mut args = args.to_vec();
-    args.push(report.to_str().unwrap());
-    Proc::spawn(if robot == "b" { "control_b" } else { "control" }, dir, &args)
+struct Watch {
+    count: Arc<AtomicU64>,
+    newest: Arc<Mutex<Vec<u8>>>,
+    _sub: Option<zenoh::pubsub::Subscriber<()>>,
 }
 
-fn sim(dir: &Path, listen: u16, robot: &str, condition: &str, extra: &[&str]) -> Proc {
-    let out = dir.join(format!("sim_{robot}"));
-    let e = ep(listen);
-    let mut args = vec![
-        "sim",
-        "--live",
-        "--robot",
-        robot,
-        "--scenario",
-        "6",
-        "--condition",
-        condition,
-        "--out",
-        out.to_str().unwrap(),
-        "--listen",
-        &e,
-    ];
-    args.extend(extra);
-    Proc::spawn(if robot == "b" { "sim_b" } else { "sim" }, dir, &args)
+/// Waits until `cond` holds; panics with `what` after [`PATIENCE`].
+fn wait_until(what: &str, mut cond: impl FnMut() -> bool) {
+    let start = Instant::now();
+    while !cond() {
+        assert!(start.elapsed() < PATIENCE, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(10));
+    }
 }
 
 fn messages(dir: &Path) -> Vec<(u64, RunMessage)> {
@@ -168,75 +236,134 @@ fn messages(dir: &Path) -> Vec<(u64, RunMessage)> {
     reader.messages(&Topics::default()).map(|m| m.unwrap()).map(|m| (m.log_time_ns, m.msg)).collect()
 }
 
+/// The in-process run `pia sim --live --scenario 6 --volunteer V --condition C` repeats
+/// (cohort seed 7, run 0, default config), with the predictor service core in the loop.
+fn in_process(volunteer: usize, condition: &str) -> (EpisodeResult, u64) {
+    let scn = Scenario::load("6").unwrap();
+    let cond = RunCondition::resolve(condition.parse().unwrap(), &scn);
+    let vols = pia_sim::cohort(volunteer + 1, 7, &TraitRanges::default()).unwrap();
+    let v = &vols[volunteer];
+    let id = RunId { volunteer: v.id.clone(), condition: cond.label(&scn), seed: pia_sim::run_seed(v.seed, 0, &scn.name) };
+    let mut hook = ServiceHook::load(model(), &v.id).unwrap();
+    let hook_ref: Option<&mut dyn pia_sim::PredictorHook> = if cond.predictor { Some(&mut hook) } else { None };
+    let r = pia_sim::run_episode(&scn, v, &cond, &id, &EpisodeOptions::default(), hook_ref, &mut |_, _| {}).unwrap();
+    (r, hook.counters().predictions)
+}
+
+/// Every measure of the run and its counts, exactly.
+fn assert_same_run(live: &Value, reference: &EpisodeResult, what: &str) {
+    let r = &live["result"];
+    let f = |k: &str| r[k].as_f64().unwrap_or_else(|| panic!("{what}: result.{k}"));
+    assert_eq!(r["outcome"], reference.outcome.as_str(), "{what}: outcome");
+    for (k, want) in [
+        ("duration_s", reference.duration_s),
+        ("path_length_m", reference.path_length_m),
+        ("mean_force_n", reference.mean_force_n),
+        ("max_force_n", reference.max_force_n),
+        ("mean_force_last25_n", reference.mean_force_last25_n),
+        ("human_contact_s", reference.human_contact_s),
+        ("bar_contact_s", reference.bar_contact_s),
+    ] {
+        assert_eq!(f(k), want, "{what}: {k}");
+    }
+    assert_eq!(r["fallbacks"].as_u64().unwrap(), reference.fallbacks, "{what}: fallbacks");
+    assert_eq!(r["button_presses"].as_u64().unwrap(), u64::from(reference.button_presses), "{what}: presses");
+    let roles: std::collections::BTreeMap<String, f64> = serde_json::from_value(r["role_fraction"].clone()).unwrap();
+    assert_eq!(roles, reference.role_fraction, "{what}: roles");
+    let routes: Vec<String> = serde_json::from_value(r["routes"].clone()).unwrap();
+    assert_eq!(routes, reference.routes, "{what}: routes");
+}
+
 #[test]
-fn scenario_6_reaches_the_goal_with_the_predictor_in_the_loop() {
-    let dir = tmp("goal");
-    let port = 27411;
-    let mut s = sim(&dir, port, "tiago", "predictor", &["--wait-for-predictor"]);
-    let mut p = serve(&dir, port, &[]);
-    let mut c = control(&dir, port, "tiago", "predictor");
-    assert!(s.wait(Duration::from_secs(180)), "sim failed: see {}", dir.display());
+fn scenario_6_in_lock_step_equals_the_in_process_run() {
+    let lab = Lab::new("goal");
+    let predictions = lab.watch("tiago/pia/prediction");
+    let mut s = lab.sim("tiago", 0, "predictor", &["--wait-for-predictor"]);
+    let mut p = lab.serve(&[]);
+    let mut c = lab.control("tiago", "predictor");
+    let (reference, ref_predictions) = in_process(0, "predictor");
+    assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
     c.interrupt();
     p.interrupt();
-    let r = json(&dir.join("sim_tiago/result.json"));
+    let r = lab.result("tiago");
     assert_eq!(r["result"]["outcome"], "goal", "{r:#}");
-    let ticks = r["live"]["ticks"].as_u64().unwrap();
-    let predictions = r["live"]["predictions"].as_u64().unwrap();
-    // Every tick after the first 2 s window has its prediction.
-    assert!(predictions + 25 >= ticks && predictions > 50, "{predictions} predictions for {ticks} ticks");
-    let ctl = json(&dir.join("control_tiago.json"));
-    assert!(ctl["node"]["prediction_used"].as_u64().unwrap() > 50, "{ctl:#}");
-    let served = json(&dir.join("serve.json"));
+    assert_same_run(&r, &reference, "live vs in-process");
+    let live = &r["live"];
+    let ticks = live["ticks"].as_u64().unwrap();
+    // Lock-step: nothing timed out, every tick was answered, and the counts are exact.
+    for k in ["command_timeouts", "prediction_timeouts", "bad_commands", "bad_protocol"] {
+        assert_eq!(live[k], 0, "{k}: {r:#}");
+    }
+    assert_eq!(live["prediction_answers"].as_u64().unwrap(), ticks, "{r:#}");
+    assert_eq!(live["predictions"].as_u64().unwrap(), ref_predictions, "{r:#}");
+    assert!(ref_predictions > 50 && ref_predictions < ticks, "{ref_predictions} of {ticks}");
+    let ctl = json(&lab.dir.join("control_tiago.json"));
+    assert_eq!(ctl["process"]["lockstep_timeouts"], 0, "{ctl:#}");
+    assert_eq!(ctl["node"]["ticks"].as_u64().unwrap(), ticks, "{ctl:#}");
+    assert_eq!(ctl["node"]["prediction_used"].as_u64().unwrap(), reference.node.prediction_used, "{ctl:#}");
+    assert_eq!(ctl["node"]["stale_prediction"].as_u64().unwrap(), reference.node.stale_prediction, "{ctl:#}");
+    assert_eq!(ctl["node"]["predictor_lost"], 0, "{ctl:#}");
+    let served = json(&lab.dir.join("serve.json"));
     assert_eq!(served["bad_cdr"], 0);
     assert_eq!(served["non_finite"], 0);
-    // The session was recorded: sensors, commands and predictions with their model id.
-    let msgs = messages(&dir.join("sim_tiago"));
+    assert_eq!(served["predictions"].as_u64().unwrap(), ref_predictions, "{served:#}");
+    // What the lab recorded is what went over the wire: every prediction, with its model id.
+    assert_eq!(predictions.count.load(Ordering::SeqCst), ref_predictions);
+    let msgs = messages(&lab.dir.join("sim_tiago"));
     let preds: Vec<&ForcePrediction> =
         msgs.iter().filter_map(|(_, m)| if let RunMessage::Prediction(p) = m { Some(p) } else { None }).collect();
-    assert_eq!(preds.len() as u64, predictions);
+    assert_eq!(preds.len() as u64, ref_predictions);
     assert!(preds.iter().all(|p| p.model_id == "e2e-untrained" && p.force_x.len() == 10));
-    assert!(msgs.iter().filter(|(_, m)| matches!(m, RunMessage::CmdVel(_))).count() as u64 >= ticks);
+    assert_eq!(msgs.iter().filter(|(_, m)| matches!(m, RunMessage::CmdVel(_))).count() as u64, ticks);
 }
 
 #[test]
 fn killing_the_service_mid_run_leaves_the_force_model_in_charge() {
-    let dir = tmp("kill-serve");
-    let port = 27421;
-    let mut s = sim(&dir, port, "tiago", "predictor", &["--wait-for-predictor", "--rate", "4"]);
-    let mut p = serve(&dir, port, &[]);
-    let mut c = control(&dir, port, "tiago", "predictor");
-    // Wait until predictions flow (2 s of simulated time at 4× and the start-up), then kill the service.
-    let start = Instant::now();
-    std::thread::sleep(Duration::from_millis(2500));
+    let lab = Lab::new("kill-serve");
+    let predictions = lab.watch("tiago/pia/prediction");
+    let mut s = lab.sim("tiago", 0, "predictor", &["--wait-for-predictor"]);
+    let mut p = lab.serve(&[]);
+    let mut c = lab.control("tiago", "predictor");
+    // Predictions flow (the window is full), then the service dies.
+    wait_until("five predictions", || predictions.count.load(Ordering::SeqCst) >= 5 || !s.alive());
     assert!(s.alive(), "the run ended before the service could be killed");
     p.kill9();
-    assert!(s.wait(Duration::from_secs(120)));
+    assert!(s.wait(PATIENCE));
     c.interrupt();
-    assert!(start.elapsed() > Duration::from_secs(3));
-    let r = json(&dir.join("sim_tiago/result.json"));
+    let r = lab.result("tiago");
     assert_eq!(r["result"]["outcome"], "goal", "{r:#}");
-    let ticks = r["live"]["ticks"].as_u64().unwrap();
-    let predictions = r["live"]["predictions"].as_u64().unwrap();
-    assert!(predictions > 0 && predictions + 40 < ticks, "{predictions} predictions of {ticks} ticks");
-    let ctl = json(&dir.join("control_tiago.json"));
+    let live = &r["live"];
+    let ticks = live["ticks"].as_u64().unwrap();
+    let n = live["predictions"].as_u64().unwrap();
+    assert!(n >= 5 && n + 40 < ticks, "{n} predictions of {ticks} ticks");
+    // The death was seen (liveliness), not waited out.
+    assert_eq!(live["prediction_timeouts"], 0, "{r:#}");
+    assert_eq!(live["command_timeouts"], 0, "{r:#}");
+    let ctl = json(&lab.dir.join("control_tiago.json"));
     assert!(ctl["process"]["predictor_lost"].as_u64().unwrap() >= 1, "{ctl:#}");
-    assert!(ctl["node"]["predictor_lost"].as_u64().unwrap() > 10, "{ctl:#}");
+    assert_eq!(ctl["process"]["lockstep_timeouts"], 0, "{ctl:#}");
+    // Every tick after the loss ran on the force model alone.
+    assert!(ctl["node"]["predictor_lost"].as_u64().unwrap() + n + 20 >= ticks, "{ctl:#}");
 }
 
 #[test]
 fn stopping_the_controller_stops_the_robot_within_its_watchdog() {
-    let dir = tmp("kill-control");
-    let port = 27431;
-    let mut s = sim(&dir, port, "tiago", "baseline", &["--rate", "4", "--timeout-s", "14"]);
-    let mut c = control(&dir, port, "tiago", "baseline");
-    std::thread::sleep(Duration::from_millis(1800));
-    assert!(s.alive());
+    let lab = Lab::new("kill-control");
+    let odom = lab.watch("tiago/mobile_base_controller/odom");
+    // Real time (× 4): the lab does not wait for anyone; its watchdog runs in simulated time.
+    let mut s = lab.sim("tiago", 0, "baseline", &["--rate", "4", "--timeout-s", "14"]);
+    let mut c = lab.control("tiago", "baseline");
+    wait_until("the robot moving", || {
+        let b = odom.newest.lock().unwrap().clone();
+        Odometry::decode(&b).is_ok_and(|o| o.twist.twist.linear.x > 0.1) || !s.alive()
+    });
+    assert!(s.alive(), "the run ended before the controller could be killed");
     c.kill9();
-    assert!(s.wait(Duration::from_secs(60)));
-    let r = json(&dir.join("sim_tiago/result.json"));
+    assert!(s.wait(PATIENCE));
+    let r = lab.result("tiago");
     assert_eq!(r["result"]["outcome"], "timeout", "{r:#}");
     assert!(r["live"]["watchdog_ticks"].as_u64().unwrap() > 10);
-    let msgs = messages(&dir.join("sim_tiago"));
+    let msgs = messages(&lab.dir.join("sim_tiago"));
     let last_cmd = msgs.iter().filter(|(_, m)| matches!(m, RunMessage::CmdVel(_))).map(|(t, _)| *t).max().unwrap();
     let odom: Vec<(f64, f64, f64)> = msgs
         .iter()
@@ -262,18 +389,49 @@ fn nan_wrench() -> WrenchStamped {
     w
 }
 
+/// Says hello on `robot`'s sync key until the controller and a predictor have answered
+/// this very hello: every subscription of both has then reached the test's session,
+/// and every message the test sent before it has reached them.
+fn handshake(lab: &Lab, robot: &str, seq: &mut u64) {
+    let keys = pia_live::RobotKeys::new(robot, &Topics::default()).unwrap();
+    let acks = lab.watch(&keys.sync_ack);
+    let seen = Arc::new(Mutex::new(std::collections::BTreeSet::new()));
+    let s2 = seen.clone();
+    let _sub = lab
+        .session
+        .declare_subscriber(keys.sync_ack.clone())
+        .callback(move |s| {
+            if let Ok(a) = pia_live::lockstep::decode::<pia_live::SyncAck>(&s.payload().to_bytes(), "ack") {
+                s2.lock().unwrap().insert((a.seq, a.role == pia_live::PeerRole::Controller));
+            }
+        })
+        .wait()
+        .unwrap();
+    let start = Instant::now();
+    loop {
+        *seq += 1;
+        let hello = pia_live::SyncHello { seq: *seq, pacing: pia_live::Pacing::Realtime, rate: 1.0, run: "garbage-test".into() };
+        lab.session.put(&keys.sync, pia_live::lockstep::encode(&hello).unwrap()).wait().unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+        let s = seen.lock().unwrap();
+        if s.contains(&(*seq, true)) && s.contains(&(*seq, false)) {
+            break;
+        }
+        assert!(start.elapsed() < PATIENCE, "no answer to hello {seq}: {:?}", *s);
+    }
+    drop(acks);
+}
+
 #[test]
 fn garbage_and_nan_on_every_key_are_counted_and_survived() {
-    let dir = tmp("garbage");
-    let port = 27441;
-    let session = pia_live::ZenohOptions::listening(&ep(port)).open().unwrap();
-    let mut p = serve(&dir, port, &["--robot", "tiago"]);
-    let mut c = control(&dir, port, "tiago", "both");
-    assert!(pia_live::wait_for_peers(&session, 2, Duration::from_secs(30)) >= 2);
-    std::thread::sleep(Duration::from_millis(700));
+    let lab = Lab::new("garbage");
+    let mut p = lab.serve(&["--robot", "tiago"]);
+    let mut c = lab.control("tiago", "both");
+    let mut seq = 0;
+    handshake(&lab, "tiago", &mut seq);
     let keys = pia_live::RobotKeys::new("tiago", &Topics::default()).unwrap();
     let k = &keys.keys;
-    let put = |key: &str, bytes: Vec<u8>| session.put(key, bytes).wait().unwrap();
+    let put = |key: &str, bytes: Vec<u8>| lab.session.put(key, bytes).wait().unwrap();
     let garbage: Vec<Vec<u8>> = vec![vec![], vec![0xff; 3], vec![0x00, 0x01, 0x00, 0x00, 0xde, 0xad], (0..=255u8).collect()];
     let mut odom = Odometry::default();
     odom.header.stamp = Time::new(2, 0);
@@ -303,16 +461,19 @@ fn garbage_and_nan_on_every_key_are_counted_and_survived() {
     for (key, bytes) in &nan_msgs {
         put(key, bytes.clone());
     }
-    // A wrong schema: a clock on the scan key, a scan on the clock key.
-    put(&k.scan, Clock { clock: Time::new(3, 0) }.encode().unwrap());
-    std::thread::sleep(Duration::from_millis(1500));
+    // A wrong schema: a clock on the scan key.
+    let clock_on_scan = Clock { clock: Time::new(3, 0) }.encode().unwrap();
+    put(&k.scan, clock_on_scan.clone());
+    // Both have handled everything above once they answer the next hello (one link each, in order).
+    handshake(&lab, "tiago", &mut seq);
     assert!(p.alive() && c.alive(), "a process died on bad input");
     // The queryable: a whole window gives a prediction, a malformed one an error reply.
     let frames: Vec<Value> = (0..20)
         .map(|k| serde_json::json!({ "occupied": [k * 100 + 50, 5050], "scalars": [1.0, 0.5, 0.2, 0.0, 0.3, 0.0, 4.0, 0.1] }))
         .collect();
     let ask = |body: Vec<u8>| {
-        let replies = session.get(pia_live::PREDICT_QUERY_KEY).payload(body).timeout(Duration::from_secs(10)).wait().unwrap();
+        let replies =
+            lab.session.get(pia_live::PREDICT_QUERY_KEY).payload(body).timeout(Duration::from_secs(60)).wait().unwrap();
         let reply = replies.recv().expect("a reply");
         reply.result().map(|s| s.payload().to_bytes().into_owned()).map_err(|e| e.payload().try_to_string().unwrap().into_owned())
     };
@@ -325,45 +486,95 @@ fn garbage_and_nan_on_every_key_are_counted_and_survived() {
     assert!(ask(b"not json".to_vec()).unwrap_err().contains("not a window"));
     p.interrupt();
     c.interrupt();
-    let served = json(&dir.join("serve.json"));
-    // Five keys × four garbage payloads, plus the wrong schema: none decodes.
-    assert!(served["bad_cdr"].as_u64().unwrap() >= 5 * 3, "{served:#}");
+    // Exactly the payloads that do not decode as their key's type are counted as such.
+    let fails = |key: &str, b: &[u8]| -> bool {
+        match key {
+            x if x == k.scan => LaserScan::decode(b).is_err(),
+            x if x == k.wrist_ft || x == k.env_force => WrenchStamped::decode(b).is_err(),
+            x if x == k.odom => Odometry::decode(b).is_err(),
+            x if x == k.goal || x == k.human_pose => PoseStamped::decode(b).is_err(),
+            x if x == k.buttons => ButtonCommand::decode(b).is_err(),
+            x if x == k.prediction => ForcePrediction::decode(b).is_err(),
+            x if x == keys.clock => Clock::decode(b).is_err(),
+            _ => unreachable!(),
+        }
+    };
+    let bad_on = |subscribed: &[&String]| -> u64 {
+        let mut n = 0;
+        for key in subscribed {
+            n += garbage.iter().filter(|g| fails(key, g)).count() as u64;
+        }
+        n + u64::from(subscribed.contains(&&k.scan) && fails(&k.scan, &clock_on_scan))
+    };
+    let served = json(&lab.dir.join("serve.json"));
+    let service_keys = [&k.scan, &k.wrist_ft, &k.odom, &k.env_force, &k.goal, &keys.clock];
+    assert_eq!(served["bad_cdr"].as_u64().unwrap(), bad_on(&service_keys), "{served:#}");
+    // NaN scan angle, wrist, odometry, environment force and goal.
     assert!(served["non_finite"].as_u64().unwrap() >= 5, "{served:#}");
     assert_eq!(served["frames"], 0);
-    let ctl = json(&dir.join("control_tiago.json"));
-    assert!(ctl["process"]["bad_cdr"].as_u64().unwrap() >= 6 * 3, "{ctl:#}");
-    assert!(ctl["process"]["refused"].as_u64().unwrap() >= 4, "{ctl:#}");
+    let ctl = json(&lab.dir.join("control_tiago.json"));
+    let control_keys = [&k.scan, &k.wrist_ft, &k.odom, &k.buttons, &k.prediction, &k.human_pose, &keys.clock];
+    assert_eq!(ctl["process"]["bad_cdr"].as_u64().unwrap(), bad_on(&control_keys), "{ctl:#}");
+    // NaN scan, wrist, odometry, prediction; the unknown button.
+    assert!(ctl["process"]["refused"].as_u64().unwrap() >= 5, "{ctl:#}");
 }
 
 #[test]
 fn two_robots_served_by_one_service_get_their_own_predictions() {
-    let dir = tmp("two");
-    let (pa, pb) = (27451, 27452);
-    let mut sa = sim(&dir, pa, "a", "predictor", &["--wait-for-predictor", "--volunteer", "0"]);
-    let pb_ep = ep(pa);
-    let mut sb = sim(&dir, pb, "b", "predictor", &["--wait-for-predictor", "--volunteer", "1", "--connect", &pb_ep]);
-    let mut p = serve(&dir, pa, &[]);
-    let mut ca = control(&dir, pa, "a", "predictor");
-    let mut cb = control(&dir, pb, "b", "predictor");
-    assert!(sa.wait(Duration::from_secs(240)));
-    assert!(sb.wait(Duration::from_secs(240)));
+    let lab = Lab::new("two");
+    let mut sa = lab.sim("a", 0, "predictor", &["--wait-for-predictor"]);
+    let mut sb = lab.sim("b", 1, "predictor", &["--wait-for-predictor"]);
+    let mut p = lab.serve(&[]);
+    let mut ca = lab.control("a", "predictor");
+    let mut cb = lab.control("b", "predictor");
+    let (ref_a, np_a) = in_process(0, "predictor");
+    let (ref_b, np_b) = in_process(1, "predictor");
+    assert!(sa.wait(PATIENCE));
+    assert!(sb.wait(PATIENCE));
     ca.interrupt();
     cb.interrupt();
     p.interrupt();
-    let first_pred = |robot: &str| {
-        let r = json(&dir.join(format!("sim_{robot}/result.json")));
-        let n = r["live"]["predictions"].as_u64().unwrap();
-        assert!(n > 50, "robot {robot}: {n} predictions");
-        messages(&dir.join(format!("sim_{robot}")))
+    // Each robot's run is the in-process run of its own volunteer: no crosstalk.
+    assert_same_run(&lab.result("a"), &ref_a, "robot a");
+    assert_same_run(&lab.result("b"), &ref_b, "robot b");
+    assert_eq!(lab.result("a")["live"]["predictions"].as_u64().unwrap(), np_a);
+    assert_eq!(lab.result("b")["live"]["predictions"].as_u64().unwrap(), np_b);
+    let preds = |robot: &str| {
+        messages(&lab.dir.join(format!("sim_{robot}")))
             .into_iter()
             .filter_map(|(_, m)| if let RunMessage::Prediction(p) = m { Some(p) } else { None })
             .collect::<Vec<_>>()
     };
-    let (a, b) = (first_pred("a"), first_pred("b"));
+    let (a, b) = (preds("a"), preds("b"));
     // Same tick stamps, different people: different predictions.
     let pa0 = a.iter().find(|p| p.header.stamp == Time::new(5, 0)).expect("a's prediction at 5 s");
     let pb0 = b.iter().find(|p| p.header.stamp == Time::new(5, 0)).expect("b's prediction at 5 s");
     assert_ne!(pa0.force_x, pb0.force_x);
-    let served = json(&dir.join("serve.json"));
-    assert!(served["predictions"].as_u64().unwrap() as usize >= a.len() + b.len(), "{served:#}");
+    let served = json(&lab.dir.join("serve.json"));
+    assert_eq!(served["predictions"].as_u64().unwrap(), np_a + np_b, "{served:#}");
+}
+
+/// A robot's lab that starts long after the service, and one that comes back under the
+/// same name after its first run: both are discovered and served from their first tick.
+#[test]
+fn a_robot_that_appears_late_or_comes_back_is_served_from_its_first_tick() {
+    let lab = Lab::new("late");
+    let mut p = lab.serve(&[]);
+    wait_until("the service's token", || {
+        lab.session.liveliness().get("pia/predictor/**").wait().unwrap().iter().next().is_some()
+    });
+    let (reference, np) = in_process(0, "predictor");
+    for round in 0..2 {
+        let mut c = lab.control("late", "predictor");
+        let mut s = lab.sim("late", 0, "predictor", &["--wait-for-predictor"]);
+        assert!(s.wait(PATIENCE), "round {round}");
+        c.interrupt();
+        let r = lab.result("late");
+        assert_same_run(&r, &reference, &format!("round {round}"));
+        assert_eq!(r["live"]["predictions"].as_u64().unwrap(), np, "round {round}");
+    }
+    p.interrupt();
+    let served = json(&lab.dir.join("serve.json"));
+    assert_eq!(served["predictions"].as_u64().unwrap(), 2 * np, "{served:#}");
+    assert_eq!(served["out_of_order"], 0, "{served:#}");
 }

@@ -385,6 +385,8 @@ impl PredictorHook for ServiceHook {
             Ok(false) => {}
             Err(_) => self.counters.refused_inputs += 1,
         }
+        // The ticks' answers matter to a lock-step lab on the wire, not here.
+        let _ = self.service.take_resolved();
     }
 }
 

@@ -11,6 +11,7 @@ mod service;
 mod streaming;
 
 pub use service::{
-    AssembledFrame, InputError, InputKind, Service, ServiceConfig, ServiceCounters, ServiceError, WindowFrame, to_message,
+    AssembledFrame, InputError, InputKind, Service, ServiceConfig, ServiceCounters, ServiceError, TickResolution, WindowFrame,
+    to_message,
 };
 pub use streaming::{FrameInput, InferenceError, StreamStats, StreamingPredictor};

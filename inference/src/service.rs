@@ -18,7 +18,7 @@ use nalgebra::Vector3;
 use pia_dataset::{OdomSample, WindowConfig, frame_scalars, rasterise, unpack_grid};
 use pia_forcemodel::{Pose2, Vec2};
 use pia_model::{Artifact, HORIZON, Prediction};
-use pia_msgs::{ForcePrediction, Header, LaserScan, Odometry, PoseStamped, RosMessage, Time, WrenchStamped};
+use pia_msgs::{Clock, ForcePrediction, Header, LaserScan, Odometry, PoseStamped, RosMessage, Time, WrenchStamped};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -38,11 +38,17 @@ pub enum InputKind {
     EnvForce,
     /// `geometry_msgs/PoseStamped`: the goal (latched).
     Goal,
+    /// `rosgraph_msgs/Clock`: the robot's simulated time. For a lock-step robot
+    /// ([`Service::set_lockstep`]) it says every sensor message up to that time has
+    /// been sent (the lab publishes the clock after a tick's sensors), so a tick
+    /// waits for no wall time.
+    Clock,
 }
 
 impl InputKind {
     /// Every kind.
-    pub const ALL: [InputKind; 5] = [InputKind::Scan, InputKind::WristFt, InputKind::Odom, InputKind::EnvForce, InputKind::Goal];
+    pub const ALL: [InputKind; 6] =
+        [InputKind::Scan, InputKind::WristFt, InputKind::Odom, InputKind::EnvForce, InputKind::Goal, InputKind::Clock];
 
     /// A short name.
     pub fn as_str(self) -> &'static str {
@@ -52,6 +58,7 @@ impl InputKind {
             InputKind::Odom => "odom",
             InputKind::EnvForce => "env_force",
             InputKind::Goal => "goal",
+            InputKind::Clock => "clock",
         }
     }
 }
@@ -95,7 +102,28 @@ pub struct ServiceCounters {
     pub predictions: u64,
     /// Robots forgotten after going quiet.
     pub forgotten: u64,
+    /// Tick resolutions dropped because nobody took them ([`Service::take_resolved`]).
+    pub resolutions_dropped: u64,
+    /// Robots whose lab announced a new run under a known name (their state started afresh).
+    pub runs_restarted: u64,
 }
+
+/// What became of one tick (one environment force) of a robot: the service's answer
+/// that a lock-step lab and controller wait for.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TickResolution {
+    /// The robot.
+    pub robot: String,
+    /// The tick's stamp [ns].
+    pub stamp_ns: u64,
+    /// A frame was pushed into the robot's window (a prediction follows if the window is full).
+    pub frame: bool,
+    /// Why no frame, when none.
+    pub reason: Option<String>,
+}
+
+/// The most tick resolutions kept for [`Service::take_resolved`] (the oldest go first, counted).
+const MAX_RESOLVED: usize = 4096;
 
 /// Why one input was refused (the service keeps running; the refusal is counted).
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -193,6 +221,12 @@ struct RobotState {
     env_newest: Option<u64>,
     /// A tick whose environment force came before one of its sensor messages: `(stamp, env, since)`.
     pending: Option<(u64, Vec2, Instant)>,
+    /// The newest simulated clock [ns].
+    clock: Option<u64>,
+    /// The robot's lab runs lock-step: its clock closes each tick's sensor messages.
+    lockstep: bool,
+    /// The run its lab announced.
+    run: Option<String>,
     last_frame: Option<u64>,
     last_seen: Option<Instant>,
     newest: Option<AssembledFrame>,
@@ -218,6 +252,15 @@ impl AssembledFrame {
 
 const KEEP: usize = 8;
 
+/// Which missing messages of a tick can no longer come.
+#[derive(Debug, Clone, Copy)]
+struct Finality {
+    /// The scan, odometry and wrist force (from the robot).
+    sensors: bool,
+    /// The goal (from the controller, after the environment force).
+    goal: bool,
+}
+
 fn push_bounded<T>(q: &mut VecDeque<T>, v: T) {
     if q.len() == KEEP {
         q.pop_front();
@@ -237,6 +280,7 @@ pub struct Service {
     bits: Vec<u8>,
     grid: Vec<f32>,
     encode_ms: BTreeMap<String, f64>,
+    resolved: VecDeque<TickResolution>,
 }
 
 fn stamp_ns(t: &Time) -> i64 {
@@ -270,6 +314,7 @@ impl Service {
             robots: BTreeMap::new(),
             counters: ServiceCounters::default(),
             encode_ms: BTreeMap::new(),
+            resolved: VecDeque::new(),
         })
     }
 
@@ -296,6 +341,56 @@ impl Service {
     /// True if `robot` has a full 2 s window.
     pub fn ready(&self, robot: &str) -> bool {
         self.stream.ready(robot)
+    }
+
+    /// `robot`'s lab announces run `run` (`pia sim --live`'s hello). A run id other
+    /// than the robot's current one is a new run under a known name: its state (window,
+    /// queues, newest stamps) starts afresh, counted in `runs_restarted`, so a lab that
+    /// restarts is served from its first tick instead of refused as out of order.
+    /// `lockstep`: the lab's clock closes each tick's sensor messages, so a tick is
+    /// assembled as soon as its environment force and the clock of its time are in,
+    /// never after a wall-time wait ([`Service::flush_pending`] skips it).
+    ///
+    /// # Errors
+    /// [`InputError::TooManyRobots`] for a robot beyond `max_robots`.
+    pub fn begin_run(&mut self, robot: &str, run: &str, lockstep: bool) -> Result<(), InputError> {
+        if !self.robots.contains_key(robot) && self.robots.len() >= self.cfg.max_robots {
+            self.counters.refused_robots += 1;
+            return Err(InputError::TooManyRobots { robot: robot.into(), max: self.cfg.max_robots });
+        }
+        let state = self.robots.entry(robot.to_string()).or_default();
+        if state.run.as_deref() != Some(run) {
+            if state.run.is_some() || state.env_newest.is_some() {
+                *state = RobotState::default();
+                self.stream.forget(robot);
+                self.encode_ms.remove(robot);
+                self.counters.runs_restarted += 1;
+            }
+            state.run = Some(run.to_string());
+        }
+        state.lockstep = lockstep;
+        state.last_seen = Some(Instant::now());
+        Ok(())
+    }
+
+    /// True if `robot` is lock-step.
+    pub fn is_lockstep(&self, robot: &str) -> bool {
+        self.robots.get(robot).is_some_and(|s| s.lockstep)
+    }
+
+    /// The ticks resolved since the last call, oldest first: every environment force
+    /// whose stamp could be read ends here once, with a frame or with the reason
+    /// it has none (the newest [`MAX_RESOLVED`] are kept).
+    pub fn take_resolved(&mut self) -> Vec<TickResolution> {
+        self.resolved.drain(..).collect()
+    }
+
+    fn resolve(&mut self, robot: &str, stamp_ns: u64, reason: Option<String>) {
+        if self.resolved.len() == MAX_RESOLVED {
+            self.resolved.pop_front();
+            self.counters.resolutions_dropped += 1;
+        }
+        self.resolved.push_back(TickResolution { robot: robot.to_string(), stamp_ns, frame: reason.is_none(), reason });
     }
 
     /// Takes one payload from `robot`'s `kind` key. Returns `true` when it
@@ -384,10 +479,22 @@ impl Service {
             InputKind::EnvForce => {
                 let w = WrenchStamped::decode(payload).map_err(bad)?;
                 let e = Vec2::new(w.wrench.force.x, w.wrench.force.y);
-                if !finite(&[e.x, e.y]) {
-                    return Err(nonfinite("force"));
-                }
-                let t = check_order(stamp_ns(&w.header.stamp), state.env_newest)?;
+                let stamp = stamp_ns(&w.header.stamp);
+                let checked = if finite(&[e.x, e.y]) {
+                    check_order(stamp, state.env_newest)
+                } else {
+                    Err(nonfinite("force"))
+                };
+                let t = match checked {
+                    Ok(t) => t,
+                    Err(err) => {
+                        // The tick is answered all the same: nobody waits for it in vain.
+                        if let Ok(s) = u64::try_from(stamp) {
+                            self.resolve(robot, s, Some(err.to_string()));
+                        }
+                        return Err(err);
+                    }
+                };
                 state.env_newest = Some(t);
                 // The tick before, if still waiting, is assembled with what there is.
                 let earlier = self.try_pending(robot, true);
@@ -397,14 +504,25 @@ impl Service {
                 let now = self.try_pending(robot, false)?;
                 Ok(now || earlier.unwrap_or(false))
             }
+            InputKind::Clock => {
+                let c = Clock::decode(payload).map_err(bad)?;
+                let t = check_order(stamp_ns(&c.clock), state.clock)?;
+                state.clock = Some(t);
+                self.try_pending(robot, false)
+            }
         }
     }
 
     /// Assembles `robot`'s pending tick if it can: `Ok(true)` when a frame was pushed.
-    /// Not `last`: a missing sensor message may still come, so the tick keeps waiting.
-    fn try_pending(&mut self, robot: &str, last: bool) -> Result<bool, InputError> {
-        let Some((t, env, _)) = self.robots.get(robot).and_then(|s| s.pending) else { return Ok(false) };
-        let r = self.assemble(robot, t, env, last);
+    /// Not `forced`: a missing message may still come, so the tick keeps waiting —
+    /// except that a lock-step robot's clock at or past the tick says its sensor
+    /// messages are all in. The goal comes from the controller right after its
+    /// environment force, so only `forced` gives up on it.
+    fn try_pending(&mut self, robot: &str, forced: bool) -> Result<bool, InputError> {
+        let Some(state) = self.robots.get(robot) else { return Ok(false) };
+        let Some((t, env, _)) = state.pending else { return Ok(false) };
+        let sensors_final = forced || (state.lockstep && state.clock.is_some_and(|c| c >= t));
+        let r = self.assemble(robot, t, env, Finality { sensors: sensors_final, goal: forced });
         match &r {
             Ok(None) => return Ok(false),
             Err(InputError::Gap { .. }) => self.counters.gaps += 1,
@@ -414,6 +532,7 @@ impl Service {
         if let Some(s) = self.robots.get_mut(robot) {
             s.pending = None;
         }
+        self.resolve(robot, t, r.as_ref().err().map(ToString::to_string));
         r.map(|pushed| pushed.is_some())
     }
 
@@ -424,24 +543,24 @@ impl Service {
         let waiting: Vec<String> = self
             .robots
             .iter()
-            .filter(|(_, s)| s.pending.is_some_and(|(_, _, since)| since.elapsed() >= max_wait))
+            .filter(|(_, s)| !s.lockstep && s.pending.is_some_and(|(_, _, since)| since.elapsed() >= max_wait))
             .map(|(r, _)| r.clone())
             .collect();
         waiting.into_iter().filter(|r| matches!(self.try_pending(r, true), Ok(true))).collect()
     }
 
-    /// True if some robot's tick waits for a sensor message.
+    /// True if some robot's tick waits for a sensor message on wall time (lock-step robots never do).
     pub fn has_pending(&self) -> bool {
-        self.robots.values().any(|s| s.pending.is_some())
+        self.robots.values().any(|s| !s.lockstep && s.pending.is_some())
     }
 
     /// Builds and encodes `robot`'s frame for the tick at `t`; `Ok(None)` when a
-    /// sensor message is missing and this is not the `last` try.
-    fn assemble(&mut self, robot: &str, t: u64, env: Vec2, last: bool) -> Result<Option<()>, InputError> {
+    /// message is missing that may still come (`fin` says which cannot).
+    fn assemble(&mut self, robot: &str, t: u64, env: Vec2, fin: Finality) -> Result<Option<()>, InputError> {
         let (dt, skew) = (self.window.dt_ns(), self.window.skew_ns());
         let repair_ns = dt * self.window.max_repair_frames as u64 + skew;
         let Some(state) = self.robots.get_mut(robot) else { return Ok(None) };
-        let gap = |state: &mut RobotState, stream: &mut StreamingPredictor, missing: &'static str| {
+        let gap = |state: &mut RobotState, stream: &mut StreamingPredictor, missing: &'static str, last: bool| {
             if !last {
                 return Ok(None);
             }
@@ -455,18 +574,18 @@ impl Service {
             (time(&q[i]) + limit >= t).then_some(i)
         }
         let Some(io) = pick(&state.odom, |o| o.t, t, skew, skew) else {
-            return gap(state, &mut self.stream, "odometry");
+            return gap(state, &mut self.stream, "odometry", fin.sensors);
         };
         let Some(iw) = pick(&state.wrench, |w| w.0, t, skew, skew) else {
-            return gap(state, &mut self.stream, "wrist force");
+            return gap(state, &mut self.stream, "wrist force", fin.sensors);
         };
         let repairable = self.window.gap_policy == pia_dataset::GapPolicy::Repair;
-        let scan_limit = if repairable && last { repair_ns } else { skew };
+        let scan_limit = if repairable && fin.sensors { repair_ns } else { skew };
         let Some(is) = pick(&state.scans, |s| s.0, t, skew, scan_limit) else {
-            return gap(state, &mut self.stream, "scan");
+            return gap(state, &mut self.stream, "scan", fin.sensors);
         };
         let Some((_, goal)) = state.goal else {
-            return gap(state, &mut self.stream, "goal");
+            return gap(state, &mut self.stream, "goal", fin.goal);
         };
         if state.scans[is].0 + skew < t {
             self.counters.repaired += 1;

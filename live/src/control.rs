@@ -2,12 +2,21 @@
 //! [`ControlNode`] (the force model's `Controller::step` with the staleness
 //! fallbacks) at 10 Hz on the robot's scan, odometry, wrist force, buttons and
 //! the newest fresh prediction; publishes `cmd_vel`, the environment force and
-//! goal the predictor needs, and diagnostics.
+//! goal the predictor needs, and diagnostics (the tick's time in `"t"`, last).
 //!
 //! Time: with `sim_time` the node follows `<robot>/clock` (the simulated lab's
 //! clock; a tick at each 100 ms boundary the clock crosses), else the system clock
 //! (ROS time) with a 10 Hz timer.
+//!
+//! Lock-step ([`crate::lockstep`]): the controller answers the lab's hello, listing
+//! the predictor services it sees serving the robot. When the lab paces in
+//! lock-step and the condition uses the predictor, a tick first waits for the
+//! service's answer to the previous tick (and its prediction, if it made one), so the
+//! prediction of tick *k* is used at tick *k* + 1 exactly as in the in-process run.
+//! The wait ends at once when no serving service is alive; `lockstep_timeout_s`
+//! bounds a hung one (counted).
 
+use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -19,11 +28,13 @@ use pia_msgs::{
     ButtonCommand, Clock, ForcePrediction, LaserScan, Odometry, PoseStamped, RosMessage, StringMsg, Time, Twist, WrenchStamped,
 };
 use serde::{Deserialize, Serialize};
+use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
 
 use crate::LiveError;
-use crate::keys::{PREDICTOR_TOKEN_PREFIX, RobotKeys};
+use crate::keys::{PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of};
+use crate::lockstep::{self, Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
 
 /// Counts of the controller process beyond the node's own.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -40,6 +51,12 @@ pub struct ControlCounters {
     pub predictor_lost: u64,
     /// Publications that failed.
     pub publish_errors: u64,
+    /// Hellos of the lab answered.
+    pub hellos: u64,
+    /// Lock-step ticks that waited for the service's answer to the previous tick.
+    pub lockstep_waits: u64,
+    /// Lock-step ticks whose service answer did not come within `lockstep_timeout_s`.
+    pub lockstep_timeouts: u64,
 }
 
 /// The controller's report when it stops.
@@ -61,11 +78,13 @@ pub struct ControlOptions {
     pub period_s: f64,
     /// Log the counters every this many seconds (0: never).
     pub log_every_s: f64,
+    /// Lock-step: the most wall time a tick waits for a hung service's answer [s].
+    pub lockstep_timeout_s: f64,
 }
 
 impl Default for ControlOptions {
     fn default() -> Self {
-        Self { sim_time: false, period_s: 0.1, log_every_s: 10.0 }
+        Self { sim_time: false, period_s: 0.1, log_every_s: 10.0, lockstep_timeout_s: 10.0 }
     }
 }
 
@@ -77,7 +96,148 @@ enum Event {
     Prediction(Vec<u8>),
     HumanPose(Vec<u8>),
     Clock(Vec<u8>),
-    Predictor { alive: bool },
+    Hello(Vec<u8>),
+    Ack(Vec<u8>),
+    Status(Vec<u8>),
+    Predictor { name: String, alive: bool },
+}
+
+/// Stamps closer than this belong to the same tick.
+const SAME_TICK_NS: u64 = 1_000_000;
+
+/// The controller process's state around its node.
+struct Process<'a> {
+    node: ControlNode,
+    opts: &'a ControlOptions,
+    counters: ControlCounters,
+    /// Liveliness tokens per predictor service.
+    tokens: BTreeMap<String, i64>,
+    /// Services that answered this robot's hello.
+    serving: BTreeSet<String>,
+    pacing: Option<Pacing>,
+    next_tick: Option<f64>,
+    /// The stamp of the last environment force published [ns].
+    last_env_ns: Option<u64>,
+    newest_status: Option<TickStatus>,
+    newest_prediction_ns: Option<u64>,
+    ack: zenoh::pubsub::Publisher<'static>,
+    robot: String,
+}
+
+impl Process<'_> {
+    fn alive_serving(&self) -> Vec<String> {
+        self.serving.iter().filter(|n| self.tokens.get(*n).is_some_and(|&c| c > 0)).cloned().collect()
+    }
+
+    /// Handles one event; returns a tick time when the clock crossed a tick.
+    fn handle(&mut self, ev: Event) -> Option<f64> {
+        let c = &mut self.counters;
+        match ev {
+            Event::Scan(b) => feed(c, LaserScan::decode(&b), |m| self.node.on_scan(&m)),
+            Event::Odom(b) => feed(c, Odometry::decode(&b), |m| self.node.on_odom(&m)),
+            Event::Wrist(b) => feed(c, WrenchStamped::decode(&b), |m| self.node.on_wrench(&m)),
+            Event::Buttons(b) => feed(c, ButtonCommand::decode(&b), |m| self.node.on_button(&m)),
+            Event::Prediction(b) => {
+                let newest = &mut self.newest_prediction_ns;
+                feed(c, ForcePrediction::decode(&b), |m| {
+                    let r = self.node.on_prediction(&m);
+                    if r.is_ok() {
+                        let s = u64::try_from(m.header.stamp.to_nanos()).unwrap_or(0);
+                        *newest = Some(newest.unwrap_or(0).max(s));
+                    }
+                    r
+                });
+            }
+            Event::HumanPose(b) => feed(c, PoseStamped::decode(&b), |m| self.node.on_human_pose(&m)),
+            Event::Clock(b) => match Clock::decode(&b) {
+                Ok(clock) if self.opts.sim_time => {
+                    let t = clock.clock.to_secs_f64();
+                    let period = self.opts.period_s.max(1e-3);
+                    if t.is_finite() {
+                        let due = self.next_tick.unwrap_or(t);
+                        if t + 1e-9 >= due {
+                            self.next_tick = Some(((t + 1e-9) / period).floor() * period + period);
+                            // On the tick grid exactly as the in-process run computes it
+                            // (k · period), so both make the same time comparisons.
+                            return Some((t / period).round() * period);
+                        }
+                    }
+                }
+                Ok(_) => {}
+                Err(_) => c.bad_cdr += 1,
+            },
+            Event::Hello(b) => match lockstep::decode::<SyncHello>(&b, "hello") {
+                Ok(h) => {
+                    self.pacing = Some(h.pacing);
+                    let ack = SyncAck {
+                        seq: h.seq,
+                        role: PeerRole::Controller,
+                        name: self.robot.clone(),
+                        predictors: self.alive_serving(),
+                    };
+                    let sent = lockstep::encode(&ack)
+                        .map_err(|e| e.to_string())
+                        .and_then(|b| self.ack.put(b).wait().map_err(|e| e.to_string()));
+                    match sent {
+                        Ok(()) => self.counters.hellos += 1,
+                        Err(e) => {
+                            self.counters.publish_errors += 1;
+                            tracing::warn!(%e, "answering the hello failed");
+                        }
+                    }
+                }
+                Err(e) => {
+                    c.bad_cdr += 1;
+                    tracing::warn!(%e, "hello refused");
+                }
+            },
+            Event::Ack(b) => match lockstep::decode::<SyncAck>(&b, "hello answer") {
+                Ok(a) if a.role == PeerRole::Predictor => {
+                    self.serving.insert(a.name);
+                }
+                Ok(_) => {}
+                Err(_) => c.bad_cdr += 1,
+            },
+            Event::Status(b) => match lockstep::decode::<TickStatus>(&b, "tick status") {
+                Ok(s) => {
+                    if self.newest_status.as_ref().is_none_or(|n| s.stamp_ns >= n.stamp_ns) {
+                        self.newest_status = Some(s);
+                    }
+                }
+                Err(_) => c.bad_cdr += 1,
+            },
+            Event::Predictor { name, alive } => {
+                let n = self.tokens.entry(name).or_default();
+                *n = (*n + if alive { 1 } else { -1 }).max(0);
+                if !alive {
+                    c.predictor_lost += 1;
+                    tracing::warn!("predictor liveliness lost");
+                }
+                let any = self.tokens.values().any(|&n| n > 0);
+                self.node.set_predictor_alive(any);
+            }
+        }
+        None
+    }
+
+    /// Lock-step and the condition uses the predictor: a serving service owes an
+    /// answer to the last tick.
+    fn owed_answer(&self) -> Option<u64> {
+        if self.pacing != Some(Pacing::Lockstep) || !self.node.config().condition.uses_predictor() {
+            return None;
+        }
+        let e = self.last_env_ns?;
+        if self.alive_serving().is_empty() {
+            return None;
+        }
+        let answered = match &self.newest_status {
+            Some(s) if s.stamp_ns + SAME_TICK_NS >= e => {
+                !s.predicted || self.newest_prediction_ns.is_some_and(|p| p + SAME_TICK_NS >= s.stamp_ns)
+            }
+            _ => false,
+        };
+        (!answered).then_some(e)
+    }
 }
 
 /// Runs `node` (its goal set) for one robot until `stop` is set.
@@ -86,7 +246,7 @@ enum Event {
 /// [`LiveError`] if a key cannot be declared.
 pub fn run_controller(
     session: &Session,
-    mut node: ControlNode,
+    node: ControlNode,
     keys: &RobotKeys,
     opts: &ControlOptions,
     stop: &Arc<AtomicBool>,
@@ -95,7 +255,8 @@ pub fn run_controller(
     let k = &keys.keys;
     let mut subs = Vec::new();
     type Wrap = fn(Vec<u8>) -> Event;
-    let inputs: [(&str, Wrap); 7] = [
+    // The hello last: a lab that is answered knows every subscription before it reached it.
+    let inputs: [(&str, Wrap); 10] = [
         (&k.scan, Event::Scan),
         (&k.odom, Event::Odom),
         (&k.wrist_ft, Event::Wrist),
@@ -103,6 +264,9 @@ pub fn run_controller(
         (&k.prediction, Event::Prediction),
         (&k.human_pose, Event::HumanPose),
         (&keys.clock, Event::Clock),
+        (&keys.sync_ack, Event::Ack),
+        (&keys.prediction_status, Event::Status),
+        (&keys.sync, Event::Hello),
     ];
     for (key, wrap) in inputs {
         let tx = tx.clone();
@@ -122,7 +286,9 @@ pub fn run_controller(
         .declare_subscriber(&predictor_expr)
         .history(true)
         .callback(move |s| {
-            let _ = ltx.send(Event::Predictor { alive: s.kind() == SampleKind::Put });
+            if let Some(name) = predictor_of(s.key_expr().as_str()) {
+                let _ = ltx.send(Event::Predictor { name, alive: s.kind() == SampleKind::Put });
+            }
         })
         .wait()
         .map_err(|e| LiveError::Zenoh(format!("liveliness {predictor_expr}: {e}")))?;
@@ -132,22 +298,40 @@ pub fn run_controller(
         .declare_token(&token_key)
         .wait()
         .map_err(|e| LiveError::Zenoh(format!("liveliness {token_key}: {e}")))?;
+    // On simulated time (a lab) nothing may be lost: block rather than drop under congestion.
+    // On a robot a fresh command beats a complete history: drop.
+    let cc = if opts.sim_time { CongestionControl::Block } else { CongestionControl::Drop };
     let publisher = |key: &str| {
-        session.declare_publisher(key.to_string()).wait().map_err(|e| LiveError::Zenoh(format!("publisher {key}: {e}")))
+        session
+            .declare_publisher(key.to_string())
+            .congestion_control(cc)
+            .wait()
+            .map_err(|e| LiveError::Zenoh(format!("publisher {key}: {e}")))
     };
     let pub_cmd = publisher(&k.cmd_vel)?;
     let pub_env = publisher(&k.env_force)?;
     let pub_goal = publisher(&k.goal)?;
     let pub_diag = publisher(&k.diagnostics)?;
+    let mut p = Process {
+        node,
+        opts,
+        counters: ControlCounters::default(),
+        tokens: BTreeMap::new(),
+        serving: BTreeSet::new(),
+        pacing: None,
+        next_tick: None,
+        last_env_ns: None,
+        newest_status: None,
+        newest_prediction_ns: None,
+        ack: publisher(&keys.sync_ack)?,
+        robot: keys.robot.clone(),
+    };
     // The predictor is alive only while some service's token is present.
-    let mut alive_tokens: i64 = 0;
-    node.set_predictor_alive(false);
-    let mut counters = ControlCounters::default();
+    p.node.set_predictor_alive(false);
     let period = opts.period_s.max(1e-3);
-    let mut next_tick: Option<f64> = None;
     let wall_start = Instant::now();
     let mut last_log = Instant::now();
-    let goal = node.goal().unwrap_or_else(Vec2::zeros);
+    let goal = p.node.goal().unwrap_or_else(Vec2::zeros);
     tracing::info!(robot = %keys.robot, sim_time = opts.sim_time, token = %token_key, "controller up");
     while !stop.load(Ordering::Relaxed) {
         // In wall time, wait at most until the next tick.
@@ -155,48 +339,15 @@ pub fn run_controller(
             Duration::from_millis(50)
         } else {
             let now = wall_start.elapsed().as_secs_f64();
-            let due = next_tick.unwrap_or(now);
+            let due = p.next_tick.unwrap_or(now);
             Duration::from_micros(((due - now).max(0.0) * 1e6) as u64)
         };
         let mut tick_at: Option<f64> = None;
         match rx.recv_timeout(wait) {
             Ok(ev) => {
-                let mut handle = |ev: Event, tick_at: &mut Option<f64>| match ev {
-                    Event::Scan(b) => feed(&mut counters, LaserScan::decode(&b), |m| node.on_scan(&m)),
-                    Event::Odom(b) => feed(&mut counters, Odometry::decode(&b), |m| node.on_odom(&m)),
-                    Event::Wrist(b) => feed(&mut counters, WrenchStamped::decode(&b), |m| node.on_wrench(&m)),
-                    Event::Buttons(b) => feed(&mut counters, ButtonCommand::decode(&b), |m| node.on_button(&m)),
-                    Event::Prediction(b) => feed(&mut counters, ForcePrediction::decode(&b), |m| node.on_prediction(&m)),
-                    Event::HumanPose(b) => feed(&mut counters, PoseStamped::decode(&b), |m| node.on_human_pose(&m)),
-                    Event::Clock(b) => match Clock::decode(&b) {
-                        Ok(c) if opts.sim_time => {
-                            let t = c.clock.to_secs_f64();
-                            if t.is_finite() {
-                                let due = next_tick.unwrap_or(t);
-                                if t + 1e-9 >= due {
-                                    // On the tick grid exactly as the in-process run computes it
-                                    // (k · period), so both make the same time comparisons.
-                                    *tick_at = Some((t / period).round() * period);
-                                    next_tick = Some(((t + 1e-9) / period).floor() * period + period);
-                                }
-                            }
-                        }
-                        Ok(_) => {}
-                        Err(_) => counters.bad_cdr += 1,
-                    },
-                    Event::Predictor { alive } => {
-                        alive_tokens += if alive { 1 } else { -1 };
-                        alive_tokens = alive_tokens.max(0);
-                        if !alive {
-                            counters.predictor_lost += 1;
-                            tracing::warn!("predictor liveliness lost");
-                        }
-                        node.set_predictor_alive(alive_tokens > 0);
-                    }
-                };
-                handle(ev, &mut tick_at);
+                tick_at = p.handle(ev).or(tick_at);
                 while let Ok(ev) = rx.try_recv() {
-                    handle(ev, &mut tick_at);
+                    tick_at = p.handle(ev).or(tick_at);
                 }
             }
             Err(mpsc::RecvTimeoutError::Timeout) => {}
@@ -204,27 +355,47 @@ pub fn run_controller(
         }
         if !opts.sim_time {
             let now = wall_start.elapsed().as_secs_f64();
-            let due = *next_tick.get_or_insert(now);
+            let due = *p.next_tick.get_or_insert(now);
             if now + 1e-6 >= due {
                 tick_at = Some(Time::now().map(|t| t.to_secs_f64()).unwrap_or(0.0));
                 // Keep the 10 Hz grid; a late tick does not make the next one early.
-                next_tick = Some((due + period).max(now));
+                p.next_tick = Some((due + period).max(now));
             }
         }
         let Some(now) = tick_at else { continue };
-        let out = node.tick(now);
-        counters.ticks += 1;
+        // Lock-step: the previous tick's prediction (or the service's word that there is none) first.
+        if let Some(owed) = p.owed_answer() {
+            p.counters.lockstep_waits += 1;
+            let deadline = Instant::now() + secs(opts.lockstep_timeout_s);
+            while p.owed_answer().is_some() && Instant::now() < deadline && !stop.load(Ordering::Relaxed) {
+                match rx.recv_timeout(deadline.saturating_duration_since(Instant::now()).min(Duration::from_millis(50))) {
+                    Ok(ev) => {
+                        // A clock in lock-step comes only after this tick's command: none can arrive here.
+                        let _ = p.handle(ev);
+                    }
+                    Err(mpsc::RecvTimeoutError::Timeout) => {}
+                    Err(mpsc::RecvTimeoutError::Disconnected) => break,
+                }
+            }
+            if p.owed_answer().is_some() {
+                p.counters.lockstep_timeouts += 1;
+                tracing::warn!(tick_ns = owed, "the predictor service did not answer the last tick in time");
+            }
+        }
+        let out = p.node.tick(now);
+        p.counters.ticks += 1;
         if let Some(f) = &out.fallback {
-            counters.fallback_ticks += 1;
-            if counters.fallback_ticks <= 5 || counters.fallback_ticks.is_multiple_of(100) {
+            p.counters.fallback_ticks += 1;
+            if p.counters.fallback_ticks <= 5 || p.counters.fallback_ticks.is_multiple_of(100) {
                 tracing::warn!(?f, "fallback");
             }
         }
         let stamp = Time::from_secs_f64(now).unwrap_or_default();
-        let mut put = |p: &zenoh::pubsub::Publisher<'_>, bytes: Result<Vec<u8>, pia_msgs::CdrError>| {
-            let sent = bytes.map_err(|e| e.to_string()).and_then(|b| p.put(b).wait().map_err(|e| e.to_string()));
+        let mut failed = 0;
+        let mut put = |pb: &zenoh::pubsub::Publisher<'_>, bytes: Result<Vec<u8>, pia_msgs::CdrError>| {
+            let sent = bytes.map_err(|e| e.to_string()).and_then(|b| pb.put(b).wait().map_err(|e| e.to_string()));
             if sent.is_err() {
-                counters.publish_errors += 1;
+                failed += 1;
             }
         };
         put(&pub_cmd, out.twist.encode());
@@ -234,22 +405,28 @@ pub fn run_controller(
             let mut g = pia_sim::pose_stamped(&Pose2::new(goal.x, goal.y, 0.0), now);
             g.header.stamp = stamp;
             put(&pub_goal, g.encode());
-            let text = pia_sim::diagnostics_json(d, out.fallback.as_ref(), out.hint);
+            let text = pia_sim::diagnostics_json(now, d, out.fallback.as_ref(), out.hint);
             put(&pub_diag, StringMsg { data: text }.encode());
+            p.last_env_ns = u64::try_from(env.header.stamp.to_nanos()).ok();
         } else {
-            let text = serde_json::json!({ "fallback": out.fallback, "cmd": [0.0, 0.0] }).to_string();
+            let text = serde_json::json!({ "t": now, "fallback": out.fallback, "cmd": [0.0, 0.0] }).to_string();
             put(&pub_diag, StringMsg { data: text }.encode());
         }
+        p.counters.publish_errors += failed;
         if opts.log_every_s > 0.0 && last_log.elapsed().as_secs_f64() >= opts.log_every_s {
-            tracing::info!(?counters, node = ?node.counters(), "controller");
+            tracing::info!(counters = ?p.counters, node = ?p.node.counters(), "controller");
             last_log = Instant::now();
         }
+    }
+    // What arrived before the stop is counted too.
+    while let Ok(ev) = rx.try_recv() {
+        let _ = p.handle(ev);
     }
     // Leave the base stopped.
     if let Ok(b) = Twist::default().encode() {
         let _ = pub_cmd.put(b).wait();
     }
-    let report = ControlReport { process: counters, node: node.counters() };
+    let report = ControlReport { process: p.counters, node: p.node.counters() };
     tracing::info!(?report, "controller stopped");
     Ok(report)
 }
@@ -275,4 +452,9 @@ fn feed<M>(
             }
         }
     }
+}
+
+/// Seconds as a duration; negative or NaN → zero, too large → a day.
+fn secs(s: f64) -> Duration {
+    Duration::try_from_secs_f64(s.clamp(0.0, 86_400.0)).unwrap_or(Duration::ZERO)
 }

@@ -20,7 +20,22 @@ pub struct RobotKeys {
     pub keys: Keys,
     /// `<robot>/clock` (`rosgraph_msgs/Clock`, the simulated time).
     pub clock: String,
+    /// `<robot>/pia/sync`: the lab's hello ([`crate::lockstep::SyncHello`]).
+    pub sync: String,
+    /// `<robot>/pia/sync_ack`: the peers' answers ([`crate::lockstep::SyncAck`]).
+    pub sync_ack: String,
+    /// `<robot>/pia/prediction_status`: the service's answer to each lock-step tick ([`crate::lockstep::TickStatus`]).
+    pub prediction_status: String,
 }
+
+/// The key suffix of the lab's hello (`<robot>/pia/sync`).
+pub const SYNC_SUFFIX: &str = "pia/sync";
+/// The key suffix of the peers' answers (`<robot>/pia/sync_ack`).
+pub const SYNC_ACK_SUFFIX: &str = "pia/sync_ack";
+/// The key suffix of the service's tick answers (`<robot>/pia/prediction_status`).
+pub const PREDICTION_STATUS_SUFFIX: &str = "pia/prediction_status";
+/// The key suffix of the simulated clock (`<robot>/clock`).
+pub const CLOCK_SUFFIX: &str = "clock";
 
 impl RobotKeys {
     /// The keys of `robot` for `topics` (`--robot tiago`: `tiago/scan`, `tiago/cmd_vel`, ...).
@@ -31,7 +46,10 @@ impl RobotKeys {
         Ok(RobotKeys {
             robot: robot.to_string(),
             keys: topics.keys(Some(robot))?,
-            clock: pia_msgs::topic_to_key(Some(robot), "/clock")?,
+            clock: pia_msgs::topic_to_key(Some(robot), CLOCK_SUFFIX)?,
+            sync: pia_msgs::topic_to_key(Some(robot), SYNC_SUFFIX)?,
+            sync_ack: pia_msgs::topic_to_key(Some(robot), SYNC_ACK_SUFFIX)?,
+            prediction_status: pia_msgs::topic_to_key(Some(robot), PREDICTION_STATUS_SUFFIX)?,
         })
     }
 
@@ -39,6 +57,12 @@ impl RobotKeys {
     pub fn controller_token(&self) -> String {
         format!("{CONTROLLER_TOKEN_PREFIX}/{}", self.robot)
     }
+}
+
+/// The service name in a predictor's liveliness token (`pia/predictor/<name>` → `<name>`).
+pub fn predictor_of(token: &str) -> Option<String> {
+    let name = token.strip_prefix(PREDICTOR_TOKEN_PREFIX)?.strip_prefix('/')?;
+    (!name.is_empty()).then(|| name.to_string())
 }
 
 /// The robot a key belongs to, given the key's topic part (`tiago/scan` with `scan` → `tiago`).

@@ -17,14 +17,16 @@
 pub mod bench;
 pub mod control;
 pub mod keys;
+pub mod lockstep;
 pub mod net;
 pub mod serve;
 pub mod sim;
 
 pub use bench::{LatencyOptions, LatencyReport, latency, recorded_ticks};
 pub use control::{ControlCounters, ControlOptions, ControlReport, run_controller};
-pub use keys::{CONTROLLER_TOKEN_PREFIX, PREDICT_QUERY_KEY, PREDICTOR_TOKEN_PREFIX, RobotKeys, robot_of};
-pub use net::{DEFAULT_ENDPOINT, Mode, ZenohOptions, wait_for_peers};
+pub use keys::{CONTROLLER_TOKEN_PREFIX, PREDICT_QUERY_KEY, PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of, robot_of};
+pub use lockstep::{Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
+pub use net::{DEFAULT_ENDPOINT, Mode, ZenohOptions, open_rendezvous, wait_for_peers};
 pub use serve::{ServeOptions, run_service};
 pub use sim::{SimLiveCounters, SimLiveOptions, run_live_episode};
 

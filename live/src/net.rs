@@ -120,3 +120,35 @@ pub fn wait_for_peers(session: &Session, n: usize, timeout: Duration) -> usize {
         std::thread::sleep(Duration::from_millis(10));
     }
 }
+
+/// Opens a peer session listening on `tcp/127.0.0.1:<port>` for the other processes of a
+/// lab on one machine to meet at (a rendezvous: with gossip they then connect to each
+/// other directly). Port 0 picks a free one, trying again if another process takes it
+/// between the probe and the listen, so two labs (two test suites) never collide.
+/// Returns the session and its endpoint.
+///
+/// # Errors
+/// [`LiveError::Zenoh`] when no port could be listened on.
+pub fn open_rendezvous(port: u16) -> Result<(Session, String), LiveError> {
+    if port != 0 {
+        let endpoint = format!("tcp/127.0.0.1:{port}");
+        return Ok((ZenohOptions::listening(&endpoint).open()?, endpoint));
+    }
+    let mut last = String::from("no attempt");
+    for _ in 0..20 {
+        let probe = std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr());
+        let port = match probe {
+            Ok(a) => a.port(),
+            Err(e) => {
+                last = e.to_string();
+                continue;
+            }
+        };
+        let endpoint = format!("tcp/127.0.0.1:{port}");
+        match ZenohOptions::listening(&endpoint).open() {
+            Ok(s) => return Ok((s, endpoint)),
+            Err(e) => last = e.to_string(),
+        }
+    }
+    Err(LiveError::Zenoh(format!("no free loopback port to listen on: {last}")))
+}

@@ -2,6 +2,11 @@
 //! inputs, feeds them to the I/O-free [`pia_inference::Service`], and publishes
 //! `pia_msgs/ForcePrediction` on `<robot>/pia/prediction`. Robots whose frames
 //! complete in the same pass are predicted in one batch.
+//!
+//! A robot whose lab says hello in lock-step ([`crate::lockstep`]) is answered:
+//! the service acknowledges the hello, closes each of its ticks on its clock (no
+//! wall-time wait), and publishes a [`TickStatus`] after every tick's prediction or
+//! its absence, so the lab and the controller know when the tick is complete.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
@@ -12,11 +17,15 @@ use std::time::{Duration, Instant};
 use pia_inference::{InputKind, Service, ServiceCounters, WindowFrame};
 use pia_msgs::{RosMessage, Topics, topic_to_key};
 use serde::{Deserialize, Serialize};
+use zenoh::qos::CongestionControl;
 use zenoh::query::Query;
 use zenoh::{Session, Wait};
 
 use crate::LiveError;
-use crate::keys::{PREDICT_QUERY_KEY, PREDICTOR_TOKEN_PREFIX, robot_of};
+use crate::keys::{
+    CLOCK_SUFFIX, PREDICT_QUERY_KEY, PREDICTION_STATUS_SUFFIX, PREDICTOR_TOKEN_PREFIX, SYNC_ACK_SUFFIX, SYNC_SUFFIX, robot_of,
+};
+use crate::lockstep::{self, Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
 
 /// What the service serves.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -38,12 +47,21 @@ impl Default for ServeOptions {
     }
 }
 
-/// How long a tick waits for a sensor message that has not come yet.
+/// How long a tick of a robot in real time waits for a sensor message that has not
+/// come yet (a lock-step robot's ticks close on its clock instead).
 const PENDING_WAIT: Duration = Duration::from_millis(60);
 
 enum Event {
     Input { robot: String, kind: InputKind, payload: Vec<u8> },
+    Hello { robot: String, payload: Vec<u8> },
     Query(Query),
+}
+
+/// Per-robot publishers: predictions and tick answers.
+#[derive(Default)]
+struct Outputs {
+    prediction: BTreeMap<String, zenoh::pubsub::Publisher<'static>>,
+    status: BTreeMap<String, zenoh::pubsub::Publisher<'static>>,
 }
 
 /// Runs the service until `stop` is set; returns its counters.
@@ -59,13 +77,7 @@ pub fn run_service(
     let (tx, rx) = mpsc::channel::<Event>();
     let mut subscribers = Vec::new();
     let t = &opts.topics;
-    for (kind, topic) in [
-        (InputKind::Scan, &t.scan),
-        (InputKind::WristFt, &t.wrist_ft),
-        (InputKind::Odom, &t.odom),
-        (InputKind::EnvForce, &t.env_force),
-        (InputKind::Goal, &t.goal),
-    ] {
+    let exprs_of = |topic: &str| -> Result<(String, Vec<String>), LiveError> {
         let suffix = topic_to_key(None, topic).map_err(|e| LiveError::Config(e.to_string()))?;
         let exprs: Vec<String> = if opts.robots.is_empty() {
             vec![format!("*/{suffix}")]
@@ -76,6 +88,17 @@ pub fn run_service(
                 .collect::<Result<_, _>>()
                 .map_err(|e| LiveError::Config(e.to_string()))?
         };
+        Ok((suffix, exprs))
+    };
+    for (kind, topic) in [
+        (InputKind::Scan, t.scan.as_str()),
+        (InputKind::WristFt, &t.wrist_ft),
+        (InputKind::Odom, &t.odom),
+        (InputKind::EnvForce, &t.env_force),
+        (InputKind::Goal, &t.goal),
+        (InputKind::Clock, CLOCK_SUFFIX),
+    ] {
+        let (suffix, exprs) = exprs_of(topic)?;
         for expr in exprs {
             let tx = tx.clone();
             let suffix = suffix.clone();
@@ -99,6 +122,21 @@ pub fn run_service(
         })
         .wait()
         .map_err(|e| LiveError::Zenoh(format!("declaring {PREDICT_QUERY_KEY}: {e}")))?;
+    // The hello last: a lab that is answered knows every subscription above reached it.
+    let (_, hello_exprs) = exprs_of(SYNC_SUFFIX)?;
+    for expr in hello_exprs {
+        let tx = tx.clone();
+        let sub = session
+            .declare_subscriber(expr.clone())
+            .callback(move |sample| {
+                if let Some(robot) = robot_of(sample.key_expr().as_str(), SYNC_SUFFIX) {
+                    let _ = tx.send(Event::Hello { robot, payload: sample.payload().to_bytes().into_owned() });
+                }
+            })
+            .wait()
+            .map_err(|e| LiveError::Zenoh(format!("subscribing {expr}: {e}")))?;
+        subscribers.push(sub);
+    }
     let token_key = format!("{PREDICTOR_TOKEN_PREFIX}/{}", opts.name);
     let _token = session
         .liveliness()
@@ -106,12 +144,12 @@ pub fn run_service(
         .wait()
         .map_err(|e| LiveError::Zenoh(format!("liveliness {token_key}: {e}")))?;
     tracing::info!(model = service.model_id(), token = %token_key, "predictor service up");
-    let mut publishers: BTreeMap<String, zenoh::pubsub::Publisher<'static>> = BTreeMap::new();
+    let mut out = Outputs::default();
     let mut last_log = Instant::now();
     let mut last_forget = Instant::now();
     let mut errors_logged: u64 = 0;
     while !stop.load(Ordering::Relaxed) {
-        // A tick waiting for a late sensor message is assembled after PENDING_WAIT with what there is.
+        // A real-time robot's tick waiting for a late sensor message is assembled after PENDING_WAIT with what there is.
         let wait = if service.has_pending() { PENDING_WAIT } else { Duration::from_millis(50) };
         let mut due: BTreeSet<String> = BTreeSet::new();
         let first = match rx.recv_timeout(wait) {
@@ -128,7 +166,7 @@ pub fn run_service(
                     // moves on, so every tick gets its prediction.
                     if kind == InputKind::EnvForce && due.contains(&robot) {
                         let batch: Vec<String> = std::mem::take(&mut due).into_iter().collect();
-                        publish(session, &mut service, &batch, opts, &mut publishers)?;
+                        publish(session, &mut service, &batch, opts, &mut out)?;
                     }
                     match service.on_payload(&robot, kind, &payload) {
                         Ok(true) => {
@@ -144,66 +182,134 @@ pub fn run_service(
                         }
                     }
                 }
+                Event::Hello { robot, payload } => answer_hello(session, &mut service, &robot, &payload, opts),
                 Event::Query(q) => answer_query(&mut service, &q),
             }
             event = rx.try_recv().ok();
         }
         due.extend(service.flush_pending(PENDING_WAIT));
-        if due.is_empty() {
-            housekeeping(&mut service, &mut last_forget, &mut last_log, opts, &mut publishers);
-            continue;
-        }
+        // Also answers the ticks resolved without a frame.
         let due: Vec<String> = due.into_iter().collect();
-        publish(session, &mut service, &due, opts, &mut publishers)?;
-        housekeeping(&mut service, &mut last_forget, &mut last_log, opts, &mut publishers);
+        publish(session, &mut service, &due, opts, &mut out)?;
+        housekeeping(&mut service, &mut last_forget, &mut last_log, opts, &mut out);
     }
     let c = service.counters();
     tracing::info!(?c, "predictor service stopped");
     Ok(c)
 }
 
-/// Predicts `due` in one batch and publishes each robot's prediction.
+/// A robot's publisher on `key`, declared on first use. A lock-step robot's block
+/// rather than drop under congestion: its lab waits for every answer.
+fn publisher<'a>(
+    session: &Session,
+    map: &'a mut BTreeMap<String, zenoh::pubsub::Publisher<'static>>,
+    robot: &str,
+    key: Result<String, pia_msgs::KeyError>,
+    lockstep: bool,
+) -> Option<&'a zenoh::pubsub::Publisher<'static>> {
+    if !map.contains_key(robot) {
+        let key = match key {
+            Ok(k) => k,
+            Err(e) => {
+                tracing::warn!(%robot, %e, "no key for robot");
+                return None;
+            }
+        };
+        let cc = if lockstep { CongestionControl::Block } else { CongestionControl::Drop };
+        match session.declare_publisher(key.clone()).congestion_control(cc).wait() {
+            Ok(p) => {
+                map.insert(robot.to_string(), p);
+            }
+            Err(e) => {
+                tracing::warn!(%robot, %key, %e, "declaring a publisher failed");
+                return None;
+            }
+        }
+    }
+    map.get(robot)
+}
+
+/// Predicts `due` in one batch and publishes each robot's prediction, then the
+/// answer of every tick resolved so far (lock-step robots only), each after its prediction.
 fn publish(
     session: &Session,
     service: &mut Service,
     due: &[String],
     opts: &ServeOptions,
-    publishers: &mut BTreeMap<String, zenoh::pubsub::Publisher<'static>>,
+    out: &mut Outputs,
 ) -> Result<(), LiveError> {
-    for (robot, msg) in service.predict(due)? {
-        let key = match topic_to_key(Some(&robot), &opts.topics.prediction) {
-            Ok(k) => k,
-            Err(e) => {
-                tracing::warn!(%robot, %e, "no prediction key for robot");
-                continue;
-            }
-        };
-        if !publishers.contains_key(&robot) {
-            let p =
-                session.declare_publisher(key.clone()).wait().map_err(|e| LiveError::Zenoh(format!("publisher {key}: {e}")))?;
-            publishers.insert(robot.clone(), p);
-        }
+    let mut predicted: BTreeSet<(String, u64)> = BTreeSet::new();
+    let preds = if due.is_empty() { Vec::new() } else { service.predict(due)? };
+    for (robot, msg) in preds {
+        predicted.insert((robot.clone(), u64::try_from(msg.header.stamp.to_nanos()).unwrap_or(0)));
+        let lockstep = service.is_lockstep(&robot);
+        let key = topic_to_key(Some(&robot), &opts.topics.prediction);
+        let Some(p) = publisher(session, &mut out.prediction, &robot, key, lockstep) else { continue };
         let bytes = msg.encode().map_err(|e| LiveError::Zenoh(format!("encoding a prediction: {e}")))?;
-        if let Some(p) = publishers.get(&robot)
-            && let Err(e) = p.put(bytes).wait()
-        {
+        if let Err(e) = p.put(bytes).wait() {
             tracing::warn!(%robot, %e, "publishing a prediction failed");
+        }
+    }
+    for r in service.take_resolved() {
+        if !service.is_lockstep(&r.robot) {
+            continue;
+        }
+        let was_predicted = r.frame && predicted.contains(&(r.robot.clone(), r.stamp_ns));
+        let reason = match (&r.reason, was_predicted) {
+            (_, true) => None,
+            (Some(why), false) => Some(why.clone()),
+            (None, false) => Some("the window is not full yet".into()),
+        };
+        let status = TickStatus { stamp_ns: r.stamp_ns, predicted: was_predicted, reason, service: opts.name.clone() };
+        let key = topic_to_key(Some(&r.robot), PREDICTION_STATUS_SUFFIX);
+        let Some(p) = publisher(session, &mut out.status, &r.robot, key, true) else { continue };
+        match lockstep::encode(&status) {
+            Ok(bytes) => {
+                if let Err(e) = p.put(bytes).wait() {
+                    tracing::warn!(robot = %r.robot, %e, "publishing a tick status failed");
+                }
+            }
+            Err(e) => tracing::warn!(%e, "encoding a tick status failed"),
         }
     }
     Ok(())
 }
 
-fn housekeeping(
-    service: &mut Service,
-    last_forget: &mut Instant,
-    last_log: &mut Instant,
-    opts: &ServeOptions,
-    publishers: &mut BTreeMap<String, zenoh::pubsub::Publisher<'static>>,
-) {
+/// A lab's hello: the robot's pacing noted, the hello acknowledged.
+fn answer_hello(session: &Session, service: &mut Service, robot: &str, payload: &[u8], opts: &ServeOptions) {
+    let hello = match lockstep::decode::<SyncHello>(payload, "hello") {
+        Ok(h) => h,
+        Err(e) => {
+            tracing::warn!(%robot, %e, "hello refused");
+            return;
+        }
+    };
+    if let Err(e) = service.begin_run(robot, &hello.run, hello.pacing == Pacing::Lockstep) {
+        tracing::warn!(%robot, %e, "hello refused");
+        return;
+    }
+    let ack = SyncAck { seq: hello.seq, role: PeerRole::Predictor, name: opts.name.clone(), predictors: Vec::new() };
+    let key = match topic_to_key(Some(robot), SYNC_ACK_SUFFIX) {
+        Ok(k) => k,
+        Err(e) => {
+            tracing::warn!(%robot, %e, "no key to answer the hello on");
+            return;
+        }
+    };
+    let sent = lockstep::encode(&ack)
+        .map_err(|e| e.to_string())
+        .and_then(|b| session.put(key, b).congestion_control(CongestionControl::Block).wait().map_err(|e| e.to_string()));
+    if let Err(e) = sent {
+        tracing::warn!(%robot, %e, "answering a hello failed");
+    }
+}
+
+fn housekeeping(service: &mut Service, last_forget: &mut Instant, last_log: &mut Instant, opts: &ServeOptions, out: &mut Outputs) {
     if last_forget.elapsed() >= Duration::from_secs(1) {
         for r in service.forget_quiet() {
             tracing::info!(robot = %r, "robot went quiet: forgotten");
-            publishers.remove(&r);
+            out.prediction.remove(&r);
+            out.status.remove(&r);
         }
         *last_forget = Instant::now();
     }

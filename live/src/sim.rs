@@ -4,17 +4,22 @@
 //! `<robot>/cmd_vel`; records every message of the session to MCAP.
 //!
 //! Two pacings:
-//! - **lock-step** (`rate = 0`, the default for tests and the demo): after each
-//!   tick's sensors and clock, the lab waits for the controller's `cmd_vel` (and,
-//!   while a predictor is alive and `wait_prediction` is set, for the prediction
-//!   of that tick) up to `step_timeout_s` of wall time, then integrates the
-//!   physics. As fast as the three processes go, and repeatable.
+//! - **lock-step** (`rate = 0`, the default for tests and the demo): before the
+//!   first tick the lab says hello ([`crate::lockstep`]) until the controller (and,
+//!   with `wait_for_predictor`, a predictor service the controller sees too) has
+//!   answered. Each tick then publishes its sensors and clock and waits for the
+//!   controller's command and diagnostics of that tick and, while a predictor
+//!   serving the robot is alive and `wait_prediction` is set, for the service's
+//!   answer to that tick ([`TickStatus`], after its prediction). Nothing waits on
+//!   wall time: the run computes what [`pia_sim::run_episode`] computes, however
+//!   loaded the machine. A peer's lost liveliness ends the waits at once;
+//!   `step_timeout_s` only bounds a peer that hangs (counted).
 //! - **real time × rate**: ticks follow the wall clock; the lab never waits.
 //!
 //! Either way the base's watchdog runs in simulated time: no `cmd_vel` for
 //! [`pia_sim::PairConfig::watchdog_s`] and the base stops.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -23,11 +28,13 @@ use std::time::{Duration, Instant};
 use pia_msgs::{Clock, ForcePrediction, RosMessage, RunMessage, StringMsg, Time, TopicKind, Topics, Twist, topic_to_key};
 use pia_sim::{EpisodeResult, Outcome, World};
 use serde::{Deserialize, Serialize};
+use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
 
 use crate::LiveError;
-use crate::keys::{PREDICTOR_TOKEN_PREFIX, RobotKeys};
+use crate::keys::{PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of};
+use crate::lockstep::{self, Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
 
 /// How the live lab runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -35,20 +42,20 @@ use crate::keys::{PREDICTOR_TOKEN_PREFIX, RobotKeys};
 pub struct SimLiveOptions {
     /// 0: lock-step; otherwise the real-time factor (1 = real time, 2 = twice as fast).
     pub rate: f64,
-    /// Lock-step: the most wall time to wait for the controller (and predictor) per tick [s]
-    /// (longer than the controller's and the service's worst tick).
+    /// Lock-step: the most wall time a tick waits for a peer whose liveliness is still
+    /// present (a hung process) [s]. A dead peer's lost token ends the wait at once.
     pub step_timeout_s: f64,
-    /// Lock-step: also wait for the prediction of each tick while a predictor is alive.
+    /// Lock-step: also wait for the predictor service's answer to each tick.
     pub wait_prediction: bool,
-    /// Wait this long for the controller's liveliness token before the first tick [s].
+    /// Wait this long for the peers to answer the hello before the first tick [s].
     pub startup_timeout_s: f64,
-    /// Also wait for a predictor's token before the first tick (up to `startup_timeout_s`).
+    /// Also wait for a predictor service (answering the hello, seen by the controller) before the first tick.
     pub wait_for_predictor: bool,
 }
 
 impl Default for SimLiveOptions {
     fn default() -> Self {
-        Self { rate: 0.0, step_timeout_s: 0.25, wait_prediction: true, startup_timeout_s: 30.0, wait_for_predictor: false }
+        Self { rate: 0.0, step_timeout_s: 10.0, wait_prediction: true, startup_timeout_s: 60.0, wait_for_predictor: false }
     }
 }
 
@@ -61,25 +68,33 @@ pub struct SimLiveCounters {
     pub commands: u64,
     /// `cmd_vel` payloads refused (garbage, NaN).
     pub bad_commands: u64,
-    /// Ticks (lock-step) whose command did not come in time.
+    /// Ticks (lock-step) whose command and diagnostics did not come before the step timeout.
     pub command_timeouts: u64,
     /// Predictions received.
     pub predictions: u64,
-    /// Ticks (lock-step) whose prediction did not come in time.
+    /// Ticks (lock-step) whose prediction answer did not come before the step timeout.
     pub prediction_timeouts: u64,
+    /// Ticks (lock-step) the predictor service answered ([`TickStatus`]).
+    pub prediction_answers: u64,
     /// Ticks at which the base's watchdog had stopped it (no fresh command).
     pub watchdog_ticks: u64,
+    /// Hellos sent.
+    pub hellos: u64,
+    /// Protocol messages (hello answers, tick answers, diagnostics) that did not decode.
+    pub bad_protocol: u64,
 }
-
-/// Frames in the predictor's window (2 s at 10 Hz).
-const PAST_FRAMES: u64 = 20;
 
 enum Event {
     Cmd(Vec<u8>),
     Other(TopicKind, Vec<u8>),
+    Ack(Vec<u8>),
+    Status(Vec<u8>),
     Controller(bool),
-    Predictor(bool),
+    Predictor(String, bool),
 }
+
+/// Stamps closer than this belong to the same tick (they differ by rounding at most; ticks are 100 ms apart).
+const SAME_TICK_NS: u64 = 1_000_000;
 
 /// Sink for every message of the session, with its log time [ns].
 pub type Record<'a> = dyn FnMut(u64, &RunMessage) + 'a;
@@ -97,18 +112,21 @@ pub fn run_live_episode(
     stop: &Arc<AtomicBool>,
     record: &mut Record<'_>,
 ) -> Result<(EpisodeResult, SimLiveCounters), LiveError> {
+    let lockstep = opts.rate <= 0.0;
     let (tx, rx) = mpsc::channel::<Event>();
     let k = &keys.keys;
     let zerr = |what: &str, e: zenoh::Error| LiveError::Zenoh(format!("{what}: {e}"));
-    let ctx = tx.clone();
-    let _cmd_sub = session
-        .declare_subscriber(k.cmd_vel.clone())
-        .callback(move |s| {
-            let _ = ctx.send(Event::Cmd(s.payload().to_bytes().into_owned()));
-        })
-        .wait()
-        .map_err(|e| zerr(&k.cmd_vel, e))?;
     let mut subs = Vec::new();
+    let ctx = tx.clone();
+    subs.push(
+        session
+            .declare_subscriber(k.cmd_vel.clone())
+            .callback(move |s| {
+                let _ = ctx.send(Event::Cmd(s.payload().to_bytes().into_owned()));
+            })
+            .wait()
+            .map_err(|e| zerr(&k.cmd_vel, e))?,
+    );
     for (kind, key) in [
         (TopicKind::EnvForce, &k.env_force),
         (TopicKind::Goal, &k.goal),
@@ -121,6 +139,19 @@ pub fn run_live_episode(
                 .declare_subscriber(key.clone())
                 .callback(move |s| {
                     let _ = tx.send(Event::Other(kind, s.payload().to_bytes().into_owned()));
+                })
+                .wait()
+                .map_err(|e| zerr(key, e))?,
+        );
+    }
+    type Wrap = fn(Vec<u8>) -> Event;
+    for (key, wrap) in [(&keys.sync_ack, Event::Ack as Wrap), (&keys.prediction_status, Event::Status as Wrap)] {
+        let tx = tx.clone();
+        subs.push(
+            session
+                .declare_subscriber(key.clone())
+                .callback(move |s| {
+                    let _ = tx.send(wrap(s.payload().to_bytes().into_owned()));
                 })
                 .wait()
                 .map_err(|e| zerr(key, e))?,
@@ -143,10 +174,15 @@ pub fn run_live_episode(
         .declare_subscriber(format!("{PREDICTOR_TOKEN_PREFIX}/**"))
         .history(true)
         .callback(move |s| {
-            let _ = ptx.send(Event::Predictor(s.kind() == SampleKind::Put));
+            if let Some(name) = predictor_of(s.key_expr().as_str()) {
+                let _ = ptx.send(Event::Predictor(name, s.kind() == SampleKind::Put));
+            }
         })
         .wait()
         .map_err(|e| zerr(PREDICTOR_TOKEN_PREFIX, e))?;
+    // In lock-step nothing may be lost: publishers block rather than drop under congestion.
+    let cc = if lockstep { CongestionControl::Block } else { CongestionControl::Drop };
+    let declare = |key: &str| session.declare_publisher(key.to_string()).congestion_control(cc).wait().map_err(|e| zerr(key, e));
     let mut publishers: BTreeMap<TopicKind, zenoh::pubsub::Publisher<'static>> = BTreeMap::new();
     for kind in [
         TopicKind::Scan,
@@ -160,30 +196,47 @@ pub fn run_live_episode(
         TopicKind::RunInfo,
     ] {
         let key = topic_to_key(Some(&keys.robot), kind.topic(topics)).map_err(|e| LiveError::Config(e.to_string()))?;
-        publishers.insert(kind, session.declare_publisher(key.clone()).wait().map_err(|e| zerr(&key, e))?);
+        publishers.insert(kind, declare(&key)?);
     }
-    let clock_pub = session.declare_publisher(keys.clock.clone()).wait().map_err(|e| zerr(&keys.clock, e))?;
+    let clock_pub = declare(&keys.clock)?;
+    let hello_pub = declare(&keys.sync)?;
 
-    let mut st = State { expect_after: PAST_FRAMES - 1, ..State::default() };
-    // Start once the controller (and, if asked, a predictor) is up.
+    let mut st = State {
+        pacing: if lockstep { Pacing::Lockstep } else { Pacing::Realtime },
+        rate: opts.rate.max(0.0),
+        run: session.zid().to_string(),
+        ..State::default()
+    };
+    // Start once the controller (and, if asked, a predictor it sees too) has answered the hello.
     let start = Instant::now();
+    let mut next_hello = Instant::now();
     while start.elapsed().as_secs_f64() < opts.startup_timeout_s && !stop.load(Ordering::Relaxed) {
-        st.drain(&rx, &mut world, record, Duration::from_millis(20));
-        if st.controllers > 0 && (!opts.wait_for_predictor || st.predictors > 0) {
+        if Instant::now() >= next_hello {
+            st.hello(&hello_pub);
+            next_hello = Instant::now() + Duration::from_millis(25);
+        }
+        st.drain(&rx, &mut world, record, Duration::from_millis(5));
+        if st.ready(opts.wait_for_predictor) {
             break;
         }
     }
-    if st.controllers == 0 {
-        tracing::warn!("no controller came up: the robot will stand still (watchdog)");
-    }
-    // The tokens arrive with the peers' declarations; give the subscriptions of a
-    // service reached through a third peer a moment to settle before the first tick.
-    if opts.wait_for_predictor && st.predictors > 0 {
-        let settle = Instant::now() + Duration::from_millis(200);
-        while Instant::now() < settle {
-            st.drain(&rx, &mut world, record, settle.saturating_duration_since(Instant::now()));
+    if !st.ready(opts.wait_for_predictor) {
+        if st.controller_ack.is_none() {
+            tracing::warn!("no controller answered: the robot will stand still (watchdog)");
+        } else {
+            tracing::warn!(
+                predictors = ?st.acked_predictors,
+                controller_sees = ?st.controller_ack.as_ref().map(|a| &a.predictors),
+                "no predictor service answered that the controller sees: the run starts without one"
+            );
         }
     }
+    tracing::info!(
+        waited_s = start.elapsed().as_secs_f64(),
+        hellos = st.counters.hellos,
+        predictors = ?st.acked_predictors,
+        "peers answered: first tick"
+    );
     let publish = |publishers: &BTreeMap<TopicKind, zenoh::pubsub::Publisher<'static>>, m: &RunMessage| {
         if let (Some(kind), Ok(bytes)) = (m.kind(), m.encode())
             && let Some(p) = publishers.get(&kind)
@@ -202,6 +255,10 @@ pub fn run_live_episode(
         if stop.load(Ordering::Relaxed) {
             break Outcome::Timeout;
         }
+        // A peer that appeared since the last tick learns the pacing before this tick's messages.
+        if st.rehello {
+            st.hello(&hello_pub);
+        }
         let sensed = world.sense();
         let tn = world.time_ns();
         for m in sensed.messages() {
@@ -214,27 +271,25 @@ pub fn run_live_episode(
             tracing::warn!(%e, "publishing the clock failed");
         }
         st.counters.ticks += 1;
-        let commands_before = st.counters.commands;
-        if opts.rate <= 0.0 {
-            // Lock-step: this tick's command, then (while a predictor lives) its prediction.
+        if lockstep {
             let deadline = Instant::now() + secs(opts.step_timeout_s);
-            while st.counters.commands == commands_before && Instant::now() < deadline && st.controllers > 0 {
+            // This tick's command and diagnostics (published together, the diagnostics last).
+            let commanded = |st: &State| st.newest_diag_ns.is_some_and(|d| d + SAME_TICK_NS >= tn);
+            while !commanded(&st) && st.controllers > 0 && Instant::now() < deadline {
                 st.drain(&rx, &mut world, record, deadline.saturating_duration_since(Instant::now()));
             }
-            if st.counters.commands == commands_before {
+            if !commanded(&st) && st.controllers > 0 {
                 st.counters.command_timeouts += 1;
+                tracing::warn!(tick = st.counters.ticks, "the controller did not answer in time");
             }
-            // Wait for this tick's prediction only while predictions flow: none comes
-            // before the service has 2 s of frames, nor for a while after a gap.
-            if opts.wait_prediction && st.counters.ticks > st.expect_after {
-                let late = |st: &State| st.newest_prediction_ns.is_none_or(|p| p < tn);
-                while st.predictors > 0 && late(&st) && Instant::now() < deadline {
+            // The service's answer to this tick (after its prediction, if any).
+            if opts.wait_prediction {
+                while st.serving() && !st.answered(tn) && Instant::now() < deadline {
                     st.drain(&rx, &mut world, record, deadline.saturating_duration_since(Instant::now()));
                 }
-                if late(&st) {
+                if st.serving() && !st.answered(tn) {
                     st.counters.prediction_timeouts += 1;
-                    // A gap restarts the service's window: the next prediction is 2 s away.
-                    st.expect_after = st.counters.ticks + PAST_FRAMES;
+                    tracing::warn!(tick = st.counters.ticks, "the predictor service did not answer in time");
                 }
             }
         } else {
@@ -263,14 +318,69 @@ pub fn run_live_episode(
 #[derive(Default)]
 struct State {
     counters: SimLiveCounters,
+    pacing: Pacing,
+    rate: f64,
+    /// This run's id (the lab session's Zenoh id).
+    run: String,
     controllers: i64,
-    predictors: i64,
+    /// Liveliness tokens per predictor service name.
+    predictors: BTreeMap<String, i64>,
+    /// Predictor services that answered a hello for this robot.
+    acked_predictors: BTreeSet<String>,
+    /// The controller's newest answer.
+    controller_ack: Option<SyncAck>,
+    hello_seq: u64,
+    /// A peer appeared: say hello again before the next tick.
+    rehello: bool,
     newest_prediction_ns: Option<u64>,
-    /// Predictions are expected once this many ticks have run (the service needs 2 s of frames first).
-    expect_after: u64,
+    newest_status: Option<TickStatus>,
+    newest_diag_ns: Option<u64>,
 }
 
 impl State {
+    fn hello(&mut self, publisher: &zenoh::pubsub::Publisher<'static>) {
+        self.hello_seq += 1;
+        self.rehello = false;
+        let hello = SyncHello { seq: self.hello_seq, pacing: self.pacing, rate: self.rate, run: self.run.clone() };
+        match lockstep::encode(&hello) {
+            Ok(b) => {
+                if let Err(e) = publisher.put(b).wait() {
+                    tracing::warn!(%e, "publishing the hello failed");
+                }
+                self.counters.hellos += 1;
+            }
+            Err(e) => tracing::warn!(%e, "encoding the hello failed"),
+        }
+    }
+
+    /// A predictor service that answered this robot's hello is alive.
+    fn serving(&self) -> bool {
+        self.acked_predictors.iter().any(|n| self.predictors.get(n).is_some_and(|&c| c > 0))
+    }
+
+    /// The controller answered and, if `predictor`, sees a service that answered too.
+    fn ready(&self, predictor: bool) -> bool {
+        let Some(ack) = &self.controller_ack else { return false };
+        if self.controllers <= 0 {
+            return false;
+        }
+        !predictor
+            || ack
+                .predictors
+                .iter()
+                .any(|n| self.acked_predictors.contains(n) && self.predictors.get(n).is_some_and(|&c| c > 0))
+    }
+
+    /// The service answered the tick at `tn` (and its prediction, if it made one, is in).
+    fn answered(&self, tn: u64) -> bool {
+        match &self.newest_status {
+            Some(s) if s.stamp_ns + SAME_TICK_NS >= tn => {
+                !s.predicted || self.newest_prediction_ns.is_some_and(|p| p + SAME_TICK_NS >= s.stamp_ns)
+            }
+            _ => false,
+        }
+    }
+
     /// Handles what has arrived, waiting up to `wait` for the first event.
     fn drain(&mut self, rx: &mpsc::Receiver<Event>, world: &mut World, record: &mut Record<'_>, wait: Duration) {
         let mut next = if wait.is_zero() { rx.try_recv().ok() } else { rx.recv_timeout(wait).ok() };
@@ -288,17 +398,25 @@ impl State {
                     let decoded = match kind {
                         TopicKind::Prediction => ForcePrediction::decode(&b).map(|p| {
                             self.counters.predictions += 1;
-                            self.expect_after = self.expect_after.min(self.counters.ticks.saturating_sub(1));
-                            let s = p.header.stamp.to_nanos();
-                            self.newest_prediction_ns = Some(self.newest_prediction_ns.unwrap_or(0).max(s.max(0) as u64));
+                            let s = u64::try_from(p.header.stamp.to_nanos()).unwrap_or(0);
+                            self.newest_prediction_ns = Some(self.newest_prediction_ns.unwrap_or(0).max(s));
                             RunMessage::Prediction(p)
                         }),
                         TopicKind::Diagnostics => StringMsg::decode(&b).map(|d| {
-                            if let Ok(v) = serde_json::from_str::<serde_json::Value>(&d.data) {
-                                if let Some(role) = v.get("role").and_then(|r| r.as_str()) {
-                                    world.record_role(role);
+                            match serde_json::from_str::<serde_json::Value>(&d.data) {
+                                Ok(v) => {
+                                    if let Some(role) = v.get("role").and_then(|r| r.as_str()) {
+                                        world.record_role(role);
+                                    }
+                                    world.record_tick(v.get("fallback").is_some_and(|f| !f.is_null()));
+                                    if let Some(t) = v.get("t").and_then(serde_json::Value::as_f64)
+                                        && let Ok(t) = Time::from_secs_f64(t)
+                                    {
+                                        let t = u64::try_from(t.to_nanos()).unwrap_or(0);
+                                        self.newest_diag_ns = Some(self.newest_diag_ns.unwrap_or(0).max(t));
+                                    }
                                 }
-                                world.record_tick(v.get("fallback").is_some_and(|f| !f.is_null()));
+                                Err(_) => self.counters.bad_protocol += 1,
                             }
                             RunMessage::Diagnostics(d)
                         }),
@@ -310,8 +428,33 @@ impl State {
                         record(tn, &m);
                     }
                 }
-                Event::Controller(alive) => self.controllers = (self.controllers + if alive { 1 } else { -1 }).max(0),
-                Event::Predictor(alive) => self.predictors = (self.predictors + if alive { 1 } else { -1 }).max(0),
+                Event::Ack(b) => match lockstep::decode::<SyncAck>(&b, "hello answer") {
+                    Ok(a) => match a.role {
+                        PeerRole::Controller => self.controller_ack = Some(a),
+                        PeerRole::Predictor => {
+                            self.acked_predictors.insert(a.name);
+                        }
+                    },
+                    Err(_) => self.counters.bad_protocol += 1,
+                },
+                Event::Status(b) => match lockstep::decode::<TickStatus>(&b, "tick status") {
+                    Ok(s) => {
+                        self.counters.prediction_answers += 1;
+                        if self.newest_status.as_ref().is_none_or(|n| s.stamp_ns >= n.stamp_ns) {
+                            self.newest_status = Some(s);
+                        }
+                    }
+                    Err(_) => self.counters.bad_protocol += 1,
+                },
+                Event::Controller(alive) => {
+                    self.controllers = (self.controllers + if alive { 1 } else { -1 }).max(0);
+                    self.rehello |= alive;
+                }
+                Event::Predictor(name, alive) => {
+                    let c = self.predictors.entry(name).or_default();
+                    *c = (*c + if alive { 1 } else { -1 }).max(0);
+                    self.rehello |= alive;
+                }
             }
             next = rx.try_recv().ok();
         }

@@ -174,8 +174,9 @@ pub struct RunId {
     pub seed: u64,
 }
 
-fn diag_json(d: &Diagnostics, fallback: Option<&pia_control::Fallback>, hint: Option<Vec2>) -> String {
+fn diag_json(t: f64, d: &Diagnostics, fallback: Option<&pia_control::Fallback>, hint: Option<Vec2>) -> String {
     serde_json::json!({
+        "t": t,
         "role": d.role,
         "i_im": d.i_im,
         "phi_deg": d.phi_deg,
@@ -540,9 +541,9 @@ pub fn env_force_msg(d: &Diagnostics, t: f64) -> WrenchStamped {
     }
 }
 
-/// A tick's diagnostics as the JSON of `/pia/diagnostics`.
-pub fn diagnostics_json(d: &Diagnostics, fallback: Option<&pia_control::Fallback>, hint: Option<Vec2>) -> String {
-    diag_json(d, fallback, hint)
+/// The diagnostics of the tick at `t` [s] as the JSON of `/pia/diagnostics` (`"t"` is the tick's time).
+pub fn diagnostics_json(t: f64, d: &Diagnostics, fallback: Option<&pia_control::Fallback>, hint: Option<Vec2>) -> String {
+    diag_json(t, d, fallback, hint)
 }
 
 /// The controller node a run uses: the scenario's map and goal, the condition's
@@ -642,7 +643,7 @@ pub fn run_episode(
             observed(RunMessage::EnvForce(env_force_msg(d, t)), sink);
             let g = goal;
             observed(RunMessage::Goal(sensors::pose_stamped(&Pose2::new(g.x, g.y, 0.0), t)), sink);
-            observed(RunMessage::Diagnostics(StringMsg { data: diag_json(d, out.fallback.as_ref(), out.hint) }), sink);
+            observed(RunMessage::Diagnostics(StringMsg { data: diag_json(t, d, out.fallback.as_ref(), out.hint) }), sink);
         }
         observed(RunMessage::CmdVel(out.twist), sink);
         last_diag = out.diagnostics;
