@@ -350,12 +350,15 @@ fn killing_the_service_mid_run_leaves_the_force_model_in_charge() {
 fn stopping_the_controller_stops_the_robot_within_its_watchdog() {
     let lab = Lab::new("kill-control");
     let odom = lab.watch("tiago/mobile_base_controller/odom");
+    let commands = lab.watch("tiago/cmd_vel");
     // Real time (× 4): the lab does not wait for anyone; its watchdog runs in simulated time.
     let mut s = lab.sim("tiago", 0, "baseline", &["--rate", "4", "--timeout-s", "14"]);
     let mut c = lab.control("tiago", "baseline");
+    // Two seconds of commands, and the robot under way.
     wait_until("the robot moving", || {
         let b = odom.newest.lock().unwrap().clone();
-        Odometry::decode(&b).is_ok_and(|o| o.twist.twist.linear.x > 0.1) || !s.alive()
+        (commands.count.load(Ordering::SeqCst) >= 20 && Odometry::decode(&b).is_ok_and(|o| o.twist.twist.linear.x > 0.1))
+            || !s.alive()
     });
     assert!(s.alive(), "the run ended before the controller could be killed");
     c.kill9();
