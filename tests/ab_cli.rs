@@ -51,7 +51,7 @@ condition = "buttons"
     .unwrap();
     let run = |out: &Path, live: bool| {
         let mut c = Command::new(PIA);
-        c.args(["ab", "--plan", plan.to_str().unwrap(), "--out", out.to_str().unwrap(), "--port", "27501"]);
+        c.args(["ab", "--plan", plan.to_str().unwrap(), "--out", out.to_str().unwrap()]);
         if live {
             c.arg("--live");
         }
@@ -70,27 +70,75 @@ condition = "buttons"
     // Counterbalanced: v01 baseline first, v02 buttons first.
     assert_eq!((ra[1][col("volunteer")].as_str(), ra[1][col("condition")].as_str()), ("v01", "baseline"));
     assert_eq!((ra[3][col("volunteer")].as_str(), ra[3][col("condition")].as_str()), ("v02", "buttons"));
-    // The same outcomes and measures, run for run.
-    for name in [
-        "volunteer",
-        "condition",
-        "order",
-        "outcome",
-        "duration_s",
-        "path_length_m",
-        "mean_force_n",
-        "max_force_n",
-        "button_presses",
-    ] {
-        let c = col(name);
-        for (x, y) in ra[1..].iter().zip(&rb[1..]) {
-            assert_eq!(x[c], y[c], "{name}: in-process {x:?} vs live {y:?}");
-        }
-    }
+    // The same table, run for run and column for column.
+    assert_same_table(&a, &b);
     for d in [&a, &b] {
         for f in ["stats.json", "report.md", "report.html", "plan.toml"] {
             assert!(d.join(f).is_file(), "{}/{f}", d.display());
         }
         assert_eq!(std::fs::read_dir(d.join("runs")).unwrap().count(), 4);
     }
+}
+
+/// Both tables are the same, byte for byte; a difference names its row and column.
+fn assert_same_table(a: &Path, b: &Path) {
+    let (ra, rb) = (rows(a), rows(b));
+    assert_eq!(ra.len(), rb.len(), "row counts");
+    assert_eq!(ra[0], rb[0], "headers");
+    let mut diffs = Vec::new();
+    for (x, y) in ra[1..].iter().zip(&rb[1..]) {
+        for (i, name) in ra[0].iter().enumerate() {
+            if x[i] != y[i] {
+                diffs.push(format!("{} {}: {name} in-process {} vs live {}", x[0], x[1], x[i], y[i]));
+            }
+        }
+    }
+    assert!(diffs.is_empty(), "{} differences:\n{}", diffs.len(), diffs.join("\n"));
+    let (sa, sb) = (std::fs::read_to_string(a.join("stats.json")).unwrap(), std::fs::read_to_string(b.join("stats.json")).unwrap());
+    assert_eq!(sa, sb, "stats.json");
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = Command::new(PIA).args(args).output().unwrap();
+    assert!(o.status.success(), "pia {}: {}", args.join(" "), String::from_utf8_lossy(&o.stderr));
+    String::from_utf8(o.stdout).unwrap()
+}
+
+/// The paper's round 2 (18 volunteers × baseline, predictor, buttons, both) with a trained
+/// CNN-LSTM in the loop: the in-process runner and the three live processes over Zenoh
+/// give the same table, every run and every column (the predictor's hints included).
+#[test]
+fn round_2_with_a_trained_model_is_the_same_live_and_in_process() {
+    let dir = tmp("round2");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let (runs, win, model) = (dir.join("runs"), dir.join("windows"), dir.join("model"));
+    ok(&["simulate", "--scenario", "6", "--volunteers", "4", "--runs", "1", "--seed", "3", "--out", &s(&runs)]);
+    ok(&["dataset", "build", "--runs", &s(&runs), "--out", &s(&win)]);
+    ok(&[
+        "train",
+        "--data",
+        &s(&win),
+        "--out",
+        &s(&model),
+        "--epochs",
+        "2",
+        "--max-train-windows",
+        "128",
+        "--max-val-windows",
+        "64",
+        "--batch-size",
+        "16",
+    ]);
+    let (a, b) = (dir.join("in-process"), dir.join("live"));
+    let text = ok(&["ab", "--plan", "round2", "--model", &s(&model), "--out", &s(&a)]);
+    assert!(text.contains("72 runs (in-process)"), "{text}");
+    let text = ok(&["ab", "--plan", "round2", "--model", &s(&model), "--out", &s(&b), "--live"]);
+    assert!(text.contains("72 runs (live over Zenoh)"), "{text}");
+    assert_same_table(&a, &b);
+    // The predictor was in the loop: its runs have predictions, and they differ from the baseline's.
+    let r = rows(&a);
+    let col = |name: &str| r[0].iter().position(|c| c == name).unwrap();
+    let predicted: Vec<&Vec<String>> = r[1..].iter().filter(|x| x[col("condition")] == "predictor").collect();
+    assert_eq!(predicted.len(), 18);
+    assert!(predicted.iter().all(|x| x[col("predictions")].parse::<u64>().unwrap() > 50), "{predicted:?}");
 }

@@ -134,3 +134,144 @@ fn a_robot_that_goes_quiet_is_forgotten() {
     assert_eq!(svc.robots(), vec!["busy".to_string()]);
     assert_eq!(svc.counters().forgotten, 1);
 }
+
+/// One recorded run of scenario 6: every message with its log time.
+fn run_messages() -> Vec<(u64, RunMessage)> {
+    let scn = Scenario::load("6").unwrap();
+    let v = &cohort(1, 5, &Default::default()).unwrap()[0];
+    let cond = RunCondition::resolve(ConditionName::Baseline, &scn);
+    let id = RunId { volunteer: v.id.clone(), condition: "baseline".into(), seed: 11 };
+    let mut messages = Vec::new();
+    pia_sim::run_episode(&scn, v, &cond, &id, &EpisodeOptions::default(), None, &mut |t, m| messages.push((t, m))).unwrap();
+    messages
+}
+
+/// A frame's content as the model saw it.
+fn frame_of(svc: &Service) -> (u64, Vec<f32>, Vec<u8>) {
+    let f = svc.newest_frame("r").unwrap();
+    (f.stamp_ns, f.scalars.to_vec(), f.packed.clone())
+}
+
+#[test]
+fn a_lock_step_robot_closes_each_tick_on_its_clock_without_waiting_on_wall_time() {
+    let mut messages = run_messages();
+    // Lose one tick's scan, as the LiDAR does now and then.
+    let lost_at = messages.iter().filter(|(_, m)| matches!(m, RunMessage::Scan(_))).nth(40).unwrap().0;
+    messages.retain(|(t, m)| !(matches!(m, RunMessage::Scan(_)) && *t == lost_at));
+    let cfg = WindowConfig::default();
+
+    // The in-process order: a tick's messages, then (at its command) the flush.
+    let mut reference = service(cfg.map_cells, cfg.clone());
+    let mut want = Vec::new();
+    for (_, m) in &messages {
+        if matches!(m, RunMessage::CmdVel(_)) {
+            if !reference.flush_pending(std::time::Duration::ZERO).is_empty() {
+                want.push(frame_of(&reference));
+            }
+            continue;
+        }
+        let Some(k) = kind(m) else { continue };
+        if reference.on_payload("r", k, &m.encode().unwrap()).unwrap() {
+            want.push(frame_of(&reference));
+        }
+    }
+
+    // The wire's lock-step order: the lab's sensors and clock, then the controller's
+    // environment force and goal, and never a wall-time flush.
+    let mut svc = service(cfg.map_cells, cfg.clone());
+    svc.begin_run("r", "run-1", true).unwrap();
+    let mut got = Vec::new();
+    let mut ticks = 0;
+    let mut groups: Vec<(u64, Vec<&RunMessage>)> = Vec::new();
+    for (t, m) in &messages {
+        match groups.last_mut() {
+            Some((gt, g)) if gt == t => g.push(m),
+            _ => groups.push((*t, vec![m])),
+        }
+    }
+    for (t, group) in &groups {
+        let (lab, controller): (Vec<&RunMessage>, Vec<&RunMessage>) = group
+            .iter()
+            .copied()
+            .partition(|m| matches!(m, RunMessage::Scan(_) | RunMessage::WristFt(_) | RunMessage::Odom(_)));
+        for m in lab {
+            assert!(!svc.on_payload("r", kind(m).unwrap(), &m.encode().unwrap()).unwrap());
+        }
+        let clock = pia_msgs::Clock { clock: pia_msgs::Time::from_nanos(*t).unwrap() };
+        if svc.on_payload("r", InputKind::Clock, &clock.encode().unwrap()).unwrap() {
+            got.push(frame_of(&svc));
+        }
+        for m in controller {
+            let Some(k) = kind(m) else { continue };
+            ticks += u64::from(k == InputKind::EnvForce);
+            if svc.on_payload("r", k, &m.encode().unwrap()).unwrap() {
+                got.push(frame_of(&svc));
+            }
+        }
+        assert!(!svc.has_pending(), "a lock-step tick never waits on wall time");
+    }
+    assert_eq!(got.len(), want.len());
+    assert!(got == want, "the same frames, bit for bit");
+    let c = svc.counters();
+    assert_eq!((c.repaired, c.gaps, c.out_of_order, c.bad_cdr), (1, 0, 0, 0), "{c:?}");
+    // Every tick is answered exactly once, each with its frame.
+    let resolved = svc.take_resolved();
+    assert_eq!(resolved.len() as u64, ticks);
+    assert!(resolved.iter().all(|r| r.frame && r.robot == "r" && r.reason.is_none()));
+    assert!(resolved.windows(2).all(|w| w[1].stamp_ns == w[0].stamp_ns + 100_000_000));
+    assert!(svc.take_resolved().is_empty());
+
+    // A new run under the same name starts afresh: its stamps from 0 are not "out of order".
+    svc.begin_run("r", "run-1", true).unwrap();
+    assert_eq!(svc.counters().runs_restarted, 0, "the same run again is no restart");
+    svc.begin_run("r", "run-2", true).unwrap();
+    assert!(!svc.ready("r"));
+    let mut again = 0;
+    for (t, group) in groups.iter().take(30) {
+        for m in group.iter().filter(|m| kind(m).is_some_and(|k| k != InputKind::EnvForce && k != InputKind::Goal)) {
+            svc.on_payload("r", kind(m).unwrap(), &m.encode().unwrap()).unwrap();
+        }
+        let clock = pia_msgs::Clock { clock: pia_msgs::Time::from_nanos(*t).unwrap() };
+        svc.on_payload("r", InputKind::Clock, &clock.encode().unwrap()).unwrap();
+        for m in group.iter().filter(|m| matches!(m, RunMessage::EnvForce(_) | RunMessage::Goal(_))) {
+            again += u64::from(svc.on_payload("r", kind(m).unwrap(), &m.encode().unwrap()).unwrap());
+        }
+    }
+    let c = svc.counters();
+    assert_eq!((c.runs_restarted, c.out_of_order), (1, 0), "{c:?}");
+    assert_eq!(again, 30);
+    assert!(svc.ready("r"));
+}
+
+#[test]
+fn a_lock_step_tick_waits_for_its_clock_and_its_goal_and_refusals_are_answered() {
+    let messages = run_messages();
+    let cfg = WindowConfig::default();
+    let mut svc = service(cfg.map_cells, cfg.clone());
+    svc.begin_run("r", "run", true).unwrap();
+    let first: Vec<&RunMessage> = messages.iter().filter(|(t, _)| *t == 0).map(|(_, m)| m).collect();
+    // The tick's environment force before any sensor message: it waits (no wall time involved).
+    let env = first.iter().find(|m| matches!(m, RunMessage::EnvForce(_))).unwrap();
+    assert!(!svc.on_payload("r", InputKind::EnvForce, &env.encode().unwrap()).unwrap());
+    assert!(!svc.has_pending() && svc.take_resolved().is_empty());
+    for m in first.iter().filter(|m| matches!(m, RunMessage::Scan(_) | RunMessage::WristFt(_) | RunMessage::Odom(_))) {
+        assert!(!svc.on_payload("r", kind(m).unwrap(), &m.encode().unwrap()).unwrap());
+    }
+    // The clock closes the sensors, but the goal (the controller's, after its force) may still come.
+    let clock = pia_msgs::Clock { clock: pia_msgs::Time::from_nanos(0).unwrap() };
+    assert!(!svc.on_payload("r", InputKind::Clock, &clock.encode().unwrap()).unwrap());
+    assert!(svc.take_resolved().is_empty());
+    let goal = first.iter().find(|m| matches!(m, RunMessage::Goal(_))).unwrap();
+    assert!(svc.on_payload("r", InputKind::Goal, &goal.encode().unwrap()).unwrap());
+    let r = svc.take_resolved();
+    assert_eq!((r.len(), r[0].stamp_ns, r[0].frame), (1, 0, true));
+    // A clock that goes back is refused; an environment force that cannot be used is answered all the same.
+    assert!(matches!(svc.on_payload("r", InputKind::Clock, &clock.encode().unwrap()), Err(InputError::OutOfOrder { .. })));
+    let mut bad = WrenchStamped::default();
+    bad.header.stamp = pia_msgs::Time::new(0, 100_000_000);
+    bad.wrench.force.x = f64::NAN;
+    assert!(matches!(svc.on_payload("r", InputKind::EnvForce, &bad.encode().unwrap()), Err(InputError::NonFinite { .. })));
+    let r = svc.take_resolved();
+    assert_eq!((r.len(), r[0].stamp_ns, r[0].frame), (1, 100_000_000, false));
+    assert!(r[0].reason.as_deref().unwrap().contains("non-finite"), "{r:?}");
+}
