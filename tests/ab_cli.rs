@@ -94,8 +94,13 @@ fn assert_same_table(a: &Path, b: &Path) {
         }
     }
     assert!(diffs.is_empty(), "{} differences:\n{}", diffs.len(), diffs.join("\n"));
-    let (sa, sb) = (std::fs::read_to_string(a.join("stats.json")).unwrap(), std::fs::read_to_string(b.join("stats.json")).unwrap());
-    assert_eq!(sa, sb, "stats.json");
+    // The statistics too, all but the executor's name.
+    let stats = |d: &Path| {
+        let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("stats.json")).unwrap()).unwrap();
+        v.as_object_mut().unwrap().remove("executor").expect("stats.json names its executor");
+        v
+    };
+    assert_eq!(stats(a), stats(b), "stats.json");
 }
 
 fn ok(args: &[&str]) -> String {

@@ -475,8 +475,7 @@ fn garbage_and_nan_on_every_key_are_counted_and_survived() {
         .map(|k| serde_json::json!({ "occupied": [k * 100 + 50, 5050], "scalars": [1.0, 0.5, 0.2, 0.0, 0.3, 0.0, 4.0, 0.1] }))
         .collect();
     let ask = |body: Vec<u8>| {
-        let replies =
-            lab.session.get(pia_live::PREDICT_QUERY_KEY).payload(body).timeout(Duration::from_secs(60)).wait().unwrap();
+        let replies = lab.session.get(pia_live::PREDICT_QUERY_KEY).payload(body).timeout(Duration::from_secs(60)).wait().unwrap();
         let reply = replies.recv().expect("a reply");
         reply.result().map(|s| s.payload().to_bytes().into_owned()).map_err(|e| e.payload().try_to_string().unwrap().into_owned())
     };

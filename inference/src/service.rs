@@ -480,11 +480,7 @@ impl Service {
                 let w = WrenchStamped::decode(payload).map_err(bad)?;
                 let e = Vec2::new(w.wrench.force.x, w.wrench.force.y);
                 let stamp = stamp_ns(&w.header.stamp);
-                let checked = if finite(&[e.x, e.y]) {
-                    check_order(stamp, state.env_newest)
-                } else {
-                    Err(nonfinite("force"))
-                };
+                let checked = if finite(&[e.x, e.y]) { check_order(stamp, state.env_newest) } else { Err(nonfinite("force")) };
                 let t = match checked {
                     Ok(t) => t,
                     Err(err) => {

@@ -190,10 +190,8 @@ fn a_lock_step_robot_closes_each_tick_on_its_clock_without_waiting_on_wall_time(
         }
     }
     for (t, group) in &groups {
-        let (lab, controller): (Vec<&RunMessage>, Vec<&RunMessage>) = group
-            .iter()
-            .copied()
-            .partition(|m| matches!(m, RunMessage::Scan(_) | RunMessage::WristFt(_) | RunMessage::Odom(_)));
+        let (lab, controller): (Vec<&RunMessage>, Vec<&RunMessage>) =
+            group.iter().copied().partition(|m| matches!(m, RunMessage::Scan(_) | RunMessage::WristFt(_) | RunMessage::Odom(_)));
         for m in lab {
             assert!(!svc.on_payload("r", kind(m).unwrap(), &m.encode().unwrap()).unwrap());
         }

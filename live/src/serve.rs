@@ -304,7 +304,13 @@ fn answer_hello(session: &Session, service: &mut Service, robot: &str, payload: 
     }
 }
 
-fn housekeeping(service: &mut Service, last_forget: &mut Instant, last_log: &mut Instant, opts: &ServeOptions, out: &mut Outputs) {
+fn housekeeping(
+    service: &mut Service,
+    last_forget: &mut Instant,
+    last_log: &mut Instant,
+    opts: &ServeOptions,
+    out: &mut Outputs,
+) {
     if last_forget.elapsed() >= Duration::from_secs(1) {
         for r in service.forget_quiet() {
             tracing::info!(robot = %r, "robot went quiet: forgotten");

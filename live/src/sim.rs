@@ -365,10 +365,7 @@ impl State {
             return false;
         }
         !predictor
-            || ack
-                .predictors
-                .iter()
-                .any(|n| self.acked_predictors.contains(n) && self.predictors.get(n).is_some_and(|&c| c > 0))
+            || ack.predictors.iter().any(|n| self.acked_predictors.contains(n) && self.predictors.get(n).is_some_and(|&c| c > 0))
     }
 
     /// The service answered the tick at `tn` (and its prediction, if it made one, is in).
