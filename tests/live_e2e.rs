@@ -397,7 +397,6 @@ fn nan_wrench() -> WrenchStamped {
 /// and every message the test sent before it has reached them.
 fn handshake(lab: &Lab, robot: &str, seq: &mut u64) {
     let keys = pia_live::RobotKeys::new(robot, &Topics::default()).unwrap();
-    let acks = lab.watch(&keys.sync_ack);
     let seen = Arc::new(Mutex::new(std::collections::BTreeSet::new()));
     let s2 = seen.clone();
     let _sub = lab
@@ -422,7 +421,6 @@ fn handshake(lab: &Lab, robot: &str, seq: &mut u64) {
         }
         assert!(start.elapsed() < PATIENCE, "no answer to hello {seq}: {:?}", *s);
     }
-    drop(acks);
 }
 
 #[test]
