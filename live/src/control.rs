@@ -34,7 +34,7 @@ use zenoh::{Session, Wait};
 
 use crate::LiveError;
 use crate::keys::{PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of};
-use crate::lockstep::{self, Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
+use crate::lockstep::{self, Pacing, PeerRole, SyncAck, SyncHello, TickStatus, secs, tick_answered};
 
 /// Counts of the controller process beyond the node's own.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -101,9 +101,6 @@ enum Event {
     Status(Vec<u8>),
     Predictor { name: String, alive: bool },
 }
-
-/// Stamps closer than this belong to the same tick.
-const SAME_TICK_NS: u64 = 1_000_000;
 
 /// The controller process's state around its node.
 struct Process<'a> {
@@ -230,13 +227,7 @@ impl Process<'_> {
         if self.alive_serving().is_empty() {
             return None;
         }
-        let answered = match &self.newest_status {
-            Some(s) if s.stamp_ns + SAME_TICK_NS >= e => {
-                !s.predicted || self.newest_prediction_ns.is_some_and(|p| p + SAME_TICK_NS >= s.stamp_ns)
-            }
-            _ => false,
-        };
-        (!answered).then_some(e)
+        (!tick_answered(self.newest_status.as_ref(), self.newest_prediction_ns, e)).then_some(e)
     }
 }
 
@@ -452,9 +443,4 @@ fn feed<M>(
             }
         }
     }
-}
-
-/// Seconds as a duration; negative or NaN → zero, too large → a day.
-fn secs(s: f64) -> Duration {
-    Duration::try_from_secs_f64(s.clamp(0.0, 86_400.0)).unwrap_or(Duration::ZERO)
 }

@@ -91,6 +91,26 @@ pub struct TickStatus {
     pub service: String,
 }
 
+/// Stamps closer than this belong to the same tick (they differ by rounding at most; ticks are 100 ms apart).
+pub const SAME_TICK_NS: u64 = 1_000_000;
+
+/// True if `status` (the newest tick answer) answers the tick at `tick_ns`, and the
+/// prediction it announces is in (`newest_prediction_ns`): what the lab and the
+/// controller both wait for.
+pub fn tick_answered(status: Option<&TickStatus>, newest_prediction_ns: Option<u64>, tick_ns: u64) -> bool {
+    match status {
+        Some(s) if s.stamp_ns + SAME_TICK_NS >= tick_ns => {
+            !s.predicted || newest_prediction_ns.is_some_and(|p| p + SAME_TICK_NS >= s.stamp_ns)
+        }
+        _ => false,
+    }
+}
+
+/// Seconds as a duration; negative or NaN → zero, too large → a day.
+pub(crate) fn secs(s: f64) -> std::time::Duration {
+    std::time::Duration::try_from_secs_f64(s.clamp(0.0, 86_400.0)).unwrap_or(std::time::Duration::ZERO)
+}
+
 /// Why a protocol message was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum SyncError {

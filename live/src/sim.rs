@@ -34,7 +34,7 @@ use zenoh::{Session, Wait};
 
 use crate::LiveError;
 use crate::keys::{PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of};
-use crate::lockstep::{self, Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
+use crate::lockstep::{self, Pacing, PeerRole, SAME_TICK_NS, SyncAck, SyncHello, TickStatus, secs, tick_answered};
 
 /// How the live lab runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -92,9 +92,6 @@ enum Event {
     Controller(bool),
     Predictor(String, bool),
 }
-
-/// Stamps closer than this belong to the same tick (they differ by rounding at most; ticks are 100 ms apart).
-const SAME_TICK_NS: u64 = 1_000_000;
 
 /// Sink for every message of the session, with its log time [ns].
 pub type Record<'a> = dyn FnMut(u64, &RunMessage) + 'a;
@@ -370,12 +367,7 @@ impl State {
 
     /// The service answered the tick at `tn` (and its prediction, if it made one, is in).
     fn answered(&self, tn: u64) -> bool {
-        match &self.newest_status {
-            Some(s) if s.stamp_ns + SAME_TICK_NS >= tn => {
-                !s.predicted || self.newest_prediction_ns.is_some_and(|p| p + SAME_TICK_NS >= s.stamp_ns)
-            }
-            _ => false,
-        }
+        tick_answered(self.newest_status.as_ref(), self.newest_prediction_ns, tn)
     }
 
     /// Handles what has arrived, waiting up to `wait` for the first event.
@@ -456,9 +448,4 @@ impl State {
             next = rx.try_recv().ok();
         }
     }
-}
-
-/// Seconds as a duration; negative or NaN → zero, too large → a day.
-fn secs(s: f64) -> Duration {
-    Duration::try_from_secs_f64(s.clamp(0.0, 86_400.0)).unwrap_or(Duration::ZERO)
 }
