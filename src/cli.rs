@@ -285,6 +285,10 @@ pub fn run(cli: Cli) -> Result<()> {
                 sim_s / wall.max(1e-9),
                 out.join("manifest.json").display()
             );
+            if let Some(h) = &m.human {
+                println!("the simulated volunteers, over the cohort:");
+                print!("{}", h.render());
+            }
             Ok(())
         }
         Command::Inspect { run, json } => {

@@ -1,11 +1,15 @@
-//! `pia inspect`: what a run file holds — topics, counts, rates, duration, metadata, outcome.
+//! `pia inspect`: what a run file holds — topics, counts, rates, duration, metadata,
+//! outcome — and how plausible its human is (speed, acceleration, contact with solids,
+//! partner distance, the wrist force's smoothness), measured from the log alone.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::{Context, Result};
 use pia_dataset::{ReadError, RunReader};
+use pia_forcemodel::Vec2;
 use pia_msgs::{RunMessage, Topics};
+use pia_sim::{ForceSample, MotionSample, PlausibilitySummary, RunPlausibility, Scenario};
 use serde::Serialize;
 
 /// One topic's line.
@@ -46,6 +50,21 @@ pub struct Inspection {
     pub outcome: Option<String>,
     /// Per topic.
     pub topics: Vec<TopicLine>,
+    /// The human's motion and force, if the run has `/pia/human_pose`, `/pia/robot_pose`
+    /// and `/wrist_right_ft` (contact with solids needs the lab's map from `/pia/run_info`).
+    pub human: Option<PlausibilitySummary>,
+    /// True if contact with solids was measured (the run names its scenario's map).
+    pub human_contact_measured: bool,
+}
+
+/// The body radius the plausibility measures use [m] (the simulated volunteer's disc).
+const BODY_RADIUS_M: f64 = 0.22;
+
+/// The lab's map from the first `/pia/run_info`'s configuration, if it has one.
+fn map_of(config_json: &str) -> Option<pia_forcemodel::Map> {
+    let v: serde_json::Value = serde_json::from_str(config_json).ok()?;
+    let scn: Scenario = serde_json::from_value(v.get("scenario")?.clone()).ok()?;
+    scn.build_map().ok()
 }
 
 /// Reads a run file and summarises it.
@@ -63,13 +82,32 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
         .collect();
     let mut outcome = reader.metadata_records().get("pia_outcome").and_then(|m| m.get("outcome").cloned());
     let mut truncation = None;
+    let (mut motion, mut force) = (Vec::new(), Vec::new());
+    let mut robot: Option<Vec2> = None;
+    let mut map = None;
     for m in reader.messages(&Topics::default()) {
         match m {
             Ok(s) => {
-                if let RunMessage::RunInfo(info) = &s.msg
-                    && !info.outcome.is_empty()
-                {
-                    outcome.get_or_insert(info.outcome.clone());
+                let t = s.log_time_ns as f64 * 1e-9;
+                match &s.msg {
+                    RunMessage::RunInfo(info) => {
+                        if !info.outcome.is_empty() {
+                            outcome.get_or_insert(info.outcome.clone());
+                        }
+                        if map.is_none() && !info.config_json.is_empty() {
+                            map = map_of(&info.config_json);
+                        }
+                    }
+                    RunMessage::RobotPose(p) => robot = Some(Vec2::new(p.pose.position.x, p.pose.position.y)),
+                    RunMessage::HumanPose(p) => {
+                        if let Some(r) = robot {
+                            motion.push(MotionSample { t, human: Vec2::new(p.pose.position.x, p.pose.position.y), robot: r });
+                        }
+                    }
+                    RunMessage::WristFt(w) => {
+                        force.push(ForceSample { t, force: Vec2::new(w.wrench.force.x, w.wrench.force.y) });
+                    }
+                    _ => {}
                 }
             }
             Err(ReadError::Truncated { .. }) => {}
@@ -78,6 +116,7 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
             }
         }
     }
+    let human = (motion.len() >= 3).then(|| RunPlausibility::measure(&motion, &force, map.as_ref(), BODY_RADIUS_M).summary());
     if let Err(e) = reader.check_complete() {
         truncation = Some(e.to_string());
     }
@@ -93,6 +132,8 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
         metadata: reader.metadata_records().clone(),
         outcome,
         topics,
+        human,
+        human_contact_measured: map.is_some(),
     })
 }
 
@@ -118,6 +159,18 @@ pub fn render(i: &Inspection) -> String {
     let _ = writeln!(s, "\n{:<32} {:<36} {:>8} {:>8}", "topic", "type", "count", "Hz");
     for t in &i.topics {
         let _ = writeln!(s, "{:<32} {:<36} {:>8} {:>8.1}", t.topic, t.schema, t.count, t.rate_hz);
+    }
+    match &i.human {
+        Some(h) => {
+            let _ = writeln!(s, "\nthe human (from /pia/human_pose, /pia/robot_pose, /wrist_right_ft)");
+            s.push_str(&h.render());
+            if !i.human_contact_measured {
+                let _ = writeln!(s, "(no lab map in /pia/run_info: contact with solids not measured)");
+            }
+        }
+        None => {
+            let _ = writeln!(s, "\nthe human: no /pia/human_pose with /pia/robot_pose in this run");
+        }
     }
     s
 }

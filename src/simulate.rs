@@ -12,7 +12,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use pia_dataset::{Recorder, RecorderOptions, RunMetadata};
 use pia_msgs::Topics;
 use pia_sim::{
-    ConditionName, EpisodeOptions, EpisodeResult, RunCondition, RunId, Scenario, TraitRanges, Volunteer, cohort, run_episode,
+    ConditionName, EpisodeOptions, EpisodeResult, PlausibilitySummary, RunCondition, RunId, RunPlausibility, Scenario,
+    TraitRanges, Volunteer, cohort, run_episode,
 };
 use serde::{Deserialize, Serialize};
 
@@ -127,9 +128,15 @@ pub struct Manifest {
     pub runs_per_volunteer: usize,
     /// pia's version.
     pub pia_version: String,
+    /// The simulated volunteers' motion and force over the cohort (pooled).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub human: Option<PlausibilitySummary>,
 }
 
 pub use pia_sim::run_seed;
+
+/// A recorded run's manifest row and its human's plausibility measures.
+type RunRow = (ManifestRun, RunPlausibility);
 
 /// Runs one episode and records it; returns its manifest row.
 pub fn record_run(
@@ -223,7 +230,7 @@ pub fn simulate(job: &SimulateJob) -> Result<Manifest> {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<ManifestRun>>>> = Mutex::new((0..tasks.len()).map(|_| None).collect());
+    let results: Mutex<Vec<Option<Result<RunRow>>>> = Mutex::new((0..tasks.len()).map(|_| None).collect());
     let started = Instant::now();
     std::thread::scope(|s| {
         for w in 0..job.jobs.max(1).min(tasks.len()) {
@@ -235,8 +242,9 @@ pub fn simulate(job: &SimulateJob) -> Result<Manifest> {
                     let Some(&(vi, run)) = tasks.get(i) else { break };
                     let v = &vols[vi];
                     let seed = run_seed(v.seed, run, &job.scenario.name);
-                    let r = record_run(&job.scenario, v, cond, run, seed, &job.config.episode, &job.out).map(|(row, _)| row);
-                    if let Ok(row) = &r {
+                    let r = record_run(&job.scenario, v, cond, run, seed, &job.config.episode, &job.out)
+                        .map(|(row, res)| (row, res.plausibility));
+                    if let Ok((row, _)) = &r {
                         bar.set_message(format!("{} {} {}", row.volunteer, row.run, row.outcome));
                     }
                     if let Ok(mut g) = results.lock() {
@@ -254,9 +262,13 @@ pub fn simulate(job: &SimulateJob) -> Result<Manifest> {
     let wall = started.elapsed().as_secs_f64();
     let mut runs = Vec::with_capacity(tasks.len());
     let mut failures = Vec::new();
+    let mut human = RunPlausibility::default();
     for (i, r) in results.into_inner().map_err(|_| anyhow::anyhow!("a worker panicked"))?.into_iter().enumerate() {
         match r {
-            Some(Ok(row)) => runs.push(row),
+            Some(Ok((row, p))) => {
+                runs.push(row);
+                human.merge(&p);
+            }
             Some(Err(e)) => failures.push(format!("volunteer {} run {}: {e:#}", vols[tasks[i].0].id, tasks[i].1)),
             None => failures.push(format!("volunteer {} run {}: not run", vols[tasks[i].0].id, tasks[i].1)),
         }
@@ -269,6 +281,7 @@ pub fn simulate(job: &SimulateJob) -> Result<Manifest> {
         volunteers: job.volunteers,
         runs_per_volunteer: job.runs,
         pia_version: env!("CARGO_PKG_VERSION").to_string(),
+        human: (human.summary().runs > 0).then(|| human.summary()),
     };
     std::fs::write(job.out.join("manifest.json"), serde_json::to_string_pretty(&manifest)?)?;
     std::fs::write(job.out.join("config.toml"), toml::to_string_pretty(&job.config)?)?;

@@ -347,6 +347,36 @@ fn killing_the_service_mid_run_leaves_the_force_model_in_charge() {
 }
 
 #[test]
+fn a_tick_the_controller_answers_without_a_force_is_not_waited_for() {
+    // Every scan lost: the controller stops on stale sensors each tick and publishes no
+    // environment force, so the service owes no answer; the lab must not wait for one
+    // (once it did, 5 s a tick, and the service forgot the robot meanwhile).
+    let lab = Lab::new("no-env");
+    let cfg = lab.dir.join("blind.toml");
+    std::fs::write(&cfg, "[episode.sensors]\nframe_drop = 1.0\n").unwrap();
+    let args = ["--wait-for-predictor", "--config", cfg.to_str().unwrap(), "--timeout-s", "3", "--step-timeout-s", "5"];
+    let mut s = lab.sim("tiago", 0, "predictor", &args);
+    let mut p = lab.serve(&[]);
+    let mut c = lab.control("tiago", "predictor");
+    let started = std::time::Instant::now();
+    assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
+    c.interrupt();
+    p.interrupt();
+    let r = lab.result("tiago");
+    assert_eq!(r["result"]["outcome"], "timeout", "{r:#}");
+    let live = &r["live"];
+    assert_eq!(live["prediction_timeouts"], 0, "{r:#}");
+    assert_eq!(live["command_timeouts"], 0, "{r:#}");
+    assert_eq!(live["prediction_answers"], 0, "{r:#}");
+    assert!(live["ticks"].as_u64().unwrap() >= 30, "{r:#}");
+    // 31 ticks at 5 s a wait would be minutes.
+    assert!(started.elapsed() < Duration::from_secs(60), "{:?}", started.elapsed());
+    let ctl = json(&lab.dir.join("control_tiago.json"));
+    assert_eq!(ctl["process"]["lockstep_timeouts"], 0, "{ctl:#}");
+    assert_eq!(ctl["node"]["stale_sensor"], ctl["node"]["ticks"], "{ctl:#}");
+}
+
+#[test]
 fn stopping_the_controller_stops_the_robot_within_its_watchdog() {
     let lab = Lab::new("kill-control");
     let odom = lab.watch("tiago/mobile_base_controller/odom");

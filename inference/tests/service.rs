@@ -63,6 +63,11 @@ fn service_frames_equal_the_training_windows_frames() {
     let mut frames = Vec::new();
     for m in &messages {
         let Some(k) = kind(m) else { continue };
+        // A tick still waiting when the next one's force comes (its scan was lost) is
+        // assembled first, as the serving loop's flush does: one frame per call here.
+        if k == InputKind::EnvForce && !svc.flush_pending(std::time::Duration::ZERO).is_empty() {
+            frames.push(svc.newest_frame("r").unwrap().clone());
+        }
         if svc.on_payload("r", k, &m.encode().unwrap()).unwrap() {
             frames.push(svc.newest_frame("r").unwrap().clone());
         }
@@ -211,7 +216,15 @@ fn a_lock_step_robot_closes_each_tick_on_its_clock_without_waiting_on_wall_time(
     assert_eq!(got.len(), want.len());
     assert!(got == want, "the same frames, bit for bit");
     let c = svc.counters();
-    assert_eq!((c.repaired, c.gaps, c.out_of_order, c.bad_cdr), (1, 0, 0, 0), "{c:?}");
+    // The scan removed here and any the LiDAR lost by itself (ticks with a force but no scan).
+    let lost = groups
+        .iter()
+        .filter(|(_, g)| {
+            g.iter().any(|m| matches!(m, RunMessage::EnvForce(_))) && !g.iter().any(|m| matches!(m, RunMessage::Scan(_)))
+        })
+        .count() as u64;
+    assert!(lost >= 1);
+    assert_eq!((c.repaired, c.gaps, c.out_of_order, c.bad_cdr), (lost, 0, 0, 0), "{c:?}");
     // Every tick is answered exactly once, each with its frame.
     let resolved = svc.take_resolved();
     assert_eq!(resolved.len() as u64, ticks);

@@ -279,8 +279,10 @@ pub fn run_live_episode(
                 st.counters.command_timeouts += 1;
                 tracing::warn!(tick = st.counters.ticks, "the controller did not answer in time");
             }
-            // The service's answer to this tick (after its prediction, if any).
-            if opts.wait_prediction {
+            // The service's answer to this tick (after its prediction, if any) — if the
+            // controller gave it this tick's environment force to answer.
+            let env_sent = st.newest_env_diag_ns.is_some_and(|d| d + SAME_TICK_NS >= tn);
+            if opts.wait_prediction && env_sent {
                 while st.serving() && !st.answered(tn) && Instant::now() < deadline {
                     st.drain(&rx, &mut world, record, deadline.saturating_duration_since(Instant::now()));
                 }
@@ -332,6 +334,10 @@ struct State {
     newest_prediction_ns: Option<u64>,
     newest_status: Option<TickStatus>,
     newest_diag_ns: Option<u64>,
+    /// The newest tick whose diagnostics came with an environment force (a tick the
+    /// controller answered with a fallback and no force gives the service nothing to
+    /// answer, so nobody waits for it).
+    newest_env_diag_ns: Option<u64>,
 }
 
 impl State {
@@ -403,6 +409,9 @@ impl State {
                                     {
                                         let t = u64::try_from(t.to_nanos()).unwrap_or(0);
                                         self.newest_diag_ns = Some(self.newest_diag_ns.unwrap_or(0).max(t));
+                                        if v.get("env_force_norm").is_some_and(|e| !e.is_null()) {
+                                            self.newest_env_diag_ns = Some(self.newest_env_diag_ns.unwrap_or(0).max(t));
+                                        }
                                     }
                                 }
                                 Err(_) => self.counters.bad_protocol += 1,

@@ -39,6 +39,20 @@ pub struct TraitRanges {
     pub wrong_button_rate: Range,
     /// How far they read a sign [m].
     pub sight_range_m: Range,
+    /// Stiffness of their arm holding the bar's end [N/m] (human arm stiffness in
+    /// cooperative manipulation: hundreds of N/m).
+    pub arm_stiffness_n_m: Range,
+    /// Damping of their arm [N·s/m].
+    pub arm_damping_ns_m: Range,
+    /// How long before a turn they start leading the object towards it [s] (people
+    /// look and lean ahead of turns by one to two seconds).
+    pub anticipation_s: Range,
+    /// Their top walking speed forward [m/s].
+    pub walk_speed_mps: Range,
+    /// Their top walking speed sideways and backwards [m/s].
+    pub sideways_speed_mps: Range,
+    /// Their walking acceleration limit [m/s²].
+    pub walk_accel_mps2: Range,
 }
 
 impl Default for TraitRanges {
@@ -55,12 +69,18 @@ impl Default for TraitRanges {
             button_delay_s: [0.5, 2.5],
             wrong_button_rate: [0.0, 0.08],
             sight_range_m: [2.5, 3.5],
+            arm_stiffness_n_m: [250.0, 600.0],
+            arm_damping_ns_m: [15.0, 40.0],
+            anticipation_s: [1.0, 2.0],
+            walk_speed_mps: [1.2, 1.5],
+            sideways_speed_mps: [0.6, 1.0],
+            walk_accel_mps2: [1.5, 3.0],
         }
     }
 }
 
 impl TraitRanges {
-    fn all(&self) -> [(&'static str, Range); 11] {
+    fn all(&self) -> [(&'static str, Range); 17] {
         [
             ("preferred_speed_mps", self.preferred_speed_mps),
             ("force_gain", self.force_gain),
@@ -73,6 +93,12 @@ impl TraitRanges {
             ("button_delay_s", self.button_delay_s),
             ("wrong_button_rate", self.wrong_button_rate),
             ("sight_range_m", self.sight_range_m),
+            ("arm_stiffness_n_m", self.arm_stiffness_n_m),
+            ("arm_damping_ns_m", self.arm_damping_ns_m),
+            ("anticipation_s", self.anticipation_s),
+            ("walk_speed_mps", self.walk_speed_mps),
+            ("sideways_speed_mps", self.sideways_speed_mps),
+            ("walk_accel_mps2", self.walk_accel_mps2),
         ]
     }
 
@@ -88,8 +114,29 @@ impl TraitRanges {
                 return Err(SimError::Cohort(format!("trait_ranges.{name} is a probability: at most 1, got {hi}")));
             }
         }
-        if self.preferred_speed_mps[0] <= 0.0 || self.strength_n[0] <= 0.0 {
-            return Err(SimError::Cohort("trait_ranges: speeds and strengths must be positive".into()));
+        for (name, [lo, _]) in [
+            ("preferred_speed_mps", self.preferred_speed_mps),
+            ("strength_n", self.strength_n),
+            ("arm_stiffness_n_m", self.arm_stiffness_n_m),
+            ("arm_damping_ns_m", self.arm_damping_ns_m),
+            ("walk_speed_mps", self.walk_speed_mps),
+            ("sideways_speed_mps", self.sideways_speed_mps),
+            ("walk_accel_mps2", self.walk_accel_mps2),
+        ] {
+            if lo <= 0.0 {
+                return Err(SimError::Cohort(format!("trait_ranges.{name} must be positive, got {lo}")));
+            }
+        }
+        // A person walking with a bar: beyond these the "volunteer" is not a person.
+        for (name, [_, hi], max) in [
+            ("walk_speed_mps", self.walk_speed_mps, 2.5),
+            ("sideways_speed_mps", self.sideways_speed_mps, 1.5),
+            ("walk_accel_mps2", self.walk_accel_mps2, 6.0),
+            ("preferred_speed_mps", self.preferred_speed_mps, 2.0),
+        ] {
+            if hi > max {
+                return Err(SimError::Cohort(format!("trait_ranges.{name} above what people walk: at most {max}, got {hi}")));
+            }
         }
         Ok(())
     }
@@ -120,6 +167,18 @@ pub struct Traits {
     pub wrong_button_rate: f64,
     /// See [`TraitRanges::sight_range_m`].
     pub sight_range_m: f64,
+    /// See [`TraitRanges::arm_stiffness_n_m`].
+    pub arm_stiffness_n_m: f64,
+    /// See [`TraitRanges::arm_damping_ns_m`].
+    pub arm_damping_ns_m: f64,
+    /// See [`TraitRanges::anticipation_s`].
+    pub anticipation_s: f64,
+    /// See [`TraitRanges::walk_speed_mps`].
+    pub walk_speed_mps: f64,
+    /// See [`TraitRanges::sideways_speed_mps`].
+    pub sideways_speed_mps: f64,
+    /// See [`TraitRanges::walk_accel_mps2`].
+    pub walk_accel_mps2: f64,
     /// One uniform number per decision point: which route they prefer there (with `shortest_bias`).
     pub route_draws: Vec<f64>,
 }
@@ -140,6 +199,12 @@ impl Traits {
             button_delay_s: m(r.button_delay_s),
             wrong_button_rate: m(r.wrong_button_rate),
             sight_range_m: m(r.sight_range_m),
+            arm_stiffness_n_m: m(r.arm_stiffness_n_m),
+            arm_damping_ns_m: m(r.arm_damping_ns_m),
+            anticipation_s: m(r.anticipation_s),
+            walk_speed_mps: m(r.walk_speed_mps),
+            sideways_speed_mps: m(r.sideways_speed_mps),
+            walk_accel_mps2: m(r.walk_accel_mps2),
             route_draws: vec![0.5; MAX_DECISIONS],
         }
     }
@@ -179,6 +244,22 @@ pub fn cohort(n: usize, seed: u64, ranges: &TraitRanges) -> Result<Vec<Volunteer
                 wrong_button_rate: draw(ranges.wrong_button_rate, &mut rng),
                 sight_range_m: draw(ranges.sight_range_m, &mut rng),
                 route_draws: (0..MAX_DECISIONS).map(|_| rng.random::<f64>()).collect(),
+                arm_stiffness_n_m: 0.0,
+                arm_damping_ns_m: 0.0,
+                anticipation_s: 0.0,
+                walk_speed_mps: 0.0,
+                sideways_speed_mps: 0.0,
+                walk_accel_mps2: 0.0,
+            };
+            // The body's traits are drawn after the others.
+            let traits = Traits {
+                arm_stiffness_n_m: draw(ranges.arm_stiffness_n_m, &mut rng),
+                arm_damping_ns_m: draw(ranges.arm_damping_ns_m, &mut rng),
+                anticipation_s: draw(ranges.anticipation_s, &mut rng),
+                walk_speed_mps: draw(ranges.walk_speed_mps, &mut rng),
+                sideways_speed_mps: draw(ranges.sideways_speed_mps, &mut rng),
+                walk_accel_mps2: draw(ranges.walk_accel_mps2, &mut rng),
+                ..traits
             };
             Ok(Volunteer { id: format!("v{:02}", i + 1), seed: rng.random(), traits })
         })
@@ -214,6 +295,8 @@ mod tests {
             assert!((0.30..=0.50).contains(&t.preferred_speed_mps));
             assert!((10.0..=25.0).contains(&t.strength_n));
             assert!((0.0..=0.08).contains(&t.wrong_button_rate));
+            assert!((250.0..=600.0).contains(&t.arm_stiffness_n_m));
+            assert!((1.2..=1.5).contains(&t.walk_speed_mps));
         }
     }
 
@@ -223,5 +306,9 @@ mod tests {
         assert!(cohort(1, 0, &r).unwrap_err().to_string().contains("strength_n"));
         let r = TraitRanges { button_readiness: [0.5, 1.5], ..TraitRanges::default() };
         assert!(cohort(1, 0, &r).unwrap_err().to_string().contains("button_readiness"));
+        let r = TraitRanges { walk_speed_mps: [1.2, 7.0], ..TraitRanges::default() };
+        assert!(cohort(1, 0, &r).unwrap_err().to_string().contains("walk_speed_mps"));
+        let r = TraitRanges { arm_stiffness_n_m: [0.0, 300.0], ..TraitRanges::default() };
+        assert!(cohort(1, 0, &r).unwrap_err().to_string().contains("arm_stiffness_n_m"));
     }
 }

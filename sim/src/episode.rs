@@ -20,6 +20,7 @@ use crate::cohort::Volunteer;
 use crate::error::SimError;
 use crate::human::Human;
 use crate::pair::{Contact, Pair, PairConfig};
+use crate::plausibility::{ForceSample, MotionSample, RunPlausibility};
 use crate::scenario::{RunCondition, Scenario};
 use crate::sensors::{self, SensorConfig, frames, ros_time};
 
@@ -161,6 +162,9 @@ pub struct EpisodeResult {
     /// The measured human force magnitude at 10 Hz.
     #[serde(skip)]
     pub force_series: Vec<f64>,
+    /// The plausibility measures of the run's logged motion and force.
+    #[serde(skip)]
+    pub plausibility: RunPlausibility,
 }
 
 /// A run's identity, recorded in `/pia/run_info`.
@@ -267,6 +271,10 @@ pub struct World {
     sign_seen_s: Option<f64>,
     press_log: Vec<(f64, String)>,
     config_json: String,
+    motion: Vec<MotionSample>,
+    wrist: Vec<ForceSample>,
+    ft_sum: Vec2,
+    ft_samples: u32,
 }
 
 impl World {
@@ -288,7 +296,7 @@ impl World {
         }
         params.validate().map_err(|e| SimError::Scenario(e.to_string()))?;
         let pair = Pair::new(opts.pair.clone(), scn.start(), &map);
-        let human = Human::new(&volunteer.traits, scn, &map, condition.buttons, &params.planner, &mut rng);
+        let human = Human::new(&volunteer.traits, scn, &map, &pair, condition.buttons, &params.planner, &mut rng);
         let bias_noise = Normal::new(0.0, opts.sensors.force_bias_n.max(1e-12)).map_err(|e| SimError::Scenario(e.to_string()))?;
         let bias = Vector3::new(bias_noise.sample(&mut rng), bias_noise.sample(&mut rng), bias_noise.sample(&mut rng));
         let config_json =
@@ -321,6 +329,10 @@ impl World {
             sign_seen_s: None,
             press_log: Vec::new(),
             config_json,
+            motion: Vec::new(),
+            wrist: Vec::new(),
+            ft_sum: Vec2::zeros(),
+            ft_samples: 0,
         })
     }
 
@@ -390,11 +402,30 @@ impl World {
     pub fn sense(&mut self) -> Sensed {
         let t = self.t;
         let opts = &self.opts;
-        let scan = sensors::lidar(&self.map, &self.pair, &opts.sensors, opts.human_present, t, &mut self.rng);
-        let wrench = sensors::wrist_ft(&self.pair, &self.human.force, &self.bias, &opts.sensors, t, &mut self.rng);
+        let body = self.human.body();
+        let partner = opts.human_present.then_some((body.position, body.heading));
+        let scan = sensors::lidar(&self.map, &self.pair, &opts.sensors, partner, t, &mut self.rng);
+        // The driver publishes the mean over its period of what it sampled.
+        let transmitted = if self.ft_samples > 0 {
+            self.ft_sum / f64::from(self.ft_samples)
+        } else {
+            sensors::transmitted_force(&self.pair, &self.human.force)
+        };
+        self.ft_sum = Vec2::zeros();
+        self.ft_samples = 0;
+        let wrench = sensors::wrist_ft(&self.pair, &transmitted, &self.bias, &opts.sensors, t, &mut self.rng);
         let odom = sensors::odometry(&self.pair, t);
-        let hpos = self.pair.human();
-        let hpose = Pose2::new(hpos.x, hpos.y, self.pair.pose.yaw);
+        // Motion capture of the body's centre: sub-millimetre noise.
+        let body = self.human.body();
+        let (hpos, hyaw) = (body.position, body.heading);
+        let mocap = self.opts.sensors.mocap_noise_m.max(1e-12);
+        let jitter =
+            Normal::new(0.0, mocap).map_or(Vec2::zeros(), |n| Vec2::new(n.sample(&mut self.rng), n.sample(&mut self.rng)));
+        let hpose = Pose2::new(hpos.x + jitter.x, hpos.y + jitter.y, hyaw);
+        if opts.human_present {
+            self.motion.push(MotionSample { t, human: hpose.position(), robot: self.pair.pose.position() });
+            self.wrist.push(ForceSample { t, force: Vec2::new(wrench.wrench.force.x, wrench.wrench.force.y) });
+        }
         self.forces.push(Vec2::new(wrench.wrench.force.x, wrench.wrench.force.y).norm());
         self.trajectory.push([t, self.pair.pose.x, self.pair.pose.y]);
         let presses =
@@ -465,16 +496,20 @@ impl World {
         let substeps = self.opts.substeps.max(1);
         let dt = self.opts.control_dt_s / f64::from(substeps);
         let present = self.opts.human_present;
-        let beta_target = self.pair.clear_beta(&self.map, self.human.behind());
         for s in 0..substeps {
             let ts = self.t + dt * f64::from(s);
             let fresh = self.last_cmd_t.is_some_and(|c| ts - c <= self.opts.pair.watchdog_s);
             let c = if fresh { self.cmd } else { [0.0, 0.0] };
-            if present {
-                self.human.update_force(&self.pair, dt, &mut self.rng);
-            }
-            self.pair.integrate(c, beta_target, dt);
-            if present && self.pair.human_contact(&self.map) {
+            let (torque, damping, beta_ref) = if present {
+                self.human.update_body(&self.pair, &self.map, dt, &mut self.rng);
+                (self.pair.yaw_torque(&self.human.force), self.human.arm_damping(), self.human.slot_beta())
+            } else {
+                (0.0, 0.0, self.pair.beta)
+            };
+            self.pair.integrate(c, torque, damping, beta_ref, dt);
+            self.ft_sum += sensors::transmitted_force(&self.pair, &self.human.force);
+            self.ft_samples += 1;
+            if present && self.human.brushing() {
                 self.human_contact_s += dt;
             }
             if present && self.pair.bar_contact(&self.map) {
@@ -502,6 +537,7 @@ impl World {
         let tail_start = (forces.len() as f64 * 0.75).floor() as usize;
         let tail = &forces[tail_start.min(forces.len())..];
         let mean_last = if tail.is_empty() { mean } else { tail.iter().sum::<f64>() / tail.len() as f64 };
+        let plausibility = RunPlausibility::measure(&self.motion, &self.wrist, Some(&self.map), self.opts.pair.human_radius_m);
         let ticks = self.role_ticks.max(1) as f64;
         let role_fraction = self.roles.into_iter().map(|(r, c)| (r, c as f64 / ticks)).collect();
         let result = EpisodeResult {
@@ -523,6 +559,7 @@ impl World {
             presses: self.press_log,
             trajectory: self.trajectory,
             force_series: self.forces,
+            plausibility,
         };
         (last, result)
     }

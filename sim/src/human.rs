@@ -1,11 +1,29 @@
 //! A simulated volunteer: their own route intention, what they perceive (signs the
-//! robot cannot read), the force they exert through the bar and the buttons they press.
+//! robot cannot read), a body that walks, the arm that holds the bar, and the buttons
+//! they press.
 //!
-//! The human's force comes from their own intention and the bar's motion only:
-//! `f = g · m(t) · (v_des(t − τ) − v_pair(t − τ)) + noise`, saturated at their strength,
-//! with `v_des` along their own planned route at their preferred speed, `τ` their
-//! reaction delay and `m(t)` rising from 1 to 2 when the object keeps going against
-//! them for longer than their patience. They know nothing of the controller.
+//! The human is a [`Body`] with walking limits (speed forward, sideways and backwards,
+//! acceleration, smooth acceleration changes) that never enters a solid or the robot;
+//! they plan their own footpath on the map when a solid stands between them and where
+//! they want to be. Where they want to be is their *slot* at arm's reach beyond the
+//! bar's end — beside the robot, or walked round behind it (a configuration change,
+//! or as far as a wall demands) no faster than they walk sideways; the robot's arm
+//! follows that swing.
+//!
+//! They express their intention by where they hold the bar: they lead it by a force
+//! `g · m · (v_des − v_pair)` (saturated at their strength), with `v_des` towards a
+//! point of their own route they look `t_a` ahead (1–2 s: they lead into a turn
+//! before it), `v_pair` the pair's velocity as they saw it `τ` ago turned on by its
+//! seen yaw rate (their internal model), and `m(t)` rising from 1 to 2 when the object
+//! keeps going against them for longer than their patience; the lead changes
+//! smoothly (`INTENT_S`). The force on the bar is the consequence: their arm is an
+//! anisotropic spring–damper (stiffness `K` along the arm, `K/3` across; damping `D`)
+//! from where their hand holds to the bar's end. The hand follows the bar's end as
+//! they feel it (a reflex latency late) and regulates the felt elastic force to the
+//! one they mean (people keep a carried object's internal force low); the body walks
+//! with the bar's pull. What is left — the robot's motion they could not anticipate,
+//! walls they are squeezed against, what their reach or walking cannot follow — is
+//! felt and exerted. Tremor is added. They know nothing of the controller.
 
 use std::collections::VecDeque;
 
@@ -14,8 +32,9 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
+use crate::body::{Body, WalkLimits, away_from_solids};
 use crate::cohort::Traits;
-use crate::pair::Pair;
+use crate::pair::{BETA_BEHIND, BETA_SIDE, Pair};
 use crate::scenario::{ButtonSet, Scenario};
 
 /// A press the human decided on, due at a time.
@@ -25,12 +44,50 @@ struct Pending {
     button: Button,
 }
 
+/// What the human saw at one physics step.
+#[derive(Debug, Clone, Copy)]
+struct Seen {
+    slot: Vec2,
+    slot_v: Vec2,
+    pair_v: Vec2,
+    pair_w: f64,
+    slot_beta: f64,
+    hand: Vec2,
+    hand_v: Vec2,
+}
+
+/// How far the body can squeeze against a wall or pillar (turning the shoulders: a
+/// 0.22 m half-width becomes about 0.14 m side on) [m].
+const SQUEEZE_M: f64 = 0.08;
+/// How far the hand reaches from the body's centre [m].
+const REACH_M: f64 = 0.55;
+/// How fast the arm's posture follows where they want their hand [s].
+const POSTURE_S: f64 = 0.3;
+/// How much stiffer the arm is along itself than across.
+const ARM_ANISOTROPY: f64 = 3.0;
+/// How readily the body walks with the bar's pull: N per m/s.
+const BODY_ADMITTANCE_NS_M: f64 = 60.0;
+/// How much faster than their slot they walk to catch up with it [m/s].
+const CATCH_UP_MPS: f64 = 0.6;
+/// How hard they steer the object off a wall near them, per their speed at contact.
+const AWAY_GAIN: f64 = 0.5;
+/// Bandwidth of their force regulation [1/s].
+const FORCE_RATE: f64 = 8.0;
+/// Latency of feeling the bar's motion in the hand (long-latency reflex) [s].
+const HAPTIC_DELAY_S: f64 = 0.06;
+/// Time constant of their force intention's changes [s].
+const INTENT_S: f64 = 0.2;
+
 /// The simulated volunteer during one run.
 #[derive(Debug, Clone)]
 pub struct Human {
     traits: Traits,
     buttons: ButtonSet,
     planner: Planner,
+    /// Plans the body's own footpath when a solid stands between them and their slot.
+    foot_planner: Planner,
+    /// The next point of that footpath, while there is one.
+    footpath: Option<Vec2>,
     clearance_side: f64,
     clearance_behind: f64,
     /// Chosen option per decision point.
@@ -48,7 +105,26 @@ pub struct Human {
     behind: bool,
     config_pressed: bool,
     pending: Vec<Pending>,
-    history: VecDeque<Vec2>,
+    /// What they saw, per physics step: (slot point, its velocity, the pair's velocity,
+    /// the bar's end, its velocity).
+    history: VecDeque<Seen>,
+    /// Where the hand holds, world frame (the arm's posture).
+    hand_anchor: Vec2,
+    /// The arm's elastic force, per physics step, over the reflex latency.
+    felt: VecDeque<Vec2>,
+    /// How far they lead the bar's end now (smoothed intention) [m].
+    lead: Vec2,
+    /// The body.
+    body: Body,
+    /// Their slot's angle about the wrist (where they walk to) and its rate.
+    slot_beta: f64,
+    slot_rate: f64,
+    /// The slot they are heading for (chosen at each tick).
+    slot_target: f64,
+    /// True while the body is held off a solid (brushing it).
+    brushing: bool,
+    /// Since when a slot nearer the side has been clear.
+    clear_since_s: Option<f64>,
     against_s: f64,
     last_take_control_s: f64,
     noise_state: Vec2,
@@ -65,11 +141,13 @@ fn option_names(scn: &Scenario, d: usize) -> Vec<String> {
 }
 
 impl Human {
-    /// A volunteer with `traits` starting a run of `scn` with `buttons` on the handle.
+    /// A volunteer with `traits` starting a run of `scn` with `buttons` on the handle,
+    /// standing at their slot of `pair`.
     pub fn new(
         traits: &Traits,
         scn: &Scenario,
         map: &Map,
+        pair: &Pair,
         buttons: ButtonSet,
         planner: &PlannerParams,
         rng: &mut ChaCha8Rng,
@@ -79,6 +157,11 @@ impl Human {
             traits: traits.clone(),
             buttons,
             planner: Planner::new(Some(map), planner),
+            foot_planner: Planner::new(
+                Some(map),
+                &PlannerParams { replan_period_s: 0.5, waypoint_reached_m: 0.15, ..planner.clone() },
+            ),
+            footpath: None,
             clearance_side: planner.clearance_side_by_side_m,
             clearance_behind: planner.clearance_behind_m,
             chosen: vec![String::new(); n],
@@ -91,6 +174,15 @@ impl Human {
             config_pressed: false,
             pending: Vec::new(),
             history: VecDeque::new(),
+            hand_anchor: pair.hand(),
+            felt: VecDeque::new(),
+            lead: Vec2::zeros(),
+            body: Body::new(pair.slot_at(pair.beta), pair.pose.yaw, pair.cfg.human_radius_m, SQUEEZE_M),
+            slot_beta: pair.beta,
+            slot_rate: 0.0,
+            slot_target: pair.beta,
+            brushing: false,
+            clear_since_s: None,
             against_s: 0.0,
             last_take_control_s: f64::NEG_INFINITY,
             noise_state: Vec2::zeros(),
@@ -203,7 +295,7 @@ impl Human {
     /// seen, route changes, and button presses decided. Returns the presses due now.
     pub fn tick(&mut self, now: f64, scn: &Scenario, map: &Map, pair: &Pair, rng: &mut ChaCha8Rng) -> Vec<Button> {
         let robot = pair.pose.position();
-        let eye = pair.human();
+        let eye = self.body.position;
         for (d, dec) in scn.map.decisions.iter().enumerate() {
             if self.passed[d] {
                 continue;
@@ -304,7 +396,16 @@ impl Human {
             time_s: now,
         });
         let speed = self.traits.preferred_speed_mps;
-        let along = match (out.status, out.waypoint) {
+        // They look ahead along their route by anticipation × speed, so they lead the
+        // object into a turn before reaching it.
+        // A point they can lead towards in a straight line: not one round a corner.
+        let reach = (speed * self.traits.anticipation_s).max(0.3);
+        let clear = pair.cfg.robot_radius_m + 0.1;
+        let ahead = [1.0, 0.75, 0.5, 0.25]
+            .iter()
+            .filter_map(|f| self.planner.point_ahead(&robot, reach * f))
+            .find(|p| !segment_blocked(map, &robot, p, clear));
+        let along = match (out.status, ahead.or(out.waypoint)) {
             (PlanStatus::Ok, Some(w)) => {
                 let s = speed * (out.remaining_m / 1.0).min(1.0);
                 (w - robot).try_normalize(1e-9).map_or(Vec2::zeros(), |u| u * s)
@@ -324,40 +425,282 @@ impl Human {
                     map.distance_to_solid(&(p + Vec2::new(h, 0.0))) - map.distance_to_solid(&(p - Vec2::new(h, 0.0))),
                     map.distance_to_solid(&(p + Vec2::new(0.0, h))) - map.distance_to_solid(&(p - Vec2::new(0.0, h))),
                 );
-                away += grad.try_normalize(1e-9).map_or(Vec2::zeros(), |u| u * speed * 1.5 * (keep - d) / keep);
+                away += grad.try_normalize(1e-9).map_or(Vec2::zeros(), |u| u * speed * AWAY_GAIN * (keep - d) / keep);
             }
         }
         self.desired_velocity = along + away;
+        // Their own footpath: straight to their slot when nothing solid is in between,
+        // else round it on the map.
+        let slot_now = pair.slot_at(self.slot_beta);
+        let min_clear = self.body.radius - self.body.squeeze_m + 0.02;
+        if segment_blocked(map, &self.body.position, &slot_now, min_clear) {
+            let out = self.foot_planner.update(&PlanRequest {
+                position: self.body.position,
+                goal: slot_now,
+                vias: &[],
+                clearance_m: min_clear,
+                virtual_obstacles: &[],
+                time_s: now,
+            });
+            self.footpath = match out.status {
+                PlanStatus::Ok => self.foot_planner.point_ahead(&self.body.position, 0.4).or(out.waypoint),
+                _ => None,
+            };
+        } else {
+            self.footpath = None;
+        }
+        // Where they will walk to: beside the robot, or as far behind as is clear. A
+        // manoeuvre is committed to: they move further behind as soon as they see the
+        // need, but come back towards the side only once it has stayed clear for 1.5 s.
+        let want = pair.clear_beta(map, self.behind);
+        if want < self.slot_target - 0.25 || (want < self.slot_target - 0.05 && !pair.clear_now(map, self.slot_target)) {
+            self.slot_target = want;
+            self.clear_since_s = None;
+        } else if want > self.slot_target + 0.05 {
+            let since = *self.clear_since_s.get_or_insert(now);
+            if now - since >= 1.5 {
+                self.slot_target = want;
+                self.clear_since_s = None;
+            }
+        } else {
+            self.clear_since_s = None;
+        }
         let (due, later): (Vec<Pending>, Vec<Pending>) = self.pending.iter().partition(|p| p.due_s <= now);
         self.pending = later;
         self.presses += due.len() as u32;
         due.into_iter().map(|p| p.button).collect()
     }
 
-    /// Updates the force at the physics rate from the bar's motion.
-    pub fn update_force(&mut self, pair: &Pair, dt: f64, rng: &mut ChaCha8Rng) {
-        // They judge the object's motion by where the pair goes (the robot's base), so the
-        // bar's swing in a turn is not taken for a wrong direction.
-        let e = self.desired_velocity - pair.pose.vector_to_world(Vec2::new(pair.velocity[0], 0.0));
-        self.history.push_back(e);
+    /// The body now.
+    pub fn body(&self) -> &Body {
+        &self.body
+    }
+
+    /// The angle about the wrist the human walks to (the arm's reference).
+    pub fn slot_beta(&self) -> f64 {
+        self.slot_beta
+    }
+
+    /// The damping of their arm across it, which the bar's swing meets [N·s/m].
+    pub fn arm_damping(&self) -> f64 {
+        // The bar's swing moves the hand across the arm.
+        self.traits.arm_damping_ns_m / ARM_ANISOTROPY
+    }
+
+    /// True while the body brushes a solid (held off it).
+    pub fn brushing(&self) -> bool {
+        self.brushing
+    }
+
+    /// The elastic force their lead means, with the arm's anisotropy.
+    fn intended_force(&self, pair: &Pair, k: f64) -> Vec2 {
+        let along = pair.bar_direction();
+        let across = Vec2::new(-along.y, along.x);
+        along * (k * self.lead.dot(&along)) + across * (k * self.lead.dot(&across) / ARM_ANISOTROPY)
+    }
+
+    fn limits(&self) -> WalkLimits {
+        WalkLimits {
+            forward_mps: self.traits.walk_speed_mps,
+            sideways_mps: self.traits.sideways_speed_mps,
+            backward_mps: self.traits.sideways_speed_mps,
+            accel_mps2: self.traits.walk_accel_mps2,
+            accel_lag_s: 0.1,
+            velocity_lag_s: 0.2,
+            turn_rate_rad_s: 2.5,
+        }
+    }
+
+    /// One physics step: the slot moves towards the chosen one no faster than they
+    /// walk sideways, the body walks to keep their hand at the bar's end plus their
+    /// lead, and the arm's spring–damper gives the force on the bar's end.
+    pub fn update_body(&mut self, pair: &Pair, map: &Map, dt: f64, rng: &mut ChaCha8Rng) {
+        let lim = self.limits();
+        // 1. The slot: a critically damped approach to the target, rate-limited.
+        let radius = (pair.slot_at(self.slot_beta) - pair.wrist()).norm().max(0.5);
+        let max_rate = lim.sideways_mps / radius;
+        let wn = 2.0;
+        let acc = wn * wn * (self.slot_target - self.slot_beta) - 2.0 * wn * self.slot_rate;
+        self.slot_rate = (self.slot_rate + acc * dt).clamp(-max_rate, max_rate);
+        self.slot_beta = (self.slot_beta + self.slot_rate * dt).clamp(BETA_BEHIND, BETA_SIDE);
+        // They do not walk away from the bar: the slot stays within 0.3 rad of it.
+        self.slot_beta = self.slot_beta.clamp(pair.beta - 0.3, pair.beta + 0.3);
+        // 2. What they see, τ late.
+        let slot = pair.slot_at(self.slot_beta);
+        // The slot moves with the robot (seen late) and round it by their own plan
+        // (known now): only the first part is seen.
+        let slot_v = pair.slot_velocity(self.slot_beta, 0.0);
+        let own_v = pair.slot_velocity(self.slot_beta, self.slot_rate) - slot_v;
+        let pair_v = pair.pose.vector_to_world(Vec2::new(pair.velocity[0], 0.0));
+        // The bar's end where the robot holds it for their slot (not where their own
+        // force has pushed it: that they feel, they do not chase it).
+        let mut expected = pair.clone();
+        expected.beta = self.slot_beta;
+        expected.beta_rate = self.slot_rate;
+        let now_seen = Seen {
+            slot,
+            slot_v,
+            pair_v,
+            pair_w: pair.velocity[1],
+            slot_beta: self.slot_beta,
+            hand: expected.hand(),
+            hand_v: expected.hand_velocity(),
+        };
+        self.history.push_back(now_seen);
         let delay = (self.traits.reaction_delay_s / dt).round() as usize;
         while self.history.len() > delay + 1 {
             self.history.pop_front();
         }
-        let e_d = self.history.front().copied().unwrap_or_else(Vec2::zeros);
+        let seen = self.history.front().copied().unwrap_or(now_seen);
+        let (sv_seen, pv_seen) = (seen.slot_v + own_v, seen.pair_v);
+        let tau = (self.history.len() - 1) as f64 * dt;
+        // Their internal model bridges their delay: where the slot and the bar's end are now.
+        // Where the slot is now: the robot's part extrapolated, their own part known.
+        let s_pred = seen.slot + seen.slot_v * tau + (pair.slot_at(self.slot_beta) - pair.slot_at(seen.slot_beta));
+        // The bar's motion in the hand is felt (proprioception), faster than it is seen.
+        let felt_k = self.history.len().saturating_sub(1 + (HAPTIC_DELAY_S / dt).round() as usize);
+        let felt = self.history.get(felt_k).copied().unwrap_or(now_seen);
+        let felt_tau = (self.history.len() - 1 - felt_k) as f64 * dt;
+        let hand_pred = felt.hand + felt.hand_v * felt_tau;
+        // 3. Intention: how much to lead the object (patience as before).
+        // Their internal model turns the pair's seen heading on by its seen rate over
+        // their delay and the time their force takes to act: they steer by where the
+        // pair will be heading, not where it headed.
+        let ahead = seen.pair_w * (tau + INTENT_S);
+        let (c, sn) = (ahead.cos(), ahead.sin());
+        let pv_pred = Vec2::new(c * pv_seen.x - sn * pv_seen.y, sn * pv_seen.x + c * pv_seen.y);
+        let e = self.desired_velocity - pv_pred;
         let speed = self.traits.preferred_speed_mps;
-        if e_d.norm() > 0.5 * speed {
+        if e.norm() > 0.5 * speed {
             self.against_s += dt;
         } else {
             self.against_s = (self.against_s - dt).max(0.0);
         }
         let m = 1.0 + ((self.against_s - self.traits.patience_s) / 3.0).clamp(0.0, 1.0);
+        let k = self.traits.arm_stiffness_n_m.max(1.0);
+        let f_des = saturate(e * self.traits.force_gain * m, self.traits.strength_n);
+        let (al, ac) = (pair.bar_direction(), Vec2::new(-pair.bar_direction().y, pair.bar_direction().x));
+        let lead_now = al * (f_des.dot(&al) / k) + ac * (f_des.dot(&ac) * ARM_ANISOTROPY / k);
+        // People modulate their force smoothly (a bandwidth of a hertz or so).
+        self.lead += (lead_now - self.lead) * (dt / INTENT_S).min(1.0);
+        let lead = self.lead;
+        // 4. Walk: follow the slot, lead, keep off walls — and round the robot, never
+        // through it: a target on the far side is approached along the arc around it.
+        let centre = pair.pose.position();
+        let target = detour_around(centre, pair.cfg.robot_radius_m + self.body.radius + 0.15, self.body.position, s_pred + lead);
+        // They catch up on their slot at most CATCH_UP_MPS faster than it moves.
+        let catch_up = |v: Vec2| if v.norm() > CATCH_UP_MPS { v * (CATCH_UP_MPS / v.norm()) } else { v };
+        let mut v_cmd = match self.footpath {
+            // Round a solid: walk the footpath, briskly.
+            Some(w) => (w - self.body.position)
+                .try_normalize(1e-9)
+                .map_or(Vec2::zeros(), |u| u * (sv_seen.norm() + CATCH_UP_MPS).min(lim.forward_mps)),
+            None => sv_seen + catch_up((target - self.body.position) / 0.5),
+        };
+        // They also walk with the bar's pull, felt a reflex latency late (beyond what
+        // they mean to exert): a partner's pull is followed faster than it is seen.
+        let pull = self.felt.front().copied().unwrap_or_else(Vec2::zeros) - self.intended_force(pair, k);
+        v_cmd -= pull / BODY_ADMITTANCE_NS_M;
+        let d = map.distance_to_solid(&self.body.position);
+        let keep = self.body.radius + 0.1;
+        if d < keep
+            && let Some(n) = away_from_solids(map, &self.body.position)
+        {
+            v_cmd += n * 3.0 * (keep - d);
+        }
+        let robot = (pair.pose.position(), pair.cfg.robot_radius_m);
+        // They face where the pair goes, but turn to walk forwards when they must move
+        // fast another way (round the robot, or when it spins).
+        let face = if v_cmd.norm() > 0.5 { v_cmd.y.atan2(v_cmd.x) } else { pair.pose.yaw };
+        self.brushing =
+            self.body.step(v_cmd, face, &lim, dt, map, robot) || map.distance_to_solid(&self.body.position) < self.body.radius;
+        // 5. The arm: the hand is held in space where they expect the bar's end — at
+        // their slot on the robot as they see it moving, delay bridged — plus their
+        // lead, within reach of the body: it follows that point's seen motion and
+        // closes errors in POSTURE_S. The bar's end is where the robot's arm actually
+        // holds it; the arm is a spring–damper between the two.
+        let old = self.hand_anchor;
+        // Force regulation: they feel the arm's elastic force (a reflex latency late) and
+        // move the hand to bring it to what they mean to exert (K·lead), at a bandwidth
+        // of FORCE_RATE: people keep the internal force of a carried object low.
+        let felt_force = self.felt.front().copied().unwrap_or_else(Vec2::zeros);
+        let intended = self.intended_force(pair, k);
+        let comply = (felt_force - intended) * (FORCE_RATE / k);
+        let v_hand = felt.hand_v + (hand_pred + self.lead - self.hand_anchor) / POSTURE_S - comply;
+        self.hand_anchor += v_hand * dt;
+        let off = self.hand_anchor - self.body.position;
+        if off.norm() > REACH_M {
+            self.hand_anchor = self.body.position + off * (REACH_M / off.norm());
+        }
+        let hand_rate = (self.hand_anchor - old) / dt;
+        // The arm's stiffness is an ellipse: `K` along the arm (the bar), a third of it
+        // across (Mussa-Ivaldi et al. 1985: anisotropy of two to four); damping alike.
+        let along = pair.bar_direction();
+        let across = Vec2::new(-along.y, along.x);
+        let (dx, dv) = (self.hand_anchor - pair.hand(), hand_rate - pair.hand_velocity());
+        let d = self.traits.arm_damping_ns_m;
+        let elastic = along * (k * dx.dot(&along)) + across * (k * dx.dot(&across) / ARM_ANISOTROPY);
+        let spring = elastic + along * (d * dv.dot(&along)) + across * (d * dv.dot(&across) / ARM_ANISOTROPY);
+        // What they feel is at most what their arm can hold.
+        self.felt.push_back(saturate(elastic, self.traits.strength_n));
+        let latency = (HAPTIC_DELAY_S / dt).round() as usize;
+        while self.felt.len() > latency + 1 {
+            self.felt.pop_front();
+        }
         // Tremor: first-order filtered Gaussian noise with σ = force_noise_n.
         let n = Normal::new(0.0, 1.0).ok();
         let mut g = || n.map_or(0.0, |n| n.sample(rng));
         let alpha = (dt / 0.2).min(1.0);
         let white = Vec2::new(g(), g()) * self.traits.force_noise_n * (2.0 / alpha).sqrt();
         self.noise_state += (white - self.noise_state) * alpha;
-        self.force = saturate(e_d * self.traits.force_gain * m + self.noise_state, self.traits.strength_n);
+        let f = spring + self.noise_state;
+        self.force = if f.x.is_finite() && f.y.is_finite() { saturate(f, self.traits.strength_n) } else { Vec2::zeros() };
+    }
+}
+
+/// True if a disc keeping `clear` from solids cannot walk straight from `a` to `b`.
+fn segment_blocked(map: &Map, a: &Vec2, b: &Vec2, clear: f64) -> bool {
+    let n = ((b - a).norm() / 0.08).ceil().max(1.0) as usize;
+    (1..n).any(|k| map.distance_to_solid(&(a + (b - a) * (k as f64 / n as f64))) < clear)
+}
+
+/// The next point towards `target` for a walker at `from` who must keep `clear` from
+/// `centre`: the target itself if the straight line keeps clear, else a point a
+/// little round the circle of radius `clear` (or more) on the shorter side.
+fn detour_around(centre: Vec2, clear: f64, from: Vec2, target: Vec2) -> Vec2 {
+    let (d, _) = pia_forcemodel::point_segment(&centre, &from, &target);
+    if d >= clear {
+        return target;
+    }
+    let a = from - centre;
+    let b = target - centre;
+    let ang_a = a.y.atan2(a.x);
+    let turn = pia_forcemodel::wrap_angle(b.y.atan2(b.x) - ang_a);
+    let step = turn.clamp(-0.5, 0.5);
+    let r = a.norm().max(clear).max(b.norm().min(clear * 1.3));
+    let ang = ang_a + step;
+    centre + Vec2::new(ang.cos(), ang.sin()) * r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_way_round_the_robot_keeps_clear_of_it() {
+        let c = Vec2::new(0.0, 0.0);
+        // Straight across would pass the robot's centre: go round.
+        let from = Vec2::new(-1.0, 0.05);
+        let to = Vec2::new(1.0, 0.0);
+        let mut p = from;
+        for _ in 0..200 {
+            let next = detour_around(c, 0.6, p, to);
+            let step = next - p;
+            p += step * (0.05 / step.norm().max(0.05));
+            assert!(p.norm() >= 0.6 - 0.06, "{p:?}");
+        }
+        assert!((p - to).norm() < 0.06, "{p:?}");
+        // A clear line is walked straight.
+        assert_eq!(detour_around(c, 0.6, Vec2::new(-1.0, 1.0), Vec2::new(1.0, 1.0)), Vec2::new(1.0, 1.0));
     }
 }

@@ -19,14 +19,17 @@
 //! # Ok::<(), pia_sim::SimError>(())
 //! ```
 
+mod body;
 mod cohort;
 mod episode;
 mod error;
 mod human;
 mod pair;
+mod plausibility;
 mod scenario;
 mod sensors;
 
+pub use body::{Body, WalkLimits};
 pub use cohort::{MAX_DECISIONS, Range, TraitRanges, Traits, Volunteer, cohort, run_seed};
 pub use episode::{
     EpisodeOptions, EpisodeResult, Observation, Outcome, PredictorHook, RunId, Sensed, World, controller_node, diagnostics_json,
@@ -35,5 +38,6 @@ pub use episode::{
 pub use error::SimError;
 pub use human::Human;
 pub use pair::{BETA_BEHIND, BETA_SIDE, Contact, Pair, PairConfig};
+pub use plausibility::{ForceSample, MotionSample, PlausibilitySummary, RunPlausibility, quantile};
 pub use scenario::{ButtonSet, ConditionName, RunCondition, Scenario, ScenarioCondition, Sign, Task};
-pub use sensors::{SensorConfig, frames, lidar, odometry, pose_stamped, ros_time, tf, tf_static, wrist_ft};
+pub use sensors::{SensorConfig, frames, lidar, odometry, pose_stamped, ros_time, tf, tf_static, transmitted_force, wrist_ft};

@@ -16,7 +16,7 @@ pub struct PairConfig {
     pub wrist_behind_m: [f64; 2],
     /// Bar length [m] (Sec. 5.1: 80 cm).
     pub bar_length_m: f64,
-    /// From the bar's end to the human's centre [m].
+    /// From the bar's end to the human's centre at rest (the arm's reach) [m].
     pub arm_m: f64,
     /// Human body radius [m].
     pub human_radius_m: f64,
@@ -30,8 +30,11 @@ pub struct PairConfig {
     pub watchdog_s: f64,
     /// Mass of the bar the wrist carries [kg] (its weight reads on the sensor).
     pub object_mass_kg: f64,
-    /// How fast the human swings the bar around the wrist [rad/s].
-    pub swing_rate_rad_s: f64,
+    /// Stiffness of the arm's yaw about the wrist, holding the bar at its reference
+    /// angle (the slot the human walks to) [N·m/rad].
+    pub yaw_stiffness_nm_rad: f64,
+    /// Damping of the arm's yaw [N·m·s/rad].
+    pub yaw_damping_nms: f64,
 }
 
 impl Default for PairConfig {
@@ -48,7 +51,8 @@ impl Default for PairConfig {
             velocity_limits: [1.0, 1.05],
             watchdog_s: 0.5,
             object_mass_kg: 0.75,
-            swing_rate_rad_s: std::f64::consts::PI,
+            yaw_stiffness_nm_rad: 80.0,
+            yaw_damping_nms: 5.0,
         }
     }
 }
@@ -57,6 +61,11 @@ impl Default for PairConfig {
 pub const BETA_SIDE: f64 = -std::f64::consts::FRAC_PI_2;
 /// The bar angle when the human walks behind.
 pub const BETA_BEHIND: f64 = -std::f64::consts::PI;
+/// The clearance the human wants round themselves and the bar before walking round
+/// behind (below it they brush past) [m].
+pub const SWING_MARGIN_M: f64 = 0.12;
+/// The fastest the arm's yaw joint turns [rad/s].
+pub const MAX_BETA_RATE: f64 = 3.0;
 
 /// The pair's state.
 #[derive(Debug, Clone, PartialEq)]
@@ -69,8 +78,14 @@ pub struct Pair {
     pub velocity: [f64; 2],
     /// Robot acceleration along its heading [m/s²] (for the sensor's inertial term).
     pub accel: f64,
-    /// The bar's angle in the base frame [rad].
+    /// The bar's angle in the base frame [rad], within `[BETA_BEHIND, BETA_SIDE]`.
     pub beta: f64,
+    /// Its rate [rad/s].
+    pub beta_rate: f64,
+    /// Velocity of the bar's midpoint, world frame [m/s].
+    pub mid_velocity: Vec2,
+    /// Acceleration of the bar's midpoint, world frame [m/s²] (the sensor's inertial term).
+    pub mid_accel: Vec2,
     /// Distance travelled by the robot [m].
     pub path_length_m: f64,
 }
@@ -86,7 +101,17 @@ pub enum Contact {
 impl Pair {
     /// A pair at `pose`, the bar at the clearest angle from side-by-side.
     pub fn new(cfg: PairConfig, pose: Pose2, map: &Map) -> Self {
-        let mut p = Self { cfg, pose, velocity: [0.0, 0.0], accel: 0.0, beta: BETA_SIDE, path_length_m: 0.0 };
+        let mut p = Self {
+            cfg,
+            pose,
+            velocity: [0.0, 0.0],
+            accel: 0.0,
+            beta: BETA_SIDE,
+            beta_rate: 0.0,
+            mid_velocity: Vec2::zeros(),
+            mid_accel: Vec2::zeros(),
+            path_length_m: 0.0,
+        };
         p.beta = p.clear_beta(map, false);
         p
     }
@@ -111,35 +136,53 @@ impl Pair {
         self.wrist() + self.dir(self.beta) * self.cfg.bar_length_m
     }
 
-    /// The human's centre, world frame, for a bar angle.
-    pub fn human_at(&self, beta: f64) -> Vec2 {
+    /// Where the human's centre rests for a bar angle: at arm's reach beyond the bar's end.
+    pub fn slot_at(&self, beta: f64) -> Vec2 {
         self.wrist_at(beta) + self.dir(beta) * (self.cfg.bar_length_m + self.cfg.arm_m)
     }
 
-    /// The human's centre now.
-    pub fn human(&self) -> Vec2 {
-        self.human_at(self.beta)
+    /// The bar's end for a bar angle, world frame.
+    pub fn hand_at(&self, beta: f64) -> Vec2 {
+        self.wrist_at(beta) + self.dir(beta) * self.cfg.bar_length_m
     }
 
-    /// The velocity of the hand, world frame.
-    pub fn hand_velocity(&self) -> Vec2 {
-        self.point_velocity(&self.hand())
-    }
-
-    /// The velocity of the bar's midpoint (what the human judges the object's motion by), world frame.
-    pub fn object_velocity(&self) -> Vec2 {
-        self.point_velocity(&((self.wrist() + self.hand()) / 2.0))
-    }
-
-    fn point_velocity(&self, p: &Vec2) -> Vec2 {
+    /// The velocity of a point fixed to the base frame now at `p` plus `rate` times the
+    /// point's change per radian of bar angle, world frame.
+    fn velocity_of(&self, at: impl Fn(&Self, f64) -> Vec2, rate: f64) -> Vec2 {
+        let p = at(self, self.beta);
         let v = self.pose.vector_to_world(Vec2::new(self.velocity[0], 0.0));
         let r = p - self.pose.position();
-        v + Vec2::new(-r.y, r.x) * self.velocity[1]
+        let eps = 1e-4;
+        let dp_dbeta = (at(self, self.beta + eps) - at(self, self.beta - eps)) / (2.0 * eps);
+        v + Vec2::new(-r.y, r.x) * self.velocity[1] + dp_dbeta * rate
+    }
+
+    /// The velocity of the bar's end (the human's hand), world frame.
+    pub fn hand_velocity(&self) -> Vec2 {
+        self.velocity_of(Self::hand_at, self.beta_rate)
+    }
+
+    /// The velocity of a point moving with the bar at `slot_rate` about the wrist
+    /// (the human's slot), world frame.
+    pub fn slot_velocity(&self, beta: f64, slot_rate: f64) -> Vec2 {
+        let mut at = self.clone();
+        at.beta = beta;
+        at.velocity_of(Self::slot_at, slot_rate)
+    }
+
+    /// The velocity of the bar's midpoint, world frame.
+    pub fn object_velocity(&self) -> Vec2 {
+        self.velocity_of(|p, b| (p.wrist_at(b) + p.hand_at(b)) / 2.0, self.beta_rate)
+    }
+
+    /// The bar's unit direction from the wrist to the hand, world frame.
+    pub fn bar_direction(&self) -> Vec2 {
+        self.dir(self.beta)
     }
 
     fn clear_at(&self, map: &Map, beta: f64, margin: f64) -> bool {
         let w = self.wrist_at(beta);
-        let h = self.human_at(beta);
+        let h = self.slot_at(beta);
         if map.distance_to_solid(&h) < self.cfg.human_radius_m + margin {
             return false;
         }
@@ -147,18 +190,31 @@ impl Pair {
         (1..=4).all(|k| map.distance_to_solid(&(w + (hand - w) * (k as f64 / 4.0))) > margin * 0.5)
     }
 
+    /// True if the human at their slot for `beta`, and the bar, are clear of walls now.
+    pub fn clear_now(&self, map: &Map, beta: f64) -> bool {
+        self.clear_at(map, beta, 0.05)
+    }
+
     /// The bar angle the human wants: as far behind as is clear if `behind`, else the
     /// smallest swing from side-by-side towards behind that keeps them and the bar
-    /// clear of walls, now and where the pair will be in half a second.
+    /// clear of walls, now and where the pair will be in 0.5, 1 and 1.5 s (they look
+    /// ahead: walking around takes them a couple of seconds).
     pub fn clear_beta(&self, map: &Map, behind: bool) -> f64 {
-        let mut ahead = self.clone();
         let (v, w) = (self.velocity[0], self.velocity[1]);
-        ahead.pose.x += v * self.pose.yaw.cos() * 0.5;
-        ahead.pose.y += v * self.pose.yaw.sin() * 0.5;
-        ahead.pose.yaw += w * 0.5;
+        let aheads: Vec<Pair> = [0.5, 1.0]
+            .iter()
+            .map(|&h| {
+                let mut a = self.clone();
+                let mid = self.pose.yaw + 0.5 * w * h;
+                a.pose.x += v * mid.cos() * h;
+                a.pose.y += v * mid.sin() * h;
+                a.pose.yaw += w * h;
+                a
+            })
+            .collect();
         let steps = 18;
         let angle = |k: usize| BETA_SIDE + (BETA_BEHIND - BETA_SIDE) * k as f64 / steps as f64;
-        let ok = |b: f64| self.clear_at(map, b, 0.12) && ahead.clear_at(map, b, 0.12);
+        let ok = |b: f64| self.clear_at(map, b, SWING_MARGIN_M) && aheads.iter().all(|a| a.clear_at(map, b, SWING_MARGIN_M));
         if behind {
             return (0..=steps).rev().map(angle).find(|b| ok(*b)).unwrap_or(self.beta);
         }
@@ -166,8 +222,14 @@ impl Pair {
     }
 
     /// Advances the robot by `dt` towards the commanded velocity (first-order response,
-    /// acceleration and velocity limits), and the bar towards `beta_target`.
-    pub fn integrate(&mut self, cmd: [f64; 2], beta_target: f64, dt: f64) {
+    /// acceleration and velocity limits), and the bar's yaw: the arm holds it at
+    /// `beta_ref` (where the human walks to: the robot's arm accepts the manoeuvre the
+    /// human leads) through its yaw stiffness and damping, against the torque
+    /// `yaw_torque_nm` the human's force makes about the wrist. `hand_damping_ns_m` is
+    /// the damping of what holds the bar's end (the human's arm): the part of that
+    /// torque due to the bar's own swing, `−D·L²·β̇`, is solved implicitly with the
+    /// arm's damping (explicitly, a stiff arm would make the swing unstable).
+    pub fn integrate(&mut self, cmd: [f64; 2], yaw_torque_nm: f64, hand_damping_ns_m: f64, beta_ref: f64, dt: f64) {
         let c = &self.cfg;
         let mut new_v = [0.0; 2];
         for i in 0..2 {
@@ -184,13 +246,32 @@ impl Pair {
         self.pose.y += v * mid.sin() * dt;
         self.pose.yaw = pia_forcemodel::wrap_angle(self.pose.yaw + w * dt);
         self.path_length_m += v.abs() * dt;
-        let step = c.swing_rate_rad_s * dt;
-        self.beta += (beta_target - self.beta).clamp(-step, step);
+        let tau = if yaw_torque_nm.is_finite() { yaw_torque_nm } else { 0.0 };
+        let d_rot = if hand_damping_ns_m.is_finite() { hand_damping_ns_m.max(0.0) } else { 0.0 } * c.bar_length_m.powi(2);
+        // The torque given was computed with the last rate: take its damping part out.
+        let tau_static = tau + d_rot * self.beta_rate;
+        let reference = if beta_ref.is_finite() { beta_ref.clamp(BETA_BEHIND, BETA_SIDE) } else { self.beta };
+        self.beta_rate = ((tau_static - c.yaw_stiffness_nm_rad * (self.beta - reference))
+            / (c.yaw_damping_nms.max(1e-6) + d_rot))
+            .clamp(-MAX_BETA_RATE, MAX_BETA_RATE);
+        self.beta += self.beta_rate * dt;
+        // The joint's range: from side by side (BETA_SIDE) to behind (BETA_BEHIND).
+        if self.beta > BETA_SIDE {
+            self.beta = BETA_SIDE;
+            self.beta_rate = self.beta_rate.min(0.0);
+        } else if self.beta < BETA_BEHIND {
+            self.beta = BETA_BEHIND;
+            self.beta_rate = self.beta_rate.max(0.0);
+        }
+        let mid_v = self.object_velocity();
+        self.mid_accel = (mid_v - self.mid_velocity) / dt;
+        self.mid_velocity = mid_v;
     }
 
-    /// True if the human's body touches a wall (they squeeze past: counted, not a collision).
-    pub fn human_contact(&self, map: &Map) -> bool {
-        map.distance_to_solid(&self.human()) < self.cfg.human_radius_m * 0.8
+    /// The torque about the wrist's vertical axis of a force applied at the bar's end [N·m].
+    pub fn yaw_torque(&self, force_at_hand: &Vec2) -> f64 {
+        let r = self.hand() - self.wrist();
+        r.x * force_at_hand.y - r.y * force_at_hand.x
     }
 
     /// True if the bar touches a wall (the human holding its end lifts or slides it:
@@ -225,7 +306,7 @@ mod tests {
         let p = Pair::new(PairConfig::default(), Pose2::new(5.0, 5.0, 0.0), &m);
         assert!((p.beta - BETA_SIDE).abs() < 1e-12);
         // wrist (0.35, −0.25) + 1.05 along −y → human at (5.35, 3.7)
-        assert!((p.human() - Vec2::new(5.35, 3.7)).norm() < 1e-12);
+        assert!((p.slot_at(p.beta) - Vec2::new(5.35, 3.7)).norm() < 1e-12);
         assert!((p.hand() - Vec2::new(5.35, 3.95)).norm() < 1e-12);
     }
 
@@ -234,12 +315,12 @@ mod tests {
         let m = open();
         let mut p = Pair::new(PairConfig::default(), Pose2::new(5.0, 5.0, 0.0), &m);
         for _ in 0..1 {
-            p.integrate([5.0, 0.0], p.beta, 0.01);
+            p.integrate([5.0, 0.0], 0.0, 0.0, p.beta, 0.01);
         }
         // 1 m/s² · 0.01 s at most
         assert!(p.velocity[0] <= 0.01 + 1e-12);
         for _ in 0..1000 {
-            p.integrate([5.0, 0.0], p.beta, 0.01);
+            p.integrate([5.0, 0.0], 0.0, 0.0, p.beta, 0.01);
         }
         assert!((p.velocity[0] - 1.0).abs() < 1e-9, "saturates at 1 m/s");
         assert!((p.path_length_m - (p.pose.x - 5.0)).abs() < 1e-9);
@@ -258,5 +339,35 @@ mod tests {
         let p2 = Pair::new(PairConfig::default(), Pose2::new(5.0, 5.0, 0.0), &m2);
         let b = p2.clear_beta(&m2, true);
         assert!(b > BETA_BEHIND + 0.1, "{b}");
+    }
+
+    #[test]
+    fn the_arm_holds_the_bar_at_its_reference_against_the_human() {
+        let m = open();
+        let mut p = Pair::new(PairConfig::default(), Pose2::new(5.0, 5.0, 0.0), &m);
+        // A backward pull at the bar's end, side by side: torque −0.8 m × 8 N = −6.4 N·m.
+        let pull = Vec2::new(-8.0, 0.0);
+        assert!((p.yaw_torque(&pull) + 6.4).abs() < 1e-9);
+        for _ in 0..200 {
+            let tau = p.yaw_torque(&pull);
+            p.integrate([0.0, 0.0], tau, 0.0, BETA_SIDE, 0.01);
+        }
+        // deflected by about 6.4 / 80 rad, and still
+        assert!((p.beta - (BETA_SIDE - 6.4 / 80.0)).abs() < 2e-3, "{}", p.beta);
+        assert!(p.beta_rate.abs() < 1e-3);
+        // The reference moves behind (the human walks round): the bar follows, within the joint's range.
+        for k in 0..400 {
+            let r = BETA_SIDE + (BETA_BEHIND - BETA_SIDE) * (k as f64 / 300.0).min(1.0);
+            p.integrate([0.0, 0.0], 0.0, 0.0, r, 0.01);
+            assert!((BETA_BEHIND..=BETA_SIDE).contains(&p.beta));
+        }
+        assert!((p.beta - BETA_BEHIND).abs() < 1e-6, "{}", p.beta);
+        // Pushing forward side by side presses on the joint's stop: it stays at the side.
+        let mut q = Pair::new(PairConfig::default(), Pose2::new(5.0, 5.0, 0.0), &m);
+        for _ in 0..100 {
+            let tau = q.yaw_torque(&Vec2::new(20.0, 0.0));
+            q.integrate([0.0, 0.0], tau, 0.0, BETA_SIDE, 0.01);
+        }
+        assert_eq!(q.beta, BETA_SIDE);
     }
 }

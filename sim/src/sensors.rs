@@ -39,12 +39,14 @@ pub struct SensorConfig {
     pub leg_radius_m: f64,
     /// Half the distance between the legs [m].
     pub leg_spread_m: f64,
-    /// Force noise σ per axis [N].
+    /// Force noise σ per axis of the published (period-averaged) reading [N].
     pub force_noise_n: f64,
     /// σ of the per-run residual bias after calibration, per axis [N].
     pub force_bias_n: f64,
     /// Orientation of the F/T sensor in the base frame, roll/pitch/yaw [deg].
     pub ft_rpy_deg: [f64; 3],
+    /// σ of the motion capture's position noise per axis [m].
+    pub mocap_noise_m: f64,
 }
 
 impl Default for SensorConfig {
@@ -60,9 +62,10 @@ impl Default for SensorConfig {
             frame_drop: 0.005,
             leg_radius_m: 0.06,
             leg_spread_m: 0.12,
-            force_noise_n: 0.3,
+            force_noise_n: 0.15,
             force_bias_n: 0.2,
             ft_rpy_deg: [0.0, 0.0, 0.0],
+            mocap_noise_m: 0.0005,
         }
     }
 }
@@ -98,8 +101,16 @@ fn ray_circle(o: &Vec2, d: &Vec2, c: &Vec2, r: f64) -> Option<f64> {
 }
 
 /// The LiDAR's scan at time `t`, or `None` if this frame is dropped.
-/// With `partner` false the human and the bar are absent (the robot alone).
-pub fn lidar(map: &Map, pair: &Pair, cfg: &SensorConfig, partner: bool, t: f64, rng: &mut ChaCha8Rng) -> Option<LaserScan> {
+/// `partner` is the human's body (centre and heading); with none, the human and the
+/// bar are absent (the robot alone).
+pub fn lidar(
+    map: &Map,
+    pair: &Pair,
+    cfg: &SensorConfig,
+    partner: Option<(Vec2, f64)>,
+    t: f64,
+    rng: &mut ChaCha8Rng,
+) -> Option<LaserScan> {
     if rng.random::<f64>() < cfg.frame_drop {
         return None;
     }
@@ -109,8 +120,8 @@ pub fn lidar(map: &Map, pair: &Pair, cfg: &SensorConfig, partner: bool, t: f64, 
     let fov = cfg.fov_deg.to_radians();
     let inc = fov / (cfg.beams.max(2) - 1) as f64;
     let amin = -fov / 2.0;
-    let human = pair.human();
-    let side = pair.pose.vector_to_world(Vec2::new(0.0, cfg.leg_spread_m));
+    let (human, heading) = partner.unwrap_or((Vec2::zeros(), 0.0));
+    let side = Vec2::new(-heading.sin(), heading.cos()) * cfg.leg_spread_m;
     let legs = [human + side, human - side];
     let (wrist, hand) = (pair.wrist(), pair.hand());
     let noise = Normal::new(0.0, cfg.range_noise_m.max(1e-12)).ok();
@@ -120,7 +131,7 @@ pub fn lidar(map: &Map, pair: &Pair, cfg: &SensorConfig, partner: bool, t: f64, 
             let a = sensor.yaw + amin + inc * i as f64;
             let d = Vec2::new(a.cos(), a.sin());
             let mut r = map.raycast(&o, a, cfg.range_max_m).unwrap_or(f64::INFINITY);
-            if partner {
+            if partner.is_some() {
                 for leg in &legs {
                     if let Some(t) = ray_circle(&o, &d, leg, cfg.leg_radius_m) {
                         r = r.min(t);
@@ -151,21 +162,27 @@ pub fn lidar(map: &Map, pair: &Pair, cfg: &SensorConfig, partner: bool, t: f64, 
     })
 }
 
-/// The wrist F/T reading: what the human exerts through the bar, minus the robot's
-/// own acceleration of the object (eq. 8), plus the object's weight, bias and noise,
-/// in the sensor frame.
+/// What the bar transmits to the wrist now, horizontal, base frame [N]: the human's
+/// arm force at its far end less the force that accelerates the bar (its mass times
+/// its midpoint's acceleration: eq. 8's robot term, and the bar's swing).
+pub fn transmitted_force(pair: &Pair, human_force_world: &Vec2) -> Vec2 {
+    pair.pose.vector_to_body(*human_force_world - pair.mid_accel * pair.cfg.object_mass_kg)
+}
+
+/// The wrist F/T reading published at a tick: `transmitted_base` — what the bar
+/// transmitted (see [`transmitted_force`]), averaged by the sensor's driver over the
+/// publishing period — plus the bar's weight, with the sensor's bias and noise, in
+/// the sensor frame.
 pub fn wrist_ft(
     pair: &Pair,
-    human_force_world: &Vec2,
+    transmitted_base: &Vec2,
     bias: &Vector3<f64>,
     cfg: &SensorConfig,
     t: f64,
     rng: &mut ChaCha8Rng,
 ) -> WrenchStamped {
-    let h_base = pair.pose.vector_to_body(*human_force_world);
-    let inertial = Vec2::new(pair.accel, pair.velocity[0] * pair.velocity[1]) * pair.cfg.object_mass_kg;
     let weight = -pair.cfg.object_mass_kg * pia_forcemodel::GRAVITY;
-    let in_base = Vector3::new(h_base.x - inertial.x, h_base.y - inertial.y, weight);
+    let in_base = Vector3::new(transmitted_base.x, transmitted_base.y, weight);
     let [r, p, y] = cfg.ft_rpy_deg.map(f64::to_radians);
     let r_base_sensor = Rotation3::from_euler_angles(r, p, y);
     let noise = Normal::new(0.0, cfg.force_noise_n.max(1e-12)).ok();
@@ -238,7 +255,7 @@ mod tests {
         let pair = Pair::new(PairConfig::default(), Pose2::new(5.0, 5.0, 0.0), &m);
         let cfg = SensorConfig { range_noise_m: 0.0, beam_dropout: 0.0, frame_drop: 0.0, ..SensorConfig::default() };
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let s = lidar(&m, &pair, &cfg, true, 1.0, &mut rng).unwrap();
+        let s = lidar(&m, &pair, &cfg, Some((pair.slot_at(pair.beta), 0.0)), 1.0, &mut rng).unwrap();
         assert_eq!(s.ranges.len(), 666);
         assert_eq!(s.header.frame_id, "base_laser_link");
         // straight ahead: the wall at x = 10 from the laser at x = 5.202
@@ -256,7 +273,8 @@ mod tests {
         let cfg = SensorConfig { force_noise_n: 0.0, ..SensorConfig::default() };
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         // a human pushing along world +y = the robot's forward when it faces +y
-        let w = wrist_ft(&pair, &Vec2::new(0.0, 5.0), &Vector3::zeros(), &cfg, 0.0, &mut rng);
+        let f = transmitted_force(&pair, &Vec2::new(0.0, 5.0));
+        let w = wrist_ft(&pair, &f, &Vector3::zeros(), &cfg, 0.0, &mut rng);
         assert!((w.wrench.force.x - 5.0).abs() < 1e-9 && w.wrench.force.y.abs() < 1e-9);
         assert!((w.wrench.force.z + 0.75 * pia_forcemodel::GRAVITY).abs() < 1e-9);
     }
@@ -267,7 +285,8 @@ mod tests {
         let pair = Pair::new(PairConfig::default(), Pose2::new(5.0, 5.0, 0.0), &m);
         let cfg = SensorConfig { frame_drop: 0.5, beams: 10, ..SensorConfig::default() };
         let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let dropped = (0..1000).filter(|_| lidar(&m, &pair, &cfg, true, 0.0, &mut rng).is_none()).count();
+        let dropped =
+            (0..1000).filter(|_| lidar(&m, &pair, &cfg, Some((pair.slot_at(pair.beta), 0.0)), 0.0, &mut rng).is_none()).count();
         assert!((400..600).contains(&dropped), "{dropped}");
     }
 }
