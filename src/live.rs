@@ -92,7 +92,7 @@ pub struct ServeArgs {
     /// The service's name: its liveliness token is `pia/predictor/<name>`.
     #[arg(long, default_value = "default")]
     pub name: String,
-    /// Forget a robot after this many seconds without input.
+    /// Forget a robot after this many seconds without input (a lock-step robot: after 60 s at least).
     #[arg(long, default_value_t = 5.0)]
     pub quiet_timeout_s: f64,
     /// Topic names as TOML (`scan = "/scan_raw"`, ...); keys follow them.

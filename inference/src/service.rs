@@ -69,13 +69,17 @@ impl InputKind {
 pub struct ServiceConfig {
     /// A robot with no input for this long is forgotten [s].
     pub quiet_timeout_s: f64,
+    /// A lock-step robot is forgotten only after this long without input [s]: its lab
+    /// may hold a tick for its step timeout while a peer hangs (10 s by default), and
+    /// forgetting it then would lose its lock-step pacing for the rest of the run.
+    pub lockstep_quiet_timeout_s: f64,
     /// The most robots served at once (a robot beyond it is refused, counted).
     pub max_robots: usize,
 }
 
 impl Default for ServiceConfig {
     fn default() -> Self {
-        Self { quiet_timeout_s: 5.0, max_robots: 1024 }
+        Self { quiet_timeout_s: 5.0, lockstep_quiet_timeout_s: 60.0, max_robots: 1024 }
     }
 }
 
@@ -683,11 +687,15 @@ impl Service {
 
     /// Forgets robots with no input for the configured timeout; returns them.
     pub fn forget_quiet(&mut self) -> Vec<String> {
-        let timeout = self.cfg.quiet_timeout_s;
+        let (timeout, lockstep_timeout) =
+            (self.cfg.quiet_timeout_s, self.cfg.lockstep_quiet_timeout_s.max(self.cfg.quiet_timeout_s));
         let quiet: Vec<String> = self
             .robots
             .iter()
-            .filter(|(_, s)| s.last_seen.is_none_or(|t| t.elapsed().as_secs_f64() > timeout))
+            .filter(|(_, s)| {
+                let limit = if s.lockstep { lockstep_timeout } else { timeout };
+                s.last_seen.is_none_or(|t| t.elapsed().as_secs_f64() > limit)
+            })
             .map(|(r, _)| r.clone())
             .collect();
         for r in &quiet {

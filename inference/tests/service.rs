@@ -125,10 +125,12 @@ fn a_robot_that_goes_quiet_is_forgotten() {
     let window = WindowConfig { map_cells: 20, ..WindowConfig::default() };
     let device = Device::flex();
     let artifact = Artifact::untrained(CnnLstmConfig::new().with_map_cells(20), "t", 1, &device);
-    let cfg = ServiceConfig { quiet_timeout_s: 0.05, ..ServiceConfig::default() };
+    let cfg = ServiceConfig { quiet_timeout_s: 0.05, lockstep_quiet_timeout_s: 0.5, ..ServiceConfig::default() };
     let mut svc = Service::new(artifact, window, cfg).unwrap();
+    // A lock-step robot whose lab holds a tick (a peer hangs) is kept longer.
+    svc.begin_run("held", "run", true).unwrap();
     let mut w = WrenchStamped::default();
-    for (robot, sec) in [("quiet", 1), ("busy", 1)] {
+    for (robot, sec) in [("quiet", 1), ("busy", 1), ("held", 1)] {
         w.header.stamp = pia_msgs::Time::new(sec, 0);
         svc.on_payload(robot, InputKind::WristFt, &w.encode().unwrap()).unwrap();
     }
@@ -136,8 +138,15 @@ fn a_robot_that_goes_quiet_is_forgotten() {
     w.header.stamp = pia_msgs::Time::new(2, 0);
     svc.on_payload("busy", InputKind::WristFt, &w.encode().unwrap()).unwrap();
     assert_eq!(svc.forget_quiet(), vec!["quiet".to_string()]);
-    assert_eq!(svc.robots(), vec!["busy".to_string()]);
+    assert_eq!(svc.robots(), vec!["busy".to_string(), "held".to_string()]);
+    assert!(svc.is_lockstep("held"));
     assert_eq!(svc.counters().forgotten, 1);
+    // ... but not for ever.
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    w.header.stamp = pia_msgs::Time::new(3, 0);
+    svc.on_payload("busy", InputKind::WristFt, &w.encode().unwrap()).unwrap();
+    assert_eq!(svc.forget_quiet(), vec!["held".to_string()]);
+    assert_eq!(svc.counters().forgotten, 2);
 }
 
 /// One recorded run of scenario 6: every message with its log time.
