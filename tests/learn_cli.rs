@@ -50,7 +50,7 @@ fn windows_baselines_training_and_evaluation_end_to_end() {
     let report = ok(&["dataset", "build", "--runs", s(&runs), "--out", s(&win)]);
     assert!(report.contains("windows:"), "{report}");
     let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(win.join("manifest.json")).unwrap()).unwrap();
-    assert_eq!(manifest["layout_version"], 1);
+    assert_eq!(manifest["layout_version"], pia_dataset::LAYOUT_VERSION);
 
     ok(&["evaluate", "--baselines-only", "--data", s(&win), "--split", "test", "--out", s(&eval)]);
     let ev: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(eval.join("evaluation.json")).unwrap()).unwrap();
@@ -82,12 +82,13 @@ fn windows_baselines_training_and_evaluation_end_to_end() {
 
     // A model trained on another layout is a clear error.
     let meta = model.join("artifact.json");
-    let text = std::fs::read_to_string(&meta).unwrap().replace("\"layout_version\": 1", "\"layout_version\": 7");
+    let current = format!("\"layout_version\": {}", pia_dataset::LAYOUT_VERSION);
+    let text = std::fs::read_to_string(&meta).unwrap().replace(&current, "\"layout_version\": 7");
     std::fs::write(&meta, text).unwrap();
     let o = pia(&["evaluate", "--model", s(&model), "--data", s(&win), "--out", s(&eval)]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("layout 7") && err.contains("layout 1"), "{err}");
+    assert!(err.contains("layout 7") && err.contains(&format!("layout {}", pia_dataset::LAYOUT_VERSION)), "{err}");
 }
 
 #[test]

@@ -51,8 +51,8 @@ fn model() -> &'static Path {
             layout_version: pia_dataset::LAYOUT_VERSION,
             model_id: "e2e-untrained".into(),
             normalisation: Normalisation {
-                scalar_mean: [0.0; 8],
-                scalar_std: [5.0, 5.0, 1.0, 1.0, 0.5, 0.5, 5.0, 2.0],
+                scalar_mean: [0.0; 12],
+                scalar_std: [5.0, 5.0, 1.0, 1.0, 0.5, 0.5, 5.0, 2.0, 3.0, 3.0, 1.0, 1.0],
                 force_std: [5.0, 5.0],
                 velocity_mean: [0.0; 2],
                 velocity_std: [1.0; 2],
@@ -500,7 +500,7 @@ fn garbage_and_nan_on_every_key_are_counted_and_survived() {
     assert!(p.alive() && c.alive(), "a process died on bad input");
     // The queryable: a whole window gives a prediction, a malformed one an error reply.
     let frames: Vec<Value> = (0..20)
-        .map(|k| serde_json::json!({ "occupied": [k * 100 + 50, 5050], "scalars": [1.0, 0.5, 0.2, 0.0, 0.3, 0.0, 4.0, 0.1] }))
+        .map(|k| serde_json::json!({ "occupied": [k * 100 + 50, 5050], "scalars": [1.0, 0.5, 0.2, 0.0, 0.3, 0.0, 4.0, 0.1, 2.0, 3.0, 1.0, 0.0] }))
         .collect();
     let ask = |body: Vec<u8>| {
         let replies = lab.session.get(pia_live::PREDICT_QUERY_KEY).payload(body).timeout(Duration::from_secs(60)).wait().unwrap();

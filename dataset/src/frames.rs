@@ -72,7 +72,8 @@ pub fn frame_scalars(
     let to_goal = o.pose.vector_to_body(goal_world - o.pose.position());
     let dist = to_goal.norm();
     let angle = if dist > 0.0 { to_goal.y.atan2(to_goal.x) } else { 0.0 };
-    let values = [human.x, human.y, sfm.x, sfm.y, o.linear, o.angular, dist, angle];
+    let (x, y, c, s) = (o.pose.x, o.pose.y, o.pose.yaw.cos(), o.pose.yaw.sin());
+    let values = [human.x, human.y, sfm.x, sfm.y, o.linear, o.angular, dist, angle, x, y, c, s];
     if let Some(j) = values.iter().position(|v| !v.is_finite()) {
         return Err(crate::window_config::SCALAR_FEATURES[j]);
     }

@@ -146,6 +146,9 @@ pub fn import_h5(path: &Path, split: Split, cfg: &WindowConfig) -> Result<Window
                 }
             }
         }
+        // The public dataset has the first eight features; the robot's pose (layout 2)
+        // it does not record: those stay 0 for every frame (constant, so normalised to
+        // 0 and uninformative: a model trained on them learns nothing from the pose).
         for (j, name) in X_SCALARS.iter().enumerate() {
             let dataset = format!("/{case}/X/{name}");
             let v = read(case, "X", name, &[past, 2])?;

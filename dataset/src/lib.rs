@@ -35,7 +35,7 @@
 //!   and the goal's distance and bearing. Gaps (a dropped scan) are dropped
 //!   or repaired and counted; [`Splits`] are by volunteer, never by window;
 //!   [`Normalisation`] comes from the training split alone.
-//! - Frames are stored once (maps bit-packed, 1282 bytes a frame) and shared
+//! - Frames are stored once (maps bit-packed, 1298 bytes a frame) and shared
 //!   by the windows that overlap them: about 1.45 kB per window, 210 MB for
 //!   the paper's 246 runs of 60 s. [`WindowSet::fill_batch`] makes the f32
 //!   tensors a trainer needs; [`WindowSet::raw_past_force`] and friends
@@ -97,6 +97,6 @@ pub use read::{ReadError, RunReader, TopicInfo};
 pub use record::{LIBRARY, MESSAGE_ENCODING, PROFILE, RecordError, RecordStats, Recorder, RecorderOptions, SCHEMA_ENCODING};
 pub use split::Splits;
 pub use store::{BINARY_FILE, LAYOUT_VERSION, MANIFEST_FILE, MAP_INDEX_DOC, MemoryUse, WindowManifest, read_manifest};
-pub use window_config::{GapPolicy, N_SCALARS, SCALAR_FEATURES, Split, WINDOW_INDEX_BYTES, WindowConfig};
+pub use window_config::{GapPolicy, N_PUBLIC_SCALARS, N_SCALARS, SCALAR_FEATURES, Split, WINDOW_INDEX_BYTES, WindowConfig};
 pub use window_error::WindowError;
 pub use window_set::{Batch, Counts, RunSummary, Window, WindowSet};

@@ -1,6 +1,6 @@
 //! A window set on disk: `manifest.json` and `windows.bin`.
 //!
-//! # `windows.bin` (little endian, [`LAYOUT_VERSION`] 1)
+//! # `windows.bin` (little endian, [`LAYOUT_VERSION`] 2: twelve scalars a frame; version 1 had eight and is refused)
 //!
 //! | bytes | field |
 //! |---|---|
@@ -9,7 +9,7 @@
 //! | 4 × 5 | past, future, map_cells, map_bytes per frame, scalars per frame (u32) |
 //! | 8 × 2 | frames, windows (u64) |
 //! | frames × map_bytes | bit-packed maps (cell `i` = byte `i / 8`, bit `i % 8`) |
-//! | frames × 8 × 4 | scalars (f32, [`SCALAR_FEATURES`](crate::SCALAR_FEATURES) order) |
+//! | frames × 12 × 4 | scalars (f32, [`SCALAR_FEATURES`](crate::SCALAR_FEATURES) order) |
 //! | windows × 12 | first frame (u32), run (u32), split (u8: 0 train, 1 val, 2 test), 3 zero bytes |
 //! | windows × future × 2 × 4 | future human force (f32) |
 //! | windows × future × 2 × 4 | future velocity (f32) |
@@ -32,7 +32,7 @@ use crate::window_set::{Counts, RunSummary, Window, WindowSet};
 
 /// Version of the on-disk window layout (manifest and binary file). A set of
 /// another version is refused by [`WindowSet::load`]: rebuild it.
-pub const LAYOUT_VERSION: u32 = 1;
+pub const LAYOUT_VERSION: u32 = 2;
 
 /// File name of the manifest in a window set's folder.
 pub const MANIFEST_FILE: &str = "manifest.json";

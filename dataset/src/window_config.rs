@@ -21,12 +21,22 @@ pub const SCALAR_FEATURES: [&str; N_SCALARS] = [
     "velocity_angular",
     "distance_goal_magnitude",
     "distance_goal_angle",
+    "pose_x",
+    "pose_y",
+    "pose_cos_yaw",
+    "pose_sin_yaw",
 ];
 
 /// Number of scalar features per frame: human force (x, y) in N, SFM force
 /// (x, y) in N, velocity (linear \[m/s\], angular \[rad/s\]), distance to the goal
-/// (magnitude \[m\], angle \[rad\]), in [`SCALAR_FEATURES`] order.
-pub const N_SCALARS: usize = 8;
+/// (magnitude \[m\], angle \[rad\]) — the public dataset's eight — then, since
+/// layout version 2, the robot's pose in the frame its odometry and the goal share
+/// (x, y \[m\], cos and sin of the yaw): where the pair is on the lab's routes, which
+/// the human's leading into a turn depends on. In [`SCALAR_FEATURES`] order.
+pub const N_SCALARS: usize = 12;
+
+/// The public dataset's scalar features (the first eight of [`SCALAR_FEATURES`]).
+pub const N_PUBLIC_SCALARS: usize = 8;
 
 /// Bytes of a window's index entry in memory and on disk: first frame (u32),
 /// run (u32), split (u8) and padding.
@@ -248,7 +258,7 @@ impl WindowConfig {
         self.map_bits().div_ceil(8)
     }
 
-    /// Bytes of one stored frame: its packed map and [`N_SCALARS`] f32 (1282 for 100 × 100).
+    /// Bytes of one stored frame: its packed map and [`N_SCALARS`] f32 (1298 for 100 × 100).
     pub fn frame_bytes(&self) -> usize {
         self.map_bytes() + N_SCALARS * 4
     }
@@ -308,7 +318,7 @@ mod tests {
         let cfg = WindowConfig::default();
         cfg.validate().unwrap();
         assert_eq!(cfg.map_bytes(), 1250);
-        assert_eq!(cfg.frame_bytes(), 1282);
+        assert_eq!(cfg.frame_bytes(), 1298);
         assert_eq!(cfg.window_bytes(), 172);
     }
 
@@ -359,7 +369,7 @@ mod tests {
         // 246 runs of 60 s: 601 frames, 572 windows, 591 stored frames each.
         let cfg = WindowConfig::default();
         let bytes = cfg.estimate_bytes(246, 60.0);
-        assert_eq!(bytes, 246 * (591 * 1282 + 572 * 172));
+        assert_eq!(bytes, 246 * (591 * 1298 + 572 * 172));
         assert!(bytes < 256 << 20, "{bytes}");
     }
 }

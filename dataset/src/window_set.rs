@@ -130,10 +130,10 @@ pub struct Batch {
 /// # Memory
 ///
 /// A frame is its bit-packed map (`⌈map_cells² / 8⌉` bytes: 1250 for
-/// 100 × 100) and 8 f32 scalars: 1282 bytes. A window adds a 12-byte index
+/// 100 × 100) and 12 f32 scalars: 1298 bytes. A window adds a 12-byte index
 /// entry and its targets (10 × 2 force + 10 × 2 velocity f32, 160 bytes):
 /// 172 bytes. Windows of a run overlap and share its frames, so a long run
-/// costs about 1282 + 172 = 1454 bytes per window with stride 1 (the 20 maps
+/// costs about 1298 + 172 = 1470 bytes per window with stride 1 (the 20 maps
 /// of a window as f32 would be 800 kB). The paper's 246 runs of about 60 s
 /// (601 frames, 572 windows each) need about 210 MB
 /// ([`WindowConfig::estimate_bytes`]). Maps become f32 only in

@@ -13,11 +13,25 @@ fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)
 }
 
-/// The scalars of sequence frame `j` (make_h5.py's formulas).
-fn scalars(j: usize) -> [f32; 8] {
+/// The scalars of sequence frame `j` (make_h5.py's formulas); the public dataset has
+/// no pose, so the four pose features (layout 2) are 0.
+fn scalars(j: usize) -> [f32; 12] {
     let j = j as f64;
-    [0.5 * j + 1.0, -0.25 * j, 0.125 * j, 2.0 - 0.125 * j, 0.25 + 0.0078125 * j, -0.03125 * j, 5.0 - 0.125 * j, 0.0625 * j]
-        .map(|v| v as f32)
+    [
+        0.5 * j + 1.0,
+        -0.25 * j,
+        0.125 * j,
+        2.0 - 0.125 * j,
+        0.25 + 0.0078125 * j,
+        -0.03125 * j,
+        5.0 - 0.125 * j,
+        0.0625 * j,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+    ]
+    .map(|v| v as f32)
 }
 
 /// The occupied cells of sequence frame `j`: (j, 50) and (99 − j, 7).
@@ -56,7 +70,7 @@ fn public_layout_reads_back_exactly() {
     // A training file gets its normalisation: over its 41 distinct frames.
     let norm = set.normalisation().unwrap();
     assert_eq!(norm.frames, 41);
-    let frames: Vec<[f32; 8]> = (0..21).chain(100..120).map(scalars).collect();
+    let frames: Vec<[f32; 12]> = (0..21).chain(100..120).map(scalars).collect();
     assert_eq!(Normalisation::from_frames(&frames).as_ref(), Some(norm));
     let batch = set.batch(&[2]).unwrap();
     assert_eq!(batch.maps.iter().filter(|v| **v == 1.0).count(), 40);

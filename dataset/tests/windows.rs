@@ -331,7 +331,7 @@ fn fill_batch_makes_the_trainers_tensors() {
     let b = set.batch(&picks).unwrap();
     assert_eq!(b.size, 2);
     assert_eq!(b.maps.len(), 2 * 20 * 100 * 100);
-    assert_eq!(b.scalars.len(), 2 * 20 * 8);
+    assert_eq!(b.scalars.len(), 2 * 20 * pia_dataset::N_SCALARS);
     assert_eq!((b.targets.len(), b.future_velocity.len()), (2 * 10 * 2, 2 * 10 * 2));
     for (i, &w) in picks.iter().enumerate() {
         for k in 0..20 {
@@ -340,8 +340,9 @@ fn fill_batch_makes_the_trainers_tensors() {
             assert_eq!(ones, expected_cells(w + k));
             assert!(map.iter().all(|v| *v == 0.0 || *v == 1.0));
             let raw = set.raw_past_scalars(w).unwrap()[k];
-            let got = &b.scalars[(i * 20 + k) * 8..(i * 20 + k + 1) * 8];
-            for j in 0..8 {
+            let n = pia_dataset::N_SCALARS;
+            let got = &b.scalars[(i * 20 + k) * n..(i * 20 + k + 1) * n];
+            for j in 0..n {
                 assert_eq!(got[j], (raw[j] - norm.mean[j]) / norm.std[j]);
             }
         }
@@ -372,7 +373,7 @@ fn save_load_round_trip_and_damaged_files() {
     assert_eq!(manifest.counts.repaired, 21);
     assert_eq!(manifest.bytes_per_window, set.bytes_per_window());
     assert_eq!(manifest.runs[0].frames, 50);
-    assert_eq!(manifest.memory.frame_bytes, 1282);
+    assert_eq!(manifest.memory.frame_bytes, 1298);
     let bin = std::fs::read(out.join(BINARY_FILE)).unwrap();
     assert_eq!(manifest.binary_bytes, bin.len() as u64);
 
@@ -425,7 +426,7 @@ fn a_window_costs_under_2_kb_in_a_long_run() {
     assert_eq!(set.len(), 271);
     assert_eq!(set.frame_count(), 290);
     let per_window = set.bytes_per_window();
-    assert_eq!(per_window, (290.0 * 1282.0 + 271.0 * 172.0) / 271.0);
+    assert_eq!(per_window, (290.0 * 1298.0 + 271.0 * 172.0) / 271.0);
     assert!(per_window < 2048.0, "{per_window}");
     // The paper's 246 runs of 60 s fit in a few hundred MB.
     let total = WindowConfig::default().estimate_bytes(246, 60.0);

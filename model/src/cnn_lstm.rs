@@ -16,8 +16,9 @@ pub struct CnnLstmConfig {
     /// Occupancy grid side, cells (the public dataset: 100).
     #[config(default = 100)]
     pub map_cells: usize,
-    /// Scalar inputs per step: human force (2), environment force (2), velocity (2), goal distance/angle (2).
-    #[config(default = 8)]
+    /// Scalar inputs per step: human force (2), environment force (2), velocity (2),
+    /// goal distance/angle (2), the robot's pose (x, y, cos and sin of the yaw: 4).
+    #[config(default = 12)]
     pub scalar_features: usize,
     /// Past steps (2 s at 10 Hz).
     #[config(default = 20)]

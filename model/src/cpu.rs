@@ -777,7 +777,7 @@ mod tests {
         let cpu = CpuCnnLstm::from_model(&model, 20).unwrap();
         assert_eq!(cpu.encode(&[vec![3, 400, 10_000]]), cpu.encode(&[vec![3]]));
         let e = cpu.forward_features(&[0.0; 7], 1, 20).unwrap_err();
-        assert!(e.to_string().contains("expected 1 × 20 × 40"), "{e}");
+        assert!(e.to_string().contains("expected 1 × 20 × 44"), "{e}");
     }
 
     #[test]
@@ -816,7 +816,7 @@ mod tests {
     fn non_finite_features_are_an_error_on_every_path() {
         let device = Device::flex();
         let cpu = CpuCnnLstm::from_model(&CnnLstmConfig::new().with_map_cells(20).init(&device), 20).unwrap();
-        let mut feats = vec![0.1f32; 20 * 40];
+        let mut feats = vec![0.1f32; 20 * 44];
         feats[17] = f32::NAN;
         for isa in isas() {
             let e = CpuCnnLstm { isa, ..cpu.clone() }.forward_features(&feats, 1, 20).unwrap_err();

@@ -14,7 +14,7 @@ pub const PAST: usize = 20;
 /// Predicted steps (1 s at 10 Hz).
 pub const HORIZON: usize = 10;
 /// Scalar features per step.
-pub const SCALARS: usize = 8;
+pub const SCALARS: usize = 12;
 
 /// A batch of windows in plain buffers (row-major), as the dataset fills them.
 #[derive(Debug, Clone, Copy)]
@@ -327,7 +327,7 @@ mod tests {
         let feats = p.encode_grid(&maps[..400], 20).unwrap();
         assert_eq!(feats.len(), 32);
         assert!(p.encode_grid(&maps[..399], 20).unwrap_err().to_string().contains("399"));
-        let (out, k) = p.forward_features(vec![0.1; PAST * 40], 1).unwrap();
+        let (out, k) = p.forward_features(vec![0.1; PAST * (32 + SCALARS)], 1).unwrap();
         assert_eq!((out.len(), k), (HORIZON * 4, 4));
         assert!(p.forward_features(vec![0.1; 7], 1).is_err());
     }
