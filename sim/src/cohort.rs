@@ -231,35 +231,36 @@ pub fn cohort(n: usize, seed: u64, ranges: &TraitRanges) -> Result<Vec<Volunteer
     let draw = |r: Range, rng: &mut ChaCha8Rng| if r[1] > r[0] { rng.random_range(r[0]..=r[1]) } else { r[0] };
     (0..n)
         .map(|i| {
+            // The order of the draws is the cohort's contract: the body's traits come last.
+            let mut d = |r: Range| draw(r, &mut rng);
+            let (preferred_speed_mps, force_gain, strength_n) =
+                (d(ranges.preferred_speed_mps), d(ranges.force_gain), d(ranges.strength_n));
+            let (reaction_delay_s, force_noise_n, patience_s) =
+                (d(ranges.reaction_delay_s), d(ranges.force_noise_n), d(ranges.patience_s));
+            let (shortest_bias, button_readiness, button_delay_s) =
+                (d(ranges.shortest_bias), d(ranges.button_readiness), d(ranges.button_delay_s));
+            let (wrong_button_rate, sight_range_m) = (d(ranges.wrong_button_rate), d(ranges.sight_range_m));
+            let route_draws = (0..MAX_DECISIONS).map(|_| rng.random::<f64>()).collect();
+            let mut d = |r: Range| draw(r, &mut rng);
             let traits = Traits {
-                preferred_speed_mps: draw(ranges.preferred_speed_mps, &mut rng),
-                force_gain: draw(ranges.force_gain, &mut rng),
-                strength_n: draw(ranges.strength_n, &mut rng),
-                reaction_delay_s: draw(ranges.reaction_delay_s, &mut rng),
-                force_noise_n: draw(ranges.force_noise_n, &mut rng),
-                patience_s: draw(ranges.patience_s, &mut rng),
-                shortest_bias: draw(ranges.shortest_bias, &mut rng),
-                button_readiness: draw(ranges.button_readiness, &mut rng),
-                button_delay_s: draw(ranges.button_delay_s, &mut rng),
-                wrong_button_rate: draw(ranges.wrong_button_rate, &mut rng),
-                sight_range_m: draw(ranges.sight_range_m, &mut rng),
-                route_draws: (0..MAX_DECISIONS).map(|_| rng.random::<f64>()).collect(),
-                arm_stiffness_n_m: 0.0,
-                arm_damping_ns_m: 0.0,
-                anticipation_s: 0.0,
-                walk_speed_mps: 0.0,
-                sideways_speed_mps: 0.0,
-                walk_accel_mps2: 0.0,
-            };
-            // The body's traits are drawn after the others.
-            let traits = Traits {
-                arm_stiffness_n_m: draw(ranges.arm_stiffness_n_m, &mut rng),
-                arm_damping_ns_m: draw(ranges.arm_damping_ns_m, &mut rng),
-                anticipation_s: draw(ranges.anticipation_s, &mut rng),
-                walk_speed_mps: draw(ranges.walk_speed_mps, &mut rng),
-                sideways_speed_mps: draw(ranges.sideways_speed_mps, &mut rng),
-                walk_accel_mps2: draw(ranges.walk_accel_mps2, &mut rng),
-                ..traits
+                preferred_speed_mps,
+                force_gain,
+                strength_n,
+                reaction_delay_s,
+                force_noise_n,
+                patience_s,
+                shortest_bias,
+                button_readiness,
+                button_delay_s,
+                wrong_button_rate,
+                sight_range_m,
+                route_draws,
+                arm_stiffness_n_m: d(ranges.arm_stiffness_n_m),
+                arm_damping_ns_m: d(ranges.arm_damping_ns_m),
+                anticipation_s: d(ranges.anticipation_s),
+                walk_speed_mps: d(ranges.walk_speed_mps),
+                sideways_speed_mps: d(ranges.sideways_speed_mps),
+                walk_accel_mps2: d(ranges.walk_accel_mps2),
             };
             Ok(Volunteer { id: format!("v{:02}", i + 1), seed: rng.random(), traits })
         })

@@ -599,7 +599,8 @@ impl Human {
         };
         // They also walk with the bar's pull, felt a reflex latency late (beyond what
         // they mean to exert): a partner's pull is followed faster than it is seen.
-        let pull = self.felt.front().copied().unwrap_or_else(Vec2::zeros) - self.intended_force(pair, k);
+        let intended = self.intended_force(pair, k);
+        let pull = self.felt.front().copied().unwrap_or_else(Vec2::zeros) - intended;
         v_cmd -= pull / BODY_ADMITTANCE_NS_M;
         let d = map.distance_to_solid(&self.body.position);
         let keep = self.body.radius + 0.1;
@@ -624,7 +625,6 @@ impl Human {
         // move the hand to bring it to what they mean to exert (K·lead), at a bandwidth
         // of FORCE_RATE: people keep the internal force of a carried object low.
         let felt_force = self.felt.front().copied().unwrap_or_else(Vec2::zeros);
-        let intended = self.intended_force(pair, k);
         let comply = (felt_force - intended) * (FORCE_RATE / k);
         let v_hand = felt.hand_v + (hand_pred + self.lead - self.hand_anchor) / POSTURE_S - comply;
         self.hand_anchor += v_hand * dt;

@@ -111,21 +111,22 @@ fn spectrum_split(x: &[f64], dt: f64, cut_hz: f64) -> (f64, f64) {
     }
     let mean = x.iter().sum::<f64>() / n as f64;
     let y: Vec<f64> = x.iter().map(|v| v - mean).collect();
-    let (mut low, mut total) = (0.0, 0.0);
-    // Positive frequencies k = 1..=n/2 (each counts twice but for Nyquist; the ratio is what matters).
-    for k in 1..=n / 2 {
+    // Parseval: over the positive frequencies (each counted twice but Nyquist) the
+    // energy is n·Σy² (the mean removed, the zero frequency holds none).
+    let total = n as f64 * y.iter().map(|v| v * v).sum::<f64>();
+    let mut low = 0.0;
+    // Only the bins below the cut are summed; each by rotating a unit phasor (no trig per sample).
+    for k in (1..=n / 2).take_while(|k| (*k as f64) / (n as f64 * dt) < cut_hz) {
         let w = -2.0 * std::f64::consts::PI * k as f64 / n as f64;
+        let (step_re, step_im) = (w.cos(), w.sin());
+        let (mut c, mut sn) = (1.0f64, 0.0f64);
         let (mut re, mut im) = (0.0, 0.0);
-        for (j, v) in y.iter().enumerate() {
-            let a = w * j as f64;
-            re += v * a.cos();
-            im += v * a.sin();
+        for v in &y {
+            re += v * c;
+            im += v * sn;
+            (c, sn) = (c * step_re - sn * step_im, c * step_im + sn * step_re);
         }
-        let p = (re * re + im * im) * if 2 * k == n { 1.0 } else { 2.0 };
-        total += p;
-        if (k as f64) / (n as f64 * dt) < cut_hz {
-            low += p;
-        }
+        low += (re * re + im * im) * if 2 * k == n { 1.0 } else { 2.0 };
     }
     (low, total)
 }
