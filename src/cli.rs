@@ -128,6 +128,11 @@ pub enum Command {
         /// Also predict the next 10 velocities.
         #[arg(long)]
         predict_velocity: bool,
+        /// What the network learns a residual over: `linear` (default: the linear
+        /// baseline fitted on the same training split, which the network starts at and
+        /// corrects) or `persistence` (the last force; the network alone).
+        #[arg(long, value_parser = ["linear", "persistence"])]
+        residual: Option<String>,
         /// Continue from OUT/checkpoint after an interruption.
         #[arg(long)]
         resume: bool,
@@ -325,6 +330,7 @@ pub fn run(cli: Cli) -> Result<()> {
             max_train_windows,
             max_val_windows,
             predict_velocity,
+            residual,
             resume,
             device,
         } => {
@@ -356,6 +362,9 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             if predict_velocity {
                 cfg.model.predict_velocity = true;
+            }
+            if let Some(r) = residual {
+                cfg.residual_base = r.parse().map_err(|e: String| anyhow::anyhow!(e))?;
             }
             if cfg.batch_size == 0 || cfg.epochs == 0 || !(cfg.learning_rate.is_finite() && cfg.learning_rate > 0.0) {
                 anyhow::bail!("--epochs and --batch-size must be at least 1 and --lr positive");

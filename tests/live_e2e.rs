@@ -58,6 +58,7 @@ fn model() -> &'static Path {
                 velocity_std: [1.0; 2],
             },
             map_cells: 100,
+            residual: pia_model::ResidualBase::Persistence,
             notes: Value::Null,
         };
         Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();

@@ -34,6 +34,7 @@ fn tiny_model(dir: &Path) {
             velocity_std: [1.0; 2],
         },
         map_cells: 20,
+        residual: pia_model::ResidualBase::Persistence,
         notes: serde_json::Value::Null,
     };
     Artifact::save(dir, &model, &cfg, &meta, None).unwrap();

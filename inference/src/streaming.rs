@@ -3,7 +3,7 @@
 use std::collections::{BTreeMap, VecDeque};
 
 use burn::tensor::Tensor;
-use pia_model::{CnnLstmPredictor, PAST, Prediction, SCALARS, WindowBatch, decode_output};
+use pia_model::{CnnLstmPredictor, PAST, Prediction, SCALARS, WindowBatch};
 use thiserror::Error;
 
 /// A frame that cannot be used (counted, the robot's window is kept).
@@ -159,16 +159,18 @@ impl StreamingPredictor {
         let d = self.feature_dim + SCALARS;
         let mut feats = Vec::with_capacity(b * PAST * d);
         let mut past_force = Vec::with_capacity(b * PAST * 2);
+        let mut scalars = Vec::with_capacity(b * PAST * SCALARS);
         for (_, w) in &ready {
             for f in w.iter() {
                 feats.extend_from_slice(&f.features);
                 feats.extend_from_slice(&f.scalars_norm);
+                scalars.extend_from_slice(&f.scalars_norm);
                 past_force.extend_from_slice(&f.force);
             }
         }
         let (values, k) = self.predictor.forward_features(feats, b).map_err(|e| InferenceError::Model(e.to_string()))?;
-        let view = WindowBatch { batch: b, map_cells: self.cells, maps: &[], scalars: &[], past_force: &past_force };
-        let preds = decode_output(values, &view, k, self.predictor.norm());
+        let view = WindowBatch { batch: b, map_cells: self.cells, maps: &[], scalars: &scalars, past_force: &past_force };
+        let preds = self.predictor.decode(values, &view, k).map_err(|e| InferenceError::Model(e.to_string()))?;
         self.stats.predictions += b as u64;
         Ok(ready.iter().zip(preds).map(|((r, w), p)| (r.to_string(), w.back().map_or(0, |f| f.stamp_ns), p)).collect())
     }

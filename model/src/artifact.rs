@@ -12,10 +12,11 @@ use serde::{Deserialize, Serialize};
 use crate::baselines::LinearAr;
 use crate::cnn_lstm::{CnnLstm, CnnLstmConfig};
 use crate::error::ModelError;
-use crate::predictor::{CnnLstmPredictor, SCALARS};
+use crate::predictor::{CnnLstmPredictor, ResidualBase, SCALARS};
 
-/// Version of the artifact folder's format.
-pub const ARTIFACT_VERSION: u32 = 1;
+/// Version of the artifact folder's format (2 added [`ArtifactMeta::residual`];
+/// version-1 folders still load, as residuals over persistence).
+pub const ARTIFACT_VERSION: u32 = 2;
 
 /// The statistics the inputs were normalised with (from the training split only).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -58,6 +59,9 @@ pub struct ArtifactMeta {
     pub normalisation: Normalisation,
     /// Grid side the model expects.
     pub map_cells: usize,
+    /// What the network's output is a residual over (absent in version 1: persistence).
+    #[serde(default)]
+    pub residual: ResidualBase,
     /// Anything else worth keeping (training summary, dataset manifest digest).
     #[serde(default)]
     pub notes: serde_json::Value,
@@ -91,6 +95,7 @@ impl Artifact {
             model_id: model_id.into(),
             normalisation: norm.clone(),
             map_cells: config.map_cells,
+            residual: ResidualBase::Persistence,
             notes: serde_json::Value::Null,
         };
         let predictor = CnnLstmPredictor::new(config.init(device), config.map_cells, norm, device.clone());
@@ -121,7 +126,7 @@ impl Artifact {
     pub fn load(dir: &Path, expected_layout: u32, device: &Device) -> Result<Self, ModelError> {
         let text = std::fs::read_to_string(dir.join("artifact.json")).map_err(|e| err(dir, format!("artifact.json: {e}")))?;
         let meta: ArtifactMeta = serde_json::from_str(&text).map_err(|e| err(dir, format!("artifact.json: {e}")))?;
-        if meta.artifact_version != ARTIFACT_VERSION {
+        if !(1..=ARTIFACT_VERSION).contains(&meta.artifact_version) {
             return Err(err(dir, format!("artifact format {} (this build reads {ARTIFACT_VERSION})", meta.artifact_version)));
         }
         if meta.layout_version != expected_layout {
@@ -138,11 +143,18 @@ impl Artifact {
         }
         let model =
             config.init(device).try_load_file(dir.join("model.bpk")).map_err(|e| err(dir, format!("model.bpk: {e:?}")))?;
-        let linear = match std::fs::read_to_string(dir.join("linear.json")) {
+        let linear: Option<LinearAr> = match std::fs::read_to_string(dir.join("linear.json")) {
             Ok(t) => Some(serde_json::from_str(&t).map_err(|e| err(dir, format!("linear.json: {e}")))?),
-            Err(_) => None,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+            Err(e) => return Err(err(dir, format!("linear.json: {e}"))),
         };
-        let predictor = CnnLstmPredictor::new(model, config.map_cells, meta.normalisation.clone(), device.clone());
+        let mut predictor = CnnLstmPredictor::new(model, config.map_cells, meta.normalisation.clone(), device.clone());
+        if meta.residual == ResidualBase::Linear {
+            let base = linear.clone().ok_or_else(|| {
+                err(dir, "the network predicts residuals over the linear model, and linear.json is missing")
+            })?;
+            predictor = predictor.with_linear_base(base)?;
+        }
         Ok(Self { meta, config, predictor, linear })
     }
 }

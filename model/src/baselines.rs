@@ -113,6 +113,23 @@ pub struct LinearAr {
     pub samples: usize,
 }
 
+impl LinearAr {
+    /// Checks the weights: [`LINEAR_FEATURES`] × 20 of them, all finite.
+    pub fn check(&self) -> Result<(), ModelError> {
+        if self.weights.len() != LINEAR_FEATURES * HORIZON * 2 {
+            return Err(ModelError::Shape(format!(
+                "linear model has {} weights, expected {}",
+                self.weights.len(),
+                LINEAR_FEATURES * HORIZON * 2
+            )));
+        }
+        if let Some(i) = self.weights.iter().position(|w| !w.is_finite()) {
+            return Err(ModelError::Fit(format!("linear model weight {i} is {}", self.weights[i])));
+        }
+        Ok(())
+    }
+}
+
 impl Predictor for LinearAr {
     fn name(&self) -> &'static str {
         "linear"

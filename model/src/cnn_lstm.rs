@@ -5,7 +5,7 @@
 use burn::config::Config;
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
-use burn::nn::{Linear, LinearConfig, PaddingConfig2d};
+use burn::nn::{Initializer, Linear, LinearConfig, PaddingConfig2d};
 use burn::prelude::s;
 use burn::tensor::activation::{relu, sigmoid, tanh};
 use burn::tensor::{Device, Tensor};
@@ -128,6 +128,15 @@ impl CnnLstm {
         let [_, c] = enc.dims();
         let features = Tensor::cat(vec![enc.reshape([b, t, c]), scalars], 2);
         self.forward_features(features)
+    }
+
+    /// The same network with its output head set to zero, so it outputs 0 until
+    /// trained: a residual model then starts exactly at its base.
+    pub fn with_zero_head(mut self) -> Self {
+        let [d_in, d_out] = self.head.weight.dims();
+        let device = self.head.weight.device();
+        self.head = LinearConfig::new(d_in, d_out).with_initializer(Initializer::Zeros).init(&device);
+        self
     }
 
     /// Number of predicted steps.

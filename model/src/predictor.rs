@@ -4,7 +4,10 @@ use std::sync::Arc;
 
 use burn::tensor::{Device, Tensor, TensorData};
 
+use serde::{Deserialize, Serialize};
+
 use crate::artifact::Normalisation;
+use crate::baselines::LinearAr;
 use crate::cnn_lstm::CnnLstm;
 use crate::cpu::CpuCnnLstm;
 use crate::error::ModelError;
@@ -72,8 +75,49 @@ pub trait Predictor {
     fn predict(&self, batch: &WindowBatch<'_>) -> Result<Vec<Prediction>, ModelError>;
 }
 
+/// What the CNN-LSTM's force output is a residual over.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ResidualBase {
+    /// `force_k = last_force + out_k · force_std` (the network alone).
+    #[default]
+    Persistence,
+    /// `force_k = linear_k + out_k · force_std`: the network corrects the linear
+    /// autoregressive model fitted on the same training split (a wide-and-deep
+    /// model: the linear part is closed-form, the deep part learns what it misses).
+    Linear,
+}
+
+impl ResidualBase {
+    /// `persistence` or `linear`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ResidualBase::Persistence => "persistence",
+            ResidualBase::Linear => "linear",
+        }
+    }
+}
+
+impl std::fmt::Display for ResidualBase {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for ResidualBase {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "persistence" => Ok(ResidualBase::Persistence),
+            "linear" => Ok(ResidualBase::Linear),
+            other => Err(format!("residual base {other:?}: expected persistence or linear")),
+        }
+    }
+}
+
 /// The CNN-LSTM as a [`Predictor`]: its output is a normalised residual over
-/// persistence, `force_k = last_force + out_k · force_std`.
+/// persistence, `force_k = last_force + out_k · force_std`, or over the linear model
+/// when built [`with_linear_base`](Self::with_linear_base).
 ///
 /// On the CPU (`Device::flex()`) and binary grids it runs [`CpuCnnLstm`], a host copy
 /// of the weights packed once here; otherwise (a GPU, or grids with other values)
@@ -84,13 +128,54 @@ pub struct CnnLstmPredictor {
     norm: Normalisation,
     device: Device,
     cpu: Option<Arc<CpuCnnLstm>>,
+    base: Option<Arc<LinearAr>>,
 }
 
 impl CnnLstmPredictor {
     /// Wraps a network trained with `norm` for grids of `map_cells × map_cells`.
     pub fn new(model: CnnLstm, map_cells: usize, norm: Normalisation, device: Device) -> Self {
         let cpu = (device == Device::flex()).then(|| CpuCnnLstm::from_model(&model, map_cells)).flatten().map(Arc::new);
-        Self { model, norm, device, cpu }
+        Self { model, norm, device, cpu, base: None }
+    }
+
+    /// The network's force output becomes a residual over `linear`
+    /// ([`ResidualBase::Linear`]); a model with the wrong number of weights, or any
+    /// weight not finite, is refused.
+    pub fn with_linear_base(mut self, linear: LinearAr) -> Result<Self, ModelError> {
+        linear.check()?;
+        self.base = Some(Arc::new(linear));
+        Ok(self)
+    }
+
+    /// What the force output is a residual over.
+    pub fn residual_base(&self) -> ResidualBase {
+        if self.base.is_some() { ResidualBase::Linear } else { ResidualBase::Persistence }
+    }
+
+    /// Turns the network's raw output `[B, horizon, per_step]` into predictions:
+    /// `batch` needs `past_force`, and `scalars` too over a linear base.
+    pub fn decode(&self, out: Vec<f32>, batch: &WindowBatch<'_>, per_step: usize) -> Result<Vec<Prediction>, ModelError> {
+        if out.len() != batch.batch * HORIZON * per_step || batch.past_force.len() != batch.batch * PAST * 2 {
+            return Err(ModelError::Shape(format!(
+                "{} outputs and {} past forces for {} windows of {per_step} per step",
+                out.len(),
+                batch.past_force.len(),
+                batch.batch
+            )));
+        }
+        let mut preds = decode_output(out, batch, per_step, &self.norm);
+        if let Some(base) = &self.base {
+            // decode_output added the last force; the linear model predicts the whole force.
+            for (i, (p, b)) in preds.iter_mut().zip(base.predict(batch)?).enumerate() {
+                let last = batch.last_force(i);
+                for (f, bf) in p.force.iter_mut().zip(&b.force) {
+                    for d in 0..2 {
+                        f[d] += bf[d] - last[d];
+                    }
+                }
+            }
+        }
+        Ok(preds)
     }
 
     /// The network.
@@ -243,13 +328,13 @@ impl Predictor for CnnLstmPredictor {
                 features.extend_from_slice(s);
             }
             let (values, k) = self.forward_features(features, batch.batch)?;
-            return Ok(decode_output(values, batch, k, &self.norm));
+            return self.decode(values, batch, k);
         }
         let (maps, scalars) = batch_tensors(batch, &self.device);
         let out = self.model.forward(maps, scalars);
         let [_, _, k] = out.dims();
         let values: Vec<f32> = out.into_data().try_to_vec::<f32>().map_err(|e| ModelError::Shape(format!("{e:?}")))?;
-        Ok(decode_output(values, batch, k, &self.norm))
+        self.decode(values, batch, k)
     }
 }
 
@@ -332,6 +417,46 @@ mod tests {
         assert!(p.forward_features(vec![0.1; 7], 1).is_err());
     }
 
+    fn linear_model() -> LinearAr {
+        use crate::baselines::LINEAR_FEATURES;
+        let weights = (0..LINEAR_FEATURES * HORIZON * 2).map(|i| ((i % 11) as f64 - 5.0) * 0.01).collect();
+        LinearAr { weights, samples: 100 }
+    }
+
+    #[test]
+    fn a_zero_head_over_a_linear_base_is_the_linear_model_and_over_persistence_holds_the_force() {
+        let device = Device::flex();
+        let model = CnnLstmConfig::new().with_map_cells(20).init(&device).with_zero_head();
+        let (maps, scalars, past) = inputs(3, 20);
+        let batch = WindowBatch { batch: 3, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+        let linear = linear_model();
+        let want = linear.predict(&batch).unwrap();
+        let p = CnnLstmPredictor::new(model.clone(), 20, norm(), device.clone()).with_linear_base(linear.clone()).unwrap();
+        assert_eq!(p.residual_base(), ResidualBase::Linear);
+        for (a, b) in p.predict(&batch).unwrap().iter().zip(&want) {
+            for k in 0..HORIZON {
+                for d in 0..2 {
+                    assert!((a.force[k][d] - b.force[k][d]).abs() < 1e-4, "{:?} vs {:?}", a.force[k], b.force[k]);
+                }
+            }
+        }
+        // The same network alone (over persistence) holds the last force.
+        let q = CnnLstmPredictor::new(model, 20, norm(), device);
+        assert_eq!(q.residual_base(), ResidualBase::Persistence);
+        for (i, pr) in q.predict(&batch).unwrap().iter().enumerate() {
+            assert!(pr.force.iter().all(|f| *f == batch.last_force(i)));
+        }
+        // A linear model of the wrong size, or with a weight not finite, is refused.
+        let mut short = linear.clone();
+        short.weights.pop();
+        assert!(p.clone().with_linear_base(short).unwrap_err().to_string().contains("weights"));
+        let mut nan = linear;
+        nan.weights[17] = f64::NAN;
+        assert!(p.clone().with_linear_base(nan).unwrap_err().to_string().contains("17"));
+        // Decoding checks the output's size against the batch.
+        assert!(p.decode(vec![0.0; 5], &batch, 2).is_err());
+    }
+
     #[test]
     fn velocity_head_has_four_outputs_per_step() {
         let device = Device::flex();
@@ -355,6 +480,7 @@ mod tests {
             model_id: "test".into(),
             normalisation: norm(),
             map_cells: 20,
+            residual: ResidualBase::Persistence,
             notes: serde_json::Value::Null,
         };
         Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();
@@ -365,6 +491,31 @@ mod tests {
         assert_eq!(a.predictor.predict(&batch).unwrap(), before);
         let e = Artifact::load(&dir, 2, &device).unwrap_err();
         assert!(e.to_string().contains("layout 1") && e.to_string().contains("layout 2"), "{e}");
+        // An artifact of format 1 (no `residual`) loads as a residual over persistence;
+        // a format from a newer build is refused by number.
+        let text = std::fs::read_to_string(dir.join("artifact.json")).unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v["artifact_version"] = 1.into();
+        v.as_object_mut().unwrap().remove("residual");
+        std::fs::write(dir.join("artifact.json"), v.to_string()).unwrap();
+        let old = Artifact::load(&dir, 1, &device).unwrap();
+        assert_eq!((old.meta.residual, old.predictor.residual_base()), (ResidualBase::Persistence, ResidualBase::Persistence));
+        assert_eq!(old.predictor.predict(&batch).unwrap(), before);
+        v["artifact_version"] = (ARTIFACT_VERSION + 1).into();
+        std::fs::write(dir.join("artifact.json"), v.to_string()).unwrap();
+        let e = Artifact::load(&dir, 1, &device).unwrap_err().to_string();
+        assert!(e.contains(&format!("format {}", ARTIFACT_VERSION + 1)), "{e}");
+        // Over the linear model: saved with it, loaded with it, the same predictions.
+        let lin_dir = dir.join("lin");
+        let meta_lin = ArtifactMeta { residual: ResidualBase::Linear, ..meta.clone() };
+        let m = CnnLstmConfig::new().with_map_cells(20).init(&device);
+        Artifact::save(&lin_dir, &m, &cfg, &meta_lin, Some(&linear_model())).unwrap();
+        let want = CnnLstmPredictor::new(m, 20, norm(), device.clone()).with_linear_base(linear_model()).unwrap();
+        let got = Artifact::load(&lin_dir, 1, &device).unwrap();
+        assert_eq!(got.predictor.predict(&batch).unwrap(), want.predict(&batch).unwrap());
+        std::fs::write(lin_dir.join("linear.json"), b"{\"weights\": [1.0], \"samples\": 3}").unwrap();
+        assert!(Artifact::load(&lin_dir, 1, &device).unwrap_err().to_string().contains("weights"));
+        std::fs::write(dir.join("artifact.json"), text).unwrap();
         std::fs::write(dir.join("model.bpk"), b"garbage").unwrap();
         assert!(Artifact::load(&dir, 1, &device).unwrap_err().to_string().contains("model.bpk"));
         assert!(Artifact::load(&dir.join("missing"), 1, &device).is_err());

@@ -9,8 +9,8 @@ use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
 use pia_model::{
-    ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstm, CnnLstmConfig, CnnLstmPredictor, HORIZON, LinearArFit, Normalisation,
-    Predictor, batch_tensors,
+    ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstm, CnnLstmConfig, CnnLstmPredictor, HORIZON, LinearAr, LinearArFit,
+    Normalisation, Predictor, ResidualBase, batch_tensors,
 };
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -53,6 +53,10 @@ pub struct TrainConfig {
     /// Ridge λ of the linear baseline (per window).
     #[config(default = 1e-4)]
     pub linear_ridge: f64,
+    /// What the network learns a residual over: `linear` (the linear baseline fitted
+    /// on the same split; the network starts at it, with a zero head) or `persistence`.
+    #[config(default = "ResidualBase::Linear")]
+    pub residual_base: ResidualBase,
 }
 
 /// One epoch's figures.
@@ -106,16 +110,23 @@ fn mean_mae(m: &MetricsAccumulator) -> (f64, f64) {
     (h.mae_n.iter().sum::<f64>() / h.mae_n.len().max(1) as f64, h.mae_n.last().copied().unwrap_or(f64::NAN))
 }
 
-/// Validation MAE of a model (inference copy) on a split.
-fn validate(
+/// The inference copy of `model` as a predictor over its residual base.
+fn predictor(
     model: &CnnLstm,
     norm: &Normalisation,
-    src: &dyn WindowSource,
-    idx: &[usize],
-    batch: usize,
+    cells: usize,
+    base: Option<&LinearAr>,
     device: &Device,
-) -> Result<(f64, f64), TrainError> {
-    let pred = CnnLstmPredictor::new(model.clone(), src.map_cells(), norm.clone(), device.clone());
+) -> Result<CnnLstmPredictor, TrainError> {
+    let pred = CnnLstmPredictor::new(model.clone(), cells, norm.clone(), device.clone());
+    Ok(match base {
+        Some(l) => pred.with_linear_base(l.clone())?,
+        None => pred,
+    })
+}
+
+/// Validation MAE of a model (inference copy) on a split.
+fn validate(pred: &CnnLstmPredictor, src: &dyn WindowSource, idx: &[usize], batch: usize) -> Result<(f64, f64), TrainError> {
     let mut acc = MetricsAccumulator::new(1.0);
     let mut buf = BatchBuffers::default();
     for chunk in idx.chunks(batch.max(1)) {
@@ -126,15 +137,26 @@ fn validate(
     Ok(mean_mae(&acc))
 }
 
-/// Normalised training targets: `(future − last) / force_std`, plus velocity.
-fn target_tensor(buf: &BatchBuffers, norm: &Normalisation, per_step: usize, device: &Device) -> Tensor<3> {
+/// Normalised training targets: `(future − base) / force_std`, plus velocity; the
+/// base is the last force (persistence) or the linear model's prediction.
+fn target_tensor(
+    buf: &BatchBuffers,
+    norm: &Normalisation,
+    per_step: usize,
+    base: Option<&LinearAr>,
+    cells: usize,
+    device: &Device,
+) -> Result<Tensor<3>, TrainError> {
     let b = buf.batch;
+    let view = buf.view(cells);
+    let base_force: Vec<[[f32; 2]; HORIZON]> = match base {
+        Some(l) => l.predict(&view)?.into_iter().map(|p| p.force).collect(),
+        None => (0..b).map(|i| [view.last_force(i); HORIZON]).collect(),
+    };
     let mut t = Vec::with_capacity(b * HORIZON * per_step);
-    for i in 0..b {
-        let view = buf.view(0);
-        let last = view.last_force(i);
-        for k in 0..HORIZON {
-            for (d, (l, sd)) in last.iter().zip(&norm.force_std).enumerate() {
+    for (i, bf) in base_force.iter().enumerate() {
+        for (k, bk) in bf.iter().enumerate() {
+            for (d, (l, sd)) in bk.iter().zip(&norm.force_std).enumerate() {
                 t.push((buf.targets[(i * HORIZON + k) * 2 + d] - l) / sd.max(1e-6));
             }
             if per_step == 4 {
@@ -145,7 +167,7 @@ fn target_tensor(buf: &BatchBuffers, norm: &Normalisation, per_step: usize, devi
             }
         }
     }
-    Tensor::<3>::from_data(TensorData::new(t, [b, HORIZON, per_step]), device)
+    Ok(Tensor::<3>::from_data(TensorData::new(t, [b, HORIZON, per_step]), device))
 }
 
 /// Trains on `src` and writes the artifact (the best epoch) into `out`; with
@@ -181,6 +203,9 @@ pub fn train(
     ad.seed(cfg.seed);
     let per_step = cfg.model.outputs_per_step();
     let mut model = cfg.model.init(&ad);
+    if cfg.residual_base == ResidualBase::Linear {
+        model = model.with_zero_head();
+    }
     let mut optim = AdamConfig::new().init();
     let mut state = State {
         report: TrainReport {
@@ -208,6 +233,7 @@ pub fn train(
         linear.add(&buf.view(src.map_cells()), &buf.targets)?;
     }
     let linear = linear.finish(cfg.linear_ridge)?;
+    let base = (cfg.residual_base == ResidualBase::Linear).then_some(&linear);
 
     let first = state.report.epochs.len() + 1;
     for epoch in first..=cfg.epochs {
@@ -228,7 +254,7 @@ pub fn train(
             src.fill(chunk, &mut buf).map_err(TrainError::Data)?;
             let view = buf.view(src.map_cells());
             let (maps, scalars) = batch_tensors(&view, &ad);
-            let target = target_tensor(&buf, norm, per_step, &ad);
+            let target = target_tensor(&buf, norm, per_step, base, src.map_cells(), &ad)?;
             let pred = model.forward(maps, scalars);
             let diff = pred - target;
             let loss = if per_step == 4 {
@@ -250,7 +276,7 @@ pub fn train(
         }
         let seconds = started.elapsed().as_secs_f64();
         let valid = model.valid();
-        let (val_mae, val_1s) = validate(&valid, norm, src, &val_idx, 64, device)?;
+        let (val_mae, val_1s) = validate(&predictor(&valid, norm, src.map_cells(), base, device)?, src, &val_idx, 64)?;
         let best = val_mae < state.report.best_val_mae_n;
         if best {
             state.report.best_val_mae_n = val_mae;
@@ -262,6 +288,7 @@ pub fn train(
                 model_id: format!("cnn_lstm-seed{}-epoch{}", cfg.seed, epoch),
                 normalisation: norm.clone(),
                 map_cells: cfg.model.map_cells,
+                residual: cfg.residual_base,
                 notes: serde_json::json!({ "val_mae_n": val_mae, "val_mae_1s_n": val_1s, "epoch": epoch }),
             };
             Artifact::save(out, &valid, &cfg.model, &meta, Some(&linear))?;

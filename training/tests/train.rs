@@ -6,7 +6,9 @@
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
-use pia_model::{Artifact, CnnLstmConfig, HORIZON, Normalisation, PAST, Persistence, Predictor, SCALARS, batch_tensors};
+use pia_model::{
+    Artifact, CnnLstmConfig, HORIZON, Normalisation, PAST, Persistence, Predictor, ResidualBase, SCALARS, batch_tensors,
+};
 use pia_training::{BatchBuffers, Split, TrainConfig, WindowSource, evaluate, train};
 
 const CELLS: usize = 12;
@@ -154,6 +156,11 @@ fn training_learns_the_task_is_deterministic_and_resumes() {
     let ev = evaluate(&src, Split::Test, &preds, 1.0, 64).unwrap();
     let mae = |n: &str| ev.predictors[n].mae_n[HORIZON - 1];
     assert!(mae("cnn_lstm") < 0.8 * mae("persistence"), "cnn {} vs persistence {}", mae("cnn_lstm"), mae("persistence"));
+    // By default the network corrects the linear model (its rotation rate is a product
+    // of inputs, which no linear model has), and it learnt a correction.
+    assert_eq!(a.meta.residual, ResidualBase::Linear);
+    assert_eq!(a.predictor.residual_base(), ResidualBase::Linear);
+    assert!(mae("cnn_lstm") < 0.9 * mae("linear"), "cnn {} vs linear {}", mae("cnn_lstm"), mae("linear"));
 
     // Same seed and data → the same model.
     let out2 = tmp("b");
@@ -181,6 +188,29 @@ fn training_learns_the_task_is_deterministic_and_resumes() {
         }
     }
     let _ = Module::num_params(a.predictor.model());
+}
+
+#[test]
+fn a_residual_over_persistence_is_the_network_alone_and_says_so() {
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let src = Synthetic { n: 200 };
+    let device = Device::flex();
+    let out = tmp("p");
+    let c = cfg(3).with_residual_base(ResidualBase::Persistence);
+    train(&src, &norm(), 1, &c, &out, false, &device, &mut |_, _| {}).unwrap();
+    let a = Artifact::load(&out, 1, &device).unwrap();
+    assert_eq!((a.meta.residual, a.predictor.residual_base()), (ResidualBase::Persistence, ResidualBase::Persistence));
+    // Its predictions do not depend on the linear model saved beside it.
+    let mut buf = BatchBuffers::default();
+    src.fill(&[3, 8], &mut buf).unwrap();
+    let alone = pia_model::CnnLstmPredictor::new(a.predictor.model().clone(), CELLS, norm(), device.clone());
+    assert_eq!(a.predictor.predict(&buf.view(CELLS)).unwrap(), alone.predict(&buf.view(CELLS)).unwrap());
+    // Told it is over the linear model, with linear.json gone, the artifact is refused.
+    let text = std::fs::read_to_string(out.join("artifact.json")).unwrap();
+    std::fs::write(out.join("artifact.json"), text.replace("\"persistence\"", "\"linear\"")).unwrap();
+    std::fs::remove_file(out.join("linear.json")).unwrap();
+    let e = Artifact::load(&out, 1, &device).unwrap_err().to_string();
+    assert!(e.contains("linear.json"), "{e}");
 }
 
 #[test]
