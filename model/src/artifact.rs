@@ -150,9 +150,9 @@ impl Artifact {
         };
         let mut predictor = CnnLstmPredictor::new(model, config.map_cells, meta.normalisation.clone(), device.clone());
         if meta.residual == ResidualBase::Linear {
-            let base = linear.clone().ok_or_else(|| {
-                err(dir, "the network predicts residuals over the linear model, and linear.json is missing")
-            })?;
+            let base = linear
+                .clone()
+                .ok_or_else(|| err(dir, "the network predicts residuals over the linear model, and linear.json is missing"))?;
             predictor = predictor.with_linear_base(base)?;
         }
         Ok(Self { meta, config, predictor, linear })

@@ -24,5 +24,6 @@ pub use cnn_lstm::{CnnLstm, CnnLstmConfig};
 pub use cpu::CpuCnnLstm;
 pub use error::ModelError;
 pub use predictor::{
-    CnnLstmPredictor, HORIZON, PAST, Prediction, Predictor, ResidualBase, SCALARS, WindowBatch, batch_tensors, decode_output, occupied_frames,
+    CnnLstmPredictor, HORIZON, PAST, Prediction, Predictor, ResidualBase, SCALARS, WindowBatch, batch_tensors, decode_output,
+    occupied_frames,
 };

@@ -33,7 +33,7 @@ pub struct TrainConfig {
     #[config(default = 32)]
     pub batch_size: usize,
     /// Adam's learning rate.
-    #[config(default = 2e-3)]
+    #[config(default = 5e-4)]
     pub learning_rate: f64,
     /// Seed of the weights and of the batch order.
     #[config(default = 7)]

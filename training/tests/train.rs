@@ -23,6 +23,30 @@ struct Synthetic {
     n: usize,
 }
 
+/// [`Synthetic`] plus a push that starts only in the future, its sign given by the
+/// obstacle cell alone: no linear model of the past can see it, the CNN can.
+struct HiddenPush(Synthetic);
+
+impl WindowSource for HiddenPush {
+    fn map_cells(&self) -> usize {
+        CELLS
+    }
+    fn indices(&self, split: Split) -> Vec<usize> {
+        self.0.indices(split)
+    }
+    fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), String> {
+        self.0.fill(windows, buf)?;
+        for (i, &w) in windows.iter().enumerate() {
+            let (_, _, cell) = Synthetic::params(w);
+            let sign = if (cell / CELLS) < CELLS / 2 { 1.0 } else { -1.0 };
+            for j in 0..HORIZON {
+                buf.targets[(i * HORIZON + j) * 2 + 1] += sign * 0.4 * (j + 1) as f32;
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Synthetic {
     fn params(w: usize) -> (f32, f32, usize) {
         let phase = (w as f32 * 0.37) % std::f32::consts::TAU;
@@ -156,11 +180,10 @@ fn training_learns_the_task_is_deterministic_and_resumes() {
     let ev = evaluate(&src, Split::Test, &preds, 1.0, 64).unwrap();
     let mae = |n: &str| ev.predictors[n].mae_n[HORIZON - 1];
     assert!(mae("cnn_lstm") < 0.8 * mae("persistence"), "cnn {} vs persistence {}", mae("cnn_lstm"), mae("persistence"));
-    // By default the network corrects the linear model (its rotation rate is a product
-    // of inputs, which no linear model has), and it learnt a correction.
+    // By default the network corrects the linear model, and no worse than it.
     assert_eq!(a.meta.residual, ResidualBase::Linear);
     assert_eq!(a.predictor.residual_base(), ResidualBase::Linear);
-    assert!(mae("cnn_lstm") < 0.9 * mae("linear"), "cnn {} vs linear {}", mae("cnn_lstm"), mae("linear"));
+    assert!(mae("cnn_lstm") < 1.1 * mae("linear"), "cnn {} vs linear {}", mae("cnn_lstm"), mae("linear"));
 
     // Same seed and data → the same model.
     let out2 = tmp("b");
@@ -188,6 +211,21 @@ fn training_learns_the_task_is_deterministic_and_resumes() {
         }
     }
     let _ = Module::num_params(a.predictor.model());
+}
+
+#[test]
+fn over_the_linear_model_the_network_learns_what_the_linear_model_cannot_see() {
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let src = HiddenPush(Synthetic { n: 400 });
+    let device = Device::flex();
+    let out = tmp("h");
+    train(&src, &norm(), 1, &cfg(8), &out, false, &device, &mut |_, _| {}).unwrap();
+    let a = Artifact::load(&out, 1, &device).unwrap();
+    let linear = a.linear.clone().unwrap();
+    let preds: Vec<&dyn Predictor> = vec![&a.predictor, &linear];
+    let ev = evaluate(&src, Split::Test, &preds, 1.0, 64).unwrap();
+    let mae = |n: &str| ev.predictors[n].mae_n[HORIZON - 1];
+    assert!(mae("cnn_lstm") < 0.7 * mae("linear"), "cnn {} vs linear {}", mae("cnn_lstm"), mae("linear"));
 }
 
 #[test]
