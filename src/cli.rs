@@ -73,7 +73,7 @@ pub enum Command {
     },
     /// Summarise a run file: topics, counts, rates, duration, metadata, outcome.
     Inspect {
-        /// The run (MCAP).
+        /// The recording: an MCAP or sqlite3 (.db3) file, or a rosbag2 folder (metadata.yaml and its splits).
         run: PathBuf,
         /// Print JSON instead of text.
         #[arg(long)]
@@ -81,7 +81,7 @@ pub enum Command {
     },
     /// Plot a run: the map with both agents' trajectories, signs and button presses, and the human force over time.
     Plot {
-        /// The run (MCAP).
+        /// The recording: an MCAP or sqlite3 (.db3) file, or a rosbag2 folder (metadata.yaml and its splits).
         run: PathBuf,
         /// The PNG to write.
         #[arg(long, value_name = "FILE", default_value = "run.png")]
@@ -215,9 +215,11 @@ pub enum BenchWhich {
 /// `pia dataset` actions.
 #[derive(Debug, Subcommand)]
 pub enum DatasetAction {
-    /// Build windows from a folder of run MCAPs (ours, or a real robot's with a topic map in --config).
+    /// Build windows from a folder of recordings (ours, or a real robot's with a topic map in --config).
     Build {
-        /// Folder of *.mcap runs.
+        /// Folder of recordings: *.mcap (uncompressed, zstd or lz4 chunks), *.db3, their
+        /// .zstd forms, and rosbag2 folders (metadata.yaml with MCAP or sqlite3 splits);
+        /// or one rosbag2 folder.
         #[arg(long, value_name = "DIR")]
         runs: PathBuf,
         /// Output windows folder (replaced).

@@ -36,6 +36,8 @@ pub struct Inspection {
     pub profile: String,
     /// The writing library.
     pub library: String,
+    /// The storage it was read from (`mcap`, `rosbag2 sqlite3`, `rosbag2 v8 (mcap, jazzy)`).
+    pub storage: String,
     /// True if the file has its summary and footer.
     pub complete: bool,
     /// What was wrong, if not complete.
@@ -67,10 +69,20 @@ fn map_of(config_json: &str) -> Option<pia_forcemodel::Map> {
     scn.build_map().ok()
 }
 
-/// Reads a run file and summarises it.
+/// The bytes of a recording: the file's, or every file's in a rosbag2 folder.
+fn recording_bytes(path: &Path) -> u64 {
+    match std::fs::read_dir(path) {
+        Ok(entries) => {
+            entries.filter_map(Result::ok).filter_map(|e| e.metadata().ok()).filter(|m| m.is_file()).map(|m| m.len()).sum()
+        }
+        Err(_) => std::fs::metadata(path).map(|m| m.len()).unwrap_or(0),
+    }
+}
+
+/// Reads a recording (a file, or a rosbag2 folder) and summarises it.
 pub fn inspect(path: &Path) -> Result<Inspection> {
     let reader = RunReader::open(path).with_context(|| format!("reading {}", path.display()))?;
-    let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    let bytes = recording_bytes(path);
     let topics: Vec<TopicLine> = reader
         .topics()
         .into_iter()
@@ -125,6 +137,7 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
         bytes,
         profile: reader.profile().to_string(),
         library: reader.library().to_string(),
+        storage: reader.storage().to_string(),
         complete: reader.is_complete(),
         truncation,
         messages: reader.message_count(),
@@ -141,7 +154,7 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
 pub fn render(i: &Inspection) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let _ = writeln!(s, "file      {} ({} bytes, profile {:?}, {})", i.file, i.bytes, i.profile, i.library);
+    let _ = writeln!(s, "file      {} ({} bytes, {}, profile {:?}, {})", i.file, i.bytes, i.storage, i.profile, i.library);
     match &i.truncation {
         None => {
             let _ = writeln!(s, "status    complete");

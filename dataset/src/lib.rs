@@ -70,6 +70,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod bag;
 mod frames;
 mod h5;
 mod message;
@@ -80,12 +81,14 @@ mod qos;
 mod read;
 mod record;
 mod split;
+mod sqlite;
 mod store;
 mod window_config;
 mod window_error;
 mod window_set;
 mod wire;
 
+pub use bag::is_recording;
 pub use frames::{OdomSample, frame_scalars, rasterise, unpack_grid};
 pub use h5::import_h5;
 pub use message::{RunMessage, Stamped};

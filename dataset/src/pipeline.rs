@@ -107,8 +107,10 @@ fn same_dir(a: &Path, b: &Path) -> bool {
     }
 }
 
-/// Builds the windows of every `*.mcap` in `runs_dir` (sorted by name) and
-/// writes them to `out` (see [`WindowSet::save`]), replacing a set there.
+/// Builds the windows of every recording in `runs_dir` (sorted by name: `*.mcap`,
+/// `*.db3`, their `.zstd` forms, and rosbag2 folders, see [`crate::is_recording`];
+/// `runs_dir` itself when it is a rosbag2 folder) and writes them to `out` (see
+/// [`WindowSet::save`]), replacing a set there.
 ///
 /// A run's volunteer and scenario come from its `pia_run` metadata; for a
 /// run without it, from the folder's `manifest.json` (as `pia simulate`
@@ -122,12 +124,18 @@ pub fn build_dir(runs_dir: &Path, out: &Path, cfg: &WindowConfig) -> Result<Wind
     if same_dir(runs_dir, out) {
         return Err(WindowError::OutIsRunsDir { dir: out.to_owned() });
     }
-    let entries = std::fs::read_dir(runs_dir).map_err(|source| WindowError::Io { path: runs_dir.to_owned(), source })?;
     let mut paths = Vec::new();
+    // A rosbag2 folder given as the runs folder is one recording (its split files are not runs of their own).
+    let entries = if crate::bag::is_recording(runs_dir) {
+        paths.push(runs_dir.to_owned());
+        Vec::new()
+    } else {
+        std::fs::read_dir(runs_dir).map_err(|source| WindowError::Io { path: runs_dir.to_owned(), source })?.collect::<Vec<_>>()
+    };
     for entry in entries {
         let entry = entry.map_err(|source| WindowError::Io { path: runs_dir.to_owned(), source })?;
         let path = entry.path();
-        if path.is_file() && path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")) {
+        if crate::bag::is_recording(&path) {
             paths.push(path);
         }
     }

@@ -24,8 +24,25 @@ pub enum ReadError {
         source: std::io::Error,
     },
     /// The bytes do not start with the MCAP magic.
-    #[error("not an MCAP file: it does not start with the MCAP magic (89 4d 43 41 50 30 0d 0a)")]
+    #[error("not a recording: it does not start with the MCAP magic (89 4d 43 41 50 30 0d 0a), an SQLite header or a zstd frame")]
     NotMcap,
+    /// A rosbag2 folder (or one of its files) that cannot be read as its
+    /// `metadata.yaml` describes it.
+    #[error("rosbag2 {}: {reason}", path.display())]
+    Bag {
+        /// The folder, its `metadata.yaml`, or the split file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// An sqlite3 storage file (`.db3`) that cannot be opened or has no topics.
+    #[error("sqlite3 storage {}: {reason}", path.display())]
+    Sqlite {
+        /// The file.
+        path: PathBuf,
+        /// What SQLite or pia said.
+        reason: String,
+    },
     /// A well-formed MCAP feature this reader does not handle (compressed chunks).
     #[error("MCAP: {0}")]
     Mcap(String),
@@ -117,6 +134,28 @@ struct RawMessage {
     data: Vec<u8>,
 }
 
+/// One topic of a table-based storage (sqlite3), as [`RunReader::from_tables`] takes it.
+#[derive(Debug, Clone)]
+pub(crate) struct TableTopic {
+    /// The channel id the messages refer to (1-based).
+    pub(crate) id: u16,
+    pub(crate) name: String,
+    pub(crate) type_name: String,
+    pub(crate) encoding: String,
+    pub(crate) metadata: BTreeMap<String, String>,
+    /// `(encoding, text)` of the type's definition, when the storage has it.
+    pub(crate) definition: Option<(String, Vec<u8>)>,
+}
+
+/// `pkg/Type` (the mcap tools' schema names) as `pkg/msg/Type` (rosbag2's).
+pub(crate) fn normalise_type_name(name: &str) -> std::borrow::Cow<'_, str> {
+    let mut parts = name.split('/');
+    match (parts.next(), parts.next(), parts.next()) {
+        (Some(pkg), Some(ty), None) if !pkg.is_empty() && !ty.is_empty() => format!("{pkg}/msg/{ty}").into(),
+        _ => name.into(),
+    }
+}
+
 /// Records read from one chunk (or one record outside chunks), kept apart
 /// until the whole chunk has been read.
 #[derive(Debug, Default)]
@@ -143,6 +182,7 @@ enum Stop {
 pub struct RunReader {
     profile: String,
     library: String,
+    storage: String,
     schemas: BTreeMap<u16, SchemaInfo>,
     channels: BTreeMap<u16, wire::Channel>,
     /// Sorted by log time, file order among equal times.
@@ -158,6 +198,7 @@ impl std::fmt::Debug for RunReader {
         f.debug_struct("RunReader")
             .field("profile", &self.profile)
             .field("library", &self.library)
+            .field("storage", &self.storage)
             .field("channels", &self.channels.len())
             .field("messages", &self.messages.len())
             .field("metadata", &self.run)
@@ -168,13 +209,148 @@ impl std::fmt::Debug for RunReader {
 }
 
 impl RunReader {
-    /// Reads the run file at `path` whole into memory.
+    /// Reads a recording whole into memory: a rosbag2 folder (`metadata.yaml` and
+    /// its split files, MCAP or sqlite3, file- or message-level zstd), or one file
+    /// (MCAP with uncompressed, zstd or lz4 chunks; sqlite3 `.db3`; either
+    /// zstd-compressed), told by its first bytes.
     ///
     /// # Errors
-    /// [`ReadError::Io`] if it cannot be read; as [`RunReader::from_bytes`].
+    /// [`ReadError::Io`] if it cannot be read; [`ReadError::Bag`] for a folder
+    /// whose `metadata.yaml` is missing or wrong, or lists a split that is not
+    /// there; [`ReadError::Sqlite`] for a `.db3` that does not open; as
+    /// [`RunReader::from_bytes`] for MCAP.
     pub fn open(path: &Path) -> Result<RunReader, ReadError> {
-        let bytes = std::fs::read(path).map_err(|source| ReadError::Io { path: path.to_owned(), source })?;
-        RunReader::from_bytes(bytes)
+        crate::bag::open(path)
+    }
+
+    /// A run from a table-based storage: topics and `(channel id, log time, data)`.
+    pub(crate) fn from_tables(
+        storage: &str,
+        topics: Vec<TableTopic>,
+        messages: Vec<(u16, u64, Vec<u8>)>,
+        damage: Option<String>,
+    ) -> RunReader {
+        let mut run = RunReader::empty();
+        run.profile = "ros2".into();
+        run.storage = storage.into();
+        let mut schema_ids: BTreeMap<String, u16> = BTreeMap::new();
+        for t in topics {
+            let next = u16::try_from(schema_ids.len() + 1).unwrap_or(u16::MAX);
+            let schema_id = *schema_ids.entry(t.type_name.clone()).or_insert(next);
+            run.schemas.entry(schema_id).or_insert_with(|| {
+                let (encoding, data) = t.definition.clone().unwrap_or_default();
+                SchemaInfo { name: t.type_name.clone(), encoding, data }
+            });
+            run.channels.insert(
+                t.id,
+                wire::Channel { id: t.id, schema_id, topic: t.name, message_encoding: t.encoding, metadata: t.metadata },
+            );
+        }
+        run.messages = messages
+            .into_iter()
+            .filter(|m| run.channels.contains_key(&m.0))
+            .map(|(channel_id, log_time, data)| RawMessage { channel_id, log_time, data })
+            .collect();
+        run.messages.sort_by_key(|m| m.log_time);
+        run.damage = damage;
+        run
+    }
+
+    /// The split files of one bag as one run: channels matched by topic, type and
+    /// encoding across files; messages in log-time order; the first damage kept.
+    pub(crate) fn merge(parts: Vec<RunReader>) -> RunReader {
+        let mut run = RunReader::empty();
+        let mut keys: BTreeMap<(String, String, String), u16> = BTreeMap::new();
+        let mut schema_ids: BTreeMap<String, u16> = BTreeMap::new();
+        for part in parts {
+            if run.profile.is_empty() {
+                (run.profile, run.library, run.storage) = (part.profile.clone(), part.library.clone(), part.storage.clone());
+            }
+            let mut remap: BTreeMap<u16, u16> = BTreeMap::new();
+            for (id, ch) in &part.channels {
+                let schema = part.schemas.get(&ch.schema_id).cloned();
+                let name = schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
+                let schema_id = match &schema {
+                    None => 0,
+                    Some(info) => {
+                        let next = u16::try_from(schema_ids.len() + 1).unwrap_or(u16::MAX);
+                        let sid = *schema_ids.entry(info.name.clone()).or_insert(next);
+                        run.schemas.entry(sid).or_insert_with(|| info.clone());
+                        sid
+                    }
+                };
+                let key = (ch.topic.clone(), name, ch.message_encoding.clone());
+                let next = u16::try_from(keys.len() + 1).unwrap_or(u16::MAX);
+                let new_id = *keys.entry(key).or_insert(next);
+                run.channels.entry(new_id).or_insert_with(|| wire::Channel { id: new_id, schema_id, ..ch.clone() });
+                remap.insert(*id, new_id);
+            }
+            run.complete_chunks += part.complete_chunks;
+            if run.damage.is_none() {
+                run.damage = part.damage;
+            }
+            for (k, v) in part.metadata_records {
+                run.metadata_records.entry(k).or_insert(v);
+            }
+            run.messages.extend(
+                part.messages.into_iter().filter_map(|m| remap.get(&m.channel_id).map(|&c| RawMessage { channel_id: c, ..m })),
+            );
+        }
+        run.messages.sort_by_key(|m| m.log_time);
+        run.run = run.metadata_records.get(RUN_METADATA).and_then(RunMetadata::from_map);
+        run
+    }
+
+    /// Where the run was read from (shown by `pia inspect`).
+    pub(crate) fn set_origin(&mut self, storage: String) {
+        self.storage = storage;
+    }
+
+    /// A rosbag2 folder's `custom_data` (`ros2 bag record --custom-data`): kept as the
+    /// metadata record `rosbag2_custom_data`; keys `pia_run.<field>` give the run's
+    /// [`RunMetadata`] when the files carry no `pia_run` record of their own.
+    pub(crate) fn add_custom_data(&mut self, custom: BTreeMap<String, String>) {
+        let mut pia: BTreeMap<String, String> =
+            custom.iter().filter_map(|(k, v)| k.strip_prefix("pia_run.").map(|f| (f.to_owned(), v.clone()))).collect();
+        if !pia.is_empty() && !self.metadata_records.contains_key(RUN_METADATA) {
+            // A lab names the volunteer; the rest may be left out.
+            for key in ["scenario", "condition", "volunteer"] {
+                pia.entry(key.to_owned()).or_default();
+            }
+            pia.entry("seed".to_owned()).or_insert_with(|| "0".to_owned());
+            self.metadata_records.insert(RUN_METADATA.to_owned(), pia);
+            self.run = self.metadata_records.get(RUN_METADATA).and_then(RunMetadata::from_map);
+        }
+        self.metadata_records.insert("rosbag2_custom_data".to_owned(), custom);
+    }
+
+    /// Replaces every message's bytes by `f` of them (rosbag2's message-level compression).
+    pub(crate) fn decompress_messages(&mut self, f: impl Fn(&[u8]) -> Result<Vec<u8>, String>) -> Result<(), String> {
+        for (i, m) in self.messages.iter_mut().enumerate() {
+            m.data = f(&m.data).map_err(|e| format!("message {i} (log time {} ns): zstd: {e}", m.log_time))?;
+        }
+        Ok(())
+    }
+
+    fn empty() -> RunReader {
+        RunReader {
+            profile: String::new(),
+            library: String::new(),
+            storage: String::new(),
+            schemas: BTreeMap::new(),
+            channels: BTreeMap::new(),
+            messages: Vec::new(),
+            metadata_records: BTreeMap::new(),
+            run: None,
+            complete_chunks: 0,
+            damage: None,
+        }
+    }
+
+    /// The storage it was read from: `mcap`, `rosbag2 sqlite3`, or a rosbag2
+    /// folder's `rosbag2 v<version> (<storage>, <distro>)`.
+    pub fn storage(&self) -> &str {
+        &self.storage
     }
 
     /// Reads a run from the bytes of an MCAP file. A truncated or damaged
@@ -184,17 +360,8 @@ impl RunReader {
     /// [`ReadError::NotMcap`] if the bytes do not start with the MCAP magic;
     /// [`ReadError::Mcap`] for a compressed chunk.
     pub fn from_bytes(bytes: Vec<u8>) -> Result<RunReader, ReadError> {
-        let mut run = RunReader {
-            profile: String::new(),
-            library: String::new(),
-            schemas: BTreeMap::new(),
-            channels: BTreeMap::new(),
-            messages: Vec::new(),
-            metadata_records: BTreeMap::new(),
-            run: None,
-            complete_chunks: 0,
-            damage: None,
-        };
+        let mut run = RunReader::empty();
+        run.storage = "mcap".into();
         let start = bytes.get(..MAGIC.len()).unwrap_or(&bytes);
         if !MAGIC.starts_with(start) {
             return Err(ReadError::NotMcap);
@@ -359,7 +526,7 @@ impl RunReader {
         let msg = match kinds.get(&channel.topic) {
             None => RunMessage::Other { topic: topic.clone(), schema_name: schema_name.to_owned() },
             Some(kind) => {
-                if schema_name != kind.type_name() {
+                if normalise_type_name(schema_name) != kind.type_name() {
                     return Err(ReadError::WrongSchema {
                         topic,
                         expected: kind.type_name().to_owned(),
@@ -442,26 +609,38 @@ impl RunReader {
         let at = record.offset;
         let damaged = |detail: String| Stop::Damaged(format!("in the chunk at offset {at}: {detail}"));
         let chunk = wire::chunk(record.body).map_err(damaged)?;
-        if !chunk.compression.is_empty() {
-            return Err(Stop::Fatal(ReadError::Mcap(format!(
-                "the chunk at offset {at} is {}-compressed; pia-dataset reads uncompressed chunks only (mcap built without zstd/lz4)",
-                chunk.compression
-            ))));
-        }
-        if chunk.uncompressed_size != chunk.records.len() as u64 {
+        let limit = chunk.uncompressed_size.min(crate::bag::MAX_DECOMPRESSED);
+        let owned;
+        let records: &[u8] = match chunk.compression.as_str() {
+            "" => chunk.records,
+            "zstd" => {
+                owned = crate::bag::decompress_zstd(chunk.records, limit).map_err(|e| damaged(format!("zstd: {e}")))?;
+                &owned
+            }
+            "lz4" => {
+                owned = crate::bag::decompress_lz4(chunk.records, limit).map_err(|e| damaged(format!("lz4: {e}")))?;
+                &owned
+            }
+            other => {
+                return Err(Stop::Fatal(ReadError::Mcap(format!(
+                    "the chunk at offset {at} is compressed with {other:?}; pia reads uncompressed, zstd and lz4 chunks"
+                ))));
+            }
+        };
+        if chunk.uncompressed_size != records.len() as u64 {
             return Err(damaged(format!(
                 "uncompressed size {} differs from its {} bytes of records",
                 chunk.uncompressed_size,
-                chunk.records.len()
+                records.len()
             )));
         }
-        let computed = crc32fast::hash(chunk.records);
+        let computed = crc32fast::hash(records);
         if chunk.uncompressed_crc != 0 && chunk.uncompressed_crc != computed {
             return Err(damaged(format!("CRC mismatch (saved {:08x}, computed {computed:08x})", chunk.uncompressed_crc)));
         }
         let mut batch = Batch::default();
         let mut pos = 0;
-        while let Some(inner) = wire::frame(chunk.records, pos).map_err(damaged)? {
+        while let Some(inner) = wire::frame(records, pos).map_err(damaged)? {
             if matches!(inner.opcode, op::SCHEMA | op::CHANNEL | op::MESSAGE) {
                 self.add_to(&mut batch, inner).map_err(|d| damaged(format!("record at {}: {d}", inner.offset)))?;
             }

@@ -81,7 +81,7 @@ pub enum WindowError {
         dir: PathBuf,
     },
     /// A folder holds no run files.
-    #[error("no *.mcap run files in {}", dir.display())]
+    #[error("no recordings in {} (*.mcap, *.db3, their .zstd forms, or rosbag2 folders with metadata.yaml)", dir.display())]
     NoRuns {
         /// The folder.
         dir: PathBuf,

@@ -45,7 +45,7 @@ fn not_an_mcap_file() {
     ] {
         let err = RunReader::from_bytes(bytes.clone()).unwrap_err();
         assert!(matches!(err, ReadError::NotMcap), "{bytes:?}: {err:?}");
-        assert!(err.to_string().contains("not an MCAP file"), "{err}");
+        assert!(err.to_string().contains("not a recording") && err.to_string().contains("MCAP magic"), "{err}");
     }
     let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("not_mcap.txt");
     std::fs::write(&path, "scan,odom\n1,2\n").unwrap();
@@ -94,7 +94,7 @@ fn a_known_topic_with_another_schema_is_wrong_schema() {
     let scan = LaserScan::default().encode().unwrap();
     let cmd = Twist::planar(1.0, 0.0).encode().unwrap();
     let bytes = raw_run(
-        &[("/scan", "sensor_msgs/LaserScan", "cdr"), ("/cmd_vel", "geometry_msgs/msg/Twist", "cdr"), ("/tf", "", "cdr")],
+        &[("/scan", "sensor_msgs/msg/PointCloud2", "cdr"), ("/cmd_vel", "geometry_msgs/msg/Twist", "cdr"), ("/tf", "", "cdr")],
         &[(0, 1, scan), (1, 2, cmd.clone()), (2, 3, vec![])],
     );
     let run = RunReader::from_bytes(bytes).unwrap();
@@ -105,7 +105,7 @@ fn a_known_topic_with_another_schema_is_wrong_schema() {
         Err(ReadError::WrongSchema { topic, expected, found }) => {
             assert_eq!(
                 (topic.as_str(), expected.as_str(), found.as_str()),
-                ("/scan", "sensor_msgs/msg/LaserScan", "sensor_msgs/LaserScan")
+                ("/scan", "sensor_msgs/msg/LaserScan", "sensor_msgs/msg/PointCloud2")
             );
         }
         other => panic!("{other:?}"),
@@ -161,7 +161,7 @@ fn another_message_encoding_is_wrong_encoding() {
 }
 
 #[test]
-fn a_compressed_chunk_is_an_mcap_error() {
+fn an_unknown_chunk_compression_is_an_mcap_error_and_a_bad_frame_is_damage() {
     // Magic, a header, and a chunk record that says zstd.
     fn record(opcode: u8, body: &[u8]) -> Vec<u8> {
         let mut out = vec![opcode];
@@ -182,12 +182,24 @@ fn a_compressed_chunk_is_an_mcap_error() {
     chunk.extend(0u64.to_le_bytes());
     chunk.extend(100u64.to_le_bytes());
     chunk.extend(0u32.to_le_bytes());
-    chunk.extend(string("zstd"));
-    chunk.extend((data.len() as u64).to_le_bytes());
-    chunk.extend(data);
-    bytes.extend(record(0x06, &chunk));
-    let err = RunReader::from_bytes(bytes).unwrap_err();
-    assert!(matches!(&err, ReadError::Mcap(text) if text.contains("zstd")), "{err:?}");
+    let with = |compression: &str| {
+        let mut c = chunk.clone();
+        c.extend(string(compression));
+        c.extend((data.len() as u64).to_le_bytes());
+        c.extend(data);
+        let mut b = bytes.clone();
+        b.extend(record(0x06, &c));
+        b
+    };
+    // A compression MCAP does not define is an error naming it.
+    let err = RunReader::from_bytes(with("brotli")).unwrap_err();
+    assert!(matches!(&err, ReadError::Mcap(text) if text.contains("brotli")), "{err:?}");
+    // zstd and lz4 chunks are read; bytes that are not a frame are damage at that chunk.
+    for c in ["zstd", "lz4"] {
+        let run = RunReader::from_bytes(with(c)).unwrap();
+        let e = run.check_complete().unwrap_err().to_string();
+        assert!(e.contains("in the chunk at offset 33"), "{c}: {e}");
+    }
 }
 
 #[test]
