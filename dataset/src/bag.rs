@@ -97,8 +97,17 @@ fn from_file_bytes(path: &Path, bytes: Vec<u8>, storage: &str) -> Result<RunRead
     }
 }
 
-/// Streams a zstd frame into memory, refusing more than `limit` bytes.
+/// Decompresses zstd frames into memory, refusing more than `limit` bytes. When the
+/// first frame's header states its size and that is within `limit`, the output is
+/// allocated once and decoded in one call; otherwise it is streamed.
 pub(crate) fn decompress_zstd(data: &[u8], limit: u64) -> Result<Vec<u8>, String> {
+    if let Ok(Some(size)) = zstd::zstd_safe::get_frame_content_size(data)
+        && size <= limit
+        && zstd::zstd_safe::find_frame_compressed_size(data).is_ok_and(|n| n == data.len())
+    {
+        let capacity = usize::try_from(size).map_err(|e| e.to_string())?;
+        return zstd::bulk::decompress(data, capacity).map_err(|e| e.to_string());
+    }
     let decoder = zstd::stream::read::Decoder::new(data).map_err(|e| e.to_string())?;
     read_limited(decoder, limit)
 }

@@ -134,6 +134,46 @@ struct RawMessage {
     data: Vec<u8>,
 }
 
+/// Decompresses every zstd or lz4 chunk of an MCAP file on all cores, keyed by the
+/// chunk record's offset. Chunks are independent, so this is the one step of
+/// reading that parallelises; everything else stays in file order. A chunk that
+/// does not frame or parse is left out, for the sequential reader to report.
+fn inflate_chunks(bytes: &[u8]) -> BTreeMap<usize, Result<Vec<u8>, String>> {
+    let mut jobs: Vec<(usize, String, &[u8], u64)> = Vec::new();
+    let mut pos = MAGIC.len();
+    while let Ok(Some(record)) = wire::frame(bytes, pos) {
+        if record.opcode == op::CHUNK
+            && let Ok(chunk) = wire::chunk(record.body)
+            && !chunk.compression.is_empty()
+        {
+            jobs.push((record.offset, chunk.compression, chunk.records, chunk.uncompressed_size));
+        }
+        if record.opcode == op::DATA_END {
+            break;
+        }
+        pos = record.end;
+    }
+    if jobs.len() < 2 {
+        return BTreeMap::new(); // one chunk or none: decompressed in line
+    }
+    let inflate = |(offset, compression, data, size): &(usize, String, &[u8], u64)| {
+        let limit = (*size).min(crate::bag::MAX_DECOMPRESSED);
+        let out = match compression.as_str() {
+            "zstd" => crate::bag::decompress_zstd(data, limit),
+            "lz4" => crate::bag::decompress_lz4(data, limit),
+            _ => return None,
+        };
+        Some((*offset, out))
+    };
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(jobs.len());
+    let per = jobs.len().div_ceil(threads);
+    std::thread::scope(|scope| {
+        let handles: Vec<_> =
+            jobs.chunks(per).map(|part| scope.spawn(move || part.iter().filter_map(inflate).collect::<Vec<_>>())).collect();
+        handles.into_iter().filter_map(|h| h.join().ok()).flatten().collect()
+    })
+}
+
 /// One topic of a table-based storage (sqlite3), as [`RunReader::from_tables`] takes it.
 #[derive(Debug, Clone)]
 pub(crate) struct TableTopic {
@@ -548,6 +588,7 @@ impl RunReader {
 
     /// Reads the records after the magic up to the footer and end magic.
     fn load(&mut self, bytes: &[u8]) -> Result<(), Stop> {
+        let mut inflated = inflate_chunks(bytes);
         let mut pos = MAGIC.len();
         let mut in_data_section = true;
         loop {
@@ -578,7 +619,7 @@ impl RunReader {
                 // The summary repeats schemas and channels and indexes the
                 // data section; reading the data section gave all of it.
                 _ if !in_data_section => {}
-                op::CHUNK => self.chunk(record)?,
+                op::CHUNK => self.chunk(record, inflated.remove(&record.offset))?,
                 op::SCHEMA | op::CHANNEL | op::MESSAGE => {
                     let mut batch = Batch::default();
                     self.add_to(&mut batch, record).map_err(damaged)?;
@@ -605,23 +646,28 @@ impl RunReader {
     }
 
     /// Reads one chunk whole: its records count only if all of them parse.
-    fn chunk(&mut self, record: Framed<'_>) -> Result<(), Stop> {
+    /// `inflated` is its records already decompressed (see [`inflate_chunks`]).
+    fn chunk(&mut self, record: Framed<'_>, inflated: Option<Result<Vec<u8>, String>>) -> Result<(), Stop> {
         let at = record.offset;
         let damaged = |detail: String| Stop::Damaged(format!("in the chunk at offset {at}: {detail}"));
         let chunk = wire::chunk(record.body).map_err(damaged)?;
         let limit = chunk.uncompressed_size.min(crate::bag::MAX_DECOMPRESSED);
         let owned;
-        let records: &[u8] = match chunk.compression.as_str() {
-            "" => chunk.records,
-            "zstd" => {
+        let records: &[u8] = match (chunk.compression.as_str(), inflated) {
+            ("", _) => chunk.records,
+            ("zstd" | "lz4", Some(done)) => {
+                owned = done.map_err(|e| damaged(format!("{}: {e}", chunk.compression)))?;
+                &owned
+            }
+            ("zstd", None) => {
                 owned = crate::bag::decompress_zstd(chunk.records, limit).map_err(|e| damaged(format!("zstd: {e}")))?;
                 &owned
             }
-            "lz4" => {
+            ("lz4", None) => {
                 owned = crate::bag::decompress_lz4(chunk.records, limit).map_err(|e| damaged(format!("lz4: {e}")))?;
                 &owned
             }
-            other => {
+            (other, _) => {
                 return Err(Stop::Fatal(ReadError::Mcap(format!(
                     "the chunk at offset {at} is compressed with {other:?}; pia reads uncompressed, zstd and lz4 chunks"
                 ))));
