@@ -219,9 +219,16 @@ pub enum DatasetAction {
     Build {
         /// Folder of recordings: *.mcap (uncompressed, zstd or lz4 chunks), *.db3, their
         /// .zstd forms, and rosbag2 folders (metadata.yaml with MCAP or sqlite3 splits);
-        /// or one rosbag2 folder.
-        #[arg(long, value_name = "DIR")]
-        runs: PathBuf,
+        /// or one rosbag2 folder. Give this or --runs-table.
+        #[arg(long, value_name = "DIR", required_unless_present = "runs_table", conflicts_with = "runs_table")]
+        runs: Option<PathBuf>,
+        /// A lab's log sheet (CSV) listing the recordings instead: columns `file` (a bag
+        /// folder or file, relative to the sheet) and `volunteer` required; `goal_x`,
+        /// `goal_y` (odometry frame, m; used for recordings without a goal topic),
+        /// `scenario`, `run`, `condition` optional; other columns are ignored and named.
+        /// The sheet's volunteer and scenario win over a recording's own metadata.
+        #[arg(long, value_name = "SHEET.csv")]
+        runs_table: Option<PathBuf>,
         /// Output windows folder (replaced).
         #[arg(long, value_name = "DIR", default_value = "windows")]
         out: PathBuf,
@@ -313,8 +320,13 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Dataset { action } => match action {
-            DatasetAction::Build { runs, out, config } => {
-                crate::learn::dataset_build(&runs, &out, &crate::learn::window_config(config.as_deref())?)
+            DatasetAction::Build { runs, runs_table, out, config } => {
+                let cfg = crate::learn::window_config(config.as_deref())?;
+                match (runs, runs_table) {
+                    (_, Some(sheet)) => crate::learn::dataset_build_sheet(&sheet, &out, &cfg),
+                    (Some(runs), None) => crate::learn::dataset_build(&runs, &out, &cfg),
+                    (None, None) => anyhow::bail!("give --runs DIR or --runs-table SHEET.csv"),
+                }
             }
             DatasetAction::ImportH5 { file, split, out, config } => {
                 crate::learn::dataset_import(&file, split.parse()?, &out, &crate::learn::window_config(config.as_deref())?)

@@ -43,6 +43,13 @@ pub fn dataset_build(runs: &Path, out: &Path, cfg: &WindowConfig) -> Result<()> 
     Ok(())
 }
 
+/// `pia dataset build --runs-table SHEET.csv`.
+pub fn dataset_build_sheet(sheet: &Path, out: &Path, cfg: &WindowConfig) -> Result<()> {
+    let report = pia_dataset::build_from_sheet(sheet, out, cfg)?;
+    println!("{report}");
+    Ok(())
+}
+
 /// `pia dataset import-h5`.
 pub fn dataset_import(file: &Path, split: Split, out: &Path, cfg: &WindowConfig) -> Result<()> {
     let report = pia_dataset::import_h5_to_dir(file, split, out, cfg)?;

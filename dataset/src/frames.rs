@@ -30,6 +30,8 @@ pub(crate) struct RunFrames {
     pub truncated: bool,
     /// Messages that did not decode (skipped).
     pub undecodable: u64,
+    /// The run had no goal topic; the goal given from outside (a log sheet) was used.
+    pub goal_from_sheet: bool,
 }
 
 /// One odometry reading, as the frame transform takes it.
@@ -201,7 +203,15 @@ fn finite2(v: &Vec2) -> bool {
 /// one is [`WindowError::MissingTopic`]. A truncated file gives the frames
 /// of what was recovered (`truncated`); a message that does not decode is
 /// skipped and counted.
-pub(crate) fn extract(reader: &RunReader, run: &str, cfg: &WindowConfig) -> Result<RunFrames, WindowError> {
+///
+/// `goal` is used when the run has no message on the goal topic (a log sheet's
+/// `goal_x`, `goal_y`); the run's own goal topic wins when it has one.
+pub(crate) fn extract(
+    reader: &RunReader,
+    run: &str,
+    cfg: &WindowConfig,
+    goal: Option<[f64; 2]>,
+) -> Result<RunFrames, WindowError> {
     let topics = &cfg.topics;
     // Decode only the five topics the windows need: the others stay
     // undecoded, so a robot's other types (a TwistStamped cmd_vel, ...) cannot fail a build.
@@ -278,6 +288,13 @@ pub(crate) fn extract(reader: &RunReader, run: &str, cfg: &WindowConfig) -> Resu
             }
             _ => {}
         }
+    }
+    if series.goal.is_empty()
+        && let Some([x, y]) = goal
+    {
+        // A fixed goal, latched from the start of the run.
+        series.goal.push((0, Vec2::new(x, y)));
+        frames.goal_from_sheet = true;
     }
     let required = [
         (&topics.odom, series.odom.is_empty()),

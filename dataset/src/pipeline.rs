@@ -1,4 +1,4 @@
-//! The CLI-facing steps: [`build_dir`], [`import_h5_to_dir`] and their [`WindowReport`].
+//! The CLI-facing steps: [`build_dir`], [`build_from_sheet`], [`import_h5_to_dir`] and their [`WindowReport`].
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -7,11 +7,12 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::h5::import_h5;
+use crate::sheet::Sheet;
 use crate::split::Splits;
 use crate::store::MANIFEST_FILE;
 use crate::window_config::{Split, WindowConfig};
 use crate::window_error::WindowError;
-use crate::window_set::{Counts, WindowSet};
+use crate::window_set::{Counts, Known, WindowSet};
 
 /// What a build or import produced, for printing (its [`Display`](fmt::Display)) or as JSON.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -30,6 +31,12 @@ pub struct WindowReport {
     pub memory_bytes: u64,
     /// Whether the set has normalisation statistics.
     pub normalised: bool,
+    /// Columns of the log sheet that pia does not use (ignored).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ignored_columns: Vec<String>,
+    /// Each run's notes (a sheet that disagrees with the recording, a goal from the sheet), by run.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 impl WindowReport {
@@ -43,6 +50,8 @@ impl WindowReport {
             bytes_per_window: set.bytes_per_window(),
             memory_bytes: set.memory_bytes(),
             normalised: set.normalisation().is_some(),
+            ignored_columns: Vec::new(),
+            notes: set.runs().iter().flat_map(|r| r.notes.iter().map(move |n| format!("{}: {n}", r.file))).collect(),
         }
     }
 }
@@ -69,6 +78,12 @@ impl fmt::Display for WindowReport {
         }
         for r in &self.truncated_runs {
             writeln!(f, "  truncated run (recovered part used): {r}")?;
+        }
+        if !self.ignored_columns.is_empty() {
+            writeln!(f, "  log sheet columns ignored: {}", self.ignored_columns.join(", "))?;
+        }
+        for n in &self.notes {
+            writeln!(f, "  note: {n}")?;
         }
         for split in Split::ALL {
             writeln!(f, "  {split} volunteers: [{}]", self.splits.get(split).join(", "))?;
@@ -144,10 +159,52 @@ pub fn build_dir(runs_dir: &Path, out: &Path, cfg: &WindowConfig) -> Result<Wind
     }
     paths.sort();
     let rows = manifest_lookup(runs_dir)?;
-    let lookup = |p: &Path| p.file_name().and_then(|n| rows.get(n.to_string_lossy().as_ref())).cloned();
+    let lookup = |p: &Path| {
+        p.file_name().and_then(|n| rows.get(n.to_string_lossy().as_ref())).map(|(volunteer, scenario)| Known {
+            volunteer: volunteer.clone(),
+            scenario: scenario.clone(),
+            goal: None,
+            authoritative: false,
+            source: "manifest.json".into(),
+        })
+    };
     let set = WindowSet::build_with(&paths, cfg, &lookup)?;
     set.save(out)?;
     Ok(WindowReport::of(&set, out))
+}
+
+/// Builds the windows of the recordings a lab's log sheet lists ([`Sheet`]: `file`,
+/// `volunteer`, optionally `goal_x`, `goal_y`, `scenario`, `run`, `condition`) and
+/// writes them to `out`. The sheet's volunteer and scenario win over a recording's
+/// own `pia_run` metadata (noted in the run's summary); its goal is used for a
+/// recording without a goal topic. Columns pia does not use are named in the report.
+///
+/// # Errors
+/// As [`Sheet::read`], [`WindowSet::build_from_runs`] and [`WindowSet::save`];
+/// [`WindowError::OutIsRunsDir`] when `out` is the sheet's folder.
+pub fn build_from_sheet(sheet: &Path, out: &Path, cfg: &WindowConfig) -> Result<WindowReport, WindowError> {
+    cfg.validate()?;
+    let table = Sheet::read(sheet)?;
+    if let Some(dir) = sheet.parent()
+        && same_dir(dir, out)
+    {
+        return Err(WindowError::OutIsRunsDir { dir: out.to_owned() });
+    }
+    let paths: Vec<PathBuf> = table.rows.iter().map(|r| r.file.clone()).collect();
+    let lookup = |p: &Path| {
+        table.rows.iter().find(|r| r.file == p).map(|r| Known {
+            volunteer: r.volunteer.clone(),
+            scenario: r.scenario.clone(),
+            goal: r.goal,
+            authoritative: true,
+            source: format!("log sheet line {}", r.line),
+        })
+    };
+    let set = WindowSet::build_with(&paths, cfg, &lookup)?;
+    set.save(out)?;
+    let mut report = WindowReport::of(&set, out);
+    report.ignored_columns = table.ignored_columns;
+    Ok(report)
 }
 
 /// Imports one file of the public dataset as `split` ([`import_h5`]) into

@@ -273,6 +273,7 @@ impl RunReader {
         let mut run = RunReader::empty();
         run.profile = "ros2".into();
         run.storage = storage.into();
+        run.library = format!("{storage} storage");
         let mut schema_ids: BTreeMap<String, u16> = BTreeMap::new();
         for t in topics {
             let next = u16::try_from(schema_ids.len() + 1).unwrap_or(u16::MAX);

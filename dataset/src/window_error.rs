@@ -48,8 +48,20 @@ pub enum WindowError {
         /// The run file.
         run: String,
     },
+    /// A log sheet (`--runs-table`) with a bad line.
+    #[error("log sheet {}, line {line}: {reason}", sheet.display())]
+    Sheet {
+        /// The CSV file.
+        sheet: PathBuf,
+        /// The line (1 is the header; 0 when unknown).
+        line: u64,
+        /// What is wrong.
+        reason: String,
+    },
     /// A run has no volunteer: no `pia_run` metadata and no row in the folder's `manifest.json`.
-    #[error("run {run} names no volunteer (no pia_run metadata, no row in manifest.json): windows are split by volunteer")]
+    #[error(
+        "run {run} names no volunteer (no pia_run metadata, no row in manifest.json; give a log sheet with --runs-table): windows are split by volunteer"
+    )]
     MissingVolunteer {
         /// The run file.
         run: String,

@@ -54,6 +54,10 @@ pub struct RunSummary {
     /// HDF5 import: the case id of each of its windows, in window order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub case_ids: Vec<String>,
+    /// What the build noticed about the run: a log sheet that disagrees with the
+    /// recording's metadata, a goal taken from the sheet.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 impl RunSummary {
@@ -72,6 +76,7 @@ impl RunSummary {
             frames_missing: BTreeMap::new(),
             undecodable_messages: 0,
             case_ids: Vec::new(),
+            notes: Vec::new(),
         }
     }
 }
@@ -173,7 +178,21 @@ impl std::fmt::Debug for WindowSet {
 }
 
 /// The run's volunteer and scenario from somewhere other than its metadata.
-pub(crate) type Lookup<'a> = &'a dyn Fn(&Path) -> Option<(String, String)>;
+pub(crate) type Lookup<'a> = &'a dyn Fn(&Path) -> Option<Known>;
+
+/// What is known of a run from outside it: a runs folder's `manifest.json` row or a
+/// log sheet's row.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Known {
+    pub(crate) volunteer: String,
+    pub(crate) scenario: String,
+    /// The goal [m], odometry frame, for a recording without a goal topic.
+    pub(crate) goal: Option<[f64; 2]>,
+    /// A log sheet's row wins over the recording's own metadata; a manifest's does not.
+    pub(crate) authoritative: bool,
+    /// Where it came from, for the notes (`log sheet line 4`).
+    pub(crate) source: String,
+}
 
 impl WindowSet {
     pub(crate) fn empty(config: WindowConfig) -> WindowSet {
@@ -225,14 +244,47 @@ impl WindowSet {
             let path = path.as_ref();
             let name = path.display().to_string();
             let reader = RunReader::open(path).map_err(|source| WindowError::Read { path: path.to_owned(), source })?;
-            let (volunteer, scenario) = match (reader.metadata(), lookup(path)) {
-                (Some(m), _) if !m.volunteer.is_empty() => (m.volunteer.clone(), m.scenario.clone()),
-                (_, Some(found)) => found,
-                _ => return Err(WindowError::MissingVolunteer { run: name }),
+            let known = lookup(path);
+            let own = reader.metadata().filter(|m| !m.volunteer.is_empty());
+            let mut notes = Vec::new();
+            let (volunteer, scenario) = match (own, &known) {
+                (own, Some(k)) if k.authoritative => {
+                    if let Some(m) = own {
+                        if m.volunteer != k.volunteer {
+                            notes.push(format!(
+                                "{} says volunteer {:?}, the recording's pia_run {:?}: the sheet wins",
+                                k.source, k.volunteer, m.volunteer
+                            ));
+                        }
+                        if !k.scenario.is_empty() && !m.scenario.is_empty() && m.scenario != k.scenario {
+                            notes.push(format!(
+                                "{} says scenario {:?}, the recording's pia_run {:?}: the sheet wins",
+                                k.source, k.scenario, m.scenario
+                            ));
+                        }
+                    }
+                    let scenario = if k.scenario.is_empty() {
+                        own.map(|m| m.scenario.clone()).unwrap_or_default()
+                    } else {
+                        k.scenario.clone()
+                    };
+                    (k.volunteer.clone(), scenario)
+                }
+                (Some(m), _) => (m.volunteer.clone(), m.scenario.clone()),
+                (None, Some(k)) => (k.volunteer.clone(), k.scenario.clone()),
+                (None, None) => return Err(WindowError::MissingVolunteer { run: name }),
             };
-            let frames = frames::extract(&reader, &name, cfg)?;
+            let goal = known.as_ref().and_then(|k| k.goal.map(|g| (g, k.source.clone())));
+            let frames = frames::extract(&reader, &name, cfg, goal.as_ref().map(|(g, _)| *g))?;
+            if frames.goal_from_sheet
+                && let Some((g, source)) = &goal
+            {
+                notes.push(format!("no goal topic: the goal ({:.3}, {:.3}) m from {source}", g[0], g[1]));
+            }
             drop(reader);
-            set.push_run(&frames, RunSummary::new(name, volunteer, scenario))?;
+            let mut summary = RunSummary::new(name, volunteer, scenario);
+            summary.notes = notes;
+            set.push_run(&frames, summary)?;
         }
         let volunteers: Vec<&str> = set.runs.iter().map(|r| r.volunteer.as_str()).collect();
         set.splits = Splits::by_volunteer(&volunteers, cfg)?;
