@@ -43,9 +43,26 @@ pub fn dataset_build(runs: &Path, out: &Path, cfg: &WindowConfig) -> Result<()> 
     Ok(())
 }
 
-/// `pia dataset build --runs-table SHEET.csv`.
+/// `pia dataset build --runs-table SHEET.csv`: each row's `scenario` (a built-in
+/// name or a scenario file relative to the sheet) gives the map the environment force
+/// is recomputed on, for recordings without one; a scenario that does not load is an
+/// error naming its line.
 pub fn dataset_build_sheet(sheet: &Path, out: &Path, cfg: &WindowConfig) -> Result<()> {
-    let report = pia_dataset::build_from_sheet(sheet, out, cfg)?;
+    let table = pia_dataset::Sheet::read(sheet)?;
+    let base = sheet.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut maps = std::collections::BTreeMap::new();
+    for row in table.rows.iter().filter(|r| !r.scenario.is_empty()) {
+        if maps.contains_key(&row.scenario) {
+            continue;
+        }
+        let relative = base.join(&row.scenario);
+        let scn = pia_sim::Scenario::load(&row.scenario)
+            .or_else(|_| pia_sim::Scenario::load(&relative.to_string_lossy()))
+            .with_context(|| format!("log sheet {}, line {}: scenario {:?}", sheet.display(), row.line, row.scenario))?;
+        let map = scn.build_map().with_context(|| format!("the map of scenario {:?}", row.scenario))?;
+        maps.insert(row.scenario.clone(), map);
+    }
+    let report = pia_dataset::build_from_sheet_with_maps(sheet, out, cfg, &|s| maps.get(s).cloned())?;
     println!("{report}");
     Ok(())
 }

@@ -32,6 +32,10 @@ pub(crate) struct RunFrames {
     pub undecodable: u64,
     /// The run had no goal topic; the goal given from outside (a log sheet) was used.
     pub goal_from_sheet: bool,
+    /// The run had no environment-force topic: it was recomputed ([`crate::recompute`]).
+    pub env_recomputed: bool,
+    /// The run has the human's pose (motion capture).
+    pub human_tracked: bool,
 }
 
 /// One odometry reading, as the frame transform takes it.
@@ -100,6 +104,7 @@ struct Series {
     wrench: Vec<(u64, Vector3<f64>)>,
     env: Vec<(u64, Vec2)>,
     goal: Vec<(u64, Vec2)>,
+    human: Vec<(u64, Vec2)>,
 }
 
 /// The most grid frames of one run (about 28 h at 10 Hz; 1.25 GB of maps while it is read).
@@ -211,6 +216,7 @@ pub(crate) fn extract(
     run: &str,
     cfg: &WindowConfig,
     goal: Option<[f64; 2]>,
+    map: Option<&pia_forcemodel::Map>,
 ) -> Result<RunFrames, WindowError> {
     let topics = &cfg.topics;
     // Decode only the five topics the windows need: the others stay
@@ -222,7 +228,6 @@ pub(crate) fn extract(
         &mut wanted.tf_static,
         &mut wanted.buttons,
         &mut wanted.prediction,
-        &mut wanted.human_pose,
         &mut wanted.robot_pose,
         &mut wanted.run_info,
         &mut wanted.diagnostics,
@@ -279,6 +284,12 @@ pub(crate) fn extract(
                 }
                 series.env.push((t, v));
             }
+            RunMessage::HumanPose(p) => {
+                let v = Vec2::new(p.pose.position.x, p.pose.position.y);
+                if finite2(&v) {
+                    series.human.push((t, v));
+                }
+            }
             RunMessage::Goal(g) => {
                 let v = Vec2::new(g.pose.position.x, g.pose.position.y);
                 if !finite2(&v) {
@@ -296,6 +307,13 @@ pub(crate) fn extract(
         series.goal.push((0, Vec2::new(x, y)));
         frames.goal_from_sheet = true;
     }
+    if series.env.is_empty() && cfg.recompute_env_force && !series.odom.is_empty() && !series.scans.is_empty() {
+        let rec =
+            crate::recompute::Recorded { odom: &series.odom, scans: &series.scans, goal: &series.goal, human: &series.human };
+        series.env = crate::recompute::env_force(&rec, cfg, map);
+        frames.env_recomputed = !series.env.is_empty();
+    }
+    frames.human_tracked = !series.human.is_empty();
     let required = [
         (&topics.odom, series.odom.is_empty()),
         (&topics.scan, series.scans.is_empty()),

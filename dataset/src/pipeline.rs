@@ -166,6 +166,7 @@ pub fn build_dir(runs_dir: &Path, out: &Path, cfg: &WindowConfig) -> Result<Wind
             goal: None,
             authoritative: false,
             source: "manifest.json".into(),
+            map: None,
         })
     };
     let set = WindowSet::build_with(&paths, cfg, &lookup)?;
@@ -183,6 +184,21 @@ pub fn build_dir(runs_dir: &Path, out: &Path, cfg: &WindowConfig) -> Result<Wind
 /// As [`Sheet::read`], [`WindowSet::build_from_runs`] and [`WindowSet::save`];
 /// [`WindowError::OutIsRunsDir`] when `out` is the sheet's folder.
 pub fn build_from_sheet(sheet: &Path, out: &Path, cfg: &WindowConfig) -> Result<WindowReport, WindowError> {
+    build_from_sheet_with_maps(sheet, out, cfg, &|_| None)
+}
+
+/// [`build_from_sheet`] with `maps` giving the map of a row's `scenario` (the CLI
+/// resolves scenario names and files), used when a recording's environment force
+/// is recomputed.
+///
+/// # Errors
+/// As [`build_from_sheet`].
+pub fn build_from_sheet_with_maps(
+    sheet: &Path,
+    out: &Path,
+    cfg: &WindowConfig,
+    maps: &dyn Fn(&str) -> Option<pia_forcemodel::Map>,
+) -> Result<WindowReport, WindowError> {
     cfg.validate()?;
     let table = Sheet::read(sheet)?;
     if let Some(dir) = sheet.parent()
@@ -198,6 +214,7 @@ pub fn build_from_sheet(sheet: &Path, out: &Path, cfg: &WindowConfig) -> Result<
             goal: r.goal,
             authoritative: true,
             source: format!("log sheet line {}", r.line),
+            map: maps(&r.scenario),
         })
     };
     let set = WindowSet::build_with(&paths, cfg, &lookup)?;

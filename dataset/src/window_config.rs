@@ -162,6 +162,10 @@ pub struct WindowConfig {
     pub human: HumanParams,
     /// The LiDAR's pose on the base `[x m, y m, yaw rad]` (TIAGo: 0.202 m forward).
     pub laser_mount: [f64; 3],
+    /// A recording without the environment-force topic gets F_E,C^norm recomputed
+    /// from its scan and odometry by the force model (the controller's perception and
+    /// eq. 3–7, see the windows' report); `false` makes the missing topic an error.
+    pub recompute_env_force: bool,
 }
 
 impl Default for WindowConfig {
@@ -183,6 +187,7 @@ impl Default for WindowConfig {
             topics: Topics::default(),
             human: HumanParams::default(),
             laser_mount: [0.202, 0.0, 0.0],
+            recompute_env_force: true,
         }
     }
 }

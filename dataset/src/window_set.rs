@@ -192,6 +192,8 @@ pub(crate) struct Known {
     pub(crate) authoritative: bool,
     /// Where it came from, for the notes (`log sheet line 4`).
     pub(crate) source: String,
+    /// The scenario's map, for recomputing the environment force.
+    pub(crate) map: Option<pia_forcemodel::Map>,
 }
 
 impl WindowSet {
@@ -275,11 +277,22 @@ impl WindowSet {
                 (None, None) => return Err(WindowError::MissingVolunteer { run: name }),
             };
             let goal = known.as_ref().and_then(|k| k.goal.map(|g| (g, k.source.clone())));
-            let frames = frames::extract(&reader, &name, cfg, goal.as_ref().map(|(g, _)| *g))?;
+            let map = known.as_ref().and_then(|k| k.map.as_ref());
+            let frames = frames::extract(&reader, &name, cfg, goal.as_ref().map(|(g, _)| *g), map)?;
             if frames.goal_from_sheet
                 && let Some((g, source)) = &goal
             {
                 notes.push(format!("no goal topic: the goal ({:.3}, {:.3}) m from {source}", g[0], g[1]));
+            }
+            if frames.env_recomputed {
+                let [mx, my, myaw] = cfg.laser_mount;
+                let planner =
+                    if map.is_some() { "the planner on the scenario's map" } else { "no map: the goal attracts directly" };
+                let partner = if frames.human_tracked { "the recorded human pose" } else { "the configured partner zone" };
+                notes.push(format!(
+                    "no {}: F_E,C^norm recomputed from {} and {} by the force model ({planner}; partner excluded by {partner}; laser mount [{mx}, {my}, {myaw}] from the window config)",
+                    cfg.topics.env_force, cfg.topics.scan, cfg.topics.odom
+                ));
             }
             drop(reader);
             let mut summary = RunSummary::new(name, volunteer, scenario);
