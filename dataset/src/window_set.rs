@@ -277,6 +277,14 @@ impl WindowSet {
                 (None, None) => return Err(WindowError::MissingVolunteer { run: name }),
             };
             let goal = known.as_ref().and_then(|k| k.goal.map(|g| (g, k.source.clone())));
+            let has_tf_static = reader.topics().iter().any(|t| t.topic == cfg.topics.tf_static && t.count > 0);
+            if !has_tf_static {
+                let [mx, my, myaw] = cfg.laser_mount;
+                notes.push(format!(
+                    "no {}: the laser mount [{mx}, {my}, {myaw}] and the wrist sensor's orientation come from the window config",
+                    cfg.topics.tf_static
+                ));
+            }
             let map = known.as_ref().and_then(|k| k.map.as_ref());
             let frames = frames::extract(&reader, &name, cfg, goal.as_ref().map(|(g, _)| *g), map)?;
             if frames.goal_from_sheet

@@ -58,6 +58,7 @@ fn recomputed_environment_forces_agree_with_the_recorded_ones() {
     let mut stripped = only_train();
     stripped.topics.env_force = "/not_recorded/env_force".into();
     stripped.topics.goal = "/not_recorded/goal".into();
+    stripped.topics.tf_static = "/not_recorded/tf_static".into();
     let [gx, gy] = scn.task.goal;
     let mut sheet = String::from("file,volunteer,goal_x,goal_y,scenario\n");
     for p in &paths {
@@ -74,6 +75,8 @@ fn recomputed_environment_forces_agree_with_the_recorded_ones() {
         build_from_sheet_with_maps(&dir.join("sheet.csv"), &out, &stripped, &|s| (s == "exp6").then(|| map.clone())).unwrap();
     let notes = rep.notes.join("\n");
     assert!(notes.contains("recomputed") && notes.contains("scenario's map") && notes.contains("recorded human pose"), "{notes}");
+    // A bag without /tf_static says where the mounts came from.
+    assert!(notes.contains("no /not_recorded/tf_static: the laser mount [0.202, 0, 0]"), "{notes}");
     let recomputed = WindowSet::load(&out).unwrap();
     assert_eq!(recomputed.len(), recorded.len(), "the same windows");
 
