@@ -7,11 +7,28 @@ use std::process::Command;
 
 const PIA: &str = env!("CARGO_BIN_EXE_pia");
 
-fn tmp(name: &str) -> PathBuf {
+/// A test's folder, removed when the test ends, passed or failed (a round-2 run
+/// writes some 300 MB of MCAPs).
+struct TempDir(PathBuf);
+
+impl std::ops::Deref for TempDir {
+    type Target = PathBuf;
+    fn deref(&self) -> &PathBuf {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn tmp(name: &str) -> TempDir {
     let d = std::env::temp_dir().join(format!("pia-ab-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    TempDir(d)
 }
 
 fn rows(dir: &Path) -> Vec<Vec<String>> {
