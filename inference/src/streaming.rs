@@ -3,7 +3,7 @@
 use std::collections::{BTreeMap, VecDeque};
 
 use burn::tensor::Tensor;
-use pia_model::{CnnLstmPredictor, PAST, Prediction, SCALARS, WindowBatch};
+use pia_model::{CnnLstmPredictor, PAST, Prediction, ResidualBase, SCALARS, WindowBatch};
 use thiserror::Error;
 
 /// A frame that cannot be used (counted, the robot's window is kept).
@@ -159,12 +159,16 @@ impl StreamingPredictor {
         let d = self.feature_dim + SCALARS;
         let mut feats = Vec::with_capacity(b * PAST * d);
         let mut past_force = Vec::with_capacity(b * PAST * 2);
-        let mut scalars = Vec::with_capacity(b * PAST * SCALARS);
+        // Only a residual over the linear model reads the scalars again when decoding.
+        let over_linear = self.predictor.residual_base() == ResidualBase::Linear;
+        let mut scalars = Vec::with_capacity(if over_linear { b * PAST * SCALARS } else { 0 });
         for (_, w) in &ready {
             for f in w.iter() {
                 feats.extend_from_slice(&f.features);
                 feats.extend_from_slice(&f.scalars_norm);
-                scalars.extend_from_slice(&f.scalars_norm);
+                if over_linear {
+                    scalars.extend_from_slice(&f.scalars_norm);
+                }
                 past_force.extend_from_slice(&f.force);
             }
         }

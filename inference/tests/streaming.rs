@@ -5,7 +5,9 @@
 
 use burn::tensor::Device;
 use pia_inference::{FrameInput, InferenceError, StreamingPredictor};
-use pia_model::{CnnLstmConfig, CnnLstmPredictor, Normalisation, PAST, Predictor, SCALARS, WindowBatch};
+use pia_model::{
+    CnnLstmConfig, CnnLstmPredictor, HORIZON, LINEAR_FEATURES, LinearAr, Normalisation, PAST, Predictor, SCALARS, WindowBatch,
+};
 
 const CELLS: usize = 16;
 
@@ -32,9 +34,20 @@ fn frame(seed: usize, k: usize) -> (Vec<f32>, [f32; SCALARS]) {
     (grid, s)
 }
 
+/// The same network as a residual over a linear model (the training default).
+fn predictor_over_linear() -> CnnLstmPredictor {
+    let weights = (0..LINEAR_FEATURES * HORIZON * 2).map(|i| ((i % 13) as f64 - 6.0) * 0.02).collect();
+    predictor().with_linear_base(LinearAr { weights, samples: 100 }).unwrap()
+}
+
 #[test]
 fn streaming_equals_the_full_window_and_robots_batch_independently() {
-    let p = predictor();
+    for p in [predictor(), predictor_over_linear()] {
+        streaming_equals_the_full_window(p);
+    }
+}
+
+fn streaming_equals_the_full_window(p: CnnLstmPredictor) {
     let mut sp = StreamingPredictor::new(p.clone(), CELLS);
     // 25 frames for robot a (the window slides), 20 for b.
     for k in 0..25 {
