@@ -283,7 +283,6 @@ pub fn run(cli: Cli) -> Result<()> {
                 out: out.clone(),
                 jobs: jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
                 config: crate::simulate::SimConfig::load(config.as_deref())?,
-                progress: true,
             };
             let started = std::time::Instant::now();
             let m = crate::simulate::simulate(&job)?;
@@ -315,7 +314,7 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Plot { run, out } => {
-            let s = crate::plot::plot_run(&run, &out)?;
+            let s = pia_viz::plot_run(&run, &out)?;
             println!("{}: {s:?}", out.display());
             Ok(())
         }

@@ -102,7 +102,6 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
         out: data.clone(),
         jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
         config: crate::simulate::SimConfig::load(None)?,
-        progress: true,
     };
     let m = crate::simulate::simulate(&job)?;
     println!("      {} runs, {} reached the goal", m.runs.len(), m.runs.iter().filter(|r| r.outcome == "goal").count());
@@ -182,7 +181,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(live.join("result.json"))?)?;
     let file = result["file"].as_str().unwrap_or_default().to_string();
     let png = live.join("run.png");
-    crate::plot::plot_run(&live.join(&file), &png)?;
+    pia_viz::plot_run(&live.join(&file), &png)?;
     let r = &result["result"];
     let l = &result["live"];
     println!();

@@ -92,7 +92,11 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
             TopicLine { topic: t.topic, schema: t.schema_name, count: t.count, rate_hz: rate }
         })
         .collect();
-    let mut outcome = reader.metadata_records().get("pia_outcome").and_then(|m| m.get("outcome").cloned());
+    let mut outcome = reader
+        .metadata_records()
+        .get(pia_dataset::OUTCOME_METADATA)
+        .and_then(pia_dataset::RunOutcome::from_map)
+        .map(|o| o.outcome);
     let mut truncation = None;
     let (mut motion, mut force) = (Vec::new(), Vec::new());
     let mut robot: Option<Vec2> = None;

@@ -1,16 +1,13 @@
 //! `pia dataset`, `pia train`, `pia evaluate`: windows from runs, the CNN-LSTM, and its evaluation against both baselines.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use burn::tensor::Device;
 use indicatif::{ProgressBar, ProgressStyle};
 use pia_dataset::{LAYOUT_VERSION, Split, WindowConfig, WindowSet};
 use pia_model::{Artifact, LinearArFit, Persistence, Predictor};
-use pia_training::{Evaluation, TrainConfig, WindowSource, evaluate, model_normalisation, train};
-use plotters::prelude::*;
-
-use crate::plot::{draw_err, font, register_font};
+use pia_training::{Evaluation, TrainConfig, WindowSource, evaluate, train};
 
 /// The compute device: `cpu` (Burn's flex backend) or, with the `cuda` feature, `cuda`.
 pub fn device(name: &str) -> Result<Device> {
@@ -85,11 +82,9 @@ fn load_windows(dir: &Path) -> Result<WindowSet> {
 /// `pia train`.
 pub fn train_cmd(data: &Path, out: &Path, cfg: &TrainConfig, resume: bool, device_name: &str) -> Result<()> {
     let set = load_windows(data)?;
-    let norm = set.normalisation().map(model_normalisation).context("no normalisation")?;
+    let norm = set.normalisation().cloned().context("no normalisation")?;
     let device = device(device_name)?;
     std::fs::create_dir_all(out)?;
-    std::fs::copy(data.join(pia_dataset::MANIFEST_FILE), out.join("dataset_manifest.json"))
-        .context("copying the dataset manifest")?;
     let bar = ProgressBar::new(cfg.epochs as u64);
     bar.set_style(
         ProgressStyle::with_template("{spinner} training [{bar:30}] epoch {pos}/{len} {elapsed} (eta {eta}) {msg}")
@@ -160,7 +155,7 @@ pub fn evaluate_cmd(
             let mut fit = LinearArFit::default();
             let mut buf = pia_training::BatchBuffers::default();
             for chunk in set.indices(Split::Train).chunks(256) {
-                set.fill(chunk, &mut buf).map_err(anyhow::Error::msg)?;
+                set.fill(chunk, &mut buf)?;
                 fit.add(&buf.view(set.map_cells()), &buf.targets)?;
             }
             fit.finish(1e-4).context("fitting the linear baseline on the training split")?
@@ -192,53 +187,20 @@ pub fn evaluate_cmd(
 }
 
 /// `error_vs_horizon.png`: MAE and success rate per horizon step, one line per predictor.
-pub fn plot_horizon(ev: &Evaluation, path: &PathBuf, data: &Path) -> Result<()> {
-    register_font()?;
-    let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
-    root.fill(&WHITE).map_err(draw_err)?;
+pub fn plot_horizon(ev: &Evaluation, path: &Path, data: &Path) -> Result<()> {
     let title =
         format!("{} split of {} · {} windows · success within {} N", ev.split, data.display(), ev.windows, ev.tolerance_n);
-    let (top, body) = root.split_vertically(40);
-    top.draw(&Text::new(title, (20, 10), font(20))).map_err(draw_err)?;
-    let panels = body.split_evenly((1, 2));
-    let colors =
-        [("cnn_lstm", RGBColor(31, 119, 180)), ("persistence", RGBColor(214, 39, 40)), ("linear", RGBColor(44, 160, 44))];
-    let max_mae = ev.predictors.values().flat_map(|m| m.mae_n.iter().copied()).fold(0.1, f64::max) * 1.1;
-    for (pi, (ylabel, ymax)) in [("MAE of the force [N]", max_mae), ("success rate [%]", 100.0)].into_iter().enumerate() {
-        let mut chart = ChartBuilder::on(&panels[pi])
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(55)
-            .build_cartesian_2d(0.05f64..1.05, 0.0..ymax)
-            .map_err(draw_err)?;
-        chart
-            .configure_mesh()
-            .x_desc("horizon [s]")
-            .y_desc(ylabel)
-            .label_style(font(14))
-            .axis_desc_style(font(15))
-            .draw()
-            .map_err(draw_err)?;
-        for (name, color) in colors {
-            let Some(m) = ev.predictors.get(name) else { continue };
-            let values: Vec<(f64, f64)> = (0..m.mae_n.len())
-                .map(|k| ((k + 1) as f64 * 0.1, if pi == 0 { m.mae_n[k] } else { m.success_rate[k] * 100.0 }))
-                .collect();
-            chart
-                .draw_series(LineSeries::new(values.clone(), color.stroke_width(3)))
-                .map_err(draw_err)?
-                .label(name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3)));
-            chart.draw_series(values.iter().map(|p| Circle::new(*p, 4, color.filled()))).map_err(draw_err)?;
-        }
-        chart
-            .configure_series_labels()
-            .label_font(font(14))
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(draw_err)?;
-    }
-    root.present().map_err(draw_err)?;
+    // The learned model first, then the baselines, then anything else.
+    let order = ["cnn_lstm", "persistence", "linear"];
+    let mut names: Vec<&String> = ev.predictors.keys().collect();
+    names.sort_by_key(|n| order.iter().position(|o| o == n).unwrap_or(order.len()));
+    let series: Vec<pia_viz::HorizonSeries> = names
+        .into_iter()
+        .map(|n| {
+            let m = &ev.predictors[n];
+            pia_viz::HorizonSeries { name: n.clone(), mae_n: m.mae_n.clone(), success_rate: m.success_rate.clone() }
+        })
+        .collect();
+    pia_viz::plot_horizon(&series, pia_window::DT_S, &title, path)?;
     Ok(())
 }

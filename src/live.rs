@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use pia_dataset::{Recorder, RecorderOptions, RunMetadata, WindowManifest};
+use pia_dataset::{EpisodeRecorder, RunMetadata};
 use pia_live::{ControlOptions, Mode, RobotKeys, ServeOptions, SimLiveOptions, ZenohOptions};
 use pia_msgs::Topics;
 use pia_sim::{ConditionName, RunCondition, RunId, Scenario, World, cohort};
@@ -110,24 +110,16 @@ pub struct ServeArgs {
 
 /// Loads the model and the window config saved beside it.
 pub fn load_service(model: &Path, device: &str, quiet_timeout_s: f64) -> Result<pia_inference::Service> {
-    let device = crate::learn::device(device)?;
-    let artifact = pia_model::Artifact::load(model, pia_dataset::LAYOUT_VERSION, &device)
-        .with_context(|| format!("loading the model in {}", model.display()))?;
-    let manifest_path = model.join("dataset_manifest.json");
-    let window = match std::fs::read_to_string(&manifest_path) {
-        Ok(text) => {
-            serde_json::from_str::<WindowManifest>(&text).with_context(|| format!("in {}", manifest_path.display()))?.config
-        }
-        Err(_) => {
-            tracing::warn!("{} not found: frames use the default window config", manifest_path.display());
-            pia_dataset::WindowConfig::default()
-        }
-    };
     if !(quiet_timeout_s.is_finite() && quiet_timeout_s > 0.0) {
         anyhow::bail!("--quiet-timeout-s must be positive");
     }
+    let device = crate::learn::device(device)?;
+    let bundle = pia_inference::Bundle::load(model, &device)?;
+    if bundle.manifest.is_none() {
+        tracing::warn!("{} has no {}: frames use the default window config", model.display(), pia_dataset::DATASET_MANIFEST_FILE);
+    }
     let cfg = pia_inference::ServiceConfig { quiet_timeout_s, ..Default::default() };
-    Ok(pia_inference::Service::new(artifact, window, cfg)?)
+    Ok(pia_inference::Service::new(bundle.artifact, bundle.window, cfg)?)
 }
 
 /// Runs `pia serve`.
@@ -287,16 +279,8 @@ pub fn sim(a: &SimArgs) -> Result<SimReport> {
             ("pia_version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
         ]),
     };
-    let mut rec = Recorder::create(&path, &meta, RecorderOptions::for_topics(&topics))
-        .with_context(|| format!("creating {}", path.display()))?;
-    let mut write_err = None;
-    let mut record = |t: u64, m: &pia_msgs::RunMessage| {
-        if write_err.is_none()
-            && let Err(e) = rec.write_run(&topics, t, m)
-        {
-            write_err = Some(e);
-        }
-    };
+    let mut rec = EpisodeRecorder::create(&path, &meta, &topics).with_context(|| format!("creating {}", path.display()))?;
+    let mut record = |t: u64, m: &pia_msgs::RunMessage| rec.record(t, m);
     let (result, live) = if a.live {
         let keys = RobotKeys::new(&a.robot, &topics)?;
         let session = a.zenoh.options(true)?.open()?;
@@ -316,16 +300,7 @@ pub fn sim(a: &SimArgs) -> Result<SimReport> {
         let r = pia_sim::run_episode(&scn, v, &cond, &id, &cfg.episode, None, &mut |t, m| record(t, &m))?;
         (r, None)
     };
-    if let Some(e) = write_err {
-        return Err(e).with_context(|| format!("recording {}", path.display()));
-    }
-    let outcome = BTreeMap::from([
-        ("outcome".to_string(), result.outcome.as_str().to_string()),
-        ("duration_s".to_string(), format!("{:.3}", result.duration_s)),
-        ("mean_force_n".to_string(), format!("{:.4}", result.mean_force_n)),
-    ]);
-    rec.add_metadata("pia_outcome", &outcome)?;
-    rec.finish().with_context(|| format!("finishing {}", path.display()))?;
+    rec.finish(&pia_experiments::run_outcome(&result)).with_context(|| format!("recording {}", path.display()))?;
     let report = SimReport { file, result, live };
     let json = a.out.join("result.json");
     std::fs::write(&json, serde_json::to_string_pretty(&report)?).with_context(|| format!("writing {}", json.display()))?;

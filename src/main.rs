@@ -6,7 +6,6 @@ mod demo;
 mod inspect;
 mod learn;
 mod live;
-mod plot;
 mod simulate;
 mod step;
 

@@ -51,11 +51,9 @@ fn model() -> &'static Path {
             layout_version: pia_dataset::LAYOUT_VERSION,
             model_id: "e2e-untrained".into(),
             normalisation: Normalisation {
-                scalar_mean: [0.0; 12],
-                scalar_std: [5.0, 5.0, 1.0, 1.0, 0.5, 0.5, 5.0, 2.0, 3.0, 3.0, 1.0, 1.0],
-                force_std: [5.0, 5.0],
-                velocity_mean: [0.0; 2],
-                velocity_std: [1.0; 2],
+                mean: [0.0; 12],
+                std: [5.0, 5.0, 1.0, 1.0, 0.5, 0.5, 5.0, 2.0, 3.0, 3.0, 1.0, 1.0],
+                frames: 0,
             },
             map_cells: 100,
             residual: pia_model::ResidualBase::Persistence,
@@ -336,7 +334,9 @@ fn killing_the_service_mid_run_leaves_the_force_model_in_charge() {
     let live = &r["live"];
     let ticks = live["ticks"].as_u64().unwrap();
     let n = live["predictions"].as_u64().unwrap();
-    assert!(n >= 5 && n + 40 < ticks, "{n} predictions of {ticks} ticks");
+    // The watcher saw five; a SIGKILL can land between the service's sends to the
+    // watcher and to the lab (peers are sent to one by one), so the lab may have one fewer.
+    assert!(n >= 4 && n + 40 < ticks, "{n} predictions of {ticks} ticks");
     // The death was seen (liveliness), not waited out.
     assert_eq!(live["prediction_timeouts"], 0, "{r:#}");
     assert_eq!(live["command_timeouts"], 0, "{r:#}");

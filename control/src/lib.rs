@@ -25,8 +25,7 @@
 //! ```
 
 mod node;
+mod step;
 
-pub use node::{
-    Condition, ControlNode, Fallback, FrameIds, NodeConfig, NodeCounters, NodeError, TickOutput, UnknownCondition,
-    button_from_wire, button_to_wire,
-};
+pub use node::{Condition, ControlNode, Fallback, FrameIds, NodeConfig, NodeCounters, NodeError, TickOutput, UnknownCondition};
+pub use step::{Step, StepError};

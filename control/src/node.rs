@@ -128,7 +128,7 @@ impl Default for NodeConfig {
             hint_distance_m: 1.0,
             hint_min_force_n: 2.0,
             explicit_override_s: 1.0,
-            laser_mount: [0.202, 0.0, 0.0],
+            laser_mount: pia_forcemodel::TIAGO.laser_mount,
             frames: FrameIds::default(),
         }
     }
@@ -159,8 +159,8 @@ pub enum NodeError {
     #[error("buttons: unknown command code {0}")]
     UnknownButton(u8),
     /// A prediction whose arrays disagree with its horizon.
-    #[error("prediction: {0}")]
-    BadPrediction(String),
+    #[error("prediction")]
+    BadPrediction(#[source] pia_msgs::ForcePredictionError),
     /// A scan whose geometry is impossible.
     #[error("scan: {0}")]
     BadScan(String),
@@ -222,31 +222,6 @@ pub struct TickOutput {
     pub fallback: Option<Fallback>,
     /// The planner hint used this tick, if any.
     pub hint: Option<Vec2>,
-}
-
-/// Maps a wire button code to the force model's button.
-pub fn button_from_wire(code: u8) -> Option<Button> {
-    match code {
-        ButtonCommand::TAKE_CONTROL => Some(Button::TakeControl),
-        ButtonCommand::NOT_THIS_PATH => Some(Button::NotThisPath),
-        ButtonCommand::CHANGE_CONFIGURATION => Some(Button::ChangeConfiguration),
-        ButtonCommand::LEFT => Some(Button::Left),
-        ButtonCommand::MIDDLE => Some(Button::Middle),
-        ButtonCommand::RIGHT => Some(Button::Right),
-        _ => None,
-    }
-}
-
-/// Maps the force model's button to its wire code (the inverse of [`button_from_wire`]).
-pub fn button_to_wire(b: Button) -> u8 {
-    match b {
-        Button::TakeControl => ButtonCommand::TAKE_CONTROL,
-        Button::NotThisPath => ButtonCommand::NOT_THIS_PATH,
-        Button::ChangeConfiguration => ButtonCommand::CHANGE_CONFIGURATION,
-        Button::Left => ButtonCommand::LEFT,
-        Button::Middle => ButtonCommand::MIDDLE,
-        Button::Right => ButtonCommand::RIGHT,
-    }
 }
 
 /// The controller node.
@@ -406,7 +381,7 @@ impl ControlNode {
 
     /// A button press. Ignored (and counted) when the condition has no buttons.
     pub fn on_button(&mut self, msg: &ButtonCommand) -> Result<(), NodeError> {
-        let Some(button) = button_from_wire(msg.command) else {
+        let Ok(button) = msg.button() else {
             return self.malformed(NodeError::UnknownButton(msg.command));
         };
         if !self.cfg.condition.uses_buttons() {
@@ -425,7 +400,7 @@ impl ControlNode {
     /// A new prediction from the predictor service.
     pub fn on_prediction(&mut self, msg: &ForcePrediction) -> Result<(), NodeError> {
         if let Err(e) = msg.validate() {
-            return self.malformed(NodeError::BadPrediction(e.to_string()));
+            return self.malformed(NodeError::BadPrediction(e));
         }
         let t = stamp_s(&msg.header.stamp);
         self.order("prediction", &self.prediction.as_ref().map(|(t, _)| (*t, ())), t)?;

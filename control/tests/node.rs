@@ -197,8 +197,9 @@ proptest! {
 
 #[test]
 fn button_wire_codes_round_trip() {
+    // The force model's buttons are the wire's: one mapping, in pia-msgs.
     for b in pia_forcemodel::Button::ALL {
-        assert_eq!(pia_control::button_from_wire(pia_control::button_to_wire(b)), Some(b));
+        assert_eq!(pia_msgs::Button::try_from(b.code()), Ok(b));
     }
-    assert_eq!(pia_control::button_from_wire(6), None);
+    assert!(pia_msgs::Button::try_from(6).is_err());
 }

@@ -139,7 +139,7 @@ fn open_folder(dir: &Path) -> Result<RunReader, ReadError> {
         Err(source) => return Err(ReadError::Io { path: meta_path, source }),
     };
     let meta: MetadataFile =
-        serde_yaml::from_str(&text).map_err(|e| bag_err(&meta_path, format!("not rosbag2 metadata: {e}")))?;
+        serde_yaml::from_str(&text).map_err(|source| ReadError::BagMetadata { path: meta_path.clone(), source })?;
     let info = meta.rosbag2_bagfile_information;
     let storage = info.storage_identifier.to_ascii_lowercase();
     if !matches!(storage.as_str(), "mcap" | "sqlite3") {

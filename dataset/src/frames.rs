@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use nalgebra::Vector3;
 use pia_forcemodel::{Pose2, Vec2, WrenchReading, eq10_human_force_at_c};
 use pia_msgs::LaserScan;
+use pia_window::Feature;
 
 use crate::message::RunMessage;
 use crate::read::{ReadError, RunReader};
@@ -78,10 +79,23 @@ pub fn frame_scalars(
     let to_goal = o.pose.vector_to_body(goal_world - o.pose.position());
     let dist = to_goal.norm();
     let angle = if dist > 0.0 { to_goal.y.atan2(to_goal.x) } else { 0.0 };
-    let (x, y, c, s) = (o.pose.x, o.pose.y, o.pose.yaw.cos(), o.pose.yaw.sin());
-    let values = [human.x, human.y, sfm.x, sfm.y, o.linear, o.angular, dist, angle, x, y, c, s];
-    if let Some(j) = values.iter().position(|v| !v.is_finite()) {
-        return Err(crate::window_config::SCALAR_FEATURES[j]);
+    // Exhaustive over the contract's features: a new one must be given a value here.
+    let values = Feature::ALL.map(|f| match f {
+        Feature::HumanForceX => human.x,
+        Feature::HumanForceY => human.y,
+        Feature::EnvForceX => sfm.x,
+        Feature::EnvForceY => sfm.y,
+        Feature::VelocityLinear => o.linear,
+        Feature::VelocityAngular => o.angular,
+        Feature::GoalDistance => dist,
+        Feature::GoalAngle => angle,
+        Feature::PoseX => o.pose.x,
+        Feature::PoseY => o.pose.y,
+        Feature::PoseCosYaw => o.pose.yaw.cos(),
+        Feature::PoseSinYaw => o.pose.yaw.sin(),
+    });
+    if let Some(f) = Feature::ALL.into_iter().find(|f| !values[f.index()].is_finite()) {
+        return Err(f.name());
     }
     Ok(values.map(|v| v as f32))
 }

@@ -9,7 +9,14 @@ use crate::window_error::WindowError;
 use crate::window_set::{RunSummary, Window, WindowSet};
 
 /// The input datasets of a case, under `<case>/X`, and their second dimension.
-const X_SCALARS: [&str; 4] = ["Human_force", "SFM_force", "Velocity", "Distance_goal"];
+const X_SCALARS: [(&str, std::ops::Range<usize>); 4] = [
+    ("Human_force", pia_window::HUMAN_FORCE),
+    ("SFM_force", pia_window::ENV_FORCE),
+    ("Velocity", pia_window::VELOCITY),
+    ("Distance_goal", pia_window::GOAL),
+];
+// The public file's groups are the contract's first eight features.
+const _: () = assert!(X_SCALARS.len() * 2 == pia_window::N_PUBLIC_SCALARS);
 
 /// Reads a dataset of any integer or float type as f64, in row-major order.
 fn read_f64(ds: &Dataset) -> Result<Vec<f64>, String> {
@@ -149,13 +156,13 @@ pub fn import_h5(path: &Path, split: Split, cfg: &WindowConfig) -> Result<Window
         // The public dataset has the first eight features; the robot's pose (layout 2)
         // it does not record: those stay 0 for every frame (constant, so normalised to
         // 0 and uninformative: a model trained on them learns nothing from the pose).
-        for (j, name) in X_SCALARS.iter().enumerate() {
+        for (name, group) in X_SCALARS {
             let dataset = format!("/{case}/X/{name}");
             let v = read(case, "X", name, &[past, 2])?;
             finite(case, &dataset, &v, 2)?;
             for k in 0..past {
-                c.scalars[k][2 * j] = v[2 * k] as f32;
-                c.scalars[k][2 * j + 1] = v[2 * k + 1] as f32;
+                c.scalars[k][group.start] = v[2 * k] as f32;
+                c.scalars[k][group.start + 1] = v[2 * k + 1] as f32;
             }
         }
         for (name, out) in [("Human_future_force", &mut c.force), ("Future_velocity", &mut c.velocity)] {

@@ -66,9 +66,62 @@ impl RunMetadata {
     }
 }
 
+/// How a run ended: the `pia_outcome` metadata record ([`OUTCOME_METADATA`]) that
+/// an [`EpisodeRecorder`](crate::EpisodeRecorder) writes when it finishes a run.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct RunOutcome {
+    /// `goal`, `collision`, `timeout`, ... (the simulator's outcome names).
+    pub outcome: String,
+    /// Duration of the run \[s\] (written to the millisecond).
+    pub duration_s: f64,
+    /// Mean force the human exerted \[N\] (written to 0.1 mN).
+    pub mean_force_n: f64,
+    /// Button presses during the run.
+    pub button_presses: usize,
+}
+
+impl RunOutcome {
+    /// The record's key/value map.
+    pub fn to_map(&self) -> BTreeMap<String, String> {
+        BTreeMap::from([
+            ("outcome".to_string(), self.outcome.clone()),
+            ("duration_s".to_string(), format!("{:.3}", self.duration_s)),
+            ("mean_force_n".to_string(), format!("{:.4}", self.mean_force_n)),
+            ("button_presses".to_string(), self.button_presses.to_string()),
+        ])
+    }
+
+    /// Reads a `pia_outcome` map back: `None` without `outcome`; a number that is
+    /// missing or unreadable (a recording by an older pia had no `button_presses`)
+    /// reads as 0 or NaN, never as a plausible value.
+    pub fn from_map(map: &BTreeMap<String, String>) -> Option<RunOutcome> {
+        let num = |k: &str| map.get(k).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+        Some(RunOutcome {
+            outcome: map.get("outcome")?.clone(),
+            duration_s: num("duration_s"),
+            mean_force_n: num("mean_force_n"),
+            button_presses: map.get("button_presses").and_then(|v| v.parse().ok()).unwrap_or(0),
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_outcome_round_trips_through_its_map() {
+        let o = RunOutcome { outcome: "goal".into(), duration_s: 12.3456, mean_force_n: 2.5, button_presses: 3 };
+        let m = o.to_map();
+        assert_eq!(m["duration_s"], "12.346");
+        assert_eq!(m["mean_force_n"], "2.5000");
+        let back = RunOutcome::from_map(&m).expect("outcome");
+        assert_eq!((back.outcome.as_str(), back.duration_s, back.mean_force_n, back.button_presses), ("goal", 12.346, 2.5, 3));
+        let old = BTreeMap::from([("outcome".to_string(), "timeout".to_string())]);
+        let back = RunOutcome::from_map(&old).expect("old record");
+        assert!(back.duration_s.is_nan() && back.button_presses == 0);
+        assert!(RunOutcome::from_map(&BTreeMap::new()).is_none());
+    }
 
     #[test]
     fn map_round_trip() {

@@ -35,6 +35,26 @@ pub enum ReadError {
         /// What is wrong.
         reason: String,
     },
+    /// A rosbag2 folder's `metadata.yaml` that is not rosbag2 metadata.
+    #[error("rosbag2 {}: not rosbag2 metadata: {source}", path.display())]
+    BagMetadata {
+        /// The `metadata.yaml`.
+        path: PathBuf,
+        /// What the YAML parser said.
+        #[source]
+        source: serde_yaml::Error,
+    },
+    /// An sqlite3 storage file whose database SQLite refuses.
+    #[error("sqlite3 storage {}: {what}: {source}", path.display())]
+    SqliteDb {
+        /// The file.
+        path: PathBuf,
+        /// What was being done.
+        what: &'static str,
+        /// What SQLite said.
+        #[source]
+        source: Box<rusqlite::Error>,
+    },
     /// An sqlite3 storage file (`.db3`) that cannot be opened or has no topics.
     #[error("sqlite3 storage {}: {reason}", path.display())]
     Sqlite {

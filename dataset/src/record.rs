@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use mcap::records::{MessageHeader, Metadata};
 use pia_msgs::{CdrError, RosMessage, RunMessage, Topics};
 
-use crate::meta::{RUN_METADATA, RunMetadata};
+use crate::meta::{OUTCOME_METADATA, RUN_METADATA, RunMetadata, RunOutcome};
 use crate::qos::{Durability, QOS_METADATA_KEY, offered_qos_profiles};
 
 /// The MCAP header profile of a run file.
@@ -39,7 +39,7 @@ pub enum RecordError {
     Io(#[from] std::io::Error),
     /// The MCAP writer refused.
     #[error("MCAP writer: {0}")]
-    Mcap(String),
+    Mcap(#[source] mcap::McapError),
     /// An earlier write failed, so the recorder stopped writing: the file
     /// keeps what was flushed before the failure (read it as a truncated run).
     #[error("the recorder stopped after an earlier write error; the file keeps what was flushed before it")]
@@ -76,7 +76,7 @@ impl From<mcap::McapError> for RecordError {
     fn from(err: mcap::McapError) -> Self {
         match err {
             mcap::McapError::Io(io) => RecordError::Io(io),
-            other => RecordError::Mcap(other.to_string()),
+            other => RecordError::Mcap(other),
         }
     }
 }
@@ -159,6 +159,51 @@ pub struct Recorder<W: Write + Seek> {
     newest_ns: u64,
     messages: u64,
     bytes: u64,
+}
+
+/// One episode's recording, the way every run is recorded (`pia simulate`,
+/// `pia sim`, the A/B runner): the run's file with its `pia_run` record, each of the
+/// episode's messages as it comes ([`record`](EpisodeRecorder::record), which cannot
+/// fail in the middle of an episode: the first write error is kept), then its
+/// `pia_outcome` record ([`RunOutcome`]) and the summary.
+#[derive(Debug)]
+pub struct EpisodeRecorder {
+    rec: Recorder<BufWriter<File>>,
+    topics: Topics,
+    error: Option<RecordError>,
+}
+
+impl EpisodeRecorder {
+    /// Creates the run file at `path` for messages on `topics`.
+    ///
+    /// # Errors
+    /// As [`Recorder::create`].
+    pub fn create(path: &Path, meta: &RunMetadata, topics: &Topics) -> Result<Self, RecordError> {
+        let rec = Recorder::create(path, meta, RecorderOptions::for_topics(topics))?;
+        Ok(Self { rec, topics: topics.clone(), error: None })
+    }
+
+    /// Records one of the episode's messages at log time `t_ns`; after a write
+    /// error it records nothing more and [`finish`](EpisodeRecorder::finish) returns it.
+    pub fn record(&mut self, t_ns: u64, msg: &RunMessage) {
+        if self.error.is_none()
+            && let Err(e) = self.rec.write_run(&self.topics, t_ns, msg)
+        {
+            self.error = Some(e);
+        }
+    }
+
+    /// Writes the outcome record and the summary.
+    ///
+    /// # Errors
+    /// The first error of [`record`](EpisodeRecorder::record), else as [`Recorder::finish`].
+    pub fn finish(mut self, outcome: &RunOutcome) -> Result<RecordStats, RecordError> {
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        self.rec.add_metadata(OUTCOME_METADATA, &outcome.to_map())?;
+        self.rec.finish()
+    }
 }
 
 impl<W: Write + Seek> std::fmt::Debug for Recorder<W> {

@@ -90,9 +90,9 @@ impl Sheet {
         let mut rows = Vec::new();
         let mut files = BTreeSet::new();
         for record in rdr.records() {
-            let record = record.map_err(|e| {
-                let line = e.position().map_or(0, csv::Position::line);
-                bad(path, line, e.to_string())
+            let record = record.map_err(|source| {
+                let line = source.position().map_or(0, csv::Position::line);
+                WindowError::SheetCsv { sheet: path.to_owned(), line, source }
             })?;
             let line = record.position().map_or(0, csv::Position::line);
             let cell = |c: Option<usize>| c.and_then(|i| record.get(i)).unwrap_or_default().to_owned();

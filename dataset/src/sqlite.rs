@@ -22,10 +22,15 @@ fn err(path: &Path, reason: impl std::fmt::Display) -> ReadError {
 pub(crate) fn read(path: &Path, bytes: &[u8]) -> Result<RunReader, ReadError> {
     // SQLite reads files: the bytes go to a private temporary copy, so a file
     // being written, a decompressed split and a file on disk are read the same way.
-    let tmp = TempDb::write(bytes).map_err(|e| err(path, format!("writing a temporary copy: {e}")))?;
-    let conn = Connection::open_with_flags(&tmp.0, OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX)
-        .map_err(|e| err(path, e))?;
-    let topics = read_topics(&conn).map_err(|e| err(path, format!("reading the topics table: {e}")))?;
+    let tmp = TempDb::write(bytes).map_err(|source| ReadError::Io { path: std::env::temp_dir(), source })?;
+    let conn = Connection::open_with_flags(&tmp.0, OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX).map_err(
+        |source| ReadError::SqliteDb { path: path.to_owned(), what: "opening the database", source: Box::new(source) },
+    )?;
+    let topics = read_topics(&conn).map_err(|source| ReadError::SqliteDb {
+        path: path.to_owned(),
+        what: "reading the topics table",
+        source: Box::new(source),
+    })?;
     if topics.is_empty() {
         return Err(err(path, "the topics table is empty: not a recording"));
     }

@@ -1,42 +1,12 @@
 //! How runs become training windows: [`WindowConfig`], [`GapPolicy`], [`Split`].
 
-use std::fmt;
-use std::str::FromStr;
-
 use pia_forcemodel::{HumanParams, Params};
 use pia_msgs::Topics;
 use serde::{Deserialize, Serialize};
 
 use crate::window_error::WindowError;
 
-/// Scalar features per frame, in the order of a frame's scalars, of
-/// [`Normalisation`](crate::Normalisation) and of
-/// [`WindowSet::fill_batch`](crate::WindowSet::fill_batch)'s `scalars`.
-pub const SCALAR_FEATURES: [&str; N_SCALARS] = [
-    "human_force_x",
-    "human_force_y",
-    "sfm_force_x",
-    "sfm_force_y",
-    "velocity_linear",
-    "velocity_angular",
-    "distance_goal_magnitude",
-    "distance_goal_angle",
-    "pose_x",
-    "pose_y",
-    "pose_cos_yaw",
-    "pose_sin_yaw",
-];
-
-/// Number of scalar features per frame: human force (x, y) in N, SFM force
-/// (x, y) in N, velocity (linear \[m/s\], angular \[rad/s\]), distance to the goal
-/// (magnitude \[m\], angle \[rad\]) — the public dataset's eight — then, since
-/// layout version 2, the robot's pose in the frame its odometry and the goal share
-/// (x, y \[m\], cos and sin of the yaw): where the pair is on the lab's routes, which
-/// the human's leading into a turn depends on. In [`SCALAR_FEATURES`] order.
-pub const N_SCALARS: usize = 12;
-
-/// The public dataset's scalar features (the first eight of [`SCALAR_FEATURES`]).
-pub const N_PUBLIC_SCALARS: usize = 8;
+pub use pia_window::{N_PUBLIC_SCALARS, N_SCALARS, SCALAR_FEATURES, Split};
 
 /// Bytes of a window's index entry in memory and on disk: first frame (u32),
 /// run (u32), split (u8) and padding.
@@ -57,64 +27,6 @@ pub enum GapPolicy {
     /// otherwise drop about 13 % of the windows.
     #[default]
     Repair,
-}
-
-/// The split a window belongs to (by its run's volunteer).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Split {
-    /// Training data: normalisation statistics come from it alone.
-    Train,
-    /// Validation data.
-    Val,
-    /// Test data.
-    Test,
-}
-
-impl Split {
-    /// The three splits.
-    pub const ALL: [Split; 3] = [Split::Train, Split::Val, Split::Test];
-
-    /// `train`, `val` or `test`.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Split::Train => "train",
-            Split::Val => "val",
-            Split::Test => "test",
-        }
-    }
-
-    pub(crate) fn code(self) -> u8 {
-        match self {
-            Split::Train => 0,
-            Split::Val => 1,
-            Split::Test => 2,
-        }
-    }
-
-    pub(crate) fn from_code(code: u8) -> Option<Split> {
-        Split::ALL.get(usize::from(code)).copied()
-    }
-}
-
-impl fmt::Display for Split {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for Split {
-    type Err = WindowError;
-
-    /// `train`, `val` (or `validation`) or `test`, any case.
-    fn from_str(s: &str) -> Result<Split, WindowError> {
-        match s.to_ascii_lowercase().as_str() {
-            "train" | "training" => Ok(Split::Train),
-            "val" | "valid" | "validation" => Ok(Split::Val),
-            "test" => Ok(Split::Test),
-            _ => Err(WindowError::UnknownSplit { name: s.to_owned() }),
-        }
-    }
 }
 
 /// How runs become training windows, in the layout of the authors' public
@@ -171,12 +83,12 @@ pub struct WindowConfig {
 impl Default for WindowConfig {
     fn default() -> Self {
         Self {
-            past: 20,
-            future: 10,
-            dt_s: 0.1,
+            past: pia_window::PAST,
+            future: pia_window::HORIZON,
+            dt_s: pia_window::DT_S,
             stride: 1,
-            map_cells: 100,
-            map_resolution_m: 0.05,
+            map_cells: pia_window::MAP_CELLS,
+            map_resolution_m: pia_window::MAP_RESOLUTION_M,
             gap_policy: GapPolicy::Repair,
             max_repair_frames: 2,
             max_skew_s: 0.05,
@@ -186,7 +98,7 @@ impl Default for WindowConfig {
             split_seed: 0,
             topics: Topics::default(),
             human: HumanParams::default(),
-            laser_mount: [0.202, 0.0, 0.0],
+            laser_mount: pia_forcemodel::TIAGO.laser_mount,
             recompute_env_force: true,
         }
     }
@@ -244,7 +156,7 @@ impl WindowConfig {
             return bad("laser_mount", format!("{v}; must be finite"));
         }
         let params = Params { human: self.human.clone(), ..Params::default() };
-        params.validate().map_err(|e| WindowError::Config { field: "human".into(), reason: e.to_string() })?;
+        params.validate().map_err(|source| WindowError::Params { field: "human", source })?;
         let h = &self.human;
         let sensor = h.sensor_rpy_deg.iter().chain(&h.sensor_bias_n).chain([&h.object_mass_kg, &h.inertial_mass_kg]);
         if let Some(v) = sensor.into_iter().find(|v| !v.is_finite()) {
@@ -357,16 +269,6 @@ mod tests {
 
     fn from_json(json: &str) -> WindowConfig {
         serde_json::from_str(json).unwrap()
-    }
-
-    #[test]
-    fn splits_parse() {
-        assert_eq!("validation".parse::<Split>().unwrap(), Split::Val);
-        assert_eq!("TEST".parse::<Split>().unwrap(), Split::Test);
-        assert!(matches!("dev".parse::<Split>(), Err(WindowError::UnknownSplit { .. })));
-        for s in Split::ALL {
-            assert_eq!(Split::from_code(s.code()), Some(s));
-        }
     }
 
     #[test]

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use crate::read::ReadError;
-use crate::window_config::Split;
+use pia_window::Split;
 
 /// Why training windows could not be built, imported, saved, loaded or batched.
 #[derive(Debug, thiserror::Error)]
@@ -16,12 +16,18 @@ pub enum WindowError {
         /// What is wrong with it.
         reason: String,
     },
-    /// A split name that is none of `train`, `val`, `test`.
-    #[error("unknown split {name:?}: expected train, val or test")]
-    UnknownSplit {
-        /// The name given.
-        name: String,
+    /// Force-model parameters of the config that the force model refuses.
+    #[error("window config: {field}: {source}")]
+    Params {
+        /// The config's field.
+        field: &'static str,
+        /// What the force model said.
+        #[source]
+        source: pia_forcemodel::ParamsError,
     },
+    /// A split name that is none of `train`, `val`, `test`.
+    #[error(transparent)]
+    UnknownSplit(#[from] pia_window::UnknownSplit),
     /// A file or folder could not be read or written.
     #[error("{}: {source}", path.display())]
     Io {
@@ -57,6 +63,17 @@ pub enum WindowError {
         line: u64,
         /// What is wrong.
         reason: String,
+    },
+    /// A log sheet that is not CSV (a row of another width, bytes that are not UTF-8).
+    #[error("{}, line {line}: not a CSV row", sheet.display())]
+    SheetCsv {
+        /// The CSV file.
+        sheet: PathBuf,
+        /// The line (0 when unknown).
+        line: u64,
+        /// What the CSV reader said.
+        #[source]
+        source: csv::Error,
     },
     /// A run has no volunteer: no `pia_run` metadata and no row in the folder's `manifest.json`.
     #[error(

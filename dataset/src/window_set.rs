@@ -6,11 +6,11 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::frames::{self, RunFrames};
-use crate::norm::Normalisation;
 use crate::read::RunReader;
 use crate::split::Splits;
 use crate::window_config::{N_SCALARS, Split, WindowConfig};
 use crate::window_error::WindowError;
+use pia_window::{HUMAN_FORCE, Normalisation, VELOCITY, pair_of};
 
 /// One training window: `past` consecutive stored frames from
 /// `first_frame` (the input) and its targets (stored with it).
@@ -121,7 +121,7 @@ pub struct Batch {
     pub size: usize,
     /// `B × past × map_cells × map_cells`, 0 or 1.
     pub maps: Vec<f32>,
-    /// `B × past × 8`, normalised.
+    /// `B × past × N_SCALARS`, normalised.
     pub scalars: Vec<f32>,
     /// `B × future × 2` future human force \[N\], not normalised.
     pub targets: Vec<f32>,
@@ -363,8 +363,8 @@ impl WindowSet {
             self.windows.push(Window { first_frame: new_index[s], run, split: summary.split });
             for k in s + past..s + total {
                 let v = &f.scalars[k];
-                self.future_force.extend_from_slice(&[v[0], v[1]]);
-                self.future_velocity.extend_from_slice(&[v[4], v[5]]);
+                self.future_force.extend_from_slice(&v[HUMAN_FORCE]);
+                self.future_velocity.extend_from_slice(&v[VELOCITY]);
             }
         }
         debug_assert_eq!(self.future_force.len(), self.windows.len() * future * 2);
@@ -532,7 +532,7 @@ impl WindowSet {
     /// # Errors
     /// [`WindowError::WindowIndex`] past the end.
     pub fn raw_past_force(&self, index: usize) -> Result<Vec<[f32; 2]>, WindowError> {
-        Ok(self.past_frames(index)?.iter().map(|s| [s[0], s[1]]).collect())
+        Ok(self.past_frames(index)?.iter().map(|s| pair_of(s, HUMAN_FORCE)).collect())
     }
 
     /// The velocity (linear m/s, angular rad/s) of window `index`'s past frames, oldest first.
@@ -540,7 +540,7 @@ impl WindowSet {
     /// # Errors
     /// [`WindowError::WindowIndex`] past the end.
     pub fn raw_past_velocity(&self, index: usize) -> Result<Vec<[f32; 2]>, WindowError> {
-        Ok(self.past_frames(index)?.iter().map(|s| [s[4], s[5]]).collect())
+        Ok(self.past_frames(index)?.iter().map(|s| pair_of(s, VELOCITY)).collect())
     }
 
     fn pairs(v: &[f32]) -> Vec<[f32; 2]> {
@@ -596,7 +596,7 @@ impl WindowSet {
     ///
     /// - `maps`: `B × past × map_cells × map_cells`, 1.0 occupied, 0.0 free
     ///   (cell order as [`occupied_cells`](WindowSet::occupied_cells));
-    /// - `scalars`: `B × past × 8`, normalised ([`normalisation`](WindowSet::normalisation)),
+    /// - `scalars`: `B × past × N_SCALARS`, normalised ([`normalisation`](WindowSet::normalisation)),
     ///   [`SCALAR_FEATURES`](crate::SCALAR_FEATURES) order;
     /// - `targets`: `B × future × 2`, the future human force \[N\], not normalised;
     /// - `future_velocity`: `B × future × 2` (m/s, rad/s), not normalised.

@@ -5,6 +5,7 @@
 //! [`runner::run_plan_with`] and a live [`runner::RunExecutor`]), then
 //! [`report::write_report`].
 
+pub mod cohort;
 pub mod plan;
 pub mod report;
 pub mod runner;
@@ -14,5 +15,5 @@ pub use plan::{OrderPolicy, Plan, PlanError, ScheduledRun, schedule};
 pub use report::{ReportError, write_report};
 pub use runner::{
     InProcess, PlanResults, RunContext, RunExecutor, RunOptions, RunOutput, RunRecord, RunnerError, ServiceHook, StatsFile,
-    run_plan, run_plan_with,
+    run_outcome, run_plan, run_plan_with,
 };

@@ -38,12 +38,13 @@ pub enum PlanError {
         source: std::io::Error,
     },
     /// The plan's TOML does not parse (unknown key, wrong type, …).
-    #[error("plan {name}: {reason}")]
+    #[error("plan {name}: {source}")]
     Parse {
         /// The plan's name or file.
         name: String,
         /// What the parser said.
-        reason: String,
+        #[source]
+        source: Box<toml::de::Error>,
     },
     /// The plan parses but is inconsistent.
     #[error("plan {name}: {reason}")]
@@ -165,7 +166,7 @@ impl Plan {
     /// # Errors
     /// [`PlanError::Parse`] for bad TOML, [`PlanError::Invalid`] for an inconsistent plan.
     pub fn from_toml_str(text: &str, name: &str) -> Result<Self, PlanError> {
-        let plan: Plan = toml::from_str(text).map_err(|e| PlanError::Parse { name: name.to_owned(), reason: e.to_string() })?;
+        let plan: Plan = toml::from_str(text).map_err(|e| PlanError::Parse { name: name.to_owned(), source: Box::new(e) })?;
         plan.validate()?;
         Ok(plan)
     }

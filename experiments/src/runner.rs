@@ -13,8 +13,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use pia_dataset::{Recorder, RecorderOptions, RunMetadata, WindowConfig};
-use pia_inference::{InputKind, Service, ServiceConfig};
+use pia_dataset::{EpisodeRecorder, RunMetadata, RunOutcome};
+use pia_inference::{Service, ServiceConfig, ServiceInput};
 use pia_msgs::{ForcePrediction, RunMessage, Topics};
 use pia_sim::{EpisodeResult, Observation, PredictorHook, RunCondition, RunId, Scenario, SimError, Volunteer};
 use rayon::prelude::*;
@@ -72,14 +72,18 @@ pub enum RunnerError {
         path: String,
         /// What is wrong.
         reason: String,
+        /// The error underneath (loading the bundle, starting the service).
+        #[source]
+        source: Option<Box<dyn std::error::Error + Send + Sync>>,
     },
     /// A run's MCAP could not be written.
-    #[error("recording {path}: {reason}")]
+    #[error("recording {path}")]
     Record {
         /// The file.
         path: String,
         /// What went wrong.
-        reason: String,
+        #[source]
+        source: pia_dataset::RecordError,
     },
     /// A file or folder could not be written.
     #[error("{path}: {source}")]
@@ -312,27 +316,15 @@ impl ServiceHook {
     /// # Errors
     /// [`RunnerError::Model`] for a missing or unusable model.
     pub fn load(dir: &Path, robot: &str) -> Result<Self, RunnerError> {
-        let model_err = |reason: String| RunnerError::Model { path: dir.display().to_string(), reason };
-        if !dir.is_dir() {
-            return Err(model_err("no such folder (train one with `pia train`, or set `model` in the plan)".into()));
-        }
-        let device = burn::tensor::Device::flex();
-        let artifact =
-            pia_model::Artifact::load(dir, pia_dataset::LAYOUT_VERSION, &device).map_err(|e| model_err(e.to_string()))?;
-        let manifest = dir.join("dataset_manifest.json");
-        let window = match std::fs::read_to_string(&manifest) {
-            Ok(text) => {
-                let v: serde_json::Value =
-                    serde_json::from_str(&text).map_err(|e| model_err(format!("dataset_manifest.json: {e}")))?;
-                match v.get("config") {
-                    Some(c) => serde_json::from_value::<WindowConfig>(c.clone())
-                        .map_err(|e| model_err(format!("dataset_manifest.json config: {e}")))?,
-                    None => return Err(model_err("dataset_manifest.json has no `config`".into())),
-                }
-            }
-            Err(_) => WindowConfig::default(),
+        let model_err = |reason: &str, source: Box<dyn std::error::Error + Send + Sync>| RunnerError::Model {
+            path: dir.display().to_string(),
+            reason: reason.to_owned(),
+            source: Some(source),
         };
-        let service = Service::new(artifact, window, ServiceConfig::default()).map_err(|e| model_err(e.to_string()))?;
+        let bundle = pia_inference::Bundle::load(dir, &burn::tensor::Device::flex())
+            .map_err(|e| model_err("cannot be loaded (train one with `pia train`, or set `model` in the plan)", Box::new(e)))?;
+        let service = Service::new(bundle.artifact, bundle.window, ServiceConfig::default())
+            .map_err(|e| model_err("the service refuses it", Box::new(e)))?;
         Ok(Self::new(service, robot))
     }
 
@@ -360,27 +352,17 @@ impl PredictorHook for ServiceHook {
     }
 
     fn observe(&mut self, _log_time_ns: u64, msg: &RunMessage) {
-        let kind = match msg {
-            RunMessage::Scan(_) => InputKind::Scan,
-            RunMessage::WristFt(_) => InputKind::WristFt,
-            RunMessage::Odom(_) => InputKind::Odom,
-            RunMessage::EnvForce(_) => InputKind::EnvForce,
-            RunMessage::Goal(_) => InputKind::Goal,
-            // The tick's last message: a frame still waiting (its scan was lost) is
-            // assembled now with the scan held over, as `pia serve` does after its short wait.
-            RunMessage::CmdVel(_) => {
-                if !self.service.flush_pending(std::time::Duration::ZERO).is_empty() {
-                    self.predict_now();
-                }
-                return;
+        // The tick's last message: a frame still waiting (its scan was lost) is
+        // assembled now with the scan held over, as `pia serve` does after its short wait.
+        if let RunMessage::CmdVel(_) = msg {
+            if !self.service.flush_pending(std::time::Duration::ZERO).is_empty() {
+                self.predict_now();
             }
-            _ => return,
-        };
-        let Ok(bytes) = msg.encode() else {
-            self.counters.refused_inputs += 1;
             return;
-        };
-        match self.service.on_payload(&self.robot, kind, &bytes) {
+        }
+        // In process the messages stay typed: no CDR between the lab and the service.
+        let Some(input) = ServiceInput::from_run_message(msg) else { return };
+        match self.service.on_input(&self.robot, input) {
             Ok(true) => self.predict_now(),
             Ok(false) => {}
             Err(_) => self.counters.refused_inputs += 1,
@@ -409,6 +391,7 @@ impl InProcess {
             return Err(RunnerError::Model {
                 path: String::new(),
                 reason: format!("plan {} has predictor conditions but no `model`", plan.name),
+                source: None,
             });
         };
         ServiceHook::load(&model, "robot")?;
@@ -433,6 +416,7 @@ impl RunExecutor for InProcess {
                 return Err(RunnerError::Model {
                     path: String::new(),
                     reason: format!("condition {} needs a predictor model", s.condition),
+                    source: None,
                 });
             };
             Some(ServiceHook::load(model, &s.volunteer)?)
@@ -440,7 +424,7 @@ impl RunExecutor for InProcess {
             None
         };
         let path = ctx.mcap_path;
-        let rec_err = |reason: String| RunnerError::Record { path: path.display().to_string(), reason };
+        let rec_err = |source: pia_dataset::RecordError| RunnerError::Record { path: path.display().to_string(), source };
         let meta = RunMetadata {
             scenario: ctx.scenario.name.clone(),
             volunteer: s.volunteer.clone(),
@@ -454,10 +438,8 @@ impl RunExecutor for InProcess {
                 ("pia_version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
             ]),
         };
-        let topics = Topics::default();
-        let mut rec = Recorder::create(path, &meta, RecorderOptions::for_topics(&topics)).map_err(|e| rec_err(e.to_string()))?;
+        let mut rec = EpisodeRecorder::create(path, &meta, &Topics::default()).map_err(rec_err)?;
         let id = RunId { volunteer: s.volunteer.clone(), condition: s.condition.clone(), seed: ctx.seed };
-        let mut write_err = None;
         let result = pia_sim::run_episode(
             ctx.scenario,
             ctx.volunteer,
@@ -465,26 +447,20 @@ impl RunExecutor for InProcess {
             &id,
             &ctx.plan.episode,
             hook.as_mut().map(|h| h as &mut dyn PredictorHook),
-            &mut |t, m| {
-                if write_err.is_none()
-                    && let Err(e) = rec.write_run(&topics, t, &m)
-                {
-                    write_err = Some(e);
-                }
-            },
+            &mut |t, m| rec.record(t, &m),
         )?;
-        if let Some(e) = write_err {
-            return Err(rec_err(e.to_string()));
-        }
-        let outcome = BTreeMap::from([
-            ("outcome".to_string(), result.outcome.as_str().to_string()),
-            ("duration_s".to_string(), format!("{:.3}", result.duration_s)),
-            ("mean_force_n".to_string(), format!("{:.4}", result.mean_force_n)),
-            ("button_presses".to_string(), result.button_presses.to_string()),
-        ]);
-        rec.add_metadata("pia_outcome", &outcome).map_err(|e| rec_err(e.to_string()))?;
-        rec.finish().map_err(|e| rec_err(e.to_string()))?;
+        rec.finish(&run_outcome(&result)).map_err(rec_err)?;
         Ok(RunOutput { result, predictor: hook.map(|h| h.counters()) })
+    }
+}
+
+/// The `pia_outcome` record of an episode (every recorder of runs writes this one).
+pub fn run_outcome(r: &EpisodeResult) -> RunOutcome {
+    RunOutcome {
+        outcome: r.outcome.as_str().to_owned(),
+        duration_s: r.duration_s,
+        mean_force_n: r.mean_force_n,
+        button_presses: r.button_presses as usize,
     }
 }
 

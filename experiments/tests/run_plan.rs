@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use burn::tensor::Device;
 use pia_experiments::plan::Plan;
 use pia_experiments::runner::{CONTRACT_COLUMNS, RunOptions, RunnerError, run_plan};
-use pia_model::{ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstmConfig, Normalisation, SCALARS};
+use pia_model::{ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstmConfig, Normalisation};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("pia-exp-{}-{name}", std::process::id()));
@@ -26,12 +26,10 @@ fn tiny_model(dir: &Path) {
         artifact_version: ARTIFACT_VERSION,
         layout_version: pia_dataset::LAYOUT_VERSION,
         model_id: "tiny-untrained".into(),
-        normalisation: Normalisation {
-            scalar_mean: [0.0; SCALARS],
-            scalar_std: [1.0; SCALARS],
-            force_std: [2.0, 2.0],
-            velocity_mean: [0.0; 2],
-            velocity_std: [1.0; 2],
+        normalisation: {
+            let mut n = Normalisation::identity();
+            n.std[pia_window::HUMAN_FORCE].fill(2.0);
+            n
         },
         map_cells: 20,
         residual: pia_model::ResidualBase::Persistence,

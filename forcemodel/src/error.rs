@@ -7,7 +7,10 @@ use thiserror::Error;
 pub enum ParamsError {
     /// The TOML did not parse or named an unknown key.
     #[error("config: {0}")]
-    Toml(String),
+    Toml(#[source] Box<toml::de::Error>),
+    /// The parameters did not serialise as TOML.
+    #[error("config: {0}")]
+    TomlWrite(#[source] toml::ser::Error),
     /// A value that must be positive and finite was not.
     #[error("config: {field} must be positive and finite, got {value}")]
     NotPositive {
@@ -53,7 +56,15 @@ pub enum InputError {
 pub enum MapError {
     /// The file did not parse.
     #[error("map: {0}")]
-    Parse(String),
+    Parse(#[source] Box<toml::de::Error>),
+    /// The file could not be read.
+    #[error("map {path}: {reason}")]
+    Read {
+        /// The file.
+        path: String,
+        /// What the OS said (kept as text: the error stays `Clone`).
+        reason: String,
+    },
     /// A geometric value is invalid.
     #[error("map: {0}")]
     Invalid(String),

@@ -2,68 +2,19 @@
 //! environment — a raised `w_H`, a virtual obstacle, a change of the pair's
 //! configuration, or a route restriction — valid for a limited time.
 
-use std::fmt;
-use std::str::FromStr;
-
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::Vec2;
 use crate::params::IntentionParams;
 use crate::planner::Disk;
 
-/// The buttons on the handle (Sec. 5.2: round 1; Sec. 5.3: round 2).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Button {
-    /// "I take control": the human leads, `w_H` raised.
-    TakeControl,
-    /// "Don't continue along this path": a virtual obstacle on the current path.
-    NotThisPath,
-    /// "Change configuration": the human walks behind the robot (narrow corridors).
-    ChangeConfiguration,
-    /// Round 2: take the left route.
-    Left,
-    /// Round 2: continue through the middle.
-    Middle,
-    /// Round 2: take the right route.
-    Right,
-}
-
-impl Button {
-    /// Every button.
-    pub const ALL: [Button; 6] =
-        [Button::TakeControl, Button::NotThisPath, Button::ChangeConfiguration, Button::Left, Button::Middle, Button::Right];
-
-    /// The snake_case name.
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            Button::TakeControl => "take_control",
-            Button::NotThisPath => "not_this_path",
-            Button::ChangeConfiguration => "change_configuration",
-            Button::Left => "left",
-            Button::Middle => "middle",
-            Button::Right => "right",
-        }
-    }
-}
-
-impl fmt::Display for Button {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-/// An unknown button name.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown button {0:?}: expected one of take_control, not_this_path, change_configuration, left, middle, right")]
-pub struct UnknownButton(pub String);
-
-impl FromStr for Button {
-    type Err = UnknownButton;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Button::ALL.iter().copied().find(|b| b.as_str() == s).ok_or_else(|| UnknownButton(s.to_string()))
-    }
-}
+/// The buttons on the handle (Sec. 5.2: round 1; Sec. 5.3: round 2): the wire's own
+/// enum (`pia_msgs/ButtonCommand`), so a code, a name and a button are mapped once.
+/// `TakeControl` ("I take control": the human leads, `w_H` raised), `NotThisPath`
+/// ("don't continue along this path": a virtual obstacle on the current path),
+/// `ChangeConfiguration` (the human walks behind the robot through narrow corridors),
+/// and round 2's `Left`, `Middle`, `Right` (take that route).
+pub use pia_msgs::Button;
 
 /// A press of a button, as the controller receives it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -37,6 +37,7 @@ mod map;
 mod params;
 mod perception;
 mod planner;
+mod robot;
 mod situation;
 
 pub use controller::{
@@ -51,9 +52,7 @@ pub use geometry::{Pose2, Vec2, point_segment, saturate, signed_angle, wrap_angl
 pub use human::{
     GRAVITY, ImplicitIntention, Role, WrenchReading, eq10_human_force_at_c, eq11_implicit_intention, saturate_human_force,
 };
-pub use intention::{
-    ActiveIntention, Button, ButtonPress, Configuration, Effect, Intentions, PressContext, RejectedPress, UnknownButton,
-};
+pub use intention::{ActiveIntention, Button, ButtonPress, Configuration, Effect, Intentions, PressContext, RejectedPress};
 pub use map::{Decision, Map, MapSpec, ray_segment};
 pub use params::{
     ControllerParams, EnvironmentParams, HumanParams, IntentionParams, Params, PartnerParams, PerceptionParams, PlannerParams,
@@ -61,4 +60,5 @@ pub use params::{
 };
 pub use perception::{MAX_SOR_K, Obstacle, PartnerZone, Perception, PerceptionStats, Scan};
 pub use planner::{Disk, PlanOutcome, PlanRequest, PlanStatus, Planner, path_length};
+pub use robot::{RobotGeometry, TIAGO};
 pub use situation::{Pd, TaskForce, eq13_human_contribution, eq14_task_force, eq15_normalised_task_force};

@@ -58,6 +58,20 @@ pub struct MapSpec {
     pub decisions: Vec<Decision>,
 }
 
+impl MapSpec {
+    /// The walls' centre lines `[x0, y0, x1, y1]`, the stage's four boundary walls
+    /// (counter-clockwise from the origin) after the listed ones when
+    /// `boundary_walls` is set.
+    pub fn all_walls(&self) -> Vec<[f64; 4]> {
+        let mut walls = self.walls.clone();
+        if self.boundary_walls {
+            let (w, h) = (self.width_m, self.height_m);
+            walls.extend([[0.0, 0.0, w, 0.0], [w, 0.0, w, h], [w, h, 0.0, h], [0.0, h, 0.0, 0.0]]);
+        }
+        walls
+    }
+}
+
 /// A place where the pair chooses among routes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -127,14 +141,7 @@ impl Map {
             }
         }
         let half = spec.wall_thickness_m / 2.0;
-        let mut centre: Vec<(Vec2, Vec2)> = spec.walls.iter().map(|w| (Vec2::new(w[0], w[1]), Vec2::new(w[2], w[3]))).collect();
-        if spec.boundary_walls {
-            let (w, h) = (spec.width_m, spec.height_m);
-            let c = [Vec2::new(0.0, 0.0), Vec2::new(w, 0.0), Vec2::new(w, h), Vec2::new(0.0, h)];
-            for i in 0..4 {
-                centre.push((c[i], c[(i + 1) % 4]));
-            }
-        }
+        let centre: Vec<(Vec2, Vec2)> = spec.all_walls().iter().map(|w| (Vec2::new(w[0], w[1]), Vec2::new(w[2], w[3]))).collect();
         let mut outline = Vec::new();
         let mut solids = Vec::new();
         for (a, b) in &centre {
@@ -164,13 +171,14 @@ impl Map {
 
     /// Parses the `[map]` table of a scenario file (TOML; other tables are ignored).
     pub fn from_toml_str(text: &str) -> Result<Self, MapError> {
-        let f: MapFile = toml::from_str(text).map_err(|e| MapError::Parse(e.to_string()))?;
+        let f: MapFile = toml::from_str(text).map_err(|e| MapError::Parse(Box::new(e)))?;
         Self::new(f.map)
     }
 
     /// Reads a scenario file's `[map]` table.
     pub fn from_file(path: &Path) -> Result<Self, MapError> {
-        let text = std::fs::read_to_string(path).map_err(|e| MapError::Parse(format!("{}: {e}", path.display())))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| MapError::Read { path: path.display().to_string(), reason: e.to_string() })?;
         Self::from_toml_str(&text)
     }
 

@@ -349,14 +349,14 @@ fn finite(field: &'static str, v: f64) -> Result<(), ParamsError> {
 impl Params {
     /// Parses a TOML document (missing keys take their defaults) and validates it.
     pub fn from_toml_str(text: &str) -> Result<Self, ParamsError> {
-        let p: Params = toml::from_str(text).map_err(|e| ParamsError::Toml(e.to_string()))?;
+        let p: Params = toml::from_str(text).map_err(|e| ParamsError::Toml(Box::new(e)))?;
         p.validate()?;
         Ok(p)
     }
 
     /// Serialises to TOML (what is saved next to every artifact).
     pub fn to_toml_string(&self) -> Result<String, ParamsError> {
-        toml::to_string_pretty(self).map_err(|e| ParamsError::Toml(e.to_string()))
+        toml::to_string_pretty(self).map_err(ParamsError::TomlWrite)
     }
 
     /// Checks every value once, so nothing downstream re-validates.

@@ -4,14 +4,18 @@
 //! grid) and its features kept in the robot's 20-frame ring, so a tick costs one
 //! frame's convolutions plus the LSTM — not twenty. Robots due in the same tick
 //! are predicted in one batched LSTM pass. The transport (Zenoh) is an adapter
-//! around [`Service`] (CDR payloads in, `pia_msgs/ForcePrediction` out, frames
-//! built with the training windows' own transform); this crate does no I/O.
+//! around [`Service`] (it decodes each sample into a typed [`ServiceInput`];
+//! `pia_msgs/ForcePrediction` out, frames built with the training windows' own
+//! transform); this crate does no I/O and reads time only from its injected
+//! [`ServiceClock`].
 
+mod bundle;
 mod service;
 mod streaming;
 
+pub use bundle::{Bundle, BundleError};
 pub use service::{
-    AssembledFrame, InputError, InputKind, Service, ServiceConfig, ServiceCounters, ServiceError, TickResolution, WindowFrame,
-    to_message,
+    AssembledFrame, InputError, InputKind, Service, ServiceClock, ServiceConfig, ServiceCounters, ServiceError, ServiceInput,
+    TickResolution, WindowFrame, to_message,
 };
-pub use streaming::{FrameInput, InferenceError, StreamStats, StreamingPredictor};
+pub use streaming::{FrameInput, InferenceError, ModelFailure, StreamStats, StreamingPredictor};

@@ -1,7 +1,9 @@
-//! The predictor service's I/O-free core: CDR payloads from the wire in, frames on
-//! the 10 Hz grid built with the training windows' own transform
-//! ([`pia_dataset::frame_scalars`], [`pia_dataset::rasterise`]), the
-//! [`StreamingPredictor`], and `pia_msgs/ForcePrediction` out.
+//! The predictor service's I/O-free core: typed messages in ([`ServiceInput`]; the
+//! transport decodes them, as the controller's does), frames on the 10 Hz grid built
+//! with the training windows' own transform ([`pia_dataset::frame_scalars`],
+//! [`pia_dataset::rasterise`] straight to the occupied cells the encoder reads), the
+//! [`StreamingPredictor`], and `pia_msgs/ForcePrediction` out. Time comes from the
+//! clock it is given ([`Service::with_clock`]; the system's monotonic clock by default).
 //!
 //! A robot's frame for a control tick is assembled when the controller's
 //! environment force for that tick arrives (`<robot>/pia/env_force`, stamped
@@ -12,17 +14,20 @@
 //! every refusal is counted in [`ServiceCounters`] and returned as an [`InputError`].
 
 use std::collections::{BTreeMap, VecDeque};
+use std::sync::Arc;
 use std::time::Instant;
 
 use nalgebra::Vector3;
-use pia_dataset::{OdomSample, WindowConfig, frame_scalars, rasterise, unpack_grid};
+use pia_dataset::{OdomSample, WindowConfig, frame_scalars, rasterise};
 use pia_forcemodel::{Pose2, Vec2};
 use pia_model::{Artifact, HORIZON, Prediction};
-use pia_msgs::{Clock, ForcePrediction, Header, LaserScan, Odometry, PoseStamped, RosMessage, Time, WrenchStamped};
+use pia_msgs::{
+    CdrError, Clock, ForcePrediction, Header, LaserScan, Odometry, PoseStamped, RosMessage, RunMessage, Time, WrenchStamped,
+};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::streaming::{FrameInput, InferenceError, StreamingPredictor};
+use crate::streaming::{InferenceError, StreamingPredictor};
 
 /// The inputs the service subscribes to, per robot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -60,6 +65,91 @@ impl InputKind {
             InputKind::Goal => "goal",
             InputKind::Clock => "clock",
         }
+    }
+}
+
+/// One typed input of a robot, as its transport decoded it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ServiceInput {
+    /// The LiDAR scan.
+    Scan(LaserScan),
+    /// The wrist F/T reading.
+    WristFt(WrenchStamped),
+    /// The base's odometry.
+    Odom(Box<Odometry>),
+    /// The controller's environment force for a tick (map frame): triggers the tick's frame.
+    EnvForce(WrenchStamped),
+    /// The goal (latched).
+    Goal(PoseStamped),
+    /// The robot's simulated clock.
+    Clock(Clock),
+}
+
+impl ServiceInput {
+    /// Its kind.
+    pub fn kind(&self) -> InputKind {
+        match self {
+            ServiceInput::Scan(_) => InputKind::Scan,
+            ServiceInput::WristFt(_) => InputKind::WristFt,
+            ServiceInput::Odom(_) => InputKind::Odom,
+            ServiceInput::EnvForce(_) => InputKind::EnvForce,
+            ServiceInput::Goal(_) => InputKind::Goal,
+            ServiceInput::Clock(_) => InputKind::Clock,
+        }
+    }
+
+    /// Decodes a CDR payload of `kind` (what a transport adapter does before
+    /// [`Service::on_input`]; a payload that fails goes to [`Service::refuse_payload`]).
+    ///
+    /// # Errors
+    /// The decoder's [`CdrError`].
+    pub fn decode(kind: InputKind, payload: &[u8]) -> Result<ServiceInput, CdrError> {
+        Ok(match kind {
+            InputKind::Scan => ServiceInput::Scan(LaserScan::decode(payload)?),
+            InputKind::WristFt => ServiceInput::WristFt(WrenchStamped::decode(payload)?),
+            InputKind::Odom => ServiceInput::Odom(Box::new(Odometry::decode(payload)?)),
+            InputKind::EnvForce => ServiceInput::EnvForce(WrenchStamped::decode(payload)?),
+            InputKind::Goal => ServiceInput::Goal(PoseStamped::decode(payload)?),
+            InputKind::Clock => ServiceInput::Clock(Clock::decode(payload)?),
+        })
+    }
+
+    /// The input a run's message is for the service (`None` for the messages it does not read).
+    pub fn from_run_message(msg: &RunMessage) -> Option<ServiceInput> {
+        Some(match msg {
+            RunMessage::Scan(s) => ServiceInput::Scan(s.clone()),
+            RunMessage::WristFt(w) => ServiceInput::WristFt(w.clone()),
+            RunMessage::Odom(o) => ServiceInput::Odom(o.clone()),
+            RunMessage::EnvForce(w) => ServiceInput::EnvForce(w.clone()),
+            RunMessage::Goal(g) => ServiceInput::Goal(g.clone()),
+            _ => return None,
+        })
+    }
+}
+
+/// The monotonic clock the service reads (injected: tests and simulations give their own).
+#[derive(Clone)]
+pub struct ServiceClock(Arc<dyn Fn() -> Instant + Send + Sync>);
+
+impl ServiceClock {
+    /// The system's monotonic clock.
+    pub fn system() -> Self {
+        ServiceClock(Arc::new(Instant::now))
+    }
+
+    /// A clock that reads `f`.
+    pub fn from_fn(f: impl Fn() -> Instant + Send + Sync + 'static) -> Self {
+        ServiceClock(Arc::new(f))
+    }
+
+    fn now(&self) -> Instant {
+        (self.0)()
+    }
+}
+
+impl std::fmt::Debug for ServiceClock {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("ServiceClock")
     }
 }
 
@@ -133,14 +223,15 @@ const MAX_RESOLVED: usize = 4096;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum InputError {
     /// The payload is not the key's message type.
-    #[error("robot {robot}: {kind} payload does not decode: {reason}")]
+    #[error("robot {robot}: {kind} payload does not decode")]
     BadCdr {
         /// The robot.
         robot: String,
         /// The key's input.
         kind: &'static str,
-        /// The decoder's reason.
-        reason: String,
+        /// What the decoder said.
+        #[source]
+        source: CdrError,
     },
     /// A NaN or infinite value.
     #[error("robot {robot}: {kind} has a non-finite {field}")]
@@ -198,7 +289,7 @@ pub enum InputError {
 }
 
 /// Why the service could not start or predict.
-#[derive(Debug, Clone, PartialEq, Error)]
+#[derive(Debug, Error)]
 pub enum ServiceError {
     /// The model and the dataset config disagree.
     #[error("the model expects {model} × {model} grids but the dataset config makes {config} × {config}")]
@@ -209,8 +300,11 @@ pub enum ServiceError {
         config: usize,
     },
     /// The dataset config is not valid.
-    #[error("dataset config: {0}")]
-    Config(String),
+    #[error("dataset config")]
+    Config(#[source] pia_dataset::WindowError),
+    /// The window config's lengths or period are not the model's (the contract's).
+    #[error("{0}")]
+    WindowMismatch(String),
     /// The model failed.
     #[error(transparent)]
     Model(#[from] InferenceError),
@@ -248,9 +342,18 @@ pub struct AssembledFrame {
 }
 
 impl AssembledFrame {
-    /// Occupied cells, ascending.
+    /// Occupied cells, ascending (straight from the packed bits: a byte at a time,
+    /// most of a grid's bytes are empty).
     pub fn occupied_cells(&self) -> Vec<usize> {
-        (0..self.packed.len() * 8).filter(|&i| (self.packed[i / 8] >> (i % 8)) & 1 == 1).collect()
+        let mut out = Vec::new();
+        for (i, &byte) in self.packed.iter().enumerate() {
+            let mut b = byte;
+            while b != 0 {
+                out.push(i * 8 + b.trailing_zeros() as usize);
+                b &= b - 1;
+            }
+        }
+        out
     }
 }
 
@@ -282,9 +385,9 @@ pub struct Service {
     robots: BTreeMap<String, RobotState>,
     counters: ServiceCounters,
     bits: Vec<u8>,
-    grid: Vec<f32>,
     encode_ms: BTreeMap<String, f64>,
     resolved: VecDeque<TickResolution>,
+    clock: ServiceClock,
 }
 
 fn stamp_ns(t: &Time) -> i64 {
@@ -302,16 +405,28 @@ impl Service {
     /// # Errors
     /// [`ServiceError::GridMismatch`] when the model was trained on other grids.
     pub fn new(artifact: Artifact, window: WindowConfig, cfg: ServiceConfig) -> Result<Self, ServiceError> {
-        window.validate().map_err(|e| ServiceError::Config(e.to_string()))?;
+        window.validate().map_err(ServiceError::Config)?;
         if artifact.meta.map_cells != window.map_cells {
             return Err(ServiceError::GridMismatch { model: artifact.meta.map_cells, config: window.map_cells });
+        }
+        // The model's window is the contract's; a config of other lengths or another
+        // period would assemble windows it was never trained on.
+        if window.past != pia_window::PAST || window.future != pia_window::HORIZON || window.dt_s != pia_window::DT_S {
+            return Err(ServiceError::WindowMismatch(format!(
+                "the window config has past {}, future {}, dt {} s; the model reads {} past frames and predicts {} at {} s",
+                window.past,
+                window.future,
+                window.dt_s,
+                pia_window::PAST,
+                pia_window::HORIZON,
+                pia_window::DT_S
+            )));
         }
         let cells = window.map_cells;
         let model_id = artifact.meta.model_id.clone();
         Ok(Self {
             cfg,
             bits: vec![0; window.map_bytes()],
-            grid: vec![0.0; cells * cells],
             window,
             model_id,
             stream: StreamingPredictor::new(artifact.predictor, cells),
@@ -319,7 +434,14 @@ impl Service {
             counters: ServiceCounters::default(),
             encode_ms: BTreeMap::new(),
             resolved: VecDeque::new(),
+            clock: ServiceClock::system(),
         })
+    }
+
+    /// The service reading `clock` instead of the system's monotonic clock.
+    pub fn with_clock(mut self, clock: ServiceClock) -> Self {
+        self.clock = clock;
+        self
     }
 
     /// What happened so far.
@@ -373,7 +495,7 @@ impl Service {
             state.run = Some(run.to_string());
         }
         state.lockstep = lockstep;
-        state.last_seen = Some(Instant::now());
+        state.last_seen = Some(self.clock.now());
         Ok(())
     }
 
@@ -397,20 +519,19 @@ impl Service {
         self.resolved.push_back(TickResolution { robot: robot.to_string(), stamp_ns, frame: reason.is_none(), reason });
     }
 
-    /// Takes one payload from `robot`'s `kind` key. Returns `true` when it
-    /// completed the robot's frame for a tick (the robot is due for a prediction).
+    /// Takes one input of `robot`. Returns `true` when it completed the robot's
+    /// frame for a tick (the robot is due for a prediction).
     ///
     /// # Errors
     /// [`InputError`] for a refused input (counted; the robot's state is kept).
-    pub fn on_payload(&mut self, robot: &str, kind: InputKind, payload: &[u8]) -> Result<bool, InputError> {
+    pub fn on_input(&mut self, robot: &str, input: ServiceInput) -> Result<bool, InputError> {
         self.counters.received += 1;
         if !self.robots.contains_key(robot) && self.robots.len() >= self.cfg.max_robots {
             self.counters.refused_robots += 1;
             return Err(InputError::TooManyRobots { robot: robot.into(), max: self.cfg.max_robots });
         }
-        let r = self.decode_and_store(robot, kind, payload);
+        let r = self.store(robot, input);
         match &r {
-            Err(InputError::BadCdr { .. }) => self.counters.bad_cdr += 1,
             Err(InputError::NonFinite { .. }) => self.counters.non_finite += 1,
             Err(InputError::OutOfOrder { .. }) => self.counters.out_of_order += 1,
             _ => {}
@@ -418,9 +539,29 @@ impl Service {
         r
     }
 
-    fn decode_and_store(&mut self, robot: &str, kind: InputKind, payload: &[u8]) -> Result<bool, InputError> {
-        let name = kind.as_str();
-        let bad = |e: pia_msgs::CdrError| InputError::BadCdr { robot: robot.into(), kind: name, reason: e.to_string() };
+    /// Counts a payload of `robot`'s `kind` key that its transport could not decode
+    /// and returns the refusal (the robot's state is kept).
+    pub fn refuse_payload(&mut self, robot: &str, kind: InputKind, source: CdrError) -> InputError {
+        self.counters.received += 1;
+        self.counters.bad_cdr += 1;
+        InputError::BadCdr { robot: robot.into(), kind: kind.as_str(), source }
+    }
+
+    /// Decodes a CDR payload of `robot`'s `kind` key ([`ServiceInput::decode`]) and
+    /// takes it ([`Service::on_input`]) or refuses it ([`Service::refuse_payload`]):
+    /// what a transport adapter does with each sample.
+    ///
+    /// # Errors
+    /// As [`Service::on_input`]; [`InputError::BadCdr`] for a payload that does not decode.
+    pub fn on_payload(&mut self, robot: &str, kind: InputKind, payload: &[u8]) -> Result<bool, InputError> {
+        match ServiceInput::decode(kind, payload) {
+            Ok(input) => self.on_input(robot, input),
+            Err(e) => Err(self.refuse_payload(robot, kind, e)),
+        }
+    }
+
+    fn store(&mut self, robot: &str, input: ServiceInput) -> Result<bool, InputError> {
+        let name = input.kind().as_str();
         let nonfinite = |field: &str| InputError::NonFinite { robot: robot.into(), kind: name, field: field.into() };
         let order = |stamp: i64, newest: u64| InputError::OutOfOrder {
             robot: robot.into(),
@@ -436,10 +577,9 @@ impl Service {
             }
         };
         let state = self.robots.entry(robot.to_string()).or_default();
-        state.last_seen = Some(Instant::now());
-        match kind {
-            InputKind::Scan => {
-                let s = LaserScan::decode(payload).map_err(bad)?;
+        state.last_seen = Some(self.clock.now());
+        match input {
+            ServiceInput::Scan(s) => {
                 if !(s.angle_min.is_finite() && s.angle_increment.is_finite()) {
                     return Err(nonfinite("angle"));
                 }
@@ -447,8 +587,7 @@ impl Service {
                 push_bounded(&mut state.scans, (t, s));
                 self.try_pending(robot, false)
             }
-            InputKind::WristFt => {
-                let w = WrenchStamped::decode(payload).map_err(bad)?;
+            ServiceInput::WristFt(w) => {
                 let f = &w.wrench.force;
                 if !finite(&[f.x, f.y, f.z]) {
                     return Err(nonfinite("force"));
@@ -457,8 +596,7 @@ impl Service {
                 push_bounded(&mut state.wrench, (t, Vector3::new(f.x, f.y, f.z)));
                 self.try_pending(robot, false)
             }
-            InputKind::Odom => {
-                let o = Odometry::decode(payload).map_err(bad)?;
+            ServiceInput::Odom(o) => {
                 let p = &o.pose.pose;
                 let pose = Pose2::new(p.position.x, p.position.y, p.orientation.yaw());
                 let (linear, angular) = (o.twist.twist.linear.x, o.twist.twist.angular.z);
@@ -469,8 +607,7 @@ impl Service {
                 push_bounded(&mut state.odom, OdomSample { t, pose, linear, angular });
                 self.try_pending(robot, false)
             }
-            InputKind::Goal => {
-                let g = PoseStamped::decode(payload).map_err(bad)?;
+            ServiceInput::Goal(g) => {
                 let v = Vec2::new(g.pose.position.x, g.pose.position.y);
                 if !finite(&[v.x, v.y]) {
                     return Err(nonfinite("position"));
@@ -480,8 +617,7 @@ impl Service {
                 state.goal = Some((t, v));
                 self.try_pending(robot, false)
             }
-            InputKind::EnvForce => {
-                let w = WrenchStamped::decode(payload).map_err(bad)?;
+            ServiceInput::EnvForce(w) => {
                 let e = Vec2::new(w.wrench.force.x, w.wrench.force.y);
                 let stamp = stamp_ns(&w.header.stamp);
                 let checked = if finite(&[e.x, e.y]) { check_order(stamp, state.env_newest) } else { Err(nonfinite("force")) };
@@ -499,13 +635,12 @@ impl Service {
                 // The tick before, if still waiting, is assembled with what there is.
                 let earlier = self.try_pending(robot, true);
                 if let Some(st) = self.robots.get_mut(robot) {
-                    st.pending = Some((t, e, Instant::now()));
+                    st.pending = Some((t, e, self.clock.now()));
                 }
                 let now = self.try_pending(robot, false)?;
                 Ok(now || earlier.unwrap_or(false))
             }
-            InputKind::Clock => {
-                let c = Clock::decode(payload).map_err(bad)?;
+            ServiceInput::Clock(c) => {
                 let t = check_order(stamp_ns(&c.clock), state.clock)?;
                 state.clock = Some(t);
                 self.try_pending(robot, false)
@@ -540,10 +675,13 @@ impl Service {
     /// what there is (a lost scan is held over, as the windows repair it). Returns
     /// the robots whose frame was pushed (due for a prediction); refusals are counted.
     pub fn flush_pending(&mut self, max_wait: std::time::Duration) -> Vec<String> {
+        let now = self.clock.now();
         let waiting: Vec<String> = self
             .robots
             .iter()
-            .filter(|(_, s)| !s.lockstep && s.pending.is_some_and(|(_, _, since)| since.elapsed() >= max_wait))
+            .filter(|(_, s)| {
+                !s.lockstep && s.pending.is_some_and(|(_, _, since)| now.saturating_duration_since(since) >= max_wait)
+            })
             .map(|(r, _)| r.clone())
             .collect();
         waiting.into_iter().filter(|r| matches!(self.try_pending(r, true), Ok(true))).collect()
@@ -608,12 +746,13 @@ impl Service {
             stamp_ns: t,
             field: field.into(),
         })?;
-        unpack_grid(&self.bits, &mut self.grid);
         state.last_frame = Some(t);
-        state.newest = Some(AssembledFrame { stamp_ns: t, scalars, packed: self.bits.clone() });
-        let start = Instant::now();
-        self.stream.push_frame(robot, &FrameInput { stamp_ns: t, grid: &self.grid, scalars })?;
-        self.encode_ms.insert(robot.to_string(), start.elapsed().as_secs_f64() * 1e3);
+        let frame = AssembledFrame { stamp_ns: t, scalars, packed: self.bits.clone() };
+        let occupied = frame.occupied_cells();
+        state.newest = Some(frame);
+        let start = self.clock.now();
+        self.stream.push_occupied(robot, t, &occupied, scalars)?;
+        self.encode_ms.insert(robot.to_string(), self.clock.now().saturating_duration_since(start).as_secs_f64() * 1e3);
         self.counters.frames += 1;
         Ok(Some(()))
     }
@@ -626,9 +765,9 @@ impl Service {
     /// [`ServiceError::Model`] if the model fails.
     pub fn predict(&mut self, due: &[String]) -> Result<Vec<(String, ForcePrediction)>, ServiceError> {
         let refs: Vec<&str> = due.iter().map(String::as_str).collect();
-        let start = Instant::now();
+        let start = self.clock.now();
         let preds = self.stream.predict(&refs)?;
-        let lstm_ms = start.elapsed().as_secs_f64() * 1e3;
+        let lstm_ms = self.clock.now().saturating_duration_since(start).as_secs_f64() * 1e3;
         self.counters.predictions += preds.len() as u64;
         Ok(preds
             .into_iter()
@@ -648,31 +787,18 @@ impl Service {
     pub fn predict_window(&mut self, frames: &[WindowFrame]) -> Result<ForcePrediction, ServiceError> {
         let past = self.window.past;
         if frames.len() != past {
-            return Err(ServiceError::Model(InferenceError::Model(format!(
+            return Err(ServiceError::Model(InferenceError::Window(format!(
                 "a window has {past} frames, the query gave {}",
                 frames.len()
             ))));
         }
         const QUERY: &str = "\u{0}query";
         self.stream.forget(QUERY);
-        let cells = self.window.map_cells;
-        let start = Instant::now();
+        let start = self.clock.now();
         let mut result = Ok(());
         for (k, f) in frames.iter().enumerate() {
-            let mut grid = vec![0.0f32; cells * cells];
-            for &c in &f.occupied {
-                match grid.get_mut(c) {
-                    Some(g) => *g = 1.0,
-                    None => {
-                        result = Err(InferenceError::GridSize { robot: "query".into(), found: c + 1, expected: cells * cells });
-                    }
-                }
-            }
-            if result.is_err() {
-                break;
-            }
             let stamp = (k as u64 + 1) * self.window.dt_ns();
-            if let Err(e) = self.stream.push_frame(QUERY, &FrameInput { stamp_ns: stamp, grid: &grid, scalars: f.scalars }) {
+            if let Err(e) = self.stream.push_occupied(QUERY, stamp, &f.occupied, f.scalars) {
                 result = Err(e);
                 break;
             }
@@ -680,8 +806,8 @@ impl Service {
         let out = result.and_then(|()| self.stream.predict(&[QUERY]));
         self.stream.forget(QUERY);
         let preds = out?;
-        let (_, _, p) = preds.into_iter().next().ok_or_else(|| InferenceError::Model("no prediction for the window".into()))?;
-        let ms = start.elapsed().as_secs_f64() * 1e3;
+        let (_, _, p) = preds.into_iter().next().ok_or_else(|| InferenceError::Window("no prediction for the window".into()))?;
+        let ms = self.clock.now().saturating_duration_since(start).as_secs_f64() * 1e3;
         Ok(to_message(&p, 0, &self.model_id, ms as f32))
     }
 
@@ -689,12 +815,13 @@ impl Service {
     pub fn forget_quiet(&mut self) -> Vec<String> {
         let (timeout, lockstep_timeout) =
             (self.cfg.quiet_timeout_s, self.cfg.lockstep_quiet_timeout_s.max(self.cfg.quiet_timeout_s));
+        let now = self.clock.now();
         let quiet: Vec<String> = self
             .robots
             .iter()
             .filter(|(_, s)| {
                 let limit = if s.lockstep { lockstep_timeout } else { timeout };
-                s.last_seen.is_none_or(|t| t.elapsed().as_secs_f64() > limit)
+                s.last_seen.is_none_or(|t| now.saturating_duration_since(t).as_secs_f64() > limit)
             })
             .map(|(r, _)| r.clone())
             .collect();
@@ -713,7 +840,7 @@ impl Service {
 pub struct WindowFrame {
     /// Occupied cells.
     pub occupied: Vec<usize>,
-    /// Raw scalars in [`pia_dataset::SCALAR_FEATURES`] order.
+    /// Raw scalars in the window contract's [`Feature`](pia_window::Feature) order.
     pub scalars: [f32; pia_model::SCALARS],
 }
 
@@ -726,7 +853,7 @@ pub fn to_message(p: &Prediction, stamp_ns: u64, model_id: &str, inference_ms: f
     };
     ForcePrediction {
         header: Header::new(stamp, "base_footprint"),
-        dt_s: 0.1,
+        dt_s: pia_window::DT_S as f32,
         horizon: HORIZON as u32,
         force_x: p.force.iter().map(|f| f[0]).collect(),
         force_y: p.force.iter().map(|f| f[1]).collect(),

@@ -1,6 +1,7 @@
 //! The streaming predictor.
 
 use std::collections::{BTreeMap, VecDeque};
+use std::sync::Arc;
 
 use burn::tensor::Tensor;
 use pia_model::{CnnLstmPredictor, PAST, Prediction, ResidualBase, SCALARS, WindowBatch};
@@ -38,8 +39,40 @@ pub enum InferenceError {
         newest_ns: u64,
     },
     /// The model failed.
-    #[error("model: {0}")]
-    Model(String),
+    #[error("model")]
+    Model(#[source] ModelFailure),
+    /// A window that is not one (its length; no prediction came of it).
+    #[error("window: {0}")]
+    Window(String),
+}
+
+/// A model error shared by the clones of an [`InferenceError`] (it keeps the
+/// model's error, and what caused it, as its sources).
+#[derive(Debug, Clone)]
+pub struct ModelFailure(pub Arc<pia_model::ModelError>);
+
+impl PartialEq for ModelFailure {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0) || self.0.to_string() == other.0.to_string()
+    }
+}
+
+impl std::fmt::Display for ModelFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for ModelFailure {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.0.source()
+    }
+}
+
+impl From<pia_model::ModelError> for InferenceError {
+    fn from(e: pia_model::ModelError) -> Self {
+        InferenceError::Model(ModelFailure(Arc::new(e)))
+    }
 }
 
 /// One 10 Hz frame of a robot, as the training windows build it.
@@ -49,7 +82,7 @@ pub struct FrameInput<'a> {
     pub stamp_ns: u64,
     /// The local occupancy grid, `cells × cells`, 0 or 1.
     pub grid: &'a [f32],
-    /// Raw scalars: human force (2), environment force (2), velocity (2), goal distance/angle (2).
+    /// Raw scalars, in the window contract's [`Feature`](pia_window::Feature) order.
     pub scalars: [f32; SCALARS],
 }
 
@@ -107,42 +140,64 @@ impl StreamingPredictor {
         self.robots.get(robot).is_some_and(|w| w.len() == PAST)
     }
 
-    /// Encodes one new frame of `robot` (its convolutions run once, here).
+    /// Encodes one new frame of `robot` given as a dense grid (its convolutions run
+    /// once, here).
     pub fn push_frame(&mut self, robot: &str, frame: &FrameInput<'_>) -> Result<(), InferenceError> {
-        let reject = |s: &mut StreamStats, e: InferenceError| {
-            s.rejected += 1;
-            Err(e)
-        };
         if frame.grid.len() != self.cells * self.cells {
-            return reject(
-                &mut self.stats,
-                InferenceError::GridSize { robot: robot.into(), found: frame.grid.len(), expected: self.cells * self.cells },
-            );
+            let expected = self.cells * self.cells;
+            return self.reject(InferenceError::GridSize { robot: robot.into(), found: frame.grid.len(), expected });
         }
-        if frame.scalars.iter().chain(frame.grid).any(|v| !v.is_finite()) {
-            return reject(&mut self.stats, InferenceError::NotFinite { robot: robot.into(), stamp_ns: frame.stamp_ns });
+        if frame.grid.iter().any(|v| !v.is_finite()) {
+            return self.reject(InferenceError::NotFinite { robot: robot.into(), stamp_ns: frame.stamp_ns });
+        }
+        self.push_checked(robot, frame.stamp_ns, frame.scalars, |p, cells| p.encode_grid(frame.grid, cells))
+    }
+
+    /// Encodes one new frame of `robot` given as its occupied cells (`ix · cells + iy`),
+    /// as the service rasterises a scan: no dense grid is built on the CPU path.
+    pub fn push_occupied(
+        &mut self,
+        robot: &str,
+        stamp_ns: u64,
+        occupied: &[usize],
+        scalars: [f32; SCALARS],
+    ) -> Result<(), InferenceError> {
+        let expected = self.cells * self.cells;
+        if let Some(&c) = occupied.iter().find(|&&c| c >= expected) {
+            return self.reject(InferenceError::GridSize { robot: robot.into(), found: c + 1, expected });
+        }
+        self.push_checked(robot, stamp_ns, scalars, |p, cells| p.encode_occupied(occupied, cells))
+    }
+
+    fn reject(&mut self, e: InferenceError) -> Result<(), InferenceError> {
+        self.stats.rejected += 1;
+        Err(e)
+    }
+
+    fn push_checked(
+        &mut self,
+        robot: &str,
+        stamp_ns: u64,
+        scalars: [f32; SCALARS],
+        encode: impl FnOnce(&CnnLstmPredictor, usize) -> Result<Vec<f32>, pia_model::ModelError>,
+    ) -> Result<(), InferenceError> {
+        if scalars.iter().any(|v| !v.is_finite()) {
+            return self.reject(InferenceError::NotFinite { robot: robot.into(), stamp_ns });
         }
         if let Some(newest) = self.robots.get(robot).and_then(|w| w.back())
-            && frame.stamp_ns <= newest.stamp_ns
+            && stamp_ns <= newest.stamp_ns
         {
             let newest_ns = newest.stamp_ns;
-            return reject(
-                &mut self.stats,
-                InferenceError::OutOfOrder { robot: robot.into(), stamp_ns: frame.stamp_ns, newest_ns },
-            );
+            return self.reject(InferenceError::OutOfOrder { robot: robot.into(), stamp_ns, newest_ns });
         }
         // The convolutions run once per frame, here (on the CPU, the packed host path).
-        let features = self.predictor.encode_grid(frame.grid, self.cells).map_err(|e| InferenceError::Model(e.to_string()))?;
-        let n = self.predictor.norm();
-        let mut scalars_norm = [0.0; SCALARS];
-        for (i, v) in scalars_norm.iter_mut().enumerate() {
-            *v = (frame.scalars[i] - n.scalar_mean[i]) / n.scalar_std[i];
-        }
+        let features = encode(&self.predictor, self.cells)?;
+        let scalars_norm = self.predictor.norm().apply(&scalars);
         let w = self.robots.entry(robot.to_string()).or_default();
         if w.len() == PAST {
             w.pop_front();
         }
-        w.push_back(Frame { stamp_ns: frame.stamp_ns, features, scalars_norm, force: [frame.scalars[0], frame.scalars[1]] });
+        w.push_back(Frame { stamp_ns, features, scalars_norm, force: pia_window::pair_of(&scalars, pia_window::HUMAN_FORCE) });
         self.stats.frames += 1;
         Ok(())
     }
@@ -172,9 +227,9 @@ impl StreamingPredictor {
                 past_force.extend_from_slice(&f.force);
             }
         }
-        let (values, k) = self.predictor.forward_features(feats, b).map_err(|e| InferenceError::Model(e.to_string()))?;
+        let (values, k) = self.predictor.forward_features(feats, b)?;
         let view = WindowBatch { batch: b, map_cells: self.cells, maps: &[], scalars: &scalars, past_force: &past_force };
-        let preds = self.predictor.decode(values, &view, k).map_err(|e| InferenceError::Model(e.to_string()))?;
+        let preds = self.predictor.decode(values, &view, k)?;
         self.stats.predictions += b as u64;
         Ok(ready.iter().zip(preds).map(|((r, w), p)| (r.to_string(), w.back().map_or(0, |f| f.stamp_ns), p)).collect())
     }

@@ -118,6 +118,16 @@ fn bad_payloads_are_counted_and_refused_without_touching_the_window() {
     let artifact = Artifact::untrained(config, "t", 1, &device);
     let e = Service::new(artifact, WindowConfig::default(), ServiceConfig::default()).unwrap_err();
     assert!(e.to_string().contains("20 × 20"), "{e}");
+    // So is a window of other lengths or another period than the contract's.
+    for window in [
+        WindowConfig { past: 30, ..WindowConfig::default() },
+        WindowConfig { future: 5, ..WindowConfig::default() },
+        WindowConfig { dt_s: 0.05, max_skew_s: 0.025, ..WindowConfig::default() },
+    ] {
+        let artifact = Artifact::untrained(CnnLstmConfig::new(), "t", 1, &device);
+        let e = Service::new(artifact, window, ServiceConfig::default()).unwrap_err();
+        assert!(e.to_string().contains("the model reads 20 past frames and predicts 10"), "{e}");
+    }
 }
 
 #[test]
@@ -294,4 +304,34 @@ fn a_lock_step_tick_waits_for_its_clock_and_its_goal_and_refusals_are_answered()
     let r = svc.take_resolved();
     assert_eq!((r.len(), r[0].stamp_ns, r[0].frame), (1, 100_000_000, false));
     assert!(r[0].reason.as_deref().unwrap().contains("non-finite"), "{r:?}");
+}
+
+#[test]
+fn the_injected_clock_decides_who_is_quiet_without_waiting() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicU64, Ordering};
+    let base = std::time::Instant::now();
+    let ms = Arc::new(AtomicU64::new(0));
+    let clock = {
+        let ms = ms.clone();
+        pia_inference::ServiceClock::from_fn(move || base + std::time::Duration::from_millis(ms.load(Ordering::Relaxed)))
+    };
+    let window = WindowConfig { map_cells: 20, ..WindowConfig::default() };
+    let artifact = Artifact::untrained(CnnLstmConfig::new().with_map_cells(20), "t", 1, &Device::flex());
+    let cfg = ServiceConfig { quiet_timeout_s: 5.0, ..ServiceConfig::default() };
+    let mut svc = Service::new(artifact, window, cfg).unwrap().with_clock(clock);
+    let mut w = WrenchStamped::default();
+    w.header.stamp = pia_msgs::Time::new(1, 0);
+    // Typed input, as the transport hands it over.
+    svc.on_input("a", pia_inference::ServiceInput::WristFt(w.clone())).unwrap();
+    ms.store(4_000, Ordering::Relaxed);
+    w.header.stamp = pia_msgs::Time::new(2, 0);
+    svc.on_input("b", pia_inference::ServiceInput::WristFt(w.clone())).unwrap();
+    assert!(svc.forget_quiet().is_empty(), "4 s of the clock: nobody is quiet yet");
+    ms.store(5_500, Ordering::Relaxed);
+    assert_eq!(svc.forget_quiet(), vec!["a".to_string()], "a was last heard 5.5 s ago by the clock, b 1.5 s ago");
+    // A payload the transport could not decode is counted as the service's own refusal.
+    let e = svc.refuse_payload("b", InputKind::Odom, pia_msgs::Odometry::decode(b"xx").unwrap_err());
+    assert!(matches!(e, InputError::BadCdr { .. }) && std::error::Error::source(&e).is_some(), "{e}");
+    assert_eq!((svc.counters().received, svc.counters().bad_cdr), (3, 1));
 }

@@ -15,13 +15,8 @@ fn predictor() -> CnnLstmPredictor {
     let device = Device::flex();
     device.seed(9);
     let model = CnnLstmConfig::new().with_map_cells(CELLS).init(&device);
-    let norm = Normalisation {
-        scalar_mean: [0.5; SCALARS],
-        scalar_std: [2.0; SCALARS],
-        force_std: [3.0, 3.0],
-        velocity_mean: [0.0; 2],
-        velocity_std: [1.0; 2],
-    };
+    let mut norm = Normalisation { mean: [0.5; SCALARS], std: [2.0; SCALARS], frames: 0 };
+    norm.std[pia_window::HUMAN_FORCE].fill(3.0);
     CnnLstmPredictor::new(model, CELLS, norm, device)
 }
 
@@ -71,7 +66,7 @@ fn streaming_equals_the_full_window(p: CnnLstmPredictor) {
         for k in first..first + PAST {
             let (g, s) = frame(seed, k);
             maps.extend(g);
-            scalars.extend(s.iter().map(|v| (v - 0.5) / 2.0));
+            scalars.extend(p.norm().apply(&s));
             past.extend([s[0], s[1]]);
         }
         let full =
@@ -116,4 +111,25 @@ fn bad_frames_are_rejected_and_counted_and_quiet_robots_forgotten() {
     sp.push_frame("b", &FrameInput { stamp_ns: 5_000_000_000, grid: &g, scalars: s }).unwrap();
     assert_eq!(sp.forget_quiet(5_100_000_000, 2_000_000_000), vec!["a".to_string()]);
     assert_eq!(sp.robots(), vec!["b".to_string()]);
+}
+
+#[test]
+fn frames_given_as_occupied_cells_predict_as_dense_grids() {
+    // One network for both (the backend's RNG is process-global: tests in parallel
+    // would draw two different ones).
+    let p = predictor();
+    let mut dense = StreamingPredictor::new(p.clone(), CELLS);
+    let mut sparse = StreamingPredictor::new(p, CELLS);
+    for k in 0..20 {
+        let (g, s) = frame(0, k);
+        let t = (k as u64 + 1) * 100_000_000;
+        dense.push_frame("a", &FrameInput { stamp_ns: t, grid: &g, scalars: s }).unwrap();
+        let occupied: Vec<usize> = g.iter().enumerate().filter(|(_, v)| **v == 1.0).map(|(i, _)| i).collect();
+        sparse.push_occupied("a", t, &occupied, s).unwrap();
+    }
+    assert_eq!(dense.predict(&["a"]).unwrap(), sparse.predict(&["a"]).unwrap());
+    // A cell outside the grid is refused and counted, the window kept.
+    let e = sparse.push_occupied("a", 3_000_000_000, &[CELLS * CELLS], [0.0; SCALARS]).unwrap_err();
+    assert!(e.to_string().contains(&format!("{}", CELLS * CELLS)), "{e}");
+    assert!(sparse.ready("a"));
 }

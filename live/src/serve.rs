@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use pia_inference::{InputKind, Service, ServiceCounters, WindowFrame};
+use pia_inference::{InputKind, Service, ServiceCounters, ServiceInput, WindowFrame};
 use pia_msgs::{RosMessage, Topics, topic_to_key};
 use serde::{Deserialize, Serialize};
 use zenoh::qos::CongestionControl;
@@ -168,7 +168,12 @@ pub fn run_service(
                         let batch: Vec<String> = std::mem::take(&mut due).into_iter().collect();
                         publish(session, &mut service, &batch, opts, &mut out)?;
                     }
-                    match service.on_payload(&robot, kind, &payload) {
+                    // Decoding is the transport's: the service takes typed messages.
+                    let taken = match ServiceInput::decode(kind, &payload) {
+                        Ok(input) => service.on_input(&robot, input),
+                        Err(e) => Err(service.refuse_payload(&robot, kind, e)),
+                    };
+                    match taken {
                         Ok(true) => {
                             due.insert(robot);
                         }
@@ -325,7 +330,7 @@ fn housekeeping(
     }
 }
 
-/// A query on `pia/predict`: a JSON window (`{"frames": [{"occupied": [...], "scalars": [8]}, ... 20]}`)
+/// A query on `pia/predict`: a JSON window (`{"frames": [{"occupied": [...], "scalars": [12]}, ... 20]}`, the scalars in the window contract's order)
 /// answered with the `pia_msgs/ForcePrediction` CDR bytes, or an error reply in text.
 fn answer_query(service: &mut Service, q: &Query) {
     #[derive(Deserialize)]

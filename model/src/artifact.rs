@@ -12,39 +12,16 @@ use serde::{Deserialize, Serialize};
 use crate::baselines::LinearAr;
 use crate::cnn_lstm::{CnnLstm, CnnLstmConfig};
 use crate::error::ModelError;
-use crate::predictor::{CnnLstmPredictor, ResidualBase, SCALARS};
+use crate::predictor::{CnnLstmPredictor, ResidualBase};
 
-/// Version of the artifact folder's format (2 added [`ArtifactMeta::residual`];
-/// version-1 folders still load, as residuals over persistence).
-pub const ARTIFACT_VERSION: u32 = 2;
+/// Version of the artifact folder's format: 2 added [`ArtifactMeta::residual`]
+/// (version-1 folders still load, as residuals over persistence); 3 stores the
+/// window contract's own [`Normalisation`] (`mean`, `std`, `frames`), where 1 and 2
+/// repeated the force and velocity statistics beside the scalars' (still read, and
+/// checked to agree).
+pub const ARTIFACT_VERSION: u32 = 3;
 
-/// The statistics the inputs were normalised with (from the training split only).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Normalisation {
-    /// Mean of each scalar feature.
-    pub scalar_mean: [f32; SCALARS],
-    /// Standard deviation of each scalar feature.
-    pub scalar_std: [f32; SCALARS],
-    /// Standard deviation of the human force (x, y) [N]: the residual's scale.
-    pub force_std: [f32; 2],
-    /// Mean future velocity (linear, angular).
-    pub velocity_mean: [f32; 2],
-    /// Standard deviation of the future velocity.
-    pub velocity_std: [f32; 2],
-}
-
-impl Normalisation {
-    /// No normalisation: zero means, unit deviations (untrained models, tests, benchmarks).
-    pub fn identity() -> Self {
-        Normalisation {
-            scalar_mean: [0.0; SCALARS],
-            scalar_std: [1.0; SCALARS],
-            force_std: [1.0; 2],
-            velocity_mean: [0.0; 2],
-            velocity_std: [1.0; 2],
-        }
-    }
-}
+pub use pia_window::Normalisation;
 
 /// `artifact.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -80,6 +57,14 @@ pub struct Artifact {
     pub linear: Option<LinearAr>,
 }
 
+fn io(dir: &Path, file: &str, source: std::io::Error) -> ModelError {
+    ModelError::ArtifactIo { path: dir.join(file), source }
+}
+
+fn json(dir: &Path, file: &str, source: serde_json::Error) -> ModelError {
+    ModelError::ArtifactJson { path: dir.join(file), source }
+}
+
 fn err(path: &Path, reason: impl Into<String>) -> ModelError {
     ModelError::Artifact { path: path.display().to_string(), reason: reason.into() }
 }
@@ -110,22 +95,22 @@ impl Artifact {
         meta: &ArtifactMeta,
         linear: Option<&LinearAr>,
     ) -> Result<(), ModelError> {
-        std::fs::create_dir_all(dir).map_err(|e| err(dir, e.to_string()))?;
+        std::fs::create_dir_all(dir).map_err(|source| ModelError::ArtifactIo { path: dir.to_owned(), source })?;
         model.clone().save_file(dir.join("model.bpk")).map_err(|e| err(dir, format!("writing model.bpk: {e:?}")))?;
         config.save(dir.join("model_config.json")).map_err(|e| err(dir, format!("writing model_config.json: {e}")))?;
-        let m = serde_json::to_string_pretty(meta).map_err(|e| err(dir, e.to_string()))?;
-        std::fs::write(dir.join("artifact.json"), m).map_err(|e| err(dir, e.to_string()))?;
+        let m = serde_json::to_string_pretty(meta).map_err(|source| json(dir, "artifact.json", source))?;
+        std::fs::write(dir.join("artifact.json"), m).map_err(|source| io(dir, "artifact.json", source))?;
         if let Some(l) = linear {
-            let t = serde_json::to_string(l).map_err(|e| err(dir, e.to_string()))?;
-            std::fs::write(dir.join("linear.json"), t).map_err(|e| err(dir, e.to_string()))?;
+            let t = serde_json::to_string(l).map_err(|source| json(dir, "linear.json", source))?;
+            std::fs::write(dir.join("linear.json"), t).map_err(|source| io(dir, "linear.json", source))?;
         }
         Ok(())
     }
 
     /// Loads an artifact for data layout `expected_layout` on `device`.
     pub fn load(dir: &Path, expected_layout: u32, device: &Device) -> Result<Self, ModelError> {
-        let text = std::fs::read_to_string(dir.join("artifact.json")).map_err(|e| err(dir, format!("artifact.json: {e}")))?;
-        let meta: ArtifactMeta = serde_json::from_str(&text).map_err(|e| err(dir, format!("artifact.json: {e}")))?;
+        let text = std::fs::read_to_string(dir.join("artifact.json")).map_err(|source| io(dir, "artifact.json", source))?;
+        let meta: ArtifactMeta = serde_json::from_str(&text).map_err(|source| json(dir, "artifact.json", source))?;
         if !(1..=ARTIFACT_VERSION).contains(&meta.artifact_version) {
             return Err(err(dir, format!("artifact format {} (this build reads {ARTIFACT_VERSION})", meta.artifact_version)));
         }
@@ -141,12 +126,22 @@ impl Artifact {
         if config.map_cells != meta.map_cells {
             return Err(err(dir, format!("model_config.json says {} cells, artifact.json {}", config.map_cells, meta.map_cells)));
         }
+        let contract = (pia_window::N_SCALARS, pia_window::PAST, pia_window::HORIZON);
+        if (config.scalar_features, config.past, config.horizon) != contract {
+            return Err(err(
+                dir,
+                format!(
+                    "model_config.json has {} scalar features, {} past and {} predicted steps; the window contract has {:?}",
+                    config.scalar_features, config.past, config.horizon, contract
+                ),
+            ));
+        }
         let model =
             config.init(device).try_load_file(dir.join("model.bpk")).map_err(|e| err(dir, format!("model.bpk: {e:?}")))?;
         let linear: Option<LinearAr> = match std::fs::read_to_string(dir.join("linear.json")) {
-            Ok(t) => Some(serde_json::from_str(&t).map_err(|e| err(dir, format!("linear.json: {e}")))?),
+            Ok(t) => Some(serde_json::from_str(&t).map_err(|source| json(dir, "linear.json", source))?),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-            Err(e) => return Err(err(dir, format!("linear.json: {e}"))),
+            Err(source) => return Err(io(dir, "linear.json", source)),
         };
         let mut predictor = CnnLstmPredictor::new(model, config.map_cells, meta.normalisation.clone(), device.clone());
         if meta.residual == ResidualBase::Linear {

@@ -13,18 +13,18 @@ use burn::tensor::{Device, Tensor};
 /// Sizes of the CNN-LSTM (saved as `model_config.json` beside the weights).
 #[derive(Config, Debug, PartialEq)]
 pub struct CnnLstmConfig {
-    /// Occupancy grid side, cells (the public dataset: 100).
-    #[config(default = 100)]
+    /// Occupancy grid side, cells (the window contract's [`MAP_CELLS`](pia_window::MAP_CELLS): 100).
+    #[config(default = "pia_window::MAP_CELLS")]
     pub map_cells: usize,
-    /// Scalar inputs per step: human force (2), environment force (2), velocity (2),
-    /// goal distance/angle (2), the robot's pose (x, y, cos and sin of the yaw: 4).
-    #[config(default = 12)]
+    /// Scalar inputs per step: the window contract's [`Feature`](pia_window::Feature)s
+    /// (human force, environment force, velocity, goal, the robot's pose: 12).
+    #[config(default = "pia_window::N_SCALARS")]
     pub scalar_features: usize,
-    /// Past steps (2 s at 10 Hz).
-    #[config(default = 20)]
+    /// Past steps ([`PAST`](pia_window::PAST): 2 s at 10 Hz).
+    #[config(default = "pia_window::PAST")]
     pub past: usize,
-    /// Predicted steps (1 s at 10 Hz).
-    #[config(default = 10)]
+    /// Predicted steps ([`HORIZON`](pia_window::HORIZON): 1 s at 10 Hz).
+    #[config(default = "pia_window::HORIZON")]
     pub horizon: usize,
     /// Channels of the three stride-2 convolutions.
     #[config(default = "[8, 16, 32]")]

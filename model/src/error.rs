@@ -16,6 +16,24 @@ pub enum ModelError {
         /// What is wrong.
         reason: String,
     },
+    /// A file of an artifact that cannot be read or written.
+    #[error("artifact file {}", path.display())]
+    ArtifactIo {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What the OS said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file of an artifact that is not what it should be (JSON, fields).
+    #[error("artifact file {}: {source}", path.display())]
+    ArtifactJson {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What the parser said.
+        #[source]
+        source: serde_json::Error,
+    },
     /// An artifact made for another data layout.
     #[error(
         "artifact {path} was trained on data layout {found}, this build reads layout {expected}: rebuild the windows or retrain"

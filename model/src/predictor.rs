@@ -12,12 +12,9 @@ use crate::cnn_lstm::CnnLstm;
 use crate::cpu::CpuCnnLstm;
 use crate::error::ModelError;
 
-/// Past steps in a window (2 s at 10 Hz).
-pub const PAST: usize = 20;
-/// Predicted steps (1 s at 10 Hz).
-pub const HORIZON: usize = 10;
-/// Scalar features per step.
-pub const SCALARS: usize = 12;
+/// Past steps in a window, predicted steps and scalar features per step: the
+/// window contract's ([`pia_window`]).
+pub use pia_window::{HORIZON, N_SCALARS as SCALARS, PAST};
 
 /// A batch of windows in plain buffers (row-major), as the dataset fills them.
 #[derive(Debug, Clone, Copy)]
@@ -28,7 +25,7 @@ pub struct WindowBatch<'a> {
     pub map_cells: usize,
     /// `B × 20 × cells × cells`, 0 or 1.
     pub maps: &'a [f32],
-    /// `B × 20 × 8`, normalised with the training statistics.
+    /// `B × PAST × SCALARS`, normalised with the training statistics.
     pub scalars: &'a [f32],
     /// `B × 20 × 2`, the raw past human force [N] (frame C).
     pub past_force: &'a [f32],
@@ -226,6 +223,27 @@ impl CnnLstmPredictor {
         self.model.encode_frames(x).into_data().try_to_vec::<f32>().map_err(|e| ModelError::Shape(format!("{e:?}")))
     }
 
+    /// Encodes one grid given as its occupied cells (`ix · cells + iy`, each < cells²):
+    /// the CPU path scatters the first convolution's kernel from them directly; another
+    /// backend gets the dense grid.
+    pub fn encode_occupied(&self, occupied: &[usize], cells: usize) -> Result<Vec<f32>, ModelError> {
+        let plane = cells * cells;
+        if let Some(&bad) = occupied.iter().find(|&&c| c >= plane) {
+            return Err(ModelError::Shape(format!("occupied cell {bad} is outside the {cells} × {cells} grid")));
+        }
+        if let Some(cpu) = self.cpu.as_ref().filter(|c| c.cells() == cells) {
+            let mut sorted = occupied.to_vec();
+            sorted.sort_unstable();
+            sorted.dedup();
+            return Ok(cpu.encode(&[sorted]));
+        }
+        let mut grid = vec![0.0f32; plane];
+        for &c in occupied {
+            grid[c] = 1.0;
+        }
+        self.encode_grid(&grid, cells)
+    }
+
     /// Runs the LSTM and head over per-step features `[batch, PAST, features + SCALARS]`;
     /// returns the raw output `[batch, HORIZON, per_step]` and `per_step`.
     pub fn forward_features(&self, features: Vec<f32>, batch: usize) -> Result<(Vec<f32>, usize), ModelError> {
@@ -245,6 +263,7 @@ impl CnnLstmPredictor {
 
 /// Turns the network's output `[B, horizon, k]` into predictions.
 pub fn decode_output(out: Vec<f32>, batch: &WindowBatch<'_>, per_step: usize, norm: &Normalisation) -> Vec<Prediction> {
+    let (force_std, velocity_mean, velocity_std) = (norm.force_std(), norm.velocity_mean(), norm.velocity_std());
     (0..batch.batch)
         .map(|i| {
             let last = batch.last_force(i);
@@ -253,11 +272,11 @@ pub fn decode_output(out: Vec<f32>, batch: &WindowBatch<'_>, per_step: usize, no
             for k in 0..HORIZON {
                 let o = (i * HORIZON + k) * per_step;
                 for d in 0..2 {
-                    force[k][d] = last[d] + out[o + d] * norm.force_std[d];
+                    force[k][d] = last[d] + out[o + d] * force_std[d];
                 }
                 if per_step == 4 {
                     for d in 0..2 {
-                        vel[k][d] = norm.velocity_mean[d] + out[o + 2 + d] * norm.velocity_std[d];
+                        vel[k][d] = velocity_mean[d] + out[o + 2 + d] * velocity_std[d];
                     }
                 }
             }
@@ -345,13 +364,9 @@ mod tests {
     use crate::cnn_lstm::CnnLstmConfig;
 
     fn norm() -> Normalisation {
-        Normalisation {
-            scalar_mean: [0.0; SCALARS],
-            scalar_std: [1.0; SCALARS],
-            force_std: [2.0, 3.0],
-            velocity_mean: [0.0; 2],
-            velocity_std: [1.0; 2],
-        }
+        let mut n = Normalisation::identity();
+        n.std[pia_window::HUMAN_FORCE].copy_from_slice(&[2.0, 3.0]);
+        n
     }
 
     fn inputs(b: usize, cells: usize) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
@@ -491,12 +506,18 @@ mod tests {
         assert_eq!(a.predictor.predict(&batch).unwrap(), before);
         let e = Artifact::load(&dir, 2, &device).unwrap_err();
         assert!(e.to_string().contains("layout 1") && e.to_string().contains("layout 2"), "{e}");
-        // An artifact of format 1 (no `residual`) loads as a residual over persistence;
-        // a format from a newer build is refused by number.
+        // An artifact of format 1 (no `residual`, the normalisation's force and
+        // velocity statistics repeated) loads as a residual over persistence; a format
+        // from a newer build is refused by number.
         let text = std::fs::read_to_string(dir.join("artifact.json")).unwrap();
         let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
         v["artifact_version"] = 1.into();
         v.as_object_mut().unwrap().remove("residual");
+        let n = norm();
+        v["normalisation"] = serde_json::json!({
+            "scalar_mean": n.mean, "scalar_std": n.std, "force_std": n.force_std(),
+            "velocity_mean": n.velocity_mean(), "velocity_std": n.velocity_std(),
+        });
         std::fs::write(dir.join("artifact.json"), v.to_string()).unwrap();
         let old = Artifact::load(&dir, 1, &device).unwrap();
         assert_eq!((old.meta.residual, old.predictor.residual_base()), (ResidualBase::Persistence, ResidualBase::Persistence));
@@ -516,6 +537,13 @@ mod tests {
         std::fs::write(lin_dir.join("linear.json"), b"{\"weights\": [1.0], \"samples\": 3}").unwrap();
         assert!(Artifact::load(&lin_dir, 1, &device).unwrap_err().to_string().contains("weights"));
         std::fs::write(dir.join("artifact.json"), text).unwrap();
+        // A model of other window sizes than the contract's is refused by them.
+        let good = std::fs::read_to_string(dir.join("model_config.json")).unwrap();
+        burn::config::Config::save(&CnnLstmConfig::new().with_map_cells(20).with_past(30), dir.join("model_config.json"))
+            .unwrap();
+        let e = Artifact::load(&dir, 1, &device).unwrap_err().to_string();
+        assert!(e.contains("30 past") && e.contains("window contract"), "{e}");
+        std::fs::write(dir.join("model_config.json"), good).unwrap();
         std::fs::write(dir.join("model.bpk"), b"garbage").unwrap();
         assert!(Artifact::load(&dir, 1, &device).unwrap_err().to_string().contains("model.bpk"));
         assert!(Artifact::load(&dir.join("missing"), 1, &device).is_err());

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use nalgebra::Vector3;
 use pia_control::{ControlNode, NodeConfig, NodeCounters};
-use pia_forcemodel::{Button, Diagnostics, Params, Pose2, RobotRole, Role, Vec2};
+use pia_forcemodel::{Diagnostics, Params, Pose2, RobotRole, Role, Vec2};
 use pia_msgs::{
     ButtonCommand, ForcePrediction, Header, LaserScan, Odometry, PoseStamped, RunInfo, RunMessage, StringMsg,
     Vector3 as RosVector3, Wrench, WrenchStamped,
@@ -294,10 +294,10 @@ impl World {
         if condition.robot_role == RobotRole::Follower {
             params.situation.w_att_follower = opts.params.situation.w_att_follower;
         }
-        params.validate().map_err(|e| SimError::Scenario(e.to_string()))?;
+        params.validate()?;
         let pair = Pair::new(opts.pair.clone(), scn.start(), &map);
         let human = Human::new(&volunteer.traits, scn, &map, &pair, condition.buttons, &params.planner, &mut rng);
-        let bias_noise = Normal::new(0.0, opts.sensors.force_bias_n.max(1e-12)).map_err(|e| SimError::Scenario(e.to_string()))?;
+        let bias_noise = Normal::new(0.0, opts.sensors.force_bias_n.max(1e-12))?;
         let bias = Vector3::new(bias_noise.sample(&mut rng), bias_noise.sample(&mut rng), bias_noise.sample(&mut rng));
         let config_json =
             serde_json::json!({ "scenario": scn, "traits": volunteer.traits, "options": opts, "condition": condition })
@@ -436,7 +436,7 @@ impl World {
         let mut buttons = Vec::new();
         for b in presses {
             self.press_log.push((t, b.as_str().to_string()));
-            buttons.push(ButtonCommand::new(Header::new(ros_time(t), "handle"), to_wire(b), 0.0, "handle"));
+            buttons.push(ButtonCommand::new(Header::new(ros_time(t), "handle"), b, 0.0, "handle"));
         }
         Sensed {
             t,
@@ -596,7 +596,7 @@ pub fn controller_node(scn: &Scenario, condition: &RunCondition, opts: &EpisodeO
     if condition.robot_role == RobotRole::Follower {
         params.situation.w_att_follower = opts.params.situation.w_att_follower;
     }
-    params.validate().map_err(|e| SimError::Scenario(e.to_string()))?;
+    params.validate()?;
     let mut node_cfg = opts.node.clone();
     node_cfg.condition = condition.node_condition();
     node_cfg.laser_mount = opts.sensors.laser_mount;
@@ -695,12 +695,4 @@ pub fn run_episode(
     let (last, result) = world.finish(outcome, node.counters());
     sink(ns(result.duration_s), last);
     Ok(result)
-}
-
-fn to_wire(b: Button) -> pia_msgs::Button {
-    // Both enums name the same six commands; the wire code is the contract.
-    match pia_msgs::Button::try_from(pia_control::button_to_wire(b)) {
-        Ok(w) => w,
-        Err(_) => pia_msgs::Button::TakeControl,
-    }
 }

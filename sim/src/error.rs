@@ -1,17 +1,49 @@
 //! Typed errors of the simulator.
 
+use std::path::PathBuf;
+
 use thiserror::Error;
 
 /// What can go wrong setting up or running a simulation.
 #[derive(Debug, Error)]
 pub enum SimError {
-    /// A scenario file that cannot be used.
+    /// A scenario that cannot be used (unknown name, inconsistent values).
     #[error("scenario: {0}")]
     Scenario(String),
+    /// A scenario file that cannot be read.
+    #[error("scenario {}", path.display())]
+    ScenarioFile {
+        /// The file.
+        path: PathBuf,
+        /// What the OS said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A scenario file that is not a scenario (TOML, fields).
+    #[error("scenario {}: {source}", path.display())]
+    ScenarioToml {
+        /// The file (empty for a built-in text).
+        path: PathBuf,
+        /// What the parser said.
+        #[source]
+        source: Box<toml::de::Error>,
+    },
+    /// A scenario's map that does not build.
+    #[error("scenario {scenario}: its map")]
+    Map {
+        /// The scenario.
+        scenario: String,
+        /// Why.
+        #[source]
+        source: pia_forcemodel::MapError,
+    },
+    /// Parameters of the force model or the sensors that cannot be used.
+    #[error("parameters")]
+    Params(#[from] pia_forcemodel::ParamsError),
+    /// A sensor noise level that is no standard deviation.
+    #[error("sensor noise")]
+    Noise(#[from] rand_distr::NormalError),
     /// A cohort configuration that cannot be used.
     #[error("cohort: {0}")]
     Cohort(String),
-    /// A message could not be encoded.
-    #[error("encoding: {0}")]
-    Encode(String),
 }

@@ -2,7 +2,7 @@
 //! experimental conditions a run can be given.
 
 use std::fmt;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use pia_control::Condition;
@@ -98,15 +98,20 @@ const BUILTIN: [(&str, &str); 6] = [
 impl Scenario {
     /// Parses and validates a scenario file's text.
     pub fn from_toml_str(text: &str) -> Result<Self, SimError> {
-        let s: Scenario = toml::from_str(text).map_err(|e| SimError::Scenario(e.to_string()))?;
+        let s: Scenario =
+            toml::from_str(text).map_err(|e| SimError::ScenarioToml { path: PathBuf::new(), source: Box::new(e) })?;
         s.validate()?;
         Ok(s)
     }
 
     /// Reads a scenario file.
     pub fn from_file(path: &Path) -> Result<Self, SimError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SimError::Scenario(format!("{}: {e}", path.display())))?;
-        Self::from_toml_str(&text).map_err(|e| SimError::Scenario(format!("{}: {e}", path.display())))
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::ScenarioFile { path: path.to_owned(), source })?;
+        Self::from_toml_str(&text).map_err(|e| match e {
+            SimError::ScenarioToml { source, .. } => SimError::ScenarioToml { path: path.to_owned(), source },
+            SimError::Scenario(m) => SimError::Scenario(format!("{}: {m}", path.display())),
+            e => e,
+        })
     }
 
     /// A built-in scenario by number (`1`…`6`) or name (`exp1`…`exp6`), else a file path.
@@ -130,7 +135,7 @@ impl Scenario {
 
     /// The map, validated.
     pub fn build_map(&self) -> Result<Map, SimError> {
-        Map::new(self.map.clone()).map_err(|e| SimError::Scenario(format!("{}: {e}", self.name)))
+        Map::new(self.map.clone()).map_err(|source| SimError::Map { scenario: self.name.clone(), source })
     }
 
     /// Start pose.

@@ -56,7 +56,7 @@ impl Default for SensorConfig {
             fov_deg: 190.0,
             range_max_m: 10.0,
             range_min_m: 0.05,
-            laser_mount: [0.202, 0.0, 0.0],
+            laser_mount: pia_forcemodel::TIAGO.laser_mount,
             range_noise_m: 0.01,
             beam_dropout: 0.01,
             frame_drop: 0.005,

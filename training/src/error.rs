@@ -8,10 +8,22 @@ pub enum TrainError {
     /// The data cannot be used.
     #[error("data: {0}")]
     Data(String),
+    /// The window set could not fill a batch.
+    #[error("windows")]
+    Windows(#[from] pia_dataset::WindowError),
     /// The model failed.
     #[error(transparent)]
     Model(#[from] pia_model::ModelError),
-    /// Files could not be written or read.
+    /// A file could not be written or read.
+    #[error("{}", path.display())]
+    File {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What the OS said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Files could not be written or read (a checkpoint or record the backend refused).
     #[error("{path}: {reason}")]
     Io {
         /// The file.

@@ -40,7 +40,7 @@ pub fn evaluate(
     let mut accs: Vec<MetricsAccumulator> = predictors.iter().map(|_| MetricsAccumulator::new(tolerance_n)).collect();
     let mut buf = BatchBuffers::default();
     for chunk in idx.chunks(batch.max(1)) {
-        src.fill(chunk, &mut buf).map_err(TrainError::Data)?;
+        src.fill(chunk, &mut buf)?;
         let view = buf.view(src.map_cells());
         for (p, acc) in predictors.iter().zip(accs.iter_mut()) {
             acc.add(&p.predict(&view)?, &buf.targets);

@@ -13,5 +13,5 @@ mod train;
 pub use error::TrainError;
 pub use evaluate::{Evaluation, PredictorEval, evaluate};
 pub use metrics::{DIRECTION_MIN_N, HorizonMetrics, MetricsAccumulator};
-pub use source::{BatchBuffers, Split, WindowSource, model_normalisation};
+pub use source::{BatchBuffers, Split, WindowSource};
 pub use train::{EpochReport, TrainConfig, TrainReport, train};

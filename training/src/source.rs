@@ -2,6 +2,8 @@
 
 pub use pia_dataset::Split;
 
+use crate::error::TrainError;
+
 /// Reusable buffers of one batch (row-major, see [`pia_model::WindowBatch`]).
 #[derive(Debug, Clone, Default)]
 pub struct BatchBuffers {
@@ -9,7 +11,7 @@ pub struct BatchBuffers {
     pub batch: usize,
     /// `B × 20 × cells × cells`, 0 or 1.
     pub maps: Vec<f32>,
-    /// `B × 20 × 8`, normalised.
+    /// `B × PAST × SCALARS`, normalised.
     pub scalars: Vec<f32>,
     /// `B × 20 × 2` raw past human force [N].
     pub past_force: Vec<f32>,
@@ -39,7 +41,12 @@ pub trait WindowSource {
     /// The windows of a split.
     fn indices(&self, split: Split) -> Vec<usize>;
     /// Fills `buf` with the given windows (resizing its vectors).
-    fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), String>;
+    fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), TrainError>;
+    /// The manifest of the windows, which training saves beside the model as
+    /// `dataset_manifest.json` (`None` for a source that is not a window set).
+    fn manifest(&self) -> Option<pia_dataset::WindowManifest> {
+        None
+    }
 }
 
 /// The dataset's window set is a source: maps and normalised scalars from
@@ -53,43 +60,34 @@ impl WindowSource for pia_dataset::WindowSet {
         pia_dataset::WindowSet::indices(self, split)
     }
 
-    fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), String> {
+    fn manifest(&self) -> Option<pia_dataset::WindowManifest> {
+        Some(pia_dataset::WindowSet::manifest(self))
+    }
+
+    fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), TrainError> {
         let cfg = self.config();
         let (b, cells) = (windows.len(), cfg.map_cells);
         if cfg.past != pia_model::PAST || cfg.future != pia_model::HORIZON {
-            return Err(format!(
+            return Err(TrainError::Data(format!(
                 "windows of {} past / {} future steps; the model needs {} / {}",
                 cfg.past,
                 cfg.future,
                 pia_model::PAST,
                 pia_model::HORIZON
-            ));
+            )));
         }
         buf.batch = b;
         buf.maps.resize(b * pia_model::PAST * cells * cells, 0.0);
         buf.scalars.resize(b * pia_model::PAST * pia_model::SCALARS, 0.0);
         buf.targets.resize(b * pia_model::HORIZON * 2, 0.0);
         buf.future_velocity.resize(b * pia_model::HORIZON * 2, 0.0);
-        self.fill_batch(windows, &mut buf.maps, &mut buf.scalars, &mut buf.targets, &mut buf.future_velocity)
-            .map_err(|e| e.to_string())?;
+        self.fill_batch(windows, &mut buf.maps, &mut buf.scalars, &mut buf.targets, &mut buf.future_velocity)?;
         buf.past_force.clear();
         for &w in windows {
-            for f in self.raw_past_force(w).map_err(|e| e.to_string())? {
+            for f in self.raw_past_force(w)? {
                 buf.past_force.extend_from_slice(&f);
             }
         }
         Ok(())
-    }
-}
-
-/// The model's normalisation from the dataset's (training split) statistics:
-/// human force is features 0–1, velocity 4–5.
-pub fn model_normalisation(n: &pia_dataset::Normalisation) -> pia_model::Normalisation {
-    pia_model::Normalisation {
-        scalar_mean: n.mean,
-        scalar_std: n.std,
-        force_std: [n.std[0], n.std[1]],
-        velocity_mean: [n.mean[4], n.mean[5]],
-        velocity_std: [n.std[4], n.std[5]],
     }
 }

@@ -101,6 +101,10 @@ struct State {
     since_best: usize,
 }
 
+fn file(path: &Path, source: std::io::Error) -> TrainError {
+    TrainError::File { path: path.to_owned(), source }
+}
+
 fn io(path: &Path, e: impl std::fmt::Display) -> TrainError {
     TrainError::Io { path: path.display().to_string(), reason: e.to_string() }
 }
@@ -130,7 +134,7 @@ fn validate(pred: &CnnLstmPredictor, src: &dyn WindowSource, idx: &[usize], batc
     let mut acc = MetricsAccumulator::new(1.0);
     let mut buf = BatchBuffers::default();
     for chunk in idx.chunks(batch.max(1)) {
-        src.fill(chunk, &mut buf).map_err(TrainError::Data)?;
+        src.fill(chunk, &mut buf)?;
         let p = pred.predict(&buf.view(src.map_cells()))?;
         acc.add(&p, &buf.targets);
     }
@@ -156,11 +160,11 @@ fn target_tensor(
     let mut t = Vec::with_capacity(b * HORIZON * per_step);
     for (i, bf) in base_force.iter().enumerate() {
         for (k, bk) in bf.iter().enumerate() {
-            for (d, (l, sd)) in bk.iter().zip(&norm.force_std).enumerate() {
+            for (d, (l, sd)) in bk.iter().zip(&norm.force_std()).enumerate() {
                 t.push((buf.targets[(i * HORIZON + k) * 2 + d] - l) / sd.max(1e-6));
             }
             if per_step == 4 {
-                for (d, (m, sd)) in norm.velocity_mean.iter().zip(&norm.velocity_std).enumerate() {
+                for (d, (m, sd)) in norm.velocity_mean().iter().zip(&norm.velocity_std()).enumerate() {
                     let v = buf.future_velocity.get((i * HORIZON + k) * 2 + d).copied().unwrap_or(0.0);
                     t.push((v - m) / sd.max(1e-6));
                 }
@@ -196,8 +200,15 @@ pub fn train(
         return Err(TrainError::Data("no validation windows: early stopping needs a validation split".into()));
     }
     let ckpt = out.join("checkpoint");
-    std::fs::create_dir_all(&ckpt).map_err(|e| io(&ckpt, e))?;
+    std::fs::create_dir_all(&ckpt).map_err(|source| file(&ckpt, source))?;
     cfg.save(out.join("train_config.json")).map_err(|e| io(&out.join("train_config.json"), e))?;
+    // The windows' manifest beside the model: a server builds its frames with the
+    // same config (the bundle pia_inference::Bundle loads).
+    if let Some(manifest) = src.manifest() {
+        let path = out.join(pia_dataset::DATASET_MANIFEST_FILE);
+        let text = serde_json::to_string_pretty(&manifest).map_err(|e| io(&path, e))?;
+        std::fs::write(&path, text).map_err(|source| file(&path, source))?;
+    }
     let ad = device.clone().autodiff();
     // The backend's RNG is process-global: seed it right before drawing the weights.
     ad.seed(cfg.seed);
@@ -220,7 +231,7 @@ pub fn train(
     };
     let state_path = ckpt.join("state.json");
     if resume && state_path.exists() {
-        let text = std::fs::read_to_string(&state_path).map_err(|e| io(&state_path, e))?;
+        let text = std::fs::read_to_string(&state_path).map_err(|source| file(&state_path, source))?;
         state = serde_json::from_str(&text).map_err(|e| io(&state_path, e))?;
         model = model.try_load_file(ckpt.join("last.bpk")).map_err(|e| io(&ckpt.join("last.bpk"), format!("{e:?}")))?;
         optim = optim.load(ckpt.join("optim.bpk")).map_err(|e| io(&ckpt.join("optim.bpk"), format!("{e:?}")))?;
@@ -229,7 +240,7 @@ pub fn train(
     let mut linear = LinearArFit::default();
     let mut buf = BatchBuffers::default();
     for chunk in train_idx.chunks(256) {
-        src.fill(chunk, &mut buf).map_err(TrainError::Data)?;
+        src.fill(chunk, &mut buf)?;
         linear.add(&buf.view(src.map_cells()), &buf.targets)?;
     }
     let linear = linear.finish(cfg.linear_ridge)?;
@@ -251,7 +262,7 @@ pub fn train(
         let mut loss_sum = 0.0;
         let mut batches = 0usize;
         for chunk in order.chunks(cfg.batch_size.max(1)) {
-            src.fill(chunk, &mut buf).map_err(TrainError::Data)?;
+            src.fill(chunk, &mut buf)?;
             let view = buf.view(src.map_cells());
             let (maps, scalars) = batch_tensors(&view, &ad);
             let target = target_tensor(&buf, norm, per_step, base, src.map_cells(), &ad)?;
@@ -313,9 +324,9 @@ pub fn train(
         model.clone().save_file(ckpt.join("last.bpk")).map_err(|e| io(&ckpt.join("last.bpk"), format!("{e:?}")))?;
         optim.save(ckpt.join("optim.bpk")).map_err(|e| io(&ckpt.join("optim.bpk"), format!("{e:?}")))?;
         let text = serde_json::to_string_pretty(&state).map_err(|e| io(&state_path, e))?;
-        std::fs::write(&state_path, text).map_err(|e| io(&state_path, e))?;
+        std::fs::write(&state_path, text).map_err(|source| file(&state_path, source))?;
     }
     let text = serde_json::to_string_pretty(&state.report).map_err(|e| io(out, e))?;
-    std::fs::write(out.join("training.json"), text).map_err(|e| io(&out.join("training.json"), e))?;
+    std::fs::write(out.join("training.json"), text).map_err(|source| file(&out.join("training.json"), source))?;
     Ok(state.report)
 }

@@ -34,7 +34,7 @@ impl WindowSource for HiddenPush {
     fn indices(&self, split: Split) -> Vec<usize> {
         self.0.indices(split)
     }
-    fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), String> {
+    fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), pia_training::TrainError> {
         self.0.fill(windows, buf)?;
         for (i, &w) in windows.iter().enumerate() {
             let (_, _, cell) = Synthetic::params(w);
@@ -69,7 +69,7 @@ impl WindowSource for Synthetic {
             })
             .collect()
     }
-    fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), String> {
+    fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), pia_training::TrainError> {
         let b = windows.len();
         buf.batch = b;
         buf.maps = vec![0.0; b * PAST * CELLS * CELLS];
@@ -102,13 +102,10 @@ impl WindowSource for Synthetic {
 }
 
 fn norm() -> Normalisation {
-    Normalisation {
-        scalar_mean: [0.0; SCALARS],
-        scalar_std: [1.0; SCALARS],
-        force_std: [3.0, 3.0],
-        velocity_mean: [0.0; 2],
-        velocity_std: [1.0; 2],
-    }
+    // The force's deviation (3 N) is the residual's scale; the rest unit.
+    let mut n = Normalisation::identity();
+    n.std[pia_window::HUMAN_FORCE].fill(3.0);
+    n
 }
 
 fn cfg(epochs: usize) -> TrainConfig {
@@ -261,7 +258,7 @@ fn no_validation_windows_is_a_clear_error() {
         fn indices(&self, split: Split) -> Vec<usize> {
             if split == Split::Train { self.0.indices(Split::Train) } else { Vec::new() }
         }
-        fn fill(&self, w: &[usize], b: &mut BatchBuffers) -> Result<(), String> {
+        fn fill(&self, w: &[usize], b: &mut BatchBuffers) -> Result<(), pia_training::TrainError> {
             self.0.fill(w, b)
         }
     }

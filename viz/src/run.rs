@@ -6,41 +6,32 @@
 //! drawn on axes fitted to them. Text uses the embedded DejaVu Sans (no system fonts).
 
 use std::fmt;
-use std::ops::Range;
 use std::path::Path;
-use std::sync::OnceLock;
 
-use anyhow::{Context, Result, anyhow, bail};
 use pia_dataset::{OUTCOME_METADATA, ReadError, RunReader};
+use pia_forcemodel::Role;
 use pia_msgs::{RunInfo, RunMessage, Topics};
 use pia_sim::Scenario;
 use plotters::coord::Shift;
-use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use crate::map::{Bounds, draw_scenario, map_chart};
+use crate::style::{
+    FORCE, GOAL, HUMAN, PRESS, ROBOT, Swatch, VizError, draw_err, draw_legend, font, register_font, role_colour_by_name,
+};
 
 /// Width of the figure [px].
 pub const WIDTH: u32 = 1400;
 /// Height of the figure [px].
 pub const HEIGHT: u32 = 700;
 
-/// The font family name the embedded font is registered under.
-const FONT: &str = "sans-serif";
 /// Height of the title strip [px].
 const TITLE_H: u32 = 40;
 /// Height of the legend strip under each panel [px].
 const LEGEND_H: u32 = 58;
 /// Width of the map panel [px]; the force panel takes the rest.
 const MAP_W: u32 = 760;
-
-const ROBOT: RGBColor = RGBColor(31, 90, 200);
-const HUMAN: RGBColor = RGBColor(235, 120, 0);
-const PRESS: RGBColor = RGBColor(200, 0, 160);
-const GOAL: RGBColor = RGBColor(0, 160, 0);
-const SIGN: RGBColor = RGBColor(214, 39, 40);
-const WALL: RGBColor = RGBColor(70, 70, 70);
-const BOX: RGBColor = RGBColor(160, 160, 160);
-const FORCE: RGBColor = RGBColor(40, 40, 40);
 
 /// What [`plot_run`] drew.
 #[derive(Debug, Clone, PartialEq)]
@@ -136,20 +127,21 @@ impl RunData {
 /// The file cannot be read or a message does not decode; it has no poses at all (the
 /// error names the pose topics and lists the topics it has); `out` is not a `.png` path
 /// or cannot be written.
-pub fn plot_run(mcap: &Path, out: &Path) -> Result<PlotSummary> {
+pub fn plot_run(mcap: &Path, out: &Path) -> Result<PlotSummary, VizError> {
     let is_png = out.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("png"));
     if !is_png {
-        bail!("plot output {} must be a .png file", out.display());
+        return Err(VizError::NotPng(out.to_owned()));
     }
     register_font()?;
     let topics = Topics::default();
-    let reader = RunReader::open(mcap).with_context(|| format!("reading {}", mcap.display()))?;
-    let data = read_run(&reader, &topics).with_context(|| format!("reading {}", mcap.display()))?;
+    let read_err = |source| VizError::Read { path: mcap.to_owned(), source };
+    let reader = RunReader::open(mcap).map_err(read_err)?;
+    let data = read_run(&reader, &topics).map_err(read_err)?;
     let (robot, robot_topic) = data.robot_track(&topics);
     if robot.is_empty() && data.human.is_empty() {
         let mut available: Vec<String> = reader.topics().into_iter().filter(|t| t.count > 0).map(|t| t.topic).collect();
         available.dedup();
-        bail!(
+        return Err(VizError::NoData(format!(
             "{} has no poses to plot: no messages on {}, {} or {}; topics with messages: [{}]{}",
             mcap.display(),
             topics.robot_pose,
@@ -157,21 +149,23 @@ pub fn plot_run(mcap: &Path, out: &Path) -> Result<PlotSummary> {
             topics.human_pose,
             available.join(", "),
             if data.truncated { " (the file is truncated)" } else { "" }
-        );
+        )));
     }
     let scenario = data.first_info.as_ref().and_then(|i| scenario_of(&i.config_json));
     let title = title(&reader, &data, mcap);
 
+    let what = out.display().to_string();
+    let e = draw_err(&what);
     let root = BitMapBackend::new(out, (WIDTH, HEIGHT)).into_drawing_area();
-    root.fill(&WHITE).map_err(draw_err)?;
+    root.fill(&WHITE).map_err(&e)?;
     let (title_area, body) = root.split_vertically(TITLE_H);
     title_area
         .draw_text(&title, &font(20).pos(Pos::new(HPos::Center, VPos::Center)), ((WIDTH / 2) as i32, (TITLE_H / 2) as i32))
-        .map_err(draw_err)?;
+        .map_err(&e)?;
     let (left, right) = body.split_horizontally(MAP_W);
-    let presses = draw_map(&left, &data, robot, scenario.as_ref())?;
-    draw_force(&right, &data)?;
-    root.present().map_err(draw_err).with_context(|| format!("writing {}", out.display()))?;
+    let presses = draw_map(&left, &data, robot, scenario.as_ref(), &what)?;
+    draw_force(&right, &data, &what)?;
+    root.present().map_err(&e)?;
     drop(root);
 
     Ok(PlotSummary {
@@ -188,28 +182,9 @@ pub fn plot_run(mcap: &Path, out: &Path) -> Result<PlotSummary> {
     })
 }
 
-/// Registers the embedded DejaVu Sans as `sans-serif` (once per process).
-pub(crate) fn register_font() -> Result<()> {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| {
-        plotters::style::register_font(FONT, FontStyle::Normal, include_bytes!("../assets/DejaVuSans.ttf")).is_ok()
-    });
-    if ok { Ok(()) } else { Err(anyhow!("the embedded font assets/DejaVuSans.ttf does not load")) }
-}
-
-/// A plotting error as an `anyhow` error.
-pub(crate) fn draw_err<E: std::error::Error + Send + Sync + 'static>(e: DrawingAreaErrorKind<E>) -> anyhow::Error {
-    anyhow!("drawing the plot: {e}")
-}
-
-/// The embedded font at `size` px, black.
-pub(crate) fn font(size: u32) -> TextStyle<'static> {
-    TextStyle::from((FONT, size).into_font()).color(&BLACK)
-}
-
 /// Reads every message the figure needs. A truncated file's messages are kept and
 /// `truncated` set; any other read error is returned.
-fn read_run(reader: &RunReader, topics: &Topics) -> Result<RunData> {
+fn read_run(reader: &RunReader, topics: &Topics) -> Result<RunData, ReadError> {
     let mut data = RunData::default();
     let mut t0: Option<u64> = None;
     for item in reader.messages(topics) {
@@ -219,7 +194,7 @@ fn read_run(reader: &RunReader, topics: &Topics) -> Result<RunData> {
                 data.truncated = true;
                 continue;
             }
-            Err(e) => return Err(e.into()),
+            Err(e) => return Err(e),
         };
         let start = *t0.get_or_insert(s.log_time_ns);
         let t = s.log_time_ns.saturating_sub(start) as f64 * 1e-9;
@@ -327,89 +302,15 @@ fn position_at(track: &[TimedPoint], t: f64) -> Option<(f64, f64)> {
     track.get(i.saturating_sub(1)).map(|p| (p.1, p.2))
 }
 
-/// `[x0, x1] × [y0, y1]` grown by `pad` on every side.
-#[derive(Debug, Clone, Copy)]
-struct Bounds {
-    x0: f64,
-    x1: f64,
-    y0: f64,
-    y1: f64,
-}
-
-impl Bounds {
-    fn of_points(points: impl IntoIterator<Item = (f64, f64)>) -> Option<Bounds> {
-        let mut b: Option<Bounds> = None;
-        for (x, y) in points {
-            b = Some(match b {
-                None => Bounds { x0: x, x1: x, y0: y, y1: y },
-                Some(b) => Bounds { x0: b.x0.min(x), x1: b.x1.max(x), y0: b.y0.min(y), y1: b.y1.max(y) },
-            });
-        }
-        b
-    }
-
-    fn union(self, o: Bounds) -> Bounds {
-        Bounds { x0: self.x0.min(o.x0), x1: self.x1.max(o.x1), y0: self.y0.min(o.y0), y1: self.y1.max(o.y1) }
-    }
-
-    fn padded(self, pad: f64) -> Bounds {
-        Bounds { x0: self.x0 - pad, x1: self.x1 + pad, y0: self.y0 - pad, y1: self.y1 + pad }
-    }
-
-    /// The ranges with the same metres per pixel on both axes for a `w × h` px plotting area, centred on `self`.
-    fn equal_scale(self, (w, h): (u32, u32)) -> (Range<f64>, Range<f64>) {
-        let (w, h) = (f64::from(w.max(1)), f64::from(h.max(1)));
-        let dx = (self.x1 - self.x0).max(1e-6);
-        let dy = (self.y1 - self.y0).max(1e-6);
-        let m_per_px = (dx / w).max(dy / h);
-        let (cx, cy) = ((self.x0 + self.x1) / 2.0, (self.y0 + self.y1) / 2.0);
-        let (hx, hy) = (m_per_px * w / 2.0, m_per_px * h / 2.0);
-        (cx - hx..cx + hx, cy - hy..cy + hy)
-    }
-}
-
-/// The chart type of both panels.
-type Chart<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
-
-/// The map panel's chart on `area` with the given ranges.
-fn map_chart<'a, 'b>(area: &'a DrawingArea<BitMapBackend<'b>, Shift>, x: Range<f64>, y: Range<f64>) -> Result<Chart<'a, 'b>> {
-    ChartBuilder::on(area)
-        .caption("map and trajectories (x, y in m, equal scale)", font(16))
-        .margin(10)
-        .x_label_area_size(36)
-        .y_label_area_size(46)
-        .build_cartesian_2d(x, y)
-        .map_err(draw_err)
-}
-
-/// The outline of a wall of half thickness `half` around centre line `w` (ends capped by `half`).
-fn wall_quad(w: [f64; 4], half: f64) -> Vec<(f64, f64)> {
-    let (dx, dy) = (w[2] - w[0], w[3] - w[1]);
-    let len = dx.hypot(dy);
-    let (ux, uy) = if len > 1e-12 { (dx / len, dy / len) } else { (1.0, 0.0) };
-    let (nx, ny) = (-uy * half, ux * half);
-    let a = (w[0] - ux * half, w[1] - uy * half);
-    let b = (w[2] + ux * half, w[3] + uy * half);
-    vec![(a.0 + nx, a.1 + ny), (b.0 + nx, b.1 + ny), (b.0 - nx, b.1 - ny), (a.0 - nx, a.1 - ny)]
-}
-
-/// A circle of radius `r` around `c` as a closed polyline.
-fn circle_points(c: [f64; 2], r: f64) -> Vec<(f64, f64)> {
-    (0..=72)
-        .map(|i| {
-            let a = f64::from(i) / 72.0 * std::f64::consts::TAU;
-            (c[0] + r * a.cos(), c[1] + r * a.sin())
-        })
-        .collect()
-}
-
 /// Draws the map panel; returns the number of presses marked.
 fn draw_map(
     area: &DrawingArea<BitMapBackend<'_>, Shift>,
     data: &RunData,
     robot: &[TimedPoint],
     scenario: Option<&Scenario>,
-) -> Result<usize> {
+    what: &str,
+) -> Result<usize, VizError> {
+    let e = draw_err(what);
     let (_, h) = area.dim_in_pixel();
     let (chart_area, legend_area) = area.split_vertically(h.saturating_sub(LEGEND_H));
 
@@ -419,95 +320,21 @@ fn draw_map(
     let start = scenario.map(|s| (s.task.start[0], s.task.start[1])).or_else(|| robot.first().map(|p| (p.1, p.2)));
     let mut bounds = Bounds::of_points(track_points.chain(goal).chain(start));
     if let Some(s) = scenario {
-        let stage = Bounds { x0: 0.0, x1: s.map.width_m, y0: 0.0, y1: s.map.height_m };
+        let stage = Bounds::stage(s);
         bounds = Some(bounds.map_or(stage, |b| b.union(stage)));
     }
     let bounds = bounds.unwrap_or(Bounds { x0: 0.0, x1: 1.0, y0: 0.0, y1: 1.0 });
     let span = (bounds.x1 - bounds.x0).max(bounds.y1 - bounds.y0);
     let pad = if scenario.is_some() { 0.25 } else { (0.08 * span).max(0.5) };
-    let bounds = bounds.padded(pad);
-
-    let probe = map_chart(&chart_area, 0.0..1.0, 0.0..1.0)?;
-    let dims = probe.plotting_area().dim_in_pixel();
-    drop(probe);
-    let (xr, yr) = bounds.equal_scale(dims);
+    let mut chart = map_chart(&chart_area, "map and trajectories (x, y in m, equal scale)", 16, bounds.padded(pad), what)?;
+    let xr = chart.x_range();
     let right_quarter = xr.end - 0.25 * (xr.end - xr.start);
-    let mut chart = map_chart(&chart_area, xr, yr)?;
-    chart
-        .configure_mesh()
-        .x_desc("x [m]")
-        .y_desc("y [m]")
-        .label_style(font(13))
-        .axis_desc_style(font(14))
-        .bold_line_style(BLACK.mix(0.07))
-        .light_line_style(TRANSPARENT)
-        .draw()
-        .map_err(draw_err)?;
 
     let small = font(13);
-    let mut legend: Vec<(Swatch, String)> = Vec::new();
-    if let Some(s) = scenario {
-        let m = &s.map;
-        chart
-            .draw_series(std::iter::once(Rectangle::new([(0.0, 0.0), (m.width_m, m.height_m)], BLACK.mix(0.45).stroke_width(1))))
-            .map_err(draw_err)?;
-        for sign in &s.signs {
-            let ring = circle_points(sign.position, sign.radius_m);
-            chart.draw_series(std::iter::once(Polygon::new(ring.clone(), SIGN.mix(0.10).filled()))).map_err(draw_err)?;
-            chart.draw_series(std::iter::once(PathElement::new(ring, SIGN.stroke_width(2)))).map_err(draw_err)?;
-            let p = (sign.position[0], sign.position[1]);
-            chart
-                .draw_series(std::iter::once(
-                    EmptyElement::at(p)
-                        + Circle::new((0, 0), 4, SIGN.filled())
-                        + Text::new(
-                            format!("no pass ({})", sign.option),
-                            (0, 8),
-                            small.clone().color(&SIGN).pos(Pos::new(HPos::Center, VPos::Top)),
-                        ),
-                ))
-                .map_err(draw_err)?;
-        }
-        let half = m.wall_thickness_m / 2.0;
-        let mut walls = m.walls.clone();
-        if m.boundary_walls {
-            let (w, h) = (m.width_m, m.height_m);
-            walls.extend([[0.0, 0.0, w, 0.0], [w, 0.0, w, h], [w, h, 0.0, h], [0.0, h, 0.0, 0.0]]);
-        }
-        for w in &walls {
-            if half > 0.0 {
-                chart.draw_series(std::iter::once(Polygon::new(wall_quad(*w, half), WALL.filled()))).map_err(draw_err)?;
-            } else {
-                chart
-                    .draw_series(std::iter::once(PathElement::new(vec![(w[0], w[1]), (w[2], w[3])], WALL.stroke_width(2))))
-                    .map_err(draw_err)?;
-            }
-        }
-        chart
-            .draw_series(m.boxes.iter().map(|b| Rectangle::new([(b[0], b[1]), (b[2], b[3])], BOX.filled())))
-            .map_err(draw_err)?;
-        chart
-            .draw_series(m.boxes.iter().map(|b| Rectangle::new([(b[0], b[1]), (b[2], b[3])], WALL.stroke_width(1))))
-            .map_err(draw_err)?;
-        for (i, d) in m.decisions.iter().enumerate() {
-            chart
-                .draw_series(std::iter::once(
-                    EmptyElement::at((d.at[0], d.at[1]))
-                        + Polygon::new(vec![(0, -6), (6, 0), (0, 6), (-6, 0)], BLACK.filled())
-                        + Text::new(format!("D{i}"), (7, -18), small.clone()),
-                ))
-                .map_err(draw_err)?;
-        }
-        if !walls.is_empty() || !m.boxes.is_empty() {
-            legend.push((Swatch::Patch(BOX), "wall / box".into()));
-        }
-        if !s.signs.is_empty() {
-            legend.push((Swatch::Ring(SIGN), "forbidden-pass sign".into()));
-        }
-        if !m.decisions.is_empty() {
-            legend.push((Swatch::Diamond(BLACK), "decision point".into()));
-        }
-    }
+    let mut legend: Vec<(Swatch, String)> = match scenario {
+        Some(s) => draw_scenario(&mut chart, s, what)?,
+        None => Vec::new(),
+    };
 
     // Each step as its own segment: a thick polyline's miter joins turn the sharp
     // reversals of the human's swing around the bar into long spikes.
@@ -515,11 +342,11 @@ fn draw_map(
         points.windows(2).map(move |w| PathElement::new(vec![(w[0].1, w[0].2), (w[1].1, w[1].2)], color.stroke_width(2)))
     }
     if !robot.is_empty() {
-        chart.draw_series(segments(robot, ROBOT)).map_err(draw_err)?;
+        chart.draw_series(segments(robot, ROBOT)).map_err(&e)?;
         legend.push((Swatch::Line(ROBOT), "robot".into()));
     }
     if !data.human.is_empty() {
-        chart.draw_series(segments(&data.human, HUMAN)).map_err(draw_err)?;
+        chart.draw_series(segments(&data.human, HUMAN)).map_err(&e)?;
         legend.push((Swatch::Line(HUMAN), "human".into()));
     }
     if let Some(p) = start {
@@ -529,7 +356,7 @@ fn draw_map(
                     + Circle::new((0, 0), 6, ROBOT.filled())
                     + Text::new("start", (0, 9), small.clone().pos(Pos::new(HPos::Center, VPos::Top))),
             ))
-            .map_err(draw_err)?;
+            .map_err(&e)?;
         legend.push((Swatch::Dot(ROBOT), "start".into()));
     }
     if let Some(p) = goal {
@@ -539,7 +366,7 @@ fn draw_map(
                     + Cross::new((0, 0), 9, GOAL.stroke_width(3))
                     + Text::new("goal", (0, 12), small.clone().color(&GOAL).pos(Pos::new(HPos::Center, VPos::Top))),
             ))
-            .map_err(draw_err)?;
+            .map_err(&e)?;
         legend.push((Swatch::Cross(GOAL), "goal".into()));
     }
     let track = if robot.is_empty() { data.human.as_slice() } else { robot };
@@ -556,7 +383,7 @@ fn draw_map(
                     + TriangleMarker::new((0, 0), 7, PRESS.filled())
                     + Text::new(format!("{name} ({t:.1} s)"), (dx, dy), label_style),
             ))
-            .map_err(draw_err)?;
+            .map_err(&e)?;
         marked += 1;
     }
     if marked > 0 {
@@ -565,20 +392,8 @@ fn draw_map(
     if scenario.is_none() {
         legend.push((Swatch::None, "no map in this run: axes fitted to the trajectories".into()));
     }
-    draw_legend(&legend_area, &legend, 56)?;
+    draw_legend(&legend_area, &legend, 56, what)?;
     Ok(marked)
-}
-
-/// Colour of a role (Sec. 4.1.3's five; another name gets a neutral tan).
-fn role_colour(role: &str) -> RGBColor {
-    match role {
-        "collaborative" => RGBColor(46, 160, 67),
-        "neutral" => RGBColor(150, 150, 150),
-        "adversarial" => RGBColor(214, 39, 40),
-        "leader" => RGBColor(31, 119, 180),
-        "follower" => RGBColor(148, 103, 189),
-        _ => RGBColor(210, 180, 140),
-    }
 }
 
 /// Consecutive equal roles merged into `(from, to, role)`; the last lasts one sample period more.
@@ -596,7 +411,8 @@ fn role_segments(roles: &[(f64, String)]) -> Vec<(f64, f64, &str)> {
 }
 
 /// Draws the force panel.
-fn draw_force(area: &DrawingArea<BitMapBackend<'_>, Shift>, data: &RunData) -> Result<()> {
+fn draw_force(area: &DrawingArea<BitMapBackend<'_>, Shift>, data: &RunData, what: &str) -> Result<(), VizError> {
+    let e = draw_err(what);
     let (_, h) = area.dim_in_pixel();
     let (chart_area, legend_area) = area.split_vertically(h.saturating_sub(LEGEND_H));
     let end = data.last_t.max(data.force.last().map_or(0.0, |f| f.0)).max(1e-3);
@@ -611,7 +427,7 @@ fn draw_force(area: &DrawingArea<BitMapBackend<'_>, Shift>, data: &RunData) -> R
         .x_label_area_size(36)
         .y_label_area_size(46)
         .build_cartesian_2d(0.0..end, strip0 - 0.01 * top..top)
-        .map_err(draw_err)?;
+        .map_err(&e)?;
     let hide_negative = |v: &f64| if *v < -1e-9 { String::new() } else { format!("{v:.0}") };
     chart
         .configure_mesh()
@@ -623,16 +439,20 @@ fn draw_force(area: &DrawingArea<BitMapBackend<'_>, Shift>, data: &RunData) -> R
         .bold_line_style(BLACK.mix(0.07))
         .light_line_style(TRANSPARENT)
         .draw()
-        .map_err(draw_err)?;
+        .map_err(&e)?;
 
     let mut legend: Vec<(Swatch, String)> = Vec::new();
     let segments = role_segments(&data.roles);
     chart
-        .draw_series(segments.iter().map(|(a, b, r)| Rectangle::new([(*a, 0.0), (*b, top)], role_colour(r).mix(0.10).filled())))
-        .map_err(draw_err)?;
+        .draw_series(
+            segments.iter().map(|(a, b, r)| Rectangle::new([(*a, 0.0), (*b, top)], role_colour_by_name(r).mix(0.10).filled())),
+        )
+        .map_err(&e)?;
     chart
-        .draw_series(segments.iter().map(|(a, b, r)| Rectangle::new([(*a, strip0), (*b, strip1)], role_colour(r).filled())))
-        .map_err(draw_err)?;
+        .draw_series(
+            segments.iter().map(|(a, b, r)| Rectangle::new([(*a, strip0), (*b, strip1)], role_colour_by_name(r).filled())),
+        )
+        .map_err(&e)?;
     if data.force.is_empty() {
         chart
             .draw_series(std::iter::once(Text::new(
@@ -640,20 +460,20 @@ fn draw_force(area: &DrawingArea<BitMapBackend<'_>, Shift>, data: &RunData) -> R
                 (end / 2.0, top / 2.0),
                 font(15).pos(Pos::new(HPos::Center, VPos::Center)),
             )))
-            .map_err(draw_err)?;
+            .map_err(&e)?;
     } else {
-        chart.draw_series(LineSeries::new(data.force.iter().copied(), FORCE.stroke_width(1))).map_err(draw_err)?;
+        chart.draw_series(LineSeries::new(data.force.iter().copied(), FORCE.stroke_width(1))).map_err(&e)?;
         legend.push((Swatch::Line(FORCE), "|f_xy| (wrist F/T)".into()));
     }
     let small = font(12).color(&PRESS);
     for (i, (t, name)) in data.presses.iter().enumerate() {
         chart
             .draw_series(std::iter::once(PathElement::new(vec![(*t, 0.0), (*t, top)], PRESS.mix(0.85).stroke_width(1))))
-            .map_err(draw_err)?;
+            .map_err(&e)?;
         // Labels near the right edge go to the left of their line.
         let (dx, anchor) = if *t > 0.85 * end { (-3, HPos::Right) } else { (3, HPos::Left) };
         let label = Text::new(name.clone(), (dx, 3 + 13 * (i % 3) as i32), small.clone().pos(Pos::new(anchor, VPos::Top)));
-        chart.draw_series(std::iter::once(EmptyElement::at((*t, top)) + label)).map_err(draw_err)?;
+        chart.draw_series(std::iter::once(EmptyElement::at((*t, top)) + label)).map_err(&e)?;
     }
     if !data.presses.is_empty() {
         legend.push((Swatch::Line(PRESS), "button press".into()));
@@ -668,73 +488,19 @@ fn draw_force(area: &DrawingArea<BitMapBackend<'_>, Shift>, data: &RunData) -> R
         legend.push((Swatch::None, "no role diagnostics in this run".into()));
     } else {
         // In the paper's order, then any other name.
-        let order = ["collaborative", "neutral", "adversarial", "leader", "follower"];
-        seen.sort_by_key(|r| order.iter().position(|o| o == r).unwrap_or(order.len()));
+        seen.sort_by_key(|r| Role::ALL.iter().position(|o| o.as_str() == *r).unwrap_or(Role::ALL.len()));
         for r in seen {
-            legend.push((Swatch::Patch(role_colour(r)), format!("role: {r}")));
+            legend.push((Swatch::Patch(role_colour_by_name(r)), format!("role: {r}")));
         }
     }
-    draw_legend(&legend_area, &legend, 56)
-}
-
-/// A legend entry's symbol.
-#[derive(Debug, Clone, Copy)]
-enum Swatch {
-    /// A line.
-    Line(RGBColor),
-    /// A filled square.
-    Patch(RGBColor),
-    /// An outlined circle.
-    Ring(RGBColor),
-    /// A filled circle.
-    Dot(RGBColor),
-    /// A diamond.
-    Diamond(RGBColor),
-    /// A triangle.
-    Triangle(RGBColor),
-    /// A cross.
-    Cross(RGBColor),
-    /// No symbol (a note).
-    None,
-}
-
-/// Draws `entries` left to right from `x0` px, wrapping into rows.
-fn draw_legend(area: &DrawingArea<BitMapBackend<'_>, Shift>, entries: &[(Swatch, String)], x0: i32) -> Result<()> {
-    let (w, _) = area.dim_in_pixel();
-    let style = font(13).pos(Pos::new(HPos::Left, VPos::Center));
-    let (mut x, mut y) = (x0, 14);
-    for (swatch, label) in entries {
-        let (tw, _) = area.estimate_text_size(label, &style).map_err(draw_err)?;
-        let sw = if matches!(swatch, Swatch::None) { 0 } else { 26 };
-        let need = sw + tw as i32;
-        if x > x0 && x + need > w as i32 - 10 {
-            x = x0;
-            y += 22;
-        }
-        let c = (x + 10, y);
-        let r = match *swatch {
-            Swatch::Line(col) => area.draw(&PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(3))),
-            Swatch::Patch(col) => area.draw(&Rectangle::new([(x + 2, y - 7), (x + 18, y + 7)], col.filled())),
-            Swatch::Ring(col) => area.draw(&Circle::new(c, 7, col.stroke_width(2))),
-            Swatch::Dot(col) => area.draw(&Circle::new(c, 6, col.filled())),
-            Swatch::Diamond(col) => {
-                area.draw(&Polygon::new(vec![(c.0, c.1 - 6), (c.0 + 6, c.1), (c.0, c.1 + 6), (c.0 - 6, c.1)], col.filled()))
-            }
-            Swatch::Triangle(col) => area.draw(&TriangleMarker::new(c, 7, col.filled())),
-            Swatch::Cross(col) => area.draw(&Cross::new(c, 6, col.stroke_width(3))),
-            Swatch::None => Ok(()),
-        };
-        r.map_err(draw_err)?;
-        area.draw_text(label, &style, (x + sw, y)).map_err(draw_err)?;
-        x += need + 22;
-    }
-    Ok(())
+    draw_legend(&legend_area, &legend, 56, what)
 }
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
     use std::path::PathBuf;
+    use std::sync::OnceLock;
 
     use pia_dataset::{Recorder, RecorderOptions, RunMetadata};
     use pia_msgs::Twist;
@@ -744,7 +510,7 @@ mod tests {
 
     /// A fresh folder under the system temp dir, unique to this process and `name`.
     fn temp_dir(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("pia-plot-{}-{name}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!("pia-viz-{}-{name}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         dir
     }
@@ -841,14 +607,6 @@ mod tests {
         assert!(format!("{missing:#}").contains("nope.mcap"), "{missing:#}");
         let not_png = plot_run(&dir.join("nope.mcap"), &dir.join("x.jpg")).unwrap_err();
         assert!(not_png.to_string().contains(".png"), "{not_png}");
-    }
-
-    #[test]
-    fn equal_scale_keeps_metres_per_pixel() {
-        let b = Bounds { x0: 0.0, x1: 8.0, y0: 0.0, y1: 2.0 };
-        let (x, y) = b.equal_scale((400, 400));
-        assert!(((x.end - x.start) / 400.0 - (y.end - y.start) / 400.0).abs() < 1e-12);
-        assert!(x.start <= 0.0 && x.end >= 8.0 && y.start <= 0.0 && y.end >= 2.0);
     }
 
     #[test]

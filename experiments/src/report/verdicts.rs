@@ -1,0 +1,174 @@
+//! The hypotheses' verdicts (H1, H4–H6), each decided by a named test at α = 0.05.
+
+use std::collections::BTreeMap;
+
+use super::{Verdict, fmt_num, fmt_p, has, mean_sd, measure_of, records_of, values};
+use crate::runner::PlanResults;
+use crate::stats::{ALPHA, wilcoxon_signed_rank};
+
+/// A paired comparison a − b of `measure` over the volunteers who did both (per-volunteer means).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Paired {
+    n: usize,
+    mean_diff: f64,
+    w: f64,
+    /// Two-sided p of the paired Wilcoxon signed-rank test.
+    pub(crate) p: f64,
+}
+
+pub(crate) fn paired(r: &PlanResults, measure: &str, a: &str, b: &str) -> Option<Paired> {
+    let by_v = |c: &str| {
+        let mut m: BTreeMap<usize, (f64, usize)> = BTreeMap::new();
+        for rec in records_of(r, c) {
+            let e = m.entry(rec.scheduled.volunteer_index).or_insert((0.0, 0));
+            e.0 += measure_of(rec, measure);
+            e.1 += 1;
+        }
+        m.into_iter().map(|(k, (s, n))| (k, s / n as f64)).collect::<BTreeMap<_, _>>()
+    };
+    let (ma, mb) = (by_v(a), by_v(b));
+    let diffs: Vec<f64> = ma.iter().filter_map(|(k, va)| mb.get(k).map(|vb| va - vb)).collect();
+    if diffs.is_empty() {
+        return None;
+    }
+    let mean_diff = diffs.iter().sum::<f64>() / diffs.len() as f64;
+    let (w, p) = match wilcoxon_signed_rank(&diffs) {
+        Ok(t) => (t.w, t.p),
+        Err(_) => (f64::NAN, 1.0),
+    };
+    Some(Paired { n: diffs.len(), mean_diff, w, p })
+}
+
+fn paired_line(measure: &str, a: &str, b: &str, t: &Paired) -> String {
+    format!(
+        "{measure}: {a} − {b} = {} (mean of {} paired differences), Wilcoxon signed-rank W = {}, p = {}",
+        fmt_num(t.mean_diff, 3),
+        t.n,
+        fmt_num(t.w, 1),
+        fmt_p(t.p)
+    )
+}
+
+/// True if `a` is significantly lower than `b` on `measure` (paired Wilcoxon, α).
+fn lower(r: &PlanResults, measure: &str, a: &str, b: &str, evidence: &mut Vec<String>) -> bool {
+    match paired(r, measure, a, b) {
+        Some(t) => {
+            evidence.push(paired_line(measure, a, b, &t));
+            t.mean_diff < 0.0 && t.p < ALPHA
+        }
+        None => {
+            evidence.push(format!("{measure}: no volunteer has both {a} and {b}"));
+            false
+        }
+    }
+}
+
+const H1: &str = "Allowing humans to explicitly state their intention allows for a reduction in their effort.";
+const H4: &str = "Humans prefer to state their intention explicitly rather than the robot try to infer it.";
+const H5: &str = "A system that takes into account both types of intention improves multiple parameters of effective HRI over just considering either type of intent separately.";
+const H6: &str = "Humans prefer a system that takes into account both types of intentions.";
+
+/// The verdicts on H1 and H4–H6 from the objective measures of the runs.
+///
+/// The rules (each test two-sided at α = 0.05, lower = better for every measure):
+/// - H1 — round 1: mean force lower in Exp. 4 than in Exp. 3 by the one-way ANOVA the paper
+///   uses for Table 1; round 2: mean force lower with `buttons` than with `baseline`
+///   (paired Wilcoxon signed-rank).
+/// - H4 (proxy: a preference cannot be simulated) — mean force lower with `buttons` than with
+///   `predictor` (paired Wilcoxon).
+/// - H5 — `both` better than `predictor` and better than `buttons`, each on at least two of
+///   the five measures (paired Wilcoxon).
+/// - H6 (proxy) — `both` has a lower mean force than every other condition (paired Wilcoxon).
+pub fn hypotheses(r: &PlanResults) -> Vec<Verdict> {
+    let mut out = Vec::new();
+    // H1
+    let mut ev = Vec::new();
+    let h1 = if has(r, "exp3") && has(r, "exp4") {
+        ev.push("rule: mean force lower in exp4 than in exp3, one-way ANOVA (the paper's Table 1 test) p < 0.05".into());
+        let cmp = r.stats.comparison("exp3_vs_exp4");
+        let stats = cmp.and_then(|c| c.measures.iter().find(|m| m.measure == "mean_force_n"));
+        let (m3, _) = mean_sd(&values(r, "exp3", |x| x.result.mean_force_n));
+        let (m4, _) = mean_sd(&values(r, "exp4", |x| x.result.mean_force_n));
+        ev.push(format!("mean force: exp3 {} N, exp4 {} N", fmt_num(m3, 2), fmt_num(m4, 2)));
+        let anova_ok = match stats.and_then(|s| s.anova) {
+            Some(a) => {
+                ev.push(format!(
+                    "one-way ANOVA F = {}, df = ({}, {}), p = {}, η² = {}",
+                    fmt_num(a.f, 3),
+                    a.df_between,
+                    a.df_within,
+                    fmt_p(a.p),
+                    fmt_num(a.eta2, 3)
+                ));
+                a.p < ALPHA
+            }
+            None => {
+                ev.push("one-way ANOVA not computed".into());
+                false
+            }
+        };
+        if let Some(t) = paired(r, "mean_force_n", "exp4", "exp3") {
+            ev.push(format!("also: {}", paired_line("mean_force_n", "exp4", "exp3", &t)));
+        }
+        Some(anova_ok && m4 < m3)
+    } else if has(r, "buttons") && has(r, "baseline") {
+        ev.push("rule: mean force lower with buttons than with baseline, paired Wilcoxon signed-rank p < 0.05".into());
+        let ok = lower(r, "mean_force_n", "buttons", "baseline", &mut ev);
+        if has(r, "predictor")
+            && let Some(t) = paired(r, "mean_force_n", "buttons", "predictor")
+        {
+            ev.push(format!("also (the paper's round-2 pair): {}", paired_line("mean_force_n", "buttons", "predictor", &t)));
+        }
+        Some(ok)
+    } else {
+        ev.push("not testable: the plan has neither exp3/exp4 nor buttons/baseline".into());
+        None
+    };
+    out.push(Verdict { id: "H1", statement: H1, supported: h1, evidence: ev });
+
+    let round2 = ["baseline", "predictor", "buttons", "both"].iter().all(|c| has(r, c));
+    // H4
+    let mut ev = Vec::new();
+    let h4 = if has(r, "buttons") && has(r, "predictor") {
+        ev.push(
+            "proxy (simulated volunteers state no preference): mean force lower with buttons than with predictor, paired Wilcoxon p < 0.05"
+                .into(),
+        );
+        Some(lower(r, "mean_force_n", "buttons", "predictor", &mut ev))
+    } else {
+        ev.push("not testable: needs the round-2 conditions predictor and buttons".into());
+        None
+    };
+    out.push(Verdict { id: "H4", statement: H4, supported: h4, evidence: ev });
+    // H5
+    let mut ev = Vec::new();
+    let h5 = if round2 {
+        ev.push("rule: both better (lower) than predictor and than buttons, each on at least two of the five measures, paired Wilcoxon p < 0.05".into());
+        let mut ok = true;
+        for other in ["predictor", "buttons"] {
+            let better = crate::runner::MEASURES.iter().filter(|m| lower(r, m, "both", other, &mut ev)).count();
+            ev.push(format!("both better than {other} on {better} of 5 measures"));
+            ok &= better >= 2;
+        }
+        Some(ok)
+    } else {
+        ev.push("not testable: needs the round-2 conditions".into());
+        None
+    };
+    out.push(Verdict { id: "H5", statement: H5, supported: h5, evidence: ev });
+    // H6
+    let mut ev = Vec::new();
+    let h6 = if round2 {
+        ev.push("proxy (no preference can be simulated): mean force lower with both than with each other condition, paired Wilcoxon p < 0.05".into());
+        let mut ok = true;
+        for other in ["baseline", "predictor", "buttons"] {
+            ok &= lower(r, "mean_force_n", "both", other, &mut ev);
+        }
+        Some(ok)
+    } else {
+        ev.push("not testable: needs the round-2 conditions".into());
+        None
+    };
+    out.push(Verdict { id: "H6", statement: H6, supported: h6, evidence: ev });
+    out
+}

@@ -1,0 +1,155 @@
+//! A model bundle: the artifact `pia train` writes and the window config its
+//! frames must be built with, loaded in one place for every server.
+
+use std::path::{Path, PathBuf};
+
+use burn::tensor::Device;
+use pia_dataset::{DATASET_MANIFEST_FILE, WindowConfig};
+use pia_model::{Artifact, ModelError};
+use thiserror::Error;
+
+/// Why a bundle could not be loaded.
+#[derive(Debug, Error)]
+pub enum BundleError {
+    /// No such folder.
+    #[error("{}: no such model folder (train one with `pia train`)", .0.display())]
+    Missing(PathBuf),
+    /// The artifact (weights, config, metadata, linear base) is unusable.
+    #[error("loading the model in {}", path.display())]
+    Artifact {
+        /// The folder.
+        path: PathBuf,
+        /// What the model crate said.
+        #[source]
+        source: ModelError,
+    },
+    /// The dataset manifest beside the model could not be read.
+    #[error("{}", path.display())]
+    ManifestIo {
+        /// The manifest.
+        path: PathBuf,
+        /// What the OS said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The dataset manifest is not JSON, or its `config` is not a window config.
+    #[error("{}: {what}", path.display())]
+    ManifestJson {
+        /// The manifest.
+        path: PathBuf,
+        /// Which part.
+        what: &'static str,
+        /// What the parser said.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// The manifest lacks its `config`, or its window layout is another version.
+    #[error("{}: {reason}", path.display())]
+    Manifest {
+        /// The manifest.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// A trained model and the window config of the data it was trained on.
+#[derive(Debug)]
+pub struct Bundle {
+    /// The model.
+    pub artifact: Artifact,
+    /// How its frames are built (the training windows' config).
+    pub window: WindowConfig,
+    /// The manifest the config came from; `None` when the folder has none and the
+    /// default config is used (an artifact made by hand or by a test): say so.
+    pub manifest: Option<PathBuf>,
+}
+
+impl Bundle {
+    /// Loads the artifact in `dir` (for the window contract's layout) on `device`, and
+    /// the `config` of its `dataset_manifest.json` (which `pia train` writes beside it).
+    /// A manifest that names another window layout is refused by its version; a folder
+    /// without one gets the default config and [`Bundle::manifest`] `None`.
+    ///
+    /// # Errors
+    /// [`BundleError`] naming the file and what is wrong with it.
+    pub fn load(dir: &Path, device: &Device) -> Result<Bundle, BundleError> {
+        if !dir.is_dir() {
+            return Err(BundleError::Missing(dir.to_owned()));
+        }
+        let artifact = Artifact::load(dir, pia_window::LAYOUT_VERSION, device)
+            .map_err(|source| BundleError::Artifact { path: dir.to_owned(), source })?;
+        let path = dir.join(DATASET_MANIFEST_FILE);
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                return Ok(Bundle { artifact, window: WindowConfig::default(), manifest: None });
+            }
+            Err(source) => return Err(BundleError::ManifestIo { path, source }),
+        };
+        let value: serde_json::Value = serde_json::from_str(&text).map_err(|source| BundleError::ManifestJson {
+            path: path.clone(),
+            what: "not JSON",
+            source,
+        })?;
+        if let Some(found) = value.get("layout_version")
+            && found.as_u64() != Some(u64::from(pia_window::LAYOUT_VERSION))
+        {
+            return Err(BundleError::Manifest {
+                path,
+                reason: format!("window layout {found}; this build reads layout {}", pia_window::LAYOUT_VERSION),
+            });
+        }
+        let config =
+            value.get("config").ok_or_else(|| BundleError::Manifest { path: path.clone(), reason: "no `config`".into() })?;
+        let window = serde_json::from_value::<WindowConfig>(config.clone()).map_err(|source| BundleError::ManifestJson {
+            path: path.clone(),
+            what: "its `config`",
+            source,
+        })?;
+        Ok(Bundle { artifact, window, manifest: Some(path) })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pia_model::CnnLstmConfig;
+    use std::error::Error as _;
+
+    fn saved(dir: &Path) {
+        let device = Device::flex();
+        let a = Artifact::untrained(CnnLstmConfig::new().with_map_cells(20), "b", pia_window::LAYOUT_VERSION, &device);
+        let model = a.predictor.model().clone();
+        Artifact::save(dir, &model, &a.config, &a.meta, None).expect("save");
+    }
+
+    #[test]
+    fn the_manifest_beside_the_model_gives_the_window_config() {
+        let tmp = std::env::temp_dir().join(format!("pia-bundle-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&tmp);
+        let device = Device::flex();
+        assert!(matches!(Bundle::load(&tmp, &device), Err(BundleError::Missing(_))));
+        saved(&tmp);
+        let b = Bundle::load(&tmp, &device).expect("no manifest");
+        assert_eq!((b.window.clone(), b.manifest.clone()), (WindowConfig::default(), None));
+        let m = tmp.join(DATASET_MANIFEST_FILE);
+        std::fs::write(&m, r#"{"layout_version": 2, "config": {"map_cells": 20, "map_resolution_m": 0.25}}"#).expect("write");
+        let b = Bundle::load(&tmp, &device).expect("manifest");
+        assert_eq!((b.window.map_cells, b.window.map_resolution_m, b.manifest), (20, 0.25, Some(m.clone())));
+        for (text, needle) in [
+            (r#"{"layout_version": 1, "config": {}}"#, "window layout 1"),
+            (r#"{"layout_version": 2}"#, "no `config`"),
+            (r#"{"config": {"map_cells": "many"}}"#, "its `config`"),
+            ("{", "not JSON"),
+        ] {
+            std::fs::write(&m, text).expect("write");
+            let e = Bundle::load(&tmp, &device).expect_err(text);
+            assert!(e.to_string().contains(needle), "{text}: {e}");
+        }
+        std::fs::remove_file(tmp.join("artifact.json")).expect("rm");
+        let e = Bundle::load(&tmp, &device).expect_err("no artifact");
+        assert!(e.source().is_some_and(|s| s.to_string().contains("artifact.json")), "{e}: {:?}", e.source());
+        std::fs::remove_dir_all(&tmp).expect("clean");
+    }
+}
