@@ -78,29 +78,29 @@ pub fn ab(a: &AbArgs) -> Result<()> {
     bar.finish_and_clear();
     let runs_s = started.elapsed().as_secs_f64();
     let files = pia_experiments::write_report(&results, &a.out)?;
-    println!(
+    outln!(
         "plan {}: {} runs ({}) in {runs_s:.1} s, {} volunteers, seed {}",
         plan.name,
         results.records.len(),
         if a.live { "live over Zenoh" } else { "in-process" },
         plan.cohort.size,
         plan.cohort.seed
-    );
+    )?;
     for v in pia_experiments::report::hypotheses(&results) {
         let verdict = match v.supported {
             Some(true) => "supported",
             Some(false) => "not supported",
             None => "not testable here",
         };
-        println!("  {}: {verdict} — {}", v.id, v.statement);
+        outln!("  {}: {verdict} — {}", v.id, v.statement)?;
     }
-    println!(
+    outln!(
         "results: {}, {}; report: {} and {}",
         a.out.join("results.csv").display(),
         a.out.join("stats.json").display(),
         files.markdown.display(),
         files.html.display()
-    );
+    )?;
     Ok(())
 }
 

@@ -270,7 +270,7 @@ pub fn run(cli: Cli) -> Result<()> {
             let params = load_params(config.as_ref())?;
             let out = crate::step::run_file(&input, params)?;
             let text = if compact { serde_json::to_string(&out)? } else { serde_json::to_string_pretty(&out)? };
-            println!("{text}");
+            outln!("{text}")?;
             Ok(())
         }
         Command::Simulate { scenario, volunteers, runs, seed, condition, out, jobs, config } => {
@@ -289,7 +289,7 @@ pub fn run(cli: Cli) -> Result<()> {
             let wall = started.elapsed().as_secs_f64();
             let goals = m.runs.iter().filter(|r| r.outcome == "goal").count();
             let sim_s: f64 = m.runs.iter().map(|r| r.duration_s).sum();
-            println!(
+            outln!(
                 "{} runs of {} ({} reached the goal) in {:.1} s wall ({:.0}× real time): {}",
                 m.runs.len(),
                 m.scenario,
@@ -297,25 +297,25 @@ pub fn run(cli: Cli) -> Result<()> {
                 wall,
                 sim_s / wall.max(1e-9),
                 out.join("manifest.json").display()
-            );
+            )?;
             if let Some(h) = &m.human {
-                println!("the simulated volunteers, over the cohort:");
-                print!("{}", h.render());
+                outln!("the simulated volunteers, over the cohort:")?;
+                out!("{}", h.render())?;
             }
             Ok(())
         }
         Command::Inspect { run, json } => {
             let i = crate::inspect::inspect(&run)?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&i)?);
+                outln!("{}", serde_json::to_string_pretty(&i)?)?;
             } else {
-                print!("{}", crate::inspect::render(&i));
+                out!("{}", crate::inspect::render(&i))?;
             }
             Ok(())
         }
         Command::Plot { run, out } => {
             let s = pia_viz::plot_run(&run, &out)?;
-            println!("{}: {s:?}", out.display());
+            outln!("{}: {s:?}", out.display())?;
             Ok(())
         }
         Command::Dataset { action } => match action {
@@ -398,19 +398,19 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Control(a) => crate::live::control(&a),
         Command::Sim(a) => {
             let r = crate::live::sim(&a)?;
-            println!(
+            outln!(
                 "{}: {} in {:.1} s, mean force {:.2} N: {}",
                 r.result.outcome.as_str(),
                 a.scenario,
                 r.result.duration_s,
                 r.result.mean_force_n,
                 a.out.join(&r.file).display()
-            );
+            )?;
             Ok(())
         }
         Command::Params { config } => {
             let params = load_params(config.as_ref())?;
-            print!("{}", params.to_toml_string()?);
+            out!("{}", params.to_toml_string()?)?;
             Ok(())
         }
     }

@@ -92,7 +92,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     let (data, windows, model, eval, live) =
         (out.join("data"), out.join("windows"), out.join("model"), out.join("eval"), out.join("live"));
 
-    println!("[1/5] simulating {} volunteers × {} runs of scenario 6 (baseline) → {}", a.volunteers, a.runs, data.display());
+    outln!("[1/5] simulating {} volunteers × {} runs of scenario 6 (baseline) → {}", a.volunteers, a.runs, data.display())?;
     let job = crate::simulate::SimulateJob {
         scenario: pia_sim::Scenario::load("6")?,
         volunteers: a.volunteers,
@@ -104,12 +104,12 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
         config: crate::simulate::SimConfig::load(None)?,
     };
     let m = crate::simulate::simulate(&job)?;
-    println!("      {} runs, {} reached the goal", m.runs.len(), m.runs.iter().filter(|r| r.outcome == "goal").count());
+    outln!("      {} runs, {} reached the goal", m.runs.len(), m.runs.iter().filter(|r| r.outcome == "goal").count())?;
 
-    println!("[2/5] building training windows → {}", windows.display());
+    outln!("[2/5] building training windows → {}", windows.display())?;
     crate::learn::dataset_build(&data, &windows, &pia_dataset::WindowConfig::default())?;
 
-    println!("[3/5] training the CNN-LSTM ({} epochs × {} windows) → {}", a.epochs, a.max_train_windows, model.display());
+    outln!("[3/5] training the CNN-LSTM ({} epochs × {} windows) → {}", a.epochs, a.max_train_windows, model.display())?;
     let mut cfg = pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new());
     cfg.epochs = a.epochs;
     cfg.seed = a.seed;
@@ -117,12 +117,12 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     cfg.max_val_windows = 256;
     crate::learn::train_cmd(&windows, &model, &cfg, false, "cpu")?;
 
-    println!("[4/5] evaluating against persistence and the linear baseline → {}", eval.display());
+    outln!("[4/5] evaluating against persistence and the linear baseline → {}", eval.display())?;
     crate::learn::evaluate_cmd(Some(&model), &windows, pia_dataset::Split::Test, &eval, 2.0, "cpu")?;
 
     // The demo itself is the rendezvous: the three processes connect to it, then to each other.
     let (_hub, endpoint) = pia_live::open_rendezvous(a.port)?;
-    println!("[5/5] live on Zenoh ({endpoint}): pia sim --live, pia serve, pia control ({})", a.condition);
+    outln!("[5/5] live on Zenoh ({endpoint}): pia sim --live, pia serve, pia control ({})", a.condition)?;
     std::fs::create_dir_all(&live)?;
     let exe = std::env::current_exe().context("locating the pia binary")?;
     let (model_s, live_s) = (model.to_string_lossy().to_string(), live.to_string_lossy().to_string());
@@ -184,8 +184,8 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     pia_viz::plot_run(&live.join(&file), &png)?;
     let r = &result["result"];
     let l = &result["live"];
-    println!();
-    println!(
+    outln!()?;
+    outln!(
         "live run: {} in {:.1} s simulated, mean force {:.2} N, {} ticks, {} predictions, {} fallback ticks",
         r["outcome"].as_str().unwrap_or("?"),
         r["duration_s"].as_f64().unwrap_or(0.0),
@@ -193,13 +193,13 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
         l["ticks"],
         l["predictions"],
         r["fallbacks"]
-    );
-    println!("done in {:.0} s. Files:", started.elapsed().as_secs_f64());
-    println!("  runs:        {}", data.join("manifest.json").display());
-    println!("  windows:     {}", windows.display());
-    println!("  model:       {}", model.display());
-    println!("  evaluation:  {} and {}", eval.join("evaluation.json").display(), eval.join("error_vs_horizon.png").display());
-    println!("  live run:    {} (plot {})", live.join(&file).display(), png.display());
-    println!("  live logs:   {} (service, controller, sim; counters in serve.json, control.json)", live.display());
+    )?;
+    outln!("done in {:.0} s. Files:", started.elapsed().as_secs_f64())?;
+    outln!("  runs:        {}", data.join("manifest.json").display())?;
+    outln!("  windows:     {}", windows.display())?;
+    outln!("  model:       {}", model.display())?;
+    outln!("  evaluation:  {} and {}", eval.join("evaluation.json").display(), eval.join("error_vs_horizon.png").display())?;
+    outln!("  live run:    {} (plot {})", live.join(&file).display(), png.display())?;
+    outln!("  live logs:   {} (service, controller, sim; counters in serve.json, control.json)", live.display())?;
     Ok(())
 }

@@ -36,7 +36,7 @@ pub fn window_config(path: Option<&Path>) -> Result<WindowConfig> {
 /// `pia dataset build`.
 pub fn dataset_build(runs: &Path, out: &Path, cfg: &WindowConfig) -> Result<()> {
     let report = pia_dataset::build_dir(runs, out, cfg)?;
-    println!("{report}");
+    outln!("{report}")?;
     Ok(())
 }
 
@@ -60,14 +60,14 @@ pub fn dataset_build_sheet(sheet: &Path, out: &Path, cfg: &WindowConfig) -> Resu
         maps.insert(row.scenario.clone(), map);
     }
     let report = pia_dataset::build_from_sheet_with_maps(sheet, out, cfg, &|s| maps.get(s).cloned())?;
-    println!("{report}");
+    outln!("{report}")?;
     Ok(())
 }
 
 /// `pia dataset import-h5`.
 pub fn dataset_import(file: &Path, split: Split, out: &Path, cfg: &WindowConfig) -> Result<()> {
     let report = pia_dataset::import_h5_to_dir(file, split, out, cfg)?;
-    println!("{report}");
+    outln!("{report}")?;
     Ok(())
 }
 
@@ -90,7 +90,7 @@ pub fn train_cmd(data: &Path, out: &Path, cfg: &TrainConfig, resume: bool, devic
         ProgressStyle::with_template("{spinner} training [{bar:30}] epoch {pos}/{len} {elapsed} (eta {eta}) {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    println!(
+    outln!(
         "training on {} windows ({} validation) from {}; batch {}, lr {}, seed {}",
         set.len_split(Split::Train),
         set.len_split(Split::Val),
@@ -98,7 +98,7 @@ pub fn train_cmd(data: &Path, out: &Path, cfg: &TrainConfig, resume: bool, devic
         cfg.batch_size,
         cfg.learning_rate,
         cfg.seed
-    );
+    )?;
     let rep = train(&set, &norm, LAYOUT_VERSION, cfg, out, resume, &device, &mut |r, _| {
         bar.set_position(r.epoch as u64);
         bar.set_message(format!(
@@ -118,16 +118,21 @@ pub fn train_cmd(data: &Path, out: &Path, cfg: &TrainConfig, resume: bool, devic
             if r.best { ", best so far" } else { "" }
         );
         // A hidden bar (no terminal) prints nothing: log the epoch instead.
-        if bar.is_hidden() { eprintln!("{line}") } else { bar.println(line) }
+        if bar.is_hidden() {
+            use std::io::Write as _;
+            let _ = writeln!(std::io::stderr().lock(), "{line}");
+        } else {
+            bar.println(line)
+        }
     })?;
     bar.finish_and_clear();
-    println!(
+    outln!(
         "best epoch {} (val MAE {:.3} N){}; model in {}",
         rep.best_epoch,
         rep.best_val_mae_n,
         if rep.early_stopped { ", stopped early" } else { "" },
         out.display()
-    );
+    )?;
     Ok(())
 }
 
@@ -171,18 +176,18 @@ pub fn evaluate_cmd(
     std::fs::create_dir_all(out)?;
     std::fs::write(out.join("evaluation.json"), serde_json::to_string_pretty(&ev)?)?;
     plot_horizon(&ev, &out.join("error_vs_horizon.png"), data)?;
-    println!("{} windows of the {} split, tolerance {} N", ev.windows, ev.split, ev.tolerance_n);
-    println!("{:<12} {:>10} {:>10} {:>12} {:>12}", "predictor", "MAE@0.1s", "MAE@1s", "RMSE@1s", "success@1s");
+    outln!("{} windows of the {} split, tolerance {} N", ev.windows, ev.split, ev.tolerance_n)?;
+    outln!("{:<12} {:>10} {:>10} {:>12} {:>12}", "predictor", "MAE@0.1s", "MAE@1s", "RMSE@1s", "success@1s")?;
     for (name, m) in &ev.predictors {
-        println!(
+        outln!(
             "{name:<12} {:>9.3}N {:>9.3}N {:>11.3}N {:>11.1}%",
             m.mae_n[0],
             m.mae_n[9],
             m.rmse_n[9],
             m.success_rate[9] * 100.0
-        );
+        )?;
     }
-    println!("{} and {}", out.join("evaluation.json").display(), out.join("error_vs_horizon.png").display());
+    outln!("{} and {}", out.join("evaluation.json").display(), out.join("error_vs_horizon.png").display())?;
     Ok(ev)
 }
 

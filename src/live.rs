@@ -342,10 +342,17 @@ pub fn bench_live(a: &BenchLiveArgs) -> Result<()> {
     anyhow::ensure!(a.seconds.is_finite() && a.seconds > 0.0, "--seconds must be positive");
     let load = pia_live::recorded_ticks(400)?;
     let mut reports = Vec::new();
-    println!(
+    outln!(
         "{:>7} {:>8} {:>8} {:>11} {:>11} {:>11} {:>13} {:>13}",
-        "robots", "ticks", "missed", "p50 [ms]", "p99 [ms]", "max [ms]", "model p50", "model p99"
-    );
+        "robots",
+        "ticks",
+        "missed",
+        "p50 [ms]",
+        "p99 [ms]",
+        "max [ms]",
+        "model p50",
+        "model p99"
+    )?;
     for (i, &n) in a.robots.iter().enumerate() {
         anyhow::ensure!(n > 0, "--robots: a case needs at least one robot");
         let service = match &a.model {
@@ -354,10 +361,17 @@ pub fn bench_live(a: &BenchLiveArgs) -> Result<()> {
         };
         let opts = pia_live::LatencyOptions { robots: n, seconds: a.seconds, port: a.port + i as u16, stagger: !a.synchronised };
         let r = pia_live::latency(service, &load, &opts)?;
-        println!(
+        outln!(
             "{:>7} {:>8} {:>8} {:>11.2} {:>11.2} {:>11.2} {:>10.2} ms {:>10.2} ms",
-            n, r.ticks, r.missed, r.latency_p50_ms, r.latency_p99_ms, r.latency_max_ms, r.inference_p50_ms, r.inference_p99_ms
-        );
+            n,
+            r.ticks,
+            r.missed,
+            r.latency_p50_ms,
+            r.latency_p99_ms,
+            r.latency_max_ms,
+            r.inference_p50_ms,
+            r.inference_p99_ms
+        )?;
         reports.push(r);
     }
     if let Some(p) = &a.out {

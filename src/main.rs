@@ -1,5 +1,21 @@
 //! `pia`: the command-line interface and glue of the pia toolkit; the work is done in the library crates.
 
+/// `print!` to stdout that returns an error (a closed pipe, a full disk) instead of panicking.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        write!(std::io::stdout().lock(), $($arg)*).map_err(|e| anyhow::anyhow!("writing to stdout: {e}"))
+    }};
+}
+
+/// `println!` to stdout that returns an error (a closed pipe, a full disk) instead of panicking.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*).map_err(|e| anyhow::anyhow!("writing to stdout: {e}"))
+    }};
+}
+
 mod ab;
 mod cli;
 mod demo;
@@ -19,7 +35,9 @@ fn main() -> ExitCode {
     match cli::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            // Even a closed stderr is no panic: the exit code still says it failed.
+            use std::io::Write as _;
+            let _ = writeln!(std::io::stderr().lock(), "error: {e:#}");
             ExitCode::FAILURE
         }
     }

@@ -27,5 +27,8 @@
 mod node;
 mod step;
 
-pub use node::{Condition, ControlNode, Fallback, FrameIds, NodeConfig, NodeCounters, NodeError, TickOutput, UnknownCondition};
+pub use node::{
+    Condition, ControlNode, Fallback, FrameIds, NodeConfig, NodeConfigError, NodeCounters, NodeError, TickOutput,
+    UnknownCondition,
+};
 pub use step::{Step, StepError};

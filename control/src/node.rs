@@ -5,8 +5,8 @@ use std::str::FromStr;
 
 use nalgebra::Vector3;
 use pia_forcemodel::{
-    Button, ButtonPress, Command, Controller, Diagnostics, Effect, HumanInput, Inputs, Map, ObstacleInput, Params, Pose2, Scan,
-    Vec2,
+    Button, ButtonPress, Command, Controller, Diagnostics, Effect, HumanInput, Inputs, LIMITS, Map, ObstacleInput, Params, Pose2,
+    Scan, Vec2,
 };
 use pia_msgs::{ButtonCommand, ForcePrediction, LaserScan, Odometry, PoseStamped, Twist, Vector3 as RosVector3, WrenchStamped};
 use serde::{Deserialize, Serialize};
@@ -115,6 +115,10 @@ pub struct NodeConfig {
     pub explicit_override_s: f64,
     /// The LiDAR's mounting pose on the base `[x, y, yaw]` (TIAGo: 0.202 m forward).
     pub laser_mount: [f64; 3],
+    /// A message stamped more than this ahead of the node's clock is refused (counted
+    /// as `future_stamps`) and never becomes the newest of its kind [s]. At least one
+    /// control period, so a sensor that arrives before its tick's `/clock` is kept.
+    pub future_tolerance_s: f64,
     /// Frame names.
     pub frames: FrameIds,
 }
@@ -129,9 +133,60 @@ impl Default for NodeConfig {
             hint_min_force_n: 2.0,
             explicit_override_s: 1.0,
             laser_mount: pia_forcemodel::TIAGO.laser_mount,
+            future_tolerance_s: 0.5,
             frames: FrameIds::default(),
         }
     }
+}
+
+impl NodeConfig {
+    /// Checks the timeouts and tolerances: finite, positive, and a future tolerance of
+    /// at least one control period at `rate_hz`.
+    ///
+    /// # Errors
+    /// [`NodeConfigError`] naming the field.
+    pub fn validate(&self, rate_hz: f64) -> Result<(), NodeConfigError> {
+        let positive = [
+            ("sensor_timeout_s", self.sensor_timeout_s),
+            ("prediction_max_age_s", self.prediction_max_age_s),
+            ("hint_distance_m", self.hint_distance_m),
+            ("future_tolerance_s", self.future_tolerance_s),
+        ];
+        for (field, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(NodeConfigError { field, reason: format!("{v} must be finite and above 0") });
+            }
+        }
+        for (field, v) in [("hint_min_force_n", self.hint_min_force_n), ("explicit_override_s", self.explicit_override_s)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(NodeConfigError { field, reason: format!("{v} must be finite and at least 0") });
+            }
+        }
+        if self.laser_mount.iter().any(|v| !v.is_finite()) {
+            return Err(NodeConfigError { field: "laser_mount", reason: "not finite".into() });
+        }
+        if rate_hz.is_finite() && rate_hz > 0.0 && self.future_tolerance_s < 1.0 / rate_hz {
+            return Err(NodeConfigError {
+                field: "future_tolerance_s",
+                reason: format!(
+                    "{} s is under one control period ({} s): a sensor arriving before its tick's clock would be refused",
+                    self.future_tolerance_s,
+                    1.0 / rate_hz
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A node setting out of range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("node config {field}: {reason}")]
+pub struct NodeConfigError {
+    /// The field.
+    pub field: &'static str,
+    /// Why.
+    pub reason: String,
 }
 
 /// A message the node could not use (counted and dropped by the caller).
@@ -164,6 +219,43 @@ pub enum NodeError {
     /// A scan whose geometry is impossible.
     #[error("scan: {0}")]
     BadScan(String),
+    /// A finite value beyond the plausibility limits ([`pia_forcemodel::LIMITS`]).
+    #[error("{topic}: {field} = {value} is beyond the plausible ±{limit}")]
+    Implausible {
+        /// The message kind.
+        topic: &'static str,
+        /// The field.
+        field: &'static str,
+        /// The largest offending magnitude.
+        value: f64,
+        /// The limit.
+        limit: f64,
+    },
+    /// More button presses between two ticks than one step takes.
+    #[error("buttons: more than {limit} presses since the last tick")]
+    TooManyPresses {
+        /// The most one tick takes.
+        limit: usize,
+    },
+    /// A header stamp that is not a time (nanoseconds of 10⁹ or more, negative seconds).
+    #[error("{topic}: bad stamp")]
+    BadStamp {
+        /// The message kind.
+        topic: &'static str,
+        /// What is wrong with it.
+        #[source]
+        source: pia_msgs::TimeError,
+    },
+    /// Stamped further ahead of the node's clock than `future_tolerance_s`.
+    #[error("{topic}: stamped {ahead_s:.3} s ahead of this node's clock ({clock_s:.3} s); refused")]
+    FromTheFuture {
+        /// The message kind.
+        topic: &'static str,
+        /// How far ahead [s].
+        ahead_s: f64,
+        /// The node's clock [s].
+        clock_s: f64,
+    },
 }
 
 /// Why a tick did not use everything (each is counted).
@@ -186,6 +278,14 @@ pub enum Fallback {
     },
     /// The predictor is not alive: force model alone.
     PredictorLost,
+    /// A sensor's messages arrive but are stamped ahead of this node's clock by more
+    /// than the tolerance (the robot's clock runs ahead: no NTP?): zero velocity.
+    ClockAhead {
+        /// Which sensor.
+        sensor: &'static str,
+        /// How far ahead its last message was [s].
+        ahead_s: f64,
+    },
 }
 
 /// Running counts of the node's fallbacks and drops.
@@ -207,8 +307,14 @@ pub struct NodeCounters {
     pub ignored_buttons: u64,
     /// Messages dropped as out of order.
     pub out_of_order: u64,
-    /// Messages dropped as malformed (NaN, bad geometry, unknown code).
+    /// Messages dropped as malformed (NaN, bad geometry, unknown code, a bad stamp).
     pub malformed: u64,
+    /// Messages refused as stamped ahead of the node's clock.
+    #[serde(default)]
+    pub future_stamps: u64,
+    /// Messages refused for a finite value beyond the plausibility limits.
+    #[serde(default)]
+    pub implausible: u64,
 }
 
 /// One tick's result.
@@ -240,10 +346,25 @@ pub struct ControlNode {
     route_pressed_at: Option<f64>,
     last_route_active: bool,
     counters: NodeCounters,
+    /// The receiver's clock: the last `set_clock` or tick [s].
+    clock: Option<f64>,
+    /// Per sensor (scan, odom): how far ahead its last refused message was, and when.
+    refused_ahead: [Option<(f64, f64)>; 2],
 }
 
-fn stamp_s(t: &pia_msgs::Time) -> f64 {
-    t.to_secs_f64()
+/// The sensors whose loss stops the base, for the clock-ahead diagnostic.
+fn sensor_index(topic: &str) -> Option<usize> {
+    match topic {
+        "scan" => Some(0),
+        "odom" => Some(1),
+        _ => None,
+    }
+}
+
+/// The largest magnitude among `vs` if it is beyond `limit` (all finite, checked before).
+fn beyond(vs: &[f64], limit: f64) -> Option<f64> {
+    let m = vs.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    (m > limit).then_some(m)
 }
 
 fn finite3(v: &RosVector3) -> bool {
@@ -267,7 +388,71 @@ impl ControlNode {
             route_pressed_at: None,
             last_route_active: false,
             counters: NodeCounters::default(),
+            clock: None,
+            refused_ahead: [None; 2],
         }
+    }
+
+    /// Tells the node the time on its own clock (the system clock, or the simulated
+    /// clock it follows) [s]: messages stamped beyond it by more than the tolerance are
+    /// refused. A tick sets it too.
+    pub fn set_clock(&mut self, now: f64) {
+        if now.is_finite() {
+            self.clock = Some(now);
+        }
+    }
+
+    /// A message's stamp [s], checked: a valid time, not ahead of the clock.
+    fn stamp(&mut self, topic: &'static str, stamp: &pia_msgs::Time) -> Result<f64, NodeError> {
+        let t = match stamp.validate() {
+            Ok(t) => t.to_secs_f64(),
+            Err(source) => {
+                self.counters.malformed += 1;
+                return Err(NodeError::BadStamp { topic, source });
+            }
+        };
+        if let Some(clock) = self.clock
+            && t - clock > self.cfg.future_tolerance_s
+        {
+            self.counters.future_stamps += 1;
+            if let Some(i) = sensor_index(topic) {
+                self.refused_ahead[i] = Some((t - clock, clock));
+            }
+            return Err(NodeError::FromTheFuture { topic, ahead_s: t - clock, clock_s: clock });
+        }
+        if let Some(i) = sensor_index(topic) {
+            self.refused_ahead[i] = None;
+        }
+        Ok(t)
+    }
+
+    /// Forgets held messages stamped beyond `now` + the tolerance (taken before the
+    /// node knew its clock); each counts as a future stamp.
+    fn drop_future(&mut self, now: f64) {
+        let limit = now + self.cfg.future_tolerance_s;
+        let mut dropped = 0;
+        let mut over = |t: Option<f64>| {
+            t.is_some_and(|t| t > limit) && {
+                dropped += 1;
+                true
+            }
+        };
+        if over(self.scan.as_ref().map(|(t, _)| *t)) {
+            self.scan = None;
+        }
+        if over(self.odom.map(|(t, _, _)| t)) {
+            self.odom = None;
+        }
+        if over(self.wrench.map(|(t, _)| t)) {
+            self.wrench = None;
+        }
+        if over(self.human.map(|(t, _)| t)) {
+            self.human = None;
+        }
+        if over(self.prediction.as_ref().map(|(t, _)| *t)) {
+            self.prediction = None;
+        }
+        self.counters.future_stamps += dropped;
     }
 
     /// The configuration.
@@ -315,15 +500,30 @@ impl ControlNode {
         Err(e)
     }
 
+    /// Refuses a message whose `field` has a value beyond `limit` (counted).
+    fn plausible(&mut self, topic: &'static str, field: &'static str, vs: &[f64], limit: f64) -> Result<(), NodeError> {
+        match beyond(vs, limit) {
+            None => Ok(()),
+            Some(value) => {
+                self.counters.implausible += 1;
+                Err(NodeError::Implausible { topic, field, value, limit })
+            }
+        }
+    }
+
     /// A new LiDAR scan (its header stamp is its time).
     pub fn on_scan(&mut self, msg: &LaserScan) -> Result<(), NodeError> {
-        let t = stamp_s(&msg.header.stamp);
+        let t = self.stamp("scan", &msg.header.stamp)?;
         let vals = [msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max];
         if vals.iter().any(|v| !v.is_finite()) {
             return self.malformed(NodeError::NotFinite { topic: "scan", field: "angle/range limits" });
         }
         if msg.range_min < 0.0 || msg.range_max < msg.range_min {
             return self.malformed(NodeError::BadScan("need 0 <= range_min <= range_max".into()));
+        }
+        self.plausible("scan", "range_max", &[f64::from(msg.range_max)], LIMITS.range_m)?;
+        if msg.ranges.len() > LIMITS.beams {
+            return self.malformed(NodeError::BadScan(format!("{} beams, at most {}", msg.ranges.len(), LIMITS.beams)));
         }
         self.order("scan", &self.scan.clone(), t)?;
         let [x, y, yaw] = self.cfg.laser_mount;
@@ -341,7 +541,7 @@ impl ControlNode {
 
     /// New odometry (pose in the odometry frame, taken as the world frame).
     pub fn on_odom(&mut self, msg: &Odometry) -> Result<(), NodeError> {
-        let t = stamp_s(&msg.header.stamp);
+        let t = self.stamp("odom", &msg.header.stamp)?;
         let p = &msg.pose.pose;
         let tw = &msg.twist.twist;
         let q = &p.orientation;
@@ -349,6 +549,9 @@ impl ControlNode {
         if !ok {
             return self.malformed(NodeError::NotFinite { topic: "odom", field: "pose/twist" });
         }
+        self.plausible("odom", "pose.position", &[p.position.x, p.position.y], LIMITS.coordinate_m)?;
+        self.plausible("odom", "twist.linear.x", &[tw.linear.x], LIMITS.linear_mps)?;
+        self.plausible("odom", "twist.angular.z", &[tw.angular.z], LIMITS.angular_rps)?;
         self.order("odom", &self.odom.map(|(t, _, _)| (t, ())), t)?;
         let pose = Pose2::new(p.position.x, p.position.y, q.yaw());
         self.odom = Some((t, pose, Command { linear: tw.linear.x, angular: tw.angular.z }));
@@ -357,23 +560,25 @@ impl ControlNode {
 
     /// A new wrist wrench (sensor frame).
     pub fn on_wrench(&mut self, msg: &WrenchStamped) -> Result<(), NodeError> {
-        let t = stamp_s(&msg.header.stamp);
+        let t = self.stamp("wrist_ft", &msg.header.stamp)?;
         if !finite3(&msg.wrench.force) {
             return self.malformed(NodeError::NotFinite { topic: "wrist_ft", field: "wrench.force" });
         }
-        self.order("wrist_ft", &self.wrench.map(|(t, _)| (t, ())), t)?;
         let f = &msg.wrench.force;
+        self.plausible("wrist_ft", "wrench.force", &[f.x, f.y, f.z], LIMITS.force_n)?;
+        self.order("wrist_ft", &self.wrench.map(|(t, _)| (t, ())), t)?;
         self.wrench = Some((t, Vector3::new(f.x, f.y, f.z)));
         Ok(())
     }
 
     /// A new pose of the human (motion capture), to keep them out of the obstacles.
     pub fn on_human_pose(&mut self, msg: &PoseStamped) -> Result<(), NodeError> {
-        let t = stamp_s(&msg.header.stamp);
+        let t = self.stamp("human_pose", &msg.header.stamp)?;
         let p = &msg.pose.position;
         if !(p.x.is_finite() && p.y.is_finite()) {
             return self.malformed(NodeError::NotFinite { topic: "human_pose", field: "pose.position" });
         }
+        self.plausible("human_pose", "pose.position", &[p.x, p.y], LIMITS.coordinate_m)?;
         self.order("human_pose", &self.human.map(|(t, _)| (t, ())), t)?;
         self.human = Some((t, Vec2::new(p.x, p.y)));
         Ok(())
@@ -388,10 +593,15 @@ impl ControlNode {
             self.counters.ignored_buttons += 1;
             return Ok(());
         }
+        let pressed_at = self.stamp("buttons", &msg.header.stamp)?;
+        if self.buttons.len() >= LIMITS.buttons {
+            // A flood of presses between two ticks: the first ones stand, the rest are dropped.
+            return self.malformed(NodeError::TooManyPresses { limit: LIMITS.buttons });
+        }
         let validity = f64::from(msg.validity_s);
         let validity_s = if validity.is_finite() && validity > 0.0 { Some(validity) } else { None };
         if matches!(button, Button::Left | Button::Middle | Button::Right) {
-            self.route_pressed_at = Some(stamp_s(&msg.header.stamp));
+            self.route_pressed_at = Some(pressed_at);
         }
         self.buttons.push(ButtonPress { button, validity_s });
         Ok(())
@@ -402,7 +612,9 @@ impl ControlNode {
         if let Err(e) = msg.validate() {
             return self.malformed(NodeError::BadPrediction(e));
         }
-        let t = stamp_s(&msg.header.stamp);
+        let forces: Vec<f64> = msg.force_x.iter().chain(&msg.force_y).map(|v| f64::from(*v)).collect();
+        self.plausible("prediction", "force", &forces, LIMITS.force_n)?;
+        let t = self.stamp("prediction", &msg.header.stamp)?;
         self.order("prediction", &self.prediction.as_ref().map(|(t, _)| (*t, ())), t)?;
         self.prediction = Some((t, msg.clone()));
         Ok(())
@@ -461,6 +673,8 @@ impl ControlNode {
     /// Runs one control cycle at time `now` [s] (the clock all processes follow).
     pub fn tick(&mut self, now: f64) -> TickOutput {
         self.counters.ticks += 1;
+        self.set_clock(now);
+        self.drop_future(now);
         let Some(goal) = self.goal else {
             self.counters.no_goal += 1;
             return self.zero(Fallback::NoGoal);
@@ -471,6 +685,12 @@ impl ControlNode {
         for (sensor, age) in [("scan", scan_age), ("odom", odom_age)] {
             if age.is_nan() || age > timeout {
                 self.counters.stale_sensor += 1;
+                // Messages that arrive but are all refused as future: say so, with the offset.
+                if let Some((ahead_s, at)) = sensor_index(sensor).and_then(|i| self.refused_ahead[i])
+                    && now - at <= timeout
+                {
+                    return self.zero(Fallback::ClockAhead { sensor, ahead_s });
+                }
                 return self.zero(Fallback::StaleSensor { sensor, age_s: age });
             }
         }

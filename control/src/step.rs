@@ -93,12 +93,14 @@ impl Step {
     /// [`StepError`] naming the first field that is missing, unknown, of the wrong
     /// type, not finite or out of range.
     pub fn parse(text: &str, base: &Path) -> Result<Step, StepError> {
-        let de = &mut serde_json::Deserializer::from_str(text);
-        let input: StepIn = serde_path_to_error::deserialize(de).map_err(|e| {
+        let mut de = serde_json::Deserializer::from_str(text);
+        let input: StepIn = serde_path_to_error::deserialize(&mut de).map_err(|e| {
             let path = e.path().to_string();
             let path = if path == "." || path == "?" { "input".to_string() } else { path };
             StepError::Json { path, message: e.inner().to_string() }
         })?;
+        // One document: anything but whitespace after it is an error, not ignored.
+        de.end().map_err(|e| StepError::Json { path: "input".into(), message: format!("after the document: {e}") })?;
         build(input, base)
     }
 }
@@ -347,6 +349,50 @@ mod tests {
         assert!(format!("{e:#}").contains("obstacles, scan, map"), "{e:#}");
         let e = run(r#"{"robot": {"x": 0, "y": 0, "yaw": 0}, "goal": {"x": 1, "y": 0}, "obstacles": [], "wat": 1}"#).unwrap_err();
         assert!(format!("{e:#}").contains("wat"), "{e:#}");
+    }
+
+    #[test]
+    fn one_document_and_plausible_values_only() {
+        let ok = r#"{"robot": {"x": 0, "y": 0, "yaw": 0}, "goal": {"x": 1, "y": 0}, "obstacles": []}"#;
+        assert!(run(ok).is_ok());
+        assert!(run(&format!("{ok}  \n\t")).is_ok(), "trailing whitespace is fine");
+        for garbage in ["x", "{}", "[1]", "\u{0}", "}"] {
+            let e = run(&format!("{ok}{garbage}")).unwrap_err();
+            assert!(format!("{e:#}").contains("after the document"), "{garbage:?}: {e:#}");
+        }
+        // Finite but absurd: refused by name, never a NaN output.
+        for (doc, field) in [
+            (r#"{"robot": {"x": 1e300, "y": 0, "yaw": 0}, "goal": {"x": 1, "y": 0}, "obstacles": []}"#, "robot.x"),
+            (
+                r#"{"robot": {"x": 0, "y": 0, "yaw": 0}, "goal": {"x": 1, "y": 0}, "obstacles": [], "human_force": [1e308, 0]}"#,
+                "human_force[0]",
+            ),
+            (
+                r#"{"robot": {"x": 0, "y": 0, "yaw": 0, "linear": 1e200}, "goal": {"x": 1, "y": 0}, "obstacles": []}"#,
+                "robot.linear",
+            ),
+            (r#"{"robot": {"x": 0, "y": 0, "yaw": 0}, "goal": {"x": 1, "y": 0}, "obstacles": [[1e250, 1]]}"#, "obstacles[0].x"),
+            (
+                r#"{"robot": {"x": 0, "y": 0, "yaw": 0}, "goal": {"x": 1, "y": 0}, "obstacles": [], "plan_hint": [0, -1e20]}"#,
+                "plan_hint.y",
+            ),
+        ] {
+            let e = run(doc).unwrap_err();
+            assert!(format!("{e:#}").contains(field) && format!("{e:#}").contains("beyond"), "{field}: {e:#}");
+        }
+        // Just within the limits: a finite answer.
+        let d = run(r#"{"robot": {"x": 9999, "y": -9999, "yaw": 0, "linear": 5}, "goal": {"x": -9999, "y": 9999}, "obstacles": [[9999, 9999]], "human_force": [1000, -1000]}"#).unwrap();
+        assert!(d.human_force_c.x.is_finite() && d.env_force_norm.x.is_finite() && d.task_force_robot.x.is_finite());
+        // Too many beams, too many presses.
+        let beams = vec!["1.0"; pia_forcemodel::LIMITS.beams + 1].join(",");
+        let e = run(&format!(r#"{{"robot": {{"x": 0, "y": 0, "yaw": 0}}, "goal": {{"x": 1, "y": 0}}, "scan": {{"angle_min": 0, "angle_increment": 0.0001, "range_max": 5, "ranges": [{beams}]}}}}"#)).unwrap_err();
+        assert!(format!("{e:#}").contains("beams"), "{e:#}");
+        let presses = vec!["\"left\""; pia_forcemodel::LIMITS.buttons + 1].join(",");
+        let e = run(&format!(
+            r#"{{"robot": {{"x": 0, "y": 0, "yaw": 0}}, "goal": {{"x": 1, "y": 0}}, "obstacles": [], "buttons": [{presses}]}}"#
+        ))
+        .unwrap_err();
+        assert!(format!("{e:#}").contains("presses"), "{e:#}");
     }
 
     #[test]

@@ -203,3 +203,105 @@ fn button_wire_codes_round_trip() {
     }
     assert!(pia_msgs::Button::try_from(6).is_err());
 }
+
+#[test]
+fn stamps_from_the_future_are_refused_and_never_become_the_newest() {
+    let mut n = node(Condition::Predictor, None);
+    n.set_predictor_alive(true);
+    feed(&mut n, 1.0);
+    n.tick(1.0);
+    // One forged far-future stamp per input: refused, counted, and the clock goes on.
+    let far = 2.0e9;
+    assert!(matches!(n.on_scan(&scan(far)), Err(NodeError::FromTheFuture { topic: "scan", .. })));
+    assert!(matches!(n.on_odom(&odom(far, 0.0, 0.0, 0.0)), Err(NodeError::FromTheFuture { .. })));
+    assert!(matches!(n.on_wrench(&wrench(far, 1.0, 0.0)), Err(NodeError::FromTheFuture { .. })));
+    assert!(matches!(n.on_prediction(&prediction(far, 30.0, 0.0)), Err(NodeError::FromTheFuture { .. })));
+    let mut b = ButtonCommand { command: 1, ..ButtonCommand::default() };
+    b.header.stamp = t(far);
+    assert!(matches!(n.on_button(&b), Err(NodeError::FromTheFuture { topic: "buttons", .. })));
+    assert_eq!(n.counters().future_stamps, 5);
+    // The genuine messages of the next tick are still taken (the forged ones did not become "the newest").
+    feed(&mut n, 1.1);
+    n.on_prediction(&prediction(1.1, 3.0, 0.0)).unwrap();
+    let out = n.tick(1.1);
+    assert!(out.fallback.is_none() && out.twist.linear.x > 0.0, "{:?}", out.fallback);
+    // Within the tolerance (a sensor before its tick's clock): kept.
+    n.on_scan(&scan(1.1 + 0.4)).unwrap();
+}
+
+#[test]
+fn nanoseconds_of_a_second_or_more_are_not_a_stamp() {
+    let mut n = node(Condition::Baseline, None);
+    let mut s = scan(1.0);
+    s.header.stamp = Time::new(1, 1_500_000_000);
+    assert!(matches!(n.on_scan(&s), Err(NodeError::BadStamp { topic: "scan", .. })));
+    let mut o = odom(1.0, 0.0, 0.0, 0.0);
+    o.header.stamp = Time::new(-3, 0);
+    assert!(matches!(n.on_odom(&o), Err(NodeError::BadStamp { .. })));
+    assert_eq!(n.counters().malformed, 2);
+}
+
+#[test]
+fn messages_held_before_the_clock_was_known_are_judged_at_the_first_tick() {
+    let mut n = node(Condition::Baseline, None);
+    // No clock yet: taken, but at the first tick they are a day ahead and dropped.
+    feed(&mut n, 86_400.0);
+    let out = n.tick(1.0);
+    assert!(matches!(out.fallback, Some(Fallback::StaleSensor { .. })), "{:?}", out.fallback);
+    assert_eq!(n.counters().future_stamps, 3);
+    feed(&mut n, 1.05);
+    assert!(n.tick(1.1).fallback.is_none());
+}
+
+#[test]
+fn a_robot_clock_running_ahead_is_named_with_its_offset() {
+    let mut n = node(Condition::Baseline, None);
+    n.tick(100.0);
+    // The robot's clock runs 5 s ahead (no NTP): every sensor message is refused...
+    for k in 0..5 {
+        let now = 100.0 + 0.1 * f64::from(k);
+        n.set_clock(now);
+        let _ = n.on_scan(&scan(now + 5.0));
+        let _ = n.on_odom(&odom(now + 5.0, 0.0, 0.0, 0.0));
+        let out = n.tick(now);
+        assert_eq!(out.twist.linear.x, 0.0);
+        // ... and the node says why, with the offset, instead of a plain stale sensor.
+        if k > 0 {
+            match out.fallback {
+                Some(Fallback::ClockAhead { ahead_s, .. }) => assert!((ahead_s - 5.0).abs() < 0.01, "{ahead_s}"),
+                other => panic!("{other:?}"),
+            }
+        }
+    }
+}
+
+#[test]
+fn implausible_values_and_press_floods_are_refused() {
+    let mut n = node(Condition::Buttons, None);
+    feed(&mut n, 1.0);
+    assert!(matches!(n.on_wrench(&wrench(1.01, 1.0e308, 0.0)), Err(NodeError::Implausible { field: "wrench.force", .. })));
+    assert!(matches!(n.on_odom(&odom(1.01, 1.0e20, 0.0, 0.0)), Err(NodeError::Implausible { .. })));
+    let mut o = odom(1.01, 0.0, 0.0, 0.0);
+    o.twist.twist.linear.x = 300.0;
+    assert!(matches!(n.on_odom(&o), Err(NodeError::Implausible { field: "twist.linear.x", .. })));
+    assert!(matches!(n.on_prediction(&prediction(1.01, 1.0e30, 0.0)), Err(NodeError::Implausible { .. })));
+    let mut s = scan(1.01);
+    s.ranges = vec![1.0; pia_forcemodel::LIMITS.beams + 1];
+    assert!(matches!(n.on_scan(&s), Err(NodeError::BadScan(_))));
+    assert_eq!(n.counters().implausible, 4);
+    let press = ButtonCommand { command: 1, header: Header::new(t(1.0), "handle"), ..ButtonCommand::default() };
+    let taken = (0..1000).filter(|_| n.on_button(&press).is_ok()).count();
+    assert_eq!(taken, pia_forcemodel::LIMITS.buttons);
+    // The robot still drives on the plausible data.
+    let out = n.tick(1.05);
+    assert!(out.fallback.is_none() && out.twist.linear.x.is_finite());
+}
+
+#[test]
+fn the_config_keeps_the_future_tolerance_above_one_period() {
+    let rate = Params::default().controller.rate_hz;
+    assert!(NodeConfig::default().validate(rate).is_ok());
+    let e = NodeConfig { future_tolerance_s: 0.05, ..NodeConfig::default() }.validate(rate).unwrap_err();
+    assert_eq!(e.field, "future_tolerance_s");
+    assert!(NodeConfig { sensor_timeout_s: f64::NAN, ..NodeConfig::default() }.validate(rate).is_err());
+}

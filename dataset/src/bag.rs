@@ -82,7 +82,11 @@ pub fn is_recording(path: &Path) -> bool {
 /// `storage_identifier` (empty for a file on its own), checked against the bytes.
 fn from_file_bytes(path: &Path, bytes: Vec<u8>, storage: &str) -> Result<RunReader, ReadError> {
     if bytes.starts_with(&ZSTD_MAGIC) {
-        let inner = decompress_zstd(&bytes, MAX_DECOMPRESSED).map_err(|e| bag_err(path, format!("zstd: {e}")))?;
+        let inner = decompress_zstd(&bytes, MAX_DECOMPRESSED).map_err(|source| ReadError::Decompress {
+            path: path.to_owned(),
+            message: None,
+            source,
+        })?;
         return from_file_bytes(path, inner, storage);
     }
     let is_sqlite = bytes.starts_with(SQLITE_MAGIC);
@@ -100,30 +104,53 @@ fn from_file_bytes(path: &Path, bytes: Vec<u8>, storage: &str) -> Result<RunRead
 /// Decompresses zstd frames into memory, refusing more than `limit` bytes. When the
 /// first frame's header states its size and that is within `limit`, the output is
 /// allocated once and decoded in one call; otherwise it is streamed.
-pub(crate) fn decompress_zstd(data: &[u8], limit: u64) -> Result<Vec<u8>, String> {
+pub(crate) fn decompress_zstd(data: &[u8], limit: u64) -> Result<Vec<u8>, DecompressError> {
+    let codec = |source| DecompressError::Codec { codec: "zstd", source };
     if let Ok(Some(size)) = zstd::zstd_safe::get_frame_content_size(data)
         && size <= limit
         && zstd::zstd_safe::find_frame_compressed_size(data).is_ok_and(|n| n == data.len())
+        && let Ok(capacity) = usize::try_from(size)
     {
-        let capacity = usize::try_from(size).map_err(|e| e.to_string())?;
-        return zstd::bulk::decompress(data, capacity).map_err(|e| e.to_string());
+        return zstd::bulk::decompress(data, capacity).map_err(codec);
     }
-    let decoder = zstd::stream::read::Decoder::new(data).map_err(|e| e.to_string())?;
-    read_limited(decoder, limit)
+    let decoder = zstd::stream::read::Decoder::new(data).map_err(codec)?;
+    read_limited("zstd", decoder, limit)
 }
 
 /// Streams an LZ4 frame into memory, refusing more than `limit` bytes.
-pub(crate) fn decompress_lz4(data: &[u8], limit: u64) -> Result<Vec<u8>, String> {
-    read_limited(lz4_flex::frame::FrameDecoder::new(data), limit)
+pub(crate) fn decompress_lz4(data: &[u8], limit: u64) -> Result<Vec<u8>, DecompressError> {
+    read_limited("lz4", lz4_flex::frame::FrameDecoder::new(data), limit)
 }
 
-fn read_limited(reader: impl Read, limit: u64) -> Result<Vec<u8>, String> {
+fn read_limited(codec: &'static str, reader: impl Read, limit: u64) -> Result<Vec<u8>, DecompressError> {
     let mut out = Vec::new();
-    reader.take(limit.saturating_add(1)).read_to_end(&mut out).map_err(|e| e.to_string())?;
+    reader.take(limit.saturating_add(1)).read_to_end(&mut out).map_err(|source| DecompressError::Codec { codec, source })?;
     if out.len() as u64 > limit {
-        return Err(format!("decompresses to more than {limit} bytes"));
+        return Err(DecompressError::TooLarge { codec, limit });
     }
     Ok(out)
+}
+
+/// Why compressed bytes (a file, a chunk or a message) could not be inflated.
+#[derive(Debug, thiserror::Error)]
+pub enum DecompressError {
+    /// The codec refused the bytes (not a frame, a frame cut short, a bad checksum).
+    #[error("{codec} refused the bytes")]
+    Codec {
+        /// `zstd` or `lz4`.
+        codec: &'static str,
+        /// The codec's reason.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The bytes inflate past the reader's limit (a decompression bomb, or a file too large to hold).
+    #[error("{codec}: decompresses to more than {limit} bytes")]
+    TooLarge {
+        /// `zstd` or `lz4`.
+        codec: &'static str,
+        /// The limit, bytes.
+        limit: u64,
+    },
 }
 
 fn open_folder(dir: &Path) -> Result<RunReader, ReadError> {
@@ -177,7 +204,13 @@ fn open_folder(dir: &Path) -> Result<RunReader, ReadError> {
         }
         let mut part = from_file_bytes(&file, bytes, &storage).map_err(|e| in_split(e, &file))?;
         if mode == Compression::Message {
-            part.decompress_messages(|data| decompress_zstd(data, MAX_DECOMPRESSED)).map_err(|e| bag_err(&file, e))?;
+            part.decompress_messages(|data| decompress_zstd(data, MAX_DECOMPRESSED)).map_err(
+                |(index, log_time_ns, source)| ReadError::Decompress {
+                    path: file.clone(),
+                    message: Some((index, log_time_ns)),
+                    source,
+                },
+            )?;
         }
         parts.push(part);
     }

@@ -2,6 +2,8 @@
 
 use std::path::Path;
 
+type BoxError = Box<dyn std::error::Error + Send + Sync + 'static>;
+
 use hdf5_reader::{Dataset, Datatype, Hdf5File};
 
 use crate::window_config::{N_SCALARS, Split, WindowConfig};
@@ -19,9 +21,9 @@ const X_SCALARS: [(&str, std::ops::Range<usize>); 4] = [
 const _: () = assert!(X_SCALARS.len() * 2 == pia_window::N_PUBLIC_SCALARS);
 
 /// Reads a dataset of any integer or float type as f64, in row-major order.
-fn read_f64(ds: &Dataset) -> Result<Vec<f64>, String> {
-    fn conv<T: hdf5_reader::H5Type + Copy>(ds: &Dataset, f: impl Fn(T) -> f64) -> Result<Vec<f64>, String> {
-        ds.read_array::<T>().map(|a| a.iter().map(|v| f(*v)).collect()).map_err(|e| e.to_string())
+fn read_f64(ds: &Dataset) -> Result<Vec<f64>, BoxError> {
+    fn conv<T: hdf5_reader::H5Type + Copy>(ds: &Dataset, f: impl Fn(T) -> f64) -> Result<Vec<f64>, BoxError> {
+        Ok(ds.read_array::<T>().map(|a| a.iter().map(|v| f(*v)).collect())?)
     }
     match ds.dtype() {
         Datatype::FloatingPoint { size: 8, .. } => conv::<f64>(ds, |v| v),
@@ -35,9 +37,9 @@ fn read_f64(ds: &Dataset) -> Result<Vec<f64>, String> {
             (4, true) => conv::<i32>(ds, f64::from),
             (8, false) => conv::<u64>(ds, |v| v as f64),
             (8, true) => conv::<i64>(ds, |v| v as f64),
-            _ => Err(format!("unsupported {size}-byte integer type")),
+            _ => Err(format!("unsupported {size}-byte integer type").into()),
         },
-        other => Err(format!("unsupported datatype {other:?}: expected integers or floats")),
+        other => Err(format!("unsupported datatype {other:?}: expected integers or floats").into()),
     }
 }
 
@@ -91,14 +93,10 @@ struct Case {
 pub fn import_h5(path: &Path, split: Split, cfg: &WindowConfig) -> Result<WindowSet, WindowError> {
     cfg.validate()?;
     std::fs::metadata(path).map_err(|source| WindowError::Io { path: path.to_owned(), source })?;
-    let h5 = |what: &str, e: &dyn std::fmt::Display| WindowError::H5 {
-        path: path.to_owned(),
-        what: what.to_owned(),
-        detail: e.to_string(),
-    };
-    let file = Hdf5File::open(path).map_err(|e| h5("opening the file", &e))?;
-    let root = file.root_group().map_err(|e| h5("/", &e))?;
-    let (mut cases, _) = root.member_names().map_err(|e| h5("/", &e))?;
+    let h5 = |what: &str, source: BoxError| WindowError::H5 { path: path.to_owned(), what: what.to_owned(), source };
+    let file = Hdf5File::open(path).map_err(|e| h5("opening the file", e.into()))?;
+    let root = file.root_group().map_err(|e| h5("/", e.into()))?;
+    let (mut cases, _) = root.member_names().map_err(|e| h5("/", e.into()))?;
     if cases.is_empty() {
         return Err(WindowError::H5Empty { path: path.to_owned() });
     }
@@ -108,7 +106,7 @@ pub fn import_h5(path: &Path, split: Split, cfg: &WindowConfig) -> Result<Window
     let map_bytes = cfg.map_bytes();
     let read = |case: &str, group: &str, name: &str, shape: &[usize]| -> Result<Vec<f64>, WindowError> {
         let dataset = format!("/{case}/{group}/{name}");
-        let ds = file.dataset(&dataset).map_err(|e| h5(&dataset, &e))?;
+        let ds = file.dataset(&dataset).map_err(|e| h5(&dataset, e.into()))?;
         let expected: Vec<u64> = shape.iter().map(|&d| d as u64).collect();
         if ds.shape() != expected.as_slice() {
             return Err(WindowError::H5Shape {
@@ -119,9 +117,9 @@ pub fn import_h5(path: &Path, split: Split, cfg: &WindowConfig) -> Result<Window
                 expected,
             });
         }
-        let values = read_f64(&ds).map_err(|e| h5(&dataset, &e))?;
+        let values = read_f64(&ds).map_err(|e| h5(&dataset, e))?;
         if values.len() != shape.iter().product::<usize>() {
-            return Err(h5(&dataset, &format!("{} values for shape {shape:?}", values.len())));
+            return Err(h5(&dataset, format!("{} values for shape {shape:?}", values.len()).into()));
         }
         Ok(values)
     };

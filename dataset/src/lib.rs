@@ -89,7 +89,7 @@ mod window_error;
 mod window_set;
 mod wire;
 
-pub use bag::is_recording;
+pub use bag::{DecompressError, is_recording};
 pub use frames::{OdomSample, frame_scalars, rasterise, unpack_grid};
 pub use h5::import_h5;
 pub use message::{RunMessage, Stamped};

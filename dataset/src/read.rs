@@ -1,5 +1,6 @@
 //! Reading a run back: [`RunReader`].
 
+use crate::bag::DecompressError;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -62,6 +63,21 @@ pub enum ReadError {
         path: PathBuf,
         /// What SQLite or pia said.
         reason: String,
+    },
+    /// A compressed file or message that does not inflate.
+    #[error(
+        "{}{}: cannot be decompressed",
+        path.display(),
+        message.map(|(i, t)| format!(": message {i} (log time {t} ns)")).unwrap_or_default()
+    )]
+    Decompress {
+        /// The file.
+        path: PathBuf,
+        /// For message-level compression: the message's index and log time (ns).
+        message: Option<(usize, u64)>,
+        /// The codec's reason.
+        #[source]
+        source: DecompressError,
     },
     /// A well-formed MCAP feature this reader does not handle (compressed chunks).
     #[error("MCAP: {0}")]
@@ -158,7 +174,7 @@ struct RawMessage {
 /// chunk record's offset. Chunks are independent, so this is the one step of
 /// reading that parallelises; everything else stays in file order. A chunk that
 /// does not frame or parse is left out, for the sequential reader to report.
-fn inflate_chunks(bytes: &[u8]) -> BTreeMap<usize, Result<Vec<u8>, String>> {
+fn inflate_chunks(bytes: &[u8]) -> BTreeMap<usize, Result<Vec<u8>, DecompressError>> {
     let mut jobs: Vec<(usize, String, &[u8], u64)> = Vec::new();
     let mut pos = MAGIC.len();
     while let Ok(Some(record)) = wire::frame(bytes, pos) {
@@ -386,9 +402,12 @@ impl RunReader {
     }
 
     /// Replaces every message's bytes by `f` of them (rosbag2's message-level compression).
-    pub(crate) fn decompress_messages(&mut self, f: impl Fn(&[u8]) -> Result<Vec<u8>, String>) -> Result<(), String> {
+    pub(crate) fn decompress_messages(
+        &mut self,
+        f: impl Fn(&[u8]) -> Result<Vec<u8>, DecompressError>,
+    ) -> Result<(), (usize, u64, DecompressError)> {
         for (i, m) in self.messages.iter_mut().enumerate() {
-            m.data = f(&m.data).map_err(|e| format!("message {i} (log time {} ns): zstd: {e}", m.log_time))?;
+            m.data = f(&m.data).map_err(|e| (i, m.log_time, e))?;
         }
         Ok(())
     }
@@ -668,7 +687,7 @@ impl RunReader {
 
     /// Reads one chunk whole: its records count only if all of them parse.
     /// `inflated` is its records already decompressed (see [`inflate_chunks`]).
-    fn chunk(&mut self, record: Framed<'_>, inflated: Option<Result<Vec<u8>, String>>) -> Result<(), Stop> {
+    fn chunk(&mut self, record: Framed<'_>, inflated: Option<Result<Vec<u8>, DecompressError>>) -> Result<(), Stop> {
         let at = record.offset;
         let damaged = |detail: String| Stop::Damaged(format!("in the chunk at offset {at}: {detail}"));
         let chunk = wire::chunk(record.body).map_err(damaged)?;

@@ -171,14 +171,15 @@ pub enum WindowError {
         detail: String,
     },
     /// An HDF5 file could not be read.
-    #[error("{}: HDF5: {what}: {detail}", path.display())]
+    #[error("{}: HDF5: {what}", path.display())]
     H5 {
         /// The file.
         path: PathBuf,
         /// The object read (group or dataset path).
         what: String,
-        /// The reader's message.
-        detail: String,
+        /// The reader's reason.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync + 'static>,
     },
     /// An HDF5 dataset has another shape than the layout needs.
     #[error("{}: case {case}: dataset {dataset} has shape {found:?}, expected {expected:?}", path.display())]

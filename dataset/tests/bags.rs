@@ -177,7 +177,19 @@ fn broken_bags_are_named_errors() {
             .replace("compression_mode: ''", "compression_mode: message"),
     )
     .unwrap();
-    let e = RunReader::open(&mz).unwrap_err().to_string();
+    let e = chain(&RunReader::open(&mz).unwrap_err());
     assert!(e.contains("zstd") && e.contains("rosbag2_mcap.mcap"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// An error and its sources, as `{:#}` prints them.
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut out = e.to_string();
+    let mut cur = e.source();
+    while let Some(s) = cur {
+        out.push_str(": ");
+        out.push_str(&s.to_string());
+        cur = s.source();
+    }
+    out
 }

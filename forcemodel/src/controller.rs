@@ -11,6 +11,7 @@ use crate::human::{
     ImplicitIntention, Role, WrenchReading, eq10_human_force_at_c, eq11_implicit_intention, saturate_human_force,
 };
 use crate::intention::{ActiveIntention, ButtonPress, Configuration, Effect, Intentions, PressContext, RejectedPress};
+use crate::limits::LIMITS;
 use crate::map::Map;
 use crate::params::{Params, RobotRole};
 use crate::perception::{Obstacle, PartnerZone, Perception, PerceptionStats, Scan};
@@ -594,36 +595,62 @@ fn check(field: &str, v: f64) -> Result<(), InputError> {
     if v.is_finite() { Ok(()) } else { Err(InputError::NotFinite { field: field.into(), value: v.to_string() }) }
 }
 
-/// Checks that every number a step uses is finite and in range.
+/// Finite and within `±limit` ([`LIMITS`]).
+fn bounded(field: &str, v: f64, limit: f64, unit: &str) -> Result<(), InputError> {
+    check(field, v)?;
+    if v.abs() > limit {
+        return Err(InputError::OutOfRange { field: field.into(), reason: format!("{v} {unit} is beyond ±{limit} {unit}") });
+    }
+    Ok(())
+}
+
+fn coordinate(field: &str, v: f64) -> Result<(), InputError> {
+    bounded(field, v, LIMITS.coordinate_m, "m")
+}
+
+fn force(field: &str, v: f64) -> Result<(), InputError> {
+    bounded(field, v, LIMITS.force_n, "N")
+}
+
+fn count(field: &str, n: usize, limit: usize, what: &str) -> Result<(), InputError> {
+    if n > limit {
+        return Err(InputError::OutOfRange { field: field.into(), reason: format!("{n} {what}, at most {limit}") });
+    }
+    Ok(())
+}
+
+/// Checks that every number a step uses is finite and plausible ([`LIMITS`]).
 pub fn validate(inputs: &Inputs, dt: f64) -> Result<(), InputError> {
     check("dt", dt)?;
     if dt <= 0.0 || dt > 1.0 {
         return Err(InputError::OutOfRange { field: "dt".into(), reason: format!("{dt} s is not in (0, 1]") });
     }
     check("time_s", inputs.time_s)?;
-    check("robot.x", inputs.pose.x)?;
-    check("robot.y", inputs.pose.y)?;
-    check("robot.yaw", inputs.pose.yaw)?;
-    check("robot.linear", inputs.velocity.linear)?;
-    check("robot.angular", inputs.velocity.angular)?;
-    check("goal.x", inputs.goal.x)?;
-    check("goal.y", inputs.goal.y)?;
+    coordinate("robot.x", inputs.pose.x)?;
+    coordinate("robot.y", inputs.pose.y)?;
+    bounded("robot.yaw", inputs.pose.yaw, 1.0e6, "rad")?;
+    bounded("robot.linear", inputs.velocity.linear, LIMITS.linear_mps, "m/s")?;
+    bounded("robot.angular", inputs.velocity.angular, LIMITS.angular_rps, "rad/s")?;
+    coordinate("goal.x", inputs.goal.x)?;
+    coordinate("goal.y", inputs.goal.y)?;
     match &inputs.obstacles {
         ObstacleInput::None => {}
         ObstacleInput::Points(pts) => {
+            count("obstacles", pts.len(), LIMITS.obstacle_points, "points")?;
             for (i, q) in pts.iter().enumerate() {
-                check(&format!("obstacles[{i}].x"), q.x)?;
-                check(&format!("obstacles[{i}].y"), q.y)?;
+                coordinate(&format!("obstacles[{i}].x"), q.x)?;
+                coordinate(&format!("obstacles[{i}].y"), q.y)?;
             }
         }
         ObstacleInput::Scans(scans) => {
+            count("scan", scans.len(), 16, "scans")?;
             for (i, s) in scans.iter().enumerate() {
                 check(&format!("scan[{i}].angle_min"), s.angle_min)?;
                 check(&format!("scan[{i}].angle_increment"), s.angle_increment)?;
                 check(&format!("scan[{i}].range_min"), s.range_min)?;
-                check(&format!("scan[{i}].range_max"), s.range_max)?;
-                check(&format!("scan[{i}].mount.x"), s.mount.x)?;
-                check(&format!("scan[{i}].mount.y"), s.mount.y)?;
+                bounded(&format!("scan[{i}].range_max"), s.range_max, LIMITS.range_m, "m")?;
+                coordinate(&format!("scan[{i}].mount.x"), s.mount.x)?;
+                coordinate(&format!("scan[{i}].mount.y"), s.mount.y)?;
                 check(&format!("scan[{i}].mount.yaw"), s.mount.yaw)?;
                 if s.range_min < 0.0 || s.range_max < s.range_min {
                     return Err(InputError::OutOfRange {
@@ -631,35 +658,31 @@ pub fn validate(inputs: &Inputs, dt: f64) -> Result<(), InputError> {
                         reason: "need 0 <= range_min <= range_max".into(),
                     });
                 }
-                if s.ranges.len() > 100_000 {
-                    return Err(InputError::OutOfRange {
-                        field: format!("scan[{i}].ranges"),
-                        reason: "more than 100000 beams".into(),
-                    });
-                }
+                count(&format!("scan[{i}].ranges"), s.ranges.len(), LIMITS.beams, "beams")?;
             }
         }
     }
     match inputs.human {
         HumanInput::None => {}
         HumanInput::AtC(f) => {
-            check("human_force[0]", f.x)?;
-            check("human_force[1]", f.y)?;
+            force("human_force[0]", f.x)?;
+            force("human_force[1]", f.y)?;
         }
         HumanInput::Wrench(f) => {
-            check("wrench.force.x", f.x)?;
-            check("wrench.force.y", f.y)?;
-            check("wrench.force.z", f.z)?;
+            force("wrench.force.x", f.x)?;
+            force("wrench.force.y", f.y)?;
+            force("wrench.force.z", f.z)?;
         }
     }
     if let Some(h) = inputs.human_position {
-        check("human.x", h.x)?;
-        check("human.y", h.y)?;
+        coordinate("human.x", h.x)?;
+        coordinate("human.y", h.y)?;
     }
     if let Some(h) = inputs.plan_hint {
-        check("plan_hint.x", h.x)?;
-        check("plan_hint.y", h.y)?;
+        coordinate("plan_hint.x", h.x)?;
+        coordinate("plan_hint.y", h.y)?;
     }
+    count("buttons", inputs.buttons.len(), LIMITS.buttons, "presses")?;
     for (i, b) in inputs.buttons.iter().enumerate() {
         if let Some(v) = b.validity_s {
             check(&format!("buttons[{i}].validity_s"), v)?;

@@ -52,17 +52,26 @@ pub enum InputError {
 }
 
 /// A map that cannot be used.
-#[derive(Debug, Error, Clone, PartialEq)]
+#[derive(Debug, Error, Clone)]
 pub enum MapError {
     /// The file did not parse.
     #[error("map: {0}")]
     Parse(#[source] Box<toml::de::Error>),
     /// The file could not be read.
-    #[error("map {path}: {reason}")]
+    #[error("map {path}")]
     Read {
         /// The file.
         path: String,
-        /// What the OS said (kept as text: the error stays `Clone`).
+        /// What the OS said (shared: the error stays `Clone`).
+        #[source]
+        source: std::sync::Arc<std::io::Error>,
+    },
+    /// The path is not a regular file (a folder, a device, a pipe), or too large.
+    #[error("map {path}: {reason}")]
+    NotAMapFile {
+        /// The file.
+        path: String,
+        /// Why.
         reason: String,
     },
     /// A geometric value is invalid.

@@ -33,6 +33,7 @@ mod error;
 mod geometry;
 mod human;
 mod intention;
+mod limits;
 mod map;
 mod params;
 mod perception;
@@ -53,6 +54,7 @@ pub use human::{
     GRAVITY, ImplicitIntention, Role, WrenchReading, eq10_human_force_at_c, eq11_implicit_intention, saturate_human_force,
 };
 pub use intention::{ActiveIntention, Button, ButtonPress, Configuration, Effect, Intentions, PressContext, RejectedPress};
+pub use limits::{LIMITS, Limits};
 pub use map::{Decision, Map, MapSpec, ray_segment};
 pub use params::{
     ControllerParams, EnvironmentParams, HumanParams, IntentionParams, Params, PartnerParams, PerceptionParams, PlannerParams,

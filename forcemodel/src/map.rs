@@ -112,6 +112,15 @@ impl Map {
         if spec.width_m > 200.0 || spec.height_m > 200.0 {
             return Err(MapError::Invalid("maps larger than 200 m are not supported".into()));
         }
+        let segments = spec.walls.len() + spec.boxes.len();
+        if segments > crate::limits::LIMITS.map_segments {
+            return Err(MapError::Invalid(format!("{segments} walls and boxes, at most {}", crate::limits::LIMITS.map_segments)));
+        }
+        let vias: usize = spec.routes.values().map(Vec::len).sum::<usize>()
+            + spec.decisions.iter().flat_map(|d| d.options.values()).map(Vec::len).sum::<usize>();
+        if vias > crate::limits::LIMITS.map_segments {
+            return Err(MapError::Invalid(format!("{vias} via points, at most {}", crate::limits::LIMITS.map_segments)));
+        }
         if !(spec.wall_thickness_m.is_finite() && spec.wall_thickness_m >= 0.0) {
             return Err(MapError::Invalid("wall_thickness_m must be finite and >= 0".into()));
         }
@@ -177,8 +186,23 @@ impl Map {
 
     /// Reads a scenario file's `[map]` table.
     pub fn from_file(path: &Path) -> Result<Self, MapError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| MapError::Read { path: path.display().to_string(), reason: e.to_string() })?;
+        use std::io::Read as _;
+        let read = |e: std::io::Error| MapError::Read { path: path.display().to_string(), source: std::sync::Arc::new(e) };
+        let not_map = |reason: String| MapError::NotAMapFile { path: path.display().to_string(), reason };
+        // A device or a pipe would read forever: only a regular file, of a bounded size.
+        let meta = std::fs::metadata(path).map_err(read)?;
+        if !meta.is_file() {
+            return Err(not_map("not a regular file (a folder, a device or a pipe)".into()));
+        }
+        let limit = crate::limits::LIMITS.map_bytes;
+        if meta.len() > limit {
+            return Err(not_map(format!("{} bytes, more than the {limit} a map may have", meta.len())));
+        }
+        let mut text = String::new();
+        std::fs::File::open(path).map_err(read)?.take(limit + 1).read_to_string(&mut text).map_err(read)?;
+        if text.len() as u64 > limit {
+            return Err(not_map(format!("grew past {limit} bytes while read")));
+        }
         Self::from_toml_str(&text)
     }
 

@@ -10,12 +10,14 @@
 //! [`ServiceClock`].
 
 mod bundle;
+mod input;
 mod service;
 mod streaming;
 
 pub use bundle::{Bundle, BundleError};
+pub use input::{InputError, InputKind, ServiceError, ServiceInput};
 pub use service::{
-    AssembledFrame, InputError, InputKind, Service, ServiceClock, ServiceConfig, ServiceCounters, ServiceError, ServiceInput,
-    TickResolution, WindowFrame, to_message,
+    AssembledFrame, MAX_INPUT_BYTES, Service, ServiceClock, ServiceConfig, ServiceCounters, TickResolution, WindowFrame,
+    to_message,
 };
 pub use streaming::{FrameInput, InferenceError, ModelFailure, StreamStats, StreamingPredictor};

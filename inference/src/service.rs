@@ -21,129 +21,51 @@ use nalgebra::Vector3;
 use pia_dataset::{OdomSample, WindowConfig, frame_scalars, rasterise};
 use pia_forcemodel::{Pose2, Vec2};
 use pia_model::{Artifact, HORIZON, Prediction};
-use pia_msgs::{
-    CdrError, Clock, ForcePrediction, Header, LaserScan, Odometry, PoseStamped, RosMessage, RunMessage, Time, WrenchStamped,
-};
+use pia_msgs::{CdrError, ClockGuard, ForcePrediction, Header, LaserScan, Time};
 use serde::{Deserialize, Serialize};
-use thiserror::Error;
 
+use crate::input::{InputError, InputKind, ServiceError, ServiceInput};
 use crate::streaming::{InferenceError, StreamingPredictor};
 
-/// The inputs the service subscribes to, per robot.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum InputKind {
-    /// `sensor_msgs/LaserScan`.
-    Scan,
-    /// `geometry_msgs/WrenchStamped` from the wrist.
-    WristFt,
-    /// `nav_msgs/Odometry`.
-    Odom,
-    /// `geometry_msgs/WrenchStamped`: the controller's `F_E^norm` (map frame); triggers the tick's frame.
-    EnvForce,
-    /// `geometry_msgs/PoseStamped`: the goal (latched).
-    Goal,
-    /// `rosgraph_msgs/Clock`: the robot's simulated time. For a lock-step robot
-    /// ([`Service::set_lockstep`]) it says every sensor message up to that time has
-    /// been sent (the lab publishes the clock after a tick's sensors), so a tick
-    /// waits for no wall time.
-    Clock,
-}
-
-impl InputKind {
-    /// Every kind.
-    pub const ALL: [InputKind; 6] =
-        [InputKind::Scan, InputKind::WristFt, InputKind::Odom, InputKind::EnvForce, InputKind::Goal, InputKind::Clock];
-
-    /// A short name.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            InputKind::Scan => "scan",
-            InputKind::WristFt => "wrist_ft",
-            InputKind::Odom => "odom",
-            InputKind::EnvForce => "env_force",
-            InputKind::Goal => "goal",
-            InputKind::Clock => "clock",
-        }
-    }
-}
-
-/// One typed input of a robot, as its transport decoded it.
-#[derive(Debug, Clone, PartialEq)]
-pub enum ServiceInput {
-    /// The LiDAR scan.
-    Scan(LaserScan),
-    /// The wrist F/T reading.
-    WristFt(WrenchStamped),
-    /// The base's odometry.
-    Odom(Box<Odometry>),
-    /// The controller's environment force for a tick (map frame): triggers the tick's frame.
-    EnvForce(WrenchStamped),
-    /// The goal (latched).
-    Goal(PoseStamped),
-    /// The robot's simulated clock.
-    Clock(Clock),
-}
-
-impl ServiceInput {
-    /// Its kind.
-    pub fn kind(&self) -> InputKind {
-        match self {
-            ServiceInput::Scan(_) => InputKind::Scan,
-            ServiceInput::WristFt(_) => InputKind::WristFt,
-            ServiceInput::Odom(_) => InputKind::Odom,
-            ServiceInput::EnvForce(_) => InputKind::EnvForce,
-            ServiceInput::Goal(_) => InputKind::Goal,
-            ServiceInput::Clock(_) => InputKind::Clock,
-        }
-    }
-
-    /// Decodes a CDR payload of `kind` (what a transport adapter does before
-    /// [`Service::on_input`]; a payload that fails goes to [`Service::refuse_payload`]).
-    ///
-    /// # Errors
-    /// The decoder's [`CdrError`].
-    pub fn decode(kind: InputKind, payload: &[u8]) -> Result<ServiceInput, CdrError> {
-        Ok(match kind {
-            InputKind::Scan => ServiceInput::Scan(LaserScan::decode(payload)?),
-            InputKind::WristFt => ServiceInput::WristFt(WrenchStamped::decode(payload)?),
-            InputKind::Odom => ServiceInput::Odom(Box::new(Odometry::decode(payload)?)),
-            InputKind::EnvForce => ServiceInput::EnvForce(WrenchStamped::decode(payload)?),
-            InputKind::Goal => ServiceInput::Goal(PoseStamped::decode(payload)?),
-            InputKind::Clock => ServiceInput::Clock(Clock::decode(payload)?),
-        })
-    }
-
-    /// The input a run's message is for the service (`None` for the messages it does not read).
-    pub fn from_run_message(msg: &RunMessage) -> Option<ServiceInput> {
-        Some(match msg {
-            RunMessage::Scan(s) => ServiceInput::Scan(s.clone()),
-            RunMessage::WristFt(w) => ServiceInput::WristFt(w.clone()),
-            RunMessage::Odom(o) => ServiceInput::Odom(o.clone()),
-            RunMessage::EnvForce(w) => ServiceInput::EnvForce(w.clone()),
-            RunMessage::Goal(g) => ServiceInput::Goal(g.clone()),
-            _ => return None,
-        })
-    }
-}
+/// The largest payload the service takes on a robot's input key [bytes]: a scan of the
+/// most beams the force model takes is 33 kB; anything past this is refused unread.
+pub const MAX_INPUT_BYTES: usize = 1 << 20;
 
 /// The monotonic clock the service reads (injected: tests and simulations give their own).
 #[derive(Clone)]
-pub struct ServiceClock(Arc<dyn Fn() -> Instant + Send + Sync>);
+pub struct ServiceClock {
+    mono: Arc<dyn Fn() -> Instant + Send + Sync>,
+    wall: Arc<dyn Fn() -> Option<i64> + Send + Sync>,
+}
+
+fn system_wall_ns() -> Option<i64> {
+    Time::now().ok().map(Time::to_nanos)
+}
 
 impl ServiceClock {
-    /// The system's monotonic clock.
+    /// The system's monotonic clock (and its wall clock for stamps).
     pub fn system() -> Self {
-        ServiceClock(Arc::new(Instant::now))
+        ServiceClock { mono: Arc::new(Instant::now), wall: Arc::new(system_wall_ns) }
     }
 
-    /// A clock that reads `f`.
+    /// A clock whose monotonic time reads `f` (the wall clock stays the system's).
     pub fn from_fn(f: impl Fn() -> Instant + Send + Sync + 'static) -> Self {
-        ServiceClock(Arc::new(f))
+        ServiceClock { mono: Arc::new(f), wall: Arc::new(system_wall_ns) }
+    }
+
+    /// This clock with its wall time (ROS time, ns since the epoch; `None`: unknown)
+    /// read from `f`: the time a real-time robot's stamps are judged against.
+    pub fn with_wall(mut self, f: impl Fn() -> Option<i64> + Send + Sync + 'static) -> Self {
+        self.wall = Arc::new(f);
+        self
     }
 
     fn now(&self) -> Instant {
-        (self.0)()
+        (self.mono)()
+    }
+
+    fn wall_ns(&self) -> Option<i64> {
+        (self.wall)()
     }
 }
 
@@ -163,13 +85,28 @@ pub struct ServiceConfig {
     /// may hold a tick for its step timeout while a peer hangs (10 s by default), and
     /// forgetting it then would lose its lock-step pacing for the rest of the run.
     pub lockstep_quiet_timeout_s: f64,
-    /// The most robots served at once (a robot beyond it is refused, counted).
+    /// The most robots served at once. When all slots are taken, a new name takes the
+    /// slot of the least established robot without a full sensor set (counted as
+    /// `evicted`); robots with a full sensor set are never pushed out, and a new name is
+    /// refused (counted) only when every slot holds one.
     pub max_robots: usize,
+    /// A message stamped further ahead than this of the robot's clock as the service
+    /// follows it (its `/clock`, else this machine's wall clock) is refused [s].
+    pub future_tolerance_s: f64,
+    /// The largest step a robot's `/clock` may take at once [s] (three readings in a row
+    /// from a new time are taken: a lab that restarted).
+    pub max_clock_step_s: f64,
 }
 
 impl Default for ServiceConfig {
     fn default() -> Self {
-        Self { quiet_timeout_s: 5.0, lockstep_quiet_timeout_s: 60.0, max_robots: 1024 }
+        Self {
+            quiet_timeout_s: 5.0,
+            lockstep_quiet_timeout_s: 60.0,
+            max_robots: 1024,
+            future_tolerance_s: 0.5,
+            max_clock_step_s: 2.0,
+        }
     }
 }
 
@@ -200,6 +137,24 @@ pub struct ServiceCounters {
     pub resolutions_dropped: u64,
     /// Robots whose lab announced a new run under a known name (their state started afresh).
     pub runs_restarted: u64,
+    /// Messages stamped ahead of the robot's clock by more than the tolerance (refused).
+    #[serde(default)]
+    pub future_stamps: u64,
+    /// Stamps that are not times (nanoseconds ≥ 10⁹, negative seconds; refused).
+    #[serde(default)]
+    pub bad_stamps: u64,
+    /// `/clock` readings refused (a step back, or a jump beyond `max_clock_step_s`).
+    #[serde(default)]
+    pub clock_refused: u64,
+    /// Payloads over [`MAX_INPUT_BYTES`] (refused unread).
+    #[serde(default)]
+    pub too_large: u64,
+    /// Robots without a full sensor set whose slot went to a new name.
+    #[serde(default)]
+    pub evicted: u64,
+    /// Payloads the transport dropped before the service saw them (its queue was full: a flood).
+    #[serde(default)]
+    pub queue_dropped: u64,
 }
 
 /// What became of one tick (one environment force) of a robot: the service's answer
@@ -219,97 +174,6 @@ pub struct TickResolution {
 /// The most tick resolutions kept for [`Service::take_resolved`] (the oldest go first, counted).
 const MAX_RESOLVED: usize = 4096;
 
-/// Why one input was refused (the service keeps running; the refusal is counted).
-#[derive(Debug, Clone, PartialEq, Error)]
-pub enum InputError {
-    /// The payload is not the key's message type.
-    #[error("robot {robot}: {kind} payload does not decode")]
-    BadCdr {
-        /// The robot.
-        robot: String,
-        /// The key's input.
-        kind: &'static str,
-        /// What the decoder said.
-        #[source]
-        source: CdrError,
-    },
-    /// A NaN or infinite value.
-    #[error("robot {robot}: {kind} has a non-finite {field}")]
-    NonFinite {
-        /// The robot.
-        robot: String,
-        /// The key's input.
-        kind: &'static str,
-        /// Which value.
-        field: String,
-    },
-    /// Older than the newest message of its kind.
-    #[error("robot {robot}: {kind} stamped {stamp_ns} ns is older than the newest ({newest_ns} ns)")]
-    OutOfOrder {
-        /// The robot.
-        robot: String,
-        /// The key's input.
-        kind: &'static str,
-        /// Its stamp.
-        stamp_ns: i64,
-        /// The newest seen.
-        newest_ns: i64,
-    },
-    /// The tick's values are not finite (a frame the model must not see).
-    #[error("robot {robot}: frame at {stamp_ns} ns has a non-finite {field}")]
-    BadFrame {
-        /// The robot.
-        robot: String,
-        /// The tick.
-        stamp_ns: u64,
-        /// Which value.
-        field: String,
-    },
-    /// Too many robots.
-    #[error("robot {robot}: refused, the service already serves {max} robots")]
-    TooManyRobots {
-        /// The robot.
-        robot: String,
-        /// The limit.
-        max: usize,
-    },
-    /// The tick's frame could not be assembled.
-    #[error("robot {robot}: no frame at {stamp_ns} ns: {missing} missing; the robot's window restarts")]
-    Gap {
-        /// The robot.
-        robot: String,
-        /// The tick.
-        stamp_ns: u64,
-        /// What was missing.
-        missing: &'static str,
-    },
-    /// The model refused the frame.
-    #[error(transparent)]
-    Model(#[from] InferenceError),
-}
-
-/// Why the service could not start or predict.
-#[derive(Debug, Error)]
-pub enum ServiceError {
-    /// The model and the dataset config disagree.
-    #[error("the model expects {model} × {model} grids but the dataset config makes {config} × {config}")]
-    GridMismatch {
-        /// The model's.
-        model: usize,
-        /// The config's.
-        config: usize,
-    },
-    /// The dataset config is not valid.
-    #[error("dataset config")]
-    Config(#[source] pia_dataset::WindowError),
-    /// The window config's lengths or period are not the model's (the contract's).
-    #[error("{0}")]
-    WindowMismatch(String),
-    /// The model failed.
-    #[error(transparent)]
-    Model(#[from] InferenceError),
-}
-
 #[derive(Debug, Default)]
 struct RobotState {
     scans: VecDeque<(u64, LaserScan)>,
@@ -328,6 +192,23 @@ struct RobotState {
     last_frame: Option<u64>,
     last_seen: Option<Instant>,
     newest: Option<AssembledFrame>,
+    /// The input kinds seen (bit per [`InputKind`]).
+    kinds: u8,
+    /// The robot's `/clock` as followed (plausible steps only).
+    clock_guard: Option<ClockGuard>,
+}
+
+/// The kinds a robot with a full sensor set sends (its clock is optional).
+const FULL_SET: u8 = (1 << InputKind::Scan as u8)
+    | (1 << InputKind::WristFt as u8)
+    | (1 << InputKind::Odom as u8)
+    | (1 << InputKind::EnvForce as u8)
+    | (1 << InputKind::Goal as u8);
+
+impl RobotState {
+    fn full_set(&self) -> bool {
+        self.kinds & FULL_SET == FULL_SET
+    }
 }
 
 /// The newest frame assembled for a robot, as the model saw it (for checks and diagnostics).
@@ -480,10 +361,7 @@ impl Service {
     /// # Errors
     /// [`InputError::TooManyRobots`] for a robot beyond `max_robots`.
     pub fn begin_run(&mut self, robot: &str, run: &str, lockstep: bool) -> Result<(), InputError> {
-        if !self.robots.contains_key(robot) && self.robots.len() >= self.cfg.max_robots {
-            self.counters.refused_robots += 1;
-            return Err(InputError::TooManyRobots { robot: robot.into(), max: self.cfg.max_robots });
-        }
+        self.admit(robot)?;
         let state = self.robots.entry(robot.to_string()).or_default();
         if state.run.as_deref() != Some(run) {
             if state.run.is_some() || state.env_newest.is_some() {
@@ -526,17 +404,110 @@ impl Service {
     /// [`InputError`] for a refused input (counted; the robot's state is kept).
     pub fn on_input(&mut self, robot: &str, input: ServiceInput) -> Result<bool, InputError> {
         self.counters.received += 1;
-        if !self.robots.contains_key(robot) && self.robots.len() >= self.cfg.max_robots {
-            self.counters.refused_robots += 1;
-            return Err(InputError::TooManyRobots { robot: robot.into(), max: self.cfg.max_robots });
-        }
+        self.admit(robot)?;
+        self.check_stamp(robot, &input)?;
+        let kind = input.kind();
         let r = self.store(robot, input);
+        if r.is_ok()
+            && let Some(st) = self.robots.get_mut(robot)
+        {
+            st.kinds |= 1 << kind as u8;
+        }
         match &r {
             Err(InputError::NonFinite { .. }) => self.counters.non_finite += 1,
             Err(InputError::OutOfOrder { .. }) => self.counters.out_of_order += 1,
             _ => {}
         }
         r
+    }
+
+    /// Makes room for `robot` if it is new and every slot is taken.
+    fn admit(&mut self, robot: &str) -> Result<(), InputError> {
+        if self.robots.contains_key(robot) || self.robots.len() < self.cfg.max_robots {
+            return Ok(());
+        }
+        let victim = self
+            .robots
+            .iter()
+            .filter(|(_, s)| !s.full_set())
+            .min_by_key(|(_, s)| (s.kinds.count_ones(), s.last_seen))
+            .map(|(r, _)| r.clone());
+        match victim {
+            Some(v) => {
+                self.robots.remove(&v);
+                self.stream.forget(&v);
+                self.encode_ms.remove(&v);
+                self.counters.evicted += 1;
+                Ok(())
+            }
+            None => {
+                self.counters.refused_robots += 1;
+                Err(InputError::TooManyRobots { robot: robot.into(), max: self.cfg.max_robots })
+            }
+        }
+    }
+
+    /// Checks an input's stamp against the robot's clock as this service follows it: a
+    /// valid time, not ahead by more than the tolerance. A `/clock` reading moves that
+    /// clock only by plausible steps.
+    fn check_stamp(&mut self, robot: &str, input: &ServiceInput) -> Result<(), InputError> {
+        let kind = input.kind().as_str();
+        let stamp = match input {
+            ServiceInput::Scan(m) => m.header.stamp,
+            ServiceInput::WristFt(m) | ServiceInput::EnvForce(m) => m.header.stamp,
+            ServiceInput::Odom(m) => m.header.stamp,
+            ServiceInput::Goal(m) => m.header.stamp,
+            ServiceInput::Clock(c) => c.clock,
+        };
+        if let Err(source) = stamp.validate() {
+            self.counters.bad_stamps += 1;
+            return Err(InputError::BadStamp { robot: robot.into(), kind, source });
+        }
+        let step = self.cfg.max_clock_step_s;
+        let state = self.robots.entry(robot.to_string()).or_default();
+        if let ServiceInput::Clock(c) = input {
+            let guard = state.clock_guard.get_or_insert_with(|| ClockGuard::new(step, 3));
+            return match guard.accept(c.clock.to_secs_f64()) {
+                Ok(_) => Ok(()),
+                Err(source) => {
+                    self.counters.clock_refused += 1;
+                    Err(InputError::Clock { robot: robot.into(), source })
+                }
+            };
+        }
+        if matches!(input, ServiceInput::Goal(_)) {
+            return Ok(()); // latched: its stamp orders nothing
+        }
+        let reference = match state.clock_guard.as_ref().and_then(ClockGuard::now) {
+            Some(t) => Some((t * 1e9) as i64),
+            None => self.clock.wall_ns(),
+        };
+        let tolerance = (self.cfg.future_tolerance_s * 1e9) as i64;
+        if let Some(r) = reference
+            && stamp.to_nanos() - r > tolerance
+        {
+            self.counters.future_stamps += 1;
+            return Err(InputError::FromTheFuture {
+                robot: robot.into(),
+                kind,
+                ahead_s: (stamp.to_nanos() - r) as f64 * 1e-9,
+                clock: if state.clock_guard.is_some() { "its /clock" } else { "this machine's clock" },
+            });
+        }
+        Ok(())
+    }
+
+    /// Counts `n` payloads its transport dropped unread (a full queue: a flood).
+    pub fn count_queue_drops(&mut self, n: u64) {
+        self.counters.received += n;
+        self.counters.queue_dropped += n;
+    }
+
+    /// Counts a payload of `robot`'s `kind` key over [`MAX_INPUT_BYTES`], refused unread.
+    pub fn refuse_oversize(&mut self, robot: &str, kind: InputKind, bytes: usize) -> InputError {
+        self.counters.received += 1;
+        self.counters.too_large += 1;
+        InputError::TooLarge { robot: robot.into(), kind: kind.as_str(), bytes, max: MAX_INPUT_BYTES }
     }
 
     /// Counts a payload of `robot`'s `kind` key that its transport could not decode
@@ -554,6 +525,9 @@ impl Service {
     /// # Errors
     /// As [`Service::on_input`]; [`InputError::BadCdr`] for a payload that does not decode.
     pub fn on_payload(&mut self, robot: &str, kind: InputKind, payload: &[u8]) -> Result<bool, InputError> {
+        if payload.len() > MAX_INPUT_BYTES {
+            return Err(self.refuse_oversize(robot, kind, payload.len()));
+        }
         match ServiceInput::decode(kind, payload) {
             Ok(input) => self.on_input(robot, input),
             Err(e) => Err(self.refuse_payload(robot, kind, e)),

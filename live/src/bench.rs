@@ -74,9 +74,9 @@ pub type TickPayloads = Vec<(&'static str, Vec<u8>)>;
 /// controller's environment force and goal) as the load to replay.
 ///
 /// # Errors
-/// [`LiveError::Config`] if the simulation fails.
+/// [`LiveError::Sim`] if the simulation fails, [`LiveError::NoCompleteTick`] if it gives no complete tick.
 pub fn recorded_ticks(ticks: usize) -> Result<Vec<TickPayloads>, LiveError> {
-    let scn = pia_sim::Scenario::load("6").map_err(|e| LiveError::Config(e.to_string()))?;
+    let scn = pia_sim::Scenario::load("6").map_err(LiveError::from)?;
     let vol =
         pia_sim::Volunteer { id: "bench".into(), seed: 1, traits: pia_sim::Traits::typical(&pia_sim::TraitRanges::default()) };
     let cond = pia_sim::RunCondition::resolve(pia_sim::ConditionName::Baseline, &scn);
@@ -96,7 +96,7 @@ pub fn recorded_ticks(ticks: usize) -> Result<Vec<TickPayloads>, LiveError> {
         }
     };
     pia_sim::run_episode(&scn, &vol, &cond, &id, &pia_sim::EpisodeOptions::default(), None, &mut sink)
-        .map_err(|e| LiveError::Config(e.to_string()))?;
+        .map_err(LiveError::from)?;
     // Complete ticks only (a lost scan frame would make a gap), in order: sensors, goal, then the trigger.
     let order = ["scan", "wrist_ft", "odom", "goal", "env_force"];
     let mut out: Vec<TickPayloads> = by_tick
@@ -109,7 +109,7 @@ pub fn recorded_ticks(ticks: usize) -> Result<Vec<TickPayloads>, LiveError> {
         .collect();
     out.truncate(ticks);
     if out.is_empty() {
-        return Err(LiveError::Config("the recorded run has no complete tick".into()));
+        return Err(LiveError::NoCompleteTick);
     }
     Ok(out)
 }
@@ -134,7 +134,7 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
     let service_session = ZenohOptions::listening(&endpoint).open()?;
     let load_session = ZenohOptions::connecting(&endpoint).open()?;
     if wait_for_peers(&load_session, 1, Duration::from_secs(10)) < 1 {
-        return Err(LiveError::Zenoh(format!("the load generator could not reach {endpoint}")));
+        return Err(LiveError::Unreachable { endpoint });
     }
     let stop = Arc::new(AtomicBool::new(false));
     let topics = Topics::default();
@@ -155,11 +155,11 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
             }
         })
         .wait()
-        .map_err(|e| LiveError::Zenoh(e.to_string()))?;
+        .map_err(|e| LiveError::zenoh("subscribing the predictions", e))?;
     let names: Vec<String> = (0..opts.robots).map(|i| format!("r{i:03}")).collect();
     let mut pubs: Vec<BTreeMap<&'static str, zenoh::pubsub::Publisher<'static>>> = Vec::new();
     for n in &names {
-        let keys = topics.keys(Some(n)).map_err(|e| LiveError::Config(e.to_string()))?;
+        let keys = topics.keys(Some(n)).map_err(LiveError::from)?;
         let mut m = BTreeMap::new();
         for (name, key) in [
             ("scan", keys.scan),
@@ -168,7 +168,10 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
             ("goal", keys.goal),
             ("env_force", keys.env_force),
         ] {
-            m.insert(name, load_session.declare_publisher(key).wait().map_err(|e| LiveError::Zenoh(e.to_string()))?);
+            m.insert(
+                name,
+                load_session.declare_publisher(key).wait().map_err(|e| LiveError::zenoh(format!("publisher {name}"), e))?,
+            );
         }
         pubs.push(m);
     }
@@ -210,7 +213,7 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
     }
     std::thread::sleep(Duration::from_millis(500));
     stop.store(true, Ordering::Relaxed);
-    let counters = service_thread.join().map_err(|_| LiveError::Service("the service thread panicked".into()))??;
+    let counters = service_thread.join().map_err(|_| LiveError::Panicked("service"))??;
     let arrivals = arrivals.lock().map(|v| v.clone()).unwrap_or_default();
     let index: BTreeMap<&str, usize> = names.iter().enumerate().map(|(i, n)| (n.as_str(), i)).collect();
     let mut lat = Vec::new();

@@ -25,7 +25,8 @@ use std::time::{Duration, Instant};
 use pia_control::{ControlNode, NodeCounters};
 use pia_forcemodel::{Pose2, Vec2};
 use pia_msgs::{
-    ButtonCommand, Clock, ForcePrediction, LaserScan, Odometry, PoseStamped, RosMessage, StringMsg, Time, Twist, WrenchStamped,
+    ButtonCommand, Clock, ClockGuard, ForcePrediction, LaserScan, Odometry, PoseStamped, RosMessage, StringMsg, Time, Twist,
+    WrenchStamped,
 };
 use serde::{Deserialize, Serialize};
 use zenoh::qos::CongestionControl;
@@ -57,6 +58,9 @@ pub struct ControlCounters {
     pub lockstep_waits: u64,
     /// Lock-step ticks whose service answer did not come within `lockstep_timeout_s`.
     pub lockstep_timeouts: u64,
+    /// `/clock` readings refused (a bad stamp, a step back, a jump beyond `max_clock_step_s`).
+    #[serde(default)]
+    pub clock_refused: u64,
 }
 
 /// The controller's report when it stops.
@@ -80,11 +84,14 @@ pub struct ControlOptions {
     pub log_every_s: f64,
     /// Lock-step: the most wall time a tick waits for a hung service's answer [s].
     pub lockstep_timeout_s: f64,
+    /// With `sim_time`: the largest step the followed clock may take at once [s];
+    /// a further reading is refused unless three in a row continue from it.
+    pub max_clock_step_s: f64,
 }
 
 impl Default for ControlOptions {
     fn default() -> Self {
-        Self { sim_time: false, period_s: 0.1, log_every_s: 10.0, lockstep_timeout_s: 10.0 }
+        Self { sim_time: false, period_s: 0.1, log_every_s: 10.0, lockstep_timeout_s: 10.0, max_clock_step_s: 2.0 }
     }
 }
 
@@ -119,6 +126,9 @@ struct Process<'a> {
     newest_prediction_ns: Option<u64>,
     ack: zenoh::pubsub::Publisher<'static>,
     robot: String,
+    clock: ClockGuard,
+    /// A burst of refused inputs is being logged: only its first is.
+    refusing: bool,
 }
 
 impl Process<'_> {
@@ -128,7 +138,14 @@ impl Process<'_> {
 
     /// Handles one event; returns a tick time when the clock crossed a tick.
     fn handle(&mut self, ev: Event) -> Option<f64> {
-        let c = &mut self.counters;
+        // Every input is judged on this process's clock: the system clock, or the lab's
+        // clock as followed (a sender's stamp alone never moves it).
+        if !self.opts.sim_time
+            && let Ok(now) = Time::now()
+        {
+            self.node.set_clock(now.to_secs_f64());
+        }
+        let c = &mut (&mut self.counters, &mut self.refusing);
         match ev {
             Event::Scan(b) => feed(c, LaserScan::decode(&b), |m| self.node.on_scan(&m)),
             Event::Odom(b) => feed(c, Odometry::decode(&b), |m| self.node.on_odom(&m)),
@@ -148,9 +165,23 @@ impl Process<'_> {
             Event::HumanPose(b) => feed(c, PoseStamped::decode(&b), |m| self.node.on_human_pose(&m)),
             Event::Clock(b) => match Clock::decode(&b) {
                 Ok(clock) if self.opts.sim_time => {
-                    let t = clock.clock.to_secs_f64();
+                    let taken = match clock.clock.validate() {
+                        Ok(t) => self.clock.accept(t.to_secs_f64()).map_err(|e| e.to_string()),
+                        Err(e) => Err(e.to_string()),
+                    };
+                    let t = match taken {
+                        Ok(t) => t,
+                        Err(e) => {
+                            self.counters.clock_refused += 1;
+                            if self.counters.clock_refused <= 5 || self.counters.clock_refused.is_multiple_of(100) {
+                                tracing::warn!(%e, refused = self.counters.clock_refused, "clock reading refused");
+                            }
+                            return None;
+                        }
+                    };
+                    self.node.set_clock(t);
                     let period = self.opts.period_s.max(1e-3);
-                    if t.is_finite() {
+                    {
                         let due = self.next_tick.unwrap_or(t);
                         if t + 1e-9 >= due {
                             self.next_tick = Some(((t + 1e-9) / period).floor() * period + period);
@@ -161,7 +192,7 @@ impl Process<'_> {
                     }
                 }
                 Ok(_) => {}
-                Err(_) => c.bad_cdr += 1,
+                Err(_) => c.0.bad_cdr += 1,
             },
             Event::Hello(b) => match lockstep::decode::<SyncHello>(&b, "hello") {
                 Ok(h) => {
@@ -184,7 +215,7 @@ impl Process<'_> {
                     }
                 }
                 Err(e) => {
-                    c.bad_cdr += 1;
+                    c.0.bad_cdr += 1;
                     tracing::warn!(%e, "hello refused");
                 }
             },
@@ -193,7 +224,7 @@ impl Process<'_> {
                     self.serving.insert(a.name);
                 }
                 Ok(_) => {}
-                Err(_) => c.bad_cdr += 1,
+                Err(_) => c.0.bad_cdr += 1,
             },
             Event::Status(b) => match lockstep::decode::<TickStatus>(&b, "tick status") {
                 Ok(s) => {
@@ -201,13 +232,13 @@ impl Process<'_> {
                         self.newest_status = Some(s);
                     }
                 }
-                Err(_) => c.bad_cdr += 1,
+                Err(_) => c.0.bad_cdr += 1,
             },
             Event::Predictor { name, alive } => {
                 let n = self.tokens.entry(name).or_default();
                 *n = (*n + if alive { 1 } else { -1 }).max(0);
                 if !alive {
-                    c.predictor_lost += 1;
+                    c.0.predictor_lost += 1;
                     tracing::warn!("predictor liveliness lost");
                 }
                 let any = self.tokens.values().any(|&n| n > 0);
@@ -267,7 +298,7 @@ pub fn run_controller(
                 let _ = tx.send(wrap(s.payload().to_bytes().into_owned()));
             })
             .wait()
-            .map_err(|e| LiveError::Zenoh(format!("subscribing {key}: {e}")))?;
+            .map_err(|e| LiveError::zenoh(format!("subscribing {key}"), e))?;
         subs.push(sub);
     }
     let ltx = tx.clone();
@@ -282,13 +313,13 @@ pub fn run_controller(
             }
         })
         .wait()
-        .map_err(|e| LiveError::Zenoh(format!("liveliness {predictor_expr}: {e}")))?;
+        .map_err(|e| LiveError::zenoh(format!("liveliness {predictor_expr}"), e))?;
     let token_key = keys.controller_token();
     let _token = session
         .liveliness()
         .declare_token(&token_key)
         .wait()
-        .map_err(|e| LiveError::Zenoh(format!("liveliness {token_key}: {e}")))?;
+        .map_err(|e| LiveError::zenoh(format!("liveliness {token_key}"), e))?;
     // On simulated time (a lab) nothing may be lost: block rather than drop under congestion.
     // On a robot a fresh command beats a complete history: drop.
     let cc = if opts.sim_time { CongestionControl::Block } else { CongestionControl::Drop };
@@ -297,7 +328,7 @@ pub fn run_controller(
             .declare_publisher(key.to_string())
             .congestion_control(cc)
             .wait()
-            .map_err(|e| LiveError::Zenoh(format!("publisher {key}: {e}")))
+            .map_err(|e| LiveError::zenoh(format!("publisher {key}"), e))
     };
     let pub_cmd = publisher(&k.cmd_vel)?;
     let pub_env = publisher(&k.env_force)?;
@@ -316,6 +347,8 @@ pub fn run_controller(
         newest_prediction_ns: None,
         ack: publisher(&keys.sync_ack)?,
         robot: keys.robot.clone(),
+        clock: ClockGuard::new(opts.max_clock_step_s, 3),
+        refusing: false,
     };
     // The predictor is alive only while some service's token is present.
     p.node.set_predictor_alive(false);
@@ -422,20 +455,24 @@ pub fn run_controller(
     Ok(report)
 }
 
+/// Decodes and applies one input; a refusal is counted, and logged once per burst
+/// (the first refusal after an accepted input) and every 100th.
 fn feed<M>(
-    counters: &mut ControlCounters,
+    (counters, refusing): &mut (&mut ControlCounters, &mut bool),
     decoded: Result<M, pia_msgs::CdrError>,
     apply: impl FnOnce(M) -> Result<(), pia_control::NodeError>,
 ) {
     match decoded {
-        Ok(m) => {
-            if let Err(e) = apply(m) {
+        Ok(m) => match apply(m) {
+            Ok(()) => **refusing = false,
+            Err(e) => {
                 counters.refused += 1;
-                if counters.refused <= 20 || counters.refused.is_multiple_of(100) {
-                    tracing::warn!(%e, "input refused");
+                if !**refusing || counters.refused.is_multiple_of(100) {
+                    tracing::warn!(%e, refused = counters.refused, "input refused");
                 }
+                **refusing = true;
             }
-        }
+        },
         Err(e) => {
             counters.bad_cdr += 1;
             if counters.bad_cdr <= 20 || counters.bad_cdr.is_multiple_of(100) {

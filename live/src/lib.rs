@@ -30,22 +30,70 @@ pub use net::{DEFAULT_ENDPOINT, Mode, ZenohOptions, open_rendezvous, wait_for_pe
 pub use serve::{ServeOptions, run_service};
 pub use sim::{SimLiveCounters, SimLiveOptions, run_live_episode};
 
-/// Why a live process cannot go on.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+/// Why a live process cannot go on. Every variant keeps the error it came from
+/// as its [`source`](std::error::Error::source), so `{:#}` prints the whole chain.
+#[derive(Debug, thiserror::Error)]
 pub enum LiveError {
-    /// A bad setting (a Zenoh config value, a key).
-    #[error("configuration: {0}")]
-    Config(String),
+    /// A Zenoh configuration that cannot be read, or a value Zenoh refuses.
+    #[error("zenoh configuration: {what}")]
+    Config {
+        /// The file or the `key = value` set.
+        what: String,
+        /// Zenoh's reason.
+        #[source]
+        source: zenoh::Error,
+    },
+    /// A topic that makes no Zenoh key.
+    #[error("a topic's key")]
+    Key(#[from] pia_msgs::KeyError),
     /// Zenoh refused (an endpoint in use, a key that cannot be declared, ...).
-    #[error("zenoh: {0}")]
-    Zenoh(String),
+    #[error("zenoh: {what}")]
+    Zenoh {
+        /// What was being done (`subscribing KEY`, `opening the session`, ...).
+        what: String,
+        /// Zenoh's reason.
+        #[source]
+        source: zenoh::Error,
+    },
+    /// No loopback port could be listened on (20 tries).
+    #[error("no free loopback port to listen on")]
+    NoFreePort {
+        /// The last try's reason.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync + 'static>,
+    },
+    /// A message that cannot be encoded.
+    #[error("encoding {what}")]
+    Encode {
+        /// The message.
+        what: &'static str,
+        /// The encoder's reason.
+        #[source]
+        source: pia_msgs::CdrError,
+    },
     /// The predictor service failed.
-    #[error("predictor: {0}")]
-    Service(String),
+    #[error("predictor")]
+    Service(#[from] pia_inference::ServiceError),
+    /// The simulated lab refused a scenario or a run.
+    #[error("the simulated lab")]
+    Sim(#[from] pia_sim::SimError),
+    /// The bench's recorded run has no complete tick to replay.
+    #[error("the recorded run has no complete tick")]
+    NoCompleteTick,
+    /// The bench's load generator did not meet the service.
+    #[error("the load generator could not reach {endpoint}")]
+    Unreachable {
+        /// The service's endpoint.
+        endpoint: String,
+    },
+    /// A worker thread panicked (its message is in the log).
+    #[error("the {0} thread panicked")]
+    Panicked(&'static str),
 }
 
-impl From<pia_inference::ServiceError> for LiveError {
-    fn from(e: pia_inference::ServiceError) -> Self {
-        LiveError::Service(e.to_string())
+impl LiveError {
+    /// A Zenoh failure while doing `what`.
+    pub(crate) fn zenoh(what: impl Into<String>, source: zenoh::Error) -> Self {
+        LiveError::Zenoh { what: what.into(), source }
     }
 }

@@ -74,10 +74,13 @@ impl ZenohOptions {
     /// [`LiveError::Config`] for an unreadable file or a value Zenoh refuses.
     pub fn config(&self) -> Result<zenoh::Config, LiveError> {
         let mut c = match &self.config_file {
-            Some(p) => zenoh::Config::from_file(p).map_err(|e| LiveError::Config(format!("{}: {e}", p.display())))?,
+            Some(p) => {
+                zenoh::Config::from_file(p).map_err(|source| LiveError::Config { what: p.display().to_string(), source })?
+            }
             None => zenoh::Config::default(),
         };
-        let mut set = |k: &str, v: String| c.insert_json5(k, &v).map_err(|e| LiveError::Config(format!("{k} = {v}: {e}")));
+        let mut set =
+            |k: &str, v: String| c.insert_json5(k, &v).map_err(|source| LiveError::Config { what: format!("{k} = {v}"), source });
         if self.config_file.is_none() || self.mode != Mode::Peer {
             set("mode", format!("\"{}\"", self.mode.as_str()))?;
         }
@@ -104,7 +107,7 @@ impl ZenohOptions {
     /// [`LiveError::Config`] or [`LiveError::Zenoh`] (an endpoint in use, ...).
     pub fn open(&self) -> Result<Session, LiveError> {
         let c = self.config()?;
-        zenoh::open(c).wait().map_err(|e| LiveError::Zenoh(format!("opening the session: {e}")))
+        zenoh::open(c).wait().map_err(|e| LiveError::zenoh("opening the session", e))
     }
 }
 
@@ -128,27 +131,27 @@ pub fn wait_for_peers(session: &Session, n: usize, timeout: Duration) -> usize {
 /// Returns the session and its endpoint.
 ///
 /// # Errors
-/// [`LiveError::Zenoh`] when no port could be listened on.
+/// [`LiveError::NoFreePort`] when no port could be listened on.
 pub fn open_rendezvous(port: u16) -> Result<(Session, String), LiveError> {
     if port != 0 {
         let endpoint = format!("tcp/127.0.0.1:{port}");
         return Ok((ZenohOptions::listening(&endpoint).open()?, endpoint));
     }
-    let mut last = String::from("no attempt");
+    let mut last: Box<dyn std::error::Error + Send + Sync> = "no attempt".into();
     for _ in 0..20 {
         let probe = std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr());
         let port = match probe {
             Ok(a) => a.port(),
             Err(e) => {
-                last = e.to_string();
+                last = e.into();
                 continue;
             }
         };
         let endpoint = format!("tcp/127.0.0.1:{port}");
         match ZenohOptions::listening(&endpoint).open() {
             Ok(s) => return Ok((s, endpoint)),
-            Err(e) => last = e.to_string(),
+            Err(e) => last = e.into(),
         }
     }
-    Err(LiveError::Zenoh(format!("no free loopback port to listen on: {last}")))
+    Err(LiveError::NoFreePort { source: last })
 }

@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use pia_inference::{InputKind, Service, ServiceCounters, ServiceInput, WindowFrame};
+use pia_inference::{InputKind, MAX_INPUT_BYTES, Service, ServiceCounters, ServiceInput, WindowFrame};
 use pia_msgs::{RosMessage, Topics, topic_to_key};
 use serde::{Deserialize, Serialize};
 use zenoh::qos::CongestionControl;
@@ -51,8 +51,41 @@ impl Default for ServeOptions {
 /// come yet (a lock-step robot's ticks close on its clock instead).
 const PENDING_WAIT: Duration = Duration::from_millis(60);
 
+/// The most payload bytes waiting between the transport's callbacks and the service
+/// loop; a flood beyond it is dropped at the callback (counted), so no peer can make
+/// the service's memory grow without bound.
+const MAX_QUEUED_BYTES: usize = 64 << 20;
+
+/// The largest `pia/predict` query payload taken [bytes] (a full window of 20 frames
+/// with every cell occupied is about 150 kB of JSON).
+pub const MAX_QUERY_BYTES: usize = 1 << 20;
+
+/// What waits in the queue, shared with the callbacks.
+#[derive(Default)]
+struct Queue {
+    bytes: std::sync::atomic::AtomicUsize,
+    dropped: std::sync::atomic::AtomicU64,
+}
+
+impl Queue {
+    /// Reserves room for `n` bytes; false (and counted) when the queue is full.
+    fn reserve(&self, n: usize) -> bool {
+        if self.bytes.fetch_add(n, Ordering::Relaxed) + n > MAX_QUEUED_BYTES {
+            self.bytes.fetch_sub(n, Ordering::Relaxed);
+            self.dropped.fetch_add(1, Ordering::Relaxed);
+            return false;
+        }
+        true
+    }
+
+    fn release(&self, n: usize) {
+        self.bytes.fetch_sub(n, Ordering::Relaxed);
+    }
+}
+
 enum Event {
     Input { robot: String, kind: InputKind, payload: Vec<u8> },
+    Oversize { robot: String, kind: InputKind, bytes: usize },
     Hello { robot: String, payload: Vec<u8> },
     Query(Query),
 }
@@ -75,18 +108,15 @@ pub fn run_service(
     stop: &Arc<AtomicBool>,
 ) -> Result<ServiceCounters, LiveError> {
     let (tx, rx) = mpsc::channel::<Event>();
+    let queue = Arc::new(Queue::default());
     let mut subscribers = Vec::new();
     let t = &opts.topics;
     let exprs_of = |topic: &str| -> Result<(String, Vec<String>), LiveError> {
-        let suffix = topic_to_key(None, topic).map_err(|e| LiveError::Config(e.to_string()))?;
+        let suffix = topic_to_key(None, topic).map_err(LiveError::from)?;
         let exprs: Vec<String> = if opts.robots.is_empty() {
             vec![format!("*/{suffix}")]
         } else {
-            opts.robots
-                .iter()
-                .map(|r| topic_to_key(Some(r), topic))
-                .collect::<Result<_, _>>()
-                .map_err(|e| LiveError::Config(e.to_string()))?
+            opts.robots.iter().map(|r| topic_to_key(Some(r), topic)).collect::<Result<_, _>>().map_err(LiveError::from)?
         };
         Ok((suffix, exprs))
     };
@@ -102,15 +132,21 @@ pub fn run_service(
         for expr in exprs {
             let tx = tx.clone();
             let suffix = suffix.clone();
+            let queue = Arc::clone(&queue);
             let sub = session
                 .declare_subscriber(expr.clone())
                 .callback(move |sample| {
-                    if let Some(robot) = robot_of(sample.key_expr().as_str(), &suffix) {
+                    let Some(robot) = robot_of(sample.key_expr().as_str(), &suffix) else { return };
+                    let bytes = sample.payload().len();
+                    // Refused unread: neither copied nor queued.
+                    if bytes > MAX_INPUT_BYTES {
+                        let _ = tx.send(Event::Oversize { robot, kind, bytes });
+                    } else if queue.reserve(bytes) {
                         let _ = tx.send(Event::Input { robot, kind, payload: sample.payload().to_bytes().into_owned() });
                     }
                 })
                 .wait()
-                .map_err(|e| LiveError::Zenoh(format!("subscribing {expr}: {e}")))?;
+                .map_err(|e| LiveError::zenoh(format!("subscribing {expr}"), e))?;
             subscribers.push(sub);
         }
     }
@@ -121,7 +157,7 @@ pub fn run_service(
             let _ = qtx.send(Event::Query(q));
         })
         .wait()
-        .map_err(|e| LiveError::Zenoh(format!("declaring {PREDICT_QUERY_KEY}: {e}")))?;
+        .map_err(|e| LiveError::zenoh(format!("declaring {PREDICT_QUERY_KEY}"), e))?;
     // The hello last: a lab that is answered knows every subscription above reached it.
     let (_, hello_exprs) = exprs_of(SYNC_SUFFIX)?;
     for expr in hello_exprs {
@@ -134,7 +170,7 @@ pub fn run_service(
                 }
             })
             .wait()
-            .map_err(|e| LiveError::Zenoh(format!("subscribing {expr}: {e}")))?;
+            .map_err(|e| LiveError::zenoh(format!("subscribing {expr}"), e))?;
         subscribers.push(sub);
     }
     let token_key = format!("{PREDICTOR_TOKEN_PREFIX}/{}", opts.name);
@@ -142,7 +178,7 @@ pub fn run_service(
         .liveliness()
         .declare_token(&token_key)
         .wait()
-        .map_err(|e| LiveError::Zenoh(format!("liveliness {token_key}: {e}")))?;
+        .map_err(|e| LiveError::zenoh(format!("liveliness {token_key}"), e))?;
     tracing::info!(model = service.model_id(), token = %token_key, "predictor service up");
     let mut out = Outputs::default();
     let mut last_log = Instant::now();
@@ -161,7 +197,15 @@ pub fn run_service(
         let mut event = first;
         while let Some(e) = event.take() {
             match e {
+                Event::Oversize { robot, kind, bytes } => {
+                    let err = service.refuse_oversize(&robot, kind, bytes);
+                    errors_logged += 1;
+                    if errors_logged <= 20 || errors_logged.is_multiple_of(100) {
+                        tracing::warn!(%err, "input dropped");
+                    }
+                }
                 Event::Input { robot, kind, payload } => {
+                    queue.release(payload.len());
                     // A robot's next tick in the same pass: predict the one due before its window
                     // moves on, so every tick gets its prediction.
                     if kind == InputKind::EnvForce && due.contains(&robot) {
@@ -196,8 +240,10 @@ pub fn run_service(
         // Also answers the ticks resolved without a frame.
         let due: Vec<String> = due.into_iter().collect();
         publish(session, &mut service, &due, opts, &mut out)?;
+        service.count_queue_drops(queue.dropped.swap(0, Ordering::Relaxed));
         housekeeping(&mut service, &mut last_forget, &mut last_log, opts, &mut out);
     }
+    service.count_queue_drops(queue.dropped.swap(0, Ordering::Relaxed));
     let c = service.counters();
     tracing::info!(?c, "predictor service stopped");
     Ok(c)
@@ -250,7 +296,7 @@ fn publish(
         let lockstep = service.is_lockstep(&robot);
         let key = topic_to_key(Some(&robot), &opts.topics.prediction);
         let Some(p) = publisher(session, &mut out.prediction, &robot, key, lockstep) else { continue };
-        let bytes = msg.encode().map_err(|e| LiveError::Zenoh(format!("encoding a prediction: {e}")))?;
+        let bytes = msg.encode().map_err(|e| LiveError::Encode { what: "a prediction", source: e })?;
         if let Err(e) = p.put(bytes).wait() {
             tracing::warn!(%robot, %e, "publishing a prediction failed");
         }
@@ -336,6 +382,15 @@ fn answer_query(service: &mut Service, q: &Query) {
     #[derive(Deserialize)]
     struct Window {
         frames: Vec<WindowFrame>,
+    }
+    let size = q.payload().map_or(0, |p| p.len());
+    if size > MAX_QUERY_BYTES {
+        let reason = format!("the query's payload is {size} bytes, over the {MAX_QUERY_BYTES}-byte limit; refused unread");
+        tracing::warn!(%reason, "query refused");
+        if let Err(e) = q.reply_err(reason).wait() {
+            tracing::warn!(%e, "answering a query failed");
+        }
+        return;
     }
     let body = q.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
     let result = serde_json::from_slice::<Window>(&body)

@@ -60,7 +60,7 @@ impl Default for SimLiveOptions {
 }
 
 /// What the live lab saw of the other processes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct SimLiveCounters {
     /// Ticks simulated.
     pub ticks: u64,
@@ -82,6 +82,13 @@ pub struct SimLiveCounters {
     pub hellos: u64,
     /// Protocol messages (hello answers, tick answers, diagnostics) that did not decode.
     pub bad_protocol: u64,
+    /// Times the last controller's liveliness token disappeared; the base was stopped
+    /// at once each time (not at its watchdog).
+    #[serde(default)]
+    pub controller_lost: u64,
+    /// When the controller was first lost [s, simulated].
+    #[serde(default)]
+    pub controller_lost_at_s: Option<f64>,
 }
 
 enum Event {
@@ -112,7 +119,7 @@ pub fn run_live_episode(
     let lockstep = opts.rate <= 0.0;
     let (tx, rx) = mpsc::channel::<Event>();
     let k = &keys.keys;
-    let zerr = |what: &str, e: zenoh::Error| LiveError::Zenoh(format!("{what}: {e}"));
+    let zerr = |what: &str, e: zenoh::Error| LiveError::zenoh(what, e);
     let mut subs = Vec::new();
     let ctx = tx.clone();
     subs.push(
@@ -192,7 +199,7 @@ pub fn run_live_episode(
         TopicKind::RobotPose,
         TopicKind::RunInfo,
     ] {
-        let key = topic_to_key(Some(&keys.robot), kind.topic(topics)).map_err(|e| LiveError::Config(e.to_string()))?;
+        let key = topic_to_key(Some(&keys.robot), kind.topic(topics)).map_err(LiveError::from)?;
         publishers.insert(kind, declare(&key)?);
     }
     let clock_pub = declare(&keys.clock)?;
@@ -445,8 +452,16 @@ impl State {
                     Err(_) => self.counters.bad_protocol += 1,
                 },
                 Event::Controller(alive) => {
+                    let before = self.controllers;
                     self.controllers = (self.controllers + if alive { 1 } else { -1 }).max(0);
                     self.rehello |= alive;
+                    if before > 0 && self.controllers == 0 {
+                        // Its last command must not drive the base until the watchdog.
+                        world.stop_base();
+                        self.counters.controller_lost += 1;
+                        self.counters.controller_lost_at_s.get_or_insert(world.time());
+                        tracing::warn!(t = world.time(), "the controller's liveliness is lost: base stopped");
+                    }
                 }
                 Event::Predictor(name, alive) => {
                     let c = self.predictors.entry(name).or_default();

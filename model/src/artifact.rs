@@ -96,8 +96,11 @@ impl Artifact {
         linear: Option<&LinearAr>,
     ) -> Result<(), ModelError> {
         std::fs::create_dir_all(dir).map_err(|source| ModelError::ArtifactIo { path: dir.to_owned(), source })?;
-        model.clone().save_file(dir.join("model.bpk")).map_err(|e| err(dir, format!("writing model.bpk: {e:?}")))?;
-        config.save(dir.join("model_config.json")).map_err(|e| err(dir, format!("writing model_config.json: {e}")))?;
+        model
+            .clone()
+            .save_file(dir.join("model.bpk"))
+            .map_err(|source| ModelError::Record { path: dir.join("model.bpk"), source })?;
+        config.save(dir.join("model_config.json")).map_err(|source| io(dir, "model_config.json", source))?;
         let m = serde_json::to_string_pretty(meta).map_err(|source| json(dir, "artifact.json", source))?;
         std::fs::write(dir.join("artifact.json"), m).map_err(|source| io(dir, "artifact.json", source))?;
         if let Some(l) = linear {
@@ -121,8 +124,8 @@ impl Artifact {
                 expected: expected_layout,
             });
         }
-        let config =
-            CnnLstmConfig::load(dir.join("model_config.json")).map_err(|e| err(dir, format!("model_config.json: {e}")))?;
+        let config = CnnLstmConfig::load(dir.join("model_config.json"))
+            .map_err(|source| ModelError::Config { path: dir.join("model_config.json"), source })?;
         if config.map_cells != meta.map_cells {
             return Err(err(dir, format!("model_config.json says {} cells, artifact.json {}", config.map_cells, meta.map_cells)));
         }
@@ -136,8 +139,10 @@ impl Artifact {
                 ),
             ));
         }
-        let model =
-            config.init(device).try_load_file(dir.join("model.bpk")).map_err(|e| err(dir, format!("model.bpk: {e:?}")))?;
+        let model = config
+            .init(device)
+            .try_load_file(dir.join("model.bpk"))
+            .map_err(|source| ModelError::Record { path: dir.join("model.bpk"), source })?;
         let linear: Option<LinearAr> = match std::fs::read_to_string(dir.join("linear.json")) {
             Ok(t) => Some(serde_json::from_str(&t).map_err(|source| json(dir, "linear.json", source))?),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,

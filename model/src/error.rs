@@ -46,6 +46,27 @@ pub enum ModelError {
         /// This build's layout.
         expected: u32,
     },
+    /// A weights file (burnpack) that cannot be written, read or applied.
+    #[error("artifact file {}", path.display())]
+    Record {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What Burn's store said.
+        #[source]
+        source: burn::store::RecordError,
+    },
+    /// A model config that cannot be read.
+    #[error("artifact file {}", path.display())]
+    Config {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What Burn's config loader said.
+        #[source]
+        source: burn::config::ConfigError,
+    },
+    /// A tensor's values that cannot be read back to the host.
+    #[error("reading a tensor back")]
+    Tensor(#[from] burn::tensor::DataError),
     /// The least-squares fit had no data or a singular system.
     #[error("fit: {0}")]
     Fit(String),

@@ -220,7 +220,7 @@ impl CnnLstmPredictor {
             return Ok(cpu.encode(&frames));
         }
         let x = Tensor::<4>::from_data(TensorData::new(grid.to_vec(), [1, 1, cells, cells]), &self.device);
-        self.model.encode_frames(x).into_data().try_to_vec::<f32>().map_err(|e| ModelError::Shape(format!("{e:?}")))
+        self.model.encode_frames(x).into_data().try_to_vec::<f32>().map_err(ModelError::from)
     }
 
     /// Encodes one grid given as its occupied cells (`ix · cells + iy`, each < cells²):
@@ -257,7 +257,7 @@ impl CnnLstmPredictor {
         }
         let out = self.model.forward_features(Tensor::<3>::from_data(TensorData::new(features, [batch, PAST, d]), &self.device));
         let [_, _, k] = out.dims();
-        Ok((out.into_data().try_to_vec::<f32>().map_err(|e| ModelError::Shape(format!("{e:?}")))?, k))
+        Ok((out.into_data().try_to_vec::<f32>().map_err(ModelError::from)?, k))
     }
 }
 
@@ -352,7 +352,7 @@ impl Predictor for CnnLstmPredictor {
         let (maps, scalars) = batch_tensors(batch, &self.device);
         let out = self.model.forward(maps, scalars);
         let [_, _, k] = out.dims();
-        let values: Vec<f32> = out.into_data().try_to_vec::<f32>().map_err(|e| ModelError::Shape(format!("{e:?}")))?;
+        let values: Vec<f32> = out.into_data().try_to_vec::<f32>().map_err(ModelError::from)?;
         self.decode(values, batch, k)
     }
 }

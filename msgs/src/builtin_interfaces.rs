@@ -34,6 +34,21 @@ pub enum TimeError {
         /// The value given.
         seconds: f64,
     },
+    /// Nanoseconds of a second or more: not a normalized time (read as extra seconds,
+    /// it would let one message move its stamp anywhere).
+    #[error("time {sec} s + {nanosec} ns: nanoseconds must be under 1,000,000,000")]
+    BadNanos {
+        /// The seconds field.
+        sec: i32,
+        /// The nanoseconds field.
+        nanosec: u32,
+    },
+    /// A stamp before the epoch (negative seconds).
+    #[error("time {sec} s is before the epoch")]
+    BeforeEpoch {
+        /// The seconds field.
+        sec: i32,
+    },
     /// More seconds than `builtin_interfaces/Time`'s `int32 sec` holds.
     #[error("time {seconds} s overflows builtin_interfaces/Time (int32 seconds)")]
     Overflow {
@@ -71,6 +86,21 @@ impl Time {
         }
         // Both casts are in range: checked above.
         Ok(Time { sec: whole as i32, nanosec: nanos as u32 })
+    }
+
+    /// The time if it is one a receiver may use: nanoseconds under 10⁹ and seconds not
+    /// negative (ROS 2 stamps never are).
+    ///
+    /// # Errors
+    /// [`TimeError::BadNanos`], [`TimeError::BeforeEpoch`].
+    pub fn validate(self) -> Result<Self, TimeError> {
+        if self.nanosec >= NANOS_PER_SEC {
+            return Err(TimeError::BadNanos { sec: self.sec, nanosec: self.nanosec });
+        }
+        if self.sec < 0 {
+            return Err(TimeError::BeforeEpoch { sec: self.sec });
+        }
+        Ok(self)
     }
 
     /// The time as seconds after the epoch (nanosecond precision is lost

@@ -39,6 +39,7 @@
 
 mod builtin_interfaces;
 mod cdr;
+mod clock_guard;
 mod geometry_msgs;
 mod keys;
 mod message;
@@ -51,6 +52,7 @@ mod topic_message;
 
 pub use builtin_interfaces::{Time, TimeError};
 pub use cdr::{CDR_LE_HEADER, CdrError, ENCAPSULATION_HEADER_LEN, from_cdr, to_cdr};
+pub use clock_guard::{ClockGuard, ClockJump};
 pub use geometry_msgs::{
     Point, Pose, PoseStamped, PoseWithCovariance, Quaternion, Transform, TransformStamped, Twist, TwistStamped,
     TwistWithCovariance, Vector3, Wrench, WrenchStamped,

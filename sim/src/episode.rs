@@ -472,6 +472,12 @@ impl World {
         true
     }
 
+    /// Stops the base now (its controller is gone): a zero command, as of now.
+    pub fn stop_base(&mut self) {
+        self.cmd = [0.0, 0.0];
+        self.last_cmd_t = Some(self.t);
+    }
+
     /// Seconds since the last command (infinite before the first).
     pub fn command_age_s(&self) -> f64 {
         self.last_cmd_t.map_or(f64::INFINITY, |c| self.t - c)
@@ -626,6 +632,7 @@ pub fn run_episode(
         let sensed = world.sense();
         let t = sensed.t;
         let tn = ns(t);
+        node.set_clock(t);
         if let Some(s) = &sensed.scan {
             // Malformed input is counted by the node; the simulator's own never is.
             let _ = node.on_scan(s);

@@ -23,13 +23,23 @@ pub enum TrainError {
         #[source]
         source: std::io::Error,
     },
-    /// Files could not be written or read (a checkpoint or record the backend refused).
-    #[error("{path}: {reason}")]
-    Io {
+    /// A checkpoint (weights or optimiser state) the backend could not write or read.
+    #[error("checkpoint {}", path.display())]
+    Record {
         /// The file.
-        path: String,
-        /// What happened.
-        reason: String,
+        path: std::path::PathBuf,
+        /// What Burn's store said.
+        #[source]
+        source: burn::store::RecordError,
+    },
+    /// A JSON file (state, report, manifest) that could not be written or read.
+    #[error("{}", path.display())]
+    Json {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What the parser said.
+        #[source]
+        source: serde_json::Error,
     },
     /// The loss became NaN or infinite.
     #[error("training diverged at epoch {epoch} (loss {loss})")]

@@ -1,7 +1,7 @@
 //! The training loop: Adam on the normalised residual over persistence, validation
 //! each epoch, early stopping, the best checkpoint kept, resumable.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use burn::config::Config;
@@ -105,8 +105,12 @@ fn file(path: &Path, source: std::io::Error) -> TrainError {
     TrainError::File { path: path.to_owned(), source }
 }
 
-fn io(path: &Path, e: impl std::fmt::Display) -> TrainError {
-    TrainError::Io { path: path.display().to_string(), reason: e.to_string() }
+fn json(path: &Path, source: serde_json::Error) -> TrainError {
+    TrainError::Json { path: path.to_owned(), source }
+}
+
+fn record(path: PathBuf, source: burn::store::RecordError) -> TrainError {
+    TrainError::Record { path, source }
 }
 
 fn mean_mae(m: &MetricsAccumulator) -> (f64, f64) {
@@ -201,12 +205,12 @@ pub fn train(
     }
     let ckpt = out.join("checkpoint");
     std::fs::create_dir_all(&ckpt).map_err(|source| file(&ckpt, source))?;
-    cfg.save(out.join("train_config.json")).map_err(|e| io(&out.join("train_config.json"), e))?;
+    cfg.save(out.join("train_config.json")).map_err(|e| file(&out.join("train_config.json"), e))?;
     // The windows' manifest beside the model: a server builds its frames with the
     // same config (the bundle pia_inference::Bundle loads).
     if let Some(manifest) = src.manifest() {
         let path = out.join(pia_dataset::DATASET_MANIFEST_FILE);
-        let text = serde_json::to_string_pretty(&manifest).map_err(|e| io(&path, e))?;
+        let text = serde_json::to_string_pretty(&manifest).map_err(|e| json(&path, e))?;
         std::fs::write(&path, text).map_err(|source| file(&path, source))?;
     }
     let ad = device.clone().autodiff();
@@ -232,9 +236,9 @@ pub fn train(
     let state_path = ckpt.join("state.json");
     if resume && state_path.exists() {
         let text = std::fs::read_to_string(&state_path).map_err(|source| file(&state_path, source))?;
-        state = serde_json::from_str(&text).map_err(|e| io(&state_path, e))?;
-        model = model.try_load_file(ckpt.join("last.bpk")).map_err(|e| io(&ckpt.join("last.bpk"), format!("{e:?}")))?;
-        optim = optim.load(ckpt.join("optim.bpk")).map_err(|e| io(&ckpt.join("optim.bpk"), format!("{e:?}")))?;
+        state = serde_json::from_str(&text).map_err(|e| json(&state_path, e))?;
+        model = model.try_load_file(ckpt.join("last.bpk")).map_err(|e| record(ckpt.join("last.bpk"), e))?;
+        optim = optim.load(ckpt.join("optim.bpk")).map_err(|e| record(ckpt.join("optim.bpk"), e))?;
     }
     // The linear baseline, fitted once on the same training split.
     let mut linear = LinearArFit::default();
@@ -321,12 +325,12 @@ pub fn train(
             state.report.early_stopped = true;
         }
         // Checkpoint: the last weights, the optimiser's moments and the state.
-        model.clone().save_file(ckpt.join("last.bpk")).map_err(|e| io(&ckpt.join("last.bpk"), format!("{e:?}")))?;
-        optim.save(ckpt.join("optim.bpk")).map_err(|e| io(&ckpt.join("optim.bpk"), format!("{e:?}")))?;
-        let text = serde_json::to_string_pretty(&state).map_err(|e| io(&state_path, e))?;
+        model.clone().save_file(ckpt.join("last.bpk")).map_err(|e| record(ckpt.join("last.bpk"), e))?;
+        optim.save(ckpt.join("optim.bpk")).map_err(|e| record(ckpt.join("optim.bpk"), e))?;
+        let text = serde_json::to_string_pretty(&state).map_err(|e| json(&state_path, e))?;
         std::fs::write(&state_path, text).map_err(|source| file(&state_path, source))?;
     }
-    let text = serde_json::to_string_pretty(&state.report).map_err(|e| io(out, e))?;
+    let text = serde_json::to_string_pretty(&state.report).map_err(|e| json(out, e))?;
     std::fs::write(out.join("training.json"), text).map_err(|source| file(&out.join("training.json"), source))?;
     Ok(state.report)
 }

@@ -2,7 +2,7 @@
 
 use std::fmt::Write as _;
 
-use super::verdicts::paired;
+use super::verdicts::{anova_line, paired};
 use super::{Verdict, fmt_num, fmt_p, mean_sd, measure_of, provenance, values};
 use crate::runner::{PlanResults, role_names};
 use crate::stats::{MeasureStats, TukeyRun};
@@ -36,15 +36,7 @@ fn stats_block(s: &MeasureStats, md: &mut String) {
     let _ = writeln!(md, "- Shapiro–Wilk normality per condition: {}", shapiro.join("; "));
     match &s.anova {
         Some(a) => {
-            let _ = writeln!(
-                md,
-                "- One-way ANOVA (between subjects, as the paper): F = {}, df = ({}, {}), p = {}, η² = {}",
-                fmt_num(a.f, 3),
-                a.df_between,
-                a.df_within,
-                fmt_p(a.p),
-                fmt_num(a.eta2, 3)
-            );
+            let _ = writeln!(md, "- One-way ANOVA (between subjects, as the paper): {}", anova_line(a));
         }
         None => {
             let _ = writeln!(md, "- One-way ANOVA: not computed");

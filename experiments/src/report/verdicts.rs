@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 
 use super::{Verdict, fmt_num, fmt_p, has, mean_sd, measure_of, records_of, values};
 use crate::runner::PlanResults;
-use crate::stats::{ALPHA, wilcoxon_signed_rank};
+use crate::stats::{ALPHA, AnovaResult, wilcoxon_signed_rank};
 
 /// A paired comparison a − b of `measure` over the volunteers who did both (per-volunteer means).
 #[derive(Debug, Clone, Copy)]
@@ -37,6 +37,11 @@ pub(crate) fn paired(r: &PlanResults, measure: &str, a: &str, b: &str) -> Option
         Err(_) => (f64::NAN, 1.0),
     };
     Some(Paired { n: diffs.len(), mean_diff, w, p })
+}
+
+/// `F = …, df = (…, …), p = …, η² = …`: one ANOVA, as the verdicts and the report print it.
+pub(crate) fn anova_line(a: &AnovaResult) -> String {
+    format!("F = {}, df = ({}, {}), p = {}, η² = {}", fmt_num(a.f, 3), a.df_between, a.df_within, fmt_p(a.p), fmt_num(a.eta2, 3))
 }
 
 fn paired_line(measure: &str, a: &str, b: &str, t: &Paired) -> String {
@@ -92,14 +97,7 @@ pub fn hypotheses(r: &PlanResults) -> Vec<Verdict> {
         ev.push(format!("mean force: exp3 {} N, exp4 {} N", fmt_num(m3, 2), fmt_num(m4, 2)));
         let anova_ok = match stats.and_then(|s| s.anova) {
             Some(a) => {
-                ev.push(format!(
-                    "one-way ANOVA F = {}, df = ({}, {}), p = {}, η² = {}",
-                    fmt_num(a.f, 3),
-                    a.df_between,
-                    a.df_within,
-                    fmt_p(a.p),
-                    fmt_num(a.eta2, 3)
-                ));
+                ev.push(format!("one-way ANOVA {}", anova_line(&a)));
                 a.p < ALPHA
             }
             None => {

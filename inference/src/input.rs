@@ -1,0 +1,242 @@
+//! What the predictor service takes and refuses: the typed inputs per robot, and its errors.
+
+use pia_msgs::{CdrError, Clock, LaserScan, Odometry, PoseStamped, RosMessage, RunMessage, WrenchStamped};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::streaming::InferenceError;
+
+/// The inputs the service subscribes to, per robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InputKind {
+    /// `sensor_msgs/LaserScan`.
+    Scan,
+    /// `geometry_msgs/WrenchStamped` from the wrist.
+    WristFt,
+    /// `nav_msgs/Odometry`.
+    Odom,
+    /// `geometry_msgs/WrenchStamped`: the controller's `F_E^norm` (map frame); triggers the tick's frame.
+    EnvForce,
+    /// `geometry_msgs/PoseStamped`: the goal (latched).
+    Goal,
+    /// `rosgraph_msgs/Clock`: the robot's simulated time. For a lock-step robot
+    /// ([`Service::set_lockstep`]) it says every sensor message up to that time has
+    /// been sent (the lab publishes the clock after a tick's sensors), so a tick
+    /// waits for no wall time.
+    Clock,
+}
+
+impl InputKind {
+    /// Every kind.
+    pub const ALL: [InputKind; 6] =
+        [InputKind::Scan, InputKind::WristFt, InputKind::Odom, InputKind::EnvForce, InputKind::Goal, InputKind::Clock];
+
+    /// A short name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            InputKind::Scan => "scan",
+            InputKind::WristFt => "wrist_ft",
+            InputKind::Odom => "odom",
+            InputKind::EnvForce => "env_force",
+            InputKind::Goal => "goal",
+            InputKind::Clock => "clock",
+        }
+    }
+}
+
+/// One typed input of a robot, as its transport decoded it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ServiceInput {
+    /// The LiDAR scan.
+    Scan(LaserScan),
+    /// The wrist F/T reading.
+    WristFt(WrenchStamped),
+    /// The base's odometry.
+    Odom(Box<Odometry>),
+    /// The controller's environment force for a tick (map frame): triggers the tick's frame.
+    EnvForce(WrenchStamped),
+    /// The goal (latched).
+    Goal(PoseStamped),
+    /// The robot's simulated clock.
+    Clock(Clock),
+}
+
+impl ServiceInput {
+    /// Its kind.
+    pub fn kind(&self) -> InputKind {
+        match self {
+            ServiceInput::Scan(_) => InputKind::Scan,
+            ServiceInput::WristFt(_) => InputKind::WristFt,
+            ServiceInput::Odom(_) => InputKind::Odom,
+            ServiceInput::EnvForce(_) => InputKind::EnvForce,
+            ServiceInput::Goal(_) => InputKind::Goal,
+            ServiceInput::Clock(_) => InputKind::Clock,
+        }
+    }
+
+    /// Decodes a CDR payload of `kind` (what a transport adapter does before
+    /// [`Service::on_input`]; a payload that fails goes to [`Service::refuse_payload`]).
+    ///
+    /// # Errors
+    /// The decoder's [`CdrError`].
+    pub fn decode(kind: InputKind, payload: &[u8]) -> Result<ServiceInput, CdrError> {
+        Ok(match kind {
+            InputKind::Scan => ServiceInput::Scan(LaserScan::decode(payload)?),
+            InputKind::WristFt => ServiceInput::WristFt(WrenchStamped::decode(payload)?),
+            InputKind::Odom => ServiceInput::Odom(Box::new(Odometry::decode(payload)?)),
+            InputKind::EnvForce => ServiceInput::EnvForce(WrenchStamped::decode(payload)?),
+            InputKind::Goal => ServiceInput::Goal(PoseStamped::decode(payload)?),
+            InputKind::Clock => ServiceInput::Clock(Clock::decode(payload)?),
+        })
+    }
+
+    /// The input a run's message is for the service (`None` for the messages it does not read).
+    pub fn from_run_message(msg: &RunMessage) -> Option<ServiceInput> {
+        Some(match msg {
+            RunMessage::Scan(s) => ServiceInput::Scan(s.clone()),
+            RunMessage::WristFt(w) => ServiceInput::WristFt(w.clone()),
+            RunMessage::Odom(o) => ServiceInput::Odom(o.clone()),
+            RunMessage::EnvForce(w) => ServiceInput::EnvForce(w.clone()),
+            RunMessage::Goal(g) => ServiceInput::Goal(g.clone()),
+            _ => return None,
+        })
+    }
+}
+
+/// Why one input was refused (the service keeps running; the refusal is counted).
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum InputError {
+    /// The payload is not the key's message type.
+    #[error("robot {robot}: {kind} payload does not decode")]
+    BadCdr {
+        /// The robot.
+        robot: String,
+        /// The key's input.
+        kind: &'static str,
+        /// What the decoder said.
+        #[source]
+        source: CdrError,
+    },
+    /// A NaN or infinite value.
+    #[error("robot {robot}: {kind} has a non-finite {field}")]
+    NonFinite {
+        /// The robot.
+        robot: String,
+        /// The key's input.
+        kind: &'static str,
+        /// Which value.
+        field: String,
+    },
+    /// Older than the newest message of its kind.
+    #[error("robot {robot}: {kind} stamped {stamp_ns} ns is older than the newest ({newest_ns} ns)")]
+    OutOfOrder {
+        /// The robot.
+        robot: String,
+        /// The key's input.
+        kind: &'static str,
+        /// Its stamp.
+        stamp_ns: i64,
+        /// The newest seen.
+        newest_ns: i64,
+    },
+    /// The tick's values are not finite (a frame the model must not see).
+    #[error("robot {robot}: frame at {stamp_ns} ns has a non-finite {field}")]
+    BadFrame {
+        /// The robot.
+        robot: String,
+        /// The tick.
+        stamp_ns: u64,
+        /// Which value.
+        field: String,
+    },
+    /// Too many robots.
+    #[error("robot {robot}: refused, the service already serves {max} robots")]
+    TooManyRobots {
+        /// The robot.
+        robot: String,
+        /// The limit.
+        max: usize,
+    },
+    /// A stamp that is not a time.
+    #[error("robot {robot}: {kind} has a bad stamp")]
+    BadStamp {
+        /// The robot.
+        robot: String,
+        /// The key's input.
+        kind: &'static str,
+        /// What is wrong with it.
+        #[source]
+        source: pia_msgs::TimeError,
+    },
+    /// Stamped too far ahead of the robot's clock as the service follows it.
+    #[error(
+        "robot {robot}: {kind} stamped {ahead_s:.3} s ahead of {clock} (a forged stamp, or a robot clock without NTP); refused"
+    )]
+    FromTheFuture {
+        /// The robot.
+        robot: String,
+        /// The key's input.
+        kind: &'static str,
+        /// How far ahead [s].
+        ahead_s: f64,
+        /// Which clock judged it.
+        clock: &'static str,
+    },
+    /// A `/clock` reading that is not a plausible step.
+    #[error("robot {robot}: clock reading refused")]
+    Clock {
+        /// The robot.
+        robot: String,
+        /// Why.
+        #[source]
+        source: pia_msgs::ClockJump,
+    },
+    /// A payload over the size limit.
+    #[error("robot {robot}: {kind} payload of {bytes} bytes is over the {max}-byte limit; refused unread")]
+    TooLarge {
+        /// The robot.
+        robot: String,
+        /// The key's input.
+        kind: &'static str,
+        /// Its size.
+        bytes: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// The tick's frame could not be assembled.
+    #[error("robot {robot}: no frame at {stamp_ns} ns: {missing} missing; the robot's window restarts")]
+    Gap {
+        /// The robot.
+        robot: String,
+        /// The tick.
+        stamp_ns: u64,
+        /// What was missing.
+        missing: &'static str,
+    },
+    /// The model refused the frame.
+    #[error(transparent)]
+    Model(#[from] InferenceError),
+}
+
+/// Why the service could not start or predict.
+#[derive(Debug, Error)]
+pub enum ServiceError {
+    /// The model and the dataset config disagree.
+    #[error("the model expects {model} × {model} grids but the dataset config makes {config} × {config}")]
+    GridMismatch {
+        /// The model's.
+        model: usize,
+        /// The config's.
+        config: usize,
+    },
+    /// The dataset config is not valid.
+    #[error("dataset config")]
+    Config(#[source] pia_dataset::WindowError),
+    /// The window config's lengths or period are not the model's (the contract's).
+    #[error("{0}")]
+    WindowMismatch(String),
+    /// The model failed.
+    #[error(transparent)]
+    Model(#[from] InferenceError),
+}
