@@ -44,6 +44,10 @@ pub struct Inspection {
     pub truncation: Option<String>,
     /// Messages recovered.
     pub messages: u64,
+    /// Damaged regions skipped (offset, bytes, why); `messages` counts what was read around them.
+    pub skipped: Vec<pia_dataset::Skipped>,
+    /// Bytes after the end magic (ignored).
+    pub trailing_bytes: u64,
     /// From the first to the last message [s].
     pub duration_s: f64,
     /// Metadata records by name.
@@ -145,6 +149,8 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
         complete: reader.is_complete(),
         truncation,
         messages: reader.message_count(),
+        skipped: reader.skipped().to_vec(),
+        trailing_bytes: reader.trailing_bytes(),
         duration_s: reader.duration_ns() as f64 * 1e-9,
         metadata: reader.metadata_records().clone(),
         outcome,
@@ -168,6 +174,9 @@ pub fn render(i: &Inspection) -> String {
         }
     }
     let _ = writeln!(s, "messages  {} over {:.1} s", i.messages, i.duration_s);
+    for k in &i.skipped {
+        let _ = writeln!(s, "skipped   {} bytes at offset {}: {}", k.bytes, k.offset, k.reason);
+    }
     let _ = writeln!(s, "outcome   {}", i.outcome.as_deref().unwrap_or("(unknown)"));
     for (name, rec) in &i.metadata {
         let kv: Vec<String> = rec.iter().map(|(k, v)| format!("{k}={v}")).collect();

@@ -136,3 +136,47 @@ fn params_prints_the_papers_defaults() {
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("w_att = 1.01") && text.contains("kp = -2.0") && text.contains("kd = -0.35"), "{text}");
 }
+
+#[test]
+fn a_closed_or_full_stdout_is_an_error_with_a_message_not_a_panic() {
+    let run = |stdout: std::process::Stdio| {
+        Command::new(env!("CARGO_BIN_EXE_pia"))
+            .args(["step", "--input", "examples/step/situation.json"])
+            .current_dir(root())
+            .stdout(stdout)
+            .stderr(std::process::Stdio::piped())
+            .output()
+            .expect("run pia")
+    };
+    // A reader that went away (`pia step ... | head -c0`).
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = run(writer.into());
+    assert_eq!(out.status.code(), Some(1), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("writing to stdout"), "{}", String::from_utf8_lossy(&out.stderr));
+    // A full disk.
+    if let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") {
+        let out = run(full.into());
+        assert_eq!(out.status.code(), Some(1), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(String::from_utf8_lossy(&out.stderr).contains("writing to stdout"));
+    }
+}
+
+#[test]
+fn the_input_must_be_one_bounded_regular_file_holding_one_document() {
+    for path in [".", "/dev/zero"] {
+        let out = pia(&["step", "--input", path]);
+        assert_eq!(out.status.code(), Some(1));
+        assert!(String::from_utf8_lossy(&out.stderr).contains("not a regular file"), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(out.stdout.is_empty());
+    }
+    let dir = std::env::temp_dir().join(format!("pia-step-doc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let doc = std::fs::read_to_string(root().join("examples/step/situation.json")).unwrap();
+    let two = dir.join("two.json");
+    std::fs::write(&two, format!("{doc}\n{doc}")).unwrap();
+    let out = pia(&["step", "--input", two.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("after the document"), "{}", String::from_utf8_lossy(&out.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
+}

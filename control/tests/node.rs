@@ -206,7 +206,7 @@ fn button_wire_codes_round_trip() {
 
 #[test]
 fn stamps_from_the_future_are_refused_and_never_become_the_newest() {
-    let mut n = node(Condition::Predictor, None);
+    let mut n = node(Condition::Both, None);
     n.set_predictor_alive(true);
     feed(&mut n, 1.0);
     n.tick(1.0);

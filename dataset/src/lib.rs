@@ -80,6 +80,7 @@ mod qos;
 mod read;
 mod recompute;
 mod record;
+mod resync;
 mod sheet;
 mod split;
 mod sqlite;
@@ -98,6 +99,7 @@ pub use pia_window::{MIN_STD, Normalisation};
 pub use pipeline::{WindowReport, build_dir, build_from_sheet, build_from_sheet_with_maps, import_h5_to_dir};
 pub use qos::{Durability, QOS_METADATA_KEY, offered_qos_profiles};
 pub use read::{ReadError, RunReader, TopicInfo};
+pub use resync::Skipped;
 pub use record::{
     EpisodeRecorder, LIBRARY, MESSAGE_ENCODING, PROFILE, RecordError, RecordStats, Recorder, RecorderOptions, SCHEMA_ENCODING,
 };

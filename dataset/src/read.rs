@@ -267,6 +267,10 @@ pub struct RunReader {
     run: Option<RunMetadata>,
     complete_chunks: u64,
     damage: Option<String>,
+    /// Damaged regions skipped while reading (the file was read on after each).
+    skipped: Vec<crate::resync::Skipped>,
+    /// Bytes after the end magic (ignored).
+    trailing_bytes: u64,
 }
 
 impl std::fmt::Debug for RunReader {
@@ -366,6 +370,8 @@ impl RunReader {
             if run.damage.is_none() {
                 run.damage = part.damage;
             }
+            run.skipped.extend(part.skipped);
+            run.trailing_bytes += part.trailing_bytes;
             for (k, v) in part.metadata_records {
                 run.metadata_records.entry(k).or_insert(v);
             }
@@ -424,6 +430,8 @@ impl RunReader {
             run: None,
             complete_chunks: 0,
             damage: None,
+            skipped: Vec::new(),
+            trailing_bytes: 0,
         }
     }
 
@@ -547,7 +555,18 @@ impl RunReader {
 
     /// Whether the file is complete: footer and end magic present, nothing damaged.
     pub fn is_complete(&self) -> bool {
-        self.damage.is_none()
+        self.damage.is_none() && self.skipped.is_empty()
+    }
+
+    /// The damaged regions skipped while reading, in file order: what was lost, and why.
+    /// The messages of every sound chunk before and after them were read.
+    pub fn skipped(&self) -> &[crate::resync::Skipped] {
+        &self.skipped
+    }
+
+    /// Bytes found after the end magic, ignored (a file something appended to).
+    pub fn trailing_bytes(&self) -> u64 {
+        self.trailing_bytes
     }
 
     /// `Ok` for a complete file.
@@ -555,14 +574,23 @@ impl RunReader {
     /// # Errors
     /// [`ReadError::Truncated`] for a truncated or damaged one.
     pub fn check_complete(&self) -> Result<(), ReadError> {
-        match &self.damage {
-            None => Ok(()),
-            Some(detail) => Err(ReadError::Truncated {
-                complete_chunks: self.complete_chunks,
-                messages_recovered: self.message_count(),
-                detail: detail.clone(),
-            }),
-        }
+        let skipped = (!self.skipped.is_empty()).then(|| {
+            let bytes: u64 = self.skipped.iter().map(|s| s.bytes).sum();
+            let first = &self.skipped[0];
+            format!(
+                "{} damaged region(s) of {bytes} bytes skipped (the first at offset {}: {})",
+                self.skipped.len(),
+                first.offset,
+                first.reason
+            )
+        });
+        let detail = match (&self.damage, skipped) {
+            (None, None) => return Ok(()),
+            (Some(d), None) => d.clone(),
+            (None, Some(s)) => s,
+            (Some(d), Some(s)) => format!("{s}; then {d}"),
+        };
+        Err(ReadError::Truncated { complete_chunks: self.complete_chunks, messages_recovered: self.message_count(), detail })
     }
 
     /// Every message in log-time order (file order among equal times),
@@ -626,15 +654,29 @@ impl RunReader {
         Ok(Stamped { log_time_ns: m.log_time, topic, msg })
     }
 
-    /// Reads the records after the magic up to the footer and end magic.
+    /// Reads the records after the magic up to the footer and end magic. A damaged
+    /// region of the data section (a record that does not frame or parse, a chunk whose
+    /// CRC fails) is skipped up to the next sound chunk, and named in `skipped`.
     fn load(&mut self, bytes: &[u8]) -> Result<(), Stop> {
         let mut inflated = inflate_chunks(bytes);
         let mut pos = MAGIC.len();
         let mut in_data_section = true;
         loop {
-            let Some(record) = wire::frame(bytes, pos).map_err(Stop::Damaged)? else {
-                let section = if in_data_section { "data section (no data end, summary or footer)" } else { "summary section" };
-                return Err(Stop::Damaged(format!("the file ends at offset {pos}, inside the {section}")));
+            let record = match wire::frame(bytes, pos) {
+                Ok(Some(r)) if !in_data_section || pos == MAGIC.len() || crate::resync::known_opcode(r.opcode) => r,
+                Ok(None) => {
+                    let section = if in_data_section { "data section (no data end, summary or footer)" } else { "summary section" };
+                    return Err(Stop::Damaged(format!("the file ends at offset {pos}, inside the {section}")));
+                }
+                Ok(Some(r)) => {
+                    pos = self.skip(bytes, pos, format!("{} is no MCAP record", wire::opcode_name(r.opcode)))?;
+                    continue;
+                }
+                Err(detail) if in_data_section && pos > MAGIC.len() => {
+                    pos = self.skip(bytes, pos, detail)?;
+                    continue;
+                }
+                Err(detail) => return Err(Stop::Damaged(detail)),
             };
             let damaged = |detail: String| Stop::Damaged(format!("at offset {}: {detail}", record.offset));
             if pos == MAGIC.len() {
@@ -646,43 +688,68 @@ impl RunReader {
                 pos = record.end;
                 continue;
             }
-            match record.opcode {
-                op::HEADER => return Err(damaged("a second header record".into())),
+            let read = match record.opcode {
+                op::HEADER => Err(Stop::Damaged("a second header record".into())),
                 op::FOOTER => {
                     wire::footer(record.body).map_err(damaged)?;
                     let tail = bytes.get(record.end..).unwrap_or_default();
-                    if tail == MAGIC {
+                    if let Some(after) = tail.strip_prefix(&MAGIC[..]) {
+                        // Garbage after the end is named as such: the run itself is whole.
+                        self.trailing_bytes = after.len() as u64;
+                        if !after.is_empty() {
+                            return Err(Stop::Damaged(format!(
+                                "{} bytes of garbage after the end magic (every record before it read)",
+                                after.len()
+                            )));
+                        }
                         return Ok(());
                     }
                     return Err(damaged(format!("the footer is followed by {} bytes, not the 8-byte end magic", tail.len())));
                 }
                 // The summary repeats schemas and channels and indexes the
                 // data section; reading the data section gave all of it.
-                _ if !in_data_section => {}
-                op::CHUNK => self.chunk(record, inflated.remove(&record.offset))?,
+                _ if !in_data_section => Ok(()),
+                op::CHUNK => self.chunk(record, inflated.remove(&record.offset)),
                 op::SCHEMA | op::CHANNEL | op::MESSAGE => {
                     let mut batch = Batch::default();
-                    self.add_to(&mut batch, record).map_err(damaged)?;
-                    self.commit(batch);
+                    self.add_to(&mut batch, record).map(|()| self.commit(batch)).map_err(Stop::Damaged)
                 }
-                op::METADATA => {
-                    let metadata = wire::metadata(record.body).map_err(damaged)?;
-                    self.metadata_records.insert(metadata.name, metadata.metadata);
-                }
+                op::METADATA => wire::metadata(record.body)
+                    .map(|m| {
+                        self.metadata_records.insert(m.name, m.metadata);
+                    })
+                    .map_err(Stop::Damaged),
                 op::DATA_END => {
                     let saved = wire::data_end_crc(record.body).map_err(damaged)?;
-                    let covered = bytes.get(..record.offset).unwrap_or_default();
-                    let computed = crc32fast::hash(covered);
-                    if saved != 0 && saved != computed {
+                    let computed = crc32fast::hash(bytes.get(..record.offset).unwrap_or_default());
+                    // After a skipped region the section's CRC cannot match: that damage is named already.
+                    if saved != 0 && saved != computed && self.skipped.is_empty() {
                         return Err(damaged(format!("data section CRC mismatch (saved {saved:08x}, computed {computed:08x})")));
                     }
                     in_data_section = false;
+                    Ok(())
                 }
                 // Message indexes, attachments, private records.
-                _ => {}
-            }
-            pos = record.end;
+                _ => Ok(()),
+            };
+            pos = match read {
+                Ok(()) => record.end,
+                Err(Stop::Damaged(detail)) if in_data_section => self.skip(bytes, record.offset, detail)?,
+                Err(e) => return Err(e),
+            };
         }
+    }
+
+    /// Skips the damaged region starting at `at` up to the next sound chunk or data
+    /// end, noting it; `Err` when nothing sound follows.
+    fn skip(&mut self, bytes: &[u8], at: usize, reason: String) -> Result<usize, Stop> {
+        let Some(next) = crate::resync::resync(bytes, at + 1) else {
+            let n = self.skipped.len();
+            let before = if n == 0 { String::new() } else { format!(" ({n} damaged regions skipped before)") };
+            return Err(Stop::Damaged(format!("at offset {at}: {reason}; nothing sound follows{before}")));
+        };
+        self.skipped.push(crate::resync::Skipped { offset: at as u64, bytes: (next - at) as u64, reason });
+        Ok(next)
     }
 
     /// Reads one chunk whole: its records count only if all of them parse.

@@ -161,18 +161,48 @@ fn cut_before_any_chunk() {
     }
 }
 
+/// The messages written outside second `k` (chunk `k` lost).
+fn without_second(f: &Fixture, k: u64) -> Vec<Stamped> {
+    f.written.iter().filter(|s| s.log_time_ns / SECOND != k).cloned().collect()
+}
+
+fn decoded(f: &Fixture, run: &RunReader) -> Vec<Stamped> {
+    run.messages(&f.topics).filter_map(Result::ok).collect()
+}
+
 #[test]
-fn a_damaged_chunk_ends_the_run_there() {
+fn a_damaged_chunk_is_skipped_and_the_chunks_after_it_are_read() {
     let f = fixture();
-    // A byte inside the third chunk's messages: its CRC fails.
+    // A byte inside the third chunk's messages: its CRC fails; the chunks after it still count.
     let mut bytes = f.bytes.clone();
     let at = (f.chunk_starts[2] + f.chunk_ends[2]) / 2;
     bytes[at] ^= 0x40;
     let run = RunReader::from_bytes(bytes).unwrap();
-    assert_eq!(run.complete_chunks(), 2);
-    assert_eq!(run.message_count(), f.before(2).len() as u64);
+    assert_eq!(run.complete_chunks(), 4, "{:?}", run.skipped());
+    assert_eq!(decoded(f, &run), without_second(f, 2));
+    assert_eq!(run.skipped().len(), 1);
+    assert_eq!(run.skipped()[0].offset, f.chunk_starts[2] as u64);
+    // Up to the next chunk: its message indexes go with it.
+    assert_eq!(run.skipped()[0].bytes, (f.chunk_starts[3] - f.chunk_starts[2]) as u64);
+    assert!(run.skipped()[0].reason.contains("CRC mismatch"), "{:?}", run.skipped());
     let err = run.check_complete().unwrap_err();
-    assert!(err.to_string().contains("CRC mismatch"), "{err}");
+    assert!(err.to_string().contains("CRC mismatch") && err.to_string().contains("skipped"), "{err}");
+    // A flipped bit in the chunk's record length: framing is lost, found again at the next sound chunk.
+    for bit in [0x01u8, 0x10, 0x80] {
+        let mut bytes = f.bytes.clone();
+        bytes[f.chunk_starts[2] + 1 + 4] ^= bit;
+        let run = RunReader::from_bytes(bytes).unwrap();
+        assert_eq!(decoded(f, &run), without_second(f, 2), "bit {bit:#x}: {:?}", run.skipped());
+        assert_eq!(run.skipped()[0].offset, f.chunk_starts[2] as u64, "{:?}", run.skipped());
+        assert!(!run.is_complete());
+    }
+    // Garbage between two chunks: skipped, named, nothing lost.
+    let mut bytes = f.bytes[..f.chunk_starts[2]].to_vec();
+    bytes.extend_from_slice(&[0x42; 300]);
+    bytes.extend_from_slice(&f.bytes[f.chunk_starts[2]..]);
+    let run = RunReader::from_bytes(bytes).unwrap();
+    assert_eq!(decoded(f, &run), f.written);
+    assert_eq!((run.skipped()[0].offset, run.skipped()[0].bytes), (f.chunk_starts[2] as u64, 300));
     // A byte of the metadata record (outside any chunk): the data section CRC fails.
     let mut bytes = f.bytes.clone();
     let key = bytes.windows(8).position(|w| w == b"scenario").unwrap();
@@ -181,6 +211,19 @@ fn a_damaged_chunk_ends_the_run_there() {
     assert_eq!(run.message_count(), f.written.len() as u64);
     let err = run.check_complete().unwrap_err();
     assert!(err.to_string().contains("data section CRC"), "{err}");
+}
+
+#[test]
+fn garbage_after_the_end_is_named_and_the_run_is_whole() {
+    let f = fixture();
+    let mut bytes = f.bytes.clone();
+    bytes.extend_from_slice(b"appended by a careless tool");
+    let run = RunReader::from_bytes(bytes).unwrap();
+    assert!(run.skipped().is_empty() && !run.is_complete());
+    assert_eq!(run.trailing_bytes(), 27);
+    let err = run.check_complete().unwrap_err();
+    assert!(err.to_string().contains("27 bytes of garbage after the end magic"), "{err}");
+    assert_eq!(decoded(f, &run), f.written);
 }
 
 /// A writer whose bytes the test can read while the recorder still holds it.

@@ -155,3 +155,48 @@ fn acceleration_limit_ramps_the_command() {
     }
     assert!((v - p.controller.v_lin_max).abs() < 1e-12, "saturates at v_lin_max: {v}");
 }
+
+#[test]
+fn a_map_path_must_be_a_bounded_regular_file() {
+    use pia_forcemodel::{Map, MapError};
+    let dir = std::env::temp_dir().join(format!("pia-mapfile-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A folder, and a device that would read forever.
+    for p in [dir.as_path(), std::path::Path::new("/dev/zero")] {
+        let e = Map::from_file(p).unwrap_err();
+        assert!(matches!(e, MapError::NotAMapFile { .. }), "{}: {e}", p.display());
+    }
+    // A file past the size limit is refused before it is read.
+    let big = dir.join("big.toml");
+    let f = std::fs::File::create(&big).unwrap();
+    f.set_len(pia_forcemodel::LIMITS.map_bytes + 1).unwrap();
+    assert!(matches!(Map::from_file(&big).unwrap_err(), MapError::NotAMapFile { .. }));
+    // A missing file keeps the OS's reason as its source.
+    let e = Map::from_file(&dir.join("absent.toml")).unwrap_err();
+    assert!(matches!(e, MapError::Read { .. }) && std::error::Error::source(&e).is_some(), "{e}");
+    // Too many walls: refused by count, not after minutes of ray casting.
+    let walls: Vec<String> = (0..=pia_forcemodel::LIMITS.map_segments).map(|i| format!("[0, {i}, 1, {i}]")).collect();
+    let text = format!("[map]\nwidth_m = 100\nheight_m = 100\nwalls = [{}]\n", walls.join(", "));
+    assert!(matches!(Map::from_toml_str(&text).unwrap_err(), MapError::Invalid(_)));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn absurd_but_finite_inputs_are_refused_by_name() {
+    let base = Inputs { goal: Vec2::new(3.0, 0.0), ..Inputs::default() };
+    let cases = [
+        Inputs { pose: Pose2::new(1e300, 0.0, 0.0), ..base.clone() },
+        Inputs { human: HumanInput::AtC(Vec2::new(1e308, 0.0)), ..base.clone() },
+        Inputs { human: HumanInput::Wrench(Vector3::new(0.0, 0.0, -1e12)), ..base.clone() },
+        Inputs { velocity: Command { linear: 1e9, angular: 0.0 }, ..base.clone() },
+        Inputs { obstacles: ObstacleInput::Points(vec![Vec2::new(1e200, 1.0)]), ..base.clone() },
+    ];
+    for inputs in cases {
+        let e = pia_forcemodel::validate(&inputs, 0.1).unwrap_err();
+        assert!(e.to_string().contains("beyond"), "{e}");
+        // The controller refuses them too: a zero command, never a NaN.
+        let mut c = Controller::new(Params::default(), None);
+        let (cmd, _) = c.step(&inputs, 0.1);
+        assert!(cmd.linear == 0.0 && cmd.angular == 0.0, "{cmd:?}");
+    }
+}
