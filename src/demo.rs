@@ -184,7 +184,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     pia_viz::plot_run(&live.join(&file), &png)?;
     let r = &result["result"];
     let l = &result["live"];
-    outln!()?;
+    out!("\n")?;
     outln!(
         "live run: {} in {:.1} s simulated, mean force {:.2} N, {} ticks, {} predictions, {} fallback ticks",
         r["outcome"].as_str().unwrap_or("?"),

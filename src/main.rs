@@ -1,19 +1,13 @@
 //! `pia`: the command-line interface and glue of the pia toolkit; the work is done in the library crates.
 
-/// `print!` to stdout that returns an error (a closed pipe, a full disk) instead of panicking.
+/// `print!` and `println!` to stdout that return an error (a closed pipe, a full disk) instead of panicking.
 macro_rules! out {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        write!(std::io::stdout().lock(), $($arg)*).map_err(|e| anyhow::anyhow!("writing to stdout: {e}"))
-    }};
+    ($($arg:tt)*) => {
+        std::io::Write::write_fmt(&mut std::io::stdout().lock(), format_args!($($arg)*)).map_err(|e| anyhow::anyhow!("writing to stdout: {e}"))
+    };
 }
-
-/// `println!` to stdout that returns an error (a closed pipe, a full disk) instead of panicking.
 macro_rules! outln {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        writeln!(std::io::stdout().lock(), $($arg)*).map_err(|e| anyhow::anyhow!("writing to stdout: {e}"))
-    }};
+    ($($arg:tt)*) => { out!("{}\n", format_args!($($arg)*)) };
 }
 
 mod ab;

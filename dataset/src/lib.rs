@@ -99,10 +99,10 @@ pub use pia_window::{MIN_STD, Normalisation};
 pub use pipeline::{WindowReport, build_dir, build_from_sheet, build_from_sheet_with_maps, import_h5_to_dir};
 pub use qos::{Durability, QOS_METADATA_KEY, offered_qos_profiles};
 pub use read::{ReadError, RunReader, TopicInfo};
-pub use resync::Skipped;
 pub use record::{
     EpisodeRecorder, LIBRARY, MESSAGE_ENCODING, PROFILE, RecordError, RecordStats, Recorder, RecorderOptions, SCHEMA_ENCODING,
 };
+pub use resync::Skipped;
 pub use sheet::{Sheet, SheetRow};
 pub use split::Splits;
 pub use store::{

@@ -665,7 +665,8 @@ impl RunReader {
             let record = match wire::frame(bytes, pos) {
                 Ok(Some(r)) if !in_data_section || pos == MAGIC.len() || crate::resync::known_opcode(r.opcode) => r,
                 Ok(None) => {
-                    let section = if in_data_section { "data section (no data end, summary or footer)" } else { "summary section" };
+                    let section =
+                        if in_data_section { "data section (no data end, summary or footer)" } else { "summary section" };
                     return Err(Stop::Damaged(format!("the file ends at offset {pos}, inside the {section}")));
                 }
                 Ok(Some(r)) => {

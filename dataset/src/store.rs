@@ -109,9 +109,13 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> WindowError + '_ {
 /// [`WindowError::Io`], [`WindowError::Json`], [`WindowError::LayoutVersion`].
 pub fn read_manifest(dir: &Path) -> Result<WindowManifest, WindowError> {
     let path = dir.join(MANIFEST_FILE);
-    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    let text = std::fs::read(&path).map_err(io(&path))?;
+    parse_manifest(&text, path)
+}
+
+fn parse_manifest(text: &[u8], path: PathBuf) -> Result<WindowManifest, WindowError> {
     let value: serde_json::Value =
-        serde_json::from_str(&text).map_err(|source| WindowError::Json { path: path.clone(), source })?;
+        serde_json::from_slice(text).map_err(|source| WindowError::Json { path: path.clone(), source })?;
     let found = value.get("layout_version").and_then(serde_json::Value::as_u64);
     if found != Some(u64::from(LAYOUT_VERSION)) {
         return Err(WindowError::LayoutVersion { path, found: found.unwrap_or(0), expected: LAYOUT_VERSION });
@@ -253,6 +257,17 @@ impl WindowSet {
         let path: PathBuf = dir.join(&manifest.binary_file);
         let bytes = std::fs::read(&path).map_err(io(&path))?;
         WindowSet::from_binary(&bytes, &path, manifest)
+    }
+
+    /// The loader on bytes in memory: a manifest's JSON and its `windows.bin`, checked as
+    /// [`load`](WindowSet::load) checks them (errors name `windows.bin`).
+    ///
+    /// # Errors
+    /// As [`WindowSet::load`].
+    pub fn from_bytes(manifest: &[u8], binary: &[u8]) -> Result<WindowSet, WindowError> {
+        let m = parse_manifest(manifest, PathBuf::from(MANIFEST_FILE))?;
+        m.config.validate()?;
+        WindowSet::from_binary(binary, Path::new(BINARY_FILE), m)
     }
 
     fn from_binary(bytes: &[u8], path: &Path, m: WindowManifest) -> Result<WindowSet, WindowError> {

@@ -12,7 +12,8 @@ use pia_msgs::{Clock, Header, LaserScan, Odometry, PoseStamped, Time, WrenchStam
 /// A service whose wall clock reads `wall_s`.
 fn service(cfg: ServiceConfig, wall_s: f64) -> Service {
     let window = WindowConfig { map_cells: 20, ..WindowConfig::default() };
-    let artifact = Artifact::untrained(CnnLstmConfig::new().with_map_cells(20), "t", pia_dataset::LAYOUT_VERSION, &Device::flex());
+    let artifact =
+        Artifact::untrained(CnnLstmConfig::new().with_map_cells(20), "t", pia_dataset::LAYOUT_VERSION, &Device::flex());
     let wall = (wall_s * 1e9) as i64;
     Service::new(artifact, window, cfg).unwrap().with_clock(ServiceClock::system().with_wall(move || Some(wall)))
 }
