@@ -406,6 +406,10 @@ fn stopping_the_controller_stops_the_robot_within_its_watchdog() {
             _ => None,
         })
         .collect();
+    // The lab saw the controller's liveliness go and stopped the base then, not at its watchdog.
+    assert_eq!(r["live"]["controller_lost"], 1, "{r:#}");
+    let lost_s = r["live"]["controller_lost_at_s"].as_f64().unwrap();
+    assert!(lost_s - last_cmd as f64 * 1e-9 < 0.5, "stopped at {lost_s} s, last command at {} s", last_cmd as f64 * 1e-9);
     // Moving before the controller died, ...
     assert!(odom.iter().any(|&(dt, v, _)| dt < 0.0 && v.abs() > 0.1), "the robot never moved");
     // ... and at rest from the watchdog (0.5 s) plus the braking time on.

@@ -3,11 +3,15 @@
 use std::collections::BTreeMap;
 
 use nalgebra::Vector3;
-use pia_forcemodel::{Pose2, Vec2, WrenchReading, eq10_human_force_at_c};
+use pia_forcemodel::{Limits, Pose2, Vec2, WrenchReading, eq10_human_force_at_c};
 use pia_msgs::LaserScan;
 use pia_window::Feature;
 
 use crate::message::RunMessage;
+
+/// A header stamp further than this from its message's log time is counted as off [ns]
+/// (a clock a day off, a stamp from another epoch); the log time orders the frames.
+pub const STAMP_SKEW_NS: u64 = 60_000_000_000;
 use crate::read::{ReadError, RunReader};
 use crate::window_config::{GapPolicy, N_SCALARS, WindowConfig};
 use crate::window_error::WindowError;
@@ -31,6 +35,11 @@ pub(crate) struct RunFrames {
     pub truncated: bool,
     /// Messages that did not decode (skipped).
     pub undecodable: u64,
+    /// Messages with a finite value beyond [`pia_forcemodel::LIMITS`] (skipped).
+    pub implausible: u64,
+    /// Messages whose header stamp is more than [`STAMP_SKEW_NS`] from their log time
+    /// (counted; the log time is used).
+    pub stamps_off: u64,
     /// The run had no goal topic; the goal given from outside (a log sheet) was used.
     pub goal_from_sheet: bool,
     /// The run had no environment-force topic: it was recomputed ([`crate::recompute`]).
@@ -258,7 +267,14 @@ pub(crate) fn extract(
         at: format!("log time {:.3} s", t as f64 * 1e-9),
         field: field.to_owned(),
     };
+    let limits = pia_forcemodel::LIMITS;
     for item in reader.messages(&wanted) {
+        if let Ok(m) = &item
+            && let Some(stamp) = m.msg.stamp()
+            && (stamp.to_nanos() as i128 - i128::from(m.log_time_ns)).unsigned_abs() > u128::from(STAMP_SKEW_NS)
+        {
+            frames.stamps_off += 1;
+        }
         let m = match item {
             Ok(m) => m,
             Err(ReadError::Truncated { .. }) => {
@@ -280,14 +296,31 @@ pub(crate) fn extract(
                 if ![pose.x, pose.y, pose.yaw, linear, angular].iter().all(|v| v.is_finite()) {
                     return Err(non_finite(t, &format!("odometry on {}", topics.odom)));
                 }
+                if !limits.coordinates(&[pose.x, pose.y])
+                    || linear.abs() > limits.linear_mps
+                    || angular.abs() > limits.angular_rps
+                {
+                    frames.implausible += 1;
+                    continue;
+                }
                 series.odom.push(OdomSample { t, pose, linear, angular });
             }
-            RunMessage::Scan(s) => series.scans.push((t, s)),
+            RunMessage::Scan(s) => {
+                if s.ranges.len() > limits.beams || !Limits::within(f64::from(s.range_max), limits.range_m) {
+                    frames.implausible += 1;
+                    continue;
+                }
+                series.scans.push((t, s));
+            }
             RunMessage::WristFt(w) => {
                 let f = &w.wrench.force;
                 let v = Vector3::new(f.x, f.y, f.z);
                 if !v.iter().all(|x| x.is_finite()) {
                     return Err(non_finite(t, &format!("force on {}", topics.wrist_ft)));
+                }
+                if !limits.forces(&[v.x, v.y, v.z]) {
+                    frames.implausible += 1;
+                    continue;
                 }
                 series.wrench.push((t, v));
             }
@@ -295,6 +328,10 @@ pub(crate) fn extract(
                 let v = Vec2::new(w.wrench.force.x, w.wrench.force.y);
                 if !finite2(&v) {
                     return Err(non_finite(t, &format!("force on {}", topics.env_force)));
+                }
+                if !limits.forces(&[v.x, v.y]) {
+                    frames.implausible += 1;
+                    continue;
                 }
                 series.env.push((t, v));
             }
@@ -308,6 +345,10 @@ pub(crate) fn extract(
                 let v = Vec2::new(g.pose.position.x, g.pose.position.y);
                 if !finite2(&v) {
                     return Err(non_finite(t, &format!("position on {}", topics.goal)));
+                }
+                if !limits.coordinates(&[v.x, v.y]) {
+                    frames.implausible += 1;
+                    continue;
                 }
                 series.goal.push((t, v));
             }

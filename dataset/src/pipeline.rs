@@ -76,6 +76,12 @@ impl fmt::Display for WindowReport {
         if c.undecodable_messages > 0 {
             writeln!(f, "  undecodable messages skipped: {}", c.undecodable_messages)?;
         }
+        if c.implausible_messages > 0 {
+            writeln!(f, "  implausible messages skipped (beyond the plausibility limits): {}", c.implausible_messages)?;
+        }
+        if c.stamps_off > 0 {
+            writeln!(f, "  messages whose stamp is over a minute from their log time (log time used): {}", c.stamps_off)?;
+        }
         for r in &self.truncated_runs {
             writeln!(f, "  truncated run (recovered part used): {r}")?;
         }

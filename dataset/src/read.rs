@@ -694,7 +694,7 @@ impl RunReader {
                 op::FOOTER => {
                     wire::footer(record.body).map_err(damaged)?;
                     let tail = bytes.get(record.end..).unwrap_or_default();
-                    if let Some(after) = tail.strip_prefix(&MAGIC[..]) {
+                    if let Some(after) = tail.strip_prefix(MAGIC) {
                         // Garbage after the end is named as such: the run itself is whole.
                         self.trailing_bytes = after.len() as u64;
                         if !after.is_empty() {

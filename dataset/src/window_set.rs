@@ -51,6 +51,12 @@ pub struct RunSummary {
     pub frames_missing: BTreeMap<String, u64>,
     /// Messages that did not decode and were skipped.
     pub undecodable_messages: u64,
+    /// Messages with a finite value beyond the plausibility limits, skipped.
+    #[serde(default)]
+    pub implausible_messages: u64,
+    /// Messages whose header stamp is more than a minute from their log time (counted).
+    #[serde(default)]
+    pub stamps_off: u64,
     /// HDF5 import: the case id of each of its windows, in window order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub case_ids: Vec<String>,
@@ -75,6 +81,8 @@ impl RunSummary {
             frames_repaired: 0,
             frames_missing: BTreeMap::new(),
             undecodable_messages: 0,
+            implausible_messages: 0,
+            stamps_off: 0,
             case_ids: Vec::new(),
             notes: Vec::new(),
         }
@@ -112,6 +120,12 @@ pub struct Counts {
     pub frames_missing: BTreeMap<String, u64>,
     /// Messages that did not decode and were skipped.
     pub undecodable_messages: u64,
+    /// Messages beyond the plausibility limits, skipped.
+    #[serde(default)]
+    pub implausible_messages: u64,
+    /// Messages whose header stamp is more than a minute from their log time.
+    #[serde(default)]
+    pub stamps_off: u64,
 }
 
 /// A batch for the trainer (see [`WindowSet::fill_batch`] for the layout).
@@ -374,6 +388,8 @@ impl WindowSet {
         summary.frames_repaired = f.repaired.iter().filter(|r| **r).count() as u64;
         summary.frames_missing = f.missing.clone();
         summary.undecodable_messages = f.undecodable;
+        summary.implausible_messages = f.implausible;
+        summary.stamps_off = f.stamps_off;
         self.runs.push(summary);
         Ok(())
     }
@@ -478,6 +494,8 @@ impl WindowSet {
             c.repaired += r.repaired;
             c.frames_repaired += r.frames_repaired;
             c.undecodable_messages += r.undecodable_messages;
+            c.implausible_messages += r.implausible_messages;
+            c.stamps_off += r.stamps_off;
             for (topic, n) in &r.frames_missing {
                 *c.frames_missing.entry(topic.clone()).or_default() += n;
             }

@@ -208,6 +208,23 @@ fn a_nan_reading_names_the_run_and_the_time() {
 }
 
 #[test]
+fn an_absurd_reading_is_skipped_and_counted_not_windowed() {
+    let dir = temp_dir("huge");
+    let clean = WindowSet::build_from_runs(&[&write_run(&dir, "clean.mcap", &RunSpec::default())], &one_split()).unwrap();
+    let path = write_run(&dir, "huge.mcap", &RunSpec { huge_force_at: Some(12), ..RunSpec::default() });
+    let set = WindowSet::build_from_runs(&[&path], &one_split()).unwrap();
+    assert_eq!(set.runs()[0].implausible_messages, 1);
+    assert_eq!(clean.runs()[0].implausible_messages, 0);
+    // The frame without its reading is repaired from the one before: no 1e308 N reaches a window.
+    for w in 0..set.len() {
+        for frame in set.raw_past_scalars(w).unwrap() {
+            assert!(frame.iter().all(|v| v.abs() < 1.0e6), "window {w}: {frame:?}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
 fn merge_shifts_indices_and_recomputes_the_normalisation() {
     let dir = temp_dir("merge");
     let a = build(&dir, &RunSpec { volunteer: "v01".into(), ..RunSpec::default() }, &one_split());

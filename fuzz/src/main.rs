@@ -34,10 +34,11 @@ struct Args {
 fn main() -> Result<()> {
     let a = Args::parse();
     let targets = if a.target.is_empty() { Target::ALL.to_vec() } else { a.target.clone() };
+    let budget = Duration::try_from_secs_f64(a.seconds).map_err(|e| anyhow::anyhow!("--seconds {}: {e}", a.seconds))?;
     let mut failed = 0;
     for t in targets {
         let corpus = read_dir_files(&a.corpus.join(t.name()));
-        let r = campaign(t, &corpus, a.execs, Duration::from_secs_f64(a.seconds.max(0.0)), a.seed);
+        let r = campaign(t, &corpus, a.execs, budget, a.seed);
         println!(
             "{:<7} {:>11} inputs in {:>7.1} s ({:>9.0}/s), {} seeds, {} failed",
             t.name(),

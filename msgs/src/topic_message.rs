@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 
 use crate::{
-    ButtonCommand, CdrError, ForcePrediction, LaserScan, Odometry, PoseStamped, RosMessage, RunInfo, StringMsg, TFMessage,
+    ButtonCommand, CdrError, ForcePrediction, LaserScan, Odometry, PoseStamped, RosMessage, RunInfo, StringMsg, TFMessage, Time,
     Topics, Twist, WrenchStamped,
 };
 
@@ -48,6 +48,19 @@ pub enum RunMessage {
 }
 
 impl RunMessage {
+    /// The header stamp, for the messages that have a header.
+    pub fn stamp(&self) -> Option<Time> {
+        Some(match self {
+            RunMessage::Scan(m) => m.header.stamp,
+            RunMessage::WristFt(m) | RunMessage::EnvForce(m) => m.header.stamp,
+            RunMessage::Odom(m) => m.header.stamp,
+            RunMessage::Goal(m) | RunMessage::HumanPose(m) | RunMessage::RobotPose(m) => m.header.stamp,
+            RunMessage::Buttons(m) => m.header.stamp,
+            RunMessage::Prediction(m) => m.header.stamp,
+            _ => return None,
+        })
+    }
+
     /// The topic kind of this message (`None` for [`RunMessage::Other`]).
     pub fn kind(&self) -> Option<TopicKind> {
         Some(match self {

@@ -37,6 +37,8 @@ pub struct RunSpec {
     pub force_offset: f64,
     /// A tick whose wrist reading is NaN.
     pub nan_force_at: Option<usize>,
+    /// A tick whose wrist reading is finite but absurd (1e308 N).
+    pub huge_force_at: Option<usize>,
     /// Record `/cmd_vel` as `std_msgs/String` (a topic of another type than pia's).
     pub odd_cmd_vel: bool,
 }
@@ -53,6 +55,7 @@ impl Default for RunSpec {
             volunteer: "v01".into(),
             force_offset: 0.0,
             nan_force_at: None,
+            huge_force_at: None,
             odd_cmd_vel: false,
         }
     }
@@ -151,6 +154,9 @@ pub fn run_bytes(spec: &RunSpec) -> Vec<u8> {
             let [mut fx, fy, fz] = sensor_force(spec, k);
             if spec.nan_force_at == Some(k) {
                 fx = f64::NAN;
+            }
+            if spec.huge_force_at == Some(k) {
+                fx = 1.0e308;
             }
             let w = WrenchStamped {
                 header: header(tn, "wrist_right_ft_link"),
