@@ -106,12 +106,12 @@ pub enum RunnerError {
         /// What went wrong.
         reason: String,
     },
-    /// A figure or the report could not be written.
-    #[error("report: {0}")]
-    Report(String),
+    /// The statistics could not be serialised.
+    #[error("report: serialising the statistics")]
+    Report(#[source] serde_json::Error),
     /// The thread pool could not be built.
-    #[error("threads: {0}")]
-    Threads(String),
+    #[error("threads")]
+    Threads(#[source] rayon::ThreadPoolBuildError),
 }
 
 pub(crate) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunnerError + '_ {
@@ -532,7 +532,7 @@ pub fn run_plan_with(
     let results: Vec<Result<RunRecord, RunnerError>> = if jobs == 1 {
         runs.iter().map(one).collect()
     } else {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().map_err(|e| RunnerError::Threads(e.to_string()))?;
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().map_err(RunnerError::Threads)?;
         pool.install(|| runs.par_iter().map(one).collect())
     };
     let wall_s = start.elapsed().as_secs_f64();
@@ -543,7 +543,7 @@ pub fn run_plan_with(
     std::fs::write(&csv_path, results_csv(&records)).map_err(io_err(&csv_path))?;
     let stats = compute_stats(plan, &records, executor.name())?;
     let stats_path = out_dir.join("stats.json");
-    let json = serde_json::to_string_pretty(&stats).map_err(|e| RunnerError::Report(e.to_string()))?;
+    let json = serde_json::to_string_pretty(&stats).map_err(RunnerError::Report)?;
     std::fs::write(&stats_path, json + "\n").map_err(io_err(&stats_path))?;
     Ok(PlanResults { plan: plan.clone(), records, stats, out_dir: out_dir.to_path_buf(), wall_s })
 }

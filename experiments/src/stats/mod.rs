@@ -95,6 +95,9 @@ pub enum StatsError {
     /// A numerical routine did not converge.
     #[error("numerical failure: {0}")]
     Numerical(String),
+    /// The regularised incomplete beta function refused its arguments.
+    #[error("incomplete beta function")]
+    Beta(#[from] statrs::function::beta::BetaFuncError),
 }
 
 /// Checks that every value is finite.
@@ -146,7 +149,7 @@ pub(crate) fn f_sf(f: f64, df1: f64, df2: f64) -> Result<f64, StatsError> {
         return Ok(0.0);
     }
     let x = df2 / (df2 + df1 * f);
-    statrs::function::beta::checked_beta_reg(df2 / 2.0, df1 / 2.0, x).map_err(|e| StatsError::Numerical(e.to_string()))
+    Ok(statrs::function::beta::checked_beta_reg(df2 / 2.0, df1 / 2.0, x)?)
 }
 
 /// Mean and sum of squared deviations (two-pass).

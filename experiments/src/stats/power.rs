@@ -68,8 +68,7 @@ pub fn noncentral_f_cdf(x: f64, df1: f64, df2: f64, lambda: f64) -> Result<f64, 
         if w < 1e-300 {
             continue;
         }
-        let ib = statrs::function::beta::checked_beta_reg(df1 / 2.0 + jf, df2 / 2.0, y)
-            .map_err(|e| StatsError::Numerical(e.to_string()))?;
+        let ib = statrs::function::beta::checked_beta_reg(df1 / 2.0 + jf, df2 / 2.0, y)?;
         sum += w * ib;
     }
     Ok(sum.clamp(0.0, 1.0))
