@@ -519,6 +519,9 @@ fn garbage_and_nan_on_every_key_are_counted_and_survived() {
     let err = ask(serde_json::to_vec(&serde_json::json!({ "frames": &frames[..3] })).unwrap()).unwrap_err();
     assert!(err.contains("20 frames"), "{err}");
     assert!(ask(b"not json".to_vec()).unwrap_err().contains("not a window"));
+    // A query past the size limit is refused without being read.
+    let huge = ask(vec![b' '; pia_live::MAX_QUERY_BYTES + 1]).unwrap_err();
+    assert!(huge.contains("over the") && huge.contains("refused unread"), "{huge}");
     p.interrupt();
     c.interrupt();
     // Exactly the payloads that do not decode as their key's type are counted as such.

@@ -27,7 +27,7 @@ pub use control::{ControlCounters, ControlOptions, ControlReport, run_controller
 pub use keys::{CONTROLLER_TOKEN_PREFIX, PREDICT_QUERY_KEY, PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of, robot_of};
 pub use lockstep::{Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
 pub use net::{DEFAULT_ENDPOINT, Mode, ZenohOptions, open_rendezvous, wait_for_peers};
-pub use serve::{ServeOptions, run_service};
+pub use serve::{MAX_QUERY_BYTES, ServeOptions, run_service};
 pub use sim::{SimLiveCounters, SimLiveOptions, run_live_episode};
 
 /// Why a live process cannot go on. Every variant keeps the error it came from

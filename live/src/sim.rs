@@ -82,6 +82,10 @@ pub struct SimLiveCounters {
     pub hellos: u64,
     /// Protocol messages (hello answers, tick answers, diagnostics) that did not decode.
     pub bad_protocol: u64,
+    /// Tick answers and diagnostics stamped ahead of the lab's own clock (forged: the lab
+    /// is the clock), refused so they never stand for a tick not yet run.
+    #[serde(default)]
+    pub future_stamps: u64,
     /// Times the last controller's liveliness token disappeared; the base was stopped
     /// at once each time (not at its watchdog).
     #[serde(default)]
@@ -348,6 +352,19 @@ struct State {
 }
 
 impl State {
+    /// `stamp_ns` if it is not ahead of the lab's clock `now_ns` by more than a tick
+    /// (the lab is the clock: a later stamp is forged); counted otherwise.
+    fn not_ahead(&mut self, stamp_ns: i64, now_ns: u64) -> Option<u64> {
+        const TICK_NS: u64 = 100_000_000;
+        match u64::try_from(stamp_ns) {
+            Ok(t) if t <= now_ns.saturating_add(TICK_NS) => Some(t),
+            _ => {
+                self.counters.future_stamps += 1;
+                None
+            }
+        }
+    }
+
     fn hello(&mut self, publisher: &zenoh::pubsub::Publisher<'static>) {
         self.hello_seq += 1;
         self.rehello = false;
@@ -413,8 +430,8 @@ impl State {
                                     world.record_tick(v.get("fallback").is_some_and(|f| !f.is_null()));
                                     if let Some(t) = v.get("t").and_then(serde_json::Value::as_f64)
                                         && let Ok(t) = Time::from_secs_f64(t)
+                                        && let Some(t) = self.not_ahead(t.to_nanos(), world.time_ns())
                                     {
-                                        let t = u64::try_from(t.to_nanos()).unwrap_or(0);
                                         self.newest_diag_ns = Some(self.newest_diag_ns.unwrap_or(0).max(t));
                                         if v.get("env_force_norm").is_some_and(|e| !e.is_null()) {
                                             self.newest_env_diag_ns = Some(self.newest_env_diag_ns.unwrap_or(0).max(t));
@@ -444,9 +461,11 @@ impl State {
                 },
                 Event::Status(b) => match lockstep::decode::<TickStatus>(&b, "tick status") {
                     Ok(s) => {
-                        self.counters.prediction_answers += 1;
-                        if self.newest_status.as_ref().is_none_or(|n| s.stamp_ns >= n.stamp_ns) {
-                            self.newest_status = Some(s);
+                        if self.not_ahead(i64::try_from(s.stamp_ns).unwrap_or(i64::MAX), world.time_ns()).is_some() {
+                            self.counters.prediction_answers += 1;
+                            if self.newest_status.as_ref().is_none_or(|n| s.stamp_ns >= n.stamp_ns) {
+                                self.newest_status = Some(s);
+                            }
                         }
                     }
                     Err(_) => self.counters.bad_protocol += 1,
