@@ -64,6 +64,10 @@ pub(crate) fn open(path: &Path) -> Result<RunReader, ReadError> {
     if meta.is_dir() {
         return open_folder(path);
     }
+    if !meta.is_file() {
+        // A device or a pipe would read for ever (or until memory runs out).
+        return Err(ReadError::NotAFile { path: path.to_owned() });
+    }
     let bytes = std::fs::read(path).map_err(|source| ReadError::Io { path: path.to_owned(), source })?;
     from_file_bytes(path, bytes, "")
 }

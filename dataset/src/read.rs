@@ -24,6 +24,12 @@ pub enum ReadError {
         /// What the OS said.
         source: std::io::Error,
     },
+    /// The path is neither a regular file nor a folder (a device, a pipe, a socket).
+    #[error("{}: not a regular file or a rosbag2 folder", path.display())]
+    NotAFile {
+        /// The path.
+        path: PathBuf,
+    },
     /// The bytes do not start with the MCAP magic.
     #[error("not a recording: it does not start with the MCAP magic (89 4d 43 41 50 30 0d 0a), an SQLite header or a zstd frame")]
     NotMcap,

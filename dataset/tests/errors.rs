@@ -53,6 +53,14 @@ fn not_an_mcap_file() {
 }
 
 #[test]
+fn a_device_is_refused_not_read_for_ever() {
+    match RunReader::open(std::path::Path::new("/dev/zero")) {
+        Err(ReadError::NotAFile { path }) => assert_eq!(path, std::path::Path::new("/dev/zero")),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
 fn a_missing_file_is_io_with_its_path() {
     let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("no_such_run.mcap");
     match RunReader::open(&path) {

@@ -228,7 +228,11 @@ impl Process<'_> {
             },
             Event::Status(b) => match lockstep::decode::<TickStatus>(&b, "tick status") {
                 Ok(s) => {
-                    if self.newest_status.as_ref().is_none_or(|n| s.stamp_ns >= n.stamp_ns) {
+                    // A tick answer stamped beyond the followed clock answers no tick yet run.
+                    let ahead = self.clock.now().is_some_and(|now| s.stamp_ns as f64 * 1e-9 > now + self.opts.period_s.max(1e-3));
+                    if ahead {
+                        c.0.refused += 1;
+                    } else if self.newest_status.as_ref().is_none_or(|n| s.stamp_ns >= n.stamp_ns) {
                         self.newest_status = Some(s);
                     }
                 }
