@@ -612,8 +612,9 @@ impl ControlNode {
         if let Err(e) = msg.validate() {
             return self.malformed(NodeError::BadPrediction(e));
         }
-        let forces: Vec<f64> = msg.force_x.iter().chain(&msg.force_y).map(|v| f64::from(*v)).collect();
-        self.plausible("prediction", "force", &forces, LIMITS.force_n)?;
+        // The largest component stands for all of them: no copy at 10 Hz.
+        let largest = msg.force_x.iter().chain(&msg.force_y).fold(0.0_f64, |m, v| m.max(f64::from(*v).abs()));
+        self.plausible("prediction", "force", &[largest], LIMITS.force_n)?;
         let t = self.stamp("prediction", &msg.header.stamp)?;
         self.order("prediction", &self.prediction.as_ref().map(|(t, _)| (*t, ())), t)?;
         self.prediction = Some((t, msg.clone()));

@@ -126,6 +126,16 @@ pub(crate) fn decompress_lz4(data: &[u8], limit: u64) -> Result<Vec<u8>, Decompr
     read_limited("lz4", lz4_flex::frame::FrameDecoder::new(data), limit)
 }
 
+/// Inflates compressed records by their MCAP compression name, refusing more than
+/// `limit` bytes (`None`: a compression pia does not read).
+pub(crate) fn inflate(compression: &str, data: &[u8], limit: u64) -> Option<Result<Vec<u8>, DecompressError>> {
+    match compression {
+        "zstd" => Some(decompress_zstd(data, limit)),
+        "lz4" => Some(decompress_lz4(data, limit)),
+        _ => None,
+    }
+}
+
 fn read_limited(codec: &'static str, reader: impl Read, limit: u64) -> Result<Vec<u8>, DecompressError> {
     let mut out = Vec::new();
     reader.take(limit.saturating_add(1)).read_to_end(&mut out).map_err(|source| DecompressError::Codec { codec, source })?;

@@ -200,12 +200,7 @@ fn inflate_chunks(bytes: &[u8]) -> BTreeMap<usize, Result<Vec<u8>, DecompressErr
     }
     let inflate = |(offset, compression, data, size): &(usize, String, &[u8], u64)| {
         let limit = (*size).min(crate::bag::MAX_DECOMPRESSED);
-        let out = match compression.as_str() {
-            "zstd" => crate::bag::decompress_zstd(data, limit),
-            "lz4" => crate::bag::decompress_lz4(data, limit),
-            _ => return None,
-        };
-        Some((*offset, out))
+        crate::bag::inflate(compression, data, limit).map(|out| (*offset, out))
     };
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(jobs.len());
     let per = jobs.len().div_ceil(threads);
@@ -767,25 +762,20 @@ impl RunReader {
         let chunk = wire::chunk(record.body).map_err(damaged)?;
         let limit = chunk.uncompressed_size.min(crate::bag::MAX_DECOMPRESSED);
         let owned;
-        let records: &[u8] = match (chunk.compression.as_str(), inflated) {
-            ("", _) => chunk.records,
-            ("zstd" | "lz4", Some(done)) => {
-                owned = done.map_err(|e| damaged(format!("{}: {e}", chunk.compression)))?;
-                &owned
-            }
-            ("zstd", None) => {
-                owned = crate::bag::decompress_zstd(chunk.records, limit).map_err(|e| damaged(format!("zstd: {e}")))?;
-                &owned
-            }
-            ("lz4", None) => {
-                owned = crate::bag::decompress_lz4(chunk.records, limit).map_err(|e| damaged(format!("lz4: {e}")))?;
-                &owned
-            }
-            (other, _) => {
+        let records: &[u8] = if chunk.compression.is_empty() {
+            chunk.records
+        } else {
+            let Some(done) = inflated.or_else(|| crate::bag::inflate(&chunk.compression, chunk.records, limit)) else {
                 return Err(Stop::Fatal(ReadError::Mcap(format!(
-                    "the chunk at offset {at} is compressed with {other:?}; pia reads uncompressed, zstd and lz4 chunks"
+                    "the chunk at offset {at} is compressed with {:?}; pia reads uncompressed, zstd and lz4 chunks",
+                    chunk.compression
                 ))));
-            }
+            };
+            owned = done.map_err(|e| {
+                let reason = std::error::Error::source(&e).map(|s| format!(": {s}")).unwrap_or_default();
+                damaged(format!("{e}{reason}"))
+            })?;
+            &owned
         };
         if chunk.uncompressed_size != records.len() as u64 {
             return Err(damaged(format!(

@@ -28,23 +28,16 @@ pub(crate) fn chunk_is_sound(body: &[u8]) -> bool {
     }
     let limit = chunk.uncompressed_size.min(crate::bag::MAX_DECOMPRESSED);
     let inflated;
-    let records: &[u8] = match chunk.compression.as_str() {
-        "" => chunk.records,
-        "zstd" => match crate::bag::decompress_zstd(chunk.records, limit) {
-            Ok(v) => {
+    let records: &[u8] = if chunk.compression.is_empty() {
+        chunk.records
+    } else {
+        match crate::bag::inflate(&chunk.compression, chunk.records, limit) {
+            Some(Ok(v)) => {
                 inflated = v;
                 &inflated
             }
-            Err(_) => return false,
-        },
-        "lz4" => match crate::bag::decompress_lz4(chunk.records, limit) {
-            Ok(v) => {
-                inflated = v;
-                &inflated
-            }
-            Err(_) => return false,
-        },
-        _ => return false,
+            _ => return false,
+        }
     };
     records.len() as u64 == chunk.uncompressed_size
         && (chunk.uncompressed_crc == 0 || chunk.uncompressed_crc == crc32fast::hash(records))

@@ -464,7 +464,11 @@ impl Service {
             return Err(InputError::BadStamp { robot: robot.into(), kind, source });
         }
         let step = self.cfg.max_clock_step_s;
-        let state = self.robots.entry(robot.to_string()).or_default();
+        // Admitted already; a robot's name is copied only when it is new (every input comes here).
+        if !self.robots.contains_key(robot) {
+            self.robots.insert(robot.to_string(), RobotState::default());
+        }
+        let Some(state) = self.robots.get_mut(robot) else { return Ok(()) };
         if let ServiceInput::Clock(c) = input {
             let guard = state.clock_guard.get_or_insert_with(|| ClockGuard::new(step, 3));
             return match guard.accept(c.clock.to_secs_f64()) {
