@@ -257,7 +257,7 @@ pub fn load_params(path: Option<&PathBuf>) -> Result<Params> {
     match path {
         None => Ok(Params::default()),
         Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            let text = pia_files::read_text(p, pia_files::Kind::Config)?;
             Params::from_toml_str(&text).with_context(|| format!("in {}", p.display()))
         }
     }

@@ -26,8 +26,9 @@ pub fn device(name: &str) -> Result<Device> {
 pub fn window_config(path: Option<&Path>) -> Result<WindowConfig> {
     let cfg: WindowConfig = match path {
         None => WindowConfig::default(),
-        Some(p) => toml::from_str(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
-            .with_context(|| format!("in {}", p.display()))?,
+        Some(p) => {
+            toml::from_str(&pia_files::read_text(p, pia_files::Kind::Config)?).with_context(|| format!("in {}", p.display()))?
+        }
     };
     cfg.validate()?;
     Ok(cfg)

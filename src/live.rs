@@ -65,8 +65,9 @@ impl ZenohArgs {
 fn load_topics(path: Option<&Path>) -> Result<Topics> {
     match path {
         None => Ok(Topics::default()),
-        Some(p) => toml::from_str(&std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
-            .with_context(|| format!("in {}", p.display())),
+        Some(p) => {
+            toml::from_str(&pia_files::read_text(p, pia_files::Kind::Config)?).with_context(|| format!("in {}", p.display()))
+        }
     }
 }
 

@@ -3,7 +3,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 fn pia(args: &[&str]) -> Output {
@@ -16,11 +16,9 @@ fn ok(args: &[&str]) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pia-learn-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh folder for one test, removed when the test ends (passed or failed).
+fn tmp(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("pia-learn-{name}-")).tempdir().unwrap()
 }
 
 fn s(p: &Path) -> &str {
@@ -44,7 +42,8 @@ fn check_contract(ev: &serde_json::Value, names: &[&str]) {
 
 #[test]
 fn windows_baselines_training_and_evaluation_end_to_end() {
-    let d = tmp("e2e");
+    let d_tmp = tmp("e2e");
+    let d = d_tmp.path().to_path_buf();
     let (runs, win, model, eval) = (d.join("runs"), d.join("windows"), d.join("model"), d.join("eval"));
     ok(&["simulate", "--scenario", "1", "--volunteers", "4", "--runs", "1", "--seed", "5", "--out", s(&runs)]);
     let report = ok(&["dataset", "build", "--runs", s(&runs), "--out", s(&win)]);
@@ -93,7 +92,8 @@ fn windows_baselines_training_and_evaluation_end_to_end() {
 
 #[test]
 fn import_h5_and_bad_input() {
-    let d = tmp("h5");
+    let d_tmp = tmp("h5");
+    let d = d_tmp.path().to_path_buf();
     let win = d.join("windows");
     let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("dataset/tests/fixtures/public_layout.h5");
     let out = ok(&["dataset", "import-h5", s(&fixture), "--split", "train", "--out", s(&win)]);

@@ -29,11 +29,9 @@ const PIA: &str = env!("CARGO_BIN_EXE_pia");
 /// A deadline only a real failure exceeds (a loaded 2-core machine included).
 const PATIENCE: Duration = Duration::from_secs(300);
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pia-live-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh folder for one test, removed when the test ends (passed or failed).
+fn tmp(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("pia-live-{name}-")).tempdir().unwrap()
 }
 
 /// An untrained CNN-LSTM artifact (the plumbing does not care what it learned).
@@ -42,7 +40,11 @@ fn model() -> &'static Path {
     DIR.get_or_init(|| {
         use burn::tensor::Device;
         use pia_model::{ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstmConfig, Normalisation};
-        let dir = tmp("model");
+        // Shared by every test of this process (a static is never dropped): under the
+        // target folder, replaced by the next run, not left in the system's temp folder.
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("live-e2e-model");
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
         let device = Device::flex();
         let cfg = CnnLstmConfig::new();
         let model = cfg.init(&device);
@@ -135,12 +137,14 @@ struct Lab {
     session: zenoh::Session,
     endpoint: String,
     dir: PathBuf,
+    _tmp: tempfile::TempDir,
 }
 
 impl Lab {
     fn new(name: &str) -> Lab {
         let (session, endpoint) = pia_live::open_rendezvous(0).unwrap();
-        Lab { session, endpoint, dir: tmp(name) }
+        let t = tmp(name);
+        Lab { session, endpoint, dir: t.path().to_path_buf(), _tmp: t }
     }
 
     fn serve(&self, extra: &[&str]) -> Proc {

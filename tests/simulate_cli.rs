@@ -3,18 +3,16 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 fn pia(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_pia")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().expect("run pia")
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pia-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A fresh folder for one test, removed when the test ends (passed or failed).
+fn tmp(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("pia-{name}-")).tempdir().unwrap()
 }
 
 fn simulate(out: &Path, seed: &str) -> serde_json::Value {
@@ -26,7 +24,8 @@ fn simulate(out: &Path, seed: &str) -> serde_json::Value {
 
 #[test]
 fn simulate_writes_runs_and_a_manifest_that_keeps_its_contract() {
-    let out = tmp("sim-a");
+    let out_tmp = tmp("sim-a");
+    let out = out_tmp.path().to_path_buf();
     let m = simulate(&out, "7");
     let runs = m["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 4);
@@ -74,7 +73,8 @@ fn simulate_writes_runs_and_a_manifest_that_keeps_its_contract() {
 
 #[test]
 fn same_seed_same_files_byte_for_byte() {
-    let (a, b, c) = (tmp("sim-b1"), tmp("sim-b2"), tmp("sim-b3"));
+    let tmps = (tmp("sim-b1"), tmp("sim-b2"), tmp("sim-b3"));
+    let (a, b, c) = (tmps.0.path().to_path_buf(), tmps.1.path().to_path_buf(), tmps.2.path().to_path_buf());
     let ma = simulate(&a, "11");
     simulate(&b, "11");
     simulate(&c, "12");
@@ -95,7 +95,8 @@ fn same_seed_same_files_byte_for_byte() {
 
 #[test]
 fn inspect_names_a_truncation_and_bad_arguments_are_errors() {
-    let out = tmp("sim-c");
+    let out_tmp = tmp("sim-c");
+    let out = out_tmp.path().to_path_buf();
     let m = simulate(&out, "3");
     let f = out.join(m["runs"][0]["file"].as_str().unwrap());
     let bytes = std::fs::read(&f).unwrap();

@@ -87,8 +87,8 @@ fn scan_example_runs_the_perception_pipeline() {
 
 #[test]
 fn config_overrides_defaults() {
-    let dir = std::env::temp_dir().join(format!("pia-step-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     let cfg = dir.join("slow.toml");
     std::fs::write(&cfg, "[controller]\nv_lin_max = 0.31\na_lin_max = 5.0\n").unwrap();
     let out = pia(&["step", "--input", "examples/step/situation.json", "--config", cfg.to_str().unwrap()]);
@@ -104,8 +104,8 @@ fn config_overrides_defaults() {
 
 #[test]
 fn bad_input_names_the_field_and_prints_nothing_on_stdout() {
-    let dir = std::env::temp_dir().join(format!("pia-step-bad-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     let cases = [
         (r#"{"robot": {"x": 0, "y": 0}, "goal": {"x": 1, "y": 0}, "obstacles": []}"#, "yaw"),
         (r#"{"robot": {"x": 0, "y": 0, "yaw": 0}, "goal": {"x": 1, "y": "NaN"}, "obstacles": []}"#, "goal.y"),
@@ -170,8 +170,8 @@ fn the_input_must_be_one_bounded_regular_file_holding_one_document() {
         assert!(String::from_utf8_lossy(&out.stderr).contains("not a regular file"), "{}", String::from_utf8_lossy(&out.stderr));
         assert!(out.stdout.is_empty());
     }
-    let dir = std::env::temp_dir().join(format!("pia-step-doc-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     let doc = std::fs::read_to_string(root().join("examples/step/situation.json")).unwrap();
     let two = dir.join("two.json");
     std::fs::write(&two, format!("{doc}\n{doc}")).unwrap();

@@ -29,16 +29,8 @@ pub enum StepError {
         message: String,
     },
     /// The document's file cannot be read, or is not a bounded regular file.
-    #[error("{} {reason}", path.display())]
-    Read {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        reason: String,
-        /// What the OS said, when it said something.
-        #[source]
-        source: Option<std::io::Error>,
-    },
+    #[error("the situation document")]
+    Read(#[from] pia_files::FileError),
     /// A number that must be finite is not.
     #[error("{field}: must be a finite number, got {value}")]
     NotFinite {
@@ -97,33 +89,17 @@ pub struct Step {
     pub map: Option<Map>,
 }
 
-/// The most a situation document may hold [bytes] (a scan of the most beams is ~100 kB).
-pub const MAX_DOCUMENT_BYTES: u64 = 16 << 20;
-
 impl Step {
     /// Reads and parses a situation document from a file: a regular file (a device or
-    /// a pipe would read for ever) of at most [`MAX_DOCUMENT_BYTES`]; a relative `map`
-    /// path is taken from the file's folder.
+    /// a pipe would read for ever) of at most 16 MiB (`pia_files::Kind::Document`; a
+    /// scan of the most beams is ~100 kB); a relative `map` path is taken from the
+    /// file's folder.
     ///
     /// # Errors
     /// [`StepError::Read`] for a file that cannot be read, is not a regular file or is
     /// too large; as [`Step::parse`].
     pub fn read(path: &Path) -> Result<Step, StepError> {
-        use std::io::Read as _;
-        let refuse = |reason: String| StepError::Read { path: path.to_owned(), reason, source: None };
-        let io = |e: std::io::Error| StepError::Read { path: path.to_owned(), reason: "cannot be read".into(), source: Some(e) };
-        let meta = std::fs::metadata(path).map_err(io)?;
-        if !meta.is_file() {
-            return Err(refuse("is not a regular file (a folder, a device or a pipe)".into()));
-        }
-        if meta.len() > MAX_DOCUMENT_BYTES {
-            return Err(refuse(format!("has {} bytes, more than a situation document may ({MAX_DOCUMENT_BYTES})", meta.len())));
-        }
-        let mut text = String::new();
-        std::fs::File::open(path).and_then(|f| f.take(MAX_DOCUMENT_BYTES + 1).read_to_string(&mut text)).map_err(io)?;
-        if text.len() as u64 > MAX_DOCUMENT_BYTES {
-            return Err(refuse("grew while it was read".into()));
-        }
+        let text = pia_files::read_text(path, pia_files::Kind::Document)?;
         Step::parse(&text, path.parent().unwrap_or_else(|| Path::new(".")))
     }
 

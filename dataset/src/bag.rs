@@ -68,7 +68,7 @@ pub(crate) fn open(path: &Path) -> Result<RunReader, ReadError> {
         // A device or a pipe would read for ever (or until memory runs out).
         return Err(ReadError::NotAFile { path: path.to_owned() });
     }
-    let bytes = std::fs::read(path).map_err(|source| ReadError::Io { path: path.to_owned(), source })?;
+    let bytes = pia_files::read(path, pia_files::Kind::Recording)?;
     from_file_bytes(path, bytes, "")
 }
 
@@ -169,15 +169,11 @@ pub enum DecompressError {
 
 fn open_folder(dir: &Path) -> Result<RunReader, ReadError> {
     let meta_path = dir.join("metadata.yaml");
-    let text = match std::fs::read_to_string(&meta_path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Err(bag_err(
-                dir,
-                "a folder without metadata.yaml is not a rosbag2 bag (give the .mcap or .db3 file, or the bag's folder)",
-            ));
-        }
-        Err(source) => return Err(ReadError::Io { path: meta_path, source }),
+    let Some(text) = pia_files::read_text_if_exists(&meta_path, pia_files::Kind::Config)? else {
+        return Err(bag_err(
+            dir,
+            "a folder without metadata.yaml is not a rosbag2 bag (give the .mcap or .db3 file, or the bag's folder)",
+        ));
     };
     let meta: MetadataFile =
         serde_yaml::from_str(&text).map_err(|source| ReadError::BagMetadata { path: meta_path.clone(), source })?;
@@ -206,12 +202,12 @@ fn open_folder(dir: &Path) -> Result<RunReader, ReadError> {
             return Err(bag_err(&meta_path, format!("split {rel:?} is outside the bag's folder")));
         }
         let file: PathBuf = dir.join(rel_path);
-        let bytes = match std::fs::read(&file) {
+        let bytes = match pia_files::read(&file, pia_files::Kind::Recording) {
             Ok(b) => b,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            Err(e) if e.is_not_found() => {
                 return Err(bag_err(&meta_path, format!("lists split {rel:?}, which is not in the folder")));
             }
-            Err(source) => return Err(ReadError::Io { path: file, source }),
+            Err(e) => return Err(e.into()),
         };
         if mode == Compression::File && !bytes.starts_with(&ZSTD_MAGIC) {
             return Err(bag_err(&file, "metadata.yaml says file-level zstd, the file is not a zstd frame"));

@@ -92,7 +92,8 @@ struct Case {
 /// infinite force, velocity or distance; [`WindowError::Config`].
 pub fn import_h5(path: &Path, split: Split, cfg: &WindowConfig) -> Result<WindowSet, WindowError> {
     cfg.validate()?;
-    std::fs::metadata(path).map_err(|source| WindowError::Io { path: path.to_owned(), source })?;
+    // The HDF5 reader opens the file itself: a bounded regular file first.
+    pia_files::check(path, pia_files::Kind::Recording)?;
     let h5 = |what: &str, source: BoxError| WindowError::H5 { path: path.to_owned(), what: what.to_owned(), source };
     let file = Hdf5File::open(path).map_err(|e| h5("opening the file", e.into()))?;
     let root = file.root_group().map_err(|e| h5("/", e.into()))?;

@@ -107,10 +107,8 @@ impl fmt::Display for WindowReport {
 /// Volunteer and scenario of each run file named in a runs folder's `manifest.json`.
 fn manifest_lookup(dir: &Path) -> Result<BTreeMap<String, (String, String)>, WindowError> {
     let path = dir.join(MANIFEST_FILE);
-    let text = match std::fs::read_to_string(&path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(BTreeMap::new()),
-        Err(source) => return Err(WindowError::Io { path, source }),
+    let Some(text) = pia_files::read_text_if_exists(&path, pia_files::Kind::Document)? else {
+        return Ok(BTreeMap::new());
     };
     let value: serde_json::Value = serde_json::from_str(&text).map_err(|source| WindowError::Json { path, source })?;
     let runs = value.get("runs").and_then(serde_json::Value::as_array).map(Vec::as_slice).unwrap_or_default();

@@ -30,6 +30,10 @@ pub enum ReadError {
         /// The path.
         path: PathBuf,
     },
+    /// A file of the recording (a split, `metadata.yaml`) that is not a regular
+    /// file or is larger than pia reads whole.
+    #[error(transparent)]
+    File(#[from] pia_files::FileError),
     /// The bytes do not start with the MCAP magic.
     #[error("not a recording: it does not start with the MCAP magic (89 4d 43 41 50 30 0d 0a), an SQLite header or a zstd frame")]
     NotMcap,

@@ -65,7 +65,7 @@ impl Sheet {
     /// [`WindowError::Io`] if the file cannot be read; [`WindowError::Sheet`] naming
     /// the line for anything wrong in it.
     pub fn read(path: &Path) -> Result<Sheet, WindowError> {
-        let text = std::fs::read(path).map_err(|source| WindowError::Io { path: path.to_owned(), source })?;
+        let text = pia_files::read(path, pia_files::Kind::Document)?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let mut rdr = csv::ReaderBuilder::new().flexible(false).trim(csv::Trim::All).from_reader(text.as_slice());
         let header: Vec<String> =

@@ -109,7 +109,7 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> WindowError + '_ {
 /// [`WindowError::Io`], [`WindowError::Json`], [`WindowError::LayoutVersion`].
 pub fn read_manifest(dir: &Path) -> Result<WindowManifest, WindowError> {
     let path = dir.join(MANIFEST_FILE);
-    let text = std::fs::read(&path).map_err(io(&path))?;
+    let text = pia_files::read(&path, pia_files::Kind::Document)?;
     parse_manifest(&text, path)
 }
 
@@ -255,7 +255,7 @@ impl WindowSet {
         let manifest = read_manifest(dir)?;
         manifest.config.validate()?;
         let path: PathBuf = dir.join(&manifest.binary_file);
-        let bytes = std::fs::read(&path).map_err(io(&path))?;
+        let bytes = pia_files::read(&path, pia_files::Kind::Recording)?;
         WindowSet::from_binary(&bytes, &path, manifest)
     }
 

@@ -36,6 +36,9 @@ pub enum WindowError {
         /// What the OS said.
         source: std::io::Error,
     },
+    /// An input file that is missing, not a regular file or larger than its kind may be.
+    #[error(transparent)]
+    File(#[from] pia_files::FileError),
     /// A run file could not be read (not MCAP, compressed, a topic with the wrong schema).
     #[error("run {}: {source}", path.display())]
     Read {

@@ -131,6 +131,18 @@ fn broken_bags_are_named_errors() {
     std::fs::write(bad.join("metadata.yaml"), text.replace("- rosbag2_mcap.mcap", "- ../../etc/passwd")).unwrap();
     let e = RunReader::open(&bad).unwrap_err().to_string();
     assert!(e.contains("outside"), "{e}");
+    // A split inside the folder that is a link to a device (or a pipe): refused by
+    // what it is, never read for ever.
+    std::os::unix::fs::symlink("/dev/zero", bad.join("zero.mcap")).unwrap();
+    std::fs::write(bad.join("metadata.yaml"), text.replace("- rosbag2_mcap.mcap", "- zero.mcap")).unwrap();
+    let e = RunReader::open(&bad).unwrap_err();
+    assert!(matches!(&e, ReadError::File(pia_files::FileError::NotAFile { .. })), "{e:?}");
+    assert!(e.to_string().contains("zero.mcap: is a device"), "{e}");
+    // metadata.yaml itself a link to a device.
+    std::fs::remove_file(bad.join("metadata.yaml")).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", bad.join("metadata.yaml")).unwrap();
+    assert!(RunReader::open(&bad).unwrap_err().to_string().contains("metadata.yaml: is a device"));
+    std::fs::remove_file(bad.join("metadata.yaml")).unwrap();
     // Storage named wrongly in metadata.yaml.
     std::fs::write(bad.join("metadata.yaml"), text.replace("storage_identifier: mcap", "storage_identifier: sqlite3")).unwrap();
     let e = RunReader::open(&bad).unwrap_err().to_string();

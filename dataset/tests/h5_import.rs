@@ -113,7 +113,7 @@ fn a_wrong_shape_names_the_case_the_dataset_and_the_shape() {
 #[test]
 fn missing_and_non_hdf5_files_are_named_errors() {
     let err = import_h5(&fixture("nothing_here.h5"), Split::Val, &WindowConfig::default()).unwrap_err();
-    assert!(matches!(&err, WindowError::Io { path, .. } if path.ends_with("nothing_here.h5")), "{err:?}");
+    assert!(matches!(&err, WindowError::File(f) if f.is_not_found() && f.path().ends_with("nothing_here.h5")), "{err:?}");
     let err = import_h5(&fixture("make_h5.py"), Split::Val, &WindowConfig::default()).unwrap_err();
     assert!(matches!(err, WindowError::H5 { .. }), "{err:?}");
 }

@@ -432,7 +432,7 @@ fn save_load_round_trip_and_damaged_files() {
     assert!(msg.contains("99") && msg.contains(&format!("version {LAYOUT_VERSION}")), "{msg}");
     // A missing folder is an I/O error naming the file.
     let err = WindowSet::load(&dir.join("nowhere")).unwrap_err();
-    assert!(matches!(&err, WindowError::Io { path, .. } if path.ends_with("manifest.json")), "{err:?}");
+    assert!(matches!(&err, WindowError::File(f) if f.is_not_found() && f.path().ends_with("manifest.json")), "{err:?}");
     let _ = std::fs::remove_dir_all(dir);
 }
 

@@ -35,7 +35,7 @@ impl SimConfig {
         let cfg: SimConfig = match path {
             None => SimConfig::default(),
             Some(p) => {
-                let text = std::fs::read_to_string(p).map_err(|source| CohortError::ConfigRead { path: p.to_owned(), source })?;
+                let text = pia_files::read_text(p, pia_files::Kind::Config).map_err(CohortError::ConfigRead)?;
                 toml::from_str(&text).map_err(|e| CohortError::ConfigToml { path: p.to_owned(), source: Box::new(e) })?
             }
         };
@@ -143,14 +143,8 @@ type RunRow = (ManifestRun, RunPlausibility);
 #[derive(Debug, thiserror::Error)]
 pub enum CohortError {
     /// The simulation config file cannot be read.
-    #[error("simulation config {}", path.display())]
-    ConfigRead {
-        /// The file.
-        path: PathBuf,
-        /// What the OS said.
-        #[source]
-        source: std::io::Error,
-    },
+    #[error("simulation config")]
+    ConfigRead(#[source] pia_files::FileError),
     /// The simulation config is not one (TOML, fields).
     #[error("simulation config {}: {source}", path.display())]
     ConfigToml {

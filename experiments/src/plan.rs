@@ -29,14 +29,9 @@ pub const BUILTIN_PLANS: [(&str, &str); 2] =
 /// Why a plan cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum PlanError {
-    /// The plan file could not be read.
-    #[error("plan {path}: {source}")]
-    Read {
-        /// The file.
-        path: String,
-        /// The I/O error.
-        source: std::io::Error,
-    },
+    /// The plan file could not be read, or is not a bounded regular file.
+    #[error("plan")]
+    Read(#[from] pia_files::FileError),
     /// The plan's TOML does not parse (unknown key, wrong type, …).
     #[error("plan {name}: {source}")]
     Parse {
@@ -180,8 +175,9 @@ impl Plan {
             return Self::from_toml_str(text, name_or_path);
         }
         let p = Path::new(name_or_path);
-        if p.is_file() {
-            let text = std::fs::read_to_string(p).map_err(|source| PlanError::Read { path: p.display().to_string(), source })?;
+        // A path that exists is read as a plan file (a folder or a device is refused by name).
+        if p.exists() {
+            let text = pia_files::read_text(p, pia_files::Kind::Config)?;
             return Self::from_toml_str(&text, &p.display().to_string());
         }
         Err(PlanError::NotFound(name_or_path.to_owned()))

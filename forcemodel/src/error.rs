@@ -57,23 +57,10 @@ pub enum MapError {
     /// The file did not parse.
     #[error("map: {0}")]
     Parse(#[source] Box<toml::de::Error>),
-    /// The file could not be read.
-    #[error("map {path}")]
-    Read {
-        /// The file.
-        path: String,
-        /// What the OS said (shared: the error stays `Clone`).
-        #[source]
-        source: std::sync::Arc<std::io::Error>,
-    },
-    /// The path is not a regular file (a folder, a device, a pipe), or too large.
-    #[error("map {path}: {reason}")]
-    NotAMapFile {
-        /// The file.
-        path: String,
-        /// Why.
-        reason: String,
-    },
+    /// The file could not be read: missing, not a regular file (a folder, a
+    /// device, a pipe) or larger than a map may be.
+    #[error("map")]
+    File(#[from] pia_files::FileError),
     /// A geometric value is invalid.
     #[error("map: {0}")]
     Invalid(String),

@@ -57,7 +57,7 @@ pub const LIMITS: Limits = Limits {
     beams: 8192,
     obstacle_points: 100_000,
     buttons: 32,
-    map_bytes: 8 << 20,
+    map_bytes: pia_files::Kind::Map.max_bytes(),
     map_segments: 10_000,
 };
 

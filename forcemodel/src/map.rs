@@ -186,23 +186,8 @@ impl Map {
 
     /// Reads a scenario file's `[map]` table.
     pub fn from_file(path: &Path) -> Result<Self, MapError> {
-        use std::io::Read as _;
-        let read = |e: std::io::Error| MapError::Read { path: path.display().to_string(), source: std::sync::Arc::new(e) };
-        let not_map = |reason: String| MapError::NotAMapFile { path: path.display().to_string(), reason };
         // A device or a pipe would read forever: only a regular file, of a bounded size.
-        let meta = std::fs::metadata(path).map_err(read)?;
-        if !meta.is_file() {
-            return Err(not_map("not a regular file (a folder, a device or a pipe)".into()));
-        }
-        let limit = crate::limits::LIMITS.map_bytes;
-        if meta.len() > limit {
-            return Err(not_map(format!("{} bytes, more than the {limit} a map may have", meta.len())));
-        }
-        let mut text = String::new();
-        std::fs::File::open(path).map_err(read)?.take(limit + 1).read_to_string(&mut text).map_err(read)?;
-        if text.len() as u64 > limit {
-            return Err(not_map(format!("grew past {limit} bytes while read")));
-        }
+        let text = pia_files::read_text(path, pia_files::Kind::Map)?;
         Self::from_toml_str(&text)
     }
 

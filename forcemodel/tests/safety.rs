@@ -164,16 +164,16 @@ fn a_map_path_must_be_a_bounded_regular_file() {
     // A folder, and a device that would read forever.
     for p in [dir.as_path(), std::path::Path::new("/dev/zero")] {
         let e = Map::from_file(p).unwrap_err();
-        assert!(matches!(e, MapError::NotAMapFile { .. }), "{}: {e}", p.display());
+        assert!(matches!(e, MapError::File(pia_files::FileError::NotAFile { .. })), "{}: {e}", p.display());
     }
     // A file past the size limit is refused before it is read.
     let big = dir.join("big.toml");
     let f = std::fs::File::create(&big).unwrap();
     f.set_len(pia_forcemodel::LIMITS.map_bytes + 1).unwrap();
-    assert!(matches!(Map::from_file(&big).unwrap_err(), MapError::NotAMapFile { .. }));
+    assert!(matches!(Map::from_file(&big).unwrap_err(), MapError::File(pia_files::FileError::TooLarge { .. })));
     // A missing file keeps the OS's reason as its source.
     let e = Map::from_file(&dir.join("absent.toml")).unwrap_err();
-    assert!(matches!(e, MapError::Read { .. }) && std::error::Error::source(&e).is_some(), "{e}");
+    assert!(matches!(&e, MapError::File(f) if f.is_not_found()) && std::error::Error::source(&e).is_some(), "{e}");
     // Too many walls: refused by count, not after minutes of ray casting.
     let walls: Vec<String> = (0..=pia_forcemodel::LIMITS.map_segments).map(|i| format!("[0, {i}, 1, {i}]")).collect();
     let text = format!("[map]\nwidth_m = 100\nheight_m = 100\nwalls = [{}]\n", walls.join(", "));

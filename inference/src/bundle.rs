@@ -24,14 +24,8 @@ pub enum BundleError {
         source: ModelError,
     },
     /// The dataset manifest beside the model could not be read.
-    #[error("{}", path.display())]
-    ManifestIo {
-        /// The manifest.
-        path: PathBuf,
-        /// What the OS said.
-        #[source]
-        source: std::io::Error,
-    },
+    #[error("the dataset manifest")]
+    ManifestIo(#[source] pia_files::FileError),
     /// The dataset manifest is not JSON, or its `config` is not a window config.
     #[error("{}: {what}", path.display())]
     ManifestJson {
@@ -80,12 +74,9 @@ impl Bundle {
         let artifact = Artifact::load(dir, pia_window::LAYOUT_VERSION, device)
             .map_err(|source| BundleError::Artifact { path: dir.to_owned(), source })?;
         let path = dir.join(DATASET_MANIFEST_FILE);
-        let text = match std::fs::read_to_string(&path) {
-            Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                return Ok(Bundle { artifact, window: WindowConfig::default(), manifest: None });
-            }
-            Err(source) => return Err(BundleError::ManifestIo { path, source }),
+        let Some(text) = pia_files::read_text_if_exists(&path, pia_files::Kind::Document).map_err(BundleError::ManifestIo)?
+        else {
+            return Ok(Bundle { artifact, window: WindowConfig::default(), manifest: None });
         };
         let value: serde_json::Value = serde_json::from_str(&text).map_err(|source| BundleError::ManifestJson {
             path: path.clone(),

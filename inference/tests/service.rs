@@ -35,8 +35,8 @@ fn service_frames_equal_the_training_windows_frames() {
     let v = &cohort(1, 5, &Default::default()).unwrap()[0];
     let cond = RunCondition::resolve(ConditionName::Baseline, &scn);
     let id = RunId { volunteer: v.id.clone(), condition: "baseline".into(), seed: 11 };
-    let dir = std::env::temp_dir().join(format!("pia-service-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     let path = dir.join("run.mcap");
     let topics = Topics::default();
     let meta = RunMetadata {

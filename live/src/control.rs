@@ -37,6 +37,10 @@ use crate::LiveError;
 use crate::keys::{PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of};
 use crate::lockstep::{self, Pacing, PeerRole, SyncAck, SyncHello, TickStatus, secs, tick_answered};
 
+/// The most predictor services one controller tracks (names from answers and tokens);
+/// more are refused and counted, so invented names cannot grow its memory.
+const MAX_SERVICES: usize = 64;
+
 /// Counts of the controller process beyond the node's own.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct ControlCounters {
@@ -221,7 +225,13 @@ impl Process<'_> {
             },
             Event::Ack(b) => match lockstep::decode::<SyncAck>(&b, "hello answer") {
                 Ok(a) if a.role == PeerRole::Predictor => {
-                    self.serving.insert(a.name);
+                    // Hellos and their answers carry no time (a sequence number only); what a
+                    // forger can do is invent names: bounded, so memory cannot grow with them.
+                    if self.serving.contains(&a.name) || (self.serving.len() < MAX_SERVICES && a.name.len() <= 256) {
+                        self.serving.insert(a.name);
+                    } else {
+                        c.0.refused += 1;
+                    }
                 }
                 Ok(_) => {}
                 Err(_) => c.0.bad_cdr += 1,
@@ -239,8 +249,15 @@ impl Process<'_> {
                 Err(_) => c.0.bad_cdr += 1,
             },
             Event::Predictor { name, alive } => {
-                let n = self.tokens.entry(name).or_default();
+                if !self.tokens.contains_key(&name) && self.tokens.len() >= MAX_SERVICES {
+                    c.0.refused += 1;
+                    return None;
+                }
+                let n = self.tokens.entry(name.clone()).or_default();
                 *n = (*n + if alive { 1 } else { -1 }).max(0);
+                if *n == 0 {
+                    self.tokens.remove(&name);
+                }
                 if !alive {
                     c.0.predictor_lost += 1;
                     tracing::warn!("predictor liveliness lost");

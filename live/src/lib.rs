@@ -43,6 +43,10 @@ pub enum LiveError {
         #[source]
         source: zenoh::Error,
     },
+    /// A file given to the live processes (a Zenoh config) that is missing, not a
+    /// regular file or larger than a configuration may be.
+    #[error(transparent)]
+    File(#[from] pia_files::FileError),
     /// A topic that makes no Zenoh key.
     #[error("a topic's key")]
     Key(#[from] pia_msgs::KeyError),

@@ -75,6 +75,8 @@ impl ZenohOptions {
     pub fn config(&self) -> Result<zenoh::Config, LiveError> {
         let mut c = match &self.config_file {
             Some(p) => {
+                // Zenoh opens the file itself: a bounded regular file first (a pipe would block it).
+                pia_files::check(p, pia_files::Kind::Config)?;
                 zenoh::Config::from_file(p).map_err(|source| LiveError::Config { what: p.display().to_string(), source })?
             }
             None => zenoh::Config::default(),

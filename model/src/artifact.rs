@@ -112,7 +112,8 @@ impl Artifact {
 
     /// Loads an artifact for data layout `expected_layout` on `device`.
     pub fn load(dir: &Path, expected_layout: u32, device: &Device) -> Result<Self, ModelError> {
-        let text = std::fs::read_to_string(dir.join("artifact.json")).map_err(|source| io(dir, "artifact.json", source))?;
+        use pia_files::Kind;
+        let text = pia_files::read_text(&dir.join("artifact.json"), Kind::Document)?;
         let meta: ArtifactMeta = serde_json::from_str(&text).map_err(|source| json(dir, "artifact.json", source))?;
         if !(1..=ARTIFACT_VERSION).contains(&meta.artifact_version) {
             return Err(err(dir, format!("artifact format {} (this build reads {ARTIFACT_VERSION})", meta.artifact_version)));
@@ -124,6 +125,9 @@ impl Artifact {
                 expected: expected_layout,
             });
         }
+        // Burn opens these two itself: each must be a bounded regular file first.
+        pia_files::check(&dir.join("model_config.json"), Kind::Config)?;
+        pia_files::check(&dir.join("model.bpk"), Kind::Weights)?;
         let config = CnnLstmConfig::load(dir.join("model_config.json"))
             .map_err(|source| ModelError::Config { path: dir.join("model_config.json"), source })?;
         if config.map_cells != meta.map_cells {
@@ -143,10 +147,9 @@ impl Artifact {
             .init(device)
             .try_load_file(dir.join("model.bpk"))
             .map_err(|source| ModelError::Record { path: dir.join("model.bpk"), source })?;
-        let linear: Option<LinearAr> = match std::fs::read_to_string(dir.join("linear.json")) {
-            Ok(t) => Some(serde_json::from_str(&t).map_err(|source| json(dir, "linear.json", source))?),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-            Err(source) => return Err(io(dir, "linear.json", source)),
+        let linear: Option<LinearAr> = match pia_files::read_text_if_exists(&dir.join("linear.json"), Kind::Document)? {
+            Some(t) => Some(serde_json::from_str(&t).map_err(|source| json(dir, "linear.json", source))?),
+            None => None,
         };
         let mut predictor = CnnLstmPredictor::new(model, config.map_cells, meta.normalisation.clone(), device.clone());
         if meta.residual == ResidualBase::Linear {

@@ -25,6 +25,9 @@ pub enum ModelError {
         #[source]
         source: std::io::Error,
     },
+    /// A file of an artifact that is missing, not a regular file or larger than its kind may be.
+    #[error(transparent)]
+    File(#[from] pia_files::FileError),
     /// A file of an artifact that is not what it should be (JSON, fields).
     #[error("artifact file {}: {source}", path.display())]
     ArtifactJson {

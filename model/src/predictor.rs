@@ -488,7 +488,8 @@ mod tests {
         let device = Device::flex();
         let cfg = CnnLstmConfig::new().with_map_cells(20);
         let model = cfg.init(&device);
-        let dir = std::env::temp_dir().join(format!("pia-model-{}", std::process::id()));
+        let dir_tmp = tempfile::tempdir().unwrap();
+        let dir = dir_tmp.path().to_path_buf();
         let meta = ArtifactMeta {
             artifact_version: ARTIFACT_VERSION,
             layout_version: 1,

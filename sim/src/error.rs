@@ -10,15 +10,9 @@ pub enum SimError {
     /// A scenario that cannot be used (unknown name, inconsistent values).
     #[error("scenario: {0}")]
     Scenario(String),
-    /// A scenario file that cannot be read.
-    #[error("scenario {}", path.display())]
-    ScenarioFile {
-        /// The file.
-        path: PathBuf,
-        /// What the OS said.
-        #[source]
-        source: std::io::Error,
-    },
+    /// A scenario file that cannot be read, or is not a bounded regular file.
+    #[error("scenario")]
+    ScenarioFile(#[source] pia_files::FileError),
     /// A scenario file that is not a scenario (TOML, fields).
     #[error("scenario {}: {source}", path.display())]
     ScenarioToml {

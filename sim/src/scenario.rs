@@ -106,7 +106,8 @@ impl Scenario {
 
     /// Reads a scenario file.
     pub fn from_file(path: &Path) -> Result<Self, SimError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SimError::ScenarioFile { path: path.to_owned(), source })?;
+        // A scenario holds its map: the map's cap.
+        let text = pia_files::read_text(path, pia_files::Kind::Map).map_err(SimError::ScenarioFile)?;
         Self::from_toml_str(&text).map_err(|e| match e {
             SimError::ScenarioToml { source, .. } => SimError::ScenarioToml { path: path.to_owned(), source },
             SimError::Scenario(m) => SimError::Scenario(format!("{}: {m}", path.display())),

@@ -23,6 +23,9 @@ pub enum TrainError {
         #[source]
         source: std::io::Error,
     },
+    /// A file to read that is missing, not a regular file or larger than its kind may be.
+    #[error("reading")]
+    Read(#[from] pia_files::FileError),
     /// A checkpoint (weights or optimiser state) the backend could not write or read.
     #[error("checkpoint {}", path.display())]
     Record {

@@ -235,7 +235,9 @@ pub fn train(
     };
     let state_path = ckpt.join("state.json");
     if resume && state_path.exists() {
-        let text = std::fs::read_to_string(&state_path).map_err(|source| file(&state_path, source))?;
+        let text = pia_files::read_text(&state_path, pia_files::Kind::Document)?;
+        pia_files::check(&ckpt.join("last.bpk"), pia_files::Kind::Weights)?;
+        pia_files::check(&ckpt.join("optim.bpk"), pia_files::Kind::Weights)?;
         state = serde_json::from_str(&text).map_err(|e| json(&state_path, e))?;
         model = model.try_load_file(ckpt.join("last.bpk")).map_err(|e| record(ckpt.join("last.bpk"), e))?;
         optim = optim.load(ckpt.join("optim.bpk")).map_err(|e| record(ckpt.join("optim.bpk"), e))?;

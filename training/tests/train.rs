@@ -116,10 +116,9 @@ fn cfg(epochs: usize) -> TrainConfig {
         .with_patience(50)
 }
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("pia-train-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+/// A fresh folder for one test, removed when the test ends (passed or failed).
+fn tmp(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new().prefix(&format!("pia-train-{name}-")).tempdir().unwrap()
 }
 
 #[test]
@@ -162,7 +161,8 @@ fn training_learns_the_task_is_deterministic_and_resumes() {
     let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
     let src = Synthetic { n: 400 };
     let device = Device::flex();
-    let out = tmp("a");
+    let out_tmp = tmp("a");
+    let out = out_tmp.path().join("out").to_path_buf();
     let mut seen = Vec::new();
     let rep = train(&src, &norm(), 1, &cfg(6), &out, false, &device, &mut |r, _| seen.push(r.epoch)).unwrap();
     assert_eq!(seen, (1..=6).collect::<Vec<_>>());
@@ -183,7 +183,8 @@ fn training_learns_the_task_is_deterministic_and_resumes() {
     assert!(mae("cnn_lstm") < 1.1 * mae("linear"), "cnn {} vs linear {}", mae("cnn_lstm"), mae("linear"));
 
     // Same seed and data → the same model.
-    let out2 = tmp("b");
+    let out2_tmp = tmp("b");
+    let out2 = out2_tmp.path().join("out").to_path_buf();
     train(&src, &norm(), 1, &cfg(6), &out2, false, &device, &mut |_, _| {}).unwrap();
     let b = Artifact::load(&out2, 1, &device).unwrap();
     let mut buf = BatchBuffers::default();
@@ -191,7 +192,8 @@ fn training_learns_the_task_is_deterministic_and_resumes() {
     assert_eq!(a.predictor.predict(&buf.view(CELLS)).unwrap(), b.predictor.predict(&buf.view(CELLS)).unwrap());
 
     // Interrupted after 3 epochs, resumed to 6: the same as an uninterrupted run.
-    let out3 = tmp("c");
+    let out3_tmp = tmp("c");
+    let out3 = out3_tmp.path().join("out").to_path_buf();
     train(&src, &norm(), 1, &cfg(3), &out3, false, &device, &mut |_, _| {}).unwrap();
     let mut resumed = Vec::new();
     let rep3 = train(&src, &norm(), 1, &cfg(6), &out3, true, &device, &mut |r, _| resumed.push(r.epoch)).unwrap();
@@ -215,7 +217,8 @@ fn over_the_linear_model_the_network_learns_what_the_linear_model_cannot_see() {
     let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
     let src = HiddenPush(Synthetic { n: 400 });
     let device = Device::flex();
-    let out = tmp("h");
+    let out_tmp = tmp("h");
+    let out = out_tmp.path().join("out").to_path_buf();
     train(&src, &norm(), 1, &cfg(8), &out, false, &device, &mut |_, _| {}).unwrap();
     let a = Artifact::load(&out, 1, &device).unwrap();
     let linear = a.linear.clone().unwrap();
@@ -230,7 +233,8 @@ fn a_residual_over_persistence_is_the_network_alone_and_says_so() {
     let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
     let src = Synthetic { n: 200 };
     let device = Device::flex();
-    let out = tmp("p");
+    let out_tmp = tmp("p");
+    let out = out_tmp.path().join("out").to_path_buf();
     let c = cfg(3).with_residual_base(ResidualBase::Persistence);
     train(&src, &norm(), 1, &c, &out, false, &device, &mut |_, _| {}).unwrap();
     let a = Artifact::load(&out, 1, &device).unwrap();
@@ -262,7 +266,16 @@ fn no_validation_windows_is_a_clear_error() {
             self.0.fill(w, b)
         }
     }
-    let e = train(&OnlyTrain(Synthetic { n: 50 }), &norm(), 1, &cfg(1), &tmp("d"), false, &Device::flex(), &mut |_, _| {})
-        .unwrap_err();
+    let e = train(
+        &OnlyTrain(Synthetic { n: 50 }),
+        &norm(),
+        1,
+        &cfg(1),
+        &tmp("d").path().join("out"),
+        false,
+        &Device::flex(),
+        &mut |_, _| {},
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("validation"), "{e}");
 }

@@ -508,18 +508,17 @@ mod tests {
 
     use super::*;
 
-    /// A fresh folder under the system temp dir, unique to this process and `name`.
-    fn temp_dir(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("pia-viz-{}-{name}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        dir
+    /// A fresh folder for one test, removed when the test ends (passed or failed).
+    fn temp_dir(name: &str) -> tempfile::TempDir {
+        tempfile::Builder::new().prefix(&format!("pia-viz-{name}-")).tempdir().unwrap()
     }
 
     /// One simulated run of scenario 4, recorded once per test process: (file, presses).
     fn fixture() -> &'static (PathBuf, usize) {
         static RUN: OnceLock<(PathBuf, usize)> = OnceLock::new();
         RUN.get_or_init(|| {
-            let dir = temp_dir("fixture");
+            // Shared by the tests of this process: kept (a static is never dropped).
+            let dir = temp_dir("fixture").keep();
             let path = dir.join("run.mcap");
             let scn = Scenario::load("4").unwrap();
             let v = &cohort(1, 7, &TraitRanges::default()).unwrap()[0];
@@ -556,7 +555,8 @@ mod tests {
     #[test]
     fn plot_a_simulated_run() {
         let (run, presses) = fixture();
-        let out = temp_dir("full").join("run.png");
+        let out_tmp = temp_dir("full");
+        let out = out_tmp.path().join("run.png");
         let s = plot_run(run, &out).unwrap();
         assert_eq!(png_size(&out), (WIDTH, HEIGHT));
         assert!(s.robot_poses > 0 && s.human_poses > 0 && s.force_samples > 0 && s.role_samples > 0, "{s:?}");
@@ -572,7 +572,8 @@ mod tests {
     #[test]
     fn plot_a_truncated_run() {
         let (run, _) = fixture();
-        let dir = temp_dir("truncated");
+        let dir_tmp = temp_dir("truncated");
+        let dir = dir_tmp.path().to_path_buf();
         let bytes = std::fs::read(run).unwrap();
         let cut = dir.join("cut.mcap");
         std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
@@ -587,7 +588,8 @@ mod tests {
 
     #[test]
     fn a_run_without_poses_is_an_error_naming_the_topics() {
-        let dir = temp_dir("no-poses");
+        let dir_tmp = temp_dir("no-poses");
+        let dir = dir_tmp.path().to_path_buf();
         let path = dir.join("cmd_vel.mcap");
         let topics = Topics::default();
         let mut recorder = Recorder::create(&path, &RunMetadata::default(), RecorderOptions::default()).unwrap();
@@ -602,7 +604,8 @@ mod tests {
 
     #[test]
     fn bad_inputs_are_errors() {
-        let dir = temp_dir("bad");
+        let dir_tmp = temp_dir("bad");
+        let dir = dir_tmp.path().to_path_buf();
         let missing = plot_run(&dir.join("nope.mcap"), &dir.join("x.png")).unwrap_err();
         assert!(format!("{missing:#}").contains("nope.mcap"), "{missing:#}");
         let not_png = plot_run(&dir.join("nope.mcap"), &dir.join("x.jpg")).unwrap_err();
