@@ -1,6 +1,6 @@
 //! Command-line flags (stage one: raw flags) and their dispatch.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -203,6 +203,37 @@ pub enum Command {
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
     },
+    /// A secure wire for the live processes (see docs/security.md).
+    Secure {
+        /// What to do.
+        #[command(subcommand)]
+        action: SecureAction,
+    },
+}
+
+/// `pia secure` actions.
+#[derive(Debug, Subcommand)]
+pub enum SecureAction {
+    /// Make or extend a secure folder: a local certificate authority, a certificate per
+    /// role (robot, serve, control, handle, operator, observer) and one Zenoh
+    /// configuration per role (`DIR/<role>.json5`): mutual TLS on every link, and access
+    /// rules on keys (only control may put cmd_vel, only handle may put buttons, ...).
+    /// Give each process its role's file with --zenoh-config. Re-running adds robots or
+    /// missing roles and keeps every certificate that exists.
+    Init {
+        /// The folder to make or extend.
+        dir: PathBuf,
+        /// A robot (key namespace) the access rules cover. Repeatable; a new folder without one covers `tiago`.
+        #[arg(long = "robot", value_name = "NAME")]
+        robots: Vec<String>,
+        /// The TLS endpoint the robot's role (the router) listens on and every other role
+        /// connects to [default: tls/127.0.0.1:7447, or the folder's].
+        #[arg(long, value_name = "ENDPOINT")]
+        listen: Option<String>,
+        /// Validity of new certificates [days].
+        #[arg(long, default_value_t = 365)]
+        days: u32,
+    },
 }
 
 /// `pia bench` benchmarks.
@@ -250,6 +281,11 @@ pub enum DatasetAction {
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
     },
+}
+
+/// Reads a TOML file (a bounded regular file) into `T`.
+pub fn toml_file<T: serde::de::DeserializeOwned>(p: &Path) -> Result<T> {
+    toml::from_str(&pia_files::read_text(p, pia_files::Kind::Config)?).with_context(|| format!("in {}", p.display()))
 }
 
 /// Loads and validates a parameter file, or the defaults.
@@ -305,11 +341,11 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Inspect { run, json } => {
-            let i = crate::inspect::inspect(&run)?;
+            let i = pia_experiments::inspect(&run).with_context(|| format!("reading {}", run.display()))?;
             if json {
                 outln!("{}", serde_json::to_string_pretty(&i)?)?;
             } else {
-                out!("{}", crate::inspect::render(&i))?;
+                out!("{}", pia_experiments::render_inspection(&i))?;
             }
             Ok(())
         }
@@ -405,6 +441,22 @@ pub fn run(cli: Cli) -> Result<()> {
                 r.result.duration_s,
                 r.result.mean_force_n,
                 a.out.join(&r.file).display()
+            )?;
+            Ok(())
+        }
+        Command::Secure { action: SecureAction::Init { dir, robots, listen, days } } => {
+            let r = pia_live::secure::init(&dir, &pia_live::InitOptions { robots, listen, validity_days: days })?;
+            outln!(
+                "{}: made {:?}, kept {:?}; robots {:?}; the robot's role listens on {}",
+                r.dir.display(),
+                r.created,
+                r.kept,
+                r.robots,
+                r.listen
+            )?;
+            outln!(
+                "give each process its role's file: --zenoh-config {}",
+                pia_live::Role::Control.config_path(&r.dir).display()
             )?;
             Ok(())
         }

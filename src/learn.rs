@@ -26,9 +26,7 @@ pub fn device(name: &str) -> Result<Device> {
 pub fn window_config(path: Option<&Path>) -> Result<WindowConfig> {
     let cfg: WindowConfig = match path {
         None => WindowConfig::default(),
-        Some(p) => {
-            toml::from_str(&pia_files::read_text(p, pia_files::Kind::Config)?).with_context(|| format!("in {}", p.display()))?
-        }
+        Some(p) => crate::cli::toml_file(p)?,
     };
     cfg.validate()?;
     Ok(cfg)

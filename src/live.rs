@@ -28,6 +28,10 @@ pub struct ZenohArgs {
     /// Zenoh mode: peer (default), client (of a router) or router.
     #[arg(long, default_value = "peer")]
     pub mode: String,
+    /// Accept endpoints beyond loopback without a secure configuration: any process that
+    /// reaches them may then drive the robot (a warning says so). Secure instead: `pia secure init`.
+    #[arg(long)]
+    pub insecure: bool,
 }
 
 impl ZenohArgs {
@@ -44,6 +48,7 @@ impl ZenohArgs {
             connect: self.connect.clone(),
             listen: self.listen.clone(),
             config_file: self.zenoh_config.clone(),
+            insecure: self.insecure,
         };
         if o.connect.is_empty() && o.listen.is_empty() && o.config_file.is_none() {
             if default_listen {
@@ -63,12 +68,7 @@ impl ZenohArgs {
 
 /// Topic names: the defaults, or a TOML file naming some of them.
 fn load_topics(path: Option<&Path>) -> Result<Topics> {
-    match path {
-        None => Ok(Topics::default()),
-        Some(p) => {
-            toml::from_str(&pia_files::read_text(p, pia_files::Kind::Config)?).with_context(|| format!("in {}", p.display()))
-        }
-    }
+    path.map_or_else(|| Ok(Topics::default()), crate::cli::toml_file)
 }
 
 /// Sets `stop` on Ctrl-C or SIGTERM.

@@ -13,7 +13,6 @@ macro_rules! outln {
 mod ab;
 mod cli;
 mod demo;
-mod inspect;
 mod learn;
 mod live;
 mod simulate;

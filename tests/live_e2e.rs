@@ -132,10 +132,13 @@ fn json(path: &Path) -> Value {
     serde_json::from_str(&text).unwrap()
 }
 
-/// The test's rendezvous: a session on a free loopback port every process connects to.
+/// The test's rendezvous: a session on a free loopback port every process connects to;
+/// or, on the secure wire, a `pia secure init` folder whose robot role (the lab) is
+/// the router every other process connects to over mutual TLS.
 struct Lab {
-    session: zenoh::Session,
+    session: Option<zenoh::Session>,
     endpoint: String,
+    secure: Option<PathBuf>,
     dir: PathBuf,
     _tmp: tempfile::TempDir,
 }
@@ -144,34 +147,59 @@ impl Lab {
     fn new(name: &str) -> Lab {
         let (session, endpoint) = pia_live::open_rendezvous(0).unwrap();
         let t = tmp(name);
-        Lab { session, endpoint, dir: t.path().to_path_buf(), _tmp: t }
+        Lab { session: Some(session), endpoint, secure: None, dir: t.path().to_path_buf(), _tmp: t }
+    }
+
+    /// A secure lab: `pia secure init` on a free loopback port (the lab listens there).
+    fn secure(name: &str) -> Lab {
+        let t = tmp(name);
+        let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+        let endpoint = format!("tls/127.0.0.1:{port}");
+        let secure = t.path().join("secure");
+        let out = Command::new(PIA).args(["secure", "init", secure.to_str().unwrap(), "--listen", &endpoint]).output().unwrap();
+        assert!(out.status.success(), "pia secure init: {}", String::from_utf8_lossy(&out.stderr));
+        Lab { session: None, endpoint, secure: Some(secure), dir: t.path().to_path_buf(), _tmp: t }
+    }
+
+    /// The test's own session (a rendezvous lab only).
+    fn session(&self) -> &zenoh::Session {
+        self.session.as_ref().expect("a secure lab has no rendezvous: open a role with open_as")
+    }
+
+    /// How a process of `role` joins: the rendezvous, or its role's file.
+    fn wire(&self, role: &str) -> Vec<String> {
+        match &self.secure {
+            Some(d) => vec!["--zenoh-config".into(), d.join(format!("{role}.json5")).display().to_string()],
+            None => vec!["--connect".into(), self.endpoint.clone()],
+        }
+    }
+
+    /// A session of this test holding `role`'s identity (a secure lab; waits for the lab to listen).
+    fn open_as(&self, role: &str) -> zenoh::Session {
+        let d = self.secure.as_ref().expect("a secure lab");
+        zenoh::open(zenoh::Config::from_file(d.join(format!("{role}.json5"))).unwrap()).wait().unwrap()
     }
 
     fn serve(&self, extra: &[&str]) -> Proc {
         let report = self.dir.join("serve.json");
         let mut args = vec!["serve", "--model", model().to_str().unwrap(), "--report", report.to_str().unwrap()];
-        args.extend(["--connect", &self.endpoint]);
+        let wire = self.wire("serve");
+        args.extend(wire.iter().map(String::as_str));
         args.extend(extra);
         Proc::spawn("serve", &self.dir, &args)
     }
 
     fn control(&self, robot: &str, condition: &str) -> Proc {
         let report = self.dir.join(format!("control_{robot}.json"));
-        let args = [
-            "control",
-            "--robot",
-            robot,
-            "--scenario",
-            "6",
-            "--condition",
-            condition,
-            "--sim-time",
-            "--connect",
-            &self.endpoint,
-            "--report",
-            report.to_str().unwrap(),
-        ];
-        Proc::spawn(&format!("control_{robot}"), &self.dir, &args)
+        self.control_named(&format!("control_{robot}"), robot, condition, &report)
+    }
+
+    fn control_named(&self, name: &str, robot: &str, condition: &str, report: &Path) -> Proc {
+        let wire = self.wire("control");
+        let mut args = vec!["control", "--robot", robot, "--scenario", "6", "--condition", condition, "--sim-time", "--report"];
+        args.push(report.to_str().unwrap());
+        args.extend(wire.iter().map(String::as_str));
+        Proc::spawn(name, &self.dir, &args)
     }
 
     fn sim(&self, robot: &str, volunteer: usize, condition: &str, extra: &[&str]) -> Proc {
@@ -190,9 +218,9 @@ impl Lab {
             condition,
             "--out",
             out.to_str().unwrap(),
-            "--connect",
-            &self.endpoint,
         ];
+        let wire = self.wire("robot");
+        args.extend(wire.iter().map(String::as_str));
         args.extend(extra);
         Proc::spawn(&format!("sim_{robot}"), &self.dir, &args)
     }
@@ -206,7 +234,7 @@ impl Lab {
         let w = Watch { count: Arc::new(AtomicU64::new(0)), newest: Arc::new(Mutex::new(Vec::new())), _sub: None };
         let (count, newest) = (w.count.clone(), w.newest.clone());
         let sub = self
-            .session
+            .session()
             .declare_subscriber(key.to_string())
             .callback(move |s| {
                 count.fetch_add(1, Ordering::SeqCst);
@@ -452,7 +480,7 @@ fn handshake(lab: &Lab, robot: &str, seq: &mut u64) {
     loop {
         *seq += 1;
         let hello = pia_live::SyncHello { seq: *seq, pacing: pia_live::Pacing::Realtime, rate: 1.0, run: "garbage-test".into() };
-        lab.session.put(&keys.sync, pia_live::lockstep::encode(&hello).unwrap()).wait().unwrap();
+        lab.session().put(&keys.sync, pia_live::lockstep::encode(&hello).unwrap()).wait().unwrap();
         std::thread::sleep(Duration::from_millis(20));
         let s = seen.lock().unwrap();
         if s.contains(&(*seq, true)) && s.contains(&(*seq, false)) {
@@ -471,7 +499,7 @@ fn garbage_and_nan_on_every_key_are_counted_and_survived() {
     handshake(&lab, "tiago", &mut seq);
     let keys = pia_live::RobotKeys::new("tiago", &Topics::default()).unwrap();
     let k = &keys.keys;
-    let put = |key: &str, bytes: Vec<u8>| lab.session.put(key, bytes).wait().unwrap();
+    let put = |key: &str, bytes: Vec<u8>| lab.session().put(key, bytes).wait().unwrap();
     let garbage: Vec<Vec<u8>> = vec![vec![], vec![0xff; 3], vec![0x00, 0x01, 0x00, 0x00, 0xde, 0xad], (0..=255u8).collect()];
     let mut odom = Odometry::default();
     odom.header.stamp = Time::new(2, 0);
@@ -512,7 +540,8 @@ fn garbage_and_nan_on_every_key_are_counted_and_survived() {
         .map(|k| serde_json::json!({ "occupied": [k * 100 + 50, 5050], "scalars": [1.0, 0.5, 0.2, 0.0, 0.3, 0.0, 4.0, 0.1, 2.0, 3.0, 1.0, 0.0] }))
         .collect();
     let ask = |body: Vec<u8>| {
-        let replies = lab.session.get(pia_live::PREDICT_QUERY_KEY).payload(body).timeout(Duration::from_secs(60)).wait().unwrap();
+        let replies =
+            lab.session().get(pia_live::PREDICT_QUERY_KEY).payload(body).timeout(Duration::from_secs(60)).wait().unwrap();
         let reply = replies.recv().expect("a reply");
         reply.result().map(|s| s.payload().to_bytes().into_owned()).map_err(|e| e.payload().try_to_string().unwrap().into_owned())
     };
@@ -603,7 +632,7 @@ fn a_robot_that_appears_late_or_comes_back_is_served_from_its_first_tick() {
     let lab = Lab::new("late");
     let mut p = lab.serve(&[]);
     wait_until("the service's token", || {
-        lab.session.liveliness().get("pia/predictor/**").wait().unwrap().iter().next().is_some()
+        lab.session().liveliness().get("pia/predictor/**").wait().unwrap().iter().next().is_some()
     });
     let (reference, np) = in_process(0, "predictor");
     for round in 0..2 {
@@ -619,4 +648,89 @@ fn a_robot_that_appears_late_or_comes_back_is_served_from_its_first_tick() {
     let served = json(&lab.dir.join("serve.json"));
     assert_eq!(served["predictions"].as_u64().unwrap(), 2 * np, "{served:#}");
     assert_eq!(served["out_of_order"], 0, "{served:#}");
+}
+
+#[test]
+fn on_the_secure_wire_a_peer_with_the_predictors_identity_changes_nothing() {
+    let lab = Lab::secure("secure");
+    let mut s = lab.sim("tiago", 0, "predictor", &["--wait-for-predictor"]);
+    let mut p = lab.serve(&[]);
+    let mut c = lab.control("tiago", "predictor");
+    // A connected peer holding the predictor's identity (it may publish predictions)
+    // drives the base at twice the controller's limits at 200 Hz, presses buttons,
+    // forges diagnostics and declares a controller's token, for the whole run.
+    let rogue = lab.open_as("serve");
+    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stop2 = stop.clone();
+    let forger = std::thread::spawn(move || {
+        let _token = rogue.liveliness().declare_token("pia/controller/tiago/rogue").wait().unwrap();
+        let mut fast = pia_msgs::Twist::default();
+        (fast.linear.x, fast.angular.z) = (1.0, 1.0);
+        let fast = fast.encode().unwrap();
+        let press = ButtonCommand { command: ButtonCommand::NOT_THIS_PATH, source: "rogue".into(), ..Default::default() };
+        let press = press.encode().unwrap();
+        let mut sent = 0u64;
+        while !stop2.load(Ordering::SeqCst) {
+            rogue.put("tiago/cmd_vel", fast.clone()).wait().unwrap();
+            if sent % 50 == 0 {
+                rogue.put("tiago/pia/buttons", press.clone()).wait().unwrap();
+                rogue.put("tiago/pia/diagnostics", b"forged".to_vec()).wait().unwrap();
+            }
+            sent += 1;
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        sent
+    });
+    let (reference, ref_predictions) = in_process(0, "predictor");
+    assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
+    stop.store(true, Ordering::SeqCst);
+    let sent = forger.join().unwrap();
+    c.interrupt();
+    p.interrupt();
+    assert!(sent > 100, "the rogue sent only {sent} commands");
+    let r = lab.result("tiago");
+    // The run is exactly the in-process run: no forged command, press or diagnostic got in.
+    assert_same_run(&r, &reference, "secure live vs in-process");
+    let live = &r["live"];
+    assert_eq!(live["commands"], live["ticks"], "{r:#}");
+    for k in ["bad_commands", "bad_protocol", "command_timeouts", "commands_refused_two_controllers"] {
+        assert_eq!(live[k], 0, "{k}: {r:#}");
+    }
+    assert_eq!(live["controllers_max"], 1, "the forged controller token was seen: {r:#}");
+    assert_eq!(json(&lab.dir.join("serve.json"))["predictions"].as_u64().unwrap(), ref_predictions);
+    let msgs = messages(&lab.dir.join("sim_tiago"));
+    let fastest = msgs
+        .iter()
+        .filter_map(|(_, m)| if let RunMessage::CmdVel(t) = m { Some(t.linear.x.abs()) } else { None })
+        .fold(0.0, f64::max);
+    assert!(fastest < 1.0, "a command at {fastest} m/s was followed");
+}
+
+#[test]
+fn a_second_controller_for_one_robot_stops_the_base() {
+    let lab = Lab::new("two-controllers");
+    let clock = lab.watch("tiago/clock");
+    // Real time (lock-step would finish before a second process is up).
+    let mut s = lab.sim("tiago", 0, "baseline", &["--rate", "1", "--timeout-s", "12"]);
+    let mut c1 = lab.control("tiago", "baseline");
+    wait_until("the run to start", || clock.count.load(Ordering::SeqCst) > 5);
+    let mut c2 = lab.control_named("control_second", "tiago", "baseline", &lab.dir.join("control_second.json"));
+    assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
+    c1.interrupt();
+    c2.interrupt();
+    let r = lab.result("tiago");
+    let live = &r["live"];
+    assert_eq!(live["controllers_max"], 2, "{r:#}");
+    assert!(live["two_controllers_at_s"].as_f64().is_some(), "{r:#}");
+    assert!(live["commands_refused_two_controllers"].as_u64().unwrap() > 0, "{r:#}");
+    // From a moment after the second appeared, the base did not move.
+    let from_ns = ((live["two_controllers_at_s"].as_f64().unwrap() + 0.5) * 1e9) as u64;
+    let xs: Vec<f64> = messages(&lab.dir.join("sim_tiago"))
+        .iter()
+        .filter(|(t, _)| *t >= from_ns)
+        .filter_map(|(_, m)| if let RunMessage::RobotPose(p) = m { Some(p.pose.position.x) } else { None })
+        .collect();
+    assert!(xs.len() > 10, "{} poses after the second controller", xs.len());
+    let moved = xs.iter().fold(0.0f64, |m, x| m.max((x - xs[0]).abs()));
+    assert!(moved < 0.01, "the base moved {moved} m with two controllers");
 }

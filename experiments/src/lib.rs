@@ -6,11 +6,13 @@
 //! [`report::write_report`].
 
 pub mod cohort;
+pub mod inspect;
 pub mod plan;
 pub mod report;
 pub mod runner;
 pub mod stats;
 
+pub use inspect::{Inspection, TopicLine, inspect, render as render_inspection};
 pub use plan::{OrderPolicy, Plan, PlanError, ScheduledRun, schedule};
 pub use report::{ReportError, write_report};
 pub use runner::{

@@ -335,7 +335,8 @@ pub fn run_controller(
         })
         .wait()
         .map_err(|e| LiveError::zenoh(format!("liveliness {predictor_expr}"), e))?;
-    let token_key = keys.controller_token();
+    // Its own token under the robot's, so the lab sees a second controller as a second.
+    let token_key = format!("{}/{}", keys.controller_token(), session.zid());
     let _token = session
         .liveliness()
         .declare_token(&token_key)

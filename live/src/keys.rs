@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 /// Liveliness token of a predictor service (`pia/predictor/<service>`).
 pub const PREDICTOR_TOKEN_PREFIX: &str = "pia/predictor";
-/// Liveliness token of a controller (`pia/controller/<robot>`).
+/// Liveliness tokens of a robot's controllers (`pia/controller/<robot>/<id>`).
 pub const CONTROLLER_TOKEN_PREFIX: &str = "pia/controller";
 /// The predictor service's queryable for on-demand window predictions.
 pub const PREDICT_QUERY_KEY: &str = "pia/predict";
@@ -53,7 +53,8 @@ impl RobotKeys {
         })
     }
 
-    /// The controller's liveliness token.
+    /// The prefix of its controllers' liveliness tokens (`pia/controller/<robot>`): each
+    /// controller holds `<prefix>/<its Zenoh id>`, so the lab counts two as two.
     pub fn controller_token(&self) -> String {
         format!("{CONTROLLER_TOKEN_PREFIX}/{}", self.robot)
     }

@@ -9,6 +9,8 @@
 //! - [`sim`]: the simulated lab ([`pia_sim::World`]) as a robot on the wire.
 //! - [`net`]: the Zenoh session (embedded default: peer mode on loopback,
 //!   multicast scouting off), [`keys`]: a robot's keys.
+//! - [`secure`]: `pia secure init` — a local authority, a certificate per role and
+//!   per-role Zenoh configurations with mutual TLS and access rules.
 //!
 //! Every payload is CDR bytes exactly as ROS 2 puts them on the wire
 //! (zenoh-bridge-ros2dds), so the same controller runs against the simulated
@@ -19,6 +21,7 @@ pub mod control;
 pub mod keys;
 pub mod lockstep;
 pub mod net;
+pub mod secure;
 pub mod serve;
 pub mod sim;
 
@@ -26,7 +29,8 @@ pub use bench::{LatencyOptions, LatencyReport, latency, recorded_ticks};
 pub use control::{ControlCounters, ControlOptions, ControlReport, run_controller};
 pub use keys::{CONTROLLER_TOKEN_PREFIX, PREDICT_QUERY_KEY, PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of, robot_of};
 pub use lockstep::{Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
-pub use net::{DEFAULT_ENDPOINT, Mode, ZenohOptions, open_rendezvous, wait_for_peers};
+pub use net::{DEFAULT_ENDPOINT, Mode, WireSecurity, ZenohOptions, open_rendezvous, wait_for_peers};
+pub use secure::{DEFAULT_SECURE_ENDPOINT, InitOptions, InitReport, Role, SecureError, SecureManifest};
 pub use serve::{MAX_QUERY_BYTES, ServeOptions, run_service};
 pub use sim::{SimLiveCounters, SimLiveOptions, run_live_episode};
 
@@ -47,6 +51,14 @@ pub enum LiveError {
     /// regular file or larger than a configuration may be.
     #[error(transparent)]
     File(#[from] pia_files::FileError),
+    /// Endpoints beyond loopback without a secure configuration, and no `insecure`.
+    #[error(
+        "{endpoint} is beyond loopback and the configuration is not secure: any process that reaches it could drive the robot. Use a `pia secure init` role file (--zenoh-config), or pass --insecure to accept it"
+    )]
+    Insecure {
+        /// The first such endpoint.
+        endpoint: String,
+    },
     /// A topic that makes no Zenoh key.
     #[error("a topic's key")]
     Key(#[from] pia_msgs::KeyError),

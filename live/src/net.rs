@@ -49,7 +49,59 @@ pub struct ZenohOptions {
     pub listen: Vec<String>,
     /// A Zenoh JSON5 configuration file; the fields above override its values when given.
     pub config_file: Option<PathBuf>,
+    /// Accept endpoints beyond loopback without a secure configuration (mutual TLS).
+    pub insecure: bool,
 }
+
+/// Whether an endpoint (`proto/host:port[#...]`) stays on this machine.
+fn is_loopback(endpoint: &str) -> bool {
+    let Some((_, rest)) = endpoint.split_once('/') else { return false };
+    let rest = rest.split(['#', '?']).next().unwrap_or(rest);
+    let host = rest.rsplit_once(':').map_or(rest, |(h, _)| h).trim_start_matches('[').trim_end_matches(']');
+    host == "localhost" || host.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_loopback())
+}
+
+/// Every string in a JSON value (endpoint lists may be lists or maps by mode).
+fn strings(v: &serde_json::Value, out: &mut Vec<String>) {
+    match v {
+        serde_json::Value::String(s) => out.push(s.clone()),
+        serde_json::Value::Array(a) => a.iter().for_each(|x| strings(x, out)),
+        serde_json::Value::Object(o) => o.values().for_each(|x| strings(x, out)),
+        _ => {}
+    }
+}
+
+/// How secure a configuration is: mutual TLS on every endpoint, or not.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WireSecurity {
+    /// Mutual TLS is on and every endpoint is `tls/` (or `quic/`).
+    pub secure: bool,
+    /// The endpoints (connect and listen).
+    pub endpoints: Vec<String>,
+}
+
+impl WireSecurity {
+    /// Reads a configuration's security.
+    pub fn of(c: &zenoh::Config) -> WireSecurity {
+        let json = |k: &str| c.get_json(k).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+        let mut endpoints = Vec::new();
+        for k in ["connect/endpoints", "listen/endpoints"] {
+            if let Some(v) = json(k) {
+                strings(&v, &mut endpoints);
+            }
+        }
+        let mtls = json("transport/link/tls/enable_mtls").is_some_and(|v| v == serde_json::Value::Bool(true));
+        let tls_only = endpoints.iter().all(|e| e.starts_with("tls/") || e.starts_with("quic/"));
+        WireSecurity { secure: mtls && tls_only && !endpoints.is_empty(), endpoints }
+    }
+
+    /// The first endpoint beyond loopback, if any.
+    pub fn beyond_loopback(&self) -> Option<&str> {
+        self.endpoints.iter().map(String::as_str).find(|e| !is_loopback(e))
+    }
+}
+
+static INSECURE_WARNED: std::sync::Once = std::sync::Once::new();
 
 fn json_list(v: &[String]) -> String {
     serde_json::to_string(v).unwrap_or_else(|_| "[]".into())
@@ -103,12 +155,39 @@ impl ZenohOptions {
         Ok(c)
     }
 
-    /// Opens the session.
+    /// The configuration, checked: without mutual TLS on every endpoint, endpoints
+    /// beyond loopback are refused unless `insecure`, and the process says once that
+    /// any local process may publish to the robot.
     ///
     /// # Errors
-    /// [`LiveError::Config`] or [`LiveError::Zenoh`] (an endpoint in use, ...).
-    pub fn open(&self) -> Result<Session, LiveError> {
+    /// As [`ZenohOptions::config`]; [`LiveError::Insecure`].
+    pub fn checked_config(&self) -> Result<zenoh::Config, LiveError> {
         let c = self.config()?;
+        let sec = WireSecurity::of(&c);
+        if !sec.secure {
+            let beyond = sec.beyond_loopback().map(str::to_owned);
+            if let (Some(endpoint), false) = (&beyond, self.insecure) {
+                return Err(LiveError::Insecure { endpoint: endpoint.clone() });
+            }
+            INSECURE_WARNED.call_once(|| match &beyond {
+                Some(e) => tracing::warn!(
+                    endpoint = %e,
+                    "--insecure: no mutual TLS, and {e} is beyond loopback: any process that reaches it may publish to the robot"
+                ),
+                None => tracing::warn!(
+                    "no secure configuration: the wire stays on loopback, and any local process may publish to the robot (pia secure init makes one)"
+                ),
+            });
+        }
+        Ok(c)
+    }
+
+    /// Opens the session (with [`ZenohOptions::checked_config`]).
+    ///
+    /// # Errors
+    /// [`LiveError::Config`], [`LiveError::Insecure`] or [`LiveError::Zenoh`] (an endpoint in use, ...).
+    pub fn open(&self) -> Result<Session, LiveError> {
+        let c = self.checked_config()?;
         zenoh::open(c).wait().map_err(|e| LiveError::zenoh("opening the session", e))
     }
 }

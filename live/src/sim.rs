@@ -93,14 +93,28 @@ pub struct SimLiveCounters {
     /// When the controller was first lost [s, simulated].
     #[serde(default)]
     pub controller_lost_at_s: Option<f64>,
+    /// The most controllers alive at once for this robot (each holds its own token,
+    /// `pia/controller/<robot>/<id>`). More than one: the base is stopped and their
+    /// commands refused until one is left.
+    #[serde(default)]
+    pub controllers_max: u64,
+    /// When a second controller was first seen [s, simulated].
+    #[serde(default)]
+    pub two_controllers_at_s: Option<f64>,
+    /// Commands refused because two controllers were alive.
+    #[serde(default)]
+    pub commands_refused_two_controllers: u64,
 }
+
+/// The most controller tokens the lab tracks for its robot (invented ones are bounded).
+const MAX_CONTROLLER_TOKENS: usize = 16;
 
 enum Event {
     Cmd(Vec<u8>),
     Other(TopicKind, Vec<u8>),
     Ack(Vec<u8>),
     Status(Vec<u8>),
-    Controller(bool),
+    Controller(String, bool),
     Predictor(String, bool),
 }
 
@@ -166,13 +180,14 @@ pub fn run_live_episode(
         );
     }
     let ltx = tx.clone();
-    let controller_key = keys.controller_token();
+    // Each controller holds its own token under the robot's (`…/<id>`): two are seen as two.
+    let controller_key = format!("{}/**", keys.controller_token());
     let _ctl_live = session
         .liveliness()
         .declare_subscriber(&controller_key)
         .history(true)
         .callback(move |s| {
-            let _ = ltx.send(Event::Controller(s.kind() == SampleKind::Put));
+            let _ = ltx.send(Event::Controller(s.key_expr().as_str().to_owned(), s.kind() == SampleKind::Put));
         })
         .wait()
         .map_err(|e| zerr(&controller_key, e))?;
@@ -283,10 +298,10 @@ pub fn run_live_episode(
             let deadline = Instant::now() + secs(opts.step_timeout_s);
             // This tick's command and diagnostics (published together, the diagnostics last).
             let commanded = |st: &State| st.newest_diag_ns.is_some_and(|d| d + SAME_TICK_NS >= tn);
-            while !commanded(&st) && st.controllers > 0 && Instant::now() < deadline {
+            while !commanded(&st) && st.controllers() == 1 && Instant::now() < deadline {
                 st.drain(&rx, &mut world, record, deadline.saturating_duration_since(Instant::now()));
             }
-            if !commanded(&st) && st.controllers > 0 {
+            if !commanded(&st) && st.controllers() == 1 {
                 st.counters.command_timeouts += 1;
                 tracing::warn!(tick = st.counters.ticks, "the controller did not answer in time");
             }
@@ -332,7 +347,8 @@ struct State {
     rate: f64,
     /// This run's id (the lab session's Zenoh id).
     run: String,
-    controllers: i64,
+    /// The controllers' liveliness tokens alive.
+    controllers: BTreeSet<String>,
     /// Liveliness tokens per predictor service name.
     predictors: BTreeMap<String, i64>,
     /// Predictor services that answered a hello for this robot.
@@ -380,6 +396,11 @@ impl State {
         }
     }
 
+    /// The controllers alive.
+    fn controllers(&self) -> usize {
+        self.controllers.len()
+    }
+
     /// A predictor service that answered this robot's hello is alive.
     fn serving(&self) -> bool {
         self.acked_predictors.iter().any(|n| self.predictors.get(n).is_some_and(|&c| c > 0))
@@ -388,7 +409,7 @@ impl State {
     /// The controller answered and, if `predictor`, sees a service that answered too.
     fn ready(&self, predictor: bool) -> bool {
         let Some(ack) = &self.controller_ack else { return false };
-        if self.controllers <= 0 {
+        if self.controllers() != 1 {
             return false;
         }
         !predictor
@@ -406,6 +427,8 @@ impl State {
         while let Some(ev) = next.take() {
             let tn = world.time_ns();
             match ev {
+                // Two controllers: follow neither (the base stays stopped).
+                Event::Cmd(_) if self.controllers() > 1 => self.counters.commands_refused_two_controllers += 1,
                 Event::Cmd(b) => match Twist::decode(&b) {
                     Ok(tw) if world.command([tw.linear.x, tw.angular.z]) => {
                         self.counters.commands += 1;
@@ -470,11 +493,26 @@ impl State {
                     }
                     Err(_) => self.counters.bad_protocol += 1,
                 },
-                Event::Controller(alive) => {
-                    let before = self.controllers;
-                    self.controllers = (self.controllers + if alive { 1 } else { -1 }).max(0);
+                Event::Controller(token, alive) => {
+                    let before = self.controllers();
+                    if !alive {
+                        self.controllers.remove(&token);
+                    } else if self.controllers.len() < MAX_CONTROLLER_TOKENS {
+                        self.controllers.insert(token);
+                    }
                     self.rehello |= alive;
-                    if before > 0 && self.controllers == 0 {
+                    let now = self.controllers();
+                    self.counters.controllers_max = self.counters.controllers_max.max(now as u64);
+                    if now > 1 && before <= 1 {
+                        world.stop_base();
+                        self.counters.two_controllers_at_s.get_or_insert(world.time());
+                        tracing::error!(
+                            t = world.time(),
+                            controllers = now,
+                            "two controllers for one robot: base stopped, following neither"
+                        );
+                    }
+                    if before > 0 && now == 0 {
                         // Its last command must not drive the base until the watchdog.
                         world.stop_base();
                         self.counters.controller_lost += 1;

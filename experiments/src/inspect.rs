@@ -1,11 +1,10 @@
-//! `pia inspect`: what a run file holds — topics, counts, rates, duration, metadata,
+//! What a run file holds (`pia inspect`) — topics, counts, rates, duration, metadata,
 //! outcome — and how plausible its human is (speed, acceleration, contact with solids,
 //! partner distance, the wrist force's smoothness), measured from the log alone.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use anyhow::{Context, Result};
 use pia_dataset::{ReadError, RunReader};
 use pia_forcemodel::Vec2;
 use pia_msgs::{RunMessage, Topics};
@@ -84,8 +83,11 @@ fn recording_bytes(path: &Path) -> u64 {
 }
 
 /// Reads a recording (a file, or a rosbag2 folder) and summarises it.
-pub fn inspect(path: &Path) -> Result<Inspection> {
-    let reader = RunReader::open(path).with_context(|| format!("reading {}", path.display()))?;
+///
+/// # Errors
+/// [`ReadError`] for a recording that cannot be read.
+pub fn inspect(path: &Path) -> Result<Inspection, ReadError> {
+    let reader = RunReader::open(path)?;
     let bytes = recording_bytes(path);
     let topics: Vec<TopicLine> = reader
         .topics()

@@ -1,0 +1,156 @@
+//! The secure wire, on real Zenoh sessions over mutual TLS on loopback: the files
+//! `pia secure init` writes are the only configuration. A process without a
+//! certificate of the folder's authority cannot join; one holding the predictor's
+//! identity is connected (its predictions arrive) yet cannot drive the base, press
+//! the buttons or pose as the controller.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use pia_live::secure::{InitOptions, Role, init};
+use zenoh::Wait;
+
+fn free_tls_endpoint() -> String {
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    format!("tls/127.0.0.1:{port}")
+}
+
+fn open(dir: &Path, role: Role) -> zenoh::Session {
+    let c = zenoh::Config::from_file(role.config_path(dir)).unwrap();
+    zenoh::open(c).wait().unwrap_or_else(|e| panic!("{}: {e}", role.name()))
+}
+
+type Seen = Arc<Mutex<Vec<String>>>;
+
+fn collect(session: &zenoh::Session, key: &str) -> (zenoh::pubsub::Subscriber<()>, Seen) {
+    let seen: Seen = Arc::default();
+    let s = seen.clone();
+    let sub = session
+        .declare_subscriber(key)
+        .callback(move |sample| s.lock().unwrap().push(String::from_utf8_lossy(&sample.payload().to_bytes()).into_owned()))
+        .wait()
+        .unwrap();
+    (sub, seen)
+}
+
+/// Puts `text` on `key` every 20 ms until `done` or 20 s.
+fn put_until(session: &zenoh::Session, key: &str, text: &str, done: impl Fn() -> bool) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(20) {
+        session.put(key, text).wait().unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+        if done() {
+            return true;
+        }
+    }
+    false
+}
+
+fn has(seen: &Seen, text: &str) -> bool {
+    seen.lock().unwrap().iter().any(|s| s == text)
+}
+
+#[test]
+fn only_the_right_roles_put_their_keys_and_strangers_cannot_join() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("secure");
+    init(&dir, &InitOptions { listen: Some(free_tls_endpoint()), ..Default::default() }).unwrap();
+    let robot = open(&dir, Role::Robot);
+    let (_c, cmd) = collect(&robot, "tiago/cmd_vel");
+    let (_b, buttons) = collect(&robot, "tiago/pia/buttons");
+    let (_p, predictions) = collect(&robot, "tiago/pia/prediction");
+    let tokens: Seen = Arc::default();
+    let t = tokens.clone();
+    let _l = robot
+        .liveliness()
+        .declare_subscriber("pia/controller/tiago/**")
+        .callback(move |s| t.lock().unwrap().push(s.key_expr().as_str().to_owned()))
+        .wait()
+        .unwrap();
+
+    let serve = open(&dir, Role::Serve);
+    let control = open(&dir, Role::Control);
+    let handle = open(&dir, Role::Handle);
+
+    // The predictor's identity is connected: its own key arrives …
+    assert!(put_until(&serve, "tiago/pia/prediction", "serve", || has(&predictions, "serve")), "serve never connected");
+    // … and for as long as it takes the controller to get through, it also tries the
+    // base, the buttons and the controller's token.
+    let _forged = serve.liveliness().declare_token("pia/controller/tiago/forged").wait().unwrap();
+    assert!(put_until(&control, "tiago/cmd_vel", "control", || {
+        serve.put("tiago/cmd_vel", "serve").wait().unwrap();
+        serve.put("tiago/pia/buttons", "serve").wait().unwrap();
+        has(&cmd, "control")
+    }));
+    assert!(put_until(&handle, "tiago/pia/buttons", "handle", || has(&buttons, "handle")));
+    // The controller's own token is seen, the forged one never.
+    let _token = control.liveliness().declare_token("pia/controller/tiago/ctl").wait().unwrap();
+    let start = Instant::now();
+    while !tokens.lock().unwrap().iter().any(|k| k.ends_with("/ctl")) && start.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // The denied puts had every chance to arrive: the allowed ones after them did.
+    for _ in 0..20 {
+        serve.put("tiago/cmd_vel", "serve").wait().unwrap();
+        control.put("tiago/pia/buttons", "control").wait().unwrap();
+    }
+    assert!(put_until(&control, "tiago/cmd_vel", "control-last", || has(&cmd, "control-last")));
+    std::thread::sleep(Duration::from_millis(200));
+    assert!(!has(&cmd, "serve"), "the predictor's identity drove the base: {:?}", cmd.lock().unwrap());
+    assert!(
+        !has(&buttons, "serve") && !has(&buttons, "control"),
+        "buttons from a role not the handle: {:?}",
+        buttons.lock().unwrap()
+    );
+    let seen_tokens = tokens.lock().unwrap().clone();
+    assert!(seen_tokens.iter().any(|k| k.ends_with("/ctl")), "{seen_tokens:?}");
+    assert!(!seen_tokens.iter().any(|k| k.ends_with("/forged")), "a forged controller token: {seen_tokens:?}");
+
+    // A stranger: TLS to the same endpoint, trusting the authority, but no certificate.
+    let endpoint: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(Role::Control.config_path(&dir)).unwrap()).unwrap();
+    let endpoint = endpoint["connect"]["endpoints"][0].as_str().unwrap().to_owned();
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", "\"client\"").unwrap();
+    c.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]")).unwrap();
+    c.insert_json5("connect/timeout_ms", "2000").unwrap();
+    c.insert_json5("connect/exit_on_failure", "true").unwrap();
+    c.insert_json5("scouting/multicast/enabled", "false").unwrap();
+    c.insert_json5("transport/link/tls/root_ca_certificate", &format!("\"{}\"", dir.join("ca.pem").display())).unwrap();
+    assert!(zenoh::open(c.clone()).wait().is_err(), "a client without a certificate joined");
+    // Another authority's certificate is refused too.
+    let other = tmp.path().join("other");
+    init(&other, &InitOptions::default()).unwrap();
+    c.insert_json5("transport/link/tls/enable_mtls", "true").unwrap();
+    c.insert_json5("transport/link/tls/connect_certificate", &format!("\"{}\"", other.join("control.pem").display())).unwrap();
+    c.insert_json5("transport/link/tls/connect_private_key", &format!("\"{}\"", other.join("control.key").display())).unwrap();
+    assert!(zenoh::open(c).wait().is_err(), "a certificate of another authority joined");
+}
+
+#[test]
+fn insecure_endpoints_beyond_loopback_are_refused_unless_asked_for() {
+    let o = pia_live::ZenohOptions { connect: vec!["tcp/192.0.2.7:7447".into()], ..Default::default() };
+    let e = o.checked_config().unwrap_err();
+    assert!(matches!(&e, pia_live::LiveError::Insecure { endpoint } if endpoint == "tcp/192.0.2.7:7447"), "{e}");
+    assert!(e.to_string().contains("--insecure"), "{e}");
+    let o = pia_live::ZenohOptions { insecure: true, ..o };
+    assert!(o.checked_config().is_ok());
+    // Loopback needs no flag; listening on every interface does.
+    let o = pia_live::ZenohOptions {
+        listen: vec!["tcp/[::1]:0".into()],
+        connect: vec!["tcp/localhost:7447".into()],
+        ..Default::default()
+    };
+    assert!(o.checked_config().is_ok());
+    let o = pia_live::ZenohOptions { listen: vec!["tcp/0.0.0.0:7447".into()], ..Default::default() };
+    assert!(matches!(o.checked_config(), Err(pia_live::LiveError::Insecure { .. })));
+    // A role file of a secure folder is secure wherever it points.
+    let tmp = tempfile::tempdir().unwrap();
+    init(tmp.path(), &InitOptions { listen: Some("tls/192.0.2.7:7447".into()), ..Default::default() }).unwrap();
+    let o = pia_live::ZenohOptions { config_file: Some(Role::Control.config_path(tmp.path())), ..Default::default() };
+    let c = o.checked_config().unwrap();
+    assert!(pia_live::net::WireSecurity::of(&c).secure);
+}
