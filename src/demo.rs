@@ -120,10 +120,16 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     outln!("[4/5] evaluating against persistence and the linear baseline → {}", eval.display())?;
     crate::learn::evaluate_cmd(Some(&model), &windows, pia_dataset::Split::Test, &eval, 2.0, "cpu")?;
 
-    // The demo itself is the rendezvous: the three processes connect to it, then to each other.
-    let (_hub, endpoint) = pia_live::open_rendezvous(a.port)?;
-    outln!("[5/5] live on Zenoh ({endpoint}): pia sim --live, pia serve, pia control ({})", a.condition)?;
-    std::fs::create_dir_all(&live)?;
+    // The secure wire (a fresh folder each run): the lab is the router, the others connect over mutual TLS.
+    let port = if a.port == 0 { std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port() } else { a.port };
+    let (endpoint, secure) = (format!("tls/127.0.0.1:{port}"), live.join("secure"));
+    let _ = std::fs::remove_dir_all(&secure);
+    let secure =
+        pia_live::secure::init(&secure, &pia_live::InitOptions { listen: Some(endpoint.clone()), ..Default::default() })?.dir;
+    let role = |r: pia_live::Role| r.config_path(&secure).to_string_lossy().to_string();
+    let (robot_cfg, serve_cfg, control_cfg) =
+        (role(pia_live::Role::Robot), role(pia_live::Role::Serve), role(pia_live::Role::Control));
+    outln!("[5/5] live on Zenoh, mutual TLS ({endpoint}): pia sim --live, pia serve, pia control ({})", a.condition)?;
     let exe = std::env::current_exe().context("locating the pia binary")?;
     let (model_s, live_s) = (model.to_string_lossy().to_string(), live.to_string_lossy().to_string());
     let serve_report = live.join("serve.json").to_string_lossy().to_string();
@@ -141,16 +147,19 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             "0",
             "--seed",
             &(a.seed + 1000).to_string(),
-            "--connect",
-            &endpoint,
+            "--zenoh-config",
+            &robot_cfg,
             "--wait-for-predictor",
             "--out",
             &live_s,
         ],
         &live.join("sim.log"),
     )?;
-    let mut serve =
-        spawn(&exe, &["serve", "--model", &model_s, "--connect", &endpoint, "--report", &serve_report], &live.join("serve.log"))?;
+    let mut serve = spawn(
+        &exe,
+        &["serve", "--model", &model_s, "--zenoh-config", &serve_cfg, "--report", &serve_report],
+        &live.join("serve.log"),
+    )?;
     let mut control = spawn(
         &exe,
         &[
@@ -160,8 +169,8 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             "--condition",
             &a.condition,
             "--sim-time",
-            "--connect",
-            &endpoint,
+            "--zenoh-config",
+            &control_cfg,
             "--report",
             &control_report,
         ],

@@ -467,7 +467,7 @@ fn handshake(lab: &Lab, robot: &str, seq: &mut u64) {
     let seen = Arc::new(Mutex::new(std::collections::BTreeSet::new()));
     let s2 = seen.clone();
     let _sub = lab
-        .session
+        .session()
         .declare_subscriber(keys.sync_ack.clone())
         .callback(move |s| {
             if let Ok(a) = pia_live::lockstep::decode::<pia_live::SyncAck>(&s.payload().to_bytes(), "ack") {
@@ -672,7 +672,7 @@ fn on_the_secure_wire_a_peer_with_the_predictors_identity_changes_nothing() {
         let mut sent = 0u64;
         while !stop2.load(Ordering::SeqCst) {
             rogue.put("tiago/cmd_vel", fast.clone()).wait().unwrap();
-            if sent % 50 == 0 {
+            if sent.is_multiple_of(50) {
                 rogue.put("tiago/pia/buttons", press.clone()).wait().unwrap();
                 rogue.put("tiago/pia/diagnostics", b"forged".to_vec()).wait().unwrap();
             }
