@@ -154,3 +154,49 @@ fn insecure_endpoints_beyond_loopback_are_refused_unless_asked_for() {
     let c = o.checked_config().unwrap();
     assert!(pia_live::net::WireSecurity::of(&c).secure);
 }
+
+/// The files are plain Zenoh configurations: Python's eclipse-zenoh (an independent
+/// implementation of the client, with its own TLS stack build) joins with them as
+/// they are. Its control identity drives; its observer identity cannot.
+#[test]
+fn an_independent_python_zenoh_client_joins_with_the_files_as_they_are() {
+    let have = std::process::Command::new("python3").args(["-c", "import zenoh"]).status().is_ok_and(|s| s.success());
+    if !have {
+        assert!(
+            std::env::var_os("PIA_REQUIRE_PYTHON_ZENOH").is_none(),
+            "PIA_REQUIRE_PYTHON_ZENOH is set and Python's zenoh is missing (pip install eclipse-zenoh)"
+        );
+        eprintln!("skipped: Python's zenoh is not installed (pip install eclipse-zenoh; .ci/run does)");
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("secure");
+    init(&dir, &InitOptions { listen: Some(free_tls_endpoint()), ..Default::default() }).unwrap();
+    let robot = open(&dir, Role::Robot);
+    let (_c, cmd) = collect(&robot, "tiago/cmd_vel");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/secure_peer.py");
+    let mut child = std::process::Command::new("python3")
+        .arg(&script)
+        .arg(&dir)
+        .arg("tiago")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    let status = loop {
+        robot.put("tiago/scan", "scan-from-rust").wait().unwrap();
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "the Python client did not finish");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(status.success(), "python: {stdout} {}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert!(v["scan"].as_u64().unwrap() >= 1, "{v}");
+    assert!(has(&cmd, "python-control-last"), "Python's control identity never drove: {:?}", cmd.lock().unwrap());
+    assert!(!has(&cmd, "python-observer"), "Python's observer identity drove the base");
+}
