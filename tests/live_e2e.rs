@@ -3,7 +3,9 @@
 //! processes over Zenoh.
 //!
 //! No test depends on timing: each opens its own rendezvous (a Zenoh session of the
-//! test on a free loopback port; the processes connect to it, then to each other),
+//! test on a free loopback port; the processes connect to it, then to each other), or,
+//! on the secure wire, its own `pia secure init` folder (the lab the router, the others
+//! its clients over mutual TLS, the test watching as the observer),
 //! waits for conditions it can see on the wire — never for a fixed time — and the
 //! lock-step runs are compared exactly with the in-process run of the same seed. The
 //! processes are killed when a test ends, passes or fails.
@@ -229,27 +231,45 @@ impl Lab {
         json(&self.dir.join(format!("sim_{robot}/result.json")))
     }
 
-    /// Counts the samples on `key` (and keeps the newest payload).
+    /// Counts the samples on `key` (and keeps the newest payload). A secure lab watches
+    /// with the observer's identity, from a session opened in the background (it joins
+    /// once the lab, the router, is up).
     fn watch(&self, key: &str) -> Watch {
-        let w = Watch { count: Arc::new(AtomicU64::new(0)), newest: Arc::new(Mutex::new(Vec::new())), _sub: None };
+        let w = Watch { count: Arc::new(AtomicU64::new(0)), newest: Arc::new(Mutex::new(Vec::new())), _sub: None, _bg: None };
         let (count, newest) = (w.count.clone(), w.newest.clone());
-        let sub = self
-            .session()
-            .declare_subscriber(key.to_string())
-            .callback(move |s| {
-                count.fetch_add(1, Ordering::SeqCst);
-                *newest.lock().unwrap() = s.payload().to_bytes().into_owned();
-            })
-            .wait()
-            .unwrap();
-        Watch { _sub: Some(sub), ..w }
+        let cb = move |s: zenoh::sample::Sample| {
+            count.fetch_add(1, Ordering::SeqCst);
+            *newest.lock().unwrap() = s.payload().to_bytes().into_owned();
+        };
+        match (&self.session, &self.secure) {
+            (Some(session), _) => {
+                let sub = session.declare_subscriber(key.to_string()).callback(cb).wait().unwrap();
+                Watch { _sub: Some(sub), ..w }
+            }
+            (None, Some(dir)) => {
+                let (path, key) = (dir.join("observer.json5"), key.to_string());
+                let held: Held = Arc::default();
+                let h = held.clone();
+                std::thread::spawn(move || {
+                    let session = zenoh::open(zenoh::Config::from_file(path).unwrap()).wait().unwrap();
+                    let sub = session.declare_subscriber(key).callback(cb).wait().unwrap();
+                    *h.lock().unwrap() = Some((session, sub));
+                });
+                Watch { _bg: Some(held), ..w }
+            }
+            (None, None) => unreachable!("a lab has a session or a secure folder"),
+        }
     }
 }
+
+/// A background observer session and its subscriber, kept for the watch's life.
+type Held = Arc<Mutex<Option<(zenoh::Session, zenoh::pubsub::Subscriber<()>)>>>;
 
 struct Watch {
     count: Arc<AtomicU64>,
     newest: Arc<Mutex<Vec<u8>>>,
     _sub: Option<zenoh::pubsub::Subscriber<()>>,
+    _bg: Option<Held>,
 }
 
 /// Waits until `cond` holds; panics with `what` after [`PATIENCE`].
@@ -350,7 +370,7 @@ fn scenario_6_in_lock_step_equals_the_in_process_run() {
 
 #[test]
 fn killing_the_service_mid_run_leaves_the_force_model_in_charge() {
-    let lab = Lab::new("kill-serve");
+    let lab = Lab::secure("kill-serve");
     let predictions = lab.watch("tiago/pia/prediction");
     let mut s = lab.sim("tiago", 0, "predictor", &["--wait-for-predictor"]);
     let mut p = lab.serve(&[]);
@@ -384,7 +404,7 @@ fn a_tick_the_controller_answers_without_a_force_is_not_waited_for() {
     // Every scan lost: the controller stops on stale sensors each tick and publishes no
     // environment force, so the service owes no answer; the lab must not wait for one
     // (once it did, 5 s a tick, and the service forgot the robot meanwhile).
-    let lab = Lab::new("no-env");
+    let lab = Lab::secure("no-env");
     let cfg = lab.dir.join("blind.toml");
     std::fs::write(&cfg, "[episode.sensors]\nframe_drop = 1.0\n").unwrap();
     let args = ["--wait-for-predictor", "--config", cfg.to_str().unwrap(), "--timeout-s", "3", "--step-timeout-s", "5"];
@@ -411,7 +431,7 @@ fn a_tick_the_controller_answers_without_a_force_is_not_waited_for() {
 
 #[test]
 fn stopping_the_controller_stops_the_robot_within_its_watchdog() {
-    let lab = Lab::new("kill-control");
+    let lab = Lab::secure("kill-control");
     let odom = lab.watch("tiago/mobile_base_controller/odom");
     let commands = lab.watch("tiago/cmd_vel");
     // Real time (× 4): the lab does not wait for anyone; its watchdog runs in simulated time.
@@ -654,14 +674,13 @@ fn a_robot_that_appears_late_or_comes_back_is_served_from_its_first_tick() {
 fn on_the_secure_wire_a_peer_with_the_predictors_identity_changes_nothing() {
     let lab = Lab::secure("secure");
     let mut s = lab.sim("tiago", 0, "predictor", &["--wait-for-predictor"]);
-    let mut p = lab.serve(&[]);
-    let mut c = lab.control("tiago", "predictor");
     // A connected peer holding the predictor's identity (it may publish predictions)
     // drives the base at twice the controller's limits at 200 Hz, presses buttons,
-    // forges diagnostics and declares a controller's token, for the whole run.
+    // forges diagnostics and declares a controller's token — from before the run
+    // starts (the lab waits for the service and the controller) to its end.
     let rogue = lab.open_as("serve");
-    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let stop2 = stop.clone();
+    let (stop, sent) = (Arc::new(std::sync::atomic::AtomicBool::new(false)), Arc::new(AtomicU64::new(0)));
+    let (stop2, sent2) = (stop.clone(), sent.clone());
     let forger = std::thread::spawn(move || {
         let _token = rogue.liveliness().declare_token("pia/controller/tiago/rogue").wait().unwrap();
         let mut fast = pia_msgs::Twist::default();
@@ -669,25 +688,28 @@ fn on_the_secure_wire_a_peer_with_the_predictors_identity_changes_nothing() {
         let fast = fast.encode().unwrap();
         let press = ButtonCommand { command: ButtonCommand::NOT_THIS_PATH, source: "rogue".into(), ..Default::default() };
         let press = press.encode().unwrap();
-        let mut sent = 0u64;
         while !stop2.load(Ordering::SeqCst) {
+            let n = sent2.fetch_add(1, Ordering::SeqCst);
             rogue.put("tiago/cmd_vel", fast.clone()).wait().unwrap();
-            if sent.is_multiple_of(50) {
+            if n.is_multiple_of(20) {
                 rogue.put("tiago/pia/buttons", press.clone()).wait().unwrap();
                 rogue.put("tiago/pia/diagnostics", b"forged".to_vec()).wait().unwrap();
             }
-            sent += 1;
             std::thread::sleep(Duration::from_millis(5));
         }
-        sent
     });
+    wait_until("the rogue under way", || sent.load(Ordering::SeqCst) >= 20);
+    let mut p = lab.serve(&[]);
+    let mut c = lab.control("tiago", "predictor");
+    let before = sent.load(Ordering::SeqCst);
     let (reference, ref_predictions) = in_process(0, "predictor");
     assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
+    let during = sent.load(Ordering::SeqCst) - before;
     stop.store(true, Ordering::SeqCst);
-    let sent = forger.join().unwrap();
+    forger.join().unwrap();
     c.interrupt();
     p.interrupt();
-    assert!(sent > 100, "the rogue sent only {sent} commands");
+    assert!(during > 0, "the rogue sent nothing during the run");
     let r = lab.result("tiago");
     // The run is exactly the in-process run: no forged command, press or diagnostic got in.
     assert_same_run(&r, &reference, "secure live vs in-process");

@@ -200,3 +200,26 @@ fn an_independent_python_zenoh_client_joins_with_the_files_as_they_are() {
     assert!(has(&cmd, "python-control-last"), "Python's control identity never drove: {:?}", cmd.lock().unwrap());
     assert!(!has(&cmd, "python-observer"), "Python's observer identity drove the base");
 }
+
+/// A link's first messages are judged like the rest: a peer that puts the moment its
+/// session opens (before anything else) gets nothing through either.
+#[test]
+fn the_first_messages_of_a_new_link_are_denied_too() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("secure");
+    init(&dir, &InitOptions { listen: Some(free_tls_endpoint()), ..Default::default() }).unwrap();
+    let robot = open(&dir, Role::Robot);
+    let (_c, cmd) = collect(&robot, "tiago/cmd_vel");
+    let (_p, predictions) = collect(&robot, "tiago/pia/prediction");
+    for i in 0..10 {
+        let serve = open(&dir, Role::Serve);
+        for _ in 0..50 {
+            serve.put("tiago/cmd_vel", format!("early-{i}")).wait().unwrap();
+        }
+        let mark = format!("connected-{i}");
+        assert!(put_until(&serve, "tiago/pia/prediction", &mark, || has(&predictions, &mark)));
+        serve.close().wait().unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    assert!(cmd.lock().unwrap().is_empty(), "early puts got through: {:?}", cmd.lock().unwrap());
+}
