@@ -719,7 +719,9 @@ fn on_the_secure_wire_a_peer_with_the_predictors_identity_changes_nothing() {
     assert_eq!(r["result"]["outcome"], reference.outcome.as_str(), "{r:#}");
     let duration = r["result"]["duration_s"].as_f64().unwrap();
     if duration != reference.duration_s {
-        eprintln!("secure run {duration} s, in-process {} s", reference.duration_s);
+        // Not a security failure; the counters say where the runs parted (for the record).
+        let ctl = json(&lab.dir.join("control_tiago.json"));
+        eprintln!("secure run {duration} s, in-process {} s\nlab: {:#}\ncontroller: {ctl:#}", reference.duration_s, r["live"]);
     }
     let live = &r["live"];
     assert_eq!(live["commands"], live["ticks"], "{r:#}");
