@@ -121,7 +121,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     crate::learn::evaluate_cmd(Some(&model), &windows, pia_dataset::Split::Test, &eval, 2.0, "cpu")?;
 
     // The secure wire (a fresh folder each run): the lab is the router, the others connect over mutual TLS.
-    let port = if a.port == 0 { std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port() } else { a.port };
+    let port = if a.port == 0 { pia_live::free_loopback_port()? } else { a.port };
     let (endpoint, secure) = (format!("tls/127.0.0.1:{port}"), live.join("secure"));
     let _ = std::fs::remove_dir_all(&secure);
     let secure =

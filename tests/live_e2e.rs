@@ -155,7 +155,7 @@ impl Lab {
     /// A secure lab: `pia secure init` on a free loopback port (the lab listens there).
     fn secure(name: &str) -> Lab {
         let t = tmp(name);
-        let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+        let port = pia_live::free_loopback_port().unwrap();
         let endpoint = format!("tls/127.0.0.1:{port}");
         let secure = t.path().join("secure");
         let out = Command::new(PIA).args(["secure", "init", secure.to_str().unwrap(), "--listen", &endpoint]).output().unwrap();

@@ -53,12 +53,31 @@ pub struct ZenohOptions {
     pub insecure: bool,
 }
 
-/// Whether an endpoint (`proto/host:port[#...]`) stays on this machine.
-fn is_loopback(endpoint: &str) -> bool {
-    let Some((_, rest)) = endpoint.split_once('/') else { return false };
+/// An endpoint's parts (`proto/host:port[#…|?…]`): the protocol, the host (an IPv6
+/// address without its brackets) and the port text, if any.
+pub(crate) fn endpoint_parts(endpoint: &str) -> Option<(&str, &str, Option<&str>)> {
+    let (proto, rest) = endpoint.split_once('/')?;
     let rest = rest.split(['#', '?']).next().unwrap_or(rest);
-    let host = rest.rsplit_once(':').map_or(rest, |(h, _)| h).trim_start_matches('[').trim_end_matches(']');
-    host == "localhost" || host.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_loopback())
+    let (host, port) = match rest.rsplit_once(':') {
+        Some((h, p)) => (h, Some(p)),
+        None => (rest, None),
+    };
+    Some((proto, host.trim_start_matches('[').trim_end_matches(']'), port))
+}
+
+/// Whether an endpoint stays on this machine.
+fn is_loopback(endpoint: &str) -> bool {
+    endpoint_parts(endpoint)
+        .is_some_and(|(_, host, _)| host == "localhost" || host.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_loopback()))
+}
+
+/// A loopback TCP port free a moment ago (the OS's pick; another process may take it
+/// before it is listened on).
+///
+/// # Errors
+/// The OS's, when no port could be bound.
+pub fn free_loopback_port() -> std::io::Result<u16> {
+    std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).map(|a| a.port())
 }
 
 /// Every string in a JSON value (endpoint lists may be lists or maps by mode).
@@ -220,9 +239,8 @@ pub fn open_rendezvous(port: u16) -> Result<(Session, String), LiveError> {
     }
     let mut last: Box<dyn std::error::Error + Send + Sync> = "no attempt".into();
     for _ in 0..20 {
-        let probe = std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr());
-        let port = match probe {
-            Ok(a) => a.port(),
+        let port = match free_loopback_port() {
+            Ok(p) => p,
             Err(e) => {
                 last = e.into();
                 continue;

@@ -198,14 +198,10 @@ fn write(path: &Path, text: &str, secret: bool) -> Result<(), SecureError> {
 
 /// The host of a `tls/HOST:PORT` endpoint (brackets of an IPv6 address removed).
 fn endpoint_host(endpoint: &str) -> Result<String, SecureError> {
-    let bad = || SecureError::Endpoint(endpoint.to_owned());
-    let rest = endpoint.strip_prefix("tls/").ok_or_else(bad)?;
-    let rest = rest.split('#').next().unwrap_or(rest);
-    let (host, port) = rest.rsplit_once(':').ok_or_else(bad)?;
-    if host.is_empty() || port.parse::<u16>().is_err() {
-        return Err(bad());
+    match crate::net::endpoint_parts(endpoint) {
+        Some(("tls", host, Some(port))) if !host.is_empty() && port.parse::<u16>().is_ok() => Ok(host.to_owned()),
+        _ => Err(SecureError::Endpoint(endpoint.to_owned())),
     }
-    Ok(host.trim_start_matches('[').trim_end_matches(']').to_owned())
 }
 
 fn validity(params: &mut rcgen::CertificateParams, days: u32) {

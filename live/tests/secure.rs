@@ -14,8 +14,7 @@ use pia_live::secure::{InitOptions, Role, init};
 use zenoh::Wait;
 
 fn free_tls_endpoint() -> String {
-    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
-    format!("tls/127.0.0.1:{port}")
+    format!("tls/127.0.0.1:{}", pia_live::free_loopback_port().unwrap())
 }
 
 fn open(dir: &Path, role: Role) -> zenoh::Session {
@@ -49,16 +48,22 @@ fn put_until(session: &zenoh::Session, key: &str, text: &str, done: impl Fn() ->
     false
 }
 
+/// A secure folder on a free port (kept while the guard lives) and its robot: the router.
+fn secure_robot() -> (tempfile::TempDir, std::path::PathBuf, zenoh::Session) {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("secure");
+    init(&dir, &InitOptions { listen: Some(free_tls_endpoint()), ..Default::default() }).unwrap();
+    let robot = open(&dir, Role::Robot);
+    (tmp, dir, robot)
+}
+
 fn has(seen: &Seen, text: &str) -> bool {
     seen.lock().unwrap().iter().any(|s| s == text)
 }
 
 #[test]
 fn only_the_right_roles_put_their_keys_and_strangers_cannot_join() {
-    let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path().join("secure");
-    init(&dir, &InitOptions { listen: Some(free_tls_endpoint()), ..Default::default() }).unwrap();
-    let robot = open(&dir, Role::Robot);
+    let (tmp, dir, robot) = secure_robot();
     let (_c, cmd) = collect(&robot, "tiago/cmd_vel");
     let (_b, buttons) = collect(&robot, "tiago/pia/buttons");
     let (_p, predictions) = collect(&robot, "tiago/pia/prediction");
@@ -169,10 +174,7 @@ fn an_independent_python_zenoh_client_joins_with_the_files_as_they_are() {
         eprintln!("skipped: Python's zenoh is not installed (pip install eclipse-zenoh; .ci/run does)");
         return;
     }
-    let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path().join("secure");
-    init(&dir, &InitOptions { listen: Some(free_tls_endpoint()), ..Default::default() }).unwrap();
-    let robot = open(&dir, Role::Robot);
+    let (_tmp, dir, robot) = secure_robot();
     let (_c, cmd) = collect(&robot, "tiago/cmd_vel");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/secure_peer.py");
     let mut child = std::process::Command::new("python3")
@@ -205,10 +207,7 @@ fn an_independent_python_zenoh_client_joins_with_the_files_as_they_are() {
 /// session opens (before anything else) gets nothing through either.
 #[test]
 fn the_first_messages_of_a_new_link_are_denied_too() {
-    let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path().join("secure");
-    init(&dir, &InitOptions { listen: Some(free_tls_endpoint()), ..Default::default() }).unwrap();
-    let robot = open(&dir, Role::Robot);
+    let (_tmp, dir, robot) = secure_robot();
     let (_c, cmd) = collect(&robot, "tiago/cmd_vel");
     let (_p, predictions) = collect(&robot, "tiago/pia/prediction");
     for i in 0..10 {
