@@ -370,7 +370,7 @@ fn scenario_6_in_lock_step_equals_the_in_process_run() {
 
 #[test]
 fn killing_the_service_mid_run_leaves_the_force_model_in_charge() {
-    let lab = Lab::secure("kill-serve");
+    let lab = Lab::new("kill-serve");
     let predictions = lab.watch("tiago/pia/prediction");
     let mut s = lab.sim("tiago", 0, "predictor", &["--wait-for-predictor"]);
     let mut p = lab.serve(&[]);
