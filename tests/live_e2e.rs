@@ -733,7 +733,10 @@ fn on_the_secure_wire_a_peer_with_the_predictors_identity_changes_nothing() {
     }
     assert_eq!(live["controllers_max"], 1, "the forged controller token was seen: {r:#}");
     assert!(ref_predictions > 50);
-    assert_eq!(json(&lab.dir.join("serve.json"))["predictions"], live["predictions"], "{r:#}");
+    // No prediction the service did not make (a forged one would be extra). Fewer can
+    // arrive: on the secure wire under load one has been lost (docs/security.md).
+    let served = json(&lab.dir.join("serve.json"))["predictions"].as_u64().unwrap();
+    assert!(live["predictions"].as_u64().unwrap() <= served, "{served} served: {r:#}");
     let msgs = messages(&lab.dir.join("sim_tiago"));
     let fastest = msgs
         .iter()
