@@ -222,3 +222,71 @@ fn the_first_messages_of_a_new_link_are_denied_too() {
     std::thread::sleep(Duration::from_millis(200));
     assert!(cmd.lock().unwrap().is_empty(), "early puts got through: {:?}", cmd.lock().unwrap());
 }
+
+/// Sequence numbers seen on a key, in arrival order.
+fn collect_seq(session: &zenoh::Session, key: &str) -> (zenoh::pubsub::Subscriber<()>, Arc<Mutex<Vec<u64>>>) {
+    let seen: Arc<Mutex<Vec<u64>>> = Arc::default();
+    let s = seen.clone();
+    let sub = session
+        .declare_subscriber(key)
+        .callback(move |sample| {
+            let b = sample.payload().to_bytes();
+            s.lock().unwrap().push(u64::from_le_bytes(b[..8].try_into().unwrap()));
+        })
+        .wait()
+        .unwrap();
+    (sub, seen)
+}
+
+/// Puts `n` numbered 1 KiB messages on `key`, blocking when the link's queue is full.
+fn flood(session: &zenoh::Session, key: &str, n: u64) {
+    let p = session.declare_publisher(key.to_string()).congestion_control(zenoh::qos::CongestionControl::Block).wait().unwrap();
+    let mut payload = vec![0u8; 1024];
+    for i in 0..n {
+        payload[..8].copy_from_slice(&i.to_le_bytes());
+        p.put(payload.clone()).wait().unwrap();
+    }
+}
+
+/// A TLS link carries traffic both ways at once without dropping. Zenoh 1.10.2's TLS
+/// link read and wrote one rustls stream from two tasks at once; a write that met a
+/// read in progress failed ("handshake not complete"), the link was closed and what
+/// was queued on it lost — on the lab's wire, a lost prediction or a tick waited out.
+/// pia builds a patched zenoh-link-tls (vendor/README.md); this is its regression test.
+#[test]
+fn a_tls_link_loaded_both_ways_loses_nothing() {
+    const N: u64 = 50_000;
+    let (_tmp, dir, robot) = secure_robot();
+    let control = open(&dir, Role::Control);
+    let (_a, at_robot) = collect_seq(&robot, "tiago/cmd_vel");
+    let (_b, at_control) = collect_seq(&control, "tiago/scan");
+    // Both subscriptions known to the other side before the flood starts.
+    let ready = |seen: &Arc<Mutex<Vec<u64>>>| !seen.lock().unwrap().is_empty();
+    let start = Instant::now();
+    while !(ready(&at_robot) && ready(&at_control)) {
+        assert!(start.elapsed() < Duration::from_secs(20), "the link never carried a message");
+        control.put("tiago/cmd_vel", u64::MAX.to_le_bytes().to_vec()).wait().unwrap();
+        robot.put("tiago/scan", u64::MAX.to_le_bytes().to_vec()).wait().unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let up = std::thread::spawn(move || {
+        flood(&control, "tiago/cmd_vel", N);
+        control
+    });
+    flood(&robot, "tiago/scan", N);
+    let control = up.join().unwrap();
+    let done = |seen: &Arc<Mutex<Vec<u64>>>| seen.lock().unwrap().iter().filter(|&&i| i != u64::MAX).count() as u64 >= N;
+    let start = Instant::now();
+    while !(done(&at_robot) && done(&at_control)) && start.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    for (what, seen) in [("control → robot", &at_robot), ("robot → control", &at_control)] {
+        let got: Vec<u64> = seen.lock().unwrap().iter().copied().filter(|&i| i != u64::MAX).collect();
+        let expected: Vec<u64> = (0..N).collect();
+        if got != expected {
+            let first_gap = got.iter().zip(0..).find(|(g, i)| **g != *i).map(|(g, i)| (i, *g));
+            panic!("{what}: {} of {N} arrived, in order up to {first_gap:?} (expected, got)", got.len());
+        }
+    }
+    drop(control);
+}
