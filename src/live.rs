@@ -178,7 +178,7 @@ pub fn control(a: &ControlArgs) -> Result<()> {
     let node = pia_sim::controller_node(&scn, &cond, &sim_cfg.episode)?;
     let topics = load_topics(a.topics.as_deref())?;
     let keys = RobotKeys::new(&a.robot, &topics)?;
-    let session = a.zenoh.options(false)?.open()?;
+    let session = a.zenoh.options(false)?.open_for_robot(&a.robot)?;
     let stop = stop_flag();
     let opts = ControlOptions { sim_time: a.sim_time, ..Default::default() };
     let report = pia_live::run_controller(&session, node, &keys, &opts, &stop)?;
@@ -284,7 +284,7 @@ pub fn sim(a: &SimArgs) -> Result<SimReport> {
     let mut record = |t: u64, m: &pia_msgs::RunMessage| rec.record(t, m);
     let (result, live) = if a.live {
         let keys = RobotKeys::new(&a.robot, &topics)?;
-        let session = a.zenoh.options(true)?.open()?;
+        let session = a.zenoh.options(true)?.open_for_robot(&a.robot)?;
         let stop = stop_flag();
         let world = World::new(&scn, v, &cond, &id, &cfg.episode)?;
         let opts = SimLiveOptions {

@@ -152,13 +152,19 @@ impl Lab {
         Lab { session: Some(session), endpoint, secure: None, dir: t.path().to_path_buf(), _tmp: t }
     }
 
-    /// A secure lab: `pia secure init` on a free loopback port (the lab listens there).
+    /// A secure lab for robot `tiago`.
     fn secure(name: &str) -> Lab {
+        Lab::secure_for(name, "tiago")
+    }
+
+    /// A secure lab: `pia secure init --robot ROBOT` on a free loopback port (the lab listens there).
+    fn secure_for(name: &str, robot: &str) -> Lab {
         let t = tmp(name);
         let port = pia_live::free_loopback_port().unwrap();
         let endpoint = format!("tls/127.0.0.1:{port}");
         let secure = t.path().join("secure");
-        let out = Command::new(PIA).args(["secure", "init", secure.to_str().unwrap(), "--listen", &endpoint]).output().unwrap();
+        let args = ["secure", "init", secure.to_str().unwrap(), "--listen", &endpoint, "--robot", robot];
+        let out = Command::new(PIA).args(args).output().unwrap();
         assert!(out.status.success(), "pia secure init: {}", String::from_utf8_lossy(&out.stderr));
         Lab { session: None, endpoint, secure: Some(secure), dir: t.path().to_path_buf(), _tmp: t }
     }
@@ -272,6 +278,17 @@ struct Watch {
     _bg: Option<Held>,
 }
 
+impl Watch {
+    /// Waits until the watch's subscriber is declared (a background observer joins once
+    /// the lab, the router, is up), so a count from here on misses nothing.
+    fn joined(self) -> Watch {
+        if let Some(held) = &self._bg {
+            wait_until("the observer to join", || held.lock().unwrap().is_some());
+        }
+        self
+    }
+}
+
 /// Waits until `cond` holds; panics with `what` after [`PATIENCE`].
 fn wait_until(what: &str, mut cond: impl FnMut() -> bool) {
     let start = Instant::now();
@@ -326,10 +343,20 @@ fn assert_same_run(live: &Value, reference: &EpisodeResult, what: &str) {
 }
 
 #[test]
-fn scenario_6_in_lock_step_equals_the_in_process_run() {
-    let lab = Lab::new("goal");
-    let predictions = lab.watch("tiago/pia/prediction");
+fn scenario_6_in_lock_step_on_the_secure_wire_equals_the_in_process_run() {
+    lock_step_equals_the_in_process_run(Lab::secure("goal-secure"));
+}
+
+#[test]
+fn scenario_6_in_lock_step_on_loopback_peers_equals_the_in_process_run() {
+    lock_step_equals_the_in_process_run(Lab::new("goal"));
+}
+
+/// The three processes in lock-step repeat the in-process run of the same seed measure
+/// for measure, and every count is exact: nothing is lost or waited out on the wire.
+fn lock_step_equals_the_in_process_run(lab: Lab) {
     let mut s = lab.sim("tiago", 0, "predictor", &["--wait-for-predictor"]);
+    let predictions = lab.watch("tiago/pia/prediction").joined();
     let mut p = lab.serve(&[]);
     let mut c = lab.control("tiago", "predictor");
     let (reference, ref_predictions) = in_process(0, "predictor");
@@ -370,9 +397,9 @@ fn scenario_6_in_lock_step_equals_the_in_process_run() {
 
 #[test]
 fn killing_the_service_mid_run_leaves_the_force_model_in_charge() {
-    let lab = Lab::new("kill-serve");
-    let predictions = lab.watch("tiago/pia/prediction");
+    let lab = Lab::secure("kill-serve");
     let mut s = lab.sim("tiago", 0, "predictor", &["--wait-for-predictor"]);
+    let predictions = lab.watch("tiago/pia/prediction").joined();
     let mut p = lab.serve(&[]);
     let mut c = lab.control("tiago", "predictor");
     // Predictions flow (the window is full), then the service dies.
@@ -386,8 +413,8 @@ fn killing_the_service_mid_run_leaves_the_force_model_in_charge() {
     let live = &r["live"];
     let ticks = live["ticks"].as_u64().unwrap();
     let n = live["predictions"].as_u64().unwrap();
-    // The watcher saw five; a SIGKILL can land between the service's sends to the
-    // watcher and to the lab (peers are sent to one by one), so the lab may have one fewer.
+    // The watcher saw five; a SIGKILL can land between the deliveries to the watcher and
+    // to the lab (they are sent to one by one), so the lab may have one fewer.
     assert!(n >= 4 && n + 40 < ticks, "{n} predictions of {ticks} ticks");
     // The death was seen (liveliness), not waited out.
     assert_eq!(live["prediction_timeouts"], 0, "{r:#}");
@@ -649,11 +676,11 @@ fn two_robots_served_by_one_service_get_their_own_predictions() {
 /// same name after its first run: both are discovered and served from their first tick.
 #[test]
 fn a_robot_that_appears_late_or_comes_back_is_served_from_its_first_tick() {
-    let lab = Lab::new("late");
+    // On the secure wire the lab is the router: the service waits, connecting, until the
+    // first lab is up, and reconnects when the second one is.
+    let lab = Lab::secure_for("late", "late");
     let mut p = lab.serve(&[]);
-    wait_until("the service's token", || {
-        lab.session().liveliness().get("pia/predictor/**").wait().unwrap().iter().next().is_some()
-    });
+    std::thread::sleep(Duration::from_secs(2));
     let (reference, np) = in_process(0, "predictor");
     for round in 0..2 {
         let mut c = lab.control("late", "predictor");
@@ -711,32 +738,21 @@ fn on_the_secure_wire_a_peer_with_the_predictors_identity_changes_nothing() {
     p.interrupt();
     assert!(during > 0, "the rogue sent nothing during the run");
     let r = lab.result("tiago");
-    // Nothing forged got in: the lab applied one command per tick, every one the
-    // controller's, saw one controller, and decoded every diagnostic it recorded; the run
-    // reached the goal as the in-process run of the same seed does. (Equality measure for
-    // measure is asserted on loopback peers by the lock-step test; on the secure wire,
-    // twice on a loaded machine a run differed, once by one tick: docs/security.md.)
-    assert_eq!(r["result"]["outcome"], reference.outcome.as_str(), "{r:#}");
-    let duration = r["result"]["duration_s"].as_f64().unwrap();
-    if duration != reference.duration_s {
-        // Not a security failure; the counters say where the runs parted (for the record).
-        let ctl = json(&lab.dir.join("control_tiago.json"));
-        eprintln!("secure run {duration} s, in-process {} s\nlab: {:#}\ncontroller: {ctl:#}", reference.duration_s, r["live"]);
-    }
+    // Nothing forged got in: the run is the in-process run of the same seed, measure for
+    // measure, with one command per tick, every one the controller's; the lab saw one
+    // controller, decoded every diagnostic it recorded, waited out nothing, and holds
+    // exactly the predictions the service made.
+    assert_same_run(&r, &reference, "secure run with a rogue");
     let live = &r["live"];
-    // At most one command per tick (a tick may have none: on a loaded machine the
-    // controller's link to the router has once dropped and come back mid-run; see
-    // docs/security.md), and every command decoded.
-    assert!(live["commands"].as_u64().unwrap() <= live["ticks"].as_u64().unwrap(), "{r:#}");
-    for k in ["bad_commands", "bad_protocol", "commands_refused_two_controllers"] {
+    assert_eq!(live["commands"], live["ticks"], "{r:#}");
+    for k in ["bad_commands", "bad_protocol", "commands_refused_two_controllers", "command_timeouts", "prediction_timeouts"] {
         assert_eq!(live[k], 0, "{k}: {r:#}");
     }
     assert_eq!(live["controllers_max"], 1, "the forged controller token was seen: {r:#}");
     assert!(ref_predictions > 50);
-    // No prediction the service did not make (a forged one would be extra). Fewer can
-    // arrive: on the secure wire under load one has been lost (docs/security.md).
-    let served = json(&lab.dir.join("serve.json"))["predictions"].as_u64().unwrap();
-    assert!(live["predictions"].as_u64().unwrap() <= served, "{served} served: {r:#}");
+    assert_eq!(live["predictions"].as_u64().unwrap(), ref_predictions, "{r:#}");
+    let served = json(&lab.dir.join("serve.json"));
+    assert_eq!(served["predictions"].as_u64().unwrap(), ref_predictions, "{served:#}");
     let msgs = messages(&lab.dir.join("sim_tiago"));
     let fastest = msgs
         .iter()
@@ -747,10 +763,12 @@ fn on_the_secure_wire_a_peer_with_the_predictors_identity_changes_nothing() {
 
 #[test]
 fn a_second_controller_for_one_robot_stops_the_base() {
-    let lab = Lab::new("two-controllers");
-    let clock = lab.watch("tiago/clock");
+    // Both hold the control identity: the secure wire lets either command, the lab
+    // must notice there are two.
+    let lab = Lab::secure("two-controllers");
     // Real time (lock-step would finish before a second process is up).
     let mut s = lab.sim("tiago", 0, "baseline", &["--rate", "1", "--timeout-s", "12"]);
+    let clock = lab.watch("tiago/clock");
     let mut c1 = lab.control("tiago", "baseline");
     wait_until("the run to start", || clock.count.load(Ordering::SeqCst) > 5);
     let mut c2 = lab.control_named("control_second", "tiago", "baseline", &lab.dir.join("control_second.json"));
@@ -772,4 +790,21 @@ fn a_second_controller_for_one_robot_stops_the_base() {
     assert!(xs.len() > 10, "{} poses after the second controller", xs.len());
     let moved = xs.iter().fold(0.0f64, |m, x| m.max((x - xs[0]).abs()));
     assert!(moved < 0.01, "the base moved {moved} m with two controllers");
+}
+
+/// A lab or controller for a robot the secure folder does not cover would be denied every
+/// key it puts and go nowhere, silently: both refuse to start, and say how to add it.
+#[test]
+fn a_robot_the_secure_folder_does_not_cover_is_refused_with_the_fix() {
+    let lab = Lab::secure("not-covered");
+    let (robot_cfg, control_cfg) = (lab.wire("robot"), lab.wire("control"));
+    let out = lab.dir.join("sim_nobody");
+    let sim = ["sim", "--live", "--robot", "nobody", "--scenario", "6", "--out", out.to_str().unwrap()];
+    let control = ["control", "--robot", "nobody", "--scenario", "6", "--sim-time"];
+    for (what, args, wire) in [("sim", &sim[..], &robot_cfg), ("control", &control[..], &control_cfg)] {
+        let o = Command::new(PIA).args(args).args(wire).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{what} started for a robot the rules do not cover");
+        assert!(err.contains("not \"nobody\"") && err.contains("--robot nobody"), "{what}: {err}");
+    }
 }

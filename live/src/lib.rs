@@ -51,6 +51,9 @@ pub enum LiveError {
     /// regular file or larger than a configuration may be.
     #[error(transparent)]
     File(#[from] pia_files::FileError),
+    /// A secure folder's role file that does not fit the process (a robot its rules do not cover).
+    #[error(transparent)]
+    Secure(#[from] SecureError),
     /// Endpoints beyond loopback without a secure configuration, and no `insecure`.
     #[error(
         "{endpoint} is beyond loopback and the configuration is not secure: any process that reaches it could drive the robot. Use a `pia secure init` role file (--zenoh-config), or pass --insecure to accept it"

@@ -211,6 +211,21 @@ impl ZenohOptions {
     }
 }
 
+impl ZenohOptions {
+    /// Opens the session of `robot`'s lab or controller: as [`ZenohOptions::open`], after
+    /// checking that the rules of a `pia secure init` folder's role file cover `robot`
+    /// (else every key it puts would be denied, silently).
+    ///
+    /// # Errors
+    /// [`LiveError::Secure`]; as [`ZenohOptions::open`].
+    pub fn open_for_robot(&self, robot: &str) -> Result<Session, LiveError> {
+        if let Some(f) = &self.config_file {
+            crate::secure::check_robot(f, robot)?;
+        }
+        self.open()
+    }
+}
+
 /// Waits until the session has at least `n` peers (or routers), up to `timeout`.
 /// Returns the count reached.
 pub fn wait_for_peers(session: &Session, n: usize, timeout: Duration) -> usize {

@@ -120,6 +120,20 @@ pub enum SecureError {
         /// What is wrong.
         reason: String,
     },
+    /// A process of a robot the folder's access rules do not cover: every key it
+    /// (or its controller) puts would be denied, and the run would go nowhere.
+    #[error(
+        "the secure folder {} covers the robots {covered:?}, not {robot:?}: the router would deny {robot:?}'s keys. Add it (every certificate is kept): pia secure init {} --robot {robot}",
+        dir.display(), dir.display()
+    )]
+    RobotNotCovered {
+        /// The folder.
+        dir: PathBuf,
+        /// The robot asked for.
+        robot: String,
+        /// The robots its rules cover.
+        covered: Vec<String>,
+    },
     /// A robot name that makes no Zenoh key.
     #[error("robot name")]
     Key(#[from] KeyError),
@@ -140,6 +154,46 @@ pub struct SecureManifest {
     pub listen: String,
     /// Days each certificate is valid from when it was made.
     pub validity_days: u32,
+}
+
+/// The folder's `secure.json`, if it has one.
+///
+/// # Errors
+/// [`SecureError::File`] for an unreadable one, [`SecureError::Manifest`] for one pia
+/// did not write (or of another version).
+pub fn read_manifest(dir: &Path) -> Result<Option<SecureManifest>, SecureError> {
+    let path = dir.join(MANIFEST_FILE);
+    let Some(text) = pia_files::read_text_if_exists(&path, pia_files::Kind::Config)? else {
+        return Ok(None);
+    };
+    let m: SecureManifest =
+        serde_json::from_str(&text).map_err(|e| SecureError::Manifest { path: path.clone(), reason: e.to_string() })?;
+    if m.version != MANIFEST_VERSION {
+        return Err(SecureError::Manifest {
+            path,
+            reason: format!("version {} (this build writes {MANIFEST_VERSION})", m.version),
+        });
+    }
+    Ok(Some(m))
+}
+
+/// Checks that a role file of a `pia secure init` folder covers `robot`: its
+/// `secure.json` lists the robots the router's rules let publish. A configuration
+/// outside such a folder (written by hand) is not judged.
+///
+/// # Errors
+/// [`SecureError::RobotNotCovered`]; as [`read_manifest`].
+pub fn check_robot(config_file: &Path, robot: &str) -> Result<(), SecureError> {
+    let dir = match config_file.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    match read_manifest(dir)? {
+        Some(m) if !m.robots.iter().any(|r| r == robot) => {
+            Err(SecureError::RobotNotCovered { dir: dir.to_owned(), robot: robot.to_owned(), covered: m.robots })
+        }
+        _ => Ok(()),
+    }
 }
 
 /// What to make.
@@ -222,20 +276,7 @@ pub fn init(dir: &Path, opts: &InitOptions) -> Result<InitReport, SecureError> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let dir = std::fs::canonicalize(dir).map_err(io(dir))?;
     let manifest_path = dir.join(MANIFEST_FILE);
-    let old: Option<SecureManifest> = match pia_files::read_text_if_exists(&manifest_path, pia_files::Kind::Config)? {
-        Some(text) => {
-            let m: SecureManifest = serde_json::from_str(&text)
-                .map_err(|e| SecureError::Manifest { path: manifest_path.clone(), reason: e.to_string() })?;
-            if m.version != MANIFEST_VERSION {
-                return Err(SecureError::Manifest {
-                    path: manifest_path,
-                    reason: format!("version {} (this build writes {MANIFEST_VERSION})", m.version),
-                });
-            }
-            Some(m)
-        }
-        None => None,
-    };
+    let old = read_manifest(&dir)?;
     let listen = match (&opts.listen, &old) {
         (Some(l), Some(m)) if *l != m.listen => {
             return Err(SecureError::Manifest {
@@ -504,6 +545,32 @@ mod tests {
         // The observer is in no policy of its own.
         let policies = acl["policies"].as_array().unwrap();
         assert!(!policies.iter().any(|p| p["subjects"].as_array().unwrap().iter().any(|s| s == "observer")));
+    }
+
+    #[test]
+    fn a_robot_the_folder_does_not_cover_is_refused_before_it_joins() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("secure");
+        init(&dir, &InitOptions::default()).unwrap();
+        for role in [Role::Robot, Role::Control] {
+            check_robot(&role.config_path(&dir), "tiago").unwrap();
+            match check_robot(&role.config_path(&dir), "late") {
+                Err(e @ SecureError::RobotNotCovered { .. }) => {
+                    let text = e.to_string();
+                    assert!(text.contains("[\"tiago\"]") && text.contains("--robot late"), "{text}");
+                }
+                other => panic!("{other:?}"),
+            }
+        }
+        init(&dir, &InitOptions { robots: vec!["late".into()], ..Default::default() }).unwrap();
+        check_robot(&Role::Control.config_path(&dir), "late").unwrap();
+        // A hand-written configuration (no secure.json beside it) is not judged …
+        let own = tmp.path().join("own.json5");
+        std::fs::write(&own, "{}").unwrap();
+        check_robot(&own, "anyone").unwrap();
+        // … and a secure.json pia did not write is an error, not a pass.
+        std::fs::write(dir.join(MANIFEST_FILE), "{\"robots\": 3}").unwrap();
+        assert!(matches!(check_robot(&Role::Control.config_path(&dir), "tiago"), Err(SecureError::Manifest { .. })));
     }
 
     #[test]
