@@ -808,3 +808,24 @@ fn a_robot_the_secure_folder_does_not_cover_is_refused_with_the_fix() {
         assert!(err.contains("not \"nobody\"") && err.contains("--robot nobody"), "{what}: {err}");
     }
 }
+
+/// Invented predictor names cannot grow the lab's memory: a peer holding the predictor's
+/// identity declares 100 service tokens; the lab tracks 64, counts the rest refused, and
+/// the run goes on.
+#[test]
+fn invented_predictor_tokens_are_bounded() {
+    let lab = Lab::secure("tokens");
+    let mut s = lab.sim("tiago", 0, "baseline", &["--timeout-s", "3"]);
+    let rogue = lab.open_as("serve");
+    let tokens: Vec<_> =
+        (0..100).map(|i| rogue.liveliness().declare_token(format!("pia/predictor/invented{i}")).wait().unwrap()).collect();
+    let mut c = lab.control("tiago", "baseline");
+    assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
+    c.interrupt();
+    drop(tokens);
+    let r = lab.result("tiago");
+    let live = &r["live"];
+    assert_eq!(live["names_refused"].as_u64().unwrap(), 100 - pia_live::sim::MAX_PREDICTOR_NAMES as u64, "{r:#}");
+    assert_eq!(live["controllers_max"], 1, "{r:#}");
+    assert!(live["ticks"].as_u64().unwrap() >= 30, "{r:#}");
+}

@@ -104,10 +104,17 @@ pub struct SimLiveCounters {
     /// Commands refused because two controllers were alive.
     #[serde(default)]
     pub commands_refused_two_controllers: u64,
+    /// Controller tokens, predictor tokens or predictor names past what the lab tracks
+    /// ([`MAX_CONTROLLER_TOKENS`], [`MAX_PREDICTOR_NAMES`]), refused: invented ones
+    /// cannot grow its memory.
+    #[serde(default)]
+    pub names_refused: u64,
 }
 
 /// The most controller tokens the lab tracks for its robot (invented ones are bounded).
-const MAX_CONTROLLER_TOKENS: usize = 16;
+pub const MAX_CONTROLLER_TOKENS: usize = 16;
+/// The most predictor service names the lab tracks (tokens and hello answers).
+pub const MAX_PREDICTOR_NAMES: usize = 64;
 
 enum Event {
     Cmd(Vec<u8>),
@@ -477,7 +484,11 @@ impl State {
                     Ok(a) => match a.role {
                         PeerRole::Controller => self.controller_ack = Some(a),
                         PeerRole::Predictor => {
-                            self.acked_predictors.insert(a.name);
+                            if self.acked_predictors.contains(&a.name) || self.acked_predictors.len() < MAX_PREDICTOR_NAMES {
+                                self.acked_predictors.insert(a.name);
+                            } else {
+                                self.counters.names_refused += 1;
+                            }
                         }
                     },
                     Err(_) => self.counters.bad_protocol += 1,
@@ -499,6 +510,8 @@ impl State {
                         self.controllers.remove(&token);
                     } else if self.controllers.len() < MAX_CONTROLLER_TOKENS {
                         self.controllers.insert(token);
+                    } else if !self.controllers.contains(&token) {
+                        self.counters.names_refused += 1;
                     }
                     self.rehello |= alive;
                     let now = self.controllers();
@@ -521,8 +534,15 @@ impl State {
                     }
                 }
                 Event::Predictor(name, alive) => {
-                    let c = self.predictors.entry(name).or_default();
-                    *c = (*c + if alive { 1 } else { -1 }).max(0);
+                    if let Some(c) = self.predictors.get_mut(&name) {
+                        *c = (*c + if alive { 1 } else { -1 }).max(0);
+                    } else if !alive {
+                        // The end of a token never seen (or refused): nothing to forget.
+                    } else if self.predictors.len() < MAX_PREDICTOR_NAMES {
+                        self.predictors.insert(name, 1);
+                    } else {
+                        self.counters.names_refused += 1;
+                    }
                     self.rehello |= alive;
                 }
             }
