@@ -12,6 +12,8 @@
 //!   `msgs/msg/`): [`ButtonCommand`], [`ForcePrediction`], [`RunInfo`].
 //! - [`Topics`], [`Keys`], [`topic_to_key`]: topic names and the Zenoh keys
 //!   zenoh-bridge-ros2dds gives them.
+//! - [`rmw`]: rmw_zenoh's wire — RIHS01 type hashes from these schemas, its topic
+//!   keys, sample attachments and the liveliness tokens of the ROS 2 graph.
 //!
 //! # Wire format
 //!
@@ -45,6 +47,7 @@ mod keys;
 mod message;
 mod nav_msgs;
 mod pia_msgs;
+pub mod rmw;
 mod sensor_msgs;
 mod std_msgs;
 mod tf2_msgs;
