@@ -6,7 +6,7 @@
 //!   `rosidl_generator_type_description` from the `.msg` text: the type
 //!   description as JSON (fields in declaration order without default values or
 //!   constants, referenced types sorted by name), its SHA-256.
-//! - [`topic_key`]: `<domain>/<topic>/<pkg>::msg::dds_::<Type>_/<hash>`.
+//! - [`topic_key`]: the topic key, `<domain>/<topic>/<pkg>::msg::dds_::<Type>_/<hash>`.
 //! - [`Attachment`]: the 33 bytes every sample carries (sequence number, source
 //!   time, publisher GID); a subscriber of rmw_zenoh drops a sample without it.
 //! - [`node_token`], [`endpoint_token`], [`Qos`]: the liveliness tokens
