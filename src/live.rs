@@ -32,9 +32,25 @@ pub struct ZenohArgs {
     /// reaches them may then drive the robot (a warning says so). Secure instead: `pia secure init`.
     #[arg(long)]
     pub insecure: bool,
+    /// How ROS 2 topics appear as keys: `bridge` (zenoh-bridge-ros2dds: `tiago/scan`) or
+    /// `rmw_zenoh` (a ROS 2 graph on rmw_zenoh_cpp, Jazzy and later: `0/tiago/scan/<type>/<hash>`,
+    /// every sample with its attachment, pia's nodes in `ros2 node list`).
+    #[arg(long, value_name = "STYLE", default_value = "bridge", value_parser = ["bridge", "rmw_zenoh"])]
+    pub keys: String,
+    /// The ROS domain (`ROS_DOMAIN_ID`) of rmw_zenoh's keys and tokens.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub domain_id: u32,
 }
 
 impl ZenohArgs {
+    /// The key style of `--keys` and `--domain-id`.
+    fn key_style(&self) -> pia_msgs::KeyStyle {
+        match self.keys.as_str() {
+            "rmw_zenoh" => pia_msgs::KeyStyle::RmwZenoh { domain: self.domain_id },
+            _ => pia_msgs::KeyStyle::Bridge,
+        }
+    }
+
     /// The options, with `default` (listen or connect) when neither endpoint nor file is given.
     fn options(&self, default_listen: bool) -> Result<ZenohOptions> {
         let mode = match self.mode.as_str() {
@@ -131,6 +147,7 @@ pub fn serve(a: &ServeArgs) -> Result<()> {
         topics: load_topics(a.topics.as_deref())?,
         name: a.name.clone(),
         log_every_s: 10.0,
+        style: a.zenoh.key_style(),
     };
     let session = a.zenoh.options(false)?.open()?;
     let stop = stop_flag();
@@ -177,7 +194,7 @@ pub fn control(a: &ControlArgs) -> Result<()> {
     let sim_cfg = crate::simulate::SimConfig::load(a.config.as_deref())?;
     let node = pia_sim::controller_node(&scn, &cond, &sim_cfg.episode)?;
     let topics = load_topics(a.topics.as_deref())?;
-    let keys = RobotKeys::new(&a.robot, &topics)?;
+    let keys = RobotKeys::styled(&a.robot, &topics, a.zenoh.key_style())?;
     let session = a.zenoh.options(false)?.open_for_robot(&a.robot)?;
     let stop = stop_flag();
     let opts = ControlOptions { sim_time: a.sim_time, ..Default::default() };
@@ -283,7 +300,7 @@ pub fn sim(a: &SimArgs) -> Result<SimReport> {
     let mut rec = EpisodeRecorder::create(&path, &meta, &topics).with_context(|| format!("creating {}", path.display()))?;
     let mut record = |t: u64, m: &pia_msgs::RunMessage| rec.record(t, m);
     let (result, live) = if a.live {
-        let keys = RobotKeys::new(&a.robot, &topics)?;
+        let keys = RobotKeys::styled(&a.robot, &topics, a.zenoh.key_style())?;
         let session = a.zenoh.options(true)?.open_for_robot(&a.robot)?;
         let stop = stop_flag();
         let world = World::new(&scn, v, &cond, &id, &cfg.episode)?;

@@ -36,6 +36,8 @@ use zenoh::{Session, Wait};
 use crate::LiveError;
 use crate::keys::{PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of};
 use crate::lockstep::{self, Pacing, PeerRole, SyncAck, SyncHello, TickStatus, secs, tick_answered};
+use crate::wire::{Graph, Outlet, WireStats};
+use pia_msgs::rmw::Qos;
 
 /// The most predictor services one controller tracks (names from answers and tokens);
 /// more are refused and counted, so invented names cannot grow its memory.
@@ -74,6 +76,9 @@ pub struct ControlReport {
     pub process: ControlCounters,
     /// The node's counters.
     pub node: NodeCounters,
+    /// rmw_zenoh's attachments on what it received (all zero with the bridge's keys).
+    #[serde(default)]
+    pub wire: WireStats,
 }
 
 /// How the controller runs.
@@ -128,7 +133,7 @@ struct Process<'a> {
     last_env_ns: Option<u64>,
     newest_status: Option<TickStatus>,
     newest_prediction_ns: Option<u64>,
-    ack: zenoh::pubsub::Publisher<'static>,
+    ack: Outlet,
     robot: String,
     clock: ClockGuard,
     /// A burst of refused inputs is being logged: only its first is.
@@ -209,7 +214,7 @@ impl Process<'_> {
                     };
                     let sent = lockstep::encode(&ack)
                         .map_err(|e| e.to_string())
-                        .and_then(|b| self.ack.put(b).wait().map_err(|e| e.to_string()));
+                        .and_then(|b| self.ack.put(b).map_err(|e| e.to_string()));
                     match sent {
                         Ok(()) => self.counters.hellos += 1,
                         Err(e) => {
@@ -296,6 +301,7 @@ pub fn run_controller(
 ) -> Result<ControlReport, LiveError> {
     let (tx, rx) = mpsc::channel::<Event>();
     let k = &keys.keys;
+    let graph = Graph::new(session, keys.style, &keys.robot, "pia_control")?;
     let mut subs = Vec::new();
     type Wrap = fn(Vec<u8>) -> Event;
     // The hello last: a lab that is answered knows every subscription before it reached it.
@@ -313,9 +319,11 @@ pub fn run_controller(
     ];
     for (key, wrap) in inputs {
         let tx = tx.clone();
+        let inlet = graph.subscribed(keys.ros_topic(key), Qos::DEFAULT)?;
         let sub = session
             .declare_subscriber(key.to_string())
             .callback(move |s| {
+                inlet.check(&s);
                 let _ = tx.send(wrap(s.payload().to_bytes().into_owned()));
             })
             .wait()
@@ -345,13 +353,7 @@ pub fn run_controller(
     // On simulated time (a lab) nothing may be lost: block rather than drop under congestion.
     // On a robot a fresh command beats a complete history: drop.
     let cc = if opts.sim_time { CongestionControl::Block } else { CongestionControl::Drop };
-    let publisher = |key: &str| {
-        session
-            .declare_publisher(key.to_string())
-            .congestion_control(cc)
-            .wait()
-            .map_err(|e| LiveError::zenoh(format!("publisher {key}"), e))
-    };
+    let publisher = |key: &str| graph.publisher(key, keys.ros_topic(key), Qos::DEFAULT, cc);
     let pub_cmd = publisher(&k.cmd_vel)?;
     let pub_env = publisher(&k.env_force)?;
     let pub_goal = publisher(&k.goal)?;
@@ -438,8 +440,8 @@ pub fn run_controller(
         }
         let stamp = Time::from_secs_f64(now).unwrap_or_default();
         let mut failed = 0;
-        let mut put = |pb: &zenoh::pubsub::Publisher<'_>, bytes: Result<Vec<u8>, pia_msgs::CdrError>| {
-            let sent = bytes.map_err(|e| e.to_string()).and_then(|b| pb.put(b).wait().map_err(|e| e.to_string()));
+        let mut put = |pb: &Outlet, bytes: Result<Vec<u8>, pia_msgs::CdrError>| {
+            let sent = bytes.map_err(|e| e.to_string()).and_then(|b| pb.put(b).map_err(|e| e.to_string()));
             if sent.is_err() {
                 failed += 1;
             }
@@ -470,9 +472,9 @@ pub fn run_controller(
     }
     // Leave the base stopped.
     if let Ok(b) = Twist::default().encode() {
-        let _ = pub_cmd.put(b).wait();
+        let _ = pub_cmd.put(b);
     }
-    let report = ControlReport { process: p.counters, node: p.node.counters() };
+    let report = ControlReport { process: p.counters, node: p.node.counters(), wire: graph.stats() };
     tracing::info!(?report, "controller stopped");
     Ok(report)
 }

@@ -1,7 +1,7 @@
 //! The keys of one robot on Zenoh: its ROS 2 topics as zenoh-bridge-ros2dds maps
 //! them under the robot's namespace, plus pia's presence tokens.
 
-use pia_msgs::{KeyError, Keys, Topics};
+use pia_msgs::{Clock, KeyError, KeyStyle, Keys, MessageSchema, RosMessage, TopicKind, Topics};
 use serde::{Deserialize, Serialize};
 
 /// Liveliness token of a predictor service (`pia/predictor/<service>`).
@@ -16,6 +16,12 @@ pub const PREDICT_QUERY_KEY: &str = "pia/predict";
 pub struct RobotKeys {
     /// The robot's name (its namespace).
     pub robot: String,
+    /// How its topics appear as keys (zenoh-bridge-ros2dds or rmw_zenoh).
+    #[serde(default)]
+    pub style: KeyStyle,
+    /// Its topics (the names the keys come from).
+    #[serde(default)]
+    pub topics: Topics,
     /// Its topics' keys.
     pub keys: Keys,
     /// `<robot>/clock` (`rosgraph_msgs/Clock`, the simulated time).
@@ -38,19 +44,50 @@ pub const PREDICTION_STATUS_SUFFIX: &str = "pia/prediction_status";
 pub const CLOCK_SUFFIX: &str = "clock";
 
 impl RobotKeys {
-    /// The keys of `robot` for `topics` (`--robot tiago`: `tiago/scan`, `tiago/cmd_vel`, ...).
+    /// The keys of `robot` for `topics` (`--robot tiago`: `tiago/scan`, `tiago/cmd_vel`, ...),
+    /// as zenoh-bridge-ros2dds maps them.
     ///
     /// # Errors
     /// [`KeyError`] for a robot name or topic that cannot be a Zenoh key.
     pub fn new(robot: &str, topics: &Topics) -> Result<Self, KeyError> {
+        RobotKeys::styled(robot, topics, KeyStyle::Bridge)
+    }
+
+    /// The keys of `robot` for `topics` in `style`: with rmw_zenoh's,
+    /// `0/tiago/scan/sensor_msgs::msg::dds_::LaserScan_/RIHS01_…`; the lock-step
+    /// protocol's keys (pia's own, no ROS type) keep the bridge's form.
+    ///
+    /// # Errors
+    /// [`KeyError`] for a robot name or topic that cannot be a Zenoh key.
+    pub fn styled(robot: &str, topics: &Topics, style: KeyStyle) -> Result<Self, KeyError> {
+        let own = |suffix: &str| style.key(Some(robot), suffix, None);
         Ok(RobotKeys {
             robot: robot.to_string(),
-            keys: topics.keys(Some(robot))?,
-            clock: pia_msgs::topic_to_key(Some(robot), CLOCK_SUFFIX)?,
-            sync: pia_msgs::topic_to_key(Some(robot), SYNC_SUFFIX)?,
-            sync_ack: pia_msgs::topic_to_key(Some(robot), SYNC_ACK_SUFFIX)?,
-            prediction_status: pia_msgs::topic_to_key(Some(robot), PREDICTION_STATUS_SUFFIX)?,
+            style,
+            topics: topics.clone(),
+            keys: topics.keys_in(Some(robot), style)?,
+            clock: style.key(Some(robot), CLOCK_SUFFIX, Some(&<Clock as RosMessage>::SCHEMA))?,
+            sync: own(SYNC_SUFFIX)?,
+            sync_ack: own(SYNC_ACK_SUFFIX)?,
+            prediction_status: own(PREDICTION_STATUS_SUFFIX)?,
         })
+    }
+
+    /// The ROS 2 topic (fully qualified: `/tiago/scan`) and type of one of its keys;
+    /// `None` for the lock-step protocol's keys.
+    pub fn ros_topic(&self, key: &str) -> Option<(String, &'static MessageSchema)> {
+        let ns = self.robot.trim_matches('/');
+        let full = |topic: &str| format!("/{ns}/{}", topic.trim_start_matches('/'));
+        if key == self.clock {
+            return Some((full(CLOCK_SUFFIX), &<Clock as RosMessage>::SCHEMA));
+        }
+        let kinds = TopicKind::map(&self.topics);
+        self.topics
+            .entries()
+            .into_iter()
+            .zip(self.keys.entries())
+            .find(|(_, (_, k))| *k == key)
+            .and_then(|((_, topic), _)| kinds.get(topic).map(|kind| (full(topic), kind.schema())))
     }
 
     /// The prefix of its controllers' liveliness tokens (`pia/controller/<robot>`): each

@@ -7,6 +7,8 @@
 //!   buttons and predictions in, `cmd_vel`, environment force, goal and
 //!   diagnostics out; follows the predictor's liveliness.
 //! - [`sim`]: the simulated lab ([`pia_sim::World`]) as a robot on the wire.
+//! - [`wire`]: a process in its key style (zenoh-bridge-ros2dds's, or rmw_zenoh's with
+//!   attachments and the ROS 2 graph's liveliness tokens).
 //! - [`net`]: the Zenoh session (embedded default: peer mode on loopback,
 //!   multicast scouting off), [`keys`]: a robot's keys.
 //! - [`secure`]: `pia secure init` — a local authority, a certificate per role and
@@ -24,6 +26,7 @@ pub mod net;
 pub mod secure;
 pub mod serve;
 pub mod sim;
+pub mod wire;
 
 pub use bench::{LatencyOptions, LatencyReport, latency, recorded_ticks};
 pub use control::{ControlCounters, ControlOptions, ControlReport, run_controller};
@@ -33,6 +36,7 @@ pub use net::{DEFAULT_ENDPOINT, Mode, WireSecurity, ZenohOptions, free_loopback_
 pub use secure::{DEFAULT_SECURE_ENDPOINT, InitOptions, InitReport, Role, SecureError, SecureManifest};
 pub use serve::{MAX_QUERY_BYTES, ServeOptions, run_service};
 pub use sim::{SimLiveCounters, SimLiveOptions, run_live_episode};
+pub use wire::{Graph, Inlet, Outlet, WireStats};
 
 /// Why a live process cannot go on. Every variant keeps the error it came from
 /// as its [`source`](std::error::Error::source), so `{:#}` prints the whole chain.
@@ -62,6 +66,9 @@ pub enum LiveError {
         /// The first such endpoint.
         endpoint: String,
     },
+    /// A name or type rmw_zenoh's graph cannot carry.
+    #[error("rmw_zenoh")]
+    Rmw(#[from] pia_msgs::rmw::RmwError),
     /// A topic that makes no Zenoh key.
     #[error("a topic's key")]
     Key(#[from] pia_msgs::KeyError),

@@ -357,15 +357,31 @@ pub fn init(dir: &Path, opts: &InitOptions) -> Result<InitReport, SecureError> {
     Ok(InitReport { dir, created, kept, robots, listen })
 }
 
-/// The keys `role` may put for `robot` (ingress at the router).
+/// The keys `role` may put for `robot` (ingress at the router): each ROS topic in both
+/// key styles (zenoh-bridge-ros2dds's `R/cmd_vel`, and rmw_zenoh's `*/R/cmd_vel/*/*`: any
+/// domain, the topic's type and hash), pia's protocol keys as they are.
 ///
 /// # Errors
 /// [`SecureError::Key`] for a robot name that makes no key.
 pub fn role_puts(role: Role, robot: &str) -> Result<Vec<String>, SecureError> {
+    let mut keys = Vec::new();
+    for (key, ros) in role_puts_bridge(role, robot)? {
+        if ros {
+            keys.push(format!("*/{key}/*/*"));
+        }
+        keys.push(key);
+    }
+    Ok(keys)
+}
+
+/// `role_puts` in the bridge's style, each key with whether it is a ROS topic.
+fn role_puts_bridge(role: Role, robot: &str) -> Result<Vec<(String, bool)>, SecureError> {
     let k = Topics::default().keys(Some(robot))?;
     let key = |suffix: &str| topic_to_key(Some(robot), suffix);
+    let own = |suffix: &str| key(suffix).map(|k| (k, false));
+    let ros = |keys: Vec<String>| keys.into_iter().map(|k| (k, true));
     Ok(match role {
-        Role::Robot => vec![
+        Role::Robot => ros(vec![
             k.scan,
             k.wrist_ft,
             k.odom,
@@ -375,15 +391,23 @@ pub fn role_puts(role: Role, robot: &str) -> Result<Vec<String>, SecureError> {
             k.robot_pose,
             k.run_info,
             key(crate::keys::CLOCK_SUFFIX)?,
-            key(SYNC_SUFFIX)?,
-        ],
-        Role::Control => vec![k.cmd_vel, k.env_force, k.goal, k.diagnostics, key(SYNC_ACK_SUFFIX)?],
-        Role::Serve => vec![k.prediction, key(crate::keys::PREDICTION_STATUS_SUFFIX)?, key(SYNC_ACK_SUFFIX)?],
-        Role::Handle => vec![k.buttons],
-        Role::Operator => vec![key("goal_pose")?, key("map")?],
+        ])
+        .chain([own(SYNC_SUFFIX)?])
+        .collect(),
+        Role::Control => ros(vec![k.cmd_vel, k.env_force, k.goal, k.diagnostics]).chain([own(SYNC_ACK_SUFFIX)?]).collect(),
+        Role::Serve => {
+            ros(vec![k.prediction]).chain([own(crate::keys::PREDICTION_STATUS_SUFFIX)?, own(SYNC_ACK_SUFFIX)?]).collect()
+        }
+        Role::Handle => ros(vec![k.buttons]).collect(),
+        Role::Operator => ros(vec![key("goal_pose")?, key("map")?]).collect(),
         Role::Observer => Vec::new(),
     })
 }
+
+/// The liveliness tokens of the ROS 2 graph (rmw_zenoh: nodes, publishers,
+/// subscriptions). Every role but the observer may declare them: a token shows a
+/// node in `ros2 node list`; it commands nothing.
+const ROS_GRAPH_TOKENS: &str = "@ros2_lv/**";
 
 fn rule(id: &str, messages: &[&str], flow: &str, keys: &[String]) -> Value {
     json!({ "id": id, "messages": messages, "flows": [flow], "permission": "allow", "key_exprs": keys })
@@ -434,7 +458,7 @@ pub fn access_control(robots: &[String]) -> Result<Value, SecureError> {
             rules.push(rule(&id, &["put", "delete"], "ingress", &keys));
             ids.push(id);
         }
-        let tokens: Vec<String> = match role {
+        let mut tokens: Vec<String> = match role {
             Role::Control => robots
                 .iter()
                 .flat_map(|r| [format!("{CONTROLLER_TOKEN_PREFIX}/{r}"), format!("{CONTROLLER_TOKEN_PREFIX}/{r}/**")])
@@ -442,6 +466,9 @@ pub fn access_control(robots: &[String]) -> Result<Value, SecureError> {
             Role::Serve => vec![format!("{PREDICTOR_TOKEN_PREFIX}/**")],
             _ => Vec::new(),
         };
+        if role != Role::Observer {
+            tokens.push(ROS_GRAPH_TOKENS.to_owned());
+        }
         if !tokens.is_empty() {
             let id = format!("{}-tokens", role.name());
             rules.push(rule(&id, &["liveliness_token"], "ingress", &tokens));
@@ -540,6 +567,12 @@ mod tests {
         assert_eq!(putters("tiago/pia/diagnostics"), ["control-puts"]);
         assert_eq!(putters("tiago/pia/prediction"), ["serve-puts"]);
         assert_eq!(putters("tiago/clock"), ["robot-puts"]);
+        // rmw_zenoh's keys of the same topics (any domain, the topic's type and hash).
+        assert_eq!(putters("*/tiago/cmd_vel/*/*"), ["control-puts"]);
+        assert_eq!(putters("*/tiago/pia/buttons/*/*"), ["handle-puts"]);
+        assert_eq!(putters("*/tiago/scan/*/*"), ["robot-puts"]);
+        // pia's protocol keys have no ROS type: one form only.
+        assert!(putters("*/tiago/pia/sync_ack/*/*").is_empty());
         // No ingress put on everything, for anyone.
         assert!(putters("**").is_empty());
         // The observer is in no policy of its own.

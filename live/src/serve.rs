@@ -15,7 +15,8 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use pia_inference::{InputKind, MAX_INPUT_BYTES, Service, ServiceCounters, ServiceInput, WindowFrame};
-use pia_msgs::{RosMessage, Topics, topic_to_key};
+use pia_msgs::rmw::Qos;
+use pia_msgs::{Clock, ForcePrediction, KeyStyle, MessageSchema, RosMessage, TopicKind, Topics};
 use serde::{Deserialize, Serialize};
 use zenoh::qos::CongestionControl;
 use zenoh::query::Query;
@@ -23,9 +24,10 @@ use zenoh::{Session, Wait};
 
 use crate::LiveError;
 use crate::keys::{
-    CLOCK_SUFFIX, PREDICT_QUERY_KEY, PREDICTION_STATUS_SUFFIX, PREDICTOR_TOKEN_PREFIX, SYNC_ACK_SUFFIX, SYNC_SUFFIX, robot_of,
+    CLOCK_SUFFIX, PREDICT_QUERY_KEY, PREDICTION_STATUS_SUFFIX, PREDICTOR_TOKEN_PREFIX, SYNC_ACK_SUFFIX, SYNC_SUFFIX,
 };
 use crate::lockstep::{self, Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
+use crate::wire::{Graph, Outlet};
 
 /// What the service serves.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -39,12 +41,35 @@ pub struct ServeOptions {
     pub name: String,
     /// Log the counters every this many seconds (0: never).
     pub log_every_s: f64,
+    /// How the robots' topics appear as keys (zenoh-bridge-ros2dds or rmw_zenoh).
+    pub style: KeyStyle,
 }
 
 impl Default for ServeOptions {
     fn default() -> Self {
-        Self { robots: Vec::new(), topics: Topics::default(), name: "default".into(), log_every_s: 10.0 }
+        Self { robots: Vec::new(), topics: Topics::default(), name: "default".into(), log_every_s: 10.0, style: KeyStyle::Bridge }
     }
+}
+
+/// The most robots whose subscriptions the service announces on the ROS 2 graph
+/// (rmw_zenoh): invented robot names cannot grow its tokens.
+const MAX_ANNOUNCED_ROBOTS: usize = 256;
+
+/// The inputs the service subscribes to per robot: kind, topic, ROS type.
+fn inputs(t: &Topics) -> [(InputKind, &str, &'static MessageSchema); 6] {
+    [
+        (InputKind::Scan, t.scan.as_str(), TopicKind::Scan.schema()),
+        (InputKind::WristFt, &t.wrist_ft, TopicKind::WristFt.schema()),
+        (InputKind::Odom, &t.odom, TopicKind::Odom.schema()),
+        (InputKind::EnvForce, &t.env_force, TopicKind::EnvForce.schema()),
+        (InputKind::Goal, &t.goal, TopicKind::Goal.schema()),
+        (InputKind::Clock, CLOCK_SUFFIX, &<Clock as RosMessage>::SCHEMA),
+    ]
+}
+
+/// `/robot/topic`, the fully qualified name.
+fn full(robot: &str, topic: &str) -> String {
+    format!("/{}/{}", robot.trim_matches('/'), topic.trim_start_matches('/'))
 }
 
 /// How long a tick of a robot in real time waits for a sensor message that has not
@@ -93,8 +118,8 @@ enum Event {
 /// Per-robot publishers: predictions and tick answers.
 #[derive(Default)]
 struct Outputs {
-    prediction: BTreeMap<String, zenoh::pubsub::Publisher<'static>>,
-    status: BTreeMap<String, zenoh::pubsub::Publisher<'static>>,
+    prediction: BTreeMap<String, Outlet>,
+    status: BTreeMap<String, Outlet>,
 }
 
 /// Runs the service until `stop` is set; returns its counters.
@@ -110,33 +135,33 @@ pub fn run_service(
     let (tx, rx) = mpsc::channel::<Event>();
     let queue = Arc::new(Queue::default());
     let mut subscribers = Vec::new();
-    let t = &opts.topics;
-    let exprs_of = |topic: &str| -> Result<(String, Vec<String>), LiveError> {
-        let suffix = topic_to_key(None, topic).map_err(LiveError::from)?;
+    let graph = Graph::new(session, opts.style, "/", "pia_predictor")?;
+    let mut announced = BTreeSet::new();
+    for r in &opts.robots {
+        announce(&graph, &mut announced, r, opts);
+    }
+    // Every robot (`*`: one key chunk) or the ones asked for; the pattern reads the robot back.
+    let exprs_of = |topic: &str, schema: Option<&MessageSchema>| -> Result<(pia_msgs::RobotPattern, Vec<String>), LiveError> {
+        let pattern = opts.style.any_robot(topic, schema)?;
         let exprs: Vec<String> = if opts.robots.is_empty() {
-            vec![format!("*/{suffix}")]
+            vec![pattern.expr.clone()]
         } else {
-            opts.robots.iter().map(|r| topic_to_key(Some(r), topic)).collect::<Result<_, _>>().map_err(LiveError::from)?
+            opts.robots.iter().map(|r| opts.style.key(Some(r), topic, schema)).collect::<Result<_, _>>()?
         };
-        Ok((suffix, exprs))
+        Ok((pattern, exprs))
     };
-    for (kind, topic) in [
-        (InputKind::Scan, t.scan.as_str()),
-        (InputKind::WristFt, &t.wrist_ft),
-        (InputKind::Odom, &t.odom),
-        (InputKind::EnvForce, &t.env_force),
-        (InputKind::Goal, &t.goal),
-        (InputKind::Clock, CLOCK_SUFFIX),
-    ] {
-        let (suffix, exprs) = exprs_of(topic)?;
+    for (kind, topic, schema) in inputs(&opts.topics) {
+        let (pattern, exprs) = exprs_of(topic, Some(schema))?;
         for expr in exprs {
             let tx = tx.clone();
-            let suffix = suffix.clone();
+            let pattern = pattern.clone();
             let queue = Arc::clone(&queue);
+            let inlet = graph.subscribed(None, Qos::DEFAULT)?.counting(opts.style != KeyStyle::Bridge);
             let sub = session
                 .declare_subscriber(expr.clone())
                 .callback(move |sample| {
-                    let Some(robot) = robot_of(sample.key_expr().as_str(), &suffix) else { return };
+                    let Some(robot) = pattern.robot_of(sample.key_expr().as_str()) else { return };
+                    inlet.check(&sample);
                     let bytes = sample.payload().len();
                     // Refused unread: neither copied nor queued.
                     if bytes > MAX_INPUT_BYTES {
@@ -159,13 +184,14 @@ pub fn run_service(
         .wait()
         .map_err(|e| LiveError::zenoh(format!("declaring {PREDICT_QUERY_KEY}"), e))?;
     // The hello last: a lab that is answered knows every subscription above reached it.
-    let (_, hello_exprs) = exprs_of(SYNC_SUFFIX)?;
+    let (hello_pattern, hello_exprs) = exprs_of(SYNC_SUFFIX, None)?;
     for expr in hello_exprs {
         let tx = tx.clone();
+        let pattern = hello_pattern.clone();
         let sub = session
             .declare_subscriber(expr.clone())
             .callback(move |sample| {
-                if let Some(robot) = robot_of(sample.key_expr().as_str(), SYNC_SUFFIX) {
+                if let Some(robot) = pattern.robot_of(sample.key_expr().as_str()) {
                     let _ = tx.send(Event::Hello { robot, payload: sample.payload().to_bytes().into_owned() });
                 }
             })
@@ -210,7 +236,7 @@ pub fn run_service(
                     // moves on, so every tick gets its prediction.
                     if kind == InputKind::EnvForce && due.contains(&robot) {
                         let batch: Vec<String> = std::mem::take(&mut due).into_iter().collect();
-                        publish(session, &mut service, &batch, opts, &mut out)?;
+                        publish(&graph, &mut service, &batch, opts, &mut out)?;
                     }
                     // Decoding is the transport's: the service takes typed messages.
                     let taken = match ServiceInput::decode(kind, &payload) {
@@ -231,7 +257,10 @@ pub fn run_service(
                         }
                     }
                 }
-                Event::Hello { robot, payload } => answer_hello(session, &mut service, &robot, &payload, opts),
+                Event::Hello { robot, payload } => {
+                    announce(&graph, &mut announced, &robot, opts);
+                    answer_hello(&graph, &mut service, &robot, &payload, opts);
+                }
                 Event::Query(q) => answer_query(&mut service, &q),
             }
             event = rx.try_recv().ok();
@@ -239,7 +268,7 @@ pub fn run_service(
         due.extend(service.flush_pending(PENDING_WAIT));
         // Also answers the ticks resolved without a frame.
         let due: Vec<String> = due.into_iter().collect();
-        publish(session, &mut service, &due, opts, &mut out)?;
+        publish(&graph, &mut service, &due, opts, &mut out)?;
         service.count_queue_drops(queue.dropped.swap(0, Ordering::Relaxed));
         housekeeping(&mut service, &mut last_forget, &mut last_log, opts, &mut out);
     }
@@ -252,14 +281,15 @@ pub fn run_service(
 /// A robot's publisher on `key`, declared on first use. A lock-step robot's block
 /// rather than drop under congestion: its lab waits for every answer.
 fn publisher<'a>(
-    session: &Session,
-    map: &'a mut BTreeMap<String, zenoh::pubsub::Publisher<'static>>,
+    graph: &Graph,
+    map: &'a mut BTreeMap<String, Outlet>,
     robot: &str,
-    key: Result<String, pia_msgs::KeyError>,
+    topic: &str,
+    schema: Option<&'static MessageSchema>,
     lockstep: bool,
-) -> Option<&'a zenoh::pubsub::Publisher<'static>> {
+) -> Option<&'a Outlet> {
     if !map.contains_key(robot) {
-        let key = match key {
+        let key = match graph.style().key(Some(robot), topic, schema) {
             Ok(k) => k,
             Err(e) => {
                 tracing::warn!(%robot, %e, "no key for robot");
@@ -267,7 +297,7 @@ fn publisher<'a>(
             }
         };
         let cc = if lockstep { CongestionControl::Block } else { CongestionControl::Drop };
-        match session.declare_publisher(key.clone()).congestion_control(cc).wait() {
+        match graph.publisher(&key, schema.map(|s| (full(robot, topic), s)), Qos::DEFAULT, cc) {
             Ok(p) => {
                 map.insert(robot.to_string(), p);
             }
@@ -280,10 +310,23 @@ fn publisher<'a>(
     map.get(robot)
 }
 
+/// Announces on the ROS 2 graph (rmw_zenoh) the service's subscriptions for `robot`, once.
+fn announce(graph: &Graph, announced: &mut BTreeSet<String>, robot: &str, opts: &ServeOptions) {
+    if graph.style() == KeyStyle::Bridge || announced.contains(robot) || announced.len() >= MAX_ANNOUNCED_ROBOTS {
+        return;
+    }
+    announced.insert(robot.to_owned());
+    for (_, topic, schema) in inputs(&opts.topics) {
+        if let Err(e) = graph.subscribed(Some((full(robot, topic), schema)), Qos::DEFAULT) {
+            tracing::warn!(%robot, %e, "announcing a subscription failed");
+        }
+    }
+}
+
 /// Predicts `due` in one batch and publishes each robot's prediction, then the
 /// answer of every tick resolved so far (lock-step robots only), each after its prediction.
 fn publish(
-    session: &Session,
+    graph: &Graph,
     service: &mut Service,
     due: &[String],
     opts: &ServeOptions,
@@ -294,10 +337,10 @@ fn publish(
     for (robot, msg) in preds {
         predicted.insert((robot.clone(), u64::try_from(msg.header.stamp.to_nanos()).unwrap_or(0)));
         let lockstep = service.is_lockstep(&robot);
-        let key = topic_to_key(Some(&robot), &opts.topics.prediction);
-        let Some(p) = publisher(session, &mut out.prediction, &robot, key, lockstep) else { continue };
+        let schema = Some(&<ForcePrediction as RosMessage>::SCHEMA);
+        let Some(p) = publisher(graph, &mut out.prediction, &robot, &opts.topics.prediction, schema, lockstep) else { continue };
         let bytes = msg.encode().map_err(|e| LiveError::Encode { what: "a prediction", source: e })?;
-        if let Err(e) = p.put(bytes).wait() {
+        if let Err(e) = p.put(bytes) {
             tracing::warn!(%robot, %e, "publishing a prediction failed");
         }
     }
@@ -312,11 +355,10 @@ fn publish(
             (None, false) => Some("the window is not full yet".into()),
         };
         let status = TickStatus { stamp_ns: r.stamp_ns, predicted: was_predicted, reason, service: opts.name.clone() };
-        let key = topic_to_key(Some(&r.robot), PREDICTION_STATUS_SUFFIX);
-        let Some(p) = publisher(session, &mut out.status, &r.robot, key, true) else { continue };
+        let Some(p) = publisher(graph, &mut out.status, &r.robot, PREDICTION_STATUS_SUFFIX, None, true) else { continue };
         match lockstep::encode(&status) {
             Ok(bytes) => {
-                if let Err(e) = p.put(bytes).wait() {
+                if let Err(e) = p.put(bytes) {
                     tracing::warn!(robot = %r.robot, %e, "publishing a tick status failed");
                 }
             }
@@ -327,7 +369,7 @@ fn publish(
 }
 
 /// A lab's hello: the robot's pacing noted, the hello acknowledged.
-fn answer_hello(session: &Session, service: &mut Service, robot: &str, payload: &[u8], opts: &ServeOptions) {
+fn answer_hello(graph: &Graph, service: &mut Service, robot: &str, payload: &[u8], opts: &ServeOptions) {
     let hello = match lockstep::decode::<SyncHello>(payload, "hello") {
         Ok(h) => h,
         Err(e) => {
@@ -340,7 +382,7 @@ fn answer_hello(session: &Session, service: &mut Service, robot: &str, payload: 
         return;
     }
     let ack = SyncAck { seq: hello.seq, role: PeerRole::Predictor, name: opts.name.clone(), predictors: Vec::new() };
-    let key = match topic_to_key(Some(robot), SYNC_ACK_SUFFIX) {
+    let key = match graph.style().key(Some(robot), SYNC_ACK_SUFFIX, None) {
         Ok(k) => k,
         Err(e) => {
             tracing::warn!(%robot, %e, "no key to answer the hello on");
@@ -349,7 +391,7 @@ fn answer_hello(session: &Session, service: &mut Service, robot: &str, payload: 
     };
     let sent = lockstep::encode(&ack)
         .map_err(|e| e.to_string())
-        .and_then(|b| session.put(key, b).congestion_control(CongestionControl::Block).wait().map_err(|e| e.to_string()));
+        .and_then(|b| graph.session().put(key, b).congestion_control(CongestionControl::Block).wait().map_err(|e| e.to_string()));
     if let Err(e) = sent {
         tracing::warn!(%robot, %e, "answering a hello failed");
     }

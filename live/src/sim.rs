@@ -25,7 +25,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use pia_msgs::{Clock, ForcePrediction, RosMessage, RunMessage, StringMsg, Time, TopicKind, Topics, Twist, topic_to_key};
+use pia_msgs::rmw::Qos;
+use pia_msgs::{Clock, ForcePrediction, RosMessage, RunMessage, StringMsg, Time, TopicKind, Topics, Twist};
 use pia_sim::{EpisodeResult, Outcome, World};
 use serde::{Deserialize, Serialize};
 use zenoh::qos::CongestionControl;
@@ -35,6 +36,7 @@ use zenoh::{Session, Wait};
 use crate::LiveError;
 use crate::keys::{PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of};
 use crate::lockstep::{self, Pacing, PeerRole, SAME_TICK_NS, SyncAck, SyncHello, TickStatus, secs, tick_answered};
+use crate::wire::{Graph, Outlet, WireStats};
 
 /// How the live lab runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -109,6 +111,9 @@ pub struct SimLiveCounters {
     /// cannot grow its memory.
     #[serde(default)]
     pub names_refused: u64,
+    /// rmw_zenoh's attachments on what the lab received (all zero with the bridge's keys).
+    #[serde(default)]
+    pub wire: WireStats,
 }
 
 /// The most controller tokens the lab tracks for its robot (invented ones are bounded).
@@ -145,12 +150,15 @@ pub fn run_live_episode(
     let (tx, rx) = mpsc::channel::<Event>();
     let k = &keys.keys;
     let zerr = |what: &str, e: zenoh::Error| LiveError::zenoh(what, e);
+    let graph = Graph::new(session, keys.style, &keys.robot, "pia_lab")?;
     let mut subs = Vec::new();
     let ctx = tx.clone();
+    let inlet = graph.subscribed(keys.ros_topic(&k.cmd_vel), Qos::DEFAULT)?;
     subs.push(
         session
             .declare_subscriber(k.cmd_vel.clone())
             .callback(move |s| {
+                inlet.check(&s);
                 let _ = ctx.send(Event::Cmd(s.payload().to_bytes().into_owned()));
             })
             .wait()
@@ -163,10 +171,12 @@ pub fn run_live_episode(
         (TopicKind::Diagnostics, &k.diagnostics),
     ] {
         let tx = tx.clone();
+        let inlet = graph.subscribed(keys.ros_topic(key), Qos::DEFAULT)?;
         subs.push(
             session
                 .declare_subscriber(key.clone())
                 .callback(move |s| {
+                    inlet.check(&s);
                     let _ = tx.send(Event::Other(kind, s.payload().to_bytes().into_owned()));
                 })
                 .wait()
@@ -212,8 +222,11 @@ pub fn run_live_episode(
         .map_err(|e| zerr(PREDICTOR_TOKEN_PREFIX, e))?;
     // In lock-step nothing may be lost: publishers block rather than drop under congestion.
     let cc = if lockstep { CongestionControl::Block } else { CongestionControl::Drop };
-    let declare = |key: &str| session.declare_publisher(key.to_string()).congestion_control(cc).wait().map_err(|e| zerr(key, e));
-    let mut publishers: BTreeMap<TopicKind, zenoh::pubsub::Publisher<'static>> = BTreeMap::new();
+    let declare = |key: &str| {
+        let qos = if key == k.tf_static { Qos::LATCHED } else { Qos::DEFAULT };
+        graph.publisher(key, keys.ros_topic(key), qos, cc)
+    };
+    let mut publishers: BTreeMap<TopicKind, Outlet> = BTreeMap::new();
     for kind in [
         TopicKind::Scan,
         TopicKind::WristFt,
@@ -225,7 +238,7 @@ pub fn run_live_episode(
         TopicKind::RobotPose,
         TopicKind::RunInfo,
     ] {
-        let key = topic_to_key(Some(&keys.robot), kind.topic(topics)).map_err(LiveError::from)?;
+        let key = keys.style.key(Some(&keys.robot), kind.topic(topics), Some(kind.schema())).map_err(LiveError::from)?;
         publishers.insert(kind, declare(&key)?);
     }
     let clock_pub = declare(&keys.clock)?;
@@ -267,10 +280,10 @@ pub fn run_live_episode(
         predictors = ?st.acked_predictors,
         "peers answered: first tick"
     );
-    let publish = |publishers: &BTreeMap<TopicKind, zenoh::pubsub::Publisher<'static>>, m: &RunMessage| {
+    let publish = |publishers: &BTreeMap<TopicKind, Outlet>, m: &RunMessage| {
         if let (Some(kind), Ok(bytes)) = (m.kind(), m.encode())
             && let Some(p) = publishers.get(&kind)
-            && let Err(e) = p.put(bytes).wait()
+            && let Err(e) = p.put(bytes)
         {
             tracing::warn!(%e, "publishing failed");
         }
@@ -296,7 +309,7 @@ pub fn run_live_episode(
             publish(&publishers, &m);
         }
         if let Ok(b) = (Clock { clock: Time::from_nanos(tn).unwrap_or_default() }).encode()
-            && let Err(e) = clock_pub.put(b).wait()
+            && let Err(e) = clock_pub.put(b)
         {
             tracing::warn!(%e, "publishing the clock failed");
         }
@@ -344,6 +357,7 @@ pub fn run_live_episode(
     let (last, result) = world.finish(outcome, pia_control::NodeCounters::default());
     record(pia_msgs::Time::from_secs_f64(result.duration_s).map(|t| t.to_nanos().max(0) as u64).unwrap_or(0), &last);
     publish(&publishers, &last);
+    st.counters.wire = graph.stats();
     Ok((result, st.counters))
 }
 
@@ -388,13 +402,13 @@ impl State {
         }
     }
 
-    fn hello(&mut self, publisher: &zenoh::pubsub::Publisher<'static>) {
+    fn hello(&mut self, publisher: &Outlet) {
         self.hello_seq += 1;
         self.rehello = false;
         let hello = SyncHello { seq: self.hello_seq, pacing: self.pacing, rate: self.rate, run: self.run.clone() };
         match lockstep::encode(&hello) {
             Ok(b) => {
-                if let Err(e) = publisher.put(b).wait() {
+                if let Err(e) = publisher.put(b) {
                     tracing::warn!(%e, "publishing the hello failed");
                 }
                 self.counters.hellos += 1;

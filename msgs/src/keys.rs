@@ -31,6 +31,96 @@ pub enum KeyError {
         /// The offending character.
         ch: char,
     },
+    /// A message type rmw_zenoh's wire cannot name (a schema that does not hash).
+    #[error("the type of {topic:?}: {reason}")]
+    Type {
+        /// The topic.
+        topic: String,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// How ROS 2 topics appear as Zenoh keys.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "style")]
+pub enum KeyStyle {
+    /// zenoh-bridge-ros2dds: `tiago/scan` (the namespace, then the topic).
+    #[default]
+    Bridge,
+    /// rmw_zenoh (ROS 2 Jazzy and later on `RMW_IMPLEMENTATION=rmw_zenoh_cpp`):
+    /// `<domain>/tiago/scan/sensor_msgs::msg::dds_::LaserScan_/RIHS01_…`.
+    RmwZenoh {
+        /// The ROS domain (`ROS_DOMAIN_ID`).
+        domain: u32,
+    },
+}
+
+impl KeyStyle {
+    /// The parts of the key of `topic` around its namespace: `(before, after)`, so the
+    /// key under namespace `ns` is `before + ns + after` (with `ns` empty: `before +
+    /// after` without the `/`). `schema` is the topic's ROS 2 type; a key pia keeps to
+    /// itself (the lock-step protocol, `None`) is in the bridge's form in both styles.
+    ///
+    /// # Errors
+    /// [`KeyError`] for a topic that makes no key, [`KeyError::Type`] for a schema
+    /// that does not hash.
+    pub fn parts(self, topic: &str, schema: Option<&crate::MessageSchema>) -> Result<(String, String), KeyError> {
+        let body = topic_to_key(None, topic)?;
+        match (self, schema) {
+            (KeyStyle::RmwZenoh { domain }, Some(schema)) => {
+                let ty = |e: crate::rmw::RmwError| KeyError::Type { topic: topic.to_owned(), reason: e.to_string() };
+                let dds = crate::rmw::dds_type_name(schema.type_name).map_err(ty)?;
+                let hash = crate::rmw::type_hash(schema).map_err(ty)?;
+                Ok((format!("{domain}/"), format!("/{body}/{dds}/{hash}")))
+            }
+            _ => Ok((String::new(), format!("/{body}"))),
+        }
+    }
+
+    /// The key of `topic` under `namespace` (see [`KeyStyle::parts`]).
+    ///
+    /// # Errors
+    /// As [`KeyStyle::parts`]; the namespace as [`topic_to_key`] checks it.
+    pub fn key(self, namespace: Option<&str>, topic: &str, schema: Option<&crate::MessageSchema>) -> Result<String, KeyError> {
+        let (before, after) = self.parts(topic, schema)?;
+        let ns = match namespace {
+            Some(ns) if !ns.trim_matches('/').is_empty() => {
+                let prefix = ns.trim_matches('/');
+                check_chunks("namespace", ns, prefix)?;
+                prefix
+            }
+            _ => return Ok(format!("{before}{}", &after[1..])),
+        };
+        Ok(format!("{before}{ns}{after}"))
+    }
+
+    /// The key expression of `topic` under every one-chunk namespace (`*/scan`,
+    /// `0/*/scan/…`), and the function that reads the namespace back from a key.
+    ///
+    /// # Errors
+    /// As [`KeyStyle::parts`].
+    pub fn any_robot(self, topic: &str, schema: Option<&crate::MessageSchema>) -> Result<RobotPattern, KeyError> {
+        let (before, after) = self.parts(topic, schema)?;
+        Ok(RobotPattern { expr: format!("{before}*{after}"), before, after })
+    }
+}
+
+/// A topic's key under any robot's namespace ([`KeyStyle::any_robot`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RobotPattern {
+    /// The key expression (`*` for the namespace).
+    pub expr: String,
+    before: String,
+    after: String,
+}
+
+impl RobotPattern {
+    /// The robot (one chunk) a key matching [`RobotPattern::expr`] belongs to.
+    pub fn robot_of(&self, key: &str) -> Option<String> {
+        let robot = key.strip_prefix(&self.before)?.strip_suffix(&self.after)?;
+        (!robot.is_empty() && !robot.contains('/')).then(|| robot.to_owned())
+    }
 }
 
 /// Checks `body` (a name with its leading `/` already stripped) as one or
@@ -114,6 +204,17 @@ macro_rules! topics {
             pub fn keys(&self, namespace: Option<&str>) -> Result<Keys, KeyError> {
                 Ok(Keys { $($field: topic_to_key(namespace, &self.$field)?,)* })
             }
+
+            /// Every topic's key under `namespace` in `style`, each with its type
+            /// ([`crate::TopicKind::schema`]).
+            ///
+            /// # Errors
+            /// As [`KeyStyle::key`].
+            pub fn keys_in(&self, namespace: Option<&str>, style: KeyStyle) -> Result<Keys, KeyError> {
+                let kinds = crate::TopicKind::map(self);
+                let key = |topic: &str| style.key(namespace, topic, kinds.get(topic).map(|k| k.schema()));
+                Ok(Keys { $($field: key(&self.$field)?,)* })
+            }
         }
 
         impl Keys {
@@ -145,6 +246,34 @@ topics! {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn both_key_styles_and_their_robot_patterns() {
+        use crate::{LaserScan, RosMessage};
+        let scan = Some(&<LaserScan as RosMessage>::SCHEMA);
+        assert_eq!(KeyStyle::Bridge.key(Some("tiago"), "/scan", scan).unwrap(), "tiago/scan");
+        assert_eq!(KeyStyle::Bridge.key(None, "/scan", scan).unwrap(), "scan");
+        let rmw = KeyStyle::RmwZenoh { domain: 3 };
+        let k = rmw.key(Some("/tiago"), "/scan", scan).unwrap();
+        assert!(k.starts_with("3/tiago/scan/sensor_msgs::msg::dds_::LaserScan_/RIHS01_64c19139"), "{k}");
+        assert!(rmw.key(None, "/scan", scan).unwrap().starts_with("3/scan/sensor_msgs"));
+        // pia's own keys keep the bridge's form.
+        assert_eq!(rmw.key(Some("tiago"), "pia/sync", None).unwrap(), "tiago/pia/sync");
+        for style in [KeyStyle::Bridge, rmw] {
+            let p = style.any_robot("/scan", scan).unwrap();
+            assert_eq!(p.robot_of(&style.key(Some("tiago"), "/scan", scan).unwrap()).as_deref(), Some("tiago"));
+            assert_eq!(p.robot_of(&style.key(Some("a/b"), "/scan", scan).unwrap()), None);
+            assert_eq!(p.robot_of("unrelated"), None);
+        }
+        assert!(rmw.key(Some("ti*go"), "/scan", scan).is_err());
+        let keys = Topics::default().keys_in(Some("tiago"), rmw).unwrap();
+        assert!(keys.cmd_vel.starts_with("3/tiago/cmd_vel/geometry_msgs::msg::dds_::Twist_/RIHS01_9c45bf16"), "{}", keys.cmd_vel);
+        assert!(keys.buttons.contains("/pia_msgs::msg::dds_::ButtonCommand_/"), "{}", keys.buttons);
+        assert_eq!(
+            Topics::default().keys_in(Some("tiago"), KeyStyle::Bridge).unwrap(),
+            Topics::default().keys(Some("tiago")).unwrap()
+        );
+    }
 
     #[test]
     fn no_namespace_strips_the_leading_slash() {

@@ -60,7 +60,7 @@ pub use geometry_msgs::{
     Point, Pose, PoseStamped, PoseWithCovariance, Quaternion, Transform, TransformStamped, Twist, TwistStamped,
     TwistWithCovariance, Vector3, Wrench, WrenchStamped,
 };
-pub use keys::{KeyError, Keys, Topics, topic_to_key};
+pub use keys::{KeyError, KeyStyle, Keys, RobotPattern, Topics, topic_to_key};
 pub use message::{MessageSchema, RosMessage, SCHEMA_SEPARATOR};
 pub use nav_msgs::Odometry;
 pub use pia_msgs::{Button, ButtonCommand, ButtonError, ForcePrediction, ForcePredictionError, RunInfo};

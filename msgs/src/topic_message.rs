@@ -3,8 +3,8 @@
 use std::collections::BTreeMap;
 
 use crate::{
-    ButtonCommand, CdrError, ForcePrediction, LaserScan, Odometry, PoseStamped, RosMessage, RunInfo, StringMsg, TFMessage, Time,
-    Topics, Twist, WrenchStamped,
+    ButtonCommand, CdrError, ForcePrediction, LaserScan, MessageSchema, Odometry, PoseStamped, RosMessage, RunInfo, StringMsg,
+    TFMessage, Time, Topics, Twist, WrenchStamped,
 };
 
 /// A decoded message of one of a robot's topics (recorded in a run, or on the wire).
@@ -191,6 +191,22 @@ impl TopicKind {
             TopicKind::RobotPose => &topics.robot_pose,
             TopicKind::RunInfo => &topics.run_info,
             TopicKind::Diagnostics => &topics.diagnostics,
+        }
+    }
+
+    /// The schema of the type the topic carries.
+    pub fn schema(self) -> &'static MessageSchema {
+        match self {
+            TopicKind::Scan => &<LaserScan as RosMessage>::SCHEMA,
+            TopicKind::WristFt | TopicKind::EnvForce => &<WrenchStamped as RosMessage>::SCHEMA,
+            TopicKind::Odom => &<Odometry as RosMessage>::SCHEMA,
+            TopicKind::CmdVel => &<Twist as RosMessage>::SCHEMA,
+            TopicKind::Tf | TopicKind::TfStatic => &<TFMessage as RosMessage>::SCHEMA,
+            TopicKind::Goal | TopicKind::HumanPose | TopicKind::RobotPose => &<PoseStamped as RosMessage>::SCHEMA,
+            TopicKind::Buttons => &<ButtonCommand as RosMessage>::SCHEMA,
+            TopicKind::Prediction => &<ForcePrediction as RosMessage>::SCHEMA,
+            TopicKind::RunInfo => &<RunInfo as RosMessage>::SCHEMA,
+            TopicKind::Diagnostics => &<StringMsg as RosMessage>::SCHEMA,
         }
     }
 

@@ -1,0 +1,194 @@
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+//! The live stage on rmw_zenoh's keys (`--keys rmw_zenoh`): the three processes as
+//! nodes of a ROS 2 graph. What a ROS 2 peer on rmw_zenoh_cpp reads is checked on the
+//! wire: the topic keys (`0/tiago/cmd_vel/geometry_msgs::msg::dds_::Twist_/RIHS01_…`),
+//! every sample's attachment (sequence numbers from 1, wall-clock source time, the
+//! publisher's GID) and the liveliness tokens `ros2 node list` and `ros2 topic list`
+//! read. The runs equal the in-process run of the same seed, as on the bridge's keys.
+
+mod common;
+
+use std::collections::BTreeSet;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use common::*;
+use pia_msgs::rmw::{self, Attachment};
+use pia_msgs::{ForcePrediction, RosMessage, Twist};
+use zenoh::Wait;
+
+type Tokens = Arc<Mutex<BTreeSet<String>>>;
+
+/// Every rmw_zenoh graph token of domain 0 declared while the guard lives.
+fn graph_tokens(session: &zenoh::Session) -> (zenoh::pubsub::Subscriber<()>, Tokens) {
+    let seen: Tokens = Arc::default();
+    let s = seen.clone();
+    let sub = session
+        .liveliness()
+        .declare_subscriber("@ros2_lv/0/**")
+        .history(true)
+        .callback(move |sample| {
+            if sample.kind() == zenoh::sample::SampleKind::Put {
+                s.lock().unwrap().insert(sample.key_expr().as_str().to_owned());
+            }
+        })
+        .wait()
+        .unwrap();
+    (sub, seen)
+}
+
+type Attached = Arc<Mutex<Vec<(String, Option<Vec<u8>>)>>>;
+
+/// The key and attachment of every sample on `expr`.
+fn samples(session: &zenoh::Session, expr: &str) -> (zenoh::pubsub::Subscriber<()>, Attached) {
+    let seen: Attached = Arc::default();
+    let s = seen.clone();
+    let sub = session
+        .declare_subscriber(expr.to_owned())
+        .callback(move |sample| {
+            let a = sample.attachment().map(|a| a.to_bytes().into_owned());
+            s.lock().unwrap().push((sample.key_expr().as_str().to_owned(), a));
+        })
+        .wait()
+        .unwrap();
+    (sub, seen)
+}
+
+fn now_ns() -> i64 {
+    i64::try_from(SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_nanos()).unwrap()
+}
+
+/// The token of `node`'s endpoint of `kind` (`MP`, `MS`) on `topic` (`%tiago%cmd_vel`).
+fn endpoint<'a>(tokens: &'a BTreeSet<String>, node: &str, kind: &str, topic: &str) -> Vec<&'a String> {
+    tokens
+        .iter()
+        .filter(|t| {
+            let f: Vec<&str> = t.split('/').collect();
+            f.len() == 13 && f[5] == kind && f[8] == node && f[9] == topic
+        })
+        .collect()
+}
+
+#[test]
+fn on_rmw_zenoh_keys_the_run_is_a_ros_2_graph_and_equals_the_in_process_run() {
+    let lab = Lab::new("rmw").with_keys("rmw_zenoh");
+    let (_g, tokens) = graph_tokens(lab.session());
+    let twist_hash = rmw::type_hash(&Twist::SCHEMA).unwrap();
+    let cmd_key = format!("0/tiago/cmd_vel/geometry_msgs::msg::dds_::Twist_/{twist_hash}");
+    let (_c, commands) = samples(lab.session(), &cmd_key);
+    let (_p, predictions) = samples(lab.session(), "0/tiago/pia/prediction/**");
+    let started_ns = now_ns();
+    let mut s = lab.sim("tiago", 0, "predictor", &["--wait-for-predictor"]);
+    let mut p = lab.serve(&[]);
+    let mut c = lab.control("tiago", "predictor");
+    let (reference, ref_predictions) = in_process(0, "predictor");
+    assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
+    // The graph as `ros2 node list` / `ros2 topic list -v` read it, before the nodes leave.
+    let tokens = tokens.lock().unwrap().clone();
+    c.interrupt();
+    p.interrupt();
+    let r = lab.result("tiago");
+    assert_same_run(&r, &reference, "rmw_zenoh keys vs in-process");
+    let live = &r["live"];
+    let ticks = live["ticks"].as_u64().unwrap();
+    assert_eq!(live["commands"].as_u64().unwrap(), ticks, "{r:#}");
+    assert_eq!(live["predictions"].as_u64().unwrap(), ref_predictions, "{r:#}");
+    for k in ["command_timeouts", "prediction_timeouts", "bad_commands", "bad_protocol"] {
+        assert_eq!(live[k], 0, "{k}: {r:#}");
+    }
+    // The lab read an attachment on everything it received on ROS topics, and missed nothing.
+    let wire = &live["wire"];
+    assert!(wire["attached"].as_u64().unwrap() >= ticks, "{wire}");
+    for k in ["unattached", "bad_attachments", "missed", "repeated"] {
+        assert_eq!(wire[k], 0, "{k}: {wire}");
+    }
+    let ctl = json(&lab.dir.join("control_tiago.json"));
+    assert!(ctl["wire"]["attached"].as_u64().unwrap() > 0, "{ctl:#}");
+    assert_eq!(ctl["wire"]["unattached"], 0, "{ctl:#}");
+    assert_eq!(ctl["wire"]["missed"], 0, "{ctl:#}");
+
+    // Nodes: the lab and the controller in the robot's namespace, the service at the root.
+    for (ns, node) in [("%tiago", "pia_lab"), ("%tiago", "pia_control"), ("%", "pia_predictor")] {
+        let found = tokens.iter().any(|t| {
+            let f: Vec<&str> = t.split('/').collect();
+            f.len() == 9 && f[5] == "NN" && f[6] == "%" && f[7] == ns && f[8] == node
+        });
+        assert!(found, "no node token for {ns}/{node} in {tokens:#?}");
+    }
+    // Endpoints, with the topic's type and hash: who publishes and who reads cmd_vel, the prediction.
+    let pub_cmd = endpoint(&tokens, "pia_control", "MP", "%tiago%cmd_vel");
+    assert_eq!(pub_cmd.len(), 1, "{tokens:#?}");
+    let f: Vec<&str> = pub_cmd[0].split('/').collect();
+    assert_eq!((f[10], f[11], f[12]), ("geometry_msgs::msg::dds_::Twist_", twist_hash.as_str(), "::,10:,:,:,,"));
+    assert_eq!(endpoint(&tokens, "pia_lab", "MS", "%tiago%cmd_vel").len(), 1, "{tokens:#?}");
+    let pub_pred = endpoint(&tokens, "pia_predictor", "MP", "%tiago%pia%prediction");
+    assert_eq!(pub_pred.len(), 1, "{tokens:#?}");
+    assert!(
+        pub_pred[0]
+            .contains(&format!("/pia_msgs::msg::dds_::ForcePrediction_/{}/", rmw::type_hash(&ForcePrediction::SCHEMA).unwrap()))
+    );
+    assert_eq!(endpoint(&tokens, "pia_control", "MS", "%tiago%pia%prediction").len(), 1, "{tokens:#?}");
+    assert_eq!(endpoint(&tokens, "pia_predictor", "MS", "%tiago%scan").len(), 1, "{tokens:#?}");
+
+    // Every command carried rmw_zenoh's attachment: numbered from 1 without a gap, one
+    // GID (the publisher token's), stamped with the wall clock although the run is on
+    // simulated time. (The last one, the stop on SIGINT, may come after the lab left.)
+    let commands = commands.lock().unwrap().clone();
+    assert!(commands.len() as u64 >= ticks, "{} commands for {ticks} ticks", commands.len());
+    let gid = rmw::gid(pub_cmd[0]);
+    let finished_ns = now_ns();
+    for (i, (key, a)) in commands.iter().enumerate() {
+        assert_eq!(key, &cmd_key);
+        let a = Attachment::decode(a.as_deref().expect("an attachment")).unwrap();
+        assert_eq!(a.sequence, i as i64 + 1, "command {i}");
+        assert_eq!(a.gid, gid, "command {i}");
+        assert!(
+            a.source_timestamp_ns >= started_ns - 1_000_000_000 && a.source_timestamp_ns <= finished_ns,
+            "command {i}: {a:?}"
+        );
+    }
+    let predictions = predictions.lock().unwrap().clone();
+    assert_eq!(predictions.len() as u64, ref_predictions);
+    assert!(predictions.iter().all(|(_, a)| a.as_deref().is_some_and(|a| Attachment::decode(a).is_ok())));
+}
+
+/// On the secure wire the access rules cover rmw_zenoh's keys too: the run is the
+/// in-process run, and a peer holding the predictor's identity cannot put the robot's
+/// `cmd_vel` in rmw_zenoh's form (with a well-formed attachment) any more than in the bridge's.
+#[test]
+fn on_the_secure_wire_rmw_zenoh_keys_obey_the_same_rules() {
+    let lab = Lab::secure("rmw-secure").with_keys("rmw_zenoh");
+    let mut s = lab.sim("tiago", 0, "predictor", &["--wait-for-predictor"]);
+    let rogue = lab.open_as("serve");
+    let cmd_key = rmw::topic_key(0, "/tiago/cmd_vel", &Twist::SCHEMA).unwrap();
+    let mut fast = Twist::default();
+    (fast.linear.x, fast.angular.z) = (1.0, 1.0);
+    let fast = fast.encode().unwrap();
+    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stop2 = stop.clone();
+    let forger = std::thread::spawn(move || {
+        let mut seq = 0;
+        while !stop2.load(std::sync::atomic::Ordering::SeqCst) {
+            seq += 1;
+            let a = Attachment { sequence: seq, source_timestamp_ns: now_ns(), gid: [7; 16] };
+            rogue.put(&cmd_key, fast.clone()).attachment(a.encode().to_vec()).wait().unwrap();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    });
+    let mut p = lab.serve(&[]);
+    let mut c = lab.control("tiago", "predictor");
+    let (reference, ref_predictions) = in_process(0, "predictor");
+    assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
+    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    forger.join().unwrap();
+    c.interrupt();
+    p.interrupt();
+    let r = lab.result("tiago");
+    assert_same_run(&r, &reference, "secure rmw_zenoh run with a rogue");
+    let live = &r["live"];
+    assert_eq!(live["commands"], live["ticks"], "{r:#}");
+    assert_eq!(live["predictions"].as_u64().unwrap(), ref_predictions, "{r:#}");
+    // What the lab read on ROS topics came with attachments, none missed.
+    assert_eq!(live["wire"]["unattached"], 0, "{r:#}");
+    assert_eq!(live["wire"]["missed"], 0, "{r:#}");
+}
