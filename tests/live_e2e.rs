@@ -18,8 +18,8 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use pia_msgs::{
-    ButtonCommand, Clock, ForcePrediction, Header, LaserScan, Odometry, PoseStamped, RosMessage, RunMessage, Time, Topics,
-    Wrench, WrenchStamped,
+    ButtonCommand, Clock, ForcePrediction, Header, LaserScan, Odometry, PoseStamped, RosMessage, RunMessage, Time, Wrench,
+    WrenchStamped,
 };
 use serde_json::Value;
 use zenoh::Wait;
@@ -40,7 +40,7 @@ fn scenario_6_in_lock_step_on_loopback_peers_equals_the_in_process_run() {
 /// for measure, and every count is exact: nothing is lost or waited out on the wire.
 fn lock_step_equals_the_in_process_run(lab: Lab) {
     let mut s = lab.sim("tiago", 0, "predictor", &["--wait-for-predictor"]);
-    let predictions = lab.watch("tiago/pia/prediction").joined();
+    let predictions = lab.watch(&lab.keys_of("tiago").keys.prediction).joined();
     let mut p = lab.serve(&[]);
     let mut c = lab.control("tiago", "predictor");
     let (reference, ref_predictions) = in_process(0, "predictor");
@@ -83,7 +83,7 @@ fn lock_step_equals_the_in_process_run(lab: Lab) {
 fn killing_the_service_mid_run_leaves_the_force_model_in_charge() {
     let lab = Lab::secure("kill-serve");
     let mut s = lab.sim("tiago", 0, "predictor", &["--wait-for-predictor"]);
-    let predictions = lab.watch("tiago/pia/prediction").joined();
+    let predictions = lab.watch(&lab.keys_of("tiago").keys.prediction).joined();
     let mut p = lab.serve(&[]);
     let mut c = lab.control("tiago", "predictor");
     // Predictions flow (the window is full), then the service dies.
@@ -143,8 +143,8 @@ fn a_tick_the_controller_answers_without_a_force_is_not_waited_for() {
 #[test]
 fn stopping_the_controller_stops_the_robot_within_its_watchdog() {
     let lab = Lab::secure("kill-control");
-    let odom = lab.watch("tiago/mobile_base_controller/odom");
-    let commands = lab.watch("tiago/cmd_vel");
+    let odom = lab.watch(&lab.keys_of("tiago").keys.odom);
+    let commands = lab.watch(&lab.keys_of("tiago").keys.cmd_vel);
     // Real time (× 4): the lab does not wait for anyone; its watchdog runs in simulated time.
     let mut s = lab.sim("tiago", 0, "baseline", &["--rate", "4", "--timeout-s", "14"]);
     let mut c = lab.control("tiago", "baseline");
@@ -194,7 +194,7 @@ fn nan_wrench() -> WrenchStamped {
 /// this very hello: every subscription of both has then reached the test's session,
 /// and every message the test sent before it has reached them.
 fn handshake(lab: &Lab, robot: &str, seq: &mut u64) {
-    let keys = pia_live::RobotKeys::new(robot, &Topics::default()).unwrap();
+    let keys = lab.keys_of(robot);
     let seen = Arc::new(Mutex::new(std::collections::BTreeSet::new()));
     let s2 = seen.clone();
     let _sub = lab
@@ -228,7 +228,7 @@ fn garbage_and_nan_on_every_key_are_counted_and_survived() {
     let mut c = lab.control("tiago", "both");
     let mut seq = 0;
     handshake(&lab, "tiago", &mut seq);
-    let keys = pia_live::RobotKeys::new("tiago", &Topics::default()).unwrap();
+    let keys = lab.keys_of("tiago");
     let k = &keys.keys;
     let put = |key: &str, bytes: Vec<u8>| lab.session().put(key, bytes).wait().unwrap();
     let garbage: Vec<Vec<u8>> = vec![vec![], vec![0xff; 3], vec![0x00, 0x01, 0x00, 0x00, 0xde, 0xad], (0..=255u8).collect()];
@@ -392,6 +392,7 @@ fn on_the_secure_wire_a_peer_with_the_predictors_identity_changes_nothing() {
     let rogue = lab.open_as("serve");
     let (stop, sent) = (Arc::new(std::sync::atomic::AtomicBool::new(false)), Arc::new(AtomicU64::new(0)));
     let (stop2, sent2) = (stop.clone(), sent.clone());
+    let k = lab.keys_of("tiago").keys;
     let forger = std::thread::spawn(move || {
         let _token = rogue.liveliness().declare_token("pia/controller/tiago/rogue").wait().unwrap();
         let mut fast = pia_msgs::Twist::default();
@@ -401,10 +402,10 @@ fn on_the_secure_wire_a_peer_with_the_predictors_identity_changes_nothing() {
         let press = press.encode().unwrap();
         while !stop2.load(Ordering::SeqCst) {
             let n = sent2.fetch_add(1, Ordering::SeqCst);
-            rogue.put("tiago/cmd_vel", fast.clone()).wait().unwrap();
+            rogue.put(&k.cmd_vel, fast.clone()).wait().unwrap();
             if n.is_multiple_of(20) {
-                rogue.put("tiago/pia/buttons", press.clone()).wait().unwrap();
-                rogue.put("tiago/pia/diagnostics", b"forged".to_vec()).wait().unwrap();
+                rogue.put(&k.buttons, press.clone()).wait().unwrap();
+                rogue.put(&k.diagnostics, b"forged".to_vec()).wait().unwrap();
             }
             std::thread::sleep(Duration::from_millis(5));
         }
@@ -452,7 +453,7 @@ fn a_second_controller_for_one_robot_stops_the_base() {
     let lab = Lab::secure("two-controllers");
     // Real time (lock-step would finish before a second process is up).
     let mut s = lab.sim("tiago", 0, "baseline", &["--rate", "1", "--timeout-s", "12"]);
-    let clock = lab.watch("tiago/clock");
+    let clock = lab.watch(&lab.keys_of("tiago").clock);
     let mut c1 = lab.control("tiago", "baseline");
     wait_until("the run to start", || clock.count.load(Ordering::SeqCst) > 5);
     let mut c2 = lab.control_named("control_second", "tiago", "baseline", &lab.dir.join("control_second.json"));

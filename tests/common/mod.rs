@@ -22,6 +22,16 @@ pub const PIA: &str = env!("CARGO_BIN_EXE_pia");
 /// A deadline only a real failure exceeds (a loaded 2-core machine included).
 pub const PATIENCE: Duration = Duration::from_secs(300);
 
+/// The key style of every lab unless a test picks one: `PIA_LIVE_KEYS` (`bridge`, the
+/// default, or `rmw_zenoh`), so CI runs the live tests in both.
+pub fn default_keys() -> &'static str {
+    match std::env::var("PIA_LIVE_KEYS").as_deref() {
+        Ok("rmw_zenoh") => "rmw_zenoh",
+        Ok("bridge") | Err(_) => "bridge",
+        Ok(other) => panic!("PIA_LIVE_KEYS={other:?}: expected bridge or rmw_zenoh"),
+    }
+}
+
 /// A fresh folder for one test, removed when the test ends (passed or failed).
 pub fn tmp(name: &str) -> tempfile::TempDir {
     tempfile::Builder::new().prefix(&format!("pia-live-{name}-")).tempdir().unwrap()
@@ -142,7 +152,7 @@ impl Lab {
     pub fn new(name: &str) -> Lab {
         let (session, endpoint) = pia_live::open_rendezvous(0).unwrap();
         let t = tmp(name);
-        Lab { session: Some(session), endpoint, secure: None, dir: t.path().to_path_buf(), keys: "bridge", _tmp: t }
+        Lab { session: Some(session), endpoint, secure: None, dir: t.path().to_path_buf(), keys: default_keys(), _tmp: t }
     }
 
     /// A secure lab for robot `tiago`.
@@ -159,12 +169,22 @@ impl Lab {
         let args = ["secure", "init", secure.to_str().unwrap(), "--listen", &endpoint, "--robot", robot];
         let out = Command::new(PIA).args(args).output().unwrap();
         assert!(out.status.success(), "pia secure init: {}", String::from_utf8_lossy(&out.stderr));
-        Lab { session: None, endpoint, secure: Some(secure), dir: t.path().to_path_buf(), keys: "bridge", _tmp: t }
+        Lab { session: None, endpoint, secure: Some(secure), dir: t.path().to_path_buf(), keys: default_keys(), _tmp: t }
     }
 
     /// The test's own session (a rendezvous lab only).
     pub fn session(&self) -> &zenoh::Session {
         self.session.as_ref().expect("a secure lab has no rendezvous: open a role with open_as")
+    }
+
+    /// The key style of its processes.
+    pub fn style(&self) -> pia_msgs::KeyStyle {
+        if self.keys == "rmw_zenoh" { pia_msgs::KeyStyle::RmwZenoh { domain: 0 } } else { pia_msgs::KeyStyle::Bridge }
+    }
+
+    /// `robot`'s keys in the lab's key style (default topics).
+    pub fn keys_of(&self, robot: &str) -> pia_live::RobotKeys {
+        pia_live::RobotKeys::styled(robot, &Topics::default(), self.style()).unwrap()
     }
 
     /// The same lab with every process on `keys` (`rmw_zenoh`: ROS 2's own keys).
