@@ -62,7 +62,7 @@ pub use geometry_msgs::{
 };
 pub use keys::{KeyError, KeyStyle, Keys, RobotPattern, Topics, topic_to_key};
 pub use message::{MessageSchema, RosMessage, SCHEMA_SEPARATOR};
-pub use nav_msgs::Odometry;
+pub use nav_msgs::{MapMetaData, OccupancyGrid, Odometry};
 pub use pia_msgs::{Button, ButtonCommand, ButtonError, ForcePrediction, ForcePredictionError, RunInfo};
 pub use sensor_msgs::LaserScan;
 pub use std_msgs::{Clock, Header, StringMsg};
@@ -90,6 +90,8 @@ pub const ALL_SCHEMAS: &[&MessageSchema] = &[
     &<Transform as RosMessage>::SCHEMA,
     &<TransformStamped as RosMessage>::SCHEMA,
     &<Odometry as RosMessage>::SCHEMA,
+    &<MapMetaData as RosMessage>::SCHEMA,
+    &<OccupancyGrid as RosMessage>::SCHEMA,
     &<TFMessage as RosMessage>::SCHEMA,
     &<ButtonCommand as RosMessage>::SCHEMA,
     &<ForcePrediction as RosMessage>::SCHEMA,

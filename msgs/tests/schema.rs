@@ -191,6 +191,8 @@ fn msg_field_names_match_the_rust_structs() {
     check_fields::<Transform>();
     check_fields::<TransformStamped>();
     check_fields::<Odometry>();
+    check_fields::<MapMetaData>();
+    check_fields::<OccupancyGrid>();
     check_fields::<TFMessage>();
     check_fields::<ButtonCommand>();
     check_fields::<ForcePrediction>();
@@ -199,7 +201,7 @@ fn msg_field_names_match_the_rust_structs() {
 
 #[test]
 fn all_schemas_lists_every_type() {
-    assert_eq!(ALL_SCHEMAS.len(), 22);
+    assert_eq!(ALL_SCHEMAS.len(), 24);
     assert_eq!(
         ALL_SCHEMAS.iter().find(|s| s.type_name == "geometry_msgs/msg/WrenchStamped").unwrap().schema_text(),
         WrenchStamped::schema_text()
