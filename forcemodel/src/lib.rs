@@ -55,7 +55,7 @@ pub use human::{
 };
 pub use intention::{ActiveIntention, Button, ButtonPress, Configuration, Effect, Intentions, PressContext, RejectedPress};
 pub use limits::{LIMITS, Limits};
-pub use map::{Decision, Map, MapSpec, ray_segment};
+pub use map::{Decision, Map, MapSpec, OccupancyView, ray_segment};
 pub use params::{
     ControllerParams, EnvironmentParams, HumanParams, IntentionParams, Params, PartnerParams, PerceptionParams, PlannerParams,
     RobotRole, SituationParams,

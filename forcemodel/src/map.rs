@@ -16,6 +16,9 @@ fn default_true() -> bool {
 fn default_thickness() -> f64 {
     0.1
 }
+fn is_zero(v: &[f64; 2]) -> bool {
+    v[0] == 0.0 && v[1] == 0.0
+}
 
 /// A map as written in a scenario file's `[map]` table. Coordinates in metres,
 /// the stage spans `[0, width_m] × [0, height_m]`.
@@ -37,6 +40,10 @@ pub struct MapSpec {
     pub width_m: f64,
     /// Stage height (y extent) [m].
     pub height_m: f64,
+    /// Where the stage's corner (0, 0) lies in the world frame [m]: the stage spans
+    /// `origin .. origin + (width_m, height_m)` (a ROS map's origin; zero for a scenario).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub origin: [f64; 2],
     /// Add the four outer walls of the stage.
     #[serde(default = "default_true")]
     pub boundary_walls: bool,
@@ -65,11 +72,112 @@ impl MapSpec {
     pub fn all_walls(&self) -> Vec<[f64; 4]> {
         let mut walls = self.walls.clone();
         if self.boundary_walls {
-            let (w, h) = (self.width_m, self.height_m);
-            walls.extend([[0.0, 0.0, w, 0.0], [w, 0.0, w, h], [w, h, 0.0, h], [0.0, h, 0.0, 0.0]]);
+            let ([x0, y0], (w, h)) = (self.origin, (self.width_m, self.height_m));
+            let (x1, y1) = (x0 + w, y0 + h);
+            walls.extend([[x0, y0, x1, y0], [x1, y0, x1, y1], [x1, y1, x0, y1], [x0, y1, x0, y0]]);
         }
         walls
     }
+
+    /// A map of an occupancy grid (a ROS `nav_msgs/OccupancyGrid`): its occupied cells
+    /// — and its unknown ones, which nothing may plan through — as solid boxes, each
+    /// row's runs merged with the identical runs of the rows above, the stage the grid's
+    /// extent from its origin. No boundary walls, no routes.
+    ///
+    /// # Errors
+    /// [`MapError::Invalid`] for a grid whose size does not match its cells, a
+    /// resolution or origin that is not finite and positive, a rotated origin, or more
+    /// boxes than a map may have.
+    pub fn from_occupancy(grid: &OccupancyView<'_>) -> Result<MapSpec, MapError> {
+        let (w, h) = (grid.width, grid.height);
+        let bad = |m: String| Err(MapError::Invalid(m));
+        if w == 0 || h == 0 || w.checked_mul(h) != Some(grid.cells.len()) {
+            return bad(format!("a {w} × {h} grid with {} cells", grid.cells.len()));
+        }
+        if !(grid.resolution.is_finite() && grid.resolution > 0.0) {
+            return bad(format!("grid resolution {}", grid.resolution));
+        }
+        if grid.origin.iter().any(|v| !v.is_finite()) {
+            return bad("grid origin is not finite".into());
+        }
+        if grid.origin[2].abs() > 1e-6 {
+            return bad(format!("a grid origin rotated by {} rad (only axis-aligned maps are supported)", grid.origin[2]));
+        }
+        let solid = |c: i8| c < 0 || c >= grid.occupied_threshold;
+        let r = grid.resolution;
+        // Open rectangles: (first column, end column) → first row.
+        let mut open: BTreeMap<(usize, usize), usize> = BTreeMap::new();
+        let mut boxes = Vec::new();
+        let close = |(i0, i1): (usize, usize), j0: usize, j1: usize, boxes: &mut Vec<[f64; 4]>| {
+            boxes.push([
+                grid.origin[0] + i0 as f64 * r,
+                grid.origin[1] + j0 as f64 * r,
+                grid.origin[0] + i1 as f64 * r,
+                grid.origin[1] + j1 as f64 * r,
+            ]);
+        };
+        for j in 0..=h {
+            let mut runs = Vec::new();
+            if j < h {
+                let row = &grid.cells[j * w..(j + 1) * w];
+                let mut i = 0;
+                while i < w {
+                    if solid(row[i]) {
+                        let start = i;
+                        while i < w && solid(row[i]) {
+                            i += 1;
+                        }
+                        runs.push((start, i));
+                    } else {
+                        i += 1;
+                    }
+                }
+            }
+            let ended: Vec<(usize, usize)> = open.keys().filter(|k| !runs.contains(k)).copied().collect();
+            for k in ended {
+                if let Some(j0) = open.remove(&k) {
+                    close(k, j0, j, &mut boxes);
+                }
+            }
+            for run in runs {
+                open.entry(run).or_insert(j);
+            }
+            if boxes.len() > crate::limits::LIMITS.map_segments {
+                return bad(format!(
+                    "the grid makes more than {} boxes: coarsen it (a larger resolution)",
+                    crate::limits::LIMITS.map_segments
+                ));
+            }
+        }
+        Ok(MapSpec {
+            width_m: w as f64 * r,
+            height_m: h as f64 * r,
+            origin: [grid.origin[0], grid.origin[1]],
+            boundary_walls: false,
+            wall_thickness_m: 0.0,
+            walls: Vec::new(),
+            boxes,
+            routes: BTreeMap::new(),
+            decisions: Vec::new(),
+        })
+    }
+}
+
+/// An occupancy grid as ROS has it, borrowed (see [`MapSpec::from_occupancy`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OccupancyView<'a> {
+    /// Cells along x.
+    pub width: usize,
+    /// Cells along y.
+    pub height: usize,
+    /// Cell size [m].
+    pub resolution: f64,
+    /// Cell (0, 0)'s corner in the world frame: x, y [m] and yaw [rad].
+    pub origin: [f64; 3],
+    /// Row-major cells: `-1` unknown, else the occupancy 0–100.
+    pub cells: &'a [i8],
+    /// From this occupancy up a cell is solid (map_server: 65).
+    pub occupied_threshold: i8,
 }
 
 /// A place where the pair chooses among routes.
@@ -109,6 +217,9 @@ impl Map {
         };
         pos("width_m", spec.width_m)?;
         pos("height_m", spec.height_m)?;
+        if spec.origin.iter().any(|v| !v.is_finite() || v.abs() > 1e4) {
+            return Err(MapError::Invalid(format!("origin {:?} must be finite and within 10 km", spec.origin)));
+        }
         if spec.width_m > 200.0 || spec.height_m > 200.0 {
             return Err(MapError::Invalid("maps larger than 200 m are not supported".into()));
         }
@@ -358,5 +469,53 @@ mod tests {
         assert!(e.to_string().contains("boxes[0]"), "{e}");
         let e = Map::from_toml_str("[map]\nwidth_m = 1.0\n").unwrap_err();
         assert!(e.to_string().contains("height_m"), "{e}");
+    }
+}
+
+#[cfg(test)]
+mod occupancy_tests {
+    use super::*;
+
+    fn view(cells: &[i8], width: usize, origin: [f64; 3]) -> OccupancyView<'_> {
+        OccupancyView { width, height: cells.len() / width, resolution: 0.5, origin, cells, occupied_threshold: 65 }
+    }
+
+    #[test]
+    fn occupied_and_unknown_cells_become_merged_boxes_in_the_grids_frame() {
+        // 4 × 3, row 0 at the bottom: a 2-cell wall in rows 0 and 1 (one box), an unknown cell, free cells at 0 and 64.
+        #[rustfmt::skip]
+        let cells = [
+            0, 100, 100, 0,
+            0, 100, 100, 64,
+            -1, 0,   0,  0,
+        ];
+        let spec = MapSpec::from_occupancy(&view(&cells, 4, [-1.0, 2.0, 0.0])).unwrap();
+        assert_eq!((spec.width_m, spec.height_m, spec.origin), (2.0, 1.5, [-1.0, 2.0]));
+        assert_eq!(spec.boxes, vec![[-0.5, 2.0, 0.5, 3.0], [-1.0, 3.0, -0.5, 3.5]]);
+        let map = Map::new(spec).unwrap();
+        // Inside the wall, at the unknown cell, and in free space, in world coordinates.
+        assert_eq!(map.distance_to_solid(&Vec2::new(0.0, 2.5)), 0.0);
+        assert_eq!(map.distance_to_solid(&Vec2::new(-0.75, 3.25)), 0.0);
+        assert!((map.distance_to_solid(&Vec2::new(0.75, 2.25)) - 0.25).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_grid_that_does_not_add_up_is_refused() {
+        let cells = [0i8; 6];
+        for (v, what) in [
+            (OccupancyView { width: 4, ..view(&cells, 3, [0.0; 3]) }, "size"),
+            (OccupancyView { resolution: 0.0, ..view(&cells, 3, [0.0; 3]) }, "resolution"),
+            (OccupancyView { resolution: f64::NAN, ..view(&cells, 3, [0.0; 3]) }, "NaN resolution"),
+            (view(&cells, 3, [f64::INFINITY, 0.0, 0.0]), "origin"),
+            (view(&cells, 3, [0.0, 0.0, 0.3]), "rotated"),
+            (OccupancyView { width: 0, height: 0, cells: &[], ..view(&cells, 3, [0.0; 3]) }, "empty"),
+        ] {
+            assert!(matches!(MapSpec::from_occupancy(&v), Err(MapError::Invalid(_))), "{what}");
+        }
+        // A checkerboard is as many boxes as cells: past the limit it is refused, not built.
+        let n = 200;
+        let board: Vec<i8> = (0..n * n).map(|k| if (k / n + k % n) % 2 == 0 { 100 } else { 0 }).collect();
+        let e = MapSpec::from_occupancy(&view(&board, n, [0.0; 3])).unwrap_err();
+        assert!(e.to_string().contains("coarsen"), "{e}");
     }
 }

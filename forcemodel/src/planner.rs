@@ -62,6 +62,8 @@ pub struct PlanOutcome {
 #[derive(Debug, Clone, PartialEq)]
 struct Grid {
     res: f64,
+    /// The world position of the grid's corner (the map's origin).
+    origin: Vec2,
     nx: usize,
     ny: usize,
     /// Distance from each cell centre to the nearest solid [m].
@@ -72,18 +74,19 @@ impl Grid {
     fn new(map: &Map, res: f64) -> Self {
         let nx = (map.spec().width_m / res).ceil().max(1.0) as usize;
         let ny = (map.spec().height_m / res).ceil().max(1.0) as usize;
+        let origin = Vec2::new(map.spec().origin[0], map.spec().origin[1]);
         let mut dist = Vec::with_capacity(nx * ny);
         for j in 0..ny {
             for i in 0..nx {
-                let c = Vec2::new((i as f64 + 0.5) * res, (j as f64 + 0.5) * res);
+                let c = origin + Vec2::new((i as f64 + 0.5) * res, (j as f64 + 0.5) * res);
                 dist.push(map.distance_to_solid(&c) as f32);
             }
         }
-        Self { res, nx, ny, dist }
+        Self { res, origin, nx, ny, dist }
     }
 
     fn cell(&self, p: &Vec2) -> Option<usize> {
-        let (i, j) = ((p.x / self.res).floor(), (p.y / self.res).floor());
+        let (i, j) = (((p.x - self.origin.x) / self.res).floor(), ((p.y - self.origin.y) / self.res).floor());
         if i < 0.0 || j < 0.0 || i >= self.nx as f64 || j >= self.ny as f64 {
             return None;
         }
@@ -91,7 +94,7 @@ impl Grid {
     }
 
     fn center(&self, c: usize) -> Vec2 {
-        Vec2::new(((c % self.nx) as f64 + 0.5) * self.res, ((c / self.nx) as f64 + 0.5) * self.res)
+        self.origin + Vec2::new(((c % self.nx) as f64 + 0.5) * self.res, ((c / self.nx) as f64 + 0.5) * self.res)
     }
 }
 
@@ -246,10 +249,9 @@ impl Planner {
         self.blocked.extend(grid.dist.iter().map(|d| (*d as f64) < clearance));
         for d in virtuals {
             let r = d.radius + clearance;
-            let (i0, i1) =
-                (((d.center.x - r) / grid.res).floor().max(0.0) as usize, ((d.center.x + r) / grid.res).ceil() as usize);
-            let (j0, j1) =
-                (((d.center.y - r) / grid.res).floor().max(0.0) as usize, ((d.center.y + r) / grid.res).ceil() as usize);
+            let (cx, cy) = (d.center.x - grid.origin.x, d.center.y - grid.origin.y);
+            let (i0, i1) = (((cx - r) / grid.res).floor().max(0.0) as usize, ((cx + r) / grid.res).ceil().max(0.0) as usize);
+            let (j0, j1) = (((cy - r) / grid.res).floor().max(0.0) as usize, ((cy + r) / grid.res).ceil().max(0.0) as usize);
             for j in j0..j1.min(grid.ny) {
                 for i in i0..i1.min(grid.nx) {
                     let c = j * grid.nx + i;
@@ -439,6 +441,38 @@ mod tests {
             virtual_obstacles: disks,
             time_s: t,
         }
+    }
+
+    /// The same map moved to origin (-10, 5) (a ROS map's frame) plans the same route, moved.
+    #[test]
+    fn a_map_with_an_origin_plans_in_its_frame() {
+        let shift = Vec2::new(-10.0, 5.0);
+        let moved =
+            Map::from_toml_str("[map]\nwidth_m = 6.0\nheight_m = 4.0\norigin = [-10.0, 5.0]\nwalls = [[-7.0, 5.0, -7.0, 8.0]]\n")
+                .unwrap();
+        let mut a = Planner::new(Some(&map()), &PlannerParams::default());
+        let mut b = Planner::new(Some(&moved), &PlannerParams::default());
+        let ra = a.update(&req(&[], &[], 0.0));
+        let rb = b.update(&PlanRequest {
+            position: Vec2::new(1.0, 1.0) + shift,
+            goal: Vec2::new(5.0, 1.0) + shift,
+            ..req(&[], &[], 0.0)
+        });
+        assert_eq!((ra.status, rb.status), (PlanStatus::Ok, PlanStatus::Ok));
+        assert!((ra.remaining_m - rb.remaining_m).abs() < 1e-6, "{} vs {}", ra.remaining_m, rb.remaining_m);
+        for (wa, wb) in a.waypoints().iter().zip(b.waypoints()) {
+            assert!((wa + shift - wb).norm() < 1e-9, "{wa} + shift vs {wb}");
+        }
+        // A virtual disk given in the moved frame blocks more of the moved grid.
+        let before = b.blocked.iter().filter(|&&x| x).count();
+        let disks = [Disk { center: Vec2::new(2.0, 2.0) + shift, radius: 0.5 }];
+        let _ = b.update(&PlanRequest {
+            position: Vec2::new(1.0, 1.0) + shift,
+            goal: Vec2::new(5.0, 1.0) + shift,
+            virtual_obstacles: &disks,
+            ..req(&[], &[], 1.0)
+        });
+        assert!(b.blocked.iter().filter(|&&x| x).count() > before);
     }
 
     #[test]
