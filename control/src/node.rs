@@ -5,10 +5,12 @@ use std::str::FromStr;
 
 use nalgebra::Vector3;
 use pia_forcemodel::{
-    Button, ButtonPress, Command, Controller, Diagnostics, Effect, HumanInput, Inputs, LIMITS, Map, ObstacleInput, Params, Pose2,
-    Scan, Vec2,
+    Button, ButtonPress, Command, Controller, Diagnostics, Effect, HumanInput, Inputs, LIMITS, Map, MapSpec, ObstacleInput,
+    OccupancyView, Params, Pose2, Scan, Vec2,
 };
-use pia_msgs::{ButtonCommand, ForcePrediction, LaserScan, Odometry, PoseStamped, Twist, Vector3 as RosVector3, WrenchStamped};
+use pia_msgs::{
+    ButtonCommand, ForcePrediction, LaserScan, OccupancyGrid, Odometry, PoseStamped, Twist, Vector3 as RosVector3, WrenchStamped,
+};
 use serde::{Deserialize, Serialize};
 
 /// What the controller merges (the paper's round 2, Sec. 5.3).
@@ -219,6 +221,17 @@ pub enum NodeError {
     /// A scan whose geometry is impossible.
     #[error("scan: {0}")]
     BadScan(String),
+    /// A map (an occupancy grid) that makes no map.
+    #[error("map: {0}")]
+    BadMap(String),
+    /// A goal in a frame the node cannot place (it works in the map's frame).
+    #[error("{topic}: frame {frame:?} (expected \"map\" or none)")]
+    Frame {
+        /// The message kind.
+        topic: &'static str,
+        /// Its frame.
+        frame: String,
+    },
     /// A finite value beyond the plausibility limits ([`pia_forcemodel::LIMITS`]).
     #[error("{topic}: {field} = {value} is beyond the plausible ±{limit}")]
     Implausible {
@@ -315,6 +328,9 @@ pub struct NodeCounters {
     /// Messages refused for a finite value beyond the plausibility limits.
     #[serde(default)]
     pub implausible: u64,
+    /// Maps taken from ROS (`on_map`).
+    #[serde(default)]
+    pub maps: u64,
 }
 
 /// One tick's result.
@@ -475,6 +491,11 @@ impl ControlNode {
         self.goal = Some(goal);
     }
 
+    /// Sets the map the planner plans on (world frame; a ROS map's frame is the world's).
+    pub fn set_map(&mut self, map: Map) {
+        self.controller.set_map(Some(map));
+    }
+
     /// The goal, if set.
     pub fn goal(&self) -> Option<Vec2> {
         self.goal
@@ -582,6 +603,48 @@ impl ControlNode {
         self.order("human_pose", &self.human.map(|(t, _)| (t, ())), t)?;
         self.human = Some((t, Vec2::new(p.x, p.y)));
         Ok(())
+    }
+
+    /// A goal from ROS (`geometry_msgs/PoseStamped`, RViz's goal tool) in the map's
+    /// frame (`map`, or no frame): it replaces the goal.
+    pub fn on_goal_pose(&mut self, msg: &PoseStamped) -> Result<(), NodeError> {
+        self.stamp("goal_pose", &msg.header.stamp)?;
+        if !matches!(msg.header.frame_id.as_str(), "" | "map" | "/map") {
+            return self.malformed(NodeError::Frame { topic: "goal_pose", frame: msg.header.frame_id.clone() });
+        }
+        let p = &msg.pose.position;
+        if !(p.x.is_finite() && p.y.is_finite()) {
+            return self.malformed(NodeError::NotFinite { topic: "goal_pose", field: "pose.position" });
+        }
+        self.plausible("goal_pose", "pose.position", &[p.x, p.y], LIMITS.coordinate_m)?;
+        self.goal = Some(Vec2::new(p.x, p.y));
+        Ok(())
+    }
+
+    /// A map from ROS (`nav_msgs/OccupancyGrid`, map_server's): occupied and unknown
+    /// cells become the planner's obstacles, in the map's frame; it replaces the map.
+    pub fn on_map(&mut self, msg: &OccupancyGrid) -> Result<(), NodeError> {
+        let i = &msg.info;
+        let o = &i.origin;
+        let q = &o.orientation;
+        let yaw = (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));
+        let view = OccupancyView {
+            width: i.width as usize,
+            height: i.height as usize,
+            resolution: f64::from(i.resolution),
+            origin: [o.position.x, o.position.y, yaw],
+            cells: &msg.data,
+            occupied_threshold: 65,
+        };
+        let map = MapSpec::from_occupancy(&view).and_then(Map::new);
+        match map {
+            Ok(m) => {
+                self.controller.set_map(Some(m));
+                self.counters.maps += 1;
+                Ok(())
+            }
+            Err(e) => self.malformed(NodeError::BadMap(e.to_string())),
+        }
     }
 
     /// A button press. Ignored (and counted) when the condition has no buttons.

@@ -305,3 +305,57 @@ fn the_config_keeps_the_future_tolerance_above_one_period() {
     assert_eq!(e.field, "future_tolerance_s");
     assert!(NodeConfig { sensor_timeout_s: f64::NAN, ..NodeConfig::default() }.validate(rate).is_err());
 }
+
+fn goal_pose(s: f64, frame: &str, x: f64, y: f64) -> pia_msgs::PoseStamped {
+    let mut g = pia_msgs::PoseStamped { header: Header::new(t(s), frame), ..Default::default() };
+    (g.pose.position.x, g.pose.position.y) = (x, y);
+    g
+}
+
+/// An empty 4 × 4 m grid at origin (-2, -2) with a wall of cells across x = 0 from y = -2 to y = 1.
+fn grid() -> pia_msgs::OccupancyGrid {
+    let (w, h, r) = (40u32, 40u32, 0.1f32);
+    let mut data = vec![0i8; (w * h) as usize];
+    for j in 0..30 {
+        data[j * w as usize + 20] = 100;
+    }
+    let mut g = pia_msgs::OccupancyGrid { header: Header::new(t(0.0), "map"), data, ..Default::default() };
+    (g.info.width, g.info.height, g.info.resolution) = (w, h, r);
+    (g.info.origin.position.x, g.info.origin.position.y) = (-2.0, -2.0);
+    g.info.origin.orientation = Quaternion::from_yaw(0.0);
+    g
+}
+
+/// `--scenario ros`: no goal, no motion; the goal and the map come from ROS messages,
+/// checked like every other input.
+#[test]
+fn the_goal_and_the_map_from_ros() {
+    let mut n = ControlNode::new(Params::default(), None, NodeConfig::default());
+    n.on_scan(&scan(1.0)).unwrap();
+    n.on_odom(&odom(1.0, -1.0, -1.0, 0.0)).unwrap();
+    assert_eq!(n.tick(1.0).fallback, Some(Fallback::NoGoal));
+    // A goal in another frame, or not finite, or beyond the plausible, is refused and counted.
+    assert!(matches!(n.on_goal_pose(&goal_pose(1.0, "odom", 1.0, -1.0)), Err(NodeError::Frame { .. })));
+    assert!(matches!(n.on_goal_pose(&goal_pose(1.0, "map", f64::NAN, 0.0)), Err(NodeError::NotFinite { .. })));
+    assert!(n.on_goal_pose(&goal_pose(1.0, "map", 1e9, 0.0)).is_err());
+    assert_eq!(n.goal(), None);
+    n.on_goal_pose(&goal_pose(1.0, "map", 1.0, -1.0)).unwrap();
+    assert_eq!(n.goal(), Some(Vec2::new(1.0, -1.0)));
+    // A grid whose cells do not match its size makes no map.
+    let mut bad = grid();
+    bad.data.pop();
+    assert!(matches!(n.on_map(&bad), Err(NodeError::BadMap(_))));
+    assert!(n.controller().map().is_none());
+    n.on_map(&grid()).unwrap();
+    let map = n.controller().map().expect("the map");
+    assert_eq!(map.spec().origin, [-2.0, -2.0]);
+    // The wall's cells are solid in the map's frame; the goal side is free.
+    assert_eq!(map.distance_to_solid(&Vec2::new(0.05, -1.0)), 0.0);
+    assert!(map.distance_to_solid(&Vec2::new(1.0, -1.0)) > 0.5);
+    let c = n.counters();
+    assert_eq!((c.maps, c.malformed, c.implausible), (1, 3, 1));
+    // With both, the node drives.
+    n.on_scan(&scan(1.1)).unwrap();
+    n.on_odom(&odom(1.1, -1.0, -1.0, 0.0)).unwrap();
+    assert_eq!(n.tick(1.1).fallback, None);
+}

@@ -225,6 +225,20 @@ impl Controller {
         &self.params
     }
 
+    /// Replaces the map (a robot's map arriving, or changing, while it runs): the
+    /// planner starts over on it; the PD memory and the explicit intentions are kept.
+    pub fn set_map(&mut self, map: Option<Map>) {
+        let plans = self.planner.plans;
+        self.planner = Planner::new(map.as_ref(), &self.params.planner);
+        self.planner.plans = plans;
+        self.map = map;
+    }
+
+    /// The map, if any.
+    pub fn map(&self) -> Option<&Map> {
+        self.map.as_ref()
+    }
+
     /// The counters so far.
     pub fn counters(&self) -> Counters {
         Counters { plans: self.planner.plans, ..self.counters }
