@@ -164,9 +164,15 @@ pub struct ControlArgs {
     /// The robot (its keys are `<robot>/scan`, `<robot>/cmd_vel`, ...).
     #[arg(long, default_value = "tiago")]
     pub robot: String,
-    /// The scenario whose map and goal the controller uses: 1–6, exp1–exp6, or a scenario file.
+    /// The scenario whose map and goal the controller uses: 1–6, exp1–exp6, a scenario
+    /// file, or `ros`: the goal from `<robot>/goal_pose` (RViz's goal tool), the map from
+    /// `<robot>/map` (map_server's), the localisation from `/tf`'s map → odom.
     #[arg(long, default_value = "6")]
     pub scenario: String,
+    /// With `--scenario ros`: the goal and the map at the root (`/goal_pose`, `/map`), not
+    /// under the robot's namespace.
+    #[arg(long)]
+    pub global_map_goal: bool,
     /// What is merged: baseline (force model alone), predictor, buttons, both; or paper, leader, follower.
     #[arg(long, default_value = "both")]
     pub condition: String,
@@ -188,16 +194,24 @@ pub struct ControlArgs {
 
 /// Runs `pia control`.
 pub fn control(a: &ControlArgs) -> Result<()> {
-    let scn = Scenario::load(&a.scenario)?;
     let name: ConditionName = a.condition.parse()?;
-    let cond = RunCondition::resolve(name, &scn);
     let sim_cfg = crate::simulate::SimConfig::load(a.config.as_deref())?;
-    let node = pia_sim::controller_node(&scn, &cond, &sim_cfg.episode)?;
+    let ros = a.scenario == "ros";
+    anyhow::ensure!(ros || !a.global_map_goal, "--global-map-goal takes the map and goal from ROS: use it with --scenario ros");
+    let node = if ros {
+        pia_sim::ros_controller_node(&RunCondition::without_scenario(name), &sim_cfg.episode)?
+    } else {
+        let scn = Scenario::load(&a.scenario)?;
+        pia_sim::controller_node(&scn, &RunCondition::resolve(name, &scn), &sim_cfg.episode)?
+    };
     let topics = load_topics(a.topics.as_deref())?;
-    let keys = RobotKeys::styled(&a.robot, &topics, a.zenoh.key_style())?;
+    let mut keys = RobotKeys::styled(&a.robot, &topics, a.zenoh.key_style())?;
+    if a.global_map_goal {
+        keys = keys.with_global_map_goal()?;
+    }
     let session = a.zenoh.options(false)?.open_for_robot(&a.robot)?;
     let stop = stop_flag();
-    let opts = ControlOptions { sim_time: a.sim_time, ..Default::default() };
+    let opts = ControlOptions { sim_time: a.sim_time, ros_inputs: ros, ..Default::default() };
     let report = pia_live::run_controller(&session, node, &keys, &opts, &stop)?;
     if let Some(p) = &a.report {
         std::fs::write(p, serde_json::to_string_pretty(&report)?).with_context(|| format!("writing {}", p.display()))?;

@@ -37,9 +37,9 @@ fn graph_tokens(session: &zenoh::Session) -> (zenoh::pubsub::Subscriber<()>, Tok
     (sub, seen)
 }
 
-type Attached = Arc<Mutex<Vec<(String, Option<Vec<u8>>)>>>;
+type Attached = Arc<Mutex<Vec<(String, Option<Vec<u8>>, Vec<u8>)>>>;
 
-/// The key and attachment of every sample on `expr`.
+/// The key, attachment and payload of every sample on `expr`.
 fn samples(session: &zenoh::Session, expr: &str) -> (zenoh::pubsub::Subscriber<()>, Attached) {
     let seen: Attached = Arc::default();
     let s = seen.clone();
@@ -47,7 +47,7 @@ fn samples(session: &zenoh::Session, expr: &str) -> (zenoh::pubsub::Subscriber<(
         .declare_subscriber(expr.to_owned())
         .callback(move |sample| {
             let a = sample.attachment().map(|a| a.to_bytes().into_owned());
-            s.lock().unwrap().push((sample.key_expr().as_str().to_owned(), a));
+            s.lock().unwrap().push((sample.key_expr().as_str().to_owned(), a, sample.payload().to_bytes().into_owned()));
         })
         .wait()
         .unwrap();
@@ -137,7 +137,7 @@ fn on_rmw_zenoh_keys_the_run_is_a_ros_2_graph_and_equals_the_in_process_run() {
     assert!(commands.len() as u64 >= ticks, "{} commands for {ticks} ticks", commands.len());
     let gid = rmw::gid(pub_cmd[0]);
     let finished_ns = now_ns();
-    for (i, (key, a)) in commands.iter().enumerate() {
+    for (i, (key, a, _)) in commands.iter().enumerate() {
         assert_eq!(key, &cmd_key);
         let a = Attachment::decode(a.as_deref().expect("an attachment")).unwrap();
         assert_eq!(a.sequence, i as i64 + 1, "command {i}");
@@ -149,7 +149,7 @@ fn on_rmw_zenoh_keys_the_run_is_a_ros_2_graph_and_equals_the_in_process_run() {
     }
     let predictions = predictions.lock().unwrap().clone();
     assert_eq!(predictions.len() as u64, ref_predictions);
-    assert!(predictions.iter().all(|(_, a)| a.as_deref().is_some_and(|a| Attachment::decode(a).is_ok())));
+    assert!(predictions.iter().all(|(_, a, _)| a.as_deref().is_some_and(|a| Attachment::decode(a).is_ok())));
 }
 
 /// On the secure wire the access rules cover rmw_zenoh's keys too: the run is the
@@ -191,4 +191,114 @@ fn on_the_secure_wire_rmw_zenoh_keys_obey_the_same_rules() {
     // What the lab read on ROS topics came with attachments, none missed.
     assert_eq!(live["wire"]["unattached"], 0, "{r:#}");
     assert_eq!(live["wire"]["missed"], 0, "{r:#}");
+}
+
+/// `pia control --scenario ros`: no scenario file; the goal, the map and map → odom
+/// come from the robot's ROS topics (the lab publishes them as map_server, RViz and
+/// `/tf_static` would). The run reaches the goal.
+#[test]
+fn with_scenario_ros_the_controller_takes_goal_and_map_from_ros_topics() {
+    let lab = Lab::new("ros-inputs").with_keys("rmw_zenoh");
+    let mut s = lab.sim("tiago", 0, "baseline", &[]);
+    let report = lab.dir.join("control_ros.json");
+    let mut args = vec!["control", "--robot", "tiago", "--scenario", "ros", "--condition", "baseline", "--sim-time", "--report"];
+    args.push(report.to_str().unwrap());
+    let wire = lab.wire("control");
+    args.extend(wire.iter().map(String::as_str));
+    let mut c = Proc::spawn("control_ros", &lab.dir, &args);
+    assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
+    c.interrupt();
+    let r = lab.result("tiago");
+    assert_eq!(r["result"]["outcome"], "goal", "{r:#}");
+    let ctl = json(&report);
+    let node = &ctl["node"];
+    // The map arrived before the first tick (and again every 10 s); the goal too: no tick went without one.
+    assert!(node["maps"].as_u64().unwrap() >= 1, "{ctl:#}");
+    assert_eq!(node["no_goal"], 0, "{ctl:#}");
+    assert_eq!(ctl["process"]["refused"], 0, "{ctl:#}");
+}
+
+/// A robot played by the test on rmw_zenoh's keys, as a ROS 2 graph would carry it: an
+/// empty map and a goal 3 m ahead from "ROS" topics, odometry at the origin, an open
+/// laser scan, a gentle push on the wrist, every sample with an attachment. `pia
+/// control --scenario ros` (system clock, no scenario file) drives it forward, within
+/// its speed limit, on rmw_zenoh's `cmd_vel` key with attachments.
+#[test]
+fn a_ros_robot_played_by_the_test_is_driven_from_its_own_goal_and_map() {
+    use pia_msgs::{Header, LaserScan, OccupancyGrid, Odometry, PoseStamped, Quaternion, Time, Vector3, Wrench, WrenchStamped};
+    let lab = Lab::new("ros-robot").with_keys("rmw_zenoh");
+    let keys = lab.keys_of("tiago");
+    let (_c, commands) = samples(lab.session(), &keys.keys.cmd_vel);
+    let report = lab.dir.join("control.json");
+    let mut args = vec!["control", "--robot", "tiago", "--scenario", "ros", "--condition", "baseline", "--report"];
+    args.push(report.to_str().unwrap());
+    let wire = lab.wire("control");
+    args.extend(wire.iter().map(String::as_str));
+    let mut c = Proc::spawn("control", &lab.dir, &args);
+    let session = lab.session().clone();
+    let outlet =
+        |key: &str, n: u8| (session.declare_publisher(key.to_owned()).wait().unwrap(), [n; 16], std::cell::Cell::new(0i64));
+    let put = |(p, gid, seq): &(zenoh::pubsub::Publisher<'static>, [u8; 16], std::cell::Cell<i64>), bytes: Vec<u8>| {
+        seq.set(seq.get() + 1);
+        let a = Attachment { sequence: seq.get(), source_timestamp_ns: now_ns(), gid: *gid };
+        p.put(bytes).attachment(a.encode().to_vec()).wait().unwrap();
+    };
+    let (map, goal, odom, scan, wrist) = (
+        outlet(&keys.map, 1),
+        outlet(&keys.goal_pose, 2),
+        outlet(&keys.keys.odom, 3),
+        outlet(&keys.keys.scan, 4),
+        outlet(&keys.keys.wrist_ft, 5),
+    );
+    let mut grid = OccupancyGrid { header: Header::new(Time::default(), "map"), data: vec![0; 200 * 200], ..Default::default() };
+    (grid.info.width, grid.info.height, grid.info.resolution) = (200, 200, 0.05);
+    (grid.info.origin.position.x, grid.info.origin.position.y) = (-5.0, -5.0);
+    grid.info.origin.orientation = Quaternion::from_yaw(0.0);
+    let start = std::time::Instant::now();
+    let mut forward = 0;
+    // Until ten commands have driven it forward (a minute at most).
+    while start.elapsed() < Duration::from_secs(60) && forward < 10 {
+        let now = Time::now().unwrap();
+        put(&map, grid.encode().unwrap());
+        let mut g = PoseStamped { header: Header::new(now, "map"), ..Default::default() };
+        g.pose.position.x = 3.0;
+        put(&goal, g.encode().unwrap());
+        let mut o = Odometry { header: Header::new(now, "odom"), child_frame_id: "base_footprint".into(), ..Default::default() };
+        o.pose.pose.orientation = Quaternion::from_yaw(0.0);
+        put(&odom, o.encode().unwrap());
+        let l = LaserScan {
+            header: Header::new(now, "base_laser_link"),
+            angle_min: -1.9,
+            angle_max: 1.9,
+            angle_increment: 0.0057,
+            range_min: 0.05,
+            range_max: 25.0,
+            ranges: vec![25.0; 667],
+            ..Default::default()
+        };
+        put(&scan, l.encode().unwrap());
+        let w = WrenchStamped {
+            header: Header::new(now, "wrist_right_ft_link"),
+            wrench: Wrench { force: Vector3::new(2.0, 0.0, -0.75 * 9.80665), torque: Vector3::new(0.0, 0.0, 0.0) },
+        };
+        put(&wrist, w.encode().unwrap());
+        std::thread::sleep(Duration::from_millis(100));
+        forward = speeds(&commands).iter().filter(|&&v| v > 0.05).count();
+    }
+    c.interrupt();
+    let ctl = json(&report);
+    assert!(forward >= 10, "it did not drive forward: {ctl:#}");
+    assert!(ctl["node"]["maps"].as_u64().unwrap() >= 1, "{ctl:#}");
+    assert_eq!(ctl["wire"]["unattached"], 0, "{ctl:#}");
+    assert!(ctl["wire"]["attached"].as_u64().unwrap() > 0, "{ctl:#}");
+    // Every command on rmw_zenoh's key with its attachment, never past the speed limits.
+    let seen = commands.lock().unwrap().clone();
+    assert!(seen.iter().all(|(k, a, _)| k == &keys.keys.cmd_vel && a.as_deref().is_some_and(|a| Attachment::decode(a).is_ok())));
+    let vx = speeds(&commands);
+    assert!(vx.iter().all(|&v| (-0.3..=0.5 + 1e-9).contains(&v)), "{vx:?}");
+}
+
+/// The forward speeds of the commands seen.
+fn speeds(commands: &Attached) -> Vec<f64> {
+    commands.lock().unwrap().iter().filter_map(|(_, _, b)| Twist::decode(b).ok()).map(|t| t.linear.x).collect()
 }

@@ -25,8 +25,8 @@ use std::time::{Duration, Instant};
 use pia_control::{ControlNode, NodeCounters};
 use pia_forcemodel::{Pose2, Vec2};
 use pia_msgs::{
-    ButtonCommand, Clock, ClockGuard, ForcePrediction, LaserScan, Odometry, PoseStamped, RosMessage, StringMsg, Time, Twist,
-    WrenchStamped,
+    ButtonCommand, Clock, ClockGuard, ForcePrediction, LaserScan, OccupancyGrid, Odometry, PoseStamped, RosMessage, StringMsg,
+    TFMessage, Time, Twist, WrenchStamped,
 };
 use serde::{Deserialize, Serialize};
 use zenoh::qos::CongestionControl;
@@ -96,12 +96,61 @@ pub struct ControlOptions {
     /// With `sim_time`: the largest step the followed clock may take at once [s];
     /// a further reading is refused unless three in a row continue from it.
     pub max_clock_step_s: f64,
+    /// Take the goal, the map and the localisation from ROS (`--scenario ros`): the
+    /// robot's `goal_pose` and `map`, and `/tf`'s map → odom.
+    pub ros_inputs: bool,
 }
 
 impl Default for ControlOptions {
     fn default() -> Self {
-        Self { sim_time: false, period_s: 0.1, log_every_s: 10.0, lockstep_timeout_s: 10.0, max_clock_step_s: 2.0 }
+        Self {
+            sim_time: false,
+            period_s: 0.1,
+            log_every_s: 10.0,
+            lockstep_timeout_s: 10.0,
+            max_clock_step_s: 2.0,
+            ros_inputs: false,
+        }
     }
+}
+
+/// A planar transform (x, y, yaw) from one frame to another.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Planar {
+    x: f64,
+    y: f64,
+    yaw: f64,
+}
+
+/// The map → odom transform in a `/tf` or `/tf_static` message, if it has one (finite).
+fn map_to_odom(tf: &TFMessage) -> Option<Planar> {
+    tf.transforms
+        .iter()
+        .rev()
+        .find_map(|t| {
+            let parent = t.header.frame_id.trim_start_matches('/');
+            let child = t.child_frame_id.trim_start_matches('/');
+            (parent == "map" && child == "odom").then(|| {
+                let (v, q) = (&t.transform.translation, &t.transform.rotation);
+                Planar { x: v.x, y: v.y, yaw: (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z)) }
+            })
+        })
+        .filter(|p| p.x.is_finite() && p.y.is_finite() && p.yaw.is_finite())
+}
+
+/// Odometry in the map's frame: its pose moved by map → odom (the twist is in the
+/// base's frame and stays as it is).
+fn in_map_frame(mut o: Odometry, t: Option<Planar>) -> Odometry {
+    let Some(t) = t else { return o };
+    let p = &mut o.pose.pose;
+    let (c, s) = (t.yaw.cos(), t.yaw.sin());
+    let (x, y) = (p.position.x, p.position.y);
+    (p.position.x, p.position.y) = (t.x + c * x - s * y, t.y + s * x + c * y);
+    let q = &p.orientation;
+    let yaw = (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z)) + t.yaw;
+    p.orientation = pia_msgs::Quaternion::from_yaw(yaw);
+    o.header.frame_id = "map".into();
+    o
 }
 
 enum Event {
@@ -115,6 +164,9 @@ enum Event {
     Hello(Vec<u8>),
     Ack(Vec<u8>),
     Status(Vec<u8>),
+    Map(Vec<u8>),
+    GoalPose(Vec<u8>),
+    Tf(Vec<u8>),
     Predictor { name: String, alive: bool },
 }
 
@@ -138,6 +190,8 @@ struct Process<'a> {
     clock: ClockGuard,
     /// A burst of refused inputs is being logged: only its first is.
     refusing: bool,
+    /// map → odom from `/tf` (`--scenario ros`).
+    map_odom: Option<Planar>,
 }
 
 impl Process<'_> {
@@ -157,7 +211,20 @@ impl Process<'_> {
         let c = &mut (&mut self.counters, &mut self.refusing);
         match ev {
             Event::Scan(b) => feed(c, LaserScan::decode(&b), |m| self.node.on_scan(&m)),
-            Event::Odom(b) => feed(c, Odometry::decode(&b), |m| self.node.on_odom(&m)),
+            Event::Odom(b) => {
+                let t = self.map_odom;
+                feed(c, Odometry::decode(&b), |m| self.node.on_odom(&in_map_frame(m, t)));
+            }
+            Event::Map(b) => feed(c, OccupancyGrid::decode(&b), |m| self.node.on_map(&m)),
+            Event::GoalPose(b) => feed(c, PoseStamped::decode(&b), |m| self.node.on_goal_pose(&m)),
+            Event::Tf(b) => match TFMessage::decode(&b) {
+                Ok(tf) => {
+                    if let Some(t) = map_to_odom(&tf) {
+                        self.map_odom = Some(t);
+                    }
+                }
+                Err(_) => self.counters.bad_cdr += 1,
+            },
             Event::Wrist(b) => feed(c, WrenchStamped::decode(&b), |m| self.node.on_wrench(&m)),
             Event::Buttons(b) => feed(c, ButtonCommand::decode(&b), |m| self.node.on_button(&m)),
             Event::Prediction(b) => {
@@ -317,7 +384,13 @@ pub fn run_controller(
         (&keys.prediction_status, Event::Status),
         (&keys.sync, Event::Hello),
     ];
-    for (key, wrap) in inputs {
+    let ros_inputs: Vec<(&str, Wrap)> = if opts.ros_inputs {
+        vec![(&keys.map, Event::Map), (&keys.goal_pose, Event::GoalPose), (&k.tf, Event::Tf), (&k.tf_static, Event::Tf)]
+    } else {
+        Vec::new()
+    };
+    // The ROS inputs first, the hello (the last of `inputs`) last.
+    for (key, wrap) in ros_inputs.into_iter().chain(inputs) {
         let tx = tx.clone();
         let inlet = graph.subscribed(keys.ros_topic(key), Qos::DEFAULT)?;
         let sub = session
@@ -373,6 +446,7 @@ pub fn run_controller(
         robot: keys.robot.clone(),
         clock: ClockGuard::new(opts.max_clock_step_s, 3),
         refusing: false,
+        map_odom: None,
     };
     // The predictor is alive only while some service's token is present.
     p.node.set_predictor_alive(false);
@@ -503,5 +577,42 @@ fn feed<M>(
                 tracing::warn!(%e, "payload does not decode");
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pia_msgs::{Header, Quaternion, Transform, TransformStamped, Vector3};
+
+    fn tf(parent: &str, child: &str, x: f64, y: f64, yaw: f64) -> TransformStamped {
+        TransformStamped {
+            header: Header::new(Time::default(), parent),
+            child_frame_id: child.into(),
+            transform: Transform { translation: Vector3::new(x, y, 0.0), rotation: Quaternion::from_yaw(yaw) },
+        }
+    }
+
+    #[test]
+    fn odometry_is_moved_into_the_maps_frame_by_map_to_odom() {
+        let msg = TFMessage {
+            transforms: vec![
+                tf("odom", "base_footprint", 9.0, 9.0, 0.0),
+                tf("/map", "odom", 1.0, 2.0, std::f64::consts::FRAC_PI_2),
+            ],
+        };
+        let t = map_to_odom(&msg).unwrap();
+        assert_eq!((t.x, t.y), (1.0, 2.0));
+        assert!(map_to_odom(&TFMessage { transforms: vec![tf("map", "odom", f64::NAN, 0.0, 0.0)] }).is_none());
+        assert!(map_to_odom(&TFMessage { transforms: vec![tf("odom", "base_footprint", 1.0, 0.0, 0.0)] }).is_none());
+        let mut o = Odometry::default();
+        o.pose.pose.position.x = 1.0;
+        o.pose.pose.orientation = Quaternion::from_yaw(0.0);
+        let m = in_map_frame(o.clone(), Some(t));
+        // (1, 0) in odom, odom at (1, 2) turned a quarter: (1, 3) in the map, facing +y.
+        assert!((m.pose.pose.position.x - 1.0).abs() < 1e-12 && (m.pose.pose.position.y - 3.0).abs() < 1e-12);
+        assert!((m.pose.pose.orientation.z - std::f64::consts::FRAC_PI_4.sin()).abs() < 1e-12);
+        assert_eq!(m.header.frame_id, "map");
+        assert_eq!(in_map_frame(o.clone(), None), o);
     }
 }

@@ -1,7 +1,7 @@
 //! The keys of one robot on Zenoh: its ROS 2 topics as zenoh-bridge-ros2dds maps
 //! them under the robot's namespace, plus pia's presence tokens.
 
-use pia_msgs::{Clock, KeyError, KeyStyle, Keys, MessageSchema, RosMessage, TopicKind, Topics};
+use pia_msgs::{Clock, KeyError, KeyStyle, Keys, MessageSchema, OccupancyGrid, PoseStamped, RosMessage, TopicKind, Topics};
 use serde::{Deserialize, Serialize};
 
 /// Liveliness token of a predictor service (`pia/predictor/<service>`).
@@ -32,7 +32,21 @@ pub struct RobotKeys {
     pub sync_ack: String,
     /// `<robot>/pia/prediction_status`: the service's answer to each lock-step tick ([`crate::lockstep::TickStatus`]).
     pub prediction_status: String,
+    /// `<robot>/map` (`nav_msgs/OccupancyGrid`, map_server's), or the global `/map`.
+    #[serde(default)]
+    pub map: String,
+    /// `<robot>/goal_pose` (`geometry_msgs/PoseStamped`, RViz's goal tool), or the global `/goal_pose`.
+    #[serde(default)]
+    pub goal_pose: String,
+    /// The map and the goal are the global `/map` and `/goal_pose`, not the robot's.
+    #[serde(default)]
+    pub global_map_goal: bool,
 }
+
+/// The ROS topic of a robot's map (under its namespace unless global).
+pub const MAP_TOPIC: &str = "map";
+/// The ROS topic of a robot's goal (under its namespace unless global).
+pub const GOAL_POSE_TOPIC: &str = "goal_pose";
 
 /// The key suffix of the lab's hello (`<robot>/pia/sync`).
 pub const SYNC_SUFFIX: &str = "pia/sync";
@@ -70,7 +84,22 @@ impl RobotKeys {
             sync: own(SYNC_SUFFIX)?,
             sync_ack: own(SYNC_ACK_SUFFIX)?,
             prediction_status: own(PREDICTION_STATUS_SUFFIX)?,
+            map: style.key(Some(robot), MAP_TOPIC, Some(&<OccupancyGrid as RosMessage>::SCHEMA))?,
+            goal_pose: style.key(Some(robot), GOAL_POSE_TOPIC, Some(&<PoseStamped as RosMessage>::SCHEMA))?,
+            global_map_goal: false,
         })
+    }
+
+    /// The same keys with the map and the goal at the root (`/map`, `/goal_pose`), as a
+    /// single robot's map_server and RViz publish them.
+    ///
+    /// # Errors
+    /// [`KeyError`] (not for pia's own topic names).
+    pub fn with_global_map_goal(mut self) -> Result<Self, KeyError> {
+        self.map = self.style.key(None, MAP_TOPIC, Some(&<OccupancyGrid as RosMessage>::SCHEMA))?;
+        self.goal_pose = self.style.key(None, GOAL_POSE_TOPIC, Some(&<PoseStamped as RosMessage>::SCHEMA))?;
+        self.global_map_goal = true;
+        Ok(self)
     }
 
     /// The ROS 2 topic (fully qualified: `/tiago/scan`) and type of one of its keys;
@@ -80,6 +109,13 @@ impl RobotKeys {
         let full = |topic: &str| format!("/{ns}/{}", topic.trim_start_matches('/'));
         if key == self.clock {
             return Some((full(CLOCK_SUFFIX), &<Clock as RosMessage>::SCHEMA));
+        }
+        let map_goal = |topic: &str| if self.global_map_goal { format!("/{topic}") } else { full(topic) };
+        if key == self.map {
+            return Some((map_goal(MAP_TOPIC), &<OccupancyGrid as RosMessage>::SCHEMA));
+        }
+        if key == self.goal_pose {
+            return Some((map_goal(GOAL_POSE_TOPIC), &<PoseStamped as RosMessage>::SCHEMA));
         }
         let kinds = TopicKind::map(&self.topics);
         self.topics

@@ -399,7 +399,8 @@ fn role_puts_bridge(role: Role, robot: &str) -> Result<Vec<(String, bool)>, Secu
             ros(vec![k.prediction]).chain([own(crate::keys::PREDICTION_STATUS_SUFFIX)?, own(SYNC_ACK_SUFFIX)?]).collect()
         }
         Role::Handle => ros(vec![k.buttons]).collect(),
-        Role::Operator => ros(vec![key("goal_pose")?, key("map")?]).collect(),
+        // The robot's goal and map, and the root ones (`--global-map-goal`).
+        Role::Operator => ros(vec![key("goal_pose")?, key("map")?, "goal_pose".into(), "map".into()]).collect(),
         Role::Observer => Vec::new(),
     })
 }

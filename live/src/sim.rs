@@ -116,6 +116,9 @@ pub struct SimLiveCounters {
     pub wire: WireStats,
 }
 
+/// The cell size of the map the lab publishes as a ROS robot's map_server would [m].
+const ROS_MAP_RESOLUTION_M: f64 = 0.05;
+
 /// The most controller tokens the lab tracks for its robot (invented ones are bounded).
 pub const MAX_CONTROLLER_TOKENS: usize = 16;
 /// The most predictor service names the lab tracks (tokens and hello answers).
@@ -242,6 +245,21 @@ pub fn run_live_episode(
         publishers.insert(kind, declare(&key)?);
     }
     let clock_pub = declare(&keys.clock)?;
+    // The map and the goal as a ROS robot has them (map_server, RViz), for a controller
+    // that takes them from ROS (`--scenario ros`): sent first and again every 10 s, as
+    // nothing here keeps them for a late joiner.
+    let map_pub = graph.publisher(&keys.map, keys.ros_topic(&keys.map), Qos::LATCHED, cc)?;
+    let goal_pub = declare(&keys.goal_pose)?;
+    let ros_map = pia_sim::occupancy_grid(world.map(), ROS_MAP_RESOLUTION_M, 0.0).encode();
+    let g = world.goal();
+    let send_map_goal = |t: f64| {
+        let goal = pia_sim::pose_stamped(&pia_forcemodel::Pose2::new(g.x, g.y, 0.0), t).encode();
+        for (p, b) in [(&map_pub, ros_map.clone()), (&goal_pub, goal)] {
+            if let Err(e) = b.map_err(|e| e.to_string()).and_then(|b| p.put(b).map_err(|e| e.to_string())) {
+                tracing::warn!(key = p.key(), %e, "publishing the map or goal failed");
+            }
+        }
+    };
     let hello_pub = declare(&keys.sync)?;
 
     let mut st = State {
@@ -292,6 +310,7 @@ pub fn run_live_episode(
         record(0, &m);
         publish(&publishers, &m);
     }
+    send_map_goal(0.0);
     let wall0 = Instant::now();
     let dt = 0.1;
     let outcome = loop {
@@ -314,6 +333,9 @@ pub fn run_live_episode(
             tracing::warn!(%e, "publishing the clock failed");
         }
         st.counters.ticks += 1;
+        if st.counters.ticks.is_multiple_of(100) {
+            send_map_goal(world.time());
+        }
         if lockstep {
             let deadline = Instant::now() + secs(opts.step_timeout_s);
             // This tick's command and diagnostics (published together, the diagnostics last).

@@ -596,7 +596,21 @@ pub fn diagnostics_json(t: f64, d: &Diagnostics, fallback: Option<&pia_control::
 /// # Errors
 /// [`SimError::Scenario`] for a map that does not build or invalid parameters.
 pub fn controller_node(scn: &Scenario, condition: &RunCondition, opts: &EpisodeOptions) -> Result<ControlNode, SimError> {
-    let map = scn.build_map()?;
+    let mut node = node_for(Some(scn.build_map()?), condition, opts)?;
+    node.set_goal(scn.goal());
+    Ok(node)
+}
+
+/// The controller node of a robot without a scenario (`--scenario ros`): no map and no
+/// goal until ROS sends them (it stands still until it has a goal).
+///
+/// # Errors
+/// [`SimError`] for parameters that do not validate.
+pub fn ros_controller_node(condition: &RunCondition, opts: &EpisodeOptions) -> Result<ControlNode, SimError> {
+    node_for(None, condition, opts)
+}
+
+fn node_for(map: Option<pia_forcemodel::Map>, condition: &RunCondition, opts: &EpisodeOptions) -> Result<ControlNode, SimError> {
     let mut params = opts.params.clone();
     params.situation.robot_role = condition.robot_role;
     if condition.robot_role == RobotRole::Follower {
@@ -606,9 +620,7 @@ pub fn controller_node(scn: &Scenario, condition: &RunCondition, opts: &EpisodeO
     let mut node_cfg = opts.node.clone();
     node_cfg.condition = condition.node_condition();
     node_cfg.laser_mount = opts.sensors.laser_mount;
-    let mut node = ControlNode::new(params, Some(map), node_cfg);
-    node.set_goal(scn.goal());
-    Ok(node)
+    Ok(ControlNode::new(params, map, node_cfg))
 }
 
 /// Runs one episode, handing every message to `sink` in time order.

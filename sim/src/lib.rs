@@ -33,11 +33,13 @@ pub use body::{Body, WalkLimits};
 pub use cohort::{MAX_DECISIONS, Range, TraitRanges, Traits, Volunteer, cohort, run_seed};
 pub use episode::{
     EpisodeOptions, EpisodeResult, Observation, Outcome, PredictorHook, RunId, Sensed, World, controller_node, diagnostics_json,
-    env_force_msg, run_episode,
+    env_force_msg, ros_controller_node, run_episode,
 };
 pub use error::SimError;
 pub use human::Human;
 pub use pair::{BETA_BEHIND, BETA_SIDE, Contact, Pair, PairConfig};
 pub use plausibility::{ForceSample, MotionSample, PlausibilitySummary, RunPlausibility, quantile};
 pub use scenario::{ButtonSet, ConditionName, RunCondition, Scenario, ScenarioCondition, Sign, Task};
-pub use sensors::{SensorConfig, frames, lidar, odometry, pose_stamped, ros_time, tf, tf_static, transmitted_force, wrist_ft};
+pub use sensors::{
+    SensorConfig, frames, lidar, occupancy_grid, odometry, pose_stamped, ros_time, tf, tf_static, transmitted_force, wrist_ft,
+};

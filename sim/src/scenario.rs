@@ -280,6 +280,21 @@ impl RunCondition {
         }
     }
 
+    /// The condition `name` for a robot without a scenario (`--scenario ros`: the goal
+    /// and the map come from ROS): as [`RunCondition::resolve`], with round 1's buttons
+    /// where the condition has buttons, and `paper` as `baseline`.
+    pub fn without_scenario(name: ConditionName) -> Self {
+        let c = |buttons, robot_role, predictor| RunCondition { name, buttons, robot_role, predictor };
+        match name {
+            ConditionName::Paper | ConditionName::Baseline => c(ButtonSet::None, RobotRole::Collaborative, false),
+            ConditionName::Predictor => c(ButtonSet::None, RobotRole::Collaborative, true),
+            ConditionName::Buttons => c(ButtonSet::Round1, RobotRole::Collaborative, false),
+            ConditionName::Both => c(ButtonSet::Round1, RobotRole::Collaborative, true),
+            ConditionName::Leader => c(ButtonSet::None, RobotRole::Leader, false),
+            ConditionName::Follower => c(ButtonSet::None, RobotRole::Follower, false),
+        }
+    }
+
     /// The controller node's condition (what it merges).
     pub fn node_condition(&self) -> Condition {
         match (self.predictor, self.buttons != ButtonSet::None) {
