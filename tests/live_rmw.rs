@@ -199,6 +199,8 @@ fn on_the_secure_wire_rmw_zenoh_keys_obey_the_same_rules() {
 #[test]
 fn with_scenario_ros_the_controller_takes_goal_and_map_from_ros_topics() {
     let lab = Lab::new("ros-inputs").with_keys("rmw_zenoh");
+    // The goal the controller hands on (to the predictor service) is the one ROS gave it.
+    let (_g, goals) = samples(lab.session(), &lab.keys_of("tiago").keys.goal);
     let mut s = lab.sim("tiago", 0, "baseline", &[]);
     let report = lab.dir.join("control_ros.json");
     let mut args = vec!["control", "--robot", "tiago", "--scenario", "ros", "--condition", "baseline", "--sim-time", "--report"];
@@ -216,6 +218,9 @@ fn with_scenario_ros_the_controller_takes_goal_and_map_from_ros_topics() {
     assert!(node["maps"].as_u64().unwrap() >= 1, "{ctl:#}");
     assert_eq!(node["no_goal"], 0, "{ctl:#}");
     assert_eq!(ctl["process"]["refused"], 0, "{ctl:#}");
+    let want = pia_sim::Scenario::load("6").unwrap().goal();
+    let last = goals.lock().unwrap().last().map(|(_, _, b)| pia_msgs::PoseStamped::decode(b).unwrap()).expect("a goal");
+    assert_eq!((last.pose.position.x, last.pose.position.y), (want.x, want.y));
 }
 
 /// A robot played by the test on rmw_zenoh's keys, as a ROS 2 graph would carry it: an

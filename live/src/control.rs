@@ -524,6 +524,8 @@ pub fn run_controller(
         if let Some(d) = &out.diagnostics {
             let env = pia_sim::env_force_msg(d, now);
             put(&pub_env, env.encode());
+            // The goal in force now (from ROS it may have changed since the start).
+            let goal = p.node.goal().unwrap_or(goal);
             let mut g = pia_sim::pose_stamped(&Pose2::new(goal.x, goal.y, 0.0), now);
             g.header.stamp = stamp;
             put(&pub_goal, g.encode());
