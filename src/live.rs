@@ -40,13 +40,18 @@ pub struct ZenohArgs {
     /// The ROS domain (`ROS_DOMAIN_ID`) of rmw_zenoh's keys and tokens.
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub domain_id: u32,
+    /// The robot's ROS 2 distribution, for rmw_zenoh's keys: `jazzy` and later carry type
+    /// hashes; `humble` (rmw_zenoh 0.1.x) writes `TypeHashNotSupported` instead, and the two
+    /// do not match each other.
+    #[arg(long, value_name = "DISTRO", default_value = "jazzy", value_parser = ["humble", "jazzy", "kilted", "rolling"])]
+    pub ros_distro: String,
 }
 
 impl ZenohArgs {
     /// The key style of `--keys` and `--domain-id`.
     fn key_style(&self) -> pia_msgs::KeyStyle {
         match self.keys.as_str() {
-            "rmw_zenoh" => pia_msgs::KeyStyle::RmwZenoh { domain: self.domain_id },
+            "rmw_zenoh" => pia_msgs::KeyStyle::RmwZenoh { domain: self.domain_id, humble: self.ros_distro == "humble" },
             _ => pia_msgs::KeyStyle::Bridge,
         }
     }

@@ -307,3 +307,28 @@ fn a_ros_robot_played_by_the_test_is_driven_from_its_own_goal_and_map() {
 fn speeds(commands: &Attached) -> Vec<f64> {
     commands.lock().unwrap().iter().filter_map(|(_, _, b)| Twist::decode(b).ok()).map(|t| t.linear.x).collect()
 }
+
+/// A Humble robot (rmw_zenoh 0.1.x has no type hashes): `--ros-distro humble` puts
+/// `TypeHashNotSupported` where the hash goes, in keys and tokens, and the run is the
+/// in-process run as on Jazzy's keys.
+#[test]
+fn for_a_humble_robot_keys_and_tokens_carry_no_type_hash() {
+    let lab = Lab::new("rmw-humble").with_keys("rmw_zenoh").with_distro("humble");
+    let (_g, tokens) = graph_tokens(lab.session());
+    let cmd_key = "0/tiago/cmd_vel/geometry_msgs::msg::dds_::Twist_/TypeHashNotSupported";
+    assert_eq!(lab.keys_of("tiago").keys.cmd_vel, cmd_key);
+    let (_c, commands) = samples(lab.session(), cmd_key);
+    let mut s = lab.sim("tiago", 0, "baseline", &[]);
+    let mut c = lab.control("tiago", "baseline");
+    let (reference, _) = in_process(0, "baseline");
+    assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
+    let tokens = tokens.lock().unwrap().clone();
+    c.interrupt();
+    assert_same_run(&lab.result("tiago"), &reference, "humble keys vs in-process");
+    assert!(!commands.lock().unwrap().is_empty());
+    let endpoints: Vec<&String> = tokens.iter().filter(|t| t.split('/').count() == 13).collect();
+    assert!(
+        !endpoints.is_empty() && endpoints.iter().all(|t| t.split('/').nth(11) == Some(rmw::HUMBLE_TYPE_HASH)),
+        "{endpoints:#?}"
+    );
+}

@@ -72,7 +72,7 @@ impl Graph {
     pub fn new(session: &Session, style: KeyStyle, namespace: &str, name: &str) -> Result<Graph, LiveError> {
         let node = match style {
             KeyStyle::Bridge => None,
-            KeyStyle::RmwZenoh { domain } => {
+            KeyStyle::RmwZenoh { domain, humble } => {
                 let ns = namespace.trim_matches('/');
                 Some(NodeIdentity {
                     domain,
@@ -80,6 +80,7 @@ impl Graph {
                     node_id: 0,
                     namespace: if ns.is_empty() { "/".into() } else { format!("/{ns}") },
                     name: name.to_owned(),
+                    humble,
                 })
             }
         };

@@ -53,6 +53,9 @@ pub enum KeyStyle {
     RmwZenoh {
         /// The ROS domain (`ROS_DOMAIN_ID`).
         domain: u32,
+        /// Humble's rmw_zenoh (0.1.x): `TypeHashNotSupported` in place of the type hash.
+        #[serde(default)]
+        humble: bool,
     },
 }
 
@@ -68,10 +71,10 @@ impl KeyStyle {
     pub fn parts(self, topic: &str, schema: Option<&crate::MessageSchema>) -> Result<(String, String), KeyError> {
         let body = topic_to_key(None, topic)?;
         match (self, schema) {
-            (KeyStyle::RmwZenoh { domain }, Some(schema)) => {
+            (KeyStyle::RmwZenoh { domain, humble }, Some(schema)) => {
                 let ty = |e: crate::rmw::RmwError| KeyError::Type { topic: topic.to_owned(), reason: e.to_string() };
                 let dds = crate::rmw::dds_type_name(schema.type_name).map_err(ty)?;
-                let hash = crate::rmw::type_hash(schema).map_err(ty)?;
+                let hash = crate::rmw::hash_segment(schema, humble).map_err(ty)?;
                 Ok((format!("{domain}/"), format!("/{body}/{dds}/{hash}")))
             }
             _ => Ok((String::new(), format!("/{body}"))),
@@ -253,7 +256,12 @@ mod tests {
         let scan = Some(&<LaserScan as RosMessage>::SCHEMA);
         assert_eq!(KeyStyle::Bridge.key(Some("tiago"), "/scan", scan).unwrap(), "tiago/scan");
         assert_eq!(KeyStyle::Bridge.key(None, "/scan", scan).unwrap(), "scan");
-        let rmw = KeyStyle::RmwZenoh { domain: 3 };
+        let rmw = KeyStyle::RmwZenoh { domain: 3, humble: false };
+        let humble = KeyStyle::RmwZenoh { domain: 0, humble: true };
+        assert_eq!(
+            humble.key(Some("tiago"), "/scan", scan).unwrap(),
+            "0/tiago/scan/sensor_msgs::msg::dds_::LaserScan_/TypeHashNotSupported"
+        );
         let k = rmw.key(Some("/tiago"), "/scan", scan).unwrap();
         assert!(k.starts_with("3/tiago/scan/sensor_msgs::msg::dds_::LaserScan_/RIHS01_64c19139"), "{k}");
         assert!(rmw.key(None, "/scan", scan).unwrap().starts_with("3/scan/sensor_msgs"));

@@ -350,6 +350,18 @@ fn key_body(name: &str) -> Result<&str, RmwError> {
     Ok(body)
 }
 
+/// What Humble's rmw_zenoh (0.1.x) writes where later ones write the type hash:
+/// Humble has no type hashes, and its keys and tokens do not match newer peers'.
+pub const HUMBLE_TYPE_HASH: &str = "TypeHashNotSupported";
+
+/// The type-hash segment of keys and tokens: the RIHS01 hash, or Humble's placeholder.
+///
+/// # Errors
+/// As [`type_hash`].
+pub fn hash_segment(schema: &MessageSchema, humble: bool) -> Result<String, RmwError> {
+    if humble { Ok(HUMBLE_TYPE_HASH.to_owned()) } else { type_hash(schema) }
+}
+
 /// The key rmw_zenoh publishes a topic on: `0/tiago/scan/sensor_msgs::msg::dds_::LaserScan_/RIHS01_…`.
 ///
 /// # Errors
@@ -439,6 +451,8 @@ pub struct NodeIdentity {
     pub namespace: String,
     /// The node's name (`pia_control`).
     pub name: String,
+    /// A Humble graph: tokens carry [`HUMBLE_TYPE_HASH`] instead of the type hash.
+    pub humble: bool,
 }
 
 impl NodeIdentity {
@@ -493,7 +507,7 @@ pub fn endpoint_token(
         node.prefix(entity_id, kind)?,
         mangle(&topic),
         dds_type_name(schema.type_name)?,
-        type_hash(schema)?,
+        hash_segment(schema, node.humble)?,
         qos.keyexpr()
     ))
 }
@@ -644,8 +658,14 @@ mod tests {
         for bad in ["", "/", "//a", "a/", "a b", "a*"] {
             assert!(matches!(topic_key(0, bad, &Twist::SCHEMA), Err(RmwError::Name { .. })), "{bad:?}");
         }
-        let node =
-            NodeIdentity { domain: 0, zid: "aa".into(), node_id: 0, namespace: "/tiago".into(), name: "pia_control".into() };
+        let node = NodeIdentity {
+            domain: 0,
+            zid: "aa".into(),
+            node_id: 0,
+            namespace: "/tiago".into(),
+            name: "pia_control".into(),
+            humble: false,
+        };
         assert_eq!(node_token(&node).unwrap(), "@ros2_lv/0/aa/0/0/NN/%/%tiago/pia_control");
         let t = endpoint_token(&node, 3, EndpointKind::Publisher, "/tiago/cmd_vel", &Twist::SCHEMA, Qos::DEFAULT).unwrap();
         assert_eq!(

@@ -54,7 +54,14 @@ fn keys_and_tokens_as_rmw_zenohs_design_writes_them() {
     let parts: Vec<&str> = key.split('/').collect();
     assert_eq!(parts[..4], ["2", "tiago", "cmd_vel", "geometry_msgs::msg::dds_::Twist_"]);
     assert!(parts[4].starts_with("RIHS01_") && parts[4].len() == 7 + 64);
-    let node = NodeIdentity { domain: 2, zid: "8b7c".into(), node_id: 1, namespace: "/tiago".into(), name: "pia_lab".into() };
+    let node = NodeIdentity {
+        domain: 2,
+        zid: "8b7c".into(),
+        node_id: 1,
+        namespace: "/tiago".into(),
+        name: "pia_lab".into(),
+        humble: false,
+    };
     let token = rmw::endpoint_token(
         &node,
         4,
@@ -70,6 +77,18 @@ fn keys_and_tokens_as_rmw_zenohs_design_writes_them() {
     assert_eq!(f[..10], ["@ros2_lv", "2", "8b7c", "1", "4", "MS", "%", "%tiago", "pia_lab", "%tiago%scan"]);
     assert_eq!(f[10], "sensor_msgs::msg::dds_::LaserScan_");
     assert_eq!(f[12], "2::,5:,:,:,,");
+    // Humble's graph writes no hash.
+    let humble = NodeIdentity { humble: true, ..node.clone() };
+    let t = rmw::endpoint_token(
+        &humble,
+        4,
+        EndpointKind::Subscription,
+        "/tiago/scan",
+        &<LaserScan as RosMessage>::SCHEMA,
+        Qos::SENSOR_DATA,
+    )
+    .unwrap();
+    assert_eq!(t.split('/').nth(11), Some(rmw::HUMBLE_TYPE_HASH));
     // The GID is stable per token, and the attachment carries it.
     let a = Attachment { sequence: 1, source_timestamp_ns: 5, gid: rmw::gid(&token) };
     assert_eq!(Attachment::decode(&a.encode()).unwrap().gid, rmw::gid(&token));

@@ -145,6 +145,8 @@ pub struct Lab {
     pub dir: PathBuf,
     /// `--keys` of every process: `bridge` or `rmw_zenoh`.
     pub keys: &'static str,
+    /// `--ros-distro` of every process (rmw_zenoh's keys: `humble` writes no type hash).
+    pub distro: &'static str,
     _tmp: tempfile::TempDir,
 }
 
@@ -152,7 +154,15 @@ impl Lab {
     pub fn new(name: &str) -> Lab {
         let (session, endpoint) = pia_live::open_rendezvous(0).unwrap();
         let t = tmp(name);
-        Lab { session: Some(session), endpoint, secure: None, dir: t.path().to_path_buf(), keys: default_keys(), _tmp: t }
+        Lab {
+            session: Some(session),
+            endpoint,
+            secure: None,
+            dir: t.path().to_path_buf(),
+            keys: default_keys(),
+            distro: "jazzy",
+            _tmp: t,
+        }
     }
 
     /// A secure lab for robot `tiago`.
@@ -169,7 +179,15 @@ impl Lab {
         let args = ["secure", "init", secure.to_str().unwrap(), "--listen", &endpoint, "--robot", robot];
         let out = Command::new(PIA).args(args).output().unwrap();
         assert!(out.status.success(), "pia secure init: {}", String::from_utf8_lossy(&out.stderr));
-        Lab { session: None, endpoint, secure: Some(secure), dir: t.path().to_path_buf(), keys: default_keys(), _tmp: t }
+        Lab {
+            session: None,
+            endpoint,
+            secure: Some(secure),
+            dir: t.path().to_path_buf(),
+            keys: default_keys(),
+            distro: "jazzy",
+            _tmp: t,
+        }
     }
 
     /// The test's own session (a rendezvous lab only).
@@ -179,12 +197,22 @@ impl Lab {
 
     /// The key style of its processes.
     pub fn style(&self) -> pia_msgs::KeyStyle {
-        if self.keys == "rmw_zenoh" { pia_msgs::KeyStyle::RmwZenoh { domain: 0 } } else { pia_msgs::KeyStyle::Bridge }
+        if self.keys == "rmw_zenoh" {
+            pia_msgs::KeyStyle::RmwZenoh { domain: 0, humble: self.distro == "humble" }
+        } else {
+            pia_msgs::KeyStyle::Bridge
+        }
     }
 
     /// `robot`'s keys in the lab's key style (default topics).
     pub fn keys_of(&self, robot: &str) -> pia_live::RobotKeys {
         pia_live::RobotKeys::styled(robot, &Topics::default(), self.style()).unwrap()
+    }
+
+    /// The same lab with every process for a robot on ROS 2 `distro`.
+    pub fn with_distro(mut self, distro: &'static str) -> Lab {
+        self.distro = distro;
+        self
     }
 
     /// The same lab with every process on `keys` (`rmw_zenoh`: ROS 2's own keys).
@@ -199,7 +227,7 @@ impl Lab {
             Some(d) => vec!["--zenoh-config".into(), d.join(format!("{role}.json5")).display().to_string()],
             None => vec!["--connect".into(), self.endpoint.clone()],
         };
-        w.extend(["--keys".to_string(), self.keys.to_string()]);
+        w.extend(["--keys", self.keys, "--ros-distro", self.distro].map(String::from));
         w
     }
 
