@@ -224,16 +224,25 @@ fn with_scenario_ros_the_controller_takes_goal_and_map_from_ros_topics() {
 }
 
 /// A robot played by the test on rmw_zenoh's keys, as a ROS 2 graph would carry it: an
-/// empty map and a goal 3 m ahead from "ROS" topics, odometry at the origin, an open
-/// laser scan, a gentle push on the wrist, every sample with an attachment. `pia
-/// control --scenario ros` (system clock, no scenario file) drives it forward, within
-/// its speed limit, on rmw_zenoh's `cmd_vel` key with attachments.
+/// empty map published once, transient-local, before the controller starts (as
+/// map_server does), a goal 3 m ahead, odometry at the origin, an open laser scan, a
+/// gentle push on the wrist, every sample with an attachment. `pia control --scenario
+/// ros` (system clock, no scenario file) fetches the map it missed and drives the robot
+/// forward, within its speed limit, on rmw_zenoh's `cmd_vel` key with attachments.
 #[test]
 fn a_ros_robot_played_by_the_test_is_driven_from_its_own_goal_and_map() {
     use pia_msgs::{Header, LaserScan, OccupancyGrid, Odometry, PoseStamped, Quaternion, Time, Vector3, Wrench, WrenchStamped};
     let lab = Lab::new("ros-robot").with_keys("rmw_zenoh");
     let keys = lab.keys_of("tiago");
     let (_c, commands) = samples(lab.session(), &keys.keys.cmd_vel);
+    let mut grid = OccupancyGrid { header: Header::new(Time::default(), "map"), data: vec![0; 200 * 200], ..Default::default() };
+    (grid.info.width, grid.info.height, grid.info.resolution) = (200, 200, 0.05);
+    (grid.info.origin.position.x, grid.info.origin.position.y) = (-5.0, -5.0);
+    grid.info.origin.orientation = Quaternion::from_yaw(0.0);
+    let map_server = pia_live::Graph::new(lab.session(), lab.style(), "/tiago", "map_server").unwrap();
+    let map =
+        map_server.latched_publisher(&keys.map, keys.ros_topic(&keys.map), 1, zenoh::qos::CongestionControl::Block).unwrap();
+    map.put(grid.encode().unwrap()).unwrap();
     let report = lab.dir.join("control.json");
     let mut args = vec!["control", "--robot", "tiago", "--scenario", "ros", "--condition", "baseline", "--report"];
     args.push(report.to_str().unwrap());
@@ -248,23 +257,13 @@ fn a_ros_robot_played_by_the_test_is_driven_from_its_own_goal_and_map() {
         let a = Attachment { sequence: seq.get(), source_timestamp_ns: now_ns(), gid: *gid };
         p.put(bytes).attachment(a.encode().to_vec()).wait().unwrap();
     };
-    let (map, goal, odom, scan, wrist) = (
-        outlet(&keys.map, 1),
-        outlet(&keys.goal_pose, 2),
-        outlet(&keys.keys.odom, 3),
-        outlet(&keys.keys.scan, 4),
-        outlet(&keys.keys.wrist_ft, 5),
-    );
-    let mut grid = OccupancyGrid { header: Header::new(Time::default(), "map"), data: vec![0; 200 * 200], ..Default::default() };
-    (grid.info.width, grid.info.height, grid.info.resolution) = (200, 200, 0.05);
-    (grid.info.origin.position.x, grid.info.origin.position.y) = (-5.0, -5.0);
-    grid.info.origin.orientation = Quaternion::from_yaw(0.0);
+    let (goal, odom, scan, wrist) =
+        (outlet(&keys.goal_pose, 2), outlet(&keys.keys.odom, 3), outlet(&keys.keys.scan, 4), outlet(&keys.keys.wrist_ft, 5));
     let start = std::time::Instant::now();
     let mut forward = 0;
     // Until ten commands have driven it forward (a minute at most).
     while start.elapsed() < Duration::from_secs(60) && forward < 10 {
         let now = Time::now().unwrap();
-        put(&map, grid.encode().unwrap());
         let mut g = PoseStamped { header: Header::new(now, "map"), ..Default::default() };
         g.pose.position.x = 3.0;
         put(&goal, g.encode().unwrap());
@@ -293,7 +292,8 @@ fn a_ros_robot_played_by_the_test_is_driven_from_its_own_goal_and_map() {
     c.interrupt();
     let ctl = json(&report);
     assert!(forward >= 10, "it did not drive forward: {ctl:#}");
-    assert!(ctl["node"]["maps"].as_u64().unwrap() >= 1, "{ctl:#}");
+    // The map, sent once before the controller existed, was fetched from the publisher's cache.
+    assert_eq!(ctl["node"]["maps"], 1, "{ctl:#}");
     assert_eq!(ctl["wire"]["unattached"], 0, "{ctl:#}");
     assert!(ctl["wire"]["attached"].as_u64().unwrap() > 0, "{ctl:#}");
     // Every command on rmw_zenoh's key with its attachment, never past the speed limits.

@@ -385,9 +385,28 @@ pub fn run_controller(
         (&keys.sync, Event::Hello),
     ];
     let ros_inputs: Vec<(&str, Wrap)> = if opts.ros_inputs {
-        vec![(&keys.map, Event::Map), (&keys.goal_pose, Event::GoalPose), (&k.tf, Event::Tf), (&k.tf_static, Event::Tf)]
+        vec![(&keys.goal_pose, Event::GoalPose), (&k.tf, Event::Tf), (&k.tf_static, Event::Tf)]
     } else {
         Vec::new()
+    };
+    // The map is transient-local (map_server publishes it once): what the publishers keep
+    // is asked for, now and from any publisher that appears later.
+    let _map_sub = if opts.ros_inputs {
+        use zenoh_ext::{AdvancedSubscriberBuilderExt as _, HistoryConfig};
+        let tx = tx.clone();
+        let inlet = graph.subscribed(keys.ros_topic(&keys.map), Qos::LATCHED)?;
+        let sub = session
+            .declare_subscriber(keys.map.clone())
+            .callback(move |s| {
+                inlet.check(&s);
+                let _ = tx.send(Event::Map(s.payload().to_bytes().into_owned()));
+            })
+            .history(HistoryConfig::default().detect_late_publishers().max_samples(1))
+            .wait()
+            .map_err(|e| LiveError::zenoh(format!("subscribing {}", keys.map), e))?;
+        Some(sub)
+    } else {
+        None
     };
     // The ROS inputs first, the hello (the last of `inputs`) last.
     for (key, wrap) in ros_inputs.into_iter().chain(inputs) {

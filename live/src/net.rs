@@ -160,6 +160,8 @@ impl ZenohOptions {
         if self.config_file.is_none() {
             set("scouting/multicast/enabled", "false".into())?;
             set("scouting/gossip/enabled", "true".into())?;
+            // Samples carry timestamps (a transient-local publisher's cache orders by them).
+            set("timestamping/enabled", "{ router: true, peer: true, client: true }".into())?;
             // Only the endpoints given: no listening on every interface by default.
             set("listen/endpoints", json_list(&self.listen))?;
         } else if !self.listen.is_empty() {

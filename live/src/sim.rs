@@ -248,7 +248,14 @@ pub fn run_live_episode(
     // The map and the goal as a ROS robot has them (map_server, RViz), for a controller
     // that takes them from ROS (`--scenario ros`): sent first and again every 10 s, as
     // nothing here keeps them for a late joiner.
-    let map_pub = graph.publisher(&keys.map, keys.ros_topic(&keys.map), Qos::LATCHED, cc)?;
+    let map_pub = match graph.latched_publisher(&keys.map, keys.ros_topic(&keys.map), 1, cc) {
+        Ok(p) => p,
+        Err(e) => {
+            // A configuration without timestamps (a cache needs them): the map is still sent every 10 s.
+            tracing::warn!(%e, "the map cannot be kept for late subscribers");
+            graph.publisher(&keys.map, keys.ros_topic(&keys.map), Qos::LATCHED, cc)?
+        }
+    };
     let goal_pub = declare(&keys.goal_pose)?;
     let ros_map = pia_sim::occupancy_grid(world.map(), ROS_MAP_RESOLUTION_M, 0.0).encode();
     let g = world.goal();

@@ -153,7 +153,34 @@ impl Graph {
             .wait()
             .map_err(|e| LiveError::zenoh(format!("publisher {key}"), e))?;
         let token = self.endpoint(EndpointKind::Publisher, ros, qos)?;
-        Ok(Outlet { publisher, attach: token.map(|t| (rmw::gid(&t), AtomicI64::new(0))) })
+        Ok(Outlet { publisher: Sink::Plain(publisher), attach: token.map(|t| (rmw::gid(&t), AtomicI64::new(0))) })
+    }
+
+    /// A transient-local publisher (a map, static transforms): its last `depth` samples
+    /// are kept for subscribers that come later and ask (zenoh-ext's advanced publisher,
+    /// as rmw_zenoh makes transient-local publishers), otherwise as [`Graph::publisher`].
+    ///
+    /// # Errors
+    /// As [`Graph::publisher`].
+    pub fn latched_publisher(
+        &self,
+        key: &str,
+        ros: Option<(String, &'static MessageSchema)>,
+        depth: usize,
+        cc: CongestionControl,
+    ) -> Result<Outlet, LiveError> {
+        use zenoh_ext::{AdvancedPublisherBuilderExt as _, CacheConfig};
+        let publisher = self
+            .session
+            .declare_publisher(key.to_owned())
+            .congestion_control(cc)
+            .cache(CacheConfig::default().max_samples(depth.max(1)))
+            .publisher_detection()
+            .wait()
+            .map_err(|e| LiveError::zenoh(format!("publisher {key}"), e))?;
+        let qos = Qos { depth: u32::try_from(depth).unwrap_or(u32::MAX), ..Qos::LATCHED };
+        let token = self.endpoint(EndpointKind::Publisher, ros, qos)?;
+        Ok(Outlet { publisher: Sink::Latched(publisher), attach: token.map(|t| (rmw::gid(&t), AtomicI64::new(0))) })
     }
 
     /// A subscription's reader of attachments; with rmw_zenoh's keys and a ROS topic
@@ -183,8 +210,13 @@ impl Graph {
 
 /// A publisher that attaches rmw_zenoh's attachment when its graph speaks rmw_zenoh.
 pub struct Outlet {
-    publisher: Publisher<'static>,
+    publisher: Sink,
     attach: Option<([u8; 16], AtomicI64)>,
+}
+
+enum Sink {
+    Plain(Publisher<'static>),
+    Latched(zenoh_ext::AdvancedPublisher<'static>),
 }
 
 impl Outlet {
@@ -193,19 +225,22 @@ impl Outlet {
     /// # Errors
     /// Zenoh's.
     pub fn put(&self, bytes: Vec<u8>) -> zenoh::Result<()> {
-        match &self.attach {
-            None => self.publisher.put(bytes).wait(),
-            Some((gid, seq)) => {
-                let a =
-                    Attachment { sequence: seq.fetch_add(1, Ordering::Relaxed) + 1, source_timestamp_ns: wall_ns(), gid: *gid };
-                self.publisher.put(bytes).attachment(a.encode().to_vec()).wait()
-            }
+        let attachment = self.attach.as_ref().map(|(gid, seq)| {
+            let a = Attachment { sequence: seq.fetch_add(1, Ordering::Relaxed) + 1, source_timestamp_ns: wall_ns(), gid: *gid };
+            a.encode().to_vec()
+        });
+        match &self.publisher {
+            Sink::Plain(p) => p.put(bytes).attachment(attachment).wait(),
+            Sink::Latched(p) => p.put(bytes).attachment(attachment).wait(),
         }
     }
 
     /// Its key.
     pub fn key(&self) -> &str {
-        self.publisher.key_expr().as_str()
+        match &self.publisher {
+            Sink::Plain(p) => p.key_expr().as_str(),
+            Sink::Latched(p) => p.key_expr().as_str(),
+        }
     }
 }
 
