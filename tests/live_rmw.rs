@@ -332,3 +332,57 @@ fn for_a_humble_robot_keys_and_tokens_carry_no_type_hash() {
         "{endpoints:#?}"
     );
 }
+
+/// The graph as an independent reader sees it: Python's eclipse-zenoh, parsing tokens and
+/// attachments as rmw_zenoh's design writes them (`tests/python/ros_graph.py`, none of
+/// pia's code), while the lab and the controller run on rmw_zenoh's keys in real time.
+/// It finds the nodes `ros2 node list` would list, `/tiago/cmd_vel` as a Twist topic with
+/// one publisher and one subscriber, and every command with a well-formed attachment,
+/// numbered without a gap, stamped with the wall clock.
+#[test]
+fn an_independent_python_reader_sees_pias_ros_2_graph() {
+    let have = std::process::Command::new("python3").args(["-c", "import zenoh"]).status().is_ok_and(|s| s.success());
+    if !have {
+        assert!(
+            std::env::var_os("PIA_REQUIRE_PYTHON_ZENOH").is_none(),
+            "PIA_REQUIRE_PYTHON_ZENOH is set and Python's zenoh is missing"
+        );
+        eprintln!("skipped: Python's zenoh is not installed (pip install eclipse-zenoh; .ci/run does)");
+        return;
+    }
+    let lab = Lab::new("rmw-python").with_keys("rmw_zenoh");
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/ros_graph.py");
+    let started_ns = now_ns();
+    let reader = std::process::Command::new("python3")
+        .arg(&script)
+        .args([lab.endpoint.as_str(), "0", "12"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Real time, so the nodes are alive while the reader looks.
+    let mut s = lab.sim("tiago", 0, "baseline", &["--rate", "2", "--timeout-s", "8"]);
+    let mut c = lab.control("tiago", "baseline");
+    let out = reader.wait_with_output().unwrap();
+    let finished_ns = now_ns();
+    assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
+    c.interrupt();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "python: {stdout} {}", String::from_utf8_lossy(&out.stderr));
+    let g: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    eprintln!("the graph as Python read it: {g:#}");
+    let nodes: Vec<&str> = g["nodes"].as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
+    for n in ["/tiago/pia_lab", "/tiago/pia_control"] {
+        assert!(nodes.contains(&n), "{n} not in {nodes:?}");
+    }
+    let cmd = &g["topics"]["/tiago/cmd_vel"];
+    assert_eq!(cmd["types"], serde_json::json!(["geometry_msgs/msg/Twist"]), "{g:#}");
+    assert_eq!((cmd["publishers"].as_u64(), cmd["subscribers"].as_u64()), (Some(1), Some(1)), "{g:#}");
+    assert_eq!(g["topics"]["/tiago/scan"]["types"], serde_json::json!(["sensor_msgs/msg/LaserScan"]), "{g:#}");
+    let key = lab.keys_of("tiago").keys.cmd_vel;
+    let k = &g["keys"][key.as_str()];
+    assert!(k["n"].as_u64().unwrap() >= 5, "{g:#}");
+    assert_eq!((k["attached"].as_bool(), k["in_order"].as_bool()), (Some(true), Some(true)), "{g:#}");
+    let (t0, t1) = (k["t"][0].as_i64().unwrap(), k["t"][1].as_i64().unwrap());
+    assert!(t0 >= started_ns - 1_000_000_000 && t1 <= finished_ns, "{k}");
+}
