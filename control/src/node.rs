@@ -626,20 +626,18 @@ impl ControlNode {
     pub fn on_map(&mut self, msg: &OccupancyGrid) -> Result<(), NodeError> {
         let i = &msg.info;
         let o = &i.origin;
-        let q = &o.orientation;
-        let yaw = (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));
         let view = OccupancyView {
             width: i.width as usize,
             height: i.height as usize,
             resolution: f64::from(i.resolution),
-            origin: [o.position.x, o.position.y, yaw],
+            origin: [o.position.x, o.position.y, o.orientation.yaw()],
             cells: &msg.data,
             occupied_threshold: 65,
         };
         let map = MapSpec::from_occupancy(&view).and_then(Map::new);
         match map {
             Ok(m) => {
-                self.controller.set_map(Some(m));
+                self.set_map(m);
                 self.counters.maps += 1;
                 Ok(())
             }

@@ -114,16 +114,8 @@ impl Default for ControlOptions {
     }
 }
 
-/// A planar transform (x, y, yaw) from one frame to another.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Planar {
-    x: f64,
-    y: f64,
-    yaw: f64,
-}
-
 /// The map → odom transform in a `/tf` or `/tf_static` message, if it has one (finite).
-fn map_to_odom(tf: &TFMessage) -> Option<Planar> {
+fn map_to_odom(tf: &TFMessage) -> Option<Pose2> {
     tf.transforms
         .iter()
         .rev()
@@ -132,7 +124,7 @@ fn map_to_odom(tf: &TFMessage) -> Option<Planar> {
             let child = t.child_frame_id.trim_start_matches('/');
             (parent == "map" && child == "odom").then(|| {
                 let (v, q) = (&t.transform.translation, &t.transform.rotation);
-                Planar { x: v.x, y: v.y, yaw: (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z)) }
+                Pose2::new(v.x, v.y, q.yaw())
             })
         })
         .filter(|p| p.x.is_finite() && p.y.is_finite() && p.yaw.is_finite())
@@ -140,15 +132,13 @@ fn map_to_odom(tf: &TFMessage) -> Option<Planar> {
 
 /// Odometry in the map's frame: its pose moved by map → odom (the twist is in the
 /// base's frame and stays as it is).
-fn in_map_frame(mut o: Odometry, t: Option<Planar>) -> Odometry {
+fn in_map_frame(mut o: Odometry, t: Option<Pose2>) -> Odometry {
     let Some(t) = t else { return o };
     let p = &mut o.pose.pose;
     let (c, s) = (t.yaw.cos(), t.yaw.sin());
     let (x, y) = (p.position.x, p.position.y);
     (p.position.x, p.position.y) = (t.x + c * x - s * y, t.y + s * x + c * y);
-    let q = &p.orientation;
-    let yaw = (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z)) + t.yaw;
-    p.orientation = pia_msgs::Quaternion::from_yaw(yaw);
+    p.orientation = pia_msgs::Quaternion::from_yaw(p.orientation.yaw() + t.yaw);
     o.header.frame_id = "map".into();
     o
 }
@@ -191,7 +181,7 @@ struct Process<'a> {
     /// A burst of refused inputs is being logged: only its first is.
     refusing: bool,
     /// map → odom from `/tf` (`--scenario ros`).
-    map_odom: Option<Planar>,
+    map_odom: Option<Pose2>,
 }
 
 impl Process<'_> {

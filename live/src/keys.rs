@@ -138,9 +138,3 @@ pub fn predictor_of(token: &str) -> Option<String> {
     let name = token.strip_prefix(PREDICTOR_TOKEN_PREFIX)?.strip_prefix('/')?;
     (!name.is_empty()).then(|| name.to_string())
 }
-
-/// The robot a key belongs to, given the key's topic part (`tiago/scan` with `scan` → `tiago`).
-pub fn robot_of(key: &str, topic_key: &str) -> Option<String> {
-    let robot = key.strip_suffix(topic_key)?.strip_suffix('/')?;
-    (!robot.is_empty()).then(|| robot.to_string())
-}

@@ -30,7 +30,7 @@ pub mod wire;
 
 pub use bench::{LatencyOptions, LatencyReport, latency, recorded_ticks};
 pub use control::{ControlCounters, ControlOptions, ControlReport, run_controller};
-pub use keys::{CONTROLLER_TOKEN_PREFIX, PREDICT_QUERY_KEY, PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of, robot_of};
+pub use keys::{CONTROLLER_TOKEN_PREFIX, PREDICT_QUERY_KEY, PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of};
 pub use lockstep::{Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
 pub use net::{DEFAULT_ENDPOINT, Mode, WireSecurity, ZenohOptions, free_loopback_port, open_rendezvous, wait_for_peers};
 pub use secure::{DEFAULT_SECURE_ENDPOINT, InitOptions, InitReport, Role, SecureError, SecureManifest};

@@ -156,7 +156,8 @@ pub fn run_service(
             let tx = tx.clone();
             let pattern = pattern.clone();
             let queue = Arc::clone(&queue);
-            let inlet = graph.subscribed(None, Qos::DEFAULT)?.counting(opts.style != KeyStyle::Bridge);
+            // One subscription for many robots: their tokens are declared per robot (`announce`).
+            let inlet = graph.inlet();
             let sub = session
                 .declare_subscriber(expr.clone())
                 .callback(move |sample| {

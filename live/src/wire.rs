@@ -152,8 +152,13 @@ impl Graph {
             .congestion_control(cc)
             .wait()
             .map_err(|e| LiveError::zenoh(format!("publisher {key}"), e))?;
+        self.outlet(Sink::Plain(publisher), ros, qos)
+    }
+
+    /// A publisher's outlet: its token declared (rmw_zenoh, a ROS topic) and its GID taken from it.
+    fn outlet(&self, publisher: Sink, ros: Option<(String, &'static MessageSchema)>, qos: Qos) -> Result<Outlet, LiveError> {
         let token = self.endpoint(EndpointKind::Publisher, ros, qos)?;
-        Ok(Outlet { publisher: Sink::Plain(publisher), attach: token.map(|t| (rmw::gid(&t), AtomicI64::new(0))) })
+        Ok(Outlet { publisher, attach: token.map(|t| (rmw::gid(&t), AtomicI64::new(0))) })
     }
 
     /// A transient-local publisher (a map, static transforms): its last `depth` samples
@@ -179,8 +184,7 @@ impl Graph {
             .wait()
             .map_err(|e| LiveError::zenoh(format!("publisher {key}"), e))?;
         let qos = Qos { depth: u32::try_from(depth).unwrap_or(u32::MAX), ..Qos::LATCHED };
-        let token = self.endpoint(EndpointKind::Publisher, ros, qos)?;
-        Ok(Outlet { publisher: Sink::Latched(publisher), attach: token.map(|t| (rmw::gid(&t), AtomicI64::new(0))) })
+        self.outlet(Sink::Latched(publisher), ros, qos)
     }
 
     /// A subscription's reader of attachments; with rmw_zenoh's keys and a ROS topic
@@ -192,6 +196,12 @@ impl Graph {
         let counted = self.node.is_some() && ros.is_some();
         self.endpoint(EndpointKind::Subscription, ros, qos)?;
         Ok(Inlet { counters: Arc::clone(&self.counters), rmw: counted })
+    }
+
+    /// A reader of attachments for a subscription whose tokens are declared elsewhere
+    /// (one key expression for many robots): it counts with rmw_zenoh's keys.
+    pub fn inlet(&self) -> Inlet {
+        Inlet { counters: Arc::clone(&self.counters), rmw: self.node.is_some() }
     }
 
     /// What the subscriptions saw.
@@ -252,13 +262,6 @@ pub struct Inlet {
 }
 
 impl Inlet {
-    /// This reader, counting attachments or not (a subscription to a key expression of
-    /// many robots, whose tokens are declared per robot as they appear).
-    pub fn counting(mut self, counted: bool) -> Inlet {
-        self.rmw = counted;
-        self
-    }
-
     /// Records `sample`'s attachment (rmw_zenoh's keys only). The sample is read
     /// whatever it says: a missing or malformed attachment is counted, not fatal.
     pub fn check(&self, sample: &Sample) {
