@@ -139,6 +139,12 @@ impl CnnLstm {
         self
     }
 
+    /// The encoder's three convolutions, first to last (the training's CPU kernels
+    /// read their weights and write their gradients).
+    pub fn convolutions(&self) -> [&Conv2d; 3] {
+        [&self.conv1, &self.conv2, &self.conv3]
+    }
+
     /// Number of predicted steps.
     pub fn horizon(&self) -> usize {
         self.horizon

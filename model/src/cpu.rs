@@ -21,33 +21,12 @@
 //! [`CnnLstm::forward`]). Training keeps Burn (autodiff).
 
 use burn::nn::Linear;
-use burn::nn::PaddingConfig2d;
-use burn::nn::conv::Conv2d;
-use pulp::{Arch, Simd, WithSimd};
+use pulp::{Simd, WithSimd};
 use rayon::prelude::*;
 
 use crate::cnn_lstm::CnnLstm;
 use crate::error::ModelError;
-
-/// Output widths of the SIMD layers are padded to a multiple of this, which every
-/// SIMD width divides (zero weights and bias in the padding).
-const LANE_PAD: usize = 16;
-
-/// A stride-2 convolution packed channels-last: `w[ky][kx][ci][co]`.
-#[derive(Debug, Clone)]
-struct ConvLayer {
-    k: usize,
-    /// Input channels as stored (the previous layer's padded width).
-    cin: usize,
-    /// Real output channels.
-    cout: usize,
-    /// Output channels as computed and stored.
-    cout_pad: usize,
-    w: Vec<f32>,
-    b: Vec<f32>,
-    /// The bias repeated for a row of outputs (the first layer adds it row by row).
-    bias_row: Vec<f32>,
-}
+use crate::kernels::{Isa, LANE_PAD, PackedConv, add_into, conv_layer, pack_conv};
 
 /// A linear layer packed `w[i][o]` with `o` padded to [`LANE_PAD`].
 #[derive(Debug, Clone)]
@@ -63,7 +42,9 @@ struct DenseLayer {
 #[derive(Debug, Clone)]
 pub struct CpuCnnLstm {
     cells: usize,
-    conv: [ConvLayer; 3],
+    conv: [PackedConv; 3],
+    /// The first convolution's bias repeated for a row of outputs (added row by row).
+    bias_row: Vec<f32>,
     /// Output side of each convolution.
     sides: [usize; 3],
     gates_x: DenseLayer,
@@ -75,80 +56,8 @@ pub struct CpuCnnLstm {
     isa: Isa,
 }
 
-/// Which instruction set runs the kernels: the best the CPU has (always, outside
-/// tests), or a fixed one so that tests cover every code path on any machine.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Isa {
-    /// pulp's run-time choice: AVX-512, AVX2/FMA, NEON or scalar.
-    Best,
-    /// One lane (the generic kernels).
-    #[cfg_attr(not(test), allow(dead_code))]
-    Scalar,
-    /// Four emulated lanes (NEON's width).
-    #[cfg_attr(not(test), allow(dead_code))]
-    Scalar128,
-    /// AVX2/FMA, if the CPU has it.
-    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-    #[cfg_attr(not(test), allow(dead_code))]
-    Avx2,
-}
-
-impl Isa {
-    #[inline]
-    fn run<Op: WithSimd>(self, op: Op) -> Op::Output {
-        match self {
-            Isa::Best => Arch::new().dispatch(op),
-            Isa::Scalar => Simd::vectorize(pulp::Scalar, op),
-            Isa::Scalar128 => Simd::vectorize(pulp::Scalar128b, op),
-            #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-            Isa::Avx2 => match pulp::x86::V3::try_new() {
-                Some(v3) => Simd::vectorize(v3, op),
-                None => Arch::new().dispatch(op),
-            },
-        }
-    }
-}
-
-fn host(t: burn::tensor::Tensor<1>) -> Option<Vec<f32>> {
+pub(crate) fn host(t: burn::tensor::Tensor<1>) -> Option<Vec<f32>> {
     t.into_data().try_to_vec::<f32>().ok()
-}
-
-/// Packs a convolution if it is one this path computes: square kernel, stride 2,
-/// no dilation or groups, zero padding `k / 2` on every side.
-fn pack_conv(conv: &Conv2d, cin_real: usize, cin_stored: usize, pad_out: bool) -> Option<ConvLayer> {
-    let [cout, cin, kh, kw] = conv.weight.val().dims();
-    let k = kh;
-    let p = k / 2;
-    let padding_ok = matches!(conv.padding, PaddingConfig2d::Explicit(a, b, c, d) if [a, b, c, d] == [p; 4]);
-    if kw != k
-        || conv.stride != [2, 2]
-        || conv.dilation != [1, 1]
-        || conv.groups != 1
-        || !padding_ok
-        || cin != cin_real
-        || cout == 0
-    {
-        return None;
-    }
-    let raw = host(conv.weight.val().reshape([cout * cin * k * k]))?;
-    let bias = match &conv.bias {
-        Some(b) => host(b.val()).filter(|b| b.len() == cout)?,
-        None => vec![0.0; cout],
-    };
-    let cout_pad = if pad_out { cout.div_ceil(LANE_PAD) * LANE_PAD } else { cout };
-    let mut w = vec![0.0f32; k * k * cin_stored * cout_pad];
-    for co in 0..cout {
-        for ci in 0..cin {
-            for ky in 0..k {
-                for kx in 0..k {
-                    w[((ky * k + kx) * cin_stored + ci) * cout_pad + co] = raw[((co * cin + ci) * k + ky) * k + kx];
-                }
-            }
-        }
-    }
-    let mut b = vec![0.0f32; cout_pad];
-    b[..cout].copy_from_slice(&bias);
-    Some(ConvLayer { k, cin: cin_stored, cout, cout_pad, w, b, bias_row: Vec::new() })
 }
 
 fn pack_dense(linear: &Linear) -> Option<DenseLayer> {
@@ -186,14 +95,14 @@ impl CpuCnnLstm {
     /// Packs `model` for grids of `cells × cells`; `None` when a layer is not one
     /// this path computes (then the caller keeps Burn's forward).
     pub fn from_model(model: &CnnLstm, cells: usize) -> Option<Self> {
-        let mut c1 = pack_conv(&model.conv1, 1, 1, false)?;
+        let c1 = pack_conv(&model.conv1, 1, 1, false)?;
         let c2 = pack_conv(&model.conv2, c1.cout, c1.cout_pad, true)?;
         let c3 = pack_conv(&model.conv3, c2.cout, c2.cout_pad, true)?;
         let side = |n: usize, k: usize| (n + 2 * (k / 2)).checked_sub(k).map(|v| v / 2 + 1);
         let s1 = side(cells, c1.k)?;
         let s2 = side(s1, c2.k)?;
         let s3 = side(s2, c3.k)?;
-        c1.bias_row = c1.b.repeat(s1);
+        let bias_row = c1.b.repeat(s1);
         let gates_x = pack_dense(&model.gates_x)?;
         let gates_h = pack_dense(&model.gates_h)?;
         let head = pack_dense(&model.head)?;
@@ -213,6 +122,7 @@ impl CpuCnnLstm {
         Some(Self {
             cells,
             conv: [c1, c2, c3],
+            bias_row,
             sides: [s1, s2, s3],
             gates_x,
             gates_h,
@@ -352,7 +262,7 @@ impl WithSimd for Encode<'_> {
             let start = ((oy + p2) * row_a + p2) * c1;
             let (dv, dt) = S::as_mut_simd_f32s(&mut scratch.a[start..start + s1 * c1]);
             let (sv, st) = S::as_mut_simd_f32s(sums);
-            let (bv, bt) = S::as_simd_f32s(&l1.bias_row);
+            let (bv, bt) = S::as_simd_f32s(&net.bias_row);
             for ((d, v), b) in dv.iter_mut().zip(sv.iter_mut()).zip(bv) {
                 *d = simd.max_f32s(simd.add_f32s(*v, *b), zero);
                 *v = zero;
@@ -382,162 +292,6 @@ impl WithSimd for Encode<'_> {
         S::as_mut_simd_f32s(&mut sums).0.copy_from_slice(&pooled);
         for (o, s) in out.iter_mut().zip(&sums) {
             *o = s * scale;
-        }
-    }
-}
-
-/// `dst += src`, element-wise.
-#[inline(always)]
-fn add_into<S: Simd>(simd: S, dst: &mut [f32], src: &[f32]) {
-    if dst.len() < S::F32_LANES {
-        // Fewer channels than lanes (8 on AVX-512): one masked load and store.
-        let v = simd.add_f32s(simd.partial_load_f32s(dst), simd.partial_load_f32s(src));
-        simd.partial_store_f32s(dst, v);
-        return;
-    }
-    let (dv, dt) = S::as_mut_simd_f32s(dst);
-    let (sv, st) = S::as_simd_f32s(src);
-    for (d, s) in dv.iter_mut().zip(sv) {
-        *d = simd.add_f32s(*d, *s);
-    }
-    for (d, s) in dt.iter_mut().zip(st) {
-        *d += s;
-    }
-}
-
-/// Runs a stride-2 convolution over a padded channels-last `input` whose rows hold
-/// `row` cells, and stores the ReLU of each of the `side × side` outputs (all
-/// channels) at vector `(oy · row_out + ox) · nv` of `dst`.
-#[inline(always)]
-fn conv_layer<S: Simd>(simd: S, layer: &ConvLayer, input: &[f32], row: usize, side: usize, dst: &mut [S::f32s], row_out: usize) {
-    let (w, _) = S::as_simd_f32s(&layer.w);
-    let (b, _) = S::as_simd_f32s(&layer.b);
-    let g = Geometry { row, side, cin: layer.cin, k: layer.k, row_out };
-    match layer.cout_pad / S::F32_LANES {
-        1 => conv_rows::<S, 1, 8>(simd, &g, input, w, b, dst),
-        2 => conv_rows::<S, 2, 5>(simd, &g, input, w, b, dst),
-        4 => conv_rows::<S, 4, 2>(simd, &g, input, w, b, dst),
-        8 => conv_rows::<S, 8, 1>(simd, &g, input, w, b, dst),
-        nv => conv_any(simd, &g, input, w, b, nv, dst),
-    }
-}
-
-/// Sizes of one convolution's input and output.
-struct Geometry {
-    /// Cells per padded input row.
-    row: usize,
-    /// Output side.
-    side: usize,
-    /// Input channels (as stored).
-    cin: usize,
-    /// Kernel side.
-    k: usize,
-    /// Cells per output row in the destination.
-    row_out: usize,
-}
-
-/// [`conv_layer`] with `NV` output vectors per position and `P` positions per block;
-/// the positions run row-major over the whole output, so a block may wrap to the
-/// next row and only the last one can be short.
-#[inline(always)]
-fn conv_rows<S: Simd, const NV: usize, const P: usize>(
-    simd: S,
-    g: &Geometry,
-    input: &[f32],
-    w: &[S::f32s],
-    b: &[S::f32s],
-    dst: &mut [S::f32s],
-) {
-    let bias: [S::f32s; NV] = std::array::from_fn(|v| b[v]);
-    let total = g.side * g.side;
-    // Input offset (cells) of output position `i`'s window, and where it is stored.
-    let src = |i: usize| 2 * (i / g.side) * g.row + 2 * (i % g.side);
-    let at = |i: usize| ((i / g.side) * g.row_out + i % g.side) * NV;
-    let mut i = 0;
-    while i < total {
-        if i + P <= total {
-            let acc = conv_block::<S, NV, P>(simd, g, input, w, bias, std::array::from_fn(|j| src(i + j)));
-            for (j, a) in acc.iter().enumerate() {
-                store_relu(simd, &mut dst[at(i + j)..], a);
-            }
-            i += P;
-        } else {
-            let [a] = conv_block::<S, NV, 1>(simd, g, input, w, bias, [src(i)]);
-            store_relu(simd, &mut dst[at(i)..], &a);
-            i += 1;
-        }
-    }
-}
-
-/// The ReLU of one output's `NV` channel vectors, at the start of `dst`.
-#[inline(always)]
-fn store_relu<S: Simd, const NV: usize>(simd: S, dst: &mut [S::f32s], acc: &[S::f32s; NV]) {
-    let zero = simd.splat_f32s(0.0);
-    for (d, v) in dst[..NV].iter_mut().zip(acc) {
-        *d = simd.max_f32s(*v, zero);
-    }
-}
-
-/// `P` outputs whose windows start at input cells `base`: every output channel in
-/// `NV` registers, one broadcast input value times one weight vector per multiply-add.
-#[inline(always)]
-fn conv_block<S: Simd, const NV: usize, const P: usize>(
-    simd: S,
-    g: &Geometry,
-    input: &[f32],
-    w: &[S::f32s],
-    bias: [S::f32s; NV],
-    base: [usize; P],
-) -> [[S::f32s; NV]; P] {
-    let (k, cin) = (g.k, g.cin);
-    let mut acc = [bias; P];
-    for ky in 0..k {
-        for kx in 0..k {
-            let wt = &w[(ky * k + kx) * cin * NV..][..cin * NV];
-            let tap = ky * g.row + kx;
-            let mut xs: [&[f32]; P] = [&[]; P];
-            for (x, b) in xs.iter_mut().zip(base) {
-                let at = (b + tap) * cin;
-                *x = &input[at..at + cin];
-            }
-            for (ci, wv) in wt.chunks_exact(NV).enumerate() {
-                for j in 0..P {
-                    let x = simd.splat_f32s(xs[j][ci]);
-                    for v in 0..NV {
-                        acc[j][v] = simd.mul_add_e_f32s(x, wv[v], acc[j][v]);
-                    }
-                }
-            }
-        }
-    }
-    acc
-}
-
-/// [`conv_layer`] for any number of output vectors (narrow SIMD or scalar).
-#[inline(always)]
-fn conv_any<S: Simd>(simd: S, g: &Geometry, input: &[f32], w: &[S::f32s], b: &[S::f32s], nv: usize, dst: &mut [S::f32s]) {
-    let (k, cin) = (g.k, g.cin);
-    let zero = simd.splat_f32s(0.0);
-    for oy in 0..g.side {
-        for ox in 0..g.side {
-            let at = (oy * g.row_out + ox) * nv;
-            let acc = &mut dst[at..at + nv];
-            acc.copy_from_slice(&b[..nv]);
-            for ky in 0..k {
-                for kx in 0..k {
-                    let src = ((2 * oy + ky) * g.row + 2 * ox + kx) * cin;
-                    for (ci, &xv) in input[src..src + cin].iter().enumerate() {
-                        let x = simd.splat_f32s(xv);
-                        let wv = &w[((ky * k + kx) * cin + ci) * nv..][..nv];
-                        for (a, wq) in acc.iter_mut().zip(wv) {
-                            *a = simd.mul_add_e_f32s(x, *wq, *a);
-                        }
-                    }
-                }
-            }
-            for a in acc.iter_mut() {
-                *a = simd.max_f32s(*a, zero);
-            }
         }
     }
 }
@@ -731,18 +485,10 @@ mod tests {
             let cells = cfg.map_cells;
             let model = cfg.init(&device);
             let best = CpuCnnLstm::from_model(&model, cells).expect("packs");
-            for isa in isas() {
+            for isa in Isa::available() {
                 check_against_burn(&model, &cfg, &CpuCnnLstm { isa, ..best.clone() });
             }
         }
-    }
-
-    /// Every instruction set this machine can run, the emulated ones included.
-    fn isas() -> Vec<Isa> {
-        let mut v = vec![Isa::Best, Isa::Scalar, Isa::Scalar128];
-        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-        v.push(Isa::Avx2);
-        v
     }
 
     fn check_against_burn(model: &CnnLstm, cfg: &CnnLstmConfig, cpu: &CpuCnnLstm) {
@@ -818,7 +564,7 @@ mod tests {
         let cpu = CpuCnnLstm::from_model(&CnnLstmConfig::new().with_map_cells(20).init(&device), 20).unwrap();
         let mut feats = vec![0.1f32; 20 * 44];
         feats[17] = f32::NAN;
-        for isa in isas() {
+        for isa in Isa::available() {
             let e = CpuCnnLstm { isa, ..cpu.clone() }.forward_features(&feats, 1, 20).unwrap_err();
             assert!(e.to_string().contains("feature 17"), "{e}");
         }

@@ -7,7 +7,8 @@
 //!   autoregressive model fitted by least squares).
 //! - [`CpuCnnLstm`]: the network's inference path on the CPU outside Burn (explicit
 //!   SIMD, sparse first convolution, fused LSTM), which [`CnnLstmPredictor`] uses on
-//!   `flex`; equal to Burn's forward up to float rounding.
+//!   `flex`; equal to Burn's forward up to float rounding. Its [`kernels`] are shared
+//!   with the training's encoder backward (`pia-training`).
 //! - [`Artifact`]: weights (burnpack), model config and the dataset's normalisation and
 //!   layout version side by side; loading one made for another layout is an error.
 
@@ -16,6 +17,7 @@ mod baselines;
 mod cnn_lstm;
 mod cpu;
 mod error;
+pub mod kernels;
 mod predictor;
 
 pub use artifact::{ARTIFACT_VERSION, Artifact, ArtifactMeta, Normalisation};

@@ -2,16 +2,22 @@
 //!
 //! The loop reads windows through [`WindowSource`] (implemented by the dataset's
 //! window set), so it never holds more than one batch of maps. It runs on
-//! `Device::flex().autodiff()` by default; the binary may pass another device.
+//! `Device::flex().autodiff()` by default; the binary may pass another device. On the
+//! CPU the encoder's forward and backward run on pia's own kernels ([`CpuEncoder`]:
+//! the inference path's convolutions and a hand-written backward) and Burn's autodiff
+//! runs the LSTM, the head and the loss; elsewhere, or with
+//! [`TrainConfig::cpu_kernels`] off, Burn's autodiff runs the whole network.
 
+mod encoder;
 mod error;
 mod evaluate;
 mod metrics;
 mod source;
 mod train;
 
+pub use encoder::{CpuEncoder, EncoderGrads};
 pub use error::TrainError;
 pub use evaluate::{Evaluation, PredictorEval, evaluate};
 pub use metrics::{DIRECTION_MIN_N, HorizonMetrics, MetricsAccumulator};
 pub use source::{BatchBuffers, Split, WindowSource};
-pub use train::{EpochReport, TrainConfig, TrainReport, train};
+pub use train::{EpochReport, TrainConfig, TrainReport, encoder_grads, train};

@@ -10,13 +10,14 @@ use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
 use pia_model::{
     ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstm, CnnLstmConfig, CnnLstmPredictor, HORIZON, LinearAr, LinearArFit,
-    Normalisation, Predictor, ResidualBase, batch_tensors,
+    Normalisation, Predictor, ResidualBase, SCALARS, WindowBatch, batch_tensors,
 };
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::encoder::{CpuEncoder, EncoderGrads};
 use crate::error::TrainError;
 use crate::metrics::MetricsAccumulator;
 use crate::source::{BatchBuffers, Split, WindowSource};
@@ -57,6 +58,12 @@ pub struct TrainConfig {
     /// on the same split; the network starts at it, with a zero head) or `persistence`.
     #[config(default = "ResidualBase::Linear")]
     pub residual_base: ResidualBase,
+    /// On the CPU, run the encoder's forward and backward on pia's kernels
+    /// ([`CpuEncoder`]; Burn's autodiff runs the rest). Off: Burn's autodiff runs the
+    /// whole network, as it does on other devices. The two give the same gradients
+    /// up to float rounding.
+    #[config(default = true)]
+    pub cpu_kernels: bool,
 }
 
 /// One epoch's figures.
@@ -178,6 +185,60 @@ fn target_tensor(
     Ok(Tensor::<3>::from_data(TensorData::new(t, [b, HORIZON, per_step]), device))
 }
 
+/// A batch's prediction on the autodiff device: Burn's forward end to end, or the
+/// encoder on the CPU kernels and the rest in Burn from its features (returned too:
+/// their gradient is what the encoder's backward starts from).
+fn forward(
+    model: &CnnLstm,
+    encoder: Option<&mut CpuEncoder>,
+    view: &WindowBatch<'_>,
+    ad: &Device,
+) -> Result<(Tensor<3>, Option<Tensor<3>>), TrainError> {
+    let Some(enc) = encoder else {
+        let (maps, scalars) = batch_tensors(view, ad);
+        return Ok((model.forward(maps, scalars), None));
+    };
+    if !enc.load(model) {
+        return Err(TrainError::Data("the encoder's convolutions changed shape during training".into()));
+    }
+    let enc_out = enc.forward(view.maps)?;
+    let c = enc.features();
+    let mut feats = Vec::with_capacity(view.batch * pia_model::PAST * (c + SCALARS));
+    for (e, s) in enc_out.chunks_exact(c).zip(view.scalars.chunks_exact(SCALARS)) {
+        feats.extend_from_slice(e);
+        feats.extend_from_slice(s);
+    }
+    let x = Tensor::<3>::from_data(TensorData::new(feats, [view.batch, pia_model::PAST, c + SCALARS]), ad).require_grad();
+    Ok((model.forward_features(x.clone()), Some(x)))
+}
+
+/// Every parameter's gradient after `grads = loss.backward()`: Burn's for the LSTM
+/// and the head, the encoder's own from the features' gradient for the convolutions.
+pub fn encoder_grads(
+    model: &CnnLstm,
+    encoder: &CpuEncoder,
+    features: &Tensor<3>,
+    mut grads: burn::tensor::Gradients,
+    device: &Device,
+) -> Result<(GradientsParams, EncoderGrads), TrainError> {
+    let g =
+        features.grad_remove(&mut grads).ok_or_else(|| TrainError::Data("no gradient reached the encoded features".into()))?;
+    let g: Vec<f32> =
+        g.into_data().try_to_vec::<f32>().map_err(|e| TrainError::Data(format!("the features' gradient: {e:?}")))?;
+    let mut params = GradientsParams::from_grads(grads, model);
+    let c = encoder.features();
+    let g_feat: Vec<f32> = g.chunks_exact(c + SCALARS).flat_map(|row| row[..c].iter().copied()).collect();
+    let enc = encoder.backward(&g_feat)?;
+    for (l, conv) in model.convolutions().into_iter().enumerate() {
+        let dims = conv.weight.val().dims();
+        params.register(conv.weight.id, Tensor::<4>::from_data(TensorData::new(enc.weight[l].clone(), dims), device));
+        if let Some(b) = &conv.bias {
+            params.register(b.id, Tensor::<1>::from_data(TensorData::new(enc.bias[l].clone(), [dims[0]]), device));
+        }
+    }
+    Ok((params, enc))
+}
+
 /// Trains on `src` and writes the artifact (the best epoch) into `out`; with
 /// `resume`, continues from `out/checkpoint/` after an interruption.
 #[allow(clippy::too_many_arguments)]
@@ -251,6 +312,8 @@ pub fn train(
     }
     let linear = linear.finish(cfg.linear_ridge)?;
     let base = (cfg.residual_base == ResidualBase::Linear).then_some(&linear);
+    let mut encoder =
+        (cfg.cpu_kernels && *device == Device::flex()).then(|| CpuEncoder::from_model(&model, src.map_cells())).flatten();
 
     let first = state.report.epochs.len() + 1;
     for epoch in first..=cfg.epochs {
@@ -270,9 +333,8 @@ pub fn train(
         for chunk in order.chunks(cfg.batch_size.max(1)) {
             src.fill(chunk, &mut buf)?;
             let view = buf.view(src.map_cells());
-            let (maps, scalars) = batch_tensors(&view, &ad);
+            let (pred, features) = forward(&model, encoder.as_mut(), &view, &ad)?;
             let target = target_tensor(&buf, norm, per_step, base, src.map_cells(), &ad)?;
-            let pred = model.forward(maps, scalars);
             let diff = pred - target;
             let loss = if per_step == 4 {
                 let [b, h, _] = diff.dims();
@@ -288,7 +350,10 @@ pub fn train(
             }
             loss_sum += l;
             batches += 1;
-            let grads = GradientsParams::from_grads(loss.backward(), &model);
+            let grads = match (encoder.as_ref(), features) {
+                (Some(enc), Some(x)) => encoder_grads(&model, enc, &x, loss.backward(), device)?.0,
+                _ => GradientsParams::from_grads(loss.backward(), &model),
+            };
             model = optim.step(cfg.learning_rate, model, grads);
         }
         let seconds = started.elapsed().as_secs_f64();

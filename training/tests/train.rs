@@ -213,6 +213,41 @@ fn training_learns_the_task_is_deterministic_and_resumes() {
 }
 
 #[test]
+fn the_cpu_kernels_and_burns_autodiff_train_the_same_model() {
+    // The same run with the encoder on pia's kernels (the default on the CPU) and on
+    // Burn's autodiff end to end: the same loss curve, validation and predictions up
+    // to float rounding, which Adam carries along but does not grow.
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let src = Synthetic { n: 400 };
+    let device = Device::flex();
+    let run = |cpu_kernels: bool, name: &str| {
+        let dir = tmp(name);
+        let out = dir.path().join("out");
+        let rep = train(&src, &norm(), 1, &cfg(4).with_cpu_kernels(cpu_kernels), &out, false, &device, &mut |_, _| {}).unwrap();
+        (rep, Artifact::load(&out, 1, &device).unwrap(), dir)
+    };
+    let (fast, a, _d1) = run(true, "kernels");
+    let (stock, b, _d2) = run(false, "stock");
+    assert_eq!(fast.epochs.len(), stock.epochs.len());
+    for (x, y) in fast.epochs.iter().zip(&stock.epochs) {
+        let rel = |p: f64, q: f64| (p - q).abs() / q.abs().max(1e-9);
+        assert!(rel(x.train_loss, y.train_loss) < 1e-3, "epoch {}: loss {} vs {}", x.epoch, x.train_loss, y.train_loss);
+        assert!(rel(x.val_mae_n, y.val_mae_n) < 1e-3, "epoch {}: val MAE {} vs {}", x.epoch, x.val_mae_n, y.val_mae_n);
+    }
+    assert_eq!(fast.best_epoch, stock.best_epoch);
+    let mut buf = BatchBuffers::default();
+    src.fill(&[3, 77, 201], &mut buf).unwrap();
+    let (pa, pb) = (a.predictor.predict(&buf.view(CELLS)).unwrap(), b.predictor.predict(&buf.view(CELLS)).unwrap());
+    for (x, y) in pa.iter().zip(&pb) {
+        for k in 0..HORIZON {
+            for d in 0..2 {
+                assert!((x.force[k][d] - y.force[k][d]).abs() < 1e-2, "kernels {:?} vs Burn {:?}", x.force[k], y.force[k]);
+            }
+        }
+    }
+}
+
+#[test]
 fn over_the_linear_model_the_network_learns_what_the_linear_model_cannot_see() {
     let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
     let src = HiddenPush(Synthetic { n: 400 });
