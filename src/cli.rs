@@ -133,6 +133,11 @@ pub enum Command {
         /// corrects) or `persistence` (the last force; the network alone).
         #[arg(long, value_parser = ["linear", "persistence"])]
         residual: Option<String>,
+        /// Run Burn's autodiff on the whole network (the stock operations) instead of
+        /// pia's CPU kernels for the encoder: about 10× slower on the CPU, the same
+        /// gradients up to float rounding; for comparison. Other devices always do.
+        #[arg(long)]
+        burn_autodiff: bool,
         /// Continue from OUT/checkpoint after an interruption.
         #[arg(long)]
         resume: bool,
@@ -380,6 +385,7 @@ pub fn run(cli: Cli) -> Result<()> {
             max_val_windows,
             predict_velocity,
             residual,
+            burn_autodiff,
             resume,
             device,
         } => {
@@ -411,6 +417,9 @@ pub fn run(cli: Cli) -> Result<()> {
             }
             if predict_velocity {
                 cfg.model.predict_velocity = true;
+            }
+            if burn_autodiff {
+                cfg.cpu_kernels = false;
             }
             if let Some(r) = residual {
                 cfg.residual_base = r.parse().map_err(|e: String| anyhow::anyhow!(e))?;

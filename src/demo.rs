@@ -28,7 +28,7 @@ pub struct DemoArgs {
     #[arg(long, default_value_t = 4)]
     pub epochs: usize,
     /// Training windows drawn per epoch (0: all).
-    #[arg(long, default_value_t = 512)]
+    #[arg(long, default_value_t = 4096)]
     pub max_train_windows: usize,
     /// The live run's condition: predictor or both.
     #[arg(long, default_value = "both")]

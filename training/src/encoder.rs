@@ -415,9 +415,8 @@ impl WithSimd for Backward<'_> {
 fn relu_mask(d: &mut [f32], a: &[f32], rows: usize, stride: usize, len: usize) {
     for r in 0..rows {
         for (g, x) in d[r * stride..][..len].iter_mut().zip(&a[r * stride..][..len]) {
-            if *x <= 0.0 {
-                *g = 0.0;
-            }
+            // A select, not a branch: it vectorises, and the ReLU's pattern is random.
+            *g = if *x > 0.0 { *g } else { 0.0 };
         }
     }
 }
