@@ -165,16 +165,37 @@ pub fn evaluate_cmd(
             fit.finish(1e-4).context("fitting the linear baseline on the training split")?
         }
     };
-    let mut preds: Vec<&dyn Predictor> = Vec::new();
+    let mut points: Vec<&dyn Predictor> = Vec::new();
     if let Some(a) = &artifact {
-        preds.push(&a.predictor);
+        points.push(&a.predictor);
     }
-    preds.push(&Persistence);
-    preds.push(&linear);
+    points.push(&Persistence);
+    points.push(&linear);
+    // Each point predictor becomes a Gaussian per step with the covariance of its
+    // residuals on the validation split (volunteers neither trained on nor tested),
+    // or the training split for a set without one.
+    let on = [Split::Val, Split::Train].into_iter().find(|s| *s != split && !set.indices(*s).is_empty());
+    let calibrated = match on {
+        Some(on) => points
+            .iter()
+            .map(|p| {
+                let cov = pia_training::fit_covariance(&set, on, *p, 64)
+                    .with_context(|| format!("calibrating {} on the {} split", p.name(), on.as_str()))?;
+                Ok(pia_model::Calibrated::new(*p, cov)?)
+            })
+            .collect::<Result<Vec<_>>>()?,
+        None => {
+            outln!("no validation or training windows to calibrate on: point predictions only")?;
+            Vec::new()
+        }
+    };
+    let preds: Vec<&dyn Predictor> =
+        if calibrated.is_empty() { points } else { calibrated.iter().map(|c| c as &dyn Predictor).collect() };
     let ev = evaluate(&set, split, &preds, tolerance, 64)?;
     std::fs::create_dir_all(out)?;
     std::fs::write(out.join("evaluation.json"), serde_json::to_string_pretty(&ev)?)?;
     plot_horizon(&ev, &out.join("error_vs_horizon.png"), data)?;
+    plot_reliability(&ev, &out.join("reliability.png"), data)?;
     outln!("{} windows of the {} split, tolerance {} N", ev.windows, ev.split, ev.tolerance_n)?;
     outln!("{:<12} {:>10} {:>10} {:>12} {:>12}", "predictor", "MAE@0.1s", "MAE@1s", "RMSE@1s", "success@1s")?;
     for (name, m) in &ev.predictors {
@@ -186,8 +207,39 @@ pub fn evaluate_cmd(
             m.success_rate[9] * 100.0
         )?;
     }
-    outln!("{} and {}", out.join("evaluation.json").display(), out.join("error_vs_horizon.png").display())?;
+    for (name, c) in &ev.calibration {
+        outln!(
+            "{name:<12} 90 % region covers {:.1}% at 0.1 s, {:.1}% at 1 s; NLL@1s {:.2}",
+            c.coverage_90[0] * 100.0,
+            c.coverage_90[9] * 100.0,
+            c.nll[9]
+        )?;
+    }
+    outln!(
+        "{}, {} and {}",
+        out.join("evaluation.json").display(),
+        out.join("error_vs_horizon.png").display(),
+        out.join("reliability.png").display()
+    )?;
     Ok(ev)
+}
+
+/// `reliability.png`: each calibrated predictor's coverage against its nominal level,
+/// and its 90 % region's coverage per horizon step.
+fn plot_reliability(ev: &Evaluation, path: &Path, data: &Path) -> Result<()> {
+    let title = format!("calibration on the {} split of {} · {} windows", ev.split, data.display(), ev.windows);
+    let series: Vec<pia_viz::ReliabilitySeries> = ev
+        .calibration
+        .iter()
+        .map(|(n, c)| pia_viz::ReliabilitySeries {
+            name: n.clone(),
+            levels: c.levels.clone(),
+            coverage: c.coverage.clone(),
+            coverage_90: c.coverage_90.clone(),
+        })
+        .collect();
+    pia_viz::plot_reliability(&series, pia_window::DT_S, &title, path)?;
+    Ok(())
 }
 
 /// `error_vs_horizon.png`: MAE and success rate per horizon step, one line per predictor.

@@ -38,6 +38,21 @@ fn check_contract(ev: &serde_json::Value, names: &[&str]) {
         let rmse: Vec<f64> = p["rmse_n"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
         assert!(mae.iter().zip(&rmse).all(|(m, r)| *r >= *m - 1e-9), "{n}: RMSE ≥ MAE");
     }
+    // Every predictor is calibrated (a Gaussian per step, fitted on the validation
+    // split): coverage of its 90 % region and NLL per step, the reliability curve.
+    for n in names {
+        let c = &ev["calibration"][n];
+        let nums = |k: &str| -> Vec<f64> {
+            c[k].as_array().unwrap_or_else(|| panic!("calibration.{n}.{k}")).iter().map(|v| v.as_f64().unwrap()).collect()
+        };
+        let (cov, nll) = (nums("coverage_90"), nums("nll"));
+        assert_eq!((cov.len(), nll.len()), (10, 10), "{n}");
+        assert!(cov.iter().all(|v| (0.0..=1.0).contains(v)), "{n}: {cov:?}");
+        assert!(nll.iter().all(|v| v.is_finite()), "{n}: {nll:?}");
+        assert_eq!(nums("levels").len(), nums("coverage").len());
+        assert!(nums("coverage").windows(2).all(|w| w[1] >= w[0]), "{n}: coverage grows with the level");
+        assert_eq!(c["invalid"], 0);
+    }
 }
 
 #[test]
@@ -56,6 +71,7 @@ fn windows_baselines_training_and_evaluation_end_to_end() {
     check_contract(&ev, &["persistence", "linear"]);
     assert!(ev["predictors"].get("cnn_lstm").is_none());
     assert!(eval.join("error_vs_horizon.png").exists());
+    assert!(eval.join("reliability.png").exists());
 
     ok(&[
         "train",

@@ -24,7 +24,9 @@ impl Predictor for Persistence {
                 batch.batch
             )));
         }
-        Ok((0..batch.batch).map(|i| Prediction { force: [batch.last_force(i); HORIZON], velocity: None }).collect())
+        Ok((0..batch.batch)
+            .map(|i| Prediction { force: [batch.last_force(i); HORIZON], velocity: None, covariance: None })
+            .collect())
     }
 }
 
@@ -153,7 +155,7 @@ impl Predictor for LinearAr {
                     let y: f64 = col.iter().zip(&x).map(|(w, v)| w * v).sum();
                     force[o / 2][o % 2] = last[o % 2] + y as f32;
                 }
-                Prediction { force, velocity: None }
+                Prediction { force, velocity: None, covariance: None }
             })
             .collect())
     }

@@ -14,6 +14,7 @@
 
 mod artifact;
 mod baselines;
+mod calibrated;
 mod cnn_lstm;
 mod cpu;
 mod error;
@@ -22,6 +23,7 @@ mod predictor;
 
 pub use artifact::{ARTIFACT_VERSION, Artifact, ArtifactMeta, Normalisation};
 pub use baselines::{LINEAR_FEATURES, LinearAr, LinearArFit, Persistence};
+pub use calibrated::{Calibrated, ResidualCovarianceFit, StepCovariance, positive_definite};
 pub use cnn_lstm::{CnnLstm, CnnLstmConfig};
 pub use cpu::CpuCnnLstm;
 pub use error::ModelError;

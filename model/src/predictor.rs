@@ -62,6 +62,9 @@ pub struct Prediction {
     pub force: [[f32; 2]; HORIZON],
     /// Velocity (linear, angular) at each step, when the model predicts it.
     pub velocity: Option<[[f32; 2]; HORIZON]>,
+    /// The force's covariance at each step `[xx, xy, yy]` [N²], when the predictor
+    /// gives a distribution (a Gaussian per step around `force`) and not only a point.
+    pub covariance: Option<[[f32; 3]; HORIZON]>,
 }
 
 /// Anything that predicts the next second of human force from a window.
@@ -280,7 +283,7 @@ pub fn decode_output(out: Vec<f32>, batch: &WindowBatch<'_>, per_step: usize, no
                     }
                 }
             }
-            Prediction { force, velocity: (per_step == 4).then_some(vel) }
+            Prediction { force, velocity: (per_step == 4).then_some(vel), covariance: None }
         })
         .collect()
 }

@@ -8,6 +8,7 @@
 //! runs the LSTM, the head and the loss; elsewhere, or with
 //! [`TrainConfig::cpu_kernels`] off, Burn's autodiff runs the whole network.
 
+mod calibration;
 mod encoder;
 mod error;
 mod evaluate;
@@ -15,6 +16,7 @@ mod metrics;
 mod source;
 mod train;
 
+pub use calibration::{Calibration, CalibrationAccumulator, LEVELS, fit_covariance, mahalanobis2};
 pub use encoder::{CpuEncoder, EncoderGrads};
 pub use error::TrainError;
 pub use evaluate::{Evaluation, PredictorEval, evaluate};

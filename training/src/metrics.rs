@@ -99,12 +99,12 @@ mod tests {
     fn by_hand() {
         // One window: prediction (3, 0) everywhere, truth (0, 4) at every step:
         // error norm = 5 N, direction 90°.
-        let p = Prediction { force: [[3.0, 0.0]; HORIZON], velocity: None };
+        let p = Prediction { force: [[3.0, 0.0]; HORIZON], velocity: None, covariance: None };
         let t: Vec<f32> = (0..HORIZON).flat_map(|_| [0.0, 4.0]).collect();
         let mut a = MetricsAccumulator::new(5.0);
         a.add(std::slice::from_ref(&p), &t);
         // a second, perfect window
-        let p2 = Prediction { force: [[0.0, 4.0]; HORIZON], velocity: None };
+        let p2 = Prediction { force: [[0.0, 4.0]; HORIZON], velocity: None, covariance: None };
         a.add(&[p2], &t);
         let m = a.finish();
         assert!((m.mae_n[0] - 2.5).abs() < 1e-12); // (5 + 0) / 2

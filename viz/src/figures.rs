@@ -315,3 +315,85 @@ mod tests {
         std::fs::remove_dir_all(&dir).expect("clean");
     }
 }
+
+/// One predictor's calibration (`evaluation.json`'s `calibration` object).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReliabilitySeries {
+    /// The predictor.
+    pub name: String,
+    /// Nominal levels of its prediction regions (0–1).
+    pub levels: Vec<f64>,
+    /// Observed coverage at each level, all steps pooled (0–1).
+    pub coverage: Vec<f64>,
+    /// Coverage of the 90 % region at each horizon step (0–1).
+    pub coverage_90: Vec<f64>,
+}
+
+/// The reliability figure: observed against nominal coverage (a calibrated
+/// predictor lies on the diagonal), and the 90 % region's coverage against the
+/// horizon with the 0.85–0.95 goal shaded (`pia evaluate`'s `reliability.png`).
+///
+/// # Errors
+/// [`VizError`] if the figure cannot be drawn or written.
+pub fn plot_reliability(series: &[ReliabilitySeries], dt_s: f64, title: &str, path: &Path) -> Result<(), VizError> {
+    register_font()?;
+    let what = path.display().to_string();
+    let e = draw_err(&what);
+    let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let (top, body) = root.split_vertically(40);
+    top.draw(&Text::new(title.to_owned(), (20, 10), font(20))).map_err(&e)?;
+    let panels = body.split_evenly((1, 2));
+    let steps = series.iter().map(|s| s.coverage_90.len()).max().unwrap_or(0).max(1);
+    for (pi, panel) in panels.iter().enumerate() {
+        let (x_range, x_desc, y_desc) = if pi == 0 {
+            (0.0..1.0, "nominal coverage of the prediction region", "observed coverage")
+        } else {
+            (0.5 * dt_s..(steps as f64 + 0.5) * dt_s, "horizon [s]", "coverage of the 90 % region")
+        };
+        let mut chart = ChartBuilder::on(panel)
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
+            .build_cartesian_2d(x_range.clone(), if pi == 0 { 0.0..1.0 } else { 0.5..1.0 })
+            .map_err(&e)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .label_style(font(14))
+            .axis_desc_style(font(15))
+            .draw()
+            .map_err(&e)?;
+        if pi == 0 {
+            chart.draw_series(LineSeries::new(vec![(0.0, 0.0), (1.0, 1.0)], BLACK.mix(0.4).stroke_width(1))).map_err(&e)?;
+        } else {
+            let band = Rectangle::new([(x_range.start, 0.85), (x_range.end, 0.95)], BLACK.mix(0.08).filled());
+            chart.draw_series(std::iter::once(band)).map_err(&e)?;
+        }
+        for (i, s) in series.iter().enumerate() {
+            let color = predictor_colour(&s.name, i);
+            let values: Vec<(f64, f64)> = if pi == 0 {
+                s.levels.iter().copied().zip(s.coverage.iter().copied()).collect()
+            } else {
+                s.coverage_90.iter().enumerate().map(|(k, v)| ((k + 1) as f64 * dt_s, *v)).collect()
+            };
+            chart
+                .draw_series(LineSeries::new(values.clone(), color.stroke_width(3)))
+                .map_err(&e)?
+                .label(s.name.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3)));
+            chart.draw_series(values.iter().map(|p| Circle::new(*p, 4, color.filled()))).map_err(&e)?;
+        }
+        chart
+            .configure_series_labels()
+            .label_font(font(14))
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::LowerRight)
+            .draw()
+            .map_err(&e)?;
+    }
+    root.present().map_err(&e)?;
+    Ok(())
+}

@@ -1,0 +1,222 @@
+//! Calibration of probabilistic force predictions: the `calibration` object of
+//! `evaluation.json`.
+//!
+//! A prediction with a covariance is a Gaussian per horizon step. For a true force at
+//! squared Mahalanobis distance `d²` from the predicted mean, the smallest
+//! highest-density region that holds it has probability `1 − exp(−d²/2)` (the χ² law
+//! with two degrees of freedom), so the truth lies inside the `p` region when
+//! `d² ≤ −2 ln(1 − p)`; inside the 90 % region when `d² ≤ 4.605`.
+
+use pia_model::{HORIZON, Prediction, Predictor, ResidualCovarianceFit, StepCovariance};
+use serde::{Deserialize, Serialize};
+
+use crate::error::TrainError;
+use crate::source::{BatchBuffers, Split, WindowSource};
+
+/// Nominal levels of the reliability curve.
+pub const LEVELS: [f64; 11] = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99];
+
+/// One predictor's calibration on a split.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// Per step, the fraction of windows whose true force lies inside the predicted
+    /// 90 % region (well calibrated: 0.90).
+    pub coverage_90: Vec<f64>,
+    /// Per step, the mean negative log-likelihood of the true force under the
+    /// predicted Gaussian [nats; the density in N⁻²]: lower is better, and it
+    /// punishes both overconfidence and vagueness (a proper scoring rule).
+    pub nll: Vec<f64>,
+    /// The reliability curve's nominal levels ([`LEVELS`]).
+    pub levels: Vec<f64>,
+    /// The observed coverage at each level, every step pooled.
+    pub coverage: Vec<f64>,
+    /// Windows whose prediction carried a usable covariance.
+    pub windows: usize,
+    /// Windows whose covariance was not finite or not positive definite: counted
+    /// here, left out of the measures.
+    pub invalid: usize,
+}
+
+/// `d²` and `ln det` of error `e` under covariance `[xx, xy, yy]`; `None` when the
+/// covariance is not positive definite or a value is not finite.
+pub fn mahalanobis2(e: [f64; 2], c: [f32; 3]) -> Option<(f64, f64)> {
+    let [xx, xy, yy] = c.map(f64::from);
+    let det = xx * yy - xy * xy;
+    if !(xx > 0.0 && yy > 0.0 && det > 0.0 && det.is_finite() && e.iter().all(|v| v.is_finite())) {
+        return None;
+    }
+    let d2 = (yy * e[0] * e[0] - 2.0 * xy * e[0] * e[1] + xx * e[1] * e[1]) / det;
+    Some((d2, det.ln()))
+}
+
+/// Accumulates calibration window by window.
+#[derive(Debug, Clone, Default)]
+pub struct CalibrationAccumulator {
+    n: usize,
+    invalid: usize,
+    inside_90: [usize; HORIZON],
+    nll: [f64; HORIZON],
+    inside: [usize; LEVELS.len()],
+}
+
+impl CalibrationAccumulator {
+    /// Adds predictions and their targets `B × 10 × 2` [N]; predictions without a
+    /// covariance are not counted.
+    pub fn add(&mut self, preds: &[Prediction], targets: &[f32]) {
+        let bound = |p: f64| -2.0 * (1.0 - p).ln();
+        for (i, p) in preds.iter().enumerate() {
+            let Some(cov) = &p.covariance else { continue };
+            let Some(t) = targets.get(i * HORIZON * 2..(i + 1) * HORIZON * 2) else { continue };
+            let steps: Option<Vec<(f64, f64)>> = (0..HORIZON)
+                .map(|k| {
+                    let e = [0, 1].map(|d| f64::from(t[k * 2 + d]) - f64::from(p.force[k][d]));
+                    mahalanobis2(e, cov[k])
+                })
+                .collect();
+            let Some(steps) = steps else {
+                self.invalid += 1;
+                continue;
+            };
+            for (k, (d2, ln_det)) in steps.into_iter().enumerate() {
+                if d2 <= bound(0.9) {
+                    self.inside_90[k] += 1;
+                }
+                self.nll[k] += 0.5 * d2 + 0.5 * ln_det + (2.0 * std::f64::consts::PI).ln();
+                for (c, level) in self.inside.iter_mut().zip(LEVELS) {
+                    if d2 <= bound(level) {
+                        *c += 1;
+                    }
+                }
+            }
+            self.n += 1;
+        }
+    }
+
+    /// The measures, or `None` when no prediction carried a usable covariance.
+    pub fn finish(&self) -> Option<Calibration> {
+        if self.n == 0 && self.invalid == 0 {
+            return None;
+        }
+        let n = self.n.max(1) as f64;
+        Some(Calibration {
+            coverage_90: self.inside_90.iter().map(|c| *c as f64 / n).collect(),
+            nll: self.nll.iter().map(|s| if self.n > 0 { s / n } else { f64::NAN }).collect(),
+            levels: LEVELS.to_vec(),
+            coverage: self.inside.iter().map(|c| *c as f64 / (n * HORIZON as f64)).collect(),
+            windows: self.n,
+            invalid: self.invalid,
+        })
+    }
+}
+
+/// The covariance per step of `predictor`'s residuals on `split` (the validation
+/// split, for a calibration that no model was fitted on), with a floor of 0.01 N².
+pub fn fit_covariance(
+    src: &dyn WindowSource,
+    split: Split,
+    predictor: &dyn Predictor,
+    batch: usize,
+) -> Result<StepCovariance, TrainError> {
+    let idx = src.indices(split);
+    if idx.is_empty() {
+        return Err(TrainError::Data(format!("the {} split has no windows to calibrate on", split.as_str())));
+    }
+    let mut fit = ResidualCovarianceFit::default();
+    let mut buf = BatchBuffers::default();
+    for chunk in idx.chunks(batch.max(1)) {
+        src.fill(chunk, &mut buf)?;
+        fit.add(&predictor.predict(&buf.view(src.map_cells()))?, &buf.targets)?;
+    }
+    Ok(fit.finish(0.01)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pred(cov: [f32; 3]) -> Prediction {
+        Prediction { force: [[1.0, -1.0]; HORIZON], velocity: None, covariance: Some([cov; HORIZON]) }
+    }
+
+    #[test]
+    fn by_hand() {
+        // Σ = diag(4, 1): the truth (1 + 4, −1) is at d² = 16/4 = 4 (inside 90 %:
+        // 4 ≤ 4.605), (1, −1 + 2.2) at d² = 4.84 (outside).
+        let t_in: Vec<f32> = (0..HORIZON).flat_map(|_| [5.0, -1.0]).collect();
+        let t_out: Vec<f32> = (0..HORIZON).flat_map(|_| [1.0, 1.2]).collect();
+        let mut a = CalibrationAccumulator::default();
+        a.add(&[pred([4.0, 0.0, 1.0])], &t_in);
+        a.add(&[pred([4.0, 0.0, 1.0])], &t_out);
+        let c = a.finish().unwrap();
+        assert_eq!(c.windows, 2);
+        assert_eq!(c.coverage_90, vec![0.5; HORIZON]);
+        // NLL = ½ d² + ½ ln 4 + ln 2π, averaged over d² = 4 and 4.84.
+        let want = 0.5 * (4.0 + 4.84) / 2.0 + 0.5 * 4f64.ln() + (2.0 * std::f64::consts::PI).ln();
+        assert!((c.nll[3] - want).abs() < 1e-5, "{} vs {want}", c.nll[3]);
+        // Level 0.8 (d² ≤ 3.22): neither; level 0.95 (d² ≤ 5.99): both.
+        assert_eq!(c.coverage[7], 0.0);
+        assert_eq!(c.coverage[9], 1.0);
+        // A correlated covariance: [[2, 1], [1, 2]], e = (1, 1) → d² = 2/3.
+        let (d2, ln_det) = mahalanobis2([1.0, 1.0], [2.0, 1.0, 2.0]).unwrap();
+        assert!((d2 - 2.0 / 3.0).abs() < 1e-12 && (ln_det - 3f64.ln()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn gaussian_errors_are_covered_at_their_levels() {
+        // Errors drawn from the predicted Gaussian itself: coverage ≈ nominal at
+        // every level, and the NLL ≈ its expectation 1 + ½ ln det Σ + ln 2π.
+        let (xx, xy, yy) = (4.0f64, 1.2f64, 1.0f64);
+        let l11 = xx.sqrt();
+        let l21 = xy / l11;
+        let l22 = (yy - l21 * l21).sqrt();
+        let mut s = 99u64;
+        let mut uniform = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let mut a = CalibrationAccumulator::default();
+        let n = 20_000;
+        for _ in 0..n {
+            let mut t = Vec::with_capacity(HORIZON * 2);
+            for _ in 0..HORIZON {
+                let (u1, u2) = (uniform(), uniform());
+                let r = (-2.0 * u1.ln()).sqrt();
+                let (z1, z2) = (r * (std::f64::consts::TAU * u2).cos(), r * (std::f64::consts::TAU * u2).sin());
+                t.push((1.0 + l11 * z1) as f32);
+                t.push((-1.0 + l21 * z1 + l22 * z2) as f32);
+            }
+            a.add(&[pred([xx as f32, xy as f32, yy as f32])], &t);
+        }
+        let c = a.finish().unwrap();
+        for cov in &c.coverage_90 {
+            assert!((cov - 0.9).abs() < 0.01, "coverage_90 {cov}");
+        }
+        for (level, cov) in c.levels.iter().zip(&c.coverage) {
+            assert!((cov - level).abs() < 0.01, "level {level}: {cov}");
+        }
+        let want = 1.0 + 0.5 * (xx * yy - xy * xy).ln() + (2.0 * std::f64::consts::PI).ln();
+        for nll in &c.nll {
+            assert!((nll - want).abs() < 0.03, "nll {nll} vs {want}");
+        }
+        // A covariance that is too small is overconfident: coverage falls.
+        let mut b = CalibrationAccumulator::default();
+        let t: Vec<f32> = (0..HORIZON).flat_map(|_| [3.0, -1.0]).collect();
+        b.add(&[pred([1.0, 0.0, 1.0])], &t); // d² = 4: inside
+        b.add(&[pred([0.25, 0.0, 0.25])], &t); // d² = 16: outside
+        assert_eq!(b.finish().unwrap().coverage_90[0], 0.5);
+    }
+
+    #[test]
+    fn unusable_covariances_are_counted_and_point_predictions_ignored() {
+        let t: Vec<f32> = vec![0.0; HORIZON * 2];
+        let mut a = CalibrationAccumulator::default();
+        a.add(&[Prediction { force: [[0.0; 2]; HORIZON], velocity: None, covariance: None }], &t);
+        assert!(a.finish().is_none(), "a point predictor has no calibration");
+        a.add(&[pred([1.0, 2.0, 1.0])], &t); // not positive definite
+        a.add(&[pred([f32::NAN, 0.0, 1.0])], &t);
+        a.add(&[pred([1.0, 0.0, 1.0])], &t);
+        let c = a.finish().unwrap();
+        assert_eq!((c.windows, c.invalid), (1, 2));
+        assert_eq!(c.coverage_90[0], 1.0);
+    }
+}
