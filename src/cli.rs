@@ -138,6 +138,11 @@ pub enum Command {
         /// gradients up to float rounding; for comparison. Other devices always do.
         #[arg(long)]
         burn_autodiff: bool,
+        /// Train a point forecaster: no uncertainty head (by default the head also
+        /// predicts each step's force covariance, trained with the Gaussian
+        /// negative log-likelihood).
+        #[arg(long)]
+        point_only: bool,
         /// Continue from OUT/checkpoint after an interruption.
         #[arg(long)]
         resume: bool,
@@ -386,14 +391,18 @@ pub fn run(cli: Cli) -> Result<()> {
             predict_velocity,
             residual,
             burn_autodiff,
+            point_only,
             resume,
             device,
         } => {
             use burn::config::Config;
             let mut cfg = match config {
                 Some(p) => pia_training::TrainConfig::load(&p).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?,
-                None => pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new()),
+                None => pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new().with_uncertainty(true)),
             };
+            if point_only {
+                cfg.model.uncertainty = false;
+            }
             if let Some(v) = epochs {
                 cfg.epochs = v;
             }

@@ -38,12 +38,76 @@ pub struct CnnLstmConfig {
     /// Also predict the next 10 velocities (linear, angular).
     #[config(default = false)]
     pub predict_velocity: bool,
+    /// Also predict each step's force distribution: a Gaussian whose covariance's
+    /// Cholesky factor the head gives (trained with the negative log-likelihood).
+    /// Off in configs written before it existed.
+    #[config(default = false)]
+    pub uncertainty: bool,
+}
+
+/// Where each output of a predicted step is, in the network's `[B, horizon, per_step]`:
+/// the normalised force residual (2), then the normalised velocity (2) if predicted,
+/// then the Cholesky factor of the force's covariance in normalised units (3:
+/// `ln l11`, `l21`, `ln l22`) if predicted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OutputLayout {
+    /// The head predicts velocity.
+    pub velocity: bool,
+    /// The head predicts the force's covariance.
+    pub uncertainty: bool,
+}
+
+impl OutputLayout {
+    /// Outputs per step.
+    pub fn per_step(self) -> usize {
+        2 + 2 * usize::from(self.velocity) + 3 * usize::from(self.uncertainty)
+    }
+
+    /// The layout with `per_step` outputs (2, 4, 5 or 7; each is one layout).
+    pub fn from_per_step(per_step: usize) -> Option<Self> {
+        [(false, false), (true, false), (false, true), (true, true)]
+            .map(|(velocity, uncertainty)| OutputLayout { velocity, uncertainty })
+            .into_iter()
+            .find(|l| l.per_step() == per_step)
+    }
+
+    /// Offset of the velocity outputs.
+    pub fn velocity_at(self) -> Option<usize> {
+        self.velocity.then_some(2)
+    }
+
+    /// Offset of the covariance's Cholesky factor.
+    pub fn cholesky_at(self) -> Option<usize> {
+        self.uncertainty.then_some(2 + 2 * usize::from(self.velocity))
+    }
+}
+
+/// The log-diagonal of the Cholesky factor is clamped to this (σ within e^±7 of the
+/// force's standard deviation), so that a wild output cannot overflow.
+pub const LOG_SCALE_LIMIT: f32 = 7.0;
+
+/// `l21` is clamped to ± this × `l22`: the correlation stays within ±0.999, so the
+/// covariance is positive definite in `f32` too (no cancellation in its determinant).
+pub const CORRELATION_LIMIT: f32 = 22.0;
+
+/// The normalised covariance `L Lᵀ` as `[xx, xy, yy]` from the head's three outputs
+/// (clamped: [`LOG_SCALE_LIMIT`], [`CORRELATION_LIMIT`]).
+pub fn cholesky_covariance(ln_l11: f32, l21: f32, ln_l22: f32) -> [f32; 3] {
+    let l11 = ln_l11.clamp(-LOG_SCALE_LIMIT, LOG_SCALE_LIMIT).exp();
+    let l22 = ln_l22.clamp(-LOG_SCALE_LIMIT, LOG_SCALE_LIMIT).exp();
+    let l21 = if l21.is_nan() { 0.0 } else { l21.clamp(-CORRELATION_LIMIT * l22, CORRELATION_LIMIT * l22) };
+    [l11 * l11, l11 * l21, l21 * l21 + l22 * l22]
 }
 
 impl CnnLstmConfig {
-    /// Output channels per predicted step: force (2), plus velocity (2) if asked for.
+    /// The head's output layout.
+    pub fn layout(&self) -> OutputLayout {
+        OutputLayout { velocity: self.predict_velocity, uncertainty: self.uncertainty }
+    }
+
+    /// Output channels per predicted step ([`OutputLayout::per_step`]).
     pub fn outputs_per_step(&self) -> usize {
-        if self.predict_velocity { 4 } else { 2 }
+        self.layout().per_step()
     }
 
     /// Builds the model with fresh weights on `device`.
@@ -145,8 +209,59 @@ impl CnnLstm {
         [&self.conv1, &self.conv2, &self.conv3]
     }
 
+    /// The head's output layout.
+    pub fn layout(&self) -> OutputLayout {
+        // per_step comes from a config, so it is one of the layouts; 2 otherwise.
+        OutputLayout::from_per_step(self.per_step).unwrap_or(OutputLayout { velocity: false, uncertainty: false })
+    }
+
     /// Number of predicted steps.
     pub fn horizon(&self) -> usize {
         self.horizon
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::predictor::{HORIZON, PAST, SCALARS, WindowBatch, decode_output};
+
+    #[test]
+    fn each_layout_has_its_width_and_offsets() {
+        for (v, u, n, vel, chol) in [
+            (false, false, 2, None, None),
+            (true, false, 4, Some(2), None),
+            (false, true, 5, None, Some(2)),
+            (true, true, 7, Some(2), Some(4)),
+        ] {
+            let l = OutputLayout { velocity: v, uncertainty: u };
+            assert_eq!((l.per_step(), l.velocity_at(), l.cholesky_at()), (n, vel, chol));
+            assert_eq!(OutputLayout::from_per_step(n), Some(l));
+        }
+        assert_eq!(OutputLayout::from_per_step(3), None);
+        assert_eq!(CnnLstmConfig::new().with_uncertainty(true).with_predict_velocity(true).outputs_per_step(), 7);
+    }
+
+    #[test]
+    fn the_covariance_is_decoded_by_hand_and_stays_positive_definite() {
+        // L = [[2, 0], [0.5, 1]] → L Lᵀ = [[4, 1], [1, 1.25]] in normalised units; with
+        // the force's deviations (2, 3) N: [[16, 6], [6, 11.25]] N².
+        assert_eq!(cholesky_covariance(2f32.ln(), 0.5, 0.0), [4.0, 1.0, 1.25]);
+        let mut norm = crate::Normalisation::identity();
+        norm.std[pia_window::HUMAN_FORCE].copy_from_slice(&[2.0, 3.0]);
+        let out: Vec<f32> = (0..HORIZON).flat_map(|_| [0.5, -1.0, 2f32.ln(), 0.5, 0.0]).collect();
+        let past: Vec<f32> = (0..PAST).flat_map(|_| [1.0, 1.0]).collect();
+        let (maps, scalars) = (vec![0.0; PAST * 4], vec![0.0; PAST * SCALARS]);
+        let batch = WindowBatch { batch: 1, map_cells: 2, maps: &maps, scalars: &scalars, past_force: &past };
+        let p = &decode_output(out, &batch, 5, &norm)[0];
+        assert_eq!(p.force[3], [2.0, -2.0]);
+        let c = p.covariance.expect("a covariance")[3];
+        for (got, want) in c.iter().zip([16.0f32, 6.0, 11.25]) {
+            assert!((got - want).abs() < 1e-4, "{c:?}");
+        }
+        // Wild outputs are clamped, never a covariance that is not positive definite.
+        for (a, b, d) in [(50.0, 1e3, -50.0), (-50.0, 0.0, -50.0), (3.0, -1e6, 3.0)] {
+            assert!(crate::positive_definite(cholesky_covariance(a, b, d)), "{a} {b} {d}");
+        }
     }
 }

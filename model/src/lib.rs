@@ -24,7 +24,7 @@ mod predictor;
 pub use artifact::{ARTIFACT_VERSION, Artifact, ArtifactMeta, Normalisation};
 pub use baselines::{LINEAR_FEATURES, LinearAr, LinearArFit, Persistence};
 pub use calibrated::{Calibrated, ResidualCovarianceFit, StepCovariance, positive_definite};
-pub use cnn_lstm::{CnnLstm, CnnLstmConfig};
+pub use cnn_lstm::{CORRELATION_LIMIT, CnnLstm, CnnLstmConfig, LOG_SCALE_LIMIT, OutputLayout, cholesky_covariance};
 pub use cpu::CpuCnnLstm;
 pub use error::ModelError;
 pub use predictor::{

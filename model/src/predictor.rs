@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::artifact::Normalisation;
 use crate::baselines::LinearAr;
-use crate::cnn_lstm::CnnLstm;
+use crate::cnn_lstm::{CnnLstm, OutputLayout, cholesky_covariance};
 use crate::cpu::CpuCnnLstm;
 use crate::error::ModelError;
 
@@ -195,7 +195,12 @@ impl CnnLstmPredictor {
 
     /// Whether the head also predicts velocity.
     pub fn predict_velocity(&self) -> bool {
-        self.model.per_step == 4
+        self.model.layout().velocity
+    }
+
+    /// Whether the head also predicts each step's force covariance.
+    pub fn predicts_uncertainty(&self) -> bool {
+        self.model.layout().uncertainty
     }
 
     /// Predictions hold [`HORIZON`] steps: a network built for another horizon is an error.
@@ -264,26 +269,35 @@ impl CnnLstmPredictor {
     }
 }
 
-/// Turns the network's output `[B, horizon, k]` into predictions.
+/// Turns the network's output `[B, horizon, per_step]` into predictions (the
+/// layout of [`OutputLayout::from_per_step`]; an unknown width gives forces only).
 pub fn decode_output(out: Vec<f32>, batch: &WindowBatch<'_>, per_step: usize, norm: &Normalisation) -> Vec<Prediction> {
     let (force_std, velocity_mean, velocity_std) = (norm.force_std(), norm.velocity_mean(), norm.velocity_std());
+    let layout = OutputLayout::from_per_step(per_step).unwrap_or(OutputLayout { velocity: false, uncertainty: false });
+    let [sx, sy] = force_std.map(|s| s.max(1e-6));
     (0..batch.batch)
         .map(|i| {
             let last = batch.last_force(i);
             let mut force = [[0.0; 2]; HORIZON];
             let mut vel = [[0.0; 2]; HORIZON];
+            let mut cov = [[0.0; 3]; HORIZON];
             for k in 0..HORIZON {
                 let o = (i * HORIZON + k) * per_step;
                 for d in 0..2 {
                     force[k][d] = last[d] + out[o + d] * force_std[d];
                 }
-                if per_step == 4 {
+                if let Some(v) = layout.velocity_at() {
                     for d in 0..2 {
-                        vel[k][d] = velocity_mean[d] + out[o + 2 + d] * velocity_std[d];
+                        vel[k][d] = velocity_mean[d] + out[o + v + d] * velocity_std[d];
                     }
                 }
+                if let Some(c) = layout.cholesky_at() {
+                    // The residual was normalised by the force's deviation per axis.
+                    let [xx, xy, yy] = cholesky_covariance(out[o + c], out[o + c + 1], out[o + c + 2]);
+                    cov[k] = [xx * sx * sx, xy * sx * sy, yy * sy * sy];
+                }
             }
-            Prediction { force, velocity: (per_step == 4).then_some(vel), covariance: None }
+            Prediction { force, velocity: layout.velocity.then_some(vel), covariance: layout.uncertainty.then_some(cov) }
         })
         .collect()
 }

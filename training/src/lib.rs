@@ -22,4 +22,4 @@ pub use error::TrainError;
 pub use evaluate::{Evaluation, PredictorEval, evaluate};
 pub use metrics::{DIRECTION_MIN_N, HorizonMetrics, MetricsAccumulator};
 pub use source::{BatchBuffers, Split, WindowSource};
-pub use train::{EpochReport, TrainConfig, TrainReport, encoder_grads, train};
+pub use train::{EpochReport, TrainConfig, TrainReport, batch_loss, encoder_grads, train};

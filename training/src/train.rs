@@ -9,8 +9,9 @@ use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
 use pia_model::{
-    ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstm, CnnLstmConfig, CnnLstmPredictor, HORIZON, LinearAr, LinearArFit,
-    Normalisation, Predictor, ResidualBase, SCALARS, WindowBatch, batch_tensors,
+    ARTIFACT_VERSION, Artifact, ArtifactMeta, CORRELATION_LIMIT, CnnLstm, CnnLstmConfig, CnnLstmPredictor, HORIZON,
+    LOG_SCALE_LIMIT, LinearAr, LinearArFit, Normalisation, OutputLayout, Predictor, ResidualBase, SCALARS, WindowBatch,
+    batch_tensors,
 };
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -157,7 +158,7 @@ fn validate(pred: &CnnLstmPredictor, src: &dyn WindowSource, idx: &[usize], batc
 fn target_tensor(
     buf: &BatchBuffers,
     norm: &Normalisation,
-    per_step: usize,
+    velocity: bool,
     base: Option<&LinearAr>,
     cells: usize,
     device: &Device,
@@ -168,13 +169,14 @@ fn target_tensor(
         Some(l) => l.predict(&view)?.into_iter().map(|p| p.force).collect(),
         None => (0..b).map(|i| [view.last_force(i); HORIZON]).collect(),
     };
+    let per_step = if velocity { 4 } else { 2 };
     let mut t = Vec::with_capacity(b * HORIZON * per_step);
     for (i, bf) in base_force.iter().enumerate() {
         for (k, bk) in bf.iter().enumerate() {
             for (d, (l, sd)) in bk.iter().zip(&norm.force_std()).enumerate() {
                 t.push((buf.targets[(i * HORIZON + k) * 2 + d] - l) / sd.max(1e-6));
             }
-            if per_step == 4 {
+            if velocity {
                 for (d, (m, sd)) in norm.velocity_mean().iter().zip(&norm.velocity_std()).enumerate() {
                     let v = buf.future_velocity.get((i * HORIZON + k) * 2 + d).copied().unwrap_or(0.0);
                     t.push((v - m) / sd.max(1e-6));
@@ -183,6 +185,41 @@ fn target_tensor(
         }
     }
     Ok(Tensor::<3>::from_data(TensorData::new(t, [b, HORIZON, per_step]), device))
+}
+
+/// A batch's loss from the network's output `[B, H, per_step]` and the normalised
+/// targets `[B, H, 2 (+ 2 velocity)]`: the force's mean squared error; when the head
+/// predicts uncertainty, plus the Gaussian negative log-likelihood of the force (the
+/// log score, a proper scoring rule) around the predicted mean held fixed, so that
+/// the covariance learns the mean's errors and the mean stays the squared error's
+/// (measured: a likelihood that also moved the mean cost the demo's point forecast
+/// 7 % at 1 s); plus `velocity_weight` × the velocity's squared error.
+pub fn batch_loss(pred: Tensor<3>, target: Tensor<3>, layout: OutputLayout, cfg: &TrainConfig) -> Tensor<1> {
+    use burn::prelude::s;
+    let e = target.clone().slice(s![.., .., 0..2]) - pred.clone().slice(s![.., .., 0..2]);
+    let mse = e.clone().powf_scalar(2.0).mean();
+    let mut loss = match layout.cholesky_at() {
+        None => mse,
+        Some(c) => {
+            // Σ = L Lᵀ, L = [[e^a, 0], [l21, e^d]]; z = L⁻¹ e; −ln p = ½‖z‖² + a + d (+ ln 2π).
+            let lim = f64::from(LOG_SCALE_LIMIT);
+            let a = pred.clone().slice(s![.., .., c..c + 1]).clamp(-lim, lim);
+            let d = pred.clone().slice(s![.., .., c + 2..c + 3]).clamp(-lim, lim);
+            // |l21| ≤ CORRELATION_LIMIT · e^d, as at inference.
+            let bound = d.clone().exp().mul_scalar(f64::from(CORRELATION_LIMIT));
+            let l21 = pred.clone().slice(s![.., .., c + 1..c + 2]).max_pair(bound.clone().neg()).min_pair(bound);
+            let e = e.detach();
+            let z1 = e.clone().slice(s![.., .., 0..1]) / a.clone().exp();
+            let z2 = (e.slice(s![.., .., 1..2]) - l21 * z1.clone()) / d.clone().exp();
+            let nll = (z1.powf_scalar(2.0) + z2.powf_scalar(2.0)).mul_scalar(0.5) + a + d;
+            mse + nll.mean()
+        }
+    };
+    if let Some(v) = layout.velocity_at() {
+        let dv = pred.slice(s![.., .., v..v + 2]) - target.slice(s![.., .., 2..4]);
+        loss = loss + dv.powf_scalar(2.0).mean().mul_scalar(cfg.velocity_weight);
+    }
+    loss
 }
 
 /// A batch's prediction on the autodiff device: Burn's forward end to end, or the
@@ -277,7 +314,7 @@ pub fn train(
     let ad = device.clone().autodiff();
     // The backend's RNG is process-global: seed it right before drawing the weights.
     ad.seed(cfg.seed);
-    let per_step = cfg.model.outputs_per_step();
+    let layout = cfg.model.layout();
     let mut model = cfg.model.init(&ad);
     if cfg.residual_base == ResidualBase::Linear {
         model = model.with_zero_head();
@@ -334,16 +371,8 @@ pub fn train(
             src.fill(chunk, &mut buf)?;
             let view = buf.view(src.map_cells());
             let (pred, features) = forward(&model, encoder.as_mut(), &view, &ad)?;
-            let target = target_tensor(&buf, norm, per_step, base, src.map_cells(), &ad)?;
-            let diff = pred - target;
-            let loss = if per_step == 4 {
-                let [b, h, _] = diff.dims();
-                let f = diff.clone().slice(burn::prelude::s![.., .., 0..2]).reshape([b * h * 2]);
-                let v = diff.slice(burn::prelude::s![.., .., 2..4]).reshape([b * h * 2]);
-                f.powf_scalar(2.0).mean() + v.powf_scalar(2.0).mean().mul_scalar(cfg.velocity_weight)
-            } else {
-                diff.powf_scalar(2.0).mean()
-            };
+            let target = target_tensor(&buf, norm, layout.velocity, base, src.map_cells(), &ad)?;
+            let loss = batch_loss(pred, target, layout, cfg);
             let l = f64::from(loss.clone().into_scalar::<f32>());
             if !l.is_finite() {
                 return Err(TrainError::Diverged { epoch, loss: l });

@@ -212,6 +212,81 @@ fn training_learns_the_task_is_deterministic_and_resumes() {
     let _ = Module::num_params(a.predictor.model());
 }
 
+/// [`Synthetic`] with Gaussian noise on the future force whose deviation a scalar
+/// input shows: 2 N in odd windows (flag 1), 0.3 N in even ones (flag 0).
+struct Noisy(Synthetic);
+
+impl Noisy {
+    const SIGMA: [f32; 2] = [0.3, 2.0];
+
+    fn normal(w: usize, j: usize) -> f32 {
+        let h = |x: u64| {
+            let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (u1, u2) = (h((w * 64 + j) as u64 * 2).max(1e-12), h((w * 64 + j) as u64 * 2 + 1));
+        ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()) as f32
+    }
+}
+
+impl WindowSource for Noisy {
+    fn map_cells(&self) -> usize {
+        CELLS
+    }
+    fn indices(&self, split: Split) -> Vec<usize> {
+        self.0.indices(split)
+    }
+    fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), pia_training::TrainError> {
+        self.0.fill(windows, buf)?;
+        for (i, &w) in windows.iter().enumerate() {
+            for k in 0..PAST {
+                buf.scalars[(i * PAST + k) * SCALARS + 3] = (w % 2) as f32;
+            }
+            for j in 0..HORIZON * 2 {
+                buf.targets[i * HORIZON * 2 + j] += Self::SIGMA[w % 2] * Self::normal(w, j);
+            }
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn an_uncertainty_head_learns_where_the_force_is_uncertain_and_covers_it() {
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let src = Noisy(Synthetic { n: 800 });
+    let device = Device::flex();
+    let dir = tmp("uncertain");
+    let out = dir.path().join("out");
+    let mut c = cfg(12);
+    c.model = c.model.with_uncertainty(true);
+    train(&src, &norm(), 1, &c, &out, false, &device, &mut |_, _| {}).unwrap();
+    let a = Artifact::load(&out, 1, &device).unwrap();
+    assert!(a.predictor.predicts_uncertainty());
+    // Its covariance tracks the noise the scalar announces: the noisy windows' predicted
+    // spread at 1 s is several times the quiet ones' (the truth: 2 N against 0.3 N).
+    let test = src.indices(Split::Test);
+    let mut buf = BatchBuffers::default();
+    src.fill(&test, &mut buf).unwrap();
+    let preds = a.predictor.predict(&buf.view(CELLS)).unwrap();
+    let mut spread = [Vec::new(), Vec::new()];
+    for (w, p) in test.iter().zip(&preds) {
+        let c = p.covariance.expect("a covariance per window")[HORIZON - 1];
+        assert!(pia_model::positive_definite(c), "{c:?}");
+        spread[w % 2].push(((c[0] + c[2]) / 2.0).sqrt());
+    }
+    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
+    let (quiet, noisy) = (mean(&spread[0]), mean(&spread[1]));
+    assert!(noisy > 2.5 * quiet, "predicted σ: noisy {noisy} N, quiet {quiet} N");
+    // And its 90 % regions cover about 90 % of unseen windows (160 of them).
+    let preds_ref: Vec<&dyn Predictor> = vec![&a.predictor];
+    let ev = evaluate(&src, Split::Test, &preds_ref, 1.0, 64).unwrap();
+    let cal = &ev.calibration["cnn_lstm"];
+    let cov: f64 = cal.coverage_90.iter().sum::<f64>() / HORIZON as f64;
+    assert!((0.8..=0.97).contains(&cov), "coverage_90 over the horizon {cov}: {:?}", cal.coverage_90);
+}
+
 #[test]
 fn the_cpu_kernels_and_burns_autodiff_train_the_same_model() {
     // The same run with the encoder on pia's kernels (the default on the CPU) and on
