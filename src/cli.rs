@@ -138,11 +138,11 @@ pub enum Command {
         /// gradients up to float rounding; for comparison. Other devices always do.
         #[arg(long)]
         burn_autodiff: bool,
-        /// Train a point forecaster: no uncertainty head (by default the head also
-        /// predicts each step's force covariance, trained with the Gaussian
-        /// negative log-likelihood).
+        /// Also predict each step's force covariance (an uncertainty head, trained
+        /// with the Gaussian negative log-likelihood). Experimental: on the quick
+        /// start's data it cost the point forecast 40 % at 1 s (README, Calibration).
         #[arg(long)]
-        point_only: bool,
+        uncertainty: bool,
         /// Continue from OUT/checkpoint after an interruption.
         #[arg(long)]
         resume: bool,
@@ -391,17 +391,17 @@ pub fn run(cli: Cli) -> Result<()> {
             predict_velocity,
             residual,
             burn_autodiff,
-            point_only,
+            uncertainty,
             resume,
             device,
         } => {
             use burn::config::Config;
             let mut cfg = match config {
                 Some(p) => pia_training::TrainConfig::load(&p).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?,
-                None => pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new().with_uncertainty(true)),
+                None => pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new()),
             };
-            if point_only {
-                cfg.model.uncertainty = false;
+            if uncertainty {
+                cfg.model.uncertainty = true;
             }
             if let Some(v) = epochs {
                 cfg.epochs = v;
