@@ -395,9 +395,12 @@ pub fn run(cli: Cli) -> Result<()> {
             resume,
             device,
         } => {
-            use burn::config::Config;
             let mut cfg = match config {
-                Some(p) => pia_training::TrainConfig::load(&p).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?,
+                Some(p) => {
+                    let text = pia_files::read_text(&p, pia_files::Kind::Config)?;
+                    let defaults = pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new());
+                    pia_model::config_with_defaults(&text, &defaults).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?
+                }
                 None => pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new()),
             };
             if uncertainty {

@@ -128,7 +128,8 @@ impl Artifact {
         // Burn opens these two itself: each must be a bounded regular file first.
         pia_files::check(&dir.join("model_config.json"), Kind::Config)?;
         pia_files::check(&dir.join("model.bpk"), Kind::Weights)?;
-        let config = CnnLstmConfig::load(dir.join("model_config.json"))
+        let text = pia_files::read_text(&dir.join("model_config.json"), Kind::Config)?;
+        let config = config_with_defaults(&text, &CnnLstmConfig::new())
             .map_err(|source| ModelError::Config { path: dir.join("model_config.json"), source })?;
         if config.map_cells != meta.map_cells {
             return Err(err(dir, format!("model_config.json says {} cells, artifact.json {}", config.map_cells, meta.map_cells)));
@@ -159,5 +160,51 @@ impl Artifact {
             predictor = predictor.with_linear_base(base)?;
         }
         Ok(Self { meta, config, predictor, linear })
+    }
+}
+
+/// Parses a config's JSON with every field it lacks taken from `defaults` (objects
+/// merged field by field): a config written before a field existed still loads, with
+/// that field's default (the CNN-LSTM's `uncertainty`, training's `cpu_kernels`).
+pub fn config_with_defaults<C: burn::config::Config>(text: &str, defaults: &C) -> Result<C, burn::config::ConfigError> {
+    fn merge(base: &mut serde_json::Value, over: serde_json::Value) {
+        match (base, over) {
+            (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
+                for (k, v) in o {
+                    match b.get_mut(&k) {
+                        Some(slot) => merge(slot, v),
+                        None => {
+                            b.insert(k, v);
+                        }
+                    }
+                }
+            }
+            (slot, v) => *slot = v,
+        }
+    }
+    let over: serde_json::Value =
+        serde_json::from_str(text).map_err(|e| burn::config::ConfigError::InvalidFormat(e.to_string()))?;
+    let mut base = serde_json::to_value(defaults).map_err(|e| burn::config::ConfigError::InvalidFormat(e.to_string()))?;
+    merge(&mut base, over);
+    C::load_binary(base.to_string().as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_config_written_before_a_field_existed_loads_with_its_default() {
+        // A model_config.json of before the uncertainty head (no `uncertainty`).
+        let old = r#"{"map_cells": 100, "scalar_features": 12, "past": 20, "horizon": 10,
+            "channels": [8, 16, 32], "kernels": [5, 3, 3], "hidden": 48, "predict_velocity": true}"#;
+        let c: CnnLstmConfig = config_with_defaults(old, &CnnLstmConfig::new()).unwrap();
+        assert_eq!((c.hidden, c.predict_velocity, c.uncertainty), (48, true, false));
+        // Values given win over the defaults, nested objects merged field by field.
+        let c: CnnLstmConfig = config_with_defaults(r#"{"uncertainty": true}"#, &CnnLstmConfig::new()).unwrap();
+        assert!(c.uncertainty && c.hidden == 64);
+        // Not JSON, or a field of the wrong type: an error, not a default.
+        assert!(config_with_defaults::<CnnLstmConfig>("{", &CnnLstmConfig::new()).is_err());
+        assert!(config_with_defaults::<CnnLstmConfig>(r#"{"hidden": "wide"}"#, &CnnLstmConfig::new()).is_err());
     }
 }

@@ -21,7 +21,7 @@ mod error;
 pub mod kernels;
 mod predictor;
 
-pub use artifact::{ARTIFACT_VERSION, Artifact, ArtifactMeta, Normalisation};
+pub use artifact::{ARTIFACT_VERSION, Artifact, ArtifactMeta, Normalisation, config_with_defaults};
 pub use baselines::{LINEAR_FEATURES, LinearAr, LinearArFit, Persistence};
 pub use calibrated::{Calibrated, ResidualCovarianceFit, StepCovariance, positive_definite};
 pub use cnn_lstm::{CORRELATION_LIMIT, CnnLstm, CnnLstmConfig, LOG_SCALE_LIMIT, OutputLayout, cholesky_covariance};

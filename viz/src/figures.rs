@@ -28,14 +28,9 @@ pub struct HorizonSeries {
 /// # Errors
 /// [`VizError`] if the figure cannot be drawn or written.
 pub fn plot_horizon(series: &[HorizonSeries], dt_s: f64, title: &str, path: &Path) -> Result<(), VizError> {
-    register_font()?;
     let what = path.display().to_string();
     let e = draw_err(&what);
-    let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
-    root.fill(&WHITE).map_err(&e)?;
-    let (top, body) = root.split_vertically(40);
-    top.draw(&Text::new(title.to_owned(), (20, 10), font(20))).map_err(&e)?;
-    let panels = body.split_evenly((1, 2));
+    let (root, panels) = two_panels(path, title, &what)?;
     let steps = series.iter().map(|s| s.mae_n.len()).max().unwrap_or(0).max(1);
     let max_mae = series.iter().flat_map(|s| s.mae_n.iter().copied()).filter(|v| v.is_finite()).fold(0.1, f64::max) * 1.1;
     let x_end = (steps as f64 + 0.5) * dt_s;
@@ -316,6 +311,21 @@ mod tests {
     }
 }
 
+/// A drawing area of a figure written to a PNG file.
+type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+
+/// A 1200 × 500 figure at `path`: `title` on top, two panels side by side below.
+fn two_panels<'a>(path: &'a Path, title: &str, what: &str) -> Result<(Area<'a>, Vec<Area<'a>>), VizError> {
+    register_font()?;
+    let e = draw_err(what);
+    let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let (top, body) = root.split_vertically(40);
+    top.draw(&Text::new(title.to_owned(), (20, 10), font(20))).map_err(&e)?;
+    let panels = body.split_evenly((1, 2));
+    Ok((root, panels))
+}
+
 /// One predictor's calibration (`evaluation.json`'s `calibration` object).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReliabilitySeries {
@@ -336,14 +346,9 @@ pub struct ReliabilitySeries {
 /// # Errors
 /// [`VizError`] if the figure cannot be drawn or written.
 pub fn plot_reliability(series: &[ReliabilitySeries], dt_s: f64, title: &str, path: &Path) -> Result<(), VizError> {
-    register_font()?;
     let what = path.display().to_string();
     let e = draw_err(&what);
-    let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
-    root.fill(&WHITE).map_err(&e)?;
-    let (top, body) = root.split_vertically(40);
-    top.draw(&Text::new(title.to_owned(), (20, 10), font(20))).map_err(&e)?;
-    let panels = body.split_evenly((1, 2));
+    let (root, panels) = two_panels(path, title, &what)?;
     let steps = series.iter().map(|s| s.coverage_90.len()).max().unwrap_or(0).max(1);
     for (pi, panel) in panels.iter().enumerate() {
         let (x_range, x_desc, y_desc) = if pi == 0 {
