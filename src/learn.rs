@@ -171,26 +171,15 @@ pub fn evaluate_cmd(
     }
     points.push(&Persistence);
     points.push(&linear);
-    // Each point predictor becomes a Gaussian per step with the covariance of its
-    // residuals on the validation split (volunteers neither trained on nor tested),
-    // or the training split for a set without one.
-    let on = [Split::Val, Split::Train].into_iter().find(|s| *s != split && !set.indices(*s).is_empty());
-    let calibrated = match on {
-        Some(on) => points
-            .iter()
-            .map(|p| {
-                let cov = pia_training::fit_covariance(&set, on, *p, 64)
-                    .with_context(|| format!("calibrating {} on the {} split", p.name(), on.as_str()))?;
-                Ok(pia_model::Calibrated::new(*p, cov)?)
-            })
-            .collect::<Result<Vec<_>>>()?,
+    // Each point predictor as a Gaussian per step, fitted on held-out windows.
+    let calibrated = pia_training::calibrate(&set, split, &points, 64).context("calibrating the predictors")?;
+    let preds: Vec<&dyn Predictor> = match &calibrated {
+        Some(c) => c.iter().map(|c| c as &dyn Predictor).collect(),
         None => {
             outln!("no validation or training windows to calibrate on: point predictions only")?;
-            Vec::new()
+            points
         }
     };
-    let preds: Vec<&dyn Predictor> =
-        if calibrated.is_empty() { points } else { calibrated.iter().map(|c| c as &dyn Predictor).collect() };
     let ev = evaluate(&set, split, &preds, tolerance, 64)?;
     std::fs::create_dir_all(out)?;
     std::fs::write(out.join("evaluation.json"), serde_json::to_string_pretty(&ev)?)?;

@@ -29,5 +29,5 @@ pub use cpu::CpuCnnLstm;
 pub use error::ModelError;
 pub use predictor::{
     CnnLstmPredictor, HORIZON, PAST, Prediction, Predictor, ResidualBase, SCALARS, WindowBatch, batch_tensors, decode_output,
-    occupied_frames,
+    occupied_frames, step_features,
 };

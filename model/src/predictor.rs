@@ -333,6 +333,17 @@ pub fn occupied_frames(maps: &[f32], cells: usize) -> Option<Vec<Vec<usize>>> {
     Some(out)
 }
 
+/// Each step's LSTM input: its frame's encoded features (`features` per frame) then
+/// its scalars, for `encoded` `[steps, features]` and `scalars` `[steps, SCALARS]`.
+pub fn step_features(encoded: &[f32], features: usize, scalars: &[f32]) -> Vec<f32> {
+    let mut out = Vec::with_capacity(encoded.len() + scalars.len());
+    for (e, s) in encoded.chunks_exact(features.max(1)).zip(scalars.chunks_exact(SCALARS)) {
+        out.extend_from_slice(e);
+        out.extend_from_slice(s);
+    }
+    out
+}
+
 /// Builds the input tensors of a batch.
 pub fn batch_tensors(batch: &WindowBatch<'_>, device: &Device) -> (Tensor<4>, Tensor<3>) {
     let (b, n) = (batch.batch, batch.map_cells);
@@ -357,12 +368,7 @@ impl Predictor for CnnLstmPredictor {
             && let Some(frames) = occupied_frames(batch.maps, batch.map_cells)
         {
             let enc = cpu.encode(&frames);
-            let c = cpu.features();
-            let mut features = Vec::with_capacity(batch.batch * PAST * (c + SCALARS));
-            for (e, s) in enc.chunks_exact(c).zip(batch.scalars.chunks_exact(SCALARS)) {
-                features.extend_from_slice(e);
-                features.extend_from_slice(s);
-            }
+            let features = step_features(&enc, cpu.features(), batch.scalars);
             let (values, k) = self.forward_features(features, batch.batch)?;
             return self.decode(values, batch, k);
         }

@@ -47,17 +47,12 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let m = model.take().unwrap();
             assert!(enc.load(&m));
-            let f = enc.forward(&maps).unwrap();
             let k = enc.features();
-            let mut feats = Vec::with_capacity(batch * PAST * (k + SCALARS));
-            for (e, s) in f.chunks_exact(k).zip(scal.chunks_exact(SCALARS)) {
-                feats.extend_from_slice(e);
-                feats.extend_from_slice(s);
-            }
+            let feats = pia_model::step_features(&enc.forward(&maps).unwrap(), k, &scal);
             let x = Tensor::<3>::from_data(TensorData::new(feats, [batch, PAST, k + SCALARS]), &device).require_grad();
             let t = Tensor::<3>::from_data(TensorData::new(target.clone(), [batch, HORIZON, 2]), &device);
             let loss = (m.forward_features(x.clone()) - t).powf_scalar(2.0).mean();
-            let (grads, _) = encoder_grads(&m, &enc, &x, loss.backward(), &Device::flex()).unwrap();
+            let grads = encoder_grads(&m, &enc, &x, loss.backward(), &Device::flex()).unwrap();
             model = Some(optim.step(1e-3, m, grads));
         })
     });

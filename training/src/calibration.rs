@@ -7,7 +7,7 @@
 //! with two degrees of freedom), so the truth lies inside the `p` region when
 //! `d² ≤ −2 ln(1 − p)`; inside the 90 % region when `d² ≤ 4.605`.
 
-use pia_model::{HORIZON, Prediction, Predictor, ResidualCovarianceFit, StepCovariance};
+use pia_model::{Calibrated, HORIZON, Prediction, Predictor, ResidualCovarianceFit, StepCovariance};
 use serde::{Deserialize, Serialize};
 
 use crate::error::TrainError;
@@ -128,6 +128,26 @@ pub fn fit_covariance(
         fit.add(&predictor.predict(&buf.view(src.map_cells()))?, &buf.targets)?;
     }
     Ok(fit.finish(0.01)?)
+}
+
+/// Each of `points` as a Gaussian per step ([`Calibrated`]) with the covariance of
+/// its residuals on the validation split (volunteers neither trained on nor tested),
+/// or on the training split for a set without one; never on `evaluated`, the split
+/// the result will be judged on. `None` when neither split has windows.
+pub fn calibrate<'a>(
+    src: &dyn WindowSource,
+    evaluated: Split,
+    points: &[&'a dyn Predictor],
+    batch: usize,
+) -> Result<Option<Vec<Calibrated<'a>>>, TrainError> {
+    let Some(on) = [Split::Val, Split::Train].into_iter().find(|s| *s != evaluated && !src.indices(*s).is_empty()) else {
+        return Ok(None);
+    };
+    let calibrated = points
+        .iter()
+        .map(|p| Ok(Calibrated::new(*p, fit_covariance(src, on, *p, batch)?)?))
+        .collect::<Result<Vec<_>, TrainError>>()?;
+    Ok(Some(calibrated))
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@ mod metrics;
 mod source;
 mod train;
 
-pub use calibration::{Calibration, CalibrationAccumulator, LEVELS, fit_covariance, mahalanobis2};
+pub use calibration::{Calibration, CalibrationAccumulator, LEVELS, calibrate, fit_covariance, mahalanobis2};
 pub use encoder::{CpuEncoder, EncoderGrads};
 pub use error::TrainError;
 pub use evaluate::{Evaluation, PredictorEval, evaluate};

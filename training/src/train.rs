@@ -238,13 +238,8 @@ fn forward(
     if !enc.load(model) {
         return Err(TrainError::Data("the encoder's convolutions changed shape during training".into()));
     }
-    let enc_out = enc.forward(view.maps)?;
     let c = enc.features();
-    let mut feats = Vec::with_capacity(view.batch * pia_model::PAST * (c + SCALARS));
-    for (e, s) in enc_out.chunks_exact(c).zip(view.scalars.chunks_exact(SCALARS)) {
-        feats.extend_from_slice(e);
-        feats.extend_from_slice(s);
-    }
+    let feats = pia_model::step_features(&enc.forward(view.maps)?, c, view.scalars);
     let x = Tensor::<3>::from_data(TensorData::new(feats, [view.batch, pia_model::PAST, c + SCALARS]), ad).require_grad();
     Ok((model.forward_features(x.clone()), Some(x)))
 }
@@ -257,7 +252,7 @@ pub fn encoder_grads(
     features: &Tensor<3>,
     mut grads: burn::tensor::Gradients,
     device: &Device,
-) -> Result<(GradientsParams, EncoderGrads), TrainError> {
+) -> Result<GradientsParams, TrainError> {
     let g =
         features.grad_remove(&mut grads).ok_or_else(|| TrainError::Data("no gradient reached the encoded features".into()))?;
     let g: Vec<f32> =
@@ -265,15 +260,15 @@ pub fn encoder_grads(
     let mut params = GradientsParams::from_grads(grads, model);
     let c = encoder.features();
     let g_feat: Vec<f32> = g.chunks_exact(c + SCALARS).flat_map(|row| row[..c].iter().copied()).collect();
-    let enc = encoder.backward(&g_feat)?;
-    for (l, conv) in model.convolutions().into_iter().enumerate() {
+    let EncoderGrads { weight, bias } = encoder.backward(&g_feat)?;
+    for ((conv, w), b) in model.convolutions().into_iter().zip(weight).zip(bias) {
         let dims = conv.weight.val().dims();
-        params.register(conv.weight.id, Tensor::<4>::from_data(TensorData::new(enc.weight[l].clone(), dims), device));
-        if let Some(b) = &conv.bias {
-            params.register(b.id, Tensor::<1>::from_data(TensorData::new(enc.bias[l].clone(), [dims[0]]), device));
+        params.register(conv.weight.id, Tensor::<4>::from_data(TensorData::new(w, dims), device));
+        if let Some(p) = &conv.bias {
+            params.register(p.id, Tensor::<1>::from_data(TensorData::new(b, [dims[0]]), device));
         }
     }
-    Ok((params, enc))
+    Ok(params)
 }
 
 /// Trains on `src` and writes the artifact (the best epoch) into `out`; with
@@ -380,7 +375,7 @@ pub fn train(
             loss_sum += l;
             batches += 1;
             let grads = match (encoder.as_ref(), features) {
-                (Some(enc), Some(x)) => encoder_grads(&model, enc, &x, loss.backward(), device)?.0,
+                (Some(enc), Some(x)) => encoder_grads(&model, enc, &x, loss.backward(), device)?,
                 _ => GradientsParams::from_grads(loss.backward(), &model),
             };
             model = optim.step(cfg.learning_rate, model, grads);

@@ -96,17 +96,12 @@ fn check(cfg: CnnLstmConfig, batch: usize, seed: u64) {
     for isa in Isa::available() {
         let mut enc = CpuEncoder::from_model(&model, cells).expect("the kernels take this encoder").with_isa(isa);
         let c = enc.features();
-        let feats = enc.forward(&m).unwrap();
-        let mut x = Vec::new();
-        for (e, s) in feats.chunks_exact(c).zip(scalars.chunks_exact(SCALARS)) {
-            x.extend_from_slice(e);
-            x.extend_from_slice(s);
-        }
+        let x = pia_model::step_features(&enc.forward(&m).unwrap(), c, &scalars);
         let x = Tensor::<3>::from_data(TensorData::new(x, [batch, PAST, c + SCALARS]), &ad).require_grad();
         let ours_loss = loss(model.forward_features(x.clone()), &target, &ad);
         let value = ours_loss.clone().into_scalar::<f32>();
         assert!((value - stock_value).abs() <= 1e-5 * (1.0 + stock_value.abs()), "{isa:?}: loss {value} vs {stock_value}");
-        let (ours, _) = encoder_grads(&model, &enc, &x, ours_loss.backward(), &Device::flex()).unwrap();
+        let ours = encoder_grads(&model, &enc, &x, ours_loss.backward(), &Device::flex()).unwrap();
         assert_eq!(ours.len(), ids.0.len(), "{isa:?}: a gradient for every parameter");
         for &(id, rank) in &ids.0 {
             let want = grad_of(&stock, id, rank).expect("stock gradient");
