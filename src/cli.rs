@@ -138,11 +138,13 @@ pub enum Command {
         /// gradients up to float rounding; for comparison. Other devices always do.
         #[arg(long)]
         burn_autodiff: bool,
-        /// Also predict each step's force covariance (an uncertainty head, trained
-        /// with the Gaussian negative log-likelihood). Experimental: on the quick
-        /// start's data it cost the point forecast 40 % at 1 s (README, Calibration).
+        /// Train a point model only, without the uncertainty head (each step's force
+        /// covariance, trained with the Gaussian negative log-likelihood on the
+        /// trunk's detached features and calibrated on the validation split). Without
+        /// the head, served predictions carry no covariance and `pia control
+        /// --condition ask` never asks.
         #[arg(long)]
-        uncertainty: bool,
+        no_uncertainty: bool,
         /// Continue from OUT/checkpoint after an interruption.
         #[arg(long)]
         resume: bool,
@@ -391,20 +393,20 @@ pub fn run(cli: Cli) -> Result<()> {
             predict_velocity,
             residual,
             burn_autodiff,
-            uncertainty,
+            no_uncertainty,
             resume,
             device,
         } => {
             let mut cfg = match config {
                 Some(p) => {
                     let text = pia_files::read_text(&p, pia_files::Kind::Config)?;
-                    let defaults = pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new());
+                    let defaults = pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new().with_uncertainty(true));
                     pia_model::config_with_defaults(&text, &defaults).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?
                 }
-                None => pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new()),
+                None => pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new().with_uncertainty(true)),
             };
-            if uncertainty {
-                cfg.model.uncertainty = true;
+            if no_uncertainty {
+                cfg.model.uncertainty = false;
             }
             if let Some(v) = epochs {
                 cfg.epochs = v;

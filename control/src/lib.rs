@@ -24,6 +24,7 @@
 //! assert_eq!(NodeConfig::default().condition, Condition::Baseline);
 //! ```
 
+pub mod ask;
 mod node;
 mod step;
 

@@ -9,9 +9,12 @@ use pia_forcemodel::{
     OccupancyView, Params, Pose2, Scan, Vec2,
 };
 use pia_msgs::{
-    ButtonCommand, ForcePrediction, LaserScan, OccupancyGrid, Odometry, PoseStamped, Twist, Vector3 as RosVector3, WrenchStamped,
+    ButtonCommand, ForcePrediction, Header, IntentionRequest, LaserScan, OccupancyGrid, Odometry, PoseStamped, Twist,
+    Vector3 as RosVector3, WrenchStamped,
 };
 use serde::{Deserialize, Serialize};
+
+use crate::ask::{AskSettings, Asker};
 
 /// What the controller merges (the paper's round 2, Sec. 5.3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default, PartialOrd, Ord)]
@@ -26,20 +29,29 @@ pub enum Condition {
     Buttons,
     /// Both: the predictor first, the explicit route choice overriding after a second.
     Both,
+    /// Both, and the robot asks the person (a `pia_msgs/IntentionRequest`) near a
+    /// decision point when the prediction cannot tell which route they want (issue 19).
+    Ask,
 }
 
 impl Condition {
     /// Every condition in the paper's order.
-    pub const ALL: [Condition; 4] = [Condition::Baseline, Condition::Predictor, Condition::Buttons, Condition::Both];
+    pub const ALL: [Condition; 5] =
+        [Condition::Baseline, Condition::Predictor, Condition::Buttons, Condition::Both, Condition::Ask];
 
     /// True if the predictor's output is merged.
     pub fn uses_predictor(&self) -> bool {
-        matches!(self, Condition::Predictor | Condition::Both)
+        matches!(self, Condition::Predictor | Condition::Both | Condition::Ask)
+    }
+
+    /// True if the robot asks when the prediction cannot tell the route.
+    pub fn asks(&self) -> bool {
+        matches!(self, Condition::Ask)
     }
 
     /// True if button presses are merged.
     pub fn uses_buttons(&self) -> bool {
-        matches!(self, Condition::Buttons | Condition::Both)
+        matches!(self, Condition::Buttons | Condition::Both | Condition::Ask)
     }
 
     /// The snake_case name.
@@ -49,6 +61,7 @@ impl Condition {
             Condition::Predictor => "predictor",
             Condition::Buttons => "buttons",
             Condition::Both => "both",
+            Condition::Ask => "ask",
         }
     }
 }
@@ -61,7 +74,7 @@ impl fmt::Display for Condition {
 
 /// An unknown condition name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown condition {0:?}: expected baseline, predictor, buttons or both")]
+#[error("unknown condition {0:?}: expected baseline, predictor, buttons, both or ask")]
 pub struct UnknownCondition(pub String);
 
 impl FromStr for Condition {
@@ -123,6 +136,13 @@ pub struct NodeConfig {
     pub future_tolerance_s: f64,
     /// Frame names.
     pub frames: FrameIds,
+    /// With `ask`: the robot asks when the most likely route's probability under the
+    /// prediction is below `1 − ask_threshold` (in [0, 1); 0 asks unless certain).
+    pub ask_threshold: f64,
+    /// With `ask`: it asks only within this distance of a decision point ahead [m].
+    pub ask_radius_m: f64,
+    /// With `ask`: how long it waits for an answer [s].
+    pub ask_deadline_s: f64,
 }
 
 impl Default for NodeConfig {
@@ -137,6 +157,9 @@ impl Default for NodeConfig {
             laser_mount: pia_forcemodel::TIAGO.laser_mount,
             future_tolerance_s: 0.5,
             frames: FrameIds::default(),
+            ask_threshold: 0.3,
+            ask_radius_m: 2.5,
+            ask_deadline_s: 3.0,
         }
     }
 }
@@ -153,6 +176,8 @@ impl NodeConfig {
             ("prediction_max_age_s", self.prediction_max_age_s),
             ("hint_distance_m", self.hint_distance_m),
             ("future_tolerance_s", self.future_tolerance_s),
+            ("ask_radius_m", self.ask_radius_m),
+            ("ask_deadline_s", self.ask_deadline_s),
         ];
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -163,6 +188,9 @@ impl NodeConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(NodeConfigError { field, reason: format!("{v} must be finite and at least 0") });
             }
+        }
+        if !(0.0..1.0).contains(&self.ask_threshold) {
+            return Err(NodeConfigError { field: "ask_threshold", reason: format!("{} must be in [0, 1)", self.ask_threshold) });
         }
         if self.laser_mount.iter().any(|v| !v.is_finite()) {
             return Err(NodeConfigError { field: "laser_mount", reason: "not finite".into() });
@@ -331,6 +359,25 @@ pub struct NodeCounters {
     /// Maps taken from ROS (`on_map`).
     #[serde(default)]
     pub maps: u64,
+    /// Intention requests made (`ask`).
+    #[serde(default)]
+    pub requests: u64,
+    /// Requests answered before their deadline.
+    #[serde(default)]
+    pub answered: u64,
+    /// Requests answered after their deadline.
+    #[serde(default)]
+    pub late_answers: u64,
+    /// Requests whose deadline passed unanswered (answered late, or never).
+    #[serde(default)]
+    pub lapsed: u64,
+    /// Answers that chose the route the prediction found most likely (the request
+    /// was not needed).
+    #[serde(default)]
+    pub unneeded: u64,
+    /// Presses that name a request never made, or one already answered.
+    #[serde(default)]
+    pub stray_replies: u64,
 }
 
 /// One tick's result.
@@ -344,6 +391,8 @@ pub struct TickOutput {
     pub fallback: Option<Fallback>,
     /// The planner hint used this tick, if any.
     pub hint: Option<Vec2>,
+    /// The question to put to the person this tick (`ask`), if any.
+    pub request: Option<IntentionRequest>,
 }
 
 /// The controller node.
@@ -366,6 +415,7 @@ pub struct ControlNode {
     clock: Option<f64>,
     /// Per sensor (scan, odom): how far ahead its last refused message was, and when.
     refused_ahead: [Option<(f64, f64)>; 2],
+    asker: Asker,
 }
 
 /// The sensors whose loss stops the base, for the clock-ahead diagnostic.
@@ -406,6 +456,7 @@ impl ControlNode {
             counters: NodeCounters::default(),
             clock: None,
             refused_ahead: [None; 2],
+            asker: Asker::default(),
         }
     }
 
@@ -664,6 +715,9 @@ impl ControlNode {
         if matches!(button, Button::Left | Button::Middle | Button::Right) {
             self.route_pressed_at = Some(pressed_at);
         }
+        if msg.in_reply_to != 0 {
+            self.asker.on_reply(msg.in_reply_to, button, pressed_at, &mut self.counters);
+        }
         self.buttons.push(ButtonPress { button, validity_s });
         Ok(())
     }
@@ -683,7 +737,7 @@ impl ControlNode {
     }
 
     fn zero(&mut self, fallback: Fallback) -> TickOutput {
-        TickOutput { twist: Twist::default(), diagnostics: None, fallback: Some(fallback), hint: None }
+        TickOutput { twist: Twist::default(), diagnostics: None, fallback: Some(fallback), hint: None, request: None }
     }
 
     /// The planner hint from the newest prediction, if it may be used now.
@@ -705,7 +759,7 @@ impl ControlNode {
             return (None, Some(Fallback::StalePrediction { age_s: age }));
         }
         // With both systems, the explicit route choice overrides after its first second.
-        if self.cfg.condition == Condition::Both
+        if matches!(self.cfg.condition, Condition::Both | Condition::Ask)
             && let Some(tp) = self.route_pressed_at
             && now - tp >= self.cfg.explicit_override_s
             && self.route_in_force()
@@ -782,9 +836,36 @@ impl ControlNode {
         };
         let (cmd, diag) = self.controller.step(&inputs, 1.0 / self.controller.params().controller.rate_hz);
         self.last_route_active = diag.intentions.iter().any(|a| matches!(a.effect, Effect::Route { .. }));
+        let request = self.ask(now, &pose, fallback.is_none());
         let mut twist = Twist::default();
         twist.linear.x = cmd.linear;
         twist.angular.z = cmd.angular;
-        TickOutput { twist, diagnostics: Some(diag), fallback, hint }
+        TickOutput { twist, diagnostics: Some(diag), fallback, hint, request }
+    }
+
+    /// The question to ask now (`ask`): only on a fresh prediction from a live
+    /// predictor (`prediction_ok`), with the map's decision points.
+    fn ask(&mut self, now: f64, pose: &Pose2, prediction_ok: bool) -> Option<IntentionRequest> {
+        if !self.cfg.condition.asks() {
+            return None;
+        }
+        self.asker.expire(now, &mut self.counters);
+        let (Some(map), Some((_, pred))) = (self.controller.map(), &self.prediction) else { return None };
+        if !prediction_ok {
+            return None;
+        }
+        let settings = AskSettings {
+            threshold: self.cfg.ask_threshold,
+            radius_m: self.cfg.ask_radius_m,
+            deadline_s: self.cfg.ask_deadline_s,
+            min_force_n: self.cfg.hint_min_force_n,
+        };
+        let world = pred.header.frame_id == self.cfg.frames.map;
+        let header = Header::new(pia_msgs::Time::from_secs_f64(now).unwrap_or_default(), self.cfg.frames.base.clone());
+        let request = self.asker.consider(now, pose, map, pred, world, self.last_route_active, &settings, header);
+        if request.is_some() {
+            self.counters.requests += 1;
+        }
+        request
     }
 }

@@ -288,6 +288,7 @@ impl<W: Write + Seek> Recorder<W> {
             RunMessage::Goal(m) | RunMessage::HumanPose(m) | RunMessage::RobotPose(m) => self.write(&topic, log_time_ns, m),
             RunMessage::Buttons(m) => self.write(&topic, log_time_ns, m),
             RunMessage::Prediction(m) => self.write(&topic, log_time_ns, m),
+            RunMessage::Request(m) => self.write(&topic, log_time_ns, m),
             RunMessage::RunInfo(m) => self.write(&topic, log_time_ns, m),
             RunMessage::Diagnostics(m) => self.write(&topic, log_time_ns, m),
             RunMessage::Other { .. } => {

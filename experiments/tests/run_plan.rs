@@ -33,6 +33,7 @@ fn tiny_model(dir: &Path) {
         },
         map_cells: 20,
         residual: pia_model::ResidualBase::Persistence,
+        covariance_scale: None,
         notes: serde_json::Value::Null,
     };
     Artifact::save(dir, &model, &cfg, &meta, None).unwrap();

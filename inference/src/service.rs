@@ -839,5 +839,13 @@ pub fn to_message(p: &Prediction, stamp_ns: u64, model_id: &str, inference_ms: f
         velocity_angular: va,
         model_id: model_id.to_string(),
         inference_time_ms: inference_ms,
+        covariance_xx: component(p, 0),
+        covariance_xy: component(p, 1),
+        covariance_yy: component(p, 2),
     }
+}
+
+/// One component of the prediction's covariance per step (empty without one).
+fn component(p: &Prediction, i: usize) -> Vec<f32> {
+    p.covariance.iter().flat_map(|c| c.iter().map(move |s| s[i])).collect()
 }

@@ -39,6 +39,11 @@ pub struct ArtifactMeta {
     /// What the network's output is a residual over (absent in version 1: persistence).
     #[serde(default)]
     pub residual: ResidualBase,
+    /// The factor per horizon step that the uncertainty head's covariances are
+    /// multiplied by, fitted after training on the training and validation splits so
+    /// that the 90 % region holds 90 % of them (`CoverageScaleFit`); absent: none (1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub covariance_scale: Option<crate::StepScale>,
     /// Anything else worth keeping (training summary, dataset manifest digest).
     #[serde(default)]
     pub notes: serde_json::Value,
@@ -81,6 +86,7 @@ impl Artifact {
             normalisation: norm.clone(),
             map_cells: config.map_cells,
             residual: ResidualBase::Persistence,
+            covariance_scale: None,
             notes: serde_json::Value::Null,
         };
         let predictor = CnnLstmPredictor::new(config.init(device), config.map_cells, norm, device.clone());
@@ -158,6 +164,9 @@ impl Artifact {
                 .clone()
                 .ok_or_else(|| err(dir, "the network predicts residuals over the linear model, and linear.json is missing"))?;
             predictor = predictor.with_linear_base(base)?;
+        }
+        if let Some(scale) = meta.covariance_scale {
+            predictor = predictor.with_covariance_scale(scale).map_err(|e| err(dir, format!("artifact.json: {e}")))?;
         }
         Ok(Self { meta, config, predictor, linear })
     }

@@ -9,6 +9,110 @@ use crate::predictor::{HORIZON, Prediction, Predictor, WindowBatch};
 /// A covariance per horizon step, `[xx, xy, yy]` [N²].
 pub type StepCovariance = [[f32; 3]; HORIZON];
 
+/// A factor per horizon step that a covariance is multiplied by.
+pub type StepScale = [f32; HORIZON];
+
+/// The squared Mahalanobis distance bound of the `p` region of a 2-D Gaussian
+/// (χ² with two degrees of freedom): `−2 ln(1 − p)`; 4.605 for 90 %.
+pub fn region_bound(p: f64) -> f64 {
+    -2.0 * (1.0 - p).ln()
+}
+
+/// `d²` and `ln det` of error `e` under covariance `[xx, xy, yy]`; `None` when the
+/// covariance is not positive definite or a value is not finite.
+pub fn mahalanobis2(e: [f64; 2], c: [f32; 3]) -> Option<(f64, f64)> {
+    let [xx, xy, yy] = c.map(f64::from);
+    let det = xx * yy - xy * xy;
+    if !(xx > 0.0 && yy > 0.0 && det > 0.0 && det.is_finite() && e.iter().all(|v| v.is_finite())) {
+        return None;
+    }
+    let d2 = (yy * e[0] * e[0] - 2.0 * xy * e[0] * e[1] + xx * e[1] * e[1]) / det;
+    Some((d2, det.ln()))
+}
+
+/// Multiplies each step's covariance by its factor.
+pub fn scale_covariance(cov: &mut StepCovariance, scale: &StepScale) {
+    for (c, s) in cov.iter_mut().zip(scale) {
+        for v in c.iter_mut() {
+            *v *= s;
+        }
+    }
+}
+
+/// Fits the factor per step that makes a predictor's `level` regions hold exactly
+/// that fraction of held-out windows (split conformal calibration of the region's
+/// size; the shape and the window-to-window spread of each covariance stay the
+/// predictor's own). With `d²` the squared Mahalanobis distance of each truth under
+/// its predicted covariance, the factor is the `⌈(n + 1)·level⌉`-th smallest `d²`
+/// over the χ² bound of `level`.
+#[derive(Debug, Clone, Default)]
+pub struct CoverageScaleFit {
+    d2: [Vec<f64>; HORIZON],
+    skipped: usize,
+}
+
+impl CoverageScaleFit {
+    /// Adds predictions and their targets `B × 10 × 2` [N]. A prediction without a
+    /// usable covariance (none, or not positive definite at a step), or a target
+    /// that is not finite, is skipped and counted.
+    pub fn add(&mut self, preds: &[Prediction], targets: &[f32]) -> Result<(), ModelError> {
+        if targets.len() != preds.len() * HORIZON * 2 {
+            return Err(ModelError::Shape(format!(
+                "{} target values for {} predictions (expected {})",
+                targets.len(),
+                preds.len(),
+                preds.len() * HORIZON * 2
+            )));
+        }
+        for (i, p) in preds.iter().enumerate() {
+            let Some(cov) = &p.covariance else {
+                self.skipped += 1;
+                continue;
+            };
+            let t = &targets[i * HORIZON * 2..(i + 1) * HORIZON * 2];
+            let steps: Option<Vec<f64>> = (0..HORIZON)
+                .map(|k| {
+                    let e = [0, 1].map(|d| f64::from(t[k * 2 + d]) - f64::from(p.force[k][d]));
+                    mahalanobis2(e, cov[k]).map(|(d2, _)| d2)
+                })
+                .collect();
+            match steps {
+                Some(steps) => self.d2.iter_mut().zip(steps).for_each(|(v, d2)| v.push(d2)),
+                None => self.skipped += 1,
+            }
+        }
+        Ok(())
+    }
+
+    /// Windows that gave a distance at every step.
+    pub fn windows(&self) -> usize {
+        self.d2[0].len()
+    }
+
+    /// Windows skipped (no usable covariance or truth).
+    pub fn skipped(&self) -> usize {
+        self.skipped
+    }
+
+    /// The factor per step for regions of probability `level` (in (0, 1)); an error
+    /// with no windows. A factor is at least 1e-6, so a predictor exact on these
+    /// windows still gives a proper density.
+    pub fn finish(&self, level: f64) -> Result<StepScale, ModelError> {
+        let n = self.windows();
+        if n == 0 || !(level > 0.0 && level < 1.0) {
+            return Err(ModelError::Shape(format!("no windows (or level {level} outside (0, 1)) to fit a covariance scale on")));
+        }
+        let rank = (((n + 1) as f64 * level).ceil() as usize).clamp(1, n) - 1;
+        let mut out = [1.0f32; HORIZON];
+        for (o, d2) in out.iter_mut().zip(&self.d2) {
+            let mut v = d2.clone();
+            v.sort_unstable_by(f64::total_cmp);
+            *o = ((v[rank] / region_bound(level)) as f32).max(1e-6);
+        }
+        Ok(out)
+    }
+}
+
 /// True if `[xx, xy, yy]` is a finite, positive definite 2 × 2 covariance.
 pub fn positive_definite(c: [f32; 3]) -> bool {
     let [xx, xy, yy] = c.map(f64::from);
@@ -118,6 +222,42 @@ impl ResidualCovarianceFit {
 mod tests {
     use super::*;
     use crate::Persistence;
+
+    #[test]
+    fn the_coverage_scale_is_the_conformal_quantile_over_the_bound() {
+        // Unit covariance, errors (r, 0) for r = 1..=9 at step k scaled by (k + 1):
+        // d² = r² (k + 1)². With n = 9 and level 0.8, rank ⌈10 · 0.8⌉ = 8 → d² = 64 (k + 1)².
+        let preds: Vec<Prediction> = (0..9)
+            .map(|_| Prediction { force: [[0.0, 0.0]; HORIZON], velocity: None, covariance: Some([[1.0, 0.0, 1.0]; HORIZON]) })
+            .collect();
+        let targets: Vec<f32> = (1..=9).flat_map(|r| (0..HORIZON).flat_map(move |k| [r as f32 * (k + 1) as f32, 0.0])).collect();
+        let mut fit = CoverageScaleFit::default();
+        fit.add(&preds, &targets).unwrap();
+        // A window without a covariance and one that is not positive definite: skipped, counted.
+        let none = Prediction { force: [[0.0; 2]; HORIZON], velocity: None, covariance: None };
+        let singular = Prediction { covariance: Some([[1.0, 1.0, 1.0]; HORIZON]), ..none.clone() };
+        fit.add(&[none, singular], &targets[..HORIZON * 4]).unwrap();
+        assert_eq!((fit.windows(), fit.skipped()), (9, 2));
+        let scale = fit.finish(0.8).unwrap();
+        for (k, s) in scale.iter().enumerate() {
+            let want = 64.0 * ((k + 1) as f64).powi(2) / region_bound(0.8);
+            assert!((f64::from(*s) - want).abs() < 1e-3 * want, "step {k}: {s} vs {want}");
+        }
+        // Scaled, exactly 8 of the 9 windows lie inside the 80 % region at every step.
+        for k in 0..HORIZON {
+            let mut c = [[1.0, 0.0, 1.0]; HORIZON];
+            scale_covariance(&mut c, &scale);
+            let inside = (1..=9)
+                .filter(|r| {
+                    let e = [f64::from(*r) * (k + 1) as f64, 0.0];
+                    mahalanobis2(e, c[k]).unwrap().0 <= region_bound(0.8) * (1.0 + 1e-6)
+                })
+                .count();
+            assert_eq!(inside, 8, "step {k}");
+        }
+        assert!(fit.finish(1.0).is_err() && CoverageScaleFit::default().finish(0.9).is_err());
+        assert!(fit.add(&preds, &targets[..3]).is_err());
+    }
 
     #[test]
     fn the_fit_is_the_residuals_second_moment_and_the_wrapper_attaches_it() {

@@ -86,6 +86,14 @@ impl OutputLayout {
 /// force's standard deviation), so that a wild output cannot overflow.
 pub const LOG_SCALE_LIMIT: f32 = 7.0;
 
+/// The factor the head's covariance outputs are multiplied by (part of the network:
+/// `ln l11, l21, ln l22 = COVARIANCE_GAIN · (W h + b)`). Those outputs learn from
+/// the trunk's features detached, through the head's weights alone, and start at
+/// zero; Adam moves each weight about the learning rate per step, so without a gain
+/// the demo's 512 steps moved a log-scale by at most 0.26 (measured: coverage
+/// 0.98–0.998 at 90 %, the covariance never left its start).
+pub const COVARIANCE_GAIN: f32 = 10.0;
+
 /// `l21` is clamped to ± this × `l22`: the correlation stays within ±0.999, so the
 /// covariance is positive definite in `f32` too (no cancellation in its determinant).
 pub const CORRELATION_LIMIT: f32 = 22.0;
@@ -181,7 +189,19 @@ impl CnnLstm {
             c = f * c + i * gg;
             h = o * tanh(c.clone());
         }
-        self.head.forward(h).reshape([b, self.horizon, self.per_step])
+        let out = self.head.forward(h.clone()).reshape([b, self.horizon, self.per_step]);
+        match self.layout().cholesky_at() {
+            None => out,
+            // The covariance's columns read the trunk's features detached: its
+            // likelihood shapes its own weights, never the features the point forecast
+            // is made from (measured: with the trunk shared, the quick start's model
+            // lost 40 % at 1 s). At inference the two are the same numbers.
+            Some(c) => {
+                let cov = self.head.forward(h.detach()).reshape([b, self.horizon, self.per_step]).slice(s![.., .., c..c + 3]);
+                let cov = cov.mul_scalar(COVARIANCE_GAIN);
+                Tensor::cat(vec![out.slice(s![.., .., 0..c]), cov], 2)
+            }
+        }
     }
 
     /// The whole window: maps `[B, T, H, W]` and scalars `[B, T, S]` → `[B, horizon, per_step]`
@@ -207,6 +227,15 @@ impl CnnLstm {
     /// read their weights and write their gradients).
     pub fn convolutions(&self) -> [&Conv2d; 3] {
         [&self.conv1, &self.conv2, &self.conv3]
+    }
+
+    /// The factor each of the head's outputs is multiplied by, in the order of
+    /// its `horizon × per_step` outputs ([`COVARIANCE_GAIN`] on the covariance's).
+    pub fn head_gains(&self) -> Vec<f32> {
+        let c = self.layout().cholesky_at();
+        (0..self.horizon * self.per_step)
+            .map(|o| if c.is_some_and(|c| (c..c + 3).contains(&(o % self.per_step))) { COVARIANCE_GAIN } else { 1.0 })
+            .collect()
     }
 
     /// The head's output layout.

@@ -105,7 +105,17 @@ impl CpuCnnLstm {
         let bias_row = c1.b.repeat(s1);
         let gates_x = pack_dense(&model.gates_x)?;
         let gates_h = pack_dense(&model.gates_h)?;
-        let head = pack_dense(&model.head)?;
+        let mut head = pack_dense(&model.head)?;
+        // The covariance outputs' gain, folded into their weights and biases once.
+        for (o, g) in model.head_gains().into_iter().enumerate().filter(|(_, g)| *g != 1.0) {
+            if o >= head.d_out {
+                return None;
+            }
+            head.b[o] *= g;
+            for i in 0..head.d_in {
+                head.w[i * head.d_out_pad + o] *= g;
+            }
+        }
         let hidden = model.hidden;
         if cells == 0
             || gates_x.d_in != c3.cout + crate::SCALARS
@@ -480,6 +490,8 @@ mod tests {
             CnnLstmConfig::new().with_map_cells(21).with_kernels([3, 3, 3]),
             // Widths that are not multiples of the SIMD width, a velocity head.
             CnnLstmConfig::new().with_map_cells(20).with_channels([6, 12, 20]).with_hidden(30).with_predict_velocity(true),
+            // The uncertainty head: its covariance outputs carry COVARIANCE_GAIN.
+            CnnLstmConfig::new().with_map_cells(20).with_uncertainty(true).with_predict_velocity(true),
         ];
         for cfg in configs {
             let cells = cfg.map_cells;

@@ -23,8 +23,13 @@ mod predictor;
 
 pub use artifact::{ARTIFACT_VERSION, Artifact, ArtifactMeta, Normalisation, config_with_defaults};
 pub use baselines::{LINEAR_FEATURES, LinearAr, LinearArFit, Persistence};
-pub use calibrated::{Calibrated, ResidualCovarianceFit, StepCovariance, positive_definite};
-pub use cnn_lstm::{CORRELATION_LIMIT, CnnLstm, CnnLstmConfig, LOG_SCALE_LIMIT, OutputLayout, cholesky_covariance};
+pub use calibrated::{
+    Calibrated, CoverageScaleFit, ResidualCovarianceFit, StepCovariance, StepScale, mahalanobis2, positive_definite,
+    region_bound, scale_covariance,
+};
+pub use cnn_lstm::{
+    CORRELATION_LIMIT, COVARIANCE_GAIN, CnnLstm, CnnLstmConfig, LOG_SCALE_LIMIT, OutputLayout, cholesky_covariance,
+};
 pub use cpu::CpuCnnLstm;
 pub use error::ModelError;
 pub use predictor::{

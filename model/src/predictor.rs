@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::artifact::Normalisation;
 use crate::baselines::LinearAr;
+use crate::calibrated::StepScale;
 use crate::cnn_lstm::{CnnLstm, OutputLayout, cholesky_covariance};
 use crate::cpu::CpuCnnLstm;
 use crate::error::ModelError;
@@ -129,13 +130,14 @@ pub struct CnnLstmPredictor {
     device: Device,
     cpu: Option<Arc<CpuCnnLstm>>,
     base: Option<Arc<LinearAr>>,
+    covariance_scale: Option<StepScale>,
 }
 
 impl CnnLstmPredictor {
     /// Wraps a network trained with `norm` for grids of `map_cells × map_cells`.
     pub fn new(model: CnnLstm, map_cells: usize, norm: Normalisation, device: Device) -> Self {
         let cpu = (device == Device::flex()).then(|| CpuCnnLstm::from_model(&model, map_cells)).flatten().map(Arc::new);
-        Self { model, norm, device, cpu, base: None }
+        Self { model, norm, device, cpu, base: None, covariance_scale: None }
     }
 
     /// The network's force output becomes a residual over `linear`
@@ -145,6 +147,27 @@ impl CnnLstmPredictor {
         linear.check()?;
         self.base = Some(Arc::new(linear));
         Ok(self)
+    }
+
+    /// Every predicted covariance multiplied by its step's factor (the calibration fitted
+    /// on held-out windows, [`crate::CoverageScaleFit`]); factors must be finite and > 0.
+    pub fn with_covariance_scale(mut self, scale: StepScale) -> Result<Self, ModelError> {
+        if let Some(k) = scale.iter().position(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(ModelError::Shape(format!("covariance scale at step {} is {}", k + 1, scale[k])));
+        }
+        self.covariance_scale = Some(scale);
+        Ok(self)
+    }
+
+    /// The same predictor with the head's covariances as they come (no scale).
+    pub fn without_covariance_scale(mut self) -> Self {
+        self.covariance_scale = None;
+        self
+    }
+
+    /// The covariance's calibration factors per step, if any.
+    pub fn covariance_scale(&self) -> Option<&StepScale> {
+        self.covariance_scale.as_ref()
     }
 
     /// What the force output is a residual over.
@@ -164,6 +187,11 @@ impl CnnLstmPredictor {
             )));
         }
         let mut preds = decode_output(out, batch, per_step, &self.norm);
+        if let Some(scale) = &self.covariance_scale {
+            for c in preds.iter_mut().filter_map(|p| p.covariance.as_mut()) {
+                crate::calibrated::scale_covariance(c, scale);
+            }
+        }
         if let Some(base) = &self.base {
             // decode_output added the last force; the linear model predicts the whole force.
             for (i, (p, b)) in preds.iter_mut().zip(base.predict(batch)?).enumerate() {
@@ -520,6 +548,7 @@ mod tests {
             normalisation: norm(),
             map_cells: 20,
             residual: ResidualBase::Persistence,
+            covariance_scale: None,
             notes: serde_json::Value::Null,
         };
         Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();

@@ -16,3 +16,6 @@ uint8 command
 float32 validity_s
 # Where the command came from, e.g. "handle".
 string source
+# The IntentionRequest.id this press answers; 0 when unsolicited. (Added after
+# `source`: a message recorded without it reads as 0.)
+uint32 in_reply_to

@@ -240,6 +240,7 @@ topics! {
     goal = "/pia/goal": "the goal (`geometry_msgs/PoseStamped`).";
     buttons = "/pia/buttons": "the handle's buttons (`pia_msgs/ButtonCommand`).";
     prediction = "/pia/prediction": "the human force prediction (`pia_msgs/ForcePrediction`).";
+    request = "/pia/request": "the robot's questions to the person (`pia_msgs/IntentionRequest`).";
     human_pose = "/pia/human_pose": "the person's pose (`geometry_msgs/PoseStamped`).";
     robot_pose = "/pia/robot_pose": "the robot's pose (`geometry_msgs/PoseStamped`).";
     run_info = "/pia/run_info": "the run metadata (`pia_msgs/RunInfo`).";
@@ -346,7 +347,8 @@ mod tests {
         assert_eq!(t.robot_pose, "/pia/robot_pose");
         assert_eq!(t.run_info, "/pia/run_info");
         assert_eq!(t.diagnostics, "/pia/diagnostics");
-        assert_eq!(t.entries().len(), 14);
+        assert_eq!(t.request, "/pia/request");
+        assert_eq!(t.entries().len(), 15);
     }
 
     #[test]

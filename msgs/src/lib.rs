@@ -63,7 +63,9 @@ pub use geometry_msgs::{
 pub use keys::{KeyError, KeyStyle, Keys, RobotPattern, Topics, topic_to_key};
 pub use message::{MessageSchema, RosMessage, SCHEMA_SEPARATOR};
 pub use nav_msgs::{MapMetaData, OccupancyGrid, Odometry};
-pub use pia_msgs::{Button, ButtonCommand, ButtonError, ForcePrediction, ForcePredictionError, RunInfo};
+pub use pia_msgs::{
+    Button, ButtonCommand, ButtonError, ForcePrediction, ForcePredictionError, IntentionRequest, IntentionRequestError, RunInfo,
+};
 pub use sensor_msgs::LaserScan;
 pub use std_msgs::{Clock, Header, StringMsg};
 pub use tf2_msgs::TFMessage;
@@ -95,5 +97,6 @@ pub const ALL_SCHEMAS: &[&MessageSchema] = &[
     &<TFMessage as RosMessage>::SCHEMA,
     &<ButtonCommand as RosMessage>::SCHEMA,
     &<ForcePrediction as RosMessage>::SCHEMA,
+    &<IntentionRequest as RosMessage>::SCHEMA,
     &<RunInfo as RosMessage>::SCHEMA,
 ];

@@ -20,6 +20,10 @@ pub struct ButtonCommand {
     pub validity_s: f32,
     /// Where the command came from, e.g. `"handle"`.
     pub source: String,
+    /// The [`IntentionRequest::id`] this press answers; 0 when unsolicited (a
+    /// message recorded before the field existed decodes as 0).
+    #[serde(default)]
+    pub in_reply_to: u32,
 }
 
 impl ButtonCommand {
@@ -38,7 +42,12 @@ impl ButtonCommand {
 
     /// A command for `button`.
     pub fn new(header: Header, button: Button, validity_s: f32, source: impl Into<String>) -> Self {
-        ButtonCommand { header, command: button.code(), validity_s, source: source.into() }
+        ButtonCommand { header, command: button.code(), validity_s, source: source.into(), in_reply_to: 0 }
+    }
+
+    /// The same press as the answer to request `id`.
+    pub fn replying_to(self, id: u32) -> Self {
+        ButtonCommand { in_reply_to: id, ..self }
     }
 
     /// The button the `command` code names.
@@ -175,6 +184,16 @@ pub struct ForcePrediction {
     pub model_id: String,
     /// How long the inference took, ms.
     pub inference_time_ms: f32,
+    /// Covariance of the force per step, xx component, N²; empty when the model
+    /// gives none (as in a message recorded before the field existed).
+    #[serde(default)]
+    pub covariance_xx: Vec<f32>,
+    /// Covariance per step, xy component, N².
+    #[serde(default)]
+    pub covariance_xy: Vec<f32>,
+    /// Covariance per step, yy component, N².
+    #[serde(default)]
+    pub covariance_yy: Vec<f32>,
 }
 
 /// Why a [`ForcePrediction`] is not well formed.
@@ -218,6 +237,30 @@ pub enum ForcePredictionError {
         index: usize,
         /// The value found.
         value: f32,
+    },
+    /// The covariance series are not all empty or all `horizon` long.
+    #[error("force prediction covariance has {xx}, {xy} and {yy} values: all empty or all horizon ({horizon}) long")]
+    CovarianceLength {
+        /// Length of `covariance_xx`.
+        xx: usize,
+        /// Length of `covariance_xy`.
+        xy: usize,
+        /// Length of `covariance_yy`.
+        yy: usize,
+        /// The horizon.
+        horizon: u32,
+    },
+    /// A step's covariance is not positive definite.
+    #[error("force prediction covariance at step {index} is not positive definite ([{xx}, {xy}, {yy}] N²)")]
+    NotPositiveDefinite {
+        /// The step.
+        index: usize,
+        /// xx [N²].
+        xx: f32,
+        /// xy [N²].
+        xy: f32,
+        /// yy [N²].
+        yy: f32,
     },
     /// `inference_time_ms` is negative, NaN or infinite.
     #[error("force prediction inference_time_ms {value} is not a finite non-negative number")]
@@ -267,12 +310,114 @@ impl ForcePrediction {
         if !(self.inference_time_ms.is_finite() && self.inference_time_ms >= 0.0) {
             return Err(ForcePredictionError::InvalidInferenceTime { value: self.inference_time_ms });
         }
+        let lens = [self.covariance_xx.len(), self.covariance_xy.len(), self.covariance_yy.len()];
+        if lens != [0; 3] && lens != [expected; 3] {
+            let [xx, xy, yy] = lens;
+            return Err(ForcePredictionError::CovarianceLength { xx, xy, yy, horizon });
+        }
+        for (index, ((&xx, &xy), &yy)) in self.covariance_xx.iter().zip(&self.covariance_xy).zip(&self.covariance_yy).enumerate()
+        {
+            let [a, b, c] = [xx, xy, yy].map(f64::from);
+            if !(a > 0.0 && c > 0.0 && a * c - b * b > 0.0 && (a * c).is_finite() && b.is_finite()) {
+                return Err(ForcePredictionError::NotPositiveDefinite { index, xx, xy, yy });
+            }
+        }
         Ok(())
+    }
+
+    /// The covariance per step as `[xx, xy, yy]` [N²], when it carries one (check
+    /// [`ForcePrediction::validate`] first).
+    pub fn covariance(&self) -> Option<Vec<[f32; 3]>> {
+        (!self.covariance_xx.is_empty()).then(|| {
+            (0..self.covariance_xx.len())
+                .map(|k| {
+                    let at = |v: &[f32]| v.get(k).copied().unwrap_or(f32::NAN);
+                    [at(&self.covariance_xx), at(&self.covariance_xy), at(&self.covariance_yy)]
+                })
+                .collect()
+        })
     }
 
     /// Whether the prediction carries velocities.
     pub fn has_velocities(&self) -> bool {
         !self.velocity_linear.is_empty() || !self.velocity_angular.is_empty()
+    }
+}
+
+/// `pia_msgs/msg/IntentionRequest`: the robot asks the person what they intend
+/// (what a display or a voice on the handle shows); the answer is a
+/// [`ButtonCommand`] whose `in_reply_to` is this `id`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct IntentionRequest {
+    /// Stamp: when the request was made.
+    pub header: Header,
+    /// Unique per robot and run, from 1 (0 is a press that answers nothing).
+    pub id: u32,
+    /// The question, for a person.
+    pub question: String,
+    /// The answers, each a [`Button`] name: the press of that button is that answer.
+    pub options: Vec<String>,
+    /// How long the robot waits for an answer [s].
+    pub deadline_s: f32,
+}
+
+/// Why an [`IntentionRequest`] is not well formed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IntentionRequestError {
+    /// `id` is 0, the id of an unsolicited press.
+    #[error("intention request id 0 (ids start at 1; 0 marks an unsolicited press)")]
+    ZeroId,
+    /// Fewer than two options, or one repeated: there is nothing to choose.
+    #[error("intention request {id} offers {options:?}: it needs two or more different answers")]
+    TooFewOptions {
+        /// The request.
+        id: u32,
+        /// Its options.
+        options: Vec<String>,
+    },
+    /// An option that is not a button's name.
+    #[error("intention request {id}: option {option:?} is not a button ({})", Button::ALL.map(Button::as_str).join(", "))]
+    UnknownOption {
+        /// The request.
+        id: u32,
+        /// The option.
+        option: String,
+    },
+    /// `deadline_s` is not a finite positive number.
+    #[error("intention request {id}: deadline_s {deadline_s} is not a finite positive number")]
+    InvalidDeadline {
+        /// The request.
+        id: u32,
+        /// The value found.
+        deadline_s: f32,
+    },
+}
+
+impl IntentionRequest {
+    /// Checks the request: an id > 0, two or more different options that are each a
+    /// button's name, a finite positive deadline.
+    ///
+    /// # Errors
+    /// The first [`IntentionRequestError`] found.
+    pub fn validate(&self) -> Result<(), IntentionRequestError> {
+        let id = self.id;
+        if id == 0 {
+            return Err(IntentionRequestError::ZeroId);
+        }
+        let buttons = self.buttons().map_err(|option| IntentionRequestError::UnknownOption { id, option })?;
+        let distinct: std::collections::BTreeSet<u8> = buttons.iter().map(|b| b.code()).collect();
+        if distinct.len() < 2 || distinct.len() != buttons.len() {
+            return Err(IntentionRequestError::TooFewOptions { id, options: self.options.clone() });
+        }
+        if !(self.deadline_s.is_finite() && self.deadline_s > 0.0) {
+            return Err(IntentionRequestError::InvalidDeadline { id, deadline_s: self.deadline_s });
+        }
+        Ok(())
+    }
+
+    /// The options as buttons, or the first option that names none.
+    pub fn buttons(&self) -> Result<Vec<Button>, String> {
+        self.options.iter().map(|o| o.parse::<Button>().map_err(|_| o.clone())).collect()
     }
 }
 
@@ -314,6 +459,7 @@ impl RunInfo {
 
 ros_message!(ButtonCommand, "pia_msgs/msg/ButtonCommand", include_str!("../msg/ButtonCommand.msg"), [Header]);
 ros_message!(ForcePrediction, "pia_msgs/msg/ForcePrediction", include_str!("../msg/ForcePrediction.msg"), [Header]);
+ros_message!(IntentionRequest, "pia_msgs/msg/IntentionRequest", include_str!("../msg/IntentionRequest.msg"), [Header]);
 ros_message!(RunInfo, "pia_msgs/msg/RunInfo", include_str!("../msg/RunInfo.msg"), [Header]);
 
 #[cfg(test)]
@@ -415,6 +561,7 @@ mod tests {
             velocity_angular: vec![],
             model_id: "pia-cycle-v1".into(),
             inference_time_ms: 0.3,
+            ..Default::default()
         }
     }
 

@@ -3,8 +3,8 @@
 use std::collections::BTreeMap;
 
 use crate::{
-    ButtonCommand, CdrError, ForcePrediction, LaserScan, MessageSchema, Odometry, PoseStamped, RosMessage, RunInfo, StringMsg,
-    TFMessage, Time, Topics, Twist, WrenchStamped,
+    ButtonCommand, CdrError, ForcePrediction, IntentionRequest, LaserScan, MessageSchema, Odometry, PoseStamped, RosMessage,
+    RunInfo, StringMsg, TFMessage, Time, Topics, Twist, WrenchStamped,
 };
 
 /// A decoded message of one of a robot's topics (recorded in a run, or on the wire).
@@ -30,6 +30,8 @@ pub enum RunMessage {
     Buttons(ButtonCommand),
     /// [`Topics::prediction`]: `pia_msgs/msg/ForcePrediction`.
     Prediction(ForcePrediction),
+    /// [`Topics::request`]: `pia_msgs/msg/IntentionRequest`.
+    Request(IntentionRequest),
     /// [`Topics::human_pose`]: `geometry_msgs/msg/PoseStamped`.
     HumanPose(PoseStamped),
     /// [`Topics::robot_pose`]: `geometry_msgs/msg/PoseStamped`.
@@ -57,6 +59,7 @@ impl RunMessage {
             RunMessage::Goal(m) | RunMessage::HumanPose(m) | RunMessage::RobotPose(m) => m.header.stamp,
             RunMessage::Buttons(m) => m.header.stamp,
             RunMessage::Prediction(m) => m.header.stamp,
+            RunMessage::Request(m) => m.header.stamp,
             _ => return None,
         })
     }
@@ -74,6 +77,7 @@ impl RunMessage {
             RunMessage::Goal(_) => TopicKind::Goal,
             RunMessage::Buttons(_) => TopicKind::Buttons,
             RunMessage::Prediction(_) => TopicKind::Prediction,
+            RunMessage::Request(_) => TopicKind::Request,
             RunMessage::HumanPose(_) => TopicKind::HumanPose,
             RunMessage::RobotPose(_) => TopicKind::RobotPose,
             RunMessage::RunInfo(_) => TopicKind::RunInfo,
@@ -104,6 +108,7 @@ impl RunMessage {
             RunMessage::Goal(m) | RunMessage::HumanPose(m) | RunMessage::RobotPose(m) => m.encode(),
             RunMessage::Buttons(m) => m.encode(),
             RunMessage::Prediction(m) => m.encode(),
+            RunMessage::Request(m) => m.encode(),
             RunMessage::RunInfo(m) => m.encode(),
             RunMessage::Diagnostics(m) => m.encode(),
             RunMessage::Other { .. } => Err(CdrError::Unsupported("an undecoded message has no CDR form")),
@@ -121,6 +126,7 @@ impl RunMessage {
             RunMessage::Goal(_) | RunMessage::HumanPose(_) | RunMessage::RobotPose(_) => PoseStamped::TYPE_NAME,
             RunMessage::Buttons(_) => ButtonCommand::TYPE_NAME,
             RunMessage::Prediction(_) => ForcePrediction::TYPE_NAME,
+            RunMessage::Request(_) => IntentionRequest::TYPE_NAME,
             RunMessage::RunInfo(_) => RunInfo::TYPE_NAME,
             RunMessage::Diagnostics(_) => StringMsg::TYPE_NAME,
             RunMessage::Other { schema_name, .. } => schema_name,
@@ -142,6 +148,7 @@ pub enum TopicKind {
     Goal,
     Buttons,
     Prediction,
+    Request,
     HumanPose,
     RobotPose,
     RunInfo,
@@ -162,6 +169,7 @@ impl TopicKind {
             (&topics.goal, TopicKind::Goal),
             (&topics.buttons, TopicKind::Buttons),
             (&topics.prediction, TopicKind::Prediction),
+            (&topics.request, TopicKind::Request),
             (&topics.human_pose, TopicKind::HumanPose),
             (&topics.robot_pose, TopicKind::RobotPose),
             (&topics.run_info, TopicKind::RunInfo),
@@ -187,6 +195,7 @@ impl TopicKind {
             TopicKind::Goal => &topics.goal,
             TopicKind::Buttons => &topics.buttons,
             TopicKind::Prediction => &topics.prediction,
+            TopicKind::Request => &topics.request,
             TopicKind::HumanPose => &topics.human_pose,
             TopicKind::RobotPose => &topics.robot_pose,
             TopicKind::RunInfo => &topics.run_info,
@@ -205,6 +214,7 @@ impl TopicKind {
             TopicKind::Goal | TopicKind::HumanPose | TopicKind::RobotPose => &<PoseStamped as RosMessage>::SCHEMA,
             TopicKind::Buttons => &<ButtonCommand as RosMessage>::SCHEMA,
             TopicKind::Prediction => &<ForcePrediction as RosMessage>::SCHEMA,
+            TopicKind::Request => &<IntentionRequest as RosMessage>::SCHEMA,
             TopicKind::RunInfo => &<RunInfo as RosMessage>::SCHEMA,
             TopicKind::Diagnostics => &<StringMsg as RosMessage>::SCHEMA,
         }
@@ -221,6 +231,7 @@ impl TopicKind {
             TopicKind::Goal | TopicKind::HumanPose | TopicKind::RobotPose => PoseStamped::TYPE_NAME,
             TopicKind::Buttons => ButtonCommand::TYPE_NAME,
             TopicKind::Prediction => ForcePrediction::TYPE_NAME,
+            TopicKind::Request => IntentionRequest::TYPE_NAME,
             TopicKind::RunInfo => RunInfo::TYPE_NAME,
             TopicKind::Diagnostics => StringMsg::TYPE_NAME,
         }
@@ -239,6 +250,7 @@ impl TopicKind {
             TopicKind::Goal => RunMessage::Goal(PoseStamped::decode(cdr)?),
             TopicKind::Buttons => RunMessage::Buttons(ButtonCommand::decode(cdr)?),
             TopicKind::Prediction => RunMessage::Prediction(ForcePrediction::decode(cdr)?),
+            TopicKind::Request => RunMessage::Request(IntentionRequest::decode(cdr)?),
             TopicKind::HumanPose => RunMessage::HumanPose(PoseStamped::decode(cdr)?),
             TopicKind::RobotPose => RunMessage::RobotPose(PoseStamped::decode(cdr)?),
             TopicKind::RunInfo => RunMessage::RunInfo(RunInfo::decode(cdr)?),
@@ -269,6 +281,7 @@ mod tests {
                 }
                 TopicKind::Buttons => kind.decode(&ButtonCommand::default().encode().unwrap()),
                 TopicKind::Prediction => kind.decode(&ForcePrediction::default().encode().unwrap()),
+                TopicKind::Request => kind.decode(&IntentionRequest::default().encode().unwrap()),
                 TopicKind::RunInfo => kind.decode(&RunInfo::default().encode().unwrap()),
                 TopicKind::Diagnostics => kind.decode(&StringMsg::default().encode().unwrap()),
             }

@@ -39,6 +39,7 @@ fn decode_all(bytes: &[u8]) {
     one::<TFMessage>(bytes);
     one::<ButtonCommand>(bytes);
     one::<ForcePrediction>(bytes);
+    one::<IntentionRequest>(bytes);
     one::<RunInfo>(bytes);
 }
 
@@ -51,6 +52,7 @@ fn valid_payloads() -> impl Strategy<Value = Vec<u8>> {
         force_prediction().prop_map(|m| m.encode().unwrap()),
         run_info().prop_map(|m| m.encode().unwrap()),
         button_command().prop_map(|m| m.encode().unwrap()),
+        intention_request().prop_map(|m| m.encode().unwrap()),
     ]
 }
 

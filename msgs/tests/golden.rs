@@ -105,6 +105,7 @@ fn button_command() {
         command: ButtonCommand::RIGHT,
         validity_s: 2.0,
         source: "handle".into(),
+        in_reply_to: 7,
     };
     #[rustfmt::skip]
     let golden = [
@@ -117,10 +118,17 @@ fn button_command() {
         0x00, 0x00,                                     // @14 padding: float32 aligns to 4 -> 16
         0x00, 0x00, 0x00, 0x40,                         // @16 validity_s = 2.0 (0x40000000)
         0x07, 0x00, 0x00, 0x00,                         // @20 source length 7
-        b'h', b'a', b'n', b'd', b'l', b'e', 0x00,       // @24 "handle\0"; ends at 31 (no end padding)
+        b'h', b'a', b'n', b'd', b'l', b'e', 0x00,       // @24 "handle\0"; ends at 31
+        0x00,                                           // @31 padding: uint32 aligns to 4 -> 32
+        0x07, 0x00, 0x00, 0x00,                         // @32 in_reply_to = 7; ends at 36
     ];
-    assert_eq!(golden.len(), 4 + 31);
+    assert_eq!(golden.len(), 4 + 36);
     check(&msg, &golden);
+    // Recorded before `in_reply_to` existed: the bytes up to `source`, with or without
+    // the padding to 4, read as an unsolicited press.
+    for end in [4 + 31, 4 + 32] {
+        assert_eq!(ButtonCommand::decode(&golden[..end]).unwrap(), ButtonCommand { in_reply_to: 0, ..msg.clone() });
+    }
 }
 
 #[test]
@@ -213,12 +221,12 @@ fn odometry_layout() {
 
 #[test]
 fn decoding_accepts_dds_end_padding() {
-    // ButtonCommand's body is 31 bytes; CycloneDDS pads the payload to a
+    // RunInfo's body here is 71 bytes; CycloneDDS pads the payload to a
     // multiple of 4 and records the pad count in the option bytes.
-    let msg = ButtonCommand { source: "handle".into(), ..ButtonCommand::default() };
+    let msg = RunInfo { config_json: "{}".into(), ..RunInfo::default() };
     let mut bytes = msg.encode().unwrap();
-    assert_eq!(bytes.len(), 35);
+    assert_eq!(bytes.len(), 4 + 71);
     bytes.push(0);
     bytes[3] = 0x01;
-    assert_eq!(from_cdr::<ButtonCommand>(&bytes).unwrap(), msg);
+    assert_eq!(from_cdr::<RunInfo>(&bytes).unwrap(), msg);
 }

@@ -8,7 +8,8 @@
 #![allow(clippy::unwrap_used)]
 
 use pia_msgs::{
-    ForcePrediction, Header, Odometry, Quaternion, RosMessage, TFMessage, Time, Transform, TransformStamped, Vector3,
+    Button, ButtonCommand, ForcePrediction, Header, IntentionRequest, Odometry, Quaternion, RosMessage, TFMessage, Time,
+    Transform, TransformStamped, Vector3,
 };
 
 fn unhex(parts: &[&str]) -> Vec<u8> {
@@ -65,9 +66,14 @@ fn odometry() {
     check(&odom, &unhex(ODOMETRY));
 }
 
-#[test]
-fn force_prediction() {
-    let prediction = ForcePrediction {
+/// `fixtures/reference/pia_msgs.json`'s bytes (`make_pia_msgs.py`, rosbags).
+fn rosbags_cdr(name: &str) -> Vec<u8> {
+    let v: serde_json::Value = serde_json::from_str(include_str!("fixtures/reference/pia_msgs.json")).unwrap();
+    unhex(&[v["cdr"][name].as_str().unwrap()])
+}
+
+fn prediction() -> ForcePrediction {
+    ForcePrediction {
         header: Header::new(Time::new(5, 6), "c"),
         dt_s: 0.1,
         horizon: 2,
@@ -77,8 +83,63 @@ fn force_prediction() {
         velocity_angular: vec![],
         model_id: "m".into(),
         inference_time_ms: 0.5,
+        covariance_xx: vec![],
+        covariance_xy: vec![],
+        covariance_yy: vec![],
+    }
+}
+
+#[test]
+fn force_prediction() {
+    let with = ForcePrediction {
+        covariance_xx: vec![4.0, 9.0],
+        covariance_xy: vec![0.5, -1.0],
+        covariance_yy: vec![1.0, 2.25],
+        ..prediction()
     };
-    check(&prediction, &unhex(FORCE_PREDICTION));
+    check(&with, &rosbags_cdr("force_prediction_with_covariance"));
+    assert_eq!(with.validate(), Ok(()));
+    assert_eq!(with.covariance().unwrap(), vec![[4.0, 0.5, 1.0], [9.0, -1.0, 2.25]]);
+}
+
+#[test]
+fn a_force_prediction_recorded_before_the_covariance_reads_without_one() {
+    // rosbags' bytes for the message as it was (no covariance fields): every field
+    // there, the covariance empty; written again it takes today's layout.
+    let old = unhex(FORCE_PREDICTION);
+    let p = ForcePrediction::decode(&old).unwrap();
+    assert_eq!(p, prediction());
+    assert_eq!(p.covariance(), None);
+    assert_eq!(p.encode().unwrap().len(), old.len() + 12);
+    // Cut inside a field (not at the end of the old layout): still an error.
+    for cut in [old.len() - 2, old.len() - 7] {
+        assert!(ForcePrediction::decode(&old[..cut]).is_err(), "cut at {cut}");
+    }
+}
+
+#[test]
+fn button_command_and_intention_request() {
+    let reply =
+        ButtonCommand::new(Header::new(Time::new(12, 500_000_000), "handle"), Button::Right, 2.0, "handle").replying_to(3);
+    check(&reply, &rosbags_cdr("button_command_reply"));
+    // The same press without `in_reply_to` (as recorded before it existed) reads as unsolicited.
+    let bytes = rosbags_cdr("button_command_reply");
+    let old = ButtonCommand::decode(&bytes[..bytes.len() - 4]).unwrap();
+    assert_eq!(old, ButtonCommand { in_reply_to: 0, ..reply });
+
+    let request = IntentionRequest {
+        header: Header::new(Time::new(11, 0), "base_footprint"),
+        id: 3,
+        question: "Which way: left or right?".into(),
+        options: vec!["left".into(), "right".into()],
+        deadline_s: 3.0,
+    };
+    check(&request, &rosbags_cdr("intention_request"));
+    assert_eq!(request.validate(), Ok(()));
+    assert_eq!(request.buttons(), Ok(vec![Button::Left, Button::Right]));
+    // IntentionRequest has no field with a default: cut short, it is an error.
+    let b = rosbags_cdr("intention_request");
+    assert!(IntentionRequest::decode(&b[..b.len() - 4]).is_err());
 }
 
 #[test]

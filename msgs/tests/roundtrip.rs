@@ -63,6 +63,8 @@ proptest! {
     #[test]
     fn rt_force_prediction(m in force_prediction()) { round_trip(&m)?; }
     #[test]
+    fn rt_intention_request(m in intention_request()) { round_trip(&m)?; }
+    #[test]
     fn rt_run_info(m in run_info()) { round_trip(&m)?; }
 
     /// Any bit pattern, NaN payloads included, comes back bit for bit.

@@ -196,12 +196,13 @@ fn msg_field_names_match_the_rust_structs() {
     check_fields::<TFMessage>();
     check_fields::<ButtonCommand>();
     check_fields::<ForcePrediction>();
+    check_fields::<IntentionRequest>();
     check_fields::<RunInfo>();
 }
 
 #[test]
 fn all_schemas_lists_every_type() {
-    assert_eq!(ALL_SCHEMAS.len(), 24);
+    assert_eq!(ALL_SCHEMAS.len(), 25);
     assert_eq!(
         ALL_SCHEMAS.iter().find(|s| s.type_name == "geometry_msgs/msg/WrenchStamped").unwrap().schema_text(),
         WrenchStamped::schema_text()

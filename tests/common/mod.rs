@@ -62,6 +62,7 @@ pub fn model() -> &'static Path {
             },
             map_cells: 100,
             residual: pia_model::ResidualBase::Persistence,
+            covariance_scale: None,
             notes: Value::Null,
         };
         Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();

@@ -7,7 +7,11 @@
 //! with two degrees of freedom), so the truth lies inside the `p` region when
 //! `d² ≤ −2 ln(1 − p)`; inside the 90 % region when `d² ≤ 4.605`.
 
-use pia_model::{Calibrated, HORIZON, Prediction, Predictor, ResidualCovarianceFit, StepCovariance};
+pub use pia_model::mahalanobis2;
+use pia_model::{
+    Calibrated, CoverageScaleFit, HORIZON, Prediction, Predictor, ResidualCovarianceFit, StepCovariance, StepScale, region_bound,
+    scale_covariance,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::error::TrainError;
@@ -37,18 +41,6 @@ pub struct Calibration {
     pub invalid: usize,
 }
 
-/// `d²` and `ln det` of error `e` under covariance `[xx, xy, yy]`; `None` when the
-/// covariance is not positive definite or a value is not finite.
-pub fn mahalanobis2(e: [f64; 2], c: [f32; 3]) -> Option<(f64, f64)> {
-    let [xx, xy, yy] = c.map(f64::from);
-    let det = xx * yy - xy * xy;
-    if !(xx > 0.0 && yy > 0.0 && det > 0.0 && det.is_finite() && e.iter().all(|v| v.is_finite())) {
-        return None;
-    }
-    let d2 = (yy * e[0] * e[0] - 2.0 * xy * e[0] * e[1] + xx * e[1] * e[1]) / det;
-    Some((d2, det.ln()))
-}
-
 /// Accumulates calibration window by window.
 #[derive(Debug, Clone, Default)]
 pub struct CalibrationAccumulator {
@@ -63,7 +55,7 @@ impl CalibrationAccumulator {
     /// Adds predictions and their targets `B × 10 × 2` [N]; predictions without a
     /// covariance are not counted.
     pub fn add(&mut self, preds: &[Prediction], targets: &[f32]) {
-        let bound = |p: f64| -2.0 * (1.0 - p).ln();
+        let bound = region_bound;
         for (i, p) in preds.iter().enumerate() {
             let Some(cov) = &p.covariance else { continue };
             let Some(t) = targets.get(i * HORIZON * 2..(i + 1) * HORIZON * 2) else { continue };
@@ -109,17 +101,18 @@ impl CalibrationAccumulator {
     }
 }
 
-/// The covariance per step of `predictor`'s residuals on `split` (the validation
-/// split, for a calibration that no model was fitted on), with a floor of 0.01 N².
+/// The covariance per step of `predictor`'s residuals on windows `idx`, with a floor
+/// of 0.01 N², scaled by [`fit_scale`] on the same windows so that its 90 % region
+/// holds 90 % of them: a fixed Gaussian fitted to heavy-tailed errors by their second
+/// moment alone over-covers (measured: 0.95–0.99 at 90 %).
 pub fn fit_covariance(
     src: &dyn WindowSource,
-    split: Split,
+    idx: &[usize],
     predictor: &dyn Predictor,
     batch: usize,
 ) -> Result<StepCovariance, TrainError> {
-    let idx = src.indices(split);
     if idx.is_empty() {
-        return Err(TrainError::Data(format!("the {} split has no windows to calibrate on", split.as_str())));
+        return Err(TrainError::Data("no windows to calibrate on".into()));
     }
     let mut fit = ResidualCovarianceFit::default();
     let mut buf = BatchBuffers::default();
@@ -127,25 +120,63 @@ pub fn fit_covariance(
         src.fill(chunk, &mut buf)?;
         fit.add(&predictor.predict(&buf.view(src.map_cells()))?, &buf.targets)?;
     }
-    Ok(fit.finish(0.01)?)
+    let mut cov = fit.finish(0.01)?;
+    let scale = fit_scale(src, idx, &Calibrated::new(predictor, cov)?, batch)?;
+    scale_covariance(&mut cov, &scale);
+    Ok(cov)
+}
+
+/// The windows a calibration judged on `evaluated` is fitted on: every volunteer of
+/// the training and validation splits but `evaluated`'s, never the test split's.
+/// Pooled, not the validation split alone: with the two volunteers a small study
+/// holds out for it, the volunteers' differences outweighed the training split's
+/// in-sample optimism (measured on the quick start: the uncertainty head scaled on
+/// validation alone covered 0.65–0.975 of the test volunteers at 90 %, NLL 4.65 at
+/// 1 s; unscaled, 0.86–0.99 and 4.06).
+pub fn calibration_windows(src: &dyn WindowSource, evaluated: Split) -> Vec<usize> {
+    [Split::Train, Split::Val].into_iter().filter(|s| *s != evaluated).flat_map(|s| src.indices(s)).collect()
+}
+
+/// The factor per step that makes `predictor`'s 90 % regions hold 90 % of windows
+/// `idx` ([`CoverageScaleFit`]); every prediction must carry a covariance.
+pub fn fit_scale(
+    src: &dyn WindowSource,
+    idx: &[usize],
+    predictor: &dyn Predictor,
+    batch: usize,
+) -> Result<StepScale, TrainError> {
+    let mut fit = CoverageScaleFit::default();
+    let mut buf = BatchBuffers::default();
+    for chunk in idx.chunks(batch.max(1)) {
+        src.fill(chunk, &mut buf)?;
+        fit.add(&predictor.predict(&buf.view(src.map_cells()))?, &buf.targets)?;
+    }
+    if fit.skipped() > 0 {
+        return Err(TrainError::Data(format!(
+            "{} of {} windows gave no usable covariance to calibrate",
+            fit.skipped(),
+            fit.skipped() + fit.windows()
+        )));
+    }
+    Ok(fit.finish(0.9)?)
 }
 
 /// Each of `points` as a Gaussian per step ([`Calibrated`]) with the covariance of
-/// its residuals on the validation split (volunteers neither trained on nor tested),
-/// or on the training split for a set without one; never on `evaluated`, the split
-/// the result will be judged on. `None` when neither split has windows.
+/// its residuals on [`calibration_windows`] (never on `evaluated`, the split the
+/// result will be judged on). `None` when there are none.
 pub fn calibrate<'a>(
     src: &dyn WindowSource,
     evaluated: Split,
     points: &[&'a dyn Predictor],
     batch: usize,
 ) -> Result<Option<Vec<Calibrated<'a>>>, TrainError> {
-    let Some(on) = [Split::Val, Split::Train].into_iter().find(|s| *s != evaluated && !src.indices(*s).is_empty()) else {
+    let idx = calibration_windows(src, evaluated);
+    if idx.is_empty() {
         return Ok(None);
-    };
+    }
     let calibrated = points
         .iter()
-        .map(|p| Ok(Calibrated::new(*p, fit_covariance(src, on, *p, batch)?)?))
+        .map(|p| Ok(Calibrated::new(*p, fit_covariance(src, &idx, *p, batch)?)?))
         .collect::<Result<Vec<_>, TrainError>>()?;
     Ok(Some(calibrated))
 }

@@ -16,7 +16,9 @@ mod metrics;
 mod source;
 mod train;
 
-pub use calibration::{Calibration, CalibrationAccumulator, LEVELS, calibrate, fit_covariance, mahalanobis2};
+pub use calibration::{
+    Calibration, CalibrationAccumulator, LEVELS, calibrate, calibration_windows, fit_covariance, fit_scale, mahalanobis2,
+};
 pub use encoder::{CpuEncoder, EncoderGrads};
 pub use error::TrainError;
 pub use evaluate::{Evaluation, PredictorEval, evaluate};

@@ -101,6 +101,12 @@ pub struct TrainReport {
     pub train_windows: usize,
     /// Validation windows.
     pub val_windows: usize,
+    /// The factor per step that the uncertainty head's covariances were scaled by
+    /// after training (the 90 % region calibrated to hold 90 % of the training and
+    /// validation windows;
+    /// `ArtifactMeta::covariance_scale`); absent without the head.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub covariance_scale: Option<pia_model::StepScale>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -222,6 +228,26 @@ pub fn batch_loss(pred: Tensor<3>, target: Tensor<3>, layout: OutputLayout, cfg:
     loss
 }
 
+/// Fits the best model's covariance scale on the training and validation splits
+/// ([`crate::fit_scale`] on [`crate::calibration_windows`] of the test split) and writes it into its `artifact.json`. The fit is of the
+/// head's own covariances (a scale already there, from an earlier run, is not
+/// compounded).
+fn calibrate_head(
+    src: &dyn WindowSource,
+    out: &Path,
+    layout_version: u32,
+    device: &Device,
+) -> Result<pia_model::StepScale, TrainError> {
+    let art = Artifact::load(out, layout_version, device)?;
+    let predictor = art.predictor.without_covariance_scale();
+    let scale = crate::calibration::fit_scale(src, &crate::calibration_windows(src, Split::Test), &predictor, 64)?;
+    let meta = ArtifactMeta { covariance_scale: Some(scale), ..art.meta };
+    let path = out.join("artifact.json");
+    let text = serde_json::to_string_pretty(&meta).map_err(|e| json(&path, e))?;
+    std::fs::write(&path, text).map_err(|source| file(&path, source))?;
+    Ok(scale)
+}
+
 /// A batch's prediction on the autodiff device: Burn's forward end to end, or the
 /// encoder on the CPU kernels and the rest in Burn from its features (returned too:
 /// their gradient is what the encoder's backward starts from).
@@ -323,6 +349,7 @@ pub fn train(
             early_stopped: false,
             train_windows: train_idx.len(),
             val_windows: val_idx.len(),
+            covariance_scale: None,
         },
         since_best: 0,
     };
@@ -395,6 +422,7 @@ pub fn train(
                 normalisation: norm.clone(),
                 map_cells: cfg.model.map_cells,
                 residual: cfg.residual_base,
+                covariance_scale: None,
                 notes: serde_json::json!({ "val_mae_n": val_mae, "val_mae_1s_n": val_1s, "epoch": epoch }),
             };
             Artifact::save(out, &valid, &cfg.model, &meta, Some(&linear))?;
@@ -420,6 +448,9 @@ pub fn train(
         optim.save(ckpt.join("optim.bpk")).map_err(|e| record(ckpt.join("optim.bpk"), e))?;
         let text = serde_json::to_string_pretty(&state).map_err(|e| json(&state_path, e))?;
         std::fs::write(&state_path, text).map_err(|source| file(&state_path, source))?;
+    }
+    if layout.uncertainty && state.report.best_epoch > 0 {
+        state.report.covariance_scale = Some(calibrate_head(src, out, layout_version, device)?);
     }
     let text = serde_json::to_string_pretty(&state.report).map_err(|e| json(out, e))?;
     std::fs::write(out.join("training.json"), text).map_err(|source| file(&out.join("training.json"), source))?;

@@ -82,6 +82,9 @@ pub fn one_of_each(topics: &Topics, t_ns: u64, i: u32) -> Vec<Stamped> {
         velocity_angular: vec![],
         model_id: format!("cnn-lstm-{i}"),
         inference_time_ms: 1.5,
+        covariance_xx: vec![1.0 + f as f32; 10],
+        covariance_xy: vec![0.1; 10],
+        covariance_yy: vec![2.0; 10],
     };
     let run_info = RunInfo {
         header: header(t_ns, ""),
@@ -139,6 +142,7 @@ pub fn write<W: std::io::Write + std::io::Seek>(rec: &mut Recorder<W>, s: &Stamp
         RunMessage::Goal(m) | RunMessage::HumanPose(m) | RunMessage::RobotPose(m) => rec.write(topic, t, m),
         RunMessage::Buttons(m) => rec.write(topic, t, m),
         RunMessage::Prediction(m) => rec.write(topic, t, m),
+        RunMessage::Request(m) => rec.write(topic, t, m),
         RunMessage::RunInfo(m) => rec.write(topic, t, m),
         RunMessage::Diagnostics(m) => rec.write(topic, t, m),
         RunMessage::Other { .. } => rec.write(topic, t, &Twist::planar(1.0, 2.0)),

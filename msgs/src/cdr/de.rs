@@ -8,11 +8,15 @@ use super::{CdrError, ENCAPSULATION_HEADER_LEN};
 pub(super) struct CdrDeserializer<'de> {
     input: &'de [u8],
     pos: usize,
+    /// The error of a struct's field that did not fit at the end of the bytes (the
+    /// struct ended there instead): the error to report if the struct then lacks a
+    /// field without a default.
+    cut: Option<CdrError>,
 }
 
 impl<'de> CdrDeserializer<'de> {
     pub(super) fn new(body: &'de [u8]) -> Self {
-        CdrDeserializer { input: body, pos: 0 }
+        CdrDeserializer { input: body, pos: 0, cut: None }
     }
 
     /// Offset in the whole buffer (header included) of body position `pos`.
@@ -22,6 +26,11 @@ impl<'de> CdrDeserializer<'de> {
 
     fn remaining(&self) -> usize {
         self.input.len().saturating_sub(self.pos)
+    }
+
+    /// The truncation a struct's early end stands for, if one ended early.
+    pub(super) fn take_cut(&mut self) -> Option<CdrError> {
+        self.cut.take()
     }
 
     /// Checks that nothing but up to 3 bytes of zero padding (to a multiple
@@ -189,11 +198,11 @@ impl<'de> de::Deserializer<'de> for &mut CdrDeserializer<'de> {
 
     fn deserialize_seq<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
         let count = self.read_seq_len()?;
-        visitor.visit_seq(Counted { de: self, left: count })
+        visitor.visit_seq(Counted { de: self, left: count, tail: false })
     }
 
     fn deserialize_tuple<V: Visitor<'de>>(self, len: usize, visitor: V) -> Result<V::Value, CdrError> {
-        visitor.visit_seq(Counted { de: self, left: len })
+        visitor.visit_seq(Counted { de: self, left: len, tail: false })
     }
 
     fn deserialize_tuple_struct<V: Visitor<'de>>(
@@ -207,7 +216,7 @@ impl<'de> de::Deserializer<'de> for &mut CdrDeserializer<'de> {
 
     fn deserialize_map<V: Visitor<'de>>(self, visitor: V) -> Result<V::Value, CdrError> {
         let count = self.read_seq_len()?;
-        visitor.visit_map(Counted { de: self, left: count })
+        visitor.visit_map(Counted { de: self, left: count, tail: false })
     }
 
     fn deserialize_struct<V: Visitor<'de>>(
@@ -216,7 +225,10 @@ impl<'de> de::Deserializer<'de> for &mut CdrDeserializer<'de> {
         fields: &'static [&'static str],
         visitor: V,
     ) -> Result<V::Value, CdrError> {
-        self.deserialize_tuple(fields.len(), visitor)
+        // A struct's fields may end early, at the end of the bytes: a message written
+        // before fields were added at its end. Those fields then take their
+        // `#[serde(default)]`; one without a default is serde's "invalid length" error.
+        visitor.visit_seq(Counted { de: self, left: fields.len(), tail: true })
     }
 
     fn deserialize_enum<V: Visitor<'de>>(
@@ -245,6 +257,9 @@ impl<'de> de::Deserializer<'de> for &mut CdrDeserializer<'de> {
 struct Counted<'a, 'de> {
     de: &'a mut CdrDeserializer<'de>,
     left: usize,
+    /// A struct's fields: one that starts where only padding is left, and does not
+    /// fit, ends the sequence (`None`) instead of failing.
+    tail: bool,
 }
 
 impl<'de> de::SeqAccess<'de> for Counted<'_, 'de> {
@@ -255,7 +270,17 @@ impl<'de> de::SeqAccess<'de> for Counted<'_, 'de> {
             return Ok(None);
         }
         self.left -= 1;
-        seed.deserialize(&mut *self.de).map(Some)
+        let start = self.de.pos;
+        let at_end = self.de.input.get(start..).is_some_and(|rest| rest.len() < 4 && rest.iter().all(|&b| b == 0));
+        match seed.deserialize(&mut *self.de) {
+            Err(e @ (CdrError::TooShort { .. } | CdrError::LengthExceedsBuffer { .. })) if self.tail && at_end => {
+                self.de.cut.get_or_insert(e);
+                self.de.pos = start;
+                self.left = 0;
+                Ok(None)
+            }
+            other => other.map(Some),
+        }
     }
 
     fn size_hint(&self) -> Option<usize> {

@@ -170,7 +170,9 @@ pub fn to_cdr<T: Serialize + ?Sized>(msg: &T) -> Result<Vec<u8>, CdrError> {
 pub fn from_cdr<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, CdrError> {
     let body = check_header(bytes)?;
     let mut deserializer = de::CdrDeserializer::new(body);
-    let value = T::deserialize(&mut deserializer)?;
+    // A struct that ended early and then missed a field without a default reports
+    // the truncation, not serde's "invalid length".
+    let value = T::deserialize(&mut deserializer).map_err(|e| deserializer.take_cut().unwrap_or(e))?;
     deserializer.finish()?;
     Ok(value)
 }

@@ -116,11 +116,8 @@ pub fn odometry() -> impl Strategy<Value = Odometry> {
 }
 
 pub fn button_command() -> impl Strategy<Value = ButtonCommand> {
-    (header(), any::<u8>(), f32s(), text()).prop_map(|(header, command, validity_s, source)| ButtonCommand {
-        header,
-        command,
-        validity_s,
-        source,
+    (header(), any::<u8>(), f32s(), text(), any::<u32>()).prop_map(|(header, command, validity_s, source, in_reply_to)| {
+        ButtonCommand { header, command, validity_s, source, in_reply_to }
     })
 }
 
@@ -132,18 +129,29 @@ pub fn force_prediction() -> impl Strategy<Value = ForcePrediction> {
         [vec(f32s(), 0..12), vec(f32s(), 0..12), vec(f32s(), 0..12), vec(f32s(), 0..12)],
         text(),
         f32s(),
+        [vec(f32s(), 0..12), vec(f32s(), 0..12), vec(f32s(), 0..12)],
     )
-        .prop_map(|(header, dt_s, horizon, [fx, fy, vl, va], model_id, inference_time_ms)| ForcePrediction {
-            header,
-            dt_s,
-            horizon,
-            force_x: fx,
-            force_y: fy,
-            velocity_linear: vl,
-            velocity_angular: va,
-            model_id,
-            inference_time_ms,
+        .prop_map(|(header, dt_s, horizon, [fx, fy, vl, va], model_id, inference_time_ms, [cxx, cxy, cyy])| {
+            ForcePrediction {
+                header,
+                dt_s,
+                horizon,
+                force_x: fx,
+                force_y: fy,
+                velocity_linear: vl,
+                velocity_angular: va,
+                model_id,
+                inference_time_ms,
+                covariance_xx: cxx,
+                covariance_xy: cxy,
+                covariance_yy: cyy,
+            }
         })
+}
+
+pub fn intention_request() -> impl Strategy<Value = IntentionRequest> {
+    (header(), any::<u32>(), text(), vec(text(), 0..5), f32s())
+        .prop_map(|(header, id, question, options, deadline_s)| IntentionRequest { header, id, question, options, deadline_s })
 }
 
 pub fn run_info() -> impl Strategy<Value = RunInfo> {

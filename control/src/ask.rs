@@ -1,0 +1,276 @@
+//! Asking the person (the `ask` condition, issue 19): near a decision point, when the
+//! predicted force cannot tell which of the routes the person wants, the node asks
+//! once, with a `pia_msgs/IntentionRequest`; the answer is a route button press that
+//! names the request in `in_reply_to`.
+//!
+//! The predicted force over the next second is a Gaussian per step (its mean and
+//! covariance, [`ForcePrediction`]). Its mean over the horizon, with the steps'
+//! mean covariance (the steps' errors are close to fully correlated, so averaging
+//! does not shrink it), is where the person will push. Each option of the decision
+//! point lies in a direction from the robot; a force points to the option whose
+//! direction is nearest to its own, and a force under the hint's minimum points to
+//! none (it is spread over every option: it says nothing of the route). The
+//! options' probabilities are the Gaussian's mass that points to each, integrated
+//! by the midpoint rule on a fixed grid of 64 × 64 cells over ±4 σ. The node asks when the most
+//! likely option's probability is below `1 − ask_threshold`.
+
+use pia_forcemodel::{Button, Map, Pose2, Vec2};
+use pia_msgs::{ForcePrediction, Header, IntentionRequest};
+
+use crate::node::NodeCounters;
+
+/// Grid points per axis of the probability integral.
+const GRID: usize = 64;
+/// Half-width of the grid, in standard deviations.
+const GRID_SIGMAS: f64 = 4.0;
+
+/// The probability that a force drawn from `N(mean, cov)` (`cov` = `[xx, xy, yy]`)
+/// points to each of the directions `dirs` (unit vectors): to the one nearest in
+/// angle, a force below `min_force_n` to each equally. `None` for no direction, a
+/// covariance that is not positive semi-definite or a value that is not finite.
+pub fn route_probabilities(mean: Vec2, cov: [f64; 3], dirs: &[Vec2], min_force_n: f64) -> Option<Vec<f64>> {
+    let [xx, xy, yy] = cov;
+    let finite = mean.iter().chain(&cov).chain(dirs.iter().flat_map(|d| d.iter())).all(|v| v.is_finite());
+    if dirs.is_empty() || !finite || xx < 0.0 || yy < 0.0 || xx * yy - xy * xy < -1e-12 * (xx * yy).max(1.0) {
+        return None;
+    }
+    // Σ = L Lᵀ.
+    let l11 = xx.sqrt();
+    let l21 = if l11 > 0.0 { xy / l11 } else { 0.0 };
+    let l22 = (yy - l21 * l21).max(0.0).sqrt();
+    let z = |i: usize| -GRID_SIGMAS + 2.0 * GRID_SIGMAS * (i as f64 + 0.5) / GRID as f64;
+    let mut p = vec![0.0; dirs.len()];
+    let mut total = 0.0;
+    for i in 0..GRID {
+        for j in 0..GRID {
+            let (a, b) = (z(i), z(j));
+            let w = (-0.5 * (a * a + b * b)).exp();
+            let f = mean + Vec2::new(l11 * a, l21 * a + l22 * b);
+            total += w;
+            if f.norm() < min_force_n {
+                p.iter_mut().for_each(|v| *v += w / dirs.len() as f64);
+                continue;
+            }
+            // Nearest in angle = largest cosine; a force on a bisector goes half to each side.
+            let cos: Vec<f64> = dirs.iter().map(|d| f.dot(d)).collect();
+            let top = cos.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let tied = cos.iter().filter(|c| top - **c <= 1e-12 * f.norm()).count().max(1);
+            for (pk, c) in p.iter_mut().zip(&cos) {
+                if top - c <= 1e-12 * f.norm() {
+                    *pk += w / tied as f64;
+                }
+            }
+        }
+    }
+    Some(p.into_iter().map(|v| v / total).collect())
+}
+
+/// The force's mean over the horizon and the steps' mean covariance, in the world
+/// frame (a prediction in frame C is turned by the robot's heading); `None` without
+/// a covariance.
+pub fn horizon_mean(pred: &ForcePrediction, pose: &Pose2, world_frame: bool) -> Option<(Vec2, [f64; 3])> {
+    let cov = pred.covariance()?;
+    let n = pred.force_x.len().min(cov.len());
+    if n == 0 {
+        return None;
+    }
+    let mean =
+        (0..n).fold(Vec2::zeros(), |m, k| m + Vec2::new(f64::from(pred.force_x[k]), f64::from(pred.force_y[k]))) / n as f64;
+    let c = cov.iter().take(n).fold([0.0; 3], |s, c| [s[0] + f64::from(c[0]), s[1] + f64::from(c[1]), s[2] + f64::from(c[2])]);
+    let c = c.map(|v| v / n as f64);
+    if world_frame {
+        return Some((mean, c));
+    }
+    // R Σ Rᵀ for the rotation by the heading.
+    let (s, co) = pose.yaw.sin_cos();
+    let [xx, xy, yy] = c;
+    let rxx = co * co * xx - 2.0 * s * co * xy + s * s * yy;
+    let rxy = s * co * (xx - yy) + (co * co - s * s) * xy;
+    let ryy = s * s * xx + 2.0 * s * co * xy + co * co * yy;
+    Some((pose.vector_to_world(mean), [rxx, rxy, ryy]))
+}
+
+/// When and how the node asks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AskSettings {
+    /// Ask when the most likely route's probability is below `1 − threshold`.
+    pub threshold: f64,
+    /// Ask only within this distance of a decision point ahead [m].
+    pub radius_m: f64,
+    /// How long an answer is waited for [s].
+    pub deadline_s: f64,
+    /// A force under this has no direction [N] (the hint's minimum).
+    pub min_force_n: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct Open {
+    id: u32,
+    asked_at: f64,
+    deadline_s: f64,
+    /// The option the prediction found most likely when asking.
+    likely: Button,
+    answered: bool,
+    lapsed: bool,
+}
+
+/// The node's requests: at most one per decision point, answers matched by id.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Asker {
+    asked: Vec<usize>,
+    requests: Vec<Open>,
+}
+
+/// A decision point's options that a route button names, with their directions from `from`.
+fn options(map: &Map, d: usize, from: Vec2) -> Vec<(Button, Vec2)> {
+    let Some(dec) = map.spec().decisions.get(d) else { return Vec::new() };
+    dec.options
+        .iter()
+        .filter_map(|(name, vias)| {
+            let button = name.parse::<Button>().ok().filter(|b| matches!(b, Button::Left | Button::Middle | Button::Right))?;
+            let first = vias.first()?;
+            let dir = (Vec2::from(*first) - from).try_normalize(1e-9)?;
+            Some((button, dir))
+        })
+        .collect()
+}
+
+impl Asker {
+    /// The request to make now, if any: the nearest decision point ahead within the
+    /// radius, not asked about before, whose options' probabilities under `pred` leave
+    /// the most likely below `1 − threshold`. `route_known`: a route button is in force
+    /// (the person has said it; nothing to ask).
+    #[allow(clippy::too_many_arguments)]
+    pub fn consider(
+        &mut self,
+        now: f64,
+        pose: &Pose2,
+        map: &Map,
+        pred: &ForcePrediction,
+        world_frame: bool,
+        route_known: bool,
+        s: &AskSettings,
+        header: Header,
+    ) -> Option<IntentionRequest> {
+        if route_known {
+            return None;
+        }
+        let here = pose.position();
+        let heading = Vec2::new(pose.yaw.cos(), pose.yaw.sin());
+        let (d, _) = map
+            .spec()
+            .decisions
+            .iter()
+            .enumerate()
+            .filter(|(d, dec)| {
+                let to = Vec2::from(dec.at) - here;
+                !self.asked.contains(d) && to.norm() <= s.radius_m && to.dot(&heading) > 0.0
+            })
+            .min_by(|a, b| (Vec2::from(a.1.at) - here).norm().total_cmp(&(Vec2::from(b.1.at) - here).norm()))?;
+        let opts = options(map, d, here);
+        if opts.len() < 2 {
+            return None;
+        }
+        let (mean, cov) = horizon_mean(pred, pose, world_frame)?;
+        let dirs: Vec<Vec2> = opts.iter().map(|o| o.1).collect();
+        let p = route_probabilities(mean, cov, &dirs, s.min_force_n)?;
+        let (best, p_best) = p.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map(|(k, v)| (k, *v))?;
+        if p_best >= 1.0 - s.threshold {
+            return None;
+        }
+        self.asked.push(d);
+        let id = self.requests.len() as u32 + 1;
+        self.requests.push(Open {
+            id,
+            asked_at: now,
+            deadline_s: s.deadline_s,
+            likely: opts[best].0,
+            answered: false,
+            lapsed: false,
+        });
+        let names: Vec<String> = opts.iter().map(|o| o.0.as_str().to_string()).collect();
+        Some(IntentionRequest {
+            header,
+            id,
+            question: format!("Which way: {}?", names.join(" or ")),
+            options: names,
+            deadline_s: s.deadline_s as f32,
+        })
+    }
+
+    /// A press that names request `id` (`in_reply_to`), pressed at `at` [s]: counted as
+    /// answered in time or late, and as unneeded when it chose what the prediction
+    /// found most likely; a second answer to one request, or an id never asked, as
+    /// a stray reply.
+    pub fn on_reply(&mut self, id: u32, button: Button, at: f64, c: &mut NodeCounters) {
+        let Some(r) = self.requests.iter_mut().find(|r| r.id == id && !r.answered) else {
+            c.stray_replies += 1;
+            return;
+        };
+        r.answered = true;
+        if at <= r.asked_at + r.deadline_s + 1e-9 {
+            c.answered += 1;
+        } else {
+            c.late_answers += 1;
+        }
+        if button == r.likely {
+            c.unneeded += 1;
+        }
+    }
+
+    /// Counts the requests whose deadline passed at `now` without an answer.
+    pub fn expire(&mut self, now: f64, c: &mut NodeCounters) {
+        for r in self.requests.iter_mut().filter(|r| !r.answered && !r.lapsed && now > r.asked_at + r.deadline_s) {
+            r.lapsed = true;
+            c.lapsed += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn probabilities_split_by_direction_and_spread() {
+        let dirs = [Vec2::new(0.0, 1.0), Vec2::new(0.0, -1.0)];
+        // A firm push to the left with a small spread: left, surely.
+        let p = route_probabilities(Vec2::new(5.0, 6.0), [1.0, 0.0, 1.0], &dirs, 2.0).unwrap();
+        assert!(p[0] > 0.999 && (p[0] + p[1] - 1.0).abs() < 1e-12, "{p:?}");
+        // Straight ahead, spread sideways: an even split.
+        let p = route_probabilities(Vec2::new(8.0, 0.0), [1.0, 0.0, 9.0], &dirs, 2.0).unwrap();
+        assert!((p[0] - 0.5).abs() < 1e-9, "{p:?}");
+        // No force (under the minimum) with little spread: every option equally.
+        let p = route_probabilities(Vec2::zeros(), [0.01, 0.0, 0.01], &dirs, 2.0).unwrap();
+        assert!((p[0] - 0.5).abs() < 1e-9);
+        // A point prediction (Σ = 0) is sure of its side; bad input gives none.
+        assert_eq!(route_probabilities(Vec2::new(0.0, -3.0), [0.0; 3], &dirs, 2.0).unwrap(), vec![0.0, 1.0]);
+        assert!(route_probabilities(Vec2::new(f64::NAN, 0.0), [1.0, 0.0, 1.0], &dirs, 2.0).is_none());
+        assert!(route_probabilities(Vec2::zeros(), [1.0, 2.0, 1.0], &dirs, 2.0).is_none());
+        assert!(route_probabilities(Vec2::zeros(), [1.0, 0.0, 1.0], &[], 2.0).is_none());
+        // The probability of the left matches the normal law: mean y = 1 σ → Φ(1) = 0.8413
+        // (the grid's step sets the error).
+        let p = route_probabilities(Vec2::new(10.0, 1.0), [0.04, 0.0, 1.0], &dirs, 0.0).unwrap();
+        assert!((p[0] - 0.8413).abs() < 0.01, "{p:?}");
+    }
+
+    #[test]
+    fn the_mean_turns_with_the_heading() {
+        let pred = ForcePrediction {
+            horizon: 2,
+            dt_s: 0.1,
+            force_x: vec![2.0, 4.0],
+            force_y: vec![0.0, 0.0],
+            covariance_xx: vec![4.0, 4.0],
+            covariance_xy: vec![0.0, 0.0],
+            covariance_yy: vec![1.0, 1.0],
+            ..Default::default()
+        };
+        let pose = Pose2::new(0.0, 0.0, std::f64::consts::FRAC_PI_2);
+        let (m, c) = horizon_mean(&pred, &pose, false).unwrap();
+        assert!((m - Vec2::new(0.0, 3.0)).norm() < 1e-9);
+        assert!((c[0] - 1.0).abs() < 1e-9 && c[1].abs() < 1e-9 && (c[2] - 4.0).abs() < 1e-9, "{c:?}");
+        assert_eq!(horizon_mean(&pred, &pose, true).unwrap().0, Vec2::new(3.0, 0.0));
+        assert!(horizon_mean(&ForcePrediction { covariance_xx: vec![], ..pred }, &pose, false).is_none());
+    }
+}
