@@ -18,7 +18,7 @@ use pia_msgs::{RunMessage, Topics};
 /// `pia ab`.
 #[derive(Debug, Clone, Args)]
 pub struct AbArgs {
-    /// The plan: round1, round2 (shipped, see experiments/plans/) or a plan TOML file.
+    /// The plan: round1, round2, ask (shipped, see experiments/plans/; ask: baseline, predictor, both and ask, issue 19) or a plan TOML file.
     #[arg(long, default_value = "round2")]
     pub plan: String,
     /// Output folder: plan.toml, runs/*.mcap, results.csv, stats.json, report.md, report.html, figures/.

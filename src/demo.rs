@@ -30,7 +30,7 @@ pub struct DemoArgs {
     /// Training windows drawn per epoch (0: all).
     #[arg(long, default_value_t = 4096)]
     pub max_train_windows: usize,
-    /// The live run's condition: predictor or both.
+    /// The live run's condition: predictor, both or ask.
     #[arg(long, default_value = "both")]
     pub condition: String,
     /// The loopback port the live processes meet at (0: a free one).
@@ -87,7 +87,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             PathBuf::from(format!("pia-demo-{secs}"))
         }
     };
-    anyhow::ensure!(a.condition == "predictor" || a.condition == "both", "--condition must be predictor or both");
+    anyhow::ensure!(matches!(a.condition.as_str(), "predictor" | "both" | "ask"), "--condition must be predictor, both or ask");
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let (data, windows, model, eval, live) =
         (out.join("data"), out.join("windows"), out.join("model"), out.join("eval"), out.join("live"));

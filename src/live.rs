@@ -178,9 +178,17 @@ pub struct ControlArgs {
     /// under the robot's namespace.
     #[arg(long)]
     pub global_map_goal: bool,
-    /// What is merged: baseline (force model alone), predictor, buttons, both; or paper, leader, follower.
+    /// What is merged: baseline (force model alone), predictor, buttons, both, ask (both,
+    /// and the robot asks the person on `<robot>/pia/request` near a decision point when
+    /// the prediction cannot tell the route); or paper, leader, follower.
     #[arg(long, default_value = "both")]
     pub condition: String,
+    /// With `--condition ask`: ask when the most likely route's probability under the
+    /// predicted force's distribution is below 1 − this (0 ≤ it < 1; default 0.3, or the
+    /// config's `[episode.node] ask_threshold`). A model without the uncertainty head
+    /// (`pia train --no-uncertainty`) gives no distribution, and the robot never asks.
+    #[arg(long, value_name = "P")]
+    pub ask_threshold: Option<f64>,
     /// Follow the simulated clock on `<robot>/clock` (with `pia sim --live`) instead of the system clock.
     #[arg(long)]
     pub sim_time: bool,
@@ -200,7 +208,11 @@ pub struct ControlArgs {
 /// Runs `pia control`.
 pub fn control(a: &ControlArgs) -> Result<()> {
     let name: ConditionName = a.condition.parse()?;
-    let sim_cfg = crate::simulate::SimConfig::load(a.config.as_deref())?;
+    let mut sim_cfg = crate::simulate::SimConfig::load(a.config.as_deref())?;
+    if let Some(p) = a.ask_threshold {
+        anyhow::ensure!((0.0..1.0).contains(&p), "--ask-threshold {p}: must be at least 0 and below 1");
+        sim_cfg.episode.node.ask_threshold = p;
+    }
     let ros = a.scenario == "ros";
     anyhow::ensure!(ros || !a.global_map_goal, "--global-map-goal takes the map and goal from ROS: use it with --scenario ros");
     let node = if ros {
@@ -248,7 +260,7 @@ pub struct SimArgs {
     /// The run's seed, overriding the one derived from the volunteer, the run and the scenario.
     #[arg(long)]
     pub run_seed: Option<u64>,
-    /// The condition (which buttons the volunteer has; the controller's own flag says what it merges).
+    /// The condition (which buttons the volunteer has; the controller's own flag says what it merges): baseline, predictor, buttons, both, ask, paper, leader or follower.
     #[arg(long, default_value = "both")]
     pub condition: String,
     /// 0: lock-step with the controller (as fast as the processes go, repeatable); else the real-time factor.

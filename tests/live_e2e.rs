@@ -80,6 +80,38 @@ fn lock_step_equals_the_in_process_run(lab: Lab) {
 }
 
 #[test]
+fn the_ask_condition_in_lock_step_equals_the_in_process_run() {
+    // The uncertain model leaves every decision point in doubt: the controller asks on
+    // the wire, the lab's volunteer hears and answers, and the run repeats the
+    // in-process one, requests and answers included.
+    let lab = Lab::new("ask");
+    let mut s = lab.sim("tiago", 1, "ask", &["--wait-for-predictor"]);
+    let mut p = lab.serve_model(model_uncertain(), &[]);
+    let mut c = lab.control("tiago", "ask");
+    let (reference, _) = in_process_with(model_uncertain(), 1, "ask");
+    assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
+    c.interrupt();
+    p.interrupt();
+    assert!(reference.requests.made > 0, "the uncertain model made no request: {:?}", reference.requests);
+    assert_eq!(reference.requests.made as u64, reference.node.requests);
+    let r = lab.result("tiago");
+    assert_same_run(&r, &reference, "ask: live vs in-process");
+    let tally: pia_sim::RequestTally = serde_json::from_value(r["result"]["requests"].clone()).unwrap();
+    assert_eq!(tally, reference.requests, "{r:#}");
+    let ctl = json(&lab.dir.join("control_tiago.json"));
+    for k in ["requests", "answered", "late_answers", "lapsed", "unneeded", "stray_replies"] {
+        let want = serde_json::to_value(reference.node).unwrap()[k].clone();
+        assert_eq!(ctl["node"][k], want, "{k}: {ctl:#}");
+    }
+    // Every request is recorded, well formed, with its id, and each answer names one.
+    let msgs = messages(&lab.dir.join("sim_tiago"));
+    let ids: Vec<u32> = msgs.iter().filter_map(|(_, m)| if let RunMessage::Request(q) = m { Some(q.id) } else { None }).collect();
+    assert_eq!(ids, (1..=reference.requests.made).collect::<Vec<_>>());
+    let replies = msgs.iter().filter(|(_, m)| matches!(m, RunMessage::Buttons(b) if b.in_reply_to != 0)).count() as u32;
+    assert_eq!(replies, reference.requests.answered + reference.requests.late);
+}
+
+#[test]
 fn killing_the_service_mid_run_leaves_the_force_model_in_charge() {
     let lab = Lab::secure("kill-serve");
     let mut s = lab.sim("tiago", 0, "predictor", &["--wait-for-predictor"]);

@@ -23,8 +23,11 @@ use pia_sim::{ConditionName, EpisodeOptions, RunCondition, Scenario, TraitRanges
 use serde::{Deserialize, Serialize};
 
 /// The shipped plans, by name.
-pub const BUILTIN_PLANS: [(&str, &str); 2] =
-    [("round1", include_str!("../plans/round1.toml")), ("round2", include_str!("../plans/round2.toml"))];
+pub const BUILTIN_PLANS: [(&str, &str); 3] = [
+    ("round1", include_str!("../plans/round1.toml")),
+    ("round2", include_str!("../plans/round2.toml")),
+    ("ask", include_str!("../plans/ask.toml")),
+];
 
 /// Why a plan cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -50,7 +53,7 @@ pub enum PlanError {
         reason: String,
     },
     /// Neither a shipped plan nor an existing file.
-    #[error("no plan {0:?}: use round1, round2 or a path to a plan file")]
+    #[error("no plan {0:?}: use round1, round2, ask or a path to a plan file")]
     NotFound(String),
 }
 
@@ -166,7 +169,7 @@ impl Plan {
         Ok(plan)
     }
 
-    /// A shipped plan (`round1`, `round2`) by name, else a plan file.
+    /// A shipped plan (`round1`, `round2`, `ask`) by name, else a plan file.
     ///
     /// # Errors
     /// [`PlanError::NotFound`] when it is neither; parse and validation errors otherwise.

@@ -47,6 +47,9 @@ pub fn measure_value(result: &EpisodeResult, measure: &str) -> Option<f64> {
         "mean_force_n" => Some(result.mean_force_n),
         "max_force_n" => Some(result.max_force_n),
         "mean_force_last25_n" => Some(result.mean_force_last25_n),
+        // Counted, not among MEASURES' analyses; the hypotheses compare them too.
+        "button_presses" => Some(f64::from(result.button_presses)),
+        "requests" => Some(f64::from(result.requests.made)),
         _ => None,
     }
 }
@@ -557,7 +560,7 @@ pub fn csv_header() -> Vec<String> {
     let mut h: Vec<String> = CONTRACT_COLUMNS.iter().map(|s| (*s).to_owned()).collect();
     h.extend(role_names().iter().map(|r| format!("role_{r}_pct")));
     h.extend(
-        ["button_presses", "fallbacks", "scenario", "repetition", "seed", "contact", "predictions", "file"]
+        ["button_presses", "requests", "fallbacks", "scenario", "repetition", "seed", "contact", "predictions", "file"]
             .iter()
             .map(|s| (*s).to_owned()),
     );
@@ -586,6 +589,7 @@ pub fn results_csv(records: &[RunRecord]) -> String {
             row.push(format!("{:.2}", 100.0 * e.role_fraction.get(role).copied().unwrap_or(0.0)));
         }
         row.push(e.button_presses.to_string());
+        row.push(e.requests.made.to_string());
         row.push(e.fallbacks.to_string());
         row.push(csv_field(&r.scenario_name));
         row.push(s.repetition.to_string());

@@ -19,9 +19,14 @@ fn tmp(name: &str) -> PathBuf {
 
 /// An untrained CNN-LSTM on a 20 × 20 grid (fast), with its window config beside it.
 fn tiny_model(dir: &Path) {
+    tiny_model_with(dir, false);
+}
+
+/// The same with the uncertainty head at zero (persistence, 2 N of deviation per axis).
+fn tiny_model_with(dir: &Path, uncertainty: bool) {
     let device = Device::flex();
-    let cfg = CnnLstmConfig::new().with_map_cells(20);
-    let model = cfg.init(&device);
+    let cfg = CnnLstmConfig::new().with_map_cells(20).with_uncertainty(uncertainty);
+    let model = if uncertainty { cfg.init(&device).with_zero_head() } else { cfg.init(&device) };
     let meta = ArtifactMeta {
         artifact_version: ARTIFACT_VERSION,
         layout_version: pia_dataset::LAYOUT_VERSION,
@@ -147,6 +152,40 @@ fn same_plan_same_table_with_the_predictor_in_the_loop() {
     for f in &files.figures {
         assert!(std::fs::metadata(f).unwrap().len() > 1000, "{}", f.display());
     }
+    if std::env::var_os("PIA_KEEP_TEST_OUTPUT").is_none() {
+        let _ = std::fs::remove_dir_all(&root);
+    }
+}
+
+#[test]
+fn the_ask_plan_runs_in_process_with_requests_and_its_hypothesis() {
+    let root = tmp("ask");
+    let model = root.join("model");
+    tiny_model_with(&model, true);
+    let mut plan = Plan::load("ask").unwrap();
+    plan.cohort.size = 3;
+    plan.episode.timeout_s = Some(40.0);
+    plan.model = model.to_string_lossy().into_owned();
+    let res = run_plan(&plan, &root.join("out"), &RunOptions::default()).unwrap();
+    assert_eq!(res.records.len(), 12);
+    let t = rows(&std::fs::read_to_string(root.join("out/results.csv")).unwrap());
+    let col = |name: &str| t[0].iter().position(|h| h == name).unwrap();
+    let (rq, cond) = (col("requests"), col("condition"));
+    let asked: u64 = t[1..].iter().filter(|r| r[cond] == "ask").map(|r| r[rq].parse::<u64>().unwrap()).sum();
+    assert!(asked > 0, "no request in any ask run: {t:?}");
+    assert!(t[1..].iter().filter(|r| r[cond] != "ask").all(|r| r[rq] == "0"), "requests outside ask: {t:?}");
+    for r in res.records.iter().filter(|r| r.scheduled.condition == "ask") {
+        let q = r.result.requests;
+        assert_eq!(q.made, q.answered + q.late + q.ignored, "{q:?}");
+        assert_eq!(u64::from(q.made), r.result.node.requests);
+    }
+    let verdicts = pia_experiments::report::hypotheses(&res);
+    let h7 = verdicts.iter().find(|v| v.id == "H7").unwrap();
+    assert!(h7.supported.is_some(), "{h7:?}");
+    assert!(h7.evidence.iter().any(|e| e.contains(&format!("requests: {asked} in 3 ask runs"))), "{:?}", h7.evidence);
+    let files = pia_experiments::report::write_report(&res, &root.join("out")).unwrap();
+    let md = std::fs::read_to_string(files.markdown).unwrap();
+    assert!(md.contains("### H7") && md.contains("Asking when unsure"), "{md}");
     if std::env::var_os("PIA_KEEP_TEST_OUTPUT").is_none() {
         let _ = std::fs::remove_dir_all(&root);
     }

@@ -440,6 +440,7 @@ pub fn run_controller(
     let pub_env = publisher(&k.env_force)?;
     let pub_goal = publisher(&k.goal)?;
     let pub_diag = publisher(&k.diagnostics)?;
+    let pub_request = publisher(&k.request)?;
     let mut p = Process {
         node,
         opts,
@@ -530,6 +531,12 @@ pub fn run_controller(
             }
         };
         put(&pub_cmd, out.twist.encode());
+        // A question for the person (`ask`), before this tick's diagnostics: the lab
+        // hears it before it steps.
+        if let Some(r) = &out.request {
+            tracing::info!(id = r.id, question = %r.question, "asking");
+            put(&pub_request, r.encode());
+        }
         if let Some(d) = &out.diagnostics {
             let env = pia_sim::env_force_msg(d, now);
             put(&pub_env, env.encode());

@@ -12,7 +12,7 @@
 //! | role | may put (per robot `R`) |
 //! |---|---|
 //! | `robot` | sensors (`R/scan`, `R/wrist_right_ft`, odometry, tf), poses, run info, `R/clock`, the lab's hello |
-//! | `control` | `R/cmd_vel`, the environment force, the goal, diagnostics, hello answers; the controller token `pia/controller/R/*` |
+//! | `control` | `R/cmd_vel`, the environment force, the goal, diagnostics, intention requests, hello answers; the controller token `pia/controller/R/*` |
 //! | `serve` | predictions, tick answers, hello answers; the token `pia/predictor/*`; answers `pia/predict` |
 //! | `handle` | `R/pia/buttons` |
 //! | `operator` | goals and maps from ROS (`R/goal_pose`, `R/map`) |
@@ -394,7 +394,9 @@ fn role_puts_bridge(role: Role, robot: &str) -> Result<Vec<(String, bool)>, Secu
         ])
         .chain([own(SYNC_SUFFIX)?])
         .collect(),
-        Role::Control => ros(vec![k.cmd_vel, k.env_force, k.goal, k.diagnostics]).chain([own(SYNC_ACK_SUFFIX)?]).collect(),
+        Role::Control => {
+            ros(vec![k.cmd_vel, k.env_force, k.goal, k.diagnostics, k.request]).chain([own(SYNC_ACK_SUFFIX)?]).collect()
+        }
         Role::Serve => {
             ros(vec![k.prediction]).chain([own(crate::keys::PREDICTION_STATUS_SUFFIX)?, own(SYNC_ACK_SUFFIX)?]).collect()
         }

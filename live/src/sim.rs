@@ -172,6 +172,7 @@ pub fn run_live_episode(
         (TopicKind::Goal, &k.goal),
         (TopicKind::Prediction, &k.prediction),
         (TopicKind::Diagnostics, &k.diagnostics),
+        (TopicKind::Request, &k.request),
     ] {
         let tx = tx.clone();
         let inlet = graph.subscribed(keys.ros_topic(key), Qos::DEFAULT)?;
@@ -517,6 +518,11 @@ impl State {
                         }),
                         TopicKind::EnvForce => pia_msgs::WrenchStamped::decode(&b).map(RunMessage::EnvForce),
                         TopicKind::Goal => pia_msgs::PoseStamped::decode(&b).map(RunMessage::Goal),
+                        // The controller's question: the volunteer hears it before the next step.
+                        TopicKind::Request => pia_msgs::IntentionRequest::decode(&b).map(|r| {
+                            world.hear(&r);
+                            RunMessage::Request(r)
+                        }),
                         _ => continue,
                     };
                     if let Ok(m) = decoded {

@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use pia_control::{ControlNode, NodeConfig, NodeCounters};
 use pia_forcemodel::{Diagnostics, Params, Pose2, RobotRole, Role, Vec2};
 use pia_msgs::{
-    ButtonCommand, ForcePrediction, Header, LaserScan, Odometry, PoseStamped, RunInfo, RunMessage, StringMsg,
+    ButtonCommand, ForcePrediction, Header, IntentionRequest, LaserScan, Odometry, PoseStamped, RunInfo, RunMessage, StringMsg,
     Vector3 as RosVector3, Wrench, WrenchStamped,
 };
 use rand::SeedableRng;
@@ -156,6 +156,9 @@ pub struct EpisodeResult {
     pub sign_seen_s: Option<f64>,
     /// Every press `(time [s], button)`.
     pub presses: Vec<(f64, String)>,
+    /// The robot's questions as the volunteer met them (`ask`).
+    #[serde(default)]
+    pub requests: RequestTally,
     /// The robot's trajectory at 10 Hz `[t, x, y]`.
     #[serde(skip)]
     pub trajectory: Vec<[f64; 3]>,
@@ -165,6 +168,22 @@ pub struct EpisodeResult {
     /// The plausibility measures of the run's logged motion and force.
     #[serde(skip)]
     pub plausibility: RunPlausibility,
+}
+
+/// The robot's questions in a run as the lab saw them: made (heard by the volunteer),
+/// answered before their deadline, answered after it, never answered. The same in
+/// process and live (the controller's own view, with the answers it found unneeded,
+/// is [`NodeCounters`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct RequestTally {
+    /// Requests the volunteer heard.
+    pub made: u32,
+    /// Answered in time.
+    pub answered: u32,
+    /// Answered after the deadline.
+    pub late: u32,
+    /// Never answered.
+    pub ignored: u32,
 }
 
 /// A run's identity, recorded in `/pia/run_info`.
@@ -275,6 +294,9 @@ pub struct World {
     wrist: Vec<ForceSample>,
     ft_sum: Vec2,
     ft_samples: u32,
+    /// Requests heard and not answered yet: (id, when, deadline [s]).
+    open_requests: Vec<(u32, f64, f64)>,
+    requests: RequestTally,
 }
 
 impl World {
@@ -333,6 +355,8 @@ impl World {
             wrist: Vec::new(),
             ft_sum: Vec2::zeros(),
             ft_samples: 0,
+            open_requests: Vec::new(),
+            requests: RequestTally::default(),
         })
     }
 
@@ -434,9 +458,17 @@ impl World {
             self.sign_seen_s = Some(t);
         }
         let mut buttons = Vec::new();
-        for b in presses {
+        for (b, reply_to) in presses {
             self.press_log.push((t, b.as_str().to_string()));
-            buttons.push(ButtonCommand::new(Header::new(ros_time(t), "handle"), b, 0.0, "handle"));
+            if let Some(i) = self.open_requests.iter().position(|r| r.0 == reply_to && reply_to != 0) {
+                let (_, at, deadline) = self.open_requests.swap_remove(i);
+                if t <= at + deadline + 1e-9 {
+                    self.requests.answered += 1;
+                } else {
+                    self.requests.late += 1;
+                }
+            }
+            buttons.push(ButtonCommand::new(Header::new(ros_time(t), "handle"), b, 0.0, "handle").replying_to(reply_to));
         }
         Sensed {
             t,
@@ -447,6 +479,17 @@ impl World {
             robot_pose: sensors::pose_stamped(&self.pair.pose, t),
             human_pose: sensors::pose_stamped(&hpose, t),
             buttons,
+        }
+    }
+
+    /// The robot's question reaches the volunteer (a display or a voice on the handle);
+    /// a request that is not well formed is not heard.
+    pub fn hear(&mut self, request: &IntentionRequest) {
+        let Ok(options) = request.buttons() else { return };
+        if request.validate().is_ok() && self.opts.human_present {
+            self.requests.made += 1;
+            self.open_requests.push((request.id, self.t, f64::from(request.deadline_s)));
+            self.human.hear(self.t, request.id, &options, &mut self.rng);
         }
     }
 
@@ -563,6 +606,7 @@ impl World {
             routes: self.human.chosen().to_vec(),
             sign_seen_s: self.sign_seen_s,
             presses: self.press_log,
+            requests: RequestTally { ignored: self.open_requests.len() as u32, ..self.requests },
             trajectory: self.trajectory,
             force_series: self.forces,
             plausibility,
@@ -700,6 +744,10 @@ pub fn run_episode(
             let g = goal;
             observed(RunMessage::Goal(sensors::pose_stamped(&Pose2::new(g.x, g.y, 0.0), t)), sink);
             observed(RunMessage::Diagnostics(StringMsg { data: diag_json(t, d, out.fallback.as_ref(), out.hint) }), sink);
+        }
+        if let Some(r) = out.request {
+            world.hear(&r);
+            observed(RunMessage::Request(r), sink);
         }
         observed(RunMessage::CmdVel(out.twist), sink);
         last_diag = out.diagnostics;

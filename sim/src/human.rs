@@ -42,7 +42,17 @@ use crate::scenario::{ButtonSet, Scenario};
 struct Pending {
     due_s: f64,
     button: Button,
+    /// The request this press answers (0: unsolicited).
+    reply_to: u32,
 }
+
+/// Hick–Hyman law: the time to choose among `n` equally likely answers grows by this
+/// much per bit, `log2(n + 1)` bits (Hick 1952: about 150 ms per bit) [s].
+const CHOICE_S_PER_BIT: f64 = 0.15;
+/// Spread of a person's response times from one answer to the next: the log of the
+/// time is normal with this deviation (response times are right-skewed; their
+/// coefficient of variation is 0.2–0.4).
+const RESPONSE_LOG_SD: f64 = 0.3;
 
 /// What the human saw at one physics step.
 #[derive(Debug, Clone, Copy)]
@@ -288,12 +298,39 @@ impl Human {
         } else {
             button
         };
-        self.pending.push(Pending { due_s: now + self.traits.button_delay_s, button: b });
+        self.pending.push(Pending { due_s: now + self.traits.button_delay_s, button: b, reply_to: 0 });
+    }
+
+    /// The robot asks which way (request `id`, answers `options`, route buttons): with
+    /// probability `button_readiness` they answer with the route they have chosen at
+    /// the decision they face (if it is among the options; else they do not), a
+    /// wrong option with probability `wrong_button_rate`, after their own
+    /// `button_delay_s` plus the Hick–Hyman time to choose among the options, the
+    /// whole varying from answer to answer ([`RESPONSE_LOG_SD`]); late when that is
+    /// past the robot's deadline. Having answered, they do not also press for that
+    /// decision unasked.
+    pub fn hear(&mut self, now: f64, id: u32, options: &[Button], rng: &mut ChaCha8Rng) {
+        if self.buttons != ButtonSet::Round2 || options.is_empty() || rng.random::<f64>() >= self.traits.button_readiness {
+            return;
+        }
+        let Some(d) = self.passed.iter().position(|p| !p) else { return };
+        let Some(&want) = options.iter().find(|b| b.as_str() == self.chosen[d]) else { return };
+        let others: Vec<Button> = options.iter().copied().filter(|b| *b != want).collect();
+        let button = if !others.is_empty() && rng.random::<f64>() < self.traits.wrong_button_rate {
+            others[rng.random_range(0..others.len())]
+        } else {
+            want
+        };
+        let choose = CHOICE_S_PER_BIT * ((options.len() + 1) as f64).log2();
+        let spread = Normal::new(0.0, RESPONSE_LOG_SD).map_or(1.0, |n| n.sample(rng).exp());
+        self.pressed_route[d] = true;
+        self.pending.push(Pending { due_s: now + (self.traits.button_delay_s + choose) * spread, button, reply_to: id });
     }
 
     /// Perception and decisions at a control tick: the assistant's sign removal, signs
-    /// seen, route changes, and button presses decided. Returns the presses due now.
-    pub fn tick(&mut self, now: f64, scn: &Scenario, map: &Map, pair: &Pair, rng: &mut ChaCha8Rng) -> Vec<Button> {
+    /// seen, route changes, and button presses decided. Returns the presses due now,
+    /// each with the request it answers (0: unsolicited).
+    pub fn tick(&mut self, now: f64, scn: &Scenario, map: &Map, pair: &Pair, rng: &mut ChaCha8Rng) -> Vec<(Button, u32)> {
         let robot = pair.pose.position();
         let eye = self.body.position;
         for (d, dec) in scn.map.decisions.iter().enumerate() {
@@ -468,7 +505,7 @@ impl Human {
         let (due, later): (Vec<Pending>, Vec<Pending>) = self.pending.iter().partition(|p| p.due_s <= now);
         self.pending = later;
         self.presses += due.len() as u32;
-        due.into_iter().map(|p| p.button).collect()
+        due.into_iter().map(|p| (p.button, p.reply_to)).collect()
     }
 
     /// The body now.

@@ -32,8 +32,8 @@ mod sensors;
 pub use body::{Body, WalkLimits};
 pub use cohort::{MAX_DECISIONS, Range, TraitRanges, Traits, Volunteer, cohort, run_seed};
 pub use episode::{
-    EpisodeOptions, EpisodeResult, Observation, Outcome, PredictorHook, RunId, Sensed, World, controller_node, diagnostics_json,
-    env_force_msg, ros_controller_node, run_episode,
+    EpisodeOptions, EpisodeResult, Observation, Outcome, PredictorHook, RequestTally, RunId, Sensed, World, controller_node,
+    diagnostics_json, env_force_msg, ros_controller_node, run_episode,
 };
 pub use error::SimError;
 pub use human::Human;

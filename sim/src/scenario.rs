@@ -206,6 +206,8 @@ pub enum ConditionName {
     Buttons,
     /// Round 2: both.
     Both,
+    /// Both, and the robot asks when unsure (issue 19).
+    Ask,
     /// The robot leads (Exp. 1).
     Leader,
     /// The robot follows (Exp. 2).
@@ -214,12 +216,13 @@ pub enum ConditionName {
 
 impl ConditionName {
     /// Every name.
-    pub const ALL: [ConditionName; 7] = [
+    pub const ALL: [ConditionName; 8] = [
         ConditionName::Paper,
         ConditionName::Baseline,
         ConditionName::Predictor,
         ConditionName::Buttons,
         ConditionName::Both,
+        ConditionName::Ask,
         ConditionName::Leader,
         ConditionName::Follower,
     ];
@@ -232,6 +235,7 @@ impl ConditionName {
             ConditionName::Predictor => "predictor",
             ConditionName::Buttons => "buttons",
             ConditionName::Both => "both",
+            ConditionName::Ask => "ask",
             ConditionName::Leader => "leader",
             ConditionName::Follower => "follower",
         }
@@ -249,7 +253,7 @@ impl FromStr for ConditionName {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         ConditionName::ALL.iter().copied().find(|c| c.as_str() == s).ok_or_else(|| {
             SimError::Scenario(format!(
-                "unknown condition {s:?}: expected paper, baseline, predictor, buttons, both, leader or follower"
+                "unknown condition {s:?}: expected paper, baseline, predictor, buttons, both, ask, leader or follower"
             ))
         })
     }
@@ -274,7 +278,7 @@ impl RunCondition {
             ConditionName::Baseline => c(ButtonSet::None, RobotRole::Collaborative, false),
             ConditionName::Predictor => c(ButtonSet::None, RobotRole::Collaborative, true),
             ConditionName::Buttons => c(button_set, RobotRole::Collaborative, false),
-            ConditionName::Both => c(button_set, RobotRole::Collaborative, true),
+            ConditionName::Both | ConditionName::Ask => c(button_set, RobotRole::Collaborative, true),
             ConditionName::Leader => c(ButtonSet::None, RobotRole::Leader, false),
             ConditionName::Follower => c(ButtonSet::None, RobotRole::Follower, false),
         }
@@ -289,7 +293,7 @@ impl RunCondition {
             ConditionName::Paper | ConditionName::Baseline => c(ButtonSet::None, RobotRole::Collaborative, false),
             ConditionName::Predictor => c(ButtonSet::None, RobotRole::Collaborative, true),
             ConditionName::Buttons => c(ButtonSet::Round1, RobotRole::Collaborative, false),
-            ConditionName::Both => c(ButtonSet::Round1, RobotRole::Collaborative, true),
+            ConditionName::Both | ConditionName::Ask => c(ButtonSet::Round1, RobotRole::Collaborative, true),
             ConditionName::Leader => c(ButtonSet::None, RobotRole::Leader, false),
             ConditionName::Follower => c(ButtonSet::None, RobotRole::Follower, false),
         }
@@ -298,6 +302,7 @@ impl RunCondition {
     /// The controller node's condition (what it merges).
     pub fn node_condition(&self) -> Condition {
         match (self.predictor, self.buttons != ButtonSet::None) {
+            (true, true) if self.name == ConditionName::Ask => Condition::Ask,
             (false, false) => Condition::Baseline,
             (true, false) => Condition::Predictor,
             (false, true) => Condition::Buttons,

@@ -40,34 +40,44 @@ pub fn tmp(name: &str) -> tempfile::TempDir {
 /// An untrained CNN-LSTM artifact (the plumbing does not care what it learned).
 pub fn model() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        use burn::tensor::Device;
-        use pia_model::{ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstmConfig, Normalisation};
-        // Shared by every test of this process (a static is never dropped): under the
-        // target folder, replaced by the next run, not left in the system's temp folder.
-        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("live-e2e-model");
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        let device = Device::flex();
-        let cfg = CnnLstmConfig::new();
-        let model = cfg.init(&device);
-        let meta = ArtifactMeta {
-            artifact_version: ARTIFACT_VERSION,
-            layout_version: pia_dataset::LAYOUT_VERSION,
-            model_id: "e2e-untrained".into(),
-            normalisation: Normalisation {
-                mean: [0.0; 12],
-                std: [5.0, 5.0, 1.0, 1.0, 0.5, 0.5, 5.0, 2.0, 3.0, 3.0, 1.0, 1.0],
-                frames: 0,
-            },
-            map_cells: 100,
-            residual: pia_model::ResidualBase::Persistence,
-            covariance_scale: None,
-            notes: Value::Null,
-        };
-        Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();
-        dir
-    })
+    DIR.get_or_init(|| save_model("live-e2e-model", false))
+}
+
+/// An untrained CNN-LSTM with the uncertainty head, its head at zero: it predicts
+/// persistence with a deviation of one normalised unit (5 N) per axis, unsure of the
+/// route at every decision point (the `ask` condition's plumbing).
+pub fn model_uncertain() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| save_model("live-e2e-model-uncertain", true))
+}
+
+fn save_model(name: &str, uncertainty: bool) -> PathBuf {
+    use burn::tensor::Device;
+    use pia_model::{ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstmConfig, Normalisation};
+    // Shared by every test of this process (a static is never dropped): under the
+    // target folder, replaced by the next run, not left in the system's temp folder.
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let device = Device::flex();
+    let cfg = CnnLstmConfig::new().with_uncertainty(uncertainty);
+    let model = if uncertainty { cfg.init(&device).with_zero_head() } else { cfg.init(&device) };
+    let meta = ArtifactMeta {
+        artifact_version: ARTIFACT_VERSION,
+        layout_version: pia_dataset::LAYOUT_VERSION,
+        model_id: "e2e-untrained".into(),
+        normalisation: Normalisation {
+            mean: [0.0; 12],
+            std: [5.0, 5.0, 1.0, 1.0, 0.5, 0.5, 5.0, 2.0, 3.0, 3.0, 1.0, 1.0],
+            frames: 0,
+        },
+        map_cells: 100,
+        residual: pia_model::ResidualBase::Persistence,
+        covariance_scale: None,
+        notes: Value::Null,
+    };
+    Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();
+    dir
 }
 
 pub struct Proc {
@@ -239,8 +249,12 @@ impl Lab {
     }
 
     pub fn serve(&self, extra: &[&str]) -> Proc {
+        self.serve_model(model(), extra)
+    }
+
+    pub fn serve_model(&self, model: &Path, extra: &[&str]) -> Proc {
         let report = self.dir.join("serve.json");
-        let mut args = vec!["serve", "--model", model().to_str().unwrap(), "--report", report.to_str().unwrap()];
+        let mut args = vec!["serve", "--model", model.to_str().unwrap(), "--report", report.to_str().unwrap()];
         let wire = self.wire("serve");
         args.extend(wire.iter().map(String::as_str));
         args.extend(extra);
@@ -357,12 +371,17 @@ pub fn messages(dir: &Path) -> Vec<(u64, RunMessage)> {
 /// The in-process run `pia sim --live --scenario 6 --volunteer V --condition C` repeats
 /// (cohort seed 7, run 0, default config), with the predictor service core in the loop.
 pub fn in_process(volunteer: usize, condition: &str) -> (EpisodeResult, u64) {
+    in_process_with(model(), volunteer, condition)
+}
+
+/// The in-process run of `volunteer` in `condition` with the predictor `model`, and its predictions.
+pub fn in_process_with(model: &Path, volunteer: usize, condition: &str) -> (EpisodeResult, u64) {
     let scn = Scenario::load("6").unwrap();
     let cond = RunCondition::resolve(condition.parse().unwrap(), &scn);
     let vols = pia_sim::cohort(volunteer + 1, 7, &TraitRanges::default()).unwrap();
     let v = &vols[volunteer];
     let id = RunId { volunteer: v.id.clone(), condition: cond.label(&scn), seed: pia_sim::run_seed(v.seed, 0, &scn.name) };
-    let mut hook = ServiceHook::load(model(), &v.id).unwrap();
+    let mut hook = ServiceHook::load(model, &v.id).unwrap();
     let hook_ref: Option<&mut dyn pia_sim::PredictorHook> = if cond.predictor { Some(&mut hook) } else { None };
     let r = pia_sim::run_episode(&scn, v, &cond, &id, &EpisodeOptions::default(), hook_ref, &mut |_, _| {}).unwrap();
     (r, hook.counters().predictions)

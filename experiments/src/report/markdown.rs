@@ -222,6 +222,23 @@ pub(super) fn markdown(r: &PlanResults, fig10: &[String], verdicts: &[Verdict]) 
         provenance(r)
     );
 
+    if p.condition("ask").is_some() {
+        md.push_str("## Asking when unsure\n\n| Condition | requests per run | button presses per run |\n|---|---|---|\n");
+        for c in p.condition_names() {
+            let (rq, rq_sd) = mean_sd(&values(r, &c, |x| f64::from(x.result.requests.made)));
+            let (bp, bp_sd) = mean_sd(&values(r, &c, |x| f64::from(x.result.button_presses)));
+            md.push_str(&table_row(&[
+                c.clone(),
+                format!("{} ({})", fmt_num(rq, 2), fmt_num(rq_sd, 2)),
+                format!("{} ({})", fmt_num(bp, 2), fmt_num(bp_sd, 2)),
+            ]));
+        }
+        let _ = writeln!(
+            md,
+            "\nMean (sd) per run. Under `ask` the robot asks near a decision point when the predicted force cannot tell the route; an answer is a route button press, counted among the presses; {}.\n",
+            provenance(r)
+        );
+    }
     md.push_str("## Hypotheses\n\n");
     md.push_str("Only the objective measures can be simulated: H4 and H6 are about preferences, which the paper measured with questionnaires, so they are judged here through an objective proxy (stated with each). Tests are two-sided at α = 0.05 and not adjusted for multiple comparisons.\n\n");
     for v in verdicts {

@@ -4,7 +4,7 @@
 //! Contents: the analogue of the paper's Table 1 (Exp. 3 vs 4, when the plan has both),
 //! Table 2 (objective measures per condition) with the statistics and their tests named,
 //! Fig. 10 (mean force over normalised time), Fig. 14 (role percentages), the trajectories
-//! per condition, and which of the hypotheses H1 and H4–H6 the simulated cohort supports,
+//! per condition, and which of the hypotheses H1 and H4–H7 the simulated cohort supports,
 //! each decided by a named test at α = 0.05. Every figure states the plan, the cohort size
 //! and the seed. Nothing here is tuned to the paper: the verdicts are what the runs give.
 //!

@@ -1,4 +1,4 @@
-//! The hypotheses' verdicts (H1, H4–H6), each decided by a named test at α = 0.05.
+//! The hypotheses' verdicts (H1, H4–H7), each decided by a named test at α = 0.05.
 
 use std::collections::BTreeMap;
 
@@ -72,8 +72,9 @@ const H1: &str = "Allowing humans to explicitly state their intention allows for
 const H4: &str = "Humans prefer to state their intention explicitly rather than the robot try to infer it.";
 const H5: &str = "A system that takes into account both types of intention improves multiple parameters of effective HRI over just considering either type of intent separately.";
 const H6: &str = "Humans prefer a system that takes into account both types of intentions.";
+const H7: &str = "Asking when unsure lowers the human's effort or the presses they need, compared with both.";
 
-/// The verdicts on H1 and H4–H6 from the objective measures of the runs.
+/// The verdicts on H1 and H4–H7 from the objective measures of the runs.
 ///
 /// The rules (each test two-sided at α = 0.05, lower = better for every measure):
 /// - H1 — round 1: mean force lower in Exp. 4 than in Exp. 3 by the one-way ANOVA the paper
@@ -84,6 +85,8 @@ const H6: &str = "Humans prefer a system that takes into account both types of i
 /// - H5 — `both` better than `predictor` and better than `buttons`, each on at least two of
 ///   the five measures (paired Wilcoxon).
 /// - H6 (proxy) — `both` has a lower mean force than every other condition (paired Wilcoxon).
+/// - H7 (issue 19) — `ask` has a lower mean force or fewer button presses than `both`
+///   (paired Wilcoxon), with the requests made, answered, late, ignored and unneeded.
 pub fn hypotheses(r: &PlanResults) -> Vec<Verdict> {
     let mut out = Vec::new();
     // H1
@@ -168,5 +171,32 @@ pub fn hypotheses(r: &PlanResults) -> Vec<Verdict> {
         None
     };
     out.push(Verdict { id: "H6", statement: H6, supported: h6, evidence: ev });
+    // H7
+    let mut ev = Vec::new();
+    let h7 = if has(r, "ask") && has(r, "both") {
+        ev.push("rule: mean force or button presses lower with ask than with both, paired Wilcoxon p < 0.05".into());
+        let force = lower(r, "mean_force_n", "ask", "both", &mut ev);
+        let presses = lower(r, "button_presses", "ask", "both", &mut ev);
+        let c = records_of(r, "ask").iter().fold([0u64; 6], |a, x| {
+            let (q, n) = (&x.result.requests, &x.result.node);
+            [
+                a[0] + u64::from(q.made),
+                a[1] + u64::from(q.answered),
+                a[2] + u64::from(q.late),
+                a[3] + u64::from(q.ignored),
+                a[4] + n.unneeded,
+                a[5] + 1,
+            ]
+        });
+        let [made, answered, late, ignored, unneeded, runs] = c;
+        ev.push(format!(
+            "requests: {made} in {runs} ask runs; answered in time {answered}, late {late}, ignored {ignored}; unneeded (the answer was the route the prediction found most likely, as the controller counted) {unneeded}"
+        ));
+        Some(force || presses)
+    } else {
+        ev.push("not testable: needs the conditions ask and both (`pia ab --plan ask`)".into());
+        None
+    };
+    out.push(Verdict { id: "H7", statement: H7, supported: h7, evidence: ev });
     out
 }
