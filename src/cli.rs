@@ -138,13 +138,15 @@ pub enum Command {
         /// gradients up to float rounding; for comparison. Other devices always do.
         #[arg(long)]
         burn_autodiff: bool,
-        /// Train a point model only, without the uncertainty head (each step's force
-        /// covariance, trained with the Gaussian negative log-likelihood on the
-        /// trunk's detached features and calibrated on the validation split). Without
-        /// the head, served predictions carry no covariance and `pia control
-        /// --condition ask` never asks.
+        /// Also train the uncertainty head: each step's force covariance from the
+        /// network (the Gaussian negative log-likelihood, on the trunk's features
+        /// detached), scaled after training on the training and validation windows.
+        /// Without it the model's covariance is one per step, its residuals' on those
+        /// windows (scaled likewise): measured on 13 unseen volunteers, the fixed one
+        /// covered the 90 % region better (README, Calibration). Either way every
+        /// served prediction carries a covariance, which `--condition ask` reads.
         #[arg(long)]
-        no_uncertainty: bool,
+        uncertainty: bool,
         /// Continue from OUT/checkpoint after an interruption.
         #[arg(long)]
         resume: bool,
@@ -393,20 +395,20 @@ pub fn run(cli: Cli) -> Result<()> {
             predict_velocity,
             residual,
             burn_autodiff,
-            no_uncertainty,
+            uncertainty,
             resume,
             device,
         } => {
             let mut cfg = match config {
                 Some(p) => {
                     let text = pia_files::read_text(&p, pia_files::Kind::Config)?;
-                    let defaults = pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new().with_uncertainty(true));
+                    let defaults = pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new());
                     pia_model::config_with_defaults(&text, &defaults).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?
                 }
-                None => pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new().with_uncertainty(true)),
+                None => pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new()),
             };
-            if no_uncertainty {
-                cfg.model.uncertainty = false;
+            if uncertainty {
+                cfg.model.uncertainty = true;
             }
             if let Some(v) = epochs {
                 cfg.epochs = v;

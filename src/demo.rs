@@ -110,7 +110,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     crate::learn::dataset_build(&data, &windows, &pia_dataset::WindowConfig::default())?;
 
     outln!("[3/5] training the CNN-LSTM ({} epochs × {} windows) → {}", a.epochs, a.max_train_windows, model.display())?;
-    let mut cfg = pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new().with_uncertainty(true));
+    let mut cfg = pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new());
     cfg.epochs = a.epochs;
     cfg.seed = a.seed;
     cfg.max_train_windows = a.max_train_windows;

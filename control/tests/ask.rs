@@ -80,7 +80,8 @@ fn tick(n: &mut ControlNode, s: f64, x: f64, p: &ForcePrediction) -> Option<pia_
 /// The probability the node computes for the most likely option.
 fn p_best(fy: f64, sy: f64) -> f64 {
     let from = Vec2::new(1.0, 4.0);
-    let dirs = [(Vec2::new(4.0, 5.5) - from).normalize(), (Vec2::new(4.0, 2.5) - from).normalize()];
+    let dirs =
+        [(Vec2::new(4.0, 5.5) - from).try_normalize(0.0).unwrap(), (Vec2::new(4.0, 2.5) - from).try_normalize(0.0).unwrap()];
     let p = route_probabilities(Vec2::new(6.0, fy), [0.25, 0.0, sy * sy], &dirs, 2.0).unwrap();
     p[0].max(p[1])
 }

@@ -39,6 +39,7 @@ fn tiny_model_with(dir: &Path, uncertainty: bool) {
         map_cells: 20,
         residual: pia_model::ResidualBase::Persistence,
         covariance_scale: None,
+        covariance: None,
         notes: serde_json::Value::Null,
     };
     Artifact::save(dir, &model, &cfg, &meta, None).unwrap();

@@ -335,3 +335,18 @@ fn the_injected_clock_decides_who_is_quiet_without_waiting() {
     assert!(matches!(e, InputError::BadCdr { .. }) && std::error::Error::source(&e).is_some(), "{e}");
     assert_eq!((svc.counters().received, svc.counters().bad_cdr), (3, 1));
 }
+
+#[test]
+fn a_prediction_goes_on_the_wire_with_its_covariance() {
+    use pia_model::{HORIZON, Prediction};
+    let cov: [[f32; 3]; HORIZON] = std::array::from_fn(|k| [1.0 + k as f32, 0.25, 2.0]);
+    let p = Prediction { force: [[3.0, -1.0]; HORIZON], velocity: None, covariance: Some(cov) };
+    let m = pia_inference::to_message(&p, 1_500_000_000, "m", 0.2);
+    assert_eq!(m.validate(), Ok(()));
+    assert_eq!(m.covariance().unwrap(), cov.to_vec());
+    assert_eq!(m.covariance_xx[9], 10.0);
+    // Without one, the three series are empty (and the message still validates).
+    let m = pia_inference::to_message(&Prediction { covariance: None, ..p }, 1_500_000_000, "m", 0.2);
+    assert!(m.covariance_xx.is_empty() && m.covariance_xy.is_empty() && m.covariance_yy.is_empty());
+    assert_eq!(m.validate(), Ok(()));
+}

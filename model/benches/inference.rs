@@ -18,7 +18,8 @@ fn bench(c: &mut Criterion) {
     let model = cfg.init(&device);
     let cells = cfg.map_cells;
     let norm = Normalisation::identity();
-    let predictor = CnnLstmPredictor::new(model.clone(), cells, norm, device.clone());
+    let predictor = CnnLstmPredictor::new(model.clone(), cells, norm.clone(), device.clone());
+    let uncertain = CnnLstmPredictor::new(cfg.clone().with_uncertainty(true).init(&device), cells, norm, device.clone());
     let mut g = c.benchmark_group("cnn_lstm");
     // Each measurement loop runs on a thread of its pool (`pool.install` around
     // `b.iter`): a hand-off to the pool per call would add a thread wake-up (tens of
@@ -64,6 +65,21 @@ fn bench(c: &mut Criterion) {
         });
         g.bench_function(format!("predictor_lstm_head_{threads}t"), |b| {
             pool.install(|| b.iter(|| black_box(predictor.forward_features(feats.clone(), 1).unwrap())))
+        });
+        // The same tick with the uncertainty head (5 outputs per step, not 2) and its
+        // decoding into a covariance per step: what `pia train --uncertainty` serves.
+        g.bench_function(format!("predictor_serving_tick_uncertainty_{threads}t"), |b| {
+            let past: Vec<f32> = vec![0.5; PAST * 2];
+            let scal: Vec<f32> = vec![0.1; PAST * SCALARS];
+            let maps: Vec<f32> = Vec::new();
+            let w = WindowBatch { batch: 1, map_cells: cells, maps: &maps, scalars: &scal, past_force: &past };
+            pool.install(|| {
+                b.iter(|| {
+                    let enc = uncertain.encode_grid(&frame, cells).unwrap();
+                    let (out, k) = uncertain.forward_features(feats.clone(), 1).unwrap();
+                    black_box((enc, uncertain.decode(out, &w, k).unwrap()))
+                })
+            })
         });
         // A serving tick: one new frame's features, then the LSTM over the cached 20.
         g.bench_function(format!("serving_tick_one_new_frame_{threads}t"), |b| {

@@ -44,6 +44,12 @@ pub struct ArtifactMeta {
     /// that the 90 % region holds 90 % of them (`CoverageScaleFit`); absent: none (1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub covariance_scale: Option<crate::StepScale>,
+    /// A point model's covariance per step `[xx, xy, yy]` [N²]: the second moment of
+    /// its residuals on the training and validation windows, scaled so that its 90 %
+    /// region holds 90 % of them (fitted after training); every prediction carries it.
+    /// Absent: predictions without a covariance (a model trained before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub covariance: Option<crate::StepCovariance>,
     /// Anything else worth keeping (training summary, dataset manifest digest).
     #[serde(default)]
     pub notes: serde_json::Value,
@@ -87,6 +93,7 @@ impl Artifact {
             map_cells: config.map_cells,
             residual: ResidualBase::Persistence,
             covariance_scale: None,
+            covariance: None,
             notes: serde_json::Value::Null,
         };
         let predictor = CnnLstmPredictor::new(config.init(device), config.map_cells, norm, device.clone());
@@ -167,6 +174,9 @@ impl Artifact {
         }
         if let Some(scale) = meta.covariance_scale {
             predictor = predictor.with_covariance_scale(scale).map_err(|e| err(dir, format!("artifact.json: {e}")))?;
+        }
+        if let Some(cov) = meta.covariance {
+            predictor = predictor.with_fixed_covariance(cov).map_err(|e| err(dir, format!("artifact.json: {e}")))?;
         }
         Ok(Self { meta, config, predictor, linear })
     }

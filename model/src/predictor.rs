@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::artifact::Normalisation;
 use crate::baselines::LinearAr;
-use crate::calibrated::StepScale;
+use crate::calibrated::{StepCovariance, StepScale};
 use crate::cnn_lstm::{CnnLstm, OutputLayout, cholesky_covariance};
 use crate::cpu::CpuCnnLstm;
 use crate::error::ModelError;
@@ -131,13 +131,14 @@ pub struct CnnLstmPredictor {
     cpu: Option<Arc<CpuCnnLstm>>,
     base: Option<Arc<LinearAr>>,
     covariance_scale: Option<StepScale>,
+    fixed_covariance: Option<StepCovariance>,
 }
 
 impl CnnLstmPredictor {
     /// Wraps a network trained with `norm` for grids of `map_cells × map_cells`.
     pub fn new(model: CnnLstm, map_cells: usize, norm: Normalisation, device: Device) -> Self {
         let cpu = (device == Device::flex()).then(|| CpuCnnLstm::from_model(&model, map_cells)).flatten().map(Arc::new);
-        Self { model, norm, device, cpu, base: None, covariance_scale: None }
+        Self { model, norm, device, cpu, base: None, covariance_scale: None, fixed_covariance: None }
     }
 
     /// The network's force output becomes a residual over `linear`
@@ -159,9 +160,27 @@ impl CnnLstmPredictor {
         Ok(self)
     }
 
-    /// The same predictor with the head's covariances as they come (no scale).
-    pub fn without_covariance_scale(mut self) -> Self {
+    /// A point model's covariance per step, attached to every prediction that has none
+    /// of its own (fitted after training on held-out windows: a Gaussian per step
+    /// around the point forecast); each must be positive definite.
+    pub fn with_fixed_covariance(mut self, cov: StepCovariance) -> Result<Self, ModelError> {
+        if let Some(k) = cov.iter().position(|c| !crate::positive_definite(*c)) {
+            return Err(ModelError::Shape(format!("covariance at step {} is not positive definite: {:?}", k + 1, cov[k])));
+        }
+        self.fixed_covariance = Some(cov);
+        Ok(self)
+    }
+
+    /// The fixed covariance per step, if any.
+    pub fn fixed_covariance(&self) -> Option<&StepCovariance> {
+        self.fixed_covariance.as_ref()
+    }
+
+    /// The same predictor without its calibration: the head's covariances as they
+    /// come (no scale), a point model's predictions without a covariance.
+    pub fn uncalibrated(mut self) -> Self {
         self.covariance_scale = None;
+        self.fixed_covariance = None;
         self
     }
 
@@ -190,6 +209,11 @@ impl CnnLstmPredictor {
         if let Some(scale) = &self.covariance_scale {
             for c in preds.iter_mut().filter_map(|p| p.covariance.as_mut()) {
                 crate::calibrated::scale_covariance(c, scale);
+            }
+        }
+        if let Some(cov) = &self.fixed_covariance {
+            for p in &mut preds {
+                p.covariance.get_or_insert(*cov);
             }
         }
         if let Some(base) = &self.base {
@@ -535,6 +559,41 @@ mod tests {
     }
 
     #[test]
+    fn an_artifacts_calibration_is_attached_and_checked() {
+        let device = Device::flex();
+        let cfg = CnnLstmConfig::new().with_map_cells(20);
+        let model = cfg.init(&device);
+        let dir_tmp = tempfile::tempdir().unwrap();
+        let dir = dir_tmp.path().to_path_buf();
+        let cov: crate::StepCovariance = std::array::from_fn(|k| [1.0 + k as f32, 0.5, 2.0]);
+        let meta = ArtifactMeta {
+            artifact_version: ARTIFACT_VERSION,
+            layout_version: 1,
+            model_id: "test".into(),
+            normalisation: norm(),
+            map_cells: 20,
+            residual: ResidualBase::Persistence,
+            covariance_scale: None,
+            covariance: Some(cov),
+            notes: serde_json::Value::Null,
+        };
+        Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();
+        let (maps, scalars, past) = inputs(2, 20);
+        let batch = WindowBatch { batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+        let a = Artifact::load(&dir, 1, &device).unwrap();
+        assert!(a.predictor.predict(&batch).unwrap().iter().all(|p| p.covariance == Some(cov)));
+        // One that is not positive definite, or a scale of 0, is refused with the file named.
+        let mut bad = meta.clone();
+        bad.covariance.as_mut().unwrap()[4] = [1.0, 2.0, 1.0];
+        Artifact::save(&dir, &model, &cfg, &bad, None).unwrap();
+        let e = Artifact::load(&dir, 1, &device).unwrap_err().to_string();
+        assert!(e.contains("artifact.json") && e.contains("step 5"), "{e}");
+        let zero = ArtifactMeta { covariance: None, covariance_scale: Some([0.0; HORIZON]), ..meta };
+        Artifact::save(&dir, &model, &cfg, &zero, None).unwrap();
+        assert!(Artifact::load(&dir, 1, &device).unwrap_err().to_string().contains("scale"));
+    }
+
+    #[test]
     fn save_load_gives_identical_predictions_and_layout_is_checked() {
         let device = Device::flex();
         let cfg = CnnLstmConfig::new().with_map_cells(20);
@@ -549,6 +608,7 @@ mod tests {
             map_cells: 20,
             residual: ResidualBase::Persistence,
             covariance_scale: None,
+            covariance: None,
             notes: serde_json::Value::Null,
         };
         Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();

@@ -74,6 +74,7 @@ fn save_model(name: &str, uncertainty: bool) -> PathBuf {
         map_cells: 100,
         residual: pia_model::ResidualBase::Persistence,
         covariance_scale: None,
+        covariance: None,
         notes: Value::Null,
     };
     Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();

@@ -107,6 +107,10 @@ pub struct TrainReport {
     /// `ArtifactMeta::covariance_scale`); absent without the head.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub covariance_scale: Option<pia_model::StepScale>,
+    /// A point model's covariance per step, fitted after training on the training and
+    /// validation windows (`ArtifactMeta::covariance`); absent with the head.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub covariance: Option<pia_model::StepCovariance>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -228,24 +232,32 @@ pub fn batch_loss(pred: Tensor<3>, target: Tensor<3>, layout: OutputLayout, cfg:
     loss
 }
 
-/// Fits the best model's covariance scale on the training and validation splits
-/// ([`crate::fit_scale`] on [`crate::calibration_windows`] of the test split) and writes it into its `artifact.json`. The fit is of the
-/// head's own covariances (a scale already there, from an earlier run, is not
-/// compounded).
-fn calibrate_head(
+/// Calibrates the best model on the training and validation splits
+/// ([`crate::calibration_windows`] of the test split) and writes it into its
+/// `artifact.json`: with the uncertainty head, the scale of its covariances
+/// ([`crate::fit_scale`]); a point model, the covariance per step of its residuals,
+/// scaled likewise ([`crate::fit_covariance`]). The fit is of the model uncalibrated
+/// (a calibration already there, from an earlier run, is not compounded).
+#[allow(clippy::type_complexity)]
+fn calibrate_model(
     src: &dyn WindowSource,
     out: &Path,
     layout_version: u32,
     device: &Device,
-) -> Result<pia_model::StepScale, TrainError> {
+) -> Result<(Option<pia_model::StepScale>, Option<pia_model::StepCovariance>), TrainError> {
     let art = Artifact::load(out, layout_version, device)?;
-    let predictor = art.predictor.without_covariance_scale();
-    let scale = crate::calibration::fit_scale(src, &crate::calibration_windows(src, Split::Test), &predictor, 64)?;
-    let meta = ArtifactMeta { covariance_scale: Some(scale), ..art.meta };
+    let predictor = art.predictor.uncalibrated();
+    let idx = crate::calibration_windows(src, Split::Test);
+    let (scale, cov) = if predictor.predicts_uncertainty() {
+        (Some(crate::calibration::fit_scale(src, &idx, &predictor, 64)?), None)
+    } else {
+        (None, Some(crate::calibration::fit_covariance(src, &idx, &predictor, 64)?))
+    };
+    let meta = ArtifactMeta { covariance_scale: scale, covariance: cov, ..art.meta };
     let path = out.join("artifact.json");
     let text = serde_json::to_string_pretty(&meta).map_err(|e| json(&path, e))?;
     std::fs::write(&path, text).map_err(|source| file(&path, source))?;
-    Ok(scale)
+    Ok((scale, cov))
 }
 
 /// A batch's prediction on the autodiff device: Burn's forward end to end, or the
@@ -350,6 +362,7 @@ pub fn train(
             train_windows: train_idx.len(),
             val_windows: val_idx.len(),
             covariance_scale: None,
+            covariance: None,
         },
         since_best: 0,
     };
@@ -423,6 +436,7 @@ pub fn train(
                 map_cells: cfg.model.map_cells,
                 residual: cfg.residual_base,
                 covariance_scale: None,
+                covariance: None,
                 notes: serde_json::json!({ "val_mae_n": val_mae, "val_mae_1s_n": val_1s, "epoch": epoch }),
             };
             Artifact::save(out, &valid, &cfg.model, &meta, Some(&linear))?;
@@ -449,8 +463,10 @@ pub fn train(
         let text = serde_json::to_string_pretty(&state).map_err(|e| json(&state_path, e))?;
         std::fs::write(&state_path, text).map_err(|source| file(&state_path, source))?;
     }
-    if layout.uncertainty && state.report.best_epoch > 0 {
-        state.report.covariance_scale = Some(calibrate_head(src, out, layout_version, device)?);
+    if state.report.best_epoch > 0 {
+        let (scale, cov) = calibrate_model(src, out, layout_version, device)?;
+        state.report.covariance_scale = scale;
+        state.report.covariance = cov;
     }
     let text = serde_json::to_string_pretty(&state.report).map_err(|e| json(out, e))?;
     std::fs::write(out.join("training.json"), text).map_err(|source| file(&out.join("training.json"), source))?;

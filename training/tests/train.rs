@@ -181,6 +181,20 @@ fn training_learns_the_task_is_deterministic_and_resumes() {
     assert_eq!(a.meta.residual, ResidualBase::Linear);
     assert_eq!(a.predictor.residual_base(), ResidualBase::Linear);
     assert!(mae("cnn_lstm") < 1.1 * mae("linear"), "cnn {} vs linear {}", mae("cnn_lstm"), mae("linear"));
+    // A point model leaves with its covariance per step, fitted on the training and
+    // validation windows: every prediction carries it, training.json says it, and its
+    // 90 % region holds about 90 % of the unseen windows.
+    let fixed = a.meta.covariance.expect("a point model's covariance in artifact.json");
+    assert_eq!(rep.covariance, Some(fixed));
+    assert!(a.meta.covariance_scale.is_none() && fixed.iter().all(|c| pia_model::positive_definite(*c)));
+    let cal = &ev.calibration["cnn_lstm"];
+    let cover = cal.coverage_90.iter().sum::<f64>() / HORIZON as f64;
+    assert!((0.8..=0.98).contains(&cover), "coverage_90 {:?}", cal.coverage_90);
+    let mut one = BatchBuffers::default();
+    src.fill(&[5], &mut one).unwrap();
+    assert_eq!(a.predictor.predict(&one.view(CELLS)).unwrap()[0].covariance, Some(fixed));
+    let bare = a.predictor.clone().uncalibrated().predict(&one.view(CELLS)).unwrap();
+    assert_eq!(bare[0].covariance, None);
 
     // Same seed and data → the same model.
     let out2_tmp = tmp("b");
@@ -264,6 +278,9 @@ fn an_uncertainty_head_learns_where_the_force_is_uncertain_and_covers_it() {
     train(&src, &norm(), 1, &c, &out, false, &device, &mut |_, _| {}).unwrap();
     let a = Artifact::load(&out, 1, &device).unwrap();
     assert!(a.predictor.predicts_uncertainty());
+    // The head's covariances are scaled after training (not replaced by a fixed one).
+    let scale = a.meta.covariance_scale.expect("the head's scale in artifact.json");
+    assert!(a.meta.covariance.is_none() && scale.iter().all(|s| s.is_finite() && *s > 0.0), "{scale:?}");
     // Its covariance tracks the noise the scalar announces: the noisy windows' predicted
     // spread at 1 s is several times the quiet ones' (the truth: 2 N against 0.3 N).
     let test = src.indices(Split::Test);
@@ -352,7 +369,9 @@ fn a_residual_over_persistence_is_the_network_alone_and_says_so() {
     // Its predictions do not depend on the linear model saved beside it.
     let mut buf = BatchBuffers::default();
     src.fill(&[3, 8], &mut buf).unwrap();
-    let alone = pia_model::CnnLstmPredictor::new(a.predictor.model().clone(), CELLS, norm(), device.clone());
+    let alone = pia_model::CnnLstmPredictor::new(a.predictor.model().clone(), CELLS, norm(), device.clone())
+        .with_fixed_covariance(a.meta.covariance.unwrap())
+        .unwrap();
     assert_eq!(a.predictor.predict(&buf.view(CELLS)).unwrap(), alone.predict(&buf.view(CELLS)).unwrap());
     // Told it is over the linear model, with linear.json gone, the artifact is refused.
     let text = std::fs::read_to_string(out.join("artifact.json")).unwrap();
