@@ -90,6 +90,18 @@ pub fn horizon_mean(pred: &ForcePrediction, pose: &Pose2, world_frame: bool) -> 
     Some((pose.vector_to_world(mean), [rxx, rxy, ryy]))
 }
 
+/// How far the most likely option's probability must lead the next for the
+/// prediction to have favoured it.
+pub const FAVOURITE_MARGIN: f64 = 0.1;
+
+/// The index of the option `p` favours: the most likely, leading the next by at least
+/// [`FAVOURITE_MARGIN`]; `None` when the two are about level.
+pub fn favourite(p: &[f64]) -> Option<usize> {
+    let (best, pb) = p.iter().copied().enumerate().max_by(|a, b| a.1.total_cmp(&b.1))?;
+    let next = p.iter().enumerate().filter(|(k, _)| *k != best).map(|(_, v)| *v).fold(0.0, f64::max);
+    (pb - next >= FAVOURITE_MARGIN).then_some(best)
+}
+
 /// When and how the node asks.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AskSettings {
@@ -108,8 +120,9 @@ struct Open {
     id: u32,
     asked_at: f64,
     deadline_s: f64,
-    /// The option the prediction found most likely when asking.
-    likely: Button,
+    /// The option the prediction favoured when asking: the most likely, by at least
+    /// [`FAVOURITE_MARGIN`] over the next (none when they were about level).
+    likely: Option<Button>,
     answered: bool,
     lapsed: bool,
 }
@@ -174,7 +187,7 @@ impl Asker {
         let (mean, cov) = horizon_mean(pred, pose, world_frame)?;
         let dirs: Vec<Vec2> = opts.iter().map(|o| o.1).collect();
         let p = route_probabilities(mean, cov, &dirs, s.min_force_n)?;
-        let (best, p_best) = p.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map(|(k, v)| (k, *v))?;
+        let p_best = p.iter().copied().fold(0.0, f64::max);
         if p_best >= 1.0 - s.threshold {
             return None;
         }
@@ -184,7 +197,7 @@ impl Asker {
             id,
             asked_at: now,
             deadline_s: s.deadline_s,
-            likely: opts[best].0,
+            likely: favourite(&p).map(|k| opts[k].0),
             answered: false,
             lapsed: false,
         });
@@ -199,8 +212,8 @@ impl Asker {
     }
 
     /// A press that names request `id` (`in_reply_to`), pressed at `at` [s]: counted as
-    /// answered in time or late, and as unneeded when it chose what the prediction
-    /// found most likely; a second answer to one request, or an id never asked, as
+    /// answered in time or late, and as unneeded when it chose the option the
+    /// prediction favoured ([`favourite`]); a second answer to one request, or an id never asked, as
     /// a stray reply.
     pub fn on_reply(&mut self, id: u32, button: Button, at: f64, c: &mut NodeCounters) {
         let Some(r) = self.requests.iter_mut().find(|r| r.id == id && !r.answered) else {
@@ -213,7 +226,7 @@ impl Asker {
         } else {
             c.late_answers += 1;
         }
-        if button == r.likely {
+        if Some(button) == r.likely {
             c.unneeded += 1;
         }
     }
@@ -252,6 +265,15 @@ mod tests {
         // (the grid's step sets the error).
         let p = route_probabilities(Vec2::new(10.0, 1.0), [0.04, 0.0, 1.0], &dirs, 0.0).unwrap();
         assert!((p[0] - 0.8413).abs() < 0.01, "{p:?}");
+    }
+
+    #[test]
+    fn a_favourite_leads_by_the_margin() {
+        assert_eq!(favourite(&[0.62, 0.38]), Some(0));
+        assert_eq!(favourite(&[0.3, 0.25, 0.45]), Some(2));
+        assert_eq!(favourite(&[0.52, 0.48]), None);
+        assert_eq!(favourite(&[0.5, 0.5]), None);
+        assert_eq!(favourite(&[]), None);
     }
 
     #[test]

@@ -170,9 +170,10 @@ fn reply(s: f64, button: Button, id: u32) -> ButtonCommand {
 
 #[test]
 fn answers_are_counted_in_time_late_unneeded_lapsed_and_stray() {
-    // Leaning left (fy = 0.5 N, sy = 3 N: p(left) = 0.57, asked): the likely answer is left.
+    // Leaning left (fy = 1 N, sy = 3 N: p(left) = Φ(1/3) = 0.63, asked; it leads the
+    // right by more than the favourite's margin): the favoured answer is left.
     let mut n = node(Condition::Ask);
-    let r = tick(&mut n, 0.1, 1.0, &prediction(0.1, 0.5, 3.0, true)).unwrap();
+    let r = tick(&mut n, 0.1, 1.0, &prediction(0.1, 1.0, 3.0, true)).unwrap();
     n.set_clock(1.5);
     n.on_button(&reply(1.5, Button::Left, r.id)).unwrap();
     let c = n.counters();
@@ -190,7 +191,7 @@ fn answers_are_counted_in_time_late_unneeded_lapsed_and_stray() {
     // Unanswered past the 3 s deadline: lapsed; then answered late (and against the
     // prediction: needed).
     let mut n = node(Condition::Ask);
-    let r = tick(&mut n, 0.1, 1.0, &prediction(0.1, 0.5, 3.0, true)).unwrap();
+    let r = tick(&mut n, 0.1, 1.0, &prediction(0.1, 1.0, 3.0, true)).unwrap();
     sensors(&mut n, 3.2, 1.0);
     n.tick(3.2);
     assert_eq!(n.counters().lapsed, 1);
