@@ -134,6 +134,23 @@ pub struct Asker {
     requests: Vec<Open>,
 }
 
+/// The nearest decision point ahead of `pose` (in front of its heading) within
+/// `radius_m` of it.
+pub fn nearest_ahead(map: &Map, pose: &Pose2, radius_m: f64) -> Option<usize> {
+    let here = pose.position();
+    let heading = Vec2::new(pose.yaw.cos(), pose.yaw.sin());
+    map.spec()
+        .decisions
+        .iter()
+        .enumerate()
+        .filter(|(_, dec)| {
+            let to = Vec2::from(dec.at) - here;
+            to.norm() <= radius_m && to.dot(&heading) > 0.0
+        })
+        .min_by(|a, b| (Vec2::from(a.1.at) - here).norm().total_cmp(&(Vec2::from(b.1.at) - here).norm()))
+        .map(|(d, _)| d)
+}
+
 /// A decision point's options that a route button names, with their directions from `from`.
 fn options(map: &Map, d: usize, from: Vec2) -> Vec<(Button, Vec2)> {
     let Some(dec) = map.spec().decisions.get(d) else { return Vec::new() };
@@ -149,37 +166,22 @@ fn options(map: &Map, d: usize, from: Vec2) -> Vec<(Button, Vec2)> {
 }
 
 impl Asker {
-    /// The request to make now, if any: the nearest decision point ahead within the
+    /// The request to make now (`header`'s stamp), if any: the nearest decision point ahead within the
     /// radius, not asked about before, whose options' probabilities under `pred` leave
-    /// the most likely below `1 − threshold`. `route_known`: a route button is in force
-    /// (the person has said it; nothing to ask).
-    #[allow(clippy::too_many_arguments)]
+    /// the most likely below `1 − threshold`. A decision point the person has pressed a
+    /// route for unasked is settled ([`Asker::settle`]) and not asked about.
     pub fn consider(
         &mut self,
-        now: f64,
         pose: &Pose2,
         map: &Map,
         pred: &ForcePrediction,
         world_frame: bool,
-        route_known: bool,
         s: &AskSettings,
         header: Header,
     ) -> Option<IntentionRequest> {
-        if route_known {
-            return None;
-        }
+        let now = header.stamp.to_secs_f64();
         let here = pose.position();
-        let heading = Vec2::new(pose.yaw.cos(), pose.yaw.sin());
-        let (d, _) = map
-            .spec()
-            .decisions
-            .iter()
-            .enumerate()
-            .filter(|(d, dec)| {
-                let to = Vec2::from(dec.at) - here;
-                !self.asked.contains(d) && to.norm() <= s.radius_m && to.dot(&heading) > 0.0
-            })
-            .min_by(|a, b| (Vec2::from(a.1.at) - here).norm().total_cmp(&(Vec2::from(b.1.at) - here).norm()))?;
+        let d = self.decision_ahead(map, pose, s.radius_m)?;
         let opts = options(map, d, here);
         if opts.len() < 2 {
             return None;
@@ -209,6 +211,23 @@ impl Asker {
             options: names,
             deadline_s: s.deadline_s as f32,
         })
+    }
+
+    /// The decision point the robot is nearing: the nearest ahead of `pose` within
+    /// `radius_m`, if it has not been asked about or settled yet (one question at a
+    /// time, about the next choice: never about one further on).
+    fn decision_ahead(&self, map: &Map, pose: &Pose2, radius_m: f64) -> Option<usize> {
+        let d = nearest_ahead(map, pose, radius_m)?;
+        (!self.asked.contains(&d)).then_some(d)
+    }
+
+    /// The person pressed a route button unasked at `pose`: the decision point ahead
+    /// within `radius_m` is settled, and is not asked about later (when the press's
+    /// validity has run out, the person has still said it).
+    pub fn settle(&mut self, map: &Map, pose: &Pose2, radius_m: f64) {
+        if let Some(d) = self.decision_ahead(map, pose, radius_m) {
+            self.asked.push(d);
+        }
     }
 
     /// A press that names request `id` (`in_reply_to`), pressed at `at` [s]: counted as

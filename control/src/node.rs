@@ -717,6 +717,11 @@ impl ControlNode {
         }
         if msg.in_reply_to != 0 {
             self.asker.on_reply(msg.in_reply_to, button, pressed_at, &mut self.counters);
+        } else if self.cfg.condition.asks()
+            && matches!(button, Button::Left | Button::Middle | Button::Right)
+            && let (Some(map), Some((_, pose, _))) = (self.controller.map(), self.odom)
+        {
+            self.asker.settle(map, &pose, self.cfg.ask_radius_m);
         }
         self.buttons.push(ButtonPress { button, validity_s });
         Ok(())
@@ -862,7 +867,7 @@ impl ControlNode {
         };
         let world = pred.header.frame_id == self.cfg.frames.map;
         let header = Header::new(pia_msgs::Time::from_secs_f64(now).unwrap_or_default(), self.cfg.frames.base.clone());
-        let request = self.asker.consider(now, pose, map, pred, world, self.last_route_active, &settings, header);
+        let request = self.asker.consider(pose, map, pred, world, &settings, header);
         if request.is_some() {
             self.counters.requests += 1;
         }

@@ -157,11 +157,17 @@ fn none_far_from_a_decision_behind_it_without_a_covariance_or_outside_ask() {
     n.on_prediction(&unsure(0.1)).unwrap();
     let out = n.tick(0.5);
     assert!(out.request.is_none() && out.fallback.is_some());
-    // A route already pressed for: nothing to ask.
+    // A route already pressed for: nothing to ask, then or after the press's validity
+    // has run out (the person has said it).
     let mut n = node(Condition::Ask);
-    n.on_button(&ButtonCommand::new(Header::new(t(0.05), "handle"), Button::Left, 0.0, "handle")).unwrap();
+    sensors(&mut n, 0.05, 1.0);
+    n.on_button(&ButtonCommand::new(Header::new(t(0.05), "handle"), Button::Left, 1.0, "handle")).unwrap();
     assert!(tick(&mut n, 0.1, 1.0, &unsure(0.1)).is_none());
-    assert!(tick(&mut n, 0.2, 1.0, &unsure(0.2)).is_none());
+    for k in 2..=40 {
+        let s = 0.1 * f64::from(k);
+        assert!(tick(&mut n, s, 1.0, &unsure(s)).is_none(), "asked at {s} s after an unasked press");
+    }
+    assert_eq!(n.counters().requests, 0);
 }
 
 fn reply(s: f64, button: Button, id: u32) -> ButtonCommand {

@@ -489,7 +489,7 @@ impl World {
         if request.validate().is_ok() && self.opts.human_present {
             self.requests.made += 1;
             self.open_requests.push((request.id, self.t, f64::from(request.deadline_s)));
-            self.human.hear(self.t, request.id, &options, &mut self.rng);
+            self.human.hear(self.t, request.id, &options, &self.scn, self.pair.pose, &mut self.rng);
         }
     }
 

@@ -27,7 +27,7 @@
 
 use std::collections::VecDeque;
 
-use pia_forcemodel::{Button, Disk, Map, PlanRequest, PlanStatus, Planner, PlannerParams, Vec2, saturate};
+use pia_forcemodel::{Button, Disk, Map, PlanRequest, PlanStatus, Planner, PlannerParams, Pose2, Vec2, saturate};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -108,6 +108,9 @@ pub struct Human {
     passed: Vec<bool>,
     /// Round-2 route button already pressed for this decision.
     pressed_route: Vec<bool>,
+    /// A route press made (or decided and on its way) for this decision, unasked or
+    /// as an answer.
+    said_route: Vec<bool>,
     /// Signs still standing (the assistant removes the others' once a route is chosen).
     sign_standing: Vec<bool>,
     /// Signs seen.
@@ -178,6 +181,7 @@ impl Human {
             blocked: vec![Vec::new(); n],
             passed: vec![false; n],
             pressed_route: vec![false; n],
+            said_route: vec![false; n],
             sign_standing: vec![true; scn.signs.len()],
             sign_seen: vec![false; scn.signs.len()],
             behind: false,
@@ -303,17 +307,34 @@ impl Human {
 
     /// The robot asks which way (request `id`, answers `options`, route buttons): with
     /// probability `button_readiness` they answer with the route they have chosen at
-    /// the decision they face (if it is among the options; else they do not), a
+    /// the decision point nearest in front of the robot, not yet passed (if it is
+    /// among the options; else they do not), a
     /// wrong option with probability `wrong_button_rate`, after their own
     /// `button_delay_s` plus the Hick–Hyman time to choose among the options, the
     /// whole varying from answer to answer ([`RESPONSE_LOG_SD`]); late when that is
     /// past the robot's deadline. Having answered, they do not also press for that
-    /// decision unasked.
-    pub fn hear(&mut self, now: f64, id: u32, options: &[Button], rng: &mut ChaCha8Rng) {
+    /// decision unasked; having pressed for it already (or decided to), they do not
+    /// answer.
+    pub fn hear(&mut self, now: f64, id: u32, options: &[Button], scn: &Scenario, robot: Pose2, rng: &mut ChaCha8Rng) {
         if self.buttons != ButtonSet::Round2 || options.is_empty() || rng.random::<f64>() >= self.traits.button_readiness {
             return;
         }
-        let Some(d) = self.passed.iter().position(|p| !p) else { return };
+        // The question is about the choice the pair is nearing: the nearest decision
+        // point in front of the robot, not yet passed.
+        let heading = Vec2::new(robot.yaw.cos(), robot.yaw.sin());
+        let Some(d) = (0..scn.map.decisions.len())
+            .filter(|d| !self.passed[*d] && (Vec2::from(scn.map.decisions[*d].at) - robot.position()).dot(&heading) > 0.0)
+            .min_by(|a, b| {
+                let dist = |d: usize| (Vec2::from(scn.map.decisions[d].at) - robot.position()).norm();
+                dist(*a).total_cmp(&dist(*b))
+            })
+        else {
+            return;
+        };
+        // Already said (or about to: a press decided and on its way): nothing to add.
+        if self.said_route[d] {
+            return;
+        }
         let Some(&want) = options.iter().find(|b| b.as_str() == self.chosen[d]) else { return };
         let others: Vec<Button> = options.iter().copied().filter(|b| *b != want).collect();
         let button = if !others.is_empty() && rng.random::<f64>() < self.traits.wrong_button_rate {
@@ -324,6 +345,7 @@ impl Human {
         let choose = CHOICE_S_PER_BIT * ((options.len() + 1) as f64).log2();
         let spread = Normal::new(0.0, RESPONSE_LOG_SD).map_or(1.0, |n| n.sample(rng).exp());
         self.pressed_route[d] = true;
+        self.said_route[d] = true;
         self.pending.push(Pending { due_s: now + (self.traits.button_delay_s + choose) * spread, button, reply_to: id });
     }
 
@@ -365,6 +387,7 @@ impl Human {
                         _ => None,
                     };
                     if let Some(b) = b {
+                        self.said_route[d] = true;
                         self.press(now, b, rng);
                     }
                 }
