@@ -82,7 +82,7 @@ fn metadata_topics_qos_and_schemas() {
 
     // Stats.
     assert_eq!(stats.messages, written.len() as u64);
-    assert_eq!(stats.per_topic.len(), 15);
+    assert_eq!(stats.per_topic.len(), 16);
     assert!(stats.per_topic.values().all(|&n| n == 3));
     assert_eq!(stats.file_bytes, bytes.len() as u64);
     assert!(stats.bytes > 0 && stats.bytes < stats.file_bytes);
@@ -97,7 +97,7 @@ fn metadata_topics_qos_and_schemas() {
     assert!(run.library().starts_with("pia-dataset "));
 
     let infos = run.topics();
-    assert_eq!(infos.len(), 15);
+    assert_eq!(infos.len(), 16);
     let expected_types: BTreeMap<&str, &str> = [
         (topics.scan.as_str(), "sensor_msgs/msg/LaserScan"),
         (&topics.wrist_ft, "geometry_msgs/msg/WrenchStamped"),
@@ -109,6 +109,7 @@ fn metadata_topics_qos_and_schemas() {
         (&topics.goal, "geometry_msgs/msg/PoseStamped"),
         (&topics.buttons, "pia_msgs/msg/ButtonCommand"),
         (&topics.prediction, "pia_msgs/msg/ForcePrediction"),
+        (&topics.request, "pia_msgs/msg/IntentionRequest"),
         (&topics.human_pose, "geometry_msgs/msg/PoseStamped"),
         (&topics.robot_pose, "geometry_msgs/msg/PoseStamped"),
         (&topics.run_info, "pia_msgs/msg/RunInfo"),
@@ -179,9 +180,9 @@ fn files_are_ros2_profile_mcap() {
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     let stats = summary.stats.unwrap();
     assert_eq!(stats.message_count, written.len() as u64);
-    assert_eq!(stats.channel_count, 15);
-    // One schema per type: 10 types on 15 topics.
-    assert_eq!(stats.schema_count, 10);
+    assert_eq!(stats.channel_count, 16);
+    // One schema per type: 11 types on 16 topics.
+    assert_eq!(stats.schema_count, 11);
     assert_eq!(stats.metadata_count, 1);
     assert!(summary.chunk_indexes.iter().all(|c| c.compression.is_empty()));
     // Sequence numbers count per channel.

@@ -61,7 +61,7 @@ fn cdr(data: &[u8]) -> Result<(), String> {
     use pia_msgs::*;
     let Some((&which, payload)) = data.split_first() else { return Ok(()) };
     // The result is dropped: refusing is fine, panicking is not.
-    match which % 12 {
+    match which % 13 {
         0 => drop(LaserScan::decode(payload)),
         1 => drop(Odometry::decode(payload)),
         2 => drop(WrenchStamped::decode(payload)),
@@ -77,9 +77,14 @@ fn cdr(data: &[u8]) -> Result<(), String> {
         8 => drop(TFMessage::decode(payload)),
         9 => drop(StringMsg::decode(payload)),
         10 => drop(RunInfo::decode(payload)),
-        _ => {
+        11 => {
             if let Ok(c) = ButtonCommand::decode(payload) {
                 let _ = c.button();
+            }
+        }
+        _ => {
+            if let Ok(r) = IntentionRequest::decode(payload) {
+                let _ = (r.validate(), r.buttons());
             }
         }
     }

@@ -8,8 +8,8 @@ use std::time::Duration;
 
 use pia_fuzz::{Target, campaign, read_dir_files, run_caught};
 use pia_msgs::{
-    ButtonCommand, Clock, ForcePrediction, Header, LaserScan, Odometry, PoseStamped, RosMessage, StringMsg, Time, Twist,
-    WrenchStamped,
+    ButtonCommand, Clock, ForcePrediction, Header, IntentionRequest, LaserScan, Odometry, PoseStamped, RosMessage, StringMsg,
+    Time, Twist, WrenchStamped,
 };
 
 fn dir(kind: &str, target: Target) -> PathBuf {
@@ -35,7 +35,17 @@ fn cdr_seeds() -> Vec<(String, Vec<u8>)> {
         force_x: vec![1.0; 10],
         force_y: vec![-1.0; 10],
         model_id: "seed".into(),
+        covariance_xx: vec![2.0; 10],
+        covariance_xy: vec![0.3; 10],
+        covariance_yy: vec![1.5; 10],
         ..ForcePrediction::default()
+    };
+    let request = IntentionRequest {
+        header: h.clone(),
+        id: 4,
+        question: "Which way: left or right?".into(),
+        options: vec!["left".into(), "right".into()],
+        deadline_s: 3.0,
     };
     let seeds: Vec<(&str, u8, Vec<u8>)> = vec![
         ("laser_scan", 0, scan.encode().unwrap()),
@@ -47,6 +57,7 @@ fn cdr_seeds() -> Vec<(String, Vec<u8>)> {
         ("button", 6, ButtonCommand { header: h.clone(), command: 2, ..ButtonCommand::default() }.encode().unwrap()),
         ("prediction", 7, prediction.encode().unwrap()),
         ("string", 9, StringMsg { data: "{\"t\": 1.0}".into() }.encode().unwrap()),
+        ("request", 12, request.encode().unwrap()),
     ];
     seeds.into_iter().map(|(name, code, bytes)| (format!("{name}.bin"), std::iter::once(code).chain(bytes).collect())).collect()
 }

@@ -113,8 +113,21 @@ pub fn one_of_each(topics: &Topics, t_ns: u64, i: u32) -> Vec<Stamped> {
         ),
         (&topics.env_force, RunMessage::EnvForce(wrench(t_ns, "base_footprint", i + 100))),
         (&topics.goal, RunMessage::Goal(pose(t_ns, "map", 5.0 + f, 0.0))),
-        (&topics.buttons, RunMessage::Buttons(ButtonCommand::new(header(t_ns, ""), Button::ALL[i as usize % 6], 2.0, "handle"))),
+        (
+            &topics.buttons,
+            RunMessage::Buttons(ButtonCommand::new(header(t_ns, ""), Button::ALL[i as usize % 6], 2.0, "handle").replying_to(i)),
+        ),
         (&topics.prediction, RunMessage::Prediction(prediction)),
+        (
+            &topics.request,
+            RunMessage::Request(pia_msgs::IntentionRequest {
+                header: header(t_ns, "base_footprint"),
+                id: i + 1,
+                question: format!("Which way ({i})?"),
+                options: vec!["left".into(), "right".into()],
+                deadline_s: 3.0,
+            }),
+        ),
         (&topics.human_pose, RunMessage::HumanPose(pose(t_ns, "map", f + 1.0, 0.1 * f))),
         (&topics.robot_pose, RunMessage::RobotPose(pose(t_ns, "map", f, -0.1 * f))),
         (&topics.run_info, RunMessage::RunInfo(run_info)),
