@@ -5,11 +5,10 @@
 use pia_control::ask::route_probabilities;
 use pia_control::{Condition, ControlNode, NodeConfig};
 use pia_forcemodel::{Button, Map, Params, Vec2};
-use pia_msgs::{ButtonCommand, ForcePrediction, Header, LaserScan, Odometry, Quaternion, Time, Vector3, Wrench, WrenchStamped};
+use pia_msgs::{ButtonCommand, ForcePrediction, Header, Odometry, Quaternion, Vector3, Wrench, WrenchStamped};
 
-fn t(s: f64) -> Time {
-    Time::from_secs_f64(s).unwrap()
-}
+mod common;
+use common::{scan, t};
 
 /// A 12 × 8 m room with one decision point 2 m ahead of the robot: left or right.
 fn map() -> Map {
@@ -28,17 +27,7 @@ fn node(condition: Condition) -> ControlNode {
 
 fn sensors(n: &mut ControlNode, s: f64, x: f64) {
     n.set_clock(s);
-    let scan = LaserScan {
-        header: Header::new(t(s), "base_laser_link"),
-        angle_min: -1.6,
-        angle_max: 1.6,
-        angle_increment: 0.01,
-        range_min: 0.05,
-        range_max: 10.0,
-        ranges: vec![f32::INFINITY; 321],
-        ..LaserScan::default()
-    };
-    n.on_scan(&scan).unwrap();
+    n.on_scan(&scan(s)).unwrap();
     let mut o = Odometry { header: Header::new(t(s), "odom"), ..Odometry::default() };
     o.pose.pose.position.x = x;
     o.pose.pose.position.y = 4.0;

@@ -4,25 +4,11 @@
 
 use pia_control::{Condition, ControlNode, Fallback, NodeConfig, NodeError};
 use pia_forcemodel::{Map, Params, Vec2};
-use pia_msgs::{ButtonCommand, ForcePrediction, Header, LaserScan, Odometry, Quaternion, Time, Vector3, Wrench, WrenchStamped};
+use pia_msgs::{ButtonCommand, ForcePrediction, Header, Odometry, Quaternion, Time, Vector3, Wrench, WrenchStamped};
 use proptest::prelude::*;
 
-fn t(s: f64) -> Time {
-    Time::from_secs_f64(s).unwrap()
-}
-
-fn scan(s: f64) -> LaserScan {
-    LaserScan {
-        header: Header::new(t(s), "base_laser_link"),
-        angle_min: -1.6,
-        angle_max: 1.6,
-        angle_increment: 0.01,
-        range_min: 0.05,
-        range_max: 10.0,
-        ranges: vec![f32::INFINITY; 321],
-        ..LaserScan::default()
-    }
-}
+mod common;
+use common::{scan, t};
 
 fn odom(s: f64, x: f64, y: f64, yaw: f64) -> Odometry {
     let mut o = Odometry { header: Header::new(t(s), "odom"), ..Odometry::default() };

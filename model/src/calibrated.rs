@@ -30,6 +30,19 @@ pub fn mahalanobis2(e: [f64; 2], c: [f32; 3]) -> Option<(f64, f64)> {
     Some((d2, det.ln()))
 }
 
+/// Targets `B × 10 × 2` for `B` predictions, or the error that says they are not.
+fn check_targets(preds: &[Prediction], targets: &[f32]) -> Result<(), ModelError> {
+    if targets.len() == preds.len() * HORIZON * 2 {
+        return Ok(());
+    }
+    Err(ModelError::Shape(format!(
+        "{} target values for {} predictions (expected {})",
+        targets.len(),
+        preds.len(),
+        preds.len() * HORIZON * 2
+    )))
+}
+
 /// Multiplies each step's covariance by its factor.
 pub fn scale_covariance(cov: &mut StepCovariance, scale: &StepScale) {
     for (c, s) in cov.iter_mut().zip(scale) {
@@ -56,14 +69,7 @@ impl CoverageScaleFit {
     /// usable covariance (none, or not positive definite at a step), or a target
     /// that is not finite, is skipped and counted.
     pub fn add(&mut self, preds: &[Prediction], targets: &[f32]) -> Result<(), ModelError> {
-        if targets.len() != preds.len() * HORIZON * 2 {
-            return Err(ModelError::Shape(format!(
-                "{} target values for {} predictions (expected {})",
-                targets.len(),
-                preds.len(),
-                preds.len() * HORIZON * 2
-            )));
-        }
+        check_targets(preds, targets)?;
         for (i, p) in preds.iter().enumerate() {
             let Some(cov) = &p.covariance else {
                 self.skipped += 1;
@@ -173,14 +179,7 @@ impl ResidualCovarianceFit {
     /// Adds predictions and their targets `B × 10 × 2` [N]; a window with a value that
     /// is not finite is an error (it would poison every sum).
     pub fn add(&mut self, preds: &[Prediction], targets: &[f32]) -> Result<(), ModelError> {
-        if targets.len() != preds.len() * HORIZON * 2 {
-            return Err(ModelError::Shape(format!(
-                "{} target values for {} predictions (expected {})",
-                targets.len(),
-                preds.len(),
-                preds.len() * HORIZON * 2
-            )));
-        }
+        check_targets(preds, targets)?;
         for (i, p) in preds.iter().enumerate() {
             let mut e = [[0.0f64; 2]; HORIZON];
             for (k, ek) in e.iter_mut().enumerate() {

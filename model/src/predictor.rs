@@ -558,6 +558,21 @@ mod tests {
         assert_eq!(model.forward(m, s).dims(), [2, HORIZON, 4]);
     }
 
+    /// An artifact's metadata for a 20-cell model of layout 1, over persistence.
+    fn test_meta() -> ArtifactMeta {
+        ArtifactMeta {
+            artifact_version: ARTIFACT_VERSION,
+            layout_version: 1,
+            model_id: "test".into(),
+            normalisation: norm(),
+            map_cells: 20,
+            residual: ResidualBase::Persistence,
+            covariance_scale: None,
+            covariance: None,
+            notes: serde_json::Value::Null,
+        }
+    }
+
     #[test]
     fn an_artifacts_calibration_is_attached_and_checked() {
         let device = Device::flex();
@@ -566,17 +581,7 @@ mod tests {
         let dir_tmp = tempfile::tempdir().unwrap();
         let dir = dir_tmp.path().to_path_buf();
         let cov: crate::StepCovariance = std::array::from_fn(|k| [1.0 + k as f32, 0.5, 2.0]);
-        let meta = ArtifactMeta {
-            artifact_version: ARTIFACT_VERSION,
-            layout_version: 1,
-            model_id: "test".into(),
-            normalisation: norm(),
-            map_cells: 20,
-            residual: ResidualBase::Persistence,
-            covariance_scale: None,
-            covariance: Some(cov),
-            notes: serde_json::Value::Null,
-        };
+        let meta = ArtifactMeta { covariance: Some(cov), ..test_meta() };
         Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();
         let (maps, scalars, past) = inputs(2, 20);
         let batch = WindowBatch { batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
@@ -600,17 +605,7 @@ mod tests {
         let model = cfg.init(&device);
         let dir_tmp = tempfile::tempdir().unwrap();
         let dir = dir_tmp.path().to_path_buf();
-        let meta = ArtifactMeta {
-            artifact_version: ARTIFACT_VERSION,
-            layout_version: 1,
-            model_id: "test".into(),
-            normalisation: norm(),
-            map_cells: 20,
-            residual: ResidualBase::Persistence,
-            covariance_scale: None,
-            covariance: None,
-            notes: serde_json::Value::Null,
-        };
+        let meta = test_meta();
         Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();
         let (maps, scalars, past) = inputs(2, 20);
         let batch = WindowBatch { batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
