@@ -43,6 +43,12 @@ fn check_targets(preds: &[Prediction], targets: &[f32]) -> Result<(), ModelError
     )))
 }
 
+/// The residuals `truth − prediction` per step of one window, from its targets
+/// `10 × 2` [N].
+pub fn residuals(p: &Prediction, targets: &[f32]) -> [[f64; 2]; HORIZON] {
+    std::array::from_fn(|k| [0, 1].map(|d| f64::from(targets[k * 2 + d]) - f64::from(p.force[k][d])))
+}
+
 /// Multiplies each step's covariance by its factor.
 pub fn scale_covariance(cov: &mut StepCovariance, scale: &StepScale) {
     for (c, s) in cov.iter_mut().zip(scale) {
@@ -71,23 +77,22 @@ impl CoverageScaleFit {
     pub fn add(&mut self, preds: &[Prediction], targets: &[f32]) -> Result<(), ModelError> {
         check_targets(preds, targets)?;
         for (i, p) in preds.iter().enumerate() {
-            let Some(cov) = &p.covariance else {
-                self.skipped += 1;
-                continue;
-            };
-            let t = &targets[i * HORIZON * 2..(i + 1) * HORIZON * 2];
-            let steps: Option<Vec<f64>> = (0..HORIZON)
-                .map(|k| {
-                    let e = [0, 1].map(|d| f64::from(t[k * 2 + d]) - f64::from(p.force[k][d]));
-                    mahalanobis2(e, cov[k]).map(|(d2, _)| d2)
-                })
-                .collect();
-            match steps {
-                Some(steps) => self.d2.iter_mut().zip(steps).for_each(|(v, d2)| v.push(d2)),
+            match &p.covariance {
+                Some(cov) => self.add_residuals(&residuals(p, &targets[i * HORIZON * 2..(i + 1) * HORIZON * 2]), cov),
                 None => self.skipped += 1,
             }
         }
         Ok(())
+    }
+
+    /// Adds one window's residuals under covariance `cov` (skipped and counted when a
+    /// step's covariance is not positive definite or a value is not finite).
+    pub fn add_residuals(&mut self, e: &[[f64; 2]; HORIZON], cov: &StepCovariance) {
+        let steps: Option<Vec<f64>> = e.iter().zip(cov).map(|(e, c)| mahalanobis2(*e, *c).map(|(d2, _)| d2)).collect();
+        match steps {
+            Some(steps) => self.d2.iter_mut().zip(steps).for_each(|(v, d2)| v.push(d2)),
+            None => self.skipped += 1,
+        }
     }
 
     /// Windows that gave a distance at every step.
@@ -129,7 +134,7 @@ pub fn positive_definite(c: [f32; 3]) -> bool {
 /// it gives one, is kept).
 pub struct Calibrated<'a> {
     inner: &'a dyn Predictor,
-    covariance: StepCovariance,
+    covariance: Option<StepCovariance>,
 }
 
 impl<'a> Calibrated<'a> {
@@ -143,12 +148,18 @@ impl<'a> Calibrated<'a> {
                 covariance[k]
             )));
         }
-        Ok(Self { inner, covariance })
+        Ok(Self { inner, covariance: Some(covariance) })
     }
 
-    /// The covariance per step.
-    pub fn covariance(&self) -> &StepCovariance {
-        &self.covariance
+    /// `inner` as it is: a predictor that carries its own covariance
+    /// ([`Predictor::carries_covariance`]).
+    pub fn own(inner: &'a dyn Predictor) -> Self {
+        Self { inner, covariance: None }
+    }
+
+    /// The covariance per step it attaches (`None`: the predictor's own).
+    pub fn covariance(&self) -> Option<&StepCovariance> {
+        self.covariance.as_ref()
     }
 }
 
@@ -159,10 +170,16 @@ impl Predictor for Calibrated<'_> {
 
     fn predict(&self, batch: &WindowBatch<'_>) -> Result<Vec<Prediction>, ModelError> {
         let mut preds = self.inner.predict(batch)?;
-        for p in &mut preds {
-            p.covariance.get_or_insert(self.covariance);
+        if let Some(cov) = self.covariance {
+            for p in &mut preds {
+                p.covariance.get_or_insert(cov);
+            }
         }
         Ok(preds)
+    }
+
+    fn carries_covariance(&self) -> bool {
+        self.covariance.is_some() || self.inner.carries_covariance()
     }
 }
 
@@ -181,22 +198,23 @@ impl ResidualCovarianceFit {
     pub fn add(&mut self, preds: &[Prediction], targets: &[f32]) -> Result<(), ModelError> {
         check_targets(preds, targets)?;
         for (i, p) in preds.iter().enumerate() {
-            let mut e = [[0.0f64; 2]; HORIZON];
-            for (k, ek) in e.iter_mut().enumerate() {
-                for d in 0..2 {
-                    ek[d] = f64::from(targets[(i * HORIZON + k) * 2 + d]) - f64::from(p.force[k][d]);
-                }
-            }
-            if e.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(ModelError::Shape(format!("window {i}: a residual is not finite")));
-            }
-            for (s, [x, y]) in self.sums.iter_mut().zip(e) {
-                s[0] += x * x;
-                s[1] += x * y;
-                s[2] += y * y;
-            }
-            self.n += 1;
+            self.add_residuals(&residuals(p, &targets[i * HORIZON * 2..(i + 1) * HORIZON * 2]))
+                .map_err(|e| ModelError::Shape(format!("window {i}: {e}")))?;
         }
+        Ok(())
+    }
+
+    /// Adds one window's residuals; a value that is not finite is an error.
+    pub fn add_residuals(&mut self, e: &[[f64; 2]; HORIZON]) -> Result<(), ModelError> {
+        if e.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(ModelError::Shape("a residual is not finite".into()));
+        }
+        for (s, [x, y]) in self.sums.iter_mut().zip(e) {
+            s[0] += x * x;
+            s[1] += x * y;
+            s[2] += y * y;
+        }
+        self.n += 1;
         Ok(())
     }
 
@@ -286,6 +304,11 @@ mod tests {
         assert_eq!(out[0].force[4], [2.0, -1.0]);
         assert_eq!(out[0].covariance.unwrap()[4], [1.1, 1.0, 2.1]);
         assert_eq!(cal.name(), "persistence");
+        assert!(cal.carries_covariance() && !Persistence.carries_covariance());
+        // `own` attaches nothing: a point predictor stays a point predictor.
+        let own = Calibrated::own(&Persistence);
+        assert!(own.covariance().is_none() && !own.carries_covariance());
+        assert_eq!(own.predict(&batch).unwrap()[0].covariance, None);
     }
 
     #[test]

@@ -25,7 +25,7 @@ pub use artifact::{ARTIFACT_VERSION, Artifact, ArtifactMeta, Normalisation, conf
 pub use baselines::{LINEAR_FEATURES, LinearAr, LinearArFit, Persistence};
 pub use calibrated::{
     Calibrated, CoverageScaleFit, ResidualCovarianceFit, StepCovariance, StepScale, mahalanobis2, positive_definite,
-    region_bound, scale_covariance,
+    region_bound, residuals, scale_covariance,
 };
 pub use cnn_lstm::{
     CORRELATION_LIMIT, COVARIANCE_GAIN, CnnLstm, CnnLstmConfig, LOG_SCALE_LIMIT, OutputLayout, cholesky_covariance,

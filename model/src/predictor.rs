@@ -74,6 +74,11 @@ pub trait Predictor {
     fn name(&self) -> &'static str;
     /// Predicts every window of the batch.
     fn predict(&self, batch: &WindowBatch<'_>) -> Result<Vec<Prediction>, ModelError>;
+    /// True if every prediction carries its own covariance (a calibration leaves it as
+    /// it is); false for a point predictor.
+    fn carries_covariance(&self) -> bool {
+        false
+    }
 }
 
 /// What the CNN-LSTM's force output is a residual over.
@@ -405,6 +410,10 @@ pub fn batch_tensors(batch: &WindowBatch<'_>, device: &Device) -> (Tensor<4>, Te
 }
 
 impl Predictor for CnnLstmPredictor {
+    fn carries_covariance(&self) -> bool {
+        self.predicts_uncertainty() || self.fixed_covariance.is_some()
+    }
+
     fn name(&self) -> &'static str {
         "cnn_lstm"
     }

@@ -10,7 +10,7 @@
 pub use pia_model::mahalanobis2;
 use pia_model::{
     Calibrated, CoverageScaleFit, HORIZON, Prediction, Predictor, ResidualCovarianceFit, StepCovariance, StepScale, region_bound,
-    scale_covariance,
+    residuals, scale_covariance,
 };
 use serde::{Deserialize, Serialize};
 
@@ -59,12 +59,7 @@ impl CalibrationAccumulator {
         for (i, p) in preds.iter().enumerate() {
             let Some(cov) = &p.covariance else { continue };
             let Some(t) = targets.get(i * HORIZON * 2..(i + 1) * HORIZON * 2) else { continue };
-            let steps: Option<Vec<(f64, f64)>> = (0..HORIZON)
-                .map(|k| {
-                    let e = [0, 1].map(|d| f64::from(t[k * 2 + d]) - f64::from(p.force[k][d]));
-                    mahalanobis2(e, cov[k])
-                })
-                .collect();
+            let steps: Option<Vec<(f64, f64)>> = residuals(p, t).iter().zip(cov).map(|(e, c)| mahalanobis2(*e, *c)).collect();
             let Some(steps) = steps else {
                 self.invalid += 1;
                 continue;
@@ -114,15 +109,26 @@ pub fn fit_covariance(
     if idx.is_empty() {
         return Err(TrainError::Data("no windows to calibrate on".into()));
     }
+    // One pass: the residuals are kept, and the scale is fitted on them under the
+    // covariance they gave (not by predicting every window again).
     let mut fit = ResidualCovarianceFit::default();
+    let mut kept = Vec::with_capacity(idx.len());
     let mut buf = BatchBuffers::default();
     for chunk in idx.chunks(batch.max(1)) {
         src.fill(chunk, &mut buf)?;
-        fit.add(&predictor.predict(&buf.view(src.map_cells()))?, &buf.targets)?;
+        for (i, p) in predictor.predict(&buf.view(src.map_cells()))?.iter().enumerate() {
+            let Some(t) = buf.targets.get(i * HORIZON * 2..(i + 1) * HORIZON * 2) else {
+                return Err(TrainError::Data(format!("{} targets for a batch of {}", buf.targets.len(), chunk.len())));
+            };
+            let e = residuals(p, t);
+            fit.add_residuals(&e)?;
+            kept.push(e);
+        }
     }
     let mut cov = fit.finish(0.01)?;
-    let scale = fit_scale(src, idx, &Calibrated::new(predictor, cov)?, batch)?;
-    scale_covariance(&mut cov, &scale);
+    let mut scale = CoverageScaleFit::default();
+    kept.iter().for_each(|e| scale.add_residuals(e, &cov));
+    scale_covariance(&mut cov, &scale.finish(0.9)?);
     Ok(cov)
 }
 
@@ -163,7 +169,8 @@ pub fn fit_scale(
 
 /// Each of `points` as a Gaussian per step ([`Calibrated`]) with the covariance of
 /// its residuals on [`calibration_windows`] (never on `evaluated`, the split the
-/// result will be judged on). `None` when there are none.
+/// result will be judged on); a predictor that carries its own covariance (a trained
+/// model's calibration) is left as it is. `None` when there are no such windows.
 pub fn calibrate<'a>(
     src: &dyn WindowSource,
     evaluated: Split,
@@ -176,7 +183,10 @@ pub fn calibrate<'a>(
     }
     let calibrated = points
         .iter()
-        .map(|p| Ok(Calibrated::new(*p, fit_covariance(src, &idx, *p, batch)?)?))
+        .map(|p| match p.carries_covariance() {
+            true => Ok(Calibrated::own(*p)),
+            false => Ok(Calibrated::new(*p, fit_covariance(src, &idx, *p, batch)?)?),
+        })
         .collect::<Result<Vec<_>, TrainError>>()?;
     Ok(Some(calibrated))
 }
