@@ -17,7 +17,11 @@ use pia_msgs::{RunMessage, Topics};
 
 /// `pia ab`.
 #[derive(Debug, Clone, Args)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct AbArgs {
+    /// A study with people instead of a simulated round: `schedule` its runs and questionnaires, `analyze` what came back.
+    #[command(subcommand)]
+    pub study: Option<Study>,
     /// The plan: round1, round2, ask (shipped, see experiments/plans/; ask: baseline, predictor, both and ask, issue 19) or a plan TOML file.
     #[arg(long, default_value = "round2")]
     pub plan: String,
@@ -44,8 +48,69 @@ pub struct AbArgs {
     pub port: u16,
 }
 
+/// `pia ab schedule` / `pia ab analyze`.
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum Study {
+    /// Writes STUDY/: plan.toml, schedule.csv (who does which condition in which order, and the name each recording is saved under: pia ab's), questionnaire.csv and final.csv (templates), items.md (the items' texts).
+    Schedule {
+        /// The plan: round1, round2, ask or a plan TOML file (the same counterbalancing and seeds as pia ab).
+        #[arg(long, default_value = "round2")]
+        plan: String,
+        /// The study folder to write.
+        #[arg(long, value_name = "STUDY")]
+        out: PathBuf,
+        /// Cohort size (overrides the plan's).
+        #[arg(long)]
+        volunteers: Option<usize>,
+    },
+    /// Measures the recordings named in STUDY/schedule.csv, merges the questionnaires and writes results.csv, stats.json, missing.csv and the report; run it again as runs come in.
+    Analyze {
+        /// The study folder (from `pia ab schedule`, with the answers filled in).
+        study: PathBuf,
+        /// The folder the recordings are under (schedule.csv's `recording` is a path inside it: a file or a rosbag2 folder).
+        #[arg(long, value_name = "DIR")]
+        recordings: PathBuf,
+        /// Where to write the analysis.
+        #[arg(long, value_name = "REPORT", default_value = "study-report")]
+        out: PathBuf,
+    },
+}
+
+fn study(s: &Study) -> Result<()> {
+    match s {
+        Study::Schedule { plan, out, volunteers } => {
+            let mut p = Plan::load(plan)?;
+            p.cohort.size = volunteers.unwrap_or(p.cohort.size);
+            let f = pia_experiments::study::write_study(&p, out)?;
+            outln!(
+                "study {}: {} runs for {} volunteers in {}",
+                p.name,
+                pia_experiments::schedule(&p)?.len(),
+                p.cohort.size,
+                f.schedule.display()
+            )?;
+            outln!("answers go in {} and {} (items: {})", f.questionnaire.display(), f.final_items.display(), f.items.display())
+        }
+        Study::Analyze { study, recordings, out } => {
+            let a = pia_experiments::analyze::analyze_study(study, recordings)?;
+            let f = pia_experiments::analyze::write_analysis(&a, out)?;
+            outln!(
+                "{} of {} runs measured; {} missing ({})",
+                a.results.records.len(),
+                a.scheduled,
+                a.missing.len(),
+                f.missing.display()
+            )?;
+            outln!("results: {}, {}; report: {}", f.results.display(), f.stats.display(), f.report.markdown.display())
+        }
+    }
+}
+
 /// Runs `pia ab`.
 pub fn ab(a: &AbArgs) -> Result<()> {
+    if let Some(s) = &a.study {
+        return study(s);
+    }
     let mut plan = Plan::load(&a.plan)?;
     if let Some(m) = &a.model {
         plan.model = m.to_string_lossy().into_owned();

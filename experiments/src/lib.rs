@@ -5,12 +5,14 @@
 //! [`runner::run_plan_with`] and a live [`runner::RunExecutor`]), then
 //! [`report::write_report`].
 
+pub mod analyze;
 pub mod cohort;
 pub mod inspect;
 pub mod plan;
 pub mod report;
 pub mod runner;
 pub mod stats;
+pub mod study;
 
 pub use inspect::{Inspection, TopicLine, inspect, render as render_inspection};
 pub use plan::{OrderPolicy, Plan, PlanError, ScheduledRun, schedule};

@@ -579,14 +579,16 @@ pub fn results_csv(records: &[RunRecord]) -> String {
             csv_field(&s.condition),
             s.order.to_string(),
             e.outcome.as_str().to_owned(),
-            format!("{:.3}", e.duration_s),
-            format!("{:.4}", e.path_length_m),
-            format!("{:.4}", e.mean_force_n),
-            format!("{:.4}", e.max_force_n),
-            format!("{:.4}", e.mean_force_last25_n),
+            // Full precision (the shortest form that reads back to the same f64), so
+            // that stats.json can be recomputed from the table exactly.
+            e.duration_s.to_string(),
+            e.path_length_m.to_string(),
+            e.mean_force_n.to_string(),
+            e.max_force_n.to_string(),
+            e.mean_force_last25_n.to_string(),
         ];
         for role in role_names() {
-            row.push(format!("{:.2}", 100.0 * e.role_fraction.get(role).copied().unwrap_or(0.0)));
+            row.push((100.0 * e.role_fraction.get(role).copied().unwrap_or(0.0)).to_string());
         }
         row.push(e.button_presses.to_string());
         row.push(e.requests.made.to_string());

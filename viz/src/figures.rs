@@ -402,3 +402,105 @@ pub fn plot_reliability(series: &[ReliabilitySeries], dt_s: f64, title: &str, pa
     root.present().map_err(&e)?;
     Ok(())
 }
+
+/// One series of a grouped bar chart: a mean ± sd per group (a non-finite mean is
+/// left out).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BarSeries {
+    /// Its name in the legend (a condition, a pair of conditions).
+    pub name: String,
+    /// `(mean, sd)` per group, in the groups' order.
+    pub values: Vec<(f64, f64)>,
+}
+
+/// A questionnaire's figure (the paper's Fig. 11, 13, 15 and 16): for each group (an
+/// item) one bar per series with its ± sd error bar, over `y_range`, with a dashed
+/// line at `reference` (the scale's neutral value) and `marks[g]` (the significance
+/// stars) written above group `g`.
+///
+/// # Errors
+/// [`VizError`] if the figure cannot be drawn or written.
+#[allow(clippy::too_many_arguments)]
+pub fn grouped_bars(
+    groups: &[String],
+    series: &[BarSeries],
+    y_range: (f64, f64),
+    y_desc: &str,
+    reference: Option<f64>,
+    marks: &[String],
+    caption: &str,
+    path: &Path,
+) -> Result<(), VizError> {
+    register_font()?;
+    let what = path.display().to_string();
+    let e = draw_err(&what);
+    let n = groups.len().max(1);
+    let root = BitMapBackend::new(path, (1200, 620)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let names = groups.to_vec();
+    let (lo, hi) = y_range;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(caption, font(18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d(-0.6..(n as f64 - 0.4), lo..hi + (hi - lo) * 0.12)
+        .map_err(&e)?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(n * 4 + 4)
+        .light_line_style(TRANSPARENT)
+        .x_label_formatter(&|x: &f64| {
+            let k = x.round();
+            if (x - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < names.len() { names[k as usize].clone() } else { String::new() }
+        })
+        .y_desc(y_desc)
+        .label_style(font(13))
+        .axis_desc_style(font(14))
+        .draw()
+        .map_err(&e)?;
+    if let Some(r) = reference {
+        chart
+            .draw_series(DashedLineSeries::new([(-0.6, r), (n as f64 - 0.4, r)], 6, 4, BLACK.mix(0.6).stroke_width(1)))
+            .map_err(&e)?;
+    }
+    let k = series.len().max(1) as f64;
+    let width = 0.8 / k;
+    let base = if lo <= 0.0 && hi >= 0.0 { 0.0 } else { lo };
+    for (j, s) in series.iter().enumerate() {
+        let col = condition_colour(&s.name, j);
+        let mut first = true;
+        for (g, (mean, sd)) in s.values.iter().enumerate().take(n) {
+            if !mean.is_finite() {
+                continue;
+            }
+            let x0 = g as f64 - 0.4 + width * j as f64;
+            let bar = Rectangle::new([(x0 + width * 0.08, base), (x0 + width * 0.92, *mean)], col.filled());
+            let drawn = chart.draw_series(std::iter::once(bar)).map_err(&e)?;
+            if first {
+                drawn.label(s.name.clone()).legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], col.filled()));
+                first = false;
+            }
+            if sd.is_finite() && *sd > 0.0 {
+                let xc = x0 + width / 2.0;
+                let (a, b) = ((mean - sd).max(lo), (mean + sd).min(hi));
+                chart
+                    .draw_series(std::iter::once(PathElement::new(vec![(xc, a), (xc, b)], BLACK.stroke_width(1))))
+                    .map_err(&e)?;
+            }
+        }
+    }
+    for (g, m) in marks.iter().enumerate().take(n) {
+        if !m.is_empty() {
+            let style = font(16).pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Bottom,
+            ));
+            chart.draw_series(std::iter::once(Text::new(m.clone(), (g as f64, hi + (hi - lo) * 0.02), style))).map_err(&e)?;
+        }
+    }
+    legend_upper_right(&mut chart, &what)?;
+    root.present().map_err(&e)?;
+    Ok(())
+}

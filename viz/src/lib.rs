@@ -20,8 +20,8 @@ mod run;
 mod style;
 
 pub use figures::{
-    ForceCurve, HorizonSeries, ReliabilitySeries, TrajectoryPanel, TrajectoryRun, force_over_time, plot_horizon,
-    plot_reliability, role_shares, trajectories,
+    BarSeries, ForceCurve, HorizonSeries, ReliabilitySeries, TrajectoryPanel, TrajectoryRun, force_over_time, grouped_bars,
+    plot_horizon, plot_reliability, role_shares, trajectories,
 };
 pub use run::{HEIGHT, PlotSummary, WIDTH, plot_run};
 pub use style::{VizError, condition_colour, font, predictor_colour, register_font, role_colour, role_colour_by_name};

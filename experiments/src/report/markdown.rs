@@ -3,7 +3,7 @@
 use std::fmt::Write as _;
 
 use super::verdicts::{anova_line, paired};
-use super::{Verdict, fmt_num, fmt_p, mean_sd, measure_of, provenance, values};
+use super::{Verdict, fmt_num, fmt_p, mean_sd, measure_of, p_is, provenance, values};
 use crate::runner::{PlanResults, role_names};
 use crate::stats::{MeasureStats, TukeyRun};
 
@@ -29,7 +29,7 @@ fn stats_block(s: &MeasureStats, md: &mut String) {
         .0
         .iter()
         .map(|(c, r)| match r {
-            Some(r) => format!("{c}: W = {}, p = {}", fmt_num(r.w, 3), fmt_p(r.p)),
+            Some(r) => format!("{c}: W = {}, {}", fmt_num(r.w, 3), p_is(r.p)),
             None => format!("{c}: –"),
         })
         .collect();
@@ -45,14 +45,14 @@ fn stats_block(s: &MeasureStats, md: &mut String) {
     if let Some(rm) = &s.repeated_measures {
         let _ = writeln!(
             md,
-            "- Repeated-measures ANOVA (within subjects, {} volunteers): F = {}, df = ({}, {}), p = {}, Greenhouse–Geisser ε = {}, p_GG = {}, partial η² = {}",
+            "- Repeated-measures ANOVA (within subjects, {} volunteers): F = {}, df = ({}, {}), {}, Greenhouse–Geisser ε = {}, p_GG {}, partial η² = {}",
             rm.n_subjects,
             fmt_num(rm.f, 3),
             rm.df_conditions,
             rm.df_error,
-            fmt_p(rm.p),
+            p_is(rm.p),
             fmt_num(rm.gg_epsilon, 3),
-            fmt_p(rm.p_gg),
+            p_is(rm.p_gg).trim_start_matches('p').trim_start(),
             fmt_num(rm.partial_eta2, 3)
         );
     }
@@ -66,17 +66,17 @@ fn stats_block(s: &MeasureStats, md: &mut String) {
         let _ = writeln!(md, "- Tukey HSD: not run ({why})");
     } else {
         let pairs: Vec<String> =
-            s.tukey.iter().map(|t| format!("{} − {} = {} (p = {})", t.a, t.b, fmt_num(t.diff, 3), fmt_p(t.p))).collect();
+            s.tukey.iter().map(|t| format!("{} − {} = {} ({})", t.a, t.b, fmt_num(t.diff, 3), p_is(t.p))).collect();
         let _ = writeln!(md, "- Tukey HSD: {}", pairs.join("; "));
     }
     if !s.mann_whitney.is_empty() {
         let pairs: Vec<String> =
-            s.mann_whitney.iter().map(|t| format!("{} vs {}: U = {}, p = {}", t.a, t.b, fmt_num(t.u, 1), fmt_p(t.p))).collect();
+            s.mann_whitney.iter().map(|t| format!("{} vs {}: U = {}, {}", t.a, t.b, fmt_num(t.u, 1), p_is(t.p))).collect();
         let _ = writeln!(md, "- Mann–Whitney U (pairs with a non-normal group): {}", pairs.join("; "));
     }
     if !s.wilcoxon.is_empty() {
         let pairs: Vec<String> =
-            s.wilcoxon.iter().map(|t| format!("{} vs {}: W = {}, p = {}", t.a, t.b, fmt_num(t.w, 1), fmt_p(t.p))).collect();
+            s.wilcoxon.iter().map(|t| format!("{} vs {}: W = {}, {}", t.a, t.b, fmt_num(t.w, 1), p_is(t.p))).collect();
         let _ = writeln!(md, "- Wilcoxon signed-rank (same pairs, paired by volunteer): {}", pairs.join("; "));
     }
     if let Some(e) = &s.min_detectable_effect

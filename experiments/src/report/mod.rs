@@ -14,6 +14,7 @@
 
 mod html;
 mod markdown;
+mod study;
 mod verdicts;
 
 use std::path::{Path, PathBuf};
@@ -95,6 +96,20 @@ pub(crate) fn mean_sd(v: &[f64]) -> (f64, f64) {
 
 pub(crate) fn fmt_num(x: f64, digits: usize) -> String {
     if x.is_finite() { format!("{x:.digits$}") } else { "–".to_owned() }
+}
+
+/// `p = 0.012`, or `p < 0.001` (never `p = < 0.001`).
+pub(crate) fn p_is(p: f64) -> String {
+    if p.is_finite() && p < 0.001 { "p < 0.001".to_owned() } else { format!("p = {}", fmt_p(p)) }
+}
+
+/// Writes a study's report (`pia ab analyze`): [`write_report`]'s, then the
+/// volunteers' answers with their statistics and figures, and what is missing.
+///
+/// # Errors
+/// As [`write_report`].
+pub fn write_study_report(r: &PlanResults, a: &crate::analyze::Analysis, out_dir: &Path) -> Result<ReportFiles, ReportError> {
+    study::write(r, a, out_dir)
 }
 
 pub(crate) fn fmt_p(p: f64) -> String {

@@ -2,7 +2,7 @@
 
 use std::collections::BTreeMap;
 
-use super::{Verdict, fmt_num, fmt_p, has, mean_sd, measure_of, records_of, values};
+use super::{Verdict, fmt_num, has, mean_sd, measure_of, p_is, records_of, values};
 use crate::runner::PlanResults;
 use crate::stats::{ALPHA, AnovaResult, wilcoxon_signed_rank};
 
@@ -41,16 +41,16 @@ pub(crate) fn paired(r: &PlanResults, measure: &str, a: &str, b: &str) -> Option
 
 /// `F = …, df = (…, …), p = …, η² = …`: one ANOVA, as the verdicts and the report print it.
 pub(crate) fn anova_line(a: &AnovaResult) -> String {
-    format!("F = {}, df = ({}, {}), p = {}, η² = {}", fmt_num(a.f, 3), a.df_between, a.df_within, fmt_p(a.p), fmt_num(a.eta2, 3))
+    format!("F = {}, df = ({}, {}), {}, η² = {}", fmt_num(a.f, 3), a.df_between, a.df_within, p_is(a.p), fmt_num(a.eta2, 3))
 }
 
 fn paired_line(measure: &str, a: &str, b: &str, t: &Paired) -> String {
     format!(
-        "{measure}: {a} − {b} = {} (mean of {} paired differences), Wilcoxon signed-rank W = {}, p = {}",
+        "{measure}: {a} − {b} = {} (mean of {} paired differences), Wilcoxon signed-rank W = {}, {}",
         fmt_num(t.mean_diff, 3),
         t.n,
         fmt_num(t.w, 1),
-        fmt_p(t.p)
+        p_is(t.p)
     )
 }
 

@@ -135,7 +135,8 @@ pub(crate) fn norm_ppf(p: f64) -> f64 {
 }
 
 /// Upper tail of the central F distribution, P(F > f).
-pub(crate) fn f_sf(f: f64, df1: f64, df2: f64) -> Result<f64, StatsError> {
+/// P(F(df1, df2) > f): the F distribution's survival function.
+pub fn f_sf(f: f64, df1: f64, df2: f64) -> Result<f64, StatsError> {
     if !(df1 > 0.0 && df2 > 0.0) {
         return Err(StatsError::InvalidArgument(format!("F distribution needs positive df, got ({df1}, {df2})")));
     }
