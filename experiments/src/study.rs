@@ -287,7 +287,10 @@ fn split_csv(line: &str) -> Vec<String> {
 
 /// A CSV file's rows as column → value, with the 1-based line of each; the header
 /// must hold exactly `required` plus any of `optional`, nothing else.
-fn read_table(path: &Path, required: &[&str], optional: &[&str]) -> Result<Vec<(usize, BTreeMap<String, String>)>, StudyError> {
+/// A CSV row as column → cell, with its 1-based line.
+type Row = (usize, BTreeMap<String, String>);
+
+fn read_table(path: &Path, required: &[&str], optional: &[&str]) -> Result<Vec<Row>, StudyError> {
     let text = pia_files::read_text(path, pia_files::Kind::Document)?;
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
     let Some((_, header)) = lines.next() else {

@@ -261,13 +261,15 @@ fn what_is_missing_is_named_and_the_rest_analysed() {
     lines[i] = cells.join(",");
     lines.retain(|l| !l.starts_with("v05,both,"));
     std::fs::write(study.join("questionnaire.csv"), lines.join("\n") + "\n").unwrap();
-    let f = std::fs::read_to_string(study.join("final.csv")).unwrap().replacen("\nv06,", "\nv06,,", 1);
-    let f: String = f
+    let f: Vec<String> = std::fs::read_to_string(study.join("final.csv"))
+        .unwrap()
         .lines()
-        .map(|l| if l.starts_with("v06,,") { l.rsplitn(2, ',').nth(1).unwrap().to_owned() } else { l.to_owned() })
-        .collect::<Vec<_>>()
-        .join("\n")
-        + "\n";
+        .map(|l| match l.strip_prefix("v06,") {
+            Some(rest) => format!("v06,,{}", rest.split_once(',').unwrap().1), // final_complex blank
+            None => l.to_owned(),
+        })
+        .collect();
+    let f = f.join("\n") + "\n";
     std::fs::write(study.join("final.csv"), f).unwrap();
 
     let a = analyze_study(&study, &runs).unwrap();
