@@ -11,9 +11,9 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use pia_dataset::RunReader;
 use pia_experiments::{Plan, RunContext, RunExecutor, RunOptions, RunOutput, RunnerError};
-use pia_msgs::{RunMessage, Topics};
+
+use crate::demo::interrupt;
 
 /// `pia ab`.
 #[derive(Debug, Clone, Args)]
@@ -81,27 +81,11 @@ fn study(s: &Study) -> Result<()> {
         Study::Schedule { plan, out, volunteers } => {
             let mut p = Plan::load(plan)?;
             p.cohort.size = volunteers.unwrap_or(p.cohort.size);
-            let f = pia_experiments::study::write_study(&p, out)?;
-            outln!(
-                "study {}: {} runs for {} volunteers in {}",
-                p.name,
-                pia_experiments::schedule(&p)?.len(),
-                p.cohort.size,
-                f.schedule.display()
-            )?;
-            outln!("answers go in {} and {} (items: {})", f.questionnaire.display(), f.final_items.display(), f.items.display())
+            outln!("{}", pia_experiments::study::write_study(&p, out)?.summary(&p))
         }
         Study::Analyze { study, recordings, out } => {
             let a = pia_experiments::analyze::analyze_study(study, recordings)?;
-            let f = pia_experiments::analyze::write_analysis(&a, out)?;
-            outln!(
-                "{} of {} runs measured; {} missing ({})",
-                a.results.records.len(),
-                a.scheduled,
-                a.missing.len(),
-                f.missing.display()
-            )?;
-            outln!("results: {}, {}; report: {}", f.results.display(), f.stats.display(), f.report.markdown.display())
+            outln!("{}", pia_experiments::analyze::write_analysis(&a, out)?.summary(&a))
         }
     }
 }
@@ -151,13 +135,8 @@ pub fn ab(a: &AbArgs) -> Result<()> {
         plan.cohort.size,
         plan.cohort.seed
     )?;
-    for v in pia_experiments::report::hypotheses(&results) {
-        let verdict = match v.supported {
-            Some(true) => "supported",
-            Some(false) => "not supported",
-            None => "not testable here",
-        };
-        outln!("  {}: {verdict} — {}", v.id, v.statement)?;
+    for line in pia_experiments::report::verdict_lines(&results) {
+        outln!("  {line}")?;
     }
     outln!(
         "results: {}, {}; report: {} and {}",
@@ -179,19 +158,6 @@ struct LiveRuns {
     next: Mutex<u32>,
     /// The loopback hub every process connects to (peers find each other through it).
     _hub: zenoh::Session,
-}
-
-fn interrupt(child: &mut Child) {
-    let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
-    let start = Instant::now();
-    while start.elapsed() < Duration::from_secs(5) {
-        if matches!(child.try_wait(), Ok(Some(_))) {
-            return;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let _ = child.kill();
-    let _ = child.wait();
 }
 
 impl LiveRuns {
@@ -314,20 +280,12 @@ impl LiveRuns {
         let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("result.json"))?)?;
         let mcap = dir.join(report["file"].as_str().unwrap_or_default());
         let mut result: pia_sim::EpisodeResult = serde_json::from_value(report["result"].clone())?;
-        // The series the figures need are not in result.json: read them back from the run's MCAP.
-        let reader = RunReader::open(&mcap).with_context(|| format!("reading {}", mcap.display()))?;
-        for m in reader.messages(&Topics::default()) {
-            let m = m?;
-            let t = m.log_time_ns as f64 * 1e-9;
-            match m.msg {
-                RunMessage::RobotPose(p) => result.trajectory.push([t, p.pose.position.x, p.pose.position.y]),
-                // As the lab computes it (`World::sense`), to the last bit.
-                RunMessage::WristFt(w) => {
-                    result.force_series.push(pia_forcemodel::Vec2::new(w.wrench.force.x, w.wrench.force.y).norm())
-                }
-                _ => {}
-            }
-        }
+        // The series the figures need are not in result.json: read them back from the run's MCAP,
+        // as a lab's recording is read (the force as `World::sense` computes it, to the last bit).
+        let logged = pia_experiments::analyze::measure_recording(&mcap)
+            .map_err(|e| anyhow::anyhow!("reading {}: {e}", mcap.display()))?
+            .result;
+        (result.trajectory, result.force_series) = (logged.trajectory, logged.force_series);
         std::fs::rename(&mcap, ctx.mcap_path).or_else(|_| std::fs::copy(&mcap, ctx.mcap_path).map(|_| ()))?;
         let predictions = report["live"]["predictions"].as_u64().unwrap_or(0);
         let predictor = ctx.condition.predictor.then_some(pia_experiments::runner::PredictorCounters {

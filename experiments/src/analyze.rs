@@ -476,6 +476,22 @@ pub struct AnalysisFiles {
     pub report: crate::report::ReportFiles,
 }
 
+impl AnalysisFiles {
+    /// What was found and written, for the terminal.
+    pub fn summary(&self, a: &Analysis) -> String {
+        format!(
+            "{} of {} runs measured; {} missing ({})\nresults: {}, {}; report: {}",
+            a.results.records.len(),
+            a.scheduled,
+            a.missing.len(),
+            self.missing.display(),
+            self.results.display(),
+            self.stats.display(),
+            self.report.markdown.display()
+        )
+    }
+}
+
 fn write_io(path: &Path) -> impl FnOnce(std::io::Error) -> StudyError + '_ {
     move |source| StudyError::Io { path: path.display().to_string(), source }
 }

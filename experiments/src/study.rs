@@ -175,6 +175,22 @@ pub struct StudyFiles {
     pub items: PathBuf,
 }
 
+impl StudyFiles {
+    /// What was written, for the terminal.
+    pub fn summary(&self, plan: &Plan) -> String {
+        let runs = schedule(plan).map_or(0, |s| s.len());
+        format!(
+            "study {}: {runs} runs for {} volunteers in {}\nanswers go in {} and {} (items: {})",
+            plan.name,
+            plan.cohort.size,
+            self.schedule.display(),
+            self.questionnaire.display(),
+            self.final_items.display(),
+            self.items.display()
+        )
+    }
+}
+
 /// Writes a study folder for `plan`: `plan.toml`, `schedule.csv`, and the templates
 /// `questionnaire.csv` (one row per volunteer and condition, in session order; the
 /// preference items' `pref_vs` names the condition done before, blank on a

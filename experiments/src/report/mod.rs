@@ -98,6 +98,21 @@ pub(crate) fn fmt_num(x: f64, digits: usize) -> String {
     if x.is_finite() { format!("{x:.digits$}") } else { "–".to_owned() }
 }
 
+/// One line per hypothesis: `H1: supported — <statement>`.
+pub fn verdict_lines(r: &PlanResults) -> Vec<String> {
+    hypotheses(r)
+        .into_iter()
+        .map(|v| {
+            let verdict = match v.supported {
+                Some(true) => "supported",
+                Some(false) => "not supported",
+                None => "not testable here",
+            };
+            format!("{}: {verdict} — {}", v.id, v.statement)
+        })
+        .collect()
+}
+
 /// `p = 0.012`, or `p < 0.001` (never `p = < 0.001`).
 pub(crate) fn p_is(p: f64) -> String {
     if p.is_finite() && p < 0.001 { "p < 0.001".to_owned() } else { format!("p = {}", fmt_p(p)) }
