@@ -232,7 +232,9 @@ fn a_simulated_round_with_seeded_answers_matches_scipy_and_its_own_measures() {
     let g: Vec<(&str, &[f64])> = groups.iter().map(|(k, v)| (k.as_str(), v.as_slice())).collect();
     let f = pia_experiments::stats::one_way_anova(&g).unwrap().f;
     let e = entries.iter().find(|e| e["measure"] == "mean_force_n").unwrap();
-    assert_eq!(f, e["anova"]["f"].as_f64().unwrap(), "results.csv keeps full precision");
+    // (to float rounding: the sums run in another order; 4 decimals were off by ~1e-5)
+    let want = e["anova"]["f"].as_f64().unwrap();
+    assert!((f - want).abs() <= 1e-12 * want.abs(), "results.csv keeps full precision: {f} vs {want}");
     let md = std::fs::read_to_string(&files.report.markdown).unwrap();
     assert!(md.contains("## The volunteers' answers") && md.contains("worded against the robot"));
     assert!(md.contains("**H3**") && md.contains("**H4**") && md.contains("**H6**"));
