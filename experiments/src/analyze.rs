@@ -49,6 +49,17 @@ pub struct RecordingMeasures {
 /// # Errors
 /// A recording that cannot be opened, has no wrist force, or no outcome.
 pub fn measure_recording(path: &Path) -> Result<RecordingMeasures, String> {
+    measure_recording_as(path, None)
+}
+
+/// [`measure_recording`] with the lab's own record of the outcome (`goal`,
+/// `collision`, `timeout`: `schedule.csv`'s optional `outcome` column), which wins
+/// over the recording's (noted when they disagree) and stands in for a recording
+/// that has none (a bag from the robot's own recorder).
+///
+/// # Errors
+/// As [`measure_recording`]; an outcome that is not one of the three.
+pub fn measure_recording_as(path: &Path, lab_outcome: Option<&str>) -> Result<RecordingMeasures, String> {
     let reader = RunReader::open(path).map_err(|e| e.to_string())?;
     let mut notes = Vec::new();
     let meta = reader.metadata_records();
@@ -107,13 +118,23 @@ pub fn measure_recording(path: &Path) -> Result<RecordingMeasures, String> {
     if forces.is_empty() {
         return Err("no human force (/wrist_right_ft) in the recording".into());
     }
-    let name = outcome.as_ref().map(|o| o.outcome.clone()).or(info_outcome);
+    let recorded = outcome.as_ref().map(|o| o.outcome.clone()).or(info_outcome);
+    if let (Some(lab), Some(rec)) = (lab_outcome, recorded.as_deref())
+        && lab != rec
+    {
+        notes.push(format!("the schedule says {lab}, the recording {rec}: the schedule's is used"));
+    }
+    let name = lab_outcome.map(str::to_owned).or(recorded);
     let outcome_kind = match name.as_deref() {
         Some("goal") => Outcome::Goal,
         Some("collision") => Outcome::Collision,
         Some("timeout") => Outcome::Timeout,
         Some(other) => return Err(format!("outcome {other:?} is not goal, collision or timeout")),
-        None => return Err("no outcome recorded (pia_outcome metadata or /pia/run_info)".into()),
+        None => {
+            return Err(
+                "no outcome recorded (pia_outcome metadata or /pia/run_info): give it in schedule.csv's outcome column".into()
+            );
+        }
     };
     let duration_s = match outcome.take() {
         Some(o) if o.duration_s.is_finite() && o.duration_s >= 0.0 => o.duration_s,
@@ -317,7 +338,7 @@ pub fn analyze_study(study: &Path, recordings: &Path) -> Result<Analysis, StudyE
             missing.push(miss("recording", path.display().to_string()));
             continue;
         }
-        match measure_recording(&path) {
+        match measure_recording_as(&path, r.outcome.as_deref()) {
             Ok(m) => {
                 let (scenario, _) = plan.resolve(&r.condition)?;
                 for n in &m.notes {

@@ -110,6 +110,9 @@ pub struct ScheduleRow {
     /// Where the run's recording is saved, under the recordings folder: the name
     /// `pia ab` gives its simulated run of the same plan.
     pub recording: String,
+    /// The lab's record of how the run ended (`goal`, `collision`, `timeout`), from
+    /// the optional `outcome` column: it wins over the recording's own.
+    pub outcome: Option<String>,
 }
 
 /// The columns of `schedule.csv`.
@@ -124,6 +127,7 @@ impl ScheduleRow {
             scenario: run.scenario.clone(),
             repetition: run.repetition,
             recording: run.file_name(),
+            outcome: None,
         }
     }
 
@@ -340,13 +344,14 @@ fn read_table(path: &Path, required: &[&str], optional: &[&str]) -> Result<Vec<R
     Ok(rows)
 }
 
-/// Reads `schedule.csv`; every condition must be the plan's, every ID anonymous,
-/// every (volunteer, order) and recording once.
+/// Reads `schedule.csv` (with, optionally, an `outcome` column the lab fills in);
+/// every condition must be the plan's, every ID anonymous, every (volunteer, order)
+/// and recording once.
 pub fn read_schedule(path: &Path, plan: &Plan) -> Result<Vec<ScheduleRow>, StudyError> {
     let mut out: Vec<ScheduleRow> = Vec::new();
     let mut keys = BTreeSet::new();
     let mut recordings = BTreeSet::new();
-    for (line, row) in read_table(path, &SCHEDULE_COLUMNS, &[])? {
+    for (line, row) in read_table(path, &SCHEDULE_COLUMNS, &["outcome"])? {
         let get = |k: &str| row.get(k).cloned().unwrap_or_default();
         let num = |k: &str| {
             get(k).parse::<usize>().map_err(|_| format_err(path, line, format!("{k} {:?} is not a whole number", get(k))))
@@ -358,7 +363,13 @@ pub fn read_schedule(path: &Path, plan: &Plan) -> Result<Vec<ScheduleRow>, Study
             scenario: get("scenario"),
             repetition: num("repetition")?,
             recording: get("recording"),
+            outcome: Some(get("outcome")).filter(|o| !o.is_empty()),
         };
+        if let Some(o) = &r.outcome
+            && !["goal", "collision", "timeout"].contains(&o.as_str())
+        {
+            return Err(format_err(path, line, format!("outcome {o:?}: goal, collision or timeout (or blank)")));
+        }
         if !valid_volunteer_id(&r.volunteer) {
             return Err(format_err(
                 path,

@@ -274,7 +274,22 @@ fn what_is_missing_is_named_and_the_rest_analysed() {
     let f = f.join("\n") + "\n";
     std::fs::write(study.join("final.csv"), f).unwrap();
 
+    // The lab's own outcome column wins over the recording's.
+    let sched = std::fs::read_to_string(study.join("schedule.csv")).unwrap();
+    let sched: Vec<String> = sched
+        .lines()
+        .enumerate()
+        .map(|(i, l)| match i {
+            0 => format!("{l},outcome"),
+            1 => format!("{l},timeout"),
+            _ => format!("{l},"),
+        })
+        .collect();
+    std::fs::write(study.join("schedule.csv"), sched.join("\n") + "\n").unwrap();
+
     let a = analyze_study(&study, &runs).unwrap();
+    let first = a.results.records.iter().find(|r| r.scheduled.volunteer == "v01" && r.scheduled.order == 1).unwrap();
+    assert_eq!(first.result.outcome, pia_sim::Outcome::Timeout, "the schedule's outcome is used");
     let kinds: Vec<(String, String, String)> =
         a.missing.iter().map(|m| (m.kind.clone(), m.volunteer.clone(), m.condition.clone())).collect();
     assert!(kinds.contains(&("recording".into(), "v02".into(), "predictor".into())), "{kinds:?}");
@@ -327,6 +342,7 @@ fn malformed_answers_are_refused_with_their_line() {
         (s.replacen(",baseline,exp6,0,v01", ",exp9,exp6,0,v01", 1), "not in plan"),
         (s.replacen("v01_01_baseline_r0.mcap", "../../etc/passwd", 1), "inside the recordings folder"),
         (s.replacen("v01,2,", "v01,1,", 1), "order 1 twice"),
+        (s.replacen("recording\n", "recording,outcome\n", 1).replace(".mcap\n", ".mcap,crashed\n"), "goal, collision or timeout"),
     ] {
         std::fs::write(study.join("schedule.csv"), &text).unwrap();
         let e = read_schedule(&study.join("schedule.csv"), &p).unwrap_err().to_string();
