@@ -140,23 +140,32 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
     let topics = Topics::default();
     let serve_opts = ServeOptions { log_every_s: 0.0, ..Default::default() };
     let s2 = stop.clone();
-    let service_thread = std::thread::spawn(move || run_service(&service_session, service, &serve_opts, &s2));
+    let service_thread = std::thread::Builder::new()
+        .name("serve".into())
+        .spawn(move || run_service(&service_session, service, &serve_opts, &s2))
+        .map_err(|_| LiveError::Panicked("service"))?;
     let arrivals: Arrivals = Arc::new(Mutex::new(Vec::new()));
-    let a2 = arrivals.clone();
-    let _sub = load_session
-        .declare_subscriber("*/pia/prediction")
-        .callback(move |s| {
-            let now = Instant::now();
-            if let Ok(p) = ForcePrediction::decode(&s.payload().to_bytes()) {
-                let robot = s.key_expr().as_str().split('/').next().unwrap_or_default().to_string();
-                if let Ok(mut v) = a2.lock() {
-                    v.push((robot, p.header.stamp.to_nanos(), now, p.inference_time_ms));
-                }
-            }
-        })
-        .wait()
-        .map_err(|e| LiveError::zenoh("subscribing the predictions", e))?;
     let names: Vec<String> = (0..opts.robots).map(|i| format!("r{i:03}")).collect();
+    // Each robot's controller subscribes to its own prediction key, as `pia control` does.
+    let mut subs = Vec::with_capacity(names.len());
+    for n in &names {
+        let a2 = arrivals.clone();
+        let robot = n.clone();
+        let key = topics.keys(Some(n)).map_err(LiveError::from)?.prediction;
+        let sub = load_session
+            .declare_subscriber(key)
+            .callback(move |s| {
+                let now = Instant::now();
+                if let Ok(p) = ForcePrediction::decode(&s.payload().to_bytes())
+                    && let Ok(mut v) = a2.lock()
+                {
+                    v.push((robot.clone(), p.header.stamp.to_nanos(), now, p.inference_time_ms));
+                }
+            })
+            .wait()
+            .map_err(|e| LiveError::zenoh("subscribing the predictions", e))?;
+        subs.push(sub);
+    }
     let mut pubs: Vec<BTreeMap<&'static str, zenoh::pubsub::Publisher<'static>>> = Vec::new();
     for n in &names {
         let keys = topics.keys(Some(n)).map_err(LiveError::from)?;
@@ -168,6 +177,9 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
             ("goal", keys.goal),
             ("env_force", keys.env_force),
         ] {
+            // Declared keys, as each robot's own session would hold them (one session
+            // publishing for hundreds of robots would otherwise match every put).
+            let key = load_session.declare_keyexpr(key).wait().map_err(|e| LiveError::zenoh(format!("key {name}"), e))?;
             m.insert(
                 name,
                 load_session.declare_publisher(key).wait().map_err(|e| LiveError::zenoh(format!("publisher {name}"), e))?,

@@ -115,11 +115,32 @@ enum Event {
     Query(Query),
 }
 
-/// Per-robot publishers: predictions and tick answers.
+/// Per-robot publishers: predictions and tick answers; and the robot's input keys,
+/// declared so that the routing tables hold them (a key no table holds is matched
+/// against every declaration for every message: measured, 300 robots spent a third
+/// of a core there and missed 97 % of their ticks).
 #[derive(Default)]
 struct Outputs {
     prediction: BTreeMap<String, Outlet>,
     status: BTreeMap<String, Outlet>,
+    inputs: BTreeMap<String, Vec<zenoh::key_expr::KeyExpr<'static>>>,
+}
+
+/// Declares `robot`'s input keys once (see [`Outputs`]); a key that cannot be declared
+/// is left to Zenoh's matching, which still delivers it.
+fn declare_inputs(session: &Session, out: &mut Outputs, robot: &str, opts: &ServeOptions) {
+    if out.inputs.contains_key(robot) {
+        return;
+    }
+    let mut keys = Vec::new();
+    for (_, topic, schema) in inputs(&opts.topics) {
+        let Ok(key) = opts.style.key(Some(robot), topic, Some(schema)) else { continue };
+        match session.declare_keyexpr(key).wait() {
+            Ok(k) => keys.push(k),
+            Err(e) => tracing::debug!(%robot, %e, "declaring an input key failed"),
+        }
+    }
+    out.inputs.insert(robot.to_owned(), keys);
 }
 
 /// Runs the service until `stop` is set; returns its counters.
@@ -233,6 +254,7 @@ pub fn run_service(
                 }
                 Event::Input { robot, kind, payload } => {
                     queue.release(payload.len());
+                    declare_inputs(session, &mut out, &robot, opts);
                     // A robot's next tick in the same pass: predict the one due before its window
                     // moves on, so every tick gets its prediction.
                     if kind == InputKind::EnvForce && due.contains(&robot) {
@@ -410,6 +432,7 @@ fn housekeeping(
             tracing::info!(robot = %r, "robot went quiet: forgotten");
             out.prediction.remove(&r);
             out.status.remove(&r);
+            out.inputs.remove(&r);
         }
         *last_forget = Instant::now();
     }

@@ -146,9 +146,16 @@ impl Graph {
         qos: Qos,
         cc: CongestionControl,
     ) -> Result<Outlet, LiveError> {
+        // The key declared first, so that the routing tables hold it and cache its route
+        // (an undeclared key is matched against every declaration on every put).
+        let key_expr = match self.session.declare_keyexpr(key.to_owned()).wait() {
+            Ok(k) => k,
+            Err(_) => zenoh::key_expr::KeyExpr::try_from(key.to_owned())
+                .map_err(|e| LiveError::zenoh(format!("publisher {key}"), e))?,
+        };
         let publisher = self
             .session
-            .declare_publisher(key.to_owned())
+            .declare_publisher(key_expr)
             .congestion_control(cc)
             .wait()
             .map_err(|e| LiveError::zenoh(format!("publisher {key}"), e))?;
@@ -175,9 +182,16 @@ impl Graph {
         cc: CongestionControl,
     ) -> Result<Outlet, LiveError> {
         use zenoh_ext::{AdvancedPublisherBuilderExt as _, CacheConfig};
+        // The key declared first, so that the routing tables hold it and cache its route
+        // (an undeclared key is matched against every declaration on every put).
+        let key_expr = match self.session.declare_keyexpr(key.to_owned()).wait() {
+            Ok(k) => k,
+            Err(_) => zenoh::key_expr::KeyExpr::try_from(key.to_owned())
+                .map_err(|e| LiveError::zenoh(format!("publisher {key}"), e))?,
+        };
         let publisher = self
             .session
-            .declare_publisher(key.to_owned())
+            .declare_publisher(key_expr)
             .congestion_control(cc)
             .cache(CacheConfig::default().max_samples(depth.max(1)))
             .publisher_detection()

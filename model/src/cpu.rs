@@ -190,8 +190,8 @@ impl CpuCnnLstm {
                 self.isa.run(Encode { net: self, occupied, scratch, out: dst })
             })
         };
-        if frames.len() == 1 {
-            // A serving tick's one new frame: no hand-off to the thread pool.
+        if frames.len() < PARALLEL_FROM {
+            // A serving pass's few new frames: no hand-off to the thread pool.
             out.chunks_mut(c).zip(frames).for_each(|(d, f)| one(d, f));
         } else {
             out.par_chunks_mut(c).zip(frames.par_iter()).for_each(|(d, f)| one(d, f));
@@ -213,14 +213,20 @@ impl CpuCnnLstm {
         let y = self.horizon * self.per_step;
         let mut out = vec![0.0f32; batch * y];
         let one = |dst: &mut [f32], window: &[f32]| self.isa.run(Lstm { net: self, window, steps, out: dst });
-        if batch == 1 {
-            one(&mut out, features);
+        if batch < PARALLEL_FROM {
+            out.chunks_mut(y).zip(features.chunks(steps * d)).for_each(|(o, w)| one(o, w));
         } else {
             out.par_chunks_mut(y).zip(features.par_chunks(steps * d)).for_each(|(o, w)| one(o, w));
         }
         Ok(out)
     }
 }
+
+/// Frames or windows below which a call runs on the calling thread: waking the pool
+/// costs more than a few ~30–50 µs items, and a server's other threads (the transport)
+/// need the cores (measured: 500 robots at 10 Hz on 2 cores, rayon's hand-offs for
+/// passes of 2–10 robots took a fifth of the CPU).
+const PARALLEL_FROM: usize = 16;
 
 struct Encode<'a> {
     net: &'a CpuCnnLstm,
