@@ -195,19 +195,38 @@ pub fn rasterise(scan: &LaserScan, cfg: &WindowConfig, bits: &mut [u8]) -> Resul
         return Err("scan.angle_increment");
     }
     let (rmin, rmax) = (f64::from(scan.range_min), f64::from(scan.range_max));
+    BEAMS.with_borrow_mut(|beams| {
+        // The beams' directions, the same numbers as computed beam by beam, kept per
+        // thread for the scan geometry last seen (a robot's scans all share one).
+        let key = (scan.angle_min.to_bits(), scan.angle_increment.to_bits(), scan.ranges.len());
+        if beams.0 != key || beams.1.len() != scan.ranges.len() {
+            beams.0 = key;
+            beams.1 = (0..scan.ranges.len()).map(|i| (amin + inc * i as f64).sin_cos()).collect();
+        }
+        mark_beams(scan, &beams.1, cfg, bits, (rmin, rmax));
+    });
+    Ok(())
+}
+
+thread_local! {
+    /// `(angle_min bits, angle_increment bits, beams)` and each beam's `(sin, cos)`.
+    static BEAMS: std::cell::RefCell<((u32, u32, usize), Vec<(f64, f64)>)> = const { std::cell::RefCell::new(((0, 0, 0), Vec::new())) };
+}
+
+/// [`rasterise`]'s loop over the beams, with their directions `(sin, cos)` given.
+fn mark_beams(scan: &LaserScan, dirs: &[(f64, f64)], cfg: &WindowConfig, bits: &mut [u8], (rmin, rmax): (f64, f64)) {
     let [mx, my, myaw] = cfg.laser_mount;
     let (c, s) = (myaw.cos(), myaw.sin());
     let cells = cfg.map_cells as f64;
     let half = cells / 2.0;
     let res = cfg.map_resolution_m;
-    for (i, &r) in scan.ranges.iter().enumerate() {
+    for (&r, &(sin_a, cos_a)) in scan.ranges.iter().zip(dirs) {
         let r = f64::from(r);
         // ROS: a range outside [range_min, range_max] (or NaN / inf) is no return.
         if !(r.is_finite() && r >= rmin && r <= rmax) {
             continue;
         }
-        let a = amin + inc * i as f64;
-        let (lx, ly) = (r * a.cos(), r * a.sin());
+        let (lx, ly) = (r * cos_a, r * sin_a);
         let (bx, by) = (mx + c * lx - s * ly, my + s * lx + c * ly);
         let (fx, fy) = ((bx / res + half).floor(), (by / res + half).floor());
         if fx >= 0.0 && fx < cells && fy >= 0.0 && fy < cells {
@@ -217,7 +236,6 @@ pub fn rasterise(scan: &LaserScan, cfg: &WindowConfig, bits: &mut [u8]) -> Resul
             }
         }
     }
-    Ok(())
 }
 
 fn finite2(v: &Vec2) -> bool {

@@ -132,10 +132,13 @@ type Arrivals = Arc<Mutex<Vec<(String, i64, Instant, f32)>>>;
 pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -> Result<LatencyReport, LiveError> {
     let endpoint = format!("tcp/127.0.0.1:{}", opts.port);
     let service_session = ZenohOptions::listening(&endpoint).open()?;
-    let load_session = ZenohOptions::connecting(&endpoint).open()?;
-    if wait_for_peers(&load_session, 1, Duration::from_secs(10)) < 1 {
+    // The robots' side: one session for every robot (measured: a session per 100 robots
+    // was slower on two cores, each session bringing its own threads).
+    let robots_side = ZenohOptions::connecting(&endpoint).open()?;
+    if wait_for_peers(&robots_side, 1, Duration::from_secs(10)) < 1 {
         return Err(LiveError::Unreachable { endpoint });
     }
+    let session_of = |_: usize| &robots_side;
     let stop = Arc::new(AtomicBool::new(false));
     let topics = Topics::default();
     let serve_opts = ServeOptions { log_every_s: 0.0, ..Default::default() };
@@ -148,7 +151,8 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
     let names: Vec<String> = (0..opts.robots).map(|i| format!("r{i:03}")).collect();
     // Each robot's controller subscribes to its own prediction key, as `pia control` does.
     let mut subs = Vec::with_capacity(names.len());
-    for n in &names {
+    for (r, n) in names.iter().enumerate() {
+        let load_session = session_of(r);
         let a2 = arrivals.clone();
         let robot = n.clone();
         let key = topics.keys(Some(n)).map_err(LiveError::from)?.prediction;
@@ -167,7 +171,8 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
         subs.push(sub);
     }
     let mut pubs: Vec<BTreeMap<&'static str, zenoh::pubsub::Publisher<'static>>> = Vec::new();
-    for n in &names {
+    for (r, n) in names.iter().enumerate() {
+        let load_session = session_of(r);
         let keys = topics.keys(Some(n)).map_err(LiveError::from)?;
         let mut m = BTreeMap::new();
         for (name, key) in [
@@ -180,10 +185,13 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
             // Declared keys, as each robot's own session would hold them (one session
             // publishing for hundreds of robots would otherwise match every put).
             let key = load_session.declare_keyexpr(key).wait().map_err(|e| LiveError::zenoh(format!("key {name}"), e))?;
-            m.insert(
-                name,
-                load_session.declare_publisher(key).wait().map_err(|e| LiveError::zenoh(format!("publisher {name}"), e))?,
-            );
+            // Zenoh's default for data, as a robot's sensor publishers: drop, not block,
+            // when the link is full (a message dropped shows as a missed tick).
+            let publisher = load_session
+                .declare_publisher(key)
+                .wait()
+                .map_err(|e| LiveError::zenoh(format!("publisher {name}"), e))?;
+            m.insert(name, publisher);
         }
         pubs.push(m);
     }

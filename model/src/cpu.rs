@@ -26,7 +26,7 @@ use rayon::prelude::*;
 
 use crate::cnn_lstm::CnnLstm;
 use crate::error::ModelError;
-use crate::kernels::{Isa, LANE_PAD, PackedConv, add_into, conv_layer, pack_conv};
+use crate::kernels::{Isa, LANE_PAD, PackedConv, add_into, conv_layer_at, pack_conv};
 
 /// A linear layer packed `w[i][o]` with `o` padded to [`LANE_PAD`].
 #[derive(Debug, Clone)]
@@ -47,6 +47,10 @@ pub struct CpuCnnLstm {
     bias_row: Vec<f32>,
     /// Output side of each convolution.
     sides: [usize; 3],
+    /// The second and third convolutions' output where their whole window lies on
+    /// the empty grid's value (no occupied cell near, no padding): such outputs are
+    /// this constant, and are written, not computed (most of a scan's grid is empty).
+    background: [Vec<f32>; 2],
     gates_x: DenseLayer,
     gates_h: DenseLayer,
     head: DenseLayer,
@@ -89,6 +93,58 @@ struct Scratch {
     a: Vec<f32>,
     b: Vec<f32>,
     c: Vec<f32>,
+    /// The first and second convolutions' outputs that are not the background
+    /// (all false between frames).
+    touched: [Vec<bool>; 2],
+    /// The output positions a convolution computes.
+    list: Vec<usize>,
+}
+
+/// `ReLU(b + Σ w · x)` of a convolution whose every input cell holds `x` (per channel).
+fn constant_output(layer: &PackedConv, x: &[f32]) -> Vec<f32> {
+    let mut out = layer.b.clone();
+    for tap in 0..layer.k * layer.k {
+        for (ci, &xv) in x.iter().enumerate().take(layer.cin) {
+            for (co, o) in out.iter_mut().enumerate() {
+                *o += layer.w[(tap * layer.cin + ci) * layer.cout_pad + co] * xv;
+            }
+        }
+    }
+    out.iter_mut().for_each(|v| *v = v.max(0.0));
+    out
+}
+
+/// The output positions of a `side × side` stride-2 convolution with kernel `k`
+/// (padding `k / 2`) over an input of `side_in` cells whose window holds a touched
+/// input cell or reaches the padding, into `list` (marked in `touched_out`); the
+/// others are the background.
+fn needed(list: &mut Vec<usize>, touched_in: &[bool], side_in: usize, side: usize, k: usize, touched_out: Option<&mut [bool]>) {
+    list.clear();
+    let p = k / 2;
+    let mut out = touched_out;
+    // Per input row, whether output column ox's k columns hold a touched cell (or reach
+    // the padding, which counts as touched).
+    let mut cols = vec![false; side_in * side];
+    for y in 0..side_in {
+        let row = &touched_in[y * side_in..(y + 1) * side_in];
+        for ox in 0..side {
+            let x0 = 2 * ox;
+            cols[y * side + ox] = x0 < p || x0 - p + k > side_in || row[x0 - p..x0 - p + k].contains(&true);
+        }
+    }
+    for oy in 0..side {
+        let y0 = 2 * oy;
+        let border = y0 < p || y0 - p + k > side_in;
+        for ox in 0..side {
+            let need = border || (y0 - p..y0 - p + k).any(|y| cols[y * side + ox]);
+            if need {
+                list.push(oy * side + ox);
+            }
+            if let Some(t) = out.as_deref_mut() {
+                t[oy * side + ox] = need;
+            }
+        }
+    }
 }
 
 impl CpuCnnLstm {
@@ -103,6 +159,9 @@ impl CpuCnnLstm {
         let s2 = side(s1, c2.k)?;
         let s3 = side(s2, c3.k)?;
         let bias_row = c1.b.repeat(s1);
+        let empty1: Vec<f32> = c1.b.iter().map(|b| b.max(0.0)).collect();
+        let bg2 = constant_output(&c2, &empty1);
+        let bg3 = constant_output(&c3, &bg2);
         let gates_x = pack_dense(&model.gates_x)?;
         let gates_h = pack_dense(&model.gates_h)?;
         let mut head = pack_dense(&model.head)?;
@@ -134,6 +193,7 @@ impl CpuCnnLstm {
             conv: [c1, c2, c3],
             bias_row,
             sides: [s1, s2, s3],
+            background: [bg2, bg3],
             gates_x,
             gates_h,
             head,
@@ -171,7 +231,8 @@ impl CpuCnnLstm {
         let b = (self.sides[1] + 2 * pad(2)).pow(2) * self.conv[1].cout_pad;
         let c = self.sides[2].pow(2) * self.conv[2].cout_pad;
         let acc = self.sides[0].pow(2) * self.conv[0].cout_pad;
-        Scratch { acc: vec![0.0; acc], a: vec![0.0; a], b: vec![0.0; b], c: vec![0.0; c] }
+        let touched = [vec![false; self.sides[0].pow(2)], vec![false; self.sides[1].pow(2)]];
+        Scratch { acc: vec![0.0; acc], a: vec![0.0; a], b: vec![0.0; b], c: vec![0.0; c], touched, list: Vec::new() }
     }
 
     /// Encodes binary grids given by their occupied cells (row-major `r · cells + c`,
@@ -265,6 +326,7 @@ impl WithSimd for Encode<'_> {
                         if ox < s1 {
                             let at = (oy * s1 + ox) * c1;
                             add_into(simd, &mut acc[at..at + c1], &l1.w[(ky * l1.k + kx) * c1..][..c1]);
+                            scratch.touched[0][oy * s1 + ox] = true;
                         }
                         kx += 2;
                     }
@@ -289,14 +351,30 @@ impl WithSimd for Encode<'_> {
             }
         }
         // Second convolution, ReLU, into the third's padded input.
+        // Only where a window sees an occupied cell's taps or the padding; the rest is
+        // the background's constant.
         let row_b = s2 + 2 * p3;
         let nv2 = l2.cout_pad / S::F32_LANES;
+        let [t1, t2] = &mut scratch.touched;
+        needed(&mut scratch.list, t1, s1, s2, l2.k, Some(t2));
+        t1.iter_mut().for_each(|t| *t = false);
         let (b, _) = S::as_mut_simd_f32s(&mut scratch.b);
-        conv_layer(simd, l2, &scratch.a, row_a, s2, &mut b[(p3 * row_b + p3) * nv2..], row_b);
+        let (bg2, _) = S::as_simd_f32s(&net.background[0]);
+        for (i, need) in t2.iter().enumerate() {
+            if !need {
+                let at = ((p3 + i / s2) * row_b + p3 + i % s2) * nv2;
+                b[at..at + nv2].copy_from_slice(&bg2[..nv2]);
+            }
+        }
+        conv_layer_at(simd, l2, &scratch.a, row_a, s2, &mut b[(p3 * row_b + p3) * nv2..], row_b, Some(&scratch.list));
         // Third convolution, ReLU, then global average pooling.
         let nv3 = l3.cout_pad / S::F32_LANES;
+        needed(&mut scratch.list, t2, s2, s3, l3.k, None);
+        t2.iter_mut().for_each(|t| *t = false);
         let (c, _) = S::as_mut_simd_f32s(&mut scratch.c);
-        conv_layer(simd, l3, &scratch.b, row_b, s3, c, s3);
+        let (bg3, _) = S::as_simd_f32s(&net.background[1]);
+        c[..s3 * s3 * nv3].chunks_exact_mut(nv3).for_each(|px| px.copy_from_slice(&bg3[..nv3]));
+        conv_layer_at(simd, l3, &scratch.b, row_b, s3, c, s3, Some(&scratch.list));
         let mut pooled = vec![zero; nv3];
         for px in c[..s3 * s3 * nv3].chunks_exact(nv3) {
             for (p, v) in pooled.iter_mut().zip(px) {
@@ -455,6 +533,11 @@ mod tests {
         // Empty, the corners and a few cells, a dense blob, then pseudo-random sparse ones.
         let mut f: Vec<Vec<usize>> = vec![vec![], vec![0, cells - 1, cells * cells - 1, cells * (cells - 1), cells * 7 + 3]];
         f.push((0..cells * cells).filter(|i| (i % 7 == 0) || (i / cells == cells / 2)).collect());
+        // A scan's walls: a row and an L, the rest of the grid empty (the background the
+        // encoder writes instead of computing), then the empty grid again after them.
+        f.push((0..cells).map(|c| (cells / 3) * cells + c).collect());
+        f.push((2..cells / 2).map(|r| r * cells + cells - 3).chain((cells / 2..cells - 1).map(|c| (cells / 2) * cells + c)).collect());
+        f.push(vec![]);
         let mut s = 12345u64;
         while f.len() < n {
             let mut occ = Vec::new();
@@ -519,6 +602,9 @@ mod tests {
         let enc_burn: Vec<f32> = model.encode_frames(x).into_data().try_to_vec().unwrap();
         let enc_cpu = cpu.encode(&fr);
         close(&enc_burn, &enc_cpu, &format!("{:?} features", cpu.isa));
+        // One frame a call, as a serving tick encodes, through the same thread's buffers.
+        let one_by_one: Vec<f32> = fr.iter().flat_map(|f| cpu.encode(std::slice::from_ref(f))).collect();
+        close(&enc_burn, &one_by_one, &format!("{:?} features one by one", cpu.isa));
 
         let scalars: Vec<f32> = (0..b * cfg.past * cfg.scalar_features).map(|i| ((i % 11) as f32 - 5.0) / 3.0).collect();
         let m = Tensor::<4>::from_data(TensorData::new(maps, [b, cfg.past, cells, cells]), &device);

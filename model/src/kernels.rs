@@ -160,14 +160,32 @@ pub fn conv_layer<S: Simd>(
     dst: &mut [S::f32s],
     row_out: usize,
 ) {
+    conv_layer_at(simd, layer, input, row, side, dst, row_out, None);
+}
+
+/// [`conv_layer`] at the output positions `at` only (row-major `oy · side + ox`),
+/// or every position with `None`; the other outputs of `dst` are left as they are
+/// (on instruction sets without a specialised block, every position is computed).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn conv_layer_at<S: Simd>(
+    simd: S,
+    layer: &PackedConv,
+    input: &[f32],
+    row: usize,
+    side: usize,
+    dst: &mut [S::f32s],
+    row_out: usize,
+    at: Option<&[usize]>,
+) {
     let (w, _) = S::as_simd_f32s(&layer.w);
     let (b, _) = S::as_simd_f32s(&layer.b);
     let g = Geometry { row, side, cin: layer.cin, k: layer.k, row_out };
     match layer.cout_pad / S::F32_LANES {
-        1 => conv_rows::<S, 1, 8>(simd, &g, input, w, b, dst),
-        2 => conv_rows::<S, 2, 5>(simd, &g, input, w, b, dst),
-        4 => conv_rows::<S, 4, 2>(simd, &g, input, w, b, dst),
-        8 => conv_rows::<S, 8, 1>(simd, &g, input, w, b, dst),
+        1 => conv_rows::<S, 1, 8>(simd, &g, input, w, b, dst, at),
+        2 => conv_rows::<S, 2, 5>(simd, &g, input, w, b, dst, at),
+        4 => conv_rows::<S, 4, 2>(simd, &g, input, w, b, dst, at),
+        8 => conv_rows::<S, 8, 1>(simd, &g, input, w, b, dst, at),
         nv => conv_any(simd, &g, input, w, b, nv, dst),
     }
 }
@@ -206,12 +224,17 @@ fn conv_rows<S: Simd, const NV: usize, const P: usize>(
     w: &[S::f32s],
     b: &[S::f32s],
     dst: &mut [S::f32s],
+    list: Option<&[usize]>,
 ) {
     let bias: [S::f32s; NV] = std::array::from_fn(|v| b[v]);
-    let total = g.side * g.side;
-    // Input offset (cells) of output position `i`'s window, and where it is stored.
-    let src = |i: usize| g.window(i);
-    let at = |i: usize| ((i / g.side) * g.row_out + i % g.side) * NV;
+    let total = list.map_or(g.side * g.side, <[usize]>::len);
+    let pos = |n: usize| list.map_or(n, |l| l[n]);
+    // Input offset (cells) of the n-th output position's window, and where it is stored.
+    let src = |n: usize| g.window(pos(n));
+    let at = |n: usize| {
+        let i = pos(n);
+        ((i / g.side) * g.row_out + i % g.side) * NV
+    };
     let mut i = 0;
     while i < total {
         if i + P <= total {
