@@ -187,10 +187,8 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
             let key = load_session.declare_keyexpr(key).wait().map_err(|e| LiveError::zenoh(format!("key {name}"), e))?;
             // Zenoh's default for data, as a robot's sensor publishers: drop, not block,
             // when the link is full (a message dropped shows as a missed tick).
-            let publisher = load_session
-                .declare_publisher(key)
-                .wait()
-                .map_err(|e| LiveError::zenoh(format!("publisher {name}"), e))?;
+            let publisher =
+                load_session.declare_publisher(key).wait().map_err(|e| LiveError::zenoh(format!("publisher {name}"), e))?;
             m.insert(name, publisher);
         }
         pubs.push(m);

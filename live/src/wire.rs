@@ -150,8 +150,9 @@ impl Graph {
         // (an undeclared key is matched against every declaration on every put).
         let key_expr = match self.session.declare_keyexpr(key.to_owned()).wait() {
             Ok(k) => k,
-            Err(_) => zenoh::key_expr::KeyExpr::try_from(key.to_owned())
-                .map_err(|e| LiveError::zenoh(format!("publisher {key}"), e))?,
+            Err(_) => {
+                zenoh::key_expr::KeyExpr::try_from(key.to_owned()).map_err(|e| LiveError::zenoh(format!("publisher {key}"), e))?
+            }
         };
         let publisher = self
             .session
@@ -186,8 +187,9 @@ impl Graph {
         // (an undeclared key is matched against every declaration on every put).
         let key_expr = match self.session.declare_keyexpr(key.to_owned()).wait() {
             Ok(k) => k,
-            Err(_) => zenoh::key_expr::KeyExpr::try_from(key.to_owned())
-                .map_err(|e| LiveError::zenoh(format!("publisher {key}"), e))?,
+            Err(_) => {
+                zenoh::key_expr::KeyExpr::try_from(key.to_owned()).map_err(|e| LiveError::zenoh(format!("publisher {key}"), e))?
+            }
         };
         let publisher = self
             .session

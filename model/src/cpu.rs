@@ -536,7 +536,12 @@ mod tests {
         // A scan's walls: a row and an L, the rest of the grid empty (the background the
         // encoder writes instead of computing), then the empty grid again after them.
         f.push((0..cells).map(|c| (cells / 3) * cells + c).collect());
-        f.push((2..cells / 2).map(|r| r * cells + cells - 3).chain((cells / 2..cells - 1).map(|c| (cells / 2) * cells + c)).collect());
+        f.push(
+            (2..cells / 2)
+                .map(|r| r * cells + cells - 3)
+                .chain((cells / 2..cells - 1).map(|c| (cells / 2) * cells + c))
+                .collect(),
+        );
         f.push(vec![]);
         let mut s = 12345u64;
         while f.len() < n {
