@@ -208,9 +208,11 @@ pub fn rasterise(scan: &LaserScan, cfg: &WindowConfig, bits: &mut [u8]) -> Resul
     Ok(())
 }
 
+/// A scan geometry `(angle_min bits, angle_increment bits, beams)` and each beam's `(sin, cos)`.
+type BeamDirections = ((u32, u32, usize), Vec<(f64, f64)>);
+
 thread_local! {
-    /// `(angle_min bits, angle_increment bits, beams)` and each beam's `(sin, cos)`.
-    static BEAMS: std::cell::RefCell<((u32, u32, usize), Vec<(f64, f64)>)> = const { std::cell::RefCell::new(((0, 0, 0), Vec::new())) };
+    static BEAMS: std::cell::RefCell<BeamDirections> = const { std::cell::RefCell::new(((0, 0, 0), Vec::new())) };
 }
 
 /// [`rasterise`]'s loop over the beams, with their directions `(sin, cos)` given.
