@@ -255,6 +255,8 @@ pub enum SecureAction {
 pub enum BenchWhich {
     /// Latency from a sensor message's publication to the prediction's arrival, on loopback, for N robots at 10 Hz.
     Live(crate::live::BenchLiveArgs),
+    /// Several services sharing robots on loopback, one stopped mid-run: latency, misses, duplicates, hand-over time.
+    Fleet(crate::live::BenchFleetArgs),
 }
 
 /// `pia dataset` actions.
@@ -455,6 +457,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Demo(a) => crate::demo::demo(&a),
         Command::Ab(a) => crate::ab::ab(&a),
         Command::Bench { which: BenchWhich::Live(a) } => crate::live::bench_live(&a),
+        Command::Bench { which: BenchWhich::Fleet(a) } => crate::live::bench_fleet(&a),
         Command::Serve(a) => crate::live::serve(&a),
         Command::Control(a) => crate::live::control(&a),
         Command::Sim(a) => {

@@ -379,11 +379,30 @@ pub struct BenchLiveArgs {
     pub out: Option<PathBuf>,
 }
 
-fn untrained_service() -> Result<pia_inference::Service> {
-    let device = burn::tensor::Device::flex();
-    let artifact =
-        pia_model::Artifact::untrained(pia_model::CnnLstmConfig::new(), "untrained", pia_dataset::LAYOUT_VERSION, &device);
-    Ok(pia_inference::Service::new(artifact, pia_dataset::WindowConfig::default(), Default::default())?)
+/// `pia bench fleet` (the report as JSON on stdout).
+#[derive(Debug, Clone, Args)]
+pub struct BenchFleetArgs {
+    /// Services sharing the robots (each its own Zenoh session; the first is stopped mid-run).
+    #[arg(long, default_value_t = 2)]
+    pub services: usize,
+    /// Robots.
+    #[arg(long, default_value_t = 100)]
+    pub robots: usize,
+    /// Seconds of load (after a 2 s warm-up).
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// Seconds into the load at which the first service stops (past --seconds: never).
+    #[arg(long, default_value_t = 5.0)]
+    pub stop_after: f64,
+}
+
+/// Runs `pia bench fleet`.
+pub fn bench_fleet(a: &BenchFleetArgs) -> Result<()> {
+    let services =
+        (0..a.services).map(|i| pia_inference::Service::untrained(&format!("untrained-s{i}"))).collect::<Result<Vec<_>, _>>()?;
+    let opts = pia_live::FleetOptions { robots: a.robots, seconds: a.seconds, port: 0, stop_first_after_s: a.stop_after };
+    let r = pia_live::bench::fleet(services, &pia_live::recorded_ticks(400)?, &opts)?;
+    outln!("{}", serde_json::to_string_pretty(&r)?)
 }
 
 /// Runs `pia bench live`.
@@ -391,36 +410,16 @@ pub fn bench_live(a: &BenchLiveArgs) -> Result<()> {
     anyhow::ensure!(a.seconds.is_finite() && a.seconds > 0.0, "--seconds must be positive");
     let load = pia_live::recorded_ticks(400)?;
     let mut reports = Vec::new();
-    outln!(
-        "{:>7} {:>8} {:>8} {:>11} {:>11} {:>11} {:>13} {:>13}",
-        "robots",
-        "ticks",
-        "missed",
-        "p50 [ms]",
-        "p99 [ms]",
-        "max [ms]",
-        "model p50",
-        "model p99"
-    )?;
+    outln!("{}", pia_live::LatencyReport::HEADER)?;
     for (i, &n) in a.robots.iter().enumerate() {
         anyhow::ensure!(n > 0, "--robots: a case needs at least one robot");
         let service = match &a.model {
             Some(m) => load_service(m, "cpu", 5.0)?,
-            None => untrained_service()?,
+            None => pia_inference::Service::untrained("untrained")?,
         };
         let opts = pia_live::LatencyOptions { robots: n, seconds: a.seconds, port: a.port + i as u16, stagger: !a.synchronised };
         let r = pia_live::latency(service, &load, &opts)?;
-        outln!(
-            "{:>7} {:>8} {:>8} {:>11.2} {:>11.2} {:>11.2} {:>10.2} ms {:>10.2} ms",
-            n,
-            r.ticks,
-            r.missed,
-            r.latency_p50_ms,
-            r.latency_p99_ms,
-            r.latency_max_ms,
-            r.inference_p50_ms,
-            r.inference_p99_ms
-        )?;
+        outln!("{}", r.row())?;
         reports.push(r);
     }
     if let Some(p) = &a.out {

@@ -280,6 +280,18 @@ fn finite(v: &[f64]) -> bool {
 }
 
 impl Service {
+    /// A service for an untrained CNN-LSTM of the default size on the CPU, called
+    /// `model_id` (its predictions carry it): benchmarks and dry runs — the work per
+    /// tick does not depend on the weights.
+    ///
+    /// # Errors
+    /// As [`Service::new`].
+    pub fn untrained(model_id: &str) -> Result<Self, ServiceError> {
+        let device = burn::tensor::Device::flex();
+        let artifact = Artifact::untrained(pia_model::CnnLstmConfig::new(), model_id, pia_dataset::LAYOUT_VERSION, &device);
+        Self::new(artifact, WindowConfig::default(), ServiceConfig::default())
+    }
+
     /// A service for `artifact`, assembling frames as `window` (the training
     /// dataset's config, saved beside the model as `dataset_manifest.json`) says.
     ///

@@ -59,6 +59,26 @@ pub struct LatencyReport {
     pub service_counters: pia_inference::ServiceCounters,
 }
 
+impl LatencyReport {
+    /// The header of [`LatencyReport::row`]'s table.
+    pub const HEADER: &'static str = " robots    ticks   missed    p50 [ms]    p99 [ms]    max [ms]     model p50     model p99";
+
+    /// One line of the terminal's table.
+    pub fn row(&self) -> String {
+        format!(
+            "{:>7} {:>8} {:>8} {:>11.2} {:>11.2} {:>11.2} {:>10.2} ms {:>10.2} ms",
+            self.options.robots,
+            self.ticks,
+            self.missed,
+            self.latency_p50_ms,
+            self.latency_p99_ms,
+            self.latency_max_ms,
+            self.inference_p50_ms,
+            self.inference_p99_ms
+        )
+    }
+}
+
 fn percentile(sorted: &[f64], q: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
@@ -262,5 +282,244 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
         inference_p50_ms: percentile(&inf, 0.5),
         inference_p99_ms: percentile(&inf, 0.99),
         service_counters: counters,
+    })
+}
+
+/// One case of the fleet benchmark.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FleetOptions {
+    /// Simulated robots.
+    pub robots: usize,
+    /// Seconds of load after the 2 s warm-up.
+    pub seconds: f64,
+    /// Loopback port of the hub the services and the robots connect to (0: a free one).
+    pub port: u16,
+    /// Seconds into the load at which the first service is stopped (none if past the end).
+    pub stop_first_after_s: f64,
+}
+
+/// What the fleet benchmark measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FleetReport {
+    /// The case.
+    pub options: FleetOptions,
+    /// Services at the start.
+    pub services: usize,
+    /// Ticks published after the warm-up (robots × ticks).
+    pub ticks: u64,
+    /// Predictions received, per service (by its model id), in service order.
+    pub predictions: Vec<u64>,
+    /// Ticks with a prediction from more than one service (must be 0).
+    pub duplicates: u64,
+    /// Ticks without a prediction before the robot's next tick.
+    pub missed: u64,
+    /// Of those, ticks of the stopped service's robots within 3 s of its stop.
+    pub missed_in_handover: u64,
+    /// Latency p50 / p99 of the predictions that came [ms].
+    pub latency_p50_ms: f64,
+    /// 99th percentile [ms].
+    pub latency_p99_ms: f64,
+    /// From the stop to the first prediction from another service, the slowest of the
+    /// stopped service's robots [s] (null without a stop).
+    pub handover_s: Option<f64>,
+}
+
+/// Several services (each its own Zenoh session, as separate `pia serve` would be)
+/// sharing `opts.robots` robots on one loopback hub; the first is stopped mid-run
+/// (its session closed: its token goes at once). Every prediction is recorded with
+/// the service that made it (its model id).
+///
+/// # Errors
+/// [`LiveError`] if a session cannot be opened or a key declared.
+pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions) -> Result<FleetReport, LiveError> {
+    if services.is_empty() || opts.robots == 0 || load.is_empty() || !(opts.seconds.is_finite() && opts.seconds > 0.0) {
+        return Err(LiveError::zenoh("the fleet bench", "needs a service, a robot, a recorded tick and seconds > 0".into()));
+    }
+    // A router (as `zenohd` on a site's machine), every service and the robots its clients:
+    // the router carries the data and every service's token to the others.
+    let port = if opts.port == 0 {
+        crate::net::free_loopback_port().map_err(|e| LiveError::zenoh("a free port", Box::new(e)))?
+    } else {
+        opts.port
+    };
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let _router = ZenohOptions { mode: crate::Mode::Router, ..ZenohOptions::listening(&endpoint) }.open()?;
+    let client = || ZenohOptions { mode: crate::Mode::Client, ..ZenohOptions::connecting(&endpoint) }.open();
+    let ids: Vec<String> = services.iter().map(|s| s.model_id().to_owned()).collect();
+    let n_services = services.len();
+    let mut running = Vec::new();
+    for (i, service) in services.into_iter().enumerate() {
+        let session = client()?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let s2 = stop.clone();
+        let serve_opts = ServeOptions { log_every_s: 0.0, name: format!("bench{i}"), ..Default::default() };
+        let thread = std::thread::Builder::new()
+            .name(format!("serve{i}"))
+            .spawn(move || {
+                let r = run_service(&session, service, &serve_opts, &s2);
+                let _ = session.close().wait();
+                r
+            })
+            .map_err(|_| LiveError::Panicked("service"))?;
+        running.push((stop, Some(thread)));
+    }
+    let robots_side = client()?;
+    // Every service's token at the robots' side: the fleet is up.
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let tokens = robots_side
+            .liveliness()
+            .get(format!("{}/**", crate::PREDICTOR_TOKEN_PREFIX))
+            .wait()
+            .map(|r| r.iter().count())
+            .unwrap_or(0);
+        if tokens >= n_services {
+            break;
+        }
+        if Instant::now() > deadline {
+            return Err(LiveError::Unreachable { endpoint });
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let topics = Topics::default();
+    let names: Vec<String> = (0..opts.robots).map(|i| format!("f{i:03}")).collect();
+    type Seen = Arc<Mutex<Vec<(usize, i64, usize, Instant)>>>;
+    let seen: Seen = Arc::new(Mutex::new(Vec::new()));
+    let mut subs = Vec::new();
+    let mut pubs = Vec::new();
+    for (r, n) in names.iter().enumerate() {
+        let keys = topics.keys(Some(n)).map_err(LiveError::from)?;
+        let (seen, ids) = (seen.clone(), ids.clone());
+        let sub = robots_side
+            .declare_subscriber(keys.prediction.clone())
+            .callback(move |s| {
+                let now = Instant::now();
+                if let Ok(p) = ForcePrediction::decode(&s.payload().to_bytes())
+                    && let Some(who) = ids.iter().position(|m| *m == p.model_id)
+                    && let Ok(mut v) = seen.lock()
+                {
+                    v.push((r, p.header.stamp.to_nanos(), who, now));
+                }
+            })
+            .wait()
+            .map_err(|e| LiveError::zenoh("subscribing the predictions", e))?;
+        subs.push(sub);
+        let mut m = BTreeMap::new();
+        for (name, key) in [
+            ("scan", keys.scan),
+            ("wrist_ft", keys.wrist_ft),
+            ("odom", keys.odom),
+            ("goal", keys.goal),
+            ("env_force", keys.env_force),
+        ] {
+            let key = robots_side.declare_keyexpr(key).wait().map_err(|e| LiveError::zenoh(format!("key {name}"), e))?;
+            m.insert(
+                name,
+                robots_side.declare_publisher(key).wait().map_err(|e| LiveError::zenoh(format!("publisher {name}"), e))?,
+            );
+        }
+        pubs.push(m);
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let period = Duration::from_millis(100);
+    let warmup = 20u64;
+    let total_ticks = warmup + (opts.seconds * 10.0).ceil() as u64;
+    let stop_tick = warmup + (opts.stop_first_after_s * 10.0).round() as u64;
+    let mut stopped_at: Option<Instant> = None;
+    let mut published: BTreeMap<(usize, i64), Instant> = BTreeMap::new();
+    let start = Instant::now() + Duration::from_millis(50);
+    for k in 0..total_ticks {
+        if k == stop_tick && stop_tick < total_ticks {
+            if let Some((stop, thread)) = running.first_mut() {
+                stop.store(true, Ordering::Relaxed);
+                if let Some(t) = thread.take() {
+                    let _ = t.join();
+                }
+            }
+            stopped_at = Some(Instant::now());
+        }
+        for r in 0..opts.robots {
+            let when = start + period * (k as u32) + period.mul_f64(r as f64 / opts.robots.max(1) as f64);
+            let now = Instant::now();
+            if when > now {
+                std::thread::sleep(when - now);
+            }
+            let stamp_ns = (k + 1) * 100_000_000;
+            let stamp = Time::from_nanos(stamp_ns).unwrap_or_default();
+            if k >= warmup {
+                published.insert((r, stamp_ns as i64), Instant::now());
+            }
+            for (name, cdr) in &load[(k as usize + r * 7) % load.len()] {
+                let mut b = cdr.clone();
+                restamp(&mut b, stamp);
+                if let Some(p) = pubs[r].get(name) {
+                    let _ = p.put(b).wait();
+                }
+            }
+        }
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    for (stop, thread) in &mut running {
+        stop.store(true, Ordering::Relaxed);
+        if let Some(t) = thread.take() {
+            let _ = t.join();
+        }
+    }
+    let seen = seen.lock().map(|v| v.clone()).unwrap_or_default();
+    let mut by_tick: BTreeMap<(usize, i64), Vec<(usize, Instant)>> = BTreeMap::new();
+    for (r, stamp, who, at) in &seen {
+        by_tick.entry((*r, *stamp)).or_default().push((*who, *at));
+    }
+    let mut predictions = vec![0u64; n_services];
+    seen.iter().for_each(|(_, _, who, _)| predictions[*who] += 1);
+    // The stopped service's robots: those it predicted before its stop.
+    let first_robots: std::collections::BTreeSet<usize> =
+        seen.iter().filter(|(_, _, who, at)| *who == 0 && stopped_at.is_none_or(|s| *at < s)).map(|(r, ..)| *r).collect();
+    let (mut lat, mut missed, mut missed_handover, mut duplicates) = (Vec::new(), 0u64, 0u64, 0u64);
+    for (key, sent) in &published {
+        match by_tick.get(key) {
+            Some(v) => {
+                duplicates += u64::from(v.len() > 1);
+                let l = v[0].1.saturating_duration_since(*sent).as_secs_f64() * 1e3;
+                if l >= 100.0 {
+                    missed += 1;
+                }
+                lat.push(l);
+            }
+            None => {
+                missed += 1;
+                if let Some(s) = stopped_at
+                    && first_robots.contains(&key.0)
+                    && sent.saturating_duration_since(s) < Duration::from_secs(3)
+                    && *sent >= s
+                {
+                    missed_handover += 1;
+                }
+            }
+        }
+    }
+    let handover_s = stopped_at.map(|s| {
+        first_robots
+            .iter()
+            .map(|r| {
+                seen.iter()
+                    .filter(|(rr, _, who, at)| rr == r && *who != 0 && *at >= s)
+                    .map(|(.., at)| at.duration_since(s).as_secs_f64())
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .fold(0.0, f64::max)
+    });
+    lat.sort_by(f64::total_cmp);
+    Ok(FleetReport {
+        options: opts.clone(),
+        services: n_services,
+        ticks: published.len() as u64,
+        predictions,
+        duplicates,
+        missed,
+        missed_in_handover: missed_handover,
+        latency_p50_ms: percentile(&lat, 0.5),
+        latency_p99_ms: percentile(&lat, 0.99),
+        handover_s,
     })
 }

@@ -133,8 +133,16 @@ impl RobotKeys {
     }
 }
 
-/// The service name in a predictor's liveliness token (`pia/predictor/<name>` → `<name>`).
+/// The service name in a predictor's liveliness token (`pia/predictor/<name>/<zid>`,
+/// or `pia/predictor/<name>` from a service before fleets → `<name>`).
 pub fn predictor_of(token: &str) -> Option<String> {
-    let name = token.strip_prefix(PREDICTOR_TOKEN_PREFIX)?.strip_prefix('/')?;
+    let rest = token.strip_prefix(PREDICTOR_TOKEN_PREFIX)?.strip_prefix('/')?;
+    let name = rest.split('/').next().unwrap_or_default();
     (!name.is_empty()).then(|| name.to_string())
+}
+
+/// The fleet member in a predictor's token (`pia/predictor/<name>/<zid>` → `<name>/<zid>`).
+pub fn member_of(token: &str) -> Option<String> {
+    let rest = token.strip_prefix(PREDICTOR_TOKEN_PREFIX)?.strip_prefix('/')?;
+    (!rest.is_empty()).then(|| rest.to_string())
 }

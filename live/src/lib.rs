@@ -20,6 +20,7 @@
 
 pub mod bench;
 pub mod control;
+pub mod fleet;
 pub mod keys;
 pub mod lockstep;
 pub mod net;
@@ -28,7 +29,7 @@ pub mod serve;
 pub mod sim;
 pub mod wire;
 
-pub use bench::{LatencyOptions, LatencyReport, latency, recorded_ticks};
+pub use bench::{FleetOptions, FleetReport, LatencyOptions, LatencyReport, fleet, latency, recorded_ticks};
 pub use control::{ControlCounters, ControlOptions, ControlReport, run_controller};
 pub use keys::{CONTROLLER_TOKEN_PREFIX, PREDICT_QUERY_KEY, PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of};
 pub use lockstep::{Pacing, PeerRole, SyncAck, SyncHello, TickStatus};

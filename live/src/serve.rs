@@ -23,6 +23,8 @@ use zenoh::query::Query;
 use zenoh::{Session, Wait};
 
 use crate::LiveError;
+use crate::fleet::Membership;
+use crate::keys::member_of;
 use crate::keys::{
     CLOCK_SUFFIX, PREDICT_QUERY_KEY, PREDICTION_STATUS_SUFFIX, PREDICTOR_TOKEN_PREFIX, SYNC_ACK_SUFFIX, SYNC_SUFFIX,
 };
@@ -109,9 +111,25 @@ impl Queue {
 }
 
 enum Event {
-    Input { robot: String, kind: InputKind, payload: Vec<u8> },
-    Oversize { robot: String, kind: InputKind, bytes: usize },
-    Hello { robot: String, payload: Vec<u8> },
+    Input {
+        robot: String,
+        kind: InputKind,
+        payload: Vec<u8>,
+    },
+    /// A service's token appeared or went (`<name>/<zid>`).
+    Member {
+        member: String,
+        alive: bool,
+    },
+    Oversize {
+        robot: String,
+        kind: InputKind,
+        bytes: usize,
+    },
+    Hello {
+        robot: String,
+        payload: Vec<u8>,
+    },
     Query(Query),
 }
 
@@ -221,18 +239,39 @@ pub fn run_service(
             .map_err(|e| LiveError::zenoh(format!("subscribing {expr}"), e))?;
         subscribers.push(sub);
     }
-    let token_key = format!("{PREDICTOR_TOKEN_PREFIX}/{}", opts.name);
-    let _token = session
+    // The fleet: every service's token, this one's under its own Zenoh identity.
+    let me = format!("{}/{}", opts.name, session.zid());
+    let mut fleet = Membership::new(me.clone());
+    let mtx = tx.clone();
+    let _members = session
         .liveliness()
-        .declare_token(&token_key)
+        .declare_subscriber(format!("{PREDICTOR_TOKEN_PREFIX}/**"))
+        .history(true)
+        .callback(move |s| {
+            if let Some(member) = member_of(s.key_expr().as_str()) {
+                let _ = mtx.send(Event::Member { member, alive: s.kind() == zenoh::sample::SampleKind::Put });
+            }
+        })
         .wait()
-        .map_err(|e| LiveError::zenoh(format!("liveliness {token_key}"), e))?;
+        .map_err(|e| LiveError::zenoh("watching the other services", e))?;
+    let token_key = format!("{PREDICTOR_TOKEN_PREFIX}/{me}");
+    let watchdog = Watchdog::start(session, &token_key)?;
+    fleet.join(Instant::now());
     tracing::info!(model = service.model_id(), token = %token_key, "predictor service up");
+    let mut not_served: u64 = 0;
     let mut out = Outputs::default();
     let mut last_log = Instant::now();
     let mut last_forget = Instant::now();
     let mut errors_logged: u64 = 0;
     while !stop.load(Ordering::Relaxed) {
+        // A loop that stalled past the watchdog's limit gave its token up (the others took
+        // its robots): it comes back as a new member, which serves nothing until settled.
+        if watchdog.beat() {
+            fleet.withdraw();
+            watchdog.redeclare()?;
+            fleet.join(Instant::now());
+            tracing::warn!("the service loop stalled: rejoined the fleet");
+        }
         // A real-time robot's tick waiting for a late sensor message is assembled after PENDING_WAIT with what there is.
         let wait = if service.has_pending() { PENDING_WAIT } else { Duration::from_millis(50) };
         let mut due: BTreeSet<String> = BTreeSet::new();
@@ -252,14 +291,21 @@ pub fn run_service(
                         tracing::warn!(%err, "input dropped");
                     }
                 }
+                Event::Member { member, alive } => fleet.saw(&member, alive, Instant::now()),
                 Event::Input { robot, kind, payload } => {
                     queue.release(payload.len());
+                    // Another pair of services' robot (a lock-step lab's robot is every
+                    // answering service's): not kept.
+                    if !service.is_lockstep(&robot) && !fleet.keeps(&robot, Instant::now()) {
+                        not_served += 1;
+                        continue;
+                    }
                     declare_inputs(session, &mut out, &robot, opts);
                     // A robot's next tick in the same pass: predict the one due before its window
                     // moves on, so every tick gets its prediction.
                     if kind == InputKind::EnvForce && due.contains(&robot) {
                         let batch: Vec<String> = std::mem::take(&mut due).into_iter().collect();
-                        publish(&graph, &mut service, &batch, opts, &mut out)?;
+                        publish(&graph, &mut service, &batch, opts, &mut out, &fleet)?;
                     }
                     // Decoding is the transport's: the service takes typed messages.
                     let taken = match ServiceInput::decode(kind, &payload) {
@@ -291,14 +337,101 @@ pub fn run_service(
         due.extend(service.flush_pending(PENDING_WAIT));
         // Also answers the ticks resolved without a frame.
         let due: Vec<String> = due.into_iter().collect();
-        publish(&graph, &mut service, &due, opts, &mut out)?;
+        publish(&graph, &mut service, &due, opts, &mut out, &fleet)?;
         service.count_queue_drops(queue.dropped.swap(0, Ordering::Relaxed));
         housekeeping(&mut service, &mut last_forget, &mut last_log, opts, &mut out);
     }
     service.count_queue_drops(queue.dropped.swap(0, Ordering::Relaxed));
     let c = service.counters();
-    tracing::info!(?c, "predictor service stopped");
+    tracing::info!(?c, not_served, "predictor service stopped");
     Ok(c)
+}
+
+/// How long the service loop may stall before its token is given up.
+pub const STALL_LIMIT: Duration = Duration::from_millis(500);
+
+/// Holds the service's token and gives it up when the loop stops beating for
+/// [`STALL_LIMIT`] (a hung service's robots go to the others; its Zenoh threads alone
+/// would keep the token alive).
+struct Watchdog {
+    token: Arc<std::sync::Mutex<Option<zenoh::liveliness::LivelinessToken>>>,
+    last_beat_ms: Arc<std::sync::atomic::AtomicU64>,
+    gave_up: Arc<AtomicBool>,
+    done: Arc<AtomicBool>,
+    start: Instant,
+    session: Session,
+    key: String,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Watchdog {
+    fn start(session: &Session, key: &str) -> Result<Self, LiveError> {
+        let token = session
+            .liveliness()
+            .declare_token(key.to_owned())
+            .wait()
+            .map_err(|e| LiveError::zenoh(format!("liveliness {key}"), e))?;
+        let token = Arc::new(std::sync::Mutex::new(Some(token)));
+        let last_beat_ms = Arc::new(std::sync::atomic::AtomicU64::new(0));
+        let (gave_up, done) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
+        let start = Instant::now();
+        let (t, b, g, d) = (token.clone(), last_beat_ms.clone(), gave_up.clone(), done.clone());
+        let thread = std::thread::Builder::new()
+            .name("serve-watchdog".into())
+            .spawn(move || {
+                while !d.load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(50));
+                    let now_ms = start.elapsed().as_millis() as u64;
+                    if now_ms.saturating_sub(b.load(Ordering::Relaxed)) > STALL_LIMIT.as_millis() as u64
+                        && let Ok(mut slot) = t.lock()
+                        && slot.take().is_some()
+                    {
+                        g.store(true, Ordering::Relaxed);
+                        tracing::warn!("the service loop stalled: its token is given up");
+                    }
+                }
+            })
+            .map_err(|_| LiveError::Panicked("the watchdog"))?;
+        Ok(Self {
+            token,
+            last_beat_ms,
+            gave_up,
+            done,
+            start,
+            session: session.clone(),
+            key: key.to_owned(),
+            thread: Some(thread),
+        })
+    }
+
+    /// The loop is alive; true if the token had been given up meanwhile.
+    fn beat(&self) -> bool {
+        self.last_beat_ms.store(self.start.elapsed().as_millis() as u64, Ordering::Relaxed);
+        self.gave_up.swap(false, Ordering::Relaxed)
+    }
+
+    /// Declares the token again.
+    fn redeclare(&self) -> Result<(), LiveError> {
+        let token = self
+            .session
+            .liveliness()
+            .declare_token(self.key.clone())
+            .wait()
+            .map_err(|e| LiveError::zenoh(format!("liveliness {}", self.key), e))?;
+        if let Ok(mut slot) = self.token.lock() {
+            *slot = Some(token);
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Watchdog {
+    fn drop(&mut self) {
+        self.done.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
 }
 
 /// A robot's publisher on `key`, declared on first use. A lock-step robot's block
@@ -354,12 +487,18 @@ fn publish(
     due: &[String],
     opts: &ServeOptions,
     out: &mut Outputs,
+    fleet: &Membership,
 ) -> Result<(), LiveError> {
     let mut predicted: BTreeSet<(String, u64)> = BTreeSet::new();
     let preds = if due.is_empty() { Vec::new() } else { service.predict(due)? };
     for (robot, msg) in preds {
         predicted.insert((robot.clone(), u64::try_from(msg.header.stamp.to_nanos()).unwrap_or(0)));
         let lockstep = service.is_lockstep(&robot);
+        // Checked right before the put: a robot handed to another service meanwhile
+        // gets no second prediction for its tick from this one.
+        if !lockstep && !fleet.owns(&robot, Instant::now()) {
+            continue;
+        }
         let schema = Some(&<ForcePrediction as RosMessage>::SCHEMA);
         let Some(p) = publisher(graph, &mut out.prediction, &robot, &opts.topics.prediction, schema, lockstep) else { continue };
         let bytes = msg.encode().map_err(|e| LiveError::Encode { what: "a prediction", source: e })?;

@@ -1,0 +1,38 @@
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+//! Several services on one Zenoh network (a router, every service and the robots its
+//! clients): each robot served by exactly one, the robots of a service that stops
+//! taken over by the others at once (their windows kept warm by the runner-up), and
+//! never two predictions for one tick.
+
+use pia_inference::Service;
+use pia_live::{FleetOptions, fleet, recorded_ticks};
+
+fn services(n: usize) -> Vec<Service> {
+    (0..n).map(|i| Service::untrained(&format!("untrained-s{i}")).unwrap()).collect()
+}
+
+#[test]
+fn three_services_share_the_robots_and_hand_over_without_duplicates() {
+    let load = recorded_ticks(200).unwrap();
+    let opts = FleetOptions { robots: 30, seconds: 6.0, port: 0, stop_first_after_s: 3.0 };
+    let r = fleet(services(3), &load, &opts).unwrap();
+    assert_eq!(r.duplicates, 0, "never two predictions for one tick: {r:?}");
+    // Every service served some of the robots (rendezvous: about a third each).
+    assert!(r.predictions.iter().all(|p| *p > 0), "{r:?}");
+    let total: u64 = r.predictions.iter().sum();
+    assert!(total + r.missed >= r.ticks, "{r:?}");
+    // The stopped service's robots went on being predicted by the others within 1 s.
+    let handover = r.handover_s.expect("a service was stopped");
+    assert!(handover < 1.0, "hand-over took {handover} s: {r:?}");
+    assert!(r.missed <= r.ticks / 20, "{} of {} ticks missed: {r:?}", r.missed, r.ticks);
+}
+
+#[test]
+fn one_service_alone_serves_every_robot() {
+    let load = recorded_ticks(200).unwrap();
+    let opts = FleetOptions { robots: 10, seconds: 3.0, port: 0, stop_first_after_s: 99.0 };
+    let r = fleet(services(1), &load, &opts).unwrap();
+    assert_eq!((r.duplicates, r.handover_s), (0, None));
+    assert_eq!(r.missed, 0, "{r:?}");
+    assert!(r.predictions[0] >= r.ticks, "{r:?}");
+}
