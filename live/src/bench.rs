@@ -145,6 +145,40 @@ fn restamp(cdr: &mut [u8], stamp: Time) {
 
 type Arrivals = Arc<Mutex<Vec<(String, i64, Instant, f32)>>>;
 
+/// A robot's input publishers by name, on declared keys (as each robot's own session
+/// would hold them: one session publishing for hundreds of robots would otherwise
+/// match every put), dropping rather than blocking when the link is full (Zenoh's
+/// default for data, a robot's sensors' too: a message dropped shows as a missed tick).
+fn robot_publishers(
+    session: &zenoh::Session,
+    keys: pia_msgs::Keys,
+) -> Result<BTreeMap<&'static str, zenoh::pubsub::Publisher<'static>>, LiveError> {
+    let mut m = BTreeMap::new();
+    for (name, key) in [
+        ("scan", keys.scan),
+        ("wrist_ft", keys.wrist_ft),
+        ("odom", keys.odom),
+        ("goal", keys.goal),
+        ("env_force", keys.env_force),
+    ] {
+        let key = session.declare_keyexpr(key).wait().map_err(|e| LiveError::zenoh(format!("key {name}"), e))?;
+        m.insert(name, session.declare_publisher(key).wait().map_err(|e| LiveError::zenoh(format!("publisher {name}"), e))?);
+    }
+    Ok(m)
+}
+
+/// Publishes one recorded tick, restamped `stamp_ns`, on a robot's publishers.
+fn publish_tick(pubs: &BTreeMap<&'static str, zenoh::pubsub::Publisher<'static>>, tick: &TickPayloads, stamp_ns: u64) {
+    let stamp = Time::from_nanos(stamp_ns).unwrap_or_default();
+    for (name, cdr) in tick {
+        let mut b = cdr.clone();
+        restamp(&mut b, stamp);
+        if let Some(p) = pubs.get(name) {
+            let _ = p.put(b).wait();
+        }
+    }
+}
+
 /// Runs one case against `service`.
 ///
 /// # Errors
@@ -158,7 +192,6 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
     if wait_for_peers(&robots_side, 1, Duration::from_secs(10)) < 1 {
         return Err(LiveError::Unreachable { endpoint });
     }
-    let session_of = |_: usize| &robots_side;
     let stop = Arc::new(AtomicBool::new(false));
     let topics = Topics::default();
     let serve_opts = ServeOptions { log_every_s: 0.0, ..Default::default() };
@@ -171,12 +204,11 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
     let names: Vec<String> = (0..opts.robots).map(|i| format!("r{i:03}")).collect();
     // Each robot's controller subscribes to its own prediction key, as `pia control` does.
     let mut subs = Vec::with_capacity(names.len());
-    for (r, n) in names.iter().enumerate() {
-        let load_session = session_of(r);
+    for n in &names {
         let a2 = arrivals.clone();
         let robot = n.clone();
         let key = topics.keys(Some(n)).map_err(LiveError::from)?.prediction;
-        let sub = load_session
+        let sub = robots_side
             .declare_subscriber(key)
             .callback(move |s| {
                 let now = Instant::now();
@@ -190,28 +222,9 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
             .map_err(|e| LiveError::zenoh("subscribing the predictions", e))?;
         subs.push(sub);
     }
-    let mut pubs: Vec<BTreeMap<&'static str, zenoh::pubsub::Publisher<'static>>> = Vec::new();
-    for (r, n) in names.iter().enumerate() {
-        let load_session = session_of(r);
-        let keys = topics.keys(Some(n)).map_err(LiveError::from)?;
-        let mut m = BTreeMap::new();
-        for (name, key) in [
-            ("scan", keys.scan),
-            ("wrist_ft", keys.wrist_ft),
-            ("odom", keys.odom),
-            ("goal", keys.goal),
-            ("env_force", keys.env_force),
-        ] {
-            // Declared keys, as each robot's own session would hold them (one session
-            // publishing for hundreds of robots would otherwise match every put).
-            let key = load_session.declare_keyexpr(key).wait().map_err(|e| LiveError::zenoh(format!("key {name}"), e))?;
-            // Zenoh's default for data, as a robot's sensor publishers: drop, not block,
-            // when the link is full (a message dropped shows as a missed tick).
-            let publisher =
-                load_session.declare_publisher(key).wait().map_err(|e| LiveError::zenoh(format!("publisher {name}"), e))?;
-            m.insert(name, publisher);
-        }
-        pubs.push(m);
+    let mut pubs = Vec::with_capacity(names.len());
+    for n in &names {
+        pubs.push(robot_publishers(&robots_side, topics.keys(Some(n)).map_err(LiveError::from)?)?);
     }
     // Let the subscriptions propagate before the clock starts.
     std::thread::sleep(Duration::from_millis(500));
@@ -235,19 +248,11 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
         if when > now {
             std::thread::sleep(when - now);
         }
-        let tick = &load[(k as usize + r * 7) % load.len()];
         let stamp_ns = (k + 1) * 100_000_000;
-        let stamp = Time::from_nanos(stamp_ns).unwrap_or_default();
         if k >= warmup {
             published.insert((r, stamp_ns as i64), Instant::now());
         }
-        for (name, cdr) in tick {
-            let mut b = cdr.clone();
-            restamp(&mut b, stamp);
-            if let Some(p) = pubs[r].get(name) {
-                let _ = p.put(b).wait();
-            }
-        }
+        publish_tick(&pubs[r], &load[(k as usize + r * 7) % load.len()], stamp_ns);
     }
     std::thread::sleep(Duration::from_millis(500));
     stop.store(true, Ordering::Relaxed);
@@ -404,21 +409,7 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
             .wait()
             .map_err(|e| LiveError::zenoh("subscribing the predictions", e))?;
         subs.push(sub);
-        let mut m = BTreeMap::new();
-        for (name, key) in [
-            ("scan", keys.scan),
-            ("wrist_ft", keys.wrist_ft),
-            ("odom", keys.odom),
-            ("goal", keys.goal),
-            ("env_force", keys.env_force),
-        ] {
-            let key = robots_side.declare_keyexpr(key).wait().map_err(|e| LiveError::zenoh(format!("key {name}"), e))?;
-            m.insert(
-                name,
-                robots_side.declare_publisher(key).wait().map_err(|e| LiveError::zenoh(format!("publisher {name}"), e))?,
-            );
-        }
-        pubs.push(m);
+        pubs.push(robot_publishers(&robots_side, keys)?);
     }
     std::thread::sleep(Duration::from_millis(500));
     let period = Duration::from_millis(100);
@@ -445,17 +436,10 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
                 std::thread::sleep(when - now);
             }
             let stamp_ns = (k + 1) * 100_000_000;
-            let stamp = Time::from_nanos(stamp_ns).unwrap_or_default();
             if k >= warmup {
                 published.insert((r, stamp_ns as i64), Instant::now());
             }
-            for (name, cdr) in &load[(k as usize + r * 7) % load.len()] {
-                let mut b = cdr.clone();
-                restamp(&mut b, stamp);
-                if let Some(p) = pubs[r].get(name) {
-                    let _ = p.put(b).wait();
-                }
-            }
+            publish_tick(&pubs[r], &load[(k as usize + r * 7) % load.len()], stamp_ns);
         }
     }
     std::thread::sleep(Duration::from_millis(500));
