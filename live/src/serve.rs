@@ -305,7 +305,7 @@ pub fn run_service(
                     // moves on, so every tick gets its prediction.
                     if kind == InputKind::EnvForce && due.contains(&robot) {
                         let batch: Vec<String> = std::mem::take(&mut due).into_iter().collect();
-                        publish(&graph, &mut service, &batch, opts, &mut out, &fleet)?;
+                        publish(&graph, &mut service, &batch, opts, &mut out, (&fleet, &watchdog))?;
                     }
                     // Decoding is the transport's: the service takes typed messages.
                     let taken = match ServiceInput::decode(kind, &payload) {
@@ -337,7 +337,7 @@ pub fn run_service(
         due.extend(service.flush_pending(PENDING_WAIT));
         // Also answers the ticks resolved without a frame.
         let due: Vec<String> = due.into_iter().collect();
-        publish(&graph, &mut service, &due, opts, &mut out, &fleet)?;
+        publish(&graph, &mut service, &due, opts, &mut out, (&fleet, &watchdog))?;
         service.count_queue_drops(queue.dropped.swap(0, Ordering::Relaxed));
         housekeeping(&mut service, &mut last_forget, &mut last_log, opts, &mut out);
     }
@@ -408,6 +408,12 @@ impl Watchdog {
     fn beat(&self) -> bool {
         self.last_beat_ms.store(self.start.elapsed().as_millis() as u64, Ordering::Relaxed);
         self.gave_up.swap(false, Ordering::Relaxed)
+    }
+
+    /// Whether the token was given up and the loop has not beaten since (a pass that
+    /// stalled part-way must not put what it computed: its robots are the others' now).
+    fn gave_up(&self) -> bool {
+        self.gave_up.load(Ordering::Relaxed)
     }
 
     /// Declares the token again.
@@ -487,7 +493,7 @@ fn publish(
     due: &[String],
     opts: &ServeOptions,
     out: &mut Outputs,
-    fleet: &Membership,
+    (fleet, watchdog): (&Membership, &Watchdog),
 ) -> Result<(), LiveError> {
     let mut predicted: BTreeSet<(String, u64)> = BTreeSet::new();
     let preds = if due.is_empty() { Vec::new() } else { service.predict(due)? };
@@ -496,7 +502,7 @@ fn publish(
         let lockstep = service.is_lockstep(&robot);
         // Checked right before the put: a robot handed to another service meanwhile
         // gets no second prediction for its tick from this one.
-        if !lockstep && !fleet.owns(&robot, Instant::now()) {
+        if !lockstep && (watchdog.gave_up() || !fleet.owns(&robot, Instant::now())) {
             continue;
         }
         let schema = Some(&<ForcePrediction as RosMessage>::SCHEMA);
