@@ -199,7 +199,7 @@ pub fn rasterise(scan: &LaserScan, cfg: &WindowConfig, bits: &mut [u8]) -> Resul
         // The beams' directions, the same numbers as computed beam by beam, kept per
         // thread for the scan geometry last seen (a robot's scans all share one).
         let key = (scan.angle_min.to_bits(), scan.angle_increment.to_bits(), scan.ranges.len());
-        if beams.0 != key || beams.1.len() != scan.ranges.len() {
+        if beams.0 != key {
             beams.0 = key;
             beams.1 = (0..scan.ranges.len()).map(|i| (amin + inc * i as f64).sin_cos()).collect();
         }

@@ -84,21 +84,23 @@ impl Membership {
 
     /// The members that count at `now` (itself included once settled).
     pub fn members(&self, now: Instant) -> Vec<&str> {
-        let mut out: Vec<&str> = self
-            .others
+        self.counted(now, false).collect()
+    }
+
+    /// The others seen at least [`SETTLE`] ago, then itself: once settled (`eager`
+    /// false), or from the moment it joined (`eager`).
+    fn counted(&self, now: Instant, eager: bool) -> impl Iterator<Item = &str> {
+        let me_counts = self.joined.is_some_and(|j| eager || now.saturating_duration_since(j) >= 2 * SETTLE);
+        self.others
             .iter()
-            .filter(|(_, since)| now.saturating_duration_since(**since) >= SETTLE)
+            .filter(move |(_, since)| now.saturating_duration_since(**since) >= SETTLE)
             .map(|(m, _)| m.as_str())
-            .collect();
-        if self.joined.is_some_and(|j| now.saturating_duration_since(j) >= 2 * SETTLE) {
-            out.push(&self.me);
-        }
-        out
+            .chain(me_counts.then_some(self.me.as_str()))
     }
 
     /// The member that serves `robot` at `now`, if any counts.
     pub fn owner(&self, robot: &str, now: Instant) -> Option<&str> {
-        self.members(now).into_iter().max_by_key(|m| (score(m, robot), *m))
+        self.counted(now, false).max_by_key(|m| (score(m, robot), *m))
     }
 
     /// Whether this service serves `robot` at `now`.
@@ -110,19 +112,14 @@ impl Membership {
     /// its server gone (the runner-up of the same ranking, so a hand-over finds the
     /// window full), or will once settled (itself counted from the moment it joined).
     /// With two services each keeps every robot's window; with `n`, about `2 / n`.
+    /// Allocation-free: it runs for every input message.
     pub fn keeps(&self, robot: &str, now: Instant) -> bool {
         if self.joined.is_none() {
             return false;
         }
-        let mut ranked: Vec<&str> = self
-            .others
-            .iter()
-            .filter(|(_, since)| now.saturating_duration_since(**since) >= SETTLE)
-            .map(|(m, _)| m.as_str())
-            .chain(std::iter::once(self.me.as_str()))
-            .collect();
-        ranked.sort_by_key(|m| std::cmp::Reverse((score(m, robot), *m)));
-        ranked.iter().take(2).any(|m| *m == self.me)
+        let mine = (score(&self.me, robot), self.me.as_str());
+        // Kept unless two others rank above it.
+        self.counted(now, true).filter(|m| (score(m, robot), *m) > mine).take(2).count() < 2
     }
 }
 

@@ -98,6 +98,8 @@ struct Scratch {
     touched: [Vec<bool>; 2],
     /// The output positions a convolution computes.
     list: Vec<usize>,
+    /// [`needed`]'s per-row column flags.
+    cols: Vec<bool>,
 }
 
 /// `ReLU(b + Σ w · x)` of a convolution whose every input cell holds `x` (per channel).
@@ -118,13 +120,21 @@ fn constant_output(layer: &PackedConv, x: &[f32]) -> Vec<f32> {
 /// (padding `k / 2`) over an input of `side_in` cells whose window holds a touched
 /// input cell or reaches the padding, into `list` (marked in `touched_out`); the
 /// others are the background.
-fn needed(list: &mut Vec<usize>, touched_in: &[bool], side_in: usize, side: usize, k: usize, touched_out: Option<&mut [bool]>) {
+fn needed(
+    (list, cols): (&mut Vec<usize>, &mut Vec<bool>),
+    touched_in: &[bool],
+    side_in: usize,
+    side: usize,
+    k: usize,
+    touched_out: Option<&mut [bool]>,
+) {
     list.clear();
     let p = k / 2;
     let mut out = touched_out;
     // Per input row, whether output column ox's k columns hold a touched cell (or reach
     // the padding, which counts as touched).
-    let mut cols = vec![false; side_in * side];
+    cols.clear();
+    cols.resize(side_in * side, false);
     for y in 0..side_in {
         let row = &touched_in[y * side_in..(y + 1) * side_in];
         for ox in 0..side {
@@ -232,7 +242,15 @@ impl CpuCnnLstm {
         let c = self.sides[2].pow(2) * self.conv[2].cout_pad;
         let acc = self.sides[0].pow(2) * self.conv[0].cout_pad;
         let touched = [vec![false; self.sides[0].pow(2)], vec![false; self.sides[1].pow(2)]];
-        Scratch { acc: vec![0.0; acc], a: vec![0.0; a], b: vec![0.0; b], c: vec![0.0; c], touched, list: Vec::new() }
+        Scratch {
+            acc: vec![0.0; acc],
+            a: vec![0.0; a],
+            b: vec![0.0; b],
+            c: vec![0.0; c],
+            touched,
+            list: Vec::new(),
+            cols: Vec::new(),
+        }
     }
 
     /// Encodes binary grids given by their occupied cells (row-major `r · cells + c`,
@@ -356,7 +374,7 @@ impl WithSimd for Encode<'_> {
         let row_b = s2 + 2 * p3;
         let nv2 = l2.cout_pad / S::F32_LANES;
         let [t1, t2] = &mut scratch.touched;
-        needed(&mut scratch.list, t1, s1, s2, l2.k, Some(t2));
+        needed((&mut scratch.list, &mut scratch.cols), t1, s1, s2, l2.k, Some(t2));
         t1.iter_mut().for_each(|t| *t = false);
         let (b, _) = S::as_mut_simd_f32s(&mut scratch.b);
         let (bg2, _) = S::as_simd_f32s(&net.background[0]);
@@ -369,7 +387,7 @@ impl WithSimd for Encode<'_> {
         conv_layer_at(simd, l2, &scratch.a, row_a, s2, &mut b[(p3 * row_b + p3) * nv2..], row_b, Some(&scratch.list));
         // Third convolution, ReLU, then global average pooling.
         let nv3 = l3.cout_pad / S::F32_LANES;
-        needed(&mut scratch.list, t2, s2, s3, l3.k, None);
+        needed((&mut scratch.list, &mut scratch.cols), t2, s2, s3, l3.k, None);
         t2.iter_mut().for_each(|t| *t = false);
         let (c, _) = S::as_mut_simd_f32s(&mut scratch.c);
         let (bg3, _) = S::as_simd_f32s(&net.background[1]);
