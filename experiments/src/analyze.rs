@@ -142,11 +142,7 @@ pub fn measure_recording_as(path: &Path, lab_outcome: Option<&str>) -> Result<Re
     };
     let trajectory = if pose_path.is_empty() { odom_path } else { pose_path };
     let path_length_m = trajectory.windows(2).map(|w| (w[1][1] - w[0][1]).hypot(w[1][2] - w[0][2])).sum();
-    let n = forces.len() as f64;
-    let mean = forces.iter().sum::<f64>() / n;
-    let max = forces.iter().copied().fold(0.0, f64::max);
-    let tail = &forces[(forces.len() as f64 * 0.75).floor() as usize..];
-    let mean_last = if tail.is_empty() { mean } else { tail.iter().sum::<f64>() / tail.len() as f64 };
+    let (mean, max, mean_last) = pia_sim::force_measures(&forces);
     let tick_count = ticks.max(diag_all).max(1) as f64;
     let role_fraction = roles.into_iter().map(|(r, c)| (r, c as f64 / tick_count)).collect();
     let fallbacks = diag_fallback + ticks.saturating_sub(diag_ok + diag_fallback);

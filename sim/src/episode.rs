@@ -579,13 +579,7 @@ impl World {
     pub fn finish(self, outcome: Outcome, node: NodeCounters) -> (RunMessage, EpisodeResult) {
         let duration = self.t;
         let last = RunMessage::RunInfo(self.run_info(outcome.as_str(), duration));
-        let forces = &self.forces;
-        let n = forces.len().max(1) as f64;
-        let mean = forces.iter().sum::<f64>() / n;
-        let max = forces.iter().copied().fold(0.0, f64::max);
-        let tail_start = (forces.len() as f64 * 0.75).floor() as usize;
-        let tail = &forces[tail_start.min(forces.len())..];
-        let mean_last = if tail.is_empty() { mean } else { tail.iter().sum::<f64>() / tail.len() as f64 };
+        let (mean, max, mean_last) = force_measures(&self.forces);
         let plausibility = RunPlausibility::measure(&self.motion, &self.wrist, Some(&self.map), self.opts.pair.human_radius_m);
         let ticks = self.role_ticks.max(1) as f64;
         let role_fraction = self.roles.into_iter().map(|(r, c)| (r, c as f64 / ticks)).collect();
@@ -613,6 +607,18 @@ impl World {
         };
         (last, result)
     }
+}
+
+/// The run's force measures from its force magnitudes at 10 Hz [N]: the mean, the
+/// maximum and the mean over the last 25 % of the run (the whole run's mean when that
+/// is empty); a lab's recording is measured by the same function.
+pub fn force_measures(forces: &[f64]) -> (f64, f64, f64) {
+    let n = forces.len().max(1) as f64;
+    let mean = forces.iter().sum::<f64>() / n;
+    let max = forces.iter().copied().fold(0.0, f64::max);
+    let tail = &forces[((forces.len() as f64 * 0.75).floor() as usize).min(forces.len())..];
+    let mean_last = if tail.is_empty() { mean } else { tail.iter().sum::<f64>() / tail.len() as f64 };
+    (mean, max, mean_last)
 }
 
 fn ns(t: f64) -> u64 {
