@@ -6,12 +6,13 @@
 
 use std::path::{Path, PathBuf};
 
-use burn::tensor::Device;
+mod common;
+use common::tiny_model;
+
 use pia_experiments::analyze::{AgainstValue, Analysis, analyze_study, measure_recording, write_analysis};
 use pia_experiments::plan::Plan;
 use pia_experiments::runner::{PlanResults, RunOptions, run_plan};
 use pia_experiments::study::{read_questionnaires, read_schedule, write_study};
-use pia_model::{ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstmConfig, Normalisation};
 use serde_json::Value;
 
 fn fixtures() -> PathBuf {
@@ -23,28 +24,6 @@ fn tmp(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-fn tiny_model(dir: &Path) {
-    let device = Device::flex();
-    let cfg = CnnLstmConfig::new().with_map_cells(20);
-    let meta = ArtifactMeta {
-        artifact_version: ARTIFACT_VERSION,
-        layout_version: pia_dataset::LAYOUT_VERSION,
-        model_id: "tiny-untrained".into(),
-        normalisation: {
-            let mut n = Normalisation::identity();
-            n.std[pia_window::HUMAN_FORCE].fill(2.0);
-            n
-        },
-        map_cells: 20,
-        residual: pia_model::ResidualBase::Persistence,
-        covariance_scale: None,
-        covariance: None,
-        notes: Value::Null,
-    };
-    Artifact::save(dir, &cfg.init(&device), &cfg, &meta, None).unwrap();
-    std::fs::write(dir.join("dataset_manifest.json"), r#"{"config": {"map_cells": 20, "map_resolution_m": 0.25}}"#).unwrap();
 }
 
 fn plan(model: &Path) -> Plan {
