@@ -42,48 +42,32 @@ fn verdicts(a: &Analysis) -> Vec<String> {
             finals.len()
         ));
     }
-    let pooled = |pair: &str| -> Option<(f64, usize, usize)> {
+    let conditions = a.results.plan.condition_names();
+    // The preference items of `from` against `to`: (items significantly toward `to` by
+    // the one-sample t-test at p < 0.05, items, their mean preference toward `to`).
+    let toward = |from: &str, to: &str| -> Option<(usize, usize, f64)> {
+        let (i, j) = (conditions.iter().position(|c| c == from)?, conditions.iter().position(|c| c == to)?);
+        // A pair is named in plan order, positive toward its second condition.
+        let (pair, sign) = if i < j { (format!("{from}_vs_{to}"), 1.0) } else { (format!("{to}_vs_{from}"), -1.0) };
         let items: Vec<&AgainstValue> = a.preferences.iter().filter(|x| x.group == pair).collect();
         if items.is_empty() {
             return None;
         }
-        let sig = items.iter().filter(|x| x.t_test.is_some_and(|t| t.p < 0.05 && t.t > 0.0)).count();
+        let sig = items.iter().filter(|x| x.t_test.is_some_and(|t| t.p < 0.05 && t.t * sign > 0.0)).count();
         let mean = items.iter().filter_map(|x| x.mean).sum::<f64>() / items.len() as f64;
-        Some((mean, sig, items.len()))
+        Some((sig, items.len(), mean * sign))
     };
-    let conditions = a.results.plan.condition_names();
-    let pair_name = |x: &str, y: &str| -> Option<(String, f64)> {
-        let ix = conditions.iter().position(|c| c == x)?;
-        let iy = conditions.iter().position(|c| c == y)?;
-        // Positive toward y.
-        Some(if ix < iy { (format!("{x}_vs_{y}"), 1.0) } else { (format!("{y}_vs_{x}"), -1.0) })
-    };
-    match pair_name("predictor", "buttons").and_then(|(p, sign)| pooled(&p).map(|v| (p, sign, v))) {
-        Some((p, sign, (mean, _, n))) => {
-            let toward: Vec<&AgainstValue> = a.preferences.iter().filter(|x| x.group == p).collect();
-            let sig = toward.iter().filter(|x| x.t_test.is_some_and(|t| t.p < 0.05 && t.t * sign > 0.0)).count();
-            out.push(format!(
-                "**H4** (humans prefer to state their intention explicitly): {} — rule: a majority of the {n} preference items toward buttons over predictor by a one-sample t-test against 0 at p < 0.05 ({sig} of {n}; mean preference {} toward buttons).",
-                if sig * 2 > n { "supported" } else { "not supported" },
-                fmt_num(mean * sign, 2)
-            ));
-        }
+    match toward("predictor", "buttons") {
+        Some((sig, n, mean)) => out.push(format!(
+            "**H4** (humans prefer to state their intention explicitly): {} — rule: a majority of the {n} preference items toward buttons over predictor by a one-sample t-test against 0 at p < 0.05 ({sig} of {n}; mean preference {} toward buttons).",
+            if sig * 2 > n { "supported" } else { "not supported" },
+            fmt_num(mean, 2)
+        )),
         None => out.push("**H4**: not testable — no preferences between predictor and buttons.".into()),
     }
-    let others: Vec<&String> = conditions.iter().filter(|c| c.as_str() != "both").collect();
-    let mut tested = 0;
-    let mut held = true;
-    for o in others {
-        if let Some((p, sign)) = pair_name(o, "both") {
-            let toward: Vec<&AgainstValue> = a.preferences.iter().filter(|x| x.group == p).collect();
-            if toward.is_empty() {
-                continue;
-            }
-            tested += 1;
-            let sig = toward.iter().filter(|x| x.t_test.is_some_and(|t| t.p < 0.05 && t.t * sign > 0.0)).count();
-            held &= sig * 2 > toward.len();
-        }
-    }
+    let against_both: Vec<(usize, usize, f64)> =
+        conditions.iter().filter(|c| c.as_str() != "both").filter_map(|o| toward(o, "both")).collect();
+    let (tested, held) = (against_both.len(), against_both.iter().all(|(sig, n, _)| sig * 2 > *n));
     out.push(if tested == 0 {
         "**H6** (humans prefer a system with both kinds of intention): not testable — no preferences involving both.".into()
     } else {
