@@ -322,6 +322,11 @@ pub fn analyze_study(study: &Path, recordings: &Path) -> Result<Analysis, StudyE
     let index = volunteer_indices(&rows);
     let mut missing = Vec::new();
     let mut records = Vec::new();
+    // Each condition's scenario name, loaded once (not per run).
+    let mut scenario_names = BTreeMap::new();
+    for c in &plan.conditions {
+        scenario_names.insert(c.name.clone(), plan.resolve(&c.name)?.0.name);
+    }
     for r in &rows {
         let path = recordings.join(&r.recording);
         let miss = |kind: &str, what: String| Missing {
@@ -336,13 +341,12 @@ pub fn analyze_study(study: &Path, recordings: &Path) -> Result<Analysis, StudyE
         }
         match measure_recording_as(&path, r.outcome.as_deref()) {
             Ok(m) => {
-                let (scenario, _) = plan.resolve(&r.condition)?;
                 for n in &m.notes {
                     tracing::warn!(recording = %path.display(), "{n}");
                 }
                 records.push(RunRecord {
                     scheduled: r.scheduled(index[&r.volunteer]),
-                    scenario_name: scenario.name.clone(),
+                    scenario_name: scenario_names.get(&r.condition).cloned().unwrap_or_default(),
                     seed: m.seed,
                     file: r.recording.clone(),
                     result: m.result,
