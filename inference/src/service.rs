@@ -8,9 +8,9 @@
 //! A robot's frame for a control tick is assembled when the controller's
 //! environment force for that tick arrives (`<robot>/pia/env_force`, stamped
 //! with the tick): the newest scan, odometry and wrist reading within the
-//! dataset's skew of the stamp, the latched goal. A scan lost for at most the
-//! dataset's repair limit is held over, as the windows are repaired; a longer
-//! gap restarts the robot's window (counted). Nothing is dropped silently:
+//! dataset's skew of the stamp, the latched goal. A sensor message or a tick's
+//! environment force lost for at most the dataset's repair limit is held over, as
+//! the windows are repaired; a longer gap restarts the robot's window (counted). Nothing is dropped silently:
 //! every refusal is counted in [`ServiceCounters`] and returned as an [`InputError`].
 
 use std::collections::{BTreeMap, VecDeque};
@@ -155,6 +155,11 @@ pub struct ServiceCounters {
     /// Payloads the transport dropped before the service saw them (its queue was full: a flood).
     #[serde(default)]
     pub queue_dropped: u64,
+    /// Real-time robots' ticks framed but not predicted: their inputs had waited past a
+    /// period in the transport's queue (the service was behind, and the robot's next
+    /// tick, already waiting, supersedes the prediction).
+    #[serde(default)]
+    pub shed: u64,
 }
 
 /// What became of one tick (one environment force) of a robot: the service's answer
@@ -190,6 +195,8 @@ struct RobotState {
     /// The run its lab announced.
     run: Option<String>,
     last_frame: Option<u64>,
+    /// The environment force of the newest frame (held over a skipped tick).
+    last_env: Option<Vec2>,
     last_seen: Option<Instant>,
     newest: Option<AssembledFrame>,
     /// The input kinds seen (bit per [`InputKind`]).
@@ -208,6 +215,19 @@ const FULL_SET: u8 = (1 << InputKind::Scan as u8)
 impl RobotState {
     fn full_set(&self) -> bool {
         self.kinds & FULL_SET == FULL_SET
+    }
+
+    /// The odometry, wrist reading and scan for the tick at `t`: the newest of each at
+    /// or before `t + skew`, and not older than `t − limit`; else the topic missing.
+    fn picks(&self, t: u64, skew: u64, limit: u64) -> Result<(usize, usize, usize), &'static str> {
+        fn pick<T>(q: &VecDeque<T>, time: impl Fn(&T) -> u64, t: u64, skew: u64, limit: u64) -> Option<usize> {
+            let i = q.iter().rposition(|m| time(m) <= t + skew)?;
+            (time(&q[i]) + limit >= t).then_some(i)
+        }
+        let io = pick(&self.odom, |o| o.t, t, skew, limit).ok_or("odometry")?;
+        let iw = pick(&self.wrench, |w| w.0, t, skew, limit).ok_or("wrist force")?;
+        let is = pick(&self.scans, |s| s.0, t, skew, limit).ok_or("scan")?;
+        Ok((io, iw, is))
     }
 }
 
@@ -513,6 +533,12 @@ impl Service {
         Ok(())
     }
 
+    /// Counts a tick framed but not predicted: the transport's adapter found it late
+    /// ([`ServiceCounters::shed`]).
+    pub fn count_shed(&mut self) {
+        self.counters.shed += 1;
+    }
+
     /// Counts `n` payloads its transport dropped unread (a full queue: a flood).
     pub fn count_queue_drops(&mut self, n: u64) {
         self.counters.received += n;
@@ -684,48 +710,74 @@ impl Service {
 
     /// Builds and encodes `robot`'s frame for the tick at `t`; `Ok(None)` when a
     /// message is missing that may still come (`fin` says which cannot).
+    ///
+    /// As the training windows are repaired ([`pia_dataset::GapPolicy::Repair`]), a
+    /// sensor message lost for at most `max_repair_frames` ticks is held over (once the
+    /// tick is final), and so is a tick whose environment force never came: the
+    /// skipped frames are filled with the held force and the sensors of their time,
+    /// so one lost message does not restart the window (2 s without predictions).
     fn assemble(&mut self, robot: &str, t: u64, env: Vec2, fin: Finality) -> Result<Option<()>, InputError> {
         let (dt, skew) = (self.window.dt_ns(), self.window.skew_ns());
+        let repairable = self.window.gap_policy == pia_dataset::GapPolicy::Repair;
         let repair_ns = dt * self.window.max_repair_frames as u64 + skew;
+        let limit = if repairable && fin.sensors { repair_ns } else { skew };
         let Some(state) = self.robots.get_mut(robot) else { return Ok(None) };
-        let gap = |state: &mut RobotState, stream: &mut StreamingPredictor, missing: &'static str, last: bool| {
+        let missing = match state.picks(t, skew, limit) {
+            Ok(_) if state.goal.is_none() => Some(("goal", fin.goal)),
+            Ok(_) => None,
+            Err(topic) => Some((topic, fin.sensors)),
+        };
+        if let Some((missing, last)) = missing {
             if !last {
                 return Ok(None);
             }
             state.last_frame = None;
-            stream.forget(robot);
-            Err(InputError::Gap { robot: robot.into(), stamp_ns: t, missing })
-        };
-        // The newest message at or before t + skew, if not older than t − limit.
-        fn pick<T>(q: &VecDeque<T>, time: impl Fn(&T) -> u64, t: u64, skew: u64, limit: u64) -> Option<usize> {
-            let i = q.iter().rposition(|m| time(m) <= t + skew)?;
-            (time(&q[i]) + limit >= t).then_some(i)
+            self.stream.forget(robot);
+            return Err(InputError::Gap { robot: robot.into(), stamp_ns: t, missing });
         }
-        let Some(io) = pick(&state.odom, |o| o.t, t, skew, skew) else {
-            return gap(state, &mut self.stream, "odometry", fin.sensors);
-        };
-        let Some(iw) = pick(&state.wrench, |w| w.0, t, skew, skew) else {
-            return gap(state, &mut self.stream, "wrist force", fin.sensors);
-        };
-        let repairable = self.window.gap_policy == pia_dataset::GapPolicy::Repair;
-        let scan_limit = if repairable && fin.sensors { repair_ns } else { skew };
-        let Some(is) = pick(&state.scans, |s| s.0, t, skew, scan_limit) else {
-            return gap(state, &mut self.stream, "scan", fin.sensors);
-        };
-        let Some((_, goal)) = state.goal else {
-            return gap(state, &mut self.stream, "goal", fin.goal);
-        };
-        if state.scans[is].0 + skew < t {
-            self.counters.repaired += 1;
-        }
-        // A skipped tick leaves a hole in the window: restart it, as the windows never span gaps.
+        // A skipped tick leaves a hole in the window: filled as above, or else the
+        // window restarts, as the windows never span longer gaps.
         if let Some(last) = state.last_frame
             && t > last + dt + skew
         {
-            state.last_frame = None;
-            self.stream.forget(robot);
-            self.counters.gaps += 1;
+            let skipped = (t - last + dt / 2) / dt - 1;
+            let fill = match state.last_env {
+                Some(held) if repairable && skipped as usize <= self.window.max_repair_frames => {
+                    (1..=skipped).all(|m| state.picks(last + m * dt, skew, repair_ns).is_ok()).then_some(held)
+                }
+                _ => None,
+            };
+            match fill {
+                Some(held) => {
+                    for m in 1..=skipped {
+                        self.push_frame(robot, last + m * dt, held, repair_ns)?;
+                        self.counters.repaired += 1;
+                    }
+                }
+                None => {
+                    state.last_frame = None;
+                    self.stream.forget(robot);
+                    self.counters.gaps += 1;
+                }
+            }
         }
+        if self.push_frame(robot, t, env, limit)? {
+            self.counters.repaired += 1;
+        }
+        Ok(Some(()))
+    }
+
+    /// Encodes and pushes `robot`'s frame at `t` from the sensor messages [`RobotState::picks`]
+    /// finds within `limit`; true if one of them was held over (older than the skew).
+    fn push_frame(&mut self, robot: &str, t: u64, env: Vec2, limit: u64) -> Result<bool, InputError> {
+        let skew = self.window.skew_ns();
+        let Some(state) = self.robots.get_mut(robot) else { return Ok(false) };
+        let Some(goal) = state.goal.map(|g| g.1) else {
+            return Err(InputError::Gap { robot: robot.into(), stamp_ns: t, missing: "goal" });
+        };
+        let (io, iw, is) =
+            state.picks(t, skew, limit).map_err(|missing| InputError::Gap { robot: robot.into(), stamp_ns: t, missing })?;
+        let held = state.odom[io].t + skew < t || state.wrench[iw].0 + skew < t || state.scans[is].0 + skew < t;
         let odom = state.odom[io];
         let prev = io.checked_sub(1).map(|i| state.odom[i]);
         let scalars = frame_scalars(&odom, prev.as_ref(), state.wrench[iw].1, env, goal, &self.window)
@@ -737,6 +789,7 @@ impl Service {
             field: field.into(),
         })?;
         state.last_frame = Some(t);
+        state.last_env = Some(env);
         let frame = AssembledFrame { stamp_ns: t, scalars, packed: self.bits.clone() };
         let occupied = frame.occupied_cells();
         state.newest = Some(frame);
@@ -744,7 +797,7 @@ impl Service {
         self.stream.push_occupied(robot, t, &occupied, scalars)?;
         self.encode_ms.insert(robot.to_string(), self.clock.now().saturating_duration_since(start).as_secs_f64() * 1e3);
         self.counters.frames += 1;
-        Ok(Some(()))
+        Ok(held)
     }
 
     /// Predicts every robot of `due` with a full window, in one batched pass.

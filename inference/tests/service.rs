@@ -95,6 +95,87 @@ fn service_frames_equal_the_training_windows_frames() {
 }
 
 #[test]
+fn a_lost_force_odometry_or_wrist_message_is_held_as_the_windows_hold_it() {
+    let scn = Scenario::load("6").unwrap();
+    let v = &cohort(1, 5, &Default::default()).unwrap()[0];
+    let cond = RunCondition::resolve(ConditionName::Baseline, &scn);
+    let id = RunId { volunteer: v.id.clone(), condition: "baseline".into(), seed: 11 };
+    let mut messages = Vec::new();
+    pia_sim::run_episode(&scn, v, &cond, &id, &EpisodeOptions::default(), None, &mut |t, m| messages.push((t, m))).unwrap();
+    // Lose one tick's environment force (the tick's trigger: it never closes), later an
+    // odometry message, later a wrist reading, later two forces in a row (the repair limit).
+    let env_ticks: Vec<u64> = messages.iter().filter(|(_, m)| matches!(m, RunMessage::EnvForce(_))).map(|(t, _)| *t).collect();
+    let lose = |n: usize| env_ticks[n];
+    let (env_at, odom_at, wrist_at, twice) = (lose(40), lose(75), lose(110), [lose(150), lose(151)]);
+    messages.retain(|(t, m)| match m {
+        RunMessage::EnvForce(_) => *t != env_at && !twice.contains(t),
+        RunMessage::Odom(_) => *t != odom_at,
+        RunMessage::WristFt(_) => *t != wrist_at,
+        _ => true,
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let topics = Topics::default();
+    let meta = RunMetadata {
+        scenario: scn.name.clone(),
+        volunteer: v.id.clone(),
+        condition: "baseline".into(),
+        seed: 11,
+        extra: Default::default(),
+    };
+    let mut rec = Recorder::create(&path, &meta, RecorderOptions::for_topics(&topics)).unwrap();
+    for (t, m) in &messages {
+        rec.write_run(&topics, *t, m).unwrap();
+    }
+    rec.finish().unwrap();
+    let cfg = WindowConfig { train_fraction: 1.0, val_fraction: 0.0, test_fraction: 0.0, ..WindowConfig::default() };
+    let set = WindowSet::build_from_runs(&[&path], &cfg).unwrap();
+    assert!(set.counts().repaired > 0, "the windows hold the lost messages");
+
+    // The service, message by message; its prediction after every tick.
+    let mut svc = service(cfg.map_cells, cfg.clone());
+    let mut served: Vec<Vec<f32>> = Vec::new();
+    let mut predict = |svc: &mut Service| {
+        if svc.ready("r") {
+            served.push(svc.predict(&["r".to_string()]).unwrap()[0].1.force_x.clone());
+        }
+    };
+    for (_, m) in &messages {
+        let Some(k) = kind(m) else { continue };
+        if k == InputKind::EnvForce && !svc.flush_pending(std::time::Duration::ZERO).is_empty() {
+            predict(&mut svc);
+        }
+        if svc.on_payload("r", k, &m.encode().unwrap()).unwrap() {
+            predict(&mut svc);
+        }
+    }
+    let c = svc.counters();
+    assert_eq!(c.gaps, 0, "no loss restarted the window: {c:?}");
+    assert!(c.repaired >= 5, "{c:?}");
+    // Every training window, repaired frames included, is a window the service predicted
+    // from: the same prediction, bit for bit. (But those that end at a tick whose force
+    // was lost: that tick is filled in only when the next one closes, and predicted then.)
+    let dt = cfg.dt_ns();
+    let mut compared = 0;
+    for w in 0..set.len() {
+        let end = (u64::from(set.window(w).unwrap().first_frame) + cfg.past as u64 - 1) * dt;
+        if [env_at, twice[0], twice[1]].iter().any(|&t| t.abs_diff(end) < dt / 2) {
+            continue;
+        }
+        compared += 1;
+        let scalars = set.raw_past_scalars(w).unwrap();
+        let frames: Vec<pia_inference::WindowFrame> = scalars
+            .iter()
+            .enumerate()
+            .map(|(k, s)| pia_inference::WindowFrame { occupied: set.occupied_cells(w, k).unwrap(), scalars: *s })
+            .collect();
+        let want = svc.predict_window(&frames).unwrap().force_x;
+        assert!(served.contains(&want), "window {w} of {}: no served prediction matches", set.len());
+    }
+    assert!(compared + 3 >= set.len() && compared > 100, "{compared} of {}", set.len());
+}
+
+#[test]
 fn bad_payloads_are_counted_and_refused_without_touching_the_window() {
     let mut svc = service(20, WindowConfig { map_cells: 20, ..WindowConfig::default() });
     assert!(matches!(svc.on_payload("r", InputKind::Scan, b"garbage"), Err(InputError::BadCdr { .. })));

@@ -26,7 +26,7 @@ use crate::{LiveError, ZenohOptions, wait_for_peers};
 pub struct LatencyOptions {
     /// Simulated robots.
     pub robots: usize,
-    /// Seconds of load after the 2 s warm-up.
+    /// Seconds of load measured after the warm-up (see [`LatencyReport::warmup_s`]).
     pub seconds: f64,
     /// Loopback port of the service's session.
     pub port: u16,
@@ -55,6 +55,10 @@ pub struct LatencyReport {
     pub inference_p50_ms: f64,
     /// 99th percentile of the model's time [ms].
     pub inference_p99_ms: f64,
+    /// The warm-up before the measured ticks [s]: until every robot had its first
+    /// prediction (its window full), at least [`WARMUP_MIN_TICKS`], at most [`WARMUP_MAX_TICKS`].
+    #[serde(default)]
+    pub warmup_s: f64,
     /// The service's counters at the end of the case.
     pub service_counters: pia_inference::ServiceCounters,
 }
@@ -85,6 +89,31 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     }
     let i = ((sorted.len() as f64 - 1.0) * q).round() as usize;
     sorted[i.min(sorted.len() - 1)]
+}
+
+/// The fewest warm-up ticks: a window's 2 s, the soonest any robot can be predicted.
+pub const WARMUP_MIN_TICKS: u64 = 20;
+/// The most warm-up ticks (10 s): a case whose robots are not all predicted by then is
+/// measured anyway, and their misses count.
+pub const WARMUP_MAX_TICKS: u64 = 100;
+
+/// Whether the warm-up ends before tick `k`: `predicted` of `robots` have had their first
+/// prediction. A service that starts with hundreds of robots at once spends its first
+/// ticks declaring their keys, and a frame lost then delays a window by its 2 s: the
+/// benchmarks measure the steady state after that (the warm-up's length is reported).
+fn warmed_up(k: u64, predicted: usize, robots: usize) -> bool {
+    k >= WARMUP_MAX_TICKS || (k >= WARMUP_MIN_TICKS && predicted >= robots)
+}
+
+/// Sleeps until robot `r`'s slot of tick `k`: robots spread over the 100 ms period,
+/// `spread` slots of it (1: all at the tick's start).
+fn sleep_until_slot(start: Instant, k: u64, r: usize, spread: usize) {
+    let period = Duration::from_millis(100);
+    let when = start + period * (k as u32) + period.mul_f64((r % spread.max(1)) as f64 / spread.max(1) as f64);
+    let now = Instant::now();
+    if when > now {
+        std::thread::sleep(when - now);
+    }
 }
 
 /// One tick's inputs of a recorded run, CDR-encoded, in publication order.
@@ -204,9 +233,12 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
     let names: Vec<String> = (0..opts.robots).map(|i| format!("r{i:03}")).collect();
     // Each robot's controller subscribes to its own prediction key, as `pia control` does.
     let mut subs = Vec::with_capacity(names.len());
+    // Robots that have had a prediction (the warm-up lasts until all have).
+    let predicted = Arc::new(std::sync::atomic::AtomicUsize::new(0));
     for n in &names {
         let a2 = arrivals.clone();
         let robot = n.clone();
+        let (predicted, first) = (predicted.clone(), AtomicBool::new(true));
         let key = topics.keys(Some(n)).map_err(LiveError::from)?.prediction;
         let sub = robots_side
             .declare_subscriber(key)
@@ -216,6 +248,9 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
                     && let Ok(mut v) = a2.lock()
                 {
                     v.push((robot.clone(), p.header.stamp.to_nanos(), now, p.inference_time_ms));
+                    if first.swap(false, Ordering::Relaxed) {
+                        predicted.fetch_add(1, Ordering::Relaxed);
+                    }
                 }
             })
             .wait()
@@ -228,31 +263,24 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
     }
     // Let the subscriptions propagate before the clock starts.
     std::thread::sleep(Duration::from_millis(500));
-    let period = Duration::from_millis(100);
-    let warmup = 20u64;
-    let total_ticks = warmup + (opts.seconds * 10.0).ceil() as u64;
+    let measured_ticks = (opts.seconds * 10.0).ceil() as u64;
     let mut published: BTreeMap<(usize, i64), Instant> = BTreeMap::new();
     let start = Instant::now() + Duration::from_millis(50);
-    // Every (tick, robot) event in time order.
-    let mut events: Vec<(Duration, u64, usize)> = Vec::new();
-    for k in 0..total_ticks {
+    let mut warmup_ticks = None;
+    let mut k = 0u64;
+    while warmup_ticks.is_none_or(|w| k < w + measured_ticks) {
+        if warmup_ticks.is_none() && warmed_up(k, predicted.load(Ordering::Relaxed), opts.robots) {
+            warmup_ticks = Some(k);
+        }
         for r in 0..opts.robots {
-            let phase = if opts.stagger { period.mul_f64(r as f64 / opts.robots as f64) } else { Duration::ZERO };
-            events.push((period * (k as u32) + phase, k, r));
+            sleep_until_slot(start, k, r, if opts.stagger { opts.robots } else { 1 });
+            let stamp_ns = (k + 1) * 100_000_000;
+            if warmup_ticks.is_some() {
+                published.insert((r, stamp_ns as i64), Instant::now());
+            }
+            publish_tick(&pubs[r], &load[(k as usize + r * 7) % load.len()], stamp_ns);
         }
-    }
-    events.sort();
-    for (at, k, r) in events {
-        let when = start + at;
-        let now = Instant::now();
-        if when > now {
-            std::thread::sleep(when - now);
-        }
-        let stamp_ns = (k + 1) * 100_000_000;
-        if k >= warmup {
-            published.insert((r, stamp_ns as i64), Instant::now());
-        }
-        publish_tick(&pubs[r], &load[(k as usize + r * 7) % load.len()], stamp_ns);
+        k += 1;
     }
     std::thread::sleep(Duration::from_millis(500));
     stop.store(true, Ordering::Relaxed);
@@ -286,6 +314,7 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
         latency_max_ms: lat.last().copied().unwrap_or(f64::NAN),
         inference_p50_ms: percentile(&inf, 0.5),
         inference_p99_ms: percentile(&inf, 0.99),
+        warmup_s: warmup_ticks.unwrap_or(0) as f64 / 10.0,
         service_counters: counters,
     })
 }
@@ -295,11 +324,11 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
 pub struct FleetOptions {
     /// Simulated robots.
     pub robots: usize,
-    /// Seconds of load after the 2 s warm-up.
+    /// Seconds of load measured after the warm-up (see [`LatencyReport::warmup_s`]).
     pub seconds: f64,
     /// Loopback port of the hub the services and the robots connect to (0: a free one).
     pub port: u16,
-    /// Seconds into the load at which the first service is stopped (none if past the end).
+    /// Seconds into the measured load at which the first service is stopped (none if past the end).
     pub stop_first_after_s: f64,
 }
 
@@ -327,6 +356,9 @@ pub struct FleetReport {
     /// From the stop to the first prediction from another service, the slowest of the
     /// stopped service's robots [s] (null without a stop).
     pub handover_s: Option<f64>,
+    /// The warm-up before the measured ticks [s] (as [`LatencyReport::warmup_s`]).
+    #[serde(default)]
+    pub warmup_s: f64,
 }
 
 /// Several services (each its own Zenoh session, as separate `pia serve` would be)
@@ -390,11 +422,13 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
     let names: Vec<String> = (0..opts.robots).map(|i| format!("f{i:03}")).collect();
     type Seen = Arc<Mutex<Vec<(usize, i64, usize, Instant)>>>;
     let seen: Seen = Arc::new(Mutex::new(Vec::new()));
+    let predicted = Arc::new(std::sync::atomic::AtomicUsize::new(0));
     let mut subs = Vec::new();
     let mut pubs = Vec::new();
     for (r, n) in names.iter().enumerate() {
         let keys = topics.keys(Some(n)).map_err(LiveError::from)?;
         let (seen, ids) = (seen.clone(), ids.clone());
+        let (predicted, first) = (predicted.clone(), AtomicBool::new(true));
         let sub = robots_side
             .declare_subscriber(keys.prediction.clone())
             .callback(move |s| {
@@ -404,6 +438,9 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
                     && let Ok(mut v) = seen.lock()
                 {
                     v.push((r, p.header.stamp.to_nanos(), who, now));
+                    if first.swap(false, Ordering::Relaxed) {
+                        predicted.fetch_add(1, Ordering::Relaxed);
+                    }
                 }
             })
             .wait()
@@ -412,15 +449,18 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
         pubs.push(robot_publishers(&robots_side, keys)?);
     }
     std::thread::sleep(Duration::from_millis(500));
-    let period = Duration::from_millis(100);
-    let warmup = 20u64;
-    let total_ticks = warmup + (opts.seconds * 10.0).ceil() as u64;
-    let stop_tick = warmup + (opts.stop_first_after_s * 10.0).round() as u64;
+    let measured_ticks = (opts.seconds * 10.0).ceil() as u64;
+    let stop_after = (opts.stop_first_after_s * 10.0).round().max(0.0) as u64;
     let mut stopped_at: Option<Instant> = None;
     let mut published: BTreeMap<(usize, i64), Instant> = BTreeMap::new();
     let start = Instant::now() + Duration::from_millis(50);
-    for k in 0..total_ticks {
-        if k == stop_tick && stop_tick < total_ticks {
+    let mut warmup_ticks = None;
+    let mut k = 0u64;
+    while warmup_ticks.is_none_or(|w| k < w + measured_ticks) {
+        if warmup_ticks.is_none() && warmed_up(k, predicted.load(Ordering::Relaxed), opts.robots) {
+            warmup_ticks = Some(k);
+        }
+        if warmup_ticks.is_some_and(|w| k == w + stop_after) && stop_after < measured_ticks {
             if let Some((stop, thread)) = running.first_mut() {
                 stop.store(true, Ordering::Relaxed);
                 if let Some(t) = thread.take() {
@@ -430,17 +470,14 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
             stopped_at = Some(Instant::now());
         }
         for r in 0..opts.robots {
-            let when = start + period * (k as u32) + period.mul_f64(r as f64 / opts.robots.max(1) as f64);
-            let now = Instant::now();
-            if when > now {
-                std::thread::sleep(when - now);
-            }
+            sleep_until_slot(start, k, r, opts.robots);
             let stamp_ns = (k + 1) * 100_000_000;
-            if k >= warmup {
+            if warmup_ticks.is_some() {
                 published.insert((r, stamp_ns as i64), Instant::now());
             }
             publish_tick(&pubs[r], &load[(k as usize + r * 7) % load.len()], stamp_ns);
         }
+        k += 1;
     }
     std::thread::sleep(Duration::from_millis(500));
     for (stop, thread) in &mut running {
@@ -505,5 +542,19 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
         latency_p50_ms: percentile(&lat, 0.5),
         latency_p99_ms: percentile(&lat, 0.99),
         handover_s,
+        warmup_s: warmup_ticks.unwrap_or(0) as f64 / 10.0,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_warm_up_lasts_a_window_until_every_robot_is_predicted_and_at_most_ten_seconds() {
+        assert!(!warmed_up(WARMUP_MIN_TICKS - 1, 5, 5), "never before a window's 2 s");
+        assert!(warmed_up(WARMUP_MIN_TICKS, 5, 5));
+        assert!(!warmed_up(WARMUP_MIN_TICKS + 30, 4, 5), "a robot not yet predicted holds it");
+        assert!(warmed_up(WARMUP_MAX_TICKS, 0, 5), "but not past its limit");
+    }
 }

@@ -78,6 +78,14 @@ fn full(robot: &str, topic: &str) -> String {
 /// come yet (a lock-step robot's ticks close on its clock instead).
 const PENDING_WAIT: Duration = Duration::from_millis(60);
 
+/// The longest one pass of the service loop gathers inputs before it predicts the
+/// robots that are due (their batch), however much more is waiting.
+const MAX_PASS: Duration = Duration::from_millis(2);
+
+/// How long a real-time robot's input may have waited in the queue for its tick still
+/// to be predicted: a period (10 Hz).
+const SHED_AFTER: Duration = Duration::from_millis(100);
+
 /// The most payload bytes waiting between the transport's callbacks and the service
 /// loop; a flood beyond it is dropped at the callback (counted), so no peer can make
 /// the service's memory grow without bound.
@@ -115,6 +123,8 @@ enum Event {
         robot: String,
         kind: InputKind,
         payload: Vec<u8>,
+        /// When the transport handed it over.
+        at: Instant,
     },
     /// A service's token appeared or went (`<name>/<zid>`).
     Member {
@@ -207,7 +217,8 @@ pub fn run_service(
                     if bytes > MAX_INPUT_BYTES {
                         let _ = tx.send(Event::Oversize { robot, kind, bytes });
                     } else if queue.reserve(bytes) {
-                        let _ = tx.send(Event::Input { robot, kind, payload: sample.payload().to_bytes().into_owned() });
+                        let payload = sample.payload().to_bytes().into_owned();
+                        let _ = tx.send(Event::Input { robot, kind, payload, at: Instant::now() });
                     }
                 })
                 .wait()
@@ -280,9 +291,10 @@ pub fn run_service(
             Err(mpsc::RecvTimeoutError::Timeout) => None,
             Err(mpsc::RecvTimeoutError::Disconnected) => break,
         };
-        // Drain what is waiting, so robots due together share one forward pass.
-        let mut event = first;
-        while let Some(e) = event.take() {
+        // Drain what is waiting, so robots due together share one forward pass; a pass
+        // ends after MAX_PASS even if more keeps coming (under load the queue is never
+        // empty, and the robots already due would wait for the next lull).
+        for e in pass(&rx, first, MAX_PASS) {
             match e {
                 Event::Oversize { robot, kind, bytes } => {
                     let err = service.refuse_oversize(&robot, kind, bytes);
@@ -292,7 +304,7 @@ pub fn run_service(
                     }
                 }
                 Event::Member { member, alive } => fleet.saw(&member, alive, Instant::now()),
-                Event::Input { robot, kind, payload } => {
+                Event::Input { robot, kind, payload, at } => {
                     queue.release(payload.len());
                     // Another pair of services' robot (a lock-step lab's robot is every
                     // answering service's): not kept.
@@ -313,6 +325,11 @@ pub fn run_service(
                         Err(e) => Err(service.refuse_payload(&robot, kind, e)),
                     };
                     match taken {
+                        // A real-time robot's tick whose input waited past a period: the
+                        // service is behind and the robot's next tick is already queued.
+                        // Its frame is in the window; its prediction would come too late
+                        // to matter, and skipping it is how a backlog drains.
+                        Ok(true) if at.elapsed() > SHED_AFTER && !service.is_lockstep(&robot) => service.count_shed(),
                         Ok(true) => {
                             due.insert(robot);
                         }
@@ -332,7 +349,6 @@ pub fn run_service(
                 }
                 Event::Query(q) => answer_query(&mut service, &q),
             }
-            event = rx.try_recv().ok();
         }
         due.extend(service.flush_pending(PENDING_WAIT));
         // Also answers the ticks resolved without a frame.
@@ -345,6 +361,14 @@ pub fn run_service(
     let c = service.counters();
     tracing::info!(?c, not_served, "predictor service stopped");
     Ok(c)
+}
+
+/// The events of one pass of the service loop: `first`, then those waiting, until none
+/// is or `budget` has passed since the pass began.
+fn pass<T>(rx: &mpsc::Receiver<T>, first: Option<T>, budget: Duration) -> impl Iterator<Item = T> + '_ {
+    let start = Instant::now();
+    let more = first.is_some();
+    first.into_iter().chain(std::iter::from_fn(move || if more && start.elapsed() < budget { rx.try_recv().ok() } else { None }))
 }
 
 /// How long the service loop may stall before its token is given up.
@@ -496,7 +520,11 @@ fn publish(
     (fleet, watchdog): (&Membership, &Watchdog),
 ) -> Result<(), LiveError> {
     let mut predicted: BTreeSet<(String, u64)> = BTreeSet::new();
-    let preds = if due.is_empty() { Vec::new() } else { service.predict(due)? };
+    // A robot whose window is kept warm for a hand-over (this service is its runner-up)
+    // is framed, not predicted.
+    let now = Instant::now();
+    let mine: Vec<String> = due.iter().filter(|r| service.is_lockstep(r) || fleet.owns(r, now)).cloned().collect();
+    let preds = if mine.is_empty() { Vec::new() } else { service.predict(&mine)? };
     for (robot, msg) in preds {
         predicted.insert((robot.clone(), u64::try_from(msg.header.stamp.to_nanos()).unwrap_or(0)));
         let lockstep = service.is_lockstep(&robot);
@@ -617,5 +645,40 @@ fn answer_query(service: &mut Service, q: &Query) {
     };
     if let Err(e) = sent {
         tracing::warn!(%e, "answering a query failed");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_pass_ends_on_time_while_a_producer_never_stops() {
+        let (tx, rx) = mpsc::channel::<u64>();
+        let stop = Arc::new(AtomicBool::new(false));
+        let s2 = stop.clone();
+        let producer = std::thread::spawn(move || {
+            let mut i = 0u64;
+            while !s2.load(Ordering::Relaxed) {
+                let _ = tx.send(i);
+                i += 1;
+            }
+        });
+        // Let a backlog build: the pass must end by its budget, not when the queue empties.
+        std::thread::sleep(Duration::from_millis(50));
+        // (Before the budget, this pass never ended: the producer keeps the queue full.)
+        let taken = pass(&rx, Some(0), Duration::from_millis(5)).count();
+        stop.store(true, Ordering::Relaxed);
+        let _ = producer.join();
+        assert!(taken > 1, "the waiting events are taken in the pass");
+        assert!(rx.try_recv().is_ok(), "what came after the budget waits for the next pass");
+    }
+
+    #[test]
+    fn a_pass_without_a_first_event_takes_nothing() {
+        let (tx, rx) = mpsc::channel::<u8>();
+        tx.send(1).unwrap();
+        assert_eq!(pass(&rx, None, Duration::from_secs(1)).count(), 0);
+        assert_eq!(pass(&rx, Some(0), Duration::from_secs(1)).collect::<Vec<_>>(), vec![0, 1]);
     }
 }
