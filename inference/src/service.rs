@@ -362,6 +362,11 @@ impl Service {
         self.counters
     }
 
+    /// How long a robot's window takes to fill: its past frames' span.
+    pub fn window_span(&self) -> std::time::Duration {
+        std::time::Duration::from_nanos(self.window.dt_ns() * self.window.past as u64)
+    }
+
     /// The model's id (in every prediction).
     pub fn model_id(&self) -> &str {
         &self.model_id

@@ -9,14 +9,16 @@
 //! its own phase of the 100 ms period, and subscribes to every prediction.
 
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use pia_inference::Service;
 use pia_msgs::{ForcePrediction, RosMessage, RunMessage, Time, Topics};
 use serde::{Deserialize, Serialize};
+use zenoh::Session;
 use zenoh::Wait;
+use zenoh::pubsub::Publisher;
 
 use crate::serve::{ServeOptions, run_service};
 use crate::{LiveError, ZenohOptions, wait_for_peers};
@@ -172,39 +174,163 @@ fn restamp(cdr: &mut [u8], stamp: Time) {
     }
 }
 
-type Arrivals = Arc<Mutex<Vec<(String, i64, Instant, f32)>>>;
-
-/// A robot's input publishers by name, on declared keys (as each robot's own session
-/// would hold them: one session publishing for hundreds of robots would otherwise
-/// match every put), dropping rather than blocking when the link is full (Zenoh's
-/// default for data, a robot's sensors' too: a message dropped shows as a missed tick).
-fn robot_publishers(
-    session: &zenoh::Session,
-    keys: pia_msgs::Keys,
-) -> Result<BTreeMap<&'static str, zenoh::pubsub::Publisher<'static>>, LiveError> {
-    let mut m = BTreeMap::new();
-    for (name, key) in [
-        ("scan", keys.scan),
-        ("wrist_ft", keys.wrist_ft),
-        ("odom", keys.odom),
-        ("goal", keys.goal),
-        ("env_force", keys.env_force),
-    ] {
-        let key = session.declare_keyexpr(key).wait().map_err(|e| LiveError::zenoh(format!("key {name}"), e))?;
-        m.insert(name, session.declare_publisher(key).wait().map_err(|e| LiveError::zenoh(format!("publisher {name}"), e))?);
-    }
-    Ok(m)
+/// The predictor services whose tokens `session` sees now (`<name>/<zid>` each, sorted).
+pub fn services_seen(session: &Session) -> Vec<String> {
+    let mut v: Vec<String> = session
+        .liveliness()
+        .get(format!("{}/**", crate::PREDICTOR_TOKEN_PREFIX))
+        .wait()
+        .map(|r| {
+            r.iter().filter_map(|reply| reply.result().ok().and_then(|s| crate::keys::member_of(s.key_expr().as_str()))).collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
 }
 
-/// Publishes one recorded tick, restamped `stamp_ns`, on a robot's publishers.
-fn publish_tick(pubs: &BTreeMap<&'static str, zenoh::pubsub::Publisher<'static>>, tick: &TickPayloads, stamp_ns: u64) {
-    let stamp = Time::from_nanos(stamp_ns).unwrap_or_default();
-    for (name, cdr) in tick {
-        let mut b = cdr.clone();
-        restamp(&mut b, stamp);
-        if let Some(p) = pubs.get(name) {
-            let _ = p.put(b).wait();
+/// One prediction as a robot's controller received it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Arrival {
+    /// The robot (its index in [`RobotLoad::names`]).
+    pub robot: usize,
+    /// The prediction's stamp, its tick's [ns].
+    pub stamp_ns: i64,
+    /// The model that made it (which service, when each serves its own).
+    pub model_id: String,
+    /// When it arrived.
+    pub at: Instant,
+    /// The service's own time for it [ms].
+    pub inference_ms: f32,
+}
+
+/// Simulated robots on one Zenoh session at 10 Hz: each replays recorded sensor
+/// messages on its own keys (declared, as each robot's own session would hold them:
+/// one session publishing for hundreds of robots would otherwise match every put;
+/// dropping rather than blocking when the link is full, Zenoh's default for data and a
+/// robot's sensors': a message dropped shows as a missed tick), and records every
+/// prediction its controller would receive.
+pub struct RobotLoad {
+    names: Vec<String>,
+    pubs: Vec<Vec<(&'static str, Publisher<'static>)>>,
+    _subs: Vec<zenoh::pubsub::Subscriber<()>>,
+    arrivals: Arc<Mutex<Vec<Arrival>>>,
+    predicted: Arc<AtomicUsize>,
+    load: Vec<TickPayloads>,
+}
+
+impl RobotLoad {
+    /// Declares `names`' publishers and prediction subscribers on `session`.
+    ///
+    /// # Errors
+    /// [`LiveError::Zenoh`] if a key cannot be declared; [`LiveError::NoCompleteTick`] for an empty `load`.
+    pub fn new(session: &Session, names: Vec<String>, load: Vec<TickPayloads>) -> Result<Self, LiveError> {
+        if load.is_empty() {
+            return Err(LiveError::NoCompleteTick);
         }
+        let topics = Topics::default();
+        let arrivals = Arc::new(Mutex::new(Vec::new()));
+        let predicted = Arc::new(AtomicUsize::new(0));
+        let (mut pubs, mut subs) = (Vec::new(), Vec::new());
+        for (r, n) in names.iter().enumerate() {
+            let keys = topics.keys(Some(n)).map_err(LiveError::from)?;
+            let (arrivals, predicted, first) = (arrivals.clone(), predicted.clone(), AtomicBool::new(true));
+            let sub = session
+                .declare_subscriber(keys.prediction.clone())
+                .callback(move |s| {
+                    let at = Instant::now();
+                    if let Ok(p) = ForcePrediction::decode(&s.payload().to_bytes())
+                        && let Ok(mut v) = arrivals.lock()
+                    {
+                        let (stamp_ns, inference_ms) = (p.header.stamp.to_nanos(), p.inference_time_ms);
+                        v.push(Arrival { robot: r, stamp_ns, model_id: p.model_id, at, inference_ms });
+                        if first.swap(false, Ordering::Relaxed) {
+                            predicted.fetch_add(1, Ordering::Relaxed);
+                        }
+                    }
+                })
+                .wait()
+                .map_err(|e| LiveError::zenoh("subscribing the predictions", e))?;
+            subs.push(sub);
+            let mut mine = Vec::new();
+            for (name, key) in [
+                ("scan", keys.scan),
+                ("wrist_ft", keys.wrist_ft),
+                ("odom", keys.odom),
+                ("goal", keys.goal),
+                ("env_force", keys.env_force),
+            ] {
+                let key = session.declare_keyexpr(key).wait().map_err(|e| LiveError::zenoh(format!("key {name}"), e))?;
+                let p = session.declare_publisher(key).wait().map_err(|e| LiveError::zenoh(format!("publisher {name}"), e))?;
+                mine.push((name, p));
+            }
+            pubs.push(mine);
+        }
+        Ok(Self { names, pubs, _subs: subs, arrivals, predicted, load })
+    }
+
+    /// The robots' names.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// The stamp of tick `k` [ns] (ticks from 0, stamps from 100 ms).
+    pub fn stamp_of(k: u64) -> i64 {
+        ((k + 1) * 100_000_000) as i64
+    }
+
+    /// Publishes robot `r`'s tick `k` (a recorded tick, restamped); returns when.
+    pub fn publish(&self, k: u64, r: usize) -> Instant {
+        let stamp = Time::from_nanos(Self::stamp_of(k) as u64).unwrap_or_default();
+        let tick = &self.load[(k as usize + r * 7) % self.load.len()];
+        let at = Instant::now();
+        for (name, cdr) in tick {
+            let mut b = cdr.clone();
+            restamp(&mut b, stamp);
+            if let Some((_, p)) = self.pubs.get(r).and_then(|m| m.iter().find(|(n, _)| n == name)) {
+                let _ = p.put(b).wait();
+            }
+        }
+        at
+    }
+
+    /// Robots that have had a prediction.
+    pub fn predicted(&self) -> usize {
+        self.predicted.load(Ordering::Relaxed)
+    }
+
+    /// Every prediction received so far, in arrival order.
+    pub fn arrivals(&self) -> Vec<Arrival> {
+        self.arrivals.lock().map(|v| v.clone()).unwrap_or_default()
+    }
+
+    /// Drives every robot at 10 Hz (spread over the period, or all at a tick's start):
+    /// a warm-up until every robot has been predicted ([`WARMUP_MIN_TICKS`] to
+    /// [`WARMUP_MAX_TICKS`]), then `measured` ticks, `before(m)` running before the
+    /// robots of measured tick `m`. Returns the warm-up's ticks and when each measured
+    /// tick was published, by (robot, stamp).
+    pub fn drive(&self, measured: u64, spread: bool, mut before: impl FnMut(u64)) -> (u64, BTreeMap<(usize, i64), Instant>) {
+        let n = self.names.len();
+        let mut published = BTreeMap::new();
+        let start = Instant::now() + Duration::from_millis(50);
+        let mut warmup = None;
+        let mut k = 0u64;
+        while warmup.is_none_or(|w| k < w + measured) {
+            if warmup.is_none() && warmed_up(k, self.predicted(), n) {
+                warmup = Some(k);
+            }
+            if let Some(w) = warmup {
+                before(k - w);
+            }
+            for r in 0..n {
+                sleep_until_slot(start, k, r, if spread { n } else { 1 });
+                let at = self.publish(k, r);
+                if warmup.is_some() {
+                    published.insert((r, Self::stamp_of(k)), at);
+                }
+            }
+            k += 1;
+        }
+        (warmup.unwrap_or(0), published)
     }
 }
 
@@ -222,83 +348,29 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
         return Err(LiveError::Unreachable { endpoint });
     }
     let stop = Arc::new(AtomicBool::new(false));
-    let topics = Topics::default();
     let serve_opts = ServeOptions { log_every_s: 0.0, ..Default::default() };
     let s2 = stop.clone();
     let service_thread = std::thread::Builder::new()
         .name("serve".into())
         .spawn(move || run_service(&service_session, service, &serve_opts, &s2))
         .map_err(|_| LiveError::Panicked("service"))?;
-    let arrivals: Arrivals = Arc::new(Mutex::new(Vec::new()));
-    let names: Vec<String> = (0..opts.robots).map(|i| format!("r{i:03}")).collect();
     // Each robot's controller subscribes to its own prediction key, as `pia control` does.
-    let mut subs = Vec::with_capacity(names.len());
-    // Robots that have had a prediction (the warm-up lasts until all have).
-    let predicted = Arc::new(std::sync::atomic::AtomicUsize::new(0));
-    for n in &names {
-        let a2 = arrivals.clone();
-        let robot = n.clone();
-        let (predicted, first) = (predicted.clone(), AtomicBool::new(true));
-        let key = topics.keys(Some(n)).map_err(LiveError::from)?.prediction;
-        let sub = robots_side
-            .declare_subscriber(key)
-            .callback(move |s| {
-                let now = Instant::now();
-                if let Ok(p) = ForcePrediction::decode(&s.payload().to_bytes())
-                    && let Ok(mut v) = a2.lock()
-                {
-                    v.push((robot.clone(), p.header.stamp.to_nanos(), now, p.inference_time_ms));
-                    if first.swap(false, Ordering::Relaxed) {
-                        predicted.fetch_add(1, Ordering::Relaxed);
-                    }
-                }
-            })
-            .wait()
-            .map_err(|e| LiveError::zenoh("subscribing the predictions", e))?;
-        subs.push(sub);
-    }
-    let mut pubs = Vec::with_capacity(names.len());
-    for n in &names {
-        pubs.push(robot_publishers(&robots_side, topics.keys(Some(n)).map_err(LiveError::from)?)?);
-    }
+    let names: Vec<String> = (0..opts.robots).map(|i| format!("r{i:03}")).collect();
+    let robots = RobotLoad::new(&robots_side, names, load.to_vec())?;
     // Let the subscriptions propagate before the clock starts.
     std::thread::sleep(Duration::from_millis(500));
-    let measured_ticks = (opts.seconds * 10.0).ceil() as u64;
-    let mut published: BTreeMap<(usize, i64), Instant> = BTreeMap::new();
-    let start = Instant::now() + Duration::from_millis(50);
-    let mut warmup_ticks = None;
-    let mut k = 0u64;
-    while warmup_ticks.is_none_or(|w| k < w + measured_ticks) {
-        if warmup_ticks.is_none() && warmed_up(k, predicted.load(Ordering::Relaxed), opts.robots) {
-            warmup_ticks = Some(k);
-        }
-        for r in 0..opts.robots {
-            sleep_until_slot(start, k, r, if opts.stagger { opts.robots } else { 1 });
-            let stamp_ns = (k + 1) * 100_000_000;
-            if warmup_ticks.is_some() {
-                published.insert((r, stamp_ns as i64), Instant::now());
-            }
-            publish_tick(&pubs[r], &load[(k as usize + r * 7) % load.len()], stamp_ns);
-        }
-        k += 1;
-    }
+    let measured = (opts.seconds * 10.0).ceil() as u64;
+    let (warmup_ticks, published) = robots.drive(measured, opts.stagger, |_| {});
     std::thread::sleep(Duration::from_millis(500));
     stop.store(true, Ordering::Relaxed);
     let counters = service_thread.join().map_err(|_| LiveError::Panicked("service"))??;
-    let arrivals = arrivals.lock().map(|v| v.clone()).unwrap_or_default();
-    let index: BTreeMap<&str, usize> = names.iter().enumerate().map(|(i, n)| (n.as_str(), i)).collect();
-    let mut lat = Vec::new();
-    let mut inf = Vec::new();
-    let mut on_time = 0u64;
-    for (robot, stamp, at, ms) in &arrivals {
-        let Some(&r) = index.get(robot.as_str()) else { continue };
-        if let Some(sent) = published.get(&(r, *stamp)) {
-            let l = at.saturating_duration_since(*sent).as_secs_f64() * 1e3;
+    let (mut lat, mut inf, mut on_time) = (Vec::new(), Vec::new(), 0u64);
+    for a in robots.arrivals() {
+        if let Some(sent) = published.get(&(a.robot, a.stamp_ns)) {
+            let l = a.at.saturating_duration_since(*sent).as_secs_f64() * 1e3;
             lat.push(l);
-            inf.push(f64::from(*ms));
-            if l < 100.0 {
-                on_time += 1;
-            }
+            inf.push(f64::from(a.inference_ms));
+            on_time += u64::from(l < 100.0);
         }
     }
     lat.sort_by(f64::total_cmp);
@@ -314,7 +386,7 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
         latency_max_ms: lat.last().copied().unwrap_or(f64::NAN),
         inference_p50_ms: percentile(&inf, 0.5),
         inference_p99_ms: percentile(&inf, 0.99),
-        warmup_s: warmup_ticks.unwrap_or(0) as f64 / 10.0,
+        warmup_s: warmup_ticks as f64 / 10.0,
         service_counters: counters,
     })
 }
@@ -404,13 +476,7 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
     // Every service's token at the robots' side: the fleet is up.
     let deadline = Instant::now() + Duration::from_secs(10);
     loop {
-        let tokens = robots_side
-            .liveliness()
-            .get(format!("{}/**", crate::PREDICTOR_TOKEN_PREFIX))
-            .wait()
-            .map(|r| r.iter().count())
-            .unwrap_or(0);
-        if tokens >= n_services {
+        if services_seen(&robots_side).len() >= n_services {
             break;
         }
         if Instant::now() > deadline {
@@ -418,49 +484,14 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    let topics = Topics::default();
     let names: Vec<String> = (0..opts.robots).map(|i| format!("f{i:03}")).collect();
-    type Seen = Arc<Mutex<Vec<(usize, i64, usize, Instant)>>>;
-    let seen: Seen = Arc::new(Mutex::new(Vec::new()));
-    let predicted = Arc::new(std::sync::atomic::AtomicUsize::new(0));
-    let mut subs = Vec::new();
-    let mut pubs = Vec::new();
-    for (r, n) in names.iter().enumerate() {
-        let keys = topics.keys(Some(n)).map_err(LiveError::from)?;
-        let (seen, ids) = (seen.clone(), ids.clone());
-        let (predicted, first) = (predicted.clone(), AtomicBool::new(true));
-        let sub = robots_side
-            .declare_subscriber(keys.prediction.clone())
-            .callback(move |s| {
-                let now = Instant::now();
-                if let Ok(p) = ForcePrediction::decode(&s.payload().to_bytes())
-                    && let Some(who) = ids.iter().position(|m| *m == p.model_id)
-                    && let Ok(mut v) = seen.lock()
-                {
-                    v.push((r, p.header.stamp.to_nanos(), who, now));
-                    if first.swap(false, Ordering::Relaxed) {
-                        predicted.fetch_add(1, Ordering::Relaxed);
-                    }
-                }
-            })
-            .wait()
-            .map_err(|e| LiveError::zenoh("subscribing the predictions", e))?;
-        subs.push(sub);
-        pubs.push(robot_publishers(&robots_side, keys)?);
-    }
+    let robots = RobotLoad::new(&robots_side, names, load.to_vec())?;
     std::thread::sleep(Duration::from_millis(500));
-    let measured_ticks = (opts.seconds * 10.0).ceil() as u64;
+    let measured = (opts.seconds * 10.0).ceil() as u64;
     let stop_after = (opts.stop_first_after_s * 10.0).round().max(0.0) as u64;
     let mut stopped_at: Option<Instant> = None;
-    let mut published: BTreeMap<(usize, i64), Instant> = BTreeMap::new();
-    let start = Instant::now() + Duration::from_millis(50);
-    let mut warmup_ticks = None;
-    let mut k = 0u64;
-    while warmup_ticks.is_none_or(|w| k < w + measured_ticks) {
-        if warmup_ticks.is_none() && warmed_up(k, predicted.load(Ordering::Relaxed), opts.robots) {
-            warmup_ticks = Some(k);
-        }
-        if warmup_ticks.is_some_and(|w| k == w + stop_after) && stop_after < measured_ticks {
+    let (warmup_ticks, published) = robots.drive(measured, true, |m| {
+        if m == stop_after {
             if let Some((stop, thread)) = running.first_mut() {
                 stop.store(true, Ordering::Relaxed);
                 if let Some(t) = thread.take() {
@@ -469,16 +500,7 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
             }
             stopped_at = Some(Instant::now());
         }
-        for r in 0..opts.robots {
-            sleep_until_slot(start, k, r, opts.robots);
-            let stamp_ns = (k + 1) * 100_000_000;
-            if warmup_ticks.is_some() {
-                published.insert((r, stamp_ns as i64), Instant::now());
-            }
-            publish_tick(&pubs[r], &load[(k as usize + r * 7) % load.len()], stamp_ns);
-        }
-        k += 1;
-    }
+    });
     std::thread::sleep(Duration::from_millis(500));
     for (stop, thread) in &mut running {
         stop.store(true, Ordering::Relaxed);
@@ -486,7 +508,11 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
             let _ = t.join();
         }
     }
-    let seen = seen.lock().map(|v| v.clone()).unwrap_or_default();
+    let seen: Vec<(usize, i64, usize, Instant)> = robots
+        .arrivals()
+        .into_iter()
+        .filter_map(|a| ids.iter().position(|m| *m == a.model_id).map(|who| (a.robot, a.stamp_ns, who, a.at)))
+        .collect();
     let mut by_tick: BTreeMap<(usize, i64), Vec<(usize, Instant)>> = BTreeMap::new();
     for (r, stamp, who, at) in &seen {
         by_tick.entry((*r, *stamp)).or_default().push((*who, *at));
@@ -542,7 +568,7 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
         latency_p50_ms: percentile(&lat, 0.5),
         latency_p99_ms: percentile(&lat, 0.99),
         handover_s,
-        warmup_s: warmup_ticks.unwrap_or(0) as f64 / 10.0,
+        warmup_s: warmup_ticks as f64 / 10.0,
     })
 }
 

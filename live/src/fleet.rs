@@ -7,18 +7,25 @@
 //! same members, a member that joins takes only its share, and one that leaves gives
 //! its robots to the others without moving anyone else's.
 //!
-//! No robot gets two predictions for one tick: a member counts for the others
-//! [`SETTLE`] after they first see it, but for itself only after twice that, so a
-//! robot's old owner has stopped before its new one starts (as long as a token
-//! reaches the others within [`SETTLE`]). A member that leaves counts at once for
-//! nobody: it can no longer publish. The core here is I/O-free; `serve` feeds it the
-//! liveliness events.
+//! No robot gets two predictions for one tick: a member counts for the others a
+//! settling time after they first see it (its window's span, [`SETTLE`] by default:
+//! it keeps its robots' windows from the moment it joins, so they are full when it
+//! starts), but for itself only [`MARGIN`] later, so a robot's old owner has stopped
+//! before its new one starts (as long as a token reaches the others within
+//! [`MARGIN`]). A member that leaves counts at once for nobody: it can no longer
+//! publish. The core here is I/O-free; `serve` feeds it the liveliness events.
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
-/// How long a member must have been seen before it counts.
-pub const SETTLE: Duration = Duration::from_millis(300);
+/// How long a member must have been seen before it counts for the others, by
+/// default: the default window's span (20 frames at 10 Hz).
+pub const SETTLE: Duration = Duration::from_secs(2);
+
+/// How much later a member counts for itself: the longest a token may take to reach
+/// the others (on a LAN it takes milliseconds). A robot that moves to a new member
+/// goes without predictions for at most this long.
+pub const MARGIN: Duration = Duration::from_millis(300);
 
 /// The rendezvous score of `robot` on `member`: FNV-1a over both (a separator
 /// between), then SplitMix64's finaliser — a fixed function, so that services built
@@ -40,14 +47,22 @@ pub fn score(member: &str, robot: &str) -> u64 {
 #[derive(Debug, Clone)]
 pub struct Membership {
     me: String,
+    settle: Duration,
     joined: Option<Instant>,
     others: BTreeMap<String, Instant>,
 }
 
 impl Membership {
-    /// A service called `me` (`<name>/<zid>`), not yet joined.
+    /// A service called `me` (`<name>/<zid>`), not yet joined, settling for [`SETTLE`].
     pub fn new(me: impl Into<String>) -> Self {
-        Self { me: me.into(), joined: None, others: BTreeMap::new() }
+        Self { me: me.into(), settle: SETTLE, joined: None, others: BTreeMap::new() }
+    }
+
+    /// Settling for `settle` instead (a model whose window spans longer; every service
+    /// of a fleet should use the same).
+    pub fn with_settle(mut self, settle: Duration) -> Self {
+        self.settle = settle;
+        self
     }
 
     /// Its own member name.
@@ -87,13 +102,14 @@ impl Membership {
         self.counted(now, false).collect()
     }
 
-    /// The others seen at least [`SETTLE`] ago, then itself: once settled (`eager`
-    /// false), or from the moment it joined (`eager`).
+    /// The others seen at least the settling time ago, then itself: once settled
+    /// (`eager` false: [`MARGIN`] later), or from the moment it joined (`eager`).
     fn counted(&self, now: Instant, eager: bool) -> impl Iterator<Item = &str> {
-        let me_counts = self.joined.is_some_and(|j| eager || now.saturating_duration_since(j) >= 2 * SETTLE);
+        let me_counts = self.joined.is_some_and(|j| eager || now.saturating_duration_since(j) >= self.settle + MARGIN);
+        let settle = self.settle;
         self.others
             .iter()
-            .filter(move |(_, since)| now.saturating_duration_since(**since) >= SETTLE)
+            .filter(move |(_, since)| now.saturating_duration_since(**since) >= settle)
             .map(|(m, _)| m.as_str())
             .chain(me_counts.then_some(self.me.as_str()))
     }

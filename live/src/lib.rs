@@ -29,7 +29,9 @@ pub mod serve;
 pub mod sim;
 pub mod wire;
 
-pub use bench::{FleetOptions, FleetReport, LatencyOptions, LatencyReport, fleet, latency, recorded_ticks};
+pub use bench::{
+    Arrival, FleetOptions, FleetReport, LatencyOptions, LatencyReport, RobotLoad, fleet, latency, recorded_ticks, services_seen,
+};
 pub use control::{ControlCounters, ControlOptions, ControlReport, run_controller};
 pub use keys::{CONTROLLER_TOKEN_PREFIX, PREDICT_QUERY_KEY, PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of};
 pub use lockstep::{Pacing, PeerRole, SyncAck, SyncHello, TickStatus};

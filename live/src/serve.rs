@@ -252,7 +252,8 @@ pub fn run_service(
     }
     // The fleet: every service's token, this one's under its own Zenoh identity.
     let me = format!("{}/{}", opts.name, session.zid());
-    let mut fleet = Membership::new(me.clone());
+    // Settling for a window's span: a new member's windows are full when it starts.
+    let mut fleet = Membership::new(me.clone()).with_settle(service.window_span().max(crate::fleet::MARGIN));
     let mtx = tx.clone();
     let _members = session
         .liveliness()
@@ -275,13 +276,17 @@ pub fn run_service(
     let mut last_forget = Instant::now();
     let mut errors_logged: u64 = 0;
     while !stop.load(Ordering::Relaxed) {
-        // A loop that stalled past the watchdog's limit gave its token up (the others took
-        // its robots): it comes back as a new member, which serves nothing until settled.
-        if watchdog.beat() {
-            fleet.withdraw();
-            watchdog.redeclare()?;
-            fleet.join(Instant::now());
-            tracing::warn!("the service loop stalled: rejoined the fleet");
+        // A token given up (the loop stalled, or the session lost its links) took this
+        // service out of the fleet; declared again, it is a new member, which serves
+        // nothing until settled.
+        match watchdog.beat() {
+            Some(true) => {
+                fleet.withdraw();
+                fleet.join(Instant::now());
+                tracing::warn!("the service rejoined the fleet");
+            }
+            Some(false) => fleet.withdraw(),
+            None => {}
         }
         // A real-time robot's tick waiting for a late sensor message is assembled after PENDING_WAIT with what there is.
         let wait = if service.has_pending() { PENDING_WAIT } else { Duration::from_millis(50) };
@@ -374,90 +379,121 @@ fn pass<T>(rx: &mpsc::Receiver<T>, first: Option<T>, budget: Duration) -> impl I
 /// How long the service loop may stall before its token is given up.
 pub const STALL_LIMIT: Duration = Duration::from_millis(500);
 
-/// Holds the service's token and gives it up when the loop stops beating for
+/// Holds the service's token: gives it up when the loop stops beating for
 /// [`STALL_LIMIT`] (a hung service's robots go to the others; its Zenoh threads alone
-/// would keep the token alive).
+/// would keep the token alive) or when the session loses every link it had (the
+/// router's view expired it: the others took its robots), and declares it again
+/// once the loop beats and a link is back. Each change is a new epoch; the loop
+/// that sees one serves nothing until it has settled again as a new member.
 struct Watchdog {
-    token: Arc<std::sync::Mutex<Option<zenoh::liveliness::LivelinessToken>>>,
-    last_beat_ms: Arc<std::sync::atomic::AtomicU64>,
-    gave_up: Arc<AtomicBool>,
-    done: Arc<AtomicBool>,
+    shared: Arc<WatchdogState>,
     start: Instant,
-    session: Session,
-    key: String,
+    /// The epoch the loop last saw.
+    seen: std::sync::atomic::AtomicU64,
     thread: Option<std::thread::JoinHandle<()>>,
+}
+
+struct WatchdogState {
+    token: std::sync::Mutex<Option<zenoh::liveliness::LivelinessToken>>,
+    last_beat_ms: std::sync::atomic::AtomicU64,
+    epoch: std::sync::atomic::AtomicU64,
+    done: AtomicBool,
+}
+
+impl WatchdogState {
+    /// Gives the token up (a new epoch) if held.
+    fn give_up(&self, why: &str) {
+        if let Ok(mut slot) = self.token.lock()
+            && slot.take().is_some()
+        {
+            self.epoch.fetch_add(1, Ordering::SeqCst);
+            tracing::warn!("the service's token is given up: {why}");
+        }
+    }
 }
 
 impl Watchdog {
     fn start(session: &Session, key: &str) -> Result<Self, LiveError> {
-        let token = session
-            .liveliness()
-            .declare_token(key.to_owned())
-            .wait()
-            .map_err(|e| LiveError::zenoh(format!("liveliness {key}"), e))?;
-        let token = Arc::new(std::sync::Mutex::new(Some(token)));
-        let last_beat_ms = Arc::new(std::sync::atomic::AtomicU64::new(0));
-        let (gave_up, done) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
+        let declare = |s: &Session| {
+            s.liveliness().declare_token(key.to_owned()).wait().map_err(|e| LiveError::zenoh(format!("liveliness {key}"), e))
+        };
+        let token = declare(session)?;
+        let shared = Arc::new(WatchdogState {
+            token: std::sync::Mutex::new(Some(token)),
+            last_beat_ms: std::sync::atomic::AtomicU64::new(0),
+            epoch: std::sync::atomic::AtomicU64::new(0),
+            done: AtomicBool::new(false),
+        });
         let start = Instant::now();
-        let (t, b, g, d) = (token.clone(), last_beat_ms.clone(), gave_up.clone(), done.clone());
+        let (st, session, key) = (shared.clone(), session.clone(), key.to_owned());
+        let links = |s: &Session| s.info().routers_zid().wait().count() + s.info().peers_zid().wait().count();
+        let mut had_link = links(&session) > 0;
         let thread = std::thread::Builder::new()
             .name("serve-watchdog".into())
             .spawn(move || {
-                while !d.load(Ordering::Relaxed) {
+                while !st.done.load(Ordering::Relaxed) {
                     std::thread::sleep(Duration::from_millis(50));
-                    let now_ms = start.elapsed().as_millis() as u64;
-                    if now_ms.saturating_sub(b.load(Ordering::Relaxed)) > STALL_LIMIT.as_millis() as u64
-                        && let Ok(mut slot) = t.lock()
-                        && slot.take().is_some()
-                    {
-                        g.store(true, Ordering::Relaxed);
-                        tracing::warn!("the service loop stalled: its token is given up");
+                    let overdue = start.elapsed().as_millis() as u64
+                        > st.last_beat_ms.load(Ordering::Relaxed) + STALL_LIMIT.as_millis() as u64;
+                    let links = links(&session);
+                    had_link |= links > 0;
+                    let cut_off = had_link && links == 0;
+                    let held = st.token.lock().map(|t| t.is_some()).unwrap_or(true);
+                    if held && (overdue || cut_off) {
+                        st.give_up(if overdue { "the service loop stalled" } else { "every link of its session is gone" });
+                    } else if !held && !overdue && !cut_off {
+                        match session.liveliness().declare_token(key.clone()).wait() {
+                            Ok(t) => {
+                                if let Ok(mut slot) = st.token.lock() {
+                                    *slot = Some(t);
+                                }
+                                st.epoch.fetch_add(1, Ordering::SeqCst);
+                            }
+                            Err(e) => tracing::warn!(%e, "declaring the service's token again failed"),
+                        }
                     }
                 }
             })
             .map_err(|_| LiveError::Panicked("the watchdog"))?;
-        Ok(Self {
-            token,
-            last_beat_ms,
-            gave_up,
-            done,
-            start,
-            session: session.clone(),
-            key: key.to_owned(),
-            thread: Some(thread),
-        })
+        let w = Self { shared, start, seen: std::sync::atomic::AtomicU64::new(0), thread: Some(thread) };
+        w.beat();
+        Ok(w)
     }
 
-    /// The loop is alive; true if the token had been given up meanwhile.
-    fn beat(&self) -> bool {
-        self.last_beat_ms.store(self.start.elapsed().as_millis() as u64, Ordering::Relaxed);
-        self.gave_up.swap(false, Ordering::Relaxed)
+    fn now_ms(&self) -> u64 {
+        self.start.elapsed().as_millis() as u64
     }
 
-    /// Whether the token was given up and the loop has not beaten since (a pass that
-    /// stalled part-way must not put what it computed: its robots are the others' now).
-    fn gave_up(&self) -> bool {
-        self.gave_up.load(Ordering::Relaxed)
-    }
-
-    /// Declares the token again.
-    fn redeclare(&self) -> Result<(), LiveError> {
-        let token = self
-            .session
-            .liveliness()
-            .declare_token(self.key.clone())
-            .wait()
-            .map_err(|e| LiveError::zenoh(format!("liveliness {}", self.key), e))?;
-        if let Ok(mut slot) = self.token.lock() {
-            *slot = Some(token);
+    /// The loop is alive. `Some(held)` when the token changed since the last beat
+    /// (given up, or declared again: the loop withdraws, and rejoins if held). A loop
+    /// that finds itself overdue (the whole process was paused, the watchdog's thread
+    /// with it) gives the token up itself: it cannot know what the others did meanwhile.
+    fn beat(&self) -> Option<bool> {
+        let now = self.now_ms();
+        let before = self.shared.last_beat_ms.swap(now, Ordering::SeqCst);
+        if now > before + STALL_LIMIT.as_millis() as u64 {
+            self.shared.give_up("the service loop was paused");
         }
-        Ok(())
+        let epoch = self.shared.epoch.load(Ordering::SeqCst);
+        if self.seen.swap(epoch, Ordering::SeqCst) == epoch {
+            return None;
+        }
+        Some(self.shared.token.lock().map(|t| t.is_some()).unwrap_or(false))
+    }
+
+    /// Whether this pass must put nothing: the token is not held, changed since the
+    /// loop's last beat, or the loop is overdue (a pass that stalled part-way: its
+    /// robots may be the others' now).
+    fn gave_up(&self) -> bool {
+        self.shared.epoch.load(Ordering::SeqCst) != self.seen.load(Ordering::SeqCst)
+            || self.now_ms() > self.shared.last_beat_ms.load(Ordering::SeqCst) + STALL_LIMIT.as_millis() as u64
+            || !self.shared.token.lock().map(|t| t.is_some()).unwrap_or(false)
     }
 }
 
 impl Drop for Watchdog {
     fn drop(&mut self) {
-        self.done.store(true, Ordering::Relaxed);
+        self.shared.done.store(true, Ordering::Relaxed);
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
@@ -680,5 +716,77 @@ mod tests {
         tx.send(1).unwrap();
         assert_eq!(pass(&rx, None, Duration::from_secs(1)).count(), 0);
         assert_eq!(pass(&rx, Some(0), Duration::from_secs(1)).collect::<Vec<_>>(), vec![0, 1]);
+    }
+}
+
+#[cfg(test)]
+mod watchdog_tests {
+    use super::*;
+
+    fn tokens(s: &Session) -> usize {
+        s.liveliness().get("pia/predictor/watchdog-test/**").wait().map(|r| r.iter().count()).unwrap_or(0)
+    }
+
+    /// Polls `f` every 20 ms for up to 10 s.
+    fn eventually(mut f: impl FnMut() -> bool) -> bool {
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(10) {
+            if f() {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        false
+    }
+
+    #[test]
+    fn a_stalled_loop_gives_its_token_up_and_comes_back_as_a_new_epoch() {
+        let port = crate::free_loopback_port().unwrap();
+        let session = crate::ZenohOptions::listening(&format!("tcp/127.0.0.1:{port}")).open().unwrap();
+        let w = Watchdog::start(&session, "pia/predictor/watchdog-test/stall").unwrap();
+        assert_eq!(w.beat(), None);
+        assert!(!w.gave_up());
+        assert_eq!(tokens(&session), 1);
+        // The loop hangs while the process and its Zenoh threads live on.
+        std::thread::sleep(STALL_LIMIT + Duration::from_millis(300));
+        assert!(w.gave_up(), "nothing may be put after a stall");
+        assert_eq!(tokens(&session), 0, "the token is given up");
+        // It beats again: told of the change, and rejoins once the token is back.
+        assert!(w.beat().is_some());
+        assert!(eventually(|| w.beat() == Some(true) || (!w.gave_up() && tokens(&session) == 1)));
+        assert!(!w.gave_up());
+        assert_eq!(tokens(&session), 1);
+    }
+
+    #[test]
+    fn a_session_cut_off_from_every_link_gives_its_token_up_until_one_is_back() {
+        let port = crate::free_loopback_port().unwrap();
+        let endpoint = format!("tcp/127.0.0.1:{port}");
+        let hub = crate::ZenohOptions::listening(&endpoint).open().unwrap();
+        let session = crate::ZenohOptions::connecting(&endpoint).open().unwrap();
+        assert_eq!(crate::wait_for_peers(&session, 1, Duration::from_secs(10)), 1);
+        let w = Watchdog::start(&session, "pia/predictor/watchdog-test/cut").unwrap();
+        let beating = |stop: &AtomicBool| {
+            while !stop.load(Ordering::Relaxed) {
+                let _ = w.beat();
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        };
+        let stop = AtomicBool::new(false);
+        let outcome = std::thread::scope(|s| {
+            s.spawn(|| beating(&stop));
+            let steps = || -> Result<(), &'static str> {
+                eventually(|| tokens(&hub) == 1).then_some(()).ok_or("the hub never saw the token")?;
+                let _ = hub.close().wait();
+                eventually(|| w.gave_up()).then_some(()).ok_or("cut off, the service must put nothing")?;
+                // The network is back: the token is declared again (a new member for the others).
+                let hub = crate::ZenohOptions::listening(&endpoint).open().map_err(|_| "the hub did not reopen")?;
+                eventually(|| !w.gave_up() && tokens(&hub) == 1).then_some(()).ok_or("the token never came back with the link")
+            };
+            let r = steps();
+            stop.store(true, Ordering::Relaxed);
+            r
+        });
+        outcome.unwrap();
     }
 }

@@ -40,7 +40,13 @@ pub fn tmp(name: &str) -> tempfile::TempDir {
 /// An untrained CNN-LSTM artifact (the plumbing does not care what it learned).
 pub fn model() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| save_model("live-e2e-model", false))
+    DIR.get_or_init(|| save_model("live-e2e-model", false, "e2e-untrained"))
+}
+
+/// An untrained CNN-LSTM artifact whose model id is `id` (to tell services apart by
+/// their predictions), saved under the target folder once per id.
+pub fn model_with_id(id: &str) -> PathBuf {
+    save_model(&format!("live-e2e-model-{id}"), false, id)
 }
 
 /// An untrained CNN-LSTM with the uncertainty head, its head at zero: it predicts
@@ -48,10 +54,10 @@ pub fn model() -> &'static Path {
 /// route at every decision point (the `ask` condition's plumbing).
 pub fn model_uncertain() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| save_model("live-e2e-model-uncertain", true))
+    DIR.get_or_init(|| save_model("live-e2e-model-uncertain", true, "e2e-untrained"))
 }
 
-fn save_model(name: &str, uncertainty: bool) -> PathBuf {
+fn save_model(name: &str, uncertainty: bool, model_id: &str) -> PathBuf {
     use burn::tensor::Device;
     use pia_model::{ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstmConfig, Normalisation};
     // Shared by every test of this process (a static is never dropped): under the
@@ -65,7 +71,7 @@ fn save_model(name: &str, uncertainty: bool) -> PathBuf {
     let meta = ArtifactMeta {
         artifact_version: ARTIFACT_VERSION,
         layout_version: pia_dataset::LAYOUT_VERSION,
-        model_id: "e2e-untrained".into(),
+        model_id: model_id.into(),
         normalisation: Normalisation {
             mean: [0.0; 12],
             std: [5.0, 5.0, 1.0, 1.0, 0.5, 0.5, 5.0, 2.0, 3.0, 3.0, 1.0, 1.0],
