@@ -182,7 +182,7 @@ pub enum Command {
     ///
     /// Subscribes `<robot>/{scan, wrist_right_ft, mobile_base_controller/odom, pia/env_force, pia/goal}`,
     /// publishes `<robot>/pia/prediction`, answers `pia/predict` queries (a JSON window), and holds the
-    /// liveliness token `pia/predictor/<name>`. Bad input is counted and dropped, never fatal.
+    /// liveliness token `pia/predictor/<name>/<zid>`. Bad input is counted and dropped, never fatal.
     Serve(crate::live::ServeArgs),
     /// The controller process on Zenoh: the force model at 10 Hz, merged with the buttons and the fresh prediction.
     ///

@@ -111,7 +111,7 @@ pub struct ServeArgs {
     /// A robot to serve (its keys are `<robot>/scan`, ...). Repeatable; none: discover robots by key.
     #[arg(long = "robot", value_name = "NAME")]
     pub robots: Vec<String>,
-    /// The service's name: its liveliness token is `pia/predictor/<name>`.
+    /// The service's name: its liveliness token is `pia/predictor/<name>/<zid>` (its Zenoh identity: services with one name still differ).
     #[arg(long, default_value = "default")]
     pub name: String,
     /// Forget a robot after this many seconds without input (a lock-step robot: after 60 s at least).
@@ -362,7 +362,7 @@ pub struct BenchLiveArgs {
     /// Robot counts to measure, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "1,10,100")]
     pub robots: Vec<usize>,
-    /// Seconds of load per case (after a 2 s warm-up).
+    /// Seconds of load per case, measured after the warm-up (until every robot is predicted: 2 to 10 s).
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
     /// The model artifact to serve (default: an untrained CNN-LSTM of the default size: same cost).
@@ -388,7 +388,7 @@ pub struct BenchFleetArgs {
     /// Robots.
     #[arg(long, default_value_t = 100)]
     pub robots: usize,
-    /// Seconds of load (after a 2 s warm-up).
+    /// Seconds of load, measured after the warm-up (until every robot is predicted: 2 to 10 s).
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
     /// Seconds into the load at which the first service stops (past --seconds: never).

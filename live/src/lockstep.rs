@@ -69,7 +69,7 @@ pub struct SyncAck {
     pub seq: u64,
     /// Who answers.
     pub role: PeerRole,
-    /// The controller's robot, or the service's name (its token is `pia/predictor/<name>`).
+    /// The controller's robot, or the service's name (its token is `pia/predictor/<name>/<zid>`).
     pub name: String,
     /// A controller's: the services it sees serving this robot (answered a hello, token alive).
     #[serde(default)]

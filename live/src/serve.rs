@@ -39,7 +39,7 @@ pub struct ServeOptions {
     pub robots: Vec<String>,
     /// Topic names (the keys are `<robot>/<topic without its leading />`).
     pub topics: Topics,
-    /// The service's name (its liveliness token is `pia/predictor/<name>`).
+    /// The service's name (its liveliness token is `pia/predictor/<name>/<zid>`, the zid its session's).
     pub name: String,
     /// Log the counters every this many seconds (0: never).
     pub log_every_s: f64,
