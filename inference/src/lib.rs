@@ -10,6 +10,8 @@
 //! [`ServiceClock`].
 
 mod bundle;
+mod clock;
+mod counters;
 mod input;
 mod service;
 mod streaming;
