@@ -31,37 +31,15 @@ fn kind(m: &RunMessage) -> Option<InputKind> {
 #[test]
 fn service_frames_equal_the_training_windows_frames() {
     // One recorded run of scenario 6.
-    let scn = Scenario::load("6").unwrap();
-    let v = &cohort(1, 5, &Default::default()).unwrap()[0];
-    let cond = RunCondition::resolve(ConditionName::Baseline, &scn);
-    let id = RunId { volunteer: v.id.clone(), condition: "baseline".into(), seed: 11 };
-    let dir_tmp = tempfile::tempdir().unwrap();
-    let dir = dir_tmp.path().to_path_buf();
-    let path = dir.join("run.mcap");
-    let topics = Topics::default();
-    let meta = RunMetadata {
-        scenario: scn.name.clone(),
-        volunteer: v.id.clone(),
-        condition: "baseline".into(),
-        seed: 11,
-        extra: Default::default(),
-    };
-    let mut rec = Recorder::create(&path, &meta, RecorderOptions::for_topics(&topics)).unwrap();
-    let mut messages = Vec::new();
-    pia_sim::run_episode(&scn, v, &cond, &id, &EpisodeOptions::default(), None, &mut |t, m| {
-        rec.write_run(&topics, t, &m).unwrap();
-        messages.push(m);
-    })
-    .unwrap();
-    rec.finish().unwrap();
-    let cfg = WindowConfig { train_fraction: 1.0, val_fraction: 0.0, test_fraction: 0.0, ..WindowConfig::default() };
-    let set = WindowSet::build_from_runs(&[&path], &cfg).unwrap();
+    let messages = run_messages();
+    let dir = tempfile::tempdir().unwrap();
+    let (set, cfg) = windows_of(&messages, dir.path());
     assert!(set.len() > 50, "{} windows", set.len());
 
     // The same messages, one by one, as the service receives them.
     let mut svc = service(cfg.map_cells, cfg.clone());
     let mut frames = Vec::new();
-    for m in &messages {
+    for (_, m) in &messages {
         let Some(k) = kind(m) else { continue };
         // A tick still waiting when the next one's force comes (its scan was lost) is
         // assembled first, as the serving loop's flush does: one frame per call here.
@@ -96,12 +74,7 @@ fn service_frames_equal_the_training_windows_frames() {
 
 #[test]
 fn a_lost_force_odometry_or_wrist_message_is_held_as_the_windows_hold_it() {
-    let scn = Scenario::load("6").unwrap();
-    let v = &cohort(1, 5, &Default::default()).unwrap()[0];
-    let cond = RunCondition::resolve(ConditionName::Baseline, &scn);
-    let id = RunId { volunteer: v.id.clone(), condition: "baseline".into(), seed: 11 };
-    let mut messages = Vec::new();
-    pia_sim::run_episode(&scn, v, &cond, &id, &EpisodeOptions::default(), None, &mut |t, m| messages.push((t, m))).unwrap();
+    let mut messages = run_messages();
     // Lose one tick's environment force (the tick's trigger: it never closes), later an
     // odometry message, later a wrist reading, later two forces in a row (the repair limit).
     let env_ticks: Vec<u64> = messages.iter().filter(|(_, m)| matches!(m, RunMessage::EnvForce(_))).map(|(t, _)| *t).collect();
@@ -114,22 +87,7 @@ fn a_lost_force_odometry_or_wrist_message_is_held_as_the_windows_hold_it() {
         _ => true,
     });
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("run.mcap");
-    let topics = Topics::default();
-    let meta = RunMetadata {
-        scenario: scn.name.clone(),
-        volunteer: v.id.clone(),
-        condition: "baseline".into(),
-        seed: 11,
-        extra: Default::default(),
-    };
-    let mut rec = Recorder::create(&path, &meta, RecorderOptions::for_topics(&topics)).unwrap();
-    for (t, m) in &messages {
-        rec.write_run(&topics, *t, m).unwrap();
-    }
-    rec.finish().unwrap();
-    let cfg = WindowConfig { train_fraction: 1.0, val_fraction: 0.0, test_fraction: 0.0, ..WindowConfig::default() };
-    let set = WindowSet::build_from_runs(&[&path], &cfg).unwrap();
+    let (set, cfg) = windows_of(&messages, dir.path());
     assert!(set.counts().repaired > 0, "the windows hold the lost messages");
 
     // The service, message by message; its prediction after every tick.
@@ -238,6 +196,26 @@ fn a_robot_that_goes_quiet_is_forgotten() {
     svc.on_payload("busy", InputKind::WristFt, &w.encode().unwrap()).unwrap();
     assert_eq!(svc.forget_quiet(), vec!["held".to_string()]);
     assert_eq!(svc.counters().forgotten, 2);
+}
+
+/// `messages` recorded as one run (`dir/run.mcap`) and built into windows, all in one split.
+fn windows_of(messages: &[(u64, RunMessage)], dir: &std::path::Path) -> (WindowSet, WindowConfig) {
+    let path = dir.join("run.mcap");
+    let topics = Topics::default();
+    let meta = RunMetadata {
+        scenario: "6".into(),
+        volunteer: "v".into(),
+        condition: "baseline".into(),
+        seed: 11,
+        extra: Default::default(),
+    };
+    let mut rec = Recorder::create(&path, &meta, RecorderOptions::for_topics(&topics)).unwrap();
+    for (t, m) in messages {
+        rec.write_run(&topics, *t, m).unwrap();
+    }
+    rec.finish().unwrap();
+    let cfg = WindowConfig { train_fraction: 1.0, val_fraction: 0.0, test_fraction: 0.0, ..WindowConfig::default() };
+    (WindowSet::build_from_runs(&[&path], &cfg).unwrap(), cfg)
 }
 
 /// One recorded run of scenario 6: every message with its log time.
