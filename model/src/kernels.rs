@@ -149,22 +149,8 @@ pub fn add_into<S: Simd>(simd: S, dst: &mut [f32], src: &[f32]) {
 
 /// Runs a stride-2 convolution over a padded channels-last `input` whose rows hold
 /// `row` cells, and stores the ReLU of each of the `side × side` outputs (all
-/// channels) at vector `(oy · row_out + ox) · nv` of `dst`.
-#[inline(always)]
-pub fn conv_layer<S: Simd>(
-    simd: S,
-    layer: &PackedConv,
-    input: &[f32],
-    row: usize,
-    side: usize,
-    dst: &mut [S::f32s],
-    row_out: usize,
-) {
-    conv_layer_at(simd, layer, input, row, side, dst, row_out, None);
-}
-
-/// [`conv_layer`] at the output positions `at` only (row-major `oy · side + ox`),
-/// or every position with `None`; the other outputs of `dst` are left as they are
+/// channels) at vector `(oy · row_out + ox) · nv` of `dst` — at the output positions
+/// `at` only (row-major `oy · side + ox`), or every position with `None`; the other outputs of `dst` are left as they are
 /// (on instruction sets without a specialised block, every position is computed).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -213,7 +199,7 @@ impl Geometry {
     }
 }
 
-/// [`conv_layer`] with `NV` output vectors per position and `P` positions per block;
+/// [`conv_layer_at`] with `NV` output vectors per position and `P` positions per block;
 /// the positions run row-major over the whole output, so a block may wrap to the
 /// next row and only the last one can be short.
 #[inline(always)]
@@ -295,7 +281,7 @@ fn conv_block<S: Simd, const NV: usize, const P: usize>(
     acc
 }
 
-/// [`conv_layer`] for any number of output vectors (narrow SIMD or scalar).
+/// [`conv_layer_at`] for any number of output vectors (narrow SIMD or scalar).
 #[inline(always)]
 fn conv_any<S: Simd>(simd: S, g: &Geometry, input: &[f32], w: &[S::f32s], b: &[S::f32s], nv: usize, dst: &mut [S::f32s]) {
     let (k, cin) = (g.k, g.cin);

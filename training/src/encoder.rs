@@ -23,7 +23,7 @@
 
 use burn::nn::conv::Conv2d;
 use pia_model::CnnLstm;
-use pia_model::kernels::{Geometry, Isa, PackedConv, add_into, conv_layer, pack_conv};
+use pia_model::kernels::{Geometry, Isa, PackedConv, add_into, conv_layer_at, pack_conv};
 use pulp::{Simd, WithSimd};
 use rayon::prelude::*;
 
@@ -344,9 +344,9 @@ impl WithSimd for Forward<'_> {
         }
         let nv1 = l1.cout_pad / S::F32_LANES;
         let (b, _) = S::as_mut_simd_f32s(a1);
-        conv_layer(simd, l1, a0, row0, s1, &mut b[(p2 * row1 + p2) * nv1..], row1);
+        conv_layer_at(simd, l1, a0, row0, s1, &mut b[(p2 * row1 + p2) * nv1..], row1, None);
         let (c, _) = S::as_mut_simd_f32s(a2);
-        conv_layer(simd, l2, a1, row1, s2, c, s2);
+        conv_layer_at(simd, l2, a1, row1, s2, c, s2, None);
         let scale = 1.0 / (s2 * s2) as f32;
         out.fill(0.0);
         for px in a2.chunks_exact(l2.cout_pad) {
