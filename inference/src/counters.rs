@@ -19,7 +19,8 @@ pub struct ServiceCounters {
     pub frames: u64,
     /// Ticks whose frame could not be assembled (a sensor missing beyond repair): the window restarts.
     pub gaps: u64,
-    /// Frames whose scan was held over from an earlier tick (repair).
+    /// Frames with a sensor message held over from an earlier tick, and ticks whose lost
+    /// environment force was filled in with the held one (repair).
     pub repaired: u64,
     /// Predictions made.
     pub predictions: u64,

@@ -618,19 +618,21 @@ impl Service {
         let repair_ns = dt * self.window.max_repair_frames as u64 + skew;
         let limit = if repairable && fin.sensors { repair_ns } else { skew };
         let Some(state) = self.robots.get_mut(robot) else { return Ok(None) };
-        let missing = match state.picks(t, skew, limit) {
-            Ok(_) if state.goal.is_none() => Some(("goal", fin.goal)),
-            Ok(_) => None,
-            Err(topic) => Some((topic, fin.sensors)),
-        };
-        if let Some((missing, last)) = missing {
-            if !last {
-                return Ok(None);
+        let (picked, goal) = match (state.picks(t, skew, limit), state.goal) {
+            (Ok(p), Some((_, goal))) => (p, goal),
+            (r, _) => {
+                let (missing, last) = match r {
+                    Err(topic) => (topic, fin.sensors),
+                    Ok(_) => ("goal", fin.goal),
+                };
+                if !last {
+                    return Ok(None);
+                }
+                state.last_frame = None;
+                self.stream.forget(robot);
+                return Err(InputError::Gap { robot: robot.into(), stamp_ns: t, missing });
             }
-            state.last_frame = None;
-            self.stream.forget(robot);
-            return Err(InputError::Gap { robot: robot.into(), stamp_ns: t, missing });
-        }
+        };
         // A skipped tick leaves a hole in the window: filled as above, or else the
         // window restarts, as the windows never span longer gaps.
         if let Some(last) = state.last_frame
@@ -638,15 +640,17 @@ impl Service {
         {
             let skipped = (t - last + dt / 2) / dt - 1;
             let fill = match state.last_env {
-                Some(held) if repairable && skipped as usize <= self.window.max_repair_frames => {
-                    (1..=skipped).all(|m| state.picks(last + m * dt, skew, repair_ns).is_ok()).then_some(held)
-                }
+                Some(held) if repairable && skipped as usize <= self.window.max_repair_frames => (1..=skipped)
+                    .map(|m| state.picks(last + m * dt, skew, repair_ns).map(|p| (last + m * dt, p)))
+                    .collect::<Result<Vec<_>, _>>()
+                    .ok()
+                    .map(|ticks| (held, ticks)),
                 _ => None,
             };
             match fill {
-                Some(held) => {
-                    for m in 1..=skipped {
-                        self.push_frame(robot, last + m * dt, held, repair_ns)?;
+                Some((held, ticks)) => {
+                    for (tm, p) in ticks {
+                        self.push_frame(robot, tm, held, goal, p)?;
                         self.counters.repaired += 1;
                     }
                 }
@@ -657,22 +661,25 @@ impl Service {
                 }
             }
         }
-        if self.push_frame(robot, t, env, limit)? {
+        if self.push_frame(robot, t, env, goal, picked)? {
             self.counters.repaired += 1;
         }
         Ok(Some(()))
     }
 
-    /// Encodes and pushes `robot`'s frame at `t` from the sensor messages [`RobotState::picks`]
-    /// finds within `limit`; true if one of them was held over (older than the skew).
-    fn push_frame(&mut self, robot: &str, t: u64, env: Vec2, limit: u64) -> Result<bool, InputError> {
+    /// Encodes and pushes `robot`'s frame at `t` from the sensor messages at `(odometry,
+    /// wrist, scan)` ([`RobotState::picks`]); true if one of them was held over (older
+    /// than the skew).
+    fn push_frame(
+        &mut self,
+        robot: &str,
+        t: u64,
+        env: Vec2,
+        goal: Vec2,
+        (io, iw, is): (usize, usize, usize),
+    ) -> Result<bool, InputError> {
         let skew = self.window.skew_ns();
         let Some(state) = self.robots.get_mut(robot) else { return Ok(false) };
-        let Some(goal) = state.goal.map(|g| g.1) else {
-            return Err(InputError::Gap { robot: robot.into(), stamp_ns: t, missing: "goal" });
-        };
-        let (io, iw, is) =
-            state.picks(t, skew, limit).map_err(|missing| InputError::Gap { robot: robot.into(), stamp_ns: t, missing })?;
         let held = state.odom[io].t + skew < t || state.wrench[iw].0 + skew < t || state.scans[is].0 + skew < t;
         let odom = state.odom[io];
         let prev = io.checked_sub(1).map(|i| state.odom[i]);
