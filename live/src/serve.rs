@@ -414,10 +414,11 @@ impl WatchdogState {
 
 impl Watchdog {
     fn start(session: &Session, key: &str) -> Result<Self, LiveError> {
-        let declare = |s: &Session| {
-            s.liveliness().declare_token(key.to_owned()).wait().map_err(|e| LiveError::zenoh(format!("liveliness {key}"), e))
-        };
-        let token = declare(session)?;
+        let token = session
+            .liveliness()
+            .declare_token(key.to_owned())
+            .wait()
+            .map_err(|e| LiveError::zenoh(format!("liveliness {key}"), e))?;
         let shared = Arc::new(WatchdogState {
             token: std::sync::Mutex::new(Some(token)),
             last_beat_ms: std::sync::atomic::AtomicU64::new(0),
