@@ -93,17 +93,17 @@ fn services_crash_join_and_hang_without_a_tick_predicted_twice() {
 
     let (mut killed, mut paused, mut resumed) = (None, None, None);
     let mut c: Option<Proc> = None;
-    let (_, published) = robots.drive(110, true, |m| match m {
+    let (_, published) = robots.drive(125, true, |m| match m {
         20 => {
             a.kill9();
             killed = Some(Instant::now());
         }
-        35 => c = Some(serve("svc-c")),
-        70 => {
+        25 => c = Some(serve("svc-c")),
+        85 => {
             signal(&b, "-STOP");
             paused = Some(Instant::now());
         }
-        90 => {
+        105 => {
             signal(&b, "-CONT");
             resumed = Some(Instant::now());
         }
@@ -129,7 +129,9 @@ fn services_crash_join_and_hang_without_a_tick_predicted_twice() {
     let crash = handover(&arrivals, &of_a, "svc-a", killed);
     assert!(crash < 1.0, "after the crash, A's robots waited {crash:.2} s");
 
-    // The join: C takes its share (some robots, not all) while B keeps the rest.
+    // The join: C takes its share (some robots, not all) while B keeps the rest — seen
+    // in the second before the pause, long after C settled (its process start, then
+    // 2.3 s).
     let before_pause = paused - Duration::from_millis(100);
     let (of_b, of_c) = (served_by(&arrivals, "svc-b", before_pause), served_by(&arrivals, "svc-c", before_pause));
     assert!(!of_c.is_empty() && !of_b.is_empty(), "B {of_b:?}, C {of_c:?}");
