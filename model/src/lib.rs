@@ -12,6 +12,7 @@
 //! - [`Artifact`]: weights (burnpack), model config and the dataset's normalisation and
 //!   layout version side by side; loading one made for another layout is an error.
 
+mod adaptive;
 mod artifact;
 mod baselines;
 mod calibrated;
@@ -21,6 +22,7 @@ mod error;
 pub mod kernels;
 mod predictor;
 
+pub use adaptive::{ADAPTATION_LIMIT, ADAPTATION_RATE, AdaptiveScale};
 pub use artifact::{ARTIFACT_VERSION, Artifact, ArtifactMeta, Normalisation, config_with_defaults};
 pub use baselines::{LINEAR_FEATURES, LinearAr, LinearArFit, Persistence};
 pub use calibrated::{

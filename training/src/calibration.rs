@@ -39,6 +39,17 @@ pub struct Calibration {
     /// Windows whose covariance was not finite or not positive definite: counted
     /// here, left out of the measures.
     pub invalid: usize,
+    /// The learning rate of the online calibration per run these measures are of
+    /// (`pia_model::AdaptiveScale`; 0: the predictor's own covariances).
+    #[serde(default)]
+    pub adaptation_rate: f64,
+    /// Per step, `coverage_90` of the same predictions before the online
+    /// calibration (the model's own covariance; empty when not adapted).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fixed_coverage_90: Vec<f64>,
+    /// Per step, `nll` before the online calibration (empty when not adapted).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fixed_nll: Vec<f64>,
 }
 
 /// Accumulates calibration window by window.
@@ -92,6 +103,9 @@ impl CalibrationAccumulator {
             coverage: self.inside.iter().map(|c| *c as f64 / (n * HORIZON as f64)).collect(),
             windows: self.n,
             invalid: self.invalid,
+            adaptation_rate: 0.0,
+            fixed_coverage_90: Vec::new(),
+            fixed_nll: Vec::new(),
         })
     }
 }

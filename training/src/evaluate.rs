@@ -2,7 +2,7 @@
 
 use std::collections::BTreeMap;
 
-use pia_model::Predictor;
+use pia_model::{AdaptiveScale, HORIZON, Predictor};
 use serde::{Deserialize, Serialize};
 
 use crate::calibration::{Calibration, CalibrationAccumulator};
@@ -30,7 +30,9 @@ pub struct Evaluation {
     pub calibration: BTreeMap<String, Calibration>,
 }
 
-/// Evaluates `predictors` on a split, batch by batch.
+/// Evaluates `predictors` on a split, batch by batch, their covariances adapted
+/// per run at [`pia_model::ADAPTATION_RATE`] as the service adapts them
+/// ([`evaluate_adapted`]).
 pub fn evaluate(
     src: &dyn WindowSource,
     split: Split,
@@ -38,23 +40,68 @@ pub fn evaluate(
     tolerance_n: f64,
     batch: usize,
 ) -> Result<Evaluation, TrainError> {
+    evaluate_adapted(src, split, predictors, tolerance_n, batch, pia_model::ADAPTATION_RATE)
+}
+
+/// Evaluates `predictors` on a split. A predictor's covariances are calibrated
+/// online per run as a robot's service calibrates them ([`AdaptiveScale`] at
+/// `rate`; 0 keeps the model's own): the runs' windows in time order, each
+/// prediction scaled by what the truths of its run's earlier predictions showed by
+/// its time. The calibration measures are of those predictions; `fixed_*` of the
+/// same predictions unadapted.
+pub fn evaluate_adapted(
+    src: &dyn WindowSource,
+    split: Split,
+    predictors: &[&dyn Predictor],
+    tolerance_n: f64,
+    batch: usize,
+    rate: f64,
+) -> Result<Evaluation, TrainError> {
     let idx = src.indices(split);
     if idx.is_empty() {
         return Err(TrainError::Data(format!("the {} split has no windows", split.as_str())));
     }
     let mut accs: Vec<MetricsAccumulator> = predictors.iter().map(|_| MetricsAccumulator::new(tolerance_n)).collect();
     let mut cals: Vec<CalibrationAccumulator> = predictors.iter().map(|_| CalibrationAccumulator::default()).collect();
+    let mut fixed: Vec<CalibrationAccumulator> = predictors.iter().map(|_| CalibrationAccumulator::default()).collect();
+    let mut streams: Vec<BTreeMap<u32, (u64, AdaptiveScale)>> = predictors.iter().map(|_| BTreeMap::new()).collect();
+    let adapting = rate > 0.0 && idx.iter().all(|&w| src.stream_position(w).is_some());
     let mut buf = BatchBuffers::default();
     for chunk in idx.chunks(batch.max(1)) {
         src.fill(chunk, &mut buf)?;
         let view = buf.view(src.map_cells());
-        for ((p, acc), cal) in predictors.iter().zip(accs.iter_mut()).zip(cals.iter_mut()) {
-            let preds = p.predict(&view)?;
-            acc.add(&preds, &buf.targets);
-            cal.add(&preds, &buf.targets);
+        for (i, p) in predictors.iter().enumerate() {
+            let mut preds = p.predict(&view)?;
+            accs[i].add(&preds, &buf.targets);
+            if !adapting {
+                cals[i].add(&preds, &buf.targets);
+                continue;
+            }
+            fixed[i].add(&preds, &buf.targets);
+            for ((pred, &w), truth) in preds.iter_mut().zip(chunk).zip(buf.targets.chunks(HORIZON * 2)) {
+                let Some((run, position)) = src.stream_position(w) else { continue };
+                let (last, stream) =
+                    streams[i].entry(run).or_insert_with(|| (position, AdaptiveScale::new(rate, 1, 0.9)));
+                if position < *last {
+                    return Err(TrainError::Data(format!("run {run}'s windows are not in time order ({position} after {last})")));
+                }
+                *last = position;
+                stream.predicted(position, pred, Some(truth));
+            }
+            cals[i].add(&preds, &buf.targets);
         }
     }
-    let calibration = predictors.iter().zip(&cals).filter_map(|(p, c)| Some((p.name().to_string(), c.finish()?))).collect();
+    let calibration = predictors
+        .iter()
+        .zip(cals.iter().zip(&fixed))
+        .filter_map(|(p, (c, f))| {
+            let mut c = c.finish()?;
+            if let Some(f) = f.finish() {
+                (c.fixed_coverage_90, c.fixed_nll, c.adaptation_rate) = (f.coverage_90, f.nll, rate);
+            }
+            Some((p.name().to_string(), c))
+        })
+        .collect();
     let predictors = predictors.iter().zip(&accs).map(|(p, a)| (p.name().to_string(), a.finish())).collect();
     Ok(Evaluation { split: split.as_str().into(), windows: idx.len(), tolerance_n, predictors, calibration })
 }

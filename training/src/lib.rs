@@ -21,7 +21,7 @@ pub use calibration::{
 };
 pub use encoder::{CpuEncoder, EncoderGrads};
 pub use error::TrainError;
-pub use evaluate::{Evaluation, PredictorEval, evaluate};
+pub use evaluate::{Evaluation, PredictorEval, evaluate, evaluate_adapted};
 pub use metrics::{DIRECTION_MIN_N, HorizonMetrics, MetricsAccumulator};
 pub use source::{BatchBuffers, Split, WindowSource};
 pub use train::{EpochReport, TrainConfig, TrainReport, batch_loss, encoder_grads, train};

@@ -47,6 +47,13 @@ pub trait WindowSource {
     fn manifest(&self) -> Option<pia_dataset::WindowManifest> {
         None
     }
+    /// Window `w`'s stream and its place in it: `(run, position)`, positions one
+    /// frame apart in time order within a run (a gap may make two frames more than
+    /// one period apart, never less). `None` when the source does not know its
+    /// windows' runs: an evaluation then calibrates without adapting.
+    fn stream_position(&self, _w: usize) -> Option<(u32, u64)> {
+        None
+    }
 }
 
 /// The dataset's window set is a source: maps and normalised scalars from
@@ -62,6 +69,11 @@ impl WindowSource for pia_dataset::WindowSet {
 
     fn manifest(&self) -> Option<pia_dataset::WindowManifest> {
         Some(pia_dataset::WindowSet::manifest(self))
+    }
+
+    fn stream_position(&self, w: usize) -> Option<(u32, u64)> {
+        let window = self.windows().get(w)?;
+        Some((window.run, u64::from(window.first_frame) + self.config().past as u64 - 1))
     }
 
     fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), TrainError> {
