@@ -197,12 +197,9 @@ pub fn evaluate_cmd(
         )?;
     }
     for (name, c) in &ev.calibration {
-        outln!(
-            "{name:<12} 90 % region covers {:.1}% at 0.1 s, {:.1}% at 1 s; NLL@1s {:.2}",
-            c.coverage_90[0] * 100.0,
-            c.coverage_90[9] * 100.0,
-            c.nll[9]
-        )?;
+        let (a, b, nll) = (c.coverage_90[0] * 100.0, c.coverage_90[9] * 100.0, c.nll[9]);
+        let own = c.fixed_coverage_90.get(9).map_or(String::new(), |f| format!(" (not adapted: {:.1}% at 1 s)", f * 100.0));
+        outln!("{name:<12} 90 % region covers {a:.1}% at 0.1 s, {b:.1}% at 1 s; NLL@1s {nll:.2}{own}")?;
     }
     outln!(
         "{}, {} and {}",
@@ -225,6 +222,7 @@ fn plot_reliability(ev: &Evaluation, path: &Path, data: &Path) -> Result<()> {
             levels: c.levels.clone(),
             coverage: c.coverage.clone(),
             coverage_90: c.coverage_90.clone(),
+            fixed_coverage_90: c.fixed_coverage_90.clone(),
         })
         .collect();
     pia_viz::plot_reliability(&series, pia_window::DT_S, &title, path)?;

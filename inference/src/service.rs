@@ -53,6 +53,9 @@ pub struct ServiceConfig {
     /// The largest step a robot's `/clock` may take at once [s] (three readings in a row
     /// from a new time are taken: a lab that restarted).
     pub max_clock_step_s: f64,
+    /// The learning rate of each robot's online calibration of its covariances
+    /// (`pia_model::AdaptiveScale`; 0: the model's own calibration, never adapted).
+    pub covariance_adaptation_rate: f64,
 }
 
 impl Default for ServiceConfig {
@@ -63,6 +66,7 @@ impl Default for ServiceConfig {
             max_robots: 1024,
             future_tolerance_s: 0.5,
             max_clock_step_s: 2.0,
+            covariance_adaptation_rate: pia_model::ADAPTATION_RATE,
         }
     }
 }
@@ -228,12 +232,13 @@ impl Service {
         }
         let cells = window.map_cells;
         let model_id = artifact.meta.model_id.clone();
+        let rate = cfg.covariance_adaptation_rate;
         Ok(Self {
             cfg,
             bits: vec![0; window.map_bytes()],
             window,
             model_id,
-            stream: StreamingPredictor::new(artifact.predictor, cells),
+            stream: StreamingPredictor::new(artifact.predictor, cells).with_adaptation_rate(rate),
             robots: BTreeMap::new(),
             counters: ServiceCounters::default(),
             encode_ms: BTreeMap::new(),
@@ -294,7 +299,7 @@ impl Service {
         if state.run.as_deref() != Some(run) {
             if state.run.is_some() || state.env_newest.is_some() {
                 *state = RobotState::default();
-                self.stream.forget(robot);
+                self.stream.reset(robot);
                 self.encode_ms.remove(robot);
                 self.counters.runs_restarted += 1;
             }
@@ -739,7 +744,7 @@ impl Service {
             ))));
         }
         const QUERY: &str = "\u{0}query";
-        self.stream.forget(QUERY);
+        self.stream.reset(QUERY);
         let start = self.clock.now();
         let mut result = Ok(());
         for (k, f) in frames.iter().enumerate() {
@@ -750,7 +755,7 @@ impl Service {
             }
         }
         let out = result.and_then(|()| self.stream.predict(&[QUERY]));
-        self.stream.forget(QUERY);
+        self.stream.reset(QUERY);
         let preds = out?;
         let (_, _, p) = preds.into_iter().next().ok_or_else(|| InferenceError::Window("no prediction for the window".into()))?;
         let ms = self.clock.now().saturating_duration_since(start).as_secs_f64() * 1e3;
@@ -773,7 +778,7 @@ impl Service {
             .collect();
         for r in &quiet {
             self.robots.remove(r);
-            self.stream.forget(r);
+            self.stream.reset(r);
             self.encode_ms.remove(r);
         }
         self.counters.forgotten += quiet.len() as u64;

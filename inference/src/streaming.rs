@@ -4,7 +4,7 @@ use std::collections::{BTreeMap, VecDeque};
 use std::sync::Arc;
 
 use burn::tensor::Tensor;
-use pia_model::{CnnLstmPredictor, PAST, Prediction, ResidualBase, SCALARS, WindowBatch};
+use pia_model::{AdaptiveScale, CnnLstmPredictor, PAST, Prediction, ResidualBase, SCALARS, WindowBatch};
 use thiserror::Error;
 
 /// A frame that cannot be used (counted, the robot's window is kept).
@@ -107,13 +107,17 @@ pub struct StreamStats {
     pub forgotten: u64,
 }
 
-/// Per-robot streaming windows over one CNN-LSTM.
+/// Per-robot streaming windows over one CNN-LSTM, each robot's covariances
+/// calibrated online from its own truths ([`AdaptiveScale`]: every frame's human
+/// force is the truth of the predictions made one to ten frames before it).
 #[derive(Debug)]
 pub struct StreamingPredictor {
     predictor: CnnLstmPredictor,
     cells: usize,
     feature_dim: usize,
     robots: BTreeMap<String, VecDeque<Frame>>,
+    adaptation: BTreeMap<String, AdaptiveScale>,
+    adaptation_rate: f64,
     stats: StreamStats,
 }
 
@@ -122,7 +126,29 @@ impl StreamingPredictor {
     pub fn new(predictor: CnnLstmPredictor, cells: usize) -> Self {
         let probe = Tensor::<4>::zeros([1, 1, cells, cells], predictor.device());
         let [_, feature_dim] = predictor.model().encode_frames(probe).dims();
-        Self { predictor, cells, feature_dim, robots: BTreeMap::new(), stats: StreamStats::default() }
+        Self {
+            predictor,
+            cells,
+            feature_dim,
+            robots: BTreeMap::new(),
+            adaptation: BTreeMap::new(),
+            adaptation_rate: pia_model::ADAPTATION_RATE,
+            stats: StreamStats::default(),
+        }
+    }
+
+    /// The same predictor with each robot's covariances adapted at `rate` (0: the
+    /// model's own calibration, never adapted; [`pia_model::ADAPTATION_RATE`] by default).
+    pub fn with_adaptation_rate(mut self, rate: f64) -> Self {
+        self.adaptation_rate = rate;
+        self.adaptation.clear();
+        self
+    }
+
+    /// The factor each horizon step's covariance of `robot` is multiplied by now
+    /// (`None` for a robot without frames).
+    pub fn covariance_scale(&self, robot: &str) -> Option<[f64; pia_model::HORIZON]> {
+        self.adaptation.get(robot).map(AdaptiveScale::scale)
     }
 
     /// What happened so far.
@@ -197,7 +223,11 @@ impl StreamingPredictor {
         if w.len() == PAST {
             w.pop_front();
         }
-        w.push_back(Frame { stamp_ns, features, scalars_norm, force: pia_window::pair_of(&scalars, pia_window::HUMAN_FORCE) });
+        let force = pia_window::pair_of(&scalars, pia_window::HUMAN_FORCE);
+        w.push_back(Frame { stamp_ns, features, scalars_norm, force });
+        let rate = self.adaptation_rate;
+        let dt = (pia_window::DT_S * 1e9) as u64;
+        self.adaptation.entry(robot.to_string()).or_insert_with(|| AdaptiveScale::new(rate, dt, 0.9)).observed(stamp_ns, force);
         self.stats.frames += 1;
         Ok(())
     }
@@ -231,12 +261,29 @@ impl StreamingPredictor {
         let view = WindowBatch { batch: b, map_cells: self.cells, maps: &[], scalars: &scalars, past_force: &past_force };
         let preds = self.predictor.decode(values, &view, k)?;
         self.stats.predictions += b as u64;
-        Ok(ready.iter().zip(preds).map(|((r, w), p)| (r.to_string(), w.back().map_or(0, |f| f.stamp_ns), p)).collect())
+        let out: Vec<(String, u64, Prediction)> =
+            ready.iter().zip(preds).map(|((r, w), p)| (r.to_string(), w.back().map_or(0, |f| f.stamp_ns), p)).collect();
+        Ok(out
+            .into_iter()
+            .map(|(r, stamp, mut p)| {
+                if let Some(a) = self.adaptation.get_mut(&r) {
+                    a.predicted(stamp, &mut p, None);
+                }
+                (r, stamp, p)
+            })
+            .collect())
     }
 
-    /// Forgets `robot`'s window (after a gap: windows never span one).
+    /// Forgets `robot`'s window (after a gap: windows never span one); its
+    /// covariance adaptation is kept (the same partner, the same run).
     pub fn forget(&mut self, robot: &str) {
         self.robots.remove(robot);
+    }
+
+    /// Forgets `robot` whole: its window and its covariance adaptation (a new run).
+    pub fn reset(&mut self, robot: &str) {
+        self.robots.remove(robot);
+        self.adaptation.remove(robot);
     }
 
     /// Forgets robots whose newest frame is older than `now_ns − timeout_ns`.
@@ -248,7 +295,7 @@ impl StreamingPredictor {
             .map(|(r, _)| r.clone())
             .collect();
         for r in &quiet {
-            self.robots.remove(r);
+            self.reset(r);
         }
         self.stats.forgotten += quiet.len() as u64;
         quiet

@@ -133,3 +133,60 @@ fn frames_given_as_occupied_cells_predict_as_dense_grids() {
     assert!(e.to_string().contains(&format!("{}", CELLS * CELLS)), "{e}");
     assert!(sparse.ready("a"));
 }
+
+/// A robot whose human pushes far from what the model predicts: its covariances
+/// widen from its own misses, learnt only from truths already seen (a step's scale
+/// moves only once a frame at that step's time has arrived); another robot's stay
+/// the model's; a gap keeps the adaptation, a new run ([`StreamingPredictor::reset`])
+/// starts from the model's again, and a rate of 0 never adapts.
+#[test]
+fn each_robots_covariance_adapts_to_its_own_misses_and_only_from_the_past() {
+    let cov = [[0.5f32, 0.1, 0.4]; HORIZON];
+    let p = predictor().with_fixed_covariance(cov).unwrap();
+    let dt = 100_000_000u64;
+    let run = |sp: &mut StreamingPredictor, robot: &str, push: f32, ticks: std::ops::Range<u64>| {
+        let mut last = None;
+        for k in ticks {
+            let (g, mut s) = frame(0, k as usize);
+            if push != 0.0 {
+                // A push that grows by `push` every frame: each step's truth is
+                // far outside a 0.5 N² region around a forecast from the past.
+                s[pia_window::HUMAN_FORCE.start] = push * k as f32;
+                s[pia_window::HUMAN_FORCE.start + 1] = -push * k as f32;
+            }
+            sp.push_frame(robot, &FrameInput { stamp_ns: (k + 1) * dt, grid: &g, scalars: s }).unwrap();
+            last = sp.predict(&[robot]).unwrap().pop();
+        }
+        last
+    };
+    let mut sp = StreamingPredictor::new(p.clone(), CELLS);
+    // 20 frames: the first prediction, at the model's own covariance.
+    let first = run(&mut sp, "a", 10.0, 0..20).unwrap();
+    assert_eq!(first.2.covariance.unwrap(), cov);
+    // One frame later only step 0's truth has come: only its scale moved.
+    run(&mut sp, "a", 10.0, 20..21);
+    let s = sp.covariance_scale("a").unwrap();
+    assert!(s[0] > 1.0 && s[1..].iter().all(|v| *v == 1.0), "{s:?}");
+    // Ten seconds of misses: every step widened (to its limit), the covariance on
+    // the wire with it.
+    let last = run(&mut sp, "a", 10.0, 21..120).unwrap();
+    let s = sp.covariance_scale("a").unwrap();
+    assert!(s.iter().all(|v| (v.ln() - pia_model::ADAPTATION_LIMIT).abs() < 1e-9), "{s:?}");
+    for (k, c) in last.2.covariance.unwrap().iter().enumerate() {
+        assert!((f64::from(c[0]) / 0.5 - s[k]).abs() / s[k] < 0.2, "step {k}: {c:?} vs scale {}", s[k]);
+    }
+    // Robot b, pushing nothing, on the same service: its own scale.
+    run(&mut sp, "b", 0.0, 0..25);
+    assert!(sp.covariance_scale("b").unwrap()[0] < s[0]);
+    // A gap restarts the window and keeps the adaptation; a new run does not.
+    sp.forget("a");
+    assert_eq!(sp.covariance_scale("a"), Some(s));
+    sp.reset("a");
+    assert_eq!(sp.covariance_scale("a"), None);
+    let fresh = run(&mut sp, "a", 10.0, 200..220).unwrap();
+    assert_eq!(fresh.2.covariance.unwrap(), cov);
+    // A rate of 0: the model's covariance whatever happens.
+    let mut fixed = StreamingPredictor::new(p, CELLS).with_adaptation_rate(0.0);
+    let last = run(&mut fixed, "a", 10.0, 0..60).unwrap();
+    assert_eq!(last.2.covariance.unwrap(), cov);
+}

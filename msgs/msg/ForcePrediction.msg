@@ -19,8 +19,10 @@ string model_id
 float32 inference_time_ms
 # The covariance of the predicted force at each horizon step, N^2 (a Gaussian
 # per step around force_x/force_y: [[xx, xy], [xy, yy]], positive definite,
-# calibrated so that its 90 % region holds 90 % of held-out volunteers' forces);
-# empty when the model gives none. (Added after `inference_time_ms`: a message
+# calibrated so that its 90 % region holds 90 % of held-out volunteers' forces,
+# then per robot online: scaled by what this robot's own recent forces showed,
+# so that its 90 % region holds 90 % of this partner's); empty when the model
+# gives none. (Added after `inference_time_ms`: a message
 # recorded without them reads as empty.)
 float32[] covariance_xx
 float32[] covariance_xy

@@ -80,8 +80,7 @@ pub fn evaluate_adapted(
             fixed[i].add(&preds, &buf.targets);
             for ((pred, &w), truth) in preds.iter_mut().zip(chunk).zip(buf.targets.chunks(HORIZON * 2)) {
                 let Some((run, position)) = src.stream_position(w) else { continue };
-                let (last, stream) =
-                    streams[i].entry(run).or_insert_with(|| (position, AdaptiveScale::new(rate, 1, 0.9)));
+                let (last, stream) = streams[i].entry(run).or_insert_with(|| (position, AdaptiveScale::new(rate, 1, 0.9)));
                 if position < *last {
                     return Err(TrainError::Data(format!("run {run}'s windows are not in time order ({position} after {last})")));
                 }

@@ -337,6 +337,9 @@ pub struct ReliabilitySeries {
     pub coverage: Vec<f64>,
     /// Coverage of the 90 % region at each horizon step (0–1).
     pub coverage_90: Vec<f64>,
+    /// The same before the online calibration (the model's own covariance; drawn
+    /// thin beside it; empty when there is none).
+    pub fixed_coverage_90: Vec<f64>,
 }
 
 /// The reliability figure: observed against nominal coverage (a calibrated
@@ -389,6 +392,14 @@ pub fn plot_reliability(series: &[ReliabilitySeries], dt_s: f64, title: &str, pa
                 .label(s.name.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3)));
             chart.draw_series(values.iter().map(|p| Circle::new(*p, 4, color.filled()))).map_err(&e)?;
+            if pi == 1 && !s.fixed_coverage_90.is_empty() {
+                let fixed = s.fixed_coverage_90.iter().enumerate().map(|(k, v)| ((k + 1) as f64 * dt_s, v.clamp(0.5, 1.0)));
+                chart
+                    .draw_series(LineSeries::new(fixed, color.mix(0.6).stroke_width(1)))
+                    .map_err(&e)?
+                    .label(format!("{}, not adapted", s.name))
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.mix(0.6).stroke_width(1)));
+            }
         }
         chart
             .configure_series_labels()
