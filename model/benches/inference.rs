@@ -2,7 +2,8 @@
 //! batch 1 and 32, a serving tick (one new frame's convolutions plus the LSTM over 20
 //! cached feature vectors) and the LSTM with its head alone; `predictor_*` is the
 //! path `CnnLstmPredictor` takes (`CpuCnnLstm`), `full_window` and
-//! `serving_tick_one_new_frame` Burn's own `flex` forward, for comparison.
+//! `serving_tick_one_new_frame` Burn's own `flex` forward, for comparison;
+//! `adaptive_scale_tick` a robot's online calibration per tick.
 
 #![allow(clippy::unwrap_used, missing_docs)]
 
@@ -10,7 +11,10 @@ use std::hint::black_box;
 
 use burn::tensor::{Device, Tensor, TensorData};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use pia_model::{CnnLstmConfig, CnnLstmPredictor, Normalisation, PAST, Predictor, SCALARS, WindowBatch};
+use pia_model::{
+    ADAPTATION_RATE, AdaptiveScale, CnnLstmConfig, CnnLstmPredictor, HORIZON, Normalisation, PAST, Prediction, Predictor,
+    SCALARS, WindowBatch,
+};
 
 fn bench(c: &mut Criterion) {
     let device = Device::flex();
@@ -93,6 +97,21 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    // A robot's online calibration per tick: the new frame's force resolves up to ten
+    // waiting predictions' steps, and the new prediction's covariance is scaled.
+    g.throughput(Throughput::Elements(1));
+    g.bench_function("adaptive_scale_tick", |b| {
+        let mut a = AdaptiveScale::new(ADAPTATION_RATE, 100, 0.9);
+        let p = Prediction { force: [[1.0, -1.0]; HORIZON], velocity: None, covariance: Some([[2.0, 0.3, 1.0]; HORIZON]) };
+        let mut t = 0u64;
+        b.iter(|| {
+            t += 100;
+            a.observed(t, [((t / 100) % 7) as f32 - 3.0, 0.5]);
+            let mut q = p.clone();
+            a.predicted(t, &mut q, None);
+            black_box(q)
+        })
+    });
     g.finish();
 }
 
