@@ -117,6 +117,9 @@ pub struct ServeArgs {
     /// Forget a robot after this many seconds without input (a lock-step robot: after 60 s at least).
     #[arg(long, default_value_t = 5.0)]
     pub quiet_timeout_s: f64,
+    /// How fast each robot's covariances follow its own misses (online calibration per run; 0: the model's own, never adapted).
+    #[arg(long, default_value_t = pia_model::ADAPTATION_RATE)]
+    pub adaptation_rate: f64,
     /// Topic names as TOML (`scan = "/scan_raw"`, ...); keys follow them.
     #[arg(long, value_name = "FILE")]
     pub topics: Option<PathBuf>,
@@ -131,22 +134,21 @@ pub struct ServeArgs {
 }
 
 /// Loads the model and the window config saved beside it.
-pub fn load_service(model: &Path, device: &str, quiet_timeout_s: f64) -> Result<pia_inference::Service> {
-    if !(quiet_timeout_s.is_finite() && quiet_timeout_s > 0.0) {
-        anyhow::bail!("--quiet-timeout-s must be positive");
-    }
+pub fn load_service(model: &Path, device: &str, quiet_timeout_s: f64, rate: f64) -> Result<pia_inference::Service> {
+    anyhow::ensure!(quiet_timeout_s.is_finite() && quiet_timeout_s > 0.0, "--quiet-timeout-s must be positive");
+    anyhow::ensure!(rate.is_finite() && rate >= 0.0, "--adaptation-rate must be a number ≥ 0, not {rate}");
     let device = crate::learn::device(device)?;
     let bundle = pia_inference::Bundle::load(model, &device)?;
     if bundle.manifest.is_none() {
         tracing::warn!("{} has no {}: frames use the default window config", model.display(), pia_dataset::DATASET_MANIFEST_FILE);
     }
-    let cfg = pia_inference::ServiceConfig { quiet_timeout_s, ..Default::default() };
+    let cfg = pia_inference::ServiceConfig { quiet_timeout_s, covariance_adaptation_rate: rate, ..Default::default() };
     Ok(pia_inference::Service::new(bundle.artifact, bundle.window, cfg)?)
 }
 
 /// Runs `pia serve`.
 pub fn serve(a: &ServeArgs) -> Result<()> {
-    let service = load_service(&a.model, &a.device, a.quiet_timeout_s)?;
+    let service = load_service(&a.model, &a.device, a.quiet_timeout_s, a.adaptation_rate)?;
     let opts = ServeOptions {
         robots: a.robots.clone(),
         topics: load_topics(a.topics.as_deref())?,
@@ -414,7 +416,7 @@ pub fn bench_live(a: &BenchLiveArgs) -> Result<()> {
     for (i, &n) in a.robots.iter().enumerate() {
         anyhow::ensure!(n > 0, "--robots: a case needs at least one robot");
         let service = match &a.model {
-            Some(m) => load_service(m, "cpu", 5.0)?,
+            Some(m) => load_service(m, "cpu", 5.0, pia_model::ADAPTATION_RATE)?,
             None => pia_inference::Service::untrained("untrained")?,
         };
         let opts = pia_live::LatencyOptions { robots: n, seconds: a.seconds, port: a.port + i as u16, stagger: !a.synchronised };

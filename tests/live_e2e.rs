@@ -546,3 +546,15 @@ fn invented_predictor_tokens_are_bounded() {
     assert_eq!(live["controllers_max"], 1, "{r:#}");
     assert!(live["ticks"].as_u64().unwrap() >= 30, "{r:#}");
 }
+
+/// A rate of online calibration that is not a number ≥ 0 is refused before anything
+/// starts, with the flag named.
+#[test]
+fn a_bad_adaptation_rate_is_refused() {
+    for bad in ["-0.1", "NaN", "inf"] {
+        let flag = format!("--adaptation-rate={bad}");
+        let o = Command::new(PIA).args(["serve", "--model", "no-such-model", &flag]).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains("--adaptation-rate"), "{bad}: {err}");
+    }
+}
