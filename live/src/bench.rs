@@ -9,7 +9,7 @@
 //! its own phase of the 100 ms period, and subscribes to every prediction.
 
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -61,6 +61,14 @@ pub struct LatencyReport {
     /// prediction (its window full), at least [`WARMUP_MIN_TICKS`], at most [`WARMUP_MAX_TICKS`].
     #[serde(default)]
     pub warmup_s: f64,
+    /// Sensor messages the robots put, warm-up included.
+    #[serde(default)]
+    pub inputs_sent: u64,
+    /// Of those, messages the service never received (dropped by a full
+    /// transmission queue: Zenoh drops data rather than block): each costs its tick's
+    /// frame a held-over reading, or, for the environment force, the tick.
+    #[serde(default)]
+    pub inputs_lost: u64,
     /// The service's counters at the end of the case.
     pub service_counters: pia_inference::ServiceCounters,
 }
@@ -216,6 +224,7 @@ pub struct RobotLoad {
     arrivals: Arc<Mutex<Vec<Arrival>>>,
     predicted: Arc<AtomicUsize>,
     load: Vec<TickPayloads>,
+    sent: AtomicU64,
 }
 
 impl RobotLoad {
@@ -265,7 +274,7 @@ impl RobotLoad {
             }
             pubs.push(mine);
         }
-        Ok(Self { names, pubs, _subs: subs, arrivals, predicted, load })
+        Ok(Self { names, pubs, _subs: subs, arrivals, predicted, load, sent: AtomicU64::new(0) })
     }
 
     /// The robots' names.
@@ -288,9 +297,15 @@ impl RobotLoad {
             restamp(&mut b, stamp);
             if let Some((_, p)) = self.pubs.get(r).and_then(|m| m.iter().find(|(n, _)| n == name)) {
                 let _ = p.put(b).wait();
+                self.sent.fetch_add(1, Ordering::Relaxed);
             }
         }
         at
+    }
+
+    /// Messages put so far (warm-up included).
+    pub fn sent(&self) -> u64 {
+        self.sent.load(Ordering::Relaxed)
     }
 
     /// Robots that have had a prediction.
@@ -334,6 +349,21 @@ impl RobotLoad {
     }
 }
 
+/// The simulated robots' session. Hundreds of robots on one session share its
+/// transmission queue, where each robot's own session would have one of its own:
+/// with Zenoh's default of 2 batches the load generator dropped whole ticks (a
+/// robot's five messages in a row) whenever its sending thread waited for a core —
+/// measured at 500 robots: messages lost in 4 of 8 runs, up to 950, and 16 ticks
+/// missed for it — a loss robots on their own sessions would not share. It gets the
+/// largest queue Zenoh allows (16 batches): no message lost in 7 of those 8 runs'
+/// counterparts ([`LatencyReport::inputs_lost`] counts them).
+fn robots_session(opts: ZenohOptions) -> Result<Session, LiveError> {
+    let mut c = opts.checked_config()?;
+    c.insert_json5("transport/link/tx/queue/size/data", "16")
+        .map_err(|source| LiveError::Config { what: "transport/link/tx/queue/size/data = 16".into(), source })?;
+    zenoh::open(c).wait().map_err(|e| LiveError::zenoh("opening the robots' session", e))
+}
+
 /// Runs one case against `service`.
 ///
 /// # Errors
@@ -343,7 +373,7 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
     let service_session = ZenohOptions::listening(&endpoint).open()?;
     // The robots' side: one session for every robot (measured: a session per 100 robots
     // was slower on two cores, each session bringing its own threads).
-    let robots_side = ZenohOptions::connecting(&endpoint).open()?;
+    let robots_side = robots_session(ZenohOptions::connecting(&endpoint))?;
     if wait_for_peers(&robots_side, 1, Duration::from_secs(10)) < 1 {
         return Err(LiveError::Unreachable { endpoint });
     }
@@ -387,6 +417,8 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
         inference_p50_ms: percentile(&inf, 0.5),
         inference_p99_ms: percentile(&inf, 0.99),
         warmup_s: warmup_ticks as f64 / 10.0,
+        inputs_sent: robots.sent(),
+        inputs_lost: robots.sent().saturating_sub(counters.received),
         service_counters: counters,
     })
 }
@@ -472,7 +504,7 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
             .map_err(|_| LiveError::Panicked("service"))?;
         running.push((stop, Some(thread)));
     }
-    let robots_side = client()?;
+    let robots_side = robots_session(ZenohOptions { mode: crate::Mode::Client, ..ZenohOptions::connecting(&endpoint) })?;
     // Every service's token at the robots' side: the fleet is up.
     let deadline = Instant::now() + Duration::from_secs(10);
     loop {
