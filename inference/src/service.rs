@@ -368,7 +368,7 @@ impl Service {
         match victim {
             Some(v) => {
                 self.robots.remove(&v);
-                self.stream.forget(&v);
+                self.stream.reset(&v);
                 self.encode_ms.remove(&v);
                 self.counters.evicted += 1;
                 Ok(())
