@@ -236,6 +236,9 @@ pub enum ServiceError {
     /// The window config's lengths or period are not the model's (the contract's).
     #[error("{0}")]
     WindowMismatch(String),
+    /// A setting of [`ServiceConfig`](crate::ServiceConfig) out of its range.
+    #[error("the service's settings: {0}")]
+    Settings(String),
     /// The model failed.
     #[error(transparent)]
     Model(#[from] InferenceError),

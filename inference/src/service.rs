@@ -211,9 +211,15 @@ impl Service {
     /// dataset's config, saved beside the model as `dataset_manifest.json`) says.
     ///
     /// # Errors
-    /// [`ServiceError::GridMismatch`] when the model was trained on other grids.
+    /// [`ServiceError::GridMismatch`] when the model was trained on other grids;
+    /// [`ServiceError::Settings`] for a `covariance_adaptation_rate` that is not a
+    /// number ≥ 0.
     pub fn new(artifact: Artifact, window: WindowConfig, cfg: ServiceConfig) -> Result<Self, ServiceError> {
         window.validate().map_err(ServiceError::Config)?;
+        let rate = cfg.covariance_adaptation_rate;
+        if !(rate.is_finite() && rate >= 0.0) {
+            return Err(ServiceError::Settings(format!("covariance_adaptation_rate must be a number ≥ 0, not {rate}")));
+        }
         if artifact.meta.map_cells != window.map_cells {
             return Err(ServiceError::GridMismatch { model: artifact.meta.map_cells, config: window.map_cells });
         }
@@ -232,7 +238,6 @@ impl Service {
         }
         let cells = window.map_cells;
         let model_id = artifact.meta.model_id.clone();
-        let rate = cfg.covariance_adaptation_rate;
         Ok(Self {
             cfg,
             bits: vec![0; window.map_bytes()],

@@ -167,6 +167,13 @@ fn bad_payloads_are_counted_and_refused_without_touching_the_window() {
         let e = Service::new(artifact, window, ServiceConfig::default()).unwrap_err();
         assert!(e.to_string().contains("the model reads 20 past frames and predicts 10"), "{e}");
     }
+    // And a rate of online calibration that is not a number ≥ 0.
+    for rate in [-0.1, f64::NAN, f64::INFINITY] {
+        let artifact = Artifact::untrained(CnnLstmConfig::new(), "t", 1, &device);
+        let cfg = ServiceConfig { covariance_adaptation_rate: rate, ..ServiceConfig::default() };
+        let e = Service::new(artifact, WindowConfig::default(), cfg).unwrap_err();
+        assert!(e.to_string().contains("covariance_adaptation_rate"), "{rate}: {e}");
+    }
 }
 
 #[test]
