@@ -225,9 +225,14 @@ impl StreamingPredictor {
         }
         let force = pia_window::pair_of(&scalars, pia_window::HUMAN_FORCE);
         w.push_back(Frame { stamp_ns, features, scalars_norm, force });
-        let rate = self.adaptation_rate;
-        let dt = (pia_window::DT_S * 1e9) as u64;
-        self.adaptation.entry(robot.to_string()).or_insert_with(|| AdaptiveScale::new(rate, dt, 0.9)).observed(stamp_ns, force);
+        // A robot's adaptation is made with its first frame (the name is copied once, not every frame).
+        if !self.adaptation.contains_key(robot) {
+            let a = AdaptiveScale::new(self.adaptation_rate, (pia_window::DT_S * 1e9) as u64, 0.9);
+            self.adaptation.insert(robot.to_string(), a);
+        }
+        if let Some(a) = self.adaptation.get_mut(robot) {
+            a.observed(stamp_ns, force);
+        }
         self.stats.frames += 1;
         Ok(())
     }
@@ -261,15 +266,16 @@ impl StreamingPredictor {
         let view = WindowBatch { batch: b, map_cells: self.cells, maps: &[], scalars: &scalars, past_force: &past_force };
         let preds = self.predictor.decode(values, &view, k)?;
         self.stats.predictions += b as u64;
-        let out: Vec<(String, u64, Prediction)> =
-            ready.iter().zip(preds).map(|((r, w), p)| (r.to_string(), w.back().map_or(0, |f| f.stamp_ns), p)).collect();
-        Ok(out
-            .into_iter()
-            .map(|(r, stamp, mut p)| {
-                if let Some(a) = self.adaptation.get_mut(&r) {
+        let adaptation = &mut self.adaptation;
+        Ok(ready
+            .iter()
+            .zip(preds)
+            .map(|((r, w), mut p)| {
+                let stamp = w.back().map_or(0, |f| f.stamp_ns);
+                if let Some(a) = adaptation.get_mut(*r) {
                     a.predicted(stamp, &mut p, None);
                 }
-                (r, stamp, p)
+                (r.to_string(), stamp, p)
             })
             .collect())
     }

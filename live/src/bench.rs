@@ -405,7 +405,7 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
     }
     lat.sort_by(f64::total_cmp);
     inf.sort_by(f64::total_cmp);
-    let ticks = published.len() as u64;
+    let (ticks, sent) = (published.len() as u64, robots.sent());
     Ok(LatencyReport {
         options: opts.clone(),
         ticks,
@@ -417,8 +417,8 @@ pub fn latency(service: Service, load: &[TickPayloads], opts: &LatencyOptions) -
         inference_p50_ms: percentile(&inf, 0.5),
         inference_p99_ms: percentile(&inf, 0.99),
         warmup_s: warmup_ticks as f64 / 10.0,
-        inputs_sent: robots.sent(),
-        inputs_lost: robots.sent().saturating_sub(counters.received),
+        inputs_sent: sent,
+        inputs_lost: sent.saturating_sub(counters.received),
         service_counters: counters,
     })
 }

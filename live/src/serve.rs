@@ -379,6 +379,11 @@ fn pass<T>(rx: &mpsc::Receiver<T>, first: Option<T>, budget: Duration) -> impl I
 /// How long the service loop may stall before its token is given up.
 pub const STALL_LIMIT: Duration = Duration::from_millis(500);
 
+/// Whether a loop that last beat at `last_ms` is past [`STALL_LIMIT`] at `now_ms`.
+fn overdue(now_ms: u64, last_ms: u64) -> bool {
+    now_ms > last_ms + STALL_LIMIT.as_millis() as u64
+}
+
 /// Holds the service's token: gives it up when the loop stops beating for
 /// [`STALL_LIMIT`] (a hung service's robots go to the others; its Zenoh threads alone
 /// would keep the token alive) or when the session loses every link it had (the
@@ -434,8 +439,7 @@ impl Watchdog {
             .spawn(move || {
                 while !st.done.load(Ordering::Relaxed) {
                     std::thread::sleep(Duration::from_millis(50));
-                    let overdue = start.elapsed().as_millis() as u64
-                        > st.last_beat_ms.load(Ordering::Relaxed) + STALL_LIMIT.as_millis() as u64;
+                    let overdue = overdue(start.elapsed().as_millis() as u64, st.last_beat_ms.load(Ordering::Relaxed));
                     let links = links(&session);
                     had_link |= links > 0;
                     let cut_off = had_link && links == 0;
@@ -472,7 +476,7 @@ impl Watchdog {
     fn beat(&self) -> Option<bool> {
         let now = self.now_ms();
         let before = self.shared.last_beat_ms.swap(now, Ordering::SeqCst);
-        if now > before + STALL_LIMIT.as_millis() as u64 {
+        if overdue(now, before) {
             self.shared.give_up("the service loop was paused");
         }
         let epoch = self.shared.epoch.load(Ordering::SeqCst);
@@ -487,7 +491,7 @@ impl Watchdog {
     /// robots may be the others' now).
     fn gave_up(&self) -> bool {
         self.shared.epoch.load(Ordering::SeqCst) != self.seen.load(Ordering::SeqCst)
-            || self.now_ms() > self.shared.last_beat_ms.load(Ordering::SeqCst) + STALL_LIMIT.as_millis() as u64
+            || overdue(self.now_ms(), self.shared.last_beat_ms.load(Ordering::SeqCst))
             || !self.shared.token.lock().map(|t| t.is_some()).unwrap_or(false)
     }
 }
