@@ -70,6 +70,9 @@ pub enum Command {
         /// Simulation config as TOML: [episode] (force model, sensors, pair) and [trait_ranges].
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
+        /// Run the paper's controller exactly: [partnership] and controller.approach_governor off.
+        #[arg(long)]
+        paper_strict: bool,
     },
     /// Summarise a run file: topics, counts, rates, duration, metadata, outcome.
     Inspect {
@@ -216,6 +219,9 @@ pub enum Command {
         /// A TOML file to validate and print with every default filled in.
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
+        /// The paper's controller exactly: [partnership] and controller.approach_governor off.
+        #[arg(long)]
+        paper_strict: bool,
     },
     /// A secure wire for the live processes (see docs/security.md).
     Secure {
@@ -325,7 +331,11 @@ pub fn run(cli: Cli) -> Result<()> {
             outln!("{text}")?;
             Ok(())
         }
-        Command::Simulate { scenario, volunteers, runs, seed, condition, out, jobs, config } => {
+        Command::Simulate { scenario, volunteers, runs, seed, condition, out, jobs, config, paper_strict } => {
+            let mut config = crate::simulate::SimConfig::load(config.as_deref())?;
+            if paper_strict {
+                config.episode.params.make_paper_strict();
+            }
             let job = crate::simulate::SimulateJob {
                 scenario: pia_sim::Scenario::load(&scenario)?,
                 volunteers,
@@ -334,26 +344,11 @@ pub fn run(cli: Cli) -> Result<()> {
                 condition: condition.parse()?,
                 out: out.clone(),
                 jobs: jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
-                config: crate::simulate::SimConfig::load(config.as_deref())?,
+                config,
             };
             let started = std::time::Instant::now();
             let m = crate::simulate::simulate(&job)?;
-            let wall = started.elapsed().as_secs_f64();
-            let goals = m.runs.iter().filter(|r| r.outcome == "goal").count();
-            let sim_s: f64 = m.runs.iter().map(|r| r.duration_s).sum();
-            outln!(
-                "{} runs of {} ({} reached the goal) in {:.1} s wall ({:.0}× real time): {}",
-                m.runs.len(),
-                m.scenario,
-                goals,
-                wall,
-                sim_s / wall.max(1e-9),
-                out.join("manifest.json").display()
-            )?;
-            if let Some(h) = &m.human {
-                outln!("the simulated volunteers, over the cohort:")?;
-                out!("{}", h.render())?;
-            }
+            out!("{}", m.report(started.elapsed().as_secs_f64(), &out.join("manifest.json")))?;
             Ok(())
         }
         Command::Inspect { run, json } => {
@@ -488,9 +483,12 @@ pub fn run(cli: Cli) -> Result<()> {
             )?;
             Ok(())
         }
-        Command::Params { config } => {
-            let params = load_params(config.as_ref())?;
-            out!("{}", params.to_toml_string()?)?;
+        Command::Params { config, paper_strict } => {
+            let mut params = load_params(config.as_ref())?;
+            if paper_strict {
+                params.make_paper_strict();
+            }
+            out!("{}", params.to_annotated_toml()?)?;
             Ok(())
         }
     }

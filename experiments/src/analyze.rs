@@ -167,6 +167,7 @@ pub fn measure_recording_as(path: &Path, lab_outcome: Option<&str>) -> Result<Re
         trajectory,
         force_series: forces,
         plausibility: Default::default(),
+        partnership: None,
     };
     Ok(RecordingMeasures { result, seed, notes })
 }

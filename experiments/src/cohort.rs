@@ -11,8 +11,8 @@ use std::time::Instant;
 use pia_dataset::{EpisodeRecorder, RunMetadata};
 use pia_msgs::Topics;
 use pia_sim::{
-    ConditionName, EpisodeOptions, EpisodeResult, PlausibilitySummary, RunCondition, RunId, RunPlausibility, Scenario, SimError,
-    TraitRanges, Volunteer, cohort, run_episode,
+    ConditionName, EpisodeOptions, EpisodeResult, PartnershipSummary, PlausibilitySummary, RunCondition, RunId, RunPartnership,
+    RunPlausibility, Scenario, SimError, TraitRanges, Volunteer, cohort, run_episode,
 };
 use serde::{Deserialize, Serialize};
 
@@ -65,6 +65,30 @@ pub struct SimulateJob {
     pub jobs: usize,
     /// Configuration.
     pub config: SimConfig,
+}
+
+impl Manifest {
+    /// What `pia simulate` prints when the cohort is recorded in `wall_s` seconds of
+    /// wall time: runs, goals, the real-time factor, where the manifest is, and the
+    /// cohort's human and partnership measures.
+    pub fn report(&self, wall_s: f64, manifest: &Path) -> String {
+        let goals = self.runs.iter().filter(|r| r.outcome == "goal").count();
+        let sim_s: f64 = self.runs.iter().map(|r| r.duration_s).sum();
+        let mut s = format!(
+            "{} runs of {} ({goals} reached the goal) in {wall_s:.1} s wall ({:.0}× real time): {}\n",
+            self.runs.len(),
+            self.scenario,
+            sim_s / wall_s.max(1e-9),
+            manifest.display()
+        );
+        if let Some(h) = &self.human {
+            s.push_str(&format!("the simulated volunteers, over the cohort:\n{}", h.render()));
+        }
+        if let Some(p) = &self.partnership {
+            s.push_str(&format!("the partnership, mean over the runs:\n{}", p.render()));
+        }
+        s
+    }
 }
 
 /// One run in `manifest.json` (the contract's keys, then extras).
@@ -132,12 +156,16 @@ pub struct Manifest {
     /// The simulated volunteers' motion and force over the cohort (pooled).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub human: Option<PlausibilitySummary>,
+    /// The pair's partnership over the cohort (each run weighted equally): role changes,
+    /// time in each role, opposition, the commanded speed's steadiness.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub partnership: Option<PartnershipSummary>,
 }
 
 pub use pia_sim::run_seed;
 
 /// A recorded run's manifest row and its human's plausibility measures.
-type RunRow = (ManifestRun, RunPlausibility);
+type RunRow = (ManifestRun, RunPlausibility, Option<RunPartnership>);
 
 /// Why a cohort could not be simulated or recorded.
 #[derive(Debug, thiserror::Error)]
@@ -287,8 +315,8 @@ pub fn simulate(job: &SimulateJob, on_run: &(dyn Fn(&ManifestRun) + Sync)) -> Re
                     let v = &vols[vi];
                     let seed = run_seed(v.seed, run, &job.scenario.name);
                     let r = record_run(&job.scenario, v, cond, run, seed, &job.config.episode, &job.out)
-                        .map(|(row, res)| (row, res.plausibility));
-                    if let Ok((row, _)) = &r {
+                        .map(|(row, res)| (row, res.plausibility, res.partnership));
+                    if let Ok((row, _, _)) = &r {
                         on_run(row);
                     }
                     if let Ok(mut g) = results.lock() {
@@ -305,12 +333,14 @@ pub fn simulate(job: &SimulateJob, on_run: &(dyn Fn(&ManifestRun) + Sync)) -> Re
     let mut runs = Vec::with_capacity(tasks.len());
     let mut failures = Vec::new();
     let mut human = RunPlausibility::default();
+    let mut partnership = Vec::new();
     let results = results.into_inner().map_err(|_| CohortError::Job("a worker thread panicked".into()))?;
     for (i, r) in results.into_iter().enumerate() {
         match r {
-            Some(Ok((row, p))) => {
+            Some(Ok((row, p, q))) => {
                 runs.push(row);
                 human.merge(&p);
+                partnership.extend(q);
             }
             Some(Err(e)) => failures.push(format!("volunteer {} run {}: {}", vols[tasks[i].0].id, tasks[i].1, chain(&e))),
             None => failures.push(format!("volunteer {} run {}: not run", vols[tasks[i].0].id, tasks[i].1)),
@@ -325,6 +355,7 @@ pub fn simulate(job: &SimulateJob, on_run: &(dyn Fn(&ManifestRun) + Sync)) -> Re
         runs_per_volunteer: job.runs,
         pia_version: env!("CARGO_PKG_VERSION").to_string(),
         human: (human.summary().runs > 0).then(|| human.summary()),
+        partnership: (!partnership.is_empty()).then(|| PartnershipSummary::of(&partnership)),
     };
     type Serialised = Result<String, Box<dyn std::error::Error + Send + Sync>>;
     let texts: [(&str, Serialised); 3] = [

@@ -6,9 +6,13 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use pia_dataset::{ReadError, RunReader};
+use pia_forcemodel::Role;
 use pia_forcemodel::Vec2;
 use pia_msgs::{RunMessage, Topics};
-use pia_sim::{ForceSample, MotionSample, PlausibilitySummary, RunPlausibility, Scenario};
+use pia_sim::{
+    BaseForceSample, ForceSample, MotionSample, PartnershipSummary, PlausibilitySummary, RoleSample, RunPartnership,
+    RunPlausibility, Scenario, SpeedSample,
+};
 use serde::Serialize;
 
 /// One topic's line.
@@ -60,6 +64,12 @@ pub struct Inspection {
     pub human: Option<PlausibilitySummary>,
     /// True if contact with solids was measured (the run names its scenario's map).
     pub human_contact_measured: bool,
+    /// The partnership, if the run has `/cmd_vel` (or odometry): role changes and time
+    /// in each role (from `/pia/diagnostics`, when present), opposition (with the wrist
+    /// force) and the commanded speed's steadiness.
+    pub partnership: Option<PartnershipSummary>,
+    /// Where the speed of the partnership measures came from: `cmd_vel` or `odometry`.
+    pub partnership_speed_from: Option<String>,
 }
 
 /// The body radius the plausibility measures use [m] (the simulated volunteer's disc).
@@ -105,6 +115,9 @@ pub fn inspect(path: &Path) -> Result<Inspection, ReadError> {
         .map(|o| o.outcome);
     let mut truncation = None;
     let (mut motion, mut force) = (Vec::new(), Vec::new());
+    let (mut cmd, mut odom, mut roles, mut base_force) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    // The wrist sensor's yaw on the base, from /tf_static (else aligned with the base).
+    let mut ft_yaw = 0.0f64;
     let mut robot: Option<Vec2> = None;
     let mut map = None;
     for m in reader.messages(&Topics::default()) {
@@ -127,7 +140,26 @@ pub fn inspect(path: &Path) -> Result<Inspection, ReadError> {
                         }
                     }
                     RunMessage::WristFt(w) => {
-                        force.push(ForceSample { t, force: Vec2::new(w.wrench.force.x, w.wrench.force.y) });
+                        let f = Vec2::new(w.wrench.force.x, w.wrench.force.y);
+                        force.push(ForceSample { t, force: f });
+                        base_force
+                            .push(BaseForceSample { t, force: pia_forcemodel::Pose2::new(0.0, 0.0, ft_yaw).vector_to_world(f) });
+                    }
+                    RunMessage::TfStatic(tf) => {
+                        if let Some(tr) = tf.transforms.iter().find(|tr| tr.child_frame_id == pia_sim::frames::WRIST_FT) {
+                            let q = &tr.transform.rotation;
+                            let yaw = (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));
+                            if yaw.is_finite() {
+                                ft_yaw = yaw;
+                            }
+                        }
+                    }
+                    RunMessage::CmdVel(tw) => cmd.push(SpeedSample { t, linear: tw.linear.x }),
+                    RunMessage::Odom(o) => odom.push(SpeedSample { t, linear: o.twist.twist.linear.x }),
+                    RunMessage::Diagnostics(d) => {
+                        if let Some(role) = diagnostics_role(&d.data) {
+                            roles.push(RoleSample { t, role });
+                        }
                     }
                     _ => {}
                 }
@@ -139,6 +171,10 @@ pub fn inspect(path: &Path) -> Result<Inspection, ReadError> {
         }
     }
     let human = (motion.len() >= 3).then(|| RunPlausibility::measure(&motion, &force, map.as_ref(), BODY_RADIUS_M).summary());
+    let (speeds, from) = if cmd.len() >= 2 { (cmd, "cmd_vel") } else { (odom, "odometry") };
+    let partnership =
+        (speeds.len() >= 2).then(|| PartnershipSummary::of(&[RunPartnership::measure(&speeds, &roles, &base_force)]));
+    let partnership_speed_from = partnership.is_some().then(|| from.to_string());
     if let Err(e) = reader.check_complete() {
         truncation = Some(e.to_string());
     }
@@ -159,7 +195,17 @@ pub fn inspect(path: &Path) -> Result<Inspection, ReadError> {
         topics,
         human,
         human_contact_measured: map.is_some(),
+        partnership,
+        partnership_speed_from,
     })
+}
+
+/// The role of a `/pia/diagnostics` message, if it names one (a message that is not
+/// JSON, or names no known role, gives none).
+fn diagnostics_role(data: &str) -> Option<Role> {
+    let v: serde_json::Value = serde_json::from_str(data).ok()?;
+    let name = v.get("role")?.as_str()?;
+    Role::ALL.iter().copied().find(|r| r.as_str() == name)
 }
 
 /// The human-readable form.
@@ -198,6 +244,16 @@ pub fn render(i: &Inspection) -> String {
         }
         None => {
             let _ = writeln!(s, "\nthe human: no /pia/human_pose with /pia/robot_pose in this run");
+        }
+    }
+    match (&i.partnership, &i.partnership_speed_from) {
+        (Some(p), Some(from)) => {
+            let _ =
+                writeln!(s, "\nthe partnership (speed from /{from}, roles from /pia/diagnostics, force from /wrist_right_ft)");
+            s.push_str(&p.render());
+        }
+        _ => {
+            let _ = writeln!(s, "\nthe partnership: no /cmd_vel or odometry in this run");
         }
     }
     s

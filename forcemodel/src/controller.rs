@@ -7,13 +7,13 @@ use serde::{Deserialize, Serialize};
 use crate::environment::{EnvironmentForce, ObstacleForce, attraction_vector, eq3_obstacle_repulsion, eq5_environment_force};
 use crate::error::InputError;
 use crate::geometry::{Pose2, Vec2};
-use crate::human::{
-    ImplicitIntention, Role, WrenchReading, eq10_human_force_at_c, eq11_implicit_intention, saturate_human_force,
-};
+use crate::governor::{approach_limit, partner_in_base, push_partner_body};
+use crate::human::{ImplicitIntention, Role, WrenchReading, eq10_human_force_at_c, saturate_human_force};
 use crate::intention::{ActiveIntention, ButtonPress, Configuration, Effect, Intentions, PressContext, RejectedPress};
 use crate::limits::LIMITS;
 use crate::map::Map;
 use crate::params::{Params, RobotRole};
+use crate::partnership::{BehindSteering, ForceFilter, RoleTracker};
 use crate::perception::{Obstacle, PartnerZone, Perception, PerceptionStats, Scan};
 use crate::planner::{Disk, PlanOutcome, PlanRequest, PlanStatus, Planner};
 use crate::situation::{Pd, TaskForce, eq14_task_force, eq15_normalised_task_force};
@@ -114,6 +114,12 @@ pub struct Diagnostics {
     pub human_force_raw: Vec2,
     /// `f_h,C` saturated (eq. 10) [N].
     pub human_force_c: Vec2,
+    /// The human's force as the model reads it (role, eq. 11, 13–15): `human_force_c`
+    /// through the `[partnership]` filter (equal to it with the paper's parameters) [N].
+    pub human_force_read: Vec2,
+    /// True while the partner walks behind the robot's axle and the lateral force is
+    /// read as a trailer's (`partnership.behind_steering`).
+    pub partner_behind: bool,
     /// `φ_h,C;goal` [deg], when defined.
     pub phi_deg: Option<f64>,
     /// `i_im` (eq. 11).
@@ -152,6 +158,8 @@ pub struct Diagnostics {
     pub cmd_vel: Command,
     /// True if a limit changed the command.
     pub limited: bool,
+    /// The approach governor's speed limit this step [m/s] (`None`: nothing ahead or off).
+    pub approach_limit_mps: Option<f64>,
     /// Set when the step commanded a stop.
     pub stop: Option<StopReason>,
 }
@@ -171,6 +179,11 @@ pub struct Counters {
     pub plans: u64,
     /// Presses rejected.
     pub rejected_buttons: u64,
+    /// Steps whose linear command the approach governor lowered.
+    pub approach_limited: u64,
+    /// Of those, steps where it braked harder than `a_lin_max` (a point appeared in the
+    /// base's path closer than a comfortable stop allows).
+    pub approach_hard_brakes: u64,
 }
 
 /// The PIA controller: owns its state (plan, intentions, PD memory, last command)
@@ -187,6 +200,8 @@ pub struct Controller {
     last_cmd: Option<Command>,
     prev_velocity: Option<Command>,
     adversarial_since: Option<f64>,
+    force_filter: ForceFilter,
+    roles: RoleTracker,
     counters: Counters,
     // scratch
     detected: Vec<Obstacle>,
@@ -194,6 +209,8 @@ pub struct Controller {
     repulsion: Vec<Vec2>,
     virtuals: Vec<Disk>,
     vias: Vec<Vec2>,
+    /// Perceived points (base frame) the approach governor checks this step.
+    solid_points: Vec<Vec2>,
 }
 
 impl Controller {
@@ -211,12 +228,15 @@ impl Controller {
             last_cmd: None,
             prev_velocity: None,
             adversarial_since: None,
+            force_filter: ForceFilter::default(),
+            roles: RoleTracker::default(),
             counters: Counters::default(),
             detected: Vec::new(),
             rep_dirs: Vec::new(),
             repulsion: Vec::new(),
             virtuals: Vec::new(),
             vias: Vec::new(),
+            solid_points: Vec::new(),
         }
     }
 
@@ -290,10 +310,12 @@ impl Controller {
         let d_max = p.environment.d_max_m;
         self.rep_dirs.clear();
         let mut stats = None;
+        self.solid_points.clear();
         match &inputs.obstacles {
             ObstacleInput::None => {}
             ObstacleInput::Points(points) => {
                 for q in points {
+                    self.solid_points.push(inputs.pose.vector_to_body(q - pos));
                     let r = pos - q;
                     let d = r.norm();
                     if d <= d_max {
@@ -328,6 +350,7 @@ impl Controller {
                     }
                     None => self.perception.process(scans, Some(&zone), &mut self.detected),
                 });
+                self.solid_points.extend_from_slice(self.perception.guard_points());
                 for o in &self.detected {
                     let q = inputs.pose.to_world(Vec2::from(o.nearest));
                     let r = pos - q;
@@ -396,8 +419,11 @@ impl Controller {
                 .pose
                 .vector_to_world(eq10_human_force_at_c(&WrenchReading { force_sensor: f, robot_accel: accel }, &p.human)),
         };
-        let f_h = saturate_human_force(human_raw, &p.human);
-        let implicit: ImplicitIntention = eq11_implicit_intention(&f_h, &f_goal, &p.human, p.situation.robot_role, take_control);
+        let f_h_c = saturate_human_force(human_raw, &p.human);
+        let q = &p.partnership;
+        let f_h = self.force_filter.step(f_h_c, q.force_filter_s, dt);
+        let implicit: ImplicitIntention =
+            self.roles.update(&f_h, &f_goal, &p.human, q, p.situation.robot_role, take_control, t, dt);
 
         // Situation awareness (eq. 13–15).
         let s = &p.situation;
@@ -408,10 +434,28 @@ impl Controller {
 
         // The PD (eq. 20) on the robot-frame, f_max-normalised task force.
         let c = &p.controller;
-        let task_robot = inputs.pose.vector_to_body(task_norm);
+        let mut task_robot = inputs.pose.vector_to_body(task_norm);
+        // A partner behind the axle: their lateral force does not turn the robot (a trailer's hitch).
+        let behind = q.behind_steering != BehindSteering::Paper && partner_behind(inputs, configuration);
+        if behind {
+            let human_body = inputs.pose.vector_to_body(f_h * (w_h * (1.0 + implicit.i_im) / (s.w_e + w_h)));
+            let keep = if q.behind_steering == BehindSteering::Torque { -1.0 } else { 0.0 };
+            task_robot.y += (keep - 1.0) * human_body.y;
+        }
         let f_hat = task_robot / env_p.f_max_n;
         let u = self.pd.step(&f_hat, c.kp, c.kd, dt);
-        let raw = Command { linear: c.linear_gain * u.x, angular: c.angular_gain * u.y };
+        let pd_cmd = Command { linear: c.linear_gain * u.x, angular: c.angular_gain * u.y };
+        // The admittance's virtual mass: the command follows the PD's with a first-order lag.
+        let raw = match (self.last_cmd, pd_cmd.linear.is_finite() && pd_cmd.angular.is_finite()) {
+            (Some(last), true) => {
+                let lag = |tau: f64| if tau > 0.0 { 1.0 - (-dt / tau).exp() } else { 1.0 };
+                Command {
+                    linear: last.linear + (pd_cmd.linear - last.linear) * lag(q.linear_admittance_s),
+                    angular: last.angular + (pd_cmd.angular - last.angular) * lag(q.angular_admittance_s),
+                }
+            }
+            _ => pd_cmd,
+        };
 
         // Stop on a persistent adversarial role, where configured.
         let mut stop = None;
@@ -423,12 +467,41 @@ impl Controller {
         } else {
             self.adversarial_since = None;
         }
+        let mut approach_limit_mps = None;
         let (cmd, limited) = if stop.is_some() {
             self.counters.adversarial_stops += 1;
             self.pd.reset();
             (Command::default(), true)
         } else {
-            self.limit(raw, inputs.velocity, dt)
+            let (mut cmd, mut limited) = self.limit(raw, inputs.velocity, dt);
+            // The turn carries the partner round on an arc they must walk.
+            if q.partner_sweep_mps > 0.0 {
+                let human = partner_in_base(inputs, configuration, &p.perception.partner);
+                let w_max = q.partner_sweep_mps / human.norm().max(0.5);
+                if cmd.angular.abs() > w_max {
+                    cmd.angular = w_max.copysign(cmd.angular);
+                    limited = true;
+                }
+            }
+            if c.approach_governor {
+                // The partner is not in the map's blind-sector fill, nor always in the
+                // LiDAR's view (behind the robot): their body, where it is tracked or
+                // where the configuration puts it, is kept clear of too.
+                push_partner_body(partner_in_base(inputs, configuration, &p.perception.partner), &mut self.solid_points);
+                if let Some(v_max) = approach_limit(&self.solid_points, cmd, c, dt) {
+                    approach_limit_mps = Some(v_max);
+                    if cmd.linear.abs() > v_max {
+                        let reference = self.last_cmd.unwrap_or(inputs.velocity).linear;
+                        cmd.linear = v_max.copysign(cmd.linear);
+                        limited = true;
+                        self.counters.approach_limited += 1;
+                        if (reference - cmd.linear).abs() > c.a_lin_max * dt + 1e-9 {
+                            self.counters.approach_hard_brakes += 1;
+                        }
+                    }
+                }
+            }
+            (cmd, limited)
         };
         if limited {
             self.counters.limited += 1;
@@ -444,7 +517,9 @@ impl Controller {
             env_force: env.total,
             env_force_norm: env.normalised,
             human_force_raw: human_raw,
-            human_force_c: f_h,
+            human_force_c: f_h_c,
+            human_force_read: f_h,
+            partner_behind: behind,
             phi_deg: implicit.phi.map(f64::to_degrees),
             i_im: implicit.i_im,
             role: implicit.role,
@@ -464,6 +539,7 @@ impl Controller {
             cmd_raw: raw,
             cmd_vel: cmd,
             limited,
+            approach_limit_mps,
             stop,
         };
         (cmd, diag)
@@ -536,6 +612,8 @@ impl Controller {
 
     fn stop_with(&mut self, t: f64, reason: StopReason) -> (Command, Diagnostics) {
         self.pd.reset();
+        self.force_filter.reset();
+        self.roles.reset();
         self.last_cmd = Some(Command::default());
         let z = Vec2::zeros();
         let diag = Diagnostics {
@@ -549,6 +627,8 @@ impl Controller {
             env_force_norm: z,
             human_force_raw: z,
             human_force_c: z,
+            human_force_read: z,
+            partner_behind: false,
             phi_deg: None,
             i_im: 0.0,
             role: Role::Neutral,
@@ -568,10 +648,18 @@ impl Controller {
             cmd_raw: Command::default(),
             cmd_vel: Command::default(),
             limited: true,
+            approach_limit_mps: None,
             stop: Some(reason),
         };
         (Command::default(), diag)
     }
+}
+
+/// True when the partner walks behind the robot's axle: the pair's configuration says
+/// so (the "change configuration" button). A tracked partner who drifts behind for a
+/// moment without it is not taken for one: the mapping would flip under their force.
+fn partner_behind(_inputs: &Inputs, configuration: Configuration) -> bool {
+    configuration == Configuration::HumanBehind
 }
 
 /// A virtual scan of the known map over the angles no LiDAR covers (1° beams),

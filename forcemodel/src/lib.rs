@@ -12,7 +12,9 @@
 //! ```
 //! use pia_forcemodel::{Controller, Inputs, HumanInput, ObstacleInput, Params, Pose2, Role, Vec2};
 //!
-//! let mut c = Controller::new(Params::default(), None);
+//! // The paper's controller exactly: the role is read from this step's force alone.
+//! // (`Params::default()` holds a role as a state: taken after 1.5 s of evidence.)
+//! let mut c = Controller::new(Params::paper_strict(), None);
 //! let inputs = Inputs {
 //!     time_s: 0.0,
 //!     pose: Pose2::new(0.0, 0.0, 0.0),
@@ -31,11 +33,13 @@ mod controller;
 mod environment;
 mod error;
 mod geometry;
+mod governor;
 mod human;
 mod intention;
 mod limits;
 mod map;
 mod params;
+mod partnership;
 mod perception;
 mod planner;
 mod robot;
@@ -50,6 +54,7 @@ pub use environment::{
 };
 pub use error::{InputError, MapError, ParamsError};
 pub use geometry::{Pose2, Vec2, point_segment, saturate, signed_angle, wrap_angle};
+pub use governor::free_travel;
 pub use human::{
     GRAVITY, ImplicitIntention, Role, WrenchReading, eq10_human_force_at_c, eq11_implicit_intention, saturate_human_force,
 };
@@ -60,6 +65,7 @@ pub use params::{
     ControllerParams, EnvironmentParams, HumanParams, IntentionParams, Params, PartnerParams, PerceptionParams, PlannerParams,
     RobotRole, SituationParams,
 };
+pub use partnership::{BehindSteering, ForceFilter, PartnershipParams, RoleTracker};
 pub use perception::{MAX_SOR_K, Obstacle, PartnerZone, Perception, PerceptionStats, Scan};
 pub use planner::{Disk, PlanOutcome, PlanRequest, PlanStatus, Planner, path_length};
 pub use robot::{RobotGeometry, TIAGO};

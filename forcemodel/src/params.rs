@@ -9,6 +9,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::ParamsError;
+use crate::partnership::PartnershipParams;
 
 /// All parameters of the PIA cycle. Load from TOML with [`Params::from_toml_str`];
 /// any missing key takes its default.
@@ -29,6 +30,9 @@ pub struct Params {
     pub perception: PerceptionParams,
     /// The global planner on the known map.
     pub planner: PlannerParams,
+    /// Where the paper leaves freedom: the force filter, roles as states, a partner
+    /// behind ([`PartnershipParams::paper`] is the paper's controller exactly).
+    pub partnership: PartnershipParams,
 }
 
 /// Environment forces: obstacle repulsion (eq. 3), goal attraction (eq. 4), weights (eq. 5–7).
@@ -223,6 +227,15 @@ pub struct ControllerParams {
     pub stop_on_adversarial: bool,
     /// How long the adversarial role must last before stopping [s]. pia default 1.0.
     pub adversarial_stop_s: f64,
+    /// Slow the linear command so the base can stop, within `a_lin_max` and one tick's
+    /// latency, before its footprint meets a perceived point on the arc it is commanded
+    /// (forward or back); turning in place is never limited (a round base sweeps nothing).
+    /// Like Nav2's collision monitor's approach zone. The paper has none. pia default on.
+    pub approach_governor: bool,
+    /// The base's footprint radius for the governor [m] (TIAGo: 0.27).
+    pub footprint_radius_m: f64,
+    /// The gap the governor keeps to the nearest point [m]. pia default 0.05.
+    pub stop_margin_m: f64,
 }
 
 impl Default for ControllerParams {
@@ -240,6 +253,9 @@ impl Default for ControllerParams {
             a_ang_max: 2.0,
             stop_on_adversarial: false,
             adversarial_stop_s: 1.0,
+            approach_governor: true,
+            footprint_radius_m: 0.27,
+            stop_margin_m: 0.05,
         }
     }
 }
@@ -354,6 +370,39 @@ impl Params {
         Ok(p)
     }
 
+    /// The paper's controller exactly (every `[partnership]` choice and the approach
+    /// governor off), the rest default.
+    pub fn paper_strict() -> Self {
+        let mut p = Self::default();
+        p.make_paper_strict();
+        p
+    }
+
+    /// Turns off every choice pia makes where the paper leaves freedom (`[partnership]`,
+    /// `controller.approach_governor`), keeping the other values.
+    pub fn make_paper_strict(&mut self) {
+        self.partnership = PartnershipParams::paper();
+        self.controller.approach_governor = false;
+    }
+
+    /// True when the controller is the paper's exactly (see [`Params::make_paper_strict`]).
+    pub fn is_paper_strict(&self) -> bool {
+        self.partnership.is_paper() && !self.controller.approach_governor
+    }
+
+    /// The TOML with a header saying which values are the paper's and which are pia's
+    /// choices where the paper leaves freedom (`pia params`).
+    pub fn to_annotated_toml(&self) -> Result<String, ParamsError> {
+        let which = if self.is_paper_strict() { "the paper's controller exactly" } else { "pia's partnership controller" };
+        Ok(format!(
+            "# Every value is the paper's (Sec. 4-5) where it prints one, else a pia default (see each field's doc).\n\
+             # [partnership] and controller.approach_governor are pia's choices where the paper leaves freedom;\n\
+             # --paper-strict turns them off: the paper's controller exactly (docs/partnership.md).\n\
+             # This set is {which}.\n{}",
+            self.to_toml_string()?
+        ))
+    }
+
     /// Serialises to TOML (what is saved next to every artifact).
     pub fn to_toml_string(&self) -> Result<String, ParamsError> {
         toml::to_string_pretty(self).map_err(ParamsError::TomlWrite)
@@ -420,6 +469,11 @@ impl Params {
         positive("controller.a_lin_max", c.a_lin_max)?;
         positive("controller.a_ang_max", c.a_ang_max)?;
         finite("controller.adversarial_stop_s", c.adversarial_stop_s)?;
+        positive("controller.footprint_radius_m", c.footprint_radius_m)?;
+        finite("controller.stop_margin_m", c.stop_margin_m)?;
+        if c.stop_margin_m < 0.0 {
+            return Err(ParamsError::NotPositive { field: "controller.stop_margin_m", value: c.stop_margin_m });
+        }
         let p = &self.perception;
         if p.sor_k == 0 {
             return Err(ParamsError::Inconsistent("perception.sor_k must be at least 1".into()));
@@ -445,6 +499,40 @@ impl Params {
         positive("planner.replan_period_s", pl.replan_period_s)?;
         positive("planner.waypoint_reached_m", pl.waypoint_reached_m)?;
         positive("planner.via_reached_m", pl.via_reached_m)?;
+        let q = &self.partnership;
+        for (field, v) in [
+            ("partnership.force_filter_s", q.force_filter_s),
+            ("partnership.role_force_n", q.role_force_n),
+            ("partnership.role_hysteresis_deg", q.role_hysteresis_deg),
+            ("partnership.role_dwell_s", q.role_dwell_s),
+            ("partnership.role_blend_s", q.role_blend_s),
+            ("partnership.linear_admittance_s", q.linear_admittance_s),
+            ("partnership.angular_admittance_s", q.angular_admittance_s),
+            ("partnership.partner_sweep_mps", q.partner_sweep_mps),
+        ] {
+            finite(field, v)?;
+            if v < 0.0 {
+                return Err(ParamsError::NotPositive { field, value: v });
+            }
+        }
+        if q.force_filter_s > 5.0
+            || q.linear_admittance_s > 10.0
+            || q.angular_admittance_s > 10.0
+            || q.role_dwell_s > 30.0
+            || q.role_blend_s > 30.0
+        {
+            return Err(ParamsError::Inconsistent(
+                "partnership: force_filter_s must be at most 5 s, linear_admittance_s and angular_admittance_s at most 10 s, \
+                 role_dwell_s and role_blend_s at most 30 s"
+                    .into(),
+            ));
+        }
+        if h.phi_collab_deg + q.role_hysteresis_deg >= h.phi_adver_deg - q.role_hysteresis_deg {
+            return Err(ParamsError::Inconsistent(
+                "need human.phi_collab_deg + partnership.role_hysteresis_deg < human.phi_adver_deg - partnership.role_hysteresis_deg"
+                    .into(),
+            ));
+        }
         Ok(())
     }
 }

@@ -43,9 +43,22 @@ pub struct PartnerZone {
     pub bar_margin: f64,
 }
 
+/// How far short of the human's centre their hand holds the bar [m] (the arm's reach,
+/// less the body's radius: the sim's 0.25 m arm and 0.22 m body give about 0.3 m).
+const HAND_SHORT_OF_BODY_M: f64 = 0.3;
+
 impl PartnerZone {
     fn contains(&self, p: &Vec2) -> bool {
-        (p - self.human).norm() <= self.human_radius || point_segment(p, &self.grasp, &self.human).0 <= self.bar_margin
+        (p - self.human).norm() <= self.human_radius || self.on_bar(p)
+    }
+
+    /// On the bar from the grasp to the human's hand: part of the pair, never in its way.
+    fn on_bar(&self, p: &Vec2) -> bool {
+        let to_human = self.human - self.grasp;
+        let len = to_human.norm();
+        let hand =
+            if len > HAND_SHORT_OF_BODY_M { self.grasp + to_human * ((len - HAND_SHORT_OF_BODY_M) / len) } else { self.grasp };
+        point_segment(p, &self.grasp, &hand).0 <= self.bar_margin
     }
 }
 
@@ -88,6 +101,11 @@ pub struct Perception {
     min_cluster: usize,
     // points and filter
     points: Vec<Vec2>,
+    /// The partner's body as the scans see it (not obstacles for the forces, but
+    /// something the base must not drive into).
+    partner_body: Vec<Vec2>,
+    /// `points` and `partner_body`: what the approach governor keeps clear of.
+    guard: Vec<Vec2>,
     mean_knn: Vec<f64>,
     // SOR buckets
     nb: usize,
@@ -121,6 +139,8 @@ impl Perception {
             cell: p.cell_m,
             min_cluster: p.min_cluster_cells,
             points: Vec::new(),
+            partner_body: Vec::new(),
+            guard: Vec::new(),
             mean_knn: Vec::new(),
             nb,
             bucket_of: Vec::new(),
@@ -139,10 +159,24 @@ impl Perception {
         }
     }
 
+    /// The last [`Perception::process`]'s points after the range limit, the partner's
+    /// removal and the outlier filter, base frame [m].
+    pub fn points(&self) -> &[Vec2] {
+        &self.points
+    }
+
+    /// What the base must keep clear of: [`Perception::points`] and the partner's body
+    /// (the partner is no obstacle for the forces, but the base must not drive into
+    /// them); only the bar the pair carries is left out. Base frame [m].
+    pub fn guard_points(&self) -> &[Vec2] {
+        &self.guard
+    }
+
     /// Runs the pipeline on scans (merged in the base frame), writing obstacles into `out`.
     pub fn process(&mut self, scans: &[Scan], partner: Option<&PartnerZone>, out: &mut Vec<Obstacle>) -> PerceptionStats {
         let mut stats = PerceptionStats::default();
         self.points.clear();
+        self.partner_body.clear();
         // 1. Range limit and merge in the base frame.
         for s in scans {
             stats.beams += s.ranges.len();
@@ -160,8 +194,11 @@ impl Perception {
                 }
                 stats.in_range += 1;
                 // 2. The partner is not an obstacle.
-                if partner.is_some_and(|z| z.contains(&pb)) {
+                if let Some(z) = partner.filter(|z| z.contains(&pb)) {
                     stats.partner += 1;
+                    if !z.on_bar(&pb) {
+                        self.partner_body.push(pb);
+                    }
                     continue;
                 }
                 self.points.push(pb);
@@ -169,6 +206,9 @@ impl Perception {
         }
         // 3. Statistical outlier removal.
         stats.outliers = self.remove_outliers();
+        self.guard.clear();
+        self.guard.extend_from_slice(&self.points);
+        self.guard.extend_from_slice(&self.partner_body);
         // 4–6. Occupancy grid, clustering, nearest point per obstacle.
         self.cluster(out, &mut stats);
         stats

@@ -75,7 +75,7 @@ fn min_clearance(map: &Map, run: &Run) -> f64 {
 #[test]
 fn fig3a_robot_alone_reaches_goal_around_obstacle() {
     let map = Map::from_toml_str("[map]\nwidth_m = 8.0\nheight_m = 6.0\nboxes = [[3.5, 2.4, 4.5, 3.6]]\n").unwrap();
-    let mut c = Controller::new(Params::default(), Some(map.clone()));
+    let mut c = Controller::new(Params::paper_strict(), Some(map.clone()));
     let goal = Vec2::new(7.0, 3.0);
     let run = drive(&mut c, &map, Pose2::new(1.0, 3.0, 0.0), goal, 60.0, |_, _| Vec2::zeros(), |_| vec![]);
     assert!(run.reached, "did not reach the goal; last pose {:?}", run.poses.last());
@@ -89,7 +89,7 @@ fn fig3a_robot_alone_reaches_goal_around_obstacle() {
 /// Fig. 3b: a collaborating human's force is amplified (i_im > 0, collaborative).
 #[test]
 fn fig3b_collaborating_human_is_amplified() {
-    let mut c = Controller::new(Params::default(), None);
+    let mut c = Controller::new(Params::paper_strict(), None);
     let inputs = Inputs {
         pose: Pose2::new(0.0, 0.0, 0.0),
         goal: Vec2::new(5.0, 0.0),
@@ -113,7 +113,7 @@ fn fig3b_collaborating_human_is_amplified() {
 /// cancel F_E the robot stops.
 #[test]
 fn fig3c_opposing_human_is_adversarial_and_cancelling_stops_the_robot() {
-    let mut c = Controller::new(Params::default(), None);
+    let mut c = Controller::new(Params::paper_strict(), None);
     let mut inputs = Inputs {
         pose: Pose2::new(0.0, 0.0, 0.0),
         goal: Vec2::new(5.0, 0.0),
@@ -157,13 +157,13 @@ fn fig3d_narrow_pass_after_explicit_intention() {
         d.waypoint.map_or(Vec2::zeros(), |w| (w - p.position()).try_normalize(1e-9).unwrap_or_default() * 3.0)
     };
 
-    let mut c = Controller::new(Params::default(), Some(map.clone()));
+    let mut c = Controller::new(Params::paper_strict(), Some(map.clone()));
     let run = drive(&mut c, &map, start, goal, 90.0, push, |_| vec![]);
     assert!(run.reached, "side by side must reach the goal the long way");
     assert!(!through_narrow(&run), "side by side must not take the narrow pass");
     assert!(run.poses.iter().any(|p| p.y > 4.0), "the long way goes over the wall");
 
-    let mut c = Controller::new(Params::default(), Some(map.clone()));
+    let mut c = Controller::new(Params::paper_strict(), Some(map.clone()));
     let press = |t: f64| {
         if t == 0.0 { vec![ButtonPress { button: Button::ChangeConfiguration, validity_s: None }] } else { vec![] }
     };
@@ -180,7 +180,7 @@ fn fig3d_narrow_pass_after_explicit_intention() {
 fn not_this_path_makes_the_planner_replan() {
     // Two equal routes around a central wall; start below, goal above.
     let map = Map::from_toml_str("[map]\nwidth_m = 8.0\nheight_m = 6.0\nwalls = [[2.0, 3.0, 6.0, 3.0]]\n").unwrap();
-    let mut c = Controller::new(Params::default(), Some(map.clone()));
+    let mut c = Controller::new(Params::paper_strict(), Some(map.clone()));
     let mut inputs = Inputs { pose: Pose2::new(4.0, 1.0, 0.0), goal: Vec2::new(4.0, 5.0), ..Inputs::default() };
     let (_, d0) = c.step(&inputs, DT);
     assert_eq!(d0.plan, PlanStatus::Ok);
@@ -201,7 +201,7 @@ fn not_this_path_makes_the_planner_replan() {
 fn plan_hint_selects_the_route() {
     let map = Map::from_toml_str("[map]\nwidth_m = 8.0\nheight_m = 6.0\nwalls = [[2.0, 3.0, 6.0, 3.0]]\n").unwrap();
     for (hint_x, expect_right) in [(6.8, true), (1.2, false)] {
-        let mut c = Controller::new(Params::default(), Some(map.clone()));
+        let mut c = Controller::new(Params::paper_strict(), Some(map.clone()));
         let inputs = Inputs {
             pose: Pose2::new(4.0, 1.0, 0.0),
             goal: Vec2::new(4.0, 5.0),
@@ -222,7 +222,7 @@ fn route_buttons_restrict_the_planner() {
     )
     .unwrap();
     for (b, want_right) in [(Button::Right, true), (Button::Left, false)] {
-        let mut c = Controller::new(Params::default(), Some(map.clone()));
+        let mut c = Controller::new(Params::paper_strict(), Some(map.clone()));
         let inputs = Inputs {
             pose: Pose2::new(4.0, 1.0, 0.0),
             goal: Vec2::new(4.0, 5.0),
@@ -234,7 +234,7 @@ fn route_buttons_restrict_the_planner() {
         assert_eq!(c.waypoints().iter().any(|w| w.x > 6.0), want_right, "{b}: {:?}", c.waypoints());
     }
     // A route the map does not define is reported, not applied.
-    let mut c = Controller::new(Params::default(), Some(map));
+    let mut c = Controller::new(Params::paper_strict(), Some(map));
     let inputs = Inputs {
         pose: Pose2::new(4.0, 1.0, 0.0),
         goal: Vec2::new(4.0, 5.0),
@@ -249,7 +249,7 @@ fn route_buttons_restrict_the_planner() {
 /// Take control raises w_H and makes the human the leader for its validity.
 #[test]
 fn take_control_makes_the_human_leader_for_its_validity() {
-    let mut c = Controller::new(Params::default(), None);
+    let mut c = Controller::new(Params::paper_strict(), None);
     let mut inputs = Inputs {
         goal: Vec2::new(5.0, 0.0),
         human: HumanInput::AtC(Vec2::new(0.0, 6.0)),

@@ -57,7 +57,10 @@ proptest! {
             };
             let (cmd, d) = c.step(&inputs, 0.1);
             prop_assert!(within_limits(&cmd, &p), "{:?}", cmd);
-            prop_assert!((cmd.linear - last.linear).abs() <= p.controller.a_lin_max * 0.1 + 1e-9 || d.stop.is_some());
+            // The acceleration limit holds but where the approach governor brakes for a
+            // point in the base's path (harder than a_lin_max only then, and only down).
+            let governed = d.approach_limit_mps.is_some_and(|l| cmd.linear.abs() <= l + 1e-12 && cmd.linear.abs() < last.linear.abs());
+            prop_assert!((cmd.linear - last.linear).abs() <= p.controller.a_lin_max * 0.1 + 1e-9 || d.stop.is_some() || governed);
             prop_assert!((cmd.angular - last.angular).abs() <= p.controller.a_ang_max * 0.1 + 1e-9 || d.stop.is_some());
             prop_assert!(d.task_force_norm.iter().all(|v| v.is_finite()));
             prop_assert!(d.human_force_c.norm() <= p.human.saturation_n + 1e-9);
@@ -108,26 +111,43 @@ fn fault_message_names_the_field() {
 
 #[test]
 fn stops_on_persistent_adversarial_role_when_configured() {
-    let mut p = Params::default();
-    p.controller.stop_on_adversarial = true;
-    p.controller.adversarial_stop_s = 0.5;
-    let mut c = Controller::new(p, None);
-    let mut i = Inputs { goal: Vec2::new(5.0, 0.0), human: HumanInput::AtC(Vec2::new(-3.0, 0.0)), ..Inputs::default() };
-    let mut stopped_at = None;
-    for k in 0..20 {
-        i.time_s = k as f64 * 0.1;
-        let (cmd, d) = c.step(&i, 0.1);
-        assert_eq!(d.role, Role::Adversarial);
-        if let Some(StopReason::Adversarial { for_s }) = d.stop {
-            assert!(for_s >= 0.5 - 1e-9);
-            assert_eq!(cmd, Command::default());
-            stopped_at.get_or_insert(k);
-        } else {
-            assert!(stopped_at.is_none(), "once stopped, it stays stopped while adversarial");
+    // 2 s of a collaborating force, then opposition. The paper's roles switch at once.
+    // pia's (here with a 0.5 s filter and a 1.5 s dwell) read the force through the
+    // filter, more than 3 N against the goal from the 11th tick of opposition (tick 30),
+    // and take the role 1.5 s later (tick 44). The stop follows 0.5 s of the role in both.
+    let pia = Params {
+        partnership: pia_forcemodel::PartnershipParams {
+            force_filter_s: 0.5,
+            role_dwell_s: 1.5,
+            ..pia_forcemodel::PartnershipParams::default()
+        },
+        ..Params::default()
+    };
+    for (mut p, adversarial_from, stop_at) in [(Params::paper_strict(), 20, 25), (pia, 44, 49)] {
+        p.controller.stop_on_adversarial = true;
+        p.controller.adversarial_stop_s = 0.5;
+        let mut c = Controller::new(p, None);
+        let mut i = Inputs { goal: Vec2::new(5.0, 0.0), ..Inputs::default() };
+        let mut stopped_at = None;
+        for k in 0..60 {
+            i.time_s = k as f64 * 0.1;
+            i.human = HumanInput::AtC(Vec2::new(if k < 20 { 4.0 } else { -4.0 }, 0.0));
+            let (cmd, d) = c.step(&i, 0.1);
+            assert_eq!(d.role == Role::Adversarial, k >= adversarial_from, "tick {k}: {:?}", d.role);
+            if k < 20 {
+                assert_eq!(d.role, Role::Collaborative, "tick {k}");
+            }
+            if let Some(StopReason::Adversarial { for_s }) = d.stop {
+                assert!(for_s >= 0.5 - 1e-9);
+                assert_eq!(cmd, Command::default());
+                stopped_at.get_or_insert(k);
+            } else {
+                assert!(stopped_at.is_none(), "once stopped, it stays stopped while adversarial");
+            }
         }
+        assert_eq!(stopped_at, Some(stop_at), "stops after 0.5 s of adversarial role");
     }
-    assert_eq!(stopped_at, Some(5), "stops after 0.5 s of adversarial role");
-
+    let mut i = Inputs { goal: Vec2::new(5.0, 0.0), human: HumanInput::AtC(Vec2::new(-4.0, 0.0)), ..Inputs::default() };
     // Without the option, the robot is not stopped by the role itself.
     let mut c = Controller::new(Params::default(), None);
     i.time_s = 0.0;
@@ -198,5 +218,80 @@ fn absurd_but_finite_inputs_are_refused_by_name() {
         let mut c = Controller::new(Params::default(), None);
         let (cmd, _) = c.step(&inputs, 0.1);
         assert!(cmd.linear == 0.0 && cmd.angular == 0.0, "{cmd:?}");
+    }
+}
+
+/// The approach governor's swept path: straight, on an arc, backwards; a point beside
+/// the base or one it moves away from never limits; turning in place never does.
+#[test]
+fn the_governor_measures_the_free_path_along_the_commanded_arc() {
+    use pia_forcemodel::free_travel;
+    let (r, m) = (0.27, 0.05);
+    let ahead = [Vec2::new(1.0, 0.0)];
+    let fwd = Command { linear: 0.3, angular: 0.0 };
+    // Straight at a point 1 m ahead: contact after 1 − 0.27 m, less the margin (0.02 m steps).
+    let g = free_travel(&ahead, r, m, fwd, 2.0);
+    assert!((g - (1.0 - r - m)).abs() <= 0.02 + 1e-9, "{g}");
+    // Backwards it is not in the way; behind, it is.
+    assert_eq!(free_travel(&ahead, r, m, Command { linear: -0.3, angular: 0.0 }, 2.0), f64::INFINITY);
+    let g = free_travel(&[Vec2::new(-0.8, 0.1)], r, m, Command { linear: -0.2, angular: 0.0 }, 2.0);
+    assert!(g < 0.8 - 0.2 && g > 0.3, "{g}");
+    // A wall 0.3 m to the side of a straight path is passed.
+    assert_eq!(free_travel(&[Vec2::new(0.5, 0.3), Vec2::new(1.0, -0.3)], r, m, fwd, 2.0), f64::INFINITY);
+    // Turning left on a 0.5 m radius meets a point on that circle, a straight path misses it.
+    let on_circle = [Vec2::new(0.5, 0.5)];
+    let left = Command { linear: 0.25, angular: 0.5 };
+    assert!(free_travel(&on_circle, r, m, left, 2.0).is_finite());
+    assert_eq!(free_travel(&on_circle, r, m, fwd, 2.0), f64::INFINITY);
+    // Turning in place, or beyond the horizon, nothing limits.
+    assert_eq!(free_travel(&ahead, r, m, Command { linear: 0.0, angular: 0.8 }, 2.0), f64::INFINITY);
+    assert_eq!(free_travel(&ahead, r, m, fwd, 0.5), f64::INFINITY);
+    // A point the base already touches, left behind as it drives on, does not hold it.
+    assert_eq!(free_travel(&[Vec2::new(-0.1, 0.25)], r, m, fwd, 2.0), f64::INFINITY);
+    // Non-finite commands never produce a limit of NaN.
+    assert_eq!(free_travel(&ahead, r, m, Command { linear: f64::NAN, angular: 0.0 }, 2.0), f64::INFINITY);
+}
+
+/// A human pushing the robot at a wall at full force: the governor stops the base before
+/// its footprint touches it, and it stays stopped; the paper's controller drives into it.
+#[test]
+fn a_push_toward_a_wall_stops_short_of_it() {
+    let map =
+        pia_forcemodel::Map::from_toml_str("[map]\nwidth_m = 8.0\nheight_m = 4.0\nwalls = [[5.0, 0.0, 5.0, 4.0]]\n").unwrap();
+    for (p, governed) in [(Params::default(), true), (Params::paper_strict(), false)] {
+        let footprint = p.controller.footprint_radius_m;
+        let mut c = Controller::new(p, None);
+        let (mut pose, mut vel) = (Pose2::new(2.0, 2.0, 0.0), Command::default());
+        let mut closest = f64::INFINITY;
+        for k in 0..300 {
+            let inputs = Inputs {
+                time_s: k as f64 * 0.1,
+                pose,
+                velocity: vel,
+                // The goal beyond the wall pulls too; the person pushes at 12 N toward it.
+                goal: Vec2::new(7.0, 2.0),
+                obstacles: ObstacleInput::Scans(vec![map.tiago_scan(&pose)]),
+                human: HumanInput::AtC(Vec2::new(12.0, 0.0)),
+                ..Inputs::default()
+            };
+            let (cmd, _) = c.step(&inputs, 0.1);
+            // The base follows its command with a 0.15 s lag and at most 1 m/s² (the sim's base).
+            for _ in 0..10 {
+                let h = 0.01;
+                let dv = ((cmd.linear - vel.linear) * (h / 0.15)).clamp(-h, h);
+                vel.linear += dv;
+                vel.angular = cmd.angular;
+                pose.x += vel.linear * pose.yaw.cos() * h;
+                pose.y += vel.linear * pose.yaw.sin() * h;
+                pose.yaw += vel.angular * h;
+                closest = closest.min(map.distance_to_solid(&pose.position()));
+            }
+        }
+        if governed {
+            assert!(closest > footprint, "the footprint reached the wall: {closest:.3} m");
+            assert!(c.counters().approach_limited > 0);
+        } else {
+            assert!(closest < footprint, "the paper's controller has no governor: {closest:.3} m");
+        }
     }
 }

@@ -20,6 +20,7 @@ use crate::cohort::Volunteer;
 use crate::error::SimError;
 use crate::human::Human;
 use crate::pair::{Contact, Pair, PairConfig};
+use crate::partnership::{BaseForceSample, RoleSample, RunPartnership, SpeedSample};
 use crate::plausibility::{ForceSample, MotionSample, RunPlausibility};
 use crate::scenario::{RunCondition, Scenario};
 use crate::sensors::{self, SensorConfig, frames, ros_time};
@@ -168,6 +169,9 @@ pub struct EpisodeResult {
     /// The plausibility measures of the run's logged motion and force.
     #[serde(skip)]
     pub plausibility: RunPlausibility,
+    /// The partnership measures of the run's logged commands, roles and force.
+    #[serde(skip)]
+    pub partnership: Option<RunPartnership>,
 }
 
 /// The robot's questions in a run as the lab saw them: made (heard by the volunteer),
@@ -214,6 +218,8 @@ fn diag_json(t: f64, d: &Diagnostics, fallback: Option<&pia_control::Fallback>, 
         "fallback": fallback,
         "hint": hint,
         "cmd": d.cmd_vel,
+        "approach_limit": d.approach_limit_mps,
+        "partner_behind": d.partner_behind,
     })
     .to_string()
 }
@@ -292,6 +298,9 @@ pub struct World {
     config_json: String,
     motion: Vec<MotionSample>,
     wrist: Vec<ForceSample>,
+    base_force: Vec<BaseForceSample>,
+    speeds: Vec<SpeedSample>,
+    role_samples: Vec<RoleSample>,
     ft_sum: Vec2,
     ft_samples: u32,
     /// Requests heard and not answered yet: (id, when, deadline [s]).
@@ -353,6 +362,9 @@ impl World {
             config_json,
             motion: Vec::new(),
             wrist: Vec::new(),
+            base_force: Vec::new(),
+            speeds: Vec::new(),
+            role_samples: Vec::new(),
             ft_sum: Vec2::zeros(),
             ft_samples: 0,
             open_requests: Vec::new(),
@@ -449,6 +461,9 @@ impl World {
         if opts.human_present {
             self.motion.push(MotionSample { t, human: hpose.position(), robot: self.pair.pose.position() });
             self.wrist.push(ForceSample { t, force: Vec2::new(wrench.wrench.force.x, wrench.wrench.force.y) });
+            let yaw = opts.sensors.ft_rpy_deg[2].to_radians();
+            let f = Pose2::new(0.0, 0.0, yaw).vector_to_world(Vec2::new(wrench.wrench.force.x, wrench.wrench.force.y));
+            self.base_force.push(BaseForceSample { t, force: f });
         }
         self.forces.push(Vec2::new(wrench.wrench.force.x, wrench.wrench.force.y).norm());
         self.trajectory.push([t, self.pair.pose.x, self.pair.pose.y]);
@@ -512,6 +527,7 @@ impl World {
         }
         self.cmd = cmd;
         self.last_cmd_t = Some(self.t);
+        self.speeds.push(SpeedSample { t: self.t, linear: cmd[0] });
         true
     }
 
@@ -529,6 +545,9 @@ impl World {
     /// Counts the controller's role at this tick (for the role percentages).
     pub fn record_role(&mut self, role: &str) {
         *self.roles.entry(role.to_string()).or_default() += 1;
+        if let Some(r) = Role::ALL.iter().find(|r| r.as_str() == role) {
+            self.role_samples.push(RoleSample { t: self.t, role: *r });
+        }
     }
 
     /// Counts a controller tick, and whether it was a safety fallback.
@@ -581,6 +600,8 @@ impl World {
         let last = RunMessage::RunInfo(self.run_info(outcome.as_str(), duration));
         let (mean, max, mean_last) = force_measures(&self.forces);
         let plausibility = RunPlausibility::measure(&self.motion, &self.wrist, Some(&self.map), self.opts.pair.human_radius_m);
+        let partnership =
+            self.opts.human_present.then(|| RunPartnership::measure(&self.speeds, &self.role_samples, &self.base_force));
         let ticks = self.role_ticks.max(1) as f64;
         let role_fraction = self.roles.into_iter().map(|(r, c)| (r, c as f64 / ticks)).collect();
         let result = EpisodeResult {
@@ -604,6 +625,7 @@ impl World {
             trajectory: self.trajectory,
             force_series: self.forces,
             plausibility,
+            partnership,
         };
         (last, result)
     }

@@ -25,6 +25,7 @@ mod episode;
 mod error;
 mod human;
 mod pair;
+mod partnership;
 mod plausibility;
 mod scenario;
 mod sensors;
@@ -38,6 +39,9 @@ pub use episode::{
 pub use error::SimError;
 pub use human::Human;
 pub use pair::{BETA_BEHIND, BETA_SIDE, Contact, Pair, PairConfig};
+pub use partnership::{
+    BaseForceSample, MOVING_MPS, OPPOSING_N, PartnershipSummary, RoleSample, RunPartnership, SPEED_CUT_HZ, SpeedSample,
+};
 pub use plausibility::{ForceSample, MotionSample, PlausibilitySummary, RunPlausibility, quantile};
 pub use scenario::{ButtonSet, ConditionName, RunCondition, Scenario, ScenarioCondition, Sign, Task};
 pub use sensors::{

@@ -51,7 +51,7 @@ pub struct RunPlausibility {
 }
 
 /// A measure that could not be taken is NaN in memory and `null` in JSON.
-fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+pub(crate) fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
@@ -104,7 +104,7 @@ pub fn quantile(v: &[f64], q: f64) -> f64 {
 }
 
 /// Energy below `cut_hz` and total (mean removed) of a uniformly sampled series, by DFT.
-fn spectrum_split(x: &[f64], dt: f64, cut_hz: f64) -> (f64, f64) {
+pub(crate) fn spectrum_split(x: &[f64], dt: f64, cut_hz: f64) -> (f64, f64) {
     let n = x.len();
     if n < 4 || dt <= 0.0 {
         return (0.0, 0.0);
@@ -115,8 +115,11 @@ fn spectrum_split(x: &[f64], dt: f64, cut_hz: f64) -> (f64, f64) {
     // energy is n·Σy² (the mean removed, the zero frequency holds none).
     let total = n as f64 * y.iter().map(|v| v * v).sum::<f64>();
     let mut low = 0.0;
-    // Only the bins below the cut are summed; each by rotating a unit phasor (no trig per sample).
-    for k in (1..=n / 2).take_while(|k| (*k as f64) / (n as f64 * dt) < cut_hz) {
+    // Only the bins below the cut are summed; each by rotating a unit phasor (no trig per
+    // sample). A bin at the cut itself (k = cut·n·dt, up to the stamps' rounding) counts
+    // as above it, so a run measured from its log's stamps splits as from its ticks.
+    let last_below = cut_hz * n as f64 * dt - 1e-6;
+    for k in (1..=n / 2).take_while(|k| (*k as f64) < last_below) {
         let w = -2.0 * std::f64::consts::PI * k as f64 / n as f64;
         let (step_re, step_im) = (w.cos(), w.sin());
         let (mut c, mut sn) = (1.0f64, 0.0f64);

@@ -34,7 +34,11 @@ fn samples(msgs: &[(u64, RunMessage)]) -> (Vec<MotionSample>, Vec<ForceSample>) 
 
 #[test]
 fn the_volunteer_walks_and_pushes_within_human_bounds_in_every_scenario() {
-    let vols = cohort(3, 21, &TraitRanges::default()).unwrap();
+    // The cohort the bounds are stated for (docs/simulated-human.md, 20 volunteers per
+    // scenario). With 3, one run decides a p99: pia's controller has exp3 runs that time
+    // out after 150 s squeezed along a wall, 58 % of such a cohort's samples
+    // (docs/partnership.md).
+    let vols = cohort(20, 21, &TraitRanges::default()).unwrap();
     for scn in Scenario::builtins().unwrap() {
         let map = scn.build_map().unwrap();
         let cond = RunCondition::resolve(ConditionName::Paper, &scn);
@@ -58,7 +62,7 @@ fn the_volunteer_walks_and_pushes_within_human_bounds_in_every_scenario() {
         }
         let s = pooled.summary();
         let name = &scn.name;
-        assert_eq!(s.runs, 3);
+        assert_eq!(s.runs, 20);
         assert!(s.speed_p99_mps <= 1.6, "{name}: speed p99 {:.2} m/s", s.speed_p99_mps);
         assert!(s.speed_max_mps <= 2.2, "{name}: speed max {:.2} m/s", s.speed_max_mps);
         assert!(s.accel_p99_mps2 <= 4.0, "{name}: acceleration p99 {:.2} m/s²", s.accel_p99_mps2);

@@ -31,6 +31,11 @@ fn run(scn: &Scenario, v: &Volunteer, cond: ConditionName) -> (EpisodeResult, Ve
     run_with(scn, v, cond, &EpisodeOptions::default(), v.seed)
 }
 
+/// The paper's controller exactly (`--paper-strict`).
+fn paper() -> EpisodeOptions {
+    EpisodeOptions { params: pia_forcemodel::Params::paper_strict(), ..EpisodeOptions::default() }
+}
+
 #[test]
 fn every_scenario_is_solved_by_the_robot_alone() {
     let alone = EpisodeOptions { human_present: false, ..EpisodeOptions::default() };
@@ -67,8 +72,11 @@ fn exp3_without_buttons_the_human_pushes_harder_after_the_sign() {
     let scn = Scenario::load("3").unwrap();
     let vols = cohort(8, 3, &TraitRanges::default()).unwrap();
     let mut compared = 0;
+    // The volunteer's reaction to a sign, met by the paper's controller (the property of
+    // the simulated human; pia's controller follows a push sooner, and for some the
+    // force after the sign is then lower: docs/partnership.md).
     for v in &vols {
-        let (r, msgs) = run(&scn, v, ConditionName::Paper);
+        let (r, msgs) = run_with(&scn, v, ConditionName::Paper, &paper(), v.seed);
         let Some(ts) = r.sign_seen_s else { continue };
         assert_eq!(r.button_presses, 0, "no buttons in Exp. 3");
         let f = force_series(&msgs);
@@ -142,33 +150,41 @@ fn exp5_the_narrow_corridor_needs_the_configuration_change() {
         v.traits.button_readiness = 1.0;
         v.traits.wrong_button_rate = 0.0;
     }
-    let (mut chose_short, mut corridor, mut corridor_goal, mut faster) = (0, 0, 0, 0);
-    for v in &vols {
-        // Without buttons the human cannot ask to walk behind: the corridor is not taken.
-        let (r, msgs) = run(&scn, v, ConditionName::Baseline);
-        assert!(!entered_corridor(&msgs), "{}: no configuration change, no corridor", v.id);
-        assert_eq!(r.routes, vec!["long".to_string()], "{}: {:?} {:?}", v.id, r.outcome, r.routes);
-        // With the round-1 buttons the human asks, walks behind, and the pair takes it.
-        let (r2, msgs2) = run(&scn, v, ConditionName::Paper);
-        if r2.routes != vec!["short".to_string()] {
-            continue; // they preferred the long way round
-        }
-        chose_short += 1;
-        assert!(r2.presses.iter().any(|(_, b)| b == "change_configuration"), "{}", v.id);
-        if entered_corridor(&msgs2) {
-            corridor += 1;
-            if r2.outcome == Outcome::Goal {
-                corridor_goal += 1;
-                faster += usize::from(r2.duration_s < r.duration_s);
+    // Both controllers: the paper's, and pia's partnership controller (the default).
+    for (controller, opts) in [("paper", paper()), ("pia", EpisodeOptions::default())] {
+        let (mut chose_short, mut corridor, mut corridor_goal, mut faster) = (0, 0, 0, 0);
+        for v in &vols {
+            // Without buttons the human cannot ask to walk behind: the corridor is not taken.
+            let (r, msgs) = run_with(&scn, v, ConditionName::Baseline, &opts, v.seed);
+            assert!(!entered_corridor(&msgs), "{controller} {}: no configuration change, no corridor", v.id);
+            assert_eq!(r.routes, vec!["long".to_string()], "{controller} {}: {:?} {:?}", v.id, r.outcome, r.routes);
+            // With the round-1 buttons the human asks, walks behind, and the pair takes it.
+            let (r2, msgs2) = run_with(&scn, v, ConditionName::Paper, &opts, v.seed);
+            if r2.routes != vec!["short".to_string()] {
+                continue; // they preferred the long way round
+            }
+            chose_short += 1;
+            assert!(r2.presses.iter().any(|(_, b)| b == "change_configuration"), "{controller} {}", v.id);
+            if entered_corridor(&msgs2) {
+                corridor += 1;
+                if r2.outcome == Outcome::Goal {
+                    corridor_goal += 1;
+                    faster += usize::from(r2.duration_s < r.duration_s);
+                }
             }
         }
+        assert!(chose_short >= 4, "{controller}: most prefer the short route when they can walk behind: {chose_short} of 8");
+        assert!(corridor >= 2, "{controller}: the corridor is taken after change_configuration: {corridor} of {chose_short}");
+        // The rear configuration in the 0.9 m corridor is the hardest manoeuvre; the
+        // property is that it can be done.
+        assert!(corridor_goal >= 1, "{controller}: and walked through to the goal: {corridor_goal} of {corridor}");
+        // With the paper's controller the short route saves time whenever it is walked
+        // through. pia's approach governor slows the base where a corner enters its path,
+        // and the short route is then no faster (docs/partnership.md).
+        if controller == "paper" {
+            assert_eq!(faster, corridor_goal, "the short route is faster whenever it is walked through");
+        }
     }
-    assert!(chose_short >= 4, "most prefer the short route when they can walk behind: {chose_short} of 8");
-    assert!(corridor >= 2, "the corridor is taken after change_configuration: {corridor} of {chose_short}");
-    // Measured: 1 of 5 here — the rear configuration in the 0.9 m corridor is the
-    // simulator's weak spot (docs/simulated-human.md); the property is that it can be done.
-    assert!(corridor_goal >= 1, "and walked through to the goal: {corridor_goal} of {corridor}");
-    assert_eq!(faster, corridor_goal, "the short route is faster whenever it is walked through");
 }
 
 #[test]

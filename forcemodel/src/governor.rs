@@ -1,0 +1,101 @@
+//! The approach governor (`controller.approach_governor`): the linear command is kept
+//! so that the base can stop before its footprint meets anything perceived on the arc
+//! it is commanded — walls, and the partner's body (the bar the pair carries is left
+//! out). The paper has none; Nav2's collision monitor's approach zone does this job.
+
+use crate::controller::{Command, Inputs};
+use crate::geometry::Vec2;
+use crate::intention::Configuration;
+use crate::params::{ControllerParams, PartnerParams};
+
+/// The partner's body as the approach governor keeps clear of it: a disc round their
+/// centre [m] (a walking adult's half-width with clothing, as the simulator's 0.22 m).
+const PARTNER_BODY_RADIUS_M: f64 = 0.22;
+
+/// Side clearance the governor's swept disc keeps beyond the footprint [m]: the scan's
+/// noise and a tick of the base's own lag.
+const SWEEP_MARGIN_M: f64 = 0.02;
+
+/// How far the base can travel along the arc it is commanded, `cmd` (the circle of
+/// curvature ω/v, forward or back as v says), before a disc of `radius` closes on one
+/// of `points` (base frame), less `margin` [m]; infinite when none is met within
+/// `horizon_m`, or when the base only turns (a round base sweeps nothing). A point the
+/// disc already touches and moves away from never limits (the base may leave a wall).
+pub fn free_travel(points: &[Vec2], radius: f64, margin: f64, cmd: Command, horizon_m: f64) -> f64 {
+    const STEP_M: f64 = 0.02;
+    let v = cmd.linear;
+    if v.abs() < 1e-3 || !v.is_finite() || !cmd.angular.is_finite() || horizon_m.is_nan() || horizon_m <= 0.0 {
+        return f64::INFINITY;
+    }
+    let kappa = cmd.angular / v;
+    let dir = v.signum();
+    let along = |s: f64| {
+        let s = dir * s;
+        if kappa.abs() < 1e-6 {
+            Vec2::new(s, 0.0)
+        } else {
+            Vec2::new((kappa * s).sin() / kappa, (1.0 - (kappa * s).cos()) / kappa)
+        }
+    };
+    let r2 = radius * radius;
+    // Only points within reach of the swept path matter.
+    let reach2 = (horizon_m + radius) * (horizon_m + radius);
+    let steps = (horizon_m / STEP_M).ceil() as usize;
+    let mut gap = f64::INFINITY;
+    // The swept band: within `radius` of the path's line or circle (centre (0, 1/κ)).
+    let in_band = |p: &Vec2| {
+        if kappa.abs() < 1e-6 {
+            p.y.abs() <= radius
+        } else {
+            let rho = 1.0 / kappa;
+            ((p - Vec2::new(0.0, rho)).norm() - rho.abs()).abs() <= radius
+        }
+    };
+    for p in points.iter().filter(|p| p.norm_squared() <= reach2 && in_band(p)) {
+        let d0 = p.norm_squared();
+        for k in 1..=steps {
+            let s = k as f64 * STEP_M;
+            if s - STEP_M >= gap {
+                break;
+            }
+            let d = (along(s) - p).norm_squared();
+            if d <= r2 && d < d0 - 1e-12 {
+                gap = gap.min(s - STEP_M);
+                break;
+            }
+        }
+    }
+    if gap.is_finite() { (gap - margin).max(0.0) } else { gap }
+}
+
+/// The partner's position in the base frame: tracked, or where the configuration puts them.
+pub(crate) fn partner_in_base(inputs: &Inputs, configuration: Configuration, pp: &PartnerParams) -> Vec2 {
+    inputs.human_position.map(|h| inputs.pose.vector_to_body(h - inputs.pose.position())).unwrap_or_else(|| {
+        Vec2::from(match configuration {
+            Configuration::SideBySide => pp.human_side_by_side_m,
+            Configuration::HumanBehind => pp.human_behind_m,
+        })
+    })
+}
+
+/// The partner is not in the map's blind-sector fill, nor always in the LiDAR's view
+/// (behind the robot): their body, as a ring of points round `partner`, is kept clear of too.
+pub(crate) fn push_partner_body(partner: Vec2, points: &mut Vec<Vec2>) {
+    for k in 0..12 {
+        let a = f64::from(k) * std::f64::consts::TAU / 12.0;
+        points.push(partner + Vec2::new(a.cos(), a.sin()) * PARTNER_BODY_RADIUS_M);
+    }
+}
+
+/// The speed limit [m/s] for `cmd` among `points` (base frame): the base stops within
+/// the free path at `a_lin_max` after one tick at that speed; `None` when nothing is in
+/// its path.
+pub(crate) fn approach_limit(points: &[Vec2], cmd: Command, c: &ControllerParams, dt: f64) -> Option<f64> {
+    // The horizon: the stopping distance at full speed, and room to spare.
+    let horizon = c.v_lin_max.max(c.v_lin_back_max) * (dt + c.v_lin_max / (2.0 * c.a_lin_max)) + 0.5;
+    let gap = free_travel(points, c.footprint_radius_m + SWEEP_MARGIN_M, c.stop_margin_m, cmd, horizon);
+    gap.is_finite().then(|| {
+        let ad = c.a_lin_max * dt;
+        (-ad + (ad * ad + 2.0 * c.a_lin_max * gap.max(0.0)).sqrt()).max(0.0)
+    })
+}
