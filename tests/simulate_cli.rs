@@ -127,3 +127,68 @@ fn inspect_names_a_truncation_and_bad_arguments_are_errors() {
         assert!(String::from_utf8_lossy(&o.stderr).contains(says), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
     }
 }
+
+/// The partnership is measured from the log alone: `pia inspect` of each run gives what
+/// the simulator measured in the episode (the manifest's cohort mean), for pia's
+/// controller and for the paper's (`--paper-strict`), and pia's commanded speed is the
+/// steadier of the two on the same volunteers.
+#[test]
+fn inspect_measures_the_partnership_from_the_log_as_the_simulation_did() {
+    let mut speed_change = Vec::new();
+    for strict in [false, true] {
+        let out_tmp = tmp("sim-partner");
+        let out = out_tmp.path();
+        let mut args = vec!["simulate", "--scenario", "6", "--volunteers", "2", "--runs", "1", "--seed", "5", "--out"];
+        args.push(out.to_str().unwrap());
+        if strict {
+            args.push("--paper-strict");
+        }
+        let o = pia(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("the partnership, mean over the runs"));
+        let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+        let cohort = &m["partnership"];
+        assert_eq!(cohort["runs"], 2);
+        let mut from_logs = [0.0f64; 3];
+        for r in m["runs"].as_array().unwrap() {
+            let o = pia(&["inspect", out.join(r["file"].as_str().unwrap()).to_str().unwrap(), "--json"]);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            let i: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            assert_eq!(i["partnership_speed_from"], "cmd_vel");
+            let p = &i["partnership"];
+            for (k, key) in ["role_changes_per_min", "speed_change_mps", "speed_variance_above_0_5hz"].iter().enumerate() {
+                from_logs[k] += p[key].as_f64().unwrap() / 2.0;
+            }
+            let fractions: f64 = p["role_fraction"].as_object().unwrap().values().map(|v| v.as_f64().unwrap()).sum();
+            assert!((fractions - 1.0).abs() < 1e-9, "the role fractions sum to one: {fractions}");
+        }
+        for (k, key) in ["role_changes_per_min", "speed_change_mps", "speed_variance_above_0_5hz"].iter().enumerate() {
+            let episode = cohort[key].as_f64().unwrap();
+            assert!(
+                (from_logs[k] - episode).abs() <= 1e-6 * episode.abs().max(1.0),
+                "{key}: logs {} vs episode {episode}",
+                from_logs[k]
+            );
+        }
+        speed_change.push(cohort["speed_change_mps"].as_f64().unwrap());
+    }
+    assert!(speed_change[0] < speed_change[1], "pia's commanded speed is steadier than the paper's: {speed_change:?}");
+}
+
+/// `pia params` says which values are the paper's, and `--paper-strict` turns pia's
+/// choices off.
+#[test]
+fn params_name_the_papers_controller_and_pias() {
+    let o = pia(&["params"]);
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(text.contains("This set is pia's partnership controller."), "{text}");
+    let p = pia_forcemodel::Params::from_toml_str(&text).unwrap();
+    assert_eq!(p, pia_forcemodel::Params::default());
+    let o = pia(&["params", "--paper-strict"]);
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(text.contains("This set is the paper's controller exactly."), "{text}");
+    let p = pia_forcemodel::Params::from_toml_str(&text).unwrap();
+    assert!(p.is_paper_strict() && !p.controller.approach_governor && p.partnership.force_filter_s == 0.0);
+    assert_eq!(p, pia_forcemodel::Params::paper_strict());
+}

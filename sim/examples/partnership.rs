@@ -21,6 +21,7 @@ fn main() {
     }
     let vols = cohort(n, seed, &TraitRanges::default()).unwrap();
     let mut json_rows = Vec::new();
+    let mut json_humans = serde_json::Map::new();
     println!(
         "| scenario | goal | collisions | role changes/min (implicit, max) | adversarial | opposing | speed var >0.5 Hz | speed change /0.1 s | force change /0.1 s | x real time |"
     );
@@ -58,6 +59,8 @@ fn main() {
         let wall = t0.elapsed().as_secs_f64();
         let p = PartnershipSummary::of(&parts);
         let h = pooled.summary();
+        json_humans
+            .insert(scn.name.clone(), serde_json::json!({ "human": h, "partnership": p, "real_time_factor": sim_s / wall }));
         println!(
             "| {} | {goals}/{total} | {coll} | {:.1} ({:.1}, {:.0}) | {:.0} % | {:.0} % | {:.0} % | {:.3} | {:.2} | {:.0} |",
             scn.name,
@@ -82,6 +85,7 @@ fn main() {
             "params": opts.params,
             "volunteers": n, "runs_per_volunteer": runs, "cohort_seed": seed,
             "runs": json_rows,
+            "scenarios": json_humans,
         });
         std::fs::write(path, serde_json::to_string_pretty(&doc).unwrap()).unwrap();
     }

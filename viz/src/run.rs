@@ -1,5 +1,7 @@
 //! `pia plot`: one run file as a PNG figure — the map with both trajectories and the
-//! button presses on the left, the human's wrist force over time with the roles on the right.
+//! button presses on the left, the human's wrist force over time with the roles on the
+//! right, and below it the commanded linear speed (`/cmd_vel`): a pair that walks together
+//! shows a steady speed, one that fights a swing.
 //!
 //! The map comes from the scenario in the first `/pia/run_info`'s `config_json` (a
 //! simulated run). A run recorded on a real robot has none: its trajectories are then
@@ -87,6 +89,8 @@ struct RunData {
     human: Vec<TimedPoint>,
     /// `(t, |f_xy|)`.
     force: Vec<(f64, f64)>,
+    /// `(t, commanded linear speed [m/s])`.
+    cmd: Vec<(f64, f64)>,
     /// `(t, button name)`.
     presses: Vec<(f64, String)>,
     /// `(t, role)`.
@@ -164,7 +168,10 @@ pub fn plot_run(mcap: &Path, out: &Path) -> Result<PlotSummary, VizError> {
         .map_err(&e)?;
     let (left, right) = body.split_horizontally(MAP_W);
     let presses = draw_map(&left, &data, robot, scenario.as_ref(), &what)?;
-    draw_force(&right, &data, &what)?;
+    let (_, rh) = right.dim_in_pixel();
+    let (force_area, speed_area) = right.split_vertically(rh * 3 / 5);
+    draw_force(&force_area, &data, &what)?;
+    draw_speed(&speed_area, &data, &what)?;
     root.present().map_err(&e)?;
     drop(root);
 
@@ -216,6 +223,7 @@ fn read_run(reader: &RunReader, topics: &Topics) -> Result<RunData, ReadError> {
                     data.force.push((t, f));
                 }
             }
+            RunMessage::CmdVel(tw) if tw.linear.x.is_finite() => data.cmd.push((t, tw.linear.x)),
             RunMessage::Buttons(b) => {
                 let name = b.button().map_or_else(|_| format!("code {}", b.command), |b| b.as_str().to_owned());
                 data.presses.push((t, name));
@@ -494,6 +502,47 @@ fn draw_force(area: &DrawingArea<BitMapBackend<'_>, Shift>, data: &RunData, what
         }
     }
     draw_legend(&legend_area, &legend, 56, what)
+}
+
+/// The commanded linear speed over time, on the roles' shading.
+fn draw_speed(area: &DrawingArea<BitMapBackend<'_>, Shift>, data: &RunData, what: &str) -> Result<(), VizError> {
+    let e = draw_err(what);
+    let end = data.last_t.max(1e-3);
+    let lo = data.cmd.iter().map(|c| c.1).fold(0.0_f64, f64::min) - 0.05;
+    let hi = data.cmd.iter().map(|c| c.1).fold(0.1_f64, f64::max) * 1.12;
+    let mut chart = ChartBuilder::on(area)
+        .caption("commanded linear speed (/cmd_vel)", font(16))
+        .margin(10)
+        .margin_right(20)
+        .x_label_area_size(36)
+        .y_label_area_size(46)
+        .build_cartesian_2d(0.0..end, lo..hi)
+        .map_err(&e)?;
+    chart
+        .configure_mesh()
+        .x_desc("time [s]")
+        .y_desc("speed [m/s]")
+        .label_style(font(13))
+        .axis_desc_style(font(14))
+        .bold_line_style(BLACK.mix(0.07))
+        .light_line_style(TRANSPARENT)
+        .draw()
+        .map_err(&e)?;
+    let segments = role_segments(&data.roles);
+    let shade = segments.iter().map(|(a, b, r)| Rectangle::new([(*a, lo), (*b, hi)], role_colour_by_name(r).mix(0.10).filled()));
+    chart.draw_series(shade).map_err(&e)?;
+    if data.cmd.is_empty() {
+        chart
+            .draw_series(std::iter::once(Text::new(
+                "no /cmd_vel messages in this run",
+                (end / 2.0, (lo + hi) / 2.0),
+                font(15).pos(Pos::new(HPos::Center, VPos::Center)),
+            )))
+            .map_err(&e)?;
+    } else {
+        chart.draw_series(LineSeries::new(data.cmd.iter().copied(), ROBOT.stroke_width(1))).map_err(&e)?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]
