@@ -55,6 +55,19 @@ fn bench(c: &mut Criterion) {
         })
     });
 
+    // The same step with the paper's controller exactly (no filter, roles, governor).
+    let mut ctl_paper = Controller::new(Params::paper_strict(), Some(map.clone()));
+    ctl_paper.step(&inputs, 0.1);
+    let mut tp = 0.0;
+    let mut ip = inputs.clone();
+    c.bench_function("controller_step_666_beams_planner_cached_paper_strict", |b| {
+        b.iter(|| {
+            tp = (tp + 1e-6) % 0.5;
+            ip.time_s = 0.1 + tp;
+            black_box(ctl_paper.step(black_box(&ip), 0.1))
+        })
+    });
+
     let mut per = Perception::new(&params.perception, &params.environment);
     let scans = match &inputs.obstacles {
         ObstacleInput::Scans(s) => s.clone(),

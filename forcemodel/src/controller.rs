@@ -448,10 +448,12 @@ impl Controller {
         // The admittance's virtual mass: the command follows the PD's with a first-order lag.
         let raw = match (self.last_cmd, pd_cmd.linear.is_finite() && pd_cmd.angular.is_finite()) {
             (Some(last), true) => {
-                let lag = |tau: f64| if tau > 0.0 { 1.0 - (-dt / tau).exp() } else { 1.0 };
+                // Without a lag the PD's command itself, bit for bit (the paper's controller).
+                let follow =
+                    |from: f64, to: f64, tau: f64| if tau > 0.0 { from + (to - from) * (1.0 - (-dt / tau).exp()) } else { to };
                 Command {
-                    linear: last.linear + (pd_cmd.linear - last.linear) * lag(q.linear_admittance_s),
-                    angular: last.angular + (pd_cmd.angular - last.angular) * lag(q.angular_admittance_s),
+                    linear: follow(last.linear, pd_cmd.linear, q.linear_admittance_s),
+                    angular: follow(last.angular, pd_cmd.angular, q.angular_admittance_s),
                 }
             }
             _ => pd_cmd,

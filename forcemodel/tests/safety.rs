@@ -295,3 +295,42 @@ fn a_push_toward_a_wall_stops_short_of_it() {
         }
     }
 }
+
+/// `Params::paper_strict()` is the paper's pipeline bit for bit: the role of eq. 11 from
+/// this step's force alone, the force read unfiltered, and the PD's command of eq. 20
+/// before the limits, recomputed here from the step's own diagnostics.
+#[test]
+fn paper_strict_is_the_papers_controller_bit_for_bit() {
+    use pia_forcemodel::{RobotRole, eq11_implicit_intention};
+    let p = Params::paper_strict();
+    let mut c = Controller::new(p.clone(), None);
+    let mut prev_e: Option<Vec2> = None;
+    let mut vel = Command::default();
+    for k in 0..60 {
+        let a = k as f64 * 0.7;
+        let f = Vec2::new(6.0 * a.cos() + 1.0, 4.0 * (1.3 * a).sin());
+        let pose = Pose2::new(0.02 * k as f64, 0.0, 0.05 * (0.3 * a).sin());
+        let inputs = Inputs {
+            time_s: k as f64 * 0.1,
+            pose,
+            velocity: vel,
+            goal: Vec2::new(6.0, 1.0),
+            human: HumanInput::AtC(f),
+            ..Inputs::default()
+        };
+        let (cmd, d) = c.step(&inputs, 0.1);
+        assert_eq!(d.human_force_read, d.human_force_c, "the force is read unfiltered");
+        let f_goal = d.attractive;
+        let i = eq11_implicit_intention(&d.human_force_c, &f_goal, &p.human, RobotRole::Collaborative, false);
+        assert_eq!((d.role, d.i_im), (i.role, i.i_im), "tick {k}: eq. 11 from this step's force alone");
+        let f_hat = pose.vector_to_body(d.task_force_norm) / p.environment.f_max_n;
+        let e = -f_hat;
+        let de = prev_e.map_or(Vec2::zeros(), |pe| (e - pe) / 0.1);
+        prev_e = Some(e);
+        let u = p.controller.kp * e + p.controller.kd * de;
+        let raw = Command { linear: p.controller.linear_gain * u.x, angular: p.controller.angular_gain * u.y };
+        assert_eq!(d.cmd_raw, raw, "tick {k}: the PD's command of eq. 20, unfiltered");
+        assert_eq!(d.approach_limit_mps, None);
+        vel = cmd;
+    }
+}
