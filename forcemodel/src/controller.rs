@@ -325,15 +325,8 @@ impl Controller {
             }
             ObstacleInput::Scans(scans) => {
                 let pp = &p.perception.partner;
-                let human_base = match inputs.human_position {
-                    Some(h) => inputs.pose.vector_to_body(h - pos),
-                    None => Vec2::from(match configuration {
-                        Configuration::SideBySide => pp.human_side_by_side_m,
-                        Configuration::HumanBehind => pp.human_behind_m,
-                    }),
-                };
                 let zone = PartnerZone {
-                    human: human_base,
+                    human: partner_in_base(inputs, configuration, pp),
                     grasp: Vec2::from(pp.grasp_point_m),
                     human_radius: pp.human_radius_m,
                     bar_margin: pp.bar_margin_m,
@@ -436,7 +429,10 @@ impl Controller {
         let c = &p.controller;
         let mut task_robot = inputs.pose.vector_to_body(task_norm);
         // A partner behind the axle: their lateral force does not turn the robot (a trailer's hitch).
-        let behind = q.behind_steering != BehindSteering::Paper && partner_behind(inputs, configuration);
+        // A partner behind: the configuration says so (the "change configuration" button).
+        // A tracked partner who drifts behind for a moment is not taken for one: the
+        // mapping would flip under their force.
+        let behind = q.behind_steering != BehindSteering::Paper && configuration == Configuration::HumanBehind;
         if behind {
             let human_body = inputs.pose.vector_to_body(f_h * (w_h * (1.0 + implicit.i_im) / (s.w_e + w_h)));
             let keep = if q.behind_steering == BehindSteering::Torque { -1.0 } else { 0.0 };
@@ -655,13 +651,6 @@ impl Controller {
         };
         (Command::default(), diag)
     }
-}
-
-/// True when the partner walks behind the robot's axle: the pair's configuration says
-/// so (the "change configuration" button). A tracked partner who drifts behind for a
-/// moment without it is not taken for one: the mapping would flip under their force.
-fn partner_behind(_inputs: &Inputs, configuration: Configuration) -> bool {
-    configuration == Configuration::HumanBehind
 }
 
 /// A virtual scan of the known map over the angles no LiDAR covers (1° beams),

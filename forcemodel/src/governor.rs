@@ -51,14 +51,16 @@ pub fn free_travel(points: &[Vec2], radius: f64, margin: f64, cmd: Command, hori
             ((p - Vec2::new(0.0, rho)).norm() - rho.abs()).abs() <= radius
         }
     };
+    // The path's samples once (sin and cos per sample, not per sample and point).
+    let path: Vec<Vec2> = (1..=steps).map(|k| along(k as f64 * STEP_M)).collect();
     for p in points.iter().filter(|p| p.norm_squared() <= reach2 && in_band(p)) {
         let d0 = p.norm_squared();
-        for k in 1..=steps {
+        for (k, q) in (1..=steps).zip(&path) {
             let s = k as f64 * STEP_M;
             if s - STEP_M >= gap {
                 break;
             }
-            let d = (along(s) - p).norm_squared();
+            let d = (q - p).norm_squared();
             if d <= r2 && d < d0 - 1e-12 {
                 gap = gap.min(s - STEP_M);
                 break;

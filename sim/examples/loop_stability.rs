@@ -28,13 +28,7 @@ use std::collections::VecDeque;
 
 use nalgebra::DMatrix;
 use pia_forcemodel::Params;
-use pia_sim::{PairConfig, TraitRanges};
-
-/// The constants of `sim/src/human.rs` (kept equal by hand: the person's model).
-const HAPTIC_DELAY_S: f64 = 0.06;
-const POSTURE_S: f64 = 0.3;
-const FORCE_RATE: f64 = 8.0;
-const INTENT_S: f64 = 0.2;
+use pia_sim::{FORCE_RATE, HAPTIC_DELAY_S, INTENT_S, POSTURE_S, PairConfig, TraitRanges};
 
 const H: f64 = 0.01;
 const SUB: usize = 10;

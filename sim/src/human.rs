@@ -72,7 +72,7 @@ const SQUEEZE_M: f64 = 0.08;
 /// How far the hand reaches from the body's centre [m].
 const REACH_M: f64 = 0.55;
 /// How fast the arm's posture follows where they want their hand [s].
-const POSTURE_S: f64 = 0.3;
+pub const POSTURE_S: f64 = 0.3;
 /// How much stiffer the arm is along itself than across.
 const ARM_ANISOTROPY: f64 = 3.0;
 /// How readily the body walks with the bar's pull: N per m/s.
@@ -82,11 +82,11 @@ const CATCH_UP_MPS: f64 = 0.6;
 /// How hard they steer the object off a wall near them, per their speed at contact.
 const AWAY_GAIN: f64 = 0.5;
 /// Bandwidth of their force regulation [1/s].
-const FORCE_RATE: f64 = 8.0;
+pub const FORCE_RATE: f64 = 8.0;
 /// Latency of feeling the bar's motion in the hand (long-latency reflex) [s].
-const HAPTIC_DELAY_S: f64 = 0.06;
+pub const HAPTIC_DELAY_S: f64 = 0.06;
 /// Time constant of their force intention's changes [s].
-const INTENT_S: f64 = 0.2;
+pub const INTENT_S: f64 = 0.2;
 
 /// The simulated volunteer during one run.
 #[derive(Debug, Clone)]

@@ -37,7 +37,7 @@ pub use episode::{
     diagnostics_json, env_force_msg, force_measures, ros_controller_node, run_episode,
 };
 pub use error::SimError;
-pub use human::Human;
+pub use human::{FORCE_RATE, HAPTIC_DELAY_S, Human, INTENT_S, POSTURE_S};
 pub use pair::{BETA_BEHIND, BETA_SIDE, Contact, Pair, PairConfig};
 pub use partnership::{
     BaseForceSample, MOVING_MPS, OPPOSING_N, PartnershipSummary, RoleSample, RunPartnership, SPEED_CUT_HZ, SpeedSample,

@@ -74,7 +74,7 @@ pub struct RunPartnership {
 
 /// Keeps samples in strictly increasing, finite time (a stamp out of order or a
 /// value not finite is skipped).
-fn in_order<T: Copy>(v: &[T], t: impl Fn(&T) -> f64, ok: impl Fn(&T) -> bool) -> Vec<T> {
+pub(crate) fn in_order<T: Copy>(v: &[T], t: impl Fn(&T) -> f64, ok: impl Fn(&T) -> bool) -> Vec<T> {
     let mut out: Vec<T> = Vec::with_capacity(v.len());
     for s in v {
         if t(s).is_finite() && ok(s) && out.last().is_none_or(|l| t(s) > t(l)) {

@@ -140,15 +140,7 @@ impl RunPlausibility {
     /// solids (none: contact is not measured); `body_radius_m` is the human's disc.
     pub fn measure(motion: &[MotionSample], force: &[ForceSample], map: Option<&Map>, body_radius_m: f64) -> Self {
         let ok = |v: &Vec2| v.x.is_finite() && v.y.is_finite();
-        let motion: Vec<MotionSample> = {
-            let mut out: Vec<MotionSample> = Vec::with_capacity(motion.len());
-            for m in motion {
-                if m.t.is_finite() && ok(&m.human) && ok(&m.robot) && out.last().is_none_or(|l| m.t > l.t) {
-                    out.push(*m);
-                }
-            }
-            out
-        };
+        let motion = crate::partnership::in_order(motion, |m| m.t, |m| ok(&m.human) && ok(&m.robot));
         let mut r = RunPlausibility { distance_min: f64::INFINITY, distance_max: 0.0, runs: 1, ..Default::default() };
         let mut vel: Vec<(f64, Vec2)> = Vec::with_capacity(motion.len());
         for w in motion.windows(2) {
@@ -180,15 +172,7 @@ impl RunPlausibility {
                 }
             }
         }
-        let force: Vec<ForceSample> = {
-            let mut out: Vec<ForceSample> = Vec::with_capacity(force.len());
-            for f in force {
-                if f.t.is_finite() && ok(&f.force) && out.last().is_none_or(|l| f.t > l.t) {
-                    out.push(*f);
-                }
-            }
-            out
-        };
+        let force = crate::partnership::in_order(force, |f| f.t, |f| ok(&f.force));
         for w in force.windows(2) {
             r.force_change_sum += (w[1].force - w[0].force).norm();
             r.force_changes += 1;
