@@ -97,67 +97,21 @@ pub enum Command {
         action: DatasetAction,
     },
     /// Train the CNN-LSTM intent predictor on a window folder (the best epoch is kept).
-    Train {
-        /// The windows folder (`pia dataset build` / `import-h5`).
-        #[arg(long, value_name = "DIR")]
-        data: PathBuf,
-        /// Where the model artifact goes (weights, configs, normalisation, checkpoints).
-        #[arg(long, value_name = "DIR", default_value = "trained-model")]
-        out: PathBuf,
-        /// Training config (JSON, as saved in train_config.json); flags below override it.
-        #[arg(long, value_name = "FILE")]
-        config: Option<PathBuf>,
-        /// Maximum epochs.
-        #[arg(long)]
-        epochs: Option<usize>,
-        /// Windows per batch.
-        #[arg(long)]
-        batch_size: Option<usize>,
-        /// Adam's learning rate.
-        #[arg(long)]
-        lr: Option<f64>,
-        /// Seed of the weights and the batch order (same seed and data → same model).
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Stop after this many epochs without a better validation MAE.
-        #[arg(long)]
-        patience: Option<usize>,
-        /// Use at most this many (random) training windows per epoch; 0 = all.
-        #[arg(long)]
-        max_train_windows: Option<usize>,
-        /// Validate on at most this many windows per epoch (evenly spaced); 0 = all.
-        #[arg(long)]
-        max_val_windows: Option<usize>,
-        /// Also predict the next 10 velocities.
-        #[arg(long)]
-        predict_velocity: bool,
-        /// What the network learns a residual over: `linear` (default: the linear
-        /// baseline fitted on the same training split, which the network starts at and
-        /// corrects) or `persistence` (the last force; the network alone).
-        #[arg(long, value_parser = ["linear", "persistence"])]
-        residual: Option<String>,
-        /// Run Burn's autodiff on the whole network (the stock operations) instead of
-        /// pia's CPU kernels for the encoder: about 10× slower on the CPU, the same
-        /// gradients up to float rounding; for comparison. Other devices always do.
-        #[arg(long)]
-        burn_autodiff: bool,
-        /// Also train the uncertainty head: each step's force covariance from the
-        /// network (the Gaussian negative log-likelihood, on the trunk's features
-        /// detached), scaled after training on the training and validation windows.
-        /// Without it the model's covariance is one per step, its residuals' on those
-        /// windows (scaled likewise): measured on 13 unseen volunteers, the fixed one
-        /// covered the 90 % region better (README, Calibration). Either way every
-        /// served prediction carries a covariance, which `--condition ask` reads.
-        #[arg(long)]
-        uncertainty: bool,
-        /// Continue from OUT/checkpoint after an interruption.
-        #[arg(long)]
-        resume: bool,
-        /// cpu (Burn flex) or cuda (with the `cuda` feature).
-        #[arg(long, default_value = "cpu")]
-        device: String,
-    },
-    /// Evaluate the CNN-LSTM and both baselines per horizon step: evaluation.json and error_vs_horizon.png.
+    Train(crate::learn::TrainArgs),
+    /// Leave-volunteers-out cross-validation of a training configuration: cv.json, cv.md and a figure.
+    ///
+    /// The volunteers are dealt into --folds folds; each fold is held out once per --seeds seed while a
+    /// rotating block of the others validates (early stopping, the ridge's λ) and the rest train. Every
+    /// predictor (CNN-LSTM, ridge, drift, persistence) is scored per held-out volunteer, each run weighted
+    /// equally; skill = 1 − exp(mean ln(MAE/MAE_base)) with a bootstrap interval over volunteers. Finished
+    /// folds are kept: rerunning the command resumes.
+    Cv(crate::learn::CvArgs),
+    /// Score the CNN-LSTM and the baselines per volunteer and horizon step: evaluation.json and figures.
+    ///
+    /// Each volunteer's runs are weighted equally; the skill against persistence, drift and the ridge is
+    /// 1 − exp(mean over volunteers of ln(MAE/MAE_base)) with a 95 % bootstrap interval over volunteers
+    /// and a Wilcoxon test; runs that reached the goal or not, and windows near a decision point or
+    /// not, are scored apart. With --model, the model's own normalisation and ridge are used.
     Evaluate {
         /// The model artifact folder (omit with --baselines-only).
         #[arg(long, value_name = "DIR", required_unless_present = "baselines_only")]
@@ -165,7 +119,8 @@ pub enum Command {
         /// The windows folder.
         #[arg(long, value_name = "DIR")]
         data: PathBuf,
-        /// Which split to evaluate: train, val or test.
+        /// Which windows to score: train, val, test, or all (a set the model never saw: a fresh
+        /// cohort, a lab's recordings; needs --model, whose normalisation and baselines are used).
         #[arg(long, default_value = "test")]
         split: String,
         /// Output folder.
@@ -378,76 +333,15 @@ pub fn run(cli: Cli) -> Result<()> {
                 crate::learn::dataset_import(&file, split.parse()?, &out, &crate::learn::window_config(config.as_deref())?)
             }
         },
-        Command::Train {
-            data,
-            out,
-            config,
-            epochs,
-            batch_size,
-            lr,
-            seed,
-            patience,
-            max_train_windows,
-            max_val_windows,
-            predict_velocity,
-            residual,
-            burn_autodiff,
-            uncertainty,
-            resume,
-            device,
-        } => {
-            let mut cfg = match config {
-                Some(p) => {
-                    let text = pia_files::read_text(&p, pia_files::Kind::Config)?;
-                    let defaults = pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new());
-                    pia_model::config_with_defaults(&text, &defaults).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?
-                }
-                None => pia_training::TrainConfig::new(pia_model::CnnLstmConfig::new()),
-            };
-            if uncertainty {
-                cfg.model.uncertainty = true;
-            }
-            if let Some(v) = epochs {
-                cfg.epochs = v;
-            }
-            if let Some(v) = batch_size {
-                cfg.batch_size = v;
-            }
-            if let Some(v) = lr {
-                cfg.learning_rate = v;
-            }
-            if let Some(v) = seed {
-                cfg.seed = v;
-            }
-            if let Some(v) = patience {
-                cfg.patience = v;
-            }
-            if let Some(v) = max_train_windows {
-                cfg.max_train_windows = v;
-            }
-            if let Some(v) = max_val_windows {
-                cfg.max_val_windows = v;
-            }
-            if predict_velocity {
-                cfg.model.predict_velocity = true;
-            }
-            if burn_autodiff {
-                cfg.cpu_kernels = false;
-            }
-            if let Some(r) = residual {
-                cfg.residual_base = r.parse().map_err(|e: String| anyhow::anyhow!(e))?;
-            }
-            if cfg.batch_size == 0 || cfg.epochs == 0 || !(cfg.learning_rate.is_finite() && cfg.learning_rate > 0.0) {
-                anyhow::bail!("--epochs and --batch-size must be at least 1 and --lr positive");
-            }
-            crate::learn::train_cmd(&data, &out, &cfg, resume, &device)
-        }
+        Command::Train(a) => crate::learn::train_cmd(&a.data, &a.out, &a.config()?, a.resume, &a.device),
+        Command::Cv(a) => crate::learn::cv_cmd(&a),
         Command::Evaluate { model, data, split, out, tolerance_n, baselines_only, device } => {
             if !(tolerance_n.is_finite() && tolerance_n > 0.0) {
                 anyhow::bail!("--tolerance-n must be positive");
             }
             let model = if baselines_only { None } else { model };
-            crate::learn::evaluate_cmd(model.as_deref(), &data, split.parse()?, &out, tolerance_n, &device).map(|_| ())
+            let split = split.parse().map_err(|e: String| anyhow::anyhow!(e))?;
+            crate::learn::evaluate_cmd(model.as_deref(), &data, split, &out, tolerance_n, &device).map(|_| ())
         }
         Command::Demo(a) => crate::demo::demo(&a),
         Command::Ab(a) => crate::ab::ab(&a),

@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use clap::Args;
+use pia_experiments::verdict::job::Selection;
 
 /// `pia demo`.
 #[derive(Debug, Clone, Args)]
@@ -122,7 +123,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     crate::learn::train_cmd(&windows, &model, &cfg, false, "cpu")?;
 
     outln!("[4/5] evaluating against persistence and the linear baseline → {}", eval.display())?;
-    crate::learn::evaluate_cmd(Some(&model), &windows, pia_dataset::Split::Test, &eval, 2.0, "cpu")?;
+    crate::learn::evaluate_cmd(Some(&model), &windows, Selection::Split(pia_dataset::Split::Test), &eval, 2.0, "cpu")?;
 
     // The secure wire (a fresh folder each run): the lab is the router, the others connect over mutual TLS.
     let port = if a.port == 0 { pia_live::free_loopback_port()? } else { a.port };

@@ -1,13 +1,14 @@
 //! `pia dataset`, `pia train`, `pia evaluate`: windows from runs, the CNN-LSTM, and its evaluation against both baselines.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use burn::tensor::Device;
 use indicatif::{ProgressBar, ProgressStyle};
 use pia_dataset::{LAYOUT_VERSION, Split, WindowConfig, WindowSet};
-use pia_model::{Artifact, LinearArFit, Persistence, Predictor};
-use pia_training::{Evaluation, TrainConfig, WindowSource, evaluate, train};
+use pia_experiments::verdict::cv::{CvConfig, CvEvent, cross_validate};
+use pia_experiments::verdict::job::Selection;
+use pia_training::{TrainConfig, train};
 
 /// The compute device: `cpu` (Burn's flex backend) or, with the `cuda` feature, `cuda`.
 pub fn device(name: &str) -> Result<Device> {
@@ -78,19 +79,164 @@ fn load_windows(dir: &Path) -> Result<WindowSet> {
     Ok(set)
 }
 
+/// The training flags `pia train` and `pia cv` share.
+#[derive(Debug, clap::Args)]
+pub struct TrainArgs {
+    /// The windows folder (`pia dataset build` / `import-h5`).
+    #[arg(long, value_name = "DIR")]
+    pub data: PathBuf,
+    /// Where the model artifact goes (weights, configs, normalisation, checkpoints); for `pia cv`, the
+    /// folder of cv.json, cv.md and each fold's model.
+    #[arg(long, value_name = "DIR", default_value = "trained-model")]
+    pub out: PathBuf,
+    /// Training config (JSON, as saved in train_config.json); flags below override it.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Maximum epochs (default 12, each of --max-train-windows windows; early stopping may end sooner).
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Windows per batch (default 32).
+    #[arg(long)]
+    pub batch_size: Option<usize>,
+    /// AdamW's peak learning rate (default 1e-3), reached after --warmup-steps and decayed by a cosine
+    /// to 5 % of it at the last step.
+    #[arg(long)]
+    pub lr: Option<f64>,
+    /// Optimiser steps of the linear warm-up (default 100; at most a tenth of the run).
+    #[arg(long)]
+    pub warmup_steps: Option<usize>,
+    /// Seed of the weights and the batch order (default 7; same seed and data → same model).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Stop after this many epochs without a better validation MAE at 1 s (default 4).
+    #[arg(long)]
+    pub patience: Option<usize>,
+    /// Use at most this many training windows per epoch, a new random draw each epoch (default 4096;
+    /// 0 = all).
+    #[arg(long)]
+    pub max_train_windows: Option<usize>,
+    /// Validate on at most this many windows per epoch, evenly spaced (default 1024; 0 = all).
+    #[arg(long)]
+    pub max_val_windows: Option<usize>,
+    /// Also predict the next 10 velocities.
+    #[arg(long)]
+    pub predict_velocity: bool,
+    /// What the network learns a residual over: `linear` (default: the ridge over the whole history
+    /// fitted on the same training split, λ chosen on validation, which the network starts at and
+    /// corrects) or `persistence` (the last force; the network alone).
+    #[arg(long, value_parser = ["linear", "persistence"])]
+    pub residual: Option<String>,
+    /// Run Burn's autodiff on the whole network (the stock operations) instead of pia's CPU kernels
+    /// for the encoder: about 10× slower on the CPU, the same gradients up to float rounding; for
+    /// comparison. Other devices always do.
+    #[arg(long)]
+    pub burn_autodiff: bool,
+    /// Also train the uncertainty head: each step's force covariance from the network (the Gaussian
+    /// negative log-likelihood, on the trunk's features detached), scaled after training on the
+    /// training and validation windows. Without it the model's covariance is one per step, its
+    /// residuals' on those windows (scaled likewise). Either way every served prediction carries a
+    /// covariance, which `--condition ask` reads.
+    #[arg(long)]
+    pub uncertainty: bool,
+    /// Continue from OUT/checkpoint after an interruption (`pia train`; `pia cv` always resumes).
+    #[arg(long)]
+    pub resume: bool,
+    /// cpu (Burn flex) or cuda (with the `cuda` feature).
+    #[arg(long, default_value = "cpu")]
+    pub device: String,
+}
+
+impl TrainArgs {
+    /// The training configuration: the file's (or the defaults), the flags over it.
+    pub fn config(&self) -> Result<TrainConfig> {
+        let defaults = TrainConfig::new(pia_model::CnnLstmConfig::new());
+        let mut cfg = match &self.config {
+            Some(p) => {
+                let text = pia_files::read_text(p, pia_files::Kind::Config)?;
+                pia_model::config_with_defaults(&text, &defaults).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?
+            }
+            None => defaults,
+        };
+        cfg.model.uncertainty |= self.uncertainty;
+        cfg.model.predict_velocity |= self.predict_velocity;
+        cfg.cpu_kernels &= !self.burn_autodiff;
+        cfg.epochs = self.epochs.unwrap_or(cfg.epochs);
+        cfg.batch_size = self.batch_size.unwrap_or(cfg.batch_size);
+        cfg.learning_rate = self.lr.unwrap_or(cfg.learning_rate);
+        cfg.warmup_steps = self.warmup_steps.unwrap_or(cfg.warmup_steps);
+        cfg.seed = self.seed.unwrap_or(cfg.seed);
+        cfg.patience = self.patience.unwrap_or(cfg.patience);
+        cfg.max_train_windows = self.max_train_windows.unwrap_or(cfg.max_train_windows);
+        cfg.max_val_windows = self.max_val_windows.unwrap_or(cfg.max_val_windows);
+        if let Some(r) = &self.residual {
+            cfg.residual_base = r.parse().map_err(|e: String| anyhow::anyhow!(e))?;
+        }
+        if cfg.batch_size == 0 || cfg.epochs == 0 || !(cfg.learning_rate.is_finite() && cfg.learning_rate > 0.0) {
+            bail!("--epochs and --batch-size must be at least 1 and --lr positive");
+        }
+        Ok(cfg)
+    }
+}
+
+/// `pia cv`'s flags.
+#[derive(Debug, clap::Args)]
+pub struct CvArgs {
+    /// The training flags (--out is the cross-validation's folder).
+    #[command(flatten)]
+    pub train: TrainArgs,
+    /// Folds of held-out volunteers.
+    #[arg(long, default_value_t = 6)]
+    pub folds: usize,
+    /// Training seeds, comma-separated: each fold is trained once per seed.
+    #[arg(long, value_delimiter = ',', default_value = "7,8,9")]
+    pub seeds: Vec<u64>,
+    /// Validation volunteers per fold and seed (0: a sixth of those left after the fold's).
+    #[arg(long, default_value_t = 0)]
+    pub val_volunteers: usize,
+    /// Seed of the shuffle that deals the volunteers into folds.
+    #[arg(long, default_value_t = 0)]
+    pub shuffle_seed: u64,
+}
+
+fn epoch_line(r: &pia_training::EpochReport) -> String {
+    let loss = r.train_loss.map_or("-".to_owned(), |l| format!("{l:.4}"));
+    format!(
+        "epoch {:>3}: loss {loss}, val MAE {:.3} N (at 1 s {:.3} N), lr {:.2e}, {:.0} windows/s{}",
+        r.epoch,
+        r.val_mae_n,
+        r.val_mae_1s_n,
+        r.learning_rate,
+        r.windows_per_s,
+        if r.best { ", best so far" } else { "" }
+    )
+}
+
+fn progress(len: u64, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    let template = format!("{{spinner}} {what} [{{bar:30}}] {{pos}}/{{len}} {{elapsed}} (eta {{eta}}) {{msg}}");
+    bar.set_style(ProgressStyle::with_template(&template).unwrap_or_else(|_| ProgressStyle::default_bar()));
+    bar
+}
+
+/// Prints a line above the bar, or on stderr when the bar is hidden (no terminal).
+fn log_line(bar: &ProgressBar, line: String) {
+    if bar.is_hidden() {
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), "{line}");
+    } else {
+        bar.println(line)
+    }
+}
+
 /// `pia train`.
 pub fn train_cmd(data: &Path, out: &Path, cfg: &TrainConfig, resume: bool, device_name: &str) -> Result<()> {
     let set = load_windows(data)?;
     let norm = set.normalisation().cloned().context("no normalisation")?;
     let device = device(device_name)?;
     std::fs::create_dir_all(out)?;
-    let bar = ProgressBar::new(cfg.epochs as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} training [{bar:30}] epoch {pos}/{len} {elapsed} (eta {eta}) {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = progress(cfg.epochs as u64, "training, epoch");
     outln!(
-        "training on {} windows ({} validation) from {}; batch {}, lr {}, seed {}",
+        "training on {} windows ({} validation) from {}; batch {}, peak lr {}, seed {}",
         set.len_split(Split::Train),
         set.len_split(Split::Val),
         data.display(),
@@ -100,38 +246,43 @@ pub fn train_cmd(data: &Path, out: &Path, cfg: &TrainConfig, resume: bool, devic
     )?;
     let rep = train(&set, &norm, LAYOUT_VERSION, cfg, out, resume, &device, &mut |r, _| {
         bar.set_position(r.epoch as u64);
-        bar.set_message(format!(
-            "loss {:.4} val MAE {:.3} N (1 s: {:.3} N){}",
-            r.train_loss,
-            r.val_mae_n,
-            r.val_mae_1s_n,
-            if r.best { " *" } else { "" }
-        ));
-        let line = format!(
-            "epoch {:>3}: loss {:.4}, val MAE {:.3} N (at 1 s {:.3} N), {:.0} windows/s{}",
-            r.epoch,
-            r.train_loss,
-            r.val_mae_n,
-            r.val_mae_1s_n,
-            r.windows_per_s,
-            if r.best { ", best so far" } else { "" }
-        );
-        // A hidden bar (no terminal) prints nothing: log the epoch instead.
-        if bar.is_hidden() {
-            use std::io::Write as _;
-            let _ = writeln!(std::io::stderr().lock(), "{line}");
-        } else {
-            bar.println(line)
-        }
+        bar.set_message(format!("val MAE at 1 s {:.3} N{}", r.val_mae_1s_n, if r.best { " *" } else { "" }));
+        log_line(&bar, epoch_line(r));
     })?;
     bar.finish_and_clear();
     outln!(
-        "best epoch {} (val MAE {:.3} N){}; model in {}",
+        "best epoch {} (val MAE {:.3} N, at 1 s {:.3} N; epoch 0 is the ridge itself), {} steps{}; model in {}",
         rep.best_epoch,
         rep.best_val_mae_n,
+        rep.best_val_mae_1s_n,
+        rep.steps,
         if rep.early_stopped { ", stopped early" } else { "" },
         out.display()
     )?;
+    Ok(())
+}
+
+/// `pia cv`.
+pub fn cv_cmd(a: &CvArgs) -> Result<()> {
+    let cfg = a.train.config()?;
+    let set = load_windows(&a.train.data)?;
+    let device = device(&a.train.device)?;
+    let cv = CvConfig { folds: a.folds, seeds: a.seeds.clone(), val_volunteers: a.val_volunteers, shuffle_seed: a.shuffle_seed };
+    let bar = progress((a.folds * a.seeds.len()) as u64, "cross-validating, fold × seed");
+    let report = cross_validate(&set, &cfg, &cv, &a.train.out, &device, &mut |e| match e {
+        CvEvent::Start { fold, seed, done, .. } => {
+            bar.set_position(done as u64);
+            bar.set_message(format!("fold {fold}, seed {seed}"));
+        }
+        CvEvent::Resumed { fold, seed } => {
+            bar.inc(1);
+            log_line(&bar, format!("fold {fold}, seed {seed}: done before, kept"));
+        }
+        CvEvent::Epoch(r) => log_line(&bar, epoch_line(&r)),
+    })?;
+    bar.finish_and_clear();
+    outln!("{}", pia_experiments::verdict::cv::render(&report))?;
+    outln!("{}", a.train.out.join("cv.json").display())?;
     Ok(())
 }
 
@@ -139,111 +290,16 @@ pub fn train_cmd(data: &Path, out: &Path, cfg: &TrainConfig, resume: bool, devic
 pub fn evaluate_cmd(
     model: Option<&Path>,
     data: &Path,
-    split: Split,
+    selection: Selection,
     out: &Path,
     tolerance: f64,
     device_name: &str,
-) -> Result<Evaluation> {
-    let set = load_windows(data)?;
+) -> Result<pia_experiments::verdict::job::EvaluationFile> {
     let device = device(device_name)?;
-    let artifact = match model {
-        Some(m) => {
-            Some(Artifact::load(m, LAYOUT_VERSION, &device).with_context(|| format!("loading the model {}", m.display()))?)
-        }
-        None => None,
-    };
-    // The linear baseline: the artifact's (fitted on its training split), or fitted now on this set's.
-    let linear = match artifact.as_ref().and_then(|a| a.linear.clone()) {
-        Some(l) => l,
-        None => {
-            let mut fit = LinearArFit::default();
-            let mut buf = pia_training::BatchBuffers::default();
-            for chunk in set.indices(Split::Train).chunks(256) {
-                set.fill(chunk, &mut buf)?;
-                fit.add(&buf.view(set.map_cells()), &buf.targets)?;
-            }
-            fit.finish(1e-4).context("fitting the linear baseline on the training split")?
-        }
-    };
-    let mut points: Vec<&dyn Predictor> = Vec::new();
-    if let Some(a) = &artifact {
-        points.push(&a.predictor);
-    }
-    points.push(&Persistence);
-    points.push(&linear);
-    // Each point predictor as a Gaussian per step, fitted on held-out windows.
-    let calibrated = pia_training::calibrate(&set, split, &points, 64).context("calibrating the predictors")?;
-    let preds: Vec<&dyn Predictor> = match &calibrated {
-        Some(c) => c.iter().map(|c| c as &dyn Predictor).collect(),
-        None => {
-            outln!("no validation or training windows to calibrate on: point predictions only")?;
-            points
-        }
-    };
-    let ev = evaluate(&set, split, &preds, tolerance, 64)?;
-    std::fs::create_dir_all(out)?;
-    std::fs::write(out.join("evaluation.json"), serde_json::to_string_pretty(&ev)?)?;
-    plot_horizon(&ev, &out.join("error_vs_horizon.png"), data)?;
-    plot_reliability(&ev, &out.join("reliability.png"), data)?;
-    outln!("{} windows of the {} split, tolerance {} N", ev.windows, ev.split, ev.tolerance_n)?;
-    outln!("{:<12} {:>10} {:>10} {:>12} {:>12}", "predictor", "MAE@0.1s", "MAE@1s", "RMSE@1s", "success@1s")?;
-    for (name, m) in &ev.predictors {
-        outln!(
-            "{name:<12} {:>9.3}N {:>9.3}N {:>11.3}N {:>11.1}%",
-            m.mae_n[0],
-            m.mae_n[9],
-            m.rmse_n[9],
-            m.success_rate[9] * 100.0
-        )?;
-    }
-    for (name, c) in &ev.calibration {
-        let (a, b, nll) = (c.coverage_90[0] * 100.0, c.coverage_90[9] * 100.0, c.nll[9]);
-        let own = c.fixed_coverage_90.get(9).map_or(String::new(), |f| format!(" (not adapted: {:.1}% at 1 s)", f * 100.0));
-        outln!("{name:<12} 90 % region covers {a:.1}% at 0.1 s, {b:.1}% at 1 s; NLL@1s {nll:.2}{own}")?;
-    }
-    outln!(
-        "{}, {} and {}",
-        out.join("evaluation.json").display(),
-        out.join("error_vs_horizon.png").display(),
-        out.join("reliability.png").display()
-    )?;
-    Ok(ev)
-}
-
-/// `reliability.png`: each calibrated predictor's coverage against its nominal level,
-/// and its 90 % region's coverage per horizon step.
-fn plot_reliability(ev: &Evaluation, path: &Path, data: &Path) -> Result<()> {
-    let title = format!("calibration on the {} split of {} · {} windows", ev.split, data.display(), ev.windows);
-    let series: Vec<pia_viz::ReliabilitySeries> = ev
-        .calibration
-        .iter()
-        .map(|(n, c)| pia_viz::ReliabilitySeries {
-            name: n.clone(),
-            levels: c.levels.clone(),
-            coverage: c.coverage.clone(),
-            coverage_90: c.coverage_90.clone(),
-            fixed_coverage_90: c.fixed_coverage_90.clone(),
-        })
-        .collect();
-    pia_viz::plot_reliability(&series, pia_window::DT_S, &title, path)?;
-    Ok(())
-}
-
-/// `error_vs_horizon.png`: MAE and success rate per horizon step, one line per predictor.
-pub fn plot_horizon(ev: &Evaluation, path: &Path, data: &Path) -> Result<()> {
-    let title =
-        format!("{} split of {} · {} windows · success within {} N", ev.split, data.display(), ev.windows, ev.tolerance_n);
-    // The learned model first, then the baselines, then anything else.
-    let order = ["cnn_lstm", "persistence", "linear"];
-    let mut names: Vec<&String> = ev.predictors.keys().collect();
-    names.sort_by_key(|n| order.iter().position(|o| o == n).unwrap_or(order.len()));
-    let series: Vec<pia_viz::HorizonSeries> = names
-        .into_iter()
-        .map(|n| {
-            let m = &ev.predictors[n];
-            pia_viz::HorizonSeries { name: n.clone(), mae_n: m.mae_n.clone(), success_rate: m.success_rate.clone() }
-        })
-        .collect();
-    pia_viz::plot_horizon(&series, pia_window::DT_S, &title, path)?;
-    Ok(())
+    let ev = pia_experiments::verdict::job::evaluate(model, data, selection, out, tolerance, &device)
+        .with_context(|| format!("evaluating on {}", data.display()))?;
+    outln!("{}", pia_experiments::verdict::job::render(&ev.file))?;
+    let files: Vec<String> = ev.written.iter().map(|p| p.display().to_string()).collect();
+    outln!("{}", files.join(", "))?;
+    Ok(ev.file)
 }

@@ -68,8 +68,10 @@ fn windows_baselines_training_and_evaluation_end_to_end() {
 
     ok(&["evaluate", "--baselines-only", "--data", s(&win), "--split", "test", "--out", s(&eval)]);
     let ev: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(eval.join("evaluation.json")).unwrap()).unwrap();
-    check_contract(&ev, &["persistence", "linear"]);
+    check_contract(&ev, &["persistence", "drift", "linear"]);
     assert!(ev["predictors"].get("cnn_lstm").is_none());
+    assert_eq!(ev["provenance"]["linear"], "fitted");
+    assert_eq!(ev["provenance"]["linear_features"], "history");
     assert!(eval.join("error_vs_horizon.png").exists());
     assert!(eval.join("reliability.png").exists());
 
@@ -91,9 +93,53 @@ fn windows_baselines_training_and_evaluation_end_to_end() {
     for f in ["model.bpk", "model_config.json", "artifact.json", "linear.json", "train_config.json", "dataset_manifest.json"] {
         assert!(model.join(f).exists(), "{f}");
     }
-    ok(&["evaluate", "--model", s(&model), "--data", s(&win), "--split", "test", "--out", s(&eval)]);
+    let printed = ok(&["evaluate", "--model", s(&model), "--data", s(&win), "--split", "test", "--out", s(&eval)]);
     let ev: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(eval.join("evaluation.json")).unwrap()).unwrap();
-    check_contract(&ev, &["cnn_lstm", "persistence", "linear"]);
+    check_contract(&ev, &["cnn_lstm", "persistence", "drift", "linear"]);
+    assert!(printed.contains("skill at 1 s of cnn_lstm vs linear"), "{printed}");
+    // Per volunteer: each test volunteer's runs, windows, outcomes and MAE per predictor and step.
+    let test_vols = manifest["splits"]["test"].as_array().unwrap().len();
+    let per = ev["per_volunteer"].as_array().unwrap();
+    assert_eq!(per.len(), test_vols);
+    let windows: u64 = per.iter().map(|v| v["windows"].as_u64().unwrap()).sum();
+    assert_eq!(windows, ev["windows"].as_u64().unwrap());
+    assert!(per.iter().all(|v| v["outcomes"].as_object().unwrap().keys().all(|k| k != "unknown")), "outcomes come from the runs");
+    let sk = &ev["skill"]["cnn_lstm"]["linear"][9];
+    assert!(sk["ci95"][0].as_f64().unwrap() <= sk["value"].as_f64().unwrap());
+    assert_eq!(ev["provenance"]["normalisation"], "model");
+
+    // The same model on two window sets built from the same runs with other splits
+    // (so other statistics of their own): with the model's normalisation and its own
+    // ridge, the same predictions window by window, so the same per-volunteer figures.
+    let win2 = d.join("windows2");
+    std::fs::write(d.join("split9.toml"), "split_seed = 9\n").unwrap();
+    ok(&["dataset", "build", "--runs", s(&runs), "--out", s(&win2), "--config", s(&d.join("split9.toml"))]);
+    let m2: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(win2.join("manifest.json")).unwrap()).unwrap();
+    assert_ne!(manifest["splits"], m2["splits"], "the second set must be split otherwise");
+    assert_ne!(manifest["normalisation"], m2["normalisation"]);
+    let (e1, e2) = (d.join("all1"), d.join("all2"));
+    ok(&["evaluate", "--model", s(&model), "--data", s(&win), "--split", "all", "--out", s(&e1)]);
+    ok(&["evaluate", "--model", s(&model), "--data", s(&win2), "--split", "all", "--out", s(&e2)]);
+    let read = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p.join("evaluation.json")).unwrap()).unwrap()
+    };
+    let (a1, a2) = (read(&e1), read(&e2));
+    assert_eq!(a1["per_volunteer"], a2["per_volunteer"]);
+    assert_eq!(a1["per_volunteer"].as_array().unwrap().len(), 4);
+    assert_eq!(a1["windows"], manifest["counts"]["windows"]);
+    // Baselines fitted on a set cannot be scored on all of it; a set in other units is refused.
+    let o = pia(&["evaluate", "--baselines-only", "--data", s(&win), "--split", "all", "--out", s(&e1)]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--model"));
+    let meta = model.join("artifact.json");
+    let original = std::fs::read_to_string(&meta).unwrap();
+    let mut art: serde_json::Value = serde_json::from_str(&original).unwrap();
+    let sd = art["normalisation"]["std"][0].as_f64().unwrap();
+    art["normalisation"]["std"][0] = serde_json::json!(sd * 1000.0);
+    std::fs::write(&meta, art.to_string()).unwrap();
+    let o = pia(&["evaluate", "--model", s(&model), "--data", s(&win), "--split", "all", "--out", s(&e1)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("human_force_x") && err.contains("units"), "{err}");
+    std::fs::write(&meta, original).unwrap();
 
     // A model trained on another layout is a clear error.
     let meta = model.join("artifact.json");

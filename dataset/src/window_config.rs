@@ -217,7 +217,7 @@ impl WindowConfig {
     }
 
     /// Whether `other` has the same window layout (frames, grid, map).
-    pub(crate) fn same_layout(&self, other: &WindowConfig) -> bool {
+    pub fn same_layout(&self, other: &WindowConfig) -> bool {
         self.past == other.past
             && self.future == other.future
             && self.dt_s == other.dt_s

@@ -141,6 +141,12 @@ pub enum WindowError {
         /// Its split in the second set.
         second: Split,
     },
+    /// A new split of a set leaves out a volunteer it has runs of, or names one twice.
+    #[error("a new split of the windows: {detail}")]
+    BadSplits {
+        /// What is wrong.
+        detail: String,
+    },
     /// Two sets to merge have different window layouts.
     #[error("window sets differ in layout: {detail}")]
     Incompatible {

@@ -64,6 +64,10 @@ pub struct RunSummary {
     /// recording's metadata, a goal taken from the sheet.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
+    /// How the run ended (`goal`, `timeout`, `collision`, ...) from its `pia_outcome`
+    /// record; absent where the recording has none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub outcome: Option<String>,
 }
 
 impl RunSummary {
@@ -85,6 +89,7 @@ impl RunSummary {
             stamps_off: 0,
             case_ids: Vec::new(),
             notes: Vec::new(),
+            outcome: None,
         }
     }
 }
@@ -301,6 +306,7 @@ impl WindowSet {
             }
             let map = known.as_ref().and_then(|k| k.map.as_ref());
             let frames = frames::extract(&reader, &name, cfg, goal.as_ref().map(|(g, _)| *g), map)?;
+            let outcome = reader.metadata_records().get(crate::OUTCOME_METADATA).and_then(crate::RunOutcome::from_map);
             if frames.goal_from_sheet
                 && let Some((g, source)) = &goal
             {
@@ -319,6 +325,7 @@ impl WindowSet {
             drop(reader);
             let mut summary = RunSummary::new(name, volunteer, scenario);
             summary.notes = notes;
+            summary.outcome = outcome.map(|o| o.outcome);
             set.push_run(&frames, summary)?;
         }
         let volunteers: Vec<&str> = set.runs.iter().map(|r| r.volunteer.as_str()).collect();
@@ -737,6 +744,43 @@ impl WindowSet {
         a.runs.extend(b.runs);
         a.normalisation = a.compute_normalisation().or(a.normalisation).or(b.normalisation);
         Ok(a)
+    }
+
+    /// The same windows split anew by volunteer (cross-validation's folds): each
+    /// run's and window's split from `splits`; the normalisation recomputed on the
+    /// new training split.
+    ///
+    /// # Errors
+    /// [`WindowError::BadSplits`] when `splits` names a volunteer twice or leaves out
+    /// one the set has runs of; [`WindowError::EmptySplit`] when no training
+    /// volunteer of `splits` has windows.
+    pub fn with_splits(mut self, splits: Splits) -> Result<WindowSet, WindowError> {
+        let mut seen = std::collections::BTreeSet::new();
+        for v in Split::ALL.into_iter().flat_map(|s| splits.get(s)) {
+            if !seen.insert(v.as_str()) {
+                return Err(WindowError::BadSplits { detail: format!("volunteer {v} is in two splits") });
+            }
+        }
+        if let Some(r) = self.runs.iter().find(|r| !seen.contains(r.volunteer.as_str())) {
+            return Err(WindowError::BadSplits { detail: format!("volunteer {} is in no split", r.volunteer) });
+        }
+        for run in &mut self.runs {
+            run.split = splits.of(&run.volunteer).unwrap_or(Split::Train);
+        }
+        for w in &mut self.windows {
+            w.split = self.runs[w.run as usize].split;
+        }
+        self.splits = splits;
+        self.normalisation = self.compute_normalisation();
+        if self.normalisation.is_none() {
+            let c = &self.config;
+            return Err(WindowError::EmptySplit {
+                split: Split::Train,
+                volunteers: self.splits.train.len(),
+                fractions: [c.train_fraction, c.val_fraction, c.test_fraction],
+            });
+        }
+        Ok(self)
     }
 
     /// The set without the runs of `volunteer` (their windows and the frames

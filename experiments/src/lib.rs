@@ -13,6 +13,7 @@ pub mod report;
 pub mod runner;
 pub mod stats;
 pub mod study;
+pub mod verdict;
 
 pub use inspect::{Inspection, TopicLine, inspect, render as render_inspection};
 pub use plan::{OrderPolicy, Plan, PlanError, ScheduledRun, schedule};

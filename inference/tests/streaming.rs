@@ -32,7 +32,7 @@ fn frame(seed: usize, k: usize) -> (Vec<f32>, [f32; SCALARS]) {
 /// The same network as a residual over a linear model (the training default).
 fn predictor_over_linear() -> CnnLstmPredictor {
     let weights = (0..LINEAR_FEATURES * HORIZON * 2).map(|i| ((i % 13) as f64 - 6.0) * 0.02).collect();
-    predictor().with_linear_base(LinearAr { weights, samples: 100 }).unwrap()
+    predictor().with_linear_base(LinearAr { weights, samples: 100, features: Default::default(), ridge: None }).unwrap()
 }
 
 #[test]

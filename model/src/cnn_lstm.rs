@@ -223,6 +223,18 @@ impl CnnLstm {
         self
     }
 
+    /// The same network with its output head's weights scaled by `scale` and its bias
+    /// zero: a residual model then starts within a small correction of its base
+    /// while the trunk already receives gradient (a zero head is a saddle the trunk
+    /// leaves only after the head has grown: measured, 6–8 epochs of a flat loss on
+    /// the training tests).
+    pub fn with_small_head(mut self, scale: f64) -> Self {
+        // New leaves (detached), so the scaling is not part of any autodiff graph.
+        self.head.weight = self.head.weight.map(|w| w.mul_scalar(scale).detach().require_grad());
+        self.head.bias = self.head.bias.map(|b| b.map(|t| t.zeros_like().detach().require_grad()));
+        self
+    }
+
     /// The encoder's three convolutions, first to last (the training's CPU kernels
     /// read their weights and write their gradients).
     pub fn convolutions(&self) -> [&Conv2d; 3] {

@@ -24,7 +24,7 @@ mod predictor;
 
 pub use adaptive::{ADAPTATION_LIMIT, ADAPTATION_RATE, AdaptiveScale};
 pub use artifact::{ARTIFACT_VERSION, Artifact, ArtifactMeta, Normalisation, config_with_defaults};
-pub use baselines::{LINEAR_FEATURES, LinearAr, LinearArFit, Persistence};
+pub use baselines::{DRIFT_FRAMES, Drift, HISTORY_FEATURES, LINEAR_FEATURES, LinearAr, LinearArFit, LinearFeatures, Persistence};
 pub use calibrated::{
     Calibrated, CoverageScaleFit, ResidualCovarianceFit, StepCovariance, StepScale, mahalanobis2, positive_definite,
     region_bound, residuals, scale_covariance,

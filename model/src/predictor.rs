@@ -519,7 +519,7 @@ mod tests {
     fn linear_model() -> LinearAr {
         use crate::baselines::LINEAR_FEATURES;
         let weights = (0..LINEAR_FEATURES * HORIZON * 2).map(|i| ((i % 11) as f64 - 5.0) * 0.01).collect();
-        LinearAr { weights, samples: 100 }
+        LinearAr { weights, samples: 100, features: Default::default(), ridge: None }
     }
 
     #[test]

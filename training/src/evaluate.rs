@@ -58,9 +58,32 @@ pub fn evaluate_adapted(
     rate: f64,
 ) -> Result<Evaluation, TrainError> {
     let idx = src.indices(split);
+    evaluate_windows(src, &idx, split.as_str(), predictors, tolerance_n, batch, rate).map(|(e, _)| e)
+}
+
+/// Each window's error norm at each horizon step [N], one row per window in the
+/// order evaluated.
+pub type WindowErrors = Vec<[f32; HORIZON]>;
+
+/// [`evaluate_adapted`] on any windows `idx` (named `name` in the result, e.g. a
+/// split or `all`), with each predictor's error norm per window and step (the
+/// per-volunteer figures are built from them).
+///
+/// # Errors
+/// No windows, a predictor that fails, runs whose windows are out of time order.
+pub fn evaluate_windows(
+    src: &dyn WindowSource,
+    idx: &[usize],
+    name: &str,
+    predictors: &[&dyn Predictor],
+    tolerance_n: f64,
+    batch: usize,
+    rate: f64,
+) -> Result<(Evaluation, Vec<WindowErrors>), TrainError> {
     if idx.is_empty() {
-        return Err(TrainError::Data(format!("the {} split has no windows", split.as_str())));
+        return Err(TrainError::Data(format!("the {name} windows are none")));
     }
+    let mut errors: Vec<WindowErrors> = predictors.iter().map(|_| Vec::with_capacity(idx.len())).collect();
     let mut accs: Vec<MetricsAccumulator> = predictors.iter().map(|_| MetricsAccumulator::new(tolerance_n)).collect();
     let mut cals: Vec<CalibrationAccumulator> = predictors.iter().map(|_| CalibrationAccumulator::default()).collect();
     let mut fixed: Vec<CalibrationAccumulator> = predictors.iter().map(|_| CalibrationAccumulator::default()).collect();
@@ -73,6 +96,10 @@ pub fn evaluate_adapted(
         for (i, p) in predictors.iter().enumerate() {
             let mut preds = p.predict(&view)?;
             accs[i].add(&preds, &buf.targets);
+            for (pred, truth) in preds.iter().zip(buf.targets.chunks_exact(HORIZON * 2)) {
+                errors[i]
+                    .push(std::array::from_fn(|k| (pred.force[k][0] - truth[k * 2]).hypot(pred.force[k][1] - truth[k * 2 + 1])));
+            }
             if !adapting {
                 cals[i].add(&preds, &buf.targets);
                 continue;
@@ -102,5 +129,5 @@ pub fn evaluate_adapted(
         })
         .collect();
     let predictors = predictors.iter().zip(&accs).map(|(p, a)| (p.name().to_string(), a.finish())).collect();
-    Ok(Evaluation { split: split.as_str().into(), windows: idx.len(), tolerance_n, predictors, calibration })
+    Ok((Evaluation { split: name.into(), windows: idx.len(), tolerance_n, predictors, calibration }, errors))
 }

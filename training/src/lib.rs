@@ -8,6 +8,7 @@
 //! runs the LSTM, the head and the loss; elsewhere, or with
 //! [`TrainConfig::cpu_kernels`] off, Burn's autodiff runs the whole network.
 
+mod baselines;
 mod calibration;
 mod encoder;
 mod error;
@@ -16,12 +17,13 @@ mod metrics;
 mod source;
 mod train;
 
+pub use baselines::{RIDGE_GRID, RidgeChoice, TunedRidge, fit_ridge};
 pub use calibration::{
     Calibration, CalibrationAccumulator, LEVELS, calibrate, calibration_windows, fit_covariance, fit_scale, mahalanobis2,
 };
 pub use encoder::{CpuEncoder, EncoderGrads};
 pub use error::TrainError;
-pub use evaluate::{Evaluation, PredictorEval, evaluate, evaluate_adapted};
+pub use evaluate::{Evaluation, PredictorEval, WindowErrors, evaluate, evaluate_adapted, evaluate_windows};
 pub use metrics::{DIRECTION_MIN_N, HorizonMetrics, MetricsAccumulator};
 pub use source::{BatchBuffers, Split, WindowSource};
-pub use train::{EpochReport, TrainConfig, TrainReport, batch_loss, encoder_grads, train};
+pub use train::{EpochReport, Schedule, TrainConfig, TrainReport, batch_loss, encoder_grads, train};

@@ -1,16 +1,19 @@
-//! The training loop: Adam on the normalised residual over persistence, validation
-//! each epoch, early stopping, the best checkpoint kept, resumable.
+//! The training loop: AdamW with warm-up, cosine decay and gradient clipping on the
+//! normalised residual over the tuned ridge (or persistence), validation before the
+//! first epoch and after each, early stopping on the 1 s MAE, the best checkpoint
+//! kept, resumable.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use burn::config::Config;
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams};
+use burn::optim::grad_clipping::GradientClippingConfig;
+use burn::optim::{AdamWConfig, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
 use pia_model::{
     ARTIFACT_VERSION, Artifact, ArtifactMeta, CORRELATION_LIMIT, CnnLstm, CnnLstmConfig, CnnLstmPredictor, HORIZON,
-    LOG_SCALE_LIMIT, LinearAr, LinearArFit, Normalisation, OutputLayout, Predictor, ResidualBase, SCALARS, WindowBatch,
+    LOG_SCALE_LIMIT, LinearAr, LinearFeatures, Normalisation, OutputLayout, Predictor, ResidualBase, SCALARS, WindowBatch,
     batch_tensors,
 };
 use rand::SeedableRng;
@@ -28,37 +31,62 @@ use crate::source::{BatchBuffers, Split, WindowSource};
 pub struct TrainConfig {
     /// The model's sizes.
     pub model: CnnLstmConfig,
-    /// Maximum epochs.
-    #[config(default = 30)]
+    /// Maximum epochs (each of at most `max_train_windows` windows).
+    #[config(default = 12)]
     pub epochs: usize,
     /// Windows per batch.
     #[config(default = 32)]
     pub batch_size: usize,
-    /// Adam's learning rate.
-    #[config(default = 5e-4)]
+    /// AdamW's peak learning rate (after the warm-up, before the cosine decay).
+    #[config(default = 1e-3)]
     pub learning_rate: f64,
+    /// Optimiser steps of the linear warm-up from 0 to the peak rate (0: none); never
+    /// more than a tenth of the run's steps.
+    #[config(default = 100)]
+    pub warmup_steps: usize,
+    /// The rate at the last step as a fraction of the peak (cosine decay over all the
+    /// run's steps after the warm-up; 1: a constant rate).
+    #[config(default = 0.05)]
+    pub final_lr_fraction: f64,
+    /// AdamW's decoupled weight decay.
+    #[config(default = 1e-4)]
+    pub weight_decay: f64,
+    /// Each parameter tensor's gradient is clipped to this L2 norm (0: no clipping).
+    #[config(default = 1.0)]
+    pub grad_clip_norm: f64,
     /// Seed of the weights and of the batch order.
     #[config(default = 7)]
     pub seed: u64,
-    /// Stop after this many epochs without a better validation MAE.
-    #[config(default = 5)]
+    /// Stop after this many epochs without a better validation MAE at 1 s.
+    #[config(default = 4)]
     pub patience: usize,
-    /// Use at most this many training windows per epoch (a random subset, 0 = all).
-    #[config(default = 0)]
+    /// Use at most this many training windows per epoch (a new random subset each
+    /// epoch, 0 = all): the default budget is 12 × 4,096 windows, 1,536 steps.
+    #[config(default = 4096)]
     pub max_train_windows: usize,
     /// Validate on at most this many windows (an evenly spaced subset, 0 = all).
-    #[config(default = 0)]
+    #[config(default = 1024)]
     pub max_val_windows: usize,
     /// Weight of the velocity loss when the head predicts velocity.
     #[config(default = 0.2)]
     pub velocity_weight: f64,
-    /// Ridge λ of the linear baseline (per window).
-    #[config(default = 1e-4)]
-    pub linear_ridge: f64,
+    /// Ridge λ of the linear baseline (per window); absent: chosen on the validation
+    /// windows' 1 s MAE over [`crate::RIDGE_GRID`].
+    #[config(default = "None")]
+    pub linear_ridge: Option<f64>,
+    /// What the linear baseline sees: `history` (every scalar of the 20 frames) or
+    /// `last_frame` (the first baseline's features).
+    #[config(default = "LinearFeatures::History")]
+    pub linear_features: LinearFeatures,
     /// What the network learns a residual over: `linear` (the linear baseline fitted
     /// on the same split; the network starts at it, with a zero head) or `persistence`.
     #[config(default = "ResidualBase::Linear")]
     pub residual_base: ResidualBase,
+    /// Over the ridge, the head's initial weights are the default initialisation
+    /// times this (bias 0): small, so training starts near the ridge, but not 0,
+    /// which would leave the trunk without gradient until the head grows.
+    #[config(default = 0.1)]
+    pub head_init_scale: f64,
     /// On the CPU, run the encoder's forward and backward on pia's kernels
     /// ([`CpuEncoder`]; Burn's autodiff runs the rest). Off: Burn's autodiff runs the
     /// whole network, as it does on other devices. The two give the same gradients
@@ -70,10 +98,10 @@ pub struct TrainConfig {
 /// One epoch's figures.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpochReport {
-    /// Epoch (1-based).
+    /// Epoch (1-based; 0 is the model before training, validated as a candidate).
     pub epoch: usize,
-    /// Mean training loss (normalised units).
-    pub train_loss: f64,
+    /// Mean training loss (normalised units); `None` for epoch 0 (no training yet).
+    pub train_loss: Option<f64>,
     /// Validation MAE averaged over the horizon [N].
     pub val_mae_n: f64,
     /// Validation MAE at 1 s [N].
@@ -84,6 +112,42 @@ pub struct EpochReport {
     pub windows_per_s: f64,
     /// Wall time of the epoch [s].
     pub seconds: f64,
+    /// The learning rate of the epoch's last step (0 for epoch 0).
+    #[serde(default)]
+    pub learning_rate: f64,
+}
+
+/// The learning rate per optimiser step: linear warm-up to the peak, then a cosine
+/// decay to `final_lr_fraction` of it at the last step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Schedule {
+    peak: f64,
+    warmup: usize,
+    total: usize,
+    floor: f64,
+}
+
+impl Schedule {
+    /// The schedule of a run of `total` steps.
+    pub fn new(cfg: &TrainConfig, total: usize) -> Schedule {
+        let total = total.max(1);
+        Schedule {
+            peak: cfg.learning_rate,
+            warmup: cfg.warmup_steps.min(total / 10),
+            total,
+            floor: cfg.final_lr_fraction.clamp(0.0, 1.0),
+        }
+    }
+
+    /// The rate of step `step` (0-based; past the end, the last rate).
+    pub fn rate(&self, step: usize) -> f64 {
+        if step < self.warmup {
+            return self.peak * (step + 1) as f64 / self.warmup as f64;
+        }
+        let span = (self.total - self.warmup).max(1) as f64;
+        let t = ((step - self.warmup) as f64 / span).min(1.0);
+        self.peak * (self.floor + (1.0 - self.floor) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos()))
+    }
 }
 
 /// The whole run's summary (saved as `training.json`).
@@ -93,8 +157,17 @@ pub struct TrainReport {
     pub epochs: Vec<EpochReport>,
     /// The best epoch.
     pub best_epoch: usize,
-    /// Its validation MAE [N].
+    /// Its validation MAE averaged over the horizon [N].
     pub best_val_mae_n: f64,
+    /// Its validation MAE at 1 s [N], what the best epoch is chosen by.
+    #[serde(default)]
+    pub best_val_mae_1s_n: f64,
+    /// Optimiser steps taken.
+    #[serde(default)]
+    pub steps: usize,
+    /// The linear baseline's λ and each λ tried with its validation MAE at 1 s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ridge: Option<crate::RidgeChoice>,
     /// True if early stopping ended it.
     pub early_stopped: bool,
     /// Training windows.
@@ -349,15 +422,26 @@ pub fn train(
     ad.seed(cfg.seed);
     let layout = cfg.model.layout();
     let mut model = cfg.model.init(&ad);
-    if cfg.residual_base == ResidualBase::Linear {
-        model = model.with_zero_head();
-    }
-    let mut optim = AdamConfig::new().init();
+    // Epoch 0's candidate: over the ridge, the zero head (the ridge itself); training
+    // starts from a small head instead, off the zero head's saddle.
+    let start = match cfg.residual_base {
+        ResidualBase::Linear => {
+            let start = model.clone().with_zero_head();
+            model = model.with_small_head(cfg.head_init_scale);
+            start
+        }
+        ResidualBase::Persistence => model.clone(),
+    };
+    let clip = (cfg.grad_clip_norm > 0.0).then_some(GradientClippingConfig::Norm(cfg.grad_clip_norm as f32));
+    let mut optim = AdamWConfig::new().with_weight_decay(cfg.weight_decay as f32).with_grad_clipping(clip).init();
     let mut state = State {
         report: TrainReport {
             epochs: Vec::new(),
             best_epoch: 0,
             best_val_mae_n: f64::INFINITY,
+            best_val_mae_1s_n: f64::INFINITY,
+            steps: 0,
+            ridge: None,
             early_stopped: false,
             train_windows: train_idx.len(),
             val_windows: val_idx.len(),
@@ -375,19 +459,55 @@ pub fn train(
         model = model.try_load_file(ckpt.join("last.bpk")).map_err(|e| record(ckpt.join("last.bpk"), e))?;
         optim = optim.load(ckpt.join("optim.bpk")).map_err(|e| record(ckpt.join("optim.bpk"), e))?;
     }
-    // The linear baseline, fitted once on the same training split.
-    let mut linear = LinearArFit::default();
-    let mut buf = BatchBuffers::default();
-    for chunk in train_idx.chunks(256) {
-        src.fill(chunk, &mut buf)?;
-        linear.add(&buf.view(src.map_cells()), &buf.targets)?;
-    }
-    let linear = linear.finish(cfg.linear_ridge)?;
+    // The linear baseline, fitted once on the same training split, its λ chosen on validation.
+    let grid = cfg.linear_ridge.map_or(crate::RIDGE_GRID.to_vec(), |l| vec![l]);
+    let tuned = crate::fit_ridge(src, &train_idx, &val_idx, cfg.linear_features, &grid)?;
+    state.report.ridge = Some(tuned.choice.clone());
+    let linear = tuned.model;
     let base = (cfg.residual_base == ResidualBase::Linear).then_some(&linear);
     let mut encoder =
         (cfg.cpu_kernels && *device == Device::flex()).then(|| CpuEncoder::from_model(&model, src.map_cells())).flatten();
+    let mut buf = BatchBuffers::default();
+    let per_epoch = if cfg.max_train_windows > 0 { train_idx.len().min(cfg.max_train_windows) } else { train_idx.len() };
+    let schedule = Schedule::new(cfg, per_epoch.div_ceil(cfg.batch_size.max(1)) * cfg.epochs);
+    let save_best = |model: &CnnLstm, epoch: usize, val_mae: f64, val_1s: f64| -> Result<(), TrainError> {
+        let meta = ArtifactMeta {
+            artifact_version: ARTIFACT_VERSION,
+            layout_version,
+            model_id: format!("cnn_lstm-seed{}-epoch{}", cfg.seed, epoch),
+            normalisation: norm.clone(),
+            map_cells: cfg.model.map_cells,
+            residual: cfg.residual_base,
+            covariance_scale: None,
+            covariance: None,
+            notes: serde_json::json!({ "val_mae_n": val_mae, "val_mae_1s_n": val_1s, "epoch": epoch }),
+        };
+        Ok(Artifact::save(out, model, &cfg.model, &meta, Some(&linear))?)
+    };
+    // Epoch 0: the model before training is a candidate (over the ridge with a zero
+    // head it *is* the ridge), so the saved model is never worse on validation than its start.
+    if state.report.epochs.is_empty() {
+        let started = Instant::now();
+        let valid = start.valid();
+        let (val_mae, val_1s) = validate(&predictor(&valid, norm, src.map_cells(), base, device)?, src, &val_idx, 64)?;
+        (state.report.best_val_mae_n, state.report.best_val_mae_1s_n, state.report.best_epoch) = (val_mae, val_1s, 0);
+        save_best(&valid, 0, val_mae, val_1s)?;
+        let seconds = started.elapsed().as_secs_f64();
+        let rep = EpochReport {
+            epoch: 0,
+            train_loss: None,
+            val_mae_n: val_mae,
+            val_mae_1s_n: val_1s,
+            best: true,
+            windows_per_s: 0.0,
+            seconds,
+            learning_rate: 0.0,
+        };
+        on_epoch(&rep, cfg.epochs);
+        state.report.epochs.push(rep);
+    }
 
-    let first = state.report.epochs.len() + 1;
+    let first = state.report.epochs.last().map_or(1, |e| e.epoch + 1);
     for epoch in first..=cfg.epochs {
         if state.report.early_stopped {
             break;
@@ -402,6 +522,7 @@ pub fn train(
         }
         let mut loss_sum = 0.0;
         let mut batches = 0usize;
+        let mut lr = 0.0;
         for chunk in order.chunks(cfg.batch_size.max(1)) {
             src.fill(chunk, &mut buf)?;
             let view = buf.view(src.map_cells());
@@ -418,39 +539,31 @@ pub fn train(
                 (Some(enc), Some(x)) => encoder_grads(&model, enc, &x, loss.backward(), device)?,
                 _ => GradientsParams::from_grads(loss.backward(), &model),
             };
-            model = optim.step(cfg.learning_rate, model, grads);
+            lr = schedule.rate(state.report.steps);
+            model = optim.step(lr, model, grads);
+            state.report.steps += 1;
         }
         let seconds = started.elapsed().as_secs_f64();
         let valid = model.valid();
         let (val_mae, val_1s) = validate(&predictor(&valid, norm, src.map_cells(), base, device)?, src, &val_idx, 64)?;
-        let best = val_mae < state.report.best_val_mae_n;
+        let best = val_1s < state.report.best_val_mae_1s_n;
         if best {
-            state.report.best_val_mae_n = val_mae;
+            (state.report.best_val_mae_n, state.report.best_val_mae_1s_n) = (val_mae, val_1s);
             state.report.best_epoch = epoch;
             state.since_best = 0;
-            let meta = ArtifactMeta {
-                artifact_version: ARTIFACT_VERSION,
-                layout_version,
-                model_id: format!("cnn_lstm-seed{}-epoch{}", cfg.seed, epoch),
-                normalisation: norm.clone(),
-                map_cells: cfg.model.map_cells,
-                residual: cfg.residual_base,
-                covariance_scale: None,
-                covariance: None,
-                notes: serde_json::json!({ "val_mae_n": val_mae, "val_mae_1s_n": val_1s, "epoch": epoch }),
-            };
-            Artifact::save(out, &valid, &cfg.model, &meta, Some(&linear))?;
+            save_best(&valid, epoch, val_mae, val_1s)?;
         } else {
             state.since_best += 1;
         }
         let rep = EpochReport {
             epoch,
-            train_loss: loss_sum / batches.max(1) as f64,
+            train_loss: Some(loss_sum / batches.max(1) as f64),
             val_mae_n: val_mae,
             val_mae_1s_n: val_1s,
             best,
             windows_per_s: order.len() as f64 / seconds.max(1e-9),
             seconds,
+            learning_rate: lr,
         };
         on_epoch(&rep, cfg.epochs);
         state.report.epochs.push(rep);
@@ -463,7 +576,7 @@ pub fn train(
         let text = serde_json::to_string_pretty(&state).map_err(|e| json(&state_path, e))?;
         std::fs::write(&state_path, text).map_err(|source| file(&state_path, source))?;
     }
-    if state.report.best_epoch > 0 {
+    {
         let (scale, cov) = calibrate_model(src, out, layout_version, device)?;
         state.report.covariance_scale = scale;
         state.report.covariance = cov;

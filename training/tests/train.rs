@@ -167,7 +167,7 @@ fn training_learns_the_task_is_deterministic_and_resumes() {
     let out = out_tmp.path().join("out").to_path_buf();
     let mut seen = Vec::new();
     let rep = train(&src, &norm(), 1, &cfg(6), &out, false, &device, &mut |r, _| seen.push(r.epoch)).unwrap();
-    assert_eq!(seen, (1..=6).collect::<Vec<_>>());
+    assert_eq!(seen, (0..=6).collect::<Vec<_>>());
     assert!(rep.best_val_mae_n.is_finite());
     for f in ["model.bpk", "model_config.json", "artifact.json", "linear.json", "train_config.json", "training.json"] {
         assert!(out.join(f).exists(), "{f}");
@@ -179,10 +179,25 @@ fn training_learns_the_task_is_deterministic_and_resumes() {
     let ev = evaluate(&src, Split::Test, &preds, 1.0, 64).unwrap();
     let mae = |n: &str| ev.predictors[n].mae_n[HORIZON - 1];
     assert!(mae("cnn_lstm") < 0.8 * mae("persistence"), "cnn {} vs persistence {}", mae("cnn_lstm"), mae("persistence"));
-    // By default the network corrects the linear model, and no worse than it.
+    // By default the network corrects the tuned ridge over the whole history; epoch 0
+    // (the zero head: the ridge itself) is validated, so the saved model is never worse
+    // on validation at 1 s than the ridge.
     assert_eq!(a.meta.residual, ResidualBase::Linear);
     assert_eq!(a.predictor.residual_base(), ResidualBase::Linear);
-    assert!(mae("cnn_lstm") < 1.1 * mae("linear"), "cnn {} vs linear {}", mae("cnn_lstm"), mae("linear"));
+    assert_eq!(linear.features, pia_model::LinearFeatures::History);
+    let choice = rep.ridge.as_ref().expect("the ridge's λ in training.json");
+    assert_eq!(Some(choice.ridge), linear.ridge);
+    assert!(choice.tried.len() == pia_training::RIDGE_GRID.len());
+    let lin_val =
+        evaluate(&src, Split::Val, &[&linear as &dyn Predictor], 1.0, 64).unwrap().predictors["linear"].mae_n[HORIZON - 1];
+    assert_eq!(rep.epochs[0].epoch, 0);
+    assert!(
+        (rep.epochs[0].val_mae_1s_n - lin_val).abs() < 1e-3 * lin_val,
+        "epoch 0 {} vs ridge {lin_val}",
+        rep.epochs[0].val_mae_1s_n
+    );
+    assert!(rep.best_val_mae_1s_n <= rep.epochs[0].val_mae_1s_n);
+    assert!(rep.steps > 0 && rep.epochs.iter().skip(1).all(|e| e.learning_rate > 0.0 && e.train_loss.is_some()));
     // A point model leaves with its covariance per step, fitted on the training and
     // validation windows: every prediction carries it, training.json says it, and its
     // 90 % region holds about 90 % of the unseen windows.
@@ -214,7 +229,7 @@ fn training_learns_the_task_is_deterministic_and_resumes() {
     let mut resumed = Vec::new();
     let rep3 = train(&src, &norm(), 1, &cfg(6), &out3, true, &device, &mut |r, _| resumed.push(r.epoch)).unwrap();
     assert_eq!(resumed, vec![4, 5, 6]);
-    assert_eq!(rep3.epochs.len(), 6);
+    assert_eq!(rep3.epochs.len(), 7);
     let c = Artifact::load(&out3, 1, &device).unwrap();
     let pc = c.predictor.predict(&buf.view(CELLS)).unwrap();
     let pa = a.predictor.predict(&buf.view(CELLS)).unwrap();
@@ -318,7 +333,8 @@ fn the_cpu_kernels_and_burns_autodiff_train_the_same_model() {
     assert_eq!(fast.epochs.len(), stock.epochs.len());
     for (x, y) in fast.epochs.iter().zip(&stock.epochs) {
         let rel = |p: f64, q: f64| (p - q).abs() / q.abs().max(1e-9);
-        assert!(rel(x.train_loss, y.train_loss) < 1e-3, "epoch {}: loss {} vs {}", x.epoch, x.train_loss, y.train_loss);
+        let (lx, ly) = (x.train_loss.unwrap_or(0.0), y.train_loss.unwrap_or(0.0));
+        assert!(rel(lx, ly) < 1e-3, "epoch {}: loss {lx} vs {ly}", x.epoch);
         assert!(rel(x.val_mae_n, y.val_mae_n) < 1e-3, "epoch {}: val MAE {} vs {}", x.epoch, x.val_mae_n, y.val_mae_n);
     }
     assert_eq!(fast.best_epoch, stock.best_epoch);
@@ -341,7 +357,8 @@ fn over_the_linear_model_the_network_learns_what_the_linear_model_cannot_see() {
     let device = Device::flex();
     let out_tmp = tmp("h");
     let out = out_tmp.path().join("out").to_path_buf();
-    train(&src, &norm(), 1, &cfg(8), &out, false, &device, &mut |_, _| {}).unwrap();
+    // 20 epochs: on this task the loss stays flat for about 8 (the map's cue is found late).
+    train(&src, &norm(), 1, &cfg(20), &out, false, &device, &mut |_, _| {}).unwrap();
     let a = Artifact::load(&out, 1, &device).unwrap();
     let linear = a.linear.clone().unwrap();
     let preds: Vec<&dyn Predictor> = vec![&a.predictor, &linear];
