@@ -122,7 +122,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     cfg.max_val_windows = 256;
     crate::learn::train_cmd(&windows, &model, &cfg, false, "cpu")?;
 
-    outln!("[4/5] evaluating against persistence and the linear baseline → {}", eval.display())?;
+    outln!("[4/5] evaluating per volunteer against persistence, drift and the ridge → {}", eval.display())?;
     crate::learn::evaluate_cmd(Some(&model), &windows, Selection::Split(pia_dataset::Split::Test), &eval, 2.0, "cpu")?;
 
     // The secure wire (a fresh folder each run): the lab is the router, the others connect over mutual TLS.

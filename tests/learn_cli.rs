@@ -175,3 +175,67 @@ fn import_h5_and_bad_input() {
         assert!(err.contains(says), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn cross_validation_holds_each_volunteer_out_and_resumes() {
+    let d_tmp = tmp("cv");
+    let d = d_tmp.path().to_path_buf();
+    let (runs, win, cv) = (d.join("runs"), d.join("windows"), d.join("cv"));
+    ok(&["simulate", "--scenario", "1", "--volunteers", "6", "--runs", "1", "--seed", "11", "--out", s(&runs)]);
+    ok(&["dataset", "build", "--runs", s(&runs), "--out", s(&win)]);
+    let args = [
+        "cv",
+        "--data",
+        s(&win),
+        "--out",
+        s(&cv),
+        "--folds",
+        "3",
+        "--seeds",
+        "1,2",
+        "--epochs",
+        "1",
+        "--max-train-windows",
+        "32",
+        "--max-val-windows",
+        "32",
+        "--batch-size",
+        "16",
+    ];
+    let printed = ok(&args);
+    assert!(printed.contains("| cnn_lstm | linear |"), "{printed}");
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(cv.join("cv.json")).unwrap()).unwrap();
+    // 3 folds × 2 seeds; each of the 6 volunteers held out once per seed, never where it trained or validated.
+    assert_eq!(r["results"].as_array().unwrap().len(), 6);
+    for f in r["plan"].as_array().unwrap() {
+        let test: Vec<&str> = f["test"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+        for val in f["val"].as_array().unwrap() {
+            assert!(val.as_array().unwrap().iter().all(|v| !test.contains(&v.as_str().unwrap())));
+        }
+        let held: Vec<String> = r["results"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|x| x["fold"] == f["fold"])
+            .flat_map(|x| x["per_volunteer"].as_array().unwrap().iter().map(|v| v["volunteer"].as_str().unwrap().to_owned()))
+            .collect();
+        assert!(held.iter().all(|v| test.contains(&v.as_str())), "fold {} scored {held:?}", f["fold"]);
+    }
+    assert_eq!(r["per_volunteer"].as_array().unwrap().len(), 6);
+    let row = r["rows"].as_array().unwrap().iter().find(|x| x["model"] == "cnn_lstm" && x["base"] == "linear").unwrap();
+    assert_eq!(row["per_fold_1s"].as_array().unwrap().len(), 3);
+    assert_eq!(row["per_seed_1s"].as_array().unwrap().len(), 2);
+    assert!(row["folds_won"].as_u64().unwrap() <= 3);
+    for f in ["cv.md", "skill_per_volunteer.png", "fold0/seed1/result.json", "fold2/seed2/model/model.bpk"] {
+        assert!(cv.join(f).exists(), "{f}");
+    }
+    // Rerun: every fold is kept, none retrained, the same figures.
+    let before = std::fs::read_to_string(cv.join("cv.json")).unwrap();
+    let o = pia(&args);
+    assert!(o.status.success());
+    assert_eq!(String::from_utf8_lossy(&o.stderr).matches("done before, kept").count(), 6);
+    assert_eq!(std::fs::read_to_string(cv.join("cv.json")).unwrap(), before);
+    // Too many folds for the volunteers is a clear error.
+    let o = pia(&["cv", "--data", s(&win), "--out", s(&d.join("cv2")), "--folds", "7"]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("folds"));
+}

@@ -242,6 +242,22 @@ fn merge_shifts_indices_and_recomputes_the_normalisation() {
     assert_eq!(merged.normalisation().unwrap().frames, (a.frame_count() + b.frame_count()) as u64);
     // Without v02 it is a again.
     assert_eq!(merged.clone().without_volunteer("v02"), a);
+    // Split anew (a cross-validation fold): v02 to test, v01 trains; the windows and
+    // their data are the same, only their splits and the statistics (v01's alone) change.
+    let splits = pia_dataset::Splits { train: vec!["v01".into()], val: vec![], test: vec!["v02".into()] };
+    let fold = merged.clone().with_splits(splits).unwrap();
+    assert_eq!(fold.indices(Split::Test), (a.len()..a.len() + b.len()).collect::<Vec<_>>());
+    assert_eq!(fold.indices(Split::Train).len(), a.len());
+    assert_eq!(fold.runs()[1].split, Split::Test);
+    assert_eq!(fold.normalisation(), a.normalisation());
+    assert_eq!(fold.raw_past_scalars(a.len()).unwrap(), merged.raw_past_scalars(a.len()).unwrap());
+    // A volunteer left out, or in two splits, or no training volunteer, is refused.
+    let missing = pia_dataset::Splits { train: vec!["v01".into()], ..Default::default() };
+    assert!(matches!(merged.clone().with_splits(missing), Err(WindowError::BadSplits { .. })));
+    let twice = pia_dataset::Splits { train: vec!["v01".into(), "v02".into()], test: vec!["v02".into()], ..Default::default() };
+    assert!(matches!(merged.clone().with_splits(twice), Err(WindowError::BadSplits { .. })));
+    let none = pia_dataset::Splits { val: vec!["v01".into()], test: vec!["v02".into()], ..Default::default() };
+    assert!(matches!(merged.clone().with_splits(none), Err(WindowError::EmptySplit { .. })));
     // Another layout cannot be merged.
     let coarse = build(
         &dir,

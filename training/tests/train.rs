@@ -420,3 +420,19 @@ fn no_validation_windows_is_a_clear_error() {
     .unwrap_err();
     assert!(e.to_string().contains("validation"), "{e}");
 }
+
+#[test]
+fn the_schedule_warms_up_linearly_then_decays_by_a_cosine_to_its_floor() {
+    let c = cfg(1).with_learning_rate(1e-3).with_warmup_steps(10).with_final_lr_fraction(0.05);
+    let s = pia_training::Schedule::new(&c, 1000);
+    assert!((s.rate(0) - 1e-4).abs() < 1e-12 && (s.rate(9) - 1e-3).abs() < 1e-12);
+    // Halfway through the decay, the mean of peak and floor; at the end, the floor.
+    assert!((s.rate(10 + 495) - 1e-3 * (0.05 + 0.95 * 0.5)).abs() < 1e-9);
+    assert!((s.rate(1000) - 5e-5).abs() < 1e-12 && s.rate(5000) == s.rate(1000));
+    let rates: Vec<f64> = (10..1000).map(|k| s.rate(k)).collect();
+    assert!(rates.windows(2).all(|w| w[1] <= w[0]), "the decay never rises");
+    // The warm-up never takes more than a tenth of a short run; a fraction of 1 is a constant rate.
+    assert!((pia_training::Schedule::new(&c, 20).rate(1) - 1e-3).abs() < 1e-12);
+    let flat = pia_training::Schedule::new(&c.clone().with_warmup_steps(0).with_final_lr_fraction(1.0), 100);
+    assert!((0..100).all(|k| (flat.rate(k) - 1e-3).abs() < 1e-15));
+}

@@ -417,7 +417,7 @@ fn plot_volunteers(r: &CvReport, path: &Path) -> Result<(), VerdictError> {
                 .results
                 .iter()
                 .flat_map(|x| x.per_volunteer.iter().filter(|p| p.volunteer == v.volunteer))
-                .map(|p| ratio(p))
+                .map(&ratio)
                 .collect();
             let m = per.iter().sum::<f64>() / per.len().max(1) as f64;
             let sd = (per.iter().map(|x| (x - m).powi(2)).sum::<f64>() / per.len().max(1) as f64).sqrt();

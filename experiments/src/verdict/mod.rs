@@ -23,7 +23,7 @@ pub const BASES: [&str; 3] = ["persistence", "drift", "linear"];
 /// Bootstrap resamples of the volunteers for a skill's interval.
 pub const BOOTSTRAP: usize = 2000;
 /// The bootstrap's seed (fixed: the same errors give the same interval).
-pub const BOOTSTRAP_SEED: u64 = 0x5eed_0f_b007;
+pub const BOOTSTRAP_SEED: u64 = 0x5eed_0fb0_0700;
 /// Windows whose robot is this close to a decision point are "near" it [m].
 pub const DECISION_RADIUS_M: f64 = 1.5;
 
@@ -128,9 +128,9 @@ fn per_volunteer(
             .entry(w.run)
             .or_insert_with(|| (0, w.outcome.clone(), vec![[0.0; HORIZON]; names.len()]));
         run.0 += 1;
-        for (p, e) in errors.iter().enumerate() {
-            for k in 0..HORIZON {
-                run.2[p][k] += f64::from(e[i][k]);
+        for (sums, e) in run.2.iter_mut().zip(errors) {
+            for (sum, v) in sums.iter_mut().zip(&e[i]) {
+                *sum += f64::from(*v);
             }
         }
     }
@@ -219,7 +219,8 @@ fn mean_over(names: &[String], vols: &[VolunteerScore]) -> BTreeMap<String, Vec<
 pub fn score(names: &[String], errors: &[Vec<[f32; HORIZON]>], info: &[WindowInfo]) -> Verdict {
     let vols = per_volunteer(names, errors, info, &|_| true);
     let mut subsets = BTreeMap::new();
-    let parts: [(&str, &dyn Fn(&WindowInfo) -> bool); 4] = [
+    type Keep<'a> = &'a dyn Fn(&WindowInfo) -> bool;
+    let parts: [(&str, Keep<'_>); 4] = [
         ("reached_goal", &|w| w.outcome.as_deref() == Some("goal")),
         ("not_reached_goal", &|w| w.outcome.as_deref().is_some_and(|o| o != "goal")),
         ("near_decision", &|w| w.near_decision == Some(true)),
@@ -249,7 +250,7 @@ mod tests {
     use super::*;
 
     fn w(v: &str, run: u32, outcome: &str) -> WindowInfo {
-        WindowInfo { volunteer: v.into(), run, outcome: Some(outcome.into()), near_decision: Some(run % 2 == 0) }
+        WindowInfo { volunteer: v.into(), run, outcome: Some(outcome.into()), near_decision: Some(run.is_multiple_of(2)) }
     }
 
     #[test]
