@@ -229,8 +229,18 @@ fn cross_validation_holds_each_volunteer_out_and_resumes() {
     for f in ["cv.md", "skill_per_volunteer.png", "fold0/seed1/result.json", "fold2/seed2/model/model.bpk"] {
         assert!(cv.join(f).exists(), "{f}");
     }
-    // Rerun: every fold is kept, none retrained, the same figures.
+    // The parts of the windows are scored apart, per fold and over the folds.
+    assert!(
+        r["results"].as_array().unwrap().iter().all(|x| x["subsets"]["reached_goal"].as_array().is_some_and(|v| !v.is_empty()))
+    );
+    assert!(r["subset_rows"]["reached_goal"].as_array().is_some_and(|v| !v.is_empty()));
+    // Rerun: every fold is kept, none retrained, the same figures; a result saved
+    // before the parts were kept is scored again from its saved model, to the same figures.
     let before = std::fs::read_to_string(cv.join("cv.json")).unwrap();
+    let one = cv.join("fold1/seed2/result.json");
+    let mut old: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&one).unwrap()).unwrap();
+    old.as_object_mut().unwrap().remove("subsets");
+    std::fs::write(&one, old.to_string()).unwrap();
     let o = pia(&args);
     assert!(o.status.success());
     assert_eq!(String::from_utf8_lossy(&o.stderr).matches("done before, kept").count(), 6);

@@ -117,6 +117,11 @@ pub struct FoldResult {
     pub seed: u64,
     /// Its held-out volunteers' figures.
     pub per_volunteer: Vec<VolunteerScore>,
+    /// The same over parts of their windows (`reached_goal`, `not_reached_goal`,
+    /// `near_decision`, `away_from_decision`; a volunteer without windows in a part
+    /// is not in it).
+    #[serde(default)]
+    pub subsets: BTreeMap<String, Vec<VolunteerScore>>,
     /// The best epoch (0: the start, the ridge itself).
     pub best_epoch: usize,
     /// Epochs run (after epoch 0).
@@ -165,13 +170,19 @@ pub struct CvReport {
     pub per_volunteer: Vec<VolunteerScore>,
     /// Every predictor against each base.
     pub rows: Vec<CvRow>,
+    /// The same rows over parts of the windows ([`FoldResult::subsets`]).
+    #[serde(default)]
+    pub subset_rows: BTreeMap<String, Vec<CvRow>>,
 }
 
 /// Seed-averaged volunteers' scores of `results`.
-fn average(results: &[&FoldResult]) -> Vec<VolunteerScore> {
+/// Which of a result's volunteer lists to summarise.
+type Pick<'a> = &'a dyn Fn(&FoldResult) -> &[VolunteerScore];
+
+fn average(results: &[&FoldResult], pick: Pick<'_>) -> Vec<VolunteerScore> {
     let mut by: BTreeMap<&str, Vec<&VolunteerScore>> = BTreeMap::new();
     for r in results {
-        for v in &r.per_volunteer {
+        for v in pick(r) {
             by.entry(&v.volunteer).or_default().push(v);
         }
     }
@@ -203,9 +214,9 @@ fn names_of(v: &[VolunteerScore]) -> Vec<String> {
 }
 
 /// The rows of [`CvReport`] from the results.
-pub fn summarise(cfg: &CvConfig, results: &[FoldResult]) -> (Vec<VolunteerScore>, Vec<CvRow>) {
+pub fn summarise(cfg: &CvConfig, results: &[FoldResult], pick: Pick<'_>) -> (Vec<VolunteerScore>, Vec<CvRow>) {
     let all: Vec<&FoldResult> = results.iter().collect();
-    let vols = average(&all);
+    let vols = average(&all, pick);
     let names = names_of(&vols);
     let table: SkillTable = skill_table(&names, &vols);
     let at_1s = |t: &SkillTable, m: &str, b: &str| t.get(m).and_then(|x| x.get(b)).map_or(f64::NAN, |s| s[s.len() - 1].value);
@@ -213,13 +224,13 @@ pub fn summarise(cfg: &CvConfig, results: &[FoldResult]) -> (Vec<VolunteerScore>
         .seeds
         .iter()
         .map(|s| {
-            let v = average(&results.iter().filter(|r| r.seed == *s).collect::<Vec<_>>());
+            let v = average(&results.iter().filter(|r| r.seed == *s).collect::<Vec<_>>(), pick);
             skill_table(&names_of(&v), &v)
         })
         .collect();
     let per_fold: Vec<SkillTable> = (0..cfg.folds)
         .map(|f| {
-            let v = average(&results.iter().filter(|r| r.fold == f).collect::<Vec<_>>());
+            let v = average(&results.iter().filter(|r| r.fold == f).collect::<Vec<_>>(), pick);
             skill_table(&names_of(&v), &v)
         })
         .collect();
@@ -292,9 +303,17 @@ pub fn cross_validate(
         for (s, &seed) in cfg.seeds.iter().enumerate() {
             let dir = fold_dir(out, f.fold, seed);
             let result_path = dir.join("result.json");
+            let model_dir = dir.join("model");
             if let Ok(text) = std::fs::read_to_string(&result_path)
-                && let Ok(r) = serde_json::from_str::<FoldResult>(&text)
+                && let Ok(mut r) = serde_json::from_str::<FoldResult>(&text)
             {
+                // A result from before the subsets were kept: scored again from its saved model.
+                if r.subsets.is_empty() {
+                    let fold_set = set.clone().with_splits(f.splits(&volunteers, s))?;
+                    let (per_volunteer, subsets, _) = score_fold(&fold_set, &model_dir, device)?;
+                    (r.per_volunteer, r.subsets) = (per_volunteer, subsets);
+                    write_json(&result_path, &r)?;
+                }
                 on_event(CvEvent::Resumed { fold: f.fold, seed });
                 results.push(r);
                 continue;
@@ -304,44 +323,71 @@ pub fn cross_validate(
             let norm = fold_set.normalisation().cloned().ok_or_else(|| VerdictError::Refused("no normalisation".into()))?;
             let mut tc = train_cfg.clone();
             tc.seed = seed;
-            let model_dir = dir.join("model");
             let started = std::time::Instant::now();
             let rep = pia_training::train(&fold_set, &norm, LAYOUT_VERSION, &tc, &model_dir, false, device, &mut |e, _| {
                 on_event(CvEvent::Epoch(e.clone()))
             })?;
             let train_seconds = started.elapsed().as_secs_f64();
-            let a = Artifact::load(&model_dir, LAYOUT_VERSION, device)?;
-            let linear = a.linear.clone().ok_or_else(|| VerdictError::Refused("the fold's model has no linear.json".into()))?;
-            let preds: [&dyn Predictor; 4] = [&a.predictor, &linear, &Drift, &Persistence];
-            let idx = fold_set.indices(Split::Test);
-            let (_, errors) = pia_training::evaluate_windows(&fold_set, &idx, "test", &preds, 2.0, 64, 0.0)?;
-            let names: Vec<String> = preds.iter().map(|p| p.name().to_owned()).collect();
-            let v = super::score(&names, &errors, &super::job::window_info(&fold_set, &idx)?);
+            let (per_volunteer, subsets, parameters) = score_fold(&fold_set, &model_dir, device)?;
             let r = FoldResult {
                 fold: f.fold,
                 seed,
-                per_volunteer: v.per_volunteer,
+                per_volunteer,
+                subsets,
                 best_epoch: rep.best_epoch,
                 epochs: rep.epochs.iter().filter(|e| e.epoch > 0).count(),
                 steps: rep.steps,
                 train_seconds,
                 train_windows: rep.train_windows,
                 ridge: rep.ridge.as_ref().map(|c| c.ridge),
-                parameters: a.predictor.model().num_params(),
+                parameters,
             };
             write_json(&result_path, &r)?;
             results.push(r);
         }
     }
-    let (per_volunteer, rows) = summarise(cfg, &results);
+    let (per_volunteer, rows) = summarise(cfg, &results, &|r| &r.per_volunteer);
+    let parts: std::collections::BTreeSet<String> = results.iter().flat_map(|r| r.subsets.keys().cloned()).collect();
+    let subset_rows = parts
+        .into_iter()
+        .map(|p| {
+            let rows = summarise(cfg, &results, &|r| r.subsets.get(&p).map_or(&[][..], |v| v.as_slice())).1;
+            (p.clone(), rows)
+        })
+        .collect();
     let train = serde_json::to_value(train_cfg).map_err(|source| VerdictError::Json { path: out.join("cv.json"), source })?;
-    let report = CvReport { cv: cfg.clone(), train, plan: folds, results, per_volunteer, rows };
+    let report = CvReport { cv: cfg.clone(), train, plan: folds, results, per_volunteer, rows, subset_rows };
     std::fs::create_dir_all(out).map_err(|source| VerdictError::File { path: out.to_owned(), source })?;
     write_json(&out.join("cv.json"), &report)?;
     let md = out.join("cv.md");
     std::fs::write(&md, render(&report)).map_err(|source| VerdictError::File { path: md, source })?;
     plot_volunteers(&report, &out.join("skill_per_volunteer.png"))?;
     Ok(report)
+}
+
+/// A fold's saved model and its ridge, drift and persistence scored on the fold's
+/// held-out volunteers: their figures over all their windows, over each part, and
+/// the network's parameters.
+#[allow(clippy::type_complexity)]
+fn score_fold(
+    fold_set: &WindowSet,
+    model_dir: &Path,
+    device: &Device,
+) -> Result<(Vec<VolunteerScore>, BTreeMap<String, Vec<VolunteerScore>>, usize), VerdictError> {
+    let a = Artifact::load(model_dir, LAYOUT_VERSION, device)?;
+    let linear = a.linear.clone().ok_or_else(|| VerdictError::Refused("the fold's model has no linear.json".into()))?;
+    let preds: [&dyn Predictor; 4] = [&a.predictor, &linear, &Drift, &Persistence];
+    let idx = fold_set.indices(Split::Test);
+    let (_, errors) = pia_training::evaluate_windows(fold_set, &idx, "test", &preds, 2.0, 64, 0.0)?;
+    let names: Vec<String> = preds.iter().map(|p| p.name().to_owned()).collect();
+    let info = super::job::window_info(fold_set, &idx)?;
+    let v = super::score(&names, &errors, &info);
+    let subsets = super::PARTS
+        .iter()
+        .map(|(name, keep)| ((*name).to_owned(), super::per_volunteer(&names, &errors, &info, keep)))
+        .filter(|(_, v)| !v.is_empty())
+        .collect();
+    Ok((v.per_volunteer, subsets, a.predictor.model().num_params()))
 }
 
 /// `cv.md`: each predictor against each base at 0.1, 0.5 and 1 s with its interval,
@@ -380,6 +426,27 @@ pub fn render(r: &CvReport) -> String {
             lo * 100.0,
             hi * 100.0
         );
+    }
+    if !r.subset_rows.is_empty() {
+        let _ = writeln!(s, "\nBy part of the held-out windows, at 1 s (a volunteer counts in a part where it has windows):\n");
+        let _ = writeln!(s, "| part | predictor | vs | volunteers | skill @1 s | p | folds won |");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+        for (part, rows) in &r.subset_rows {
+            for row in rows.iter().filter(|x| x.model == "cnn_lstm" || (x.model == "linear" && x.base == "persistence")) {
+                let k = &row.skill[row.skill.len() - 1];
+                let _ = writeln!(
+                    s,
+                    "| {part} | {} | {} | {} | {} | {} | {}/{} |",
+                    row.model,
+                    row.base,
+                    k.volunteers,
+                    pct(k),
+                    k.wilcoxon_p.map_or("-".into(), |p| format!("{p:.3}")),
+                    row.folds_won,
+                    row.per_fold_1s.iter().filter(|v| v.is_finite()).count()
+                );
+            }
+        }
     }
     let mean = |f: &dyn Fn(&FoldResult) -> f64| r.results.iter().map(f).sum::<f64>() / r.results.len().max(1) as f64;
     let _ = writeln!(

@@ -109,10 +109,20 @@ pub struct Verdict {
     pub subsets: BTreeMap<String, Subset>,
 }
 
+type Keep = fn(&WindowInfo) -> bool;
+
+/// The parts of the windows scored apart, by name.
+pub(crate) const PARTS: [(&str, Keep); 4] = [
+    ("reached_goal", |w| w.outcome.as_deref() == Some("goal")),
+    ("not_reached_goal", |w| w.outcome.as_deref().is_some_and(|o| o != "goal")),
+    ("near_decision", |w| w.near_decision == Some(true)),
+    ("away_from_decision", |w| w.near_decision == Some(false)),
+];
+
 /// Each volunteer's MAE per step per predictor over the windows `keep` selects:
 /// runs' windows averaged, then runs averaged. `errors[p][i]` is predictor `p`'s error
 /// on window `i` of `info`.
-fn per_volunteer(
+pub(crate) fn per_volunteer(
     names: &[String],
     errors: &[Vec<[f32; HORIZON]>],
     info: &[WindowInfo],
@@ -219,15 +229,8 @@ fn mean_over(names: &[String], vols: &[VolunteerScore]) -> BTreeMap<String, Vec<
 pub fn score(names: &[String], errors: &[Vec<[f32; HORIZON]>], info: &[WindowInfo]) -> Verdict {
     let vols = per_volunteer(names, errors, info, &|_| true);
     let mut subsets = BTreeMap::new();
-    type Keep<'a> = &'a dyn Fn(&WindowInfo) -> bool;
-    let parts: [(&str, Keep<'_>); 4] = [
-        ("reached_goal", &|w| w.outcome.as_deref() == Some("goal")),
-        ("not_reached_goal", &|w| w.outcome.as_deref().is_some_and(|o| o != "goal")),
-        ("near_decision", &|w| w.near_decision == Some(true)),
-        ("away_from_decision", &|w| w.near_decision == Some(false)),
-    ];
-    for (name, keep) in parts {
-        let v = per_volunteer(names, errors, info, keep);
+    for (name, keep) in PARTS {
+        let v = per_volunteer(names, errors, info, &keep);
         if v.is_empty() {
             continue;
         }
