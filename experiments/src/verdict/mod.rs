@@ -21,7 +21,7 @@ use pia_model::HORIZON;
 /// The predictors every other is measured against, when present.
 pub const BASES: [&str; 3] = ["persistence", "drift", "linear"];
 /// Bootstrap resamples of the volunteers for a skill's interval.
-pub const BOOTSTRAP: usize = 2000;
+pub const BOOTSTRAP: usize = 10_000;
 /// The bootstrap's seed (fixed: the same errors give the same interval).
 pub const BOOTSTRAP_SEED: u64 = 0x5eed_0fb0_0700;
 /// Windows whose robot is this close to a decision point are "near" it [m].
