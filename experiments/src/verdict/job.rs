@@ -384,7 +384,8 @@ fn plot_reliability(ev: &Evaluation, path: &Path, data: &Path) -> Result<(), Ver
 }
 
 /// The text `pia evaluate` prints: per predictor the MAE at 0.1 and 1 s over
-/// volunteers, and each predictor's skill at 1 s against each base with its interval.
+/// volunteers, and the CNN-LSTM's skill at 1 s against each base with its interval
+/// (the ridge's, without a model).
 pub fn render(file: &EvaluationFile) -> String {
     use std::fmt::Write as _;
     let v = &file.verdict;
@@ -404,7 +405,10 @@ pub fn render(file: &EvaluationFile) -> String {
         let ok = ev.predictors.get(n).map_or(f64::NAN, |p| p.success_rate[9] * 100.0);
         let _ = writeln!(s, "{n:<12} {:>9.3}N {:>9.3}N {:>11.1}%", m[0], m[9], ok);
     }
-    for model in ordered(v.skill.keys()) {
+    // The learned model against each base (without one, the ridge against the others);
+    // every pair is in evaluation.json.
+    let lead = if v.skill.contains_key("cnn_lstm") { "cnn_lstm" } else { "linear" };
+    for model in ordered(v.skill.keys()).into_iter().filter(|m| *m == lead) {
         for (base, steps) in &v.skill[model] {
             let k = &steps[9];
             let p = k.wilcoxon_p.map_or("-".to_owned(), |p| format!("{p:.3}"));
