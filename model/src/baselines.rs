@@ -7,6 +7,15 @@ use serde::{Deserialize, Serialize};
 use crate::error::ModelError;
 use crate::predictor::{HORIZON, PAST, Prediction, Predictor, SCALARS, WindowBatch};
 
+/// The force history's length against the batch size (the two baselines that read
+/// only the force).
+fn check_past_force(batch: &WindowBatch<'_>) -> Result<(), ModelError> {
+    if batch.past_force.len() != batch.batch * PAST * 2 {
+        return Err(ModelError::Shape(format!("past_force has {} values for {} windows", batch.past_force.len(), batch.batch)));
+    }
+    Ok(())
+}
+
 /// The last measured force held for the whole horizon.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Persistence;
@@ -17,13 +26,7 @@ impl Predictor for Persistence {
     }
 
     fn predict(&self, batch: &WindowBatch<'_>) -> Result<Vec<Prediction>, ModelError> {
-        if batch.past_force.len() != batch.batch * PAST * 2 {
-            return Err(ModelError::Shape(format!(
-                "past_force has {} values for {} windows",
-                batch.past_force.len(),
-                batch.batch
-            )));
-        }
+        check_past_force(batch)?;
         Ok((0..batch.batch)
             .map(|i| Prediction { force: [batch.last_force(i); HORIZON], velocity: None, covariance: None })
             .collect())
@@ -44,13 +47,7 @@ impl Predictor for Drift {
     }
 
     fn predict(&self, batch: &WindowBatch<'_>) -> Result<Vec<Prediction>, ModelError> {
-        if batch.past_force.len() != batch.batch * PAST * 2 {
-            return Err(ModelError::Shape(format!(
-                "past_force has {} values for {} windows",
-                batch.past_force.len(),
-                batch.batch
-            )));
-        }
+        check_past_force(batch)?;
         Ok((0..batch.batch)
             .map(|i| {
                 let last = batch.last_force(i);
