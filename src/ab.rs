@@ -46,6 +46,9 @@ pub struct AbArgs {
     /// With --live: the loopback port the live processes meet at (0: a free one).
     #[arg(long, default_value_t = 0)]
     pub port: u16,
+    /// The paper's controller exactly (no partnership filter, role hysteresis or approach governor), to compare it with pia's.
+    #[arg(long)]
+    pub paper_strict: bool,
 }
 
 /// `pia ab schedule` / `pia ab analyze`.
@@ -104,6 +107,9 @@ pub fn ab(a: &AbArgs) -> Result<()> {
     }
     if let Some(s) = a.seed {
         plan.cohort.seed = s;
+    }
+    if a.paper_strict {
+        plan.episode.params.make_paper_strict();
     }
     plan.validate()?;
     let total = pia_experiments::schedule(&plan)?.len();

@@ -164,3 +164,29 @@ fn round_2_with_a_trained_model_is_the_same_live_and_in_process() {
     assert_eq!(predicted.len(), 18);
     assert!(predicted.iter().all(|x| x[col("predictions")].parse::<u64>().unwrap() > 50), "{predicted:?}");
 }
+
+/// `--paper-strict` runs the plan with the paper's controller exactly and says so in the
+/// plan it saves; pia's controller and the paper's then give different runs.
+#[test]
+fn paper_strict_runs_the_papers_controller_and_records_it() {
+    let dir = tmp("strict");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let (pia, paper) = (dir.join("pia"), dir.join("paper"));
+    for (out, strict) in [(&pia, false), (&paper, true)] {
+        let mut args = vec!["ab", "--plan", "round1", "--volunteers", "2", "--out"];
+        let out = s(out);
+        args.push(&out);
+        if strict {
+            args.push("--paper-strict");
+        }
+        ok(&args);
+    }
+    let params = |d: &Path| pia_experiments::Plan::load(d.join("plan.toml").to_str().unwrap()).unwrap().episode.params;
+    assert_eq!(params(&paper), pia_forcemodel::Params::paper_strict());
+    assert!(!params(&pia).is_paper_strict());
+    let (a, b) = (rows(&pia), rows(&paper));
+    assert_eq!(a.len(), 11, "a header and 2 volunteers × 5 experiments");
+    let col = a[0].iter().position(|c| c == "duration_s").unwrap();
+    let differ = a[1..].iter().zip(&b[1..]).filter(|(x, y)| x[col] != y[col]).count();
+    assert!(differ >= 5, "the two controllers gave the same duration in {} of 10 runs", 10 - differ);
+}
