@@ -3,6 +3,7 @@
 `cargo run --release -p pia-sim --example partnership` (PIA_JSON=...).
 
     python3 docs/figures/partnership_table.py docs/figures/partnership-paper-seed7.json docs/figures/partnership-pia-seed7.json
+    python3 docs/figures/partnership_table.py --human docs/figures/partnership-pia-seed7.json   # docs/simulated-human.md's table
 
 Each measure is the mean over a scenario's runs (every run weighted equally), as
 `pia_sim::PartnershipSummary` computes it.
@@ -38,7 +39,26 @@ def line(name, runs):
     )
 
 
+def human(path):
+    """The physical measures over each scenario's cohort (`scenarios.<name>.human`)."""
+    doc, by = rows(path)
+    print("| scenario | goal | speed p99 / max [m/s] | accel p99 [m/s²] | touching solids [s] | >10 cm inside | centre inside | partner distance [m] | force variance < 2 Hz | force change per 0.1 s |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for scn in sorted(by):
+        h = doc["scenarios"][scn]["human"]
+        goals = sum(r["outcome"] == "goal" for r in by[scn])
+        print(
+            f"| {scn} | {goals}/{len(by[scn])} | {h['speed_p99_mps']:.2f} / {h['speed_max_mps']:.2f} | {h['accel_p99_mps2']:.2f} | "
+            f"{h['contact_s']:.1f} | {100 * h['deep_fraction']:.2f} % | {h['centre_inside']} | "
+            f"{h['partner_min_m']:.2f}–{h['partner_max_m']:.2f} | {100 * h['force_below_2hz']:.1f} % | {h['force_change_n']:.2f} N |"
+        )
+
+
 def main():
+    if sys.argv[1:2] == ["--human"]:
+        for path in sys.argv[2:]:
+            human(path)
+        return
     print("| scenario | goal | collisions | role changes per min (implied by the force) | adversarial | opposing > 1 N | speed variance > 0.5 Hz | speed change per 0.1 s [m/s] | wrist force change per 0.1 s [N] |")
     print("|---|---|---|---|---|---|---|---|---|")
     for path in sys.argv[1:]:

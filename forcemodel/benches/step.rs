@@ -55,6 +55,21 @@ fn bench(c: &mut Criterion) {
         })
     });
 
+    // The same step with the governor keeping clear of the scan's points only (not the map's walls).
+    let mut scan_only = params.clone();
+    scan_only.controller.governor_map_walls = false;
+    let mut ctl_scan = Controller::new(scan_only, Some(map.clone()));
+    ctl_scan.step(&inputs, 0.1);
+    let mut ts = 0.0;
+    let mut is = inputs.clone();
+    c.bench_function("controller_step_666_beams_planner_cached_no_map_walls", |b| {
+        b.iter(|| {
+            ts = (ts + 1e-6) % 0.5;
+            is.time_s = 0.1 + ts;
+            black_box(ctl_scan.step(black_box(&is), 0.1))
+        })
+    });
+
     // The same step with the paper's controller exactly (no filter, roles, governor).
     let mut ctl_paper = Controller::new(Params::paper_strict(), Some(map.clone()));
     ctl_paper.step(&inputs, 0.1);

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::environment::{EnvironmentForce, ObstacleForce, attraction_vector, eq3_obstacle_repulsion, eq5_environment_force};
 use crate::error::InputError;
 use crate::geometry::{Pose2, Vec2};
-use crate::governor::{approach_limit, partner_in_base, push_partner_body};
+use crate::governor::{approach_limit, partner_in_base, push_map_walls, push_partner_body};
 use crate::human::{ImplicitIntention, Role, WrenchReading, eq10_human_force_at_c, saturate_human_force};
 use crate::intention::{ActiveIntention, ButtonPress, Configuration, Effect, Intentions, PressContext, RejectedPress};
 use crate::limits::LIMITS;
@@ -486,6 +486,11 @@ impl Controller {
                 // LiDAR's view (behind the robot): their body, where it is tracked or
                 // where the configuration puts it, is kept clear of too.
                 push_partner_body(partner_in_base(inputs, configuration, &p.perception.partner), &mut self.solid_points);
+                if c.governor_map_walls
+                    && let Some(map) = &self.map
+                {
+                    push_map_walls(map, &inputs.pose, c, dt, &mut self.solid_points);
+                }
                 if let Some(v_max) = approach_limit(&self.solid_points, cmd, c, dt) {
                     approach_limit_mps = Some(v_max);
                     if cmd.linear.abs() > v_max {

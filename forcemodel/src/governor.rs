@@ -4,8 +4,9 @@
 //! out). The paper has none; Nav2's collision monitor's approach zone does this job.
 
 use crate::controller::{Command, Inputs};
-use crate::geometry::Vec2;
+use crate::geometry::{Pose2, Vec2};
 use crate::intention::Configuration;
+use crate::map::Map;
 use crate::params::{ControllerParams, PartnerParams};
 
 /// The partner's body as the approach governor keeps clear of it: a disc round their
@@ -89,12 +90,34 @@ pub(crate) fn push_partner_body(partner: Vec2, points: &mut Vec<Vec2>) {
     }
 }
 
+/// Spacing of the map's wall points the governor keeps clear of [m]: a 0.29 m disc
+/// reaches at most 0.4 mm between two of them.
+const MAP_WALL_SPACING_M: f64 = 0.03;
+
+/// How far ahead the governor looks [m]: the stopping distance at full speed, and room to spare.
+fn horizon(c: &ControllerParams, dt: f64) -> f64 {
+    c.v_lin_max.max(c.v_lin_back_max) * (dt + c.v_lin_max / (2.0 * c.a_lin_max)) + 0.5
+}
+
+/// The known map's walls within the governor's reach of the base at `pose`, as points in
+/// the base frame (`controller.governor_map_walls`): the walls beside the bar, which the
+/// scan's partner filter removes as the bar, and those the LiDARs do not see.
+pub(crate) fn push_map_walls(map: &Map, pose: &Pose2, c: &ControllerParams, dt: f64, points: &mut Vec<Vec2>) {
+    let from = points.len();
+    let centre = pose.position();
+    map.outline_points_near(&centre, horizon(c, dt) + c.footprint_radius_m + SWEEP_MARGIN_M, MAP_WALL_SPACING_M, points);
+    let (cos, sin) = (pose.yaw.cos(), pose.yaw.sin());
+    for q in &mut points[from..] {
+        let r = *q - centre;
+        *q = Vec2::new(cos * r.x + sin * r.y, -sin * r.x + cos * r.y);
+    }
+}
+
 /// The speed limit [m/s] for `cmd` among `points` (base frame): the base stops within
 /// the free path at `a_lin_max` after one tick at that speed; `None` when nothing is in
 /// its path.
 pub(crate) fn approach_limit(points: &[Vec2], cmd: Command, c: &ControllerParams, dt: f64) -> Option<f64> {
-    // The horizon: the stopping distance at full speed, and room to spare.
-    let horizon = c.v_lin_max.max(c.v_lin_back_max) * (dt + c.v_lin_max / (2.0 * c.a_lin_max)) + 0.5;
+    let horizon = horizon(c, dt);
     let gap = free_travel(points, c.footprint_radius_m + SWEEP_MARGIN_M, c.stop_margin_m, cmd, horizon);
     gap.is_finite().then(|| {
         let ad = c.a_lin_max * dt;

@@ -358,6 +358,41 @@ impl Map {
         hit.then_some(best)
     }
 
+    /// Points every `spacing` metres along the solids' outlines within `radius` of `centre`
+    /// (world frame), appended to `out`: the known walls near a point, whatever a sensor
+    /// sees. A `spacing` or `radius` that is not finite and positive adds nothing.
+    pub fn outline_points_near(&self, centre: &Vec2, radius: f64, spacing: f64, out: &mut Vec<Vec2>) {
+        if !(spacing.is_finite() && spacing > 0.0 && radius.is_finite() && radius > 0.0) {
+            return;
+        }
+        for (a, b) in &self.outline {
+            // The part of a→b within the disc: |a + t·d − c| ≤ r, t ∈ [0, 1].
+            let d = b - a;
+            let len2 = d.norm_squared();
+            if len2 < 1e-18 {
+                if (a - centre).norm() <= radius {
+                    out.push(*a);
+                }
+                continue;
+            }
+            let f = a - centre;
+            let (bq, cq) = (f.dot(&d) / len2, (f.norm_squared() - radius * radius) / len2);
+            let disc = bq * bq - cq;
+            if disc < 0.0 {
+                continue;
+            }
+            let (t0, t1) = ((-bq - disc.sqrt()).max(0.0), (-bq + disc.sqrt()).min(1.0));
+            if t0 > t1 {
+                continue;
+            }
+            let len = len2.sqrt();
+            let n = ((t1 - t0) * len / spacing).ceil().max(1.0) as usize;
+            for k in 0..=n {
+                out.push(a + d * (t0 + (t1 - t0) * k as f64 / n as f64));
+            }
+        }
+    }
+
     /// A TIAGo-like virtual LiDAR (666 beams over 190°, 25 m) at `pose`, as a [`Scan`]
     /// mounted at the base origin: what `pia step` and the tests ray-cast from a map.
     pub fn tiago_scan(&self, pose: &Pose2) -> Scan {
@@ -517,5 +552,27 @@ mod occupancy_tests {
         let board: Vec<i8> = (0..n * n).map(|k| if (k / n + k % n) % 2 == 0 { 100 } else { 0 }).collect();
         let e = MapSpec::from_occupancy(&view(&board, n, [0.0; 3])).unwrap_err();
         assert!(e.to_string().contains("coarsen"), "{e}");
+    }
+    #[test]
+    fn outline_points_near_a_point_lie_on_the_walls_within_reach() {
+        let m = Map::from_toml_str("[map]\nwidth_m = 4.0\nheight_m = 4.0\nboundary_walls = false\nwall_thickness_m = 0.0\nwalls = [[1.0, 0.0, 1.0, 4.0]]\n").unwrap();
+        let c = Vec2::new(1.5, 2.0);
+        let mut pts = Vec::new();
+        m.outline_points_near(&c, 1.0, 0.05, &mut pts);
+        // The wall's part within 1 m of the centre: x = 1, y in 2 ± √0.75, every 5 cm or closer.
+        assert!(!pts.is_empty());
+        assert!(pts.iter().all(|p| (p - c).norm() <= 1.0 + 1e-9), "{pts:?}");
+        assert!(pts.iter().all(|p| m.distance_to_solid(p) < 1e-9), "{pts:?}");
+        let mut ys: Vec<f64> = pts.iter().map(|p| p.y).collect();
+        ys.sort_by(f64::total_cmp);
+        let half = 0.75f64.sqrt();
+        assert!((ys[0] - (2.0 - half)).abs() < 1e-6 && (ys[ys.len() - 1] - (2.0 + half)).abs() < 1e-6, "{ys:?}");
+        assert!(ys.windows(2).all(|w| w[1] - w[0] <= 0.05 + 1e-9));
+        // Out of reach, or a bad radius or spacing: nothing.
+        let mut none = Vec::new();
+        m.outline_points_near(&Vec2::new(3.5, 2.0), 1.0, 0.05, &mut none);
+        m.outline_points_near(&c, f64::NAN, 0.05, &mut none);
+        m.outline_points_near(&c, 1.0, 0.0, &mut none);
+        assert!(none.is_empty(), "{none:?}");
     }
 }

@@ -236,6 +236,10 @@ pub struct ControllerParams {
     pub footprint_radius_m: f64,
     /// The gap the governor keeps to the nearest point [m]. pia default 0.05.
     pub stop_margin_m: f64,
+    /// With a known map, the governor also keeps clear of the map's walls near the base,
+    /// whatever the sensors show: a wall beside the bar is removed from the scan as the
+    /// bar, and one behind the base is in no LiDAR's view. pia default on (only with the governor).
+    pub governor_map_walls: bool,
 }
 
 impl Default for ControllerParams {
@@ -256,6 +260,7 @@ impl Default for ControllerParams {
             approach_governor: true,
             footprint_radius_m: 0.27,
             stop_margin_m: 0.05,
+            governor_map_walls: true,
         }
     }
 }
@@ -396,7 +401,7 @@ impl Params {
         let which = if self.is_paper_strict() { "the paper's controller exactly" } else { "pia's partnership controller" };
         Ok(format!(
             "# Every value is the paper's (Sec. 4-5) where it prints one, else a pia default (see each field's doc).\n\
-             # [partnership] and controller.approach_governor are pia's choices where the paper leaves freedom;\n\
+             # [partnership] and controller.approach_governor (with governor_map_walls) are pia's choices where the paper leaves freedom;\n\
              # --paper-strict turns them off: the paper's controller exactly (docs/partnership.md).\n\
              # This set is {which}.\n{}",
             self.to_toml_string()?

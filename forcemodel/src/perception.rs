@@ -43,6 +43,35 @@ pub struct PartnerZone {
     pub bar_margin: f64,
 }
 
+/// A scan's beam directions `(cos a_i, sin a_i)`, `a_i = angle_min + i·increment`, computed
+/// again only when the scan's angles change (a LiDAR's never do).
+#[derive(Debug, Clone, Default)]
+struct BeamDirections {
+    angle_min: f64,
+    increment: f64,
+    cos_sin: Vec<(f64, f64)>,
+}
+
+impl BeamDirections {
+    fn fit(&mut self, s: &Scan) {
+        let same = self.cos_sin.len() == s.ranges.len()
+            && self.angle_min.to_bits() == s.angle_min.to_bits()
+            && self.increment.to_bits() == s.angle_increment.to_bits();
+        if !same {
+            self.angle_min = s.angle_min;
+            self.increment = s.angle_increment;
+            self.cos_sin.clear();
+            self.cos_sin.extend((0..s.ranges.len()).map(|i| {
+                let a = s.angle_min + s.angle_increment * i as f64;
+                (a.cos(), a.sin())
+            }));
+        }
+    }
+}
+
+/// The 3 × 3 buckets round a point's own, its own first.
+const SOR_NEIGHBOURS: [(i64, i64); 9] = [(0, 0), (-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)];
+
 /// How far short of the human's centre their hand holds the bar [m] (the arm's reach,
 /// less the body's radius: the sim's 0.25 m arm and 0.22 m body give about 0.3 m).
 const HAND_SHORT_OF_BODY_M: f64 = 0.3;
@@ -107,6 +136,8 @@ pub struct Perception {
     /// `points` and `partner_body`: what the approach governor keeps clear of.
     guard: Vec<Vec2>,
     mean_knn: Vec<f64>,
+    /// Each scan's beam directions, kept while its angles stay the same.
+    beam_dirs: Vec<BeamDirections>,
     // SOR buckets
     nb: usize,
     bucket_of: Vec<u32>,
@@ -142,6 +173,7 @@ impl Perception {
             partner_body: Vec::new(),
             guard: Vec::new(),
             mean_knn: Vec::new(),
+            beam_dirs: Vec::new(),
             nb,
             bucket_of: Vec::new(),
             bucket_start: vec![0; nb * nb + 1],
@@ -178,16 +210,26 @@ impl Perception {
         self.points.clear();
         self.partner_body.clear();
         // 1. Range limit and merge in the base frame.
-        for s in scans {
+        for (si, s) in scans.iter().enumerate() {
             stats.beams += s.ranges.len();
             let (c, sn) = (s.mount.yaw.cos(), s.mount.yaw.sin());
+            // A beam longer than d_max plus the mount's offset lands beyond d_max of the base.
+            let beyond = self.d_max + s.mount.x.hypot(s.mount.y) + 1e-9;
+            if self.beam_dirs.len() <= si {
+                self.beam_dirs.push(BeamDirections::default());
+            }
+            let dirs = &mut self.beam_dirs[si];
+            dirs.fit(s);
             for (i, r) in s.ranges.iter().enumerate() {
                 let r = f64::from(*r);
                 if !r.is_finite() || r < s.range_min || r > s.range_max {
                     continue;
                 }
-                let a = s.angle_min + s.angle_increment * i as f64;
-                let ps = Vec2::new(r * a.cos(), r * a.sin());
+                if r > beyond {
+                    continue;
+                }
+                let (ca, sa) = dirs.cos_sin[i];
+                let ps = Vec2::new(r * ca, r * sa);
                 let pb = Vec2::new(s.mount.x + c * ps.x - sn * ps.y, s.mount.y + sn * ps.x + c * ps.y);
                 if pb.norm() > self.d_max {
                     continue;
@@ -257,27 +299,40 @@ impl Perception {
             let mut best = [f64::INFINITY; MAX_SOR_K];
             let b = self.bucket_of[i] as i64;
             let (bx, by) = (b % nb, b / nb);
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    let (x, y) = (bx + dx, by + dy);
-                    if x < 0 || y < 0 || x >= nb || y >= nb {
+            // The point's distances to its own bucket's edges: a neighbouring bucket's
+            // points are at least that far, so a bucket beyond the k-th best so far is
+            // skipped (the same neighbours, found sooner). The own bucket goes first.
+            let x0 = bx as f64 * self.sor_radius - self.d_max;
+            let y0 = by as f64 * self.sor_radius - self.d_max;
+            // (Less a nanometre, so rounding at a bucket's edge never skips a neighbour.)
+            let gap = |d: i64, v: f64, lo: f64| match d {
+                -1 => (v - lo - 1e-9).max(0.0),
+                1 => (lo + self.sor_radius - v - 1e-9).max(0.0),
+                _ => 0.0,
+            };
+            for (dx, dy) in SOR_NEIGHBOURS {
+                let (x, y) = (bx + dx, by + dy);
+                if x < 0 || y < 0 || x >= nb || y >= nb {
+                    continue;
+                }
+                let (gx, gy) = (gap(dx, p.x, x0), gap(dy, p.y, y0));
+                if gx * gx + gy * gy >= best[k - 1] {
+                    continue;
+                }
+                let cb = (y * nb + x) as usize;
+                for &j in &self.bucket_items[self.bucket_start[cb] as usize..self.bucket_start[cb + 1] as usize] {
+                    if j as usize == i {
                         continue;
                     }
-                    let cb = (y * nb + x) as usize;
-                    for &j in &self.bucket_items[self.bucket_start[cb] as usize..self.bucket_start[cb + 1] as usize] {
-                        if j as usize == i {
-                            continue;
+                    let d2 = (self.points[j as usize] - p).norm_squared();
+                    if d2 < r2 && d2 < best[k - 1] {
+                        // insertion into the sorted k best
+                        let mut pos = k - 1;
+                        while pos > 0 && best[pos - 1] > d2 {
+                            best[pos] = best[pos - 1];
+                            pos -= 1;
                         }
-                        let d2 = (self.points[j as usize] - p).norm_squared();
-                        if d2 < r2 && d2 < best[k - 1] {
-                            // insertion into the sorted k best
-                            let mut pos = k - 1;
-                            while pos > 0 && best[pos - 1] > d2 {
-                                best[pos] = best[pos - 1];
-                                pos -= 1;
-                            }
-                            best[pos] = d2;
-                        }
+                        best[pos] = d2;
                     }
                 }
             }
@@ -379,6 +434,43 @@ mod tests {
 
     fn scan_from(map: &Map, pose: &Pose2) -> Scan {
         map.tiago_scan(pose)
+    }
+
+    /// The outlier filter's k-nearest-neighbour means equal a brute-force search's, bit
+    /// for bit: the buckets it skips cannot hold a nearer neighbour.
+    #[test]
+    fn outlier_filter_finds_the_same_neighbours_as_brute_force() {
+        let p = Params::default();
+        let mut per = Perception::new(&p.perception, &p.environment);
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        // Dense lines (a scan's walls), sparse noise and points on bucket edges.
+        let mut pts = Vec::new();
+        for i in 0..400 {
+            let t = f64::from(i) / 400.0;
+            pts.push(Vec2::new(-1.5 + 3.0 * t, 0.8 + 0.01 * next()));
+            pts.push(Vec2::new(1.2 + 0.003 * next(), -1.4 + 2.0 * t));
+        }
+        for _ in 0..150 {
+            pts.push(Vec2::new(4.0 * next() - 2.0, 4.0 * next() - 2.0));
+        }
+        for k in -8..8 {
+            pts.push(Vec2::new(f64::from(k) * per.sor_radius, 0.3));
+        }
+        pts.retain(|q| q.norm() <= per.d_max);
+        per.points = pts.clone();
+        per.remove_outliers();
+        let (k, r) = (per.sor_k, per.sor_radius);
+        for (i, q) in pts.iter().enumerate() {
+            let mut d2: Vec<f64> = pts.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, o)| (o - q).norm_squared()).collect();
+            d2.retain(|d| *d < r * r);
+            d2.sort_by(f64::total_cmp);
+            let mean = (0..k).map(|n| d2.get(n).map_or(r, |d| d.sqrt())).sum::<f64>() / k as f64;
+            assert_eq!(per.mean_knn[i], mean, "point {i} at {q:?}");
+        }
     }
 
     #[test]

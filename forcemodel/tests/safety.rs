@@ -289,9 +289,62 @@ fn a_push_toward_a_wall_stops_short_of_it() {
         }
         if governed {
             assert!(closest > footprint, "the footprint reached the wall: {closest:.3} m");
-            assert!(c.counters().approach_limited > 0);
+            assert!(c.counters().approach_limited > 0, "{closest} {pose:?}");
         } else {
             assert!(closest < footprint, "the paper's controller has no governor: {closest:.3} m");
+        }
+    }
+}
+
+/// A wall beside the bar that the partner filter takes for the bar (the person ahead and
+/// to the right, the bar from the grasp toward them along the wall), so the scan does not
+/// show it: with the map known, the governor keeps the base off it as the person pulls
+/// it to the right; with `governor_map_walls` off the base turns into it.
+#[test]
+fn a_known_wall_the_partner_filter_hides_still_stops_the_base() {
+    let map = pia_forcemodel::Map::from_toml_str(
+        "[map]\nwidth_m = 8.0\nheight_m = 4.0\nwall_thickness_m = 0.04\nwalls = [[0.5, 1.65, 7.5, 1.65]]\n",
+    )
+    .unwrap();
+    for map_walls in [true, false] {
+        let mut p = Params::default();
+        p.perception.map_fills_blind_sector = false;
+        p.controller.governor_map_walls = map_walls;
+        let footprint = p.controller.footprint_radius_m;
+        let mut c = Controller::new(p, Some(map.clone()));
+        let (mut pose, mut vel) = (Pose2::new(2.0, 2.0, 0.0), Command::default());
+        let mut closest = f64::INFINITY;
+        let mut misses = map.tiago_scan(&pose);
+        misses.ranges.iter_mut().for_each(|r| *r = f32::INFINITY);
+        for k in 0..60 {
+            let inputs = Inputs {
+                time_s: k as f64 * 0.1,
+                pose,
+                velocity: vel,
+                goal: Vec2::new(7.0, 2.0),
+                obstacles: ObstacleInput::Scans(vec![misses.clone()]),
+                human: HumanInput::AtC(pose.vector_to_world(Vec2::new(8.0, -6.0))),
+                // Tracked 1.2 m ahead and 0.25 m right: the bar runs along the wall.
+                human_position: Some(pose.to_world(Vec2::new(1.2, -0.25))),
+                ..Inputs::default()
+            };
+            let (cmd, _) = c.step(&inputs, 0.1);
+            for _ in 0..10 {
+                let h = 0.01;
+                let dv = ((cmd.linear - vel.linear) * (h / 0.15)).clamp(-h, h);
+                vel.linear += dv;
+                vel.angular = cmd.angular;
+                pose.x += vel.linear * pose.yaw.cos() * h;
+                pose.y += vel.linear * pose.yaw.sin() * h;
+                pose.yaw += vel.angular * h;
+                closest = closest.min(map.distance_to_solid(&pose.position()));
+            }
+        }
+        if map_walls {
+            assert!(closest > footprint, "the footprint reached the wall: {closest:.3} m, {pose:?}");
+            assert!(c.counters().approach_limited > 0, "{closest} {pose:?}");
+        } else {
+            assert!(closest < footprint, "the scan hides the wall, so the base meets it: {closest:.3} m, {pose:?}");
         }
     }
 }

@@ -62,9 +62,12 @@ fn roles_are_states_and_the_speed_is_steadier_than_the_papers_in_every_scenario(
         if q.role_changes_per_min > 0.0 {
             assert!(p.role_changes_per_min < q.role_changes_per_min / 3.0, "{name}: {p:?} vs {q:?}");
         }
-        // Goals and collisions are reported, not asserted: on this cohort pia's controller
-        // reaches fewer goals in exp3–exp5 than the paper's (on seed 7 × 20 more, with
-        // fewer collisions); docs/partnership.md has both and why neither meets 95 %.
+        // The base never touches a wall: the governor keeps it off the walls it perceives
+        // and the map's walls it cannot (beside the bar, behind it). No collision in 240
+        // runs of docs/partnership.md (seeds 7 and 11 × 20); the paper's controller had 29.
+        assert_eq!(a.collisions, 0, "{name}: pia's controller collided");
+        // Goals are reported, not asserted: the timeouts left are standoffs (exp3, exp6),
+        // where the person pushes against the route for minutes; docs/partnership.md.
         eprintln!(
             "{name}: goals {} (paper {}), collisions {} (paper {}); role changes {:.1}/min (paper {:.1}); speed change {:.3} (paper {:.3})",
             a.goals,
