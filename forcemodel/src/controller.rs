@@ -17,6 +17,7 @@ use crate::partnership::{BehindSteering, ForceFilter, RoleTracker};
 use crate::perception::{Obstacle, PartnerZone, Perception, PerceptionStats, Scan};
 use crate::planner::{Disk, PlanOutcome, PlanRequest, PlanStatus, Planner};
 use crate::situation::{Pd, TaskForce, eq14_task_force, eq15_normalised_task_force};
+use crate::yielding::{Opposition, RouteYield};
 
 /// A velocity command or measurement of a differential-drive base.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -142,6 +143,9 @@ pub struct Diagnostics {
     pub waypoint: Option<Vec2>,
     /// Planner status.
     pub plan: PlanStatus,
+    /// The decision's option the robot took after a lasting push against its route
+    /// (`partnership.yield_route_after_s`), while it is followed.
+    pub yielded_route: Option<String>,
     /// Remaining path length [m].
     pub remaining_m: Option<f64>,
     /// True if the planner ran this step.
@@ -184,6 +188,8 @@ pub struct Counters {
     /// Of those, steps where it braked harder than `a_lin_max` (a point appeared in the
     /// base's path closer than a comfortable stop allows).
     pub approach_hard_brakes: u64,
+    /// Routes yielded to a lasting push (`partnership.yield_route_after_s`).
+    pub route_yields: u64,
 }
 
 /// The PIA controller: owns its state (plan, intentions, PD memory, last command)
@@ -200,6 +206,8 @@ pub struct Controller {
     last_cmd: Option<Command>,
     prev_velocity: Option<Command>,
     adversarial_since: Option<f64>,
+    /// The route yielded to a lasting push (`partnership.yield_route_after_s`).
+    route_yield: RouteYield,
     force_filter: ForceFilter,
     roles: RoleTracker,
     counters: Counters,
@@ -228,6 +236,7 @@ impl Controller {
             last_cmd: None,
             prev_velocity: None,
             adversarial_since: None,
+            route_yield: RouteYield::default(),
             force_filter: ForceFilter::default(),
             roles: RoleTracker::default(),
             counters: Counters::default(),
@@ -261,7 +270,7 @@ impl Controller {
 
     /// The counters so far.
     pub fn counters(&self) -> Counters {
-        Counters { plans: self.planner.plans, ..self.counters }
+        Counters { plans: self.planner.plans, route_yields: self.route_yield.yields, ..self.counters }
     }
 
     /// The planner's current waypoints.
@@ -370,7 +379,13 @@ impl Controller {
             }
         }
         let route_vias = self.intentions.route_vias(&pos, p.planner.via_reached_m);
+        let explicit_route = !route_vias.is_empty();
         self.vias.extend_from_slice(route_vias);
+        if explicit_route {
+            self.route_yield.clear();
+        } else {
+            self.vias.extend_from_slice(self.route_yield.vias(&pos, p.planner.via_reached_m));
+        }
         let clearance = match configuration {
             Configuration::SideBySide => p.planner.clearance_side_by_side_m,
             Configuration::HumanBehind => p.planner.clearance_behind_m,
@@ -417,6 +432,18 @@ impl Controller {
         let f_h = self.force_filter.step(f_h_c, q.force_filter_s, dt);
         let implicit: ImplicitIntention =
             self.roles.update(&f_h, &f_goal, &p.human, q, p.situation.robot_role, take_control, t, dt);
+        if let Some(map) = &self.map {
+            let o = Opposition {
+                time_s: t,
+                role: implicit.role,
+                force: f_h,
+                position: pos,
+                waypoint: plan.waypoint,
+                explicit_route,
+                map,
+            };
+            self.route_yield.observe(&o, q.yield_route_after_s, q.yield_radius_m);
+        }
 
         // Situation awareness (eq. 13–15).
         let s = &p.situation;
@@ -534,6 +561,7 @@ impl Controller {
             task_force_robot: task_robot,
             waypoint: plan.waypoint,
             plan: plan.status,
+            yielded_route: self.route_yield.route_name().map(str::to_string),
             remaining_m: plan.remaining_m.is_finite().then_some(plan.remaining_m),
             replanned: plan.replanned,
             configuration,
@@ -643,6 +671,7 @@ impl Controller {
             task_force_robot: z,
             waypoint: None,
             plan: PlanStatus::NoRoute,
+            yielded_route: None,
             remaining_m: None,
             replanned: false,
             configuration: self.intentions.configuration(),

@@ -44,6 +44,7 @@ mod perception;
 mod planner;
 mod robot;
 mod situation;
+mod yielding;
 
 pub use controller::{
     Command, Controller, Counters, Diagnostics, HumanInput, Inputs, ObstacleInput, StopReason, validate, within_limits,

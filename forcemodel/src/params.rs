@@ -514,6 +514,8 @@ impl Params {
             ("partnership.linear_admittance_s", q.linear_admittance_s),
             ("partnership.angular_admittance_s", q.angular_admittance_s),
             ("partnership.partner_sweep_mps", q.partner_sweep_mps),
+            ("partnership.yield_route_after_s", q.yield_route_after_s),
+            ("partnership.yield_radius_m", q.yield_radius_m),
         ] {
             finite(field, v)?;
             if v < 0.0 {

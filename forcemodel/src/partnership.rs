@@ -79,6 +79,16 @@ pub struct PartnershipParams {
     /// such limit (the paper, and pia's default: 0.4–0.8 m/s cost goals in exp4 and exp5,
     /// docs/partnership.md).
     pub partner_sweep_mps: f64,
+    /// Once the person has opposed the route (the adversarial role) this long within
+    /// `yield_radius_m` of a decision point, the robot takes the decision's option their
+    /// force points to, as a route button would [s]; 0: never (the paper, whose robot
+    /// gives in only when the push outweighs the goal). Force-negotiated role exchange
+    /// (Kucukyilmaz et al. 2013). pia default 3.0 s: past the role's 2.5 s dwell, so
+    /// only a lasting, deliberate push counts, and within the 1.5–5 s a volunteer waits
+    /// before taking control (`TraitRanges::patience_s`).
+    pub yield_route_after_s: f64,
+    /// How near a decision point the route can be yielded [m]. pia default 3.0 m.
+    pub yield_radius_m: f64,
 }
 
 impl Default for PartnershipParams {
@@ -93,6 +103,8 @@ impl Default for PartnershipParams {
             linear_admittance_s: 2.0,
             angular_admittance_s: 0.3,
             partner_sweep_mps: 0.0,
+            yield_route_after_s: 3.0,
+            yield_radius_m: 3.0,
         }
     }
 }
@@ -111,6 +123,8 @@ impl PartnershipParams {
             linear_admittance_s: 0.0,
             angular_admittance_s: 0.0,
             partner_sweep_mps: 0.0,
+            yield_route_after_s: 0.0,
+            yield_radius_m: 3.0,
         }
     }
 
