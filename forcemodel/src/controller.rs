@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::environment::{EnvironmentForce, ObstacleForce, attraction_vector, eq3_obstacle_repulsion, eq5_environment_force};
 use crate::error::InputError;
 use crate::geometry::{Pose2, Vec2};
-use crate::governor::{approach_limit, partner_in_base, push_map_walls, push_partner_body};
+use crate::governor::{HELD_MPS, approach_limit, clearer_turn, partner_in_base, push_map_walls, push_partner_body};
 use crate::human::{ImplicitIntention, Role, WrenchReading, eq10_human_force_at_c, saturate_human_force};
 use crate::intention::{ActiveIntention, ButtonPress, Configuration, Effect, Intentions, PressContext, RejectedPress};
 use crate::limits::LIMITS;
@@ -190,6 +190,9 @@ pub struct Counters {
     pub approach_hard_brakes: u64,
     /// Routes yielded to a lasting push (`partnership.yield_route_after_s`).
     pub route_yields: u64,
+    /// Steps where the governor, holding the base on its arc, turned it toward a clearer
+    /// one (`controller.governor_steers`).
+    pub approach_steered: u64,
 }
 
 /// The PIA controller: owns its state (plan, intentions, PD memory, last command)
@@ -384,7 +387,7 @@ impl Controller {
         if explicit_route {
             self.route_yield.clear();
         } else {
-            self.vias.extend_from_slice(self.route_yield.vias(&pos, p.planner.via_reached_m));
+            self.vias.extend_from_slice(self.route_yield.vias(&pos, &inputs.goal, p.planner.via_reached_m));
         }
         let clearance = match configuration {
             Configuration::SideBySide => p.planner.clearance_side_by_side_m,
@@ -518,7 +521,25 @@ impl Controller {
                 {
                     push_map_walls(map, &inputs.pose, c, dt, &mut self.solid_points);
                 }
-                if let Some(v_max) = approach_limit(&self.solid_points, cmd, c, dt) {
+                let mut v_limit = approach_limit(&self.solid_points, cmd, c, dt);
+                // Held on this arc: turn toward the side whose arc is clearer.
+                if c.governor_steers
+                    && v_limit.is_some_and(|v| v < HELD_MPS && cmd.linear.abs() > v)
+                    && let Some(w) = clearer_turn(
+                        &self.solid_points,
+                        cmd,
+                        c,
+                        dt,
+                        self.last_cmd.unwrap_or(inputs.velocity).angular,
+                        partner_in_base(inputs, configuration, &p.perception.partner).norm(),
+                    )
+                {
+                    cmd.angular = w;
+                    limited = true;
+                    self.counters.approach_steered += 1;
+                    v_limit = approach_limit(&self.solid_points, cmd, c, dt);
+                }
+                if let Some(v_max) = v_limit {
                     approach_limit_mps = Some(v_max);
                     if cmd.linear.abs() > v_max {
                         let reference = self.last_cmd.unwrap_or(inputs.velocity).linear;

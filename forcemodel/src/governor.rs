@@ -113,6 +113,61 @@ pub(crate) fn push_map_walls(map: &Map, pose: &Pose2, c: &ControllerParams, dt: 
     }
 }
 
+/// Below this limit [m/s] the governor holds the base: it may then turn it clear
+/// (`controller.governor_steers`).
+pub(crate) const HELD_MPS: f64 = 0.05;
+
+/// The speed [m/s] at which a turn to clear may carry the partner round the base, at
+/// their distance: half a person's slowest top sideways walking speed (0.6–1.0 m/s,
+/// `TraitRanges`), so the person side-steps rather than is swung.
+const CLEAR_SWEEP_MPS: f64 = 0.3;
+
+/// How much more free travel [m] a turned heading must give to be turned to.
+const CLEARER_BY_M: f64 = 0.05;
+
+/// The headings the base looks round to, each way, for a clearer one [rad]: 30°, 60°
+/// and 90°, nearest first (a round base turns in place without sweeping anything).
+const LOOK_ROUND_RAD: [f64; 3] = [std::f64::consts::FRAC_PI_6, std::f64::consts::FRAC_PI_3, std::f64::consts::FRAC_PI_2];
+
+/// With the base held on the arc `cmd` commands, the angular command one tick's angular
+/// acceleration from `prev_angular` toward the side of the nearest heading (30°, 60°,
+/// 90° left or right) from which the same command would travel farther by
+/// [`CLEARER_BY_M`], and no faster than carries the partner, `partner_m` away, round
+/// at [`CLEAR_SWEEP_MPS`]; `None` when none would. Every arc leaves along the heading, so near a point no arc of the
+/// same direction escapes it: the base turns (in place, as it is held) toward a heading
+/// that does, like a local planner's rotate-to-clear. A base squeezed at a corridor's
+/// mouth by a push along its axis, which can turn nothing, turns into the corridor.
+pub(crate) fn clearer_turn(
+    points: &[Vec2],
+    cmd: Command,
+    c: &ControllerParams,
+    dt: f64,
+    prev_angular: f64,
+    partner_m: f64,
+) -> Option<f64> {
+    if !prev_angular.is_finite() {
+        return None;
+    }
+    let horizon = horizon(c, dt);
+    let radius = c.footprint_radius_m + SWEEP_MARGIN_M;
+    let from = |turn: f64| {
+        // The points as the base would see them after turning by `turn`.
+        let (cos, sin) = (turn.cos(), turn.sin());
+        let turned: Vec<Vec2> = points.iter().map(|p| Vec2::new(cos * p.x + sin * p.y, -sin * p.x + cos * p.y)).collect();
+        free_travel(&turned, radius, c.stop_margin_m, cmd, horizon)
+    };
+    let here = free_travel(points, radius, c.stop_margin_m, cmd, horizon);
+    let side = LOOK_ROUND_RAD.iter().find_map(|&a| {
+        let (left, right) = (from(a), from(-a));
+        let (side, best) = if left >= right { (1.0, left) } else { (-1.0, right) };
+        (best > here + CLEARER_BY_M).then_some(side)
+    })?;
+    // As fast toward the side as the partner's sweep allows, within one tick's acceleration.
+    let target = side * c.v_ang_max.min(CLEAR_SWEEP_MPS / partner_m.max(0.5));
+    let step = c.a_ang_max * dt;
+    Some(target.clamp(prev_angular - step, prev_angular + step))
+}
+
 /// The speed limit [m/s] for `cmd` among `points` (base frame): the base stops within
 /// the free path at `a_lin_max` after one tick at that speed; `None` when nothing is in
 /// its path.
@@ -123,4 +178,42 @@ pub(crate) fn approach_limit(points: &[Vec2], cmd: Command, c: &ControllerParams
         let ad = c.a_lin_max * dt;
         (-ad + (ad * ad + 2.0 * c.a_lin_max * gap.max(0.0)).sqrt()).max(0.0)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A base backing toward a post behind it, a little to its right: held, it turns
+    /// the way from which backing is clearer (its tail away from the post), one tick's
+    /// angular acceleration at a time; with a wall across its whole back nothing is
+    /// clearer and it does not turn.
+    #[test]
+    fn a_held_base_turns_toward_the_clearer_heading_and_only_then() {
+        let c = ControllerParams::default();
+        let dt = 0.1;
+        let back = Command { linear: -0.3, angular: 0.0 };
+        let post = vec![Vec2::new(-0.33, -0.1)];
+        assert!(approach_limit(&post, back, &c, dt).is_some_and(|v| v < HELD_MPS));
+        // The partner 0.5 m away: swept at 0.3 m/s by up to 0.6 rad/s.
+        let w = clearer_turn(&post, back, &c, dt, 0.0, 0.5).expect("a clearer heading");
+        // Turning left (ω > 0) swings the tail right, onto the post: it turns right.
+        assert!((w + c.a_ang_max * dt).abs() < 1e-12, "{w}");
+        // From a turn already under way, one more tick of it, within the partner's sweep.
+        let w2 = clearer_turn(&post, back, &c, dt, -0.5, 0.5).unwrap();
+        assert!((w2 + 0.6).abs() < 1e-12, "{w2}");
+        // The partner 1.5 m away: at most 0.2 rad/s; a faster turn under way slows to it.
+        let w3 = clearer_turn(&post, back, &c, dt, -0.5, 1.5).unwrap();
+        assert!((w3 + 0.3).abs() < 1e-12, "{w3}");
+        assert!((clearer_turn(&post, back, &c, dt, 0.0, 1.5).unwrap() + 0.2).abs() < 1e-12);
+        // A wall across the whole back, wider than the base turns to see past: none is clearer.
+        let mut wall: Vec<Vec2> = (-40..=40).map(|k| Vec2::new(-0.34, 0.03 * f64::from(k))).collect();
+        // …and along both sides: the base is in a dead end's end.
+        wall.extend(
+            (0..30).flat_map(|k| [Vec2::new(-0.34 + 0.03 * f64::from(k), 0.34), Vec2::new(-0.34 + 0.03 * f64::from(k), -0.34)]),
+        );
+        assert!(approach_limit(&wall, back, &c, dt).is_some_and(|v| v < HELD_MPS));
+        assert_eq!(clearer_turn(&wall, back, &c, dt, 0.0, 0.5), None);
+        assert_eq!(clearer_turn(&post, back, &c, dt, f64::NAN, 0.5), None);
+    }
 }

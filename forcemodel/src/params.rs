@@ -240,6 +240,12 @@ pub struct ControllerParams {
     /// whatever the sensors show: a wall beside the bar is removed from the scan as the
     /// bar, and one behind the base is in no LiDAR's view. pia default on (only with the governor).
     pub governor_map_walls: bool,
+    /// When the governor holds the base (its limit under 0.05 m/s) on the arc commanded,
+    /// it turns the base, within `a_ang_max`, toward the side whose arc is clearer (a
+    /// full left or right turn, the same direction of travel), as a local planner scores
+    /// arcs: a base squeezed at a corridor's mouth by a push along its axis, which can
+    /// turn nothing, turns into it. pia default on (only with the governor).
+    pub governor_steers: bool,
 }
 
 impl Default for ControllerParams {
@@ -261,6 +267,7 @@ impl Default for ControllerParams {
             footprint_radius_m: 0.27,
             stop_margin_m: 0.05,
             governor_map_walls: true,
+            governor_steers: true,
         }
     }
 }

@@ -75,9 +75,10 @@ pub struct PartnershipParams {
     /// The robot's turn carries the partner round it on an arc: the angular command is
     /// kept so that they walk it at no more than this speed [m/s] (at their tracked
     /// distance, or the configuration's). A person's top sideways walking speed is
-    /// 0.6–1.0 m/s (`TraitRanges`); a turn should ask at most about half of it. 0: no
-    /// such limit (the paper, and pia's default: 0.4–0.8 m/s cost goals in exp4 and exp5,
-    /// docs/partnership.md).
+    /// 0.6–1.0 m/s (`TraitRanges`); a turn should ask no more than the slowest of them.
+    /// 0: no such limit (the paper). pia default 0.6 m/s: with the governor's map walls,
+    /// its turn to clear and the route yield, it keeps the person's stretch and
+    /// acceleration within their bounds on every cohort measured (docs/partnership.md).
     pub partner_sweep_mps: f64,
     /// Once the person has opposed the route (the adversarial role) this long within
     /// `yield_radius_m` of a decision point, the robot takes the decision's option their
@@ -102,7 +103,7 @@ impl Default for PartnershipParams {
             behind_steering: BehindSteering::Torque,
             linear_admittance_s: 2.0,
             angular_admittance_s: 0.3,
-            partner_sweep_mps: 0.0,
+            partner_sweep_mps: 0.6,
             yield_route_after_s: 3.0,
             yield_radius_m: 3.0,
         }

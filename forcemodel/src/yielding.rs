@@ -35,11 +35,13 @@ pub(crate) struct Opposition<'a> {
 }
 
 impl RouteYield {
-    /// The yielded route's via points still ahead (those within `reached_m` of
-    /// `position` are passed and dropped; once all are, the yield is over).
-    pub(crate) fn vias(&mut self, position: &Vec2, reached_m: f64) -> &[Vec2] {
+    /// The yielded route's via points still ahead: those within `reached_m` of
+    /// `position` are passed, and so are those farther from the goal than the robot is
+    /// (the pair went on another way); once none is left, the yield is over.
+    pub(crate) fn vias(&mut self, position: &Vec2, goal: &Vec2, reached_m: f64) -> &[Vec2] {
         if let Some((_, vias)) = &mut self.route {
-            vias.retain(|v| (v - position).norm() >= reached_m);
+            let to_goal = (goal - position).norm();
+            vias.retain(|v| (v - position).norm() >= reached_m && (goal - v).norm() <= to_goal);
             if vias.is_empty() {
                 self.route = None;
             }
@@ -59,9 +61,10 @@ impl RouteYield {
     }
 
     /// Takes this tick's opposition into account: once the person has been adversarial
-    /// for `after_s` within `radius_m` of a decision point, the robot takes, of that
-    /// decision's options other than the one its plan heads for, the one whose first
-    /// via point lies most in the direction of the person's force.
+    /// for `after_s` within `radius_m` of a decision point, and the robot is still
+    /// nearer the decision point than the first via of the option its plan heads for,
+    /// it takes, of the decision's other options, the one whose first via point lies
+    /// most in the direction of the person's force.
     pub(crate) fn observe(&mut self, o: &Opposition<'_>, after_s: f64, radius_m: f64) {
         if o.role != Role::Adversarial || o.explicit_route || after_s <= 0.0 {
             self.opposed_since = None;
@@ -87,11 +90,16 @@ impl RouteYield {
                 .filter_map(|(name, vias)| toward(vias).map(|u| (name, vias, u.dot(&dir))))
                 .max_by(|a, b| a.2.total_cmp(&b.2))
         };
-        let followed = o
-            .waypoint
-            .and_then(|w| (w - pos).try_normalize(1e-9))
-            .and_then(|h| best_along(h, None))
-            .map(|(name, _, _)| name.as_str());
+        let followed = o.waypoint.and_then(|w| (w - pos).try_normalize(1e-9)).and_then(|h| best_along(h, None));
+        // Only before the pair is on its way: nearer the decision point than the followed
+        // option's first via (past it, the other way is back round).
+        if let Some((_, vias, _)) = followed
+            && vias.first().is_some_and(|v| dist(v) < dist(&decision.at))
+        {
+            self.opposed_since = None;
+            return;
+        }
+        let followed = followed.map(|(name, _, _)| name.as_str());
         let Some(push) = o.force.try_normalize(1e-9) else {
             return;
         };
@@ -132,10 +140,18 @@ mod tests {
         y.observe(&tick(&map, 3.0, Role::Adversarial, Vec2::new(-8.0, -1.0), pos), 3.0, 3.0);
         assert_eq!(y.route_name(), Some("right"));
         assert_eq!(y.yields, 1);
-        assert_eq!(y.vias(&pos, 0.6), &[Vec2::new(3.9, 1.1)]);
-        // Passed: the yield is over.
-        assert!(y.vias(&Vec2::new(3.8, 1.2), 0.6).is_empty());
+        let goal = Vec2::new(7.0, 2.85);
+        assert_eq!(y.vias(&pos, &goal, 0.6), &[Vec2::new(3.9, 1.1)]);
+        // Reached: the yield is over.
+        assert!(y.vias(&Vec2::new(3.8, 1.2), &goal, 0.6).is_empty());
         assert_eq!(y.route_name(), None);
+        // Or the pair went on the other way, past the via's distance from the goal.
+        let mut y = RouteYield::default();
+        for k in 0..=30 {
+            y.observe(&tick(&map, f64::from(k) * 0.1, Role::Adversarial, Vec2::new(-8.0, -1.0), pos), 3.0, 3.0);
+        }
+        assert_eq!(y.vias(&Vec2::new(3.0, 1.9), &goal, 0.6).len(), 1);
+        assert!(y.vias(&Vec2::new(4.6, 4.3), &goal, 0.6).is_empty(), "on the top route, nearer the goal than the via");
     }
 
     #[test]
@@ -160,11 +176,19 @@ mod tests {
             );
         }
         assert_eq!(y.route_name(), None);
-        // Far from the decision point, or no force to read, or yielding off.
-        for (p, f, after) in [(Vec2::new(6.5, 2.85), push, 3.0), (pos, Vec2::zeros(), 3.0), (pos, push, 0.0)] {
+        // Far from the decision point, on the way along the left route (nearer its via
+        // than the decision point), no force to read, or yielding off.
+        for (p, f, after) in
+            [(Vec2::new(6.5, 2.85), push, 3.0), (Vec2::new(3.2, 4.3), push, 3.0), (pos, Vec2::zeros(), 3.0), (pos, push, 0.0)]
+        {
             let mut y = RouteYield::default();
             for k in 0..50 {
-                y.observe(&tick(&map, f64::from(k) * 0.1, Role::Adversarial, f, p), after, 3.0);
+                // The plan heads on along the left route.
+                let o = Opposition {
+                    waypoint: Some(p + Vec2::new(0.5, 0.2)),
+                    ..tick(&map, f64::from(k) * 0.1, Role::Adversarial, f, p)
+                };
+                y.observe(&o, after, 3.0);
             }
             assert_eq!(y.route_name(), None, "{p:?} {f:?} {after}");
         }

@@ -66,8 +66,9 @@ fn roles_are_states_and_the_speed_is_steadier_than_the_papers_in_every_scenario(
         // and the map's walls it cannot (beside the bar, behind it). No collision in 240
         // runs of docs/partnership.md (seeds 7 and 11 × 20); the paper's controller had 29.
         assert_eq!(a.collisions, 0, "{name}: pia's controller collided");
-        // Goals are reported, not asserted: the timeouts left are standoffs (exp3, exp6),
-        // where the person pushes against the route for minutes; docs/partnership.md.
+        // The pair gets there: 118–119 of 120 runs on each of three 20-volunteer cohorts
+        // (docs/partnership.md, ≥ 19/20 per scenario); these 5 runs may hold that one miss.
+        assert!(a.goals >= 4, "{name}: {} of 5 runs reached the goal", a.goals);
         eprintln!(
             "{name}: goals {} (paper {}), collisions {} (paper {}); role changes {:.1}/min (paper {:.1}); speed change {:.3} (paper {:.3})",
             a.goals,
