@@ -383,8 +383,13 @@ pub(crate) fn extract(
         frames.goal_from_sheet = true;
     }
     if series.env.is_empty() && cfg.recompute_env_force && !series.odom.is_empty() && !series.scans.is_empty() {
-        let rec =
-            crate::recompute::Recorded { odom: &series.odom, scans: &series.scans, goal: &series.goal, human: &series.human };
+        let rec = crate::recompute::Recorded {
+            odom: &series.odom,
+            scans: &series.scans,
+            goal: &series.goal,
+            human: &series.human,
+            wrench: &series.wrench,
+        };
         series.env = crate::recompute::env_force(&rec, cfg, map);
         frames.env_recomputed = !series.env.is_empty();
     }

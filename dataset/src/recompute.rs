@@ -5,9 +5,12 @@
 //! its planner on the scenario's map when one is given, and eq. 3–7 — the code the
 //! controller runs on the robot, stepped at every odometry message.
 //!
-//! No buttons are replayed (a bag does not say which intentions were in force), so a
-//! recording made with virtual obstacles in force differs there.
+//! The wrist's force is replayed too: the controller's route yield (a lasting push
+//! near a decision point chooses the route) moves the planner's waypoint, and so the
+//! goal's attraction. No buttons are replayed (a bag does not say which intentions
+//! were in force), so a recording made with virtual obstacles in force differs there.
 
+use nalgebra::Vector3;
 use pia_forcemodel::{Command, Controller, HumanInput, Inputs, Map, ObstacleInput, Params, Pose2, Scan, Vec2};
 use pia_msgs::LaserScan;
 
@@ -23,6 +26,8 @@ pub(crate) struct Recorded<'a> {
     pub(crate) scans: &'a [(u64, LaserScan)],
     pub(crate) goal: &'a [(u64, Vec2)],
     pub(crate) human: &'a [(u64, Vec2)],
+    /// The wrist's force/torque reading, sensor frame.
+    pub(crate) wrench: &'a [(u64, Vector3<f64>)],
 }
 
 /// `(log time, F_E,C^norm in the world frame)` at every odometry message that has a
@@ -33,7 +38,7 @@ pub(crate) fn env_force(rec: &Recorded<'_>, cfg: &WindowConfig, map: Option<&Map
     let [mx, my, myaw] = cfg.laser_mount;
     let mount = Pose2::new(mx, my, myaw);
     let dt = 1.0 / controller.params().controller.rate_hz;
-    let (mut is, mut ig, mut ih) = (0usize, 0usize, 0usize);
+    let (mut is, mut ig, mut ih, mut iw) = (0usize, 0usize, 0usize, 0usize);
     let mut out = Vec::with_capacity(rec.odom.len());
     for o in rec.odom {
         // Everything logged at or before this odometry message.
@@ -45,6 +50,9 @@ pub(crate) fn env_force(rec: &Recorded<'_>, cfg: &WindowConfig, map: Option<&Map
         }
         while ih < rec.human.len() && rec.human[ih].0 <= o.t {
             ih += 1;
+        }
+        while iw < rec.wrench.len() && rec.wrench[iw].0 <= o.t {
+            iw += 1;
         }
         let (Some((ts, scan)), Some((_, goal))) =
             (is.checked_sub(1).map(|i| &rec.scans[i]), ig.checked_sub(1).map(|i| &rec.goal[i]))
@@ -69,7 +77,11 @@ pub(crate) fn env_force(rec: &Recorded<'_>, cfg: &WindowConfig, map: Option<&Map
                 ranges: scan.ranges.clone(),
                 mount,
             }]),
-            human: HumanInput::None,
+            human: iw
+                .checked_sub(1)
+                .map(|i| rec.wrench[i])
+                .filter(|(tw, _)| (o.t - tw) as f64 * 1e-9 <= SCAN_TIMEOUT_S)
+                .map_or(HumanInput::None, |(_, w)| HumanInput::Wrench(w)),
             human_position,
             buttons: Vec::new(),
             plan_hint: None,
