@@ -46,7 +46,7 @@ pub struct AbArgs {
     /// With --live: the loopback port the live processes meet at (0: a free one).
     #[arg(long, default_value_t = 0)]
     pub port: u16,
-    /// The paper's controller exactly (no partnership filter, role hysteresis or approach governor), to compare it with pia's.
+    /// The paper's controller exactly: [partnership] (the force filter, roles as states, the route yield, the sweep limit) and the approach governor off, to compare it with pia's.
     #[arg(long)]
     pub paper_strict: bool,
 }

@@ -70,7 +70,7 @@ pub enum Command {
         /// Simulation config as TOML: [episode] (force model, sensors, pair) and [trait_ranges].
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
-        /// Run the paper's controller exactly: [partnership] and controller.approach_governor off.
+        /// Run the paper's controller exactly: [partnership] (the force filter, roles as states, the route yield, the sweep limit) and controller.approach_governor off.
         #[arg(long)]
         paper_strict: bool,
     },
@@ -174,7 +174,7 @@ pub enum Command {
         /// A TOML file to validate and print with every default filled in.
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
-        /// The paper's controller exactly: [partnership] and controller.approach_governor off.
+        /// The paper's controller exactly: [partnership] (the force filter, roles as states, the route yield, the sweep limit) and controller.approach_governor off.
         #[arg(long)]
         paper_strict: bool,
     },
