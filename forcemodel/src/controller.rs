@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::environment::{EnvironmentForce, ObstacleForce, attraction_vector, eq3_obstacle_repulsion, eq5_environment_force};
 use crate::error::InputError;
 use crate::geometry::{Pose2, Vec2};
-use crate::governor::{HELD_MPS, approach_limit, clearer_turn, partner_in_base, push_map_walls, push_partner_body};
+use crate::governor::{HELD_MPS, approach_limit_at, clearer_turn, partner_in_base, push_map_walls, push_partner_body};
 use crate::human::{ImplicitIntention, Role, WrenchReading, eq10_human_force_at_c, saturate_human_force};
 use crate::intention::{ActiveIntention, ButtonPress, Configuration, Effect, Intentions, PressContext, RejectedPress};
 use crate::limits::LIMITS;
@@ -164,6 +164,8 @@ pub struct Diagnostics {
     pub limited: bool,
     /// The approach governor's speed limit this step [m/s] (`None`: nothing ahead or off).
     pub approach_limit_mps: Option<f64>,
+    /// The point that sets that limit, world frame [m]: what the governor keeps clear of.
+    pub approach_point: Option<Vec2>,
     /// Set when the step commanded a stop.
     pub stop: Option<StopReason>,
 }
@@ -342,6 +344,7 @@ impl Controller {
                     grasp: Vec2::from(pp.grasp_point_m),
                     human_radius: pp.human_radius_m,
                     bar_margin: pp.bar_margin_m,
+                    grasp_behind: pp.grasp_behind_m.map(Vec2::from),
                 };
                 let blind = match (&self.map, p.perception.map_fills_blind_sector) {
                     (Some(map), true) => blind_sector_scan(map, &inputs.pose, scans, d_max),
@@ -496,6 +499,7 @@ impl Controller {
             self.adversarial_since = None;
         }
         let mut approach_limit_mps = None;
+        let mut approach_point = None;
         let (cmd, limited) = if stop.is_some() {
             self.counters.adversarial_stops += 1;
             self.pd.reset();
@@ -521,10 +525,10 @@ impl Controller {
                 {
                     push_map_walls(map, &inputs.pose, c, dt, &mut self.solid_points);
                 }
-                let mut v_limit = approach_limit(&self.solid_points, cmd, c, dt);
+                let mut v_limit = approach_limit_at(&self.solid_points, cmd, c, dt);
                 // Held on this arc: turn toward the side whose arc is clearer.
                 if c.governor_steers
-                    && v_limit.is_some_and(|v| v < HELD_MPS && cmd.linear.abs() > v)
+                    && v_limit.is_some_and(|(v, _)| v < HELD_MPS && cmd.linear.abs() > v)
                     && let Some(w) = clearer_turn(
                         &self.solid_points,
                         cmd,
@@ -537,10 +541,11 @@ impl Controller {
                     cmd.angular = w;
                     limited = true;
                     self.counters.approach_steered += 1;
-                    v_limit = approach_limit(&self.solid_points, cmd, c, dt);
+                    v_limit = approach_limit_at(&self.solid_points, cmd, c, dt);
                 }
-                if let Some(v_max) = v_limit {
+                if let Some((v_max, at)) = v_limit {
                     approach_limit_mps = Some(v_max);
+                    approach_point = Some(inputs.pose.to_world(at));
                     if cmd.linear.abs() > v_max {
                         let reference = self.last_cmd.unwrap_or(inputs.velocity).linear;
                         cmd.linear = v_max.copysign(cmd.linear);
@@ -592,6 +597,7 @@ impl Controller {
             cmd_vel: cmd,
             limited,
             approach_limit_mps,
+            approach_point,
             stop,
         };
         (cmd, diag)
@@ -702,6 +708,7 @@ impl Controller {
             cmd_vel: Command::default(),
             limited: true,
             approach_limit_mps: None,
+            approach_point: None,
             stop: Some(reason),
         };
         (Command::default(), diag)

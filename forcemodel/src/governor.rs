@@ -23,10 +23,15 @@ const SWEEP_MARGIN_M: f64 = 0.02;
 /// `horizon_m`, or when the base only turns (a round base sweeps nothing). A point the
 /// disc already touches and moves away from never limits (the base may leave a wall).
 pub fn free_travel(points: &[Vec2], radius: f64, margin: f64, cmd: Command, horizon_m: f64) -> f64 {
+    free_travel_to(points, radius, margin, cmd, horizon_m).0
+}
+
+/// [`free_travel`] and the index of the point that limits it.
+fn free_travel_to(points: &[Vec2], radius: f64, margin: f64, cmd: Command, horizon_m: f64) -> (f64, Option<usize>) {
     const STEP_M: f64 = 0.02;
     let v = cmd.linear;
     if v.abs() < 1e-3 || !v.is_finite() || !cmd.angular.is_finite() || horizon_m.is_nan() || horizon_m <= 0.0 {
-        return f64::INFINITY;
+        return (f64::INFINITY, None);
     }
     let kappa = cmd.angular / v;
     let dir = v.signum();
@@ -43,6 +48,7 @@ pub fn free_travel(points: &[Vec2], radius: f64, margin: f64, cmd: Command, hori
     let reach2 = (horizon_m + radius) * (horizon_m + radius);
     let steps = (horizon_m / STEP_M).ceil() as usize;
     let mut gap = f64::INFINITY;
+    let mut limiting = None;
     // The swept band: within `radius` of the path's line or circle (centre (0, 1/κ)).
     let in_band = |p: &Vec2| {
         if kappa.abs() < 1e-6 {
@@ -54,7 +60,7 @@ pub fn free_travel(points: &[Vec2], radius: f64, margin: f64, cmd: Command, hori
     };
     // The path's samples once (sin and cos per sample, not per sample and point).
     let path: Vec<Vec2> = (1..=steps).map(|k| along(k as f64 * STEP_M)).collect();
-    for p in points.iter().filter(|p| p.norm_squared() <= reach2 && in_band(p)) {
+    for (i, p) in points.iter().enumerate().filter(|(_, p)| p.norm_squared() <= reach2 && in_band(p)) {
         let d0 = p.norm_squared();
         for (k, q) in (1..=steps).zip(&path) {
             let s = k as f64 * STEP_M;
@@ -63,12 +69,15 @@ pub fn free_travel(points: &[Vec2], radius: f64, margin: f64, cmd: Command, hori
             }
             let d = (q - p).norm_squared();
             if d <= r2 && d < d0 - 1e-12 {
-                gap = gap.min(s - STEP_M);
+                if s - STEP_M < gap {
+                    gap = s - STEP_M;
+                    limiting = Some(i);
+                }
                 break;
             }
         }
     }
-    if gap.is_finite() { (gap - margin).max(0.0) } else { gap }
+    (if gap.is_finite() { (gap - margin).max(0.0) } else { gap }, limiting)
 }
 
 /// The partner's position in the base frame: tracked, or where the configuration puts them.
@@ -171,12 +180,19 @@ pub(crate) fn clearer_turn(
 /// The speed limit [m/s] for `cmd` among `points` (base frame): the base stops within
 /// the free path at `a_lin_max` after one tick at that speed; `None` when nothing is in
 /// its path.
+#[cfg(test)]
 pub(crate) fn approach_limit(points: &[Vec2], cmd: Command, c: &ControllerParams, dt: f64) -> Option<f64> {
+    approach_limit_at(points, cmd, c, dt).map(|(v, _)| v)
+}
+
+/// [`approach_limit`] and the point that sets it (base frame).
+pub(crate) fn approach_limit_at(points: &[Vec2], cmd: Command, c: &ControllerParams, dt: f64) -> Option<(f64, Vec2)> {
     let horizon = horizon(c, dt);
-    let gap = free_travel(points, c.footprint_radius_m + SWEEP_MARGIN_M, c.stop_margin_m, cmd, horizon);
+    let (gap, at) = free_travel_to(points, c.footprint_radius_m + SWEEP_MARGIN_M, c.stop_margin_m, cmd, horizon);
+    let point = at.and_then(|i| points.get(i).copied())?;
     gap.is_finite().then(|| {
         let ad = c.a_lin_max * dt;
-        (-ad + (ad * ad + 2.0 * c.a_lin_max * gap.max(0.0)).sqrt()).max(0.0)
+        ((-ad + (ad * ad + 2.0 * c.a_lin_max * gap.max(0.0)).sqrt()).max(0.0), point)
     })
 }
 

@@ -286,6 +286,12 @@ pub struct PartnerParams {
     pub human_radius_m: f64,
     /// Points within this distance of the bar (grasp point → human) are removed [m].
     pub bar_margin_m: f64,
+    /// Where the wrist is with the partner behind, base frame [m]: the arm swings the
+    /// bar's root between `grasp_point_m` and here, so points within `bar_margin_m` of
+    /// that path are the robot's own arm and the bar's root (a self filter), not
+    /// obstacles. `None`: only the bar from `grasp_point_m` is removed (the paper's
+    /// pipeline, `--paper-strict`). pia default `[-0.3, 0.0]` (the simulator's TIAGo).
+    pub grasp_behind_m: Option<[f64; 2]>,
 }
 
 impl Default for PartnerParams {
@@ -296,6 +302,7 @@ impl Default for PartnerParams {
             human_behind_m: [-1.35, 0.0],
             human_radius_m: 0.45,
             bar_margin_m: 0.12,
+            grasp_behind_m: Some([-0.3, 0.0]),
         }
     }
 }
@@ -391,15 +398,17 @@ impl Params {
     }
 
     /// Turns off every choice pia makes where the paper leaves freedom (`[partnership]`,
-    /// `controller.approach_governor`), keeping the other values.
+    /// `controller.approach_governor`, `perception.partner.grasp_behind_m`), keeping the
+    /// other values.
     pub fn make_paper_strict(&mut self) {
         self.partnership = PartnershipParams::paper();
         self.controller.approach_governor = false;
+        self.perception.partner.grasp_behind_m = None;
     }
 
     /// True when the controller is the paper's exactly (see [`Params::make_paper_strict`]).
     pub fn is_paper_strict(&self) -> bool {
-        self.partnership.is_paper() && !self.controller.approach_governor
+        self.partnership.is_paper() && !self.controller.approach_governor && self.perception.partner.grasp_behind_m.is_none()
     }
 
     /// The TOML with a header saying which values are the paper's and which are pia's
@@ -499,7 +508,14 @@ impl Params {
                 "perception grid of {cells}x{cells} cells is too large: raise perception.cell_m or lower environment.d_max_m"
             )));
         }
-        for v in p.partner.grasp_point_m.iter().chain(&p.partner.human_side_by_side_m).chain(&p.partner.human_behind_m) {
+        for v in p
+            .partner
+            .grasp_point_m
+            .iter()
+            .chain(&p.partner.human_side_by_side_m)
+            .chain(&p.partner.human_behind_m)
+            .chain(p.partner.grasp_behind_m.iter().flatten())
+        {
             finite("perception.partner positions", *v)?;
         }
         positive("perception.partner.human_radius_m", p.partner.human_radius_m)?;

@@ -41,6 +41,9 @@ pub struct PartnerZone {
     pub human_radius: f64,
     /// Distance around the bar (grasp → human) to remove [m].
     pub bar_margin: f64,
+    /// The wrist's other end of its swing: the path from `grasp` to here is the robot's
+    /// own arm (removed within `bar_margin` too).
+    pub grasp_behind: Option<Vec2>,
 }
 
 /// A scan's beam directions `(cos a_i, sin a_i)`, `a_i = angle_min + i·increment`, computed
@@ -88,6 +91,7 @@ impl PartnerZone {
         let hand =
             if len > HAND_SHORT_OF_BODY_M { self.grasp + to_human * ((len - HAND_SHORT_OF_BODY_M) / len) } else { self.grasp };
         point_segment(p, &self.grasp, &hand).0 <= self.bar_margin
+            || self.grasp_behind.is_some_and(|g| point_segment(p, &self.grasp, &g).0 <= self.bar_margin)
     }
 }
 
@@ -509,8 +513,13 @@ mod tests {
                 mount: Pose2::default(),
             })
             .collect();
-        let zone =
-            PartnerZone { human: Vec2::new(0.35, -1.3), grasp: Vec2::new(0.35, -0.25), human_radius: 0.45, bar_margin: 0.12 };
+        let zone = PartnerZone {
+            human: Vec2::new(0.35, -1.3),
+            grasp: Vec2::new(0.35, -0.25),
+            human_radius: 0.45,
+            bar_margin: 0.12,
+            grasp_behind: None,
+        };
         let mut out = Vec::new();
         let st = per.process(&scans, Some(&zone), &mut out);
         assert_eq!(st.partner, 10, "{st:?}");

@@ -220,6 +220,7 @@ fn diag_json(t: f64, d: &Diagnostics, fallback: Option<&pia_control::Fallback>, 
         "hint": hint,
         "cmd": d.cmd_vel,
         "approach_limit": d.approach_limit_mps,
+        "approach_point": d.approach_point,
         "partner_behind": d.partner_behind,
     })
     .to_string()
