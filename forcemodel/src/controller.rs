@@ -344,7 +344,7 @@ impl Controller {
                     grasp: Vec2::from(pp.grasp_point_m),
                     human_radius: pp.human_radius_m,
                     bar_margin: pp.bar_margin_m,
-                    grasp_behind: pp.grasp_behind_m.map(Vec2::from),
+                    grasp_behind: pp.arm_self_filter.then(|| Vec2::from(pp.grasp_behind_m)),
                 };
                 let blind = match (&self.map, p.perception.map_fills_blind_sector) {
                     (Some(map), true) => blind_sector_scan(map, &inputs.pose, scans, d_max),

@@ -286,12 +286,14 @@ pub struct PartnerParams {
     pub human_radius_m: f64,
     /// Points within this distance of the bar (grasp point → human) are removed [m].
     pub bar_margin_m: f64,
-    /// Where the wrist is with the partner behind, base frame [m]: the arm swings the
-    /// bar's root between `grasp_point_m` and here, so points within `bar_margin_m` of
-    /// that path are the robot's own arm and the bar's root (a self filter), not
-    /// obstacles. `None`: only the bar from `grasp_point_m` is removed (the paper's
-    /// pipeline, `--paper-strict`). pia default `[-0.3, 0.0]` (the simulator's TIAGo).
-    pub grasp_behind_m: Option<[f64; 2]>,
+    /// Where the wrist is with the partner behind, base frame [m] (the simulator's TIAGo:
+    /// `[-0.3, 0.0]`); see `arm_self_filter`.
+    pub grasp_behind_m: [f64; 2],
+    /// The arm swings the bar's root between `grasp_point_m` and `grasp_behind_m`, so
+    /// points within `bar_margin_m` of that path are the robot's own arm and the bar's
+    /// root (a self filter), not obstacles. Off: only the bar from `grasp_point_m` is
+    /// removed (the paper's pipeline, `--paper-strict`). pia default on.
+    pub arm_self_filter: bool,
 }
 
 impl Default for PartnerParams {
@@ -302,7 +304,8 @@ impl Default for PartnerParams {
             human_behind_m: [-1.35, 0.0],
             human_radius_m: 0.45,
             bar_margin_m: 0.12,
-            grasp_behind_m: Some([-0.3, 0.0]),
+            grasp_behind_m: [-0.3, 0.0],
+            arm_self_filter: true,
         }
     }
 }
@@ -398,17 +401,17 @@ impl Params {
     }
 
     /// Turns off every choice pia makes where the paper leaves freedom (`[partnership]`,
-    /// `controller.approach_governor`, `perception.partner.grasp_behind_m`), keeping the
+    /// `controller.approach_governor`, `perception.partner.arm_self_filter`), keeping the
     /// other values.
     pub fn make_paper_strict(&mut self) {
         self.partnership = PartnershipParams::paper();
         self.controller.approach_governor = false;
-        self.perception.partner.grasp_behind_m = None;
+        self.perception.partner.arm_self_filter = false;
     }
 
     /// True when the controller is the paper's exactly (see [`Params::make_paper_strict`]).
     pub fn is_paper_strict(&self) -> bool {
-        self.partnership.is_paper() && !self.controller.approach_governor && self.perception.partner.grasp_behind_m.is_none()
+        self.partnership.is_paper() && !self.controller.approach_governor && !self.perception.partner.arm_self_filter
     }
 
     /// The TOML with a header saying which values are the paper's and which are pia's
@@ -514,7 +517,7 @@ impl Params {
             .iter()
             .chain(&p.partner.human_side_by_side_m)
             .chain(&p.partner.human_behind_m)
-            .chain(p.partner.grasp_behind_m.iter().flatten())
+            .chain(&p.partner.grasp_behind_m)
         {
             finite("perception.partner positions", *v)?;
         }
@@ -589,9 +592,12 @@ mod tests {
 
     #[test]
     fn toml_round_trip_and_partial_override() {
-        let p = Params::default();
-        let text = p.to_toml_string().unwrap();
-        assert_eq!(Params::from_toml_str(&text).unwrap(), p);
+        // Both the defaults and the paper's controller come back as they were saved
+        // (every choice a value TOML can hold: no option whose absence means another).
+        for p in [Params::default(), Params::paper_strict()] {
+            let text = p.to_toml_string().unwrap();
+            assert_eq!(Params::from_toml_str(&text).unwrap(), p);
+        }
         let q = Params::from_toml_str("[controller]\nv_lin_max = 0.3\n").unwrap();
         assert_eq!(q.controller.v_lin_max, 0.3);
         assert_eq!(q.controller.kp, -2.0);
