@@ -252,6 +252,23 @@ fn the_governor_measures_the_free_path_along_the_commanded_arc() {
     assert_eq!(free_travel(&ahead, r, m, Command { linear: f64::NAN, angular: 0.0 }, 2.0), f64::INFINITY);
 }
 
+/// One control period (0.1 s) of the base following `cmd` with a 0.15 s lag and at most
+/// 1 m/s² (the simulator's base), in 10 ms steps; the nearest it came to a solid [m].
+fn follow(cmd: Command, pose: &mut Pose2, vel: &mut Command, map: &pia_forcemodel::Map) -> f64 {
+    let mut closest = f64::INFINITY;
+    for _ in 0..10 {
+        let h = 0.01;
+        let dv = ((cmd.linear - vel.linear) * (h / 0.15)).clamp(-h, h);
+        vel.linear += dv;
+        vel.angular = cmd.angular;
+        pose.x += vel.linear * pose.yaw.cos() * h;
+        pose.y += vel.linear * pose.yaw.sin() * h;
+        pose.yaw += vel.angular * h;
+        closest = closest.min(map.distance_to_solid(&pose.position()));
+    }
+    closest
+}
+
 /// A human pushing the robot at a wall at full force: the governor stops the base before
 /// its footprint touches it, and it stays stopped; the paper's controller drives into it.
 #[test]
@@ -275,21 +292,11 @@ fn a_push_toward_a_wall_stops_short_of_it() {
                 ..Inputs::default()
             };
             let (cmd, _) = c.step(&inputs, 0.1);
-            // The base follows its command with a 0.15 s lag and at most 1 m/s² (the sim's base).
-            for _ in 0..10 {
-                let h = 0.01;
-                let dv = ((cmd.linear - vel.linear) * (h / 0.15)).clamp(-h, h);
-                vel.linear += dv;
-                vel.angular = cmd.angular;
-                pose.x += vel.linear * pose.yaw.cos() * h;
-                pose.y += vel.linear * pose.yaw.sin() * h;
-                pose.yaw += vel.angular * h;
-                closest = closest.min(map.distance_to_solid(&pose.position()));
-            }
+            closest = closest.min(follow(cmd, &mut pose, &mut vel, &map));
         }
         if governed {
             assert!(closest > footprint, "the footprint reached the wall: {closest:.3} m");
-            assert!(c.counters().approach_limited > 0, "{closest} {pose:?}");
+            assert!(c.counters().approach_limited > 0);
         } else {
             assert!(closest < footprint, "the paper's controller has no governor: {closest:.3} m");
         }
@@ -329,16 +336,7 @@ fn a_known_wall_the_partner_filter_hides_still_stops_the_base() {
                 ..Inputs::default()
             };
             let (cmd, _) = c.step(&inputs, 0.1);
-            for _ in 0..10 {
-                let h = 0.01;
-                let dv = ((cmd.linear - vel.linear) * (h / 0.15)).clamp(-h, h);
-                vel.linear += dv;
-                vel.angular = cmd.angular;
-                pose.x += vel.linear * pose.yaw.cos() * h;
-                pose.y += vel.linear * pose.yaw.sin() * h;
-                pose.yaw += vel.angular * h;
-                closest = closest.min(map.distance_to_solid(&pose.position()));
-            }
+            closest = closest.min(follow(cmd, &mut pose, &mut vel, &map));
         }
         if map_walls {
             assert!(closest > footprint, "the footprint reached the wall: {closest:.3} m, {pose:?}");
