@@ -319,6 +319,9 @@ impl Controller {
         let configuration = self.intentions.configuration();
         let take_control = self.intentions.take_control();
         self.intentions.virtual_obstacles(&mut self.virtuals);
+        // Where the partner is (tracked, or where the configuration puts them), base frame:
+        // the perception's partner zone, the sweep limit and the governor all use it.
+        let partner = partner_in_base(inputs, configuration, &p.perception.partner);
 
         // Perception (Sec. 4.2.1): directions and distances of every obstacle.
         let d_max = p.environment.d_max_m;
@@ -340,7 +343,7 @@ impl Controller {
             ObstacleInput::Scans(scans) => {
                 let pp = &p.perception.partner;
                 let zone = PartnerZone {
-                    human: partner_in_base(inputs, configuration, pp),
+                    human: partner,
                     grasp: Vec2::from(pp.grasp_point_m),
                     human_radius: pp.human_radius_m,
                     bar_margin: pp.bar_margin_m,
@@ -506,10 +509,11 @@ impl Controller {
             (Command::default(), true)
         } else {
             let (mut cmd, mut limited) = self.limit(raw, inputs.velocity, dt);
+            // The command the base is following (the first step: its measured velocity).
+            let reference = self.last_cmd.unwrap_or(inputs.velocity);
             // The turn carries the partner round on an arc they must walk.
             if q.partner_sweep_mps > 0.0 {
-                let human = partner_in_base(inputs, configuration, &p.perception.partner);
-                let w_max = q.partner_sweep_mps / human.norm().max(0.5);
+                let w_max = q.partner_sweep_mps / partner.norm().max(0.5);
                 if cmd.angular.abs() > w_max {
                     cmd.angular = w_max.copysign(cmd.angular);
                     limited = true;
@@ -519,7 +523,7 @@ impl Controller {
                 // The partner is not in the map's blind-sector fill, nor always in the
                 // LiDAR's view (behind the robot): their body, where it is tracked or
                 // where the configuration puts it, is kept clear of too.
-                push_partner_body(partner_in_base(inputs, configuration, &p.perception.partner), &mut self.solid_points);
+                push_partner_body(partner, &mut self.solid_points);
                 if c.governor_map_walls
                     && let Some(map) = &self.map
                 {
@@ -529,14 +533,7 @@ impl Controller {
                 // Held on this arc: turn toward the side whose arc is clearer.
                 if c.governor_steers
                     && v_limit.is_some_and(|(v, _)| v < HELD_MPS && cmd.linear.abs() > v)
-                    && let Some(w) = clearer_turn(
-                        &self.solid_points,
-                        cmd,
-                        c,
-                        dt,
-                        self.last_cmd.unwrap_or(inputs.velocity).angular,
-                        partner_in_base(inputs, configuration, &p.perception.partner).norm(),
-                    )
+                    && let Some(w) = clearer_turn(&self.solid_points, cmd, c, dt, reference.angular, partner.norm())
                 {
                     cmd.angular = w;
                     limited = true;
@@ -547,11 +544,10 @@ impl Controller {
                     approach_limit_mps = Some(v_max);
                     approach_point = Some(inputs.pose.to_world(at));
                     if cmd.linear.abs() > v_max {
-                        let reference = self.last_cmd.unwrap_or(inputs.velocity).linear;
                         cmd.linear = v_max.copysign(cmd.linear);
                         limited = true;
                         self.counters.approach_limited += 1;
-                        if (reference - cmd.linear).abs() > c.a_lin_max * dt + 1e-9 {
+                        if (reference.linear - cmd.linear).abs() > c.a_lin_max * dt + 1e-9 {
                             self.counters.approach_hard_brakes += 1;
                         }
                     }

@@ -68,11 +68,10 @@ fn free_travel_to(points: &[Vec2], radius: f64, margin: f64, cmd: Command, horiz
                 break;
             }
             let d = (q - p).norm_squared();
+            // (Nearer than the nearest so far: the loop stops at `gap`.)
             if d <= r2 && d < d0 - 1e-12 {
-                if s - STEP_M < gap {
-                    gap = s - STEP_M;
-                    limiting = Some(i);
-                }
+                gap = s - STEP_M;
+                limiting = Some(i);
                 break;
             }
         }
@@ -117,9 +116,14 @@ pub(crate) fn push_map_walls(map: &Map, pose: &Pose2, c: &ControllerParams, dt: 
     map.outline_points_near(&centre, horizon(c, dt) + c.footprint_radius_m + SWEEP_MARGIN_M, MAP_WALL_SPACING_M, points);
     let (cos, sin) = (pose.yaw.cos(), pose.yaw.sin());
     for q in &mut points[from..] {
-        let r = *q - centre;
-        *q = Vec2::new(cos * r.x + sin * r.y, -sin * r.x + cos * r.y);
+        *q = rotated_back(cos, sin, *q - centre);
     }
+}
+
+/// `v` turned by −θ, given cos θ and sin θ: a vector into a frame turned by θ (the trig
+/// once for many points, where `Pose2::vector_to_body` computes it per call).
+fn rotated_back(cos: f64, sin: f64, v: Vec2) -> Vec2 {
+    Vec2::new(cos * v.x + sin * v.y, -sin * v.x + cos * v.y)
 }
 
 /// Below this limit [m/s] the governor holds the base: it may then turn it clear
@@ -162,7 +166,7 @@ pub(crate) fn clearer_turn(
     let from = |turn: f64| {
         // The points as the base would see them after turning by `turn`.
         let (cos, sin) = (turn.cos(), turn.sin());
-        let turned: Vec<Vec2> = points.iter().map(|p| Vec2::new(cos * p.x + sin * p.y, -sin * p.x + cos * p.y)).collect();
+        let turned: Vec<Vec2> = points.iter().map(|p| rotated_back(cos, sin, *p)).collect();
         free_travel(&turned, radius, c.stop_margin_m, cmd, horizon)
     };
     let here = free_travel(points, radius, c.stop_margin_m, cmd, horizon);
