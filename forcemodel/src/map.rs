@@ -410,28 +410,102 @@ impl Map {
 
     /// A virtual LiDAR scan from `pose` (world) with `beams` rays over `[angle_min, angle_min + (beams−1)·inc]`
     /// (sensor frame = pose frame); misses read `f32::INFINITY`, as ROS 2 drivers report them.
-    /// Only the outline segments within `max_range` of the pose are tested.
     pub fn scan(&self, pose: &Pose2, angle_min: f64, angle_increment: f64, beams: usize, max_range: f64) -> Vec<f32> {
+        let mut fan = Vec::new();
+        self.cast_fan(pose, angle_min, angle_increment, beams, max_range, &mut fan);
+        fan.iter().map(|(_, r)| *r as f32).collect()
+    }
+
+    /// Casts a fan of `beams` rays from `pose` (world) at the angles
+    /// `pose.yaw + angle_min + i·angle_increment`, writing each ray's unit direction and
+    /// range to the first solid surface nearer than `max_range` (`f64::INFINITY` where
+    /// none) into `out`: per ray the value [`Map::raycast`] gives. Each outline segment
+    /// is tested only against the rays within its angular span as seen from the pose
+    /// (and one ray either side), so a fan costs about its rays times the surfaces
+    /// along one ray, not times all the map's surfaces.
+    pub fn cast_fan(
+        &self,
+        pose: &Pose2,
+        angle_min: f64,
+        angle_increment: f64,
+        beams: usize,
+        max_range: f64,
+        out: &mut Vec<(Vec2, f64)>,
+    ) {
+        out.clear();
+        out.extend((0..beams).map(|i| {
+            let angle = pose.yaw + angle_min + angle_increment * i as f64;
+            (Vec2::new(angle.cos(), angle.sin()), f64::INFINITY)
+        }));
+        if beams == 0 || max_range.is_nan() || max_range <= 0.0 {
+            return;
+        }
         let o = pose.position();
-        let near: Vec<(Vec2, Vec2)> =
-            self.outline.iter().filter(|(a, b)| point_segment(&o, a, b).0 <= max_range).copied().collect();
-        (0..beams)
-            .map(|i| {
-                let angle = pose.yaw + angle_min + angle_increment * i as f64;
-                let dir = Vec2::new(angle.cos(), angle.sin());
-                let mut best = max_range;
-                let mut hit = false;
-                for (a, b) in &near {
-                    if let Some(t) = ray_segment(&o, &dir, a, b)
-                        && t < best
+        let start = pose.yaw + angle_min;
+        for (a, b) in &self.outline {
+            if point_segment(&o, a, b).0 >= max_range {
+                continue;
+            }
+            let mut test = |lo: usize, hi: usize| {
+                for (dir, r) in &mut out[lo..=hi] {
+                    if let Some(t) = ray_segment(&o, dir, a, b)
+                        && t < max_range
+                        && t < *r
                     {
-                        best = t;
-                        hit = true;
+                        *r = t;
                     }
                 }
-                if hit { best as f32 } else { f32::INFINITY }
-            })
-            .collect()
+            };
+            match fan_span(&o, a, b, start, angle_increment, beams) {
+                Span::All => test(0, beams - 1),
+                Span::Ranges(ranges) => {
+                    for (lo, hi) in ranges.into_iter().flatten() {
+                        test(lo, hi);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The rays of a fan a segment can meet.
+enum Span {
+    /// Every ray (the fan's origin is on or next to the segment's line, or the fan's
+    /// angles are not usable).
+    All,
+    /// Up to two inclusive ranges of ray indices (two when the span wraps past the
+    /// fan's start).
+    Ranges([Option<(usize, usize)>; 2]),
+}
+
+/// The indices of a fan's rays (from `start`, `inc` apart, `n` of them) within the
+/// angular span of segment a–b seen from `o`, widened by one ray each side.
+fn fan_span(o: &Vec2, a: &Vec2, b: &Vec2, start: f64, inc: f64, n: usize) -> Span {
+    let tau = std::f64::consts::TAU;
+    let (da, db) = (a - o, b - o);
+    // Seen edge-on or from (nearly) on it, the span is ill-defined: test every ray.
+    let margin = 1.5 * inc;
+    // (A fan that closes on itself meets a direction twice: no ranges for it either.)
+    let closes = (n - 1) as f64 * inc + 2.0 * margin >= tau;
+    if !(inc.is_finite() && inc > 1e-9 && start.is_finite()) || closes || (da.x * db.y - da.y * db.x).abs() < 1e-9 {
+        return Span::All;
+    }
+    let rel = |d: &Vec2| (d.y.atan2(d.x) - start).rem_euclid(tau);
+    let (ta, tb) = (rel(&da), rel(&db));
+    let (lo, hi) = if ta <= tb { (ta, tb) } else { (tb, ta) };
+    let last = n - 1;
+    // Rays at angles [x0, x1] from the start (angles beyond the fan's last ray clamp).
+    let range = |x0: f64, x1: f64| {
+        let i0 = (x0 / inc).ceil().max(0.0);
+        let i1 = (x1 / inc).floor().min(last as f64);
+        (i0 <= i1).then_some((i0 as usize, i1 as usize))
+    };
+    if hi - lo <= std::f64::consts::PI {
+        // One arc from lo to hi (a fan that does not close has no ray just below tau).
+        Span::Ranges([range(lo - margin, hi + margin), None])
+    } else {
+        // The short way runs from hi through the start (tau ≡ 0) to lo.
+        Span::Ranges([range(hi - margin, tau), range(-margin, lo + margin)])
     }
 }
 
@@ -504,6 +578,72 @@ mod tests {
         assert!(e.to_string().contains("boxes[0]"), "{e}");
         let e = Map::from_toml_str("[map]\nwidth_m = 1.0\n").unwrap_err();
         assert!(e.to_string().contains("height_m"), "{e}");
+    }
+}
+
+#[cfg(test)]
+mod fan_tests {
+    use super::*;
+
+    /// A tiny deterministic generator (the crate has no `rand`).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// Every ray of a fan reads what a ray cast on its own reads, bit for bit: the
+    /// segments a fan skips for a ray cannot meet it. Random walls and boxes (thick,
+    /// thin, tiny), random poses (inside solids and on their lines too), fans of every
+    /// width up to more than a full turn, from several starting angles.
+    #[test]
+    fn a_fan_reads_what_each_ray_reads_alone() {
+        let mut g = Lcg(7);
+        let mut checked = 0usize;
+        for case in 0..60 {
+            let mut walls = Vec::new();
+            let mut boxes = Vec::new();
+            for _ in 0..(3 + case % 9) {
+                let (x, y) = (g.next() * 10.0, g.next() * 8.0);
+                let (dx, dy) = ((g.next() - 0.5) * 6.0, (g.next() - 0.5) * 6.0);
+                // some walls axis-aligned, as a map's are
+                let (dx, dy) = if case % 3 == 0 { (dx, 0.0) } else { (dx, dy) };
+                walls.push(format!("[{x}, {y}, {}, {}]", x + dx, y + dy));
+                let (w, h) = (g.next() * 0.6 + 1e-3, g.next() * 0.6 + 1e-3);
+                boxes.push(format!("[{x}, {y}, {}, {}]", x + w, y + h));
+            }
+            let toml = format!(
+                "[map]\nwidth_m = 10.0\nheight_m = 8.0\nwall_thickness_m = {}\nwalls = [{}]\nboxes = [{}]\n",
+                if case % 4 == 0 { 0.0 } else { 0.15 },
+                walls.join(", "),
+                boxes.join(", ")
+            );
+            let map = Map::from_toml_str(&toml).unwrap();
+            for k in 0..6 {
+                // On a wall's line now and then: the edge-on case.
+                let (x, y) = if k == 0 { (5.0, 0.0) } else { (g.next() * 10.0, g.next() * 8.0) };
+                let pose = Pose2::new(x, y, (g.next() - 0.5) * 20.0);
+                let beams = [1, 2, 37, 666, 400][k % 5];
+                let width = [0.3, 190f64.to_radians(), std::f64::consts::PI, 6.0, 7.0][(case + k) % 5];
+                let inc = if beams > 1 { width / (beams - 1) as f64 } else { 0.01 };
+                let amin = (g.next() - 0.5) * 8.0;
+                let range = [25.0, 2.0, 0.5][k % 3];
+                let mut fan = Vec::new();
+                map.cast_fan(&pose, amin, inc, beams, range, &mut fan);
+                assert_eq!(fan.len(), beams);
+                for (i, (dir, r)) in fan.iter().enumerate() {
+                    let a = pose.yaw + amin + inc * i as f64;
+                    assert_eq!(*dir, Vec2::new(a.cos(), a.sin()));
+                    let alone = map.raycast(&pose.position(), a, range).unwrap_or(f64::INFINITY);
+                    assert_eq!(r.to_bits(), alone.to_bits(), "case {case} pose {k} ray {i}: {r} vs {alone}");
+                    checked += usize::from(r.is_finite());
+                }
+            }
+        }
+        // Most rays hit something: the comparison is not of misses only.
+        assert!(checked > 20_000, "{checked}");
     }
 }
 

@@ -126,11 +126,12 @@ pub fn lidar(
     let (wrist, hand) = (pair.wrist(), pair.hand());
     let noise = Normal::new(0.0, cfg.range_noise_m.max(1e-12)).ok();
     let o = sensor.position();
-    let ranges = (0..cfg.beams)
-        .map(|i| {
-            let a = sensor.yaw + amin + inc * i as f64;
-            let d = Vec2::new(a.cos(), a.sin());
-            let mut r = map.raycast(&o, a, cfg.range_max_m).unwrap_or(f64::INFINITY);
+    // The map's walls, every beam at once (the same ranges as one ray cast per beam).
+    let mut fan = Vec::with_capacity(cfg.beams);
+    map.cast_fan(&sensor, amin, inc, cfg.beams, cfg.range_max_m, &mut fan);
+    let ranges = fan
+        .into_iter()
+        .map(|(d, mut r)| {
             if partner.is_some() {
                 for leg in &legs {
                     if let Some(t) = ray_circle(&o, &d, leg, cfg.leg_radius_m) {
