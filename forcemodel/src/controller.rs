@@ -523,7 +523,7 @@ impl Controller {
                 // The partner is not in the map's blind-sector fill, nor always in the
                 // LiDAR's view (behind the robot): their body, where it is tracked or
                 // where the configuration puts it, is kept clear of too.
-                push_partner_body(partner, &mut self.solid_points);
+                push_partner_body(partner, c.partner_clearance_m.max(0.0), &mut self.solid_points);
                 if c.governor_map_walls
                     && let Some(map) = &self.map
                 {

@@ -90,11 +90,12 @@ pub(crate) fn partner_in_base(inputs: &Inputs, configuration: Configuration, pp:
 }
 
 /// The partner is not in the map's blind-sector fill, nor always in the LiDAR's view
-/// (behind the robot): their body, as a ring of points round `partner`, is kept clear of too.
-pub(crate) fn push_partner_body(partner: Vec2, points: &mut Vec<Vec2>) {
+/// (behind the robot): their body, as a ring of points round `partner` `clearance`
+/// beyond its radius, is kept clear of too.
+pub(crate) fn push_partner_body(partner: Vec2, clearance: f64, points: &mut Vec<Vec2>) {
     for k in 0..12 {
         let a = f64::from(k) * std::f64::consts::TAU / 12.0;
-        points.push(partner + Vec2::new(a.cos(), a.sin()) * PARTNER_BODY_RADIUS_M);
+        points.push(partner + Vec2::new(a.cos(), a.sin()) * (PARTNER_BODY_RADIUS_M + clearance));
     }
 }
 

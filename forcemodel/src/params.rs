@@ -246,6 +246,12 @@ pub struct ControllerParams {
     /// arcs: a base squeezed at a corridor's mouth by a push along its axis, which can
     /// turn nothing, turns into it. pia default on (only with the governor).
     pub governor_steers: bool,
+    /// The gap the governor keeps to the partner's body beyond `stop_margin_m` [m]: the
+    /// base stops short of the person it carries with, not at their clothes (inside the
+    /// 0.45 m of Hall's intimate distance, a person expects no machine to drive on).
+    /// pia default 0.2 m (chosen on three cohorts: the person's stretch behind the
+    /// robot in exp5 2.05 → 1.77 m; docs/partnership.md). 0: the partner is a wall.
+    pub partner_clearance_m: f64,
 }
 
 impl Default for ControllerParams {
@@ -268,6 +274,7 @@ impl Default for ControllerParams {
             stop_margin_m: 0.05,
             governor_map_walls: true,
             governor_steers: true,
+            partner_clearance_m: 0.2,
         }
     }
 }
@@ -420,7 +427,8 @@ impl Params {
         let which = if self.is_paper_strict() { "the paper's controller exactly" } else { "pia's partnership controller" };
         Ok(format!(
             "# Every value is the paper's (Sec. 4-5) where it prints one, else a pia default (see each field's doc).\n\
-             # [partnership] and controller.approach_governor (with governor_map_walls) are pia's choices where the paper leaves freedom;\n\
+             # [partnership], controller.approach_governor (with governor_map_walls, governor_steers, partner_clearance_m) and\n\
+             # perception.partner.arm_self_filter are pia's choices where the paper leaves freedom;\n\
              # --paper-strict turns them off: the paper's controller exactly (docs/partnership.md).\n\
              # This set is {which}.\n{}",
             self.to_toml_string()?
@@ -497,6 +505,13 @@ impl Params {
         finite("controller.stop_margin_m", c.stop_margin_m)?;
         if c.stop_margin_m < 0.0 {
             return Err(ParamsError::NotPositive { field: "controller.stop_margin_m", value: c.stop_margin_m });
+        }
+        finite("controller.partner_clearance_m", c.partner_clearance_m)?;
+        if !(0.0..=1.0).contains(&c.partner_clearance_m) {
+            return Err(ParamsError::Inconsistent(format!(
+                "controller.partner_clearance_m must be within 0–1 m (the partner holds the bar about 1.35 m from the base), got {}",
+                c.partner_clearance_m
+            )));
         }
         let p = &self.perception;
         if p.sor_k == 0 {
@@ -611,6 +626,10 @@ mod tests {
         assert!(err.to_string().contains("phi_collab_deg"), "{err}");
         let err = Params::from_toml_str("[controller]\nno_such_key = 1\n").unwrap_err();
         assert!(err.to_string().contains("no_such_key"), "{err}");
+        for v in ["-0.1", "1.5", "nan", "inf"] {
+            let err = Params::from_toml_str(&format!("[controller]\npartner_clearance_m = {v}\n")).unwrap_err();
+            assert!(err.to_string().contains("controller.partner_clearance_m"), "{v}: {err}");
+        }
     }
 
     #[test]

@@ -347,6 +347,46 @@ fn a_known_wall_the_partner_filter_hides_still_stops_the_base() {
     }
 }
 
+/// The partner behind, the pull and the goal both backward: the governor stops the base
+/// `partner_clearance_m` short of the person's body, not at it; with no clearance the
+/// base backs up to the body as to a wall.
+#[test]
+fn backing_toward_the_partner_stops_short_of_their_body() {
+    let map = pia_forcemodel::Map::from_toml_str("[map]\nwidth_m = 8.0\nheight_m = 4.0\n").unwrap();
+    let partner = Vec2::new(0.9, 2.0);
+    for clearance in [0.2, 0.0] {
+        let mut p = Params::default();
+        p.controller.partner_clearance_m = clearance;
+        let footprint = p.controller.footprint_radius_m;
+        let mut c = Controller::new(p, Some(map.clone()));
+        let (mut pose, mut vel) = (Pose2::new(2.2, 2.0, 0.0), Command::default());
+        let mut closest = f64::INFINITY;
+        for k in 0..100 {
+            let inputs = Inputs {
+                time_s: k as f64 * 0.1,
+                pose,
+                velocity: vel,
+                goal: Vec2::new(0.2, 2.0),
+                obstacles: ObstacleInput::Scans(vec![map.tiago_scan(&pose)]),
+                human: HumanInput::AtC(Vec2::new(-12.0, 0.0)),
+                human_position: Some(partner),
+                ..Inputs::default()
+            };
+            let (cmd, _) = c.step(&inputs, 0.1);
+            follow(cmd, &mut pose, &mut vel, &map);
+            // the gap between the footprint and the person's 0.22 m body
+            closest = closest.min((pose.position() - partner).norm() - footprint - 0.22);
+        }
+        assert!(closest < 0.4, "the base backed toward the partner: {closest:.3} m");
+        if clearance > 0.0 {
+            // (the base's lag carries it a few centimetres into the stop margin)
+            assert!(closest > clearance - 0.03, "{closest:.3} m from the partner's body, clearance {clearance}");
+        } else {
+            assert!(closest < 0.1, "without a clearance the body is a wall: {closest:.3} m");
+        }
+    }
+}
+
 /// `Params::paper_strict()` is the paper's pipeline bit for bit: the role of eq. 11 from
 /// this step's force alone, the force read unfiltered, and the PD's command of eq. 20
 /// before the limits, recomputed here from the step's own diagnostics.

@@ -47,6 +47,15 @@ fn main() {
                 if std::env::var_os("PIA_VERBOSE").is_some() && r.outcome != Outcome::Goal {
                     eprintln!("  {} {} r{}: {:?} after {:.1} s", scn.name, v.id, run, r.outcome, r.duration_s);
                 }
+                if std::env::var_os("PIA_VERBOSE").is_some() {
+                    let h = r.plausibility.summary();
+                    if h.partner_max_m > 1.9 || h.accel_p99_mps2 > 3.5 {
+                        eprintln!(
+                            "  {} {} r{}: partner {:.2}–{:.2} m, accel p99 {:.2} m/s² ({:?}, {:.1} s)",
+                            scn.name, v.id, run, h.partner_min_m, h.partner_max_m, h.accel_p99_mps2, r.outcome, r.duration_s
+                        );
+                    }
+                }
                 pooled.merge(&r.plausibility);
                 json_rows.push(serde_json::json!({
                     "scenario": scn.name, "volunteer": v.id, "run": run, "seed": seed,
