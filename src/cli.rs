@@ -27,7 +27,7 @@ pub struct Cli {
 pub enum Command {
     /// Run one PIA cycle on one situation and print every intermediate quantity as JSON.
     ///
-    /// The input is a JSON file (see examples/step/ and the README for every key).
+    /// The input is a JSON file (see examples/step/ and docs/step.md for every key).
     /// SI units, world frame, angles in radians unless a key says `_deg`. On bad
     /// input, an error naming the field goes to stderr, nothing to stdout, and the
     /// exit code is 1.

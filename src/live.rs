@@ -188,7 +188,7 @@ pub struct ControlArgs {
     /// With `--condition ask`: ask when the most likely route's probability under the
     /// predicted force's distribution is below 1 − this (0 ≤ it < 1; default 0.3, or the
     /// config's `[episode.node] ask_threshold`). A prediction without a covariance (a
-    /// model trained before issue 19) gives no distribution, and the robot never asks.
+    /// model saved without one) gives no distribution, and the robot never asks.
     #[arg(long, value_name = "P")]
     pub ask_threshold: Option<f64>,
     /// Follow the simulated clock on `<robot>/clock` (with `pia sim --live`) instead of the system clock.

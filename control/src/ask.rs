@@ -1,4 +1,4 @@
-//! Asking the person (the `ask` condition, issue 19): near a decision point, when the
+//! Asking the person (the `ask` condition): near a decision point, when the
 //! predicted force cannot tell which of the routes the person wants, the node asks
 //! once, with a `pia_msgs/IntentionRequest`; the answer is a route button press that
 //! names the request in `in_reply_to`.

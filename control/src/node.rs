@@ -30,7 +30,7 @@ pub enum Condition {
     /// Both: the predictor first, the explicit route choice overriding after a second.
     Both,
     /// Both, and the robot asks the person (a `pia_msgs/IntentionRequest`) near a
-    /// decision point when the prediction cannot tell which route they want (issue 19).
+    /// decision point when the prediction cannot tell which route they want.
     Ask,
 }
 

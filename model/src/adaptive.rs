@@ -28,7 +28,7 @@ use crate::predictor::{HORIZON, Prediction};
 /// The default learning rate `η` of the log-scale: at 10 Hz a stream whose scale
 /// is a factor `e` too small is widened in about 1.1 s of misses, one a factor `e`
 /// too large narrowed in about 10 s of hits. Chosen on the validation splits and a
-/// fresh cohort, never on a test split (0.02 … 0.2 measured: README, *Calibration*).
+/// fresh cohort, never on a test split (0.02 … 0.2 measured: docs/learning.md, *Calibration*).
 pub const ADAPTATION_RATE: f64 = 0.1;
 
 /// The bound on each log-scale: the covariance is adapted by at most a factor

@@ -206,7 +206,7 @@ pub enum ConditionName {
     Buttons,
     /// Round 2: both.
     Both,
-    /// Both, and the robot asks when unsure (issue 19).
+    /// Both, and the robot asks when unsure.
     Ask,
     /// The robot leads (Exp. 1).
     Leader,

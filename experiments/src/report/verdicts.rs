@@ -85,7 +85,7 @@ const H7: &str = "Asking when unsure lowers the human's effort or the presses th
 /// - H5 — `both` better than `predictor` and better than `buttons`, each on at least two of
 ///   the five measures (paired Wilcoxon).
 /// - H6 (proxy) — `both` has a lower mean force than every other condition (paired Wilcoxon).
-/// - H7 (issue 19) — `ask` has a lower mean force or fewer button presses than `both`
+/// - H7 — `ask` has a lower mean force or fewer button presses than `both`
 ///   (paired Wilcoxon), with the requests made, answered, late, ignored and unneeded.
 pub fn hypotheses(r: &PlanResults) -> Vec<Verdict> {
     let mut out = Vec::new();

@@ -1,0 +1,7 @@
+//! The integration tests of `pia-live`, one binary: each file here is a module (one link
+//! of the crate's dependencies, not one per file).
+
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+mod fleet;
+mod secure;

@@ -1,0 +1,14 @@
+//! The integration tests of `pia`, one binary: each file here is a module (one link
+//! of the crate's dependencies, not one per file).
+
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+
+mod ab_cli;
+mod common;
+mod config_files;
+mod fleet_cli;
+mod learn_cli;
+mod live_e2e;
+mod live_rmw;
+mod simulate_cli;
+mod step_cli;
