@@ -6,9 +6,9 @@ type BoxError = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 use hdf5_reader::{Dataset, Datatype, Hdf5File};
 
-use crate::window_config::{N_SCALARS, Split, WindowConfig};
 use crate::window_error::WindowError;
 use crate::window_set::{RunSummary, Window, WindowSet};
+use pia_frame::{N_SCALARS, Split, WindowConfig};
 
 /// The input datasets of a case, under `<case>/X`, and their second dimension.
 const X_SCALARS: [(&str, std::ops::Range<usize>); 4] = [

@@ -85,16 +85,16 @@ mod sheet;
 mod split;
 mod sqlite;
 mod store;
-mod window_config;
 mod window_error;
 mod window_set;
 mod wire;
 
 pub use bag::{DecompressError, is_recording};
-pub use frames::{OdomSample, frame_scalars, rasterise, unpack_grid};
 pub use h5::import_h5;
 pub use message::{RunMessage, Stamped};
 pub use meta::{OUTCOME_METADATA, RESERVED_KEYS, RUN_METADATA, RunMetadata, RunOutcome};
+pub use pia_frame::{ConfigError, OdomSample, frame_scalars, rasterise, unpack_grid};
+pub use pia_frame::{GapPolicy, N_PUBLIC_SCALARS, N_SCALARS, SCALAR_FEATURES, Split, WINDOW_INDEX_BYTES, WindowConfig};
 pub use pia_window::{MIN_STD, Normalisation};
 pub use pipeline::{WindowReport, build_dir, build_from_sheet, build_from_sheet_with_maps, import_h5_to_dir};
 pub use qos::{Durability, QOS_METADATA_KEY, offered_qos_profiles};
@@ -108,6 +108,5 @@ pub use split::Splits;
 pub use store::{
     BINARY_FILE, DATASET_MANIFEST_FILE, LAYOUT_VERSION, MANIFEST_FILE, MAP_INDEX_DOC, MemoryUse, WindowManifest, read_manifest,
 };
-pub use window_config::{GapPolicy, N_PUBLIC_SCALARS, N_SCALARS, SCALAR_FEATURES, Split, WINDOW_INDEX_BYTES, WindowConfig};
 pub use window_error::WindowError;
 pub use window_set::{Batch, Counts, RunSummary, Window, WindowSet};

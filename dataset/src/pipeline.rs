@@ -10,9 +10,9 @@ use crate::h5::import_h5;
 use crate::sheet::Sheet;
 use crate::split::Splits;
 use crate::store::MANIFEST_FILE;
-use crate::window_config::{Split, WindowConfig};
 use crate::window_error::WindowError;
 use crate::window_set::{Counts, Known, WindowSet};
+use pia_frame::{Split, WindowConfig};
 
 /// What a build or import produced, for printing (its [`Display`](fmt::Display)) or as JSON.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

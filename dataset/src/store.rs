@@ -25,9 +25,9 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::split::Splits;
-use crate::window_config::{N_SCALARS, SCALAR_FEATURES, Split, WINDOW_INDEX_BYTES, WindowConfig};
 use crate::window_error::WindowError;
 use crate::window_set::{Counts, RunSummary, Window, WindowSet};
+use pia_frame::{N_SCALARS, SCALAR_FEATURES, Split, WINDOW_INDEX_BYTES, WindowConfig};
 use pia_window::Normalisation;
 
 /// Version of the on-disk window layout (manifest and binary file): the
@@ -38,9 +38,7 @@ pub use pia_window::LAYOUT_VERSION;
 /// File name of the manifest in a window set's folder.
 pub const MANIFEST_FILE: &str = "manifest.json";
 
-/// File name of the copy of a window set's manifest that training writes beside the
-/// model (so a server builds frames the way the training windows were built).
-pub const DATASET_MANIFEST_FILE: &str = "dataset_manifest.json";
+pub use pia_frame::DATASET_MANIFEST_FILE;
 
 /// File name of the binary frames and windows in a window set's folder.
 pub const BINARY_FILE: &str = "windows.bin";

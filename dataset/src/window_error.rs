@@ -241,3 +241,12 @@ pub enum WindowError {
     #[error("no normalisation statistics: the set has no training windows; take them from a training set (with_normalisation)")]
     NoNormalisation,
 }
+
+impl From<pia_frame::ConfigError> for WindowError {
+    fn from(e: pia_frame::ConfigError) -> Self {
+        match e {
+            pia_frame::ConfigError::Invalid { field, reason } => WindowError::Config { field, reason },
+            pia_frame::ConfigError::Params { field, source } => WindowError::Params { field, source },
+        }
+    }
+}

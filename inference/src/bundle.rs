@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use burn::tensor::Device;
-use pia_dataset::{DATASET_MANIFEST_FILE, WindowConfig};
+use pia_frame::{DATASET_MANIFEST_FILE, WindowConfig};
 use pia_model::{Artifact, ModelError};
 use thiserror::Error;
 

@@ -4,7 +4,7 @@ use pia_forcemodel::{HumanParams, Params};
 use pia_msgs::Topics;
 use serde::{Deserialize, Serialize};
 
-use crate::window_error::WindowError;
+use crate::ConfigError;
 
 pub use pia_window::{N_PUBLIC_SCALARS, N_SCALARS, SCALAR_FEATURES, Split};
 
@@ -113,9 +113,9 @@ impl WindowConfig {
     /// Checks every value.
     ///
     /// # Errors
-    /// [`WindowError::Config`] naming the first bad field.
-    pub fn validate(&self) -> Result<(), WindowError> {
-        let bad = |field: &str, reason: String| Err(WindowError::Config { field: field.to_owned(), reason });
+    /// [`ConfigError::Invalid`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |field: &str, reason: String| Err(ConfigError::Invalid { field: field.to_owned(), reason });
         for (field, v) in [("past", self.past), ("future", self.future)] {
             if v == 0 || v > MAX_FRAMES {
                 return bad(field, format!("{v} frames; must be 1..={MAX_FRAMES}"));
@@ -156,7 +156,7 @@ impl WindowConfig {
             return bad("laser_mount", format!("{v}; must be finite"));
         }
         let params = Params { human: self.human.clone(), ..Params::default() };
-        params.validate().map_err(|source| WindowError::Params { field: "human", source })?;
+        params.validate().map_err(|source| ConfigError::Params { field: "human", source })?;
         let h = &self.human;
         let sensor = h.sensor_rpy_deg.iter().chain(&h.sensor_bias_n).chain([&h.object_mass_kg, &h.inertial_mass_kg]);
         if let Some(v) = sensor.into_iter().find(|v| !v.is_finite()) {
@@ -251,7 +251,7 @@ mod tests {
         ];
         for (field, cfg) in cases {
             match cfg.validate() {
-                Err(WindowError::Config { field: f, .. }) => assert_eq!(f, field),
+                Err(ConfigError::Invalid { field: f, .. }) => assert_eq!(f, field),
                 other => panic!("{field}: {other:?}"),
             }
         }
