@@ -8,23 +8,10 @@ use pia_window::Split;
 /// Why training windows could not be built, imported, saved, loaded or batched.
 #[derive(Debug, thiserror::Error)]
 pub enum WindowError {
-    /// A [`WindowConfig`](crate::WindowConfig) value is out of range.
-    #[error("window config: {field}: {reason}")]
-    Config {
-        /// The field.
-        field: String,
-        /// What is wrong with it.
-        reason: String,
-    },
-    /// Force-model parameters of the config that the force model refuses.
-    #[error("window config: {field}: {source}")]
-    Params {
-        /// The config's field.
-        field: &'static str,
-        /// What the force model said.
-        #[source]
-        source: pia_forcemodel::ParamsError,
-    },
+    /// The [`WindowConfig`](crate::WindowConfig) does not hold (a value out of range, or
+    /// force-model parameters the force model refuses).
+    #[error(transparent)]
+    Config(#[from] pia_frame::ConfigError),
     /// A split name that is none of `train`, `val`, `test`.
     #[error(transparent)]
     UnknownSplit(#[from] pia_window::UnknownSplit),
@@ -240,13 +227,4 @@ pub enum WindowError {
     /// statistics were given ([`WindowSet::with_normalisation`](crate::WindowSet::with_normalisation)).
     #[error("no normalisation statistics: the set has no training windows; take them from a training set (with_normalisation)")]
     NoNormalisation,
-}
-
-impl From<pia_frame::ConfigError> for WindowError {
-    fn from(e: pia_frame::ConfigError) -> Self {
-        match e {
-            pia_frame::ConfigError::Invalid { field, reason } => WindowError::Config { field, reason },
-            pia_frame::ConfigError::Params { field, source } => WindowError::Params { field, source },
-        }
-    }
 }
