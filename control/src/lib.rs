@@ -26,10 +26,12 @@
 
 pub mod ask;
 mod node;
+mod publish;
 mod step;
 
 pub use node::{
     Condition, ControlNode, Fallback, FrameIds, NodeConfig, NodeConfigError, NodeCounters, NodeError, TickOutput,
     UnknownCondition,
 };
+pub use publish::{MAP_FRAME, env_force_msg, goal_pose, tick_diagnostics};
 pub use step::{Step, StepError};

@@ -16,6 +16,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::ask::{AskSettings, Asker};
 
+pub use pia_msgs::Fallback;
+
 /// What the controller merges (the paper's round 2, Sec. 5.3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default, PartialOrd, Ord)]
 #[serde(rename_all = "snake_case")]
@@ -296,36 +298,6 @@ pub enum NodeError {
         ahead_s: f64,
         /// The node's clock [s].
         clock_s: f64,
-    },
-}
-
-/// Why a tick did not use everything (each is counted).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(rename_all = "snake_case", tag = "fallback")]
-pub enum Fallback {
-    /// No goal set: zero velocity.
-    NoGoal,
-    /// A sensor is missing or stale: zero velocity.
-    StaleSensor {
-        /// Which sensor.
-        sensor: &'static str,
-        /// Its age [s], or infinity if never received.
-        age_s: f64,
-    },
-    /// The newest prediction is too old: force model alone.
-    StalePrediction {
-        /// Its age [s].
-        age_s: f64,
-    },
-    /// The predictor is not alive: force model alone.
-    PredictorLost,
-    /// A sensor's messages arrive but are stamped ahead of this node's clock by more
-    /// than the tolerance (the robot's clock runs ahead: no NTP?): zero velocity.
-    ClockAhead {
-        /// Which sensor.
-        sensor: &'static str,
-        /// How far ahead its last message was [s].
-        ahead_s: f64,
     },
 }
 
@@ -810,13 +782,13 @@ impl ControlNode {
                 if let Some((ahead_s, at)) = sensor_index(sensor).and_then(|i| self.refused_ahead[i])
                     && now - at <= timeout
                 {
-                    return self.zero(Fallback::ClockAhead { sensor, ahead_s });
+                    return self.zero(Fallback::ClockAhead { sensor: sensor.into(), ahead_s });
                 }
-                return self.zero(Fallback::StaleSensor { sensor, age_s: age });
+                return self.zero(Fallback::StaleSensor { sensor: sensor.into(), age_s: age });
             }
         }
         let Some((_, pose, velocity)) = self.odom else {
-            return self.zero(Fallback::StaleSensor { sensor: "odom", age_s: f64::INFINITY });
+            return self.zero(Fallback::StaleSensor { sensor: "odom".into(), age_s: f64::INFINITY });
         };
         let (hint, fallback) = self.hint(now, &pose);
         let human = match self.wrench {

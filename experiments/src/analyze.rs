@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 use pia_dataset::{ReadError, RunReader};
 use pia_forcemodel::Vec2;
-use pia_msgs::{RunMessage, Topics};
+use pia_msgs::{RunMessage, TickDiagnostics, Topics};
 use pia_sim::{EpisodeResult, Outcome, RequestTally};
 use serde::{Deserialize, Serialize};
 
@@ -94,13 +94,13 @@ pub fn measure_recording_as(path: &Path, lab_outcome: Option<&str>) -> Result<Re
             RunMessage::CmdVel(_) => ticks += 1,
             RunMessage::Buttons(_) => presses += 1,
             RunMessage::Request(_) => requests += 1,
-            RunMessage::Diagnostics(d) => match serde_json::from_str::<serde_json::Value>(&d.data) {
+            RunMessage::Diagnostics(d) => match TickDiagnostics::from_json(&d.data) {
                 Ok(v) => {
                     diag_all += 1;
-                    if let Some(role) = v.get("role").and_then(|r| r.as_str()) {
-                        *roles.entry(role.to_owned()).or_default() += 1;
+                    if let Some(state) = &v.state {
+                        *roles.entry(state.role.as_str().to_owned()).or_default() += 1;
                     }
-                    if v.get("fallback").is_some_and(|f| !f.is_null()) {
+                    if v.fallback.is_some() {
                         diag_fallback += 1;
                     } else {
                         diag_ok += 1;

@@ -203,9 +203,7 @@ pub fn inspect(path: &Path) -> Result<Inspection, ReadError> {
 /// The role of a `/pia/diagnostics` message, if it names one (a message that is not
 /// JSON, or names no known role, gives none).
 fn diagnostics_role(data: &str) -> Option<Role> {
-    let v: serde_json::Value = serde_json::from_str(data).ok()?;
-    let name = v.get("role")?.as_str()?;
-    Role::ALL.iter().copied().find(|r| r.as_str() == name)
+    Some(pia_msgs::TickDiagnostics::from_json(data).ok()?.state?.role)
 }
 
 /// The human-readable form.

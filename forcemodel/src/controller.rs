@@ -2,7 +2,10 @@
 //! human intention → explicit intentions → situation awareness → PD → limits.
 
 use nalgebra::Vector3;
-use serde::{Deserialize, Serialize};
+pub use pia_msgs::StopReason;
+/// A velocity command or measurement of a differential-drive base (the wire's [`pia_msgs::Velocity`]).
+pub use pia_msgs::Velocity as Command;
+use serde::Serialize;
 
 use crate::environment::{EnvironmentForce, ObstacleForce, attraction_vector, eq3_obstacle_repulsion, eq5_environment_force};
 use crate::error::InputError;
@@ -18,15 +21,6 @@ use crate::perception::{Obstacle, PartnerZone, Perception, PerceptionStats, Scan
 use crate::planner::{Disk, PlanOutcome, PlanRequest, PlanStatus, Planner};
 use crate::situation::{Pd, TaskForce, eq14_task_force, eq15_normalised_task_force};
 use crate::yielding::{Opposition, RouteYield};
-
-/// A velocity command or measurement of a differential-drive base.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Command {
-    /// Linear velocity [m/s], forward positive.
-    pub linear: f64,
-    /// Angular velocity [rad/s], counter-clockwise positive.
-    pub angular: f64,
-}
 
 /// How the environment is perceived this step.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -73,22 +67,6 @@ pub struct Inputs {
     pub buttons: Vec<ButtonPress>,
     /// Where a predictor expects the human to head (Sec. 5.3): conditions the planner's start.
     pub plan_hint: Option<Vec2>,
-}
-
-/// Why the controller commanded a stop.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(rename_all = "snake_case", tag = "reason")]
-pub enum StopReason {
-    /// An input could not be used.
-    InputFault {
-        /// The error.
-        error: String,
-    },
-    /// The human was adversarial for longer than configured (`stop_on_adversarial`).
-    Adversarial {
-        /// For how long [s].
-        for_s: f64,
-    },
 }
 
 /// Every intermediate quantity of one step, so users can see why the robot moved.

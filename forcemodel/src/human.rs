@@ -6,45 +6,15 @@
 //! turns its x component into linear and its y component into angular velocity.
 
 use nalgebra::{Rotation3, Vector3};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
+
+pub use pia_msgs::Role;
 
 use crate::geometry::{Vec2, saturate, signed_angle};
 use crate::params::{HumanParams, RobotRole};
 
 /// Standard gravity [m/s²].
 pub const GRAVITY: f64 = 9.80665;
-
-/// The role the robot assigns to the human (Sec. 3.4, Fig. 14).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
-#[serde(rename_all = "snake_case")]
-pub enum Role {
-    /// |φ| ≤ φ_collab: the human's force agrees with the plan; it is amplified.
-    Collaborative,
-    /// Between the thresholds, or no measurable force: nothing can be stated.
-    Neutral,
-    /// |φ| ≥ φ_adver: the human opposes the task; the force is not amplified.
-    Adversarial,
-    /// The human leads: took control by button, or the robot is set to follow (Exp. 2).
-    Leader,
-    /// The human follows a robot set to lead (Exp. 1).
-    Follower,
-}
-
-impl Role {
-    /// Every role, in a fixed order (for tables).
-    pub const ALL: [Role; 5] = [Role::Collaborative, Role::Neutral, Role::Adversarial, Role::Leader, Role::Follower];
-
-    /// The snake_case name used on the wire and in JSON.
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            Role::Collaborative => "collaborative",
-            Role::Neutral => "neutral",
-            Role::Adversarial => "adversarial",
-            Role::Leader => "leader",
-            Role::Follower => "follower",
-        }
-    }
-}
 
 /// What the robot knows to turn a wrist reading into the human's force (eq. 8–10).
 #[derive(Debug, Clone, Copy, PartialEq)]

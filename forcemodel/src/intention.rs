@@ -14,7 +14,7 @@ use crate::planner::Disk;
 /// ("don't continue along this path": a virtual obstacle on the current path),
 /// `ChangeConfiguration` (the human walks behind the robot through narrow corridors),
 /// and round 2's `Left`, `Middle`, `Right` (take that route).
-pub use pia_msgs::Button;
+pub use pia_msgs::{Button, Configuration};
 
 /// A press of a button, as the controller receives it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -23,17 +23,6 @@ pub struct ButtonPress {
     pub button: Button,
     /// Validity [s]; `None` uses the configured default.
     pub validity_s: Option<f64>,
-}
-
-/// How the pair carries the object.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum Configuration {
-    /// Human beside the robot (the default).
-    #[default]
-    SideBySide,
-    /// Human behind the robot, to pass a narrow corridor.
-    HumanBehind,
 }
 
 /// What an explicit intention changes in the environment.

@@ -2,6 +2,7 @@
 //! on a clearance mask, simplified to waypoints with line of sight between
 //! consecutive ones, cached and re-planned only when something changed.
 
+pub use pia_msgs::PlanStatus;
 use serde::Serialize;
 
 use crate::geometry::Vec2;
@@ -15,18 +16,6 @@ pub struct Disk {
     pub center: Vec2,
     /// Radius [m].
     pub radius: f64,
-}
-
-/// Whether a route exists.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PlanStatus {
-    /// A route was found; the waypoint is valid.
-    Ok,
-    /// No map is known: the goal itself is the only waypoint.
-    NoMap,
-    /// The goal cannot be reached under the current constraints: no attraction (Sec. 4.1.1).
-    NoRoute,
 }
 
 /// What the planner needs this step.

@@ -538,20 +538,17 @@ pub fn run_controller(
             put(&pub_request, r.encode());
         }
         if let Some(d) = &out.diagnostics {
-            let env = pia_sim::env_force_msg(d, now);
+            let env = pia_control::env_force_msg(d, now);
             put(&pub_env, env.encode());
             // The goal in force now (from ROS it may have changed since the start).
             let goal = p.node.goal().unwrap_or(goal);
-            let mut g = pia_sim::pose_stamped(&Pose2::new(goal.x, goal.y, 0.0), now);
+            let mut g = pia_control::goal_pose(goal, now);
             g.header.stamp = stamp;
             put(&pub_goal, g.encode());
-            let text = pia_sim::diagnostics_json(now, d, out.fallback.as_ref(), out.hint);
-            put(&pub_diag, StringMsg { data: text }.encode());
             p.last_env_ns = u64::try_from(env.header.stamp.to_nanos()).ok();
-        } else {
-            let text = serde_json::json!({ "t": now, "fallback": out.fallback, "cmd": [0.0, 0.0] }).to_string();
-            put(&pub_diag, StringMsg { data: text }.encode());
         }
+        let text = pia_control::tick_diagnostics(now, out.diagnostics.as_ref(), out.fallback.as_ref(), out.hint).to_json();
+        put(&pub_diag, StringMsg { data: text }.encode());
         p.counters.publish_errors += failed;
         if opts.log_every_s > 0.0 && last_log.elapsed().as_secs_f64() >= opts.log_every_s {
             tracing::info!(counters = ?p.counters, node = ?p.node.counters(), "controller");

@@ -496,18 +496,17 @@ impl State {
                             RunMessage::Prediction(p)
                         }),
                         TopicKind::Diagnostics => StringMsg::decode(&b).map(|d| {
-                            match serde_json::from_str::<serde_json::Value>(&d.data) {
+                            match pia_msgs::TickDiagnostics::from_json(&d.data) {
                                 Ok(v) => {
-                                    if let Some(role) = v.get("role").and_then(|r| r.as_str()) {
-                                        world.record_role(role);
+                                    if let Some(state) = &v.state {
+                                        world.record_role(state.role);
                                     }
-                                    world.record_tick(v.get("fallback").is_some_and(|f| !f.is_null()));
-                                    if let Some(t) = v.get("t").and_then(serde_json::Value::as_f64)
-                                        && let Ok(t) = Time::from_secs_f64(t)
+                                    world.record_tick(v.fallback.is_some());
+                                    if let Ok(t) = Time::from_secs_f64(v.t)
                                         && let Some(t) = self.not_ahead(t.to_nanos(), world.time_ns())
                                     {
                                         self.newest_diag_ns = Some(self.newest_diag_ns.unwrap_or(0).max(t));
-                                        if v.get("env_force_norm").is_some_and(|e| !e.is_null()) {
+                                        if v.state.is_some() {
                                             self.newest_env_diag_ns = Some(self.newest_env_diag_ns.unwrap_or(0).max(t));
                                         }
                                     }

@@ -10,6 +10,8 @@
 //!   `geometry_msgs` ([`WrenchStamped`], [`Twist`], [`PoseStamped`], ...),
 //!   [`Odometry`], [`TFMessage`]; pia's own (`pia_msgs`, `.msg` files in
 //!   `msgs/msg/`): [`ButtonCommand`], [`ForcePrediction`], [`RunInfo`].
+//! - [`TickDiagnostics`]: `/pia/diagnostics`, the controller's state at one tick, with
+//!   its vocabulary ([`Role`], [`Configuration`], [`PlanStatus`], [`StopReason`], [`Fallback`]).
 //! - [`Topics`], [`Keys`], [`topic_to_key`]: topic names and the Zenoh keys
 //!   zenoh-bridge-ros2dds gives them.
 //! - [`rmw`]: rmw_zenoh's wire — RIHS01 type hashes from these schemas, its topic
@@ -42,6 +44,7 @@
 mod builtin_interfaces;
 mod cdr;
 mod clock_guard;
+mod diagnostics;
 mod geometry_msgs;
 mod keys;
 mod message;
@@ -56,6 +59,9 @@ mod topic_message;
 pub use builtin_interfaces::{Time, TimeError};
 pub use cdr::{CDR_LE_HEADER, CdrError, ENCAPSULATION_HEADER_LEN, from_cdr, to_cdr};
 pub use clock_guard::{ClockGuard, ClockJump};
+pub use diagnostics::{
+    Configuration, ControllerState, DIAGNOSTICS_SCHEMA_VERSION, Fallback, PlanStatus, Role, StopReason, TickDiagnostics, Velocity,
+};
 pub use geometry_msgs::{
     Point, Pose, PoseStamped, PoseWithCovariance, Quaternion, Transform, TransformStamped, Twist, TwistStamped,
     TwistWithCovariance, Vector3, Wrench, WrenchStamped,

@@ -9,7 +9,7 @@ use pia_control::{ControlNode, NodeConfig, NodeCounters};
 use pia_forcemodel::{Diagnostics, Params, Pose2, RobotRole, Role, Vec2};
 use pia_msgs::{
     ButtonCommand, ForcePrediction, Header, IntentionRequest, LaserScan, Odometry, PoseStamped, RunInfo, RunMessage, StringMsg,
-    Vector3 as RosVector3, Wrench, WrenchStamped,
+    WrenchStamped,
 };
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -199,31 +199,6 @@ pub struct RunId {
     pub condition: String,
     /// Seed of the run's random numbers.
     pub seed: u64,
-}
-
-fn diag_json(t: f64, d: &Diagnostics, fallback: Option<&pia_control::Fallback>, hint: Option<Vec2>) -> String {
-    serde_json::json!({
-        "t": t,
-        "role": d.role,
-        "i_im": d.i_im,
-        "phi_deg": d.phi_deg,
-        "human_force_c": d.human_force_c,
-        "env_force_norm": d.env_force_norm,
-        "task_force_norm": d.task_force_norm,
-        "waypoint": d.waypoint,
-        "plan": d.plan,
-        "yielded_route": d.yielded_route,
-        "configuration": d.configuration,
-        "intentions": d.intentions.iter().map(|a| a.button.as_str()).collect::<Vec<_>>(),
-        "stop": d.stop,
-        "fallback": fallback,
-        "hint": hint,
-        "cmd": d.cmd_vel,
-        "approach_limit": d.approach_limit_mps,
-        "approach_point": d.approach_point,
-        "partner_behind": d.partner_behind,
-    })
-    .to_string()
 }
 
 /// One tick's sensor readings and the volunteer's button presses, as ROS 2 messages.
@@ -545,11 +520,9 @@ impl World {
     }
 
     /// Counts the controller's role at this tick (for the role percentages).
-    pub fn record_role(&mut self, role: &str) {
-        *self.roles.entry(role.to_string()).or_default() += 1;
-        if let Some(r) = Role::ALL.iter().find(|r| r.as_str() == role) {
-            self.role_samples.push(RoleSample { t: self.t, role: *r });
-        }
+    pub fn record_role(&mut self, role: Role) {
+        *self.roles.entry(role.as_str().to_string()).or_default() += 1;
+        self.role_samples.push(RoleSample { t: self.t, role });
     }
 
     /// Counts a controller tick, and whether it was a safety fallback.
@@ -649,20 +622,6 @@ fn ns(t: f64) -> u64 {
     (t.max(0.0) * 1e9).round() as u64
 }
 
-/// The environment force of a tick's diagnostics as the `/pia/env_force` message (map frame).
-pub fn env_force_msg(d: &Diagnostics, t: f64) -> WrenchStamped {
-    let e = d.env_force_norm;
-    WrenchStamped {
-        header: Header::new(ros_time(t), frames::MAP),
-        wrench: Wrench { force: RosVector3::new(e.x, e.y, 0.0), torque: RosVector3::new(0.0, 0.0, 0.0) },
-    }
-}
-
-/// The diagnostics of the tick at `t` [s] as the JSON of `/pia/diagnostics` (`"t"` is the tick's time).
-pub fn diagnostics_json(t: f64, d: &Diagnostics, fallback: Option<&pia_control::Fallback>, hint: Option<Vec2>) -> String {
-    diag_json(t, d, fallback, hint)
-}
-
 /// The controller node a run uses: the scenario's map and goal, the condition's
 /// robot role and node condition, the sensors' laser mount. The live controller
 /// process builds its node with this too, so both run the same controller.
@@ -752,7 +711,7 @@ pub fn run_episode(
         world.record_tick(out.fallback.is_some());
         world.command([out.twist.linear.x, out.twist.angular.z]);
         if let Some(d) = &out.diagnostics {
-            world.record_role(d.role.as_str());
+            world.record_role(d.role);
         }
         // --- record, in time order within the tick ---
         let mut observed = |m: RunMessage, sink: &mut dyn FnMut(u64, RunMessage)| {
@@ -770,10 +729,15 @@ pub fn run_episode(
             observed(RunMessage::Prediction(p), sink);
         }
         if let Some(d) = &out.diagnostics {
-            observed(RunMessage::EnvForce(env_force_msg(d, t)), sink);
+            observed(RunMessage::EnvForce(pia_control::env_force_msg(d, t)), sink);
             let g = goal;
             observed(RunMessage::Goal(sensors::pose_stamped(&Pose2::new(g.x, g.y, 0.0), t)), sink);
-            observed(RunMessage::Diagnostics(StringMsg { data: diag_json(t, d, out.fallback.as_ref(), out.hint) }), sink);
+            observed(
+                RunMessage::Diagnostics(StringMsg {
+                    data: pia_control::tick_diagnostics(t, Some(d), out.fallback.as_ref(), out.hint).to_json(),
+                }),
+                sink,
+            );
         }
         if let Some(r) = out.request {
             world.hear(&r);

@@ -229,10 +229,10 @@ fn read_run(reader: &RunReader, topics: &Topics) -> Result<RunData, ReadError> {
                 data.presses.push((t, name));
             }
             RunMessage::Diagnostics(d) => {
-                if let Ok(v) = serde_json::from_str::<serde_json::Value>(&d.data)
-                    && let Some(role) = v.get("role").and_then(|r| r.as_str())
+                if let Ok(v) = pia_msgs::TickDiagnostics::from_json(&d.data)
+                    && let Some(state) = v.state
                 {
-                    data.roles.push((t, role.to_owned()));
+                    data.roles.push((t, state.role.as_str().to_owned()));
                 }
             }
             RunMessage::Goal(g) if finite(g.pose.position.x, g.pose.position.y) => {

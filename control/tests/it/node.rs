@@ -60,12 +60,12 @@ fn moves_with_fresh_sensors_and_stops_when_they_go_stale() {
     let out = n.tick(0.35);
     assert_eq!(out.twist.linear.x, 0.0);
     assert_eq!(out.twist.angular.z, 0.0);
-    assert!(matches!(out.fallback, Some(Fallback::StaleSensor { sensor: "scan", .. })), "{:?}", out.fallback);
+    assert!(matches!(&out.fallback, Some(Fallback::StaleSensor { sensor, .. }) if sensor == "scan"), "{:?}", out.fallback);
     assert_eq!(n.counters().stale_sensor, 1);
     // a fresh scan but stale odometry still stops
     n.on_scan(&scan(0.4)).unwrap();
     let out = n.tick(0.45);
-    assert!(matches!(out.fallback, Some(Fallback::StaleSensor { sensor: "odom", .. })));
+    assert!(matches!(&out.fallback, Some(Fallback::StaleSensor { sensor, .. }) if sensor == "odom"), "{:?}", out.fallback);
 }
 
 #[test]
@@ -344,4 +344,31 @@ fn the_goal_and_the_map_from_ros() {
     n.on_scan(&scan(1.1)).unwrap();
     n.on_odom(&odom(1.1, -1.0, -1.0, 0.0)).unwrap();
     assert_eq!(n.tick(1.1).fallback, None);
+}
+
+#[test]
+fn the_published_diagnostics_carry_the_ticks_state_or_say_it_had_none() {
+    let mut n = node(Condition::Baseline, None);
+    feed(&mut n, 0.0);
+    let out = n.tick(0.1);
+    let d = out.diagnostics.as_ref().unwrap();
+    let text = pia_control::tick_diagnostics(0.1, Some(d), out.fallback.as_ref(), out.hint).to_json();
+    let back = pia_msgs::TickDiagnostics::from_json(&text).unwrap();
+    let s = back.state.unwrap();
+    assert_eq!((back.t, back.cmd, s.role, s.plan), (0.1, d.cmd_vel, d.role, d.plan));
+    assert_eq!(s.human_force_c, [d.human_force_c.x, d.human_force_c.y]);
+    assert!(back.cmd.linear > 0.0 && back.cmd.linear == out.twist.linear.x);
+    // Stale sensors: the node stopped before the model ran.
+    let out = n.tick(0.5);
+    assert!(out.diagnostics.is_none());
+    let text = pia_control::tick_diagnostics(0.5, None, out.fallback.as_ref(), out.hint).to_json();
+    let back = pia_msgs::TickDiagnostics::from_json(&text).unwrap();
+    assert_eq!((back.state, back.cmd), (None, pia_msgs::Velocity::default()));
+    assert!(matches!(back.fallback, Some(Fallback::StaleSensor { .. })), "{text}");
+    // The environment force and the goal as the node publishes them.
+    let env = pia_control::env_force_msg(d, 0.1);
+    assert_eq!((env.wrench.force.x, env.wrench.force.y), (d.env_force_norm.x, d.env_force_norm.y));
+    assert_eq!(env.header.frame_id, pia_control::MAP_FRAME);
+    let g = pia_control::goal_pose(Vec2::new(5.0, -1.0), 0.1);
+    assert_eq!((g.pose.position.x, g.pose.position.y, g.pose.orientation.w), (5.0, -1.0, 1.0));
 }

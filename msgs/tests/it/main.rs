@@ -4,6 +4,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 mod common;
+mod diagnostics;
 mod errors;
 mod fuzz;
 mod golden;
