@@ -27,6 +27,7 @@
 pub mod ask;
 mod node;
 mod publish;
+mod setup;
 mod step;
 
 pub use node::{
@@ -34,4 +35,5 @@ pub use node::{
     UnknownCondition,
 };
 pub use publish::{MAP_FRAME, env_force_msg, goal_pose, tick_diagnostics};
+pub use setup::{NodeSetup, SetupError};
 pub use step::{Step, StepError};

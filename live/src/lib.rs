@@ -6,7 +6,8 @@
 //! - [`control`]: the controller process ([`pia_control::ControlNode`]) — sensors,
 //!   buttons and predictions in, `cmd_vel`, environment force, goal and
 //!   diagnostics out; follows the predictor's liveliness.
-//! - [`sim`]: the simulated lab ([`pia_sim::World`]) as a robot on the wire.
+//! - `sim` (feature `lab`, on by default): the simulated lab (`pia_sim::World`) as a
+//!   robot on the wire; `bench`, the latency and fleet benches that replay its runs.
 //! - [`wire`]: a process in its key style (zenoh-bridge-ros2dds's, or rmw_zenoh's with
 //!   attachments and the ROS 2 graph's liveliness tokens).
 //! - [`net`]: the Zenoh session (embedded default: peer mode on loopback,
@@ -18,6 +19,7 @@
 //! (zenoh-bridge-ros2dds), so the same controller runs against the simulated
 //! lab and a real robot's bridge.
 
+#[cfg(feature = "lab")]
 pub mod bench;
 pub mod control;
 pub mod fleet;
@@ -26,9 +28,11 @@ pub mod lockstep;
 pub mod net;
 pub mod secure;
 pub mod serve;
+#[cfg(feature = "lab")]
 pub mod sim;
 pub mod wire;
 
+#[cfg(feature = "lab")]
 pub use bench::{
     Arrival, FleetOptions, FleetReport, LatencyOptions, LatencyReport, RobotLoad, fleet, latency, recorded_ticks, services_seen,
 };
@@ -38,6 +42,7 @@ pub use lockstep::{Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
 pub use net::{DEFAULT_ENDPOINT, Mode, WireSecurity, ZenohOptions, free_loopback_port, open_rendezvous, wait_for_peers};
 pub use secure::{DEFAULT_SECURE_ENDPOINT, InitOptions, InitReport, Role, SecureError, SecureManifest};
 pub use serve::{MAX_QUERY_BYTES, ServeOptions, run_service};
+#[cfg(feature = "lab")]
 pub use sim::{SimLiveCounters, SimLiveOptions, run_live_episode};
 pub use wire::{Graph, Inlet, Outlet, WireStats};
 
@@ -104,6 +109,7 @@ pub enum LiveError {
     #[error("predictor")]
     Service(#[from] pia_inference::ServiceError),
     /// The simulated lab refused a scenario or a run.
+    #[cfg(feature = "lab")]
     #[error("the simulated lab")]
     Sim(#[from] pia_sim::SimError),
     /// The bench's recorded run has no complete tick to replay.

@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use nalgebra::Vector3;
-use pia_control::{ControlNode, NodeConfig, NodeCounters};
+use pia_control::{ControlNode, NodeConfig, NodeCounters, NodeSetup};
 use pia_forcemodel::{Diagnostics, Params, Pose2, RobotRole, Role, Vec2};
 use pia_msgs::{
     ButtonCommand, ForcePrediction, Header, IntentionRequest, LaserScan, Odometry, PoseStamped, RunInfo, RunMessage, StringMsg,
@@ -629,9 +629,10 @@ fn ns(t: f64) -> u64 {
 /// # Errors
 /// [`SimError::Scenario`] for a map that does not build or invalid parameters.
 pub fn controller_node(scn: &Scenario, condition: &RunCondition, opts: &EpisodeOptions) -> Result<ControlNode, SimError> {
-    let mut node = node_for(Some(scn.build_map()?), condition, opts)?;
-    node.set_goal(scn.goal());
-    Ok(node)
+    let mut setup = node_setup(condition, opts);
+    setup.map = Some(scn.build_map()?);
+    setup.goal = Some(scn.goal());
+    Ok(setup.build()?)
 }
 
 /// The controller node of a robot without a scenario (`--scenario ros`): no map and no
@@ -640,20 +641,18 @@ pub fn controller_node(scn: &Scenario, condition: &RunCondition, opts: &EpisodeO
 /// # Errors
 /// [`SimError`] for parameters that do not validate.
 pub fn ros_controller_node(condition: &RunCondition, opts: &EpisodeOptions) -> Result<ControlNode, SimError> {
-    node_for(None, condition, opts)
+    Ok(node_setup(condition, opts).build()?)
 }
 
-fn node_for(map: Option<pia_forcemodel::Map>, condition: &RunCondition, opts: &EpisodeOptions) -> Result<ControlNode, SimError> {
+/// The plain [`NodeSetup`] of a condition (no map, no goal): the condition's robot
+/// role and node condition, the sensors' laser mount.
+pub fn node_setup(condition: &RunCondition, opts: &EpisodeOptions) -> NodeSetup {
     let mut params = opts.params.clone();
     params.situation.robot_role = condition.robot_role;
-    if condition.robot_role == RobotRole::Follower {
-        params.situation.w_att_follower = opts.params.situation.w_att_follower;
-    }
-    params.validate()?;
-    let mut node_cfg = opts.node.clone();
-    node_cfg.condition = condition.node_condition();
-    node_cfg.laser_mount = opts.sensors.laser_mount;
-    Ok(ControlNode::new(params, map, node_cfg))
+    let mut node = opts.node.clone();
+    node.condition = condition.node_condition();
+    node.laser_mount = opts.sensors.laser_mount;
+    NodeSetup { params, node, map: None, goal: None }
 }
 
 /// Runs one episode, handing every message to `sink` in time order.

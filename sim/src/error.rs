@@ -37,7 +37,19 @@ pub enum SimError {
     /// A sensor noise level that is no standard deviation.
     #[error("sensor noise")]
     Noise(#[from] rand_distr::NormalError),
+    /// Node settings or a goal the controller node cannot run with.
+    #[error("controller node")]
+    Setup(#[source] pia_control::SetupError),
     /// A cohort configuration that cannot be used.
     #[error("cohort: {0}")]
     Cohort(String),
+}
+
+impl From<pia_control::SetupError> for SimError {
+    fn from(e: pia_control::SetupError) -> Self {
+        match e {
+            pia_control::SetupError::Params(p) => SimError::Params(p),
+            other => SimError::Setup(other),
+        }
+    }
 }

@@ -34,7 +34,7 @@ pub use body::{Body, WalkLimits};
 pub use cohort::{MAX_DECISIONS, Range, TraitRanges, Traits, Volunteer, cohort, run_seed};
 pub use episode::{
     EpisodeOptions, EpisodeResult, Observation, Outcome, PredictorHook, RequestTally, RunId, Sensed, World, controller_node,
-    force_measures, ros_controller_node, run_episode,
+    force_measures, node_setup, ros_controller_node, run_episode,
 };
 pub use error::SimError;
 pub use human::{FORCE_RATE, HAPTIC_DELAY_S, Human, INTENT_S, POSTURE_S};

@@ -372,3 +372,20 @@ fn the_published_diagnostics_carry_the_ticks_state_or_say_it_had_none() {
     let g = pia_control::goal_pose(Vec2::new(5.0, -1.0), 0.1);
     assert_eq!((g.pose.position.x, g.pose.position.y, g.pose.orientation.w), (5.0, -1.0, 1.0));
 }
+
+#[test]
+fn a_node_setup_builds_the_node_or_says_what_is_wrong() {
+    use pia_control::{NodeSetup, SetupError};
+    let n = NodeSetup { goal: Some(Vec2::new(4.0, 1.0)), ..NodeSetup::default() }.build().unwrap();
+    assert_eq!(n.goal(), Some(Vec2::new(4.0, 1.0)));
+    assert_eq!(NodeSetup::default().build().unwrap().goal(), None);
+    let e = NodeSetup { goal: Some(Vec2::new(f64::NAN, 0.0)), ..NodeSetup::default() }.build().unwrap_err();
+    assert!(matches!(e, SetupError::Goal { .. }), "{e}");
+    let mut params = Params::default();
+    params.controller.v_lin_max = -1.0;
+    let e = NodeSetup { params, ..NodeSetup::default() }.build().unwrap_err();
+    assert!(matches!(e, SetupError::Params(_)), "{e}");
+    let node = NodeConfig { ask_threshold: 1.5, ..NodeConfig::default() };
+    let e = NodeSetup { node, ..NodeSetup::default() }.build().unwrap_err();
+    assert!(matches!(e, SetupError::Node(_)), "{e}");
+}
