@@ -92,6 +92,7 @@ pub enum StopReason {
     /// The human was adversarial for longer than configured (`stop_on_adversarial`).
     Adversarial {
         /// For how long [s].
+        #[serde(deserialize_with = "infinite_if_null")]
         for_s: f64,
     },
 }
@@ -112,7 +113,8 @@ pub enum Fallback {
     },
     /// The newest prediction is too old: force model alone.
     StalePrediction {
-        /// Its age [s].
+        /// Its age [s], or infinity if none was received (`null` in JSON).
+        #[serde(deserialize_with = "infinite_if_null")]
         age_s: f64,
     },
     /// The predictor is not alive: force model alone.
@@ -123,6 +125,7 @@ pub enum Fallback {
         /// Which sensor.
         sensor: Cow<'static, str>,
         /// How far ahead its last message was [s].
+        #[serde(deserialize_with = "infinite_if_null")]
         ahead_s: f64,
     },
 }

@@ -76,6 +76,25 @@ fn a_tick_stopped_before_the_model_ran_has_no_state_and_an_infinite_age_survives
 }
 
 #[test]
+fn every_infinite_duration_of_a_fallback_or_stop_reads_back() {
+    // JSON has no infinity: a prediction never received, a clock ahead without bound.
+    for f in [
+        Fallback::StalePrediction { age_s: f64::INFINITY },
+        Fallback::ClockAhead { sensor: Cow::Borrowed("scan"), ahead_s: f64::INFINITY },
+    ] {
+        let d = TickDiagnostics {
+            schema: DIAGNOSTICS_SCHEMA_VERSION,
+            t: 1.0,
+            cmd: Velocity::default(),
+            fallback: Some(f.clone()),
+            hint: None,
+            state: Some(ControllerState { stop: Some(StopReason::Adversarial { for_s: f64::INFINITY }), ..state() }),
+        };
+        assert_eq!(TickDiagnostics::from_json(&d.to_json()).unwrap(), d, "{}", d.to_json());
+    }
+}
+
+#[test]
 fn recordings_from_before_the_schema_version_still_read() {
     // The live controller's fallback tick wrote the command as a pair and no version.
     let old = r#"{"t":1.5,"fallback":{"fallback":"no_goal"},"cmd":[0.0,0.0]}"#;
