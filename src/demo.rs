@@ -37,6 +37,9 @@ pub struct DemoArgs {
     /// The loopback port the live processes meet at (0: a free one).
     #[arg(long, default_value_t = 0)]
     pub port: u16,
+    /// The live run in Foxglove (`pia sim --view`): it then runs in real time.
+    #[command(flatten)]
+    pub view: pia_view::ViewArgs,
 }
 
 struct Kid(Child);
@@ -139,6 +142,12 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     let (model_s, live_s) = (model.to_string_lossy().to_string(), live.to_string_lossy().to_string());
     let serve_report = live.join("serve.json").to_string_lossy().to_string();
     let control_report = live.join("control.json").to_string_lossy().to_string();
+    let view = a.view.view.map(|v| v.to_string());
+    if let Some(v) = &view {
+        outln!(
+            "      live view: open ws://{v} in Foxglove (Open connection → Foxglove WebSocket), layout docs/foxglove/pia.json"
+        )?;
+    }
     let mut sim = spawn(
         &exe,
         &[
@@ -157,7 +166,11 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             "--wait-for-predictor",
             "--out",
             &live_s,
-        ],
+        ]
+        .into_iter()
+        .chain(view.iter().flat_map(|v| ["--view", v.as_str()]))
+        .chain(a.view.view_remote.then_some("--view-remote"))
+        .collect::<Vec<_>>(),
         &live.join("sim.log"),
     )?;
     let mut serve = spawn(

@@ -200,11 +200,21 @@ pub struct ControlArgs {
     /// Topic names as TOML; keys follow them.
     #[arg(long, value_name = "FILE")]
     pub topics: Option<PathBuf>,
-    /// Write the controller's counters as JSON here when it stops.
+    /// Write the controller's counters as JSON here when it stops (with --view, the view's too).
     #[arg(long, value_name = "FILE")]
     pub report: Option<PathBuf>,
     #[command(flatten)]
     pub zenoh: ZenohArgs,
+    /// What the controller takes in and puts out, live (its own view: on a robot).
+    #[command(flatten)]
+    pub view: pia_view::ViewArgs,
+}
+
+/// The map and decision points of a scenario, for a live view.
+fn view_static(scn: &Scenario) -> Result<pia_view::ViewStatic> {
+    let map = scn.build_map()?;
+    let decisions = map.spec().decisions.iter().map(|d| d.at).collect();
+    Ok(pia_view::ViewStatic { map: Some(pia_sim::occupancy_grid(&map, 0.05, 0.0)), decisions })
 }
 
 /// Runs `pia control`.
@@ -230,8 +240,12 @@ pub fn control(a: &ControlArgs) -> Result<()> {
     }
     let session = a.zenoh.options(false)?.open_for_robot(&a.robot)?;
     let stop = stop_flag();
-    let opts = ControlOptions { sim_time: a.sim_time, ros_inputs: ros, ..Default::default() };
-    let report = pia_live::run_controller(&session, node, &keys, &opts, &stop)?;
+    let fixed = if ros { pia_view::ViewStatic::default() } else { view_static(&Scenario::load(&a.scenario)?)? };
+    let view = a.view.start(a.zenoh.zenoh_config.as_deref(), &topics, fixed, false)?.map(Arc::new);
+    let tap = view.clone().map(|v| pia_live::Tap(Arc::new(move |t, m: &pia_msgs::RunMessage| v.send(t, m))));
+    let opts = ControlOptions { sim_time: a.sim_time, ros_inputs: ros, tap, ..Default::default() };
+    let mut report = serde_json::to_value(pia_live::run_controller(&session, node, &keys, &opts, &stop)?)?;
+    report["view"] = serde_json::to_value(view.map(|v| v.report()))?;
     if let Some(p) = &a.report {
         std::fs::write(p, serde_json::to_string_pretty(&report)?).with_context(|| format!("writing {}", p.display()))?;
     }
@@ -288,6 +302,9 @@ pub struct SimArgs {
     pub topics: Option<PathBuf>,
     #[command(flatten)]
     pub zenoh: ZenohArgs,
+    /// With --view the run is held to real time, so it can be watched.
+    #[command(flatten)]
+    pub view: pia_view::ViewArgs,
 }
 
 /// What `pia sim` writes in result.json.
@@ -299,6 +316,8 @@ pub struct SimReport {
     pub result: pia_sim::EpisodeResult,
     /// What the lab saw on the wire (live only).
     pub live: Option<pia_live::SimLiveCounters>,
+    /// What the live view published (with --view).
+    pub view: Option<pia_view::ViewReport>,
 }
 
 /// Runs `pia sim`.
@@ -331,7 +350,13 @@ pub fn sim(a: &SimArgs) -> Result<SimReport> {
         ]),
     };
     let mut rec = EpisodeRecorder::create(&path, &meta, &topics).with_context(|| format!("creating {}", path.display()))?;
-    let mut record = |t: u64, m: &pia_msgs::RunMessage| rec.record(t, m);
+    let view = a.view.start(a.zenoh.zenoh_config.as_deref(), &topics, view_static(&scn)?, true)?;
+    let mut record = |t: u64, m: &pia_msgs::RunMessage| {
+        if let Some(v) = &view {
+            v.send(t, m);
+        }
+        rec.record(t, m)
+    };
     let (result, live) = if a.live {
         let keys = RobotKeys::styled(&a.robot, &topics, a.zenoh.key_style())?;
         let session = a.zenoh.options(true)?.open_for_robot(&a.robot)?;
@@ -352,7 +377,7 @@ pub fn sim(a: &SimArgs) -> Result<SimReport> {
         (r, None)
     };
     rec.finish(&pia_experiments::run_outcome(&result)).with_context(|| format!("recording {}", path.display()))?;
-    let report = SimReport { file, result, live };
+    let report = SimReport { file, result, live, view: view.map(pia_view::View::stop) };
     let json = a.out.join("result.json");
     std::fs::write(&json, serde_json::to_string_pretty(&report)?).with_context(|| format!("writing {}", json.display()))?;
     Ok(report)

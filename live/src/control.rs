@@ -25,8 +25,8 @@ use std::time::{Duration, Instant};
 use pia_control::{ControlNode, NodeCounters};
 use pia_forcemodel::{Pose2, Vec2};
 use pia_msgs::{
-    ButtonCommand, Clock, ClockGuard, ForcePrediction, LaserScan, OccupancyGrid, Odometry, PoseStamped, RosMessage, StringMsg,
-    TFMessage, Time, Twist, WrenchStamped,
+    ButtonCommand, Clock, ClockGuard, ForcePrediction, LaserScan, OccupancyGrid, Odometry, PoseStamped, RosMessage, RunMessage,
+    StringMsg, TFMessage, Time, Twist, WrenchStamped,
 };
 use serde::{Deserialize, Serialize};
 use zenoh::qos::CongestionControl;
@@ -99,6 +99,49 @@ pub struct ControlOptions {
     /// Take the goal, the map and the localisation from ROS (`--scenario ros`): the
     /// robot's `goal_pose` and `map`, and `/tf`'s map → odom.
     pub ros_inputs: bool,
+    /// Where a copy of every input the controller took and every output it put goes
+    /// (a live view); not part of a configuration file.
+    #[serde(skip)]
+    pub tap: Option<Tap>,
+}
+
+/// A copy of the controller's messages for a watcher (`pia control --view`): it must
+/// return at once (the view queues and drops, never blocks).
+#[derive(Clone)]
+pub struct Tap(pub Arc<TapFn>);
+
+/// What a [`Tap`] calls: the message's stamp [ns] (0 without a header) and the message.
+pub type TapFn = dyn Fn(u64, &RunMessage) + Send + Sync;
+
+impl Tap {
+    fn see(&self, m: RunMessage) {
+        let t = m.stamp().and_then(|s| u64::try_from(s.to_nanos()).ok()).unwrap_or(0);
+        (self.0)(t, &m);
+    }
+}
+
+impl std::fmt::Debug for Tap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Tap")
+    }
+}
+
+impl PartialEq for Tap {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
+}
+
+/// `decoded`, with a copy to the tap when there is one (no copy without).
+fn tapped<M: Clone>(
+    tap: Option<&Tap>,
+    decoded: Result<M, pia_msgs::CdrError>,
+    wrap: fn(M) -> RunMessage,
+) -> Result<M, pia_msgs::CdrError> {
+    if let (Some(tap), Ok(m)) = (tap, &decoded) {
+        tap.see(wrap(m.clone()));
+    }
+    decoded
 }
 
 impl Default for ControlOptions {
@@ -110,6 +153,7 @@ impl Default for ControlOptions {
             lockstep_timeout_s: 10.0,
             max_clock_step_s: 2.0,
             ros_inputs: false,
+            tap: None,
         }
     }
 }
@@ -199,15 +243,17 @@ impl Process<'_> {
             self.node.set_clock(now.to_secs_f64());
         }
         let c = &mut (&mut self.counters, &mut self.refusing);
+        let tap = self.opts.tap.as_ref();
         match ev {
-            Event::Scan(b) => feed(c, LaserScan::decode(&b), |m| self.node.on_scan(&m)),
+            Event::Scan(b) => feed(c, tapped(tap, LaserScan::decode(&b), RunMessage::Scan), |m| self.node.on_scan(&m)),
             Event::Odom(b) => {
                 let t = self.map_odom;
-                feed(c, Odometry::decode(&b), |m| self.node.on_odom(&in_map_frame(m, t)));
+                let odom = tapped(tap, Odometry::decode(&b), |m| RunMessage::Odom(Box::new(m)));
+                feed(c, odom, |m| self.node.on_odom(&in_map_frame(m, t)));
             }
             Event::Map(b) => feed(c, OccupancyGrid::decode(&b), |m| self.node.on_map(&m)),
             Event::GoalPose(b) => feed(c, PoseStamped::decode(&b), |m| self.node.on_goal_pose(&m)),
-            Event::Tf(b) => match TFMessage::decode(&b) {
+            Event::Tf(b) => match tapped(tap, TFMessage::decode(&b), RunMessage::Tf) {
                 Ok(tf) => {
                     if let Some(t) = map_to_odom(&tf) {
                         self.map_odom = Some(t);
@@ -215,11 +261,13 @@ impl Process<'_> {
                 }
                 Err(_) => self.counters.bad_cdr += 1,
             },
-            Event::Wrist(b) => feed(c, WrenchStamped::decode(&b), |m| self.node.on_wrench(&m)),
-            Event::Buttons(b) => feed(c, ButtonCommand::decode(&b), |m| self.node.on_button(&m)),
+            Event::Wrist(b) => feed(c, tapped(tap, WrenchStamped::decode(&b), RunMessage::WristFt), |m| self.node.on_wrench(&m)),
+            Event::Buttons(b) => {
+                feed(c, tapped(tap, ButtonCommand::decode(&b), RunMessage::Buttons), |m| self.node.on_button(&m));
+            }
             Event::Prediction(b) => {
                 let newest = &mut self.newest_prediction_ns;
-                feed(c, ForcePrediction::decode(&b), |m| {
+                feed(c, tapped(tap, ForcePrediction::decode(&b), RunMessage::Prediction), |m| {
                     let r = self.node.on_prediction(&m);
                     if r.is_ok() {
                         let s = u64::try_from(m.header.stamp.to_nanos()).unwrap_or(0);
@@ -228,7 +276,9 @@ impl Process<'_> {
                     r
                 });
             }
-            Event::HumanPose(b) => feed(c, PoseStamped::decode(&b), |m| self.node.on_human_pose(&m)),
+            Event::HumanPose(b) => {
+                feed(c, tapped(tap, PoseStamped::decode(&b), RunMessage::HumanPose), |m| self.node.on_human_pose(&m));
+            }
             Event::Clock(b) => match Clock::decode(&b) {
                 Ok(clock) if self.opts.sim_time => {
                     let taken = match clock.clock.validate() {
@@ -548,7 +598,16 @@ pub fn run_controller(
             p.last_env_ns = u64::try_from(env.header.stamp.to_nanos()).ok();
         }
         let text = pia_control::tick_diagnostics(now, out.diagnostics.as_ref(), out.fallback.as_ref(), out.hint).to_json();
-        put(&pub_diag, StringMsg { data: text }.encode());
+        let diag = StringMsg { data: text };
+        put(&pub_diag, diag.encode());
+        if let Some(tap) = &opts.tap {
+            tap.see(RunMessage::CmdVel(out.twist));
+            if let Some(d) = &out.diagnostics {
+                tap.see(RunMessage::EnvForce(pia_control::env_force_msg(d, now)));
+                tap.see(RunMessage::Goal(pia_control::goal_pose(p.node.goal().unwrap_or(goal), now)));
+            }
+            tap.see(RunMessage::Diagnostics(diag));
+        }
         p.counters.publish_errors += failed;
         if opts.log_every_s > 0.0 && last_log.elapsed().as_secs_f64() >= opts.log_every_s {
             tracing::info!(counters = ?p.counters, node = ?p.node.counters(), "controller");

@@ -36,7 +36,7 @@ pub mod wire;
 pub use bench::{
     Arrival, FleetOptions, FleetReport, LatencyOptions, LatencyReport, RobotLoad, fleet, latency, recorded_ticks, services_seen,
 };
-pub use control::{ControlCounters, ControlOptions, ControlReport, run_controller};
+pub use control::{ControlCounters, ControlOptions, ControlReport, Tap, TapFn, run_controller};
 pub use keys::{CONTROLLER_TOKEN_PREFIX, PREDICT_QUERY_KEY, PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of};
 pub use lockstep::{Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
 pub use net::{DEFAULT_ENDPOINT, Mode, WireSecurity, ZenohOptions, free_loopback_port, open_rendezvous, wait_for_peers};

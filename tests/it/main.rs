@@ -12,3 +12,4 @@ mod live_e2e;
 mod live_rmw;
 mod simulate_cli;
 mod step_cli;
+mod view_e2e;

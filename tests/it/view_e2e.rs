@@ -1,0 +1,192 @@
+//! The live view (`pia sim --live --view`) seen by an independent Foxglove client:
+//! `@foxglove/ws-protocol` on Node.js (`tests/node/view_client.mjs`, installed by
+//! `.ci/run` with `npm ci`), decoding ROS 2 payloads with
+//! `@foxglove/rosmsg2-serialization` and scene updates with protobufjs, each from the
+//! schema the server advertised. A missing Node.js or package fails the test: the
+//! interoperability evidence never silently disappears.
+
+use crate::common;
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use pia_msgs::{RunMessage, TickDiagnostics};
+use serde_json::Value;
+
+use common::*;
+
+/// The periodic topics: one message per control tick (events — buttons, requests, the
+/// run's info — are advertised but come when they happen).
+const PERIODIC: [&str; 15] = [
+    "/scan",
+    "/wrist_right_ft",
+    "/mobile_base_controller/odom",
+    "/cmd_vel",
+    "/tf",
+    "/tf_static",
+    "/pia/env_force",
+    "/pia/goal",
+    "/pia/prediction",
+    "/pia/diagnostics",
+    "/pia/human_pose",
+    "/pia/robot_pose",
+    "/map",
+    "/pia/scene",
+    "/pia/state",
+];
+
+fn node_client() -> PathBuf {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/node");
+    assert!(
+        dir.join("node_modules/@foxglove/ws-protocol").is_dir(),
+        "the independent Foxglove client is not installed: run `npm ci` in {} (.ci/run does)",
+        dir.display()
+    );
+    dir.join("view_client.mjs")
+}
+
+fn client(script: &Path, url: &str, out: &Path, mode: &str) -> Child {
+    Command::new("node")
+        .arg(script)
+        .args([url, out.to_str().unwrap(), "300", mode])
+        .stdout(Stdio::null())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("node (Node.js) must be installed for the Foxglove client")
+}
+
+fn finish(mut c: Child) {
+    let start = Instant::now();
+    while c.try_wait().unwrap().is_none() {
+        assert!(start.elapsed() < Duration::from_secs(60), "the Foxglove client did not see the server go");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The rate [Hz] of a topic's arrivals, its first and last second left out (the run's
+/// start and end).
+fn rate(recv_ms: &[f64]) -> f64 {
+    let (first, last) = (recv_ms[0], recv_ms[recv_ms.len() - 1]);
+    let inner: Vec<f64> = recv_ms.iter().copied().filter(|&t| t >= first + 1000.0 && t <= last - 1000.0).collect();
+    (inner.len() as f64 - 1.0) / ((inner[inner.len() - 1] - inner[0]) / 1000.0)
+}
+
+#[test]
+fn a_foxglove_client_sees_every_channel_of_a_lock_step_run_at_the_control_rate() {
+    let script = node_client();
+    let lab = Lab::new("view");
+    let port = pia_live::free_loopback_port().unwrap();
+    let addr = format!("127.0.0.1:{port}");
+    let mut s = lab.sim("tiago", 0, "predictor", &["--wait-for-predictor", "--view", &addr, "--timeout-s", "12"]);
+    wait_until("the view to listen", || TcpStream::connect(&addr).is_ok());
+    let url = format!("ws://{addr}");
+    let (out, stalled) = (lab.dir.join("view_client.json"), lab.dir.join("view_stalled.json"));
+    // (The stalled client's file is written only if it were to see the end: it is not read.)
+    let viewer = client(&script, &url, &out, "read");
+    // A viewer that stops reading, and a peer that sends garbage: neither may cost the run.
+    let mut staller = client(&script, &url, &stalled, "stall");
+    let mut garbage = TcpStream::connect(&addr).unwrap();
+    let _ = garbage.write_all(b"GET / HTTP/1.1\r\nUpgrade: websocket\r\n\r\n\x00\xff\xfe garbage \x81\x05hello");
+    let mut p = lab.serve(&[]);
+    let mut c = lab.control("tiago", "predictor");
+    assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
+    c.interrupt();
+    p.interrupt();
+    finish(viewer);
+    // The stalled client does not read the server's close either.
+    let _ = staller.kill();
+    let _ = staller.wait();
+    drop(garbage);
+
+    let r = lab.result("tiago");
+    let live = &r["live"];
+    let ticks = live["ticks"].as_u64().unwrap();
+    assert!(ticks >= 110, "{r:#}");
+    // Lock-step: the stalled viewer and the garbage cost the robot nothing.
+    for k in ["command_timeouts", "prediction_timeouts", "bad_commands", "bad_protocol"] {
+        assert_eq!(live[k], 0, "{k}: {r:#}");
+    }
+    let view = &r["view"];
+    assert_eq!(view["bad_diagnostics"], 0, "{view:#}");
+    assert_eq!(view["encode_errors"], 0, "{view:#}");
+    assert_eq!(view["ticks"].as_u64().unwrap(), ticks, "one scene per tick: {view:#}");
+    assert!(view["connects"].as_u64().unwrap() >= 2, "{view:#}");
+
+    let v = json(&out);
+    assert_eq!(v["reason"], "closed", "the client stays until the server goes: {v:#}");
+    assert_eq!(v["errors"], Value::Array(vec![]), "{v:#}");
+    // Read-only: the server offers a client nothing to publish, call or set.
+    assert_eq!(v["serverInfo"]["capabilities"], Value::Array(vec![]), "{v:#}");
+    let advertised: BTreeMap<String, &Value> =
+        v["advertised"].as_array().unwrap().iter().map(|c| (c["topic"].as_str().unwrap().to_string(), c)).collect();
+    for t in PERIODIC.iter().chain(&["/pia/buttons", "/pia/request", "/pia/run_info"]) {
+        assert!(advertised.contains_key(*t), "{t} not advertised: {:?}", advertised.keys());
+    }
+    for (t, c) in &advertised {
+        let (enc, schema_enc) = (c["encoding"].as_str().unwrap(), c["schemaEncoding"].as_str().unwrap());
+        match t.as_str() {
+            "/pia/scene" => {
+                assert_eq!((enc, schema_enc, c["schemaName"].as_str().unwrap()), ("protobuf", "protobuf", "foxglove.SceneUpdate"))
+            }
+            "/pia/state" => assert_eq!((enc, schema_enc), ("json", "jsonschema")),
+            _ => assert_eq!((enc, schema_enc), ("cdr", "ros2msg"), "{t}"),
+        }
+    }
+    let topics = &v["topics"];
+    for t in PERIODIC {
+        let s = &topics[t];
+        assert_eq!(s["decodeErrors"], 0, "{t}: {s:#}");
+        let recv: Vec<f64> =
+            s["recvMs"].as_array().unwrap_or_else(|| panic!("nothing on {t}")).iter().map(|x| x.as_f64().unwrap()).collect();
+        let hz = rate(&recv);
+        // The view holds the run to real time at the control rate, 10 Hz; 10 % is the
+        // issue's tolerance for a scheduler's jitter on a loaded machine.
+        assert!((9.0..=11.0).contains(&hz), "{t}: {hz:.2} Hz over {} messages", recv.len());
+    }
+    // Decoded payloads carry what the run's messages carry.
+    assert_eq!(topics["/scan"]["samples"][0]["ranges"], 666, "{:#}", topics["/scan"]);
+    let map = &topics["/map"]["samples"][0];
+    assert!(map["width"].as_u64().unwrap() > 10 && map["height"].as_u64().unwrap() > 10, "{map:#}");
+
+    // The scene's arrows and the state are the recorded diagnostics of the same ticks.
+    let recorded: BTreeMap<u64, TickDiagnostics> = messages(&lab.dir.join("sim_tiago"))
+        .into_iter()
+        .filter_map(|(_, m)| if let RunMessage::Diagnostics(d) = m { TickDiagnostics::from_json(&d.data).ok() } else { None })
+        .map(|d| ((d.t * 1e3).round() as u64, d))
+        .collect();
+    let scene = topics["/pia/scene"]["samples"].as_array().unwrap();
+    let mut matched = 0;
+    let mut predicted = 0;
+    for sample in scene {
+        let t = sample["t"].as_f64().unwrap();
+        let d = &recorded[&((t * 1e3).round() as u64)];
+        let st = d.state.as_ref().unwrap();
+        for (id, f) in [("human", st.human_force_c), ("env", st.env_force_norm), ("task", st.task_force_norm)] {
+            let a = &sample[id];
+            assert_eq!([a["fx"].as_f64().unwrap(), a["fy"].as_f64().unwrap()], f, "{id} at t = {t}");
+            let n = f[0].hypot(f[1]);
+            if n > 1e-3 {
+                assert!(
+                    (a["length"].as_f64().unwrap() - n * pia_view::scene::METRES_PER_NEWTON).abs() < 1e-9,
+                    "{id} length at {t}"
+                );
+                let dyaw =
+                    (a["yaw"].as_f64().unwrap() - f[1].atan2(f[0]) + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU);
+                assert!((dyaw - std::f64::consts::PI).abs() < 1e-6, "{id} direction at {t}");
+            }
+        }
+        predicted += usize::from(sample["prediction"]["points"].as_u64().unwrap_or(0) == 11);
+        matched += 1;
+    }
+    assert!(matched as u64 >= ticks * 9 / 10, "{matched} of {ticks} ticks drawn reached the client");
+    assert!(predicted > matched / 2, "{predicted} of {matched} scenes had a 10-step prediction");
+    for sample in topics["/pia/state"]["samples"].as_array().unwrap() {
+        let t = sample["t"].as_f64().unwrap();
+        let d = &recorded[&((t * 1e3).round() as u64)];
+        assert_eq!(sample["role"].as_str().unwrap(), d.state.as_ref().unwrap().role.as_str(), "role at {t}");
+    }
+}
