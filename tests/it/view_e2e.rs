@@ -92,11 +92,17 @@ fn a_foxglove_client_sees_every_channel_of_a_lock_step_run_at_the_control_rate()
     let mut garbage = TcpStream::connect(&addr).unwrap();
     let _ = garbage.write_all(b"GET / HTTP/1.1\r\nUpgrade: websocket\r\n\r\n\x00\xff\xfe garbage \x81\x05hello");
     let mut p = lab.serve(&[]);
-    let mut c = lab.control("tiago", "predictor");
+    // The controller's own view (on a robot: what it took in and put out).
+    let ctl_addr = format!("127.0.0.1:{}", pia_live::free_loopback_port().unwrap());
+    let mut c = lab.control_with("tiago", "predictor", &["--view", &ctl_addr]);
+    wait_until("the controller's view to listen", || TcpStream::connect(&ctl_addr).is_ok());
+    let ctl_out = lab.dir.join("view_controller.json");
+    let ctl_viewer = client(&script, &format!("ws://{ctl_addr}"), &ctl_out, "read");
     assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
     c.interrupt();
     p.interrupt();
     finish(viewer);
+    finish(ctl_viewer);
     // The stalled client does not read the server's close either.
     let _ = staller.kill();
     let _ = staller.wait();
@@ -158,6 +164,46 @@ fn a_foxglove_client_sees_every_channel_of_a_lock_step_run_at_the_control_rate()
         .filter_map(|(_, m)| if let RunMessage::Diagnostics(d) = m { TickDiagnostics::from_json(&d.data).ok() } else { None })
         .map(|d| ((d.t * 1e3).round() as u64, d))
         .collect();
+    assert_scene_is_the_recorded_ticks(topics, &recorded, ticks * 9 / 10);
+
+    // The controller's view: what it received and what it sent, at the control rate.
+    let ctl = json(&lab.dir.join("control_tiago.json"));
+    assert_eq!(ctl["view"]["ticks"].as_u64().unwrap(), ticks, "{ctl:#}");
+    assert_eq!(ctl["view"]["dropped"], 0, "{ctl:#}");
+    let v = json(&ctl_out);
+    assert_eq!((&v["reason"], &v["errors"]), (&Value::from("closed"), &Value::Array(vec![])), "{v:#}");
+    let topics = &v["topics"];
+    for t in [
+        "/scan",
+        "/wrist_right_ft",
+        "/mobile_base_controller/odom",
+        "/pia/prediction",
+        "/cmd_vel",
+        "/pia/env_force",
+        "/pia/goal",
+        "/pia/diagnostics",
+        "/map",
+        "/pia/scene",
+        "/pia/state",
+    ] {
+        let s = &topics[t];
+        assert_eq!(s["decodeErrors"], 0, "controller {t}: {s:#}");
+        let recv: Vec<f64> = s["recvMs"]
+            .as_array()
+            .unwrap_or_else(|| panic!("nothing on the controller's {t}"))
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let hz = rate(&recv);
+        assert!((9.0..=11.0).contains(&hz), "controller {t}: {hz:.2} Hz over {} messages", recv.len());
+    }
+    assert_scene_is_the_recorded_ticks(topics, &recorded, ticks * 8 / 10);
+}
+
+/// Each scene's three force arrows (value, length, direction) and each state's role
+/// equal the recorded diagnostics of the same tick; at least `least` ticks reached the
+/// client, most with a 10-step prediction.
+fn assert_scene_is_the_recorded_ticks(topics: &Value, recorded: &BTreeMap<u64, TickDiagnostics>, least: u64) {
     let scene = topics["/pia/scene"]["samples"].as_array().unwrap();
     let mut matched = 0;
     let mut predicted = 0;
@@ -182,7 +228,7 @@ fn a_foxglove_client_sees_every_channel_of_a_lock_step_run_at_the_control_rate()
         predicted += usize::from(sample["prediction"]["points"].as_u64().unwrap_or(0) == 11);
         matched += 1;
     }
-    assert!(matched as u64 >= ticks * 9 / 10, "{matched} of {ticks} ticks drawn reached the client");
+    assert!(matched as u64 >= least, "{matched} ticks drawn reached the client, expected {least}");
     assert!(predicted > matched / 2, "{predicted} of {matched} scenes had a 10-step prediction");
     for sample in topics["/pia/state"]["samples"].as_array().unwrap() {
         let t = sample["t"].as_f64().unwrap();
