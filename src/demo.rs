@@ -112,7 +112,11 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
         config: crate::simulate::SimConfig::load(None)?,
     };
     let m = crate::simulate::simulate(&job)?;
-    outln!("      {} runs, {} reached the goal", m.runs.len(), m.runs.iter().filter(|r| r.outcome == "goal").count())?;
+    outln!(
+        "      {} runs, {} reached the goal",
+        m.runs.len(),
+        m.runs.iter().filter(|r| r.outcome == pia_msgs::Outcome::Goal.as_str()).count()
+    )?;
 
     outln!("[2/5] building training windows → {}", windows.display())?;
     crate::learn::dataset_build(&data, &windows, &pia_dataset::WindowConfig::default())?;

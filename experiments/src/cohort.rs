@@ -72,7 +72,7 @@ impl Manifest {
     /// wall time: runs, goals, the real-time factor, where the manifest is, and the
     /// cohort's human and partnership measures.
     pub fn report(&self, wall_s: f64, manifest: &Path) -> String {
-        let goals = self.runs.iter().filter(|r| r.outcome == "goal").count();
+        let goals = self.runs.iter().filter(|r| r.outcome == pia_msgs::Outcome::Goal.as_str()).count();
         let sim_s: f64 = self.runs.iter().map(|r| r.duration_s).sum();
         let mut s = format!(
             "{} runs of {} ({goals} reached the goal) in {wall_s:.1} s wall ({:.0}× real time): {}\n",

@@ -70,7 +70,8 @@ pub use keys::{KeyError, KeyStyle, Keys, RobotPattern, Topics, topic_to_key};
 pub use message::{MessageSchema, RosMessage, SCHEMA_SEPARATOR};
 pub use nav_msgs::{MapMetaData, OccupancyGrid, Odometry};
 pub use pia_msgs::{
-    Button, ButtonCommand, ButtonError, ForcePrediction, ForcePredictionError, IntentionRequest, IntentionRequestError, RunInfo,
+    Button, ButtonCommand, ButtonError, ForcePrediction, ForcePredictionError, IntentionRequest, IntentionRequestError, Outcome,
+    RunInfo,
 };
 pub use sensor_msgs::LaserScan;
 pub use std_msgs::{Clock, Header, StringMsg};

@@ -443,13 +443,45 @@ pub struct RunInfo {
     pub config_json: String,
 }
 
+/// How a run ended, as [`RunInfo::outcome`], the simulator's results and a recording's
+/// `pia_outcome` name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// The robot reached the goal.
+    Goal,
+    /// The robot's base touched a wall.
+    Collision,
+    /// Time ran out.
+    Timeout,
+}
+
+impl Outcome {
+    /// Every outcome.
+    pub const ALL: [Outcome; 3] = [Outcome::Goal, Outcome::Collision, Outcome::Timeout];
+
+    /// The snake_case name on the wire.
+    pub const fn as_str(&self) -> &'static str {
+        match self {
+            Outcome::Goal => "goal",
+            Outcome::Collision => "collision",
+            Outcome::Timeout => "timeout",
+        }
+    }
+
+    /// The outcome of a name (`None` for a name that is none, such as a study's own).
+    pub fn from_name(name: &str) -> Option<Outcome> {
+        Outcome::ALL.into_iter().find(|o| o.as_str() == name)
+    }
+}
+
 impl RunInfo {
     /// `outcome` of a run that reached its goal.
-    pub const OUTCOME_GOAL: &'static str = "goal";
+    pub const OUTCOME_GOAL: &'static str = Outcome::Goal.as_str();
     /// `outcome` of a run that ended in a collision.
-    pub const OUTCOME_COLLISION: &'static str = "collision";
+    pub const OUTCOME_COLLISION: &'static str = Outcome::Collision.as_str();
     /// `outcome` of a run that ran out of time.
-    pub const OUTCOME_TIMEOUT: &'static str = "timeout";
+    pub const OUTCOME_TIMEOUT: &'static str = Outcome::Timeout.as_str();
 
     /// Whether the run has ended (its `outcome` is set).
     pub fn is_finished(&self) -> bool {

@@ -59,28 +59,8 @@ pub trait PredictorHook {
     fn observe(&mut self, _log_time_ns: u64, _msg: &RunMessage) {}
 }
 
-/// How an episode ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Outcome {
-    /// The robot reached the goal.
-    Goal,
-    /// The robot's base touched a wall.
-    Collision,
-    /// Time ran out.
-    Timeout,
-}
-
-impl Outcome {
-    /// The snake_case name.
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            Outcome::Goal => RunInfo::OUTCOME_GOAL,
-            Outcome::Collision => RunInfo::OUTCOME_COLLISION,
-            Outcome::Timeout => RunInfo::OUTCOME_TIMEOUT,
-        }
-    }
-}
+/// How an episode ended (the wire's [`pia_msgs::Outcome`]).
+pub use pia_msgs::Outcome;
 
 /// Settings of a run beyond the scenario, volunteer and condition.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -32,7 +32,7 @@ fn bench(c: &mut Criterion) {
     let per_tick = ticks.iter().map(Vec::len).sum::<usize>() as f64 / ticks.len() as f64;
     println!("{} ticks, {per_tick:.1} messages per tick", ticks.len());
     let mut g = c.benchmark_group("view");
-    g.measurement_time(Duration::from_secs(5));
+    g.measurement_time(Duration::from_secs(5)).sample_size(30);
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/node/view_client.mjs");
     for clients in [0, 1] {
         let opts = ViewOptions { addr: "127.0.0.1:0".parse().unwrap(), ..ViewOptions::default() };
@@ -57,13 +57,23 @@ fn bench(c: &mut Criterion) {
             }
             std::thread::sleep(Duration::from_millis(500));
         }
+        // At the control rate the publishing thread drains a tick long before the next:
+        // each tick is handed over, timed, then given 2 ms to drain (untimed), so the
+        // figure is the control loop's own cost, not contention with a flooded queue.
         let mut i = 0;
         g.bench_function(format!("send_one_tick_{clients}_clients"), |b| {
-            b.iter(|| {
-                for (t, m) in &ticks[i % ticks.len()] {
-                    view.send(*t, m);
+            b.iter_custom(|iters| {
+                let mut spent = Duration::ZERO;
+                for _ in 0..iters {
+                    let start = std::time::Instant::now();
+                    for (t, m) in &ticks[i % ticks.len()] {
+                        view.send(*t, m);
+                    }
+                    spent += start.elapsed();
+                    i += 1;
+                    std::thread::sleep(Duration::from_millis(2));
                 }
-                i += 1;
+                spent
             })
         });
         let r = view.stop();

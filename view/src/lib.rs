@@ -26,7 +26,7 @@ pub mod state;
 use std::collections::{BTreeMap, VecDeque};
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, Condvar, Mutex, PoisonError};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
@@ -238,7 +238,6 @@ type Pending = (VecDeque<(u64, u64, RunMessage)>, bool);
 
 struct Queue {
     items: Mutex<Pending>,
-    ready: Condvar,
     cap: usize,
 }
 
@@ -293,11 +292,7 @@ impl View {
         };
         let handle = server.start_blocking().map_err(|source| ViewError::Server { addr: opts.addr, source })?;
         let url = format!("{scheme}://{}:{}", opts.addr.ip(), handle.port());
-        let queue = Arc::new(Queue {
-            items: Mutex::new((VecDeque::with_capacity(opts.queue), false)),
-            ready: Condvar::new(),
-            cap: opts.queue,
-        });
+        let queue = Arc::new(Queue { items: Mutex::new((VecDeque::with_capacity(opts.queue), false)), cap: opts.queue });
         let worker = {
             let (queue, counters) = (queue.clone(), counters.clone());
             std::thread::Builder::new()
@@ -361,8 +356,6 @@ impl View {
             self.counters.dropped.fetch_add(1, Ordering::Relaxed);
         }
         q.0.push_back((t_ns, wall_ns(), msg.clone()));
-        drop(q);
-        self.queue.ready.notify_one();
     }
 
     fn pace(&self, t_ns: u64) {
@@ -389,7 +382,6 @@ impl View {
 
     fn shutdown(&mut self) {
         self.queue.items.lock().unwrap_or_else(PoisonError::into_inner).1 = true;
-        self.queue.ready.notify_all();
         if let Some(w) = self.worker.take() {
             let _ = w.join();
         }
@@ -463,72 +455,90 @@ fn planar(p: &pia_msgs::Pose) -> Option<Planar> {
 fn publish_loop(queue: &Queue, counters: &Counters, ch: Channels, fixed: ViewStatic) {
     let map_bytes = fixed.map.as_ref().and_then(|m| m.encode().ok());
     let mut seen = Seen::default();
+    // The publishing thread looks at the queue every POLL: a sender never wakes it (no
+    // system call on the control loop's path), and a tick waits at most POLL to go out.
+    let mut batch = VecDeque::new();
     loop {
-        let next = {
+        let closing = {
             let mut q = queue.items.lock().unwrap_or_else(PoisonError::into_inner);
-            loop {
-                if let Some(item) = q.0.pop_front() {
-                    break Some(item);
-                }
-                if q.1 {
-                    break None;
-                }
-                q = queue.ready.wait(q).unwrap_or_else(PoisonError::into_inner);
-            }
+            std::mem::swap(&mut q.0, &mut batch);
+            q.1
         };
-        // Log time: when the message was handed to the view (a client's latency counts the queue).
-        let Some((_t, handed, msg)) = next else { return };
-        let meta = || PartialMetadata { log_time: Some(handed) };
-        let publish = |c: &RawChannel, bytes: &[u8]| {
-            c.log_with_meta(bytes, meta());
-            counters.published.fetch_add(1, Ordering::Relaxed);
-        };
-        match &msg {
-            RunMessage::RobotPose(p) => seen.robot_mocap = planar(&p.pose),
-            RunMessage::Odom(o) => seen.robot_odom = planar(&o.pose.pose),
-            RunMessage::HumanPose(p) => seen.human = planar(&p.pose),
-            RunMessage::Prediction(p) => seen.prediction = Some(p.clone()),
-            RunMessage::Goal(g) => seen.goal = Some([g.pose.position.x, g.pose.position.y]),
-            RunMessage::TfStatic(t) => seen.tf_static = Some(t.clone()),
-            _ => {}
-        }
-        if let Some(kind) = msg.kind()
-            && let Some(c) = ch.topics.get(&kind)
-        {
-            match msg.encode() {
-                Ok(b) => publish(c, &b),
-                Err(_) => {
-                    counters.encode_errors.fetch_add(1, Ordering::Relaxed);
-                }
+        if batch.is_empty() {
+            if closing {
+                return;
             }
-        }
-        let RunMessage::Diagnostics(text) = &msg else { continue };
-        let Ok(tick) = TickDiagnostics::from_json(&text.data) else {
-            counters.bad_diagnostics.fetch_add(1, Ordering::Relaxed);
+            std::thread::sleep(POLL);
             continue;
-        };
-        // The tick's typed state, the scene, and what a client that joins late needs
-        // again: the map and the static transforms.
-        publish(&ch.state, tick.to_json().as_bytes());
-        let input = SceneInput {
-            tick: Some(&tick),
-            robot: seen.robot_mocap.or(seen.robot_odom),
-            human: seen.human,
-            prediction: seen.prediction.as_ref(),
-            goal: seen.goal,
-            decisions: &fixed.decisions,
-        };
-        ch.scene.log_with_meta(&scene::scene(&input), meta());
+        }
+        for item in batch.drain(..) {
+            publish_one(counters, &ch, &fixed, map_bytes.as_deref(), &mut seen, item);
+        }
+    }
+}
+
+/// How often the publishing thread takes what was queued.
+const POLL: Duration = Duration::from_millis(2);
+
+fn publish_one(
+    counters: &Counters,
+    ch: &Channels,
+    fixed: &ViewStatic,
+    map_bytes: Option<&[u8]>,
+    seen: &mut Seen,
+    (_t, handed, msg): (u64, u64, RunMessage),
+) {
+    // Log time: when the message was handed to the view (a client's latency counts the queue).
+    let meta = || PartialMetadata { log_time: Some(handed) };
+    let publish = |c: &RawChannel, bytes: &[u8]| {
+        c.log_with_meta(bytes, meta());
         counters.published.fetch_add(1, Ordering::Relaxed);
-        counters.ticks.fetch_add(1, Ordering::Relaxed);
-        if let Some(b) = &map_bytes {
-            publish(&ch.map, b);
+    };
+    match &msg {
+        RunMessage::RobotPose(p) => seen.robot_mocap = planar(&p.pose),
+        RunMessage::Odom(o) => seen.robot_odom = planar(&o.pose.pose),
+        RunMessage::HumanPose(p) => seen.human = planar(&p.pose),
+        RunMessage::Prediction(p) => seen.prediction = Some(p.clone()),
+        RunMessage::Goal(g) => seen.goal = Some([g.pose.position.x, g.pose.position.y]),
+        RunMessage::TfStatic(t) => seen.tf_static = Some(t.clone()),
+        _ => {}
+    }
+    if let Some(kind) = msg.kind()
+        && let Some(c) = ch.topics.get(&kind)
+    {
+        match msg.encode() {
+            Ok(b) => publish(c, &b),
+            Err(_) => {
+                counters.encode_errors.fetch_add(1, Ordering::Relaxed);
+            }
         }
-        if let (Some(t), Some(c)) = (&seen.tf_static, ch.topics.get(&TopicKind::TfStatic))
-            && let Ok(b) = t.encode()
-        {
-            publish(c, &b);
-        }
+    }
+    let RunMessage::Diagnostics(text) = &msg else { return };
+    let Ok(tick) = TickDiagnostics::from_json(&text.data) else {
+        counters.bad_diagnostics.fetch_add(1, Ordering::Relaxed);
+        return;
+    };
+    // The tick's typed state, the scene, and what a client that joins late needs
+    // again: the map and the static transforms.
+    publish(&ch.state, tick.to_json().as_bytes());
+    let input = SceneInput {
+        tick: Some(&tick),
+        robot: seen.robot_mocap.or(seen.robot_odom),
+        human: seen.human,
+        prediction: seen.prediction.as_ref(),
+        goal: seen.goal,
+        decisions: &fixed.decisions,
+    };
+    ch.scene.log_with_meta(&scene::scene(&input), meta());
+    counters.published.fetch_add(1, Ordering::Relaxed);
+    counters.ticks.fetch_add(1, Ordering::Relaxed);
+    if let Some(b) = map_bytes {
+        publish(&ch.map, b);
+    }
+    if let (Some(t), Some(c)) = (&seen.tf_static, ch.topics.get(&TopicKind::TfStatic))
+        && let Ok(b) = t.encode()
+    {
+        publish(c, &b);
     }
 }
 

@@ -142,15 +142,20 @@ fn every_message_is_published_or_counted_as_dropped_and_bad_diagnostics_are_coun
     assert!(v.url().starts_with("ws://127.0.0.1:") && !v.url().ends_with(":0"), "{}", v.url());
     let good = RunMessage::Diagnostics(pia_msgs::StringMsg { data: tick(0.1).to_json() });
     let bad = RunMessage::Diagnostics(pia_msgs::StringMsg { data: "{\"t\": \"not a tick\"}".into() });
+    // Bursts of ten (a bad one last) faster than the publishing thread looks: the
+    // queue of four keeps the newest of each burst and drops the rest.
     for i in 0..2000u64 {
-        v.send(i, if i % 10 == 0 { &bad } else { &good });
+        v.send(i, if i % 10 == 9 { &bad } else { &good });
+        if i % 10 == 9 {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
     }
     let r = v.stop();
     assert_eq!(r.sent, 2000);
     // Each diagnostics message that was not dropped is drawn or counted as bad: nothing
     // vanishes between the queue and the wire.
     assert_eq!(r.ticks + r.bad_diagnostics + r.dropped, 2000, "{r:?}");
-    assert!(r.ticks > 0 && r.bad_diagnostics > 0, "{r:?}");
+    assert!(r.ticks > 0 && r.bad_diagnostics > 0 && r.dropped > 0, "{r:?}");
     assert_eq!(r.encode_errors, 0);
 }
 

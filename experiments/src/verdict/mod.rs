@@ -113,8 +113,8 @@ type Keep = fn(&WindowInfo) -> bool;
 
 /// The parts of the windows scored apart, by name.
 pub(crate) const PARTS: [(&str, Keep); 4] = [
-    ("reached_goal", |w| w.outcome.as_deref() == Some("goal")),
-    ("not_reached_goal", |w| w.outcome.as_deref().is_some_and(|o| o != "goal")),
+    ("reached_goal", |w| w.outcome.as_deref() == Some(pia_msgs::Outcome::Goal.as_str())),
+    ("not_reached_goal", |w| w.outcome.as_deref().is_some_and(|o| o != pia_msgs::Outcome::Goal.as_str())),
     ("near_decision", |w| w.near_decision == Some(true)),
     ("away_from_decision", |w| w.near_decision == Some(false)),
 ];
