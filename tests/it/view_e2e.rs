@@ -236,3 +236,38 @@ fn assert_scene_is_the_recorded_ticks(topics: &Value, recorded: &BTreeMap<u64, T
         assert_eq!(sample["role"].as_str().unwrap(), d.state.as_ref().unwrap().role.as_str(), "role at {t}");
     }
 }
+
+#[test]
+fn a_stalled_client_costs_a_counted_drop_and_a_client_sending_garbage_is_disconnected() {
+    let script = node_client();
+    let dir = tmp("view-clients");
+    // A small per-client backlog so the stalled client's outbox fills within the test.
+    let opts = pia_view::ViewOptions { addr: "127.0.0.1:0".parse().unwrap(), client_backlog: 8, ..Default::default() };
+    let view = pia_view::View::start(&opts, pia_view::ViewStatic::default()).unwrap();
+    let (stalled, garbage) = (dir.path().join("stalled.json"), dir.path().join("garbage.json"));
+    let mut staller = client(&script, view.url(), &stalled, "stall");
+    let bad = client(&script, view.url(), &garbage, "garbage");
+    wait_until("both clients to connect", || view.report().connects >= 2);
+    finish(bad);
+    let g = json(&garbage);
+    assert_eq!(g["reason"], "closed", "the server closes on garbage: {g:#}");
+    std::thread::sleep(Duration::from_millis(500)); // the staller subscribes, then stops reading
+    let scan =
+        RunMessage::Scan(pia_msgs::LaserScan { ranges: vec![1.0; 666], intensities: vec![0.0; 666], ..Default::default() });
+    for i in 0..6000u64 {
+        view.send(i, &scan);
+        if i % 500 == 499 {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    let r = view.stop();
+    let _ = staller.kill();
+    let _ = staller.wait();
+    assert_eq!(r.bad_clients, 1, "{r:?}");
+    // Every scan was published or counted as dropped by the view's own queue (bursts of
+    // 500 outrun a debug build's publishing thread), and the stalled client's outbox
+    // dropped its oldest, counted (26 MB of scans outgrow the loopback's socket buffers).
+    assert_eq!((r.sent, r.dropped + r.published), (6000, 6000), "{r:?}");
+    assert!(r.published > 0 && r.client_dropped > 0, "{r:?}");
+}

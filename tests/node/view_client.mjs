@@ -7,6 +7,7 @@
 //
 // usage: node view_client.mjs <ws-url> <out.json> <max-seconds> [stall]
 //   stall: after subscribing, stop reading the socket (a stalled viewer).
+//   garbage: once connected, send text that is not the protocol (the server should close).
 import { writeFileSync } from "node:fs";
 import wsProtocol from "@foxglove/ws-protocol";
 import rosmsg from "@foxglove/rosmsg";
@@ -87,6 +88,7 @@ function summarise(topic, ch, msg, recvNs, logNs) {
   }
 }
 
+if (mode === "garbage") ws.on("open", () => ws.send("{this is not the protocol"));
 client.on("serverInfo", (info) => { serverInfo = { name: info.name, capabilities: info.capabilities }; });
 client.on("error", (e) => errors.push(String(e?.message ?? e)));
 client.on("advertise", (list) => {

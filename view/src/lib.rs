@@ -143,6 +143,9 @@ pub struct ViewOptions {
     pub tls: Option<TlsPem>,
     /// The messages the queue holds before it drops the oldest.
     pub queue: usize,
+    /// The messages the server keeps for each client that falls behind before it drops
+    /// that client's oldest (counted in [`ViewReport::client_dropped`]).
+    pub client_backlog: usize,
     /// The robot's topic names.
     pub topics: Topics,
     /// Hold the sender back to real time (a simulated run that would go faster than
@@ -157,6 +160,7 @@ impl Default for ViewOptions {
             allow_remote: false,
             tls: None,
             queue: 1024,
+            client_backlog: 1024,
             topics: Topics::default(),
             real_time: false,
         }
@@ -187,6 +191,11 @@ pub struct ViewReport {
     pub bad_diagnostics: u64,
     /// Messages that could not be encoded.
     pub encode_errors: u64,
+    /// Messages a slow client's outbox dropped (its oldest; the SDK keeps a bounded
+    /// backlog per client), over all clients.
+    pub client_dropped: u64,
+    /// Clients disconnected for sending what is not the protocol.
+    pub bad_clients: u64,
     /// Clients that connected.
     pub connects: u64,
     /// Clients that went.
@@ -201,6 +210,8 @@ struct Counters {
     ticks: AtomicU64,
     bad_diagnostics: AtomicU64,
     encode_errors: AtomicU64,
+    client_dropped: AtomicU64,
+    bad_clients: AtomicU64,
     connects: AtomicU64,
     disconnects: AtomicU64,
 }
@@ -215,6 +226,8 @@ impl Counters {
             ticks: g(&self.ticks),
             bad_diagnostics: g(&self.bad_diagnostics),
             encode_errors: g(&self.encode_errors),
+            client_dropped: g(&self.client_dropped),
+            bad_clients: g(&self.bad_clients),
             connects: g(&self.connects),
             disconnects: g(&self.disconnects),
         }
@@ -229,6 +242,12 @@ impl ServerListener for Listener {
     }
     fn on_client_disconnect(&self) {
         self.0.disconnects.fetch_add(1, Ordering::Relaxed);
+    }
+    fn on_invalid_message(&self) {
+        self.0.bad_clients.fetch_add(1, Ordering::Relaxed);
+    }
+    fn on_messages_dropped(&self, count: usize) {
+        self.0.client_dropped.fetch_add(count as u64, Ordering::Relaxed);
     }
 }
 
@@ -283,6 +302,7 @@ impl View {
             .context(&ctx)
             .bind(opts.addr.ip().to_string(), opts.addr.port())
             .capabilities([])
+            .message_backlog_size(opts.client_backlog.max(1))
             .listener(Arc::new(Listener(counters.clone())));
         let scheme = if let Some(tls) = &opts.tls {
             server = server.tls(TlsIdentity { cert: tls.cert.clone(), key: tls.key.clone() });
