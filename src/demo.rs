@@ -148,9 +148,8 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     let control_report = live.join("control.json").to_string_lossy().to_string();
     let view = a.view.view.map(|v| v.to_string());
     if let Some(v) = &view {
-        outln!(
-            "      live view: open ws://{v} in Foxglove (Open connection → Foxglove WebSocket), layout docs/foxglove/pia.json"
-        )?;
+        let link = pia_view::app_url(&format!("ws://{v}"));
+        outln!("      live view: {link} (or ws://{v} in Foxglove or Lichtblick; layout docs/foxglove/pia.json)")?;
     }
     let mut sim = spawn(
         &exe,

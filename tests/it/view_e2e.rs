@@ -271,3 +271,39 @@ fn a_stalled_client_costs_a_counted_drop_and_a_client_sending_garbage_is_disconn
     assert_eq!((r.sent, r.dropped + r.published), (6000, 6000), "{r:?}");
     assert!(r.published > 0 && r.client_dropped > 0, "{r:?}");
 }
+
+#[test]
+fn beyond_the_loopback_on_the_secure_wire_the_view_serves_wss_with_the_roles_certificate() {
+    let script = node_client();
+    let dir = tmp("view-secure");
+    let secure = dir.path().join("secure");
+    assert!(Command::new(PIA).args(["secure", "init"]).arg(&secure).status().unwrap().success());
+    let addr = format!("127.0.0.1:{}", pia_live::free_loopback_port().unwrap());
+    let robot = secure.join("robot.json5");
+    let out = dir.path().join("run");
+    let args = ["sim", "--scenario", "6", "--condition", "baseline", "--timeout-s", "4", "--view", &addr, "--view-remote"];
+    let mut s = Proc::spawn(
+        "sim",
+        dir.path(),
+        &[&args[..], &["--zenoh-config", robot.to_str().unwrap(), "--out", out.to_str().unwrap()]].concat(),
+    );
+    wait_until("the view to listen", || TcpStream::connect(&addr).is_ok());
+    let run = |url: &str, file: &str| {
+        let path = dir.path().join(file);
+        let mut c = Command::new("node");
+        c.arg(&script).args([url, path.to_str().unwrap(), "60", "read"]).env("PIA_VIEW_CA", secure.join("ca.pem"));
+        (c.stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap(), path)
+    };
+    let (tls, tls_out) = run(&format!("wss://{addr}"), "wss.json");
+    let (plain, plain_out) = run(&format!("ws://{addr}"), "ws.json");
+    finish(plain);
+    assert!(s.wait(PATIENCE), "sim failed");
+    finish(tls);
+    // Verified against the folder's authority (the certificate names 127.0.0.1): the run arrives.
+    let v = json(&tls_out);
+    assert_eq!((&v["serverInfo"]["name"], &v["errors"]), (&Value::from("pia"), &Value::Array(vec![])), "{v:#}");
+    assert!(v["topics"]["/scan"]["count"].as_u64().unwrap() > 10, "{v:#}");
+    // Plain ws:// to it gets no view.
+    let p = json(&plain_out);
+    assert!(p["serverInfo"].is_null() && !p["errors"].as_array().unwrap().is_empty(), "{p:#}");
+}

@@ -8,7 +8,7 @@
 // usage: node view_client.mjs <ws-url> <out.json> <max-seconds> [stall]
 //   stall: after subscribing, stop reading the socket (a stalled viewer).
 //   garbage: once connected, send text that is not the protocol (the server should close).
-import { writeFileSync } from "node:fs";
+import { readFileSync, writeFileSync } from "node:fs";
 import wsProtocol from "@foxglove/ws-protocol";
 import rosmsg from "@foxglove/rosmsg";
 import rosmsg2 from "@foxglove/rosmsg2-serialization";
@@ -23,7 +23,9 @@ const { MessageReader } = rosmsg2;
 const [url, out, maxSeconds, mode] = process.argv.slice(2);
 // The wall clock in ns (the server stamps log times with it), from a monotonic clock.
 const wallOffsetNs = BigInt(Date.now()) * 1000000n - process.hrtime.bigint();
-const ws = new WebSocket(url, [FoxgloveClient.SUPPORTED_SUBPROTOCOL], { rejectUnauthorized: false });
+// wss:// is verified against the authority in PIA_VIEW_CA (pia secure init's ca.pem).
+const ca = process.env.PIA_VIEW_CA;
+const ws = new WebSocket(url, [FoxgloveClient.SUPPORTED_SUBPROTOCOL], ca ? { ca: readFileSync(ca) } : {});
 const client = new FoxgloveClient({ ws });
 const channels = new Map(); // channel id -> { topic, encoding, schemaName, decode }
 const bySub = new Map(); // subscription id -> channel id

@@ -102,6 +102,11 @@ pub enum ViewError {
     File(#[from] pia_files::FileError),
 }
 
+/// The link that opens the view at `ws_url` in the Foxglove app (one click).
+pub fn app_url(ws_url: &str) -> String {
+    foxglove::AppUrl::new().with_websocket(ws_url).to_string()
+}
+
 /// A server's TLS identity: a PEM certificate and its PKCS#8 key (never printed).
 #[derive(Clone)]
 pub struct TlsPem {
@@ -359,7 +364,7 @@ impl View {
 
     /// The link that opens the view in the Foxglove app.
     pub fn app_url(&self) -> String {
-        foxglove::AppUrl::new().with_websocket(self.url.clone()).to_string()
+        app_url(&self.url)
     }
 
     /// Hands the view a message of the run stamped `t_ns` (the run's clock). Never
