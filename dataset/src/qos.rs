@@ -3,15 +3,9 @@
 /// The channel metadata key rosbag2 stores a topic's offered QoS under.
 pub const QOS_METADATA_KEY: &str = "offered_qos_profiles";
 
-/// Durability of a recorded topic's offered QoS profile.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Durability {
-    /// `volatile`: late subscribers get only new messages (most topics).
-    Volatile,
-    /// `transient_local`: latched, late subscribers get the last messages
-    /// (`/tf_static`, `/pia/run_info`).
-    TransientLocal,
-}
+/// Durability of a recorded topic's offered QoS profile: the wire's, one type
+/// ([`pia_msgs::TopicKind::durability`] says which topics are latched).
+pub use pia_msgs::rmw::Durability;
 
 /// The `offered_qos_profiles` YAML of one publisher: keep last 10,
 /// reliable, the given durability, infinite deadline, lifespan and lease,

@@ -104,12 +104,18 @@ impl Default for RecorderOptions {
 }
 
 impl RecorderOptions {
-    /// The defaults, with `tf_static` and `run_info` of `topics` latched.
+    /// The defaults, with the topics of `topics` that are latched
+    /// ([`TopicKind::durability`](pia_msgs::TopicKind::durability): `tf_static`, `run_info`).
     pub fn for_topics(topics: &Topics) -> Self {
+        let latched = pia_msgs::TopicKind::map(topics)
+            .into_iter()
+            .filter(|(_, k)| k.durability() == Durability::TransientLocal)
+            .map(|(topic, _)| topic)
+            .collect();
         RecorderOptions {
             flush_period_ns: SECOND_NS,
             chunk_size: Some(mcap::WriteOptions::DEFAULT_CHUNK_SIZE),
-            transient_local_topics: BTreeSet::from([topics.tf_static.clone(), topics.run_info.clone()]),
+            transient_local_topics: latched,
         }
     }
 }

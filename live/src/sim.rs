@@ -226,10 +226,11 @@ pub fn run_live_episode(
         .map_err(|e| zerr(PREDICTOR_TOKEN_PREFIX, e))?;
     // In lock-step nothing may be lost: publishers block rather than drop under congestion.
     let cc = if lockstep { CongestionControl::Block } else { CongestionControl::Drop };
-    let declare = |key: &str| {
-        let qos = if key == k.tf_static { Qos::LATCHED } else { Qos::DEFAULT };
+    let declare_as = |key: &str, durability: pia_msgs::rmw::Durability| {
+        let qos = if durability == pia_msgs::rmw::Durability::TransientLocal { Qos::LATCHED } else { Qos::DEFAULT };
         graph.publisher(key, keys.ros_topic(key), qos, cc)
     };
+    let declare = |key: &str| declare_as(key, pia_msgs::rmw::Durability::Volatile);
     let mut publishers: BTreeMap<TopicKind, Outlet> = BTreeMap::new();
     for kind in [
         TopicKind::Scan,
@@ -243,7 +244,7 @@ pub fn run_live_episode(
         TopicKind::RunInfo,
     ] {
         let key = keys.style.key(Some(&keys.robot), kind.topic(topics), Some(kind.schema())).map_err(LiveError::from)?;
-        publishers.insert(kind, declare(&key)?);
+        publishers.insert(kind, declare_as(&key, kind.durability())?);
     }
     let clock_pub = declare(&keys.clock)?;
     // The map and the goal as a ROS robot has them (map_server, RViz), for a controller

@@ -203,6 +203,16 @@ impl TopicKind {
         }
     }
 
+    /// The durability the topic is offered with, decided here for every publisher and
+    /// recorder: `/tf_static` and the run's info are latched (transient local: a late
+    /// joiner gets the last), every other topic is volatile.
+    pub fn durability(self) -> crate::rmw::Durability {
+        match self {
+            TopicKind::TfStatic | TopicKind::RunInfo => crate::rmw::Durability::TransientLocal,
+            _ => crate::rmw::Durability::Volatile,
+        }
+    }
+
     /// The schema of the type the topic carries.
     pub fn schema(self) -> &'static MessageSchema {
         match self {
