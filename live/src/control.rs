@@ -25,8 +25,7 @@ use std::time::{Duration, Instant};
 use pia_control::{ControlNode, NodeCounters};
 use pia_forcemodel::{Pose2, Vec2};
 use pia_msgs::{
-    ButtonCommand, Clock, ClockGuard, ForcePrediction, LaserScan, OccupancyGrid, Odometry, PoseStamped, RosMessage, RunMessage,
-    StringMsg, TFMessage, Time, Twist, WrenchStamped,
+    Clock, ClockGuard, OccupancyGrid, Odometry, PoseStamped, RosMessage, RunMessage, StringMsg, TFMessage, Time, TopicKind, Twist,
 };
 use serde::{Deserialize, Serialize};
 use zenoh::qos::CongestionControl;
@@ -132,18 +131,6 @@ impl PartialEq for Tap {
     }
 }
 
-/// `decoded`, with a copy to the tap when there is one (no copy without).
-fn tapped<M: Clone>(
-    tap: Option<&Tap>,
-    decoded: Result<M, pia_msgs::CdrError>,
-    wrap: fn(M) -> RunMessage,
-) -> Result<M, pia_msgs::CdrError> {
-    if let (Some(tap), Ok(m)) = (tap, &decoded) {
-        tap.see(wrap(m.clone()));
-    }
-    decoded
-}
-
 impl Default for ControlOptions {
     fn default() -> Self {
         Self {
@@ -188,20 +175,18 @@ fn in_map_frame(mut o: Odometry, t: Option<Pose2>) -> Odometry {
 }
 
 enum Event {
-    Scan(Vec<u8>),
-    Odom(Vec<u8>),
-    Wrist(Vec<u8>),
-    Buttons(Vec<u8>),
-    Prediction(Vec<u8>),
-    HumanPose(Vec<u8>),
+    /// A robot topic's payload, decoded by its kind ([`TopicKind::decode`]).
+    Topic(TopicKind, Vec<u8>),
     Clock(Vec<u8>),
     Hello(Vec<u8>),
     Ack(Vec<u8>),
     Status(Vec<u8>),
     Map(Vec<u8>),
     GoalPose(Vec<u8>),
-    Tf(Vec<u8>),
-    Predictor { name: String, alive: bool },
+    Predictor {
+        name: String,
+        alive: bool,
+    },
 }
 
 /// The controller process's state around its node.
@@ -233,6 +218,38 @@ impl Process<'_> {
         self.serving.iter().filter(|n| self.tokens.get(*n).is_some_and(|&c| c > 0)).cloned().collect()
     }
 
+    /// Gives the node a robot topic's message (a refusal is counted).
+    fn take(&mut self, m: RunMessage) {
+        let c = &mut (&mut self.counters, &mut self.refusing);
+        match m {
+            RunMessage::Scan(m) => feed(c, Ok(m), |m| self.node.on_scan(&m)),
+            RunMessage::Odom(m) => {
+                let t = self.map_odom;
+                feed(c, Ok(*m), |m| self.node.on_odom(&in_map_frame(m, t)));
+            }
+            RunMessage::WristFt(m) => feed(c, Ok(m), |m| self.node.on_wrench(&m)),
+            RunMessage::Buttons(m) => feed(c, Ok(m), |m| self.node.on_button(&m)),
+            RunMessage::HumanPose(m) => feed(c, Ok(m), |m| self.node.on_human_pose(&m)),
+            RunMessage::Prediction(m) => {
+                let newest = &mut self.newest_prediction_ns;
+                feed(c, Ok(m), |m| {
+                    let r = self.node.on_prediction(&m);
+                    if r.is_ok() {
+                        let s = u64::try_from(m.header.stamp.to_nanos()).unwrap_or(0);
+                        *newest = Some(newest.unwrap_or(0).max(s));
+                    }
+                    r
+                });
+            }
+            RunMessage::Tf(tf) | RunMessage::TfStatic(tf) => {
+                if let Some(t) = map_to_odom(&tf) {
+                    self.map_odom = Some(t);
+                }
+            }
+            _ => {}
+        }
+    }
+
     /// Handles one event; returns a tick time when the clock crossed a tick.
     fn handle(&mut self, ev: Event) -> Option<f64> {
         // Every input is judged on this process's clock: the system clock, or the lab's
@@ -243,42 +260,18 @@ impl Process<'_> {
             self.node.set_clock(now.to_secs_f64());
         }
         let c = &mut (&mut self.counters, &mut self.refusing);
-        let tap = self.opts.tap.as_ref();
         match ev {
-            Event::Scan(b) => feed(c, tapped(tap, LaserScan::decode(&b), RunMessage::Scan), |m| self.node.on_scan(&m)),
-            Event::Odom(b) => {
-                let t = self.map_odom;
-                let odom = tapped(tap, Odometry::decode(&b), |m| RunMessage::Odom(Box::new(m)));
-                feed(c, odom, |m| self.node.on_odom(&in_map_frame(m, t)));
-            }
+            Event::Topic(kind, b) => match kind.decode(&b) {
+                Ok(m) => {
+                    if let Some(tap) = &self.opts.tap {
+                        tap.see(m.clone());
+                    }
+                    self.take(m);
+                }
+                Err(e) => feed(c, Err::<(), _>(e), |()| Ok(())),
+            },
             Event::Map(b) => feed(c, OccupancyGrid::decode(&b), |m| self.node.on_map(&m)),
             Event::GoalPose(b) => feed(c, PoseStamped::decode(&b), |m| self.node.on_goal_pose(&m)),
-            Event::Tf(b) => match tapped(tap, TFMessage::decode(&b), RunMessage::Tf) {
-                Ok(tf) => {
-                    if let Some(t) = map_to_odom(&tf) {
-                        self.map_odom = Some(t);
-                    }
-                }
-                Err(_) => self.counters.bad_cdr += 1,
-            },
-            Event::Wrist(b) => feed(c, tapped(tap, WrenchStamped::decode(&b), RunMessage::WristFt), |m| self.node.on_wrench(&m)),
-            Event::Buttons(b) => {
-                feed(c, tapped(tap, ButtonCommand::decode(&b), RunMessage::Buttons), |m| self.node.on_button(&m));
-            }
-            Event::Prediction(b) => {
-                let newest = &mut self.newest_prediction_ns;
-                feed(c, tapped(tap, ForcePrediction::decode(&b), RunMessage::Prediction), |m| {
-                    let r = self.node.on_prediction(&m);
-                    if r.is_ok() {
-                        let s = u64::try_from(m.header.stamp.to_nanos()).unwrap_or(0);
-                        *newest = Some(newest.unwrap_or(0).max(s));
-                    }
-                    r
-                });
-            }
-            Event::HumanPose(b) => {
-                feed(c, tapped(tap, PoseStamped::decode(&b), RunMessage::HumanPose), |m| self.node.on_human_pose(&m));
-            }
             Event::Clock(b) => match Clock::decode(&b) {
                 Ok(clock) if self.opts.sim_time => {
                     let taken = match clock.clock.validate() {
@@ -413,19 +406,23 @@ pub fn run_controller(
     type Wrap = fn(Vec<u8>) -> Event;
     // The hello last: a lab that is answered knows every subscription before it reached it.
     let inputs: [(&str, Wrap); 10] = [
-        (&k.scan, Event::Scan),
-        (&k.odom, Event::Odom),
-        (&k.wrist_ft, Event::Wrist),
-        (&k.buttons, Event::Buttons),
-        (&k.prediction, Event::Prediction),
-        (&k.human_pose, Event::HumanPose),
+        (&k.scan, |b| Event::Topic(TopicKind::Scan, b)),
+        (&k.odom, |b| Event::Topic(TopicKind::Odom, b)),
+        (&k.wrist_ft, |b| Event::Topic(TopicKind::WristFt, b)),
+        (&k.buttons, |b| Event::Topic(TopicKind::Buttons, b)),
+        (&k.prediction, |b| Event::Topic(TopicKind::Prediction, b)),
+        (&k.human_pose, |b| Event::Topic(TopicKind::HumanPose, b)),
         (&keys.clock, Event::Clock),
         (&keys.sync_ack, Event::Ack),
         (&keys.prediction_status, Event::Status),
         (&keys.sync, Event::Hello),
     ];
     let ros_inputs: Vec<(&str, Wrap)> = if opts.ros_inputs {
-        vec![(&keys.goal_pose, Event::GoalPose), (&k.tf, Event::Tf), (&k.tf_static, Event::Tf)]
+        vec![
+            (&keys.goal_pose, Event::GoalPose),
+            (&k.tf, |b| Event::Topic(TopicKind::Tf, b)),
+            (&k.tf_static, |b| Event::Topic(TopicKind::TfStatic, b)),
+        ]
     } else {
         Vec::new()
     };
