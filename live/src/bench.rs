@@ -451,7 +451,10 @@ pub struct FleetReport {
     pub duplicates: u64,
     /// Ticks without a prediction before the robot's next tick.
     pub missed: u64,
-    /// Of those, ticks of the stopped service's robots within 3 s of its stop.
+    /// Of those, ticks that got no prediction at all (lost, not late).
+    #[serde(default)]
+    pub unanswered: u64,
+    /// Of the missed, ticks of the stopped service's robots within 3 s of its stop.
     pub missed_in_handover: u64,
     /// Latency p50 / p99 of the predictions that came [ms].
     pub latency_p50_ms: f64,
@@ -554,7 +557,7 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
     // The stopped service's robots: those it predicted before its stop.
     let first_robots: std::collections::BTreeSet<usize> =
         seen.iter().filter(|(_, _, who, at)| *who == 0 && stopped_at.is_none_or(|s| *at < s)).map(|(r, ..)| *r).collect();
-    let (mut lat, mut missed, mut missed_handover, mut duplicates) = (Vec::new(), 0u64, 0u64, 0u64);
+    let (mut lat, mut missed, mut missed_handover, mut duplicates, mut unanswered) = (Vec::new(), 0u64, 0u64, 0u64, 0u64);
     for (key, sent) in &published {
         match by_tick.get(key) {
             Some(v) => {
@@ -567,6 +570,7 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
             }
             None => {
                 missed += 1;
+                unanswered += 1;
                 if let Some(s) = stopped_at
                     && first_robots.contains(&key.0)
                     && sent.saturating_duration_since(s) < Duration::from_secs(3)
@@ -596,6 +600,7 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
         predictions,
         duplicates,
         missed,
+        unanswered,
         missed_in_handover: missed_handover,
         latency_p50_ms: percentile(&lat, 0.5),
         latency_p99_ms: percentile(&lat, 0.99),

@@ -19,11 +19,14 @@ fn three_services_share_the_robots_and_hand_over_without_duplicates() {
     assert_eq!(r.duplicates, 0, "never two predictions for one tick: {r:?}");
     // Every service served some of the robots (rendezvous: about a third each).
     assert!(r.predictions.iter().all(|p| *p > 0), "{r:?}");
-    let total: u64 = r.predictions.iter().sum();
-    assert!(total + r.missed >= r.ticks, "{r:?}");
+    // The hand-over loses nothing: every measured tick got its one prediction, from
+    // whichever service held the robot then.
+    assert_eq!(r.unanswered, 0, "ticks never predicted: {r:?}");
     // The stopped service's robots went on being predicted by the others within 1 s.
     let handover = r.handover_s.expect("a service was stopped");
     assert!(handover < 1.0, "hand-over took {handover} s: {r:?}");
+    // Late (over 100 ms, counted as missed) is the scheduler's, not the design's: 30 robots
+    // and three services on a 2-core machine shared with the other tests; 5 % bounds it.
     assert!(r.missed <= r.ticks / 20, "{} of {} ticks missed: {r:?}", r.missed, r.ticks);
 }
 
@@ -33,6 +36,6 @@ fn one_service_alone_serves_every_robot() {
     let opts = FleetOptions { robots: 10, seconds: 3.0, port: 0, stop_first_after_s: 99.0 };
     let r = fleet(services(1), &load, &opts).unwrap();
     assert_eq!((r.duplicates, r.handover_s), (0, None));
-    assert_eq!(r.missed, 0, "{r:?}");
+    assert_eq!((r.missed, r.unanswered), (0, 0), "{r:?}");
     assert!(r.predictions[0] >= r.ticks, "{r:?}");
 }
