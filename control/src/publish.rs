@@ -3,7 +3,7 @@
 //! goal in force (`/pia/goal`). The simulator records exactly these, the live
 //! controller puts them on the wire.
 
-use pia_forcemodel::{Diagnostics, Vec2};
+use pia_forcemodel::{Diagnostics, Effect, Vec2};
 use pia_msgs::{
     ControllerState, DIAGNOSTICS_SCHEMA_VERSION, Fallback, Header, PoseStamped, Quaternion, TickDiagnostics, Time,
     Vector3 as RosVector3, Velocity, Wrench, WrenchStamped,
@@ -45,6 +45,22 @@ pub fn tick_diagnostics(
         approach_limit: d.approach_limit_mps,
         approach_point: d.approach_point.map(xy),
         partner_behind: d.partner_behind,
+        virtual_obstacles: d
+            .intentions
+            .iter()
+            .filter_map(|a| match &a.effect {
+                Effect::VirtualObstacle { disk } => Some([disk.center.x, disk.center.y, disk.radius]),
+                _ => None,
+            })
+            .collect(),
+        subgoals: d
+            .intentions
+            .iter()
+            .flat_map(|a| match &a.effect {
+                Effect::Route { vias, .. } => vias.iter().map(|v| xy(*v)).collect(),
+                _ => Vec::new(),
+            })
+            .collect(),
     });
     TickDiagnostics {
         schema: DIAGNOSTICS_SCHEMA_VERSION,

@@ -199,6 +199,12 @@ pub struct ControllerState {
     /// True while the partner walks behind the robot's axle.
     #[serde(default)]
     pub partner_behind: bool,
+    /// The virtual obstacles the buttons put in force, `[x, y, radius]` [m].
+    #[serde(default)]
+    pub virtual_obstacles: Vec<[f64; 3]>,
+    /// The via points of a route the buttons chose, not yet passed [m].
+    #[serde(default)]
+    pub subgoals: Vec<[f64; 2]>,
 }
 
 impl TickDiagnostics {

@@ -199,6 +199,23 @@ pub fn scene(input: &SceneInput<'_>) -> SceneUpdate {
                 sphere(&mut w, p, 0.1, (1.0, 0.1, 0.1));
             }
             entities.push(w);
+            // What the buttons put in force: virtual obstacles and a chosen route's vias.
+            let mut buttons = entity("button_effects", t);
+            for &[x, y, r] in &s.virtual_obstacles {
+                let mut d = disc("", t, Planar { x, y, yaw: 0.0 }, r, 0.5, (1.0, 0.2, 0.2));
+                buttons.cylinders.append(&mut d.cylinders);
+            }
+            for g in &s.subgoals {
+                sphere(&mut buttons, *g, 0.15, (0.3, 0.5, 1.0));
+            }
+            if !s.subgoals.is_empty() {
+                let pts = std::iter::once([r.x, r.y])
+                    .chain(s.subgoals.iter().copied())
+                    .map(|p| Point3 { x: p[0], y: p[1], z: 0.05 })
+                    .collect();
+                buttons.lines.push(line(line_primitive::Type::LineStrip, pts, 0.02, (0.3, 0.5, 1.0, 0.7)));
+            }
+            entities.push(buttons);
             let mut label = entity("state", t);
             let intentions: Vec<&str> = s.intentions.iter().map(|b| b.as_str()).collect();
             let fallback = input.tick.and_then(|d| d.fallback.as_ref()).map(|_| " · fallback").unwrap_or("");

@@ -60,6 +60,12 @@ pub const STATE_SCHEMA: &str = r##"{
     },
     "approach_limit": { "$ref": "#/$defs/number_or_null" },
     "approach_point": { "$ref": "#/$defs/xy_or_null" },
-    "partner_behind": { "type": "boolean" }
+    "partner_behind": { "type": "boolean" },
+    "virtual_obstacles": {
+      "type": "array",
+      "description": "virtual obstacles from the buttons: [x, y, radius] [m]",
+      "items": { "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3 }
+    },
+    "subgoals": { "type": "array", "description": "via points of a chosen route not yet passed [m]", "items": { "$ref": "#/$defs/xy" } }
   }
 }"##;

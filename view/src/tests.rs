@@ -28,6 +28,8 @@ fn tick(t: f64) -> TickDiagnostics {
             approach_limit: Some(0.3),
             approach_point: Some([1.0, 0.0]),
             partner_behind: false,
+            virtual_obstacles: vec![[3.0, 1.0, 0.4]],
+            subgoals: vec![[4.0, 2.0], [6.0, 2.0]],
         }),
     }
 }
@@ -96,9 +98,19 @@ fn the_scene_shows_what_the_tick_knew_and_nothing_it_did_not() {
         decisions: &decisions,
     };
     let ids: Vec<String> = scene(&full).entities.into_iter().map(|e| e.id).collect();
-    for id in ["robot", "human_force", "env_force", "task_force", "waypoint", "state", "human", "goal_and_decisions"] {
+    for id in
+        ["robot", "human_force", "env_force", "task_force", "waypoint", "state", "button_effects", "human", "goal_and_decisions"]
+    {
         assert!(ids.contains(&id.to_string()), "{id}: {ids:?}");
     }
+    // The buttons' effects where they are: the virtual obstacle's disk, the route's vias.
+    let effects = scene(&full).entities.into_iter().find(|e| e.id == "button_effects").unwrap();
+    let c = &effects.cylinders[0];
+    let at = c.pose.as_ref().unwrap().position.as_ref().unwrap();
+    assert_eq!((at.x, at.y, c.size.as_ref().unwrap().x), (3.0, 1.0, 0.8));
+    let vias: Vec<(f64, f64)> =
+        effects.spheres.iter().map(|s| s.pose.as_ref().unwrap().position.as_ref().unwrap()).map(|p| (p.x, p.y)).collect();
+    assert_eq!(vias, [(4.0, 2.0), (6.0, 2.0)]);
     assert!(!ids.contains(&"prediction".to_string()));
     // A fallback tick (no state) and no known robot pose: no forces drawn, no guesses.
     let mut bare = tick(2.1);

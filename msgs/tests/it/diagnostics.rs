@@ -25,6 +25,8 @@ fn state() -> ControllerState {
         approach_limit: Some(0.2),
         approach_point: Some([1.5, 0.0]),
         partner_behind: true,
+        virtual_obstacles: vec![[1.0, 2.0, 0.3]],
+        subgoals: vec![[3.0, 1.0]],
     }
 }
 
