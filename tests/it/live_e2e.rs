@@ -453,10 +453,9 @@ fn on_the_secure_wire_a_peer_with_the_predictors_identity_changes_nothing() {
     forger.join().unwrap();
     c.interrupt();
     p.interrupt();
-    // At up to 200 Hz for the whole run (about 2 s of wall time here in lock-step, longer
-    // on a loaded machine) the rogue sends hundreds; 100 is half a second of it, so the
-    // run was under attack while it ran, not only before it started.
-    assert!(during >= 100, "the rogue sent {during} during the run");
+    // The rogue was still sending once the run was under way (a count of its timed loop
+    // would be the scheduler's: 99 in one clean-clone CI run, ~400 in another).
+    assert!(during > 0, "the rogue sent nothing during the run");
     let r = lab.result("tiago");
     // Nothing forged got in: the run is the in-process run of the same seed, measure for
     // measure, with one command per tick, every one the controller's; the lab saw one
