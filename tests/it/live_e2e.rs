@@ -425,6 +425,24 @@ fn on_the_secure_wire_a_peer_with_the_predictors_identity_changes_nothing() {
     let (stop, sent) = (Arc::new(std::sync::atomic::AtomicBool::new(false)), Arc::new(AtomicU64::new(0)));
     let (stop2, sent2) = (stop.clone(), sent.clone());
     let k = lab.keys_of("tiago").keys;
+    // And at every tick: a forged command the moment the lab's scan arrives (when the
+    // controller computes its own), counted exactly.
+    let per_tick = Arc::new(AtomicU64::new(0));
+    let _answer = {
+        let (per_tick, sender, cmd) = (per_tick.clone(), rogue.clone(), k.cmd_vel.clone());
+        let mut fast = pia_msgs::Twist::default();
+        (fast.linear.x, fast.angular.z) = (1.0, 1.0);
+        let fast = fast.encode().unwrap();
+        rogue
+            .declare_subscriber(k.scan.clone())
+            .callback(move |_| {
+                if sender.put(&cmd, fast.clone()).wait().is_ok() {
+                    per_tick.fetch_add(1, Ordering::SeqCst);
+                }
+            })
+            .wait()
+            .unwrap()
+    };
     let forger = std::thread::spawn(move || {
         let _token = rogue.liveliness().declare_token("pia/controller/tiago/rogue").wait().unwrap();
         let mut fast = pia_msgs::Twist::default();
@@ -457,6 +475,8 @@ fn on_the_secure_wire_a_peer_with_the_predictors_identity_changes_nothing() {
     // would be the scheduler's: 99 in one clean-clone CI run, ~400 in another).
     assert!(during > 0, "the rogue sent nothing during the run");
     let r = lab.result("tiago");
+    let ticks = r["live"]["ticks"].as_u64().unwrap();
+    assert!(per_tick.load(Ordering::SeqCst) >= ticks, "forged {} answers to {ticks} ticks", per_tick.load(Ordering::SeqCst));
     // Nothing forged got in: the run is the in-process run of the same seed, measure for
     // measure, with one command per tick, every one the controller's; the lab saw one
     // controller, decoded every diagnostic it recorded, waited out nothing, and holds
