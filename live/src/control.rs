@@ -584,6 +584,11 @@ pub fn run_controller(
             tracing::info!(id = r.id, question = %r.question, "asking");
             put(&pub_request, r.encode());
         }
+        // A watcher (the tap) sees exactly what was published, in the same order.
+        let tap = opts.tap.as_ref();
+        if let Some(tap) = tap {
+            tap.see(RunMessage::CmdVel(out.twist));
+        }
         if let Some(d) = &out.diagnostics {
             let env = pia_control::env_force_msg(d, now);
             put(&pub_env, env.encode());
@@ -593,16 +598,15 @@ pub fn run_controller(
             g.header.stamp = stamp;
             put(&pub_goal, g.encode());
             p.last_env_ns = u64::try_from(env.header.stamp.to_nanos()).ok();
+            if let Some(tap) = tap {
+                tap.see(RunMessage::EnvForce(env));
+                tap.see(RunMessage::Goal(g));
+            }
         }
         let text = pia_control::tick_diagnostics(now, out.diagnostics.as_ref(), out.fallback.as_ref(), out.hint).to_json();
         let diag = StringMsg { data: text };
         put(&pub_diag, diag.encode());
-        if let Some(tap) = &opts.tap {
-            tap.see(RunMessage::CmdVel(out.twist));
-            if let Some(d) = &out.diagnostics {
-                tap.see(RunMessage::EnvForce(pia_control::env_force_msg(d, now)));
-                tap.see(RunMessage::Goal(pia_control::goal_pose(p.node.goal().unwrap_or(goal), now)));
-            }
+        if let Some(tap) = tap {
             tap.see(RunMessage::Diagnostics(diag));
         }
         p.counters.publish_errors += failed;
