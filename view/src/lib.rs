@@ -33,7 +33,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use foxglove::messages::SceneUpdate;
 use foxglove::websocket::{ServerListener, TlsIdentity};
 use foxglove::{Channel, Context, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle};
-use pia_msgs::{ForcePrediction, OccupancyGrid, RosMessage, RunMessage, TFMessage, TickDiagnostics, TopicKind, Topics};
+use pia_msgs::{ForcePrediction, OccupancyGrid, RosMessage, RunMessage, TickDiagnostics, TopicKind, Topics};
 use serde::Serialize;
 
 #[cfg(feature = "cli")]
@@ -467,13 +467,12 @@ struct Seen {
     human: Option<Planar>,
     prediction: Option<ForcePrediction>,
     goal: Option<[f64; 2]>,
-    tf_static: Option<TFMessage>,
+    /// `/tf_static` as received, encoded once (published again each tick).
+    tf_static: Option<Vec<u8>>,
 }
 
 fn planar(p: &pia_msgs::Pose) -> Option<Planar> {
-    let q = &p.orientation;
-    let yaw = (2.0 * (q.w * q.z + q.x * q.y)).atan2(1.0 - 2.0 * (q.y * q.y + q.z * q.z));
-    let out = Planar { x: p.position.x, y: p.position.y, yaw };
+    let out = Planar { x: p.position.x, y: p.position.y, yaw: p.orientation.yaw() };
     (out.x.is_finite() && out.y.is_finite() && out.yaw.is_finite()).then_some(out)
 }
 
@@ -525,7 +524,7 @@ fn publish_one(
         RunMessage::HumanPose(p) => seen.human = planar(&p.pose),
         RunMessage::Prediction(p) => seen.prediction = Some(p.clone()),
         RunMessage::Goal(g) => seen.goal = Some([g.pose.position.x, g.pose.position.y]),
-        RunMessage::TfStatic(t) => seen.tf_static = Some(t.clone()),
+        RunMessage::TfStatic(t) => seen.tf_static = t.encode().ok(),
         _ => {}
     }
     if let Some(kind) = msg.kind()
@@ -545,7 +544,8 @@ fn publish_one(
     };
     // The tick's typed state, the scene, and what a client that joins late needs
     // again: the map and the static transforms.
-    publish(&ch.state, tick.to_json().as_bytes());
+    // The text as received (it parsed as a tick's diagnostics): no second serialisation.
+    publish(&ch.state, text.data.as_bytes());
     let input = SceneInput {
         tick: Some(&tick),
         robot: seen.robot_mocap.or(seen.robot_odom),
@@ -560,10 +560,8 @@ fn publish_one(
     if let Some(b) = map_bytes {
         publish(&ch.map, b);
     }
-    if let (Some(t), Some(c)) = (&seen.tf_static, ch.topics.get(&TopicKind::TfStatic))
-        && let Ok(b) = t.encode()
-    {
-        publish(c, &b);
+    if let (Some(b), Some(c)) = (&seen.tf_static, ch.topics.get(&TopicKind::TfStatic)) {
+        publish(c, b);
     }
 }
 

@@ -61,7 +61,8 @@ fn color(r: f64, g: f64, b: f64, a: f64) -> Option<Color> {
 }
 
 fn yaw_quat(yaw: f64) -> Option<Quaternion> {
-    Some(Quaternion { x: 0.0, y: 0.0, z: (yaw / 2.0).sin(), w: (yaw / 2.0).cos() })
+    let q = pia_msgs::Quaternion::from_yaw(yaw);
+    Some(Quaternion { x: q.x, y: q.y, z: q.z, w: q.w })
 }
 
 fn at(x: f64, y: f64, z: f64, yaw: f64) -> Option<Pose> {
