@@ -91,13 +91,17 @@ fn a_foxglove_client_sees_every_channel_of_a_lock_step_run_at_the_control_rate()
     let mut staller = client(&script, &url, &stalled, "stall");
     let mut garbage = TcpStream::connect(&addr).unwrap();
     let _ = garbage.write_all(b"GET / HTTP/1.1\r\nUpgrade: websocket\r\n\r\n\x00\xff\xfe garbage \x81\x05hello");
-    let mut p = lab.serve(&[]);
     // The controller's own view (on a robot: what it took in and put out).
     let ctl_addr = format!("127.0.0.1:{}", pia_live::free_loopback_port().unwrap());
     let mut c = lab.control_with("tiago", "predictor", &["--view", &ctl_addr]);
     wait_until("the controller's view to listen", || TcpStream::connect(&ctl_addr).is_ok());
     let ctl_out = lab.dir.join("view_controller.json");
     let ctl_viewer = client(&script, &format!("ws://{ctl_addr}"), &ctl_out, "read");
+    // The run starts once the lab sees the predictor: start it only when both viewers
+    // have subscribed, so they see every tick.
+    let ready = |p: &Path| p.with_file_name(format!("{}.ready", p.file_name().unwrap().to_str().unwrap())).exists();
+    wait_until("both viewers to subscribe", || ready(&out) && ready(&ctl_out));
+    let mut p = lab.serve(&[]);
     assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
     c.interrupt();
     p.interrupt();

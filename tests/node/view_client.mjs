@@ -93,7 +93,10 @@ function summarise(topic, ch, msg, recvNs, logNs) {
 if (mode === "garbage") ws.on("open", () => ws.send("{this is not the protocol"));
 client.on("serverInfo", (info) => { serverInfo = { name: info.name, capabilities: info.capabilities }; });
 client.on("error", (e) => errors.push(String(e?.message ?? e)));
+let ready = false;
 client.on("advertise", (list) => {
+  // `<out>.ready`: subscribed (a test starts the run only then).
+  if (!ready) { ready = true; writeFileSync(`${out}.ready`, ""); }
   for (const ch of list) {
     let decode;
     try { decode = decoderFor(ch); } catch (e) { errors.push(`${ch.topic}: ${e}`); decode = () => undefined; }
