@@ -156,28 +156,30 @@ pub enum TopicKind {
 }
 
 impl TopicKind {
+    /// Every kind, in [`Topics`]' order.
+    pub const ALL: [TopicKind; 15] = [
+        TopicKind::Scan,
+        TopicKind::WristFt,
+        TopicKind::Odom,
+        TopicKind::CmdVel,
+        TopicKind::Tf,
+        TopicKind::TfStatic,
+        TopicKind::EnvForce,
+        TopicKind::Goal,
+        TopicKind::Buttons,
+        TopicKind::Prediction,
+        TopicKind::Request,
+        TopicKind::HumanPose,
+        TopicKind::RobotPose,
+        TopicKind::RunInfo,
+        TopicKind::Diagnostics,
+    ];
+
     /// Topic name → kind for `topics` (the first kind wins if two share a name).
     pub fn map(topics: &Topics) -> BTreeMap<String, TopicKind> {
-        let pairs = [
-            (&topics.scan, TopicKind::Scan),
-            (&topics.wrist_ft, TopicKind::WristFt),
-            (&topics.odom, TopicKind::Odom),
-            (&topics.cmd_vel, TopicKind::CmdVel),
-            (&topics.tf, TopicKind::Tf),
-            (&topics.tf_static, TopicKind::TfStatic),
-            (&topics.env_force, TopicKind::EnvForce),
-            (&topics.goal, TopicKind::Goal),
-            (&topics.buttons, TopicKind::Buttons),
-            (&topics.prediction, TopicKind::Prediction),
-            (&topics.request, TopicKind::Request),
-            (&topics.human_pose, TopicKind::HumanPose),
-            (&topics.robot_pose, TopicKind::RobotPose),
-            (&topics.run_info, TopicKind::RunInfo),
-            (&topics.diagnostics, TopicKind::Diagnostics),
-        ];
         let mut map = BTreeMap::new();
-        for (topic, kind) in pairs {
-            map.entry(topic.clone()).or_insert(kind);
+        for kind in TopicKind::ALL {
+            map.entry(kind.topic(topics).to_owned()).or_insert(kind);
         }
         map
     }
@@ -272,6 +274,16 @@ impl TopicKind {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn all_lists_every_kind_once_and_each_names_its_own_topic() {
+        let t = Topics::default();
+        let map = TopicKind::map(&t);
+        assert_eq!(map.len(), TopicKind::ALL.len());
+        for k in TopicKind::ALL {
+            assert_eq!(map[k.topic(&t)], k);
+        }
+    }
 
     #[test]
     fn every_topic_has_a_kind_and_the_kind_decodes_its_type() {

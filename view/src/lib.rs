@@ -49,25 +49,6 @@ pub const SCENE_TOPIC: &str = "/pia/scene";
 /// The typed state's topic.
 pub const STATE_TOPIC: &str = "/pia/state";
 
-/// Every topic kind the view advertises.
-const KINDS: [TopicKind; 15] = [
-    TopicKind::Scan,
-    TopicKind::WristFt,
-    TopicKind::Odom,
-    TopicKind::CmdVel,
-    TopicKind::Tf,
-    TopicKind::TfStatic,
-    TopicKind::EnvForce,
-    TopicKind::Goal,
-    TopicKind::Buttons,
-    TopicKind::Prediction,
-    TopicKind::Request,
-    TopicKind::HumanPose,
-    TopicKind::RobotPose,
-    TopicKind::RunInfo,
-    TopicKind::Diagnostics,
-];
-
 /// Why the view could not start.
 #[derive(Debug, thiserror::Error)]
 pub enum ViewError {
@@ -443,7 +424,7 @@ impl Channels {
         };
         let ros2 = |s: &pia_msgs::MessageSchema| Schema::new(s.type_name, "ros2msg", s.schema_text().into_bytes());
         let mut by_kind = BTreeMap::new();
-        for k in KINDS {
+        for k in TopicKind::ALL {
             let topic = k.topic(topics);
             // Two kinds on one topic (a user's topic file): the first keeps it.
             if by_kind.values().any(|c: &Arc<RawChannel>| c.topic() == topic) {

@@ -175,7 +175,7 @@ fn every_message_is_published_or_counted_as_dropped_and_bad_diagnostics_are_coun
 fn the_layout_names_only_topics_and_fields_the_view_publishes() {
     let layout: serde_json::Value = serde_json::from_str(include_str!("../../docs/foxglove/pia.json")).unwrap();
     let topics = Topics::default();
-    let mut known: Vec<String> = KINDS.iter().map(|k| k.topic(&topics).to_string()).collect();
+    let mut known: Vec<String> = TopicKind::ALL.iter().map(|k| k.topic(&topics).to_string()).collect();
     known.extend([MAP_TOPIC, SCENE_TOPIC, STATE_TOPIC].map(String::from));
     let schema: serde_json::Value = serde_json::from_str(state::STATE_SCHEMA).unwrap();
     let mut paths = 0;

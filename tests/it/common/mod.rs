@@ -276,19 +276,19 @@ impl Lab {
     /// `pia control` with more flags.
     pub fn control_with(&self, robot: &str, condition: &str, extra: &[&str]) -> Proc {
         let report = self.dir.join(format!("control_{robot}.json"));
+        self.control_spawn(&format!("control_{robot}"), robot, condition, &report, extra)
+    }
+
+    pub fn control_named(&self, name: &str, robot: &str, condition: &str, report: &Path) -> Proc {
+        self.control_spawn(name, robot, condition, report, &[])
+    }
+
+    fn control_spawn(&self, name: &str, robot: &str, condition: &str, report: &Path, extra: &[&str]) -> Proc {
         let wire = self.wire("control");
         let mut args = vec!["control", "--robot", robot, "--scenario", "6", "--condition", condition, "--sim-time", "--report"];
         args.push(report.to_str().unwrap());
         args.extend(wire.iter().map(String::as_str));
         args.extend(extra);
-        Proc::spawn(&format!("control_{robot}"), &self.dir, &args)
-    }
-
-    pub fn control_named(&self, name: &str, robot: &str, condition: &str, report: &Path) -> Proc {
-        let wire = self.wire("control");
-        let mut args = vec!["control", "--robot", robot, "--scenario", "6", "--condition", condition, "--sim-time", "--report"];
-        args.push(report.to_str().unwrap());
-        args.extend(wire.iter().map(String::as_str));
         Proc::spawn(name, &self.dir, &args)
     }
 
