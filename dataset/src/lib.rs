@@ -18,6 +18,10 @@
 //!   message of its complete chunks and then one [`ReadError::Truncated`];
 //!   nothing panics on any input.
 //!
+//! - [`records`] reads any MCAP file record by record, streamed in file order or
+//!   through its summary's indexes, as the MCAP conformance suite checks readers
+//!   (`dataset/tests/fixtures/mcap-conformance/`: 416 of 416 files, both ways).
+//!
 //! Foxglove opens the files as they are (`cdr` + `ros2msg`).
 //!
 //! The learning half: training windows in the layout of the authors' public
@@ -80,6 +84,7 @@ mod qos;
 mod read;
 mod recompute;
 mod record;
+pub mod records;
 mod resync;
 mod sheet;
 mod split;

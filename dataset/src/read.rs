@@ -166,20 +166,6 @@ pub struct TopicInfo {
     pub last_ns: u64,
 }
 
-#[derive(Debug, Clone, PartialEq, Eq)]
-struct SchemaInfo {
-    name: String,
-    encoding: String,
-    data: Vec<u8>,
-}
-
-#[derive(Debug, Clone)]
-struct RawMessage {
-    channel_id: u16,
-    log_time: u64,
-    data: Vec<u8>,
-}
-
 /// Decompresses every zstd or lz4 chunk of an MCAP file on all cores, keyed by the
 /// chunk record's offset. Chunks are independent, so this is the one step of
 /// reading that parallelises; everything else stays in file order. A chunk that
@@ -241,9 +227,9 @@ pub(crate) fn normalise_type_name(name: &str) -> std::borrow::Cow<'_, str> {
 /// until the whole chunk has been read.
 #[derive(Debug, Default)]
 struct Batch {
-    schemas: BTreeMap<u16, SchemaInfo>,
+    schemas: BTreeMap<u16, wire::Schema>,
     channels: BTreeMap<u16, wire::Channel>,
-    messages: Vec<RawMessage>,
+    messages: Vec<wire::Message>,
 }
 
 /// Why loading stopped early.
@@ -264,11 +250,13 @@ pub struct RunReader {
     profile: String,
     library: String,
     storage: String,
-    schemas: BTreeMap<u16, SchemaInfo>,
-    channels: BTreeMap<u16, wire::Channel>,
+    pub(crate) schemas: BTreeMap<u16, wire::Schema>,
+    pub(crate) channels: BTreeMap<u16, wire::Channel>,
     /// Sorted by log time, file order among equal times.
-    messages: Vec<RawMessage>,
+    pub(crate) messages: Vec<wire::Message>,
     metadata_records: BTreeMap<String, BTreeMap<String, String>>,
+    /// Attachment records, in file order.
+    pub(crate) attachments: Vec<wire::Attachment>,
     run: Option<RunMetadata>,
     complete_chunks: u64,
     damage: Option<String>,
@@ -325,7 +313,7 @@ impl RunReader {
             let schema_id = *schema_ids.entry(t.type_name.clone()).or_insert(next);
             run.schemas.entry(schema_id).or_insert_with(|| {
                 let (encoding, data) = t.definition.clone().unwrap_or_default();
-                SchemaInfo { name: t.type_name.clone(), encoding, data }
+                wire::Schema { id: schema_id, name: t.type_name.clone(), encoding, data }
             });
             run.channels.insert(
                 t.id,
@@ -335,7 +323,7 @@ impl RunReader {
         run.messages = messages
             .into_iter()
             .filter(|m| run.channels.contains_key(&m.0))
-            .map(|(channel_id, log_time, data)| RawMessage { channel_id, log_time, data })
+            .map(|(channel_id, log_time, data)| wire::Message { channel_id, sequence: 0, log_time, publish_time: log_time, data })
             .collect();
         run.messages.sort_by_key(|m| m.log_time);
         run.damage = damage;
@@ -361,7 +349,7 @@ impl RunReader {
                     Some(info) => {
                         let next = u16::try_from(schema_ids.len() + 1).unwrap_or(u16::MAX);
                         let sid = *schema_ids.entry(info.name.clone()).or_insert(next);
-                        run.schemas.entry(sid).or_insert_with(|| info.clone());
+                        run.schemas.entry(sid).or_insert_with(|| wire::Schema { id: sid, ..info.clone() });
                         sid
                     }
                 };
@@ -377,11 +365,12 @@ impl RunReader {
             }
             run.skipped.extend(part.skipped);
             run.trailing_bytes += part.trailing_bytes;
+            run.attachments.extend(part.attachments);
             for (k, v) in part.metadata_records {
                 run.metadata_records.entry(k).or_insert(v);
             }
             run.messages.extend(
-                part.messages.into_iter().filter_map(|m| remap.get(&m.channel_id).map(|&c| RawMessage { channel_id: c, ..m })),
+                part.messages.into_iter().filter_map(|m| remap.get(&m.channel_id).map(|&c| wire::Message { channel_id: c, ..m })),
             );
         }
         run.messages.sort_by_key(|m| m.log_time);
@@ -432,6 +421,7 @@ impl RunReader {
             channels: BTreeMap::new(),
             messages: Vec::new(),
             metadata_records: BTreeMap::new(),
+            attachments: Vec::new(),
             run: None,
             complete_chunks: 0,
             damage: None,
@@ -629,7 +619,7 @@ impl RunReader {
         self.schemas.get(&schema_id).map(|s| s.name.as_str()).unwrap_or_default()
     }
 
-    fn decode(&self, kinds: &BTreeMap<String, TopicKind>, m: &RawMessage) -> Result<Stamped, ReadError> {
+    fn decode(&self, kinds: &BTreeMap<String, TopicKind>, m: &wire::Message) -> Result<Stamped, ReadError> {
         let Some(channel) = self.channels.get(&m.channel_id) else {
             // Loading keeps only messages whose channel it has read.
             return Err(ReadError::Mcap(format!("message on unknown channel {}", m.channel_id)));
@@ -725,6 +715,7 @@ impl RunReader {
                         self.metadata_records.insert(m.name, m.metadata);
                     })
                     .map_err(Stop::Damaged),
+                op::ATTACHMENT => wire::attachment(record.body).map(|a| self.attachments.push(a)).map_err(Stop::Damaged),
                 op::DATA_END => {
                     let saved = wire::data_end_crc(record.body).map_err(damaged)?;
                     let computed = crc32fast::hash(bytes.get(..record.offset).unwrap_or_default());
@@ -735,7 +726,7 @@ impl RunReader {
                     in_data_section = false;
                     Ok(())
                 }
-                // Message indexes, attachments, private records.
+                // Message indexes, private records.
                 _ => Ok(()),
             };
             pos = match read {
@@ -814,12 +805,11 @@ impl RunReader {
                 if s.id == 0 {
                     return Err("a schema with id 0".into());
                 }
-                let info = SchemaInfo { name: s.name, encoding: s.encoding, data: s.data };
                 match self.schemas.get(&s.id).or_else(|| batch.schemas.get(&s.id)) {
-                    Some(known) if *known != info => return Err(format!("schema {} redefined differently", s.id)),
+                    Some(known) if *known != s => return Err(format!("schema {} redefined differently", s.id)),
                     Some(_) => {}
                     None => {
-                        batch.schemas.insert(s.id, info);
+                        batch.schemas.insert(s.id, s);
                     }
                 }
             }
@@ -841,7 +831,7 @@ impl RunReader {
                 if !self.channels.contains_key(&m.channel_id) && !batch.channels.contains_key(&m.channel_id) {
                     return Err(format!("a message on unknown channel {}", m.channel_id));
                 }
-                batch.messages.push(RawMessage { channel_id: m.channel_id, log_time: m.log_time, data: m.data.to_vec() });
+                batch.messages.push(m);
             }
             _ => {}
         }

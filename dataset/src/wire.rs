@@ -148,10 +148,12 @@ impl<'a> Fields<'a> {
 }
 
 /// Header: profile and library.
-#[derive(Debug)]
-pub(crate) struct Header {
-    pub(crate) profile: String,
-    pub(crate) library: String,
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Header {
+    /// The profile (`ros2` for ROS 2 recordings).
+    pub profile: String,
+    /// The writing library.
+    pub library: String,
 }
 
 pub(crate) fn header(body: &[u8]) -> Result<Header, String> {
@@ -160,12 +162,16 @@ pub(crate) fn header(body: &[u8]) -> Result<Header, String> {
 }
 
 /// Schema record.
-#[derive(Debug)]
-pub(crate) struct Schema {
-    pub(crate) id: u16,
-    pub(crate) name: String,
-    pub(crate) encoding: String,
-    pub(crate) data: Vec<u8>,
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Schema {
+    /// Its id (1-based; 0 means none).
+    pub id: u16,
+    /// Its name.
+    pub name: String,
+    /// Its encoding (`ros2msg`, ...).
+    pub encoding: String,
+    /// Its bytes.
+    pub data: Vec<u8>,
 }
 
 pub(crate) fn schema(body: &[u8]) -> Result<Schema, String> {
@@ -175,12 +181,17 @@ pub(crate) fn schema(body: &[u8]) -> Result<Schema, String> {
 
 /// Channel record.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub(crate) struct Channel {
-    pub(crate) id: u16,
-    pub(crate) schema_id: u16,
-    pub(crate) topic: String,
-    pub(crate) message_encoding: String,
-    pub(crate) metadata: BTreeMap<String, String>,
+pub struct Channel {
+    /// Its id (1-based; 0 means none).
+    pub id: u16,
+    /// The schema it uses (0: none).
+    pub schema_id: u16,
+    /// The topic.
+    pub topic: String,
+    /// The message encoding (`cdr`, ...).
+    pub message_encoding: String,
+    /// Its key/value pairs.
+    pub metadata: BTreeMap<String, String>,
 }
 
 pub(crate) fn channel(body: &[u8]) -> Result<Channel, String> {
@@ -195,26 +206,31 @@ pub(crate) fn channel(body: &[u8]) -> Result<Channel, String> {
 }
 
 /// Message record.
-#[derive(Debug)]
-pub(crate) struct Message<'a> {
-    pub(crate) channel_id: u16,
-    pub(crate) log_time: u64,
-    pub(crate) data: &'a [u8],
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Message {
+    /// The channel it is on.
+    pub channel_id: u16,
+    /// The publisher's sequence number.
+    pub sequence: u32,
+    /// When it was recorded, ns.
+    pub log_time: u64,
+    /// When it was published, ns.
+    pub publish_time: u64,
+    /// Its bytes.
+    pub data: Vec<u8>,
 }
 
-/// A message record; its sequence number and publish time are skipped.
-pub(crate) fn message(body: &[u8]) -> Result<Message<'_>, String> {
+/// A message record: every byte after its fixed fields is its data.
+pub(crate) fn message(body: &[u8]) -> Result<Message, String> {
     let mut f = Fields::new(body, "message");
-    let channel_id = f.u16()?;
-    let _sequence = f.u32()?;
-    let log_time = f.u64()?;
-    let _publish_time = f.u64()?;
-    Ok(Message { channel_id, log_time, data: f.rest() })
+    Ok(Message { channel_id: f.u16()?, sequence: f.u32()?, log_time: f.u64()?, publish_time: f.u64()?, data: f.rest().to_vec() })
 }
 
 /// Chunk record: its header fields and its (possibly compressed) records.
 #[derive(Debug)]
 pub(crate) struct Chunk<'a> {
+    pub(crate) message_start_time: u64,
+    pub(crate) message_end_time: u64,
     pub(crate) uncompressed_size: u64,
     pub(crate) uncompressed_crc: u32,
     pub(crate) compression: String,
@@ -223,21 +239,23 @@ pub(crate) struct Chunk<'a> {
 
 pub(crate) fn chunk(body: &[u8]) -> Result<Chunk<'_>, String> {
     let mut f = Fields::new(body, "chunk");
-    let _message_start_time = f.u64()?;
-    let _message_end_time = f.u64()?;
+    let message_start_time = f.u64()?;
+    let message_end_time = f.u64()?;
     let uncompressed_size = f.u64()?;
     let uncompressed_crc = f.u32()?;
     let compression = f.string()?;
     let compressed_size = f.u64()?;
     let size = usize::try_from(compressed_size).map_err(|_| format!("chunk record: size {compressed_size} too large"))?;
-    Ok(Chunk { uncompressed_size, uncompressed_crc, compression, records: f.bytes(size)? })
+    Ok(Chunk { message_start_time, message_end_time, uncompressed_size, uncompressed_crc, compression, records: f.bytes(size)? })
 }
 
 /// Metadata record.
-#[derive(Debug)]
-pub(crate) struct Metadata {
-    pub(crate) name: String,
-    pub(crate) metadata: BTreeMap<String, String>,
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Metadata {
+    /// Its name.
+    pub name: String,
+    /// Its key/value pairs.
+    pub metadata: BTreeMap<String, String>,
 }
 
 pub(crate) fn metadata(body: &[u8]) -> Result<Metadata, String> {
@@ -250,13 +268,231 @@ pub(crate) fn data_end_crc(body: &[u8]) -> Result<u32, String> {
     Fields::new(body, "data end").u32()
 }
 
-/// Checks a footer record parses (summary start, summary offset start, CRC).
-pub(crate) fn footer(body: &[u8]) -> Result<(), String> {
+/// Footer record.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Footer {
+    /// Where the summary section starts (0: none).
+    pub summary_start: u64,
+    /// Where the summary offsets start (0: none).
+    pub summary_offset_start: u64,
+    /// The summary's CRC (0: not computed).
+    pub summary_crc: u32,
+}
+
+pub(crate) fn footer(body: &[u8]) -> Result<Footer, String> {
     let mut f = Fields::new(body, "footer");
-    f.u64()?;
-    f.u64()?;
-    f.u32()?;
-    Ok(())
+    Ok(Footer { summary_start: f.u64()?, summary_offset_start: f.u64()?, summary_crc: f.u32()? })
+}
+
+/// Attachment record (its CRC checked when not 0).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Attachment {
+    /// When it was recorded, ns.
+    pub log_time: u64,
+    /// When it was created, ns.
+    pub create_time: u64,
+    /// Its name.
+    pub name: String,
+    /// Its media type.
+    pub media_type: String,
+    /// Its bytes.
+    pub data: Vec<u8>,
+}
+
+pub(crate) fn attachment(body: &[u8]) -> Result<Attachment, String> {
+    let mut f = Fields::new(body, "attachment");
+    let (log_time, create_time, name, media_type) = (f.u64()?, f.u64()?, f.string()?, f.string()?);
+    let len = f.u64()?;
+    let len = usize::try_from(len).map_err(|_| format!("attachment record: data length {len} too large"))?;
+    let data = f.bytes(len)?.to_vec();
+    let covered = f.pos;
+    let crc = f.u32()?;
+    let computed = crc32fast::hash(body.get(..covered).unwrap_or_default());
+    if crc != 0 && crc != computed {
+        return Err(format!("attachment {name:?}: CRC mismatch (saved {crc:08x}, computed {computed:08x})"));
+    }
+    Ok(Attachment { log_time, create_time, name, media_type, data })
+}
+
+/// Message index record: `(log time, offset in the uncompressed chunk)` per message of one channel.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MessageIndex {
+    /// The channel it is on.
+    pub channel_id: u16,
+    /// `(log time, offset in the uncompressed chunk)` per message.
+    pub records: Vec<(u64, u64)>,
+}
+
+pub(crate) fn message_index(body: &[u8]) -> Result<MessageIndex, String> {
+    let mut f = Fields::new(body, "message index");
+    let channel_id = f.u16()?;
+    let mut inner = Fields::new(f.prefixed()?, "message index");
+    let mut records = Vec::new();
+    while inner.pos < inner.buf.len() {
+        records.push((inner.u64()?, inner.u64()?));
+    }
+    Ok(MessageIndex { channel_id, records })
+}
+
+/// Chunk index record.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChunkIndex {
+    /// The earliest message log time, ns.
+    pub message_start_time: u64,
+    /// The latest message log time, ns.
+    pub message_end_time: u64,
+    /// Where the chunk record starts in the file.
+    pub chunk_start_offset: u64,
+    /// The chunk record's length, prefix included.
+    pub chunk_length: u64,
+    /// Where each channel's message index record starts in the file.
+    pub message_index_offsets: BTreeMap<u16, u64>,
+    /// The length of the message index records after the chunk.
+    pub message_index_length: u64,
+    /// The chunk's compression (empty: none).
+    pub compression: String,
+    /// The chunk's records compressed, bytes.
+    pub compressed_size: u64,
+    /// The chunk's records uncompressed, bytes.
+    pub uncompressed_size: u64,
+}
+
+pub(crate) fn chunk_index(body: &[u8]) -> Result<ChunkIndex, String> {
+    let mut f = Fields::new(body, "chunk index");
+    let (message_start_time, message_end_time, chunk_start_offset, chunk_length) = (f.u64()?, f.u64()?, f.u64()?, f.u64()?);
+    let mut inner = Fields::new(f.prefixed()?, "chunk index");
+    let mut message_index_offsets = BTreeMap::new();
+    while inner.pos < inner.buf.len() {
+        let id = inner.u16()?;
+        if message_index_offsets.insert(id, inner.u64()?).is_some() {
+            return Err(format!("chunk index record: channel {id} indexed twice"));
+        }
+    }
+    Ok(ChunkIndex {
+        message_start_time,
+        message_end_time,
+        chunk_start_offset,
+        chunk_length,
+        message_index_offsets,
+        message_index_length: f.u64()?,
+        compression: f.string()?,
+        compressed_size: f.u64()?,
+        uncompressed_size: f.u64()?,
+    })
+}
+
+/// Attachment index record.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AttachmentIndex {
+    /// Where the indexed record starts in the file.
+    pub offset: u64,
+    /// The indexed record's length, prefix included.
+    pub length: u64,
+    /// When it was recorded, ns.
+    pub log_time: u64,
+    /// When it was created, ns.
+    pub create_time: u64,
+    /// The attachment's data, bytes.
+    pub data_size: u64,
+    /// Its name.
+    pub name: String,
+    /// Its media type.
+    pub media_type: String,
+}
+
+pub(crate) fn attachment_index(body: &[u8]) -> Result<AttachmentIndex, String> {
+    let mut f = Fields::new(body, "attachment index");
+    Ok(AttachmentIndex {
+        offset: f.u64()?,
+        length: f.u64()?,
+        log_time: f.u64()?,
+        create_time: f.u64()?,
+        data_size: f.u64()?,
+        name: f.string()?,
+        media_type: f.string()?,
+    })
+}
+
+/// Statistics record.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Statistics {
+    /// Messages in the file.
+    pub message_count: u64,
+    /// Schemas.
+    pub schema_count: u16,
+    /// Channels.
+    pub channel_count: u32,
+    /// Attachments.
+    pub attachment_count: u32,
+    /// Metadata records.
+    pub metadata_count: u32,
+    /// Chunks.
+    pub chunk_count: u32,
+    /// The earliest message log time, ns.
+    pub message_start_time: u64,
+    /// The latest message log time, ns.
+    pub message_end_time: u64,
+    /// Messages per channel.
+    pub channel_message_counts: BTreeMap<u16, u64>,
+}
+
+pub(crate) fn statistics(body: &[u8]) -> Result<Statistics, String> {
+    let mut f = Fields::new(body, "statistics");
+    let (message_count, schema_count, channel_count) = (f.u64()?, f.u16()?, f.u32()?);
+    let (attachment_count, metadata_count, chunk_count) = (f.u32()?, f.u32()?, f.u32()?);
+    let (message_start_time, message_end_time) = (f.u64()?, f.u64()?);
+    let mut inner = Fields::new(f.prefixed()?, "statistics");
+    let mut channel_message_counts = BTreeMap::new();
+    while inner.pos < inner.buf.len() {
+        let id = inner.u16()?;
+        if channel_message_counts.insert(id, inner.u64()?).is_some() {
+            return Err(format!("statistics record: channel {id} counted twice"));
+        }
+    }
+    Ok(Statistics {
+        message_count,
+        schema_count,
+        channel_count,
+        attachment_count,
+        metadata_count,
+        chunk_count,
+        message_start_time,
+        message_end_time,
+        channel_message_counts,
+    })
+}
+
+/// Metadata index record.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MetadataIndex {
+    /// Where the indexed record starts in the file.
+    pub offset: u64,
+    /// The indexed record's length, prefix included.
+    pub length: u64,
+    /// Its name.
+    pub name: String,
+}
+
+pub(crate) fn metadata_index(body: &[u8]) -> Result<MetadataIndex, String> {
+    let mut f = Fields::new(body, "metadata index");
+    Ok(MetadataIndex { offset: f.u64()?, length: f.u64()?, name: f.string()? })
+}
+
+/// Summary offset record.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SummaryOffset {
+    /// The opcode of the records in the group.
+    pub group_opcode: u8,
+    /// Where the group starts in the file.
+    pub group_start: u64,
+    /// The group's length, bytes.
+    pub group_length: u64,
+}
+
+pub(crate) fn summary_offset(body: &[u8]) -> Result<SummaryOffset, String> {
+    let mut f = Fields::new(body, "summary offset");
+    let [group_opcode] = f.array::<1>()?;
+    Ok(SummaryOffset { group_opcode, group_start: f.u64()?, group_length: f.u64()? })
 }
 
 #[cfg(test)]

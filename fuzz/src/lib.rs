@@ -21,7 +21,8 @@ use rand_chacha::ChaCha8Rng;
 pub enum Target {
     /// Every wire message type's CDR decoder (the first byte picks the type).
     Cdr,
-    /// The recording reader: MCAP bytes (plain, zstd or lz4 chunks), then every message decoded.
+    /// The recording readers: MCAP bytes (plain, zstd or lz4 chunks) as a run with every
+    /// message decoded, record by record, and through the summary's indexes.
     Mcap,
     /// The window-set loader: a manifest and its binary (the first 4 bytes give the manifest's length).
     Window,
@@ -92,6 +93,12 @@ fn cdr(data: &[u8]) -> Result<(), String> {
 }
 
 fn mcap(data: &[u8]) -> Result<(), String> {
+    // Record by record and through the index: damage is named inside the file.
+    let len = data.len() as u64;
+    let streamed = pia_dataset::records::records(data).filter_map(Result::err).map(|d| d.offset);
+    if let Some(offset) = streamed.chain(pia_dataset::records::read_indexed(data).err().map(|d| d.offset)).find(|&o| o > len) {
+        return Err(format!("damage named at offset {offset} of a {len}-byte file"));
+    }
     let Ok(run) = pia_dataset::RunReader::from_bytes(data.to_vec()) else { return Ok(()) };
     let topics = pia_msgs::Topics::default();
     let n = run.messages(&topics).count();

@@ -5,6 +5,7 @@
 
 mod bags;
 mod common;
+mod conformance;
 mod errors;
 mod h5_import;
 mod recompute;
