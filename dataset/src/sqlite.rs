@@ -106,12 +106,26 @@ fn header_size(bytes: &[u8]) -> Option<u64> {
 }
 
 fn read_topics(conn: &Connection) -> rusqlite::Result<Vec<(i64, TableTopic)>> {
-    let mut stmt = conn.prepare("SELECT * FROM topics ORDER BY id")?;
-    let names: Vec<String> = stmt.column_names().into_iter().map(str::to_owned).collect();
-    let col = |n: &str| names.iter().position(|c| c == n);
+    // The columns by name from the schema, as values (rusqlite's `column_names` panics
+    // on a name that is not UTF-8); then a query naming the columns found.
+    let mut info = conn.prepare("SELECT name FROM pragma_table_info('topics') ORDER BY cid")?;
+    let names: Vec<String> = info
+        .query_map([], |r| {
+            Ok(match r.get_ref(0)? {
+                rusqlite::types::ValueRef::Text(b) | rusqlite::types::ValueRef::Blob(b) => {
+                    String::from_utf8_lossy(b).into_owned()
+                }
+                _ => String::new(),
+            })
+        })?
+        .collect::<Result<_, _>>()?;
+    let known = ["id", "name", "type", "serialization_format", "offered_qos_profiles", "type_description_hash"];
+    let present: Vec<&str> = known.into_iter().filter(|k| names.iter().any(|n| n == k)).collect();
+    let col = |n: &str| present.iter().position(|c| *c == n);
     let (Some(id), Some(name), Some(ty), Some(fmt)) = (col("id"), col("name"), col("type"), col("serialization_format")) else {
         return Err(rusqlite::Error::InvalidColumnName(format!("topics has columns [{}]", names.join(", "))));
     };
+    let mut stmt = conn.prepare(&format!("SELECT {} FROM topics ORDER BY id", present.join(", ")))?;
     let qos = col("offered_qos_profiles");
     let hash = col("type_description_hash");
     let mut out = Vec::new();

@@ -9,6 +9,8 @@
 //! `fuzz/corpus/<target>/`; inputs that once failed are kept in `fuzz/regressions/<target>/`
 //! and replayed by the tests.
 
+pub mod files;
+
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -28,11 +30,37 @@ pub enum Target {
     Window,
     /// `pia step`'s situation document, then one controller step on it.
     Step,
+    /// A rosbag2 folder (`metadata.yaml` and its splits), packed ([`files::pack`]).
+    Bag,
+    /// A bare sqlite3 storage file (`.db3`).
+    Sqlite,
+    /// An HDF5 file of the public dataset's layout, imported into windows.
+    H5,
+    /// A lab's log sheet (CSV).
+    Sheet,
+    /// A TOML config (the first byte picks which of seven).
+    Config,
+    /// A model artifact folder, packed.
+    Model,
+    /// The predictor service's query payload, answered by an untrained model.
+    Query,
 }
 
 impl Target {
     /// Every target.
-    pub const ALL: [Target; 4] = [Target::Cdr, Target::Mcap, Target::Window, Target::Step];
+    pub const ALL: [Target; 11] = [
+        Target::Cdr,
+        Target::Mcap,
+        Target::Window,
+        Target::Step,
+        Target::Bag,
+        Target::Sqlite,
+        Target::H5,
+        Target::Sheet,
+        Target::Config,
+        Target::Model,
+        Target::Query,
+    ];
 
     /// Its folder name under `corpus/` and `regressions/`.
     pub fn name(self) -> &'static str {
@@ -41,6 +69,13 @@ impl Target {
             Target::Mcap => "mcap",
             Target::Window => "window",
             Target::Step => "step",
+            Target::Bag => "bag",
+            Target::Sqlite => "sqlite",
+            Target::H5 => "h5",
+            Target::Sheet => "sheet",
+            Target::Config => "config",
+            Target::Model => "model",
+            Target::Query => "query",
         }
     }
 
@@ -54,6 +89,13 @@ impl Target {
             Target::Mcap => mcap(data),
             Target::Window => window(data),
             Target::Step => step(data),
+            Target::Bag => files::bag(data),
+            Target::Sqlite => files::sqlite(data),
+            Target::H5 => files::h5(data),
+            Target::Sheet => files::sheet(data),
+            Target::Config => files::config(data),
+            Target::Model => files::model(data),
+            Target::Query => files::query(data),
         }
     }
 }

@@ -29,6 +29,9 @@ struct Args {
     /// Where failing inputs are written (one sub-folder per target).
     #[arg(long, default_value = "fuzz/crashes")]
     crashes: PathBuf,
+    /// Also write each target's figures (inputs, wall time, seeds, failures) as JSON to this file.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
 }
 
 fn main() -> Result<()> {
@@ -36,6 +39,7 @@ fn main() -> Result<()> {
     let targets = if a.target.is_empty() { Target::ALL.to_vec() } else { a.target.clone() };
     let budget = Duration::try_from_secs_f64(a.seconds).map_err(|e| anyhow::anyhow!("--seconds {}: {e}", a.seconds))?;
     let mut failed = 0;
+    let mut rows = Vec::new();
     for t in targets {
         let corpus = read_dir_files(&a.corpus.join(t.name()));
         let r = campaign(t, &corpus, a.execs, budget, a.seed);
@@ -56,6 +60,20 @@ fn main() -> Result<()> {
             println!("  {}: {}", path.display(), f.message);
         }
         failed += r.failed;
+        rows.push(serde_json::json!({
+            "target": t.name(),
+            "inputs": r.execs,
+            "wall_s": r.elapsed.as_secs_f64(),
+            "inputs_per_s": r.execs as f64 / r.elapsed.as_secs_f64().max(1e-9),
+            "seeds": corpus.len(),
+            "failed": r.failed,
+            "first_failures": r.failures.iter().map(|f| f.message.clone()).collect::<Vec<_>>(),
+        }));
+        if let Some(path) = &a.json {
+            // Written after every target, so a campaign cut short keeps what it ran.
+            let doc = serde_json::json!({"seed": a.seed, "execs_cap": a.execs, "seconds_cap": a.seconds, "targets": rows});
+            std::fs::write(path, serde_json::to_string_pretty(&doc)?)?;
+        }
     }
     anyhow::ensure!(failed == 0, "{failed} inputs failed");
     Ok(())

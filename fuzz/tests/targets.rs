@@ -74,6 +74,145 @@ fn the_cdr_corpus_is_the_seeds_this_build_encodes() {
     }
 }
 
+/// The seeds this build writes itself: the configs (each behind the byte that picks its
+/// parser) and a query's window. (The model's seed, an untrained artifact, has random
+/// weights: it is written only with `PIA_FUZZ_WRITE_SEEDS`.)
+fn generated_seeds() -> Vec<(Target, String, Vec<u8>)> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let text = |p: &str| std::fs::read(root.join(p)).unwrap();
+    let mut out = Vec::new();
+    let configs: Vec<(&str, u8, Vec<u8>)> = vec![
+        ("params.toml", 0, toml::to_string(&pia_forcemodel::Params::default()).unwrap().into_bytes()),
+        ("map_exp1.toml", 1, text("scenarios/exp1.toml")),
+        ("scenario_exp2.toml", 2, text("scenarios/exp2.toml")),
+        ("window.toml", 3, toml::to_string(&pia_dataset::WindowConfig::default()).unwrap().into_bytes()),
+        ("topics.toml", 4, toml::to_string(&pia_msgs::Topics::default()).unwrap().into_bytes()),
+        ("plan_round1.toml", 5, text("docs/ab_round1/plan.toml")),
+        ("cohort.toml", 6, toml::to_string(&pia_experiments::cohort::SimConfig::default()).unwrap().into_bytes()),
+    ];
+    for (name, code, bytes) in configs {
+        out.push((Target::Config, name.to_owned(), std::iter::once(code).chain(bytes).collect()));
+    }
+    // Twenty frames of a corridor: two walls of occupied cells, a steady push.
+    let frames: Vec<_> = (0..20)
+        .map(|k| {
+            let occupied: Vec<usize> = (0..100).flat_map(|x| [x * 100 + 30, x * 100 + 70]).collect();
+            let f = k as f32;
+            serde_json::json!({"occupied": occupied, "scalars": [5.0, 0.5 * f, 1.0, -0.5, 0.3, 0.0, 4.0 - 0.1 * f, 0.2, 0.0, 0.0, 0.0, 0.0]})
+        })
+        .collect();
+    out.push((Target::Query, "corridor_window.json".into(), serde_json::to_vec(&serde_json::json!({"frames": frames})).unwrap()));
+    out
+}
+
+#[test]
+fn the_generated_corpora_are_the_seeds_this_build_writes() {
+    let write = std::env::var_os("PIA_FUZZ_WRITE_SEEDS").is_some();
+    for (t, name, bytes) in generated_seeds() {
+        let path = dir("corpus", t).join(&name);
+        if write {
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+            std::fs::write(&path, &bytes).unwrap();
+        }
+        assert_eq!(std::fs::read(&path).unwrap(), bytes, "{name}: regenerate with PIA_FUZZ_WRITE_SEEDS=1");
+    }
+    let model = dir("corpus", Target::Model);
+    if write {
+        let tmp = std::env::temp_dir().join(format!("pia-fuzz-model-seed-{}", std::process::id()));
+        let device = burn::tensor::Device::flex();
+        let config = pia_model::CnnLstmConfig::new();
+        let a = pia_model::Artifact::untrained(config.clone(), "untrained", pia_dataset::LAYOUT_VERSION, &device);
+        pia_model::Artifact::save(&tmp, a.predictor.model(), &config, &a.meta, None).unwrap();
+        std::fs::create_dir_all(&model).unwrap();
+        std::fs::write(model.join("untrained.bin"), pia_fuzz::files::pack(&tmp).unwrap()).unwrap();
+        std::fs::remove_dir_all(&tmp).unwrap();
+    }
+}
+
+/// Each seed reaches the reader's deep path (it reads whole), so mutations start from
+/// inputs that open: a seed that failed at the first check would fuzz only that check.
+#[test]
+fn every_seed_reads_whole() {
+    let scratch = std::env::temp_dir().join(format!("pia-fuzz-seeds-{}", std::process::id()));
+    let unpack_to = |bytes: &[u8]| {
+        let _ = std::fs::remove_dir_all(&scratch);
+        std::fs::create_dir_all(&scratch).unwrap();
+        for (name, body) in pia_fuzz::files::unpack(bytes) {
+            std::fs::write(scratch.join(name), body).unwrap();
+        }
+        scratch.clone()
+    };
+    for bytes in read_dir_files(&dir("corpus", Target::Bag)) {
+        let run = pia_dataset::RunReader::open(&unpack_to(&bytes)).unwrap();
+        assert_eq!(run.message_count(), 6);
+        run.check_complete().unwrap();
+    }
+    for bytes in read_dir_files(&dir("corpus", Target::Sqlite)) {
+        let db = unpack_to(&[]).join("run.db3");
+        std::fs::write(&db, bytes).unwrap();
+        assert_eq!(pia_dataset::RunReader::open(&db).unwrap().message_count(), 6);
+    }
+    for bytes in read_dir_files(&dir("corpus", Target::H5)) {
+        let file = unpack_to(&[]).join("public.h5");
+        std::fs::write(&file, bytes).unwrap();
+        let set = pia_dataset::import_h5(&file, pia_dataset::Split::Train, &pia_dataset::WindowConfig::default()).unwrap();
+        assert_eq!(set.len(), 1);
+    }
+    for bytes in read_dir_files(&dir("corpus", Target::Sheet)) {
+        let d = unpack_to(&[]);
+        for f in ["sheet.csv", "run1.mcap", "run2.mcap"] {
+            std::fs::write(d.join(f), if f == "sheet.csv" { &bytes[..] } else { b"" }).unwrap();
+        }
+        assert_eq!(pia_dataset::Sheet::read(&d.join("sheet.csv")).unwrap().rows.len(), 2);
+    }
+    let device = burn::tensor::Device::flex();
+    for bytes in read_dir_files(&dir("corpus", Target::Model)) {
+        pia_model::Artifact::load(&unpack_to(&bytes), pia_dataset::LAYOUT_VERSION, &device).unwrap();
+    }
+    let _ = std::fs::remove_dir_all(&scratch);
+    for (t, name, bytes) in generated_seeds() {
+        match t {
+            Target::Config => pia_fuzz::files::parse_config(bytes[0], std::str::from_utf8(&bytes[1..]).unwrap())
+                .unwrap()
+                .unwrap_or_else(|e| panic!("{name}: {e}")),
+            _ => {
+                let artifact =
+                    pia_model::Artifact::untrained(pia_model::CnnLstmConfig::new(), "seed", pia_dataset::LAYOUT_VERSION, &device);
+                let cfg = (pia_dataset::WindowConfig::default(), pia_inference::ServiceConfig::default());
+                let mut svc = pia_inference::Service::new(artifact, cfg.0, cfg.1).unwrap();
+                let p = svc.answer_query(&bytes).unwrap_or_else(|e| panic!("{name}: {e}"));
+                assert_eq!(p.force_x.len(), 10, "{name}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_forged_model_size_is_refused_before_anything_is_allocated() {
+    let bytes = &read_dir_files(&dir("corpus", Target::Model))[0];
+    let forged: Vec<(String, Vec<u8>)> = pia_fuzz::files::unpack(bytes)
+        .into_iter()
+        .map(|(name, body)| {
+            let body = if name == "model_config.json" {
+                let mut c: serde_json::Value = serde_json::from_slice(body).unwrap();
+                c["hidden"] = serde_json::json!(1_000_000_000u64);
+                serde_json::to_vec(&c).unwrap()
+            } else {
+                body.to_vec()
+            };
+            (name, body)
+        })
+        .collect();
+    let d = std::env::temp_dir().join(format!("pia-fuzz-forged-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    for (name, body) in &forged {
+        std::fs::write(d.join(name), body).unwrap();
+    }
+    let e = pia_model::Artifact::load(&d, pia_dataset::LAYOUT_VERSION, &burn::tensor::Device::flex()).err().unwrap();
+    std::fs::remove_dir_all(&d).unwrap();
+    assert!(e.to_string().contains("parameters, over the"), "{e}");
+}
+
 #[test]
 fn every_seed_and_every_regression_runs_clean() {
     for t in Target::ALL {
@@ -91,7 +230,7 @@ fn every_seed_and_every_regression_runs_clean() {
 fn a_short_campaign_per_target_finds_nothing() {
     for t in Target::ALL {
         let corpus = read_dir_files(&dir("corpus", t));
-        let r = campaign(t, &corpus, 20_000, Duration::from_secs(3), 7);
+        let r = campaign(t, &corpus, 20_000, Duration::from_secs(2), 7);
         let first = r.failures.first().map(|f| f.message.clone());
         assert_eq!(r.failed, 0, "{}: {first:?}", t.name());
         assert!(r.execs > corpus.len() as u64, "{}: {} inputs", t.name(), r.execs);

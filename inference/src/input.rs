@@ -239,6 +239,9 @@ pub enum ServiceError {
     /// A setting of [`ServiceConfig`](crate::ServiceConfig) out of its range.
     #[error("the service's settings: {0}")]
     Settings(String),
+    /// A query's payload that is not a window (`{"frames": [...]}`).
+    #[error("the query's payload is not a window: {0}")]
+    BadQuery(String),
     /// The model failed.
     #[error(transparent)]
     Model(#[from] InferenceError),

@@ -767,6 +767,21 @@ impl Service {
         Ok(to_message(&p, 0, &self.model_id, ms as f32))
     }
 
+    /// Answers a query's payload: a JSON window, `{"frames": [{"occupied": [...],
+    /// "scalars": [...]}, ...]}` oldest first (see [`predict_window`](Self::predict_window)).
+    ///
+    /// # Errors
+    /// [`ServiceError::BadQuery`] for a payload that is not such a window; as
+    /// [`predict_window`](Self::predict_window) for one the model refuses.
+    pub fn answer_query(&mut self, payload: &[u8]) -> Result<ForcePrediction, ServiceError> {
+        #[derive(Deserialize)]
+        struct Window {
+            frames: Vec<WindowFrame>,
+        }
+        let window: Window = serde_json::from_slice(payload).map_err(|e| ServiceError::BadQuery(e.to_string()))?;
+        self.predict_window(&window.frames)
+    }
+
     /// Forgets robots with no input for the configured timeout; returns them.
     pub fn forget_quiet(&mut self) -> Vec<String> {
         let (timeout, lockstep_timeout) =

@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use pia_inference::{InputKind, MAX_INPUT_BYTES, Service, ServiceCounters, ServiceInput, WindowFrame};
+use pia_inference::{InputKind, MAX_INPUT_BYTES, Service, ServiceCounters, ServiceInput};
 use pia_msgs::rmw::Qos;
 use pia_msgs::{Clock, ForcePrediction, KeyStyle, MessageSchema, RosMessage, TopicKind, Topics};
 use serde::{Deserialize, Serialize};
@@ -659,10 +659,6 @@ fn housekeeping(
 /// A query on `pia/predict`: a JSON window (`{"frames": [{"occupied": [...], "scalars": [12]}, ... 20]}`, the scalars in the window contract's order)
 /// answered with the `pia_msgs/ForcePrediction` CDR bytes, or an error reply in text.
 fn answer_query(service: &mut Service, q: &Query) {
-    #[derive(Deserialize)]
-    struct Window {
-        frames: Vec<WindowFrame>,
-    }
     let size = q.payload().map_or(0, |p| p.len());
     if size > MAX_QUERY_BYTES {
         let reason = format!("the query's payload is {size} bytes, over the {MAX_QUERY_BYTES}-byte limit; refused unread");
@@ -673,10 +669,7 @@ fn answer_query(service: &mut Service, q: &Query) {
         return;
     }
     let body = q.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
-    let result = serde_json::from_slice::<Window>(&body)
-        .map_err(|e| format!("the query's payload is not a window: {e}"))
-        .and_then(|w| service.predict_window(&w.frames).map_err(|e| e.to_string()))
-        .and_then(|p| p.encode().map_err(|e| e.to_string()));
+    let result = service.answer_query(&body).map_err(|e| e.to_string()).and_then(|p| p.encode().map_err(|e| e.to_string()));
     let sent = match result {
         Ok(bytes) => q.reply(q.key_expr().clone(), bytes).wait(),
         Err(reason) => {

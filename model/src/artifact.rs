@@ -144,6 +144,7 @@ impl Artifact {
         let text = pia_files::read_text(&dir.join("model_config.json"), Kind::Config)?;
         let config = config_with_defaults(&text, &CnnLstmConfig::new())
             .map_err(|source| ModelError::Config { path: dir.join("model_config.json"), source })?;
+        config.check_sizes().map_err(|e| err(dir, format!("model_config.json: {e}")))?;
         if config.map_cells != meta.map_cells {
             return Err(err(dir, format!("model_config.json says {} cells, artifact.json {}", config.map_cells, meta.map_cells)));
         }

@@ -94,6 +94,10 @@ pub const LOG_SCALE_LIMIT: f32 = 7.0;
 /// 0.98–0.998 at 90 %, the covariance never left its start).
 pub const COVARIANCE_GAIN: f32 = 10.0;
 
+/// The most weights a CNN-LSTM loaded from a file may have (256 MB of `f32`; the
+/// paper's network has about 0.03 M).
+pub const MAX_PARAMETERS: u64 = 64_000_000;
+
 /// `l21` is clamped to ± this × `l22`: the correlation stays within ±0.999, so the
 /// covariance is positive definite in `f32` too (no cancellation in its determinant).
 pub const CORRELATION_LIMIT: f32 = 22.0;
@@ -116,6 +120,47 @@ impl CnnLstmConfig {
     /// Output channels per predicted step ([`OutputLayout::per_step`]).
     pub fn outputs_per_step(&self) -> usize {
         self.layout().per_step()
+    }
+
+    /// The network's weights and biases, counted (saturating: a hostile config's
+    /// sizes cannot overflow it).
+    pub fn parameter_count(&self) -> u64 {
+        let u = |n: usize| n as u64;
+        let mut c_in = 1u64;
+        let mut total = 0u64;
+        for (&c, &k) in self.channels.iter().zip(&self.kernels) {
+            total =
+                total.saturating_add(c_in.saturating_mul(u(c)).saturating_mul(u(k)).saturating_mul(u(k)).saturating_add(u(c)));
+            c_in = u(c);
+        }
+        let (h, d_in) = (u(self.hidden), u(self.channels[2]).saturating_add(u(self.scalar_features)));
+        let gates = d_in.saturating_add(1).saturating_add(h).saturating_mul(h.saturating_mul(4));
+        let head = h.saturating_add(1).saturating_mul(u(self.horizon).saturating_mul(u(self.outputs_per_step())));
+        total.saturating_add(gates).saturating_add(head)
+    }
+
+    /// Checks the sizes before anything is allocated: every channel count, kernel and
+    /// the hidden size at least 1, kernels at most the grid, and at most
+    /// [`MAX_PARAMETERS`] weights (a config from a file cannot make the loader
+    /// allocate gigabytes).
+    ///
+    /// # Errors
+    /// What is out of range.
+    pub fn check_sizes(&self) -> Result<(), String> {
+        if self.channels.contains(&0) || self.kernels.contains(&0) || self.hidden == 0 {
+            return Err(format!(
+                "channels {:?}, kernels {:?} and hidden {} must all be at least 1",
+                self.channels, self.kernels, self.hidden
+            ));
+        }
+        if let Some(k) = self.kernels.iter().find(|&&k| k > self.map_cells.max(1)) {
+            return Err(format!("a {k} × {k} kernel on a {0} × {0} grid", self.map_cells));
+        }
+        let n = self.parameter_count();
+        if n > MAX_PARAMETERS {
+            return Err(format!("{n} parameters, over the {MAX_PARAMETERS} this build loads"));
+        }
+        Ok(())
     }
 
     /// Builds the model with fresh weights on `device`.

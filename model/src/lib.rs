@@ -30,7 +30,8 @@ pub use calibrated::{
     region_bound, residuals, scale_covariance,
 };
 pub use cnn_lstm::{
-    CORRELATION_LIMIT, COVARIANCE_GAIN, CnnLstm, CnnLstmConfig, LOG_SCALE_LIMIT, OutputLayout, cholesky_covariance,
+    CORRELATION_LIMIT, COVARIANCE_GAIN, CnnLstm, CnnLstmConfig, LOG_SCALE_LIMIT, MAX_PARAMETERS, OutputLayout,
+    cholesky_covariance,
 };
 pub use cpu::CpuCnnLstm;
 pub use error::ModelError;
