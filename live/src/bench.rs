@@ -75,15 +75,20 @@ pub struct LatencyReport {
 
 impl LatencyReport {
     /// The header of [`LatencyReport::row`]'s table.
-    pub const HEADER: &'static str = " robots    ticks   missed    p50 [ms]    p99 [ms]    max [ms]     model p50     model p99";
+    pub const HEADER: &'static str =
+        " robots    ticks   missed  inputs lost  repaired    p50 [ms]    p99 [ms]    max [ms]     model p50     model p99";
 
-    /// One line of the terminal's table.
+    /// One line of the terminal's table: a tick whose inputs were lost is missed unless
+    /// the service predicted it from a repaired frame (`repaired`: frames with a reading
+    /// held over, warm-up included).
     pub fn row(&self) -> String {
         format!(
-            "{:>7} {:>8} {:>8} {:>11.2} {:>11.2} {:>11.2} {:>10.2} ms {:>10.2} ms",
+            "{:>7} {:>8} {:>8} {:>12} {:>9} {:>11.2} {:>11.2} {:>11.2} {:>10.2} ms {:>10.2} ms",
             self.options.robots,
             self.ticks,
             self.missed,
+            self.inputs_lost,
+            self.service_counters.repaired,
             self.latency_p50_ms,
             self.latency_p99_ms,
             self.latency_max_ms,
