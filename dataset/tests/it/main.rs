@@ -8,6 +8,7 @@ mod common;
 mod conformance;
 mod errors;
 mod h5_import;
+mod independent;
 mod recompute;
 mod roundtrip;
 mod sheet;
