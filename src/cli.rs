@@ -90,6 +90,8 @@ pub enum Command {
         #[arg(long, value_name = "FILE", default_value = "run.png")]
         out: PathBuf,
     },
+    /// Write a recorded run's view to an MCAP: its topics, /map, and per tick /pia/scene and /pia/state, as `--view` shows them live (docs/foxglove/pia.json opens it).
+    View(pia_view::ExportArgs),
     /// Training windows: build them from recorded runs, or import the public HDF5 dataset.
     Dataset {
         /// What to do with the windows.
@@ -320,6 +322,7 @@ pub fn run(cli: Cli) -> Result<()> {
             outln!("{}: {s:?}", out.display())?;
             Ok(())
         }
+        Command::View(a) => Ok(outln!("{}", a.run()?)?),
         Command::Dataset { action } => match action {
             DatasetAction::Build { runs, runs_table, out, config } => {
                 let cfg = crate::learn::window_config(config.as_deref())?;

@@ -210,13 +210,6 @@ pub struct ControlArgs {
     pub view: pia_view::ViewArgs,
 }
 
-/// The map and decision points of a scenario, for a live view.
-fn view_static(scn: &Scenario) -> Result<pia_view::ViewStatic> {
-    let map = scn.build_map()?;
-    let decisions = map.spec().decisions.iter().map(|d| d.at).collect();
-    Ok(pia_view::ViewStatic { map: Some(pia_sim::occupancy_grid(&map, 0.05, 0.0)), decisions })
-}
-
 /// Runs `pia control`.
 pub fn control(a: &ControlArgs) -> Result<()> {
     let name: ConditionName = a.condition.parse()?;
@@ -240,7 +233,8 @@ pub fn control(a: &ControlArgs) -> Result<()> {
     }
     let session = a.zenoh.options(false)?.open_for_robot(&a.robot)?;
     let stop = stop_flag();
-    let fixed = if ros { pia_view::ViewStatic::default() } else { view_static(&Scenario::load(&a.scenario)?)? };
+    let fixed =
+        if ros { pia_view::ViewStatic::default() } else { pia_view::ViewStatic::of_scenario(&Scenario::load(&a.scenario)?)? };
     let view = a.view.start(a.zenoh.zenoh_config.as_deref(), &topics, fixed, false)?.map(Arc::new);
     let tap = view.clone().map(|v| pia_live::Tap(Arc::new(move |t, m: &pia_msgs::RunMessage| v.send(t, m))));
     let opts = ControlOptions { sim_time: a.sim_time, ros_inputs: ros, tap, ..Default::default() };
@@ -350,7 +344,7 @@ pub fn sim(a: &SimArgs) -> Result<SimReport> {
         ]),
     };
     let mut rec = EpisodeRecorder::create(&path, &meta, &topics).with_context(|| format!("creating {}", path.display()))?;
-    let view = a.view.start(a.zenoh.zenoh_config.as_deref(), &topics, view_static(&scn)?, true)?;
+    let view = a.view.start(a.zenoh.zenoh_config.as_deref(), &topics, pia_view::ViewStatic::of_scenario(&scn)?, true)?;
     let mut record = |t: u64, m: &pia_msgs::RunMessage| {
         if let Some(v) = &view {
             v.send(t, m);

@@ -202,6 +202,48 @@ fn a_foxglove_client_sees_every_channel_of_a_lock_step_run_at_the_control_rate()
         assert!((9.0..=11.0).contains(&hz), "controller {t}: {hz:.2} Hz over {} messages", recv.len());
     }
     assert_scene_is_the_recorded_ticks(topics, &recorded, ticks * 8 / 10);
+
+    // The same run's view after the fact (`pia view RUN`), read by @mcap/core: the live
+    // view's channels, and every recorded tick's scene and state (none dropped here).
+    assert_recorded_view_is_the_live_one(&lab.dir.join("sim_tiago"), &advertised, &recorded);
+}
+
+/// `pia view` on the run in `dir`, read by an independent MCAP reader
+/// (`tests/node/mcap_view.mjs`, `@mcap/core`).
+fn assert_recorded_view_is_the_live_one(dir: &Path, live: &BTreeMap<String, &Value>, recorded: &BTreeMap<u64, TickDiagnostics>) {
+    let run = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).find(|p| p.extension().is_some_and(|x| x == "mcap"));
+    let (run, out) = (run.expect("the run's MCAP"), dir.join("recorded.view.mcap"));
+    let o = Command::new(PIA).arg("view").arg(&run).arg("--out").arg(&out).output().unwrap();
+    assert!(o.status.success(), "pia view: {}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains(&format!("{} ticks of scene and state (0 not decoded", recorded.len())), "{text}");
+    let summary = dir.join("recorded_view.json");
+    let script = node_client().with_file_name("mcap_view.mjs");
+    let s = Command::new("node").arg(&script).arg(&out).arg(&summary).status().expect("node (Node.js) must be installed");
+    assert!(s.success(), "the MCAP reader failed");
+    let v = json(&summary);
+    assert_eq!(v["errors"], Value::Array(vec![]), "{v:#}");
+    // Every channel as the live view advertises it (a channel with no message, an event
+    // that never came, is not in the file), and every periodic one there.
+    let channels: BTreeMap<String, &Value> =
+        v["advertised"].as_array().unwrap().iter().map(|c| (c["topic"].as_str().unwrap().to_owned(), c)).collect();
+    for (t, c) in &channels {
+        let l = live.get(t).unwrap_or_else(|| panic!("{t} is not a channel of the live view"));
+        for k in ["encoding", "schemaName", "schemaEncoding"] {
+            assert_eq!(c[k], l[k], "{t}: {k}");
+        }
+    }
+    for t in PERIODIC {
+        assert!(channels.contains_key(t), "{t} missing from the recorded view: {:?}", channels.keys());
+    }
+    let topics = &v["topics"];
+    let n = recorded.len() as u64;
+    for t in ["/pia/scene", "/pia/state", "/pia/diagnostics"] {
+        assert_eq!(topics[t]["count"].as_u64(), Some(n), "{t}: one per recorded tick");
+        assert_eq!(topics[t]["decodeErrors"], 0, "{t}");
+    }
+    assert_eq!(topics["/map"]["count"], 1, "the map once");
+    assert_scene_is_the_recorded_ticks(topics, recorded, n);
 }
 
 /// Each scene's three force arrows (value, length, direction) and each state's role

@@ -37,7 +37,7 @@ use pia_msgs::{ForcePrediction, OccupancyGrid, RosMessage, RunMessage, TickDiagn
 use serde::Serialize;
 
 #[cfg(feature = "cli")]
-pub use cli::ViewArgs;
+pub use cli::{ExportArgs, ExportError, Exported, ViewArgs};
 pub use scene::{Planar, SceneInput};
 
 /// The address `--view` binds to when given without one (Foxglove's default).
@@ -81,6 +81,15 @@ pub enum ViewError {
     /// A certificate or key beside a secure configuration that cannot be read.
     #[error(transparent)]
     File(#[from] pia_files::FileError),
+    /// The MCAP of [`export`] could not be written.
+    #[error("writing the view's MCAP {}", path.display())]
+    Mcap {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The SDK's reason.
+        #[source]
+        source: foxglove::FoxgloveError,
+    },
 }
 
 /// The link that opens the view at `ws_url` in the Foxglove app (one click).
@@ -403,6 +412,37 @@ impl Drop for View {
     }
 }
 
+/// Writes the view of a recorded run to the MCAP `out` (replaced if it exists): every
+/// topic the live view publishes — the run's ROS 2 topics as they were recorded, `/map`,
+/// and per tick `/pia/scene` and `/pia/state` — each message at its log time, so the
+/// layout `docs/foxglove/pia.json` opens it as it opens the live view. `messages` in
+/// log-time order. The map is written once, at the first tick (the live view sends it
+/// and `/tf_static` every tick for the clients that join late).
+///
+/// # Errors
+/// [`ViewError::Mcap`] when the file cannot be written; [`ViewError::Channel`].
+pub fn export(
+    messages: impl IntoIterator<Item = (u64, RunMessage)>,
+    topics: &Topics,
+    fixed: &ViewStatic,
+    out: &std::path::Path,
+) -> Result<ViewReport, ViewError> {
+    let mcap = |source| ViewError::Mcap { path: out.to_owned(), source };
+    let file = std::fs::File::create(out).map_err(|e| mcap(e.into()))?;
+    let ctx = Context::new();
+    let channels = Channels::new(&ctx, topics)?;
+    let writer = foxglove::McapWriter::new().context(&ctx).create(std::io::BufWriter::new(file)).map_err(mcap)?;
+    let counters = Counters::default();
+    let mut seen = Seen { replay: true, ..Seen::default() };
+    let map_bytes = fixed.map.as_ref().and_then(|m| m.encode().ok());
+    for (t, msg) in messages {
+        counters.sent.fetch_add(1, Ordering::Relaxed);
+        publish_one(&counters, &channels, fixed, map_bytes.as_deref(), &mut seen, (t, t, msg));
+    }
+    writer.close().map_err(mcap)?;
+    Ok(counters.report())
+}
+
 struct Channels {
     /// The context the channels and the server's client sinks belong to: dropping it
     /// closes every channel.
@@ -450,6 +490,10 @@ struct Seen {
     goal: Option<[f64; 2]>,
     /// `/tf_static` as received, encoded once (published again each tick).
     tf_static: Option<Vec<u8>>,
+    /// A recording's view ([`export`]): the map once, `/tf_static` as recorded only.
+    replay: bool,
+    /// The map has been published.
+    map_sent: bool,
 }
 
 fn planar(p: &pia_msgs::Pose) -> Option<Planar> {
@@ -538,10 +582,11 @@ fn publish_one(
     ch.scene.log_with_meta(&scene::scene(&input), meta());
     counters.published.fetch_add(1, Ordering::Relaxed);
     counters.ticks.fetch_add(1, Ordering::Relaxed);
-    if let Some(b) = map_bytes {
+    if let Some(b) = map_bytes.filter(|_| !(seen.replay && seen.map_sent)) {
         publish(&ch.map, b);
+        seen.map_sent = true;
     }
-    if let (Some(b), Some(c)) = (&seen.tf_static, ch.topics.get(&TopicKind::TfStatic)) {
+    if let (Some(b), Some(c), false) = (&seen.tf_static, ch.topics.get(&TopicKind::TfStatic), seen.replay) {
         publish(c, b);
     }
 }
