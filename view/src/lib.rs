@@ -146,6 +146,11 @@ pub struct ViewOptions {
     /// Hold the sender back to real time (a simulated run that would go faster than
     /// anyone can watch): each message waits until the wall clock reaches its stamp.
     pub real_time: bool,
+    /// Queue and publish messages while no client is connected (a test of the
+    /// publishing path). By default a view nobody watches takes only `/tf_static` (sent
+    /// once, republished to clients that join) and counts the rest as
+    /// [`ViewReport::unwatched`]: it costs the loop no copy.
+    pub publish_unwatched: bool,
 }
 
 impl Default for ViewOptions {
@@ -158,6 +163,7 @@ impl Default for ViewOptions {
             client_backlog: 1024,
             topics: Topics::default(),
             real_time: false,
+            publish_unwatched: false,
         }
     }
 }
@@ -195,6 +201,9 @@ pub struct ViewReport {
     pub connects: u64,
     /// Clients that went.
     pub disconnects: u64,
+    /// Messages handed over while no client was connected: not queued (see
+    /// [`ViewOptions::publish_unwatched`]).
+    pub unwatched: u64,
 }
 
 #[derive(Default)]
@@ -209,6 +218,7 @@ struct Counters {
     bad_clients: AtomicU64,
     connects: AtomicU64,
     disconnects: AtomicU64,
+    unwatched: AtomicU64,
 }
 
 impl Counters {
@@ -225,6 +235,7 @@ impl Counters {
             bad_clients: g(&self.bad_clients),
             connects: g(&self.connects),
             disconnects: g(&self.disconnects),
+            unwatched: g(&self.unwatched),
         }
     }
 }
@@ -263,6 +274,7 @@ pub struct View {
     server: Option<WebSocketServerHandle>,
     url: String,
     real_time: bool,
+    publish_unwatched: bool,
     start: Mutex<Option<(Instant, u64)>>,
 }
 
@@ -315,7 +327,16 @@ impl View {
                 .spawn(move || publish_loop(&queue, &counters, channels, fixed))
                 .ok()
         };
-        Ok(View { queue, counters, worker, server: Some(handle), url, real_time: opts.real_time, start: Mutex::new(None) })
+        Ok(View {
+            queue,
+            counters,
+            worker,
+            server: Some(handle),
+            url,
+            real_time: opts.real_time,
+            publish_unwatched: opts.publish_unwatched,
+            start: Mutex::new(None),
+        })
     }
 
     /// The view of a command's `--view ADDR`: on the loopback (`remote` `None`) plain
@@ -365,6 +386,12 @@ impl View {
             self.pace(t_ns);
         }
         self.counters.sent.fetch_add(1, Ordering::Relaxed);
+        let c = &self.counters;
+        let watched = c.connects.load(Ordering::Relaxed) > c.disconnects.load(Ordering::Relaxed);
+        if !(watched || self.publish_unwatched || matches!(msg, RunMessage::TfStatic(_))) {
+            c.unwatched.fetch_add(1, Ordering::Relaxed);
+            return;
+        }
         let mut q = self.queue.items.lock().unwrap_or_else(PoisonError::into_inner);
         if q.0.len() >= self.queue.cap {
             q.0.pop_front();

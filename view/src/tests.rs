@@ -149,7 +149,7 @@ fn a_view_binds_to_the_loopback_unless_told_and_refuses_an_empty_queue() {
 
 #[test]
 fn every_message_is_published_or_counted_as_dropped_and_bad_diagnostics_are_counted() {
-    let opts = ViewOptions { addr: "127.0.0.1:0".parse().unwrap(), queue: 4, ..ViewOptions::default() };
+    let opts = ViewOptions { addr: "127.0.0.1:0".parse().unwrap(), queue: 4, publish_unwatched: true, ..ViewOptions::default() };
     let v = View::start(&opts, ViewStatic::default()).unwrap();
     assert!(v.url().starts_with("ws://127.0.0.1:") && !v.url().ends_with(":0"), "{}", v.url());
     let good = RunMessage::Diagnostics(pia_msgs::StringMsg { data: tick(0.1).to_json() });
@@ -169,6 +169,21 @@ fn every_message_is_published_or_counted_as_dropped_and_bad_diagnostics_are_coun
     assert_eq!(r.ticks + r.bad_diagnostics + r.dropped, 2000, "{r:?}");
     assert!(r.ticks > 0 && r.bad_diagnostics > 0 && r.dropped > 0, "{r:?}");
     assert_eq!(r.encode_errors, 0);
+}
+
+#[test]
+fn a_view_nobody_watches_queues_nothing_but_the_static_transforms() {
+    let v = View::start(&ViewOptions { addr: "127.0.0.1:0".parse().unwrap(), ..ViewOptions::default() }, ViewStatic::default())
+        .unwrap();
+    let good = RunMessage::Diagnostics(pia_msgs::StringMsg { data: tick(0.1).to_json() });
+    let tf_static = RunMessage::TfStatic(pia_msgs::TFMessage { transforms: vec![] });
+    v.send(0, &tf_static);
+    for i in 1..=100u64 {
+        v.send(i, &good);
+    }
+    let r = v.stop();
+    assert_eq!((r.sent, r.unwatched, r.ticks, r.dropped), (101, 100, 0, 0), "{r:?}");
+    assert_eq!(r.published, 1, "the static transforms, kept for a client that joins: {r:?}");
 }
 
 #[test]
