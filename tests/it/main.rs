@@ -6,6 +6,7 @@
 mod ab_cli;
 mod common;
 mod config_files;
+mod figures;
 mod fleet_cli;
 mod learn_cli;
 mod live_e2e;
