@@ -75,7 +75,9 @@ fn every_figure_file_the_docs_name_exists() {
             let tail = &text[i..];
             let end = tail.find(|c: char| c.is_whitespace() || "`)]'\",;".contains(c)).unwrap_or(tail.len());
             let path = tail[..end].trim_end_matches(['.', ':']);
-            let is_file = Path::new(path).extension().is_some_and(|e| ["json", "png", "md", "sh", "log", "csv"].contains(&&*e.to_string_lossy()));
+            let is_file = Path::new(path)
+                .extension()
+                .is_some_and(|e| ["json", "png", "md", "sh", "log", "csv"].contains(&&*e.to_string_lossy()));
             if is_file && !path.contains('{') && !path.contains('*') && !root().join(path).exists() {
                 missing.push(format!("{}: {path}", rel(page)));
             }
