@@ -17,8 +17,15 @@ impl Drop for Scratch {
     }
 }
 
+/// Where the scratch folders go: memory (`/dev/shm`) where the machine has it, else the
+/// temporary folder.
+fn scratch_root() -> PathBuf {
+    let shm = Path::new("/dev/shm");
+    if shm.is_dir() { shm.to_owned() } else { std::env::temp_dir() }
+}
+
 thread_local! {
-    static SCRATCH: Scratch = Scratch(std::env::temp_dir().join(format!(
+    static SCRATCH: Scratch = Scratch(scratch_root().join(format!(
         "pia-fuzz-{}-{:?}",
         std::process::id(),
         std::thread::current().id()
