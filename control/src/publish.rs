@@ -37,6 +37,7 @@ pub fn tick_diagnostics(
         env_force_norm: xy(d.env_force_norm),
         task_force_norm: xy(d.task_force_norm),
         waypoint: d.waypoint.map(xy),
+        path: d.path.iter().map(|v| xy(*v)).collect(),
         plan: d.plan,
         yielded_route: d.yielded_route.clone(),
         configuration: d.configuration,

@@ -119,6 +119,8 @@ pub struct Diagnostics {
     pub task_force_robot: Vec2,
     /// The waypoint attracted to.
     pub waypoint: Option<Vec2>,
+    /// The current plan's waypoints (world frame) [m]: the route the waypoint is on.
+    pub path: Vec<Vec2>,
     /// Planner status.
     pub plan: PlanStatus,
     /// The decision's option the robot took after a lasting push against its route
@@ -560,6 +562,7 @@ impl Controller {
             task_force_norm: task_norm,
             task_force_robot: task_robot,
             waypoint: plan.waypoint,
+            path: self.planner.waypoints().to_vec(),
             plan: plan.status,
             yielded_route: self.route_yield.route_name().map(str::to_string),
             remaining_m: plan.remaining_m.is_finite().then_some(plan.remaining_m),
@@ -671,6 +674,7 @@ impl Controller {
             task_force_norm: z,
             task_force_robot: z,
             waypoint: None,
+            path: Vec::new(),
             plan: PlanStatus::NoRoute,
             yielded_route: None,
             remaining_m: None,

@@ -180,6 +180,9 @@ pub struct ControllerState {
     pub task_force_norm: [f64; 2],
     /// The waypoint attracted to [m].
     pub waypoint: Option<[f64; 2]>,
+    /// The planner's current route, its waypoints in the map frame [m] (empty without a plan).
+    #[serde(default)]
+    pub path: Vec<[f64; 2]>,
     /// The planner's status.
     pub plan: PlanStatus,
     /// The decision's option the robot took after a lasting push against its route.

@@ -196,6 +196,11 @@ pub fn scene(input: &SceneInput<'_>) -> SceneUpdate {
                 let pts = vec![Point3 { x: r.x, y: r.y, z: 0.05 }, Point3 { x: p[0], y: p[1], z: 0.05 }];
                 w.lines.push(line(line_primitive::Type::LineStrip, pts, 0.02, (0.2, 0.8, 0.3, 0.6)));
             }
+            // The planner's whole route, thinner, from the robot on.
+            if !s.path.is_empty() {
+                let pts = std::iter::once([r.x, r.y]).chain(s.path.iter().copied()).map(|p| Point3 { x: p[0], y: p[1], z: 0.04 });
+                w.lines.push(line(line_primitive::Type::LineStrip, pts.collect(), 0.01, (0.2, 0.8, 0.3, 0.35)));
+            }
             if let Some(p) = s.approach_point {
                 sphere(&mut w, p, 0.1, (1.0, 0.1, 0.1));
             }

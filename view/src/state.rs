@@ -43,6 +43,7 @@ pub const STATE_SCHEMA: &str = r##"{
     "env_force_norm": { "$ref": "#/$defs/xy" },
     "task_force_norm": { "$ref": "#/$defs/xy" },
     "waypoint": { "$ref": "#/$defs/xy_or_null" },
+    "path": { "type": "array", "items": { "$ref": "#/$defs/xy" } },
     "plan": { "enum": ["ok", "no_map", "no_route"] },
     "yielded_route": { "type": ["string", "null"] },
     "configuration": { "enum": ["side_by_side", "human_behind"] },

@@ -20,6 +20,7 @@ fn tick(t: f64) -> TickDiagnostics {
             env_force_norm: [0.0, -2.0],
             task_force_norm: [1.0, 1.0],
             waypoint: Some([2.0, 0.0]),
+            path: vec![[2.0, 0.0], [4.0, 1.0]],
             plan: PlanStatus::Ok,
             yielded_route: None,
             configuration: Configuration::SideBySide,
@@ -111,6 +112,10 @@ fn the_scene_shows_what_the_tick_knew_and_nothing_it_did_not() {
     let vias: Vec<(f64, f64)> =
         effects.spheres.iter().map(|s| s.pose.as_ref().unwrap().position.as_ref().unwrap()).map(|p| (p.x, p.y)).collect();
     assert_eq!(vias, [(4.0, 2.0), (6.0, 2.0)]);
+    // The planner's whole route from the robot on, beside the line to the waypoint.
+    let w = scene(&full).entities.into_iter().find(|e| e.id == "waypoint").unwrap();
+    let route: Vec<Vec<(f64, f64)>> = w.lines.iter().map(|l| l.points.iter().map(|p| (p.x, p.y)).collect()).collect();
+    assert_eq!(route, [vec![(0.0, 0.0), (2.0, 0.0)], vec![(0.0, 0.0), (2.0, 0.0), (4.0, 1.0)]]);
     assert!(!ids.contains(&"prediction".to_string()));
     // A fallback tick (no state) and no known robot pose: no forces drawn, no guesses.
     let mut bare = tick(2.1);

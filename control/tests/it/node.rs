@@ -357,6 +357,10 @@ fn the_published_diagnostics_carry_the_ticks_state_or_say_it_had_none() {
     let s = back.state.unwrap();
     assert_eq!((back.t, back.cmd, s.role, s.plan), (0.1, d.cmd_vel, d.role, d.plan));
     assert_eq!(s.human_force_c, [d.human_force_c.x, d.human_force_c.y]);
+    // The planner's whole route, the waypoint on it.
+    assert!(!s.path.is_empty(), "a route to the goal: {text}");
+    assert_eq!(s.path, d.path.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>());
+    assert!(s.waypoint.is_some_and(|w| s.path.contains(&w)), "{text}");
     assert!(back.cmd.linear > 0.0 && back.cmd.linear == out.twist.linear.x);
     // Stale sensors: the node stopped before the model ran.
     let out = n.tick(0.5);

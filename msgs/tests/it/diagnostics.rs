@@ -17,6 +17,7 @@ fn state() -> ControllerState {
         env_force_norm: [0.1, -0.2],
         task_force_norm: [1.0, 0.0],
         waypoint: Some([2.0, 1.0]),
+        path: vec![[2.0, 0.0], [4.0, 1.0]],
         plan: PlanStatus::Ok,
         yielded_route: Some("left".into()),
         configuration: Configuration::HumanBehind,
