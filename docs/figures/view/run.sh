@@ -5,12 +5,7 @@
 # Writes latency.json: per topic, the messages, the rate and the latency from the message
 # handed to the view to its arrival at the client (p50, p99, max), with the machine.
 # usage: docs/figures/view/run.sh [PIA binary]   (run from the repository's root; npm ci in tests/node first)
-set -euo pipefail
-PIA=${1:-target/release/pia}
-OUT=docs/figures/view
-W=$(mktemp -d)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$W"' EXIT
-port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
+. "$(dirname "$0")/lib.sh"
 Z=$(port); V1=$(port); V2=$(port)
 $PIA sim --live --scenario 6 --condition predictor --wait-for-predictor --timeout-s 30 \
   --listen tcp/127.0.0.1:$Z --view 127.0.0.1:$V1 --out "$W/run" > "$W/sim.log" 2>&1 &

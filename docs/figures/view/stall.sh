@@ -6,12 +6,7 @@
 # Writes stall.json: the lab's tick counters (what the stall cost the robot), the view's
 # counters (the stalled client's drops), the reading client's rates and latency.
 # usage: docs/figures/view/stall.sh [PIA binary]   (from the repository's root; npm ci in tests/node first)
-set -euo pipefail
-PIA=${1:-target/release/pia}
-OUT=docs/figures/view
-W=$(mktemp -d)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$W"' EXIT
-port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
+. "$(dirname "$0")/lib.sh"
 Z=$(port); V=$(port)
 $PIA sim --live --scenario 3 --condition baseline --timeout-s 45 \
   --listen tcp/127.0.0.1:$Z --view 127.0.0.1:$V --out "$W/run" > "$W/sim.log" 2>&1 &
