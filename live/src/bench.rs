@@ -459,7 +459,8 @@ pub struct FleetReport {
     /// Of those, ticks that got no prediction at all (lost, not late).
     #[serde(default)]
     pub unanswered: u64,
-    /// Of the missed, ticks of the stopped service's robots within 3 s of its stop.
+    /// Of the missed, ticks of the stopped service's robots from one period before its
+    /// stop to 3 s after it (the hand-over).
     pub missed_in_handover: u64,
     /// Latency p50 / p99 of the predictions that came [ms].
     pub latency_p50_ms: f64,
@@ -576,10 +577,12 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
             None => {
                 missed += 1;
                 unanswered += 1;
+                // The hand-over: from one period before the stop (a tick the stopping
+                // service took in but never answered) to 3 s after it.
                 if let Some(s) = stopped_at
                     && first_robots.contains(&key.0)
                     && sent.saturating_duration_since(s) < Duration::from_secs(3)
-                    && *sent >= s
+                    && s.checked_sub(Duration::from_millis(100)).is_none_or(|from| *sent >= from)
                 {
                     missed_handover += 1;
                 }

@@ -20,10 +20,11 @@ fn three_services_share_the_robots_and_hand_over_without_duplicates() {
     // Every service served some of the robots (rendezvous: about a third each).
     assert!(r.predictions.iter().all(|p| *p > 0), "{r:?}");
     // Outside the hand-over nothing is lost: every tick that got no prediction at all is
-    // one of the stopped service's robots in the 3 s after its stop, and at most one per
-    // robot. (Not zero: a runner-up frames a robot's tick but predicts only once it has
-    // seen the stopped service's token go; when that takes longer than a period, which a
-    // loaded machine has shown once in four full runs, that tick goes unanswered.)
+    // one of the stopped service's robots from one period before its stop to 3 s after,
+    // and at most one per robot. (Not zero: a runner-up frames a robot's tick but
+    // predicts only once it has seen the stopped service's token go, and the stopping
+    // service may take a tick in and never answer it; a loaded machine has shown one such
+    // tick in three of six full test runs.)
     assert_eq!(r.unanswered, r.missed_in_handover, "ticks never predicted outside the hand-over: {r:?}");
     assert!(r.unanswered <= 10, "more than one unanswered tick per handed robot (about a third of 30): {r:?}");
     // The stopped service's robots went on being predicted by the others within 1 s.
