@@ -24,7 +24,7 @@ fn three_services_share_the_robots_and_hand_over_without_duplicates() {
     // and at most one per robot. (Not zero: a runner-up frames a robot's tick but
     // predicts only once it has seen the stopped service's token go, and the stopping
     // service may take a tick in and never answer it; a loaded machine has shown one such
-    // tick in three of six full test runs.)
+    // tick in two of four full test runs.)
     assert_eq!(r.unanswered, r.missed_in_handover, "ticks never predicted outside the hand-over: {r:?}");
     assert!(r.unanswered <= 10, "more than one unanswered tick per handed robot (about a third of 30): {r:?}");
     // The stopped service's robots went on being predicted by the others within 1 s.
