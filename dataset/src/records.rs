@@ -87,24 +87,13 @@ fn parse(record: Framed<'_>) -> Result<Option<McapRecord>, String> {
 /// A chunk's records, decompressed (bounded) and checked against its size and CRC.
 fn chunk_records(record: Framed<'_>) -> Result<(wire::Chunk<'_>, std::borrow::Cow<'_, [u8]>), String> {
     let chunk = wire::chunk(record.body)?;
-    let records: std::borrow::Cow<'_, [u8]> = if chunk.compression.is_empty() {
-        chunk.records.into()
-    } else {
-        let limit = chunk.uncompressed_size.min(crate::bag::MAX_DECOMPRESSED);
-        match crate::bag::inflate(&chunk.compression, chunk.records, limit) {
-            None => return Err(format!("compressed with {:?}; pia reads uncompressed, zstd and lz4 chunks", chunk.compression)),
-            Some(Err(e)) => return Err(e.to_string()),
-            Some(Ok(out)) => out.into(),
+    match wire::chunk_records(&chunk, None) {
+        Ok(records) => Ok((chunk, records)),
+        Err(wire::ChunkFault::Unsupported(c)) => {
+            Err(format!("compressed with {c:?}; pia reads uncompressed, zstd and lz4 chunks"))
         }
-    };
-    if chunk.uncompressed_size != records.len() as u64 {
-        return Err(format!("uncompressed size {} differs from its {} bytes of records", chunk.uncompressed_size, records.len()));
+        Err(wire::ChunkFault::Damaged(detail)) => Err(detail),
     }
-    let computed = crc32fast::hash(&records);
-    if chunk.uncompressed_crc != 0 && chunk.uncompressed_crc != computed {
-        return Err(format!("CRC mismatch (saved {:08x}, computed {computed:08x})", chunk.uncompressed_crc));
-    }
-    Ok((chunk, records))
 }
 
 /// The records of a chunk, all or none: schemas, channels and messages only.

@@ -140,6 +140,21 @@ impl<'a> Fields<'a> {
         Ok(map)
     }
 
+    /// A `u32` byte length, then `(channel id: u16, value: u64)` pairs filling it exactly,
+    /// each channel once.
+    fn channel_map(&mut self) -> Result<BTreeMap<u16, u64>, String> {
+        let what = self.what;
+        let mut inner = Fields::new(self.prefixed()?, what);
+        let mut map = BTreeMap::new();
+        while inner.pos < inner.buf.len() {
+            let id = inner.u16()?;
+            if map.insert(id, inner.u64()?).is_some() {
+                return Err(format!("{what} record: channel {id} listed twice"));
+            }
+        }
+        Ok(map)
+    }
+
     fn rest(&mut self) -> &'a [u8] {
         let rest = self.buf.get(self.pos..).unwrap_or_default();
         self.pos = self.buf.len();
@@ -247,6 +262,48 @@ pub(crate) fn chunk(body: &[u8]) -> Result<Chunk<'_>, String> {
     let compressed_size = f.u64()?;
     let size = usize::try_from(compressed_size).map_err(|_| format!("chunk record: size {compressed_size} too large"))?;
     Ok(Chunk { message_start_time, message_end_time, uncompressed_size, uncompressed_crc, compression, records: f.bytes(size)? })
+}
+
+/// Why a chunk's records could not be had.
+pub(crate) enum ChunkFault {
+    /// A compression pia does not read (its name).
+    Unsupported(String),
+    /// The records do not decompress, or differ from the chunk's size or CRC.
+    Damaged(String),
+}
+
+/// A chunk's records: as stored, or decompressed (`inflated` when that was done already,
+/// else here, bounded by the chunk's stated size and [`crate::bag::MAX_DECOMPRESSED`]),
+/// checked against its uncompressed size and CRC.
+pub(crate) fn chunk_records<'a>(
+    chunk: &Chunk<'a>,
+    inflated: Option<Result<Vec<u8>, crate::bag::DecompressError>>,
+) -> Result<std::borrow::Cow<'a, [u8]>, ChunkFault> {
+    let records: std::borrow::Cow<'a, [u8]> = if chunk.compression.is_empty() {
+        chunk.records.into()
+    } else {
+        let limit = chunk.uncompressed_size.min(crate::bag::MAX_DECOMPRESSED);
+        let done = inflated
+            .or_else(|| crate::bag::inflate(&chunk.compression, chunk.records, limit))
+            .ok_or_else(|| ChunkFault::Unsupported(chunk.compression.clone()))?;
+        done.map_err(|e| {
+            let reason = std::error::Error::source(&e).map(|s| format!(": {s}")).unwrap_or_default();
+            ChunkFault::Damaged(format!("{e}{reason}"))
+        })?
+        .into()
+    };
+    if chunk.uncompressed_size != records.len() as u64 {
+        return Err(ChunkFault::Damaged(format!(
+            "uncompressed size {} differs from its {} bytes of records",
+            chunk.uncompressed_size,
+            records.len()
+        )));
+    }
+    let computed = crc32fast::hash(&records);
+    if chunk.uncompressed_crc != 0 && chunk.uncompressed_crc != computed {
+        return Err(ChunkFault::Damaged(format!("CRC mismatch (saved {:08x}, computed {computed:08x})", chunk.uncompressed_crc)));
+    }
+    Ok(records)
 }
 
 /// Metadata record.
@@ -360,14 +417,7 @@ pub struct ChunkIndex {
 pub(crate) fn chunk_index(body: &[u8]) -> Result<ChunkIndex, String> {
     let mut f = Fields::new(body, "chunk index");
     let (message_start_time, message_end_time, chunk_start_offset, chunk_length) = (f.u64()?, f.u64()?, f.u64()?, f.u64()?);
-    let mut inner = Fields::new(f.prefixed()?, "chunk index");
-    let mut message_index_offsets = BTreeMap::new();
-    while inner.pos < inner.buf.len() {
-        let id = inner.u16()?;
-        if message_index_offsets.insert(id, inner.u64()?).is_some() {
-            return Err(format!("chunk index record: channel {id} indexed twice"));
-        }
-    }
+    let message_index_offsets = f.channel_map()?;
     Ok(ChunkIndex {
         message_start_time,
         message_end_time,
@@ -441,14 +491,7 @@ pub(crate) fn statistics(body: &[u8]) -> Result<Statistics, String> {
     let (message_count, schema_count, channel_count) = (f.u64()?, f.u16()?, f.u32()?);
     let (attachment_count, metadata_count, chunk_count) = (f.u32()?, f.u32()?, f.u32()?);
     let (message_start_time, message_end_time) = (f.u64()?, f.u64()?);
-    let mut inner = Fields::new(f.prefixed()?, "statistics");
-    let mut channel_message_counts = BTreeMap::new();
-    while inner.pos < inner.buf.len() {
-        let id = inner.u16()?;
-        if channel_message_counts.insert(id, inner.u64()?).is_some() {
-            return Err(format!("statistics record: channel {id} counted twice"));
-        }
-    }
+    let channel_message_counts = f.channel_map()?;
     Ok(Statistics {
         message_count,
         schema_count,

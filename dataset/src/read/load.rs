@@ -170,37 +170,18 @@ impl RunReader {
         let at = record.offset;
         let damaged = |detail: String| Stop::Damaged(format!("in the chunk at offset {at}: {detail}"));
         let chunk = wire::chunk(record.body).map_err(damaged)?;
-        let limit = chunk.uncompressed_size.min(crate::bag::MAX_DECOMPRESSED);
-        let owned;
-        let records: &[u8] = if chunk.compression.is_empty() {
-            chunk.records
-        } else {
-            let Some(done) = inflated.or_else(|| crate::bag::inflate(&chunk.compression, chunk.records, limit)) else {
+        let records = match wire::chunk_records(&chunk, inflated) {
+            Ok(records) => records,
+            Err(wire::ChunkFault::Unsupported(compression)) => {
                 return Err(Stop::Fatal(ReadError::Mcap(format!(
-                    "the chunk at offset {at} is compressed with {:?}; pia reads uncompressed, zstd and lz4 chunks",
-                    chunk.compression
+                    "the chunk at offset {at} is compressed with {compression:?}; pia reads uncompressed, zstd and lz4 chunks"
                 ))));
-            };
-            owned = done.map_err(|e| {
-                let reason = std::error::Error::source(&e).map(|s| format!(": {s}")).unwrap_or_default();
-                damaged(format!("{e}{reason}"))
-            })?;
-            &owned
+            }
+            Err(wire::ChunkFault::Damaged(detail)) => return Err(damaged(detail)),
         };
-        if chunk.uncompressed_size != records.len() as u64 {
-            return Err(damaged(format!(
-                "uncompressed size {} differs from its {} bytes of records",
-                chunk.uncompressed_size,
-                records.len()
-            )));
-        }
-        let computed = crc32fast::hash(records);
-        if chunk.uncompressed_crc != 0 && chunk.uncompressed_crc != computed {
-            return Err(damaged(format!("CRC mismatch (saved {:08x}, computed {computed:08x})", chunk.uncompressed_crc)));
-        }
         let mut batch = Batch::default();
         let mut pos = 0;
-        while let Some(inner) = wire::frame(records, pos).map_err(damaged)? {
+        while let Some(inner) = wire::frame(&records, pos).map_err(damaged)? {
             if matches!(inner.opcode, op::SCHEMA | op::CHANNEL | op::MESSAGE) {
                 self.add_to(&mut batch, inner).map_err(|d| damaged(format!("record at {}: {d}", inner.offset)))?;
             }
