@@ -90,21 +90,24 @@ pub fn pack(dir: &Path) -> std::io::Result<Vec<u8>> {
 /// Writes a packed folder into a fresh scratch folder.
 fn folder(data: &[u8]) -> Result<PathBuf, String> {
     let dir = scratch()?;
-    for (name, body) in unpack(data) {
-        std::fs::write(dir.join(&name), body).map_err(|e| format!("writing {name}: {e}"))?;
-    }
+    unpack_into(&dir, data).map_err(|e| format!("writing into {}: {e}", dir.display()))?;
     Ok(dir)
+}
+
+/// Writes a packed folder's entries ([`unpack`]) as files into `dir`.
+///
+/// # Errors
+/// A file cannot be written.
+pub fn unpack_into(dir: &Path, data: &[u8]) -> std::io::Result<()> {
+    unpack(data).into_iter().try_for_each(|(name, body)| std::fs::write(dir.join(name), body))
 }
 
 /// A recording that opens answers every message (decoded or a named error).
 fn read_recording(path: &Path) -> Result<(), String> {
-    if let Ok(run) = pia_dataset::RunReader::open(path) {
-        let n = run.messages(&pia_msgs::Topics::default()).count() as u64;
-        if n > run.message_count() + 1 {
-            return Err(format!("{n} items for {} messages", run.message_count()));
-        }
+    match pia_dataset::RunReader::open(path) {
+        Ok(run) => crate::every_message_answers(&run),
+        Err(_) => Ok(()),
     }
-    Ok(())
 }
 
 /// A rosbag2 folder: `metadata.yaml` and its splits (MCAP or sqlite3, either compressed).

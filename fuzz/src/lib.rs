@@ -142,16 +142,22 @@ fn mcap(data: &[u8]) -> Result<(), String> {
         return Err(format!("damage named at offset {offset} of a {len}-byte file"));
     }
     let Ok(run) = pia_dataset::RunReader::from_bytes(data.to_vec()) else { return Ok(()) };
-    let topics = pia_msgs::Topics::default();
-    let n = run.messages(&topics).count();
     let _ = (run.topics(), run.check_complete(), run.metadata(), run.duration_ns());
-    if n as u64 > run.message_count() + 1 {
-        return Err(format!("{n} items for {} messages", run.message_count()));
-    }
+    every_message_answers(&run)?;
     for s in run.skipped() {
         if s.offset.saturating_add(s.bytes) > data.len() as u64 {
             return Err(format!("skipped region {s:?} past the end of {} bytes", data.len()));
         }
+    }
+    Ok(())
+}
+
+/// A run that opens answers every message (decoded or a named error), and one
+/// `Truncated` at most after them.
+pub(crate) fn every_message_answers(run: &pia_dataset::RunReader) -> Result<(), String> {
+    let n = run.messages(&pia_msgs::Topics::default()).count() as u64;
+    if n > run.message_count() + 1 {
+        return Err(format!("{n} items for {} messages", run.message_count()));
     }
     Ok(())
 }

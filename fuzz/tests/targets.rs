@@ -137,9 +137,7 @@ fn every_seed_reads_whole() {
     let unpack_to = |bytes: &[u8]| {
         let _ = std::fs::remove_dir_all(&scratch);
         std::fs::create_dir_all(&scratch).unwrap();
-        for (name, body) in pia_fuzz::files::unpack(bytes) {
-            std::fs::write(scratch.join(name), body).unwrap();
-        }
+        pia_fuzz::files::unpack_into(&scratch, bytes).unwrap();
         scratch.clone()
     };
     for bytes in read_dir_files(&dir("corpus", Target::Bag)) {
