@@ -153,8 +153,8 @@ pub fn serve(a: &ServeArgs) -> Result<()> {
         robots: a.robots.clone(),
         topics: load_topics(a.topics.as_deref())?,
         name: a.name.clone(),
-        log_every_s: 10.0,
         style: a.zenoh.key_style(),
+        ..ServeOptions::default()
     };
     let session = a.zenoh.options(false)?.open()?;
     let stop = stop_flag();
@@ -421,7 +421,7 @@ pub struct BenchFleetArgs {
 pub fn bench_fleet(a: &BenchFleetArgs) -> Result<()> {
     let services =
         (0..a.services).map(|i| pia_inference::Service::untrained(&format!("untrained-s{i}"))).collect::<Result<Vec<_>, _>>()?;
-    let opts = pia_live::FleetOptions { robots: a.robots, seconds: a.seconds, port: 0, stop_first_after_s: a.stop_after };
+    let opts = pia_live::FleetOptions::stopping_first(a.robots, a.seconds, a.stop_after);
     let r = pia_live::bench::fleet(services, &pia_live::recorded_ticks(400)?, &opts)?;
     outln!("{}", serde_json::to_string_pretty(&r)?)
 }

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 /// Counts of everything the service received and refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct ServiceCounters {
-    /// Payloads received.
+    /// Payloads received (those refused, dropped or not kept included).
     pub received: u64,
     /// Payloads that did not decode as the key's message type (wrong schema, garbage).
     pub bad_cdr: u64,
@@ -53,6 +53,14 @@ pub struct ServiceCounters {
     /// tick, already waiting, supersedes the prediction).
     #[serde(default)]
     pub shed: u64,
+    /// Ticks predicted at a hand-over: a robot's newest tick, framed while its server
+    /// still counted, that no service had answered when the server went.
+    #[serde(default)]
+    pub handed_over: u64,
+    /// Payloads of robots this service neither serves nor keeps for a hand-over (a
+    /// fleet's other services' robots): taken off the wire and let go unread.
+    #[serde(default)]
+    pub not_kept: u64,
 }
 
 /// What became of one tick (one environment force) of a robot: the service's answer

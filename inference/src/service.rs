@@ -445,6 +445,18 @@ impl Service {
         self.counters.shed += 1;
     }
 
+    /// Counts a payload of a robot this service neither serves nor keeps
+    /// ([`ServiceCounters::not_kept`]).
+    pub fn count_not_kept(&mut self) {
+        self.counters.received += 1;
+        self.counters.not_kept += 1;
+    }
+
+    /// Counts `n` ticks predicted at a hand-over ([`ServiceCounters::handed_over`]).
+    pub fn count_handed_over(&mut self, n: usize) {
+        self.counters.handed_over += n as u64;
+    }
+
     /// Counts `n` payloads its transport dropped unread (a full queue: a flood).
     pub fn count_queue_drops(&mut self, n: u64) {
         self.counters.received += n;

@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use pia_inference::Service;
+use pia_inference::{Service, ServiceCounters};
 use pia_msgs::{ForcePrediction, RosMessage, RunMessage, Time, Topics};
 use serde::{Deserialize, Serialize};
 use zenoh::Session;
@@ -441,6 +441,14 @@ pub struct FleetOptions {
     pub stop_first_after_s: f64,
 }
 
+impl FleetOptions {
+    /// `robots` robots for `seconds`, the first service stopped `stop_first_after_s` in
+    /// (its session closed at once), on a free port.
+    pub fn stopping_first(robots: usize, seconds: f64, stop_first_after_s: f64) -> Self {
+        FleetOptions { robots, seconds, port: 0, stop_first_after_s }
+    }
+}
+
 /// What the fleet benchmark measured.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FleetReport {
@@ -469,6 +477,18 @@ pub struct FleetReport {
     /// From the stop to the first prediction from another service, the slowest of the
     /// stopped service's robots [s] (null without a stop).
     pub handover_s: Option<f64>,
+    /// Ticks the services predicted at the hand-over (a robot's newest tick that its
+    /// leaving server had not answered), over all services.
+    #[serde(default)]
+    pub handed_over: u64,
+    /// Inputs the robots put that a service running to the end never received (the
+    /// largest over those services; lost on the way, as [`LatencyReport::inputs_lost`]).
+    #[serde(default)]
+    pub inputs_lost: u64,
+    /// Ticks the services framed but did not predict because their inputs had waited
+    /// past a period in the queue (a service behind: [`ServiceCounters::shed`]), summed.
+    #[serde(default)]
+    pub shed: u64,
     /// The warm-up before the measured ticks [s] (as [`LatencyReport::warmup_s`]).
     #[serde(default)]
     pub warmup_s: f64,
@@ -531,24 +551,37 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
     let measured = (opts.seconds * 10.0).ceil() as u64;
     let stop_after = (opts.stop_first_after_s * 10.0).round().max(0.0) as u64;
     let mut stopped_at: Option<Instant> = None;
+    let mut counters: Vec<(usize, ServiceCounters)> = Vec::new();
+    let mut join = |i: usize, t: std::thread::JoinHandle<Result<ServiceCounters, LiveError>>| {
+        if let Ok(Ok(c)) = t.join() {
+            counters.push((i, c));
+        }
+    };
     let (warmup_ticks, published) = robots.drive(measured, true, |m| {
         if m == stop_after {
             if let Some((stop, thread)) = running.first_mut() {
                 stop.store(true, Ordering::Relaxed);
                 if let Some(t) = thread.take() {
-                    let _ = t.join();
+                    join(0, t);
                 }
             }
             stopped_at = Some(Instant::now());
         }
     });
     std::thread::sleep(Duration::from_millis(500));
-    for (stop, thread) in &mut running {
+    for (i, (stop, thread)) in running.iter_mut().enumerate() {
         stop.store(true, Ordering::Relaxed);
         if let Some(t) = thread.take() {
-            let _ = t.join();
+            join(i, t);
         }
     }
+    let handed_over = counters.iter().map(|(_, c)| c.handed_over).sum();
+    let shed = counters.iter().map(|(_, c)| c.shed).sum();
+    // The first service stopped mid-run if its stop came before the end.
+    let ran_to_the_end = |i: usize| i > 0 || stopped_at.is_none();
+    let sent = robots.sent();
+    let inputs_lost =
+        counters.iter().filter(|(i, _)| ran_to_the_end(*i)).map(|(_, c)| sent.saturating_sub(c.received)).max().unwrap_or(0);
     let seen: Vec<(usize, i64, usize, Instant)> = robots
         .arrivals()
         .into_iter()
@@ -613,6 +646,9 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
         latency_p50_ms: percentile(&lat, 0.5),
         latency_p99_ms: percentile(&lat, 0.99),
         handover_s,
+        handed_over,
+        inputs_lost,
+        shed,
         warmup_s: warmup_ticks as f64 / 10.0,
     })
 }

@@ -14,9 +14,16 @@
 //! before its new one starts (as long as a token reaches the others within
 //! [`MARGIN`]). A member that leaves counts at once for nobody: it can no longer
 //! publish. The core here is I/O-free; `serve` feeds it the liveliness events.
+//!
+//! A hand-over loses no tick ([`Handover`]): the runner-up frames every tick of the
+//! robots it keeps and leaves it to their server; when the server stops, its
+//! [`Farewell`] says what it answered last, and the newest tick it did not is
+//! predicted at once.
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
 
 /// How long a member must have been seen before it counts for the others, by
 /// default: the default window's span (20 frames at 10 Hz).
@@ -139,9 +146,239 @@ impl Membership {
     }
 }
 
+/// How long a hand-over waits, by default, for a leaving member's farewell after its
+/// token went: the farewell is data and the token's withdrawal travels at Zenoh's
+/// control priority, ahead of data queued at the router, so it can arrive first
+/// (milliseconds on a LAN; a fifth of a period here). Over a WAN or several routers,
+/// set more ([`crate::ServeOptions::handover_grace_s`]).
+pub const HANDOVER_GRACE: Duration = Duration::from_millis(20);
+
+/// Robots a [`Handover`] keeps at most, left ticks and farewell entries alike (a peer
+/// that invents robot names adds nothing beyond it).
+pub const MAX_HANDOVER_ROBOTS: usize = 10_000;
+
+/// What a service that stops says on its way out, after its last prediction and
+/// before its token goes (`pia/farewell/<name>/<zid>`, JSON): the newest tick it
+/// answered of each robot it served. Its runner-ups answer the newer ticks they framed.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Farewell {
+    /// Robot → the stamp [ns] of the newest tick it answered.
+    pub last_answered: BTreeMap<String, u64>,
+}
+
+/// The ticks a runner-up framed and left to their server, so that when a server stops
+/// the robots handed to this service get their newest tick predicted at once if the
+/// server had not answered it (the tick between the server's last answer and the
+/// moment its token's withdrawal arrives would otherwise go unanswered). Which ticks
+/// the server answered it says in its [`Farewell`]; a server that dies without one
+/// (killed, cut off, hung) leaves nothing answered here, so no tick is predicted twice.
+/// I/O-free: `serve` feeds it what it frames, the farewells and the members that leave.
+#[derive(Debug, Clone)]
+pub struct Handover {
+    grace: Duration,
+    /// Per robot: the newest tick [ns] this service framed and left to its server, when,
+    /// and that server.
+    left: BTreeMap<String, Left>,
+    /// Farewells received, by member.
+    farewells: BTreeMap<String, Farewell>,
+    /// Members whose token went, and until when their farewell is awaited.
+    departed: BTreeMap<String, Instant>,
+    /// The newest tick this service answered of each robot it served (its own farewell).
+    mine: BTreeMap<String, u64>,
+}
+
+#[derive(Debug, Clone)]
+struct Left {
+    stamp_ns: u64,
+    at: Instant,
+    server: String,
+}
+
+impl Default for Handover {
+    fn default() -> Self {
+        Self::with_grace(HANDOVER_GRACE)
+    }
+}
+
+impl Handover {
+    /// A hand-over that waits `grace` for a leaving member's farewell.
+    pub fn with_grace(grace: Duration) -> Self {
+        Handover { grace, left: BTreeMap::new(), farewells: BTreeMap::new(), departed: BTreeMap::new(), mine: BTreeMap::new() }
+    }
+
+    /// This service framed `robot`'s tick `stamp_ns` at `now` and left it to `server`.
+    pub fn left_to_server(&mut self, robot: &str, stamp_ns: u64, server: &str, now: Instant) {
+        let full = self.left.len() >= MAX_HANDOVER_ROBOTS;
+        match self.left.get_mut(robot) {
+            Some(l) => *l = Left { stamp_ns, at: now, server: server.to_owned() },
+            None if !full => {
+                self.left.insert(robot.to_owned(), Left { stamp_ns, at: now, server: server.to_owned() });
+            }
+            None => {}
+        }
+    }
+
+    /// `member`'s farewell arrived (before or after its token went). Only the robots
+    /// left to it are kept; a second farewell replaces the first.
+    pub fn farewell(&mut self, member: &str, mut f: Farewell) {
+        f.last_answered.retain(|r, _| self.left.get(r).is_some_and(|l| l.server == member));
+        if self.farewells.len() < MAX_HANDOVER_ROBOTS || self.farewells.contains_key(member) {
+            self.farewells.insert(member.to_owned(), f);
+        }
+    }
+
+    /// `member`'s token went at `now`: its farewell is awaited a grace longer.
+    pub fn member_left(&mut self, member: &str, now: Instant) {
+        if self.departed.len() < MAX_HANDOVER_ROBOTS {
+            self.departed.insert(member.to_owned(), now + self.grace);
+        }
+    }
+
+    /// How long until a departure is settled, by its farewell or its grace (`None`:
+    /// none is waiting).
+    pub fn wait(&self, now: Instant) -> Option<Duration> {
+        if self.departed.keys().any(|m| self.farewells.contains_key(m)) {
+            return Some(Duration::ZERO);
+        }
+        self.departed.values().min().map(|d| d.saturating_duration_since(now))
+    }
+
+    /// The robots whose newest tick is to be predicted now. For each departed member
+    /// whose farewell is here: every robot left to it that this service now `owns`,
+    /// whose left tick is newer than the farewell's last answer, is still the robot's
+    /// `newest` frame (a window that moved on predicts its own next tick) and was framed
+    /// less than `max_age` ago (an older one would come too late to matter). A departed
+    /// member without a farewell once its grace is over (it died) hands nothing here.
+    /// Either way its robots are no longer left to anyone.
+    pub fn take_due(
+        &mut self,
+        now: Instant,
+        max_age: Duration,
+        owns: impl Fn(&str) -> bool,
+        newest: impl Fn(&str) -> Option<u64>,
+    ) -> Vec<String> {
+        let settled: Vec<String> = self
+            .departed
+            .iter()
+            .filter(|(m, until)| self.farewells.contains_key(*m) || **until <= now)
+            .map(|(m, _)| m.clone())
+            .collect();
+        let mut due = Vec::new();
+        for member in settled {
+            self.departed.remove(&member);
+            let farewell = self.farewells.remove(&member);
+            let robots: Vec<String> = self.left.iter().filter(|(_, l)| l.server == member).map(|(r, _)| r.clone()).collect();
+            for robot in robots {
+                let Some(l) = self.left.remove(&robot) else { continue };
+                let Some(f) = &farewell else { continue };
+                let unanswered = f.last_answered.get(&robot).is_none_or(|a| *a < l.stamp_ns);
+                let fresh = now.saturating_duration_since(l.at) < max_age;
+                if unanswered && fresh && owns(&robot) && newest(&robot) == Some(l.stamp_ns) {
+                    due.push(robot);
+                }
+            }
+        }
+        due
+    }
+
+    /// This service answered `robot`'s tick `stamp_ns`.
+    pub fn answered_here(&mut self, robot: &str, stamp_ns: u64) {
+        if let Some(s) = self.mine.get_mut(robot) {
+            *s = stamp_ns;
+        } else if self.mine.len() < MAX_HANDOVER_ROBOTS {
+            self.mine.insert(robot.to_owned(), stamp_ns);
+        }
+    }
+
+    /// This service's farewell: the newest tick it answered of each robot.
+    pub fn own_farewell(&self) -> Farewell {
+        Farewell { last_answered: self.mine.clone() }
+    }
+
+    /// Keeps only the robots `keep` says this service still has (the others were
+    /// forgotten or evicted).
+    pub fn retain(&mut self, keep: impl Fn(&str) -> bool) {
+        self.left.retain(|r, _| keep(r));
+        self.mine.retain(|r, _| keep(r));
+    }
+
+    /// Robots with a tick left to their server.
+    pub fn len(&self) -> usize {
+        self.left.len()
+    }
+
+    /// Whether no tick is left to a server.
+    pub fn is_empty(&self) -> bool {
+        self.left.is_empty()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn farewell(last: &[(&str, u64)]) -> Farewell {
+        Farewell { last_answered: last.iter().map(|(r, s)| ((*r).to_owned(), *s)).collect() }
+    }
+
+    #[test]
+    fn a_farewell_hands_over_the_newest_ticks_its_server_did_not_answer() {
+        let t0 = Instant::now();
+        let age = Duration::from_millis(100);
+        let mut h = Handover::default();
+        for r in ["a", "b", "c", "d", "e", "f"] {
+            h.left_to_server(r, 200, "A", t0);
+        }
+        h.left_to_server("x", 200, "X", t0); // another server's robot
+        assert!(h.take_due(t0, age, |_| true, |_| Some(200)).is_empty(), "nothing before a member leaves");
+        // b answered, c only an older tick; a and f not at all; x is not A's to speak for.
+        h.farewell("A", farewell(&[("b", 200), ("c", 100), ("x", 100), ("zz", 1)]));
+        assert_eq!(h.wait(t0), None, "a farewell alone: the member still counts");
+        h.member_left("A", t0);
+        assert_eq!(h.wait(t0), Some(Duration::ZERO), "farewell and token both in: due at once");
+        let owns = |r: &str| r != "e"; // e goes to a third service
+        let newest = |r: &str| Some(if r == "d" { 300 } else { 200 }); // d's window moved on
+        assert_eq!(h.take_due(t0, age, owns, newest), ["a", "c", "f"]);
+        assert_eq!(h.wait(t0), None, "settled once");
+        assert_eq!(h.len(), 1, "only x is still left to its server");
+    }
+
+    #[test]
+    fn a_server_that_dies_without_a_farewell_hands_nothing_and_a_stale_tick_is_not_answered() {
+        let t0 = Instant::now();
+        let age = Duration::from_millis(100);
+        let mut h = Handover::with_grace(Duration::from_millis(50));
+        h.left_to_server("a", 200, "A", t0);
+        h.left_to_server("old", 500, "B", t0);
+        h.member_left("A", t0);
+        assert_eq!(h.wait(t0), Some(Duration::from_millis(50)));
+        assert!(h.take_due(t0 + Duration::from_millis(49), age, |_| true, |_| Some(200)).is_empty(), "within the grace");
+        assert!(h.take_due(t0 + Duration::from_millis(50), age, |_| true, |_| Some(200)).is_empty(), "no farewell: it died");
+        assert_eq!(h.len(), 1, "its robots are no longer left");
+        // B says goodbye 120 ms after its robot's tick was framed: too late to matter.
+        h.farewell("B", Farewell::default());
+        h.member_left("B", t0 + Duration::from_millis(120));
+        assert!(h.take_due(t0 + Duration::from_millis(120), age, |_| true, |_| Some(500)).is_empty());
+        assert!(h.is_empty());
+    }
+
+    #[test]
+    fn the_maps_are_bounded() {
+        let t0 = Instant::now();
+        let mut h = Handover::default();
+        for i in 0..MAX_HANDOVER_ROBOTS + 10 {
+            h.left_to_server(&format!("r{i}"), 1, "A", t0);
+            h.member_left(&format!("m{i}"), t0);
+            h.farewell(&format!("m{i}"), Farewell::default());
+        }
+        assert_eq!(
+            (h.len(), h.departed.len(), h.farewells.len()),
+            (MAX_HANDOVER_ROBOTS, MAX_HANDOVER_ROBOTS, MAX_HANDOVER_ROBOTS)
+        );
+        h.retain(|r| r == "r1");
+        assert_eq!(h.len(), 1);
+    }
 
     fn robots(n: usize) -> Vec<String> {
         (0..n).map(|i| format!("r{i:03}")).collect()

@@ -8,6 +8,8 @@ use serde::{Deserialize, Serialize};
 pub const PREDICTOR_TOKEN_PREFIX: &str = "pia/predictor";
 /// Liveliness tokens of a robot's controllers (`pia/controller/<robot>/<id>`).
 pub const CONTROLLER_TOKEN_PREFIX: &str = "pia/controller";
+/// A stopping predictor service's [`crate::fleet::Farewell`] (`pia/farewell/<service>`).
+pub const FAREWELL_PREFIX: &str = "pia/farewell";
 /// The predictor service's queryable for on-demand window predictions.
 pub const PREDICT_QUERY_KEY: &str = "pia/predict";
 

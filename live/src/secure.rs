@@ -13,7 +13,7 @@
 //! |---|---|
 //! | `robot` | sensors (`R/scan`, `R/wrist_right_ft`, odometry, tf), poses, run info, `R/clock`, the lab's hello |
 //! | `control` | `R/cmd_vel`, the environment force, the goal, diagnostics, intention requests, hello answers; the controller token `pia/controller/R/*` |
-//! | `serve` | predictions, tick answers, hello answers; the token `pia/predictor/*`; answers `pia/predict` |
+//! | `serve` | predictions, tick answers, hello answers, its farewell `pia/farewell/*`; the token `pia/predictor/*`; answers `pia/predict` |
 //! | `handle` | `R/pia/buttons` |
 //! | `operator` | goals and maps from ROS (`R/goal_pose`, `R/map`) |
 //! | `observer` | nothing: it only subscribes and queries |
@@ -34,7 +34,9 @@ use pia_msgs::{KeyError, Topics, topic_to_key};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
-use crate::keys::{CONTROLLER_TOKEN_PREFIX, PREDICT_QUERY_KEY, PREDICTOR_TOKEN_PREFIX, SYNC_ACK_SUFFIX, SYNC_SUFFIX};
+use crate::keys::{
+    CONTROLLER_TOKEN_PREFIX, FAREWELL_PREFIX, PREDICT_QUERY_KEY, PREDICTOR_TOKEN_PREFIX, SYNC_ACK_SUFFIX, SYNC_SUFFIX,
+};
 
 /// The default endpoint the robot's role listens on.
 pub const DEFAULT_SECURE_ENDPOINT: &str = "tls/127.0.0.1:7447";
@@ -454,6 +456,10 @@ pub fn access_control(robots: &[String]) -> Result<Value, SecureError> {
         let mut keys = Vec::new();
         for r in robots {
             keys.extend(role_puts(role, r)?);
+        }
+        if role == Role::Serve {
+            // A stopping service's farewell (what it answered last), for the fleet's hand-over.
+            keys.push(format!("{FAREWELL_PREFIX}/**"));
         }
         let mut ids = Vec::new();
         if !keys.is_empty() {

@@ -23,10 +23,11 @@ use zenoh::query::Query;
 use zenoh::{Session, Wait};
 
 use crate::LiveError;
-use crate::fleet::Membership;
+use crate::fleet::{Farewell, Handover, Membership};
 use crate::keys::member_of;
 use crate::keys::{
-    CLOCK_SUFFIX, PREDICT_QUERY_KEY, PREDICTION_STATUS_SUFFIX, PREDICTOR_TOKEN_PREFIX, SYNC_ACK_SUFFIX, SYNC_SUFFIX,
+    CLOCK_SUFFIX, FAREWELL_PREFIX, PREDICT_QUERY_KEY, PREDICTION_STATUS_SUFFIX, PREDICTOR_TOKEN_PREFIX, SYNC_ACK_SUFFIX,
+    SYNC_SUFFIX,
 };
 use crate::lockstep::{self, Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
 use crate::wire::{Graph, Outlet};
@@ -45,13 +46,27 @@ pub struct ServeOptions {
     pub log_every_s: f64,
     /// How the robots' topics appear as keys (zenoh-bridge-ros2dds or rmw_zenoh).
     pub style: KeyStyle,
+    /// How long a hand-over waits, after a service's token went, for its farewell (what
+    /// it answered last) before it gives up on it [s] ([`crate::fleet::HANDOVER_GRACE`]:
+    /// 0.02 s, a LAN's; more over a WAN or several routers).
+    pub handover_grace_s: f64,
 }
 
 impl Default for ServeOptions {
     fn default() -> Self {
-        Self { robots: Vec::new(), topics: Topics::default(), name: "default".into(), log_every_s: 10.0, style: KeyStyle::Bridge }
+        Self {
+            robots: Vec::new(),
+            topics: Topics::default(),
+            name: "default".into(),
+            log_every_s: 10.0,
+            style: KeyStyle::Bridge,
+            handover_grace_s: crate::fleet::HANDOVER_GRACE.as_secs_f64(),
+        }
     }
 }
+
+/// The largest farewell read [bytes] (about 30 bytes per robot served).
+const MAX_FAREWELL_BYTES: usize = 1 << 20;
 
 /// The most robots whose subscriptions the service announces on the ROS 2 graph
 /// (rmw_zenoh): invented robot names cannot grow its tokens.
@@ -141,6 +156,11 @@ enum Event {
         payload: Vec<u8>,
     },
     Query(Query),
+    /// A stopping service's farewell (`<name>/<zid>`).
+    Farewell {
+        member: String,
+        farewell: crate::fleet::Farewell,
+    },
 }
 
 /// Per-robot publishers: predictions and tick answers; and the robot's input keys,
@@ -250,6 +270,28 @@ pub fn run_service(
             .map_err(|e| LiveError::zenoh(format!("subscribing {expr}"), e))?;
         subscribers.push(sub);
     }
+    // The other services' farewells: what each answered last as it stopped.
+    let ftx = tx.clone();
+    let _farewells = session
+        .declare_subscriber(format!("{FAREWELL_PREFIX}/**"))
+        .allowed_origin(zenoh::sample::Locality::Remote)
+        .callback(move |sample| {
+            let Some(member) = sample.key_expr().as_str().strip_prefix(FAREWELL_PREFIX).and_then(|m| m.strip_prefix('/')) else {
+                return;
+            };
+            // A farewell too large or that does not parse hands nothing over (no tick is then predicted twice).
+            if sample.payload().len() > MAX_FAREWELL_BYTES {
+                return;
+            }
+            match serde_json::from_slice::<Farewell>(&sample.payload().to_bytes()) {
+                Ok(farewell) => {
+                    let _ = ftx.send(Event::Farewell { member: member.to_owned(), farewell });
+                }
+                Err(e) => tracing::warn!(%member, %e, "a farewell that is not one: ignored"),
+            }
+        })
+        .wait()
+        .map_err(|e| LiveError::zenoh("watching the other services' farewells", e))?;
     // The fleet: every service's token, this one's under its own Zenoh identity.
     let me = format!("{}/{}", opts.name, session.zid());
     // Settling for a window's span: a new member's windows are full when it starts.
@@ -270,11 +312,12 @@ pub fn run_service(
     let watchdog = Watchdog::start(session, &token_key)?;
     fleet.join(Instant::now());
     tracing::info!(model = service.model_id(), token = %token_key, "predictor service up");
-    let mut not_served: u64 = 0;
     let mut out = Outputs::default();
     let mut last_log = Instant::now();
     let mut last_forget = Instant::now();
     let mut errors_logged: u64 = 0;
+    let grace = Duration::try_from_secs_f64(opts.handover_grace_s).unwrap_or(crate::fleet::HANDOVER_GRACE);
+    let mut handover = Handover::with_grace(grace.min(Duration::from_secs(1)));
     while !stop.load(Ordering::Relaxed) {
         // A token given up (the loop stalled, or the session lost its links) took this
         // service out of the fleet; declared again, it is a new member, which serves
@@ -290,6 +333,7 @@ pub fn run_service(
         }
         // A real-time robot's tick waiting for a late sensor message is assembled after PENDING_WAIT with what there is.
         let wait = if service.has_pending() { PENDING_WAIT } else { Duration::from_millis(50) };
+        let wait = handover.wait(Instant::now()).map_or(wait, |w| w.min(wait));
         let mut due: BTreeSet<String> = BTreeSet::new();
         let first = match rx.recv_timeout(wait) {
             Ok(e) => Some(e),
@@ -308,13 +352,25 @@ pub fn run_service(
                         tracing::warn!(%err, "input dropped");
                     }
                 }
-                Event::Member { member, alive } => fleet.saw(&member, alive, Instant::now()),
+                Event::Member { member, alive } => {
+                    if !alive && member != fleet.me() {
+                        // The ticks framed so far in this pass are published while the leaving
+                        // member still counts: those of its robots are left to it, and answered
+                        // here only through the hand-over's grace and check.
+                        let batch: Vec<String> = std::mem::take(&mut due).into_iter().collect();
+                        let handed = BTreeSet::new();
+                        publish(&graph, &mut service, &batch, opts, &mut out, (&fleet, &watchdog, &mut handover, &handed))?;
+                        handover.member_left(&member, Instant::now());
+                    }
+                    fleet.saw(&member, alive, Instant::now());
+                }
+                Event::Farewell { member, farewell } => handover.farewell(&member, farewell),
                 Event::Input { robot, kind, payload, at } => {
                     queue.release(payload.len());
                     // Another pair of services' robot (a lock-step lab's robot is every
                     // answering service's): not kept.
                     if !service.is_lockstep(&robot) && !fleet.keeps(&robot, Instant::now()) {
-                        not_served += 1;
+                        service.count_not_kept();
                         continue;
                     }
                     declare_inputs(session, &mut out, &robot, opts);
@@ -322,7 +378,8 @@ pub fn run_service(
                     // moves on, so every tick gets its prediction.
                     if kind == InputKind::EnvForce && due.contains(&robot) {
                         let batch: Vec<String> = std::mem::take(&mut due).into_iter().collect();
-                        publish(&graph, &mut service, &batch, opts, &mut out, (&fleet, &watchdog))?;
+                        let handed = BTreeSet::new();
+                        publish(&graph, &mut service, &batch, opts, &mut out, (&fleet, &watchdog, &mut handover, &handed))?;
                     }
                     // Decoding is the transport's: the service takes typed messages.
                     let taken = match ServiceInput::decode(kind, &payload) {
@@ -356,15 +413,42 @@ pub fn run_service(
             }
         }
         due.extend(service.flush_pending(PENDING_WAIT));
+        // A server stopped: the newest tick of each robot it handed here, if it had not answered it.
+        let now = Instant::now();
+        let handed: BTreeSet<String> = handover
+            .take_due(
+                now,
+                SHED_AFTER,
+                |r| !service.is_lockstep(r) && fleet.owns(r, now),
+                |r| service.newest_frame(r).map(|f| f.stamp_ns),
+            )
+            .into_iter()
+            .collect();
+        due.extend(handed.iter().cloned());
         // Also answers the ticks resolved without a frame.
         let due: Vec<String> = due.into_iter().collect();
-        publish(&graph, &mut service, &due, opts, &mut out, (&fleet, &watchdog))?;
+        publish(&graph, &mut service, &due, opts, &mut out, (&fleet, &watchdog, &mut handover, &handed))?;
         service.count_queue_drops(queue.dropped.swap(0, Ordering::Relaxed));
-        housekeeping(&mut service, &mut last_forget, &mut last_log, opts, &mut out);
+        if housekeeping(&mut service, &mut last_forget, &mut last_log, opts, &mut out) {
+            // Robots forgotten or evicted are no longer left to anyone.
+            handover.retain(|r| service.newest_frame(r).is_some());
+        }
     }
     service.count_queue_drops(queue.dropped.swap(0, Ordering::Relaxed));
+    // Its last answers, before its token goes (when this returns): its runner-ups answer
+    // the ticks it took in and never answered.
+    if fleet.is_joined() {
+        match serde_json::to_vec(&handover.own_farewell()) {
+            Ok(bytes) => {
+                if let Err(e) = session.put(format!("{FAREWELL_PREFIX}/{me}"), bytes).wait() {
+                    tracing::warn!(%e, "saying farewell failed: the fleet's hand-over may lose a tick");
+                }
+            }
+            Err(e) => tracing::warn!(%e, "encoding the farewell failed"),
+        }
+    }
     let c = service.counters();
-    tracing::info!(?c, not_served, "predictor service stopped");
+    tracing::info!(?c, "predictor service stopped");
     Ok(c)
 }
 
@@ -558,13 +642,19 @@ fn publish(
     due: &[String],
     opts: &ServeOptions,
     out: &mut Outputs,
-    (fleet, watchdog): (&Membership, &Watchdog),
+    (fleet, watchdog, handover, handed): (&Membership, &Watchdog, &mut Handover, &BTreeSet<String>),
 ) -> Result<(), LiveError> {
     let mut predicted: BTreeSet<(String, u64)> = BTreeSet::new();
     // A robot whose window is kept warm for a hand-over (this service is its runner-up)
-    // is framed, not predicted.
+    // is framed, not predicted: left to its server, unless that server goes first.
     let now = Instant::now();
-    let mine: Vec<String> = due.iter().filter(|r| service.is_lockstep(r) || fleet.owns(r, now)).cloned().collect();
+    let (mine, left): (Vec<String>, Vec<String>) =
+        due.iter().cloned().partition(|r| service.is_lockstep(r) || fleet.owns(r, now));
+    for r in &left {
+        if let (Some(f), Some(server)) = (service.newest_frame(r), fleet.owner(r, now)) {
+            handover.left_to_server(r, f.stamp_ns, server, now);
+        }
+    }
     let preds = if mine.is_empty() { Vec::new() } else { service.predict(&mine)? };
     for (robot, msg) in preds {
         predicted.insert((robot.clone(), u64::try_from(msg.header.stamp.to_nanos()).unwrap_or(0)));
@@ -577,8 +667,17 @@ fn publish(
         let schema = Some(&<ForcePrediction as RosMessage>::SCHEMA);
         let Some(p) = publisher(graph, &mut out.prediction, &robot, &opts.topics.prediction, schema, lockstep) else { continue };
         let bytes = msg.encode().map_err(|e| LiveError::Encode { what: "a prediction", source: e })?;
-        if let Err(e) = p.put(bytes) {
-            tracing::warn!(%robot, %e, "publishing a prediction failed");
+        match p.put(bytes) {
+            Err(e) => tracing::warn!(%robot, %e, "publishing a prediction failed"),
+            Ok(()) => {
+                if let Ok(stamp) = u64::try_from(msg.header.stamp.to_nanos()) {
+                    handover.answered_here(&robot, stamp);
+                }
+                if handed.contains(&robot) {
+                    tracing::debug!(%robot, "hand-over: the tick its stopping service left, predicted");
+                    service.count_handed_over(1);
+                }
+            }
         }
     }
     for r in service.take_resolved() {
@@ -634,19 +733,22 @@ fn answer_hello(graph: &Graph, service: &mut Service, robot: &str, payload: &[u8
     }
 }
 
+/// Forgets the robots gone quiet (once a second; returns whether it looked) and logs
+/// the counters.
 fn housekeeping(
     service: &mut Service,
     last_forget: &mut Instant,
     last_log: &mut Instant,
     opts: &ServeOptions,
     out: &mut Outputs,
-) {
-    if last_forget.elapsed() >= Duration::from_secs(1) {
-        for r in service.forget_quiet() {
+) -> bool {
+    let looked = last_forget.elapsed() >= Duration::from_secs(1);
+    if looked {
+        for r in &service.forget_quiet() {
             tracing::info!(robot = %r, "robot went quiet: forgotten");
-            out.prediction.remove(&r);
-            out.status.remove(&r);
-            out.inputs.remove(&r);
+            out.prediction.remove(r);
+            out.status.remove(r);
+            out.inputs.remove(r);
         }
         *last_forget = Instant::now();
     }
@@ -654,6 +756,7 @@ fn housekeeping(
         tracing::info!(counters = ?service.counters(), robots = service.robots().len(), "predictor service");
         *last_log = Instant::now();
     }
+    looked
 }
 
 /// A query on `pia/predict`: a JSON window (`{"frames": [{"occupied": [...], "scalars": [12]}, ... 20]}`, the scalars in the window contract's order)
