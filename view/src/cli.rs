@@ -127,6 +127,10 @@ pub struct Exported {
 impl std::fmt::Display for Exported {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let (out, r) = (self.out.display(), &self.report);
-        write!(f, "{out}: {} messages, {} ticks of scene and state ({} not decoded, left out)", r.sent, r.ticks, self.undecoded)
+        write!(f, "{out}: {} messages, {} ticks of scene and state ({} not decoded, left out)", r.sent, r.ticks, self.undecoded)?;
+        if r.odometry_scenes > 0 {
+            write!(f, "; {} scenes from the odometry where no tick's diagnostics were", r.odometry_scenes)?;
+        }
+        Ok(())
     }
 }

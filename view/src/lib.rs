@@ -186,8 +186,12 @@ pub struct ViewReport {
     pub dropped: u64,
     /// Messages published (the ROS 2 topics, the map, the scene and the state).
     pub published: u64,
-    /// Ticks drawn (scene updates).
+    /// Ticks drawn (scene updates from a tick's diagnostics).
     pub ticks: u64,
+    /// Scenes drawn from odometry where no tick's diagnostics had come for a second
+    /// (a recording without the controller's, or the run's first messages).
+    #[serde(default)]
+    pub odometry_scenes: u64,
     /// `/pia/diagnostics` texts that were no tick's diagnostics (not drawn).
     pub bad_diagnostics: u64,
     /// Messages that could not be encoded.
@@ -212,6 +216,7 @@ struct Counters {
     dropped: AtomicU64,
     published: AtomicU64,
     ticks: AtomicU64,
+    odometry_scenes: AtomicU64,
     bad_diagnostics: AtomicU64,
     encode_errors: AtomicU64,
     client_dropped: AtomicU64,
@@ -229,6 +234,7 @@ impl Counters {
             dropped: g(&self.dropped),
             published: g(&self.published),
             ticks: g(&self.ticks),
+            odometry_scenes: g(&self.odometry_scenes),
             bad_diagnostics: g(&self.bad_diagnostics),
             encode_errors: g(&self.encode_errors),
             client_dropped: g(&self.client_dropped),
@@ -517,6 +523,10 @@ struct Seen {
     goal: Option<[f64; 2]>,
     /// `/tf_static` as received, encoded once (published again each tick).
     tf_static: Option<Vec<u8>>,
+    /// When the last tick's diagnostics were handed over [ns].
+    last_tick: Option<u64>,
+    /// When the first odometry was handed over [ns].
+    first_odom: Option<u64>,
     /// A recording's view ([`export`]): the map once, `/tf_static` as recorded only.
     replay: bool,
     /// The map has been published.
@@ -556,6 +566,9 @@ fn publish_loop(queue: &Queue, counters: &Counters, ch: Channels, fixed: ViewSta
 /// How often the publishing thread takes what was queued.
 const POLL: Duration = Duration::from_millis(2);
 
+/// After this long without a tick's diagnostics the scene is drawn from the odometry [ns].
+const NO_DIAGNOSTICS_NS: u64 = 1_000_000_000;
+
 fn publish_one(
     counters: &Counters,
     ch: &Channels,
@@ -572,7 +585,10 @@ fn publish_one(
     };
     match &msg {
         RunMessage::RobotPose(p) => seen.robot_mocap = planar(&p.pose),
-        RunMessage::Odom(o) => seen.robot_odom = planar(&o.pose.pose),
+        RunMessage::Odom(o) => {
+            seen.robot_odom = planar(&o.pose.pose);
+            seen.first_odom.get_or_insert(handed);
+        }
         RunMessage::HumanPose(p) => seen.human = planar(&p.pose),
         RunMessage::Prediction(p) => seen.prediction = Some(p.clone()),
         RunMessage::Goal(g) => seen.goal = Some([g.pose.position.x, g.pose.position.y]),
@@ -589,17 +605,36 @@ fn publish_one(
             }
         }
     }
-    let RunMessage::Diagnostics(text) = &msg else { return };
-    let Ok(tick) = TickDiagnostics::from_json(&text.data) else {
-        counters.bad_diagnostics.fetch_add(1, Ordering::Relaxed);
-        return;
+    let tick = match &msg {
+        RunMessage::Diagnostics(text) => {
+            let Ok(tick) = TickDiagnostics::from_json(&text.data) else {
+                counters.bad_diagnostics.fetch_add(1, Ordering::Relaxed);
+                return;
+            };
+            // The text as received (it parsed as a tick's diagnostics): no second serialisation.
+            publish(&ch.state, text.data.as_bytes());
+            seen.last_tick = Some(handed);
+            Some(tick)
+        }
+        // No tick's diagnostics for a second (a lab's bag, a robot driven by its own
+        // stack, a controller gone): the scene is drawn at each odometry message from
+        // what is known — the robot, the person, the prediction, the goal.
+        RunMessage::Odom(_)
+            if handed.saturating_sub(seen.last_tick.or(seen.first_odom).unwrap_or(handed)) > NO_DIAGNOSTICS_NS =>
+        {
+            None
+        }
+        _ => return,
     };
-    // The tick's typed state, the scene, and what a client that joins late needs
-    // again: the map and the static transforms.
-    // The text as received (it parsed as a tick's diagnostics): no second serialisation.
-    publish(&ch.state, text.data.as_bytes());
+    // The tick's scene, and what a client that joins late needs again: the map and the
+    // static transforms.
+    let stamp_s = match &msg {
+        RunMessage::Odom(o) => Some(o.header.stamp.to_nanos() as f64 * 1e-9),
+        _ => None,
+    };
     let input = SceneInput {
-        tick: Some(&tick),
+        tick: tick.as_ref(),
+        stamp_s,
         robot: seen.robot_mocap.or(seen.robot_odom),
         human: seen.human,
         prediction: seen.prediction.as_ref(),
@@ -608,7 +643,8 @@ fn publish_one(
     };
     ch.scene.log_with_meta(&scene::scene(&input), meta());
     counters.published.fetch_add(1, Ordering::Relaxed);
-    counters.ticks.fetch_add(1, Ordering::Relaxed);
+    let drawn = if tick.is_some() { &counters.ticks } else { &counters.odometry_scenes };
+    drawn.fetch_add(1, Ordering::Relaxed);
     if let Some(b) = map_bytes.filter(|_| !(seen.replay && seen.map_sent)) {
         publish(&ch.map, b);
         seen.map_sent = true;

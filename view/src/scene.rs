@@ -38,6 +38,9 @@ pub struct Planar {
 pub struct SceneInput<'a> {
     /// The tick (its time stamps the entities).
     pub tick: Option<&'a TickDiagnostics>,
+    /// The time stamping the entities when there is no tick [s] (a recording without
+    /// the controller's diagnostics: the robot's own odometry's stamp).
+    pub stamp_s: Option<f64>,
     /// The robot's pose (motion capture, or odometry where the odometry frame is the map's).
     pub robot: Option<Planar>,
     /// The person's pose, where the robot can sense it.
@@ -181,7 +184,7 @@ pub fn prediction_entity(t: f64, robot: Planar, p: &ForcePrediction) -> SceneEnt
 
 /// The whole scene of one tick.
 pub fn scene(input: &SceneInput<'_>) -> SceneUpdate {
-    let t = input.tick.map_or(0.0, |d| d.t);
+    let t = input.tick.map(|d| d.t).or(input.stamp_s).unwrap_or(0.0);
     let mut entities = Vec::new();
     if let Some(r) = input.robot {
         entities.push(disc("robot", t, r, ROBOT_RADIUS_M, 1.0, (0.85, 0.85, 0.9)));

@@ -91,6 +91,7 @@ fn the_scene_shows_what_the_tick_knew_and_nothing_it_did_not() {
     let d = tick(2.0);
     let decisions = [[5.0, 0.0]];
     let full = SceneInput {
+        stamp_s: None,
         tick: Some(&d),
         robot: Some(Planar::default()),
         human: Some(Planar { x: -0.5, y: 0.6, yaw: 0.0 }),
@@ -218,4 +219,32 @@ fn the_layout_names_only_topics_and_fields_the_view_publishes() {
         }
     }
     assert!(paths > 10, "{paths}");
+}
+
+#[test]
+fn a_recording_without_diagnostics_is_drawn_from_its_odometry_and_one_with_them_per_tick() {
+    let odom = |t_ns: u64| {
+        let mut o = pia_msgs::Odometry::default();
+        o.header.stamp = pia_msgs::Time::from_nanos(t_ns).unwrap();
+        o.pose.pose.position.x = t_ns as f64 * 1e-9;
+        RunMessage::Odom(Box::new(o))
+    };
+    let dir = std::env::temp_dir().join(format!("pia-view-odom-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A lab's bag: 3 s of odometry at 10 Hz and nothing of the controller's.
+    let bag: Vec<(u64, RunMessage)> = (1..=30u64).map(|k| (k * 100_000_000, odom(k * 100_000_000))).collect();
+    let r = export(bag, &Topics::default(), &ViewStatic::default(), &dir.join("bag.mcap")).unwrap();
+    // Once a second has passed without a tick's (from the first odometry on): from the
+    // 12th message on.
+    assert_eq!((r.ticks, r.odometry_scenes, r.bad_diagnostics), (0, 19, 0), "a scene per odometry message: {r:?}");
+    // A pia run: each tick's diagnostics beside its odometry: one scene per tick.
+    let run: Vec<(u64, RunMessage)> = (1..=30u64)
+        .flat_map(|k| {
+            let t = k * 100_000_000;
+            [(t, odom(t)), (t, RunMessage::Diagnostics(pia_msgs::StringMsg { data: tick(t as f64 * 1e-9).to_json() }))]
+        })
+        .collect();
+    let r = export(run, &Topics::default(), &ViewStatic::default(), &dir.join("run.mcap")).unwrap();
+    assert_eq!((r.ticks, r.odometry_scenes), (30, 0), "{r:?}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
