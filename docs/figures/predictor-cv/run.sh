@@ -1,0 +1,18 @@
+#!/bin/bash
+# The cross-validation of docs/predictor-ablation.md on the runs of pia's partnership
+# controller as of 2026-12-24: scenario 6, 24 volunteers × 3 runs (seed 34), 6 folds ×
+# the seeds given (7,8 this time; rerunning with 7,8,9 resumes the campaign and adds
+# seed 9), then the default `pia train` model scored once on a fresh cohort (seed 3401).
+#   PIA=target/release/pia OUT=cv docs/figures/predictor-cv/run.sh
+set -euo pipefail
+PIA=${PIA:-target/release/pia}
+OUT=${OUT:-cv}
+SEEDS=${SEEDS:-7,8}
+mkdir -p "$OUT" && cd "$OUT"
+[ -d runs6 ] || "$PIA" simulate --scenario 6 --volunteers 24 --runs 3 --seed 34 --out runs6
+[ -d win6 ] || "$PIA" dataset build --runs runs6 --out win6
+"$PIA" cv --data win6 --out cv6 --seeds "$SEEDS"
+[ -d fresh6 ] || "$PIA" simulate --scenario 6 --volunteers 40 --runs 3 --seed 3401 --out fresh6
+[ -d winfresh ] || "$PIA" dataset build --runs fresh6 --out winfresh
+[ -f default-model/training.json ] || "$PIA" train --data win6 --out default-model
+"$PIA" evaluate --model default-model --data winfresh --split all --out fresh-eval
