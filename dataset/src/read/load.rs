@@ -55,6 +55,19 @@ struct Batch {
     messages: Vec<wire::Message>,
 }
 
+/// Keeps record `id`'s first definition (in `known` or this `batch`): the same again is
+/// taken, a different one refused.
+fn define<V: PartialEq>(known: &BTreeMap<u16, V>, batch: &mut BTreeMap<u16, V>, id: u16, v: V, what: &str) -> Result<(), String> {
+    match known.get(&id).or_else(|| batch.get(&id)) {
+        Some(k) if *k != v => Err(format!("{what} {id} redefined differently")),
+        Some(_) => Ok(()),
+        None => {
+            batch.insert(id, v);
+            Ok(())
+        }
+    }
+}
+
 /// Why loading stopped early.
 pub(super) enum Stop {
     /// Truncated or damaged here: keep what was read before.
@@ -201,26 +214,14 @@ impl RunReader {
                 if s.id == 0 {
                     return Err("a schema with id 0".into());
                 }
-                match self.schemas.get(&s.id).or_else(|| batch.schemas.get(&s.id)) {
-                    Some(known) if *known != s => return Err(format!("schema {} redefined differently", s.id)),
-                    Some(_) => {}
-                    None => {
-                        batch.schemas.insert(s.id, s);
-                    }
-                }
+                define(&self.schemas, &mut batch.schemas, s.id, s, "schema")?;
             }
             op::CHANNEL => {
                 let c = wire::channel(record.body)?;
                 if c.schema_id != 0 && !self.schemas.contains_key(&c.schema_id) && !batch.schemas.contains_key(&c.schema_id) {
                     return Err(format!("channel {} ({}) uses unknown schema {}", c.id, c.topic, c.schema_id));
                 }
-                match self.channels.get(&c.id).or_else(|| batch.channels.get(&c.id)) {
-                    Some(known) if *known != c => return Err(format!("channel {} redefined differently", c.id)),
-                    Some(_) => {}
-                    None => {
-                        batch.channels.insert(c.id, c);
-                    }
-                }
+                define(&self.channels, &mut batch.channels, c.id, c, "channel")?;
             }
             op::MESSAGE => {
                 let m = wire::message(record.body)?;
