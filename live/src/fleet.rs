@@ -211,7 +211,13 @@ impl Handover {
     pub fn left_to_server(&mut self, robot: &str, stamp_ns: u64, server: &str, now: Instant) {
         let full = self.left.len() >= MAX_HANDOVER_ROBOTS;
         match self.left.get_mut(robot) {
-            Some(l) => *l = Left { stamp_ns, at: now, server: server.to_owned() },
+            Some(l) => {
+                (l.stamp_ns, l.at) = (stamp_ns, now);
+                // The same server tick after tick: its name is not copied again.
+                if l.server != server {
+                    l.server = server.to_owned();
+                }
+            }
             None if !full => {
                 self.left.insert(robot.to_owned(), Left { stamp_ns, at: now, server: server.to_owned() });
             }

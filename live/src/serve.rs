@@ -357,9 +357,7 @@ pub fn run_service(
                         // The ticks framed so far in this pass are published while the leaving
                         // member still counts: those of its robots are left to it, and answered
                         // here only through the hand-over's grace and check.
-                        let batch: Vec<String> = std::mem::take(&mut due).into_iter().collect();
-                        let handed = BTreeSet::new();
-                        publish(&graph, &mut service, &batch, opts, &mut out, (&fleet, &watchdog, &mut handover, &handed))?;
+                        publish_now(&graph, &mut service, &mut due, opts, &mut out, (&fleet, &watchdog, &mut handover))?;
                         handover.member_left(&member, Instant::now());
                     }
                     fleet.saw(&member, alive, Instant::now());
@@ -377,9 +375,7 @@ pub fn run_service(
                     // A robot's next tick in the same pass: predict the one due before its window
                     // moves on, so every tick gets its prediction.
                     if kind == InputKind::EnvForce && due.contains(&robot) {
-                        let batch: Vec<String> = std::mem::take(&mut due).into_iter().collect();
-                        let handed = BTreeSet::new();
-                        publish(&graph, &mut service, &batch, opts, &mut out, (&fleet, &watchdog, &mut handover, &handed))?;
+                        publish_now(&graph, &mut service, &mut due, opts, &mut out, (&fleet, &watchdog, &mut handover))?;
                     }
                     // Decoding is the transport's: the service takes typed messages.
                     let taken = match ServiceInput::decode(kind, &payload) {
@@ -702,6 +698,20 @@ fn publish(
         }
     }
     Ok(())
+}
+
+/// Publishes the robots framed so far in this pass ([`publish`]) and empties `due`:
+/// before a robot's next tick moves its window on, or before a member stops counting.
+fn publish_now(
+    graph: &Graph,
+    service: &mut Service,
+    due: &mut BTreeSet<String>,
+    opts: &ServeOptions,
+    out: &mut Outputs,
+    (fleet, watchdog, handover): (&Membership, &Watchdog, &mut Handover),
+) -> Result<(), LiveError> {
+    let batch: Vec<String> = std::mem::take(due).into_iter().collect();
+    publish(graph, service, &batch, opts, out, (fleet, watchdog, handover, &BTreeSet::new()))
 }
 
 /// A lab's hello: the robot's pacing noted, the hello acknowledged.

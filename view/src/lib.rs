@@ -605,7 +605,7 @@ fn publish_one(
             }
         }
     }
-    let tick = match &msg {
+    let (tick, stamp_s) = match &msg {
         RunMessage::Diagnostics(text) => {
             let Ok(tick) = TickDiagnostics::from_json(&text.data) else {
                 counters.bad_diagnostics.fetch_add(1, Ordering::Relaxed);
@@ -614,24 +614,20 @@ fn publish_one(
             // The text as received (it parsed as a tick's diagnostics): no second serialisation.
             publish(&ch.state, text.data.as_bytes());
             seen.last_tick = Some(handed);
-            Some(tick)
+            (Some(tick), None)
         }
         // No tick's diagnostics for a second (a lab's bag, a robot driven by its own
         // stack, a controller gone): the scene is drawn at each odometry message from
         // what is known — the robot, the person, the prediction, the goal.
-        RunMessage::Odom(_)
+        RunMessage::Odom(o)
             if handed.saturating_sub(seen.last_tick.or(seen.first_odom).unwrap_or(handed)) > NO_DIAGNOSTICS_NS =>
         {
-            None
+            (None, Some(o.header.stamp.to_nanos() as f64 * 1e-9))
         }
         _ => return,
     };
     // The tick's scene, and what a client that joins late needs again: the map and the
     // static transforms.
-    let stamp_s = match &msg {
-        RunMessage::Odom(o) => Some(o.header.stamp.to_nanos() as f64 * 1e-9),
-        _ => None,
-    };
     let input = SceneInput {
         tick: tick.as_ref(),
         stamp_s,
