@@ -13,7 +13,7 @@ use crate::message::RunMessage;
 pub const STAMP_SKEW_NS: u64 = 60_000_000_000;
 use crate::read::{ReadError, RunReader};
 use crate::window_error::WindowError;
-use pia_frame::{GapPolicy, N_SCALARS, OdomSample, WindowConfig, frame_scalars, rasterise};
+use pia_window::{GapPolicy, N_SCALARS, OdomSample, WindowConfig, frame_scalars, rasterise};
 
 /// A run's frames: one per grid time from the first odometry message to the last.
 #[derive(Debug, Default)]

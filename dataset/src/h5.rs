@@ -8,7 +8,7 @@ use hdf5_reader::{Dataset, Datatype, Hdf5File};
 
 use crate::window_error::WindowError;
 use crate::window_set::{RunSummary, Window, WindowSet};
-use pia_frame::{N_SCALARS, Split, WindowConfig};
+use pia_window::{N_SCALARS, Split, WindowConfig};
 
 /// The input datasets of a case, under `<case>/X`, and their second dimension.
 const X_SCALARS: [(&str, std::ops::Range<usize>); 4] = [

@@ -12,7 +12,7 @@ use crate::split::Splits;
 use crate::store::MANIFEST_FILE;
 use crate::window_error::WindowError;
 use crate::window_set::{Counts, Known, WindowSet};
-use pia_frame::{Split, WindowConfig};
+use pia_window::{Split, WindowConfig};
 
 /// What a build or import produced, for printing (its [`Display`](fmt::Display)) or as JSON.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

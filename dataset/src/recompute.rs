@@ -14,8 +14,8 @@ use nalgebra::Vector3;
 use pia_forcemodel::{Command, Controller, HumanInput, Inputs, Map, ObstacleInput, Params, Pose2, Scan, Vec2};
 use pia_msgs::LaserScan;
 
-use pia_frame::OdomSample;
-use pia_frame::WindowConfig;
+use pia_window::OdomSample;
+use pia_window::WindowConfig;
 
 /// A scan older than this at a control step is not used (the control node's sensor timeout) [s].
 const SCAN_TIMEOUT_S: f64 = 0.5;

@@ -5,7 +5,7 @@ use std::collections::BTreeSet;
 use serde::{Deserialize, Serialize};
 
 use crate::window_error::WindowError;
-use pia_frame::{Split, WindowConfig};
+use pia_window::{Split, WindowConfig};
 
 /// The volunteers of each split. Windows are split by their run's volunteer,
 /// never one by one: the windows of a run overlap, so a split by window would

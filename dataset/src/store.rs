@@ -27,8 +27,8 @@ use serde::{Deserialize, Serialize};
 use crate::split::Splits;
 use crate::window_error::WindowError;
 use crate::window_set::{Counts, RunSummary, Window, WindowSet};
-use pia_frame::{N_SCALARS, SCALAR_FEATURES, Split, WINDOW_INDEX_BYTES, WindowConfig};
 use pia_window::Normalisation;
+use pia_window::{N_SCALARS, SCALAR_FEATURES, Split, WINDOW_INDEX_BYTES, WindowConfig};
 
 /// Version of the on-disk window layout (manifest and binary file): the
 /// contract's own [`pia_window::LAYOUT_VERSION`]. A set of another version is
@@ -38,7 +38,7 @@ pub use pia_window::LAYOUT_VERSION;
 /// File name of the manifest in a window set's folder.
 pub const MANIFEST_FILE: &str = "manifest.json";
 
-pub use pia_frame::DATASET_MANIFEST_FILE;
+pub use pia_window::DATASET_MANIFEST_FILE;
 
 /// File name of the binary frames and windows in a window set's folder.
 pub const BINARY_FILE: &str = "windows.bin";

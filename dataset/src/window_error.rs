@@ -11,7 +11,7 @@ pub enum WindowError {
     /// The [`WindowConfig`](crate::WindowConfig) does not hold (a value out of range, or
     /// force-model parameters the force model refuses).
     #[error(transparent)]
-    Config(#[from] pia_frame::ConfigError),
+    Config(#[from] pia_window::ConfigError),
     /// A split name that is none of `train`, `val`, `test`.
     #[error(transparent)]
     UnknownSplit(#[from] pia_window::UnknownSplit),

@@ -9,8 +9,8 @@ use crate::frames::{self, RunFrames};
 use crate::read::RunReader;
 use crate::split::Splits;
 use crate::window_error::WindowError;
-use pia_frame::{N_SCALARS, Split, WindowConfig};
 use pia_window::{HUMAN_FORCE, Normalisation, VELOCITY, pair_of};
+use pia_window::{N_SCALARS, Split, WindowConfig};
 
 /// One training window: `past` consecutive stored frames from
 /// `first_frame` (the input) and its targets (stored with it).
@@ -659,7 +659,7 @@ impl WindowSet {
                 let f = first + k;
                 let packed = &self.maps[f * map_bytes..(f + 1) * map_bytes];
                 let out = &mut maps[(i * past + k) * bits..(i * past + k + 1) * bits];
-                pia_frame::unpack_grid(packed, out);
+                pia_window::unpack_grid(packed, out);
                 let s = (i * past + k) * N_SCALARS;
                 scalars[s..s + N_SCALARS].copy_from_slice(&norm.apply(&self.scalars[f]));
             }

@@ -232,7 +232,7 @@ pub enum ServiceError {
     },
     /// The dataset config is not valid.
     #[error("dataset config")]
-    Config(#[source] pia_frame::ConfigError),
+    Config(#[source] pia_window::ConfigError),
     /// The window config's lengths or period are not the model's (the contract's).
     #[error("{0}")]
     WindowMismatch(String),

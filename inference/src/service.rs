@@ -1,7 +1,7 @@
 //! The predictor service's I/O-free core: typed messages in ([`ServiceInput`]; the
 //! transport decodes them, as the controller's does), frames on the 10 Hz grid built
-//! with the training windows' own transform ([`pia_frame::frame_scalars`],
-//! [`pia_frame::rasterise`] straight to the occupied cells the encoder reads), the
+//! with the training windows' own transform ([`pia_window::frame_scalars`],
+//! [`pia_window::rasterise`] straight to the occupied cells the encoder reads), the
 //! [`StreamingPredictor`], and `pia_msgs/ForcePrediction` out. Time comes from the
 //! clock it is given ([`Service::with_clock`]; the system's monotonic clock by default).
 //!
@@ -18,9 +18,9 @@ use std::time::Instant;
 
 use nalgebra::Vector3;
 use pia_forcemodel::{Pose2, Vec2};
-use pia_frame::{OdomSample, WindowConfig, frame_scalars, rasterise};
 use pia_model::{Artifact, HORIZON, Prediction};
 use pia_msgs::{CdrError, ClockGuard, ForcePrediction, Header, LaserScan, Time};
+use pia_window::{OdomSample, WindowConfig, frame_scalars, rasterise};
 use serde::{Deserialize, Serialize};
 
 pub use crate::clock::ServiceClock;
@@ -131,7 +131,7 @@ impl RobotState {
 pub struct AssembledFrame {
     /// The tick's stamp [ns].
     pub stamp_ns: u64,
-    /// The raw scalars ([`pia_frame::SCALAR_FEATURES`] order).
+    /// The raw scalars ([`pia_window::SCALAR_FEATURES`] order).
     pub scalars: [f32; pia_model::SCALARS],
     /// The bit-packed occupancy grid (cell `ix · cells + iy`, as the windows store it).
     pub packed: Vec<u8>,
@@ -629,14 +629,14 @@ impl Service {
     /// Builds and encodes `robot`'s frame for the tick at `t`; `Ok(None)` when a
     /// message is missing that may still come (`fin` says which cannot).
     ///
-    /// As the training windows are repaired ([`pia_frame::GapPolicy::Repair`]), a
+    /// As the training windows are repaired ([`pia_window::GapPolicy::Repair`]), a
     /// sensor message lost for at most `max_repair_frames` ticks is held over (once the
     /// tick is final), and so is a tick whose environment force never came: the
     /// skipped frames are filled with the held force and the sensors of their time,
     /// so one lost message does not restart the window (2 s without predictions).
     fn assemble(&mut self, robot: &str, t: u64, env: Vec2, fin: Finality) -> Result<Option<()>, InputError> {
         let (dt, skew) = (self.window.dt_ns(), self.window.skew_ns());
-        let repairable = self.window.gap_policy == pia_frame::GapPolicy::Repair;
+        let repairable = self.window.gap_policy == pia_window::GapPolicy::Repair;
         let repair_ns = dt * self.window.max_repair_frames as u64 + skew;
         let limit = if repairable && fin.sensors { repair_ns } else { skew };
         let Some(state) = self.robots.get_mut(robot) else { return Ok(None) };

@@ -16,6 +16,13 @@
 //!   set's manifest and the model's artifact both store;
 //! - the [`Split`] a window belongs to, with its on-disk code.
 //!
+//! It also owns the frame: what one time step of the 10 Hz grid is, below the
+//! recordings — the window config ([`WindowConfig`], its gap policy and splits), the
+//! frame's scalars ([`frame_scalars`]) and its bit-packed occupancy map
+//! ([`rasterise`], [`unpack_grid`]). The recordings crate builds its windows with it
+//! and the predictor service its live frames, so serving needs no recording format
+//! (no SQLite, zstd, HDF5, CSV or YAML).
+//!
 //! ```
 //! use pia_window::{Feature, HUMAN_FORCE, N_SCALARS, Normalisation};
 //!
@@ -34,6 +41,38 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
+
+mod config;
+mod grid;
+
+pub use config::{GapPolicy, WINDOW_INDEX_BYTES, WindowConfig};
+pub use grid::{OdomSample, frame_scalars, rasterise, unpack_grid};
+
+/// File name of the copy of a window set's manifest that training writes beside the
+/// model (so a server builds frames the way the training windows were built).
+pub const DATASET_MANIFEST_FILE: &str = "dataset_manifest.json";
+
+/// A [`WindowConfig`] that does not hold.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// A value is out of range.
+    #[error("window config: {field}: {reason}")]
+    Invalid {
+        /// The field.
+        field: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// Force-model parameters of the config that the force model refuses.
+    #[error("window config: {field}: {source}")]
+    Params {
+        /// The config's field.
+        field: &'static str,
+        /// What the force model said.
+        #[source]
+        source: pia_forcemodel::ParamsError,
+    },
+}
 
 /// Version of the window layout: the scalar features a frame carries and their
 /// order. 1 had the public dataset's eight; 2 appended the robot's pose. Window

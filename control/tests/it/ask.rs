@@ -2,9 +2,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-use pia_control::ask::route_probabilities;
+use pia_control::ask::{favourite, horizon_mean, route_probabilities};
 use pia_control::{Condition, ControlNode, NodeConfig};
-use pia_forcemodel::{Button, Map, Params, Vec2};
+use pia_forcemodel::{Button, Map, Params, Pose2, Vec2};
 use pia_msgs::{ButtonCommand, ForcePrediction, Header, Odometry, Quaternion, Vector3, Wrench, WrenchStamped};
 
 use crate::common;
@@ -194,4 +194,58 @@ fn answers_are_counted_in_time_late_unneeded_lapsed_and_stray() {
     n.on_button(&reply(3.3, Button::Right, r.id)).unwrap();
     let c = n.counters();
     assert_eq!((c.answered, c.late_answers, c.unneeded, c.lapsed), (0, 1, 0, 1));
+}
+
+// The route probabilities, the favourite and the horizon mean, by hand.
+
+#[test]
+fn probabilities_split_by_direction_and_spread() {
+    let dirs = [Vec2::new(0.0, 1.0), Vec2::new(0.0, -1.0)];
+    // A firm push to the left with a small spread: left, surely.
+    let p = route_probabilities(Vec2::new(5.0, 6.0), [1.0, 0.0, 1.0], &dirs, 2.0).unwrap();
+    assert!(p[0] > 0.999 && (p[0] + p[1] - 1.0).abs() < 1e-12, "{p:?}");
+    // Straight ahead, spread sideways: an even split.
+    let p = route_probabilities(Vec2::new(8.0, 0.0), [1.0, 0.0, 9.0], &dirs, 2.0).unwrap();
+    assert!((p[0] - 0.5).abs() < 1e-9, "{p:?}");
+    // No force (under the minimum) with little spread: every option equally.
+    let p = route_probabilities(Vec2::zeros(), [0.01, 0.0, 0.01], &dirs, 2.0).unwrap();
+    assert!((p[0] - 0.5).abs() < 1e-9);
+    // A point prediction (Σ = 0) is sure of its side; bad input gives none.
+    assert_eq!(route_probabilities(Vec2::new(0.0, -3.0), [0.0; 3], &dirs, 2.0).unwrap(), vec![0.0, 1.0]);
+    assert!(route_probabilities(Vec2::new(f64::NAN, 0.0), [1.0, 0.0, 1.0], &dirs, 2.0).is_none());
+    assert!(route_probabilities(Vec2::zeros(), [1.0, 2.0, 1.0], &dirs, 2.0).is_none());
+    assert!(route_probabilities(Vec2::zeros(), [1.0, 0.0, 1.0], &[], 2.0).is_none());
+    // The probability of the left matches the normal law: mean y = 1 σ → Φ(1) = 0.8413
+    // (the grid's step sets the error).
+    let p = route_probabilities(Vec2::new(10.0, 1.0), [0.04, 0.0, 1.0], &dirs, 0.0).unwrap();
+    assert!((p[0] - 0.8413).abs() < 0.01, "{p:?}");
+}
+
+#[test]
+fn a_favourite_leads_by_the_margin() {
+    assert_eq!(favourite(&[0.62, 0.38]), Some(0));
+    assert_eq!(favourite(&[0.3, 0.25, 0.45]), Some(2));
+    assert_eq!(favourite(&[0.52, 0.48]), None);
+    assert_eq!(favourite(&[0.5, 0.5]), None);
+    assert_eq!(favourite(&[]), None);
+}
+
+#[test]
+fn the_mean_turns_with_the_heading() {
+    let pred = ForcePrediction {
+        horizon: 2,
+        dt_s: 0.1,
+        force_x: vec![2.0, 4.0],
+        force_y: vec![0.0, 0.0],
+        covariance_xx: vec![4.0, 4.0],
+        covariance_xy: vec![0.0, 0.0],
+        covariance_yy: vec![1.0, 1.0],
+        ..Default::default()
+    };
+    let pose = Pose2::new(0.0, 0.0, std::f64::consts::FRAC_PI_2);
+    let (m, c) = horizon_mean(&pred, &pose, false).unwrap();
+    assert!((m - Vec2::new(0.0, 3.0)).norm() < 1e-9);
+    assert!((c[0] - 1.0).abs() < 1e-9 && c[1].abs() < 1e-9 && (c[2] - 4.0).abs() < 1e-9, "{c:?}");
+    assert_eq!(horizon_mean(&pred, &pose, true).unwrap().0, Vec2::new(3.0, 0.0));
+    assert!(horizon_mean(&ForcePrediction { covariance_xx: vec![], ..pred }, &pose, false).is_none());
 }

@@ -6,3 +6,4 @@
 mod ask;
 mod common;
 mod node;
+mod step;

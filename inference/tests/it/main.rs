@@ -3,6 +3,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
+mod bundle;
 mod hostile;
 mod service;
 mod streaming;

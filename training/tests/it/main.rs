@@ -4,6 +4,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 mod adapted;
+mod calibration;
 mod common;
 mod gradients;
+mod metrics;
 mod train;

@@ -3,10 +3,10 @@
 //! training windows, the evaluation and the predictor service call the same
 //! functions, so a frame means the same thing in all three.
 
+use crate::{Feature, N_SCALARS};
 use nalgebra::Vector3;
 use pia_forcemodel::{Pose2, Vec2, WrenchReading, eq10_human_force_at_c};
 use pia_msgs::LaserScan;
-use pia_window::{Feature, N_SCALARS};
 
 use crate::config::WindowConfig;
 

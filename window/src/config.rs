@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::ConfigError;
 
-pub use pia_window::{N_PUBLIC_SCALARS, N_SCALARS, SCALAR_FEATURES, Split};
+use crate::N_SCALARS;
 
 /// Bytes of a window's index entry in memory and on disk: first frame (u32),
 /// run (u32), split (u8) and padding.
@@ -83,12 +83,12 @@ pub struct WindowConfig {
 impl Default for WindowConfig {
     fn default() -> Self {
         Self {
-            past: pia_window::PAST,
-            future: pia_window::HORIZON,
-            dt_s: pia_window::DT_S,
+            past: crate::PAST,
+            future: crate::HORIZON,
+            dt_s: crate::DT_S,
             stride: 1,
-            map_cells: pia_window::MAP_CELLS,
-            map_resolution_m: pia_window::MAP_RESOLUTION_M,
+            map_cells: crate::MAP_CELLS,
+            map_resolution_m: crate::MAP_RESOLUTION_M,
             gap_policy: GapPolicy::Repair,
             max_repair_frames: 2,
             max_skew_s: 0.05,
