@@ -318,7 +318,7 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Plot { run, out } => {
-            let s = pia_viz::plot_run(&run, &out)?;
+            let s = pia_experiments::viz::plot_run(&run, &out)?;
             outln!("{}: {s:?}", out.display())?;
             Ok(())
         }

@@ -211,7 +211,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(live.join("result.json"))?)?;
     let file = result["file"].as_str().unwrap_or_default().to_string();
     let png = live.join("run.png");
-    pia_viz::plot_run(&live.join(&file), &png)?;
+    pia_experiments::viz::plot_run(&live.join(&file), &png)?;
     let r = &result["result"];
     let l = &result["live"];
     out!("\n")?;

@@ -14,6 +14,7 @@ pub mod runner;
 pub mod stats;
 pub mod study;
 pub mod verdict;
+pub mod viz;
 
 pub use inspect::{Inspection, TopicLine, inspect, render as render_inspection};
 pub use plan::{OrderPolicy, Plan, PlanError, ScheduledRun, schedule};

@@ -10,7 +10,7 @@
 //!
 //! The report is split by concern: [`verdicts`] decides the hypotheses, [`markdown`]
 //! writes `report.md`, [`html`] renders it (pulldown-cmark) with the figures embedded
-//! (base64), and the figures themselves are `pia-viz`'s.
+//! (base64), and the figures themselves are [`crate::viz`]'s.
 
 mod html;
 mod markdown;
@@ -39,7 +39,7 @@ pub enum ReportError {
     },
     /// A figure could not be drawn.
     #[error(transparent)]
-    Figure(#[from] pia_viz::VizError),
+    Figure(#[from] crate::viz::VizError),
     /// A scenario of the plan cannot be loaded.
     #[error("scenario {name}")]
     Scenario {
@@ -168,16 +168,16 @@ pub fn write_report(r: &PlanResults, out_dir: &Path) -> Result<ReportFiles, Repo
         if has(r, "exp3") && has(r, "exp4") { vec!["exp3".into(), "exp4".into()] } else { r.plan.condition_names() };
     let f = fig_dir.join("fig10_force_normalised_time.png");
     let caption = format!("Mean force over normalised time ({})", provenance(r));
-    pia_viz::force_over_time(&force_curves(r, &fig10_conditions), &caption, &f)?;
+    crate::viz::force_over_time(&force_curves(r, &fig10_conditions), &caption, &f)?;
     figures.push(f);
     let f = fig_dir.join("fig14_roles.png");
     let conditions = r.plan.condition_names();
     let shares: Vec<[f64; 5]> = conditions.iter().map(|c| role_shares(r, c)).collect();
-    pia_viz::role_shares(&conditions, &shares, &format!("Roles per condition ({})", provenance(r)), &f)?;
+    crate::viz::role_shares(&conditions, &shares, &format!("Roles per condition ({})", provenance(r)), &f)?;
     figures.push(f);
     let f = fig_dir.join("trajectories.png");
     let caption = format!("Robot trajectories per condition ({})", provenance(r));
-    pia_viz::trajectories(&trajectory_panels(r)?, &caption, &f)?;
+    crate::viz::trajectories(&trajectory_panels(r)?, &caption, &f)?;
     figures.push(f);
 
     let verdicts = hypotheses(r);
@@ -213,7 +213,7 @@ pub fn resample(series: &[f64], n: usize) -> Vec<f64> {
 
 /// Fig. 10's curves: each condition's runs resampled to 101 points of normalised time,
 /// their mean and sd.
-fn force_curves(r: &PlanResults, conditions: &[String]) -> Vec<pia_viz::ForceCurve> {
+fn force_curves(r: &PlanResults, conditions: &[String]) -> Vec<crate::viz::ForceCurve> {
     const N: usize = 101;
     conditions
         .iter()
@@ -227,7 +227,7 @@ fn force_curves(r: &PlanResults, conditions: &[String]) -> Vec<pia_viz::ForceCur
                     (mu, if sd.is_finite() { sd } else { 0.0 })
                 })
                 .unzip();
-            pia_viz::ForceCurve { condition: c.clone(), runs: runs.len(), mean, sd }
+            crate::viz::ForceCurve { condition: c.clone(), runs: runs.len(), mean, sd }
         })
         .collect()
 }
@@ -240,7 +240,7 @@ fn role_shares(r: &PlanResults, condition: &str) -> [f64; 5] {
 }
 
 /// One panel per condition: its scenario's map and every run's robot path.
-fn trajectory_panels(r: &PlanResults) -> Result<Vec<pia_viz::TrajectoryPanel>, ReportError> {
+fn trajectory_panels(r: &PlanResults) -> Result<Vec<crate::viz::TrajectoryPanel>, ReportError> {
     r.plan
         .conditions
         .iter()
@@ -251,12 +251,12 @@ fn trajectory_panels(r: &PlanResults) -> Result<Vec<pia_viz::TrajectoryPanel>, R
             let title = format!("{} ({}, {} runs)", c.name, scenario.name, runs.len());
             let runs = runs
                 .iter()
-                .map(|rec| pia_viz::TrajectoryRun {
+                .map(|rec| crate::viz::TrajectoryRun {
                     points: rec.result.trajectory.iter().map(|p| (p[1], p[2])).collect(),
                     reached_goal: rec.result.outcome == pia_sim::Outcome::Goal,
                 })
                 .collect();
-            Ok(pia_viz::TrajectoryPanel { title, scenario, runs })
+            Ok(crate::viz::TrajectoryPanel { title, scenario, runs })
         })
         .collect()
 }

@@ -171,9 +171,9 @@ fn figures(a: &Analysis, dir: &Path, prov: &str) -> Result<Vec<(String, std::pat
     let conditions = a.results.plan.condition_names();
     if !a.items.is_empty() {
         let groups: Vec<String> = a.items.iter().map(|m| m.measure.clone()).collect();
-        let series: Vec<pia_viz::BarSeries> = conditions
+        let series: Vec<crate::viz::BarSeries> = conditions
             .iter()
-            .map(|c| pia_viz::BarSeries {
+            .map(|c| crate::viz::BarSeries {
                 name: c.clone(),
                 values: a
                     .items
@@ -185,20 +185,20 @@ fn figures(a: &Analysis, dir: &Path, prov: &str) -> Result<Vec<(String, std::pat
         let marks: Vec<String> = a.items.iter().map(|m| stars(m.anova.map_or(1.0, |x| x.p)).to_owned()).collect();
         let f = dir.join("fig16_items.png");
         let cap = format!("Items per condition, 1–7, ANOVA stars ({prov})");
-        pia_viz::grouped_bars(&groups, &series, (1.0, 7.0), "answer (1–7)", Some(4.0), &marks, &cap, &f)?;
+        crate::viz::grouped_bars(&groups, &series, (1.0, 7.0), "answer (1–7)", Some(4.0), &marks, &cap, &f)?;
         out.push(("fig16_items.png".to_owned(), f));
     }
     let finals: Vec<&AgainstValue> = a.neutral.iter().filter(|x| x.group == "final").collect();
     if !finals.is_empty() {
         let groups: Vec<String> = finals.iter().map(|x| x.item.trim_start_matches("final_").to_owned()).collect();
-        let series = vec![pia_viz::BarSeries {
+        let series = vec![crate::viz::BarSeries {
             name: "end of round".into(),
             values: finals.iter().map(|x| (x.mean.unwrap_or(f64::NAN), x.sd.unwrap_or(0.0))).collect(),
         }];
         let marks: Vec<String> = finals.iter().map(|x| stars(x.paper_anova.map_or(1.0, |f| f.p)).to_owned()).collect();
         let f = dir.join("fig13_final.png");
         let cap = format!("Usefulness of explicit intention, against 4 ({prov})");
-        pia_viz::grouped_bars(&groups, &series, (1.0, 7.0), "answer (1–7)", Some(4.0), &marks, &cap, &f)?;
+        crate::viz::grouped_bars(&groups, &series, (1.0, 7.0), "answer (1–7)", Some(4.0), &marks, &cap, &f)?;
         out.push(("fig13_final.png".to_owned(), f));
     }
     if !a.preferences.is_empty() {
@@ -208,9 +208,9 @@ fn figures(a: &Analysis, dir: &Path, prov: &str) -> Result<Vec<(String, std::pat
             p.dedup();
             p
         };
-        let series: Vec<pia_viz::BarSeries> = pairs
+        let series: Vec<crate::viz::BarSeries> = pairs
             .iter()
-            .map(|p| pia_viz::BarSeries {
+            .map(|p| crate::viz::BarSeries {
                 name: p.clone(),
                 values: PREFERENCE_ITEMS
                     .iter()
@@ -225,7 +225,7 @@ fn figures(a: &Analysis, dir: &Path, prov: &str) -> Result<Vec<(String, std::pat
             .collect();
         let f = dir.join("fig15_preferences.png");
         let cap = format!("Preferences a_vs_b, −3 (a) … 3 (b) ({prov})");
-        pia_viz::grouped_bars(&groups, &series, (-3.0, 3.0), "preference", Some(0.0), &[], &cap, &f)?;
+        crate::viz::grouped_bars(&groups, &series, (-3.0, 3.0), "preference", Some(0.0), &[], &cap, &f)?;
         out.push(("fig15_preferences.png".to_owned(), f));
     }
     Ok(out)

@@ -500,8 +500,8 @@ fn plot_volunteers(r: &CvReport, path: &Path) -> Result<(), VerdictError> {
         s.ci95[0] * 100.0,
         s.ci95[1] * 100.0
     );
-    let series = [pia_viz::BarSeries { name: "1 − MAE_cnn / MAE_ridge".into(), values }];
-    pia_viz::grouped_bars(&groups, &series, (lo, hi), "skill", Some(s.value), &[], &caption, path)?;
+    let series = [crate::viz::BarSeries { name: "1 − MAE_cnn / MAE_ridge".into(), values }];
+    crate::viz::grouped_bars(&groups, &series, (lo, hi), "skill", Some(s.value), &[], &caption, path)?;
     Ok(())
 }
 

@@ -50,7 +50,7 @@ pub enum VerdictError {
     },
     /// A figure could not be drawn.
     #[error("figure")]
-    Figure(#[from] pia_viz::VizError),
+    Figure(#[from] crate::viz::VizError),
 }
 
 pub(crate) fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), VerdictError> {
@@ -354,25 +354,25 @@ fn plot_horizon(file: &EvaluationFile, path: &Path, data: &Path) -> Result<(), V
         file.verdict.per_volunteer.len(),
         ev.tolerance_n
     );
-    let series: Vec<pia_viz::HorizonSeries> = ordered(ev.predictors.keys())
+    let series: Vec<crate::viz::HorizonSeries> = ordered(ev.predictors.keys())
         .into_iter()
-        .map(|n| pia_viz::HorizonSeries {
+        .map(|n| crate::viz::HorizonSeries {
             name: n.clone(),
             mae_n: file.verdict.mae_n.get(n).cloned().unwrap_or_else(|| ev.predictors[n].mae_n.clone()),
             success_rate: ev.predictors[n].success_rate.clone(),
         })
         .collect();
-    Ok(pia_viz::plot_horizon(&series, pia_window::DT_S, &title, path)?)
+    Ok(crate::viz::plot_horizon(&series, pia_window::DT_S, &title, path)?)
 }
 
 /// `reliability.png`: each calibrated predictor's coverage against its nominal level,
 /// and its 90 % region's coverage per horizon step.
 fn plot_reliability(ev: &Evaluation, path: &Path, data: &Path) -> Result<(), VerdictError> {
     let title = format!("calibration on the {} windows of {} · {} windows", ev.split, data.display(), ev.windows);
-    let series: Vec<pia_viz::ReliabilitySeries> = ev
+    let series: Vec<crate::viz::ReliabilitySeries> = ev
         .calibration
         .iter()
-        .map(|(n, c)| pia_viz::ReliabilitySeries {
+        .map(|(n, c)| crate::viz::ReliabilitySeries {
             name: n.clone(),
             levels: c.levels.clone(),
             coverage: c.coverage.clone(),
@@ -380,7 +380,7 @@ fn plot_reliability(ev: &Evaluation, path: &Path, data: &Path) -> Result<(), Ver
             fixed_coverage_90: c.fixed_coverage_90.clone(),
         })
         .collect();
-    Ok(pia_viz::plot_reliability(&series, pia_window::DT_S, &title, path)?)
+    Ok(crate::viz::plot_reliability(&series, pia_window::DT_S, &title, path)?)
 }
 
 /// The text `pia evaluate` prints: per predictor the MAE at 0.1 and 1 s over

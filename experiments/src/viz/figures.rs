@@ -8,8 +8,8 @@ use pia_forcemodel::Role;
 use pia_sim::Scenario;
 use plotters::prelude::*;
 
-use crate::map::{Bounds, Chart, draw_scenario, map_chart};
-use crate::style::{VizError, condition_colour, draw_err, font, predictor_colour, register_font, role_colour};
+use crate::viz::map::{Bounds, Chart, draw_scenario, map_chart};
+use crate::viz::style::{VizError, condition_colour, draw_err, font, predictor_colour, register_font, role_colour};
 
 /// One predictor's curves over the horizon.
 #[derive(Debug, Clone, PartialEq)]

@@ -9,7 +9,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::style::{BOX, SIGN, Swatch, VizError, WALL, draw_err, font};
+use crate::viz::style::{BOX, SIGN, Swatch, VizError, WALL, draw_err, font};
 
 /// `[x0, x1] × [y0, y1]`.
 #[derive(Debug, Clone, Copy)]

@@ -51,7 +51,7 @@ pub(crate) const FONT: &str = "sans-serif";
 pub fn register_font() -> Result<(), VizError> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     let ok = *REGISTERED.get_or_init(|| {
-        plotters::style::register_font(FONT, FontStyle::Normal, include_bytes!("../../assets/DejaVuSans.ttf")).is_ok()
+        plotters::style::register_font(FONT, FontStyle::Normal, include_bytes!("../../../assets/DejaVuSans.ttf")).is_ok()
     });
     if ok { Ok(()) } else { Err(VizError::Font) }
 }

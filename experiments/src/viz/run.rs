@@ -18,8 +18,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::map::{Bounds, draw_scenario, map_chart};
-use crate::style::{
+use crate::viz::map::{Bounds, draw_scenario, map_chart};
+use crate::viz::style::{
     FORCE, GOAL, HUMAN, PRESS, ROBOT, Swatch, VizError, draw_err, draw_legend, font, register_font, role_colour_by_name,
 };
 
