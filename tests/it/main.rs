@@ -8,6 +8,7 @@ mod common;
 mod config_files;
 mod figures;
 mod fleet_cli;
+mod fuzz_targets;
 mod learn_cli;
 mod live_e2e;
 mod live_rmw;

@@ -1,7 +1,7 @@
-//! The fuzz targets on their committed corpus and regressions, and a short campaign
-//! each (the CI smoke run; the long campaign is `cargo run --release -p pia-fuzz`).
-
-#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+//! `pia-fuzz`'s targets on their committed corpus (`fuzz/corpus`) and regressions
+//! (`fuzz/regressions`), and a short campaign each (the CI smoke run; the long campaign is
+//! `cargo run --release -p pia-fuzz`). They live in the workspace's one integration-test
+//! binary, so the fuzz crate links no test binary of its own.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -13,7 +13,7 @@ use pia_msgs::{
 };
 
 fn dir(kind: &str, target: Target) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(kind).join(target.name())
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz").join(kind).join(target.name())
 }
 
 /// The CDR seeds: one message of each type the wire carries, its type's code first.
@@ -78,7 +78,7 @@ fn the_cdr_corpus_is_the_seeds_this_build_encodes() {
 /// parser) and a query's window. (The model's seed, an untrained artifact, has random
 /// weights: it is written only with `PIA_FUZZ_WRITE_SEEDS`.)
 fn generated_seeds() -> Vec<(Target, String, Vec<u8>)> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let text = |p: &str| std::fs::read(root.join(p)).unwrap();
     let mut out = Vec::new();
     let configs: Vec<(&str, u8, Vec<u8>)> = vec![
