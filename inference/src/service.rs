@@ -139,17 +139,10 @@ pub struct AssembledFrame {
 }
 
 impl AssembledFrame {
-    /// Occupied cells, ascending (straight from the packed bits: a byte at a time,
-    /// most of a grid's bytes are empty).
+    /// Occupied cells, ascending ([`pia_window::occupied_cells`]).
     pub fn occupied_cells(&self) -> Vec<usize> {
         let mut out = Vec::new();
-        for (i, &byte) in self.packed.iter().enumerate() {
-            let mut b = byte;
-            while b != 0 {
-                out.push(i * 8 + b.trailing_zeros() as usize);
-                b &= b - 1;
-            }
-        }
+        pia_window::occupied_cells(&self.packed, self.packed.len() * 8, &mut out);
         out
     }
 }

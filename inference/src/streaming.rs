@@ -263,7 +263,8 @@ impl StreamingPredictor {
             }
         }
         let (values, k) = self.predictor.forward_features(feats, b)?;
-        let view = WindowBatch { batch: b, map_cells: self.cells, maps: &[], scalars: &scalars, past_force: &past_force };
+        let view =
+            WindowBatch { cells: None, batch: b, map_cells: self.cells, maps: &[], scalars: &scalars, past_force: &past_force };
         let preds = self.predictor.decode(values, &view, k)?;
         self.stats.predictions += b as u64;
         let adaptation = &mut self.adaptation;

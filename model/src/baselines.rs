@@ -253,7 +253,7 @@ mod tests {
     use super::*;
 
     fn batch_of<'a>(past: &'a [f32], scalars: &'a [f32], maps: &'a [f32], b: usize) -> WindowBatch<'a> {
-        WindowBatch { batch: b, map_cells: 1, maps, scalars, past_force: past }
+        WindowBatch { cells: None, batch: b, map_cells: 1, maps, scalars, past_force: past }
     }
 
     #[test]

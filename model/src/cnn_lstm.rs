@@ -338,7 +338,7 @@ mod tests {
         let out: Vec<f32> = (0..HORIZON).flat_map(|_| [0.5, -1.0, 2f32.ln(), 0.5, 0.0]).collect();
         let past: Vec<f32> = (0..PAST).flat_map(|_| [1.0, 1.0]).collect();
         let (maps, scalars) = (vec![0.0; PAST * 4], vec![0.0; PAST * SCALARS]);
-        let batch = WindowBatch { batch: 1, map_cells: 2, maps: &maps, scalars: &scalars, past_force: &past };
+        let batch = WindowBatch { cells: None, batch: 1, map_cells: 2, maps: &maps, scalars: &scalars, past_force: &past };
         let p = &decode_output(out, &batch, 5, &norm)[0];
         assert_eq!(p.force[3], [2.0, -2.0]);
         let c = p.covariance.expect("a covariance")[3];

@@ -24,8 +24,13 @@ pub struct WindowBatch<'a> {
     pub batch: usize,
     /// Grid side (cells).
     pub map_cells: usize,
-    /// `B × 20 × cells × cells`, 0 or 1.
+    /// `B × 20 × cells × cells`, 0 or 1 (may be empty when `cells` is given).
     pub maps: &'a [f32],
+    /// Each frame's occupied cells (`B × 20` lists, ascending, each `< cells²`) when the
+    /// batch was filled from bit-packed grids ([`pia_window::occupied_cells`]): the CPU
+    /// path reads these, and another backend makes its dense grids from them when `maps`
+    /// is empty. `None`: the cells are read from `maps`.
+    pub cells: Option<&'a [Vec<usize>]>,
     /// `B × PAST × SCALARS`, normalised with the training statistics.
     pub scalars: &'a [f32],
     /// `B × 20 × 2`, the raw past human force [N] (frame C).
@@ -36,8 +41,19 @@ impl WindowBatch<'_> {
     /// Checks the buffers' lengths.
     pub fn check(&self) -> Result<(), ModelError> {
         let b = self.batch;
+        let plane = self.map_cells * self.map_cells;
+        let dense = b * PAST * plane;
+        if let Some(cells) = self.cells {
+            if cells.len() != b * PAST {
+                return Err(ModelError::Shape(format!("{} frames of cells, expected {} for {b} windows", cells.len(), b * PAST)));
+            }
+            if let Some(&bad) = cells.iter().flatten().find(|&&c| c >= plane) {
+                return Err(ModelError::Shape(format!("occupied cell {bad} is outside the {0} × {0} grid", self.map_cells)));
+            }
+        }
+        let maps_want = if self.cells.is_some() && self.maps.is_empty() { 0 } else { dense };
         let want = [
-            ("maps", b * PAST * self.map_cells * self.map_cells, self.maps.len()),
+            ("maps", maps_want, self.maps.len()),
             ("scalars", b * PAST * SCALARS, self.scalars.len()),
             ("past_force", b * PAST * 2, self.past_force.len()),
         ];
@@ -401,10 +417,36 @@ pub fn step_features(encoded: &[f32], features: usize, scalars: &[f32]) -> Vec<f
     out
 }
 
+/// A batch's occupied cells per frame: the ones it was filled with, else read from its
+/// dense maps (`None` for a grid that is not binary).
+fn batch_cells<'a>(batch: &WindowBatch<'a>) -> Option<std::borrow::Cow<'a, [Vec<usize>]>> {
+    match batch.cells {
+        Some(cells) => Some(std::borrow::Cow::Borrowed(cells)),
+        None => occupied_frames(batch.maps, batch.map_cells).map(std::borrow::Cow::Owned),
+    }
+}
+
+/// A batch's dense grids: its `maps`, or made from its cells when it has none.
+pub fn dense_maps(batch: &WindowBatch<'_>) -> Vec<f32> {
+    let plane = batch.map_cells * batch.map_cells;
+    match batch.cells {
+        Some(cells) if batch.maps.is_empty() => {
+            let mut maps = vec![0.0f32; cells.len() * plane];
+            for (grid, frame) in maps.chunks_mut(plane.max(1)).zip(cells) {
+                for &c in frame {
+                    grid[c] = 1.0;
+                }
+            }
+            maps
+        }
+        _ => batch.maps.to_vec(),
+    }
+}
+
 /// Builds the input tensors of a batch.
 pub fn batch_tensors(batch: &WindowBatch<'_>, device: &Device) -> (Tensor<4>, Tensor<3>) {
     let (b, n) = (batch.batch, batch.map_cells);
-    let maps = Tensor::<4>::from_data(TensorData::new(batch.maps.to_vec(), [b, PAST, n, n]), device);
+    let maps = Tensor::<4>::from_data(TensorData::new(dense_maps(batch), [b, PAST, n, n]), device);
     let scalars = Tensor::<3>::from_data(TensorData::new(batch.scalars.to_vec(), [b, PAST, SCALARS]), device);
     (maps, scalars)
 }
@@ -426,7 +468,7 @@ impl Predictor for CnnLstmPredictor {
         }
         // Binary grids (all of the datasets') on the CPU: the packed host path.
         if let Some(cpu) = self.cpu.as_ref().filter(|c| c.cells() == batch.map_cells)
-            && let Some(frames) = occupied_frames(batch.maps, batch.map_cells)
+            && let Some(frames) = batch_cells(batch)
         {
             let enc = cpu.encode(&frames);
             let features = step_features(&enc, cpu.features(), batch.scalars);
@@ -466,7 +508,7 @@ mod tests {
         let cfg = CnnLstmConfig::new().with_map_cells(20);
         let model = cfg.init(&device);
         let (maps, scalars, past) = inputs(3, 20);
-        let batch = WindowBatch { batch: 3, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+        let batch = WindowBatch { cells: None, batch: 3, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
         let (m, s) = batch_tensors(&batch, &device);
         let out = model.forward(m, s);
         assert_eq!(out.dims(), [3, HORIZON, 2]);
@@ -480,12 +522,34 @@ mod tests {
     }
 
     #[test]
+    fn a_batch_of_cells_predicts_as_its_dense_grids_on_either_path() {
+        let device = Device::flex();
+        let model = CnnLstmConfig::new().with_map_cells(20).init(&device);
+        let (maps, scalars, past) = inputs(2, 20);
+        let lists: Vec<Vec<usize>> = maps.chunks(400).map(|g| (0..400).filter(|&i| g[i] == 1.0).collect()).collect();
+        let dense = WindowBatch { cells: None, batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+        let sparse = WindowBatch { cells: Some(&lists), maps: &[], ..dense };
+        // Burn's path makes the dense grids from the cells.
+        assert_eq!(dense_maps(&sparse), maps);
+        let cpu = CnnLstmPredictor::new(model, 20, norm(), device);
+        assert!(cpu.uses_cpu_path());
+        assert_eq!(cpu.predict(&dense).unwrap(), cpu.predict(&sparse).unwrap());
+        // Cells that do not fit the batch are refused by name.
+        let short = WindowBatch { cells: Some(&lists[1..]), ..sparse };
+        assert!(cpu.predict(&short).unwrap_err().to_string().contains("frames of cells"));
+        let mut outside = lists.clone();
+        outside[3].push(400);
+        let outside = WindowBatch { cells: Some(&outside), ..sparse };
+        assert!(cpu.predict(&outside).unwrap_err().to_string().contains("occupied cell 400 is outside"));
+    }
+
+    #[test]
     fn the_predictor_runs_the_cpu_path_and_it_equals_burns() {
         let device = Device::flex();
         let cfg = CnnLstmConfig::new().with_map_cells(20).with_predict_velocity(true);
         let model = cfg.init(&device);
         let (maps, scalars, past) = inputs(3, 20);
-        let batch = WindowBatch { batch: 3, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+        let batch = WindowBatch { cells: None, batch: 3, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
         let (m, s) = batch_tensors(&batch, &device);
         let burn: Vec<f32> = model.forward(m, s).into_data().try_to_vec().unwrap();
         let burn = decode_output(burn, &batch, 4, &norm());
@@ -527,7 +591,7 @@ mod tests {
         let device = Device::flex();
         let model = CnnLstmConfig::new().with_map_cells(20).init(&device).with_zero_head();
         let (maps, scalars, past) = inputs(3, 20);
-        let batch = WindowBatch { batch: 3, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+        let batch = WindowBatch { cells: None, batch: 3, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
         let linear = linear_model();
         let want = linear.predict(&batch).unwrap();
         let p = CnnLstmPredictor::new(model.clone(), 20, norm(), device.clone()).with_linear_base(linear.clone()).unwrap();
@@ -562,7 +626,7 @@ mod tests {
         let cfg = CnnLstmConfig::new().with_map_cells(20).with_predict_velocity(true);
         let model = cfg.init(&device);
         let (maps, scalars, past) = inputs(2, 20);
-        let batch = WindowBatch { batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+        let batch = WindowBatch { cells: None, batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
         let (m, s) = batch_tensors(&batch, &device);
         assert_eq!(model.forward(m, s).dims(), [2, HORIZON, 4]);
     }
@@ -593,7 +657,7 @@ mod tests {
         let meta = ArtifactMeta { covariance: Some(cov), ..test_meta() };
         Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();
         let (maps, scalars, past) = inputs(2, 20);
-        let batch = WindowBatch { batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+        let batch = WindowBatch { cells: None, batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
         let a = Artifact::load(&dir, 1, &device).unwrap();
         assert!(a.predictor.predict(&batch).unwrap().iter().all(|p| p.covariance == Some(cov)));
         // One that is not positive definite, or a scale of 0, is refused with the file named.
@@ -617,7 +681,7 @@ mod tests {
         let meta = test_meta();
         Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();
         let (maps, scalars, past) = inputs(2, 20);
-        let batch = WindowBatch { batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+        let batch = WindowBatch { cells: None, batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
         let before = CnnLstmPredictor::new(model, 20, norm(), device.clone()).predict(&batch).unwrap();
         let a = Artifact::load(&dir, 1, &device).unwrap();
         assert_eq!(a.predictor.predict(&batch).unwrap(), before);

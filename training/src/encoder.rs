@@ -164,7 +164,25 @@ impl CpuEncoder {
         if let Some(i) = maps.iter().position(|v| !v.is_finite()) {
             return Err(TrainError::Data(format!("map value {i} is not finite ({})", maps[i])));
         }
-        let frames = maps.len() / plane;
+        Ok(self.forward_nonzero(maps.len() / plane, |f, nz| {
+            nz.extend(maps[f * plane..(f + 1) * plane].iter().enumerate().filter(|(_, v)| **v != 0.0).map(|(i, v)| (i, *v)))
+        }))
+    }
+
+    /// As [`CpuEncoder::forward`], for binary grids given by their occupied cells (one
+    /// list per frame, each cell `< cells²`, as [`pia_window::occupied_cells`] reads them
+    /// from the packed grid): no dense grid is made.
+    pub fn forward_cells(&mut self, frames: &[Vec<usize>]) -> Result<Vec<f32>, TrainError> {
+        let plane = self.cells * self.cells;
+        if let Some(&bad) = frames.iter().flatten().find(|&&c| c >= plane) {
+            return Err(TrainError::Data(format!("occupied cell {bad} is outside the {0} × {0} grid", self.cells)));
+        }
+        Ok(self.forward_nonzero(frames.len(), |f, nz| nz.extend(frames[f].iter().map(|&c| (c, 1.0)))))
+    }
+
+    /// The forward pass of `frames` grids, each given by `nonzero(frame, list)` filling
+    /// its (cell, value) pairs.
+    fn forward_nonzero(&mut self, frames: usize, nonzero: impl Fn(usize, &mut Vec<(usize, f32)>) + Sync) -> Vec<f32> {
         let (_, sizes) = self.layout();
         let mut saved = std::mem::take(&mut self.saved);
         saved.frames = frames;
@@ -179,16 +197,15 @@ impl CpuEncoder {
         let mut out = vec![0.0f32; frames * c];
         let [a0, a1, a2] = &mut saved.a;
         out.par_chunks_mut(c)
-            .zip(maps.par_chunks(plane))
-            .zip(saved.nonzero[..frames].par_iter_mut())
+            .zip(saved.nonzero[..frames].par_iter_mut().enumerate())
             .zip(a0.par_chunks_mut(sizes[0]).zip(a1.par_chunks_mut(sizes[1])).zip(a2.par_chunks_mut(sizes[2])))
-            .for_each(|(((feat, grid), nz), ((a0, a1), a2))| {
+            .for_each(|((feat, (f, nz)), ((a0, a1), a2))| {
                 nz.clear();
-                nz.extend(grid.iter().enumerate().filter(|(_, v)| **v != 0.0).map(|(i, v)| (i, *v)));
+                nonzero(f, nz);
                 self.isa.run(Forward { enc: self, nonzero: nz, a: [a0, a1, a2], out: feat });
             });
         self.saved = saved;
-        Ok(out)
+        out
     }
 
     /// The gradients of every convolution's weights and bias given the features'

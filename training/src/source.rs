@@ -9,8 +9,12 @@ use crate::error::TrainError;
 pub struct BatchBuffers {
     /// Windows in the batch.
     pub batch: usize,
-    /// `B × 20 × cells × cells`, 0 or 1.
+    /// `B × 20 × cells × cells`, 0 or 1; empty when the grids are given as `cells`.
     pub maps: Vec<f32>,
+    /// `B × 20` lists of each frame's occupied cells, ascending (a window set fills
+    /// these straight from its bit-packed grids, [`pia_window::occupied_cells`], and no
+    /// dense `maps`); empty when the grids are the dense `maps`.
+    pub cells: Vec<Vec<usize>>,
     /// `B × PAST × SCALARS`, normalised.
     pub scalars: Vec<f32>,
     /// `B × 20 × 2` raw past human force [N].
@@ -28,6 +32,7 @@ impl BatchBuffers {
             batch: self.batch,
             map_cells,
             maps: &self.maps,
+            cells: (!self.cells.is_empty()).then_some(self.cells.as_slice()),
             scalars: &self.scalars,
             past_force: &self.past_force,
         }
@@ -56,7 +61,8 @@ pub trait WindowSource {
     }
 }
 
-/// The dataset's window set is a source: maps and normalised scalars from
+/// The dataset's window set is a source: each frame's occupied cells from
+/// [`pia_dataset::WindowSet::fill_cells`], normalised scalars from
 /// [`pia_dataset::WindowSet::fill_batch`], raw past forces for the residual.
 impl WindowSource for pia_dataset::WindowSet {
     fn map_cells(&self) -> usize {
@@ -78,7 +84,7 @@ impl WindowSource for pia_dataset::WindowSet {
 
     fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), TrainError> {
         let cfg = self.config();
-        let (b, cells) = (windows.len(), cfg.map_cells);
+        let b = windows.len();
         if cfg.past != pia_model::PAST || cfg.future != pia_model::HORIZON {
             return Err(TrainError::Data(format!(
                 "windows of {} past / {} future steps; the model needs {} / {}",
@@ -89,7 +95,10 @@ impl WindowSource for pia_dataset::WindowSet {
             )));
         }
         buf.batch = b;
-        buf.maps.resize(b * pia_model::PAST * cells * cells, 0.0);
+        // The grids as their occupied cells, read from the packed bits: no dense grid
+        // (Burn's path makes its own from the cells, `pia_model::dense_maps`).
+        buf.maps.clear();
+        self.fill_cells(windows, &mut buf.cells)?;
         buf.scalars.resize(b * pia_model::PAST * pia_model::SCALARS, 0.0);
         buf.targets.resize(b * pia_model::HORIZON * 2, 0.0);
         buf.future_velocity.resize(b * pia_model::HORIZON * 2, 0.0);

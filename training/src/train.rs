@@ -350,7 +350,11 @@ fn forward(
         return Err(TrainError::Data("the encoder's convolutions changed shape during training".into()));
     }
     let c = enc.features();
-    let feats = pia_model::step_features(&enc.forward(view.maps)?, c, view.scalars);
+    let encoded = match view.cells {
+        Some(cells) => enc.forward_cells(cells)?,
+        None => enc.forward(view.maps)?,
+    };
+    let feats = pia_model::step_features(&encoded, c, view.scalars);
     let x = Tensor::<3>::from_data(TensorData::new(feats, [view.batch, pia_model::PAST, c + SCALARS]), ad).require_grad();
     Ok((model.forward_features(x.clone()), Some(x)))
 }

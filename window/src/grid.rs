@@ -81,6 +81,25 @@ pub fn unpack_grid(packed: &[u8], out: &mut [f32]) {
     }
 }
 
+/// The occupied cells of a bit-packed grid (as [`rasterise`] writes it: cell `i` is bit
+/// `i % 8` of byte `i / 8`), ascending, appended to `out`: straight from the packed
+/// bits, a byte at a time (most of a grid's bytes are empty), never through dense
+/// cells. Cells at or past `cells` (a last byte's padding) are not listed. Training,
+/// evaluation and serving all read a frame's grid through this one function.
+pub fn occupied_cells(packed: &[u8], cells: usize, out: &mut Vec<usize>) {
+    for (i, &byte) in packed.iter().enumerate() {
+        let mut b = byte;
+        while b != 0 {
+            let cell = i * 8 + b.trailing_zeros() as usize;
+            if cell >= cells {
+                return;
+            }
+            out.push(cell);
+            b &= b - 1;
+        }
+    }
+}
+
 /// Sets the cell of each valid beam of `scan`, in the base frame through the
 /// laser mount, in `bits` (`map_cells²` bits, cell `ix · map_cells + iy`).
 ///

@@ -19,7 +19,7 @@
 //! It also owns the frame: what one time step of the 10 Hz grid is, below the
 //! recordings — the window config ([`WindowConfig`], its gap policy and splits), the
 //! frame's scalars ([`frame_scalars`]) and its bit-packed occupancy map
-//! ([`rasterise`], [`unpack_grid`]). The recordings crate builds its windows with it
+//! ([`rasterise`], [`occupied_cells`], [`unpack_grid`]). The recordings crate builds its windows with it
 //! and the predictor service its live frames, so serving needs no recording format
 //! (no SQLite, zstd, HDF5, CSV or YAML).
 //!
@@ -46,7 +46,7 @@ mod config;
 mod grid;
 
 pub use config::{GapPolicy, WINDOW_INDEX_BYTES, WindowConfig};
-pub use grid::{OdomSample, frame_scalars, rasterise, unpack_grid};
+pub use grid::{OdomSample, frame_scalars, occupied_cells, rasterise, unpack_grid};
 
 /// File name of the copy of a window set's manifest that training writes beside the
 /// model (so a server builds frames the way the training windows were built).
@@ -406,6 +406,24 @@ impl FromStr for Split {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn occupied_cells_are_the_set_bits_of_the_packed_grid_and_nothing_past_it() {
+        // 21 cells in 3 bytes: cells 0, 7, 8, 13 and 20 set, and padding bits 21–23 too
+        // (they are not cells and must not be listed).
+        let packed = [0b1000_0001u8, 0b0010_0001, 0b1111_0000];
+        let mut cells = vec![99];
+        occupied_cells(&packed, 21, &mut cells);
+        assert_eq!(cells, [99, 0, 7, 8, 13, 20]);
+        // The same cells as the dense grid's ones.
+        let mut dense = [0.0f32; 24];
+        unpack_grid(&packed, &mut dense);
+        let ones: Vec<usize> = (0..21).filter(|&i| dense[i] == 1.0).collect();
+        assert_eq!(&cells[1..], ones.as_slice());
+        let mut none = Vec::new();
+        occupied_cells(&[0, 0], 16, &mut none);
+        assert!(none.is_empty());
+    }
 
     #[test]
     fn mean_and_std_by_hand() {

@@ -69,8 +69,9 @@ fn streaming_equals_the_full_window(p: CnnLstmPredictor) {
             scalars.extend(p.norm().apply(&s));
             past.extend([s[0], s[1]]);
         }
-        let full =
-            p.predict(&WindowBatch { batch: 1, map_cells: CELLS, maps: &maps, scalars: &scalars, past_force: &past }).unwrap();
+        let full = p
+            .predict(&WindowBatch { cells: None, batch: 1, map_cells: CELLS, maps: &maps, scalars: &scalars, past_force: &past })
+            .unwrap();
         let got = &both.iter().find(|(r, _, _)| r == robot).unwrap().2;
         for k in 0..10 {
             for d in 0..2 {

@@ -161,3 +161,31 @@ fn bad_inputs_are_errors_not_panics() {
     // No grid: nothing for the kernels to compute.
     assert!(CpuEncoder::from_model(&model, 0).is_none());
 }
+
+#[test]
+fn binary_grids_given_as_their_cells_encode_and_backpropagate_as_the_dense_grids() {
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let ad = Device::flex().autodiff();
+    ad.seed(5);
+    let cells = 16;
+    let model = CnnLstmConfig::new().with_map_cells(cells).init(&ad);
+    let mut rng = Lcg(5);
+    // Binary grids only (cells carry no values): the grey frame 2 of `maps` set to 0.
+    let frames = 2 * PAST;
+    let mut m = maps(frames, cells, &mut rng);
+    m.iter_mut().for_each(|v| *v = if *v == 1.0 { 1.0 } else { 0.0 });
+    let plane = cells * cells;
+    let lists: Vec<Vec<usize>> = m.chunks(plane).map(|g| (0..plane).filter(|&i| g[i] == 1.0).collect()).collect();
+    assert!(lists.iter().any(|l| l.len() == plane) && lists.iter().any(Vec::is_empty));
+    let mut dense = CpuEncoder::from_model(&model, cells).unwrap();
+    let mut sparse = CpuEncoder::from_model(&model, cells).unwrap();
+    let a = dense.forward(&m).unwrap();
+    let b = sparse.forward_cells(&lists).unwrap();
+    assert_eq!(a, b, "the same features, bit for bit");
+    let grad: Vec<f32> = (0..a.len()).map(|_| rng.next() - 0.5).collect();
+    let (ga, gb) = (dense.backward(&grad).unwrap(), sparse.backward(&grad).unwrap());
+    assert!(ga == gb, "the same weight gradients");
+    // A cell outside the grid is refused by name, not indexed.
+    let e = sparse.forward_cells(&[vec![plane]]).unwrap_err();
+    assert!(e.to_string().contains(&format!("occupied cell {plane} is outside")), "{e}");
+}
