@@ -58,9 +58,10 @@ pub enum Command {
         /// Seed of the cohort and of every run.
         #[arg(long, default_value_t = 7)]
         seed: u64,
-        /// Buttons and robot role: paper (the scenario's own condition), baseline, buttons, leader, follower.
-        #[arg(long, default_value = "paper")]
-        condition: String,
+        /// Buttons and robot role: paper (the scenario's own condition), baseline, buttons, leader,
+        /// follower (predictor, both and ask need a model: `pia ab`).
+        #[arg(long, value_enum, default_value_t = pia_sim::ConditionName::Paper)]
+        condition: pia_sim::ConditionName,
         /// Output folder (created); MCAPs, manifest.json, config.toml and cohort.json go there.
         #[arg(long, default_value = "data")]
         out: PathBuf,
@@ -123,8 +124,8 @@ pub enum Command {
         data: PathBuf,
         /// Which windows to score: train, val, test, or all (a set the model never saw: a fresh
         /// cohort, a lab's recordings; needs --model, whose normalisation and baselines are used).
-        #[arg(long, default_value = "test")]
-        split: String,
+        #[arg(long, value_enum, default_value = "test")]
+        split: pia_experiments::verdict::job::Selection,
         /// Output folder.
         #[arg(long, value_name = "DIR", default_value = "eval")]
         out: PathBuf,
@@ -134,9 +135,9 @@ pub enum Command {
         /// Evaluate only persistence and the linear baseline (no model needed).
         #[arg(long)]
         baselines_only: bool,
-        /// cpu (Burn flex) or cuda (with the `cuda` feature).
-        #[arg(long, default_value = "cpu")]
-        device: String,
+        /// Where Burn runs: the CPU, or an NVIDIA GPU in a build with the `cuda` feature.
+        #[arg(long, value_enum, default_value_t = crate::learn::DeviceName::Cpu)]
+        device: crate::learn::DeviceName,
     },
     /// The predictor service on Zenoh: per robot, the last 2 s of inputs in, a ForcePrediction out at each control tick.
     ///
@@ -251,8 +252,8 @@ pub enum DatasetAction {
         /// The .h5 file (train_dataset.h5, val_dataset.h5 or test_dataset.h5).
         file: PathBuf,
         /// The split it is: train, val or test.
-        #[arg(long)]
-        split: String,
+        #[arg(long, value_enum)]
+        split: pia_dataset::Split,
         /// Output windows folder (added to if it exists).
         #[arg(long, value_name = "DIR", default_value = "windows")]
         out: PathBuf,
@@ -298,7 +299,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 volunteers,
                 runs,
                 seed,
-                condition: condition.parse()?,
+                condition,
                 out: out.clone(),
                 jobs: jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
                 config,
@@ -333,18 +334,17 @@ pub fn run(cli: Cli) -> Result<()> {
                 }
             }
             DatasetAction::ImportH5 { file, split, out, config } => {
-                crate::learn::dataset_import(&file, split.parse()?, &out, &crate::learn::window_config(config.as_deref())?)
+                crate::learn::dataset_import(&file, split, &out, &crate::learn::window_config(config.as_deref())?)
             }
         },
-        Command::Train(a) => crate::learn::train_cmd(&a.data, &a.out, &a.config()?, a.resume, &a.device),
+        Command::Train(a) => crate::learn::train_cmd(&a.data, &a.out, &a.config()?, a.resume, a.device),
         Command::Cv(a) => crate::learn::cv_cmd(&a),
         Command::Evaluate { model, data, split, out, tolerance_n, baselines_only, device } => {
             if !(tolerance_n.is_finite() && tolerance_n > 0.0) {
                 anyhow::bail!("--tolerance-n must be positive");
             }
             let model = if baselines_only { None } else { model };
-            let split = split.parse().map_err(|e: String| anyhow::anyhow!(e))?;
-            crate::learn::evaluate_cmd(model.as_deref(), &data, split, &out, tolerance_n, &device).map(|_| ())
+            crate::learn::evaluate_cmd(model.as_deref(), &data, split, &out, tolerance_n, device).map(|_| ())
         }
         Command::Demo(a) => crate::demo::demo(&a),
         Command::Ab(a) => crate::ab::ab(&a),

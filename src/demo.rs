@@ -32,8 +32,8 @@ pub struct DemoArgs {
     #[arg(long, default_value_t = 4096)]
     pub max_train_windows: usize,
     /// The live run's condition: predictor, both or ask.
-    #[arg(long, default_value = "both")]
-    pub condition: String,
+    #[arg(long, value_enum, default_value_t = pia_sim::ConditionName::Both)]
+    pub condition: pia_sim::ConditionName,
     /// The loopback port the live processes meet at (0: a free one).
     #[arg(long, default_value_t = 0)]
     pub port: u16,
@@ -95,7 +95,8 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             PathBuf::from(format!("pia-demo-{secs}"))
         }
     };
-    anyhow::ensure!(matches!(a.condition.as_str(), "predictor" | "both" | "ask"), "--condition must be predictor, both or ask");
+    use pia_sim::ConditionName::{Ask, Both, Predictor};
+    anyhow::ensure!(matches!(a.condition, Predictor | Both | Ask), "--condition must be predictor, both or ask");
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let (data, windows, model, eval, live) =
         (out.join("data"), out.join("windows"), out.join("model"), out.join("eval"), out.join("live"));
@@ -127,10 +128,17 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     cfg.seed = a.seed;
     cfg.max_train_windows = a.max_train_windows;
     cfg.max_val_windows = 256;
-    crate::learn::train_cmd(&windows, &model, &cfg, false, "cpu")?;
+    crate::learn::train_cmd(&windows, &model, &cfg, false, crate::learn::DeviceName::Cpu)?;
 
     outln!("[4/5] evaluating per volunteer against persistence, drift and the ridge → {}", eval.display())?;
-    crate::learn::evaluate_cmd(Some(&model), &windows, Selection::Split(pia_dataset::Split::Test), &eval, 2.0, "cpu")?;
+    crate::learn::evaluate_cmd(
+        Some(&model),
+        &windows,
+        Selection::Split(pia_dataset::Split::Test),
+        &eval,
+        2.0,
+        crate::learn::DeviceName::Cpu,
+    )?;
 
     // The secure wire (a fresh folder each run): the lab is the router, the others connect over mutual TLS.
     let port = if a.port == 0 { pia_live::free_loopback_port()? } else { a.port };
@@ -159,7 +167,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             "--scenario",
             "6",
             "--condition",
-            &a.condition,
+            a.condition.as_str(),
             "--volunteer",
             "0",
             "--seed",
@@ -188,7 +196,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             "--scenario",
             "6",
             "--condition",
-            &a.condition,
+            a.condition.as_str(),
             "--sim-time",
             "--zenoh-config",
             &control_cfg,

@@ -10,17 +10,11 @@ use pia_experiments::verdict::cv::{CvConfig, CvEvent, cross_validate};
 use pia_experiments::verdict::job::Selection;
 use pia_training::{TrainConfig, train};
 
-/// The compute device: `cpu` (Burn's flex backend) or, with the `cuda` feature, `cuda`.
-pub fn device(name: &str) -> Result<Device> {
-    match name {
-        "cpu" | "flex" => Ok(Device::flex()),
-        #[cfg(feature = "cuda")]
-        "cuda" => Ok(Device::cuda(0)),
-        other => bail!(
-            "unknown device {other:?}: this build supports cpu{}",
-            if cfg!(feature = "cuda") { " and cuda" } else { " (build with --features cuda for cuda)" }
-        ),
-    }
+pub use pia_model::DeviceName;
+
+/// The compute device of `--device`.
+pub fn device(name: DeviceName) -> Result<Device> {
+    Ok(name.device()?)
 }
 
 /// Reads a window config (TOML) or the defaults.
@@ -124,8 +118,8 @@ pub struct TrainArgs {
     /// What the network learns a residual over: `linear` (default: the ridge over the whole history
     /// fitted on the same training split, λ chosen on validation, which the network starts at and
     /// corrects) or `persistence` (the last force; the network alone).
-    #[arg(long, value_parser = ["linear", "persistence"])]
-    pub residual: Option<String>,
+    #[arg(long, value_enum)]
+    pub residual: Option<pia_model::ResidualBase>,
     /// Run Burn's autodiff on the whole network (the stock operations) instead of pia's CPU kernels
     /// for the encoder: about 10× slower on the CPU, the same gradients up to float rounding; for
     /// comparison. Other devices always do.
@@ -141,9 +135,9 @@ pub struct TrainArgs {
     /// Continue from OUT/checkpoint after an interruption (`pia train`; `pia cv` always resumes).
     #[arg(long)]
     pub resume: bool,
-    /// cpu (Burn flex) or cuda (with the `cuda` feature).
-    #[arg(long, default_value = "cpu")]
-    pub device: String,
+    /// Where Burn runs: the CPU, or an NVIDIA GPU in a build with the `cuda` feature.
+    #[arg(long, value_enum, default_value_t = DeviceName::Cpu)]
+    pub device: DeviceName,
 }
 
 impl TrainArgs {
@@ -168,9 +162,7 @@ impl TrainArgs {
         cfg.patience = self.patience.unwrap_or(cfg.patience);
         cfg.max_train_windows = self.max_train_windows.unwrap_or(cfg.max_train_windows);
         cfg.max_val_windows = self.max_val_windows.unwrap_or(cfg.max_val_windows);
-        if let Some(r) = &self.residual {
-            cfg.residual_base = r.parse().map_err(|e: String| anyhow::anyhow!(e))?;
-        }
+        cfg.residual_base = self.residual.unwrap_or(cfg.residual_base);
         if cfg.batch_size == 0 || cfg.epochs == 0 || !(cfg.learning_rate.is_finite() && cfg.learning_rate > 0.0) {
             bail!("--epochs and --batch-size must be at least 1 and --lr positive");
         }
@@ -229,7 +221,7 @@ fn log_line(bar: &ProgressBar, line: String) {
 }
 
 /// `pia train`.
-pub fn train_cmd(data: &Path, out: &Path, cfg: &TrainConfig, resume: bool, device_name: &str) -> Result<()> {
+pub fn train_cmd(data: &Path, out: &Path, cfg: &TrainConfig, resume: bool, device_name: DeviceName) -> Result<()> {
     let set = load_windows(data)?;
     let norm = set.normalisation().cloned().context("no normalisation")?;
     let device = device(device_name)?;
@@ -266,7 +258,7 @@ pub fn train_cmd(data: &Path, out: &Path, cfg: &TrainConfig, resume: bool, devic
 pub fn cv_cmd(a: &CvArgs) -> Result<()> {
     let cfg = a.train.config()?;
     let set = load_windows(&a.train.data)?;
-    let device = device(&a.train.device)?;
+    let device = device(a.train.device)?;
     let cv = CvConfig { folds: a.folds, seeds: a.seeds.clone(), val_volunteers: a.val_volunteers, shuffle_seed: a.shuffle_seed };
     let bar = progress((a.folds * a.seeds.len()) as u64, "cross-validating, fold × seed");
     let report = cross_validate(&set, &cfg, &cv, &a.train.out, &device, &mut |e| match e {
@@ -293,7 +285,7 @@ pub fn evaluate_cmd(
     selection: Selection,
     out: &Path,
     tolerance: f64,
-    device_name: &str,
+    device_name: DeviceName,
 ) -> Result<pia_experiments::verdict::job::EvaluationFile> {
     let device = device(device_name)?;
     let ev = pia_experiments::verdict::job::evaluate(model, data, selection, out, tolerance, &device)

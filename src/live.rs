@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result};
 use clap::Args;
 use pia_dataset::{EpisodeRecorder, RunMetadata};
-use pia_live::{ControlOptions, Mode, RobotKeys, ServeOptions, SimLiveOptions, ZenohOptions};
+use pia_live::{ControlOptions, KeysFlag, Mode, RobotKeys, RosDistro, ServeOptions, SimLiveOptions, ZenohOptions};
 use pia_msgs::Topics;
 use pia_sim::{ConditionName, RunCondition, RunId, Scenario, World, cohort};
 use serde::Serialize;
@@ -25,9 +25,9 @@ pub struct ZenohArgs {
     /// A Zenoh JSON5 configuration file (TLS, access control, ...); --connect/--listen/--mode override it.
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
-    /// Zenoh mode: peer (default), client (of a router) or router.
-    #[arg(long, default_value = "peer")]
-    pub mode: String,
+    /// Zenoh mode: a peer, a client (of a router) or a router.
+    #[arg(long, value_enum, default_value_t = Mode::Peer)]
+    pub mode: Mode,
     /// Accept endpoints beyond loopback without a secure configuration: any process that
     /// reaches them may then drive the robot (a warning says so). Secure instead: `pia secure init`.
     #[arg(long)]
@@ -35,37 +35,28 @@ pub struct ZenohArgs {
     /// How ROS 2 topics appear as keys: `bridge` (zenoh-bridge-ros2dds: `tiago/scan`) or
     /// `rmw_zenoh` (a ROS 2 graph on rmw_zenoh_cpp, Jazzy and later: `0/tiago/scan/<type>/<hash>`,
     /// every sample with its attachment, pia's nodes in `ros2 node list`).
-    #[arg(long, value_name = "STYLE", default_value = "bridge", value_parser = ["bridge", "rmw_zenoh"])]
-    pub keys: String,
+    #[arg(long, value_name = "STYLE", value_enum, default_value_t = KeysFlag::Bridge)]
+    pub keys: KeysFlag,
     /// The ROS domain (`ROS_DOMAIN_ID`) of rmw_zenoh's keys and tokens.
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub domain_id: u32,
     /// The robot's ROS 2 distribution, for rmw_zenoh's keys: `jazzy` and later carry type
     /// hashes; `humble` (rmw_zenoh 0.1.x) writes `TypeHashNotSupported` instead, and the two
     /// do not match each other.
-    #[arg(long, value_name = "DISTRO", default_value = "jazzy", value_parser = ["humble", "jazzy", "kilted", "rolling"])]
-    pub ros_distro: String,
+    #[arg(long, value_name = "DISTRO", value_enum, default_value_t = RosDistro::Jazzy)]
+    pub ros_distro: RosDistro,
 }
 
 impl ZenohArgs {
     /// The key style of `--keys` and `--domain-id`.
     fn key_style(&self) -> pia_msgs::KeyStyle {
-        match self.keys.as_str() {
-            "rmw_zenoh" => pia_msgs::KeyStyle::RmwZenoh { domain: self.domain_id, humble: self.ros_distro == "humble" },
-            _ => pia_msgs::KeyStyle::Bridge,
-        }
+        self.keys.style(self.domain_id, self.ros_distro)
     }
 
     /// The options, with `default` (listen or connect) when neither endpoint nor file is given.
     fn options(&self, default_listen: bool) -> Result<ZenohOptions> {
-        let mode = match self.mode.as_str() {
-            "peer" => Mode::Peer,
-            "client" => Mode::Client,
-            "router" => Mode::Router,
-            m => anyhow::bail!("--mode {m:?}: expected peer, client or router"),
-        };
         let mut o = ZenohOptions {
-            mode,
+            mode: self.mode,
             connect: self.connect.clone(),
             listen: self.listen.clone(),
             config_file: self.zenoh_config.clone(),
@@ -80,7 +71,7 @@ impl ZenohArgs {
         }
         // A process that connects also listens on a free loopback port, so peers
         // that meet through the same endpoint can connect to each other (gossip).
-        if o.listen.is_empty() && o.config_file.is_none() && mode == Mode::Peer {
+        if o.listen.is_empty() && o.config_file.is_none() && self.mode == Mode::Peer {
             o.listen.push("tcp/127.0.0.1:0".into());
         }
         Ok(o)
@@ -123,9 +114,9 @@ pub struct ServeArgs {
     /// Topic names as TOML (`scan = "/scan_raw"`, ...); keys follow them.
     #[arg(long, value_name = "FILE")]
     pub topics: Option<PathBuf>,
-    /// cpu (Burn flex) or cuda (with the `cuda` feature).
-    #[arg(long, default_value = "cpu")]
-    pub device: String,
+    /// Where Burn runs: the CPU, or an NVIDIA GPU in a build with the `cuda` feature.
+    #[arg(long, value_enum, default_value_t = crate::learn::DeviceName::Cpu)]
+    pub device: crate::learn::DeviceName,
     /// Write the service's counters as JSON here when it stops.
     #[arg(long, value_name = "FILE")]
     pub report: Option<PathBuf>,
@@ -134,7 +125,12 @@ pub struct ServeArgs {
 }
 
 /// Loads the model and the window config saved beside it.
-pub fn load_service(model: &Path, device: &str, quiet_timeout_s: f64, rate: f64) -> Result<pia_inference::Service> {
+pub fn load_service(
+    model: &Path,
+    device: crate::learn::DeviceName,
+    quiet_timeout_s: f64,
+    rate: f64,
+) -> Result<pia_inference::Service> {
     anyhow::ensure!(quiet_timeout_s.is_finite() && quiet_timeout_s > 0.0, "--quiet-timeout-s must be positive");
     anyhow::ensure!(rate.is_finite() && rate >= 0.0, "--adaptation-rate must be a number ≥ 0, not {rate}");
     let device = crate::learn::device(device)?;
@@ -148,7 +144,7 @@ pub fn load_service(model: &Path, device: &str, quiet_timeout_s: f64, rate: f64)
 
 /// Runs `pia serve`.
 pub fn serve(a: &ServeArgs) -> Result<()> {
-    let service = load_service(&a.model, &a.device, a.quiet_timeout_s, a.adaptation_rate)?;
+    let service = load_service(&a.model, a.device, a.quiet_timeout_s, a.adaptation_rate)?;
     let opts = ServeOptions {
         robots: a.robots.clone(),
         topics: load_topics(a.topics.as_deref())?,
@@ -183,8 +179,8 @@ pub struct ControlArgs {
     /// What is merged: baseline (force model alone), predictor, buttons, both, ask (both,
     /// and the robot asks the person on `<robot>/pia/request` near a decision point when
     /// the prediction cannot tell the route); or paper, leader, follower.
-    #[arg(long, default_value = "both")]
-    pub condition: String,
+    #[arg(long, value_enum, default_value_t = ConditionName::Both)]
+    pub condition: ConditionName,
     /// With `--condition ask`: ask when the most likely route's probability under the
     /// predicted force's distribution is below 1 − this (0 ≤ it < 1; default 0.3, or the
     /// config's `[episode.node] ask_threshold`). A prediction without a covariance (a
@@ -212,7 +208,7 @@ pub struct ControlArgs {
 
 /// Runs `pia control`.
 pub fn control(a: &ControlArgs) -> Result<()> {
-    let name: ConditionName = a.condition.parse()?;
+    let name = a.condition;
     let mut sim_cfg = crate::simulate::SimConfig::load(a.config.as_deref())?;
     if let Some(p) = a.ask_threshold {
         anyhow::ensure!((0.0..1.0).contains(&p), "--ask-threshold {p}: must be at least 0 and below 1");
@@ -271,8 +267,8 @@ pub struct SimArgs {
     #[arg(long)]
     pub run_seed: Option<u64>,
     /// The condition (which buttons the volunteer has; the controller's own flag says what it merges): baseline, predictor, buttons, both, ask, paper, leader or follower.
-    #[arg(long, default_value = "both")]
-    pub condition: String,
+    #[arg(long, value_enum, default_value_t = ConditionName::Both)]
+    pub condition: ConditionName,
     /// 0: lock-step with the controller (as fast as the processes go, repeatable); else the real-time factor.
     #[arg(long, default_value_t = 0.0)]
     pub rate: f64,
@@ -317,7 +313,7 @@ pub struct SimReport {
 /// Runs `pia sim`.
 pub fn sim(a: &SimArgs) -> Result<SimReport> {
     let scn = Scenario::load(&a.scenario)?;
-    let cond = RunCondition::resolve(a.condition.parse()?, &scn);
+    let cond = RunCondition::resolve(a.condition, &scn);
     let mut cfg = crate::simulate::SimConfig::load(a.config.as_deref())?;
     if let Some(t) = a.timeout_s {
         anyhow::ensure!(t.is_finite() && t > 0.0, "--timeout-s must be positive");
@@ -435,7 +431,7 @@ pub fn bench_live(a: &BenchLiveArgs) -> Result<()> {
     for (i, &n) in a.robots.iter().enumerate() {
         anyhow::ensure!(n > 0, "--robots: a case needs at least one robot");
         let service = match &a.model {
-            Some(m) => load_service(m, "cpu", 5.0, pia_model::ADAPTATION_RATE)?,
+            Some(m) => load_service(m, crate::learn::DeviceName::Cpu, 5.0, pia_model::ADAPTATION_RATE)?,
             None => pia_inference::Service::untrained("untrained")?,
         };
         let opts = pia_live::LatencyOptions { robots: n, seconds: a.seconds, port: a.port + i as u16, stagger: !a.synchronised };

@@ -39,7 +39,9 @@ pub use bench::{
 pub use control::{ControlCounters, ControlOptions, ControlReport, Tap, TapFn, run_controller};
 pub use keys::{CONTROLLER_TOKEN_PREFIX, PREDICT_QUERY_KEY, PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of};
 pub use lockstep::{Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
-pub use net::{DEFAULT_ENDPOINT, Mode, WireSecurity, ZenohOptions, free_loopback_port, open_rendezvous, wait_for_peers};
+pub use net::{
+    DEFAULT_ENDPOINT, KeysFlag, Mode, RosDistro, WireSecurity, ZenohOptions, free_loopback_port, open_rendezvous, wait_for_peers,
+};
 pub use secure::{DEFAULT_SECURE_ENDPOINT, InitOptions, InitReport, Role, SecureError, SecureManifest};
 pub use serve::{MAX_QUERY_BYTES, ServeOptions, run_service};
 #[cfg(feature = "lab")]

@@ -14,7 +14,45 @@ use crate::LiveError;
 /// controller connect to it.
 pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
 
+/// `--keys`: how ROS 2 topics appear as Zenoh keys.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum KeysFlag {
+    /// zenoh-bridge-ros2dds's: `tiago/scan`.
+    #[default]
+    Bridge,
+    /// rmw_zenoh's: `0/tiago/scan/<type>/<hash>`, with each sample's attachment.
+    #[cfg_attr(feature = "clap", value(name = "rmw_zenoh"))]
+    RmwZenoh,
+}
+
+/// `--ros-distro`: the robot's ROS 2 distribution, for rmw_zenoh's keys.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum RosDistro {
+    /// Humble (rmw_zenoh 0.1.x: no type hashes).
+    Humble,
+    /// Jazzy.
+    #[default]
+    Jazzy,
+    /// Kilted.
+    Kilted,
+    /// Rolling.
+    Rolling,
+}
+
+impl KeysFlag {
+    /// The key style of this choice on ROS domain `domain` of `distro`.
+    pub fn style(self, domain: u32, distro: RosDistro) -> pia_msgs::KeyStyle {
+        match self {
+            KeysFlag::RmwZenoh => pia_msgs::KeyStyle::RmwZenoh { domain, humble: distro == RosDistro::Humble },
+            KeysFlag::Bridge => pia_msgs::KeyStyle::Bridge,
+        }
+    }
+}
+
 /// Zenoh mode.
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {

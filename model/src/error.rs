@@ -8,6 +8,9 @@ pub enum ModelError {
     /// A batch whose buffers disagree with its size.
     #[error("batch: {0}")]
     Shape(String),
+    /// A compute device this build cannot run.
+    #[error("device {0}")]
+    Device(String),
     /// An artifact that cannot be read.
     #[error("artifact {path}: {reason}")]
     Artifact {

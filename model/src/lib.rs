@@ -18,6 +18,7 @@ mod baselines;
 mod calibrated;
 mod cnn_lstm;
 mod cpu;
+mod device;
 mod error;
 pub mod kernels;
 mod predictor;
@@ -34,6 +35,7 @@ pub use cnn_lstm::{
     cholesky_covariance,
 };
 pub use cpu::CpuCnnLstm;
+pub use device::DeviceName;
 pub use error::ModelError;
 pub use predictor::{
     CnnLstmPredictor, HORIZON, PAST, Prediction, Predictor, ResidualBase, SCALARS, WindowBatch, batch_tensors, decode_output,

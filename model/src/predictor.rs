@@ -98,6 +98,7 @@ pub trait Predictor {
 }
 
 /// What the CNN-LSTM's force output is a residual over.
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ResidualBase {

@@ -193,6 +193,7 @@ pub struct RunCondition {
 }
 
 /// How a condition is named on the command line and in results.
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
 #[serde(rename_all = "snake_case")]
 pub enum ConditionName {

@@ -115,7 +115,7 @@ fn inspect_names_a_truncation_and_bad_arguments_are_errors() {
 
     for (args, says) in [
         (vec!["simulate", "--scenario", "9", "--out"], "no scenario"),
-        (vec!["simulate", "--condition", "fast", "--out"], "unknown condition"),
+        (vec!["simulate", "--condition", "fast", "--out"], "invalid value 'fast' for '--condition"),
         (vec!["simulate", "--volunteers", "0", "--out"], "at least 1"),
         (vec!["simulate", "--condition", "predictor", "--out"], "predictor"),
     ] {

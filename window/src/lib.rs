@@ -336,12 +336,15 @@ impl TryFrom<NormalisationRepr> for Normalisation {
 }
 
 /// The split a window belongs to (by its run's volunteer).
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Split {
     /// Training data: normalisation statistics come from it alone.
+    #[cfg_attr(feature = "clap", value(alias = "training"))]
     Train,
     /// Validation data.
+    #[cfg_attr(feature = "clap", value(aliases = ["valid", "validation"]))]
     Val,
     /// Test data.
     Test,

@@ -23,6 +23,7 @@ for i in (1, 2, 3):
     for b in ("old", "new"):
         t = json.load(open(f"{work}/{b}-{i}/training.json"))
         runs.append({"build": b, "run": i, "epochs": [{"epoch": e["epoch"], "val_mae_n": e["val_mae_n"], "windows_per_s": e["windows_per_s"]} for e in t["epochs"]]})
-json.dump({"what": "pia train --epochs 2, interleaved old/new, scenario 6 6x1 seed 5", "machine": "2 cores, no GPU", "runs": runs}, open(dst, "w"), indent=1)
+import datetime, platform, os
+json.dump({"command": "docs/figures/training-cells/run.sh", "date": datetime.date.today().isoformat(), "machine": f"{os.cpu_count()} cores, {platform.machine()}", "what": "pia train --epochs 2, interleaved old/new, scenario 6 6x1 seed 5", "runs": runs}, open(dst, "w"), indent=1)
 PY
 echo "$out/ab.json"

@@ -85,6 +85,21 @@ impl Selection {
     }
 }
 
+/// `--split`: `train`, `val`, `test` or `all`.
+#[cfg(feature = "clap")]
+impl clap::ValueEnum for Selection {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[Selection::Split(Split::Train), Selection::Split(Split::Val), Selection::Split(Split::Test), Selection::All]
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(match self {
+            Selection::Split(s) => clap::ValueEnum::to_possible_value(s)?,
+            Selection::All => clap::builder::PossibleValue::new("all"),
+        })
+    }
+}
+
 impl FromStr for Selection {
     type Err = String;
 
