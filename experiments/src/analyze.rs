@@ -20,7 +20,7 @@ use pia_sim::{EpisodeResult, Outcome, RequestTally};
 use serde::{Deserialize, Serialize};
 
 use crate::plan::Plan;
-use crate::runner::{PlanResults, RunRecord, StatsFile, compute_stats, results_csv};
+use crate::runner::{PlanResults, RunRecord, StatsFile, compute_stats, csv_header, csv_text, results_rows};
 use crate::stats::{ALPHA, MeasureStats, StatsError, analyse_measure, one_way_anova, wilcoxon_signed_rank};
 use crate::study::{
     FINAL_ITEMS, LIKERT_ITEMS, LIKERT_NEUTRAL, PREFERENCE_ITEMS, Questionnaires, ScheduleRow, StudyError, read_questionnaires,
@@ -521,27 +521,14 @@ fn write_io(path: &Path) -> impl FnOnce(std::io::Error) -> StudyError + '_ {
 /// `results.csv` of a study: `pia ab`'s columns, then each Likert item's answer of the
 /// run's volunteer after its condition (blank when not given).
 pub fn study_results_csv(records: &[RunRecord], answers: &Questionnaires) -> String {
-    let text = results_csv(records);
-    let mut out = String::with_capacity(text.len() * 2);
-    for (i, line) in text.lines().enumerate() {
-        out.push_str(line);
-        if i == 0 {
-            for (k, _) in LIKERT_ITEMS {
-                out.push(',');
-                out.push_str(k);
-            }
-        } else if let Some(r) = records.get(i - 1) {
-            let a = answers.after_runs.get(&(r.scheduled.volunteer.clone(), r.scheduled.condition.clone()));
-            for (k, _) in LIKERT_ITEMS {
-                out.push(',');
-                if let Some(v) = a.and_then(|a| a.likert.get(k)) {
-                    out.push_str(&v.to_string());
-                }
-            }
-        }
-        out.push('\n');
+    let mut header = csv_header();
+    header.extend(LIKERT_ITEMS.iter().map(|(k, _)| (*k).to_owned()));
+    let mut rows = results_rows(records);
+    for (row, r) in rows.iter_mut().zip(records) {
+        let a = answers.after_runs.get(&(r.scheduled.volunteer.clone(), r.scheduled.condition.clone()));
+        row.extend(LIKERT_ITEMS.iter().map(|(k, _)| a.and_then(|a| a.likert.get(*k)).map_or(String::new(), |v| v.to_string())));
     }
-    out
+    csv_text(&header, &rows)
 }
 
 /// Writes `results.csv`, `stats.json`, `missing.csv` and the report into `out`.

@@ -551,8 +551,16 @@ pub fn run_plan_with(
     Ok(PlanResults { plan: plan.clone(), records, stats, out_dir: out_dir.to_path_buf(), wall_s })
 }
 
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_owned() }
+/// CSV text of a header and rows (RFC 4180: a cell is quoted only when it holds a comma,
+/// a quote or a line break; `\n` ends each row).
+pub fn csv_text(header: &[String], rows: &[Vec<String>]) -> String {
+    let mut w = csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(Vec::new());
+    // Writing into memory cannot fail; rows of another width are the caller's (every row
+    // here is built from the header's columns).
+    for r in std::iter::once(header).chain(rows.iter().map(Vec::as_slice)) {
+        let _ = w.write_record(r);
+    }
+    String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
 }
 
 /// The header of `results.csv`: the contract columns, then the extras.
@@ -569,14 +577,18 @@ pub fn csv_header() -> Vec<String> {
 
 /// `results.csv`'s text: one header row, then one row per record, in the given order.
 pub fn results_csv(records: &[RunRecord]) -> String {
-    let mut out = csv_header().join(",");
-    out.push('\n');
+    csv_text(&csv_header(), &results_rows(records))
+}
+
+/// `results.csv`'s rows, one per record, in the given order ([`csv_header`]'s columns).
+pub fn results_rows(records: &[RunRecord]) -> Vec<Vec<String>> {
+    let mut rows = Vec::with_capacity(records.len());
     for r in records {
         let e = &r.result;
         let s = &r.scheduled;
         let mut row = vec![
-            csv_field(&s.volunteer),
-            csv_field(&s.condition),
+            s.volunteer.clone(),
+            s.condition.clone(),
             s.order.to_string(),
             e.outcome.as_str().to_owned(),
             // Full precision (the shortest form that reads back to the same f64), so
@@ -593,16 +605,15 @@ pub fn results_csv(records: &[RunRecord]) -> String {
         row.push(e.button_presses.to_string());
         row.push(e.requests.made.to_string());
         row.push(e.fallbacks.to_string());
-        row.push(csv_field(&r.scenario_name));
+        row.push(r.scenario_name.clone());
         row.push(s.repetition.to_string());
         row.push(r.seed.to_string());
-        row.push(csv_field(e.contact.as_deref().unwrap_or("")));
+        row.push(e.contact.clone().unwrap_or_default());
         row.push(r.predictor.map_or(String::new(), |p| p.predictions.to_string()));
-        row.push(csv_field(&r.file));
-        out.push_str(&row.join(","));
-        out.push('\n');
+        row.push(r.file.clone());
+        rows.push(row);
     }
-    out
+    rows
 }
 
 /// Per condition (plan order): (values, subjects) of `measure`, one value per volunteer

@@ -12,6 +12,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use crate::plan::{Plan, PlanError, ScheduledRun, schedule};
+use crate::runner::csv_text;
 
 /// The paper's 7-point Likert items (Appendix A; q9 and q10 from its second round),
 /// asked after every run: 1 = definitely disagree, 7 = definitely agree.
@@ -217,25 +218,36 @@ pub fn write_study(plan: &Plan, dir: &Path) -> Result<StudyFiles, StudyError> {
     }
     std::fs::write(&files.plan, plan.to_toml_string()?).map_err(io(&files.plan))?;
 
-    let mut s = SCHEDULE_COLUMNS.join(",") + "\n";
-    for r in &rows {
-        s += &format!("{},{},{},{},{},{}\n", r.volunteer, r.order, r.condition, r.scenario, r.repetition, r.recording);
-    }
+    let strings = |h: Vec<&str>| h.into_iter().map(str::to_owned).collect::<Vec<_>>();
+    let schedule: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| {
+            let (order, repetition) = (r.order.to_string(), r.repetition.to_string());
+            vec![r.volunteer.clone(), order, r.condition.clone(), r.scenario.clone(), repetition, r.recording.clone()]
+        })
+        .collect();
+    let s = csv_text(&strings(SCHEDULE_COLUMNS.to_vec()), &schedule);
     std::fs::write(&files.schedule, s).map_err(io(&files.schedule))?;
 
-    let mut q = questionnaire_header().join(",") + "\n";
+    let mut q = Vec::new();
     for (volunteer, conditions) in session_orders(&rows) {
         for (i, c) in conditions.iter().enumerate() {
-            let vs = if i == 0 { "" } else { conditions[i - 1].as_str() };
-            q += &format!("{volunteer},{c}{},{vs}{}\n", ",".repeat(LIKERT_ITEMS.len()), ",".repeat(PREFERENCE_ITEMS.len()));
+            let vs = if i == 0 { String::new() } else { conditions[i - 1].clone() };
+            let mut row = vec![volunteer.clone(), c.clone()];
+            row.extend(std::iter::repeat_n(String::new(), LIKERT_ITEMS.len()));
+            row.push(vs);
+            row.extend(std::iter::repeat_n(String::new(), PREFERENCE_ITEMS.len()));
+            q.push(row);
         }
     }
+    let q = csv_text(&strings(questionnaire_header()), &q);
     std::fs::write(&files.questionnaire, q).map_err(io(&files.questionnaire))?;
 
-    let mut f = final_header().join(",") + "\n";
-    for volunteer in session_orders(&rows).keys() {
-        f += &format!("{volunteer}{}\n", ",".repeat(FINAL_ITEMS.len()));
-    }
+    let finals: Vec<Vec<String>> = session_orders(&rows)
+        .keys()
+        .map(|v| std::iter::once(v.clone()).chain(std::iter::repeat_n(String::new(), FINAL_ITEMS.len())).collect())
+        .collect();
+    let f = csv_text(&strings(final_header()), &finals);
     std::fs::write(&files.final_items, f).map_err(io(&files.final_items))?;
     std::fs::write(&files.items, items_markdown(plan)).map_err(io(&files.items))?;
     Ok(files)
@@ -284,27 +296,6 @@ pub fn valid_volunteer_id(id: &str) -> bool {
     (1..=32).contains(&id.len()) && id.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
 }
 
-/// Splits a CSV line (RFC 4180 quotes).
-fn split_csv(line: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut cur = String::new();
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match (c, quoted) {
-            ('"', true) if chars.peek() == Some(&'"') => {
-                cur.push('"');
-                chars.next();
-            }
-            ('"', _) => quoted = !quoted,
-            (',', false) => out.push(std::mem::take(&mut cur)),
-            (c, _) => cur.push(c),
-        }
-    }
-    out.push(cur);
-    out.into_iter().map(|s| s.trim().to_owned()).collect()
-}
-
 /// A CSV file's rows as column → value, with the 1-based line of each; the header
 /// must hold exactly `required` plus any of `optional`, nothing else.
 /// A CSV row as column → cell, with its 1-based line.
@@ -312,11 +303,29 @@ type Row = (usize, BTreeMap<String, String>);
 
 fn read_table(path: &Path, required: &[&str], optional: &[&str]) -> Result<Vec<Row>, StudyError> {
     let text = pia_files::read_text(path, pia_files::Kind::Document)?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let Some((_, header)) = lines.next() else {
+    // RFC 4180 (quoted cells may hold commas, quotes and line breaks); cells trimmed; a
+    // row of another width is named below with its line, not dropped.
+    let bytes = text.trim_start_matches('\u{feff}').as_bytes();
+    let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(bytes);
+    // A record's position is where its read began, blank lines before it included: its
+    // own line is past them.
+    let line_of = |p: &csv::Position| {
+        let rest = bytes.get(p.byte() as usize..).unwrap_or_default();
+        p.line() as usize + rest.iter().take_while(|c| matches!(c, b'\n' | b'\r')).filter(|c| **c == b'\n').count()
+    };
+    let mut records = Vec::new();
+    for r in reader.records() {
+        let r = r.map_err(|e| format_err(path, e.position().map_or(0, line_of), format!("not CSV: {e}")))?;
+        let line = r.position().map_or(0, line_of);
+        if r.iter().all(str::is_empty) {
+            continue;
+        }
+        records.push((line, r.iter().map(str::to_owned).collect::<Vec<String>>()));
+    }
+    let mut records = records.into_iter();
+    let Some((_, cols)) = records.next() else {
         return Err(format_err(path, 1, "empty: no header"));
     };
-    let cols = split_csv(header.trim_start_matches('\u{feff}'));
     let mut seen = BTreeSet::new();
     for c in &cols {
         if !required.contains(&c.as_str()) && !optional.contains(&c.as_str()) {
@@ -334,12 +343,11 @@ fn read_table(path: &Path, required: &[&str], optional: &[&str]) -> Result<Vec<R
         return Err(format_err(path, 1, format!("no column {m:?}")));
     }
     let mut rows = Vec::new();
-    for (i, line) in lines {
-        let cells = split_csv(line);
+    for (line, cells) in records {
         if cells.len() != cols.len() {
-            return Err(format_err(path, i + 1, format!("{} cells, the header has {}", cells.len(), cols.len())));
+            return Err(format_err(path, line, format!("{} cells, the header has {}", cells.len(), cols.len())));
         }
-        rows.push((i + 1, cols.iter().cloned().zip(cells).collect()));
+        rows.push((line, cols.iter().cloned().zip(cells).collect()));
     }
     Ok(rows)
 }
@@ -508,7 +516,23 @@ mod tests {
 
     #[test]
     fn csv_cells_and_ids() {
-        assert_eq!(split_csv("a, \"b,c\" ,\"d\"\"e\","), vec!["a", "b,c", "d\"e", ""]);
+        // RFC 4180 both ways: a cell with a comma, a quote and a line break, a BOM, a
+        // blank line; each row keeps the line it starts on.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.csv");
+        let header = vec!["volunteer".to_owned(), "note".to_owned()];
+        let rows = vec![vec!["v01".to_owned(), "a, \"b\"\nc".to_owned()], vec!["v02".to_owned(), String::new()]];
+        let text = csv_text(&header, &rows);
+        assert_eq!(text, "volunteer,note\nv01,\"a, \"\"b\"\"\nc\"\nv02,\n");
+        std::fs::write(&path, format!("\u{feff}{}\n  \n{}", text.replace("\nv02", "\n\nv02"), "v03 , x \n")).unwrap();
+        let got = read_table(&path, &["volunteer", "note"], &[]).unwrap();
+        let cells: Vec<(usize, Vec<&str>)> =
+            got.iter().map(|(l, r)| (*l, vec![r["volunteer"].as_str(), r["note"].as_str()])).collect();
+        assert_eq!(cells, vec![(2, vec!["v01", "a, \"b\"\nc"]), (5, vec!["v02", ""]), (8, vec!["v03", "x"])]);
+        // A row of another width is named with its line, never dropped or padded.
+        std::fs::write(&path, "volunteer,note\nv01,x\nv02\n").unwrap();
+        let e = read_table(&path, &["volunteer", "note"], &[]).unwrap_err().to_string();
+        assert!(e.contains(":3") && e.contains("1 cells, the header has 2"), "{e}");
         assert!(valid_volunteer_id("v01") && valid_volunteer_id("lab-3_p12"));
         assert!(!valid_volunteer_id("Ana Lopez") && !valid_volunteer_id("") && !valid_volunteer_id(&"x".repeat(33)));
     }
