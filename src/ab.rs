@@ -197,6 +197,9 @@ impl LiveRuns {
         }
     }
 
+    /// Why it is long: one A/B run through the live processes in order: its
+    /// configuration, the three processes started, the run awaited, and its result read
+    /// back from the recording as a lab's would be.
     fn run(&self, ctx: &RunContext<'_>) -> Result<RunOutput> {
         let n = {
             let mut g = self.next.lock().map_err(|_| anyhow::anyhow!("lock poisoned"))?;

@@ -280,6 +280,9 @@ pub fn load_params(path: Option<&PathBuf>) -> Result<Params> {
 }
 
 /// Runs a parsed command line.
+///
+/// Why it is long: one `match` arm per command, each a few lines handing its flags to
+/// the crate that does the work.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Step { input, config, compact } => {

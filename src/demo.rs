@@ -86,6 +86,10 @@ fn spawn(exe: &Path, args: &[&str], log: &Path) -> Result<Kid> {
 }
 
 /// Runs the demo.
+///
+/// Why it is long: it is the demo's five steps in order (simulate, windows, train,
+/// evaluate, the live run over mutual TLS), each printing its line; the work of each is
+/// the command it names.
 pub fn demo(a: &DemoArgs) -> Result<()> {
     let started = Instant::now();
     let out = match &a.out {

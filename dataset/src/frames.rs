@@ -123,6 +123,10 @@ fn finite2(v: &Vec2) -> bool {
 ///
 /// `goal` is used when the run has no message on the goal topic (a log sheet's
 /// `goal_x`, `goal_y`); the run's own goal topic wins when it has one.
+///
+/// Why it is long: one pass over the run's messages in log order: each of the five
+/// topics is decoded, stamp-checked and counted beside the others into one `RunFrames`,
+/// so that every refusal and gap lands in the same counts.
 pub(crate) fn extract(
     reader: &RunReader,
     run: &str,

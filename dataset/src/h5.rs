@@ -90,6 +90,10 @@ struct Case {
 /// [`WindowError::H5Shape`] naming the case, the dataset path and the shape
 /// found; [`WindowError::H5Empty`]; [`WindowError::NonFinite`] for a NaN or
 /// infinite force, velocity or distance; [`WindowError::Config`].
+///
+/// Why it is long: the public dataset's layout read group by group (maps, forces,
+/// scalars, targets) with each field's shape checked where it is read, so that a file
+/// that breaks the layout is named at the field.
 pub fn import_h5(path: &Path, split: Split, cfg: &WindowConfig) -> Result<WindowSet, WindowError> {
     cfg.validate()?;
     // The HDF5 reader opens the file itself: a bounded regular file first.

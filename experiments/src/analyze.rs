@@ -59,6 +59,10 @@ pub fn measure_recording(path: &Path) -> Result<RecordingMeasures, String> {
 ///
 /// # Errors
 /// As [`measure_recording`]; an outcome that is not one of the three.
+///
+/// Why it is long: one pass over a recording's messages measuring every objective
+/// measure of a run (outcome, duration, path, forces, roles, presses) as `pia ab`
+/// measures its own runs.
 pub fn measure_recording_as(path: &Path, lab_outcome: Option<&str>) -> Result<RecordingMeasures, String> {
     let reader = RunReader::open(path).map_err(|e| e.to_string())?;
     let mut notes = Vec::new();
@@ -316,6 +320,10 @@ fn volunteer_indices(rows: &[ScheduleRow]) -> BTreeMap<String, usize> {
 /// # Errors
 /// A study file that is missing or malformed ([`StudyError`]), or statistics that
 /// cannot be computed from well-formed input.
+///
+/// Why it is long: it joins a study's four files and its recordings in one pass (each
+/// scheduled run measured, each answer matched to its run and condition) and checks
+/// what is missing as it goes.
 pub fn analyze_study(study: &Path, recordings: &Path) -> Result<Analysis, StudyError> {
     let plan = Plan::load(&study.join("plan.toml").display().to_string())?;
     let rows = read_schedule(&study.join("schedule.csv"), &plan)?;

@@ -96,6 +96,9 @@ fn recording_bytes(path: &Path) -> u64 {
 ///
 /// # Errors
 /// [`ReadError`] for a recording that cannot be read.
+///
+/// Why it is long: one pass over a recording summarising every topic (counts, rates,
+/// gaps, stamps out of order) and the run's record beside them.
 pub fn inspect(path: &Path) -> Result<Inspection, ReadError> {
     let reader = RunReader::open(path)?;
     let bytes = recording_bytes(path);

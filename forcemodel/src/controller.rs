@@ -166,6 +166,11 @@ impl Controller {
 
     /// One cycle of the PIA model. Never panics; bad input yields a stop with the
     /// reason in the diagnostics.
+    ///
+    /// Why it is long: it is the paper's cycle in the paper's order (eq. 3–20), each
+    /// phase a commented block whose intermediates feed the next phase and the step's
+    /// `Diagnostics`; perception and planning are methods of their own (`perceive`,
+    /// `plan`).
     pub fn step(&mut self, inputs: &Inputs, dt: f64) -> (Command, Diagnostics) {
         self.counters.steps += 1;
         if let Err(e) = validate(inputs, dt) {
@@ -199,90 +204,9 @@ impl Controller {
         // the perception's partner zone, the sweep limit and the governor all use it.
         let partner = partner_in_base(inputs, configuration, &p.perception.partner);
 
-        // Perception (Sec. 4.2.1): directions and distances of every obstacle.
-        let d_max = p.environment.d_max_m;
-        self.rep_dirs.clear();
-        let mut stats = None;
-        self.solid_points.clear();
-        match &inputs.obstacles {
-            ObstacleInput::None => {}
-            ObstacleInput::Points(points) => {
-                for q in points {
-                    self.solid_points.push(inputs.pose.vector_to_body(q - pos));
-                    let r = pos - q;
-                    let d = r.norm();
-                    if d <= d_max {
-                        self.rep_dirs.push((r.try_normalize(1e-9).unwrap_or_else(Vec2::zeros), d, *q, false));
-                    }
-                }
-            }
-            ObstacleInput::Scans(scans) => {
-                let pp = &p.perception.partner;
-                let zone = PartnerZone {
-                    human: partner,
-                    grasp: Vec2::from(pp.grasp_point_m),
-                    human_radius: pp.human_radius_m,
-                    bar_margin: pp.bar_margin_m,
-                    grasp_behind: pp.arm_self_filter.then(|| Vec2::from(pp.grasp_behind_m)),
-                };
-                let blind = match (&self.map, p.perception.map_fills_blind_sector) {
-                    (Some(map), true) => blind_sector_scan(map, &inputs.pose, scans, d_max),
-                    _ => None,
-                };
-                stats = Some(match blind {
-                    Some(b) => {
-                        let mut all = scans.clone();
-                        all.push(b);
-                        self.perception.process(&all, Some(&zone), &mut self.detected)
-                    }
-                    None => self.perception.process(scans, Some(&zone), &mut self.detected),
-                });
-                self.solid_points.extend_from_slice(self.perception.guard_points());
-                for o in &self.detected {
-                    let q = inputs.pose.to_world(Vec2::from(o.nearest));
-                    let r = pos - q;
-                    self.rep_dirs.push((r.try_normalize(1e-9).unwrap_or_else(Vec2::zeros), o.distance_m, q, false));
-                }
-            }
-        }
-        // Virtual obstacles repel from their nearest border.
-        for d in &self.virtuals {
-            let r = pos - d.center;
-            let u = r.try_normalize(1e-9).unwrap_or_else(|| inputs.pose.vector_to_world(Vec2::new(-1.0, 0.0)));
-            let dist = (r.norm() - d.radius).max(0.0);
-            if dist <= d_max {
-                self.rep_dirs.push((u, dist, d.center + u * d.radius, true));
-            }
-        }
-
-        // Planner: route vias, then the predictor's hint first (quantised to 0.25 m so it does not re-plan every tick).
-        self.vias.clear();
-        if let Some(h) = inputs.plan_hint {
-            let q = Vec2::new((h.x / 0.25).round() * 0.25, (h.y / 0.25).round() * 0.25);
-            if (q - pos).norm() > p.planner.via_reached_m {
-                self.vias.push(q);
-            }
-        }
-        let route_vias = self.intentions.route_vias(&pos, p.planner.via_reached_m);
-        let explicit_route = !route_vias.is_empty();
-        self.vias.extend_from_slice(route_vias);
-        if explicit_route {
-            self.route_yield.clear();
-        } else {
-            self.vias.extend_from_slice(self.route_yield.vias(&pos, &inputs.goal, p.planner.via_reached_m));
-        }
-        let clearance = match configuration {
-            Configuration::SideBySide => p.planner.clearance_side_by_side_m,
-            Configuration::HumanBehind => p.planner.clearance_behind_m,
-        };
-        let plan: PlanOutcome = self.planner.update(&PlanRequest {
-            position: pos,
-            goal: inputs.goal,
-            vias: &self.vias,
-            clearance_m: clearance,
-            virtual_obstacles: &self.virtuals,
-            time_s: t,
-        });
+        let stats = self.perceive(inputs, partner);
+        let (plan, explicit_route) = self.plan(inputs, configuration);
+        let p = &self.params;
 
         // Environment forces (eq. 3–7, 16–19).
         let env_p = &p.environment;
@@ -474,6 +398,105 @@ impl Controller {
             stop,
         };
         (cmd, diag)
+    }
+
+    /// The planner's step: the route vias (the predictor's hint first, quantised to
+    /// 0.25 m so it does not re-plan every tick; then an explicit route's, else a yielded
+    /// one's) and the clearance of the configuration, to the next waypoint; and whether
+    /// an explicit route is being followed.
+    fn plan(&mut self, inputs: &Inputs, configuration: Configuration) -> (PlanOutcome, bool) {
+        let (p, pos, t) = (&self.params, inputs.pose.position(), inputs.time_s);
+        self.vias.clear();
+        if let Some(h) = inputs.plan_hint {
+            let q = Vec2::new((h.x / 0.25).round() * 0.25, (h.y / 0.25).round() * 0.25);
+            if (q - pos).norm() > p.planner.via_reached_m {
+                self.vias.push(q);
+            }
+        }
+        let route_vias = self.intentions.route_vias(&pos, p.planner.via_reached_m);
+        let explicit_route = !route_vias.is_empty();
+        self.vias.extend_from_slice(route_vias);
+        if explicit_route {
+            self.route_yield.clear();
+        } else {
+            self.vias.extend_from_slice(self.route_yield.vias(&pos, &inputs.goal, p.planner.via_reached_m));
+        }
+        let clearance = match configuration {
+            Configuration::SideBySide => p.planner.clearance_side_by_side_m,
+            Configuration::HumanBehind => p.planner.clearance_behind_m,
+        };
+        let plan = self.planner.update(&PlanRequest {
+            position: pos,
+            goal: inputs.goal,
+            vias: &self.vias,
+            clearance_m: clearance,
+            virtual_obstacles: &self.virtuals,
+            time_s: t,
+        });
+        (plan, explicit_route)
+    }
+
+    /// Perception (Sec. 4.2.1): the direction, distance and point of every obstacle
+    /// (`rep_dirs`: sensed or given, and each virtual obstacle's nearest border), the
+    /// solid points the governor keeps clear of, and the scans' statistics when the
+    /// obstacles are scans (the known map filling the LiDARs' blind sector where set).
+    fn perceive(&mut self, inputs: &Inputs, partner: Vec2) -> Option<PerceptionStats> {
+        let (p, pos) = (&self.params, inputs.pose.position());
+        let d_max = p.environment.d_max_m;
+        self.rep_dirs.clear();
+        let mut stats = None;
+        self.solid_points.clear();
+        match &inputs.obstacles {
+            ObstacleInput::None => {}
+            ObstacleInput::Points(points) => {
+                for q in points {
+                    self.solid_points.push(inputs.pose.vector_to_body(q - pos));
+                    let r = pos - q;
+                    let d = r.norm();
+                    if d <= d_max {
+                        self.rep_dirs.push((r.try_normalize(1e-9).unwrap_or_else(Vec2::zeros), d, *q, false));
+                    }
+                }
+            }
+            ObstacleInput::Scans(scans) => {
+                let pp = &p.perception.partner;
+                let zone = PartnerZone {
+                    human: partner,
+                    grasp: Vec2::from(pp.grasp_point_m),
+                    human_radius: pp.human_radius_m,
+                    bar_margin: pp.bar_margin_m,
+                    grasp_behind: pp.arm_self_filter.then(|| Vec2::from(pp.grasp_behind_m)),
+                };
+                let blind = match (&self.map, p.perception.map_fills_blind_sector) {
+                    (Some(map), true) => blind_sector_scan(map, &inputs.pose, scans, d_max),
+                    _ => None,
+                };
+                stats = Some(match blind {
+                    Some(b) => {
+                        let mut all = scans.clone();
+                        all.push(b);
+                        self.perception.process(&all, Some(&zone), &mut self.detected)
+                    }
+                    None => self.perception.process(scans, Some(&zone), &mut self.detected),
+                });
+                self.solid_points.extend_from_slice(self.perception.guard_points());
+                for o in &self.detected {
+                    let q = inputs.pose.to_world(Vec2::from(o.nearest));
+                    let r = pos - q;
+                    self.rep_dirs.push((r.try_normalize(1e-9).unwrap_or_else(Vec2::zeros), o.distance_m, q, false));
+                }
+            }
+        }
+        // Virtual obstacles repel from their nearest border.
+        for d in &self.virtuals {
+            let r = pos - d.center;
+            let u = r.try_normalize(1e-9).unwrap_or_else(|| inputs.pose.vector_to_world(Vec2::new(-1.0, 0.0)));
+            let dist = (r.norm() - d.radius).max(0.0);
+            if dist <= d_max {
+                self.rep_dirs.push((u, dist, d.center + u * d.radius, true));
+            }
+        }
+        stats
     }
 
     /// One task force per active explicit intention (eq. 14–15): each with the

@@ -441,6 +441,9 @@ impl Params {
     }
 
     /// Checks every value once, so nothing downstream re-validates.
+    ///
+    /// Why it is long: one check per parameter, in the order of the parameter tables,
+    /// so that every value is validated once in one place.
     pub fn validate(&self) -> Result<(), ParamsError> {
         let e = &self.environment;
         positive("environment.f_max_n", e.f_max_n)?;

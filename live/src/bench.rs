@@ -501,6 +501,10 @@ pub struct FleetReport {
 ///
 /// # Errors
 /// [`LiveError`] if a session cannot be opened or a key declared.
+///
+/// Why it is long: one benchmark run end to end: the router, the services and the
+/// robots set up, the first service stopped half-way, then every prediction scored
+/// against the ticks (duplicates, misses, the hand-over's latency) from one record.
 pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions) -> Result<FleetReport, LiveError> {
     if services.is_empty() || opts.robots == 0 || load.is_empty() || !(opts.seconds.is_finite() && opts.seconds > 0.0) {
         return Err(LiveError::zenoh("the fleet bench", "needs a service, a robot, a recorded tick and seconds > 0".into()));

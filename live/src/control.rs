@@ -251,6 +251,10 @@ impl Process<'_> {
     }
 
     /// Handles one event; returns a tick time when the clock crossed a tick.
+    ///
+    /// Why it is long: one `match` over the controller process's events (inputs, the
+    /// clock, hellos, tick answers, tokens), each arm a few lines judged on the same
+    /// clock and state.
     fn handle(&mut self, ev: Event) -> Option<f64> {
         // Every input is judged on this process's clock: the system clock, or the lab's
         // clock as followed (a sender's stamp alone never moves it).
@@ -392,6 +396,10 @@ impl Process<'_> {
 ///
 /// # Errors
 /// [`LiveError`] if a key cannot be declared.
+///
+/// Why it is long: the controller process's subscriptions, token and publishers must
+/// outlive its 10 Hz loop; each message is handled by `Process::handle`, and the loop
+/// only paces the ticks and publishes their outputs.
 pub fn run_controller(
     session: &Session,
     node: ControlNode,

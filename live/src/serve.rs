@@ -198,6 +198,12 @@ fn declare_inputs(session: &Session, out: &mut Outputs, robot: &str, opts: &Serv
 ///
 /// # Errors
 /// [`LiveError`] if a key cannot be declared or the model fails.
+///
+/// Why it is long: the service's event loop: its subscriptions, queryable, token and
+/// publishers must live as long as the loop, and each pass (drain for at most 2 ms,
+/// frame, predict, publish, the fleet's settling and hand-over) reads one per-robot
+/// state; each event's work is in `publish`, `answer_hello`, `housekeeping` and
+/// `answer_query`.
 pub fn run_service(
     session: &Session,
     mut service: Service,

@@ -140,6 +140,11 @@ pub type Record<'a> = dyn FnMut(u64, &RunMessage) + 'a;
 ///
 /// # Errors
 /// [`LiveError`] if a key cannot be declared.
+///
+/// Why it is long: the lab's side of the wire for one episode: its publishers and
+/// subscriptions live for the episode, and each tick (lock-step or real time) senses,
+/// publishes, waits for the controller and advances the world in that order; what
+/// arrives is handled in `drain`.
 pub fn run_live_episode(
     session: &Session,
     mut world: World,
@@ -474,6 +479,10 @@ impl State {
     }
 
     /// Handles what has arrived, waiting up to `wait` for the first event.
+    ///
+    /// Why it is long: one `match` over the lab's events (commands, answers, questions,
+    /// tokens appearing and going), each arm a few lines of bookkeeping on the same
+    /// episode state.
     fn drain(&mut self, rx: &mpsc::Receiver<Event>, world: &mut World, record: &mut Record<'_>, wait: Duration) {
         let mut next = if wait.is_zero() { rx.try_recv().ok() } else { rx.recv_timeout(wait).ok() };
         while let Some(ev) = next.take() {

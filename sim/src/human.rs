@@ -353,6 +353,11 @@ impl Human {
     /// Perception and decisions at a control tick: the assistant's sign removal, signs
     /// seen, route changes, and button presses decided. Returns the presses due now,
     /// each with the request it answers (0: unsolicited).
+    ///
+    /// Why it is long: a volunteer's perception and decisions at one tick, in the order
+    /// they happen to a person (signs removed and seen, route changes, the buttons of
+    /// round 1 and round 2, answers to the robot's questions), each reading what the
+    /// ones before decided.
     pub fn tick(&mut self, now: f64, scn: &Scenario, map: &Map, pair: &Pair, rng: &mut ChaCha8Rng) -> Vec<(Button, u32)> {
         let robot = pair.pose.position();
         let eye = self.body.position;

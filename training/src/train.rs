@@ -388,6 +388,11 @@ pub fn encoder_grads(
 
 /// Trains on `src` and writes the artifact (the best epoch) into `out`; with
 /// `resume`, continues from `out/checkpoint/` after an interruption.
+///
+/// Why it is long: the training loop as one sequence: the ridge fitted and epoch 0
+/// validated (the saved model never worse than its base), resume, then each epoch's
+/// batches, validation, early stopping and checkpoint, all on one optimiser state; a
+/// batch's step is `batch_loss`.
 #[allow(clippy::too_many_arguments)]
 pub fn train(
     src: &dyn WindowSource,

@@ -94,6 +94,9 @@ fn stats_block(s: &MeasureStats, md: &mut String) {
     md.push('\n');
 }
 
+/// Why it is long: it writes the report's sections in the order they are read, each a
+/// few lines of text around the tables it formats; splitting it would scatter one
+/// document's layout over many functions.
 pub(super) fn markdown(r: &PlanResults, fig10: &[String], verdicts: &[Verdict]) -> String {
     let p = &r.plan;
     let mut md = String::new();

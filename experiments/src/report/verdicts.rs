@@ -87,6 +87,9 @@ const H7: &str = "Asking when unsure lowers the human's effort or the presses th
 /// - H6 (proxy) — `both` has a lower mean force than every other condition (paired Wilcoxon).
 /// - H7 — `ask` has a lower mean force or fewer button presses than `both`
 ///   (paired Wilcoxon), with the requests made, answered, late, ignored and unneeded.
+///
+/// Why it is long: one block per hypothesis (H1, H4–H7), each a test and its verdict
+/// text, in the paper's order.
 pub fn hypotheses(r: &PlanResults) -> Vec<Verdict> {
     let mut out = Vec::new();
     // H1

@@ -215,6 +215,10 @@ enum Normality {
 /// # Errors
 /// Only for malformed input: a non-finite value, duplicate condition names, `subjects`
 /// whose shape does not match `groups`, or a subject listed twice in one condition.
+///
+/// Why it is long: one measure's whole analysis as the paper reports it: descriptives,
+/// normality, the omnibus test and its post-hoc tests, and for a within-subjects design
+/// the paired ones on complete subjects.
 pub fn analyse_measure(
     measure: &str,
     groups: &[(String, Vec<f64>)],

@@ -233,6 +233,10 @@ pub struct Evaluated {
 ///
 /// # Errors
 /// [`VerdictError::Refused`] with the reason, or what loading, predicting or writing met.
+///
+/// Why it is long: `pia evaluate` as one sequence: the model and its own baselines
+/// loaded and checked against the set, every predictor scored per window, calibrated
+/// and written with its figures.
 pub fn evaluate(
     model: Option<&Path>,
     data: &Path,

@@ -6,6 +6,10 @@ impl Human {
     /// One physics step: the slot moves towards the chosen one no faster than they
     /// walk sideways, the body walks to keep their hand at the bar's end plus their
     /// lead, and the arm's spring–damper gives the force on the bar's end.
+    ///
+    /// Why it is long: one physics step of the volunteer's body in its causal order
+    /// (the slot, what they see late, their internal model bridging the delay, the
+    /// walk, the arm's force), each step a numbered block that reads the ones before.
     pub fn update_body(&mut self, pair: &Pair, map: &Map, dt: f64, rng: &mut ChaCha8Rng) {
         let lim = self.limits();
         // 1. The slot: a critically damped approach to the target, rate-limited.
