@@ -1,13 +1,13 @@
 #!/bin/bash
 # The cross-validation of docs/predictor-ablation.md on the runs of pia's partnership
 # controller as of 2026-12-24: scenario 6, 24 volunteers × 3 runs (seed 34), 6 folds ×
-# the seeds given (7,8 this time; rerunning with 7,8,9 resumes the campaign and adds
-# seed 9), then the default `pia train` model scored once on a fresh cohort (seed 3401).
+# seeds 7, 8 and 9 (a rerun resumes the campaign: finished folds are kept), then the
+# default `pia train` model scored once on a fresh cohort (seed 3401).
 #   PIA=target/release/pia OUT=cv docs/figures/predictor-cv/run.sh
 set -euo pipefail
 PIA=${PIA:-target/release/pia}
 OUT=${OUT:-cv}
-SEEDS=${SEEDS:-7,8}
+SEEDS=${SEEDS:-7,8,9}
 mkdir -p "$OUT" && cd "$OUT"
 [ -d runs6 ] || "$PIA" simulate --scenario 6 --volunteers 24 --runs 3 --seed 34 --out runs6
 [ -d win6 ] || "$PIA" dataset build --runs runs6 --out win6
