@@ -23,7 +23,7 @@
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
-use serde::{Deserialize, Serialize};
+pub use pia_msgs::protocol::Farewell;
 
 /// How long a member must have been seen before it counts for the others, by
 /// default: the default window's span (20 frames at 10 Hz).
@@ -156,16 +156,6 @@ pub const HANDOVER_GRACE: Duration = Duration::from_millis(20);
 /// Robots a [`Handover`] keeps at most, left ticks and farewell entries alike (a peer
 /// that invents robot names adds nothing beyond it).
 pub const MAX_HANDOVER_ROBOTS: usize = 10_000;
-
-/// What a service that stops says on its way out, after its last prediction and
-/// before its token goes (`pia/farewell/<name>/<zid>`, JSON): the newest tick it
-/// answered of each robot it served. Its runner-ups answer the newer ticks they framed.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Farewell {
-    /// Robot → the stamp [ns] of the newest tick it answered.
-    pub last_answered: BTreeMap<String, u64>,
-}
 
 /// The ticks a runner-up framed and left to their server, so that when a server stops
 /// the robots handed to this service get their newest tick predicted at once if the

@@ -50,6 +50,7 @@ mod keys;
 mod message;
 mod nav_msgs;
 mod pia_msgs;
+pub mod protocol;
 pub mod rmw;
 mod sensor_msgs;
 mod std_msgs;
