@@ -554,9 +554,10 @@ pub fn run_plan_with(
 /// CSV text of a header and rows (RFC 4180: a cell is quoted only when it holds a comma,
 /// a quote or a line break; `\n` ends each row).
 pub fn csv_text(header: &[String], rows: &[Vec<String>]) -> String {
-    let mut w = csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(Vec::new());
-    // Writing into memory cannot fail; rows of another width are the caller's (every row
-    // here is built from the header's columns).
+    // Flexible (a row's width is the caller's: every row here is built from the header's
+    // columns), into memory and from UTF-8 cells: none of the writer's errors (I/O,
+    // unequal lengths, invalid UTF-8) can occur, so none is dropped here.
+    let mut w = csv::WriterBuilder::new().flexible(true).terminator(csv::Terminator::Any(b'\n')).from_writer(Vec::new());
     for r in std::iter::once(header).chain(rows.iter().map(Vec::as_slice)) {
         let _ = w.write_record(r);
     }

@@ -39,5 +39,5 @@ pub use device::DeviceName;
 pub use error::ModelError;
 pub use predictor::{
     CnnLstmPredictor, HORIZON, PAST, Prediction, Predictor, ResidualBase, SCALARS, WindowBatch, batch_tensors, decode_output,
-    occupied_frames, step_features,
+    dense_maps, occupied_frames, step_features,
 };
