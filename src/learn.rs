@@ -3,7 +3,6 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use burn::tensor::Device;
 use indicatif::{ProgressBar, ProgressStyle};
 use pia_dataset::{LAYOUT_VERSION, Split, WindowConfig, WindowSet};
 use pia_experiments::verdict::cv::{CvConfig, CvEvent, cross_validate};
@@ -11,11 +10,6 @@ use pia_experiments::verdict::job::Selection;
 use pia_training::{TrainConfig, train};
 
 pub use pia_model::DeviceName;
-
-/// The compute device of `--device`.
-pub fn device(name: DeviceName) -> Result<Device> {
-    Ok(name.device()?)
-}
 
 /// Reads a window config (TOML) or the defaults.
 pub fn window_config(path: Option<&Path>) -> Result<WindowConfig> {
@@ -224,7 +218,7 @@ fn log_line(bar: &ProgressBar, line: String) {
 pub fn train_cmd(data: &Path, out: &Path, cfg: &TrainConfig, resume: bool, device_name: DeviceName) -> Result<()> {
     let set = load_windows(data)?;
     let norm = set.normalisation().cloned().context("no normalisation")?;
-    let device = device(device_name)?;
+    let device = device_name.device()?;
     std::fs::create_dir_all(out)?;
     let bar = progress(cfg.epochs as u64, "training, epoch");
     outln!(
@@ -258,7 +252,7 @@ pub fn train_cmd(data: &Path, out: &Path, cfg: &TrainConfig, resume: bool, devic
 pub fn cv_cmd(a: &CvArgs) -> Result<()> {
     let cfg = a.train.config()?;
     let set = load_windows(&a.train.data)?;
-    let device = device(a.train.device)?;
+    let device = a.train.device.device()?;
     let cv = CvConfig { folds: a.folds, seeds: a.seeds.clone(), val_volunteers: a.val_volunteers, shuffle_seed: a.shuffle_seed };
     let bar = progress((a.folds * a.seeds.len()) as u64, "cross-validating, fold × seed");
     let report = cross_validate(&set, &cfg, &cv, &a.train.out, &device, &mut |e| match e {
@@ -287,7 +281,7 @@ pub fn evaluate_cmd(
     tolerance: f64,
     device_name: DeviceName,
 ) -> Result<pia_experiments::verdict::job::EvaluationFile> {
-    let device = device(device_name)?;
+    let device = device_name.device()?;
     let ev = pia_experiments::verdict::job::evaluate(model, data, selection, out, tolerance, &device)
         .with_context(|| format!("evaluating on {}", data.display()))?;
     outln!("{}", pia_experiments::verdict::job::render(&ev.file))?;

@@ -133,7 +133,7 @@ pub fn load_service(
 ) -> Result<pia_inference::Service> {
     anyhow::ensure!(quiet_timeout_s.is_finite() && quiet_timeout_s > 0.0, "--quiet-timeout-s must be positive");
     anyhow::ensure!(rate.is_finite() && rate >= 0.0, "--adaptation-rate must be a number ≥ 0, not {rate}");
-    let device = crate::learn::device(device)?;
+    let device = device.device()?;
     let bundle = pia_inference::Bundle::load(model, &device)?;
     if bundle.manifest.is_none() {
         tracing::warn!("{} has no {}: frames use the default window config", model.display(), pia_dataset::DATASET_MANIFEST_FILE);

@@ -553,12 +553,13 @@ pub fn run_plan_with(
 
 /// CSV text of a header and rows (RFC 4180: a cell is quoted only when it holds a comma,
 /// a quote or a line break; `\n` ends each row).
-pub fn csv_text(header: &[String], rows: &[Vec<String>]) -> String {
+pub fn csv_text<H: AsRef<str>>(header: &[H], rows: &[Vec<String>]) -> String {
     // Flexible (a row's width is the caller's: every row here is built from the header's
     // columns), into memory and from UTF-8 cells: none of the writer's errors (I/O,
     // unequal lengths, invalid UTF-8) can occur, so none is dropped here.
     let mut w = csv::WriterBuilder::new().flexible(true).terminator(csv::Terminator::Any(b'\n')).from_writer(Vec::new());
-    for r in std::iter::once(header).chain(rows.iter().map(Vec::as_slice)) {
+    let _ = w.write_record(header.iter().map(AsRef::as_ref));
+    for r in rows {
         let _ = w.write_record(r);
     }
     String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()

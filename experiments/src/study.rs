@@ -218,7 +218,6 @@ pub fn write_study(plan: &Plan, dir: &Path) -> Result<StudyFiles, StudyError> {
     }
     std::fs::write(&files.plan, plan.to_toml_string()?).map_err(io(&files.plan))?;
 
-    let strings = |h: Vec<&str>| h.into_iter().map(str::to_owned).collect::<Vec<_>>();
     let schedule: Vec<Vec<String>> = rows
         .iter()
         .map(|r| {
@@ -226,7 +225,7 @@ pub fn write_study(plan: &Plan, dir: &Path) -> Result<StudyFiles, StudyError> {
             vec![r.volunteer.clone(), order, r.condition.clone(), r.scenario.clone(), repetition, r.recording.clone()]
         })
         .collect();
-    let s = csv_text(&strings(SCHEDULE_COLUMNS.to_vec()), &schedule);
+    let s = csv_text(&SCHEDULE_COLUMNS, &schedule);
     std::fs::write(&files.schedule, s).map_err(io(&files.schedule))?;
 
     let mut q = Vec::new();
@@ -240,14 +239,14 @@ pub fn write_study(plan: &Plan, dir: &Path) -> Result<StudyFiles, StudyError> {
             q.push(row);
         }
     }
-    let q = csv_text(&strings(questionnaire_header()), &q);
+    let q = csv_text(&questionnaire_header(), &q);
     std::fs::write(&files.questionnaire, q).map_err(io(&files.questionnaire))?;
 
     let finals: Vec<Vec<String>> = session_orders(&rows)
         .keys()
         .map(|v| std::iter::once(v.clone()).chain(std::iter::repeat_n(String::new(), FINAL_ITEMS.len())).collect())
         .collect();
-    let f = csv_text(&strings(final_header()), &finals);
+    let f = csv_text(&final_header(), &finals);
     std::fs::write(&files.final_items, f).map_err(io(&files.final_items))?;
     std::fs::write(&files.items, items_markdown(plan)).map_err(io(&files.items))?;
     Ok(files)

@@ -127,17 +127,6 @@ impl std::fmt::Display for ResidualBase {
     }
 }
 
-impl std::str::FromStr for ResidualBase {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "persistence" => Ok(ResidualBase::Persistence),
-            "linear" => Ok(ResidualBase::Linear),
-            other => Err(format!("residual base {other:?}: expected persistence or linear")),
-        }
-    }
-}
-
 /// The CNN-LSTM as a [`Predictor`]: its output is a normalised residual over
 /// persistence, `force_k = last_force + out_k · force_std`, or over the linear model
 /// when built [`with_linear_base`](Self::with_linear_base).

@@ -3,7 +3,6 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 
 use burn::tensor::Device;
 use pia_dataset::{LAYOUT_VERSION, Split, WindowSet};
@@ -97,17 +96,6 @@ impl clap::ValueEnum for Selection {
             Selection::Split(s) => clap::ValueEnum::to_possible_value(s)?,
             Selection::All => clap::builder::PossibleValue::new("all"),
         })
-    }
-}
-
-impl FromStr for Selection {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Selection, String> {
-        if s.eq_ignore_ascii_case("all") {
-            return Ok(Selection::All);
-        }
-        s.parse::<Split>().map(Selection::Split).map_err(|e| format!("{e} (or all)"))
     }
 }
 
