@@ -10,7 +10,6 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use pia_experiments::{Plan, RunContext, RunExecutor, RunOptions, RunOutput, RunnerError};
 
 use crate::demo::interrupt;
@@ -113,11 +112,7 @@ pub fn ab(a: &AbArgs) -> Result<()> {
     }
     plan.validate()?;
     let total = pia_experiments::schedule(&plan)?.len();
-    let bar = ProgressBar::new(total as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} runs {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = crate::learn::progress(total as u64, "runs");
     bar.set_message(if a.live { "live" } else { "in-process" });
     let progress = |done: usize, _total: usize| bar.set_position(done as u64);
     let opts = RunOptions { jobs: a.jobs, progress: Some(&progress) };

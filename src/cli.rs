@@ -99,7 +99,7 @@ pub enum Command {
         #[command(subcommand)]
         action: DatasetAction,
     },
-    /// Train the CNN-LSTM intent predictor on a window folder (the best epoch is kept).
+    /// Train the CNN-LSTM intent predictor on a window folder (the epoch --keep names is the model).
     Train(crate::learn::TrainArgs),
     /// Leave-volunteers-out cross-validation of a training configuration: cv.json, cv.md and a figure.
     ///

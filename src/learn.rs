@@ -80,40 +80,11 @@ pub struct TrainArgs {
     /// Training config (JSON, as saved in train_config.json); flags below override it.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Maximum epochs (default 12, each of --max-train-windows windows; early stopping may end sooner).
-    #[arg(long)]
-    pub epochs: Option<usize>,
-    /// Windows per batch (default 32).
-    #[arg(long)]
-    pub batch_size: Option<usize>,
-    /// AdamW's peak learning rate (default 1e-3), reached after --warmup-steps and decayed by a cosine
-    /// to 5 % of it at the last step.
-    #[arg(long)]
-    pub lr: Option<f64>,
-    /// Optimiser steps of the linear warm-up (default 100; at most a tenth of the run).
-    #[arg(long)]
-    pub warmup_steps: Option<usize>,
-    /// Seed of the weights and the batch order (default 7; same seed and data → same model).
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Stop after this many epochs without a better validation MAE at 1 s (default 4).
-    #[arg(long)]
-    pub patience: Option<usize>,
-    /// Use at most this many training windows per epoch, a new random draw each epoch (default 4096;
-    /// 0 = all).
-    #[arg(long)]
-    pub max_train_windows: Option<usize>,
-    /// Validate on at most this many windows per epoch, evenly spaced (default 1024; 0 = all).
-    #[arg(long)]
-    pub max_val_windows: Option<usize>,
+    #[command(flatten)]
+    pub set: TrainOverrides,
     /// Also predict the next 10 velocities.
     #[arg(long)]
     pub predict_velocity: bool,
-    /// What the network learns a residual over: `linear` (default: the ridge over the whole history
-    /// fitted on the same training split, λ chosen on validation, which the network starts at and
-    /// corrects) or `persistence` (the last force; the network alone).
-    #[arg(long, value_enum)]
-    pub residual: Option<pia_model::ResidualBase>,
     /// Run Burn's autodiff on the whole network (the stock operations) instead of pia's CPU kernels
     /// for the encoder: about 10× slower on the CPU, the same gradients up to float rounding; for
     /// comparison. Other devices always do.
@@ -134,6 +105,60 @@ pub struct TrainArgs {
     pub device: DeviceName,
 }
 
+/// The training flags that set the config's field of the same name (merged by name; unset: the config's).
+#[derive(Debug, clap::Args, serde::Serialize)]
+pub struct TrainOverrides {
+    /// Maximum epochs (default 12, each of --max-train-windows windows; early stopping may end sooner).
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Windows per batch (default 32).
+    #[arg(long)]
+    pub batch_size: Option<usize>,
+    /// AdamW's peak learning rate (default 1e-3), reached after --warmup-steps and decayed by a cosine
+    /// to 5 % of it at the last step.
+    #[arg(long = "lr")]
+    pub learning_rate: Option<f64>,
+    /// Optimiser steps of the linear warm-up (default 100; at most a tenth of the run).
+    #[arg(long)]
+    pub warmup_steps: Option<usize>,
+    /// Seed of the weights and the batch order (default 7; same seed and data → same model).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Stop after this many epochs without a better validation MAE at 1 s (default 4; with
+    /// `--keep best` only).
+    #[arg(long)]
+    pub patience: Option<usize>,
+    /// Which epoch is the model: `best` (default: the lowest validation MAE at 1 s, stopping after
+    /// --patience epochs without a better one) or `last` (the whole budget; the last epoch unless it
+    /// is worse on validation than the model before training, which is then kept).
+    #[arg(long, value_enum)]
+    pub keep: Option<pia_training::Keep>,
+    /// Use at most this many training windows per epoch, a new random draw each epoch (default 4096;
+    /// 0 = all).
+    #[arg(long)]
+    pub max_train_windows: Option<usize>,
+    /// Validate on at most this many windows per epoch, evenly spaced (default 1024; 0 = all).
+    #[arg(long)]
+    pub max_val_windows: Option<usize>,
+    /// What the network learns a residual over: `linear` (default: the ridge over the whole history
+    /// fitted on the same training split, λ chosen on validation, which the network starts at and
+    /// corrects) or `persistence` (the last force; the network alone).
+    #[arg(long = "residual", value_enum)]
+    pub residual_base: Option<pia_model::ResidualBase>,
+}
+
+impl TrainOverrides {
+    /// `cfg` with every flag given set over it.
+    pub fn apply(&self, cfg: TrainConfig) -> Result<TrainConfig> {
+        let mut value = serde_json::to_value(&cfg)?;
+        let serde_json::Value::Object(flags) = serde_json::to_value(self)? else { bail!("flags are not a map") };
+        for (key, flag) in flags.into_iter().filter(|(_, v)| !v.is_null()) {
+            *value.get_mut(&key).with_context(|| format!("the flag {key} names no training setting"))? = flag;
+        }
+        Ok(serde_json::from_value(value)?)
+    }
+}
+
 impl TrainArgs {
     /// The training configuration: the file's (or the defaults), the flags over it.
     pub fn config(&self) -> Result<TrainConfig> {
@@ -148,15 +173,7 @@ impl TrainArgs {
         cfg.model.uncertainty |= self.uncertainty;
         cfg.model.predict_velocity |= self.predict_velocity;
         cfg.cpu_kernels &= !self.burn_autodiff;
-        cfg.epochs = self.epochs.unwrap_or(cfg.epochs);
-        cfg.batch_size = self.batch_size.unwrap_or(cfg.batch_size);
-        cfg.learning_rate = self.lr.unwrap_or(cfg.learning_rate);
-        cfg.warmup_steps = self.warmup_steps.unwrap_or(cfg.warmup_steps);
-        cfg.seed = self.seed.unwrap_or(cfg.seed);
-        cfg.patience = self.patience.unwrap_or(cfg.patience);
-        cfg.max_train_windows = self.max_train_windows.unwrap_or(cfg.max_train_windows);
-        cfg.max_val_windows = self.max_val_windows.unwrap_or(cfg.max_val_windows);
-        cfg.residual_base = self.residual.unwrap_or(cfg.residual_base);
+        let cfg = self.set.apply(cfg)?;
         if cfg.batch_size == 0 || cfg.epochs == 0 || !(cfg.learning_rate.is_finite() && cfg.learning_rate > 0.0) {
             bail!("--epochs and --batch-size must be at least 1 and --lr positive");
         }
@@ -184,20 +201,8 @@ pub struct CvArgs {
     pub shuffle_seed: u64,
 }
 
-fn epoch_line(r: &pia_training::EpochReport) -> String {
-    let loss = r.train_loss.map_or("-".to_owned(), |l| format!("{l:.4}"));
-    format!(
-        "epoch {:>3}: loss {loss}, val MAE {:.3} N (at 1 s {:.3} N), lr {:.2e}, {:.0} windows/s{}",
-        r.epoch,
-        r.val_mae_n,
-        r.val_mae_1s_n,
-        r.learning_rate,
-        r.windows_per_s,
-        if r.best { ", best so far" } else { "" }
-    )
-}
-
-fn progress(len: u64, what: &str) -> ProgressBar {
+/// A progress bar of `len` steps named `what`.
+pub(crate) fn progress(len: u64, what: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);
     let template = format!("{{spinner}} {what} [{{bar:30}}] {{pos}}/{{len}} {{elapsed}} (eta {{eta}}) {{msg}}");
     bar.set_style(ProgressStyle::with_template(&template).unwrap_or_else(|_| ProgressStyle::default_bar()));
@@ -233,11 +238,11 @@ pub fn train_cmd(data: &Path, out: &Path, cfg: &TrainConfig, resume: bool, devic
     let rep = train(&set, &norm, LAYOUT_VERSION, cfg, out, resume, &device, &mut |r, _| {
         bar.set_position(r.epoch as u64);
         bar.set_message(format!("val MAE at 1 s {:.3} N{}", r.val_mae_1s_n, if r.best { " *" } else { "" }));
-        log_line(&bar, epoch_line(r));
+        log_line(&bar, r.to_string());
     })?;
     bar.finish_and_clear();
     outln!(
-        "best epoch {} (val MAE {:.3} N, at 1 s {:.3} N; epoch 0 is the ridge itself), {} steps{}; model in {}",
+        "kept epoch {} (val MAE {:.3} N, at 1 s {:.3} N; epoch 0 is the ridge itself), {} steps{}; model in {}",
         rep.best_epoch,
         rep.best_val_mae_n,
         rep.best_val_mae_1s_n,
@@ -264,7 +269,7 @@ pub fn cv_cmd(a: &CvArgs) -> Result<()> {
             bar.inc(1);
             log_line(&bar, format!("fold {fold}, seed {seed}: done before, kept"));
         }
-        CvEvent::Epoch(r) => log_line(&bar, epoch_line(&r)),
+        CvEvent::Epoch(r) => log_line(&bar, r.to_string()),
     })?;
     bar.finish_and_clear();
     outln!("{}", pia_experiments::verdict::cv::render(&report))?;

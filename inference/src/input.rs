@@ -1,6 +1,6 @@
 //! What the predictor service takes and refuses: the typed inputs per robot, and its errors.
 
-use pia_msgs::{CdrError, Clock, LaserScan, Odometry, PoseStamped, RosMessage, RunMessage, WrenchStamped};
+use pia_msgs::{CdrError, Clock, LaserScan, Odometry, PoseStamped, RosMessage, RunMessage, TopicKind, WrenchStamped};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -31,6 +31,19 @@ impl InputKind {
     /// Every kind.
     pub const ALL: [InputKind; 6] =
         [InputKind::Scan, InputKind::WristFt, InputKind::Odom, InputKind::EnvForce, InputKind::Goal, InputKind::Clock];
+
+    /// The robot topic this input is (`None` for the clock, which is not one of
+    /// [`pia_msgs::Topics`]).
+    pub fn topic_kind(self) -> Option<TopicKind> {
+        Some(match self {
+            InputKind::Scan => TopicKind::Scan,
+            InputKind::WristFt => TopicKind::WristFt,
+            InputKind::Odom => TopicKind::Odom,
+            InputKind::EnvForce => TopicKind::EnvForce,
+            InputKind::Goal => TopicKind::Goal,
+            InputKind::Clock => return None,
+        })
+    }
 
     /// A short name.
     pub fn as_str(self) -> &'static str {
@@ -77,18 +90,24 @@ impl ServiceInput {
 
     /// Decodes a CDR payload of `kind` (what a transport adapter does before
     /// [`Service::on_input`]; a payload that fails goes to [`Service::refuse_payload`]).
+    /// A robot topic's payload is decoded by [`TopicKind::decode`], the one decoder every
+    /// transport and reader calls; the clock, which is not a robot topic, by its own type.
     ///
     /// # Errors
     /// The decoder's [`CdrError`].
     pub fn decode(kind: InputKind, payload: &[u8]) -> Result<ServiceInput, CdrError> {
-        Ok(match kind {
-            InputKind::Scan => ServiceInput::Scan(LaserScan::decode(payload)?),
-            InputKind::WristFt => ServiceInput::WristFt(WrenchStamped::decode(payload)?),
-            InputKind::Odom => ServiceInput::Odom(Box::new(Odometry::decode(payload)?)),
-            InputKind::EnvForce => ServiceInput::EnvForce(WrenchStamped::decode(payload)?),
-            InputKind::Goal => ServiceInput::Goal(PoseStamped::decode(payload)?),
-            InputKind::Clock => ServiceInput::Clock(Clock::decode(payload)?),
-        })
+        let Some(topic) = kind.topic_kind() else {
+            return Ok(ServiceInput::Clock(Clock::decode(payload)?));
+        };
+        match topic.decode(payload)? {
+            RunMessage::Scan(s) => Ok(ServiceInput::Scan(s)),
+            RunMessage::WristFt(w) => Ok(ServiceInput::WristFt(w)),
+            RunMessage::Odom(o) => Ok(ServiceInput::Odom(o)),
+            RunMessage::EnvForce(w) => Ok(ServiceInput::EnvForce(w)),
+            RunMessage::Goal(g) => Ok(ServiceInput::Goal(g)),
+            // Each kind decodes to its own variant (a test of pia-msgs checks every kind).
+            _ => Err(CdrError::Message(format!("{topic:?} is not an input of the service"))),
+        }
     }
 
     /// The input a run's message is for the service (`None` for the messages it does not read).

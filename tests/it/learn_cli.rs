@@ -89,9 +89,34 @@ fn windows_baselines_training_and_evaluation_end_to_end() {
         "32",
         "--batch-size",
         "16",
+        "--lr",
+        "0.002",
+        "--keep",
+        "last",
+        "--residual",
+        "linear",
+        "--seed",
+        "11",
     ]);
     for f in ["model.bpk", "model_config.json", "artifact.json", "linear.json", "train_config.json", "dataset_manifest.json"] {
         assert!(model.join(f).exists(), "{f}");
+    }
+    // Each flag sets the saved config's field of the same name; the others keep their defaults.
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(model.join("train_config.json")).unwrap()).unwrap();
+    for (field, value) in [
+        ("epochs", serde_json::json!(1)),
+        ("max_train_windows", serde_json::json!(48)),
+        ("max_val_windows", serde_json::json!(32)),
+        ("batch_size", serde_json::json!(16)),
+        ("learning_rate", serde_json::json!(0.002)),
+        ("keep", serde_json::json!("last")),
+        ("residual_base", serde_json::json!("linear")),
+        ("seed", serde_json::json!(11)),
+        ("patience", serde_json::json!(4)),
+        ("warmup_steps", serde_json::json!(100)),
+    ] {
+        assert_eq!(saved[field], value, "{field}");
     }
     let printed = ok(&["evaluate", "--model", s(&model), "--data", s(&win), "--split", "test", "--out", s(&eval)]);
     let ev: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(eval.join("evaluation.json")).unwrap()).unwrap();

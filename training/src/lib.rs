@@ -26,4 +26,4 @@ pub use error::TrainError;
 pub use evaluate::{Evaluation, PredictorEval, WindowErrors, evaluate, evaluate_adapted, evaluate_windows};
 pub use metrics::{DIRECTION_MIN_N, HorizonMetrics, MetricsAccumulator};
 pub use source::{BatchBuffers, Split, WindowSource};
-pub use train::{EpochReport, Schedule, TrainConfig, TrainReport, batch_loss, encoder_grads, train};
+pub use train::{EpochReport, Keep, Schedule, TrainConfig, TrainReport, batch_loss, encoder_grads, train};

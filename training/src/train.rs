@@ -57,9 +57,13 @@ pub struct TrainConfig {
     /// Seed of the weights and of the batch order.
     #[config(default = 7)]
     pub seed: u64,
-    /// Stop after this many epochs without a better validation MAE at 1 s.
+    /// Stop after this many epochs without a better validation MAE at 1 s (with
+    /// [`Keep::Best`]; [`Keep::Last`] runs the whole budget).
     #[config(default = 4)]
     pub patience: usize,
+    /// Which epoch's weights the run saves: the best on validation, or the last.
+    #[config(default = "Keep::Best")]
+    pub keep: Keep,
     /// Use at most this many training windows per epoch (a new random subset each
     /// epoch, 0 = all): the default budget is 12 × 4,096 windows, 1,536 steps.
     #[config(default = 4096)]
@@ -95,6 +99,21 @@ pub struct TrainConfig {
     pub cpu_kernels: bool,
 }
 
+/// Which epoch's weights a training run saves as its model.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Keep {
+    /// The epoch with the lowest validation MAE at 1 s (epoch 0, the model before
+    /// training, included); training stops after `patience` epochs without a better one.
+    #[default]
+    Best,
+    /// The last epoch of the whole budget, with no early stop, unless its validation
+    /// MAE at 1 s is worse than epoch 0's: then epoch 0 (over the ridge, the ridge
+    /// itself), so the saved model is still never worse on validation than its start.
+    Last,
+}
+
 /// One epoch's figures.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpochReport {
@@ -106,7 +125,8 @@ pub struct EpochReport {
     pub val_mae_n: f64,
     /// Validation MAE at 1 s [N].
     pub val_mae_1s_n: f64,
-    /// True if this epoch is the best so far (its weights are kept).
+    /// True if this epoch's weights are the ones kept so far (the best so far with
+    /// [`Keep::Best`]; with [`Keep::Last`], every epoch no worse than epoch 0).
     pub best: bool,
     /// Training windows per second this epoch.
     pub windows_per_s: f64,
@@ -115,6 +135,24 @@ pub struct EpochReport {
     /// The learning rate of the epoch's last step (0 for epoch 0).
     #[serde(default)]
     pub learning_rate: f64,
+}
+
+impl std::fmt::Display for EpochReport {
+    /// One line: the loss, the validation MAE (and at 1 s), the rate, the speed, and
+    /// whether its weights are the ones kept.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let loss = self.train_loss.map_or("-".to_owned(), |l| format!("{l:.4}"));
+        write!(
+            f,
+            "epoch {:>3}: loss {loss}, val MAE {:.3} N (at 1 s {:.3} N), lr {:.2e}, {:.0} windows/s{}",
+            self.epoch,
+            self.val_mae_n,
+            self.val_mae_1s_n,
+            self.learning_rate,
+            self.windows_per_s,
+            if self.best { ", kept" } else { "" }
+        )
+    }
 }
 
 /// The learning rate per optimiser step: linear warm-up to the peak, then a cosine
@@ -555,7 +593,10 @@ pub fn train(
         let seconds = started.elapsed().as_secs_f64();
         let valid = model.valid();
         let (val_mae, val_1s) = validate(&predictor(&valid, norm, src.map_cells(), base, device)?, src, &val_idx, 64)?;
-        let best = val_1s < state.report.best_val_mae_1s_n;
+        let best = match cfg.keep {
+            Keep::Best => val_1s < state.report.best_val_mae_1s_n,
+            Keep::Last => val_1s <= state.report.epochs.first().map_or(f64::INFINITY, |e| e.val_mae_1s_n),
+        };
         if best {
             (state.report.best_val_mae_n, state.report.best_val_mae_1s_n) = (val_mae, val_1s);
             state.report.best_epoch = epoch;
@@ -563,6 +604,13 @@ pub fn train(
             save_best(&valid, epoch, val_mae, val_1s)?;
         } else {
             state.since_best += 1;
+            if cfg.keep == Keep::Last && state.report.best_epoch != 0 {
+                // The last epoch is worse than the start: the start is kept again.
+                let e0 = &state.report.epochs[0];
+                (state.report.best_val_mae_n, state.report.best_val_mae_1s_n) = (e0.val_mae_n, e0.val_mae_1s_n);
+                state.report.best_epoch = 0;
+                save_best(&start.valid(), 0, e0.val_mae_n, e0.val_mae_1s_n)?;
+            }
         }
         let rep = EpochReport {
             epoch,
@@ -576,7 +624,7 @@ pub fn train(
         };
         on_epoch(&rep, cfg.epochs);
         state.report.epochs.push(rep);
-        if state.since_best >= cfg.patience {
+        if cfg.keep == Keep::Best && state.since_best >= cfg.patience {
             state.report.early_stopped = true;
         }
         // Checkpoint: the last weights, the optimiser's moments and the state.

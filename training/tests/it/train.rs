@@ -3,6 +3,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::needless_range_loop, missing_docs)]
 
+use burn::config::Config as _;
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
@@ -435,4 +436,76 @@ fn the_schedule_warms_up_linearly_then_decays_by_a_cosine_to_its_floor() {
     assert!((pia_training::Schedule::new(&c, 20).rate(1) - 1e-3).abs() < 1e-12);
     let flat = pia_training::Schedule::new(&c.clone().with_warmup_steps(0).with_final_lr_fraction(1.0), 100);
     assert!((0..100).all(|k| (flat.rate(k) - 1e-3).abs() < 1e-15));
+}
+
+/// [`HiddenPush`]'s map-cued push on the training windows only: what the network
+/// learns from the map is wrong on validation, where the ridge (blind to the map,
+/// the push averaging out over its signs) is right.
+struct PushOnlyInTraining(HiddenPush);
+
+impl WindowSource for PushOnlyInTraining {
+    fn map_cells(&self) -> usize {
+        CELLS
+    }
+    fn indices(&self, split: Split) -> Vec<usize> {
+        self.0.indices(split)
+    }
+    fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), pia_training::TrainError> {
+        if windows.iter().all(|w| w % 5 < 3) { self.0.fill(windows, buf) } else { self.0.0.fill(windows, buf) }
+    }
+}
+
+#[test]
+fn keep_last_runs_the_whole_budget_and_saves_the_last_epoch() {
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let src = Synthetic { n: 200 };
+    let device = Device::flex();
+    let out_tmp = tmp("last");
+    let out = out_tmp.path().join("out").to_path_buf();
+    // Patience 1 would stop `Keep::Best` at the first epoch that is not better; `Last` ignores it.
+    // Over persistence the start is the untrained network, which training beats.
+    let c = cfg(4).with_patience(1).with_keep(pia_training::Keep::Last).with_residual_base(ResidualBase::Persistence);
+    let mut seen = Vec::new();
+    let rep = train(&src, &norm(), 1, &c, &out, false, &device, &mut |r, _| seen.push(r.epoch)).unwrap();
+    assert_eq!(seen, vec![0, 1, 2, 3, 4]);
+    assert!(!rep.early_stopped);
+    assert!(rep.epochs[4].val_mae_1s_n < rep.epochs[0].val_mae_1s_n, "{:?}", rep.epochs);
+    assert_eq!(rep.best_epoch, 4);
+    assert_eq!(rep.best_val_mae_1s_n, rep.epochs[4].val_mae_1s_n);
+    let a = Artifact::load(&out, 1, &device).unwrap();
+    assert!(a.meta.model_id.ends_with("epoch4"), "{}", a.meta.model_id);
+    let saved: TrainConfig = TrainConfig::load(out.join("train_config.json")).unwrap();
+    assert_eq!(saved.keep, pia_training::Keep::Last);
+}
+
+#[test]
+fn keep_last_falls_back_to_the_start_when_the_last_epoch_is_worse_on_validation() {
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let src = PushOnlyInTraining(HiddenPush(Synthetic { n: 400 }));
+    let device = Device::flex();
+    let out_tmp = tmp("fallback");
+    let out = out_tmp.path().join("out").to_path_buf();
+    let c = cfg(12).with_keep(pia_training::Keep::Last);
+    let rep = train(&src, &norm(), 1, &c, &out, false, &device, &mut |_, _| {}).unwrap();
+    assert_eq!(rep.epochs.len(), 13);
+    let (start, last) = (rep.epochs[0].val_mae_1s_n, rep.epochs[12].val_mae_1s_n);
+    assert!(last > start, "the push learnt in training should cost on validation: {start} → {last}");
+    // An earlier epoch was no worse than the start and was kept for a while: the fallback
+    // replaced it with the start when the last epoch came out worse.
+    assert!(rep.epochs[1..12].iter().any(|e| e.best), "{:?}", rep.epochs);
+    assert_eq!((rep.best_epoch, rep.best_val_mae_1s_n), (0, start));
+    // Epoch 0 over the ridge is the ridge itself: the saved model predicts what it does.
+    let a = Artifact::load(&out, 1, &device).unwrap();
+    assert!(a.meta.model_id.ends_with("epoch0"), "{}", a.meta.model_id);
+    let linear = a.linear.clone().unwrap();
+    let mut buf = BatchBuffers::default();
+    src.fill(&[3, 8, 13], &mut buf).unwrap();
+    let (net, ridge) = (a.predictor.predict(&buf.view(CELLS)).unwrap(), linear.predict(&buf.view(CELLS)).unwrap());
+    for (x, y) in net.iter().zip(&ridge) {
+        for k in 0..HORIZON {
+            for d in 0..2 {
+                assert!((x.force[k][d] - y.force[k][d]).abs() < 1e-4, "kept {:?} vs ridge {:?}", x.force[k], y.force[k]);
+            }
+        }
+    }
 }
