@@ -190,7 +190,9 @@ pub struct CvArgs {
     /// Folds of held-out volunteers.
     #[arg(long, default_value_t = 6)]
     pub folds: usize,
-    /// Training seeds, comma-separated: each fold is trained once per seed.
+    /// Training seeds, comma-separated: each fold is trained once per seed. The validation block
+    /// goes by the seed's place in the list (the k-th seed validates on the k-th block), so a
+    /// campaign's seed reruns alone only in the same place.
     #[arg(long, value_delimiter = ',', default_value = "7,8,9")]
     pub seeds: Vec<u64>,
     /// Validation volunteers per fold and seed (0: a sixth of those left after the fold's).
