@@ -1,7 +1,7 @@
 //! The training loop: AdamW with warm-up, cosine decay and gradient clipping on the
 //! normalised residual over the tuned ridge (or persistence), validation before the
-//! first epoch and after each, early stopping on the 1 s MAE, the best checkpoint
-//! kept, resumable.
+//! first epoch and after each, early stopping on the 1 s MAE and the best checkpoint
+//! kept ([`Keep::Best`]) or the whole budget and the last ([`Keep::Last`]), resumable.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
