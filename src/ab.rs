@@ -112,7 +112,7 @@ pub fn ab(a: &AbArgs) -> Result<()> {
     }
     plan.validate()?;
     let total = pia_experiments::schedule(&plan)?.len();
-    let bar = crate::learn::progress(total as u64, "runs");
+    let bar = crate::progress(total as u64, "runs");
     bar.set_message(if a.live { "live" } else { "in-process" });
     let progress = |done: usize, _total: usize| bar.set_position(done as u64);
     let opts = RunOptions { jobs: a.jobs, progress: Some(&progress) };

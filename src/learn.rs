@@ -3,7 +3,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
+
+use crate::progress;
 use pia_dataset::{LAYOUT_VERSION, Split, WindowConfig, WindowSet};
 use pia_experiments::verdict::cv::{CvConfig, CvEvent, cross_validate};
 use pia_experiments::verdict::job::Selection;
@@ -201,14 +203,6 @@ pub struct CvArgs {
     /// Seed of the shuffle that deals the volunteers into folds.
     #[arg(long, default_value_t = 0)]
     pub shuffle_seed: u64,
-}
-
-/// A progress bar of `len` steps named `what`.
-pub(crate) fn progress(len: u64, what: &str) -> ProgressBar {
-    let bar = ProgressBar::new(len);
-    let template = format!("{{spinner}} {what} [{{bar:30}}] {{pos}}/{{len}} {{elapsed}} (eta {{eta}}) {{msg}}");
-    bar.set_style(ProgressStyle::with_template(&template).unwrap_or_else(|_| ProgressStyle::default_bar()));
-    bar
 }
 
 /// Prints a line above the bar, or on stderr when the bar is hidden (no terminal).

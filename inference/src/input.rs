@@ -99,25 +99,28 @@ impl ServiceInput {
         let Some(topic) = kind.topic_kind() else {
             return Ok(ServiceInput::Clock(Clock::decode(payload)?));
         };
-        match topic.decode(payload)? {
-            RunMessage::Scan(s) => Ok(ServiceInput::Scan(s)),
-            RunMessage::WristFt(w) => Ok(ServiceInput::WristFt(w)),
-            RunMessage::Odom(o) => Ok(ServiceInput::Odom(o)),
-            RunMessage::EnvForce(w) => Ok(ServiceInput::EnvForce(w)),
-            RunMessage::Goal(g) => Ok(ServiceInput::Goal(g)),
-            // Each kind decodes to its own variant (a test of pia-msgs checks every kind).
-            _ => Err(CdrError::Message(format!("{topic:?} is not an input of the service"))),
-        }
+        ServiceInput::take(topic.decode(payload)?)
+            .ok_or_else(|| CdrError::Message(format!("{topic:?} is not an input of the service")))
     }
 
     /// The input a run's message is for the service (`None` for the messages it does not read).
     pub fn from_run_message(msg: &RunMessage) -> Option<ServiceInput> {
+        let kind = msg.kind()?;
+        if !InputKind::ALL.iter().any(|k| k.topic_kind() == Some(kind)) {
+            return None; // not read, so not copied
+        }
+        ServiceInput::take(msg.clone())
+    }
+
+    /// The input a run's message is, by value (`None` when the service does not read it):
+    /// the one place a robot topic's message becomes a service input.
+    fn take(msg: RunMessage) -> Option<ServiceInput> {
         Some(match msg {
-            RunMessage::Scan(s) => ServiceInput::Scan(s.clone()),
-            RunMessage::WristFt(w) => ServiceInput::WristFt(w.clone()),
-            RunMessage::Odom(o) => ServiceInput::Odom(o.clone()),
-            RunMessage::EnvForce(w) => ServiceInput::EnvForce(w.clone()),
-            RunMessage::Goal(g) => ServiceInput::Goal(g.clone()),
+            RunMessage::Scan(s) => ServiceInput::Scan(s),
+            RunMessage::WristFt(w) => ServiceInput::WristFt(w),
+            RunMessage::Odom(o) => ServiceInput::Odom(o),
+            RunMessage::EnvForce(w) => ServiceInput::EnvForce(w),
+            RunMessage::Goal(g) => ServiceInput::Goal(g),
             _ => return None,
         })
     }
