@@ -5,6 +5,7 @@ use pia_model::{HORIZON, LinearAr, LinearArFit, LinearFeatures, Predictor};
 use serde::{Deserialize, Serialize};
 
 use crate::error::TrainError;
+use crate::metrics::{GroupedErrors, SelectBy, step_error};
 use crate::source::{BatchBuffers, WindowSource};
 
 /// The λ grid the ridge is tuned over (per window, see [`LinearArFit::finish`]).
@@ -15,7 +16,8 @@ pub const RIDGE_GRID: [f64; 9] = [1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 3e-2, 1e-1
 pub struct RidgeChoice {
     /// The chosen λ.
     pub ridge: f64,
-    /// Each λ tried with its validation MAE at 1 s [N] (`null`: the fit failed).
+    /// Each λ tried with its validation error at 1 s [N], the figure the training's
+    /// `select_by` names (`null`: the fit failed).
     pub tried: Vec<(f64, Option<f64>)>,
 }
 
@@ -29,17 +31,20 @@ pub struct TunedRidge {
 }
 
 /// Fits the ridge over `features` on `train` windows for each λ of `grid` and keeps
-/// the one whose validation MAE at 1 s (the last step) on `val` is lowest. With no
-/// validation windows the first λ that fits is kept.
+/// the one whose validation error at 1 s (the last step) on `val` is lowest, by the
+/// figure `by` names ([`SelectBy`]). With no validation windows the first λ that fits
+/// is kept.
 ///
 /// # Errors
-/// Too few training windows for the features, or no λ that fits.
+/// Too few training windows for the features, no λ that fits, or [`SelectBy::Volunteers`]
+/// on windows whose volunteers the source does not know.
 pub fn fit_ridge(
     src: &dyn WindowSource,
     train: &[usize],
     val: &[usize],
     features: LinearFeatures,
     grid: &[f64],
+    by: SelectBy,
 ) -> Result<TunedRidge, TrainError> {
     let mut fit = LinearArFit::new(features);
     let mut buf = BatchBuffers::default();
@@ -58,20 +63,21 @@ pub fn fit_ridge(
             }
         }
     }
-    let mut sums = vec![0.0f64; models.len()];
+    let mut errors = vec![GroupedErrors::default(); models.len()];
     for chunk in val.chunks(256) {
         src.fill(chunk, &mut buf)?;
         let view = buf.view(src.map_cells());
-        for ((_, m), sum) in models.iter().zip(&mut sums) {
+        for ((_, m), errors) in models.iter().zip(&mut errors) {
             let Some(m) = m else { continue };
-            for (p, t) in m.predict(&view)?.iter().zip(buf.targets.chunks_exact(HORIZON * 2)) {
-                let k = HORIZON - 1;
-                *sum += f64::from(p.force[k][0] - t[k * 2]).hypot(f64::from(p.force[k][1] - t[k * 2 + 1]));
+            for (i, p) in m.predict(&view)?.iter().enumerate() {
+                errors.add(src.volunteer_run(chunk[i]), step_error(p, &buf.targets, i, HORIZON - 1));
             }
         }
     }
-    let n = val.len().max(1) as f64;
-    let tried: Vec<(f64, Option<f64>)> = models.iter().zip(&sums).map(|((l, m), s)| (*l, m.as_ref().map(|_| s / n))).collect();
+    let mut tried: Vec<(f64, Option<f64>)> = Vec::with_capacity(models.len());
+    for ((l, m), e) in models.iter().zip(&errors) {
+        tried.push((*l, if m.is_some() && !val.is_empty() { Some(e.figure(by)?) } else { m.as_ref().map(|_| 0.0) }));
+    }
     let best = tried
         .iter()
         .enumerate()

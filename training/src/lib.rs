@@ -24,6 +24,6 @@ pub use calibration::{
 pub use encoder::{CpuEncoder, EncoderGrads};
 pub use error::TrainError;
 pub use evaluate::{Evaluation, PredictorEval, WindowErrors, evaluate, evaluate_adapted, evaluate_windows};
-pub use metrics::{DIRECTION_MIN_N, HorizonMetrics, MetricsAccumulator};
+pub use metrics::{DIRECTION_MIN_N, GroupedErrors, HorizonMetrics, MetricsAccumulator, SelectBy, step_error};
 pub use source::{BatchBuffers, Split, WindowSource};
 pub use train::{EpochReport, Keep, Schedule, TrainConfig, TrainReport, batch_loss, encoder_grads, train};

@@ -59,6 +59,12 @@ pub trait WindowSource {
     fn stream_position(&self, _w: usize) -> Option<(u32, u64)> {
         None
     }
+    /// Window `w`'s volunteer and run (a run index unique within the source), what the
+    /// per-volunteer validation figure groups by ([`crate::SelectBy::Volunteers`]).
+    /// `None` when the source does not know them.
+    fn volunteer_run(&self, _w: usize) -> Option<(&str, u32)> {
+        None
+    }
 }
 
 /// The dataset's window set is a source: each frame's occupied cells from
@@ -80,6 +86,11 @@ impl WindowSource for pia_dataset::WindowSet {
     fn stream_position(&self, w: usize) -> Option<(u32, u64)> {
         let window = self.windows().get(w)?;
         Some((window.run, u64::from(window.first_frame) + self.config().past as u64 - 1))
+    }
+
+    fn volunteer_run(&self, w: usize) -> Option<(&str, u32)> {
+        let window = self.windows().get(w)?;
+        Some((self.runs().get(window.run as usize)?.volunteer.as_str(), window.run))
     }
 
     fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), TrainError> {

@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::encoder::{CpuEncoder, EncoderGrads};
 use crate::error::TrainError;
-use crate::metrics::MetricsAccumulator;
+use crate::metrics::{GroupedErrors, MetricsAccumulator, SelectBy, step_error};
 use crate::source::{BatchBuffers, Split, WindowSource};
 
 /// The training configuration (saved as `train_config.json` beside the weights).
@@ -64,6 +64,10 @@ pub struct TrainConfig {
     /// Which epoch's weights the run saves: the best on validation, or the last.
     #[config(default = "Keep::Best")]
     pub keep: Keep,
+    /// What the validation figure that picks the kept epoch and the ridge's λ weighs:
+    /// the windows, or the volunteers with their runs weighted equally.
+    #[config(default = "SelectBy::Windows")]
+    pub select_by: SelectBy,
     /// Use at most this many training windows per epoch (a new random subset each
     /// epoch, 0 = all): the default budget is 12 × 4,096 windows, 1,536 steps.
     #[config(default = 4096)]
@@ -125,6 +129,10 @@ pub struct EpochReport {
     pub val_mae_n: f64,
     /// Validation MAE at 1 s [N].
     pub val_mae_1s_n: f64,
+    /// The validation figure over volunteers at 1 s [N] ([`SelectBy::Volunteers`]);
+    /// absent when the windows do not say their volunteers.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub val_volunteers_1s_n: Option<f64>,
     /// True if this epoch's weights are the ones kept so far (the best so far with
     /// [`Keep::Best`]; with [`Keep::Last`], every epoch no worse than epoch 0).
     pub best: bool,
@@ -142,9 +150,10 @@ impl std::fmt::Display for EpochReport {
     /// whether its weights are the ones kept.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let loss = self.train_loss.map_or("-".to_owned(), |l| format!("{l:.4}"));
+        let per_volunteer = self.val_volunteers_1s_n.map_or(String::new(), |v| format!(", per volunteer {v:.3} N"));
         write!(
             f,
-            "epoch {:>3}: loss {loss}, val MAE {:.3} N (at 1 s {:.3} N), lr {:.2e}, {:.0} windows/s{}",
+            "epoch {:>3}: loss {loss}, val MAE {:.3} N (at 1 s {:.3} N{per_volunteer}), lr {:.2e}, {:.0} windows/s{}",
             self.epoch,
             self.val_mae_n,
             self.val_mae_1s_n,
@@ -197,7 +206,8 @@ pub struct TrainReport {
     pub best_epoch: usize,
     /// Its validation MAE averaged over the horizon [N].
     pub best_val_mae_n: f64,
-    /// Its validation MAE at 1 s [N], what the best epoch is chosen by.
+    /// Its validation MAE at 1 s over windows [N] (what the kept epoch is chosen by
+    /// with [`SelectBy::Windows`]; with `Volunteers`, its epoch's `val_volunteers_1s_n`).
     #[serde(default)]
     pub best_val_mae_1s_n: f64,
     /// Optimiser steps taken.
@@ -262,16 +272,57 @@ fn predictor(
     })
 }
 
-/// Validation MAE of a model (inference copy) on a split.
-fn validate(pred: &CnnLstmPredictor, src: &dyn WindowSource, idx: &[usize], batch: usize) -> Result<(f64, f64), TrainError> {
+/// A model's figures on the validation windows.
+struct Validation {
+    /// MAE over the horizon and at 1 s, over windows [N].
+    mae_n: f64,
+    mae_1s_n: f64,
+    /// The figure at 1 s over volunteers, where the windows say theirs.
+    volunteers_1s_n: Option<f64>,
+}
+
+impl Validation {
+    /// An epoch's report with these figures.
+    fn report(&self, epoch: usize, train_loss: Option<f64>) -> EpochReport {
+        EpochReport {
+            epoch,
+            train_loss,
+            val_mae_n: self.mae_n,
+            val_mae_1s_n: self.mae_1s_n,
+            val_volunteers_1s_n: self.volunteers_1s_n,
+            best: false,
+            windows_per_s: 0.0,
+            seconds: 0.0,
+            learning_rate: 0.0,
+        }
+    }
+}
+
+/// The figure of an epoch that `by` names.
+fn figure(e: &EpochReport, by: SelectBy) -> Result<f64, TrainError> {
+    match by {
+        SelectBy::Windows => Ok(e.val_mae_1s_n),
+        SelectBy::Volunteers => e
+            .val_volunteers_1s_n
+            .ok_or_else(|| TrainError::Data(format!("epoch {} has no validation figure over volunteers to select by", e.epoch))),
+    }
+}
+
+/// A model's (inference copy) validation figures on a split.
+fn validate(pred: &CnnLstmPredictor, src: &dyn WindowSource, idx: &[usize], batch: usize) -> Result<Validation, TrainError> {
     let mut acc = MetricsAccumulator::new(1.0);
+    let mut grouped = GroupedErrors::default();
     let mut buf = BatchBuffers::default();
     for chunk in idx.chunks(batch.max(1)) {
         src.fill(chunk, &mut buf)?;
         let p = pred.predict(&buf.view(src.map_cells()))?;
         acc.add(&p, &buf.targets);
+        for (i, p) in p.iter().enumerate() {
+            grouped.add(src.volunteer_run(chunk[i]), step_error(p, &buf.targets, i, HORIZON - 1));
+        }
     }
-    Ok(mean_mae(&acc))
+    let (mae_n, mae_1s_n) = mean_mae(&acc);
+    Ok(Validation { mae_n, mae_1s_n, volunteers_1s_n: grouped.over_volunteers() })
 }
 
 /// Normalised training targets: `(future − base) / force_std`, plus velocity; the
@@ -508,7 +559,7 @@ pub fn train(
     }
     // The linear baseline, fitted once on the same training split, its λ chosen on validation.
     let grid = cfg.linear_ridge.map_or(crate::RIDGE_GRID.to_vec(), |l| vec![l]);
-    let tuned = crate::fit_ridge(src, &train_idx, &val_idx, cfg.linear_features, &grid)?;
+    let tuned = crate::fit_ridge(src, &train_idx, &val_idx, cfg.linear_features, &grid, cfg.select_by)?;
     state.report.ridge = Some(tuned.choice.clone());
     let linear = tuned.model;
     let base = (cfg.residual_base == ResidualBase::Linear).then_some(&linear);
@@ -536,20 +587,11 @@ pub fn train(
     if state.report.epochs.is_empty() {
         let started = Instant::now();
         let valid = start.valid();
-        let (val_mae, val_1s) = validate(&predictor(&valid, norm, src.map_cells(), base, device)?, src, &val_idx, 64)?;
-        (state.report.best_val_mae_n, state.report.best_val_mae_1s_n, state.report.best_epoch) = (val_mae, val_1s, 0);
-        save_best(&valid, 0, val_mae, val_1s)?;
-        let seconds = started.elapsed().as_secs_f64();
-        let rep = EpochReport {
-            epoch: 0,
-            train_loss: None,
-            val_mae_n: val_mae,
-            val_mae_1s_n: val_1s,
-            best: true,
-            windows_per_s: 0.0,
-            seconds,
-            learning_rate: 0.0,
-        };
+        let v = validate(&predictor(&valid, norm, src.map_cells(), base, device)?, src, &val_idx, 64)?;
+        (state.report.best_val_mae_n, state.report.best_val_mae_1s_n, state.report.best_epoch) = (v.mae_n, v.mae_1s_n, 0);
+        save_best(&valid, 0, v.mae_n, v.mae_1s_n)?;
+        let rep = EpochReport { best: true, seconds: started.elapsed().as_secs_f64(), ..v.report(0, None) };
+        figure(&rep, cfg.select_by)?;
         on_epoch(&rep, cfg.epochs);
         state.report.epochs.push(rep);
     }
@@ -592,16 +634,29 @@ pub fn train(
         }
         let seconds = started.elapsed().as_secs_f64();
         let valid = model.valid();
-        let (val_mae, val_1s) = validate(&predictor(&valid, norm, src.map_cells(), base, device)?, src, &val_idx, 64)?;
+        let v = validate(&predictor(&valid, norm, src.map_cells(), base, device)?, src, &val_idx, 64)?;
+        let rep = EpochReport {
+            best: false,
+            windows_per_s: order.len() as f64 / seconds.max(1e-9),
+            seconds,
+            learning_rate: lr,
+            ..v.report(epoch, Some(loss_sum / batches.max(1) as f64))
+        };
+        // Against the best so far (`Best`) or the start (`Last`).
+        let against = match cfg.keep {
+            Keep::Best => state.report.epochs.iter().find(|e| e.epoch == state.report.best_epoch),
+            Keep::Last => state.report.epochs.first(),
+        };
+        let (now, then) = (figure(&rep, cfg.select_by)?, against.map_or(Ok(f64::INFINITY), |e| figure(e, cfg.select_by))?);
         let best = match cfg.keep {
-            Keep::Best => val_1s < state.report.best_val_mae_1s_n,
-            Keep::Last => val_1s <= state.report.epochs.first().map_or(f64::INFINITY, |e| e.val_mae_1s_n),
+            Keep::Best => now < then,
+            Keep::Last => now <= then,
         };
         if best {
-            (state.report.best_val_mae_n, state.report.best_val_mae_1s_n) = (val_mae, val_1s);
+            (state.report.best_val_mae_n, state.report.best_val_mae_1s_n) = (v.mae_n, v.mae_1s_n);
             state.report.best_epoch = epoch;
             state.since_best = 0;
-            save_best(&valid, epoch, val_mae, val_1s)?;
+            save_best(&valid, epoch, v.mae_n, v.mae_1s_n)?;
         } else {
             state.since_best += 1;
             if cfg.keep == Keep::Last && state.report.best_epoch != 0 {
@@ -612,16 +667,7 @@ pub fn train(
                 save_best(&start.valid(), 0, e0.val_mae_n, e0.val_mae_1s_n)?;
             }
         }
-        let rep = EpochReport {
-            epoch,
-            train_loss: Some(loss_sum / batches.max(1) as f64),
-            val_mae_n: val_mae,
-            val_mae_1s_n: val_1s,
-            best,
-            windows_per_s: order.len() as f64 / seconds.max(1e-9),
-            seconds,
-            learning_rate: lr,
-        };
+        let rep = EpochReport { best, ..rep };
         on_epoch(&rep, cfg.epochs);
         state.report.epochs.push(rep);
         if cfg.keep == Keep::Best && state.since_best >= cfg.patience {

@@ -301,6 +301,7 @@ pub fn evaluate(
                 &set.indices(Split::Val),
                 LinearFeatures::History,
                 &pia_training::RIDGE_GRID,
+                pia_training::SelectBy::default(),
             )?;
             let p = Provenance {
                 normalisation: "windows".into(),

@@ -23,3 +23,31 @@ fn by_hand() {
     b.add(&[p], &t);
     assert_eq!(b.finish().success_rate[0], 0.0);
 }
+
+#[test]
+fn the_figure_over_volunteers_weighs_runs_then_volunteers_equally() {
+    use pia_training::{GroupedErrors, SelectBy};
+    let mut g = GroupedErrors::default();
+    // Volunteer a: a long run of 100 windows at 1 N and a short one of 1 window at 3 N
+    // (their runs average 2 N); volunteer b: one window at 8 N.
+    for _ in 0..100 {
+        g.add(Some(("a", 0)), 1.0);
+    }
+    g.add(Some(("a", 5)), 3.0);
+    g.add(Some(("b", 2)), 8.0);
+    assert!((g.over_windows() - 111.0 / 102.0).abs() < 1e-12);
+    // exp((ln 2 + ln 8) / 2) = 4.
+    assert!((g.over_volunteers().unwrap() - 4.0).abs() < 1e-12);
+    assert_eq!(g.figure(SelectBy::Windows).unwrap(), g.over_windows());
+    assert_eq!(g.figure(SelectBy::Volunteers).unwrap(), g.over_volunteers().unwrap());
+    // A perfect volunteer is floored, not −∞.
+    g.add(Some(("c", 9)), 0.0);
+    assert!(g.over_volunteers().unwrap() > 0.0);
+    // One window whose volunteer is unknown: no figure over volunteers, and selecting
+    // by them is an error that says why.
+    g.add(None, 1.0);
+    assert_eq!(g.over_volunteers(), None);
+    let e = g.figure(SelectBy::Volunteers).unwrap_err().to_string();
+    assert!(e.contains("volunteer"), "{e}");
+    assert!(GroupedErrors::default().over_volunteers().is_none());
+}

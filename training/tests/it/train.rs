@@ -509,3 +509,159 @@ fn keep_last_falls_back_to_the_start_when_the_last_epoch_is_worse_on_validation(
         }
     }
 }
+
+/// [`Synthetic`] whose windows come from runs of unequal length (run `w² mod 7`) of
+/// three volunteers.
+struct Volunteers(Synthetic);
+
+impl WindowSource for Volunteers {
+    fn map_cells(&self) -> usize {
+        CELLS
+    }
+    fn indices(&self, split: Split) -> Vec<usize> {
+        self.0.indices(split)
+    }
+    fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), pia_training::TrainError> {
+        self.0.fill(windows, buf)
+    }
+    fn volunteer_run(&self, w: usize) -> Option<(&str, u32)> {
+        let run = (w * w) % 7;
+        Some((["a", "b", "c"][run % 3], run as u32))
+    }
+}
+
+/// The figure over volunteers at 1 s, by hand: each run's mean, each volunteer's mean
+/// of their runs, the geometric mean of the volunteers.
+fn by_volunteers(src: &Volunteers, p: &dyn Predictor) -> f64 {
+    let val = src.indices(Split::Val);
+    let mut buf = BatchBuffers::default();
+    src.fill(&val, &mut buf).unwrap();
+    let preds = p.predict(&buf.view(CELLS)).unwrap();
+    let mut runs: std::collections::BTreeMap<u32, (&str, f64, f64)> = Default::default();
+    for (i, (&w, p)) in val.iter().zip(&preds).enumerate() {
+        let (v, r) = src.volunteer_run(w).unwrap();
+        let t = &buf.targets[(i * HORIZON + HORIZON - 1) * 2..];
+        let e = f64::from(p.force[HORIZON - 1][0] - t[0]).hypot(f64::from(p.force[HORIZON - 1][1] - t[1]));
+        let run = runs.entry(r).or_insert((v, 0.0, 0.0));
+        run.1 += e;
+        run.2 += 1.0;
+    }
+    let mut vols: std::collections::BTreeMap<&str, Vec<f64>> = Default::default();
+    for (v, sum, n) in runs.values() {
+        vols.entry(v).or_default().push(sum / n);
+    }
+    let ln: f64 = vols.values().map(|r| (r.iter().sum::<f64>() / r.len() as f64).ln()).sum();
+    (ln / vols.len() as f64).exp()
+}
+
+#[test]
+fn selecting_by_volunteers_keeps_the_epoch_and_the_ridge_the_figure_over_volunteers_ranks_first() {
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let src = Volunteers(Synthetic { n: 200 });
+    let device = Device::flex();
+    let out_tmp = tmp("volunteers");
+    let out = out_tmp.path().join("out").to_path_buf();
+    let c = cfg(4).with_select_by(pia_training::SelectBy::Volunteers);
+    let rep = train(&src, &norm(), 1, &c, &out, false, &device, &mut |_, _| {}).unwrap();
+    let figures: Vec<f64> = rep.epochs.iter().map(|e| e.val_volunteers_1s_n.unwrap()).collect();
+    let argmin = (0..figures.len()).min_by(|&a, &b| figures[a].total_cmp(&figures[b])).unwrap();
+    assert_eq!(rep.best_epoch, argmin, "{figures:?}");
+    // The kept model's figure, recomputed from its predictions by hand, is the one reported.
+    let a = Artifact::load(&out, 1, &device).unwrap();
+    let kept = by_volunteers(&src, &a.predictor);
+    assert!((kept - figures[argmin]).abs() < 1e-4 * kept, "{kept} vs {}", figures[argmin]);
+    // The ridge's λ was chosen by the same figure: the chosen λ's is the lowest tried, and
+    // it is what the saved ridge scores by hand.
+    let ridge = rep.ridge.clone().unwrap();
+    let chosen = ridge.tried.iter().find(|(l, _)| *l == ridge.ridge).unwrap().1.unwrap();
+    assert!(ridge.tried.iter().filter_map(|t| t.1).all(|m| m >= chosen), "{ridge:?}");
+    let by_hand = by_volunteers(&src, a.linear.as_ref().unwrap());
+    assert!((by_hand - chosen).abs() < 1e-6 * by_hand, "{by_hand} vs {chosen}");
+    // Windows of unequal runs: the figure over windows differs from it.
+    assert!((rep.epochs[0].val_mae_1s_n - figures[0]).abs() > 1e-6, "{:?}", rep.epochs[0]);
+    let saved: TrainConfig = TrainConfig::load(out.join("train_config.json")).unwrap();
+    assert_eq!(saved.select_by, pia_training::SelectBy::Volunteers);
+}
+
+#[test]
+fn selecting_by_volunteers_on_windows_without_volunteers_is_a_clear_error() {
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let out_tmp = tmp("no-volunteers");
+    let c = cfg(1).with_select_by(pia_training::SelectBy::Volunteers);
+    let e = train(&Synthetic { n: 100 }, &norm(), 1, &c, out_tmp.path(), false, &Device::flex(), &mut |_, _| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("volunteer"), "{e}");
+}
+
+/// [`HiddenPush`] on the training windows and, on validation, for three volunteers
+/// with few windows; the fourth, with most of the validation windows, has no push.
+/// What the network learns from the map helps three volunteers and costs one.
+struct PushForMostVolunteers(HiddenPush);
+
+impl PushForMostVolunteers {
+    fn pushed(w: usize) -> bool {
+        w % 5 < 3 || Self::volunteer(w) != "a"
+    }
+    fn volunteer(w: usize) -> &'static str {
+        let k = (w / 5) % 20;
+        if k < 3 { ["b", "c", "d"][k] } else { "a" }
+    }
+}
+
+impl WindowSource for PushForMostVolunteers {
+    fn map_cells(&self) -> usize {
+        CELLS
+    }
+    fn indices(&self, split: Split) -> Vec<usize> {
+        self.0.indices(split)
+    }
+    fn fill(&self, windows: &[usize], buf: &mut BatchBuffers) -> Result<(), pia_training::TrainError> {
+        let (mut pushed, mut plain) = (BatchBuffers::default(), BatchBuffers::default());
+        self.0.fill(windows, &mut pushed)?;
+        self.0.0.fill(windows, &mut plain)?;
+        *buf = pushed;
+        for (i, &w) in windows.iter().enumerate() {
+            if !Self::pushed(w) {
+                let t = i * HORIZON * 2..(i + 1) * HORIZON * 2;
+                buf.targets[t.clone()].copy_from_slice(&plain.targets[t]);
+            }
+        }
+        Ok(())
+    }
+    fn volunteer_run(&self, w: usize) -> Option<(&str, u32)> {
+        let v = Self::volunteer(w);
+        Some((v, v.as_bytes()[0] as u32))
+    }
+}
+
+#[test]
+fn the_figure_over_windows_and_over_volunteers_keep_different_models_when_one_volunteer_holds_most_windows() {
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let src = PushForMostVolunteers(HiddenPush(Synthetic { n: 400 }));
+    let device = Device::flex();
+    let mut reports = Vec::new();
+    for by in [pia_training::SelectBy::Windows, pia_training::SelectBy::Volunteers] {
+        let out_tmp = tmp("by");
+        let rep = train(&src, &norm(), 1, &cfg(20).with_select_by(by), out_tmp.path(), false, &device, &mut |_, _| {}).unwrap();
+        reports.push(rep);
+    }
+    let (w, v) = (&reports[0], &reports[1]);
+    let show: Vec<(usize, f64, Option<f64>)> =
+        w.epochs.iter().map(|e| (e.epoch, e.val_mae_1s_n, e.val_volunteers_1s_n)).collect();
+    // The same seed trains the same epochs; only the choice differs. Over windows, the
+    // volunteer with most windows decides (a model that ignores the map); over
+    // volunteers, the three the map helps do (a later one that learnt it).
+    assert_eq!(w.epochs.len(), v.epochs.len());
+    assert_ne!(w.best_epoch, v.best_epoch, "{show:?}");
+    let (kw, kv) = (&w.epochs[w.best_epoch], &v.epochs[v.best_epoch]);
+    assert!(kw.val_mae_1s_n < kv.val_mae_1s_n, "{show:?}");
+    assert!(kv.val_volunteers_1s_n.unwrap() < 0.8 * kw.val_volunteers_1s_n.unwrap(), "{show:?}");
+    for (rep, by) in [(w, pia_training::SelectBy::Windows), (v, pia_training::SelectBy::Volunteers)] {
+        let f = |e: &pia_training::EpochReport| match by {
+            pia_training::SelectBy::Windows => e.val_mae_1s_n,
+            pia_training::SelectBy::Volunteers => e.val_volunteers_1s_n.unwrap(),
+        };
+        assert!(rep.epochs.iter().all(|e| f(e) >= f(&rep.epochs[rep.best_epoch])), "{by:?}: {show:?}");
+    }
+}
