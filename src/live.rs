@@ -232,7 +232,7 @@ pub fn control(a: &ControlArgs) -> Result<()> {
     let fixed =
         if ros { pia_view::ViewStatic::default() } else { pia_view::ViewStatic::of_scenario(&Scenario::load(&a.scenario)?)? };
     let view = a.view.start(a.zenoh.zenoh_config.as_deref(), &topics, fixed, false)?.map(Arc::new);
-    let tap = view.clone().map(|v| pia_live::Tap(Arc::new(move |t, m: &pia_msgs::RunMessage| v.send(t, m))));
+    let tap = view.clone().map(|v| pia_live::Tap(Arc::new(move |t, m| v.send(t, m))));
     let opts = ControlOptions { sim_time: a.sim_time, ros_inputs: ros, tap, ..Default::default() };
     let mut report = serde_json::to_value(pia_live::run_controller(&session, node, &keys, &opts, &stop)?)?;
     report["view"] = serde_json::to_value(view.map(|v| v.report()))?;
@@ -343,7 +343,7 @@ pub fn sim(a: &SimArgs) -> Result<SimReport> {
     let view = a.view.start(a.zenoh.zenoh_config.as_deref(), &topics, pia_view::ViewStatic::of_scenario(&scn)?, true)?;
     let mut record = |t: u64, m: &pia_msgs::RunMessage| {
         if let Some(v) = &view {
-            v.send(t, m);
+            v.send(t, m.clone());
         }
         rec.record(t, m)
     };

@@ -109,13 +109,14 @@ pub struct ControlOptions {
 #[derive(Clone)]
 pub struct Tap(pub Arc<TapFn>);
 
-/// What a [`Tap`] calls: the message's stamp [ns] (0 without a header) and the message.
-pub type TapFn = dyn Fn(u64, &RunMessage) + Send + Sync;
+/// What a [`Tap`] calls: the message's stamp [ns] (0 without a header) and the message,
+/// handed over (the controller is done with it: the watcher keeps it, no copy is made).
+pub type TapFn = dyn Fn(u64, RunMessage) + Send + Sync;
 
 impl Tap {
     fn see(&self, m: RunMessage) {
         let t = m.stamp().and_then(|s| u64::try_from(s.to_nanos()).ok()).unwrap_or(0);
-        (self.0)(t, &m);
+        (self.0)(t, m);
     }
 }
 
@@ -219,21 +220,21 @@ impl Process<'_> {
     }
 
     /// Gives the node a robot topic's message (a refusal is counted).
-    fn take(&mut self, m: RunMessage) {
+    fn take(&mut self, m: &RunMessage) {
         let c = &mut (&mut self.counters, &mut self.refusing);
         match m {
-            RunMessage::Scan(m) => feed(c, Ok(m), |m| self.node.on_scan(&m)),
+            RunMessage::Scan(m) => feed(c, Ok(m), |m| self.node.on_scan(m)),
             RunMessage::Odom(m) => {
                 let t = self.map_odom;
-                feed(c, Ok(*m), |m| self.node.on_odom(&in_map_frame(m, t)));
+                feed(c, Ok(m), |m| self.node.on_odom(&in_map_frame(Odometry::clone(m), t)));
             }
-            RunMessage::WristFt(m) => feed(c, Ok(m), |m| self.node.on_wrench(&m)),
-            RunMessage::Buttons(m) => feed(c, Ok(m), |m| self.node.on_button(&m)),
-            RunMessage::HumanPose(m) => feed(c, Ok(m), |m| self.node.on_human_pose(&m)),
+            RunMessage::WristFt(m) => feed(c, Ok(m), |m| self.node.on_wrench(m)),
+            RunMessage::Buttons(m) => feed(c, Ok(m), |m| self.node.on_button(m)),
+            RunMessage::HumanPose(m) => feed(c, Ok(m), |m| self.node.on_human_pose(m)),
             RunMessage::Prediction(m) => {
                 let newest = &mut self.newest_prediction_ns;
                 feed(c, Ok(m), |m| {
-                    let r = self.node.on_prediction(&m);
+                    let r = self.node.on_prediction(m);
                     if r.is_ok() {
                         let s = u64::try_from(m.header.stamp.to_nanos()).unwrap_or(0);
                         *newest = Some(newest.unwrap_or(0).max(s));
@@ -242,7 +243,7 @@ impl Process<'_> {
                 });
             }
             RunMessage::Tf(tf) | RunMessage::TfStatic(tf) => {
-                if let Some(t) = map_to_odom(&tf) {
+                if let Some(t) = map_to_odom(tf) {
                     self.map_odom = Some(t);
                 }
             }
@@ -267,10 +268,11 @@ impl Process<'_> {
         match ev {
             Event::Topic(kind, b) => match kind.decode(&b) {
                 Ok(m) => {
+                    self.take(&m);
+                    // The watcher gets the input once the node has it, without a copy.
                     if let Some(tap) = &self.opts.tap {
-                        tap.see(m.clone());
+                        tap.see(m);
                     }
-                    self.take(m);
                 }
                 Err(e) => feed(c, Err::<(), _>(e), |()| Ok(())),
             },

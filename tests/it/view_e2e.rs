@@ -301,7 +301,7 @@ fn a_stalled_client_costs_a_counted_drop_and_a_client_sending_garbage_is_disconn
     let scan =
         RunMessage::Scan(pia_msgs::LaserScan { ranges: vec![1.0; 666], intensities: vec![0.0; 666], ..Default::default() });
     for i in 0..6000u64 {
-        view.send(i, &scan);
+        view.send(i, scan.clone());
         if i % 500 == 499 {
             std::thread::sleep(Duration::from_millis(20));
         }

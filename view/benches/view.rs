@@ -1,6 +1,6 @@
 //! What the live view costs the loop that feeds it: `View::send` of one control tick's
-//! messages (a recorded exp6 run's, about a dozen per tick, the scan included), with no
-//! client and with one independent client subscribed to every channel
+//! messages (a recorded exp6 run's, about a dozen per tick, the scan included), handed
+//! over or cloned, with no client and with one independent client subscribed to every channel
 //! (`tests/node/view_client.mjs`, when Node.js and its packages are installed). Compare
 //! with the control tick itself (`cargo bench -p pia-forcemodel`, `Controller::step`).
 
@@ -60,22 +60,39 @@ fn bench(c: &mut Criterion) {
         // At the control rate the publishing thread drains a tick long before the next:
         // each tick is handed over, timed, then given 2 ms to drain (untimed), so the
         // figure is the control loop's own cost, not contention with a flooded queue.
-        let mut i = 0;
-        g.bench_function(format!("send_one_tick_{clients}_clients"), |b| {
-            b.iter_custom(|iters| {
-                let mut spent = Duration::ZERO;
-                for _ in 0..iters {
-                    let start = std::time::Instant::now();
-                    for (t, m) in &ticks[i % ticks.len()] {
-                        view.send(*t, m);
+        // `handed_over`: what `pia control` pays, which is done with its messages and
+        // hands them over (the copies are made before the clock starts, as the loop has
+        // its messages anyway). `cloned`: what the lab pays (`pia sim --live --view`),
+        // which still records each message and sends the view a copy.
+        for cloned in [false, true] {
+            let mut i = 0;
+            let name = if cloned { "cloned" } else { "handed_over" };
+            g.bench_function(format!("send_one_tick_{clients}_clients_{name}"), |b| {
+                b.iter_custom(|iters| {
+                    let mut spent = Duration::ZERO;
+                    for _ in 0..iters {
+                        let tick = &ticks[i % ticks.len()];
+                        if cloned {
+                            let start = std::time::Instant::now();
+                            for (t, m) in tick {
+                                view.send(*t, m.clone());
+                            }
+                            spent += start.elapsed();
+                        } else {
+                            let owned = tick.clone();
+                            let start = std::time::Instant::now();
+                            for (t, m) in owned {
+                                view.send(t, m);
+                            }
+                            spent += start.elapsed();
+                        }
+                        i += 1;
+                        std::thread::sleep(Duration::from_millis(2));
                     }
-                    spent += start.elapsed();
-                    i += 1;
-                    std::thread::sleep(Duration::from_millis(2));
-                }
-                spent
-            })
-        });
+                    spent
+                })
+            });
+        }
         let r = view.stop();
         println!("{clients} clients: {r:?}");
         if let Some(mut c) = child {

@@ -384,10 +384,12 @@ impl View {
         app_url(&self.url)
     }
 
-    /// Hands the view a message of the run stamped `t_ns` (the run's clock). Never
-    /// blocks on a client: a full queue drops its oldest message (counted). With
-    /// `real_time`, waits until the wall clock reaches the stamp (at most 1 s a call).
-    pub fn send(&self, t_ns: u64, msg: &RunMessage) {
+    /// Hands the view a message of the run stamped `t_ns` (the run's clock): the view
+    /// keeps it (a loop that is done with its message hands it over and copies nothing;
+    /// one that still needs it sends a clone). Never blocks on a client: a full queue
+    /// drops its oldest message (counted). With `real_time`, waits until the wall clock
+    /// reaches the stamp (at most 1 s a call).
+    pub fn send(&self, t_ns: u64, msg: RunMessage) {
         if self.real_time {
             self.pace(t_ns);
         }
@@ -403,7 +405,7 @@ impl View {
             q.0.pop_front();
             self.counters.dropped.fetch_add(1, Ordering::Relaxed);
         }
-        q.0.push_back((t_ns, wall_ns(), msg.clone()));
+        q.0.push_back((t_ns, wall_ns(), msg));
     }
 
     fn pace(&self, t_ns: u64) {

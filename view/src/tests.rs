@@ -163,7 +163,7 @@ fn every_message_is_published_or_counted_as_dropped_and_bad_diagnostics_are_coun
     // Bursts of ten (a bad one last) faster than the publishing thread looks: the
     // queue of four keeps the newest of each burst and drops the rest.
     for i in 0..2000u64 {
-        v.send(i, if i % 10 == 9 { &bad } else { &good });
+        v.send(i, if i % 10 == 9 { bad.clone() } else { good.clone() });
         if i % 10 == 9 {
             std::thread::sleep(std::time::Duration::from_millis(5));
         }
@@ -183,9 +183,9 @@ fn a_view_nobody_watches_queues_nothing_but_the_static_transforms() {
         .unwrap();
     let good = RunMessage::Diagnostics(pia_msgs::StringMsg { data: tick(0.1).to_json() });
     let tf_static = RunMessage::TfStatic(pia_msgs::TFMessage { transforms: vec![] });
-    v.send(0, &tf_static);
+    v.send(0, tf_static);
     for i in 1..=100u64 {
-        v.send(i, &good);
+        v.send(i, good.clone());
     }
     let r = v.stop();
     assert_eq!((r.sent, r.unwatched, r.ticks, r.dropped), (101, 100, 0, 0), "{r:?}");
