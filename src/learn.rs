@@ -135,8 +135,8 @@ pub struct TrainOverrides {
     /// is worse on validation than the model before training, which is then kept).
     #[arg(long, value_enum)]
     pub keep: Option<pia_training::Keep>,
-    /// What picks the kept epoch and the ridge's λ: `windows` (default: the validation MAE at 1 s over
-    /// windows) or `volunteers` (each run's, a volunteer's runs averaged, the geometric mean over them).
+    /// What picks the kept epoch and the ridge's λ: `volunteers` (default: each validation run's MAE at
+    /// 1 s, a volunteer's runs averaged, the geometric mean over them) or `windows` (the MAE over windows).
     #[arg(long, value_enum)]
     pub select_by: Option<pia_training::SelectBy>,
     /// Use at most this many training windows per epoch, a new random draw each epoch (default 4096;

@@ -102,12 +102,12 @@ impl MetricsAccumulator {
 pub enum SelectBy {
     /// The MAE at 1 s over the validation windows: a long run's windows outweigh a
     /// short one's, and a volunteer with large errors outweighs the rest.
-    #[default]
     Windows,
-    /// The verdict's own statistic: each run's MAE at 1 s over its windows, a
-    /// volunteer's runs averaged (weighted equally), the geometric mean over volunteers.
-    /// Of two models, the one it ranks lower has the positive skill `pia evaluate`
-    /// reports over the same volunteers.
+    /// The verdict's own statistic (the default): each run's MAE at 1 s over its
+    /// windows, a volunteer's runs averaged (weighted equally), the geometric mean over
+    /// volunteers. Of two models, the one it ranks lower has the positive skill `pia
+    /// evaluate` reports over the same volunteers.
+    #[default]
     Volunteers,
 }
 

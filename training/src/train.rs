@@ -66,7 +66,7 @@ pub struct TrainConfig {
     pub keep: Keep,
     /// What the validation figure that picks the kept epoch and the ridge's λ weighs:
     /// the windows, or the volunteers with their runs weighted equally.
-    #[config(default = "SelectBy::Windows")]
+    #[config(default = "SelectBy::Volunteers")]
     pub select_by: SelectBy,
     /// Use at most this many training windows per epoch (a new random subset each
     /// epoch, 0 = all): the default budget is 12 × 4,096 windows, 1,536 steps.

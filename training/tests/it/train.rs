@@ -112,7 +112,10 @@ fn norm() -> Normalisation {
 }
 
 fn cfg(epochs: usize) -> TrainConfig {
+    // The synthetic windows say no volunteers: selected over windows (the tests that
+    // select over volunteers give their sources volunteers, or check the refusal).
     TrainConfig::new(CnnLstmConfig::new().with_map_cells(CELLS).with_hidden(32))
+        .with_select_by(pia_training::SelectBy::Windows)
         .with_epochs(epochs)
         .with_batch_size(16)
         .with_learning_rate(5e-3)
