@@ -24,12 +24,12 @@ for r in json.load(open(sys.argv[1]))["results"]:
         os.makedirs(d, exist_ok=True)
         json.dump(r, open(f"{d}/result.json", "w"))
 PY
-"$PIA" cv --data win6 --out cv6-last --seeds 7,8 --keep last
+"$PIA" cv --data win6 --out cv6-last --seeds 7,8 --keep last --select-by windows
 python3 "$HERE/compare.py" "$HERE/../predictor-cv/cv.json" cv6-last/cv.json --seeds 8 > compare.json
 cp cv6-last/cv.json cv_seed8_last.json && cp cv6-last/cv.md cv_seed8_last.md
 # Seed 8 alone (the first place in --seeds: seed 7's validation block), for the record.
-"$PIA" cv --data win6 --out cv6-last-block0 --seeds 8 --keep last && cp cv6-last-block0/cv.json cv_seed8_last_block0.json
-[ -f default-model-last/training.json ] || "$PIA" train --data win6 --out default-model-last --keep last
+"$PIA" cv --data win6 --out cv6-last-block0 --seeds 8 --keep last --select-by windows && cp cv6-last-block0/cv.json cv_seed8_last_block0.json
+[ -f default-model-last/training.json ] || "$PIA" train --data win6 --out default-model-last --keep last --select-by windows
 cp default-model-last/training.json default_train_last.json
 [ -d fresh6b ] || "$PIA" simulate --scenario 6 --volunteers 40 --runs 3 --seed 3402 --out fresh6b
 [ -d winfresh6b ] || "$PIA" dataset build --runs fresh6b --out winfresh6b
