@@ -343,7 +343,7 @@ pub fn sim(a: &SimArgs) -> Result<SimReport> {
     let view = a.view.start(a.zenoh.zenoh_config.as_deref(), &topics, pia_view::ViewStatic::of_scenario(&scn)?, true)?;
     let mut record = |t: u64, m: &pia_msgs::RunMessage| {
         if let Some(v) = &view {
-            v.send(t, m.clone());
+            v.send_copy(t, m);
         }
         rec.record(t, m)
     };

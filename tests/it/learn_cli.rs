@@ -270,6 +270,13 @@ fn cross_validation_holds_each_volunteer_out_and_resumes() {
     assert!(o.status.success());
     assert_eq!(String::from_utf8_lossy(&o.stderr).matches("done before, kept").count(), 6);
     assert_eq!(std::fs::read_to_string(cv.join("cv.json")).unwrap(), before);
+    // A rerun with another training is refused, not mixed with the folds already trained.
+    let mut other = args.to_vec();
+    other.extend(["--select-by", "windows"]);
+    let o = pia(&other);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("select_by") && err.contains("another configuration"), "{err}");
+    assert_eq!(std::fs::read_to_string(cv.join("cv.json")).unwrap(), before);
     // Too many folds for the volunteers is a clear error.
     let o = pia(&["cv", "--data", s(&win), "--out", s(&d.join("cv2")), "--folds", "7"]);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("folds"));

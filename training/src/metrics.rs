@@ -146,7 +146,8 @@ impl GroupedErrors {
 
     /// The geometric mean over volunteers of each volunteer's mean over their runs of
     /// the run's mean error [N]; `None` with no windows or one whose volunteer is
-    /// unknown. A volunteer served perfectly counts as 1 µN, not as −∞.
+    /// unknown. A volunteer served perfectly counts as 1 µN, not as −∞; a NaN error
+    /// makes the figure NaN (never the best).
     pub fn over_volunteers(&self) -> Option<f64> {
         if self.ungrouped > 0 || self.runs.is_empty() {
             return None;
@@ -157,7 +158,11 @@ impl GroupedErrors {
             v.0 += sum / *n as f64;
             v.1 += 1;
         }
-        let ln: f64 = volunteers.values().map(|(s, runs)| (s / *runs as f64).max(1e-6).ln()).sum();
+        let ln: f64 = volunteers
+            .values()
+            .map(|(s, runs)| s / *runs as f64)
+            .map(|m| if m.is_nan() { f64::NAN } else { m.max(1e-6).ln() })
+            .sum();
         Some((ln / volunteers.len() as f64).exp())
     }
 

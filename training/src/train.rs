@@ -302,9 +302,13 @@ impl Validation {
 fn figure(e: &EpochReport, by: SelectBy) -> Result<f64, TrainError> {
     match by {
         SelectBy::Windows => Ok(e.val_mae_1s_n),
-        SelectBy::Volunteers => e
-            .val_volunteers_1s_n
-            .ok_or_else(|| TrainError::Data(format!("epoch {} has no validation figure over volunteers to select by", e.epoch))),
+        SelectBy::Volunteers => e.val_volunteers_1s_n.ok_or_else(|| {
+            TrainError::Data(format!(
+                "epoch {} has no validation figure over volunteers to select by (a run begun before that figure \
+                     existed: resume it with --select-by windows)",
+                e.epoch
+            ))
+        }),
     }
 }
 

@@ -63,7 +63,7 @@ fn bench(c: &mut Criterion) {
         // `handed_over`: what `pia control` pays, which is done with its messages and
         // hands them over (the copies are made before the clock starts, as the loop has
         // its messages anyway). `cloned`: what the lab pays (`pia sim --live --view`),
-        // which still records each message and sends the view a copy.
+        // which still records each message: `send_copy`, a copy when someone watches.
         for cloned in [false, true] {
             let mut i = 0;
             let name = if cloned { "cloned" } else { "handed_over" };
@@ -75,7 +75,7 @@ fn bench(c: &mut Criterion) {
                         if cloned {
                             let start = std::time::Instant::now();
                             for (t, m) in tick {
-                                view.send(*t, m.clone());
+                                view.send_copy(*t, m);
                             }
                             spent += start.elapsed();
                         } else {

@@ -385,11 +385,27 @@ impl View {
     }
 
     /// Hands the view a message of the run stamped `t_ns` (the run's clock): the view
-    /// keeps it (a loop that is done with its message hands it over and copies nothing;
-    /// one that still needs it sends a clone). Never blocks on a client: a full queue
+    /// keeps it, so a loop that is done with its message copies nothing (a loop that
+    /// still needs it calls [`View::send_copy`]). Never blocks on a client: a full queue
     /// drops its oldest message (counted). With `real_time`, waits until the wall clock
     /// reaches the stamp (at most 1 s a call).
     pub fn send(&self, t_ns: u64, msg: RunMessage) {
+        if self.admit(t_ns, &msg) {
+            self.enqueue(t_ns, msg);
+        }
+    }
+
+    /// [`View::send`] for a loop that still needs its message: the view copies it, and
+    /// only when someone watches (or the message is kept for a client that joins).
+    pub fn send_copy(&self, t_ns: u64, msg: &RunMessage) {
+        if self.admit(t_ns, msg) {
+            self.enqueue(t_ns, msg.clone());
+        }
+    }
+
+    /// Paces and counts a message; false when nobody watches and it is not kept (counted
+    /// as `unwatched`).
+    fn admit(&self, t_ns: u64, msg: &RunMessage) -> bool {
         if self.real_time {
             self.pace(t_ns);
         }
@@ -398,8 +414,12 @@ impl View {
         let watched = c.connects.load(Ordering::Relaxed) > c.disconnects.load(Ordering::Relaxed);
         if !(watched || self.publish_unwatched || matches!(msg, RunMessage::TfStatic(_))) {
             c.unwatched.fetch_add(1, Ordering::Relaxed);
-            return;
+            return false;
         }
+        true
+    }
+
+    fn enqueue(&self, t_ns: u64, msg: RunMessage) {
         let mut q = self.queue.items.lock().unwrap_or_else(PoisonError::into_inner);
         if q.0.len() >= self.queue.cap {
             q.0.pop_front();

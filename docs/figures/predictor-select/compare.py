@@ -6,6 +6,11 @@ volunteer's log error ratio averaged over the seeds first) the change of the CNN
 error, of the ridge's, and the skill of each campaign against persistence (which no
 training choice touches), with 95 % intervals by bootstrap over volunteers.
 
+Its skills average each volunteer's log ratio over the seeds, where `pia cv`'s cv.md
+averages each volunteer's error over the seeds first: the two differ in the second
+decimal. `fold_seed_pairs_won` counts the (fold, seed) trainings whose held-out skill
+is positive.
+
     compare.py A_CV_JSON B_CV_JSON [--labels windows,volunteers] > compare.json
 """
 import argparse
@@ -82,7 +87,7 @@ def main():
             summary[f"{lab}_skill_vs_{base}_1s_pct"] = {
                 "value": round(100 * (1 - math.exp(mean(xs))), 2),
                 "ci95": [round(100 * (1 - math.exp(hi)), 2), round(100 * (1 - math.exp(lo)), 2)],
-                "folds_won": sum(1 for r in rows if r[lab][f"skill_vs_{'ridge' if base == 'linear' else base}_1s_pct"] > 0),
+                "fold_seed_pairs_won": sum(1 for r in rows if r[lab][f"skill_vs_{'ridge' if base == 'linear' else base}_1s_pct"] > 0),
                 "of": len(rows)}
     out = {
         "what": f"the same folds, validation volunteers and seeds trained with two choices: {la} (A) and {lb} (B); "

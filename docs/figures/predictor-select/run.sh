@@ -18,10 +18,10 @@ mkdir -p "$OUT" && cd "$OUT"
 "$PIA" cv --data win6 --out cv6-vol --seeds 7,8,9 --select-by volunteers
 cp cv6-vol/cv.json cv6-vol/cv.md cv6-vol/skill_per_volunteer.png "$HERE/"
 python3 "$HERE/compare.py" "$HERE/../predictor-cv/cv.json" cv6-vol/cv.json > "$HERE/compare.json"
-[ -f default-model/training.json ] || "$PIA" train --data win6 --out default-model 2>&1 | tee "$HERE/default_training.log"
-cp default-model/training.json "$HERE/default_training.json"
+[ -f default-model-v/training.json ] || "$PIA" train --data win6 --out default-model-v 2>&1 | tee "$HERE/default_training.log"
+cp default-model-v/training.json "$HERE/default_training.json"
 [ -d fresh6b ] || "$PIA" simulate --scenario 6 --volunteers 40 --runs 3 --seed 3402 --out fresh6b
 [ -d winfresh6b ] || "$PIA" dataset build --runs fresh6b --out winfresh6b
-"$PIA" evaluate --model default-model --data winfresh6b --split all --out fresh6b-eval
+"$PIA" evaluate --model default-model-v --data winfresh6b --split all --out fresh6b-eval
 cp fresh6b-eval/evaluation.json "$HERE/fresh6b_evaluation.json"
 cp fresh6b-eval/error_vs_horizon.png "$HERE/fresh6b_error_vs_horizon.png"

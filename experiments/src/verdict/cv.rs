@@ -276,12 +276,37 @@ pub enum CvEvent {
     Epoch(pia_training::EpochReport),
 }
 
+/// A finished fold is kept only if its model was trained as this campaign trains: a
+/// `train_config.json` beside it that differs in a setting (or lacks one, made before the
+/// setting existed) is refused, so one campaign never mixes two trainings. A fold whose
+/// model folder has no config (a result brought in by hand) is taken as it is.
+fn same_training(model_dir: &Path, tc: &TrainConfig) -> Result<(), VerdictError> {
+    let path = model_dir.join("train_config.json");
+    let Ok(text) = std::fs::read_to_string(&path) else { return Ok(()) };
+    let saved: serde_json::Value =
+        serde_json::from_str(&text).map_err(|source| VerdictError::Json { path: path.clone(), source })?;
+    let now = serde_json::to_value(tc).map_err(|source| VerdictError::Json { path: path.clone(), source })?;
+    let (Some(saved), Some(now)) = (saved.as_object(), now.as_object()) else {
+        return Err(VerdictError::Refused(format!("{}: not a training configuration", path.display())));
+    };
+    let differ: Vec<&str> = now.iter().filter(|(k, v)| saved.get(*k) != Some(*v)).map(|(k, _)| k.as_str()).collect();
+    if differ.is_empty() {
+        return Ok(());
+    }
+    Err(VerdictError::Refused(format!(
+        "{}: this fold was trained with another configuration ({} differ or are missing); remove its folder or choose another --out",
+        path.display(),
+        differ.join(", ")
+    )))
+}
+
 /// Cross-validates `train_cfg` over `set`'s volunteers into `out` (`cv.json`,
 /// `cv.md`, `skill_per_volunteer.png`, and `fold<k>/seed<s>/` with each model and
 /// its result).
 ///
 /// # Errors
-/// A plan that cannot be made, a fold that cannot train, files that cannot be written.
+/// A plan that cannot be made, a finished fold trained with another configuration, a
+/// fold that cannot train, files that cannot be written.
 pub fn cross_validate(
     set: &WindowSet,
     train_cfg: &TrainConfig,
@@ -304,9 +329,12 @@ pub fn cross_validate(
             let dir = fold_dir(out, f.fold, seed);
             let result_path = dir.join("result.json");
             let model_dir = dir.join("model");
+            let mut tc = train_cfg.clone();
+            tc.seed = seed;
             if let Ok(text) = std::fs::read_to_string(&result_path)
                 && let Ok(mut r) = serde_json::from_str::<FoldResult>(&text)
             {
+                same_training(&model_dir, &tc)?;
                 // A result from before the subsets were kept: scored again from its saved model.
                 if r.subsets.is_empty() {
                     let fold_set = set.clone().with_splits(f.splits(&volunteers, s))?;
@@ -321,8 +349,6 @@ pub fn cross_validate(
             on_event(CvEvent::Start { fold: f.fold, seed, done: results.len(), total });
             let fold_set = set.clone().with_splits(f.splits(&volunteers, s))?;
             let norm = fold_set.normalisation().cloned().ok_or_else(|| VerdictError::Refused("no normalisation".into()))?;
-            let mut tc = train_cfg.clone();
-            tc.seed = seed;
             let started = std::time::Instant::now();
             let rep = pia_training::train(&fold_set, &norm, LAYOUT_VERSION, &tc, &model_dir, false, device, &mut |e, _| {
                 on_event(CvEvent::Epoch(e.clone()))

@@ -301,7 +301,8 @@ pub fn evaluate(
                 &set.indices(Split::Val),
                 LinearFeatures::History,
                 &pia_training::RIDGE_GRID,
-                pia_training::SelectBy::default(),
+                // As `pia evaluate` always has: λ by the validation windows' MAE.
+                pia_training::SelectBy::Windows,
             )?;
             let p = Provenance {
                 normalisation: "windows".into(),

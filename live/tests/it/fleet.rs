@@ -133,7 +133,17 @@ fn when_a_silent_server_goes_its_robots_newest_ticks_are_answered_at_once() {
     silent.undeclare().wait().unwrap();
     let gone = Instant::now();
     (41..=45).for_each(tick);
-    std::thread::sleep(Duration::from_millis(200));
+    // Until the answers stop coming (300 ms without one, at most 3 s): a late answer is
+    // an answer; beside the other tests on two cores the last ticks' can take longer
+    // than a period. A tick never answered stays missing.
+    let (mut n, mut since, waited) = (load.arrivals().len(), Instant::now(), Instant::now());
+    while since.elapsed() < Duration::from_millis(300) && waited.elapsed() < Duration::from_secs(3) {
+        std::thread::sleep(Duration::from_millis(50));
+        let now = load.arrivals().len();
+        if now != n {
+            (n, since) = (now, Instant::now());
+        }
+    }
     stop.store(true, Ordering::Relaxed);
     let counters = thread.join().unwrap().unwrap();
     let arrivals = load.arrivals();

@@ -43,6 +43,10 @@ fn the_figure_over_volunteers_weighs_runs_then_volunteers_equally() {
     // A perfect volunteer is floored, not −∞.
     g.add(Some(("c", 9)), 0.0);
     assert!(g.over_volunteers().unwrap() > 0.0);
+    // A NaN error (a diverged model) makes the figure NaN, never the lowest.
+    let mut nan = g.clone();
+    nan.add(Some(("d", 11)), f64::NAN);
+    assert!(nan.over_volunteers().unwrap().is_nan());
     // One window whose volunteer is unknown: no figure over volunteers, and selecting
     // by them is an error that says why.
     g.add(None, 1.0);
