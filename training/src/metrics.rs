@@ -54,7 +54,7 @@ impl MetricsAccumulator {
         for (i, p) in preds.iter().enumerate() {
             for k in 0..HORIZON {
                 let t = [targets[(i * HORIZON + k) * 2], targets[(i * HORIZON + k) * 2 + 1]];
-                let e = (f64::from(p.force[k][0] - t[0])).hypot(f64::from(p.force[k][1] - t[1]));
+                let e = step_error(p, targets, i, k);
                 self.abs[k] += e;
                 self.sq[k] += e * e;
                 if e <= self.tolerance_n {
