@@ -43,6 +43,11 @@ pub struct CnnLstmConfig {
     /// Off in configs written before it existed.
     #[config(default = false)]
     pub uncertainty: bool,
+    /// Read the occupancy grid. `false` is the no-map ablation: every grid is encoded as
+    /// an empty one (in training, validation and serving alike), so the network sees
+    /// the scalars alone (its convolutions then only shape one constant feature vector).
+    #[config(default = true)]
+    pub map_input: bool,
 }
 
 /// Where each output of a predicted step is, in the network's `[B, horizon, per_step]`:
@@ -184,6 +189,7 @@ impl CnnLstmConfig {
             hidden: h,
             horizon: self.horizon,
             per_step: self.outputs_per_step(),
+            map_input: self.map_input,
         }
     }
 }
@@ -202,13 +208,17 @@ pub struct CnnLstm {
     pub(crate) hidden: usize,
     pub(crate) horizon: usize,
     pub(crate) per_step: usize,
+    /// [`CnnLstmConfig::map_input`]: `false` encodes every grid as an empty one.
+    pub(crate) map_input: bool,
 }
 
 impl CnnLstm {
     /// Encodes occupancy grids `[N, 1, H, W]` (0 or 1) into features `[N, C]`
     /// (three ReLU convolutions, then global average pooling). The serving path
-    /// calls this once per new frame and caches the result.
+    /// calls this once per new frame and caches the result. Without
+    /// [`CnnLstmConfig::map_input`] every grid is read as empty.
     pub fn encode_frames(&self, maps: Tensor<4>) -> Tensor<2> {
+        let maps = if self.map_input { maps } else { maps.zeros_like() };
         let x = relu(self.conv1.forward(maps));
         let x = relu(self.conv2.forward(x));
         let x = relu(self.conv3.forward(x));
@@ -304,6 +314,11 @@ impl CnnLstm {
     /// Number of predicted steps.
     pub fn horizon(&self) -> usize {
         self.horizon
+    }
+
+    /// Whether it reads the occupancy grid ([`CnnLstmConfig::map_input`]).
+    pub fn reads_map(&self) -> bool {
+        self.map_input
     }
 }
 

@@ -57,6 +57,8 @@ pub struct CpuCnnLstm {
     hidden: usize,
     horizon: usize,
     per_step: usize,
+    /// Without it every grid is encoded as the empty one (the no-map ablation).
+    map_input: bool,
     isa: Isa,
 }
 
@@ -210,6 +212,7 @@ impl CpuCnnLstm {
             hidden,
             horizon: model.horizon,
             per_step: model.per_step,
+            map_input: model.map_input,
             isa: Isa::Best,
         })
     }
@@ -259,7 +262,10 @@ impl CpuCnnLstm {
     pub fn encode(&self, frames: &[Vec<usize>]) -> Vec<f32> {
         let c = self.features();
         let mut out = vec![0.0f32; frames.len() * c];
+        let empty = Vec::new();
         let one = |dst: &mut [f32], occupied: &Vec<usize>| {
+            // The no-map ablation encodes every grid as the empty one.
+            let occupied = if self.map_input { occupied } else { &empty };
             SCRATCH.with_borrow_mut(|slot| {
                 let key = self.scratch_key();
                 let scratch = match slot {
@@ -641,6 +647,30 @@ mod tests {
         }
         let out_cpu = cpu.forward_features(&feats, b, cfg.past).unwrap();
         close(&out_burn, &out_cpu, &format!("{:?} output", cpu.isa));
+    }
+
+    #[test]
+    fn the_no_map_ablation_reads_every_grid_as_empty_on_both_paths() {
+        let device = Device::flex();
+        device.seed(5);
+        let cells = 20;
+        let fr = frames(cells, 6);
+        let empty = vec![Vec::new(); fr.len()];
+        let burn = |model: &CnnLstm, f: &[Vec<usize>]| -> Vec<f32> {
+            let x = Tensor::<4>::from_data(TensorData::new(dense_maps(f, cells), [f.len(), 1, cells, cells]), &device);
+            model.encode_frames(x).into_data().try_to_vec().unwrap()
+        };
+        for map_input in [true, false] {
+            let model = CnnLstmConfig::new().with_map_cells(cells).with_map_input(map_input).init(&device);
+            assert_eq!(model.reads_map(), map_input);
+            let cpu = CpuCnnLstm::from_model(&model, cells).expect("packs");
+            let (burn_fr, cpu_fr) = (burn(&model, &fr), cpu.encode(&fr));
+            close(&burn_fr, &cpu_fr, "features");
+            // With the map, the grids' features differ from the empty grid's; without it
+            // they are the empty grid's exactly, on both paths.
+            let differs = burn_fr != burn(&model, &empty) && cpu_fr != cpu.encode(&empty);
+            assert_eq!(differs, map_input, "map_input {map_input}");
+        }
     }
 
     #[test]

@@ -58,6 +58,8 @@ pub struct CpuEncoder {
     isa: Isa,
     /// What the last forward kept: frames, non-zero cells, activations.
     saved: Saved,
+    /// [`pia_model::CnnLstmConfig::map_input`]: without it every grid is the empty one.
+    map_input: bool,
 }
 
 /// Activations of the last forward, per frame: the first and second convolutions'
@@ -82,6 +84,7 @@ impl CpuEncoder {
             sides: [0; 3],
             isa: Isa::Best,
             saved: Saved::default(),
+            map_input: model.reads_map(),
         };
         let side = |n: usize, k: usize| (n + 2 * (k / 2)).checked_sub(k).map(|v| v / 2 + 1);
         let s0 = side(cells, enc.conv[0].k)?;
@@ -164,8 +167,10 @@ impl CpuEncoder {
         if let Some(i) = maps.iter().position(|v| !v.is_finite()) {
             return Err(TrainError::Data(format!("map value {i} is not finite ({})", maps[i])));
         }
+        let map_input = self.map_input;
         Ok(self.forward_nonzero(maps.len() / plane, |f, nz| {
-            nz.extend(maps[f * plane..(f + 1) * plane].iter().enumerate().filter(|(_, v)| **v != 0.0).map(|(i, v)| (i, *v)))
+            // The no-map ablation: every grid is the empty one.
+            nz.extend(maps[f * plane..(f + 1) * plane].iter().enumerate().filter(|(_, v)| map_input && **v != 0.0).map(|(i, v)| (i, *v)))
         }))
     }
 
@@ -177,7 +182,8 @@ impl CpuEncoder {
         if let Some(&bad) = frames.iter().flatten().find(|&&c| c >= plane) {
             return Err(TrainError::Data(format!("occupied cell {bad} is outside the {0} × {0} grid", self.cells)));
         }
-        Ok(self.forward_nonzero(frames.len(), |f, nz| nz.extend(frames[f].iter().map(|&c| (c, 1.0)))))
+        let map_input = self.map_input;
+        Ok(self.forward_nonzero(frames.len(), |f, nz| nz.extend(frames[f].iter().filter(|_| map_input).map(|&c| (c, 1.0)))))
     }
 
     /// The forward pass of `frames` grids, each given by `nonzero(frame, list)` filling

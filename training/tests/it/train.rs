@@ -372,6 +372,34 @@ fn over_the_linear_model_the_network_learns_what_the_linear_model_cannot_see() {
 }
 
 #[test]
+fn without_the_map_the_network_cannot_see_what_only_the_map_says() {
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let src = HiddenPush(Synthetic { n: 400 });
+    let device = Device::flex();
+    let out_tmp = tmp("nomap");
+    let out = out_tmp.path().join("out").to_path_buf();
+    let mut c = cfg(20);
+    c.model.map_input = false;
+    train(&src, &norm(), 1, &c, &out, false, &device, &mut |_, _| {}).unwrap();
+    let a = Artifact::load(&out, 1, &device).unwrap();
+    assert!(!a.config.map_input && !a.predictor.model().reads_map());
+    // Its predictions are the same with every grid emptied.
+    let mut buf = BatchBuffers::default();
+    src.fill(&[3, 8, 41, 77], &mut buf).unwrap();
+    let with_maps = a.predictor.predict(&buf.view(CELLS)).unwrap();
+    buf.maps.fill(0.0);
+    assert_eq!(with_maps, a.predictor.predict(&buf.view(CELLS)).unwrap());
+    // The future push's sign is in the map alone (a fair coin to anything else), so
+    // the half of its 0.4–4 N the map model learns stays out of reach: the map model
+    // of the test above gets under 0.7 × the ridge's error.
+    let linear = a.linear.clone().unwrap();
+    let preds: Vec<&dyn Predictor> = vec![&a.predictor, &linear];
+    let ev = evaluate(&src, Split::Test, &preds, 1.0, 64).unwrap();
+    let mae = |n: &str| ev.predictors[n].mae_n[HORIZON - 1];
+    assert!(mae("cnn_lstm") > 0.85 * mae("linear"), "cnn {} vs linear {}", mae("cnn_lstm"), mae("linear"));
+}
+
+#[test]
 fn a_residual_over_persistence_is_the_network_alone_and_says_so() {
     let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
     let src = Synthetic { n: 200 };
