@@ -170,7 +170,13 @@ impl CpuEncoder {
         let map_input = self.map_input;
         Ok(self.forward_nonzero(maps.len() / plane, |f, nz| {
             // The no-map ablation: every grid is the empty one.
-            nz.extend(maps[f * plane..(f + 1) * plane].iter().enumerate().filter(|(_, v)| map_input && **v != 0.0).map(|(i, v)| (i, *v)))
+            nz.extend(
+                maps[f * plane..(f + 1) * plane]
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, v)| map_input && **v != 0.0)
+                    .map(|(i, v)| (i, *v)),
+            )
         }))
     }
 
