@@ -83,9 +83,8 @@ fn load_topics(path: Option<&Path>) -> Result<Topics> {
     path.map_or_else(|| Ok(Topics::default()), crate::cli::toml_file)
 }
 
-/// Sets `stop` on Ctrl-C or SIGTERM.
-fn stop_flag() -> Arc<AtomicBool> {
-    let stop = Arc::new(AtomicBool::new(false));
+/// `stop`, set on Ctrl-C or SIGTERM too.
+fn stop_flag(stop: Arc<AtomicBool>) -> Arc<AtomicBool> {
     let s = stop.clone();
     if let Err(e) = ctrlc::set_handler(move || s.store(true, Ordering::Relaxed)) {
         tracing::warn!(%e, "no Ctrl-C handler: stop the process with a signal");
@@ -153,7 +152,7 @@ pub fn serve(a: &ServeArgs) -> Result<()> {
         ..ServeOptions::default()
     };
     let session = a.zenoh.options(false)?.open()?;
-    let stop = stop_flag();
+    let stop = stop_flag(Arc::default());
     let counters = pia_live::run_service(&session, service, &opts, &stop)?;
     if let Some(p) = &a.report {
         std::fs::write(p, serde_json::to_string_pretty(&counters)?).with_context(|| format!("writing {}", p.display()))?;
@@ -228,7 +227,7 @@ pub fn control(a: &ControlArgs) -> Result<()> {
         keys = keys.with_global_map_goal()?;
     }
     let session = a.zenoh.options(false)?.open_for_robot(&a.robot)?;
-    let stop = stop_flag();
+    let stop = stop_flag(Arc::default());
     let fixed =
         if ros { pia_view::ViewStatic::default() } else { pia_view::ViewStatic::of_scenario(&Scenario::load(&a.scenario)?)? };
     let view = a.view.start(a.zenoh.zenoh_config.as_deref(), &topics, fixed, false)?.map(Arc::new);
@@ -341,16 +340,20 @@ pub fn sim(a: &SimArgs) -> Result<SimReport> {
     };
     let mut rec = EpisodeRecorder::create(&path, &meta, &topics).with_context(|| format!("creating {}", path.display()))?;
     let view = a.view.start(a.zenoh.zenoh_config.as_deref(), &topics, pia_view::ViewStatic::of_scenario(&scn)?, true)?;
+    // A recording that fails (a full disk) ends a live episode: the robot is not driven unrecorded.
+    let halt = Arc::<AtomicBool>::default();
     let mut record = |t: u64, m: &pia_msgs::RunMessage| {
         if let Some(v) = &view {
             v.send_copy(t, m);
         }
-        rec.record(t, m)
+        if !rec.record(t, m) {
+            halt.store(true, Ordering::Relaxed);
+        }
     };
     let (result, live) = if a.live {
         let keys = RobotKeys::styled(&a.robot, &topics, a.zenoh.key_style())?;
         let session = a.zenoh.options(true)?.open_for_robot(&a.robot)?;
-        let stop = stop_flag();
+        let stop = stop_flag(halt.clone());
         let world = World::new(&scn, v, &cond, &id, &cfg.episode)?;
         let opts = SimLiveOptions {
             rate: a.rate.max(0.0),

@@ -44,6 +44,19 @@ pub enum RecordError {
     /// keeps what was flushed before the failure (read it as a truncated run).
     #[error("the recorder stopped after an earlier write error; the file keeps what was flushed before it")]
     Stopped,
+    /// A write in the middle of an episode failed (a full disk, a file-size limit): the
+    /// episode's later messages were not recorded.
+    #[error(
+        "the recording stopped at t = {t_s:.2} s, after {messages} messages: {cause}; the file keeps what was flushed before it"
+    )]
+    StoppedAt {
+        /// The log time of the message that could not be written \[s\].
+        t_s: f64,
+        /// Messages the recorder had taken before it.
+        messages: u64,
+        /// The write's error (in the message, not a `source`: said once).
+        cause: Box<RecordError>,
+    },
     /// A message did not encode as CDR.
     #[error("cannot encode a message for {topic}: {source}")]
     Cdr {
@@ -170,7 +183,8 @@ pub struct Recorder<W: Write + Seek> {
 /// One episode's recording, the way every run is recorded (`pia simulate`,
 /// `pia sim`, the A/B runner): the run's file with its `pia_run` record, each of the
 /// episode's messages as it comes ([`record`](EpisodeRecorder::record), which cannot
-/// fail in the middle of an episode: the first write error is kept), then its
+/// fail in the middle of an episode: the first write error is kept, with when it came,
+/// and `record` says so, so that a live lab stops the episode), then its
 /// `pia_outcome` record ([`RunOutcome`]) and the summary.
 #[derive(Debug)]
 pub struct EpisodeRecorder {
@@ -189,14 +203,17 @@ impl EpisodeRecorder {
         Ok(Self { rec, topics: topics.clone(), error: None })
     }
 
-    /// Records one of the episode's messages at log time `t_ns`; after a write
-    /// error it records nothing more and [`finish`](EpisodeRecorder::finish) returns it.
-    pub fn record(&mut self, t_ns: u64, msg: &RunMessage) {
-        if self.error.is_none()
-            && let Err(e) = self.rec.write_run(&self.topics, t_ns, msg)
-        {
-            self.error = Some(e);
+    /// Records one of the episode's messages at log time `t_ns`; false once a write has
+    /// failed (this one or an earlier): it then records nothing more and
+    /// [`finish`](EpisodeRecorder::finish) returns [`RecordError::StoppedAt`].
+    pub fn record(&mut self, t_ns: u64, msg: &RunMessage) -> bool {
+        if self.error.is_none() {
+            let messages = self.rec.messages();
+            if let Err(e) = self.rec.write_run(&self.topics, t_ns, msg) {
+                self.error = Some(RecordError::StoppedAt { t_s: t_ns as f64 * 1e-9, messages, cause: Box::new(e) });
+            }
         }
+        self.error.is_none()
     }
 
     /// Writes the outcome record and the summary.

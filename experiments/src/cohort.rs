@@ -251,7 +251,9 @@ pub fn record_run(
     let record_err = |source| CohortError::Record { path: path.clone(), source };
     let mut rec = EpisodeRecorder::create(&path, &meta, &Topics::default()).map_err(record_err)?;
     let id = RunId { volunteer: v.id.clone(), condition: label.clone(), seed };
-    let result = run_episode(scn, v, cond, &id, opts, None, &mut |t, m| rec.record(t, &m))?;
+    let result = run_episode(scn, v, cond, &id, opts, None, &mut |t, m| {
+        rec.record(t, &m);
+    })?;
     let stats = rec.finish(&crate::runner::run_outcome(&result)).map_err(record_err)?;
     let row = ManifestRun {
         file,

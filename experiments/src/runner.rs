@@ -450,7 +450,9 @@ impl RunExecutor for InProcess {
             &id,
             &ctx.plan.episode,
             hook.as_mut().map(|h| h as &mut dyn PredictorHook),
-            &mut |t, m| rec.record(t, &m),
+            &mut |t, m| {
+                rec.record(t, &m);
+            },
         )?;
         rec.finish(&run_outcome(&result)).map_err(rec_err)?;
         Ok(RunOutput { result, predictor: hook.map(|h| h.counters()) })

@@ -213,6 +213,37 @@ fn stopping_the_controller_stops_the_robot_within_its_watchdog() {
     assert!(after.iter().all(|(_, v, w)| v.abs() < 1e-3 && w.abs() < 1e-3), "{:?}", &after[..3]);
 }
 
+#[test]
+fn a_disk_that_fills_mid_run_ends_the_episode_named_and_keeps_what_was_flushed() {
+    let lab = Lab::new("disk-full");
+    let commands = lab.watch(&lab.keys_of("tiago").keys.cmd_vel);
+    // Lock-step: the 256 KiB the run file may take fill a few seconds into the run (a
+    // whole run is ~1.4 MB), wherever the machine's speed puts them.
+    let mut s = lab.sim_limited("tiago", 0, "baseline", &[], Some(256));
+    let mut c = lab.control("tiago", "baseline");
+    let (reference, _) = in_process(0, "baseline");
+    assert!(!s.wait(PATIENCE), "the run succeeded past its file's limit: see {}", lab.dir.display());
+    c.interrupt();
+    let log = std::fs::read_to_string(lab.dir.join("sim_tiago.log")).unwrap();
+    // Named: the file, when the recording stopped, why.
+    let at = log.split("the recording stopped at t = ").nth(1).unwrap_or_else(|| panic!("unnamed: {log}"));
+    let t_stop: f64 = at.split(' ').next().unwrap().parse().unwrap();
+    assert!(log.contains(".mcap") && log.contains("File too large"), "{log}");
+    assert!(t_stop > 0.5 && t_stop < reference.duration_s - 2.0, "stopped at {t_stop} s of {} s", reference.duration_s);
+    assert!(!lab.dir.join("sim_tiago/result.json").exists(), "a result was written for an unrecorded run");
+    // The episode ended there: the controller was asked for no tick after it (one tick of slack: the
+    // failing write may be the tick's last message).
+    let ticks_at_stop = (t_stop / 0.1).round() as u64;
+    let commanded = commands.count.load(Ordering::SeqCst);
+    assert!(commanded <= ticks_at_stop + 2, "{commanded} commands, the recording stopped at tick {ticks_at_stop}");
+    // The file keeps every complete chunk: the messages before the stop, in order, none after it.
+    let mcap = std::fs::read_dir(lab.dir.join("sim_tiago")).unwrap().map(|e| e.unwrap().path()).next().unwrap();
+    let reader = pia_dataset::RunReader::open(&mcap).unwrap();
+    let kept: Vec<u64> = reader.messages(&pia_msgs::Topics::default()).map_while(Result::ok).map(|m| m.log_time_ns).collect();
+    assert!(kept.len() > 100, "{} messages kept", kept.len());
+    assert!(kept.windows(2).all(|w| w[0] <= w[1]) && (*kept.last().unwrap() as f64) * 1e-9 <= t_stop + 1e-6);
+}
+
 fn nan_wrench() -> WrenchStamped {
     let mut w = WrenchStamped {
         header: Header::new(Time::new(1, 0), "wrist"),

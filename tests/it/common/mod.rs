@@ -94,14 +94,21 @@ pub struct Proc {
 
 impl Proc {
     pub fn spawn(name: &str, dir: &Path, args: &[&str]) -> Proc {
+        Self::spawn_in(name, dir, args, Command::new(PIA))
+    }
+
+    /// As [`Proc::spawn`], every file it writes limited to `kib` KiB (`ulimit -f`, SIGXFSZ
+    /// ignored: a write past it fails with EFBIG, as a full disk's fails with ENOSPC).
+    pub fn spawn_file_limited(name: &str, dir: &Path, args: &[&str], kib: u64) -> Proc {
+        let mut cmd = Command::new("bash");
+        cmd.args(["-c", &format!("trap '' XFSZ; ulimit -f {kib}; exec \"$0\" \"$@\""), PIA]);
+        Self::spawn_in(name, dir, args, cmd)
+    }
+
+    fn spawn_in(name: &str, dir: &Path, args: &[&str], mut cmd: Command) -> Proc {
         let log = std::fs::File::create(dir.join(format!("{name}.log"))).unwrap();
-        let child = Command::new(PIA)
-            .arg("-v")
-            .args(args)
-            .stdout(Stdio::null())
-            .stderr(log)
-            .spawn()
-            .unwrap_or_else(|e| panic!("starting {name}: {e}"));
+        let child =
+            cmd.arg("-v").args(args).stdout(Stdio::null()).stderr(log).spawn().unwrap_or_else(|e| panic!("starting {name}: {e}"));
         Proc { name: name.to_string(), child }
     }
 
@@ -293,6 +300,11 @@ impl Lab {
     }
 
     pub fn sim(&self, robot: &str, volunteer: usize, condition: &str, extra: &[&str]) -> Proc {
+        self.sim_limited(robot, volunteer, condition, extra, None)
+    }
+
+    /// `pia sim --live`, its files limited to `kib` KiB when given ([`Proc::spawn_file_limited`]).
+    pub fn sim_limited(&self, robot: &str, volunteer: usize, condition: &str, extra: &[&str], kib: Option<u64>) -> Proc {
         let out = self.dir.join(format!("sim_{robot}"));
         let v = volunteer.to_string();
         let mut args = vec![
@@ -312,7 +324,10 @@ impl Lab {
         let wire = self.wire("robot");
         args.extend(wire.iter().map(String::as_str));
         args.extend(extra);
-        Proc::spawn(&format!("sim_{robot}"), &self.dir, &args)
+        match kib {
+            Some(kib) => Proc::spawn_file_limited(&format!("sim_{robot}"), &self.dir, &args, kib),
+            None => Proc::spawn(&format!("sim_{robot}"), &self.dir, &args),
+        }
     }
 
     pub fn result(&self, robot: &str) -> Value {
