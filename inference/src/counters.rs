@@ -53,6 +53,10 @@ pub struct ServiceCounters {
     /// tick, already waiting, supersedes the prediction).
     #[serde(default)]
     pub shed: u64,
+    /// The same for a robot this service only keeps for a hand-over (a runner-up's: its
+    /// server answers the tick; a late one cannot be handed over).
+    #[serde(default)]
+    pub shed_kept: u64,
     /// Ticks predicted at a hand-over: a robot's newest tick, framed while its server
     /// still counted, that no service had answered when the server went.
     #[serde(default)]

@@ -486,9 +486,15 @@ pub struct FleetReport {
     #[serde(default)]
     pub inputs_lost: u64,
     /// Ticks the services framed but did not predict because their inputs had waited
-    /// past a period in the queue (a service behind: [`ServiceCounters::shed`]), summed.
+    /// past a period in the queue (a service behind: [`ServiceCounters::shed`]), summed
+    /// over the robots each served.
     #[serde(default)]
     pub shed: u64,
+    /// The same for robots a service only kept for a hand-over
+    /// ([`ServiceCounters::shed_kept`]), summed: each costs a tick only if it was a handed
+    /// robot's newest when its server went.
+    #[serde(default)]
+    pub shed_kept: u64,
     /// The warm-up before the measured ticks [s] (as [`LatencyReport::warmup_s`]).
     #[serde(default)]
     pub warmup_s: f64,
@@ -581,6 +587,7 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
     }
     let handed_over = counters.iter().map(|(_, c)| c.handed_over).sum();
     let shed = counters.iter().map(|(_, c)| c.shed).sum();
+    let shed_kept = counters.iter().map(|(_, c)| c.shed_kept).sum();
     // The first service stopped mid-run if its stop came before the end.
     let ran_to_the_end = |i: usize| i > 0 || stopped_at.is_none();
     let sent = robots.sent();
@@ -653,6 +660,7 @@ pub fn fleet(services: Vec<Service>, load: &[TickPayloads], opts: &FleetOptions)
         handed_over,
         inputs_lost,
         shed,
+        shed_kept,
         warmup_s: warmup_ticks as f64 / 10.0,
     })
 }

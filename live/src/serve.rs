@@ -396,7 +396,11 @@ pub fn run_service(
                         // service is behind and the robot's next tick is already queued.
                         // Its frame is in the window; its prediction would come too late
                         // to matter, and skipping it is how a backlog drains.
-                        Ok(true) if at.elapsed() > SHED_AFTER && !service.is_lockstep(&robot) => service.count_shed(),
+                        Ok(true) if at.elapsed() > SHED_AFTER && !service.is_lockstep(&robot) => {
+                            // Another member's robot, kept for a hand-over: its server answers it.
+                            let now = Instant::now();
+                            service.count_shed(fleet.owner(&robot, now).is_some() && !fleet.owns(&robot, now))
+                        }
                         Ok(true) => {
                             due.insert(robot);
                         }

@@ -108,9 +108,14 @@ impl Service {
     }
 
     /// Counts a tick framed but not predicted: the transport's adapter found it late
-    /// ([`ServiceCounters::shed`]).
-    pub fn count_shed(&mut self) {
-        self.counters.shed += 1;
+    /// ([`ServiceCounters::shed`], or [`ServiceCounters::shed_kept`] when `kept`: a robot
+    /// this service only keeps for a hand-over).
+    pub fn count_shed(&mut self, kept: bool) {
+        if kept {
+            self.counters.shed_kept += 1;
+        } else {
+            self.counters.shed += 1;
+        }
     }
 
     /// Counts a payload of a robot this service neither serves nor keeps

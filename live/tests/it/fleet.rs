@@ -22,9 +22,12 @@ fn three_services_share_the_robots_and_hand_over_without_duplicates() {
     // Nothing is lost by design, the hand-over included: a runner-up frames its robots'
     // ticks and, when their server goes, predicts the newest one nobody answered
     // (`handed_over`, at most one per robot). What a loaded machine may still lose is
-    // counted where it is lost: a tick shed by a service a period behind, or an input the
-    // load generator's session dropped (each loses at most its tick).
-    assert!(r.unanswered <= r.shed + r.inputs_lost, "ticks never predicted and not accounted for: {r:?}");
+    // counted where it is lost: a tick shed by its server a period behind, a handed
+    // robot's newest tick that its runner-up found late (so not handed over: at most one
+    // per handed robot: fewer than the 30), or an input the load generator's session
+    // dropped (each loses at most its tick).
+    let late_at_handover = r.shed_kept.min(30);
+    assert!(r.unanswered <= r.shed + late_at_handover + r.inputs_lost, "ticks never predicted and not accounted for: {r:?}");
     assert!(r.handed_over <= 30, "more than one tick per handed robot: {r:?}");
     // The stopped service's robots went on being predicted by the others within 1 s.
     let handover = r.handover_s.expect("a service was stopped");
@@ -182,9 +185,12 @@ fn when_a_silent_server_goes_its_robots_newest_ticks_are_answered_at_once() {
             missing += usize::from(of(r, k).is_empty());
         }
     }
+    // Its own robots' late ticks are `shed`; a silent server's robot's late tick 40 was
+    // kept, not served, so it is `shed_kept` (and cannot be handed over).
+    assert!(missing as u64 <= counters.shed, "every tick of its own not answered was shed: {missing}, {counters:?}");
     assert!(
-        (missing + handed_missing) as u64 <= counters.shed,
-        "every tick not answered was shed: {missing} + {handed_missing}, {counters:?}"
+        handed_missing as u64 <= counters.shed_kept,
+        "every handed tick not answered was found late: {handed_missing}, {counters:?}"
     );
     // Each handed robot's tick 40 once at most (it may also have been framed after the
     // token went, and then predicted as the robot's own), and at least one through the
