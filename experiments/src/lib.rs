@@ -16,6 +16,23 @@ pub mod study;
 pub mod verdict;
 pub mod viz;
 
+/// The round-2 conditions' labels as the runs carry them ([`pia_sim::ConditionName`]'s
+/// names; a paper condition's label is its scenario's, `exp3`).
+pub mod labels {
+    use pia_sim::ConditionName;
+
+    /// No predictor, no buttons.
+    pub const BASELINE: &str = ConditionName::Baseline.as_str();
+    /// The predictor alone.
+    pub const PREDICTOR: &str = ConditionName::Predictor.as_str();
+    /// The buttons alone.
+    pub const BUTTONS: &str = ConditionName::Buttons.as_str();
+    /// Both.
+    pub const BOTH: &str = ConditionName::Both.as_str();
+    /// Both, and the robot asks when unsure.
+    pub const ASK: &str = ConditionName::Ask.as_str();
+}
+
 pub use inspect::{Inspection, TopicLine, inspect, render as render_inspection};
 pub use plan::{OrderPolicy, Plan, PlanError, ScheduledRun, schedule};
 pub use report::{ReportError, write_report};

@@ -228,8 +228,9 @@ impl ConditionName {
         ConditionName::Follower,
     ];
 
-    /// The snake_case name.
-    pub fn as_str(&self) -> &'static str {
+    /// The snake_case name (a run's condition label, but for [`ConditionName::Paper`],
+    /// whose label is its scenario's).
+    pub const fn as_str(&self) -> &'static str {
         match self {
             ConditionName::Paper => "paper",
             ConditionName::Baseline => "baseline",

@@ -225,7 +225,7 @@ pub(super) fn markdown(r: &PlanResults, fig10: &[String], verdicts: &[Verdict]) 
         provenance(r)
     );
 
-    if p.condition("ask").is_some() {
+    if p.condition(crate::labels::ASK).is_some() {
         md.push_str("## Asking when unsure\n\n| Condition | requests per run | button presses per run |\n|---|---|---|\n");
         for c in p.condition_names() {
             let (rq, rq_sd) = mean_sd(&values(r, &c, |x| f64::from(x.result.requests.made)));

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use super::{ReportError, ReportFiles, fmt_num, fmt_p, io, p_is};
 use crate::analyze::{AgainstValue, Analysis, stars};
+use crate::labels::{BOTH, BUTTONS, PREDICTOR};
 use crate::runner::PlanResults;
 use crate::stats::{MeasureStats, TukeyRun};
 use crate::study::{AGAINST_ROBOT, FINAL_ITEMS, LIKERT_ITEMS, PREFERENCE_ITEMS};
@@ -57,7 +58,7 @@ fn verdicts(a: &Analysis) -> Vec<String> {
         let mean = items.iter().filter_map(|x| x.mean).sum::<f64>() / items.len() as f64;
         Some((sig, items.len(), mean * sign))
     };
-    match toward("predictor", "buttons") {
+    match toward(PREDICTOR, BUTTONS) {
         Some((sig, n, mean)) => out.push(format!(
             "**H4** (humans prefer to state their intention explicitly): {} — rule: a majority of the {n} preference items toward buttons over predictor by a one-sample t-test against 0 at p < 0.05 ({sig} of {n}; mean preference {} toward buttons).",
             if sig * 2 > n { "supported" } else { "not supported" },
@@ -66,7 +67,7 @@ fn verdicts(a: &Analysis) -> Vec<String> {
         None => out.push("**H4**: not testable — no preferences between predictor and buttons.".into()),
     }
     let against_both: Vec<(usize, usize, f64)> =
-        conditions.iter().filter(|c| c.as_str() != "both").filter_map(|o| toward(o, "both")).collect();
+        conditions.iter().filter(|c| c.as_str() != BOTH).filter_map(|o| toward(o, BOTH)).collect();
     let (tested, held) = (against_both.len(), against_both.iter().all(|(sig, n, _)| sig * 2 > *n));
     out.push(if tested == 0 {
         "**H6** (humans prefer a system with both kinds of intention): not testable — no preferences involving both.".into()

@@ -3,6 +3,7 @@
 use std::collections::BTreeMap;
 
 use super::{Verdict, fmt_num, has, mean_sd, measure_of, p_is, records_of, values};
+use crate::labels::{ASK, BASELINE, BOTH, BUTTONS, PREDICTOR};
 use crate::runner::PlanResults;
 use crate::stats::{ALPHA, AnovaResult, wilcoxon_signed_rank};
 
@@ -115,13 +116,13 @@ pub fn hypotheses(r: &PlanResults) -> Vec<Verdict> {
             ev.push(format!("also: {}", paired_line("mean_force_n", "exp4", "exp3", &t)));
         }
         Some(anova_ok && m4 < m3)
-    } else if has(r, "buttons") && has(r, "baseline") {
+    } else if has(r, BUTTONS) && has(r, BASELINE) {
         ev.push("rule: mean force lower with buttons than with baseline, paired Wilcoxon signed-rank p < 0.05".into());
-        let ok = lower(r, "mean_force_n", "buttons", "baseline", &mut ev);
-        if has(r, "predictor")
-            && let Some(t) = paired(r, "mean_force_n", "buttons", "predictor")
+        let ok = lower(r, "mean_force_n", BUTTONS, BASELINE, &mut ev);
+        if has(r, PREDICTOR)
+            && let Some(t) = paired(r, "mean_force_n", BUTTONS, PREDICTOR)
         {
-            ev.push(format!("also (the paper's round-2 pair): {}", paired_line("mean_force_n", "buttons", "predictor", &t)));
+            ev.push(format!("also (the paper's round-2 pair): {}", paired_line("mean_force_n", BUTTONS, PREDICTOR, &t)));
         }
         Some(ok)
     } else {
@@ -130,15 +131,15 @@ pub fn hypotheses(r: &PlanResults) -> Vec<Verdict> {
     };
     out.push(Verdict { id: "H1", statement: H1, supported: h1, evidence: ev });
 
-    let round2 = ["baseline", "predictor", "buttons", "both"].iter().all(|c| has(r, c));
+    let round2 = [BASELINE, PREDICTOR, BUTTONS, BOTH].iter().all(|c| has(r, c));
     // H4
     let mut ev = Vec::new();
-    let h4 = if has(r, "buttons") && has(r, "predictor") {
+    let h4 = if has(r, BUTTONS) && has(r, PREDICTOR) {
         ev.push(
             "proxy (simulated volunteers state no preference): mean force lower with buttons than with predictor, paired Wilcoxon p < 0.05"
                 .into(),
         );
-        Some(lower(r, "mean_force_n", "buttons", "predictor", &mut ev))
+        Some(lower(r, "mean_force_n", BUTTONS, PREDICTOR, &mut ev))
     } else {
         ev.push("not testable: needs the round-2 conditions predictor and buttons".into());
         None
@@ -149,8 +150,8 @@ pub fn hypotheses(r: &PlanResults) -> Vec<Verdict> {
     let h5 = if round2 {
         ev.push("rule: both better (lower) than predictor and than buttons, each on at least two of the five measures, paired Wilcoxon p < 0.05".into());
         let mut ok = true;
-        for other in ["predictor", "buttons"] {
-            let better = crate::runner::MEASURES.iter().filter(|m| lower(r, m, "both", other, &mut ev)).count();
+        for other in [PREDICTOR, BUTTONS] {
+            let better = crate::runner::MEASURES.iter().filter(|m| lower(r, m, BOTH, other, &mut ev)).count();
             ev.push(format!("both better than {other} on {better} of 5 measures"));
             ok &= better >= 2;
         }
@@ -165,8 +166,8 @@ pub fn hypotheses(r: &PlanResults) -> Vec<Verdict> {
     let h6 = if round2 {
         ev.push("proxy (no preference can be simulated): mean force lower with both than with each other condition, paired Wilcoxon p < 0.05".into());
         let mut ok = true;
-        for other in ["baseline", "predictor", "buttons"] {
-            ok &= lower(r, "mean_force_n", "both", other, &mut ev);
+        for other in [BASELINE, PREDICTOR, BUTTONS] {
+            ok &= lower(r, "mean_force_n", BOTH, other, &mut ev);
         }
         Some(ok)
     } else {
@@ -176,11 +177,11 @@ pub fn hypotheses(r: &PlanResults) -> Vec<Verdict> {
     out.push(Verdict { id: "H6", statement: H6, supported: h6, evidence: ev });
     // H7
     let mut ev = Vec::new();
-    let h7 = if has(r, "ask") && has(r, "both") {
+    let h7 = if has(r, ASK) && has(r, BOTH) {
         ev.push("rule: mean force or button presses lower with ask than with both, paired Wilcoxon p < 0.05".into());
-        let force = lower(r, "mean_force_n", "ask", "both", &mut ev);
-        let presses = lower(r, "button_presses", "ask", "both", &mut ev);
-        let c = records_of(r, "ask").iter().fold([0u64; 6], |a, x| {
+        let force = lower(r, "mean_force_n", ASK, BOTH, &mut ev);
+        let presses = lower(r, "button_presses", ASK, BOTH, &mut ev);
+        let c = records_of(r, ASK).iter().fold([0u64; 6], |a, x| {
             let (q, n) = (&x.result.requests, &x.result.node);
             [
                 a[0] + u64::from(q.made),

@@ -88,11 +88,12 @@ pub fn role_colour_by_name(name: &str) -> RGBColor {
 /// The colour of an A/B condition (the paper's round-2 four and round 1's Exp. 3/4
 /// by name; any other by its position).
 pub fn condition_colour(condition: &str, index: usize) -> RGBColor {
+    use crate::labels::{BASELINE, BOTH, BUTTONS, PREDICTOR};
     match condition {
-        "baseline" => RGBColor(110, 110, 110),
-        "predictor" => RGBColor(31, 119, 180),
-        "buttons" => RGBColor(230, 120, 20),
-        "both" => RGBColor(44, 160, 44),
+        BASELINE => RGBColor(110, 110, 110),
+        PREDICTOR => RGBColor(31, 119, 180),
+        BUTTONS => RGBColor(230, 120, 20),
+        BOTH => RGBColor(44, 160, 44),
         "exp3" => RGBColor(214, 39, 40),
         "exp4" => RGBColor(31, 119, 180),
         _ => {
