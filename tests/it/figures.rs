@@ -85,3 +85,84 @@ fn every_figure_file_the_docs_name_exists() {
     }
     assert_eq!(missing, Vec::<String>::new(), "figure files the docs name that are not in the repository");
 }
+
+fn json(rel: &str) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(root().join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"))).unwrap()
+}
+
+/// A skill (a fraction) as the README writes it: `+17.2 %`.
+fn pct(v: &Value) -> String {
+    format!("{:+.1} %", 100.0 * v.as_f64().unwrap())
+}
+
+/// `[+11.3, +22.2]`.
+fn interval(ci: &Value) -> String {
+    format!("[{:+.1}, {:+.1}]", 100.0 * ci[0].as_f64().unwrap(), 100.0 * ci[1].as_f64().unwrap())
+}
+
+/// The README's results paragraph, recomputed from the committed raw results: a rerun that
+/// moves a figure fails here until the README says the new one.
+#[test]
+fn the_readme_s_results_are_the_committed_figures() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap().split_whitespace().collect::<Vec<_>>().join(" ");
+    let says = |text: &str| assert!(readme.contains(text), "the README does not say {text:?}, which its figure file holds");
+    let outcomes = |file: &str| {
+        let runs = json(file)["runs"].as_array().unwrap().clone();
+        let count = |o: &str| runs.iter().filter(|r| r["outcome"] == o).count();
+        (count("goal"), count("collision"), runs)
+    };
+    // pia's partnership controller on its seven cohorts; the paper's controller on two.
+    // Each scenario's mean speed change per 0.1 s, the lowest and the highest over the files.
+    let speed_range = |files: &[String]| {
+        let mut means = Vec::new();
+        for file in files {
+            let (_, _, runs) = outcomes(file);
+            for scn in 1..=6 {
+                let of: Vec<f64> = runs
+                    .iter()
+                    .filter(|r| r["scenario"] == format!("exp{scn}"))
+                    .map(|r| r["partnership"]["speed_change_mps"].as_f64().unwrap())
+                    .collect();
+                means.push(of.iter().sum::<f64>() / of.len() as f64);
+            }
+        }
+        let (lo, hi) = means.iter().fold((f64::INFINITY, 0.0f64), |(l, h), s| (l.min(*s), h.max(*s)));
+        format!("{lo:.3}–{hi:.3}")
+    };
+    let pia: Vec<String> = [7, 11, 13, 17, 21, 23, 29].map(|s| format!("docs/figures/partnership-pia-seed{s}.json")).into();
+    let (mut goals, mut collisions, mut total) = (0, 0, 0);
+    for file in &pia {
+        let (g, c, runs) = outcomes(file);
+        (goals, collisions, total) = (goals + g, collisions + c, total + runs.len());
+    }
+    assert_eq!(collisions, 0);
+    says(&format!("reaches the goal in {goals} of {total} runs with no collision"));
+    says(&format!("changes by {} m/s per 0.1 s", speed_range(&pia)));
+    let paper: Vec<String> = [7, 11].map(|s| format!("docs/figures/partnership-paper-seed{s}.json")).into();
+    let (g7, c7, _) = outcomes(&paper[0]);
+    let (g11, c11, _) = outcomes(&paper[1]);
+    says(&format!("against {g7} and {g11} of 120 with {} collisions", c7 + c11));
+    says(&format!("(the paper's {})", speed_range(&paper)));
+    // The predictor: cross-validated (step 9 is 1 s), then the fresh cohort scored once.
+    let cv = json("docs/figures/predictor-select/cv.json");
+    let row = |base: &str| {
+        cv["rows"].as_array().unwrap().iter().find(|r| r["model"] == "cnn_lstm" && r["base"] == base).unwrap()["skill"][9].clone()
+    };
+    let (lin, per) = (row("linear"), row("persistence"));
+    says(&format!("{} {} against the tuned ridge", pct(&lin["value"]), interval(&lin["ci95"])));
+    says(&format!("{} {} against persistence", pct(&per["value"]), interval(&per["ci95"])));
+    let fresh = json("docs/figures/predictor-select/fresh6b_evaluation.json");
+    let f = |base: &str| pct(&fresh["skill"]["cnn_lstm"][base][9]["value"]);
+    says(&format!("{} and {}", f("linear"), f("persistence")));
+    // Trained on all six scenarios, against the ridge on each one's held-out volunteers.
+    let six: Vec<f64> = (1..=6)
+        .map(|s| {
+            json(&format!("docs/figures/predictor-six/evaluation_exp{s}.json"))["skill"]["cnn_lstm"]["linear"][9]["value"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    assert!(six.iter().all(|s| *s > 0.0), "{six:?}");
+    let (lo, hi) = six.iter().fold((f64::INFINITY, 0.0f64), |(l, h), s| (l.min(*s), h.max(*s)));
+    says(&format!("by {:.0}–{:.0} %", 100.0 * lo, 100.0 * hi));
+}

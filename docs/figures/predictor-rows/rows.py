@@ -1,0 +1,75 @@
+#!/usr/bin/env python3
+"""The ablation table of docs/predictor-ablation.md ("Every row on one protocol"), made
+from the committed `pia cv` campaigns: each row one campaign on the same window set
+(scenario 6, 24 volunteers x 3 runs, seed 34), the same 6 folds and the same seeds, so
+the rows differ by the one training choice named. Per row: the CNN-LSTM's skill vs the
+tuned ridge at 0.1, 0.5 and 1 s (1 s with its 95 % interval by bootstrap over the 24
+held-out volunteers, from cv.json as `pia cv` wrote it), vs persistence at 1 s, folds
+won at 1 s, the spread of the per-seed skill at 1 s, the mean optimiser steps, the
+parameters and the mean training time of a fold.
+
+    rows.py > rows.json   (then rows.py --markdown for the table)
+"""
+import json
+import os
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROWS = [
+    ("default (epoch and λ picked by the validation volunteers)", "predictor-select/cv.json"),
+    ("picked by the validation windows' MAE (the default before)", "predictor-cv/cv.json"),
+    ("no map (every grid read as empty)", "predictor-nomap/cv.json"),
+]
+STEPS = {"0.1 s": 0, "0.5 s": 4, "1 s": 9}
+
+
+def row(label, path):
+    d = json.load(open(os.path.join(HERE, "..", path)))
+    by = {(r["model"], r["base"]): r for r in d["rows"]}
+    lin, per = by[("cnn_lstm", "linear")], by[("cnn_lstm", "persistence")]
+    res = d["results"]
+    pct = lambda x: round(100 * x, 1)
+    return {
+        "row": label,
+        "cv_json": "docs/figures/" + path,
+        "seeds": d["cv"]["seeds"],
+        "folds": d["cv"]["folds"],
+        "trainings": len(res),
+        "vs_ridge_pct": {k: pct(lin["skill"][i]["value"]) for k, i in STEPS.items()},
+        "vs_ridge_1s_ci95_pct": [pct(x) for x in lin["skill"][9]["ci95"]],
+        "vs_ridge_1s_wilcoxon_p": lin["skill"][9]["wilcoxon_p"],
+        "volunteers_better_1s": lin["skill"][9]["better"],
+        "vs_persistence_1s_pct": pct(per["skill"][9]["value"]),
+        "vs_persistence_1s_ci95_pct": [pct(x) for x in per["skill"][9]["ci95"]],
+        "folds_won_vs_ridge_1s": lin["folds_won"],
+        "per_seed_vs_ridge_1s_pct": [pct(x) for x in lin["per_seed_1s"]],
+        "mean_steps": round(sum(r["steps"] for r in res) / len(res)),
+        "parameters": res[0]["parameters"],
+        "mean_train_minutes": round(sum(r["train_seconds"] for r in res) / len(res) / 60, 1),
+    }
+
+
+def markdown(rows):
+    out = ["| row | vs ridge 0.1 / 0.5 / 1 s | 1 s interval | vs persistence 1 s | folds won | per seed at 1 s | steps | parameters | minutes per training |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        v = r["vs_ridge_pct"]
+        out.append(
+            f"| {r['row']} | {v['0.1 s']:+.1f} / {v['0.5 s']:+.1f} / **{v['1 s']:+.1f} %** | "
+            f"[{r['vs_ridge_1s_ci95_pct'][0]:+.1f}, {r['vs_ridge_1s_ci95_pct'][1]:+.1f}] | "
+            f"{r['vs_persistence_1s_pct']:+.1f} % | {r['folds_won_vs_ridge_1s']} / {r['folds']} | "
+            f"{min(r['per_seed_vs_ridge_1s_pct']):+.1f} to {max(r['per_seed_vs_ridge_1s_pct']):+.1f} % | "
+            f"{r['mean_steps']:,} | {r['parameters']:,} | {r['mean_train_minutes']} |")
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    rows = [row(label, path) for label, path in ROWS if os.path.exists(os.path.join(HERE, "..", path))]
+    if "--markdown" in sys.argv:
+        print(markdown(rows))
+    else:
+        print(json.dumps({"what": "the ablation rows of docs/predictor-ablation.md, one pia cv campaign each",
+                          "command": "docs/figures/predictor-rows/rows.py > docs/figures/predictor-rows/rows.json",
+                          "machine": "made from committed files (each campaign's machine in its cv.json's page)",
+                          "date": "2026-12-24",
+                          "rows": rows}, indent=1))
