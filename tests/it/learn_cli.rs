@@ -259,13 +259,27 @@ fn cross_validation_holds_each_volunteer_out_and_resumes() {
         r["results"].as_array().unwrap().iter().all(|x| x["subsets"]["reached_goal"].as_array().is_some_and(|v| !v.is_empty()))
     );
     assert!(r["subset_rows"]["reached_goal"].as_array().is_some_and(|v| !v.is_empty()));
-    // Rerun: every fold is kept, none retrained, the same figures; a result saved
-    // before the parts were kept is scored again from its saved model, to the same figures.
+    // The MLP is fitted per fold beside the ridge and scored on the same volunteers.
+    assert!(r["rows"].as_array().unwrap().iter().any(|x| x["model"] == "mlp" && x["base"] == "linear"));
+    assert!(r["per_volunteer"].as_array().unwrap().iter().all(|v| {
+        v["mae_n"]["mlp"]
+            .as_array()
+            .is_some_and(|m| m.len() == 10 && m.iter().all(|e| e.as_f64().is_some_and(|e| e.is_finite() && e > 0.0)))
+    }));
+    // Rerun: every fold is kept, none retrained, the same figures; a result saved before
+    // the parts or the MLP were kept is scored again from its saved model (the MLP fitted
+    // again, seeded), to the same figures.
     let before = std::fs::read_to_string(cv.join("cv.json")).unwrap();
     let one = cv.join("fold1/seed2/result.json");
     let mut old: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&one).unwrap()).unwrap();
     old.as_object_mut().unwrap().remove("subsets");
     std::fs::write(&one, old.to_string()).unwrap();
+    let two = cv.join("fold2/seed1/result.json");
+    let mut old: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&two).unwrap()).unwrap();
+    for v in old["per_volunteer"].as_array_mut().unwrap() {
+        v["mae_n"].as_object_mut().unwrap().remove("mlp");
+    }
+    std::fs::write(&two, old.to_string()).unwrap();
     let o = pia(&args);
     assert!(o.status.success());
     assert_eq!(String::from_utf8_lossy(&o.stderr).matches("done before, kept").count(), 6);

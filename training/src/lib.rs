@@ -14,6 +14,7 @@ mod encoder;
 mod error;
 mod evaluate;
 mod metrics;
+mod mlp;
 mod source;
 mod train;
 
@@ -25,5 +26,6 @@ pub use encoder::{CpuEncoder, EncoderGrads};
 pub use error::TrainError;
 pub use evaluate::{Evaluation, PredictorEval, WindowErrors, evaluate, evaluate_adapted, evaluate_windows};
 pub use metrics::{DIRECTION_MIN_N, GroupedErrors, HorizonMetrics, MetricsAccumulator, SelectBy, step_error};
+pub use mlp::{MLP_INPUTS, Mlp, MlpConfig, fit_mlp};
 pub use source::{BatchBuffers, Split, WindowSource};
 pub use train::{EpochReport, Keep, Schedule, TrainConfig, TrainReport, batch_loss, encoder_grads, train};

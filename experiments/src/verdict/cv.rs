@@ -335,10 +335,11 @@ pub fn cross_validate(
                 && let Ok(mut r) = serde_json::from_str::<FoldResult>(&text)
             {
                 same_training(&model_dir, &tc)?;
-                // A result from before the subsets were kept: scored again from its saved model.
-                if r.subsets.is_empty() {
+                // A result from before the subsets or the MLP were kept: scored again from
+                // its saved model (the MLP fitted as a new fold's is).
+                if r.subsets.is_empty() || r.per_volunteer.iter().any(|v| !v.mae_n.contains_key("mlp")) {
                     let fold_set = set.clone().with_splits(f.splits(&volunteers, s))?;
-                    let (per_volunteer, subsets, _) = score_fold(&fold_set, &model_dir, device)?;
+                    let (per_volunteer, subsets, _) = score_fold(&fold_set, &model_dir, &tc, device)?;
                     (r.per_volunteer, r.subsets) = (per_volunteer, subsets);
                     write_json(&result_path, &r)?;
                 }
@@ -354,7 +355,7 @@ pub fn cross_validate(
                 on_event(CvEvent::Epoch(e.clone()))
             })?;
             let train_seconds = started.elapsed().as_secs_f64();
-            let (per_volunteer, subsets, parameters) = score_fold(&fold_set, &model_dir, device)?;
+            let (per_volunteer, subsets, parameters) = score_fold(&fold_set, &model_dir, &tc, device)?;
             let r = FoldResult {
                 fold: f.fold,
                 seed,
@@ -391,18 +392,23 @@ pub fn cross_validate(
     Ok(report)
 }
 
-/// A fold's saved model and its ridge, drift and persistence scored on the fold's
-/// held-out volunteers: their figures over all their windows, over each part, and
-/// the network's parameters.
+/// A fold's saved model and its ridge, the MLP (fitted here on the fold's training
+/// volunteers, its epoch kept by the training's `select_by` on its validation ones, seeded
+/// by the fold's seed), drift and persistence scored on the fold's held-out volunteers:
+/// their figures over all their windows, over each part, and the network's parameters.
 #[allow(clippy::type_complexity)]
 fn score_fold(
     fold_set: &WindowSet,
     model_dir: &Path,
+    tc: &TrainConfig,
     device: &Device,
 ) -> Result<(Vec<VolunteerScore>, BTreeMap<String, Vec<VolunteerScore>>, usize), VerdictError> {
     let a = Artifact::load(model_dir, LAYOUT_VERSION, device)?;
     let linear = a.linear.clone().ok_or_else(|| VerdictError::Refused("the fold's model has no linear.json".into()))?;
-    let preds: [&dyn Predictor; 4] = [&a.predictor, &linear, &Drift, &Persistence];
+    let mlp_cfg = pia_training::MlpConfig { seed: tc.seed, ..Default::default() };
+    let (train, val) = (fold_set.indices(Split::Train), fold_set.indices(Split::Val));
+    let mlp = pia_training::fit_mlp(fold_set, &train, &val, &mlp_cfg, tc.select_by)?;
+    let preds: [&dyn Predictor; 5] = [&a.predictor, &linear, &mlp, &Drift, &Persistence];
     let idx = fold_set.indices(Split::Test);
     let (_, errors) = pia_training::evaluate_windows(fold_set, &idx, "test", &preds, 2.0, 64, 0.0)?;
     let names: Vec<String> = preds.iter().map(|p| p.name().to_owned()).collect();

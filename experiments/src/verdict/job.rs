@@ -343,7 +343,7 @@ pub fn evaluate(
 }
 
 /// The order figures and tables list predictors in.
-pub const ORDER: [&str; 4] = ["cnn_lstm", "linear", "drift", "persistence"];
+pub const ORDER: [&str; 5] = ["cnn_lstm", "linear", "mlp", "drift", "persistence"];
 
 /// Names sorted by [`ORDER`], others after.
 pub fn ordered<'a>(names: impl Iterator<Item = &'a String>) -> Vec<&'a String> {

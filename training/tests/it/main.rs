@@ -8,4 +8,5 @@ mod calibration;
 mod common;
 mod gradients;
 mod metrics;
+mod mlp;
 mod train;
