@@ -284,6 +284,24 @@ fn cross_validation_holds_each_volunteer_out_and_resumes() {
     assert!(o.status.success());
     assert_eq!(String::from_utf8_lossy(&o.stderr).matches("done before, kept").count(), 6);
     assert_eq!(std::fs::read_to_string(cv.join("cv.json")).unwrap(), before);
+    // A fold saved before a setting existed whose default is what it then did (the map
+    // read) is kept; the same fold saved without the map is another training, refused.
+    let saved = cv.join("fold0/seed1/model/train_config.json");
+    let mut c: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&saved).unwrap()).unwrap();
+    assert_eq!(c["model"].as_object_mut().unwrap().remove("map_input"), Some(serde_json::Value::Bool(true)));
+    std::fs::write(&saved, c.to_string()).unwrap();
+    let o = pia(&args);
+    assert!(o.status.success() && String::from_utf8_lossy(&o.stderr).matches("done before, kept").count() == 6);
+    c["model"]["map_input"] = serde_json::Value::Bool(false);
+    std::fs::write(&saved, c.to_string()).unwrap();
+    let o = pia(&args);
+    assert!(
+        !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("model"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    c["model"]["map_input"] = serde_json::Value::Bool(true);
+    std::fs::write(&saved, c.to_string()).unwrap();
     // A rerun with another training is refused, not mixed with the folds already trained.
     let mut other = args.to_vec();
     other.extend(["--select-by", "windows"]);

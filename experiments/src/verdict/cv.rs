@@ -136,6 +136,9 @@ pub struct FoldResult {
     pub ridge: Option<f64>,
     /// The network's parameters.
     pub parameters: usize,
+    /// The MLP baseline's kept epoch and epochs run (absent: scored before it existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mlp_epochs: Option<(usize, usize)>,
 }
 
 /// A row of the cross-validated figures: one predictor against one base.
@@ -276,15 +279,25 @@ pub enum CvEvent {
     Epoch(pia_training::EpochReport),
 }
 
+/// Settings added after trainings were saved whose value then was the only behaviour
+/// there was, which is their default: a saved config without one trained with it.
+const ALWAYS_WAS: [(&str, &str, bool); 1] = [("model", "map_input", true)];
+
 /// A finished fold is kept only if its model was trained as this campaign trains: a
 /// `train_config.json` beside it that differs in a setting (or lacks one, made before the
-/// setting existed) is refused, so one campaign never mixes two trainings. A fold whose
-/// model folder has no config (a result brought in by hand) is taken as it is.
+/// setting existed, unless [`ALWAYS_WAS`] says what it then was) is refused, so one
+/// campaign never mixes two trainings. A fold whose model folder has no config (a result
+/// brought in by hand) is taken as it is.
 fn same_training(model_dir: &Path, tc: &TrainConfig) -> Result<(), VerdictError> {
     let path = model_dir.join("train_config.json");
     let Ok(text) = std::fs::read_to_string(&path) else { return Ok(()) };
-    let saved: serde_json::Value =
+    let mut saved: serde_json::Value =
         serde_json::from_str(&text).map_err(|source| VerdictError::Json { path: path.clone(), source })?;
+    for (section, key, was) in ALWAYS_WAS {
+        if let Some(s) = saved.get_mut(section).and_then(|s| s.as_object_mut()) {
+            s.entry(key).or_insert(serde_json::Value::Bool(was));
+        }
+    }
     let now = serde_json::to_value(tc).map_err(|source| VerdictError::Json { path: path.clone(), source })?;
     let (Some(saved), Some(now)) = (saved.as_object(), now.as_object()) else {
         return Err(VerdictError::Refused(format!("{}: not a training configuration", path.display())));
@@ -337,10 +350,11 @@ pub fn cross_validate(
                 same_training(&model_dir, &tc)?;
                 // A result from before the subsets or the MLP were kept: scored again from
                 // its saved model (the MLP fitted as a new fold's is).
-                if r.subsets.is_empty() || r.per_volunteer.iter().any(|v| !v.mae_n.contains_key("mlp")) {
+                if r.subsets.is_empty() || r.mlp_epochs.is_none() || r.per_volunteer.iter().any(|v| !v.mae_n.contains_key("mlp"))
+                {
                     let fold_set = set.clone().with_splits(f.splits(&volunteers, s))?;
-                    let (per_volunteer, subsets, _) = score_fold(&fold_set, &model_dir, &tc, device)?;
-                    (r.per_volunteer, r.subsets) = (per_volunteer, subsets);
+                    let (per_volunteer, subsets, _, mlp_epochs) = score_fold(&fold_set, &model_dir, &tc, device)?;
+                    (r.per_volunteer, r.subsets, r.mlp_epochs) = (per_volunteer, subsets, Some(mlp_epochs));
                     write_json(&result_path, &r)?;
                 }
                 on_event(CvEvent::Resumed { fold: f.fold, seed });
@@ -355,7 +369,7 @@ pub fn cross_validate(
                 on_event(CvEvent::Epoch(e.clone()))
             })?;
             let train_seconds = started.elapsed().as_secs_f64();
-            let (per_volunteer, subsets, parameters) = score_fold(&fold_set, &model_dir, &tc, device)?;
+            let (per_volunteer, subsets, parameters, mlp_epochs) = score_fold(&fold_set, &model_dir, &tc, device)?;
             let r = FoldResult {
                 fold: f.fold,
                 seed,
@@ -368,6 +382,7 @@ pub fn cross_validate(
                 train_windows: rep.train_windows,
                 ridge: rep.ridge.as_ref().map(|c| c.ridge),
                 parameters,
+                mlp_epochs: Some(mlp_epochs),
             };
             write_json(&result_path, &r)?;
             results.push(r);
@@ -395,14 +410,15 @@ pub fn cross_validate(
 /// A fold's saved model and its ridge, the MLP (fitted here on the fold's training
 /// volunteers, its epoch kept by the training's `select_by` on its validation ones, seeded
 /// by the fold's seed), drift and persistence scored on the fold's held-out volunteers:
-/// their figures over all their windows, over each part, and the network's parameters.
+/// their figures over all their windows, over each part, the network's parameters and
+/// the MLP's kept epoch and epochs run.
 #[allow(clippy::type_complexity)]
 fn score_fold(
     fold_set: &WindowSet,
     model_dir: &Path,
     tc: &TrainConfig,
     device: &Device,
-) -> Result<(Vec<VolunteerScore>, BTreeMap<String, Vec<VolunteerScore>>, usize), VerdictError> {
+) -> Result<(Vec<VolunteerScore>, BTreeMap<String, Vec<VolunteerScore>>, usize, (usize, usize)), VerdictError> {
     let a = Artifact::load(model_dir, LAYOUT_VERSION, device)?;
     let linear = a.linear.clone().ok_or_else(|| VerdictError::Refused("the fold's model has no linear.json".into()))?;
     let mlp_cfg = pia_training::MlpConfig { seed: tc.seed, ..Default::default() };
@@ -419,7 +435,7 @@ fn score_fold(
         .map(|(name, keep)| ((*name).to_owned(), super::per_volunteer(&names, &errors, &info, keep)))
         .filter(|(_, v)| !v.is_empty())
         .collect();
-    Ok((v.per_volunteer, subsets, a.predictor.model().num_params()))
+    Ok((v.per_volunteer, subsets, a.predictor.model().num_params(), (mlp.kept_epoch, mlp.epochs)))
 }
 
 /// `cv.md`: each predictor against each base at 0.1, 0.5 and 1 s with its interval,

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use pia_model::HORIZON;
 
 /// The predictors every other is measured against, when present.
-pub const BASES: [&str; 3] = ["persistence", "drift", "linear"];
+pub const BASES: [&str; 4] = ["persistence", "drift", "linear", "mlp"];
 /// Bootstrap resamples of the volunteers for a skill's interval.
 pub const BOOTSTRAP: usize = 10_000;
 /// The bootstrap's seed (fixed: the same errors give the same interval).
