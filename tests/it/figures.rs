@@ -154,6 +154,17 @@ fn the_readme_s_results_are_the_committed_figures() {
     let fresh = json("docs/figures/predictor-select/fresh6b_evaluation.json");
     let f = |base: &str| pct(&fresh["skill"]["cnn_lstm"][base][9]["value"]);
     says(&format!("{} and {}", f("linear"), f("persistence")));
+    // The ablations on the same folds: the network without the map, the MLP baseline.
+    let skill_of = |file: &str, model: &str| {
+        let cv = json(file);
+        let row = cv["rows"].as_array().unwrap().iter().find(|r| r["model"] == model && r["base"] == "linear").unwrap().clone();
+        pct(&row["skill"][9]["value"])
+    };
+    says(&format!(
+        "the network does as well ({} against the ridge)",
+        skill_of("docs/figures/predictor-nomap/cv.json", "cnn_lstm")
+    ));
+    says(&format!("the same scalars is {}", skill_of("docs/figures/predictor-mlp/cv.json", "mlp")));
     // Trained on all six scenarios, against the ridge on each one's held-out volunteers.
     let six: Vec<f64> = (1..=6)
         .map(|s| {

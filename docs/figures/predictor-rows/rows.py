@@ -16,17 +16,19 @@ import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROWS = [
-    ("default (epoch and λ picked by the validation volunteers)", "predictor-select/cv.json"),
-    ("picked by the validation windows' MAE (the default before)", "predictor-cv/cv.json"),
-    ("no map (every grid read as empty)", "predictor-nomap/cv.json"),
+    ("CNN-LSTM, the default (epoch and λ picked by the validation volunteers)", "predictor-mlp/cv.json", "cnn_lstm"),
+    ("CNN-LSTM picked by the validation windows' MAE (the default before)", "predictor-cv/cv.json", "cnn_lstm"),
+    ("CNN-LSTM without the map (every grid read as empty)", "predictor-nomap/cv.json", "cnn_lstm"),
+    ("MLP baseline: one hidden layer over the ridge's inputs, no map", "predictor-mlp/cv.json", "mlp"),
 ]
 STEPS = {"0.1 s": 0, "0.5 s": 4, "1 s": 9}
 
 
-def row(label, path):
+def row(label, path, model):
     d = json.load(open(os.path.join(HERE, "..", path)))
     by = {(r["model"], r["base"]): r for r in d["rows"]}
-    lin, per = by[("cnn_lstm", "linear")], by[("cnn_lstm", "persistence")]
+    lin, per = by[(model, "linear")], by[(model, "persistence")]
+    vs_mlp = by.get((model, "mlp"))
     res = d["results"]
     pct = lambda x: round(100 * x, 1)
     return {
@@ -42,16 +44,21 @@ def row(label, path):
         "vs_persistence_1s_pct": pct(per["skill"][9]["value"]),
         "vs_persistence_1s_ci95_pct": [pct(x) for x in per["skill"][9]["ci95"]],
         "folds_won_vs_ridge_1s": lin["folds_won"],
+        "vs_mlp_1s_pct": pct(vs_mlp["skill"][9]["value"]) if vs_mlp else None,
+        "vs_mlp_1s_ci95_pct": [pct(x) for x in vs_mlp["skill"][9]["ci95"]] if vs_mlp else None,
         "per_seed_vs_ridge_1s_pct": [pct(x) for x in lin["per_seed_1s"]],
-        "mean_steps": round(sum(r["steps"] for r in res) / len(res)),
-        "parameters": res[0]["parameters"],
-        "mean_train_minutes": round(sum(r["train_seconds"] for r in res) / len(res) / 60, 1),
+        # The MLP: its epochs over the ~10,300 training windows in steps of 64; its
+        # parameters from its sizes (120 hidden units); its fit is not timed.
+        "mean_steps": round(sum(r["steps"] for r in res) / len(res)) if model == "cnn_lstm"
+        else round(sum(r["mlp_epochs"][1] * -(-r["train_windows"] // 64) for r in res) / len(res)),
+        "parameters": res[0]["parameters"] if model == "cnn_lstm" else 120 * (20 * 2 + 20 * 12 + 1) + 20 * 121,
+        "mean_train_minutes": round(sum(r["train_seconds"] for r in res) / len(res) / 60, 1) if model == "cnn_lstm" else None,
     }
 
 
 def markdown(rows):
-    out = ["| row | vs ridge 0.1 / 0.5 / 1 s | 1 s interval | vs persistence 1 s | folds won | per seed at 1 s | steps | parameters | minutes per training |",
-           "|---|---|---|---|---|---|---|---|---|"]
+    out = ["| row | vs ridge 0.1 / 0.5 / 1 s | 1 s interval | vs persistence 1 s | folds won | per seed at 1 s | vs the MLP at 1 s | steps | parameters | minutes per training |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         v = r["vs_ridge_pct"]
         out.append(
@@ -59,12 +66,13 @@ def markdown(rows):
             f"[{r['vs_ridge_1s_ci95_pct'][0]:+.1f}, {r['vs_ridge_1s_ci95_pct'][1]:+.1f}] | "
             f"{r['vs_persistence_1s_pct']:+.1f} % | {r['folds_won_vs_ridge_1s']} / {r['folds']} | "
             f"{min(r['per_seed_vs_ridge_1s_pct']):+.1f} to {max(r['per_seed_vs_ridge_1s_pct']):+.1f} % | "
-            f"{r['mean_steps']:,} | {r['parameters']:,} | {r['mean_train_minutes']} |")
+            + (f"{r['vs_mlp_1s_pct']:+.1f} % [{r['vs_mlp_1s_ci95_pct'][0]:+.1f}, {r['vs_mlp_1s_ci95_pct'][1]:+.1f}] | " if r["vs_mlp_1s_pct"] is not None else "— | ")
+            + f"{r['mean_steps']:,} | {r['parameters']:,} | {r['mean_train_minutes'] or '< 1 (not timed)'} |")
     return "\n".join(out)
 
 
 if __name__ == "__main__":
-    rows = [row(label, path) for label, path in ROWS if os.path.exists(os.path.join(HERE, "..", path))]
+    rows = [row(label, path, model) for label, path, model in ROWS if os.path.exists(os.path.join(HERE, "..", path))]
     if "--markdown" in sys.argv:
         print(markdown(rows))
     else:
