@@ -344,6 +344,36 @@ mod tests {
     }
 
     #[test]
+    fn the_no_map_ablation_reads_every_grid_as_empty_on_both_paths() {
+        let device = Device::flex();
+        device.seed(5);
+        let cells = 20;
+        // A few cells, a wall, a dense pattern: each a grid the encoder tells from the empty one.
+        let frames: Vec<Vec<usize>> =
+            vec![vec![0, 21, 399], (0..cells).map(|c| 7 * cells + c).collect(), (0..cells * cells).step_by(3).collect()];
+        let empty = vec![Vec::new(); frames.len()];
+        let burn = |model: &CnnLstm, f: &[Vec<usize>]| -> Vec<f32> {
+            let mut maps = vec![0.0f32; f.len() * cells * cells];
+            for (k, occupied) in f.iter().enumerate() {
+                occupied.iter().for_each(|&i| maps[k * cells * cells + i] = 1.0);
+            }
+            let x = Tensor::<4>::from_data(burn::tensor::TensorData::new(maps, [f.len(), 1, cells, cells]), &device);
+            model.encode_frames(x).into_data().try_to_vec().unwrap()
+        };
+        for map_input in [true, false] {
+            let model = CnnLstmConfig::new().with_map_cells(cells).with_map_input(map_input).init(&device);
+            assert_eq!(model.reads_map(), map_input);
+            let cpu = crate::CpuCnnLstm::from_model(&model, cells).expect("packs");
+            let (burn_f, cpu_f) = (burn(&model, &frames), cpu.encode(&frames));
+            assert!(burn_f.iter().zip(&cpu_f).all(|(a, b)| (a - b).abs() <= 1e-5 * (1.0 + a.abs())), "the two paths agree");
+            // With the map the grids' features differ from the empty grid's; without it they
+            // are the empty grid's exactly, on both paths.
+            let differs = burn_f != burn(&model, &empty) && cpu_f != cpu.encode(&empty);
+            assert_eq!(differs, map_input, "map_input {map_input}");
+        }
+    }
+
+    #[test]
     fn the_covariance_is_decoded_by_hand_and_stays_positive_definite() {
         // L = [[2, 0], [0.5, 1]] → L Lᵀ = [[4, 1], [1, 1.25]] in normalised units; with
         // the force's deviations (2, 3) N: [[16, 6], [6, 11.25]] N².

@@ -264,8 +264,7 @@ impl CpuCnnLstm {
         let mut out = vec![0.0f32; frames.len() * c];
         let empty = Vec::new();
         let one = |dst: &mut [f32], occupied: &Vec<usize>| {
-            // The no-map ablation encodes every grid as the empty one.
-            let occupied = if self.map_input { occupied } else { &empty };
+            let occupied = if self.map_input { occupied } else { &empty }; // the no-map ablation
             SCRATCH.with_borrow_mut(|slot| {
                 let key = self.scratch_key();
                 let scratch = match slot {
@@ -650,30 +649,6 @@ mod tests {
     }
 
     #[test]
-    fn the_no_map_ablation_reads_every_grid_as_empty_on_both_paths() {
-        let device = Device::flex();
-        device.seed(5);
-        let cells = 20;
-        let fr = frames(cells, 6);
-        let empty = vec![Vec::new(); fr.len()];
-        let burn = |model: &CnnLstm, f: &[Vec<usize>]| -> Vec<f32> {
-            let x = Tensor::<4>::from_data(TensorData::new(dense_maps(f, cells), [f.len(), 1, cells, cells]), &device);
-            model.encode_frames(x).into_data().try_to_vec().unwrap()
-        };
-        for map_input in [true, false] {
-            let model = CnnLstmConfig::new().with_map_cells(cells).with_map_input(map_input).init(&device);
-            assert_eq!(model.reads_map(), map_input);
-            let cpu = CpuCnnLstm::from_model(&model, cells).expect("packs");
-            let (burn_fr, cpu_fr) = (burn(&model, &fr), cpu.encode(&fr));
-            close(&burn_fr, &cpu_fr, "features");
-            // With the map, the grids' features differ from the empty grid's; without it
-            // they are the empty grid's exactly, on both paths.
-            let differs = burn_fr != burn(&model, &empty) && cpu_fr != cpu.encode(&empty);
-            assert_eq!(differs, map_input, "map_input {map_input}");
-        }
-    }
-
-    #[test]
     fn cells_past_the_grid_are_ignored_and_shapes_are_checked() {
         let device = Device::flex();
         let model = CnnLstmConfig::new().with_map_cells(20).init(&device);
@@ -686,16 +661,11 @@ mod tests {
     #[test]
     fn layers_this_path_does_not_compute_are_refused() {
         let device = Device::flex();
-        let mut model = CnnLstmConfig::new().with_map_cells(20).init(&device);
-        model.conv2.stride = [1, 1];
-        assert!(CpuCnnLstm::from_model(&model, 20).is_none());
-        let mut model = CnnLstmConfig::new().with_map_cells(20).init(&device);
-        model.conv3.dilation = [2, 2];
-        assert!(CpuCnnLstm::from_model(&model, 20).is_none());
-        // A head that does not give horizon × per_step outputs.
-        let mut model = CnnLstmConfig::new().with_map_cells(20).init(&device);
-        model.per_step = 4;
-        assert!(CpuCnnLstm::from_model(&model, 20).is_none());
+        let fresh = || CnnLstmConfig::new().with_map_cells(20).init(&device);
+        let (mut a, mut b, mut c) = (fresh(), fresh(), fresh());
+        (a.conv2.stride, b.conv3.dilation) = ([1, 1], [2, 2]);
+        c.per_step = 4; // a head that does not give horizon × per_step outputs
+        assert!([a, b, c].iter().all(|m| CpuCnnLstm::from_model(m, 20).is_none()));
     }
 
     #[test]
