@@ -89,8 +89,9 @@ impl LinearFeatures {
         }
     }
 
-    /// Window `i`'s features into `out` (`count()` long).
-    fn write(self, batch: &WindowBatch<'_>, i: usize, out: &mut [f64]) {
+    /// Window `i`'s features into `out` (`count()` long; the constant last). The
+    /// inputs' shapes are the caller's to check (`past_force` and `scalars` of the batch).
+    pub fn write(self, batch: &WindowBatch<'_>, i: usize, out: &mut [f64]) {
         let last = batch.last_force(i);
         for k in 0..PAST {
             for d in 0..2 {

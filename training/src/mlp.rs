@@ -7,7 +7,7 @@
 //! layer starts at zero) a candidate too. Plain Rust, seeded, single-threaded: the same
 //! seed and windows give the same weights.
 
-use pia_model::{HORIZON, ModelError, PAST, Prediction, Predictor, SCALARS, WindowBatch};
+use pia_model::{HISTORY_FEATURES, HORIZON, LinearFeatures, ModelError, PAST, Prediction, Predictor, SCALARS, WindowBatch};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -17,9 +17,11 @@ use crate::error::TrainError;
 use crate::metrics::{GroupedErrors, SelectBy, step_error};
 use crate::source::{BatchBuffers, WindowSource};
 
-/// Inputs per window: the 20 past forces relative to the last (the last pair replaced by
-/// the last force itself), then every scalar of the 20 frames.
-pub const MLP_INPUTS: usize = PAST * 2 + PAST * SCALARS;
+/// Inputs per window: the ridge's ([`LinearFeatures::History`]) without its constant,
+/// the 20 past forces relative to the last (the last pair replaced by the last force
+/// itself), then every scalar of the 20 frames.
+pub const MLP_INPUTS: usize = HISTORY_FEATURES - 1;
+const _: () = assert!(MLP_INPUTS == PAST * 2 + PAST * SCALARS);
 const OUTPUTS: usize = HORIZON * 2;
 
 /// How the MLP is sized and fitted (its defaults: 36 k weights, about the CNN-LSTM's 35 k).
@@ -48,7 +50,7 @@ impl Default for MlpConfig {
 }
 
 /// The fitted MLP ([`Predictor`] `mlp`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Mlp {
     hidden: usize,
     /// `hidden × MLP_INPUTS`, row-major.
@@ -65,17 +67,13 @@ pub struct Mlp {
     pub epochs: usize,
 }
 
-/// One window's inputs into `x` ([`MLP_INPUTS`] long).
-fn features(batch: &WindowBatch<'_>, i: usize, force_scale: f32, x: &mut [f32]) {
-    let last = batch.last_force(i);
-    for k in 0..PAST {
-        for d in 0..2 {
-            x[k * 2 + d] = (batch.past_force[(i * PAST + k) * 2 + d] - last[d]) / force_scale;
-        }
+/// One window's inputs into `x` ([`MLP_INPUTS`] long): the ridge's features
+/// (`ridge`, [`HISTORY_FEATURES`] long, is their buffer), the forces in `force_scale`.
+fn features(batch: &WindowBatch<'_>, i: usize, force_scale: f32, ridge: &mut [f64], x: &mut [f32]) {
+    LinearFeatures::History.write(batch, i, ridge);
+    for (j, (x, r)) in x.iter_mut().zip(ridge.iter()).enumerate() {
+        *x = if j < PAST * 2 { *r as f32 / force_scale } else { *r as f32 };
     }
-    x[(PAST - 1) * 2] = last[0] / force_scale;
-    x[(PAST - 1) * 2 + 1] = last[1] / force_scale;
-    x[PAST * 2..].copy_from_slice(&batch.scalars[i * PAST * SCALARS..(i + 1) * PAST * SCALARS]);
 }
 
 impl Mlp {
@@ -112,6 +110,15 @@ impl Mlp {
         }
     }
 
+    /// The prediction from the outputs `y` of a window whose last force is `last`.
+    fn prediction(&self, y: &[f32; OUTPUTS], last: [f32; 2]) -> Prediction {
+        let mut force = [[0.0f32; 2]; HORIZON];
+        for (o, v) in y.iter().enumerate() {
+            force[o / 2][o % 2] = last[o % 2] + v * self.force_scale;
+        }
+        Prediction { force, velocity: None, covariance: None }
+    }
+
     /// Every weight finite and the sizes as `hidden` says.
     fn check(&self) -> Result<(), ModelError> {
         let h = self.hidden;
@@ -137,17 +144,13 @@ impl Predictor for Mlp {
         if batch.past_force.len() != batch.batch * PAST * 2 || batch.scalars.len() != batch.batch * PAST * SCALARS {
             return Err(ModelError::Shape("past_force or scalars do not match the batch size".into()));
         }
-        let (mut x, mut h, mut y) = (vec![0.0; MLP_INPUTS], vec![0.0; self.hidden], [0.0f32; OUTPUTS]);
+        let (mut ridge, mut x) = (vec![0.0; HISTORY_FEATURES], vec![0.0; MLP_INPUTS]);
+        let (mut h, mut y) = (vec![0.0; self.hidden], [0.0f32; OUTPUTS]);
         Ok((0..batch.batch)
             .map(|i| {
-                features(batch, i, self.force_scale, &mut x);
+                features(batch, i, self.force_scale, &mut ridge, &mut x);
                 self.forward(&x, &mut h, &mut y);
-                let last = batch.last_force(i);
-                let mut force = [[0.0f32; 2]; HORIZON];
-                for (o, v) in y.iter().enumerate() {
-                    force[o / 2][o % 2] = last[o % 2] + v * self.force_scale;
-                }
-                Prediction { force, velocity: None, covariance: None }
+                self.prediction(&y, batch.last_force(i))
             })
             .collect())
     }
@@ -175,7 +178,7 @@ impl Adam {
     }
 }
 
-/// Windows as inputs and scaled targets, with their volunteers' groups.
+/// Windows as inputs, scaled residual targets, the targets in N and each last force.
 struct Rows {
     x: Vec<f32>,
     t: Vec<f32>,
@@ -185,20 +188,22 @@ struct Rows {
 
 fn rows(src: &dyn WindowSource, windows: &[usize], force_scale: Option<f32>) -> Result<(Rows, f32), TrainError> {
     let mut buf = BatchBuffers::default();
+    let mut ridge = vec![0.0; HISTORY_FEATURES];
     let (mut x, mut targets_n, mut last) = (Vec::new(), Vec::new(), Vec::new());
     let mut raw = Vec::new();
     for chunk in windows.chunks(256) {
         src.fill(chunk, &mut buf)?;
         let view = buf.view(src.map_cells());
-        if view.past_force.len() != chunk.len() * PAST * 2 || buf.targets.len() != chunk.len() * OUTPUTS {
-            return Err(TrainError::Data("a batch's forces do not match its windows".into()));
+        let n = chunk.len();
+        if view.past_force.len() != n * PAST * 2 || view.scalars.len() != n * PAST * SCALARS || buf.targets.len() != n * OUTPUTS {
+            return Err(TrainError::Data("a batch's forces or scalars do not match its windows".into()));
         }
         for i in 0..chunk.len() {
             let l = view.last_force(i);
             last.push(l);
             let start = x.len();
             x.resize(start + MLP_INPUTS, 0.0);
-            features(&view, i, 1.0, &mut x[start..]);
+            features(&view, i, 1.0, &mut ridge, &mut x[start..]);
             targets_n.extend_from_slice(&buf.targets[i * OUTPUTS..(i + 1) * OUTPUTS]);
             raw.extend((0..OUTPUTS).map(|o| buf.targets[i * OUTPUTS + o] - l[o % 2]));
         }
@@ -225,11 +230,7 @@ fn figure(mlp: &Mlp, src: &dyn WindowSource, val: &[usize], rows: &Rows, by: Sel
     let (mut h, mut y) = (vec![0.0; mlp.hidden], [0.0f32; OUTPUTS]);
     for (i, &w) in val.iter().enumerate() {
         mlp.forward(&rows.x[i * MLP_INPUTS..(i + 1) * MLP_INPUTS], &mut h, &mut y);
-        let mut force = [[0.0f32; 2]; HORIZON];
-        for (o, v) in y.iter().enumerate() {
-            force[o / 2][o % 2] = rows.last[i][o % 2] + v * mlp.force_scale;
-        }
-        let p = Prediction { force, velocity: None, covariance: None };
+        let p = mlp.prediction(&y, rows.last[i]);
         errors.add(src.volunteer_run(w), step_error(&p, &rows.targets_n[i * OUTPUTS..(i + 1) * OUTPUTS], 0, HORIZON - 1));
     }
     errors.figure(by)
