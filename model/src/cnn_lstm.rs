@@ -48,6 +48,14 @@ pub struct CnnLstmConfig {
     /// the scalars alone (its convolutions then only shape one constant feature vector).
     #[config(default = true)]
     pub map_input: bool,
+    /// How the map's features keep its layout: the third convolution's output is
+    /// average-pooled into `map_pool × map_pool` regions (bands of
+    /// [`pool_band`](crate::kernels::pool_band)), each region's channels a feature, so
+    /// the network sees `channels[2] · map_pool²` map features per step. 1 (the
+    /// default) is global average pooling, which keeps which patterns occur but not
+    /// where; 3 keeps whether they are ahead, beside or behind, left or right.
+    #[config(default = 1)]
+    pub map_pool: usize,
 }
 
 /// Where each output of a predicted step is, in the network's `[B, horizon, per_step]`:
@@ -138,7 +146,8 @@ impl CnnLstmConfig {
                 total.saturating_add(c_in.saturating_mul(u(c)).saturating_mul(u(k)).saturating_mul(u(k)).saturating_add(u(c)));
             c_in = u(c);
         }
-        let (h, d_in) = (u(self.hidden), u(self.channels[2]).saturating_add(u(self.scalar_features)));
+        let maps = u(self.channels[2]).saturating_mul(u(self.map_pool).saturating_mul(u(self.map_pool)));
+        let (h, d_in) = (u(self.hidden), maps.saturating_add(u(self.scalar_features)));
         let gates = d_in.saturating_add(1).saturating_add(h).saturating_mul(h.saturating_mul(4));
         let head = h.saturating_add(1).saturating_mul(u(self.horizon).saturating_mul(u(self.outputs_per_step())));
         total.saturating_add(gates).saturating_add(head)
@@ -161,6 +170,10 @@ impl CnnLstmConfig {
         if let Some(k) = self.kernels.iter().find(|&&k| k > self.map_cells.max(1)) {
             return Err(format!("a {k} × {k} kernel on a {0} × {0} grid", self.map_cells));
         }
+        let side = self.kernels.iter().fold(self.map_cells, |n, &k| (n + 2 * (k / 2)).saturating_sub(k) / 2 + 1);
+        if self.map_pool == 0 || self.map_pool > side {
+            return Err(format!("map_pool {} must be 1 to the encoder's output side, {side}", self.map_pool));
+        }
         let n = self.parameter_count();
         if n > MAX_PARAMETERS {
             return Err(format!("{n} parameters, over the {MAX_PARAMETERS} this build loads"));
@@ -177,7 +190,7 @@ impl CnnLstmConfig {
                 .with_padding(PaddingConfig2d::Explicit(k / 2, k / 2, k / 2, k / 2))
                 .init(device)
         };
-        let d_in = self.channels[2] + self.scalar_features;
+        let d_in = self.channels[2] * self.map_pool * self.map_pool + self.scalar_features;
         let h = self.hidden;
         CnnLstm {
             conv1: conv(0, 1),
@@ -190,6 +203,7 @@ impl CnnLstmConfig {
             horizon: self.horizon,
             per_step: self.outputs_per_step(),
             map_input: self.map_input,
+            map_pool: self.map_pool.max(1),
         }
     }
 }
@@ -210,20 +224,35 @@ pub struct CnnLstm {
     pub(crate) per_step: usize,
     /// [`CnnLstmConfig::map_input`]: `false` encodes every grid as an empty one.
     pub(crate) map_input: bool,
+    /// [`CnnLstmConfig::map_pool`]: the encoder's output pooled into this many regions a side.
+    pub(crate) map_pool: usize,
 }
 
 impl CnnLstm {
-    /// Encodes occupancy grids `[N, 1, H, W]` (0 or 1) into features `[N, C]`
-    /// (three ReLU convolutions, then global average pooling). The serving path
-    /// calls this once per new frame and caches the result. Without
-    /// [`CnnLstmConfig::map_input`] every grid is read as empty.
+    /// Encodes occupancy grids `[N, 1, H, W]` (0 or 1) into features
+    /// `[N, C · map_pool²]` (three ReLU convolutions, then average pooling over
+    /// [`CnnLstmConfig::map_pool`]² regions, region-major). The serving path calls this
+    /// once per new frame and caches the result. Without [`CnnLstmConfig::map_input`]
+    /// every grid is read as empty.
     pub fn encode_frames(&self, maps: Tensor<4>) -> Tensor<2> {
         let maps = if self.map_input { maps } else { maps.zeros_like() };
         let x = relu(self.conv1.forward(maps));
         let x = relu(self.conv2.forward(x));
         let x = relu(self.conv3.forward(x));
         let [n, c, h, w] = x.dims();
-        x.reshape([n, c, h * w]).mean_dim(2).reshape([n, c])
+        let pool = self.map_pool;
+        if pool <= 1 {
+            return x.reshape([n, c, h * w]).mean_dim(2).reshape([n, c]);
+        }
+        let band = |i: usize, side: usize| crate::kernels::pool_band(i, side, pool);
+        let regions = (0..pool * pool)
+            .map(|r| {
+                let (rows, cols) = (band(r / pool, h), band(r % pool, w));
+                let area = rows.len() * cols.len();
+                x.clone().slice(s![.., .., rows, cols]).reshape([n, c, area]).mean_dim(2).reshape([n, c])
+            })
+            .collect();
+        Tensor::cat(regions, 1)
     }
 
     /// Runs the LSTM over per-step features `[B, T, C + S]` and returns the head's
@@ -316,6 +345,11 @@ impl CnnLstm {
         self.horizon
     }
 
+    /// Regions a side its map features are pooled over ([`CnnLstmConfig::map_pool`]).
+    pub fn map_pool(&self) -> usize {
+        self.map_pool
+    }
+
     /// Whether it reads the occupancy grid ([`CnnLstmConfig::map_input`]).
     pub fn reads_map(&self) -> bool {
         self.map_input
@@ -371,6 +405,50 @@ mod tests {
             let differs = burn_f != burn(&model, &empty) && cpu_f != cpu.encode(&empty);
             assert_eq!(differs, map_input, "map_input {map_input}");
         }
+    }
+
+    #[test]
+    fn a_map_pooled_by_region_keeps_where_obstacles_are_on_both_paths() {
+        let device = Device::flex();
+        let cells = 40; // a 5 × 5 output, bands of 1, 2, 2
+        let encode = |pool: usize, f: &[Vec<usize>]| -> (Vec<f32>, Vec<f32>) {
+            device.seed(6); // the same convolutions for every pooling (they are made first)
+            let model = CnnLstmConfig::new().with_map_cells(cells).with_map_pool(pool).init(&device);
+            let mut maps = vec![0.0f32; f.len() * cells * cells];
+            for (k, occupied) in f.iter().enumerate() {
+                occupied.iter().for_each(|&i| maps[k * cells * cells + i] = 1.0);
+            }
+            let x = Tensor::<4>::from_data(burn::tensor::TensorData::new(maps, [f.len(), 1, cells, cells]), &device);
+            let cpu = crate::CpuCnnLstm::from_model(&model, cells).expect("packs");
+            assert_eq!(cpu.features(), 32 * pool * pool);
+            (model.encode_frames(x).into_data().try_to_vec().unwrap(), cpu.encode(f))
+        };
+        // A post in the top-left corner, the same post in the bottom-right, the empty grid,
+        // the post in the top-right (rows first: region 2, not 6).
+        let post = |r0: usize, c0: usize| (r0..r0 + 3).flat_map(|r| (c0..c0 + 3).map(move |c| r * cells + c)).collect();
+        let frames: Vec<Vec<usize>> = vec![post(1, 1), post(cells - 4, cells - 4), vec![], post(1, cells - 4)];
+        let (burn3, cpu3) = encode(3, &frames);
+        assert!(burn3.iter().zip(&cpu3).all(|(a, b)| (a - b).abs() <= 1e-5 * (1.0 + a.abs())), "the two paths agree");
+        let region = |f: usize, r: usize| &cpu3[(f * 9 + r) * 32..(f * 9 + r + 1) * 32];
+        // Each post changes its own corner's region and leaves the far corner's as the
+        // empty grid's (outside the encoder's 17-cell receptive field).
+        assert!(region(0, 0) != region(2, 0) && region(0, 8) == region(2, 8));
+        assert!(region(1, 8) != region(2, 8) && region(1, 0) == region(2, 0));
+        assert!(region(3, 2) != region(2, 2) && region(3, 6) == region(2, 6));
+        // The regions' area-weighted mean is global average pooling (bands of 1, 2, 2).
+        let (_, cpu1) = encode(1, &frames);
+        let area = |r: usize| [1.0f32, 2.0, 2.0][r / 3] * [1.0f32, 2.0, 2.0][r % 3];
+        for (f, global) in cpu1.chunks(32).enumerate() {
+            for (ch, g) in global.iter().enumerate() {
+                let mean = (0..9).map(|r| area(r) * region(f, r)[ch]).sum::<f32>() / 25.0;
+                assert!((mean - g).abs() <= 1e-5 * (1.0 + g.abs()), "frame {f} channel {ch}: {mean} vs {g}");
+            }
+        }
+        // Pooled finer than the encoder's output, or not at all, is refused before it is built.
+        for pool in [0, 6] {
+            assert!(CnnLstmConfig::new().with_map_cells(cells).with_map_pool(pool).check_sizes().is_err(), "pool {pool}");
+        }
+        assert!(CnnLstmConfig::new().with_map_cells(cells).with_map_pool(5).check_sizes().is_ok());
     }
 
     #[test]

@@ -26,7 +26,7 @@ use rayon::prelude::*;
 
 use crate::cnn_lstm::CnnLstm;
 use crate::error::ModelError;
-use crate::kernels::{Isa, LANE_PAD, PackedConv, add_into, conv_layer_at, pack_conv};
+use crate::kernels::{Isa, LANE_PAD, PackedConv, add_into, conv_layer_at, pack_conv, pool_into};
 
 /// A linear layer packed `w[i][o]` with `o` padded to [`LANE_PAD`].
 #[derive(Debug, Clone)]
@@ -59,6 +59,8 @@ pub struct CpuCnnLstm {
     per_step: usize,
     /// Without it every grid is encoded as the empty one (the no-map ablation).
     map_input: bool,
+    /// Regions a side the third convolution's output is pooled over.
+    map_pool: usize,
     isa: Isa,
 }
 
@@ -189,7 +191,8 @@ impl CpuCnnLstm {
         }
         let hidden = model.hidden;
         if cells == 0
-            || gates_x.d_in != c3.cout + crate::SCALARS
+            || !(1..=s3).contains(&model.map_pool)
+            || gates_x.d_in != c3.cout * model.map_pool * model.map_pool + crate::SCALARS
             || hidden == 0
             || gates_x.d_out != 4 * hidden
             || gates_h.d_in != hidden
@@ -213,6 +216,7 @@ impl CpuCnnLstm {
             horizon: model.horizon,
             per_step: model.per_step,
             map_input: model.map_input,
+            map_pool: model.map_pool,
             isa: Isa::Best,
         })
     }
@@ -222,9 +226,9 @@ impl CpuCnnLstm {
         self.cells
     }
 
-    /// Features per encoded frame.
+    /// Features per encoded frame (the third convolution's channels per pooled region).
     pub fn features(&self) -> usize {
-        self.conv[2].cout
+        self.conv[2].cout * self.map_pool * self.map_pool
     }
 
     /// Outputs per predicted step (2, or 4 with velocity).
@@ -398,18 +402,7 @@ impl WithSimd for Encode<'_> {
         let (bg3, _) = S::as_simd_f32s(&net.background[1]);
         c[..s3 * s3 * nv3].chunks_exact_mut(nv3).for_each(|px| px.copy_from_slice(&bg3[..nv3]));
         conv_layer_at(simd, l3, &scratch.b, row_b, s3, c, s3, Some(&scratch.list));
-        let mut pooled = vec![zero; nv3];
-        for px in c[..s3 * s3 * nv3].chunks_exact(nv3) {
-            for (p, v) in pooled.iter_mut().zip(px) {
-                *p = simd.add_f32s(*p, *v);
-            }
-        }
-        let scale = 1.0 / (s3 * s3).max(1) as f32;
-        let mut sums = vec![0.0f32; l3.cout_pad];
-        S::as_mut_simd_f32s(&mut sums).0.copy_from_slice(&pooled);
-        for (o, s) in out.iter_mut().zip(&sums) {
-            *o = s * scale;
-        }
+        pool_into(&scratch.c, s3, l3.cout_pad, l3.cout, net.map_pool, out);
     }
 }
 

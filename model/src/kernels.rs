@@ -309,3 +309,46 @@ fn conv_any<S: Simd>(simd: S, g: &Geometry, input: &[f32], w: &[S::f32s], b: &[S
         }
     }
 }
+
+/// Band `i` of `pool` equal-as-can-be bands over `side` cells (rows or columns): the
+/// cells `i·side/pool .. (i+1)·side/pool`, so the bands tile the side without overlap
+/// (each is non-empty when `pool ≤ side`).
+pub fn pool_band(i: usize, side: usize, pool: usize) -> std::ops::Range<usize> {
+    i * side / pool..(i + 1) * side / pool
+}
+
+/// Average-pools a channels-last `side × side` activation (`stride` values per cell,
+/// the first `cout` of them channels) into `pool × pool` regions of
+/// [`pool_band`]s, region-major: `out[(ry · pool + rx) · cout + c]` (`pool` 1 is global
+/// average pooling). Each region's cells are summed in row-major order, then scaled.
+pub fn pool_into(act: &[f32], side: usize, stride: usize, cout: usize, pool: usize, out: &mut [f32]) {
+    for (region, o) in out.chunks_exact_mut(cout).enumerate().take(pool * pool) {
+        let (rows, cols) = (pool_band(region / pool, side, pool), pool_band(region % pool, side, pool));
+        let scale = 1.0 / (rows.len() * cols.len()).max(1) as f32;
+        o.fill(0.0);
+        for y in rows {
+            for px in act[(y * side + cols.start) * stride..(y * side + cols.end) * stride].chunks_exact(stride) {
+                o.iter_mut().zip(px).for_each(|(o, v)| *o += v);
+            }
+        }
+        o.iter_mut().for_each(|v| *v *= scale);
+    }
+}
+
+/// The gradient of [`pool_into`] with respect to each cell of the ReLU's output `act`,
+/// through the ReLU: `g[cell][c] = grad[region][c] / area` where `act > 0`, else 0
+/// (`g` laid out as `act`; its padding channels are left as they are).
+pub fn pool_backward(act: &[f32], grad: &[f32], side: usize, stride: usize, cout: usize, pool: usize, g: &mut [f32]) {
+    for (region, up) in grad.chunks_exact(cout).enumerate().take(pool * pool) {
+        let (rows, cols) = (pool_band(region / pool, side, pool), pool_band(region % pool, side, pool));
+        let scale = 1.0 / (rows.len() * cols.len()).max(1) as f32;
+        for y in rows {
+            let span = (y * side + cols.start) * stride..(y * side + cols.end) * stride;
+            for (g, a) in g[span.clone()].chunks_exact_mut(stride).zip(act[span].chunks_exact(stride)) {
+                for ((g, a), up) in g.iter_mut().zip(a).zip(up) {
+                    *g = if *a > 0.0 { up * scale } else { 0.0 };
+                }
+            }
+        }
+    }
+}

@@ -289,17 +289,21 @@ fn cross_validation_holds_each_volunteer_out_and_resumes() {
     let saved = cv.join("fold0/seed1/model/train_config.json");
     let mut c: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&saved).unwrap()).unwrap();
     assert_eq!(c["model"].as_object_mut().unwrap().remove("map_input"), Some(serde_json::Value::Bool(true)));
+    assert_eq!(c["model"].as_object_mut().unwrap().remove("map_pool"), Some(serde_json::Value::from(1)));
     std::fs::write(&saved, c.to_string()).unwrap();
     let o = pia(&args);
     assert!(o.status.success() && String::from_utf8_lossy(&o.stderr).matches("done before, kept").count() == 6);
-    c["model"]["map_input"] = serde_json::Value::Bool(false);
-    std::fs::write(&saved, c.to_string()).unwrap();
-    let o = pia(&args);
-    assert!(
-        !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("model"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    for (key, other) in [("map_input", serde_json::Value::Bool(false)), ("map_pool", serde_json::Value::from(3))] {
+        let mut changed = c.clone();
+        changed["model"][key] = other;
+        std::fs::write(&saved, changed.to_string()).unwrap();
+        let o = pia(&args);
+        assert!(
+            !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("model"),
+            "{key}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
     c["model"]["map_input"] = serde_json::Value::Bool(true);
     std::fs::write(&saved, c.to_string()).unwrap();
     // A rerun with another training is refused, not mixed with the folds already trained.

@@ -23,7 +23,7 @@
 
 use burn::nn::conv::Conv2d;
 use pia_model::CnnLstm;
-use pia_model::kernels::{Geometry, Isa, PackedConv, add_into, conv_layer_at, pack_conv};
+use pia_model::kernels::{Geometry, Isa, PackedConv, add_into, conv_layer_at, pack_conv, pool_backward, pool_into};
 use pulp::{Simd, WithSimd};
 use rayon::prelude::*;
 
@@ -60,6 +60,8 @@ pub struct CpuEncoder {
     saved: Saved,
     /// [`pia_model::CnnLstmConfig::map_input`]: without it every grid is the empty one.
     map_input: bool,
+    /// [`pia_model::CnnLstmConfig::map_pool`]: regions a side of the features.
+    map_pool: usize,
 }
 
 /// Activations of the last forward, per frame: the first and second convolutions'
@@ -85,12 +87,13 @@ impl CpuEncoder {
             isa: Isa::Best,
             saved: Saved::default(),
             map_input: model.reads_map(),
+            map_pool: model.map_pool(),
         };
         let side = |n: usize, k: usize| (n + 2 * (k / 2)).checked_sub(k).map(|v| v / 2 + 1);
         let s0 = side(cells, enc.conv[0].k)?;
         let s1 = side(s0, enc.conv[1].k)?;
         let s2 = side(s1, enc.conv[2].k)?;
-        if cells == 0 {
+        if cells == 0 || !(1..=s2).contains(&enc.map_pool) {
             return None;
         }
         enc.sides = [s0, s1, s2];
@@ -123,9 +126,9 @@ impl CpuEncoder {
         self
     }
 
-    /// Features per frame.
+    /// Features per frame (the third convolution's channels per pooled region).
     pub fn features(&self) -> usize {
-        self.conv[2].cout
+        self.conv[2].cout * self.map_pool * self.map_pool
     }
 
     fn transpose(&mut self) {
@@ -376,12 +379,7 @@ impl WithSimd for Forward<'_> {
         conv_layer_at(simd, l1, a0, row0, s1, &mut b[(p2 * row1 + p2) * nv1..], row1, None);
         let (c, _) = S::as_mut_simd_f32s(a2);
         conv_layer_at(simd, l2, a1, row1, s2, c, s2, None);
-        let scale = 1.0 / (s2 * s2) as f32;
-        out.fill(0.0);
-        for px in a2.chunks_exact(l2.cout_pad) {
-            add_into(simd, out, &px[..out.len()]);
-        }
-        out.iter_mut().for_each(|v| *v *= scale);
+        pool_into(a2, s2, l2.cout_pad, l2.cout, enc.map_pool, out);
     }
 }
 
@@ -406,12 +404,7 @@ impl WithSimd for Backward<'_> {
         let Partial { dw, db, d, g2 } = part;
         let [d0, d1] = d;
         // Third convolution: the pooling's gradient through its ReLU.
-        let scale = 1.0 / (s2 * s2) as f32;
-        for (g, act) in g2.chunks_exact_mut(l2.cout_pad).zip(a2.chunks_exact(l2.cout_pad)) {
-            for ((g, a), up) in g.iter_mut().zip(act).zip(grad) {
-                *g = if *a > 0.0 { up * scale } else { 0.0 };
-            }
-        }
+        pool_backward(a2, grad, s2, l2.cout_pad, l2.cout, enc.map_pool, g2);
         let geo2 = Geometry { row: row1, side: s2, cin: l2.cin, k: l2.k, row_out: s2 };
         layer_backward(simd, &geo2, l2, &enc.wt[1], a1, g2, &mut dw[2], &mut db[2], d1);
         // Second: its output's gradient is the interior of d1, through its ReLU.

@@ -280,8 +280,9 @@ pub enum CvEvent {
 }
 
 /// Settings added after trainings were saved whose value then was the only behaviour
-/// there was, which is their default: a saved config without one trained with it.
-const ALWAYS_WAS: [(&str, &str, bool); 1] = [("model", "map_input", true)];
+/// there was, which is their default: a saved config without one trained with it
+/// (section, key, the value as JSON).
+const ALWAYS_WAS: [(&str, &str, &str); 2] = [("model", "map_input", "true"), ("model", "map_pool", "1")];
 
 /// A finished fold is kept only if its model was trained as this campaign trains: a
 /// `train_config.json` beside it that differs in a setting (or lacks one, made before the
@@ -295,7 +296,8 @@ fn same_training(model_dir: &Path, tc: &TrainConfig) -> Result<(), VerdictError>
         serde_json::from_str(&text).map_err(|source| VerdictError::Json { path: path.clone(), source })?;
     for (section, key, was) in ALWAYS_WAS {
         if let Some(s) = saved.get_mut(section).and_then(|s| s.as_object_mut()) {
-            s.entry(key).or_insert(serde_json::Value::Bool(was));
+            // A literal of this file: Null (which no config matches) only if one is mistyped.
+            s.entry(key).or_insert_with(|| serde_json::from_str(was).unwrap_or_default());
         }
     }
     let now = serde_json::to_value(tc).map_err(|source| VerdictError::Json { path: path.clone(), source })?;

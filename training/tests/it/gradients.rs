@@ -144,6 +144,14 @@ fn other_kernels_and_wide_layers_have_burns_gradients() {
 }
 
 #[test]
+fn a_map_pooled_by_region_has_burns_gradients() {
+    // 100 cells: a 13 × 13 output in bands of 4, 4 and 5; 17 cells: 3 × 3 in bands of 1, 1, 1.
+    check(CnnLstmConfig::new().with_map_pool(3), 2, 6);
+    check(CnnLstmConfig::new().with_map_cells(17).with_channels([3, 5, 9]).with_map_pool(3), 2, 7);
+    check(CnnLstmConfig::new().with_map_cells(20).with_map_pool(2), 3, 8);
+}
+
+#[test]
 fn bad_inputs_are_errors_not_panics() {
     let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
     let ad = Device::flex().autodiff();

@@ -696,3 +696,30 @@ fn the_figure_over_windows_and_over_volunteers_keep_different_models_when_one_vo
         assert!(rep.epochs.iter().all(|e| f(e) >= f(&rep.epochs[rep.best_epoch])), "{by:?}: {show:?}");
     }
 }
+
+#[test]
+fn a_map_pooled_by_region_learns_where_the_obstacle_is() {
+    let _g = RNG.lock().unwrap_or_else(|e| e.into_inner());
+    // The future push's sign is whether the obstacle cell is in the grid's top or bottom
+    // half: where it is, not whether it is there. On the same 8 epochs the encoder pooled
+    // into 2 × 2 regions (its whole 2 × 2 output on a 12-cell grid, top and bottom
+    // apart) learns it, and global average pooling does not yet (measured 0.23 and 1.00
+    // × the ridge's error at 1 s; the test above needs 20 epochs to find it globally).
+    let src = HiddenPush(Synthetic { n: 400 });
+    let device = Device::flex();
+    let skill = |pool: usize| {
+        let out_tmp = tmp("pool");
+        let out = out_tmp.path().join("out").to_path_buf();
+        let mut c = cfg(8);
+        c.model.map_pool = pool;
+        train(&src, &norm(), 1, &c, &out, false, &device, &mut |_, _| {}).unwrap();
+        let a = Artifact::load(&out, 1, &device).unwrap();
+        assert_eq!((a.config.map_pool, a.predictor.model().map_pool()), (pool, pool), "saved and loaded as trained");
+        let linear = a.linear.clone().unwrap();
+        let preds: Vec<&dyn Predictor> = vec![&a.predictor, &linear];
+        let ev = evaluate(&src, Split::Test, &preds, 1.0, 64).unwrap();
+        ev.predictors["cnn_lstm"].mae_n[HORIZON - 1] / ev.predictors["linear"].mae_n[HORIZON - 1]
+    };
+    let (pooled, global) = (skill(2), skill(1));
+    assert!(pooled < 0.5 && global > 0.9, "pooled {pooled} vs global {global} × the ridge");
+}
