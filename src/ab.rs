@@ -21,7 +21,7 @@ pub struct AbArgs {
     /// A study with people instead of a simulated round: `schedule` its runs and questionnaires, `analyze` what came back.
     #[command(subcommand)]
     pub study: Option<Study>,
-    /// The plan: round1, round2, ask (shipped, see experiments/plans/; ask: baseline, predictor, both and ask) or a plan TOML file.
+    /// The plan: round1, round2, ask (shipped, see crates/study/experiments/plans/; ask: baseline, predictor, both and ask) or a plan TOML file.
     #[arg(long, default_value = "round2")]
     pub plan: String,
     /// Output folder: plan.toml, runs/*.mcap, results.csv, stats.json, report.md, report.html, figures/.

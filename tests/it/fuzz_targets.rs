@@ -1,5 +1,5 @@
-//! `pia-fuzz`'s targets on their committed corpus (`fuzz/corpus`) and regressions
-//! (`fuzz/regressions`), and a short campaign each (the CI smoke run; the long campaign is
+//! `pia-fuzz`'s targets on their committed corpus (`crates/tools/fuzz/corpus`) and regressions
+//! (`crates/tools/fuzz/regressions`), and a short campaign each (the CI smoke run; the long campaign is
 //! `cargo run --release -p pia-fuzz`). They live in the workspace's one integration-test
 //! binary, so the fuzz crate links no test binary of its own.
 
@@ -13,7 +13,7 @@ use pia_msgs::{
 };
 
 fn dir(kind: &str, target: Target) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz").join(kind).join(target.name())
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/tools/fuzz").join(kind).join(target.name())
 }
 
 /// The CDR seeds: one message of each type the wire carries, its type's code first.

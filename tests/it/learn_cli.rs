@@ -182,10 +182,10 @@ fn import_h5_and_bad_input() {
     let d_tmp = tmp("h5");
     let d = d_tmp.path().to_path_buf();
     let win = d.join("windows");
-    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("dataset/tests/fixtures/public_layout.h5");
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/learn/dataset/tests/fixtures/public_layout.h5");
     let out = ok(&["dataset", "import-h5", s(&fixture), "--split", "train", "--out", s(&win)]);
     assert!(out.contains("windows"), "{out}");
-    let bad = Path::new(env!("CARGO_MANIFEST_DIR")).join("dataset/tests/fixtures/bad_shape.h5");
+    let bad = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/learn/dataset/tests/fixtures/bad_shape.h5");
     let o = pia(&["dataset", "import-h5", s(&bad), "--split", "test", "--out", s(&d.join("w2"))]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("Human_force"), "{}", String::from_utf8_lossy(&o.stderr));
