@@ -75,6 +75,7 @@
 //! ```
 
 mod bag;
+mod compression;
 mod frames;
 mod h5;
 mod message;
@@ -94,7 +95,8 @@ mod window_error;
 mod window_set;
 mod wire;
 
-pub use bag::{DecompressError, is_recording};
+pub use bag::is_recording;
+pub use compression::DecompressError;
 pub use h5::import_h5;
 pub use message::{RunMessage, Stamped};
 pub use meta::{OUTCOME_METADATA, RESERVED_KEYS, RUN_METADATA, RunMetadata, RunOutcome};

@@ -1,8 +1,8 @@
 //! Reading a run back: [`RunReader`].
 
-use crate::bag::DecompressError;
+use crate::compression::DecompressError;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use mcap::MAGIC;
 use pia_msgs::{CdrError, Topics};
@@ -232,20 +232,6 @@ impl std::fmt::Debug for RunReader {
 }
 
 impl RunReader {
-    /// Reads a recording whole into memory: a rosbag2 folder (`metadata.yaml` and
-    /// its split files, MCAP or sqlite3, file- or message-level zstd), or one file
-    /// (MCAP with uncompressed, zstd or lz4 chunks; sqlite3 `.db3`; either
-    /// zstd-compressed), told by its first bytes.
-    ///
-    /// # Errors
-    /// [`ReadError::Io`] if it cannot be read; [`ReadError::Bag`] for a folder
-    /// whose `metadata.yaml` is missing or wrong, or lists a split that is not
-    /// there; [`ReadError::Sqlite`] for a `.db3` that does not open; as
-    /// [`RunReader::from_bytes`] for MCAP.
-    pub fn open(path: &Path) -> Result<RunReader, ReadError> {
-        crate::bag::open(path)
-    }
-
     /// A run from a table-based storage: topics and `(channel id, log time, data)`.
     pub(crate) fn from_tables(
         storage: &str,

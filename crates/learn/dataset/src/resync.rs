@@ -26,12 +26,12 @@ pub(crate) fn chunk_is_sound(body: &[u8]) -> bool {
     if chunk.records.as_ptr_range().end != body.as_ptr_range().end {
         return false;
     }
-    let limit = chunk.uncompressed_size.min(crate::bag::MAX_DECOMPRESSED);
+    let limit = chunk.uncompressed_size.min(crate::compression::MAX_DECOMPRESSED);
     let inflated;
     let records: &[u8] = if chunk.compression.is_empty() {
         chunk.records
     } else {
-        match crate::bag::inflate(&chunk.compression, chunk.records, limit) {
+        match crate::compression::inflate(&chunk.compression, chunk.records, limit) {
             Some(Ok(v)) => {
                 inflated = v;
                 &inflated

@@ -273,18 +273,18 @@ pub(crate) enum ChunkFault {
 }
 
 /// A chunk's records: as stored, or decompressed (`inflated` when that was done already,
-/// else here, bounded by the chunk's stated size and [`crate::bag::MAX_DECOMPRESSED`]),
+/// else here, bounded by the chunk's stated size and [`crate::compression::MAX_DECOMPRESSED`]),
 /// checked against its uncompressed size and CRC.
 pub(crate) fn chunk_records<'a>(
     chunk: &Chunk<'a>,
-    inflated: Option<Result<Vec<u8>, crate::bag::DecompressError>>,
+    inflated: Option<Result<Vec<u8>, crate::compression::DecompressError>>,
 ) -> Result<std::borrow::Cow<'a, [u8]>, ChunkFault> {
     let records: std::borrow::Cow<'a, [u8]> = if chunk.compression.is_empty() {
         chunk.records.into()
     } else {
-        let limit = chunk.uncompressed_size.min(crate::bag::MAX_DECOMPRESSED);
+        let limit = chunk.uncompressed_size.min(crate::compression::MAX_DECOMPRESSED);
         let done = inflated
-            .or_else(|| crate::bag::inflate(&chunk.compression, chunk.records, limit))
+            .or_else(|| crate::compression::inflate(&chunk.compression, chunk.records, limit))
             .ok_or_else(|| ChunkFault::Unsupported(chunk.compression.clone()))?;
         done.map_err(|e| {
             let reason = std::error::Error::source(&e).map(|s| format!(": {s}")).unwrap_or_default();

@@ -8,7 +8,7 @@ use mcap::MAGIC;
 use mcap::records::op;
 
 use super::{ReadError, RunReader};
-use crate::bag::DecompressError;
+use crate::compression::DecompressError;
 use crate::wire::{self, Framed};
 
 /// Decompresses every zstd or lz4 chunk of an MCAP file on all cores, keyed by the
@@ -34,8 +34,8 @@ fn inflate_chunks(bytes: &[u8]) -> BTreeMap<usize, Result<Vec<u8>, DecompressErr
         return BTreeMap::new(); // one chunk or none: decompressed in line
     }
     let inflate = |(offset, compression, data, size): &(usize, String, &[u8], u64)| {
-        let limit = (*size).min(crate::bag::MAX_DECOMPRESSED);
-        crate::bag::inflate(compression, data, limit).map(|out| (*offset, out))
+        let limit = (*size).min(crate::compression::MAX_DECOMPRESSED);
+        crate::compression::inflate(compression, data, limit).map(|out| (*offset, out))
     };
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(jobs.len());
     let per = jobs.len().div_ceil(threads);
