@@ -7,9 +7,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use pia_dataset::{EpisodeRecorder, RunMetadata};
 use pia_live::{ControlOptions, KeysFlag, Mode, RobotKeys, RosDistro, ServeOptions, SimLiveOptions, ZenohOptions};
 use pia_msgs::Topics;
+use pia_recordings::{EpisodeRecorder, RunMetadata};
 use pia_sim::{ConditionName, RunCondition, RunId, Scenario, World, cohort};
 use serde::Serialize;
 

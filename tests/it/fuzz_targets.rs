@@ -141,14 +141,14 @@ fn every_seed_reads_whole() {
         scratch.clone()
     };
     for bytes in read_dir_files(&dir("corpus", Target::Bag)) {
-        let run = pia_dataset::RunReader::open(&unpack_to(&bytes)).unwrap();
+        let run = pia_recordings::RunReader::open(&unpack_to(&bytes)).unwrap();
         assert_eq!(run.message_count(), 6);
         run.check_complete().unwrap();
     }
     for bytes in read_dir_files(&dir("corpus", Target::Sqlite)) {
         let db = unpack_to(&[]).join("run.db3");
         std::fs::write(&db, bytes).unwrap();
-        assert_eq!(pia_dataset::RunReader::open(&db).unwrap().message_count(), 6);
+        assert_eq!(pia_recordings::RunReader::open(&db).unwrap().message_count(), 6);
     }
     for bytes in read_dir_files(&dir("corpus", Target::H5)) {
         let file = unpack_to(&[]).join("public.h5");

@@ -238,7 +238,7 @@ fn a_disk_that_fills_mid_run_ends_the_episode_named_and_keeps_what_was_flushed()
     assert!(commanded <= ticks_at_stop + 2, "{commanded} commands, the recording stopped at tick {ticks_at_stop}");
     // The file keeps every complete chunk: the messages before the stop, in order, none after it.
     let mcap = std::fs::read_dir(lab.dir.join("sim_tiago")).unwrap().map(|e| e.unwrap().path()).next().unwrap();
-    let reader = pia_dataset::RunReader::open(&mcap).unwrap();
+    let reader = pia_recordings::RunReader::open(&mcap).unwrap();
     let kept: Vec<u64> = reader.messages(&pia_msgs::Topics::default()).map_while(Result::ok).map(|m| m.log_time_ns).collect();
     assert!(kept.len() > 100, "{} messages kept", kept.len());
     assert!(kept.windows(2).all(|w| w[0] <= w[1]) && (*kept.last().unwrap() as f64) * 1e-9 <= t_stop + 1e-6);

@@ -10,9 +10,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
-use pia_dataset::RunReader;
 use pia_experiments::ServiceHook;
 use pia_msgs::{RunMessage, Topics};
+use pia_recordings::RunReader;
 use pia_sim::{EpisodeOptions, EpisodeResult, RunCondition, RunId, Scenario, TraitRanges};
 use serde_json::Value;
 use zenoh::Wait;

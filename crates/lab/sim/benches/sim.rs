@@ -7,8 +7,8 @@ use std::hint::black_box;
 use std::io::Cursor;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use pia_dataset::{Recorder, RecorderOptions, RunMetadata};
 use pia_msgs::{RunMessage, Topics};
+use pia_recordings::{Recorder, RecorderOptions, RunMetadata};
 use pia_sim::{ConditionName, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, Traits, Volunteer, run_episode};
 
 fn bench(c: &mut Criterion) {

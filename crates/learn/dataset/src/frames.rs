@@ -6,13 +6,13 @@ use nalgebra::Vector3;
 use pia_forcemodel::{Limits, Pose2, Vec2};
 use pia_msgs::LaserScan;
 
-use crate::message::RunMessage;
+use pia_recordings::RunMessage;
 
 /// A header stamp further than this from its message's log time is counted as off [ns]
 /// (a clock a day off, a stamp from another epoch); the log time orders the frames.
 pub const STAMP_SKEW_NS: u64 = 60_000_000_000;
-use crate::read::{ReadError, RunReader};
 use crate::window_error::WindowError;
+use pia_recordings::{ReadError, RunReader};
 use pia_window::{GapPolicy, N_SCALARS, OdomSample, WindowConfig, frame_scalars, rasterise};
 
 /// A run's frames: one per grid time from the first odometry message to the last.

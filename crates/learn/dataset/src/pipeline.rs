@@ -145,7 +145,7 @@ pub fn build_dir(runs_dir: &Path, out: &Path, cfg: &WindowConfig) -> Result<Wind
     }
     let mut paths = Vec::new();
     // A rosbag2 folder given as the runs folder is one recording (its split files are not runs of their own).
-    let entries = if crate::is_recording(runs_dir) {
+    let entries = if pia_recordings::is_recording(runs_dir) {
         paths.push(runs_dir.to_owned());
         Vec::new()
     } else {
@@ -154,7 +154,7 @@ pub fn build_dir(runs_dir: &Path, out: &Path, cfg: &WindowConfig) -> Result<Wind
     for entry in entries {
         let entry = entry.map_err(|source| WindowError::Io { path: runs_dir.to_owned(), source })?;
         let path = entry.path();
-        if crate::is_recording(&path) {
+        if pia_recordings::is_recording(&path) {
             paths.push(path);
         }
     }

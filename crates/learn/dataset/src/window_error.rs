@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use crate::read::ReadError;
+use pia_recordings::ReadError;
 use pia_window::Split;
 
 /// Why training windows could not be built, imported, saved, loaded or batched.

@@ -6,9 +6,9 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::frames::{self, RunFrames};
-use crate::read::RunReader;
 use crate::split::Splits;
 use crate::window_error::WindowError;
+use pia_recordings::RunReader;
 use pia_window::{HUMAN_FORCE, Normalisation, VELOCITY, pair_of};
 use pia_window::{N_SCALARS, Split, WindowConfig};
 mod batch;
@@ -308,7 +308,8 @@ impl WindowSet {
             }
             let map = known.as_ref().and_then(|k| k.map.as_ref());
             let frames = frames::extract(&reader, &name, cfg, goal.as_ref().map(|(g, _)| *g), map)?;
-            let outcome = reader.metadata_records().get(crate::OUTCOME_METADATA).and_then(crate::RunOutcome::from_map);
+            let outcome =
+                reader.metadata_records().get(pia_recordings::OUTCOME_METADATA).and_then(pia_recordings::RunOutcome::from_map);
             if frames.goal_from_sheet
                 && let Some((g, source)) = &goal
             {

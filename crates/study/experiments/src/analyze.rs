@@ -1,7 +1,7 @@
 //! `pia ab analyze`: a study's recordings and answers analysed together.
 //!
 //! Each scheduled run's recording (a file or a rosbag2 folder, every form
-//! [`pia_dataset::RunReader`] reads) gives the same objective measures as a
+//! [`pia_recordings::RunReader`] reads) gives the same objective measures as a
 //! simulated run, measured from the log alone; the questionnaires give the Likert
 //! items per condition, the preferences per pair and the end-of-round items. The
 //! results are `results.csv` (one row per run, the answers of its volunteer and
@@ -13,9 +13,9 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-use pia_dataset::{ReadError, RunReader};
 use pia_forcemodel::Vec2;
 use pia_msgs::{RunMessage, TickDiagnostics, Topics};
+use pia_recordings::{ReadError, RunReader};
 use pia_sim::{EpisodeResult, Outcome, RequestTally};
 use serde::{Deserialize, Serialize};
 
@@ -67,7 +67,7 @@ pub fn measure_recording_as(path: &Path, lab_outcome: Option<&str>) -> Result<Re
     let reader = RunReader::open(path).map_err(|e| e.to_string())?;
     let mut notes = Vec::new();
     let meta = reader.metadata_records();
-    let mut outcome = meta.get(pia_dataset::OUTCOME_METADATA).and_then(pia_dataset::RunOutcome::from_map);
+    let mut outcome = meta.get(pia_recordings::OUTCOME_METADATA).and_then(pia_recordings::RunOutcome::from_map);
     let seed = meta.get("pia_run").and_then(|m| m.get("seed")).and_then(|s| s.parse().ok()).unwrap_or(0);
     let (mut first, mut last) = (u64::MAX, 0u64);
     let mut forces = Vec::new();

@@ -8,8 +8,8 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use pia_dataset::{EpisodeRecorder, RunMetadata};
 use pia_msgs::Topics;
+use pia_recordings::{EpisodeRecorder, RunMetadata};
 use pia_sim::{
     ConditionName, EpisodeOptions, EpisodeResult, PartnershipSummary, PlausibilitySummary, RunCondition, RunId, RunPartnership,
     RunPlausibility, Scenario, SimError, TraitRanges, Volunteer, cohort, run_episode,
@@ -204,7 +204,7 @@ pub enum CohortError {
         path: PathBuf,
         /// Why.
         #[source]
-        source: pia_dataset::RecordError,
+        source: pia_recordings::RecordError,
     },
     /// The manifest, config or cohort could not be written.
     #[error("writing {}", path.display())]

@@ -5,10 +5,10 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use pia_dataset::{ReadError, RunReader};
 use pia_forcemodel::Role;
 use pia_forcemodel::Vec2;
 use pia_msgs::{RunMessage, Topics};
+use pia_recordings::{ReadError, RunReader};
 use pia_sim::{
     BaseForceSample, ForceSample, MotionSample, PartnershipSummary, PlausibilitySummary, RoleSample, RunPartnership,
     RunPlausibility, Scenario, SpeedSample,
@@ -48,7 +48,7 @@ pub struct Inspection {
     /// Messages recovered.
     pub messages: u64,
     /// Damaged regions skipped (offset, bytes, why); `messages` counts what was read around them.
-    pub skipped: Vec<pia_dataset::Skipped>,
+    pub skipped: Vec<pia_recordings::Skipped>,
     /// Bytes after the end magic (ignored).
     pub trailing_bytes: u64,
     /// From the first to the last message [s].
@@ -113,8 +113,8 @@ pub fn inspect(path: &Path) -> Result<Inspection, ReadError> {
         .collect();
     let mut outcome = reader
         .metadata_records()
-        .get(pia_dataset::OUTCOME_METADATA)
-        .and_then(pia_dataset::RunOutcome::from_map)
+        .get(pia_recordings::OUTCOME_METADATA)
+        .and_then(pia_recordings::RunOutcome::from_map)
         .map(|o| o.outcome);
     let mut truncation = None;
     let (mut motion, mut force) = (Vec::new(), Vec::new());

@@ -13,9 +13,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use pia_dataset::{EpisodeRecorder, RunMetadata, RunOutcome};
 use pia_inference::{Service, ServiceConfig, ServiceInput};
 use pia_msgs::{ForcePrediction, RunMessage, Topics};
+use pia_recordings::{EpisodeRecorder, RunMetadata, RunOutcome};
 use pia_sim::{EpisodeResult, Observation, PredictorHook, RunCondition, RunId, Scenario, SimError, Volunteer};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -86,7 +86,7 @@ pub enum RunnerError {
         path: String,
         /// What went wrong.
         #[source]
-        source: pia_dataset::RecordError,
+        source: pia_recordings::RecordError,
     },
     /// A file or folder could not be written.
     #[error("{path}: {source}")]
@@ -427,7 +427,7 @@ impl RunExecutor for InProcess {
             None
         };
         let path = ctx.mcap_path;
-        let rec_err = |source: pia_dataset::RecordError| RunnerError::Record { path: path.display().to_string(), source };
+        let rec_err = |source: pia_recordings::RecordError| RunnerError::Record { path: path.display().to_string(), source };
         let meta = RunMetadata {
             scenario: ctx.scenario.name.clone(),
             volunteer: s.volunteer.clone(),

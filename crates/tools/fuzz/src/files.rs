@@ -104,7 +104,7 @@ pub fn unpack_into(dir: &Path, data: &[u8]) -> std::io::Result<()> {
 
 /// A recording that opens answers every message (decoded or a named error).
 fn read_recording(path: &Path) -> Result<(), String> {
-    match pia_dataset::RunReader::open(path) {
+    match pia_recordings::RunReader::open(path) {
         Ok(run) => crate::every_message_answers(&run),
         Err(_) => Ok(()),
     }

@@ -137,11 +137,11 @@ fn cdr(data: &[u8]) -> Result<(), String> {
 fn mcap(data: &[u8]) -> Result<(), String> {
     // Record by record and through the index: damage is named inside the file.
     let len = data.len() as u64;
-    let streamed = pia_dataset::records::records(data).filter_map(Result::err).map(|d| d.offset);
-    if let Some(offset) = streamed.chain(pia_dataset::records::read_indexed(data).err().map(|d| d.offset)).find(|&o| o > len) {
+    let streamed = pia_recordings::records::records(data).filter_map(Result::err).map(|d| d.offset);
+    if let Some(offset) = streamed.chain(pia_recordings::records::read_indexed(data).err().map(|d| d.offset)).find(|&o| o > len) {
         return Err(format!("damage named at offset {offset} of a {len}-byte file"));
     }
-    let Ok(run) = pia_dataset::RunReader::from_bytes(data.to_vec()) else { return Ok(()) };
+    let Ok(run) = pia_recordings::RunReader::from_bytes(data.to_vec()) else { return Ok(()) };
     let _ = (run.topics(), run.check_complete(), run.metadata(), run.duration_ns());
     every_message_answers(&run)?;
     for s in run.skipped() {
@@ -154,7 +154,7 @@ fn mcap(data: &[u8]) -> Result<(), String> {
 
 /// A run that opens answers every message (decoded or a named error), and one
 /// `Truncated` at most after them.
-pub(crate) fn every_message_answers(run: &pia_dataset::RunReader) -> Result<(), String> {
+pub(crate) fn every_message_answers(run: &pia_recordings::RunReader) -> Result<(), String> {
     let n = run.messages(&pia_msgs::Topics::default()).count() as u64;
     if n > run.message_count() + 1 {
         return Err(format!("{n} items for {} messages", run.message_count()));

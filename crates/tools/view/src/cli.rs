@@ -66,7 +66,7 @@ pub struct ExportArgs {
 pub enum ExportError {
     /// The run could not be read.
     #[error(transparent)]
-    Read(#[from] pia_dataset::ReadError),
+    Read(#[from] pia_recordings::ReadError),
     /// The scenario the run names has a map that does not build.
     #[error("the map of scenario {scenario}")]
     Map {
@@ -89,7 +89,7 @@ impl ExportArgs {
     /// # Errors
     /// [`ExportError`].
     pub fn run(&self) -> Result<Exported, ExportError> {
-        let run = pia_dataset::RunReader::open(&self.run)?;
+        let run = pia_recordings::RunReader::open(&self.run)?;
         let scenario = run.metadata().map(|m| m.scenario.clone()).unwrap_or_default();
         let fixed = match pia_sim::Scenario::load(&scenario) {
             Ok(scn) => ViewStatic::of_scenario(&scn).map_err(|source| ExportError::Map { scenario, source })?,

@@ -3,17 +3,13 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-mod bags;
+/// The recordings' test helpers (a run written, a scan), shared with `pia-recordings`'s tests.
+mod bag_windows;
+#[path = "../../../recordings/tests/it/common/mod.rs"]
 mod common;
-mod conformance;
-mod errors;
 mod h5_import;
-mod independent;
 mod recompute;
-mod roundtrip;
 mod sheet;
 mod sim_windows;
-mod throughput;
-mod truncation;
 mod windows;
 mod windows_support;

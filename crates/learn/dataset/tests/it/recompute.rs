@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 
 use pia_dataset::*;
 use pia_msgs::Topics;
+use pia_recordings::*;
 use pia_sim::{ConditionName, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, cohort, run_episode};
 
 fn tmp(name: &str) -> PathBuf {

@@ -6,9 +6,10 @@ use std::path::{Path, PathBuf};
 
 use pia_dataset::*;
 use pia_msgs::Topics;
+use pia_recordings::{RunMessage, RunReader};
 
 fn fixtures() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/bags")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../recordings/tests/fixtures/bags")
 }
 
 fn tmp(name: &str) -> PathBuf {

@@ -9,6 +9,7 @@ use std::path::PathBuf;
 
 use pia_dataset::*;
 use pia_msgs::Topics;
+use pia_recordings::*;
 use pia_sim::{ConditionName, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, cohort, run_episode};
 use windows_support::temp_dir;
 

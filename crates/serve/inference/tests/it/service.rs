@@ -4,10 +4,11 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use burn::tensor::Device;
-use pia_dataset::{Recorder, RecorderOptions, RunMetadata, WindowConfig, WindowSet};
+use pia_dataset::{WindowConfig, WindowSet};
 use pia_inference::{InputError, InputKind, Service, ServiceConfig};
 use pia_model::{Artifact, CnnLstmConfig};
 use pia_msgs::{RosMessage, RunMessage, Topics, WrenchStamped};
+use pia_recordings::{Recorder, RecorderOptions, RunMetadata};
 use pia_sim::{ConditionName, EpisodeOptions, RunCondition, RunId, Scenario, cohort};
 
 fn service(cells: usize, window: WindowConfig) -> Service {

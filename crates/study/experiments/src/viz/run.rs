@@ -10,9 +10,9 @@
 use std::fmt;
 use std::path::Path;
 
-use pia_dataset::{OUTCOME_METADATA, ReadError, RunReader};
 use pia_forcemodel::Role;
 use pia_msgs::{RunInfo, RunMessage, Topics};
+use pia_recordings::{OUTCOME_METADATA, ReadError, RunReader};
 use pia_sim::Scenario;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -551,8 +551,8 @@ mod tests {
     use std::path::PathBuf;
     use std::sync::OnceLock;
 
-    use pia_dataset::{Recorder, RecorderOptions, RunMetadata};
     use pia_msgs::Twist;
+    use pia_recordings::{Recorder, RecorderOptions, RunMetadata};
     use pia_sim::{ConditionName, EpisodeOptions, RunCondition, RunId, TraitRanges, cohort, run_episode};
 
     use super::*;

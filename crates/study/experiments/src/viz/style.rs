@@ -21,7 +21,7 @@ pub enum VizError {
         path: std::path::PathBuf,
         /// What the reader said.
         #[source]
-        source: pia_dataset::ReadError,
+        source: pia_recordings::ReadError,
     },
     /// The input has nothing the figure can show.
     #[error("{0}")]

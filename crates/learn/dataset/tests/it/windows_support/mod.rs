@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
-use pia_dataset::{Recorder, RecorderOptions, RunMetadata};
 use pia_msgs::*;
+use pia_recordings::{Recorder, RecorderOptions, RunMetadata};
 
 pub const MS: u64 = 1_000_000;
 /// The grid and message period: 100 ms.

@@ -11,8 +11,8 @@ use std::io::Cursor;
 use std::time::Instant;
 
 use common::*;
-use pia_dataset::*;
 use pia_msgs::*;
+use pia_recordings::*;
 
 /// `seconds` of a typical run, in time order: LaserScan (666 ranges) at 10 Hz;
 /// wrist F/T, odometry and /tf at 50 Hz; cmd_vel, env_force, prediction,

@@ -9,8 +9,8 @@ use std::io::{Cursor, Seek, SeekFrom, Write};
 use std::rc::Rc;
 
 use common::*;
-use pia_dataset::*;
 use pia_msgs::Topics;
+use pia_recordings::*;
 use proptest::prelude::*;
 
 fn options() -> RecorderOptions {

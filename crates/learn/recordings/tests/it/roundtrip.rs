@@ -8,8 +8,8 @@ use std::collections::BTreeMap;
 use std::io::Cursor;
 
 use common::*;
-use pia_dataset::*;
 use pia_msgs::*;
+use pia_recordings::*;
 
 /// Three rounds of one message per topic, written out of time order.
 fn three_rounds(topics: &Topics) -> Vec<Stamped> {

@@ -6,7 +6,7 @@
 //! decoded.
 //!
 //! ```sh
-//! cargo bench -p pia-dataset --bench read
+//! cargo bench -p pia-recordings --bench read
 //! ```
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
@@ -16,8 +16,8 @@ use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use pia_dataset::{Recorder, RecorderOptions, RunMetadata, RunReader};
 use pia_msgs::Topics;
+use pia_recordings::{Recorder, RecorderOptions, RunMetadata, RunReader};
 use pia_sim::{ConditionName, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, cohort, run_episode};
 
 /// Eight simulated runs of Exp. 6 one after the other (log times shifted), as one

@@ -8,8 +8,8 @@ use std::io::Cursor;
 
 use common::*;
 use mcap::records::MessageHeader;
-use pia_dataset::*;
 use pia_msgs::*;
+use pia_recordings::*;
 
 /// An MCAP file written with the mcap crate directly: `channels` are
 /// `(topic, schema name, message encoding)`, each gets one message per

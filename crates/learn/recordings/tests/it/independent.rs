@@ -8,8 +8,8 @@ use std::path::Path;
 use std::process::Command;
 
 use crate::common::*;
-use pia_dataset::{RecorderOptions, RunMessage, Stamped};
 use pia_msgs::Topics;
+use pia_recordings::{RecorderOptions, RunMessage, Stamped};
 use serde_json::Value;
 
 /// The interpreter with `mcap` and `rosbags`, or `None` (a skip) outside CI.

@@ -7,8 +7,8 @@
 
 use std::path::{Path, PathBuf};
 
-use pia_dataset::RunReader;
-use pia_dataset::records::{McapRecord, read_indexed, records};
+use pia_recordings::RunReader;
+use pia_recordings::records::{McapRecord, read_indexed, records};
 use serde_json::{Value, json};
 
 fn suite() -> Vec<(PathBuf, Value)> {

@@ -4,8 +4,8 @@
 use std::collections::BTreeMap;
 use std::io::Cursor;
 
-use pia_dataset::{Recorder, RecorderOptions, RunMessage, RunMetadata, Stamped};
 use pia_msgs::*;
+use pia_recordings::{Recorder, RecorderOptions, RunMessage, RunMetadata, Stamped};
 
 pub const MS: u64 = 1_000_000;
 pub const SECOND: u64 = 1_000_000_000;
