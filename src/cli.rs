@@ -379,7 +379,7 @@ pub fn run(cli: Cli) -> Result<()> {
             )?;
             outln!(
                 "give each process its role's file: --zenoh-config {}",
-                pia_live::Role::Control.config_path(&r.dir).display()
+                pia_live::Identity::Control.config_path(&r.dir).display()
             )?;
             Ok(())
         }

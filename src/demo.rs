@@ -42,9 +42,9 @@ pub struct DemoArgs {
     pub view: pia_view::ViewArgs,
 }
 
-struct Kid(Child);
+struct Spawned(Child);
 
-impl Kid {
+impl Spawned {
     fn stop(&mut self) {
         interrupt(&mut self.0);
     }
@@ -64,7 +64,7 @@ pub(crate) fn interrupt(child: &mut Child) {
     let _ = child.wait();
 }
 
-impl Drop for Kid {
+impl Drop for Spawned {
     fn drop(&mut self) {
         if matches!(self.0.try_wait(), Ok(None)) {
             let _ = self.0.kill();
@@ -73,7 +73,7 @@ impl Drop for Kid {
     }
 }
 
-fn spawn(exe: &Path, args: &[&str], log: &Path) -> Result<Kid> {
+fn spawn(exe: &Path, args: &[&str], log: &Path) -> Result<Spawned> {
     let file = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
     let child = Command::new(exe)
         .arg("-v")
@@ -82,7 +82,7 @@ fn spawn(exe: &Path, args: &[&str], log: &Path) -> Result<Kid> {
         .stderr(file)
         .spawn()
         .with_context(|| format!("starting {} {}", exe.display(), args.join(" ")))?;
-    Ok(Kid(child))
+    Ok(Spawned(child))
 }
 
 /// Runs the demo.
@@ -150,9 +150,9 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
     let _ = std::fs::remove_dir_all(&secure);
     let secure =
         pia_live::secure::init(&secure, &pia_live::InitOptions { listen: Some(endpoint.clone()), ..Default::default() })?.dir;
-    let role = |r: pia_live::Role| r.config_path(&secure).to_string_lossy().to_string();
+    let role = |r: pia_live::Identity| r.config_path(&secure).to_string_lossy().to_string();
     let (robot_cfg, serve_cfg, control_cfg) =
-        (role(pia_live::Role::Robot), role(pia_live::Role::Serve), role(pia_live::Role::Control));
+        (role(pia_live::Identity::Robot), role(pia_live::Identity::Serve), role(pia_live::Identity::Control));
     outln!("[5/5] live on Zenoh, mutual TLS ({endpoint}): pia sim --live, pia serve, pia control ({})", a.condition)?;
     let exe = std::env::current_exe().context("locating the pia binary")?;
     let (model_s, live_s) = (model.to_string_lossy().to_string(), live.to_string_lossy().to_string());

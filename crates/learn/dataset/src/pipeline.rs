@@ -11,7 +11,7 @@ use crate::sheet::Sheet;
 use crate::split::Splits;
 use crate::store::MANIFEST_FILE;
 use crate::window_error::WindowError;
-use crate::window_set::{Counts, Known, WindowSet};
+use crate::window_set::{Counts, RunFacts, WindowSet};
 use pia_window::{Split, WindowConfig};
 
 /// What a build or import produced, for printing (its [`Display`](fmt::Display)) or as JSON.
@@ -164,7 +164,7 @@ pub fn build_dir(runs_dir: &Path, out: &Path, cfg: &WindowConfig) -> Result<Wind
     paths.sort();
     let rows = manifest_lookup(runs_dir)?;
     let lookup = |p: &Path| {
-        p.file_name().and_then(|n| rows.get(n.to_string_lossy().as_ref())).map(|(volunteer, scenario)| Known {
+        p.file_name().and_then(|n| rows.get(n.to_string_lossy().as_ref())).map(|(volunteer, scenario)| RunFacts {
             volunteer: volunteer.clone(),
             scenario: scenario.clone(),
             goal: None,
@@ -212,7 +212,7 @@ pub fn build_from_sheet_with_maps(
     }
     let paths: Vec<PathBuf> = table.rows.iter().map(|r| r.file.clone()).collect();
     let lookup = |p: &Path| {
-        table.rows.iter().find(|r| r.file == p).map(|r| Known {
+        table.rows.iter().find(|r| r.file == p).map(|r| RunFacts {
             volunteer: r.volunteer.clone(),
             scenario: r.scenario.clone(),
             goal: r.goal,

@@ -199,12 +199,12 @@ impl std::fmt::Debug for WindowSet {
 }
 
 /// The run's volunteer and scenario from somewhere other than its metadata.
-pub(crate) type Lookup<'a> = &'a dyn Fn(&Path) -> Option<Known>;
+pub(crate) type Lookup<'a> = &'a dyn Fn(&Path) -> Option<RunFacts>;
 
 /// What is known of a run from outside it: a runs folder's `manifest.json` row or a
 /// log sheet's row.
 #[derive(Debug, Clone, Default)]
-pub(crate) struct Known {
+pub(crate) struct RunFacts {
     pub(crate) volunteer: String,
     pub(crate) scenario: String,
     /// The goal [m], odometry frame, for a recording without a goal topic.

@@ -52,6 +52,7 @@
 
 mod bag;
 mod compression;
+mod framing;
 mod message;
 mod meta;
 mod qos;
@@ -60,7 +61,6 @@ mod record;
 pub mod records;
 mod resync;
 mod sqlite;
-mod wire;
 
 pub use bag::is_recording;
 pub use compression::DecompressError;

@@ -7,10 +7,10 @@ use std::path::PathBuf;
 use mcap::MAGIC;
 use pia_msgs::{CdrError, Topics};
 
+use crate::framing;
 use crate::message::{RunMessage, Stamped, TopicKind};
 use crate::meta::{RUN_METADATA, RunMetadata};
 use crate::record::MESSAGE_ENCODING;
-use crate::wire;
 
 mod load;
 use load::Stop;
@@ -200,13 +200,13 @@ pub struct RunReader {
     profile: String,
     library: String,
     storage: String,
-    pub(crate) schemas: BTreeMap<u16, wire::Schema>,
-    pub(crate) channels: BTreeMap<u16, wire::Channel>,
+    pub(crate) schemas: BTreeMap<u16, framing::Schema>,
+    pub(crate) channels: BTreeMap<u16, framing::Channel>,
     /// Sorted by log time, file order among equal times.
-    pub(crate) messages: Vec<wire::Message>,
+    pub(crate) messages: Vec<framing::Message>,
     metadata_records: BTreeMap<String, BTreeMap<String, String>>,
     /// Attachment records, in file order.
-    pub(crate) attachments: Vec<wire::Attachment>,
+    pub(crate) attachments: Vec<framing::Attachment>,
     run: Option<RunMetadata>,
     complete_chunks: u64,
     damage: Option<String>,
@@ -249,17 +249,23 @@ impl RunReader {
             let schema_id = *schema_ids.entry(t.type_name.clone()).or_insert(next);
             run.schemas.entry(schema_id).or_insert_with(|| {
                 let (encoding, data) = t.definition.clone().unwrap_or_default();
-                wire::Schema { id: schema_id, name: t.type_name.clone(), encoding, data }
+                framing::Schema { id: schema_id, name: t.type_name.clone(), encoding, data }
             });
             run.channels.insert(
                 t.id,
-                wire::Channel { id: t.id, schema_id, topic: t.name, message_encoding: t.encoding, metadata: t.metadata },
+                framing::Channel { id: t.id, schema_id, topic: t.name, message_encoding: t.encoding, metadata: t.metadata },
             );
         }
         run.messages = messages
             .into_iter()
             .filter(|m| run.channels.contains_key(&m.0))
-            .map(|(channel_id, log_time, data)| wire::Message { channel_id, sequence: 0, log_time, publish_time: log_time, data })
+            .map(|(channel_id, log_time, data)| framing::Message {
+                channel_id,
+                sequence: 0,
+                log_time,
+                publish_time: log_time,
+                data,
+            })
             .collect();
         run.messages.sort_by_key(|m| m.log_time);
         run.damage = damage;
@@ -285,14 +291,14 @@ impl RunReader {
                     Some(info) => {
                         let next = u16::try_from(schema_ids.len() + 1).unwrap_or(u16::MAX);
                         let sid = *schema_ids.entry(info.name.clone()).or_insert(next);
-                        run.schemas.entry(sid).or_insert_with(|| wire::Schema { id: sid, ..info.clone() });
+                        run.schemas.entry(sid).or_insert_with(|| framing::Schema { id: sid, ..info.clone() });
                         sid
                     }
                 };
                 let key = (ch.topic.clone(), name, ch.message_encoding.clone());
                 let next = u16::try_from(keys.len() + 1).unwrap_or(u16::MAX);
                 let new_id = *keys.entry(key).or_insert(next);
-                run.channels.entry(new_id).or_insert_with(|| wire::Channel { id: new_id, schema_id, ..ch.clone() });
+                run.channels.entry(new_id).or_insert_with(|| framing::Channel { id: new_id, schema_id, ..ch.clone() });
                 remap.insert(*id, new_id);
             }
             run.complete_chunks += part.complete_chunks;
@@ -306,7 +312,9 @@ impl RunReader {
                 run.metadata_records.entry(k).or_insert(v);
             }
             run.messages.extend(
-                part.messages.into_iter().filter_map(|m| remap.get(&m.channel_id).map(|&c| wire::Message { channel_id: c, ..m })),
+                part.messages
+                    .into_iter()
+                    .filter_map(|m| remap.get(&m.channel_id).map(|&c| framing::Message { channel_id: c, ..m })),
             );
         }
         run.messages.sort_by_key(|m| m.log_time);
@@ -555,7 +563,7 @@ impl RunReader {
         self.schemas.get(&schema_id).map(|s| s.name.as_str()).unwrap_or_default()
     }
 
-    fn decode(&self, kinds: &BTreeMap<String, TopicKind>, m: &wire::Message) -> Result<Stamped, ReadError> {
+    fn decode(&self, kinds: &BTreeMap<String, TopicKind>, m: &framing::Message) -> Result<Stamped, ReadError> {
         let Some(channel) = self.channels.get(&m.channel_id) else {
             // Loading keeps only messages whose channel it has read.
             return Err(ReadError::Mcap(format!("message on unknown channel {}", m.channel_id)));

@@ -11,8 +11,8 @@ use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use mcap::MAGIC;
 use mcap::records::op;
 
-use crate::wire::{self, Framed};
-pub use crate::wire::{
+use crate::framing::{self, Framed};
+pub use crate::framing::{
     Attachment, AttachmentIndex, Channel, ChunkIndex, Footer, Header, Message, MessageIndex, Metadata, MetadataIndex, Schema,
     Statistics, SummaryOffset,
 };
@@ -65,34 +65,34 @@ pub enum McapRecord {
 fn parse(record: Framed<'_>) -> Result<Option<McapRecord>, String> {
     let body = record.body;
     Ok(Some(match record.opcode {
-        op::HEADER => McapRecord::Header(wire::header(body)?),
-        op::FOOTER => McapRecord::Footer(wire::footer(body)?),
-        op::SCHEMA => McapRecord::Schema(wire::schema(body)?),
-        op::CHANNEL => McapRecord::Channel(wire::channel(body)?),
-        op::MESSAGE => McapRecord::Message(wire::message(body)?),
+        op::HEADER => McapRecord::Header(framing::header(body)?),
+        op::FOOTER => McapRecord::Footer(framing::footer(body)?),
+        op::SCHEMA => McapRecord::Schema(framing::schema(body)?),
+        op::CHANNEL => McapRecord::Channel(framing::channel(body)?),
+        op::MESSAGE => McapRecord::Message(framing::message(body)?),
         op::CHUNK => return Ok(None),
-        op::MESSAGE_INDEX => McapRecord::MessageIndex(wire::message_index(body)?),
-        op::CHUNK_INDEX => McapRecord::ChunkIndex(wire::chunk_index(body)?),
-        op::ATTACHMENT => McapRecord::Attachment(wire::attachment(body)?),
-        op::ATTACHMENT_INDEX => McapRecord::AttachmentIndex(wire::attachment_index(body)?),
-        op::STATISTICS => McapRecord::Statistics(wire::statistics(body)?),
-        op::METADATA => McapRecord::Metadata(wire::metadata(body)?),
-        op::METADATA_INDEX => McapRecord::MetadataIndex(wire::metadata_index(body)?),
-        op::SUMMARY_OFFSET => McapRecord::SummaryOffset(wire::summary_offset(body)?),
-        op::DATA_END => McapRecord::DataEnd { data_section_crc: wire::data_end_crc(body)? },
+        op::MESSAGE_INDEX => McapRecord::MessageIndex(framing::message_index(body)?),
+        op::CHUNK_INDEX => McapRecord::ChunkIndex(framing::chunk_index(body)?),
+        op::ATTACHMENT => McapRecord::Attachment(framing::attachment(body)?),
+        op::ATTACHMENT_INDEX => McapRecord::AttachmentIndex(framing::attachment_index(body)?),
+        op::STATISTICS => McapRecord::Statistics(framing::statistics(body)?),
+        op::METADATA => McapRecord::Metadata(framing::metadata(body)?),
+        op::METADATA_INDEX => McapRecord::MetadataIndex(framing::metadata_index(body)?),
+        op::SUMMARY_OFFSET => McapRecord::SummaryOffset(framing::summary_offset(body)?),
+        op::DATA_END => McapRecord::DataEnd { data_section_crc: framing::data_end_crc(body)? },
         opcode => McapRecord::Unknown { opcode, length: body.len() as u64 },
     }))
 }
 
 /// A chunk's records, decompressed (bounded) and checked against its size and CRC.
-fn chunk_records(record: Framed<'_>) -> Result<(wire::Chunk<'_>, std::borrow::Cow<'_, [u8]>), String> {
-    let chunk = wire::chunk(record.body)?;
-    match wire::chunk_records(&chunk, None) {
+fn chunk_records(record: Framed<'_>) -> Result<(framing::Chunk<'_>, std::borrow::Cow<'_, [u8]>), String> {
+    let chunk = framing::chunk(record.body)?;
+    match framing::chunk_records(&chunk, None) {
         Ok(records) => Ok((chunk, records)),
-        Err(wire::ChunkFault::Unsupported(c)) => {
+        Err(framing::ChunkFault::Unsupported(c)) => {
             Err(format!("compressed with {c:?}; pia reads uncompressed, zstd and lz4 chunks"))
         }
-        Err(wire::ChunkFault::Damaged(detail)) => Err(detail),
+        Err(framing::ChunkFault::Damaged(detail)) => Err(detail),
     }
 }
 
@@ -101,10 +101,10 @@ fn expand(record: Framed<'_>) -> Result<Vec<McapRecord>, String> {
     let (_, records) = chunk_records(record)?;
     let mut out = Vec::new();
     let mut pos = 0;
-    while let Some(inner) = wire::frame(&records, pos)? {
+    while let Some(inner) = framing::frame(&records, pos)? {
         match inner.opcode {
             op::SCHEMA | op::CHANNEL | op::MESSAGE => out.extend(parse(inner).map_err(|d| format!("record at {pos}: {d}"))?),
-            other => return Err(format!("a {} record inside a chunk", wire::opcode_name(other))),
+            other => return Err(format!("a {} record inside a chunk", framing::opcode_name(other))),
         }
         pos = inner.end;
     }
@@ -142,13 +142,13 @@ impl McapRecords<'_> {
             this.pending.push_back(Err(damage(at, detail)));
             None
         };
-        let record = match wire::frame(self.bytes, pos) {
+        let record = match framing::frame(self.bytes, pos) {
             Ok(Some(record)) => record,
             Ok(None) => return fail(self, pos, "the file ends before its footer".into()),
             Err(detail) => return fail(self, pos, detail),
         };
         if (pos == MAGIC.len()) != (record.opcode == op::HEADER) {
-            let detail = format!("a {} record where the file {} a header", wire::opcode_name(record.opcode), {
+            let detail = format!("a {} record where the file {} a header", framing::opcode_name(record.opcode), {
                 if pos == MAGIC.len() { "must start with" } else { "has already had" }
             });
             return fail(self, pos, detail);
@@ -207,14 +207,14 @@ pub struct IndexedMcap {
 /// total length the index gives.
 fn indexed(bytes: &[u8], offset: u64, length: Option<u64>, opcode: u8) -> Result<Framed<'_>, RecordDamage> {
     let at = usize::try_from(offset).unwrap_or(usize::MAX);
-    let what = wire::opcode_name(opcode);
-    let record = match wire::frame(bytes, at) {
+    let what = framing::opcode_name(opcode);
+    let record = match framing::frame(bytes, at) {
         Ok(Some(r)) => r,
         Ok(None) => return Err(damage(at, format!("an index points at a {what} past the end of the file"))),
         Err(detail) => return Err(damage(at, format!("an index points at a {what} that does not frame: {detail}"))),
     };
     if record.opcode != opcode {
-        return Err(damage(at, format!("an index points at a {what}, the file has a {}", wire::opcode_name(record.opcode))));
+        return Err(damage(at, format!("an index points at a {what}, the file has a {}", framing::opcode_name(record.opcode))));
     }
     if let Some(length) = length.filter(|&l| l != (record.end - record.offset) as u64) {
         return Err(damage(at, format!("the {what} is {} bytes long, its index says {length}", record.end - record.offset)));
@@ -233,7 +233,7 @@ fn indexed(bytes: &[u8], offset: u64, length: Option<u64>, opcode: u8) -> Result
 /// messages, an index that points at anything but the record it names, a damaged
 /// chunk, or statistics that disagree with what the indexes reach.
 pub fn read_indexed(bytes: &[u8]) -> Result<IndexedMcap, RecordDamage> {
-    const FOOTER_LEN: usize = wire::RECORD_PREFIX_LEN + 20;
+    const FOOTER_LEN: usize = framing::RECORD_PREFIX_LEN + 20;
     if !bytes.starts_with(MAGIC) {
         return Err(damage(0, "no MCAP magic"));
     }
@@ -241,11 +241,11 @@ pub fn read_indexed(bytes: &[u8]) -> Result<IndexedMcap, RecordDamage> {
         return Err(damage(bytes.len(), "no end magic: the file is truncated (its records can still be streamed)"));
     }
     let footer_at = bytes.len() - MAGIC.len() - FOOTER_LEN;
-    let footer = wire::frame(bytes, footer_at)
+    let footer = framing::frame(bytes, footer_at)
         .ok()
         .flatten()
         .filter(|r| r.opcode == op::FOOTER && r.end == bytes.len() - MAGIC.len())
-        .and_then(|r| wire::footer(r.body).ok())
+        .and_then(|r| framing::footer(r.body).ok())
         .ok_or_else(|| damage(footer_at, "no footer before the end magic"))?;
     if footer.summary_start == 0 {
         return Err(damage(footer_at, "no summary section: the file has no index (its records can still be streamed)"));
@@ -254,7 +254,7 @@ pub fn read_indexed(bytes: &[u8]) -> Result<IndexedMcap, RecordDamage> {
     let Some(summary) = bytes.get(summary_at..footer_at).filter(|_| summary_at > MAGIC.len()) else {
         return Err(damage(footer_at, format!("the footer's summary start {summary_at} is outside the file")));
     };
-    let computed = crc32fast::hash(bytes.get(summary_at..footer_at + wire::RECORD_PREFIX_LEN + 16).unwrap_or_default());
+    let computed = crc32fast::hash(bytes.get(summary_at..footer_at + framing::RECORD_PREFIX_LEN + 16).unwrap_or_default());
     if footer.summary_crc != 0 && footer.summary_crc != computed {
         return Err(damage(
             summary_at,
@@ -265,7 +265,7 @@ pub fn read_indexed(bytes: &[u8]) -> Result<IndexedMcap, RecordDamage> {
     let (mut schemas, mut channels) = (BTreeMap::new(), BTreeMap::new());
     let (mut chunks, mut attachments, mut metadata) = (BTreeMap::new(), Vec::new(), Vec::new());
     let mut pos = 0;
-    while let Some(record) = wire::frame(summary, pos).map_err(|d| damage(summary_at + pos, d))? {
+    while let Some(record) = framing::frame(summary, pos).map_err(|d| damage(summary_at + pos, d))? {
         let at = summary_at + pos;
         match parse(record).map_err(|d| damage(at, d))? {
             Some(McapRecord::Schema(s)) => insert_schema(&mut schemas, s).map_err(|d| damage(at, d))?,
@@ -279,7 +279,7 @@ pub fn read_indexed(bytes: &[u8]) -> Result<IndexedMcap, RecordDamage> {
             Some(McapRecord::MetadataIndex(m)) => metadata.push(m),
             Some(McapRecord::Statistics(s)) => out.statistics = Some(s),
             Some(McapRecord::SummaryOffset(_) | McapRecord::Unknown { .. }) => {}
-            _ => return Err(damage(at, format!("a {} record in the summary section", wire::opcode_name(record.opcode)))),
+            _ => return Err(damage(at, format!("a {} record in the summary section", framing::opcode_name(record.opcode)))),
         }
         pos = record.end;
     }
@@ -302,11 +302,11 @@ pub fn read_indexed(bytes: &[u8]) -> Result<IndexedMcap, RecordDamage> {
     }
     for index in attachments {
         let record = indexed(bytes, index.offset, Some(index.length), op::ATTACHMENT)?;
-        out.attachments.push(wire::attachment(record.body).map_err(|d| damage(record.offset, d))?);
+        out.attachments.push(framing::attachment(record.body).map_err(|d| damage(record.offset, d))?);
     }
     for index in metadata {
         let record = indexed(bytes, index.offset, Some(index.length), op::METADATA)?;
-        out.metadata.push(wire::metadata(record.body).map_err(|d| damage(record.offset, d))?);
+        out.metadata.push(framing::metadata(record.body).map_err(|d| damage(record.offset, d))?);
     }
     (out.schemas, out.channels) = (schemas.into_values().collect(), channels.into_values().collect());
     Ok(out)
@@ -351,7 +351,7 @@ fn read_chunk(
     let mut wanted: BTreeMap<u64, (u16, u64)> = BTreeMap::new();
     for (&channel_id, &offset) in &index.message_index_offsets {
         let mx = indexed(bytes, offset, None, op::MESSAGE_INDEX)?;
-        let mx = wire::message_index(mx.body).map_err(|d| damage(mx.offset, d))?;
+        let mx = framing::message_index(mx.body).map_err(|d| damage(mx.offset, d))?;
         if mx.channel_id != channel_id {
             return Err(damage(at, format!("the index of channel {channel_id} is channel {}'s", mx.channel_id)));
         }
@@ -363,7 +363,7 @@ fn read_chunk(
     }
     let mut seen = BTreeSet::new();
     let mut pos = 0;
-    while let Some(inner) = wire::frame(&records, pos).map_err(|d| damage(at, format!("chunk: {d}")))? {
+    while let Some(inner) = framing::frame(&records, pos).map_err(|d| damage(at, format!("chunk: {d}")))? {
         let bad = |d: String| damage(at, format!("chunk: record at {pos}: {d}"));
         match parse(inner).map_err(bad)? {
             Some(McapRecord::Schema(s)) => insert_schema(schemas, s).map_err(bad)?,

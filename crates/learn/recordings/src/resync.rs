@@ -5,7 +5,7 @@
 use mcap::records::op;
 use serde::{Deserialize, Serialize};
 
-use crate::wire;
+use crate::framing;
 
 /// A region of a recording that was damaged and skipped; reading went on after it.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -21,7 +21,7 @@ pub struct Skipped {
 /// True if `body` is a chunk whose fields agree with its length and whose records
 /// inflate (when compressed) to the size and CRC it states.
 pub(crate) fn chunk_is_sound(body: &[u8]) -> bool {
-    let Ok(chunk) = wire::chunk(body) else { return false };
+    let Ok(chunk) = framing::chunk(body) else { return false };
     // Its records end exactly at the end of the record.
     if chunk.records.as_ptr_range().end != body.as_ptr_range().end {
         return false;
@@ -51,7 +51,7 @@ pub(crate) fn resync(bytes: &[u8], from: usize) -> Option<usize> {
     while p < bytes.len() {
         let rel = bytes.get(p..)?.iter().position(|&b| b == op::CHUNK || b == op::DATA_END)?;
         p += rel;
-        if let Ok(Some(r)) = wire::frame(bytes, p) {
+        if let Ok(Some(r)) = framing::frame(bytes, p) {
             let sound = match r.opcode {
                 op::DATA_END => r.body.len() == 4,
                 _ => chunk_is_sound(r.body),

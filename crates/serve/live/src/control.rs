@@ -35,7 +35,7 @@ use zenoh::{Session, Wait};
 use crate::LiveError;
 use crate::keys::{PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of};
 use crate::lockstep::{self, Pacing, PeerRole, SyncAck, SyncHello, TickStatus, secs, tick_answered};
-use crate::wire::{Graph, Outlet, WireStats};
+use crate::presence::{Graph, Outlet, WireStats};
 use pia_msgs::rmw::Qos;
 
 /// The most predictor services one controller tracks (names from answers and tokens);
@@ -191,7 +191,7 @@ enum Event {
 }
 
 /// The controller process's state around its node.
-struct Process<'a> {
+struct ControllerProcess<'a> {
     node: ControlNode,
     opts: &'a ControlOptions,
     counters: ControlCounters,
@@ -214,7 +214,7 @@ struct Process<'a> {
     map_odom: Option<Pose2>,
 }
 
-impl Process<'_> {
+impl ControllerProcess<'_> {
     fn alive_serving(&self) -> Vec<String> {
         self.serving.iter().filter(|n| self.tokens.get(*n).is_some_and(|&c| c > 0)).cloned().collect()
     }
@@ -400,7 +400,7 @@ impl Process<'_> {
 /// [`LiveError`] if a key cannot be declared.
 ///
 /// Why it is long: the controller process's subscriptions, token and publishers must
-/// outlive its 10 Hz loop; each message is handled by `Process::handle`, and the loop
+/// outlive its 10 Hz loop; each message is handled by `ControllerProcess::handle`, and the loop
 /// only paces the ticks and publishes their outputs.
 pub fn run_controller(
     session: &Session,
@@ -498,7 +498,7 @@ pub fn run_controller(
     let pub_goal = publisher(&k.goal)?;
     let pub_diag = publisher(&k.diagnostics)?;
     let pub_request = publisher(&k.request)?;
-    let mut p = Process {
+    let mut p = ControllerProcess {
         node,
         opts,
         counters: ControlCounters::default(),

@@ -8,7 +8,7 @@
 //!   diagnostics out; follows the predictor's liveliness.
 //! - `sim` (feature `lab`, on by default): the simulated lab (`pia_sim::World`) as a
 //!   robot on the wire; `bench`, the latency and fleet benches that replay its runs.
-//! - [`wire`]: a process in its key style (zenoh-bridge-ros2dds's, or rmw_zenoh's with
+//! - [`presence`]: a process in its key style (zenoh-bridge-ros2dds's, or rmw_zenoh's with
 //!   attachments and the ROS 2 graph's liveliness tokens).
 //! - [`net`]: the Zenoh session (embedded default: peer mode on loopback,
 //!   multicast scouting off), [`keys`]: a robot's keys.
@@ -26,11 +26,11 @@ pub mod fleet;
 pub mod keys;
 pub mod lockstep;
 pub mod net;
+pub mod presence;
 pub mod secure;
 pub mod serve;
 #[cfg(feature = "lab")]
 pub mod sim;
-pub mod wire;
 
 #[cfg(feature = "lab")]
 pub use bench::{
@@ -42,11 +42,11 @@ pub use lockstep::{Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
 pub use net::{
     DEFAULT_ENDPOINT, KeysFlag, Mode, RosDistro, WireSecurity, ZenohOptions, free_loopback_port, open_rendezvous, wait_for_peers,
 };
-pub use secure::{DEFAULT_SECURE_ENDPOINT, InitOptions, InitReport, Role, SecureError, SecureManifest};
+pub use presence::{Graph, Inlet, Outlet, WireStats};
+pub use secure::{DEFAULT_SECURE_ENDPOINT, Identity, InitOptions, InitReport, SecureError, SecureManifest};
 pub use serve::{MAX_QUERY_BYTES, ServeOptions, run_service};
 #[cfg(feature = "lab")]
 pub use sim::{SimLiveCounters, SimLiveOptions, run_live_episode};
-pub use wire::{Graph, Inlet, Outlet, WireStats};
 
 /// Why a live process cannot go on. Every variant keeps the error it came from
 /// as its [`source`](std::error::Error::source), so `{:#}` prints the whole chain.

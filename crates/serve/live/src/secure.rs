@@ -44,11 +44,11 @@ pub const DEFAULT_SECURE_ENDPOINT: &str = "tls/127.0.0.1:7447";
 pub const MANIFEST_FILE: &str = "secure.json";
 const MANIFEST_VERSION: u32 = 1;
 
-/// A role on the wire: one certificate (its common name is the role's name) and one
-/// configuration file each.
+/// An identity on the wire (the part a process plays): one certificate (its common name
+/// is the identity's name) and one configuration file each.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum Role {
+pub enum Identity {
     /// The simulated lab or the robot's bridge: the router, publishes sensors and the clock.
     Robot,
     /// The predictor service.
@@ -63,25 +63,26 @@ pub enum Role {
     Observer,
 }
 
-impl Role {
+impl Identity {
     /// Every role.
-    pub const ALL: [Role; 6] = [Role::Robot, Role::Serve, Role::Control, Role::Handle, Role::Operator, Role::Observer];
+    pub const ALL: [Identity; 6] =
+        [Identity::Robot, Identity::Serve, Identity::Control, Identity::Handle, Identity::Operator, Identity::Observer];
 
     /// Its name: the certificate's common name and the file stem.
     pub fn name(self) -> &'static str {
         match self {
-            Role::Robot => "robot",
-            Role::Serve => "serve",
-            Role::Control => "control",
-            Role::Handle => "handle",
-            Role::Operator => "operator",
-            Role::Observer => "observer",
+            Identity::Robot => "robot",
+            Identity::Serve => "serve",
+            Identity::Control => "control",
+            Identity::Handle => "handle",
+            Identity::Operator => "operator",
+            Identity::Observer => "observer",
         }
     }
 
     /// The role of a name.
-    pub fn from_name(name: &str) -> Option<Role> {
-        Role::ALL.into_iter().find(|r| r.name() == name)
+    pub fn from_name(name: &str) -> Option<Identity> {
+        Identity::ALL.into_iter().find(|r| r.name() == name)
     }
 
     /// Its Zenoh configuration file in `dir`.
@@ -325,7 +326,7 @@ pub fn init(dir: &Path, opts: &InitOptions) -> Result<InitReport, SecureError> {
         created.push("ca".to_owned());
         rcgen::Issuer::new(p, key)
     };
-    for role in Role::ALL {
+    for role in Identity::ALL {
         let (pem, key_path) = (dir.join(format!("{}.pem", role.name())), dir.join(format!("{}.key", role.name())));
         if pem.exists() && key_path.exists() {
             kept.push(role.name().to_owned());
@@ -345,7 +346,7 @@ pub fn init(dir: &Path, opts: &InitOptions) -> Result<InitReport, SecureError> {
         write(&key_path, &key.serialize_pem(), true)?;
         created.push(role.name().to_owned());
     }
-    for role in Role::ALL {
+    for role in Identity::ALL {
         let cfg = role_config(role, &dir, &listen, &robots)?;
         let text = serde_json::to_string_pretty(&cfg)
             .map_err(|e| SecureError::Manifest { path: role.config_path(&dir), reason: e.to_string() })?;
@@ -365,7 +366,7 @@ pub fn init(dir: &Path, opts: &InitOptions) -> Result<InitReport, SecureError> {
 ///
 /// # Errors
 /// [`SecureError::Key`] for a robot name that makes no key.
-pub fn role_puts(role: Role, robot: &str) -> Result<Vec<String>, SecureError> {
+pub fn role_puts(role: Identity, robot: &str) -> Result<Vec<String>, SecureError> {
     let mut keys = Vec::new();
     for (key, ros) in role_puts_bridge(role, robot)? {
         if ros {
@@ -377,13 +378,13 @@ pub fn role_puts(role: Role, robot: &str) -> Result<Vec<String>, SecureError> {
 }
 
 /// `role_puts` in the bridge's style, each key with whether it is a ROS topic.
-fn role_puts_bridge(role: Role, robot: &str) -> Result<Vec<(String, bool)>, SecureError> {
+fn role_puts_bridge(role: Identity, robot: &str) -> Result<Vec<(String, bool)>, SecureError> {
     let k = Topics::default().keys(Some(robot))?;
     let key = |suffix: &str| topic_to_key(Some(robot), suffix);
     let own = |suffix: &str| key(suffix).map(|k| (k, false));
     let ros = |keys: Vec<String>| keys.into_iter().map(|k| (k, true));
     Ok(match role {
-        Role::Robot => ros(vec![
+        Identity::Robot => ros(vec![
             k.scan,
             k.wrist_ft,
             k.odom,
@@ -396,16 +397,16 @@ fn role_puts_bridge(role: Role, robot: &str) -> Result<Vec<(String, bool)>, Secu
         ])
         .chain([own(SYNC_SUFFIX)?])
         .collect(),
-        Role::Control => {
+        Identity::Control => {
             ros(vec![k.cmd_vel, k.env_force, k.goal, k.diagnostics, k.request]).chain([own(SYNC_ACK_SUFFIX)?]).collect()
         }
-        Role::Serve => {
+        Identity::Serve => {
             ros(vec![k.prediction]).chain([own(crate::keys::PREDICTION_STATUS_SUFFIX)?, own(SYNC_ACK_SUFFIX)?]).collect()
         }
-        Role::Handle => ros(vec![k.buttons]).collect(),
+        Identity::Handle => ros(vec![k.buttons]).collect(),
         // The robot's goal and map, and the root ones (`--global-map-goal`).
-        Role::Operator => ros(vec![key("goal_pose")?, key("map")?, "goal_pose".into(), "map".into()]).collect(),
-        Role::Observer => Vec::new(),
+        Identity::Operator => ros(vec![key("goal_pose")?, key("map")?, "goal_pose".into(), "map".into()]).collect(),
+        Identity::Observer => Vec::new(),
     })
 }
 
@@ -452,12 +453,12 @@ pub fn access_control(robots: &[String]) -> Result<Value, SecureError> {
         ),
     ];
     let mut policies = vec![json!({ "rules": ["member-reads", "deliver"], "subjects": ["member"] })];
-    for role in Role::ALL {
+    for role in Identity::ALL {
         let mut keys = Vec::new();
         for r in robots {
             keys.extend(role_puts(role, r)?);
         }
-        if role == Role::Serve {
+        if role == Identity::Serve {
             // A stopping service's farewell (what it answered last), for the fleet's hand-over.
             keys.push(format!("{FAREWELL_PREFIX}/**"));
         }
@@ -468,14 +469,14 @@ pub fn access_control(robots: &[String]) -> Result<Value, SecureError> {
             ids.push(id);
         }
         let mut tokens: Vec<String> = match role {
-            Role::Control => robots
+            Identity::Control => robots
                 .iter()
                 .flat_map(|r| [format!("{CONTROLLER_TOKEN_PREFIX}/{r}"), format!("{CONTROLLER_TOKEN_PREFIX}/{r}/**")])
                 .collect(),
-            Role::Serve => vec![format!("{PREDICTOR_TOKEN_PREFIX}/**")],
+            Identity::Serve => vec![format!("{PREDICTOR_TOKEN_PREFIX}/**")],
             _ => Vec::new(),
         };
-        if role != Role::Observer {
+        if role != Identity::Observer {
             tokens.push(ROS_GRAPH_TOKENS.to_owned());
         }
         if !tokens.is_empty() {
@@ -483,7 +484,7 @@ pub fn access_control(robots: &[String]) -> Result<Value, SecureError> {
             rules.push(rule(&id, &["liveliness_token"], "ingress", &tokens));
             ids.push(id);
         }
-        if role == Role::Serve {
+        if role == Identity::Serve {
             rules.push(rule("serve-answers", &["declare_queryable", "reply"], "ingress", &[PREDICT_QUERY_KEY.to_owned()]));
             ids.push("serve-answers".into());
         }
@@ -491,8 +492,8 @@ pub fn access_control(robots: &[String]) -> Result<Value, SecureError> {
             policies.push(json!({ "rules": ids, "subjects": [role.name()] }));
         }
     }
-    let mut subjects = vec![json!({ "id": "member", "cert_common_names": Role::ALL.map(Role::name) })];
-    subjects.extend(Role::ALL.map(|r| json!({ "id": r.name(), "cert_common_names": [r.name()] })));
+    let mut subjects = vec![json!({ "id": "member", "cert_common_names": Identity::ALL.map(Identity::name) })];
+    subjects.extend(Identity::ALL.map(|r| json!({ "id": r.name(), "cert_common_names": [r.name()] })));
     Ok(json!({
         "enabled": true,
         "default_permission": "deny",
@@ -509,7 +510,7 @@ pub fn access_control(robots: &[String]) -> Result<Value, SecureError> {
 ///
 /// # Errors
 /// [`SecureError::Key`] for a robot name that makes no key.
-pub fn role_config(role: Role, dir: &Path, listen: &str, robots: &[String]) -> Result<Value, SecureError> {
+pub fn role_config(role: Identity, dir: &Path, listen: &str, robots: &[String]) -> Result<Value, SecureError> {
     let path = |f: String| dir.join(f).display().to_string();
     let (cert, key) = (path(format!("{}.pem", role.name())), path(format!("{}.key", role.name())));
     let ca = path("ca.pem".into());
@@ -517,7 +518,7 @@ pub fn role_config(role: Role, dir: &Path, listen: &str, robots: &[String]) -> R
         "scouting": { "multicast": { "enabled": false }, "gossip": { "enabled": false } },
         "timestamping": { "enabled": { "router": true, "peer": true, "client": true } },
     });
-    if role == Role::Robot {
+    if role == Identity::Robot {
         c["mode"] = json!("router");
         c["listen"] = json!({ "endpoints": [listen] });
         c["transport"] = json!({ "link": { "tls": {
@@ -594,7 +595,7 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let dir = tmp.path().join("secure");
         init(&dir, &InitOptions::default()).unwrap();
-        for role in [Role::Robot, Role::Control] {
+        for role in [Identity::Robot, Identity::Control] {
             check_robot(&role.config_path(&dir), "tiago").unwrap();
             match check_robot(&role.config_path(&dir), "late") {
                 Err(e @ SecureError::RobotNotCovered { .. }) => {
@@ -605,14 +606,14 @@ mod tests {
             }
         }
         init(&dir, &InitOptions { robots: vec!["late".into()], ..Default::default() }).unwrap();
-        check_robot(&Role::Control.config_path(&dir), "late").unwrap();
+        check_robot(&Identity::Control.config_path(&dir), "late").unwrap();
         // A hand-written configuration (no secure.json beside it) is not judged …
         let own = tmp.path().join("own.json5");
         std::fs::write(&own, "{}").unwrap();
         check_robot(&own, "anyone").unwrap();
         // … and a secure.json pia did not write is an error, not a pass.
         std::fs::write(dir.join(MANIFEST_FILE), "{\"robots\": 3}").unwrap();
-        assert!(matches!(check_robot(&Role::Control.config_path(&dir), "tiago"), Err(SecureError::Manifest { .. })));
+        assert!(matches!(check_robot(&Identity::Control.config_path(&dir), "tiago"), Err(SecureError::Manifest { .. })));
     }
 
     #[test]
@@ -620,14 +621,14 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let dir = tmp.path().join("secure");
         let r = init(&dir, &InitOptions::default()).unwrap();
-        assert_eq!(r.created.len(), 1 + Role::ALL.len());
+        assert_eq!(r.created.len(), 1 + Identity::ALL.len());
         assert_eq!(r.robots, ["tiago"]);
-        for role in Role::ALL {
+        for role in Identity::ALL {
             let v: Value = serde_json::from_str(&std::fs::read_to_string(role.config_path(&dir)).unwrap()).unwrap();
             let tls = &v["transport"]["link"]["tls"];
             assert_eq!(tls["enable_mtls"], true, "{}", role.name());
             assert!(Path::new(tls["root_ca_certificate"].as_str().unwrap()).is_absolute());
-            assert_eq!(v["mode"], if role == Role::Robot { "router" } else { "client" });
+            assert_eq!(v["mode"], if role == Identity::Robot { "router" } else { "client" });
         }
         #[cfg(unix)]
         {
@@ -640,7 +641,7 @@ mod tests {
         assert!(r2.created.is_empty(), "{r2:?}");
         assert_eq!(r2.robots, ["r2", "tiago"]);
         assert_eq!(std::fs::read_to_string(dir.join("control.pem")).unwrap(), before);
-        let robot: Value = serde_json::from_str(&std::fs::read_to_string(Role::Robot.config_path(&dir)).unwrap()).unwrap();
+        let robot: Value = serde_json::from_str(&std::fs::read_to_string(Identity::Robot.config_path(&dir)).unwrap()).unwrap();
         assert!(robot["access_control"].to_string().contains("r2/cmd_vel"));
         // A removed role's certificate is made again, the others kept.
         std::fs::remove_file(dir.join("handle.pem")).unwrap();

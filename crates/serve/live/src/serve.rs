@@ -30,7 +30,7 @@ use crate::keys::{
     SYNC_SUFFIX,
 };
 use crate::lockstep::{self, Pacing, PeerRole, SyncAck, SyncHello, TickStatus};
-use crate::wire::{Graph, Outlet};
+use crate::presence::{Graph, Outlet};
 mod watchdog;
 pub use watchdog::STALL_LIMIT;
 use watchdog::Watchdog;

@@ -36,7 +36,7 @@ use zenoh::{Session, Wait};
 use crate::LiveError;
 use crate::keys::{PREDICTOR_TOKEN_PREFIX, RobotKeys, predictor_of};
 use crate::lockstep::{self, Pacing, PeerRole, SAME_TICK_NS, SyncAck, SyncHello, TickStatus, secs, tick_answered};
-use crate::wire::{Graph, Outlet, WireStats};
+use crate::presence::{Graph, Outlet, WireStats};
 
 /// How the live lab runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -9,7 +9,7 @@ use mcap::records::op;
 
 use super::{ReadError, RunReader};
 use crate::compression::DecompressError;
-use crate::wire::{self, Framed};
+use crate::framing::{self, Framed};
 
 /// Decompresses every zstd or lz4 chunk of an MCAP file on all cores, keyed by the
 /// chunk record's offset. Chunks are independent, so this is the one step of
@@ -18,9 +18,9 @@ use crate::wire::{self, Framed};
 fn inflate_chunks(bytes: &[u8]) -> BTreeMap<usize, Result<Vec<u8>, DecompressError>> {
     let mut jobs: Vec<(usize, String, &[u8], u64)> = Vec::new();
     let mut pos = MAGIC.len();
-    while let Ok(Some(record)) = wire::frame(bytes, pos) {
+    while let Ok(Some(record)) = framing::frame(bytes, pos) {
         if record.opcode == op::CHUNK
-            && let Ok(chunk) = wire::chunk(record.body)
+            && let Ok(chunk) = framing::chunk(record.body)
             && !chunk.compression.is_empty()
         {
             jobs.push((record.offset, chunk.compression, chunk.records, chunk.uncompressed_size));
@@ -50,9 +50,9 @@ fn inflate_chunks(bytes: &[u8]) -> BTreeMap<usize, Result<Vec<u8>, DecompressErr
 /// until the whole chunk has been read.
 #[derive(Debug, Default)]
 struct Batch {
-    schemas: BTreeMap<u16, wire::Schema>,
-    channels: BTreeMap<u16, wire::Channel>,
-    messages: Vec<wire::Message>,
+    schemas: BTreeMap<u16, framing::Schema>,
+    channels: BTreeMap<u16, framing::Channel>,
+    messages: Vec<framing::Message>,
 }
 
 /// Keeps record `id`'s first definition (in `known` or this `batch`): the same again is
@@ -85,7 +85,7 @@ impl RunReader {
         let mut pos = MAGIC.len();
         let mut in_data_section = true;
         loop {
-            let record = match wire::frame(bytes, pos) {
+            let record = match framing::frame(bytes, pos) {
                 Ok(Some(r)) if !in_data_section || pos == MAGIC.len() || crate::resync::known_opcode(r.opcode) => r,
                 Ok(None) => {
                     let section =
@@ -93,7 +93,7 @@ impl RunReader {
                     return Err(Stop::Damaged(format!("the file ends at offset {pos}, inside the {section}")));
                 }
                 Ok(Some(r)) => {
-                    pos = self.skip(bytes, pos, format!("{} is no MCAP record", wire::opcode_name(r.opcode)))?;
+                    pos = self.skip(bytes, pos, format!("{} is no MCAP record", framing::opcode_name(r.opcode)))?;
                     continue;
                 }
                 Err(detail) if in_data_section && pos > MAGIC.len() => {
@@ -105,9 +105,9 @@ impl RunReader {
             let damaged = |detail: String| Stop::Damaged(format!("at offset {}: {detail}", record.offset));
             if pos == MAGIC.len() {
                 if record.opcode != op::HEADER {
-                    return Err(damaged(format!("the first record is a {}, not a header", wire::opcode_name(record.opcode))));
+                    return Err(damaged(format!("the first record is a {}, not a header", framing::opcode_name(record.opcode))));
                 }
-                let header = wire::header(record.body).map_err(damaged)?;
+                let header = framing::header(record.body).map_err(damaged)?;
                 (self.profile, self.library) = (header.profile, header.library);
                 pos = record.end;
                 continue;
@@ -115,7 +115,7 @@ impl RunReader {
             let read = match record.opcode {
                 op::HEADER => Err(Stop::Damaged("a second header record".into())),
                 op::FOOTER => {
-                    wire::footer(record.body).map_err(damaged)?;
+                    framing::footer(record.body).map_err(damaged)?;
                     let tail = bytes.get(record.end..).unwrap_or_default();
                     if let Some(after) = tail.strip_prefix(MAGIC) {
                         // Garbage after the end is named as such: the run itself is whole.
@@ -138,14 +138,14 @@ impl RunReader {
                     let mut batch = Batch::default();
                     self.add_to(&mut batch, record).map(|()| self.commit(batch)).map_err(Stop::Damaged)
                 }
-                op::METADATA => wire::metadata(record.body)
+                op::METADATA => framing::metadata(record.body)
                     .map(|m| {
                         self.metadata_records.insert(m.name, m.metadata);
                     })
                     .map_err(Stop::Damaged),
-                op::ATTACHMENT => wire::attachment(record.body).map(|a| self.attachments.push(a)).map_err(Stop::Damaged),
+                op::ATTACHMENT => framing::attachment(record.body).map(|a| self.attachments.push(a)).map_err(Stop::Damaged),
                 op::DATA_END => {
-                    let saved = wire::data_end_crc(record.body).map_err(damaged)?;
+                    let saved = framing::data_end_crc(record.body).map_err(damaged)?;
                     let computed = crc32fast::hash(bytes.get(..record.offset).unwrap_or_default());
                     // After a skipped region the section's CRC cannot match: that damage is named already.
                     if saved != 0 && saved != computed && self.skipped.is_empty() {
@@ -182,19 +182,19 @@ impl RunReader {
     fn chunk(&mut self, record: Framed<'_>, inflated: Option<Result<Vec<u8>, DecompressError>>) -> Result<(), Stop> {
         let at = record.offset;
         let damaged = |detail: String| Stop::Damaged(format!("in the chunk at offset {at}: {detail}"));
-        let chunk = wire::chunk(record.body).map_err(damaged)?;
-        let records = match wire::chunk_records(&chunk, inflated) {
+        let chunk = framing::chunk(record.body).map_err(damaged)?;
+        let records = match framing::chunk_records(&chunk, inflated) {
             Ok(records) => records,
-            Err(wire::ChunkFault::Unsupported(compression)) => {
+            Err(framing::ChunkFault::Unsupported(compression)) => {
                 return Err(Stop::Fatal(ReadError::Mcap(format!(
                     "the chunk at offset {at} is compressed with {compression:?}; pia reads uncompressed, zstd and lz4 chunks"
                 ))));
             }
-            Err(wire::ChunkFault::Damaged(detail)) => return Err(damaged(detail)),
+            Err(framing::ChunkFault::Damaged(detail)) => return Err(damaged(detail)),
         };
         let mut batch = Batch::default();
         let mut pos = 0;
-        while let Some(inner) = wire::frame(&records, pos).map_err(damaged)? {
+        while let Some(inner) = framing::frame(&records, pos).map_err(damaged)? {
             if matches!(inner.opcode, op::SCHEMA | op::CHANNEL | op::MESSAGE) {
                 self.add_to(&mut batch, inner).map_err(|d| damaged(format!("record at {}: {d}", inner.offset)))?;
             }
@@ -210,21 +210,21 @@ impl RunReader {
     fn add_to(&self, batch: &mut Batch, record: Framed<'_>) -> Result<(), String> {
         match record.opcode {
             op::SCHEMA => {
-                let s = wire::schema(record.body)?;
+                let s = framing::schema(record.body)?;
                 if s.id == 0 {
                     return Err("a schema with id 0".into());
                 }
                 define(&self.schemas, &mut batch.schemas, s.id, s, "schema")?;
             }
             op::CHANNEL => {
-                let c = wire::channel(record.body)?;
+                let c = framing::channel(record.body)?;
                 if c.schema_id != 0 && !self.schemas.contains_key(&c.schema_id) && !batch.schemas.contains_key(&c.schema_id) {
                     return Err(format!("channel {} ({}) uses unknown schema {}", c.id, c.topic, c.schema_id));
                 }
                 define(&self.channels, &mut batch.channels, c.id, c, "channel")?;
             }
             op::MESSAGE => {
-                let m = wire::message(record.body)?;
+                let m = framing::message(record.body)?;
                 if !self.channels.contains_key(&m.channel_id) && !batch.channels.contains_key(&m.channel_id) {
                     return Err(format!("a message on unknown channel {}", m.channel_id));
                 }

@@ -10,14 +10,14 @@ use std::path::Path;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use pia_live::secure::{InitOptions, Role, init};
+use pia_live::secure::{Identity, InitOptions, init};
 use zenoh::Wait;
 
 fn free_tls_endpoint() -> String {
     format!("tls/127.0.0.1:{}", pia_live::free_loopback_port().unwrap())
 }
 
-fn open(dir: &Path, role: Role) -> zenoh::Session {
+fn open(dir: &Path, role: Identity) -> zenoh::Session {
     let c = zenoh::Config::from_file(role.config_path(dir)).unwrap();
     zenoh::open(c).wait().unwrap_or_else(|e| panic!("{}: {e}", role.name()))
 }
@@ -53,7 +53,7 @@ fn secure_robot() -> (tempfile::TempDir, std::path::PathBuf, zenoh::Session) {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("secure");
     init(&dir, &InitOptions { listen: Some(free_tls_endpoint()), ..Default::default() }).unwrap();
-    let robot = open(&dir, Role::Robot);
+    let robot = open(&dir, Identity::Robot);
     (tmp, dir, robot)
 }
 
@@ -76,9 +76,9 @@ fn only_the_right_roles_put_their_keys_and_strangers_cannot_join() {
         .wait()
         .unwrap();
 
-    let serve = open(&dir, Role::Serve);
-    let control = open(&dir, Role::Control);
-    let handle = open(&dir, Role::Handle);
+    let serve = open(&dir, Identity::Serve);
+    let control = open(&dir, Identity::Control);
+    let handle = open(&dir, Identity::Handle);
 
     // The predictor's identity is connected: its own key arrives …
     assert!(put_until(&serve, "tiago/pia/prediction", "serve", || has(&predictions, "serve")), "serve never connected");
@@ -116,7 +116,7 @@ fn only_the_right_roles_put_their_keys_and_strangers_cannot_join() {
 
     // A stranger: TLS to the same endpoint, trusting the authority, but no certificate.
     let endpoint: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(Role::Control.config_path(&dir)).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(Identity::Control.config_path(&dir)).unwrap()).unwrap();
     let endpoint = endpoint["connect"]["endpoints"][0].as_str().unwrap().to_owned();
     let mut c = zenoh::Config::default();
     c.insert_json5("mode", "\"client\"").unwrap();
@@ -155,7 +155,7 @@ fn insecure_endpoints_beyond_loopback_are_refused_unless_asked_for() {
     // A role file of a secure folder is secure wherever it points.
     let tmp = tempfile::tempdir().unwrap();
     init(tmp.path(), &InitOptions { listen: Some("tls/192.0.2.7:7447".into()), ..Default::default() }).unwrap();
-    let o = pia_live::ZenohOptions { config_file: Some(Role::Control.config_path(tmp.path())), ..Default::default() };
+    let o = pia_live::ZenohOptions { config_file: Some(Identity::Control.config_path(tmp.path())), ..Default::default() };
     let c = o.checked_config().unwrap();
     assert!(pia_live::net::WireSecurity::of(&c).secure);
 }
@@ -211,7 +211,7 @@ fn the_first_messages_of_a_new_link_are_denied_too() {
     let (_c, cmd) = collect(&robot, "tiago/cmd_vel");
     let (_p, predictions) = collect(&robot, "tiago/pia/prediction");
     for i in 0..10 {
-        let serve = open(&dir, Role::Serve);
+        let serve = open(&dir, Identity::Serve);
         for _ in 0..50 {
             serve.put("tiago/cmd_vel", format!("early-{i}")).wait().unwrap();
         }
@@ -257,7 +257,7 @@ fn flood(session: &zenoh::Session, key: &str, n: u64) {
 fn a_tls_link_loaded_both_ways_loses_nothing() {
     const N: u64 = 50_000;
     let (_tmp, dir, robot) = secure_robot();
-    let control = open(&dir, Role::Control);
+    let control = open(&dir, Identity::Control);
     let (_a, at_robot) = collect_seq(&robot, "tiago/cmd_vel");
     let (_b, at_control) = collect_seq(&control, "tiago/scan");
     // Both subscriptions known to the other side before the flood starts.

@@ -69,15 +69,15 @@ pub(crate) fn opcode_name(opcode: u8) -> String {
 }
 
 /// Little-endian reads from a record body.
-struct Fields<'a> {
+struct BodyReader<'a> {
     buf: &'a [u8],
     pos: usize,
     what: &'static str,
 }
 
-impl<'a> Fields<'a> {
+impl<'a> BodyReader<'a> {
     fn new(buf: &'a [u8], what: &'static str) -> Self {
-        Fields { buf, pos: 0, what }
+        BodyReader { buf, pos: 0, what }
     }
 
     fn bytes(&mut self, n: usize) -> Result<&'a [u8], String> {
@@ -127,7 +127,7 @@ impl<'a> Fields<'a> {
     /// A `u32` byte length, then key/value string pairs filling it exactly.
     fn string_map(&mut self) -> Result<BTreeMap<String, String>, String> {
         let what = self.what;
-        let mut inner = Fields::new(self.prefixed()?, what);
+        let mut inner = BodyReader::new(self.prefixed()?, what);
         let mut map = BTreeMap::new();
         while inner.pos < inner.buf.len() {
             let key = inner.string()?;
@@ -144,7 +144,7 @@ impl<'a> Fields<'a> {
     /// each channel once.
     fn channel_map(&mut self) -> Result<BTreeMap<u16, u64>, String> {
         let what = self.what;
-        let mut inner = Fields::new(self.prefixed()?, what);
+        let mut inner = BodyReader::new(self.prefixed()?, what);
         let mut map = BTreeMap::new();
         while inner.pos < inner.buf.len() {
             let id = inner.u16()?;
@@ -172,7 +172,7 @@ pub struct Header {
 }
 
 pub(crate) fn header(body: &[u8]) -> Result<Header, String> {
-    let mut f = Fields::new(body, "header");
+    let mut f = BodyReader::new(body, "header");
     Ok(Header { profile: f.string()?, library: f.string()? })
 }
 
@@ -190,7 +190,7 @@ pub struct Schema {
 }
 
 pub(crate) fn schema(body: &[u8]) -> Result<Schema, String> {
-    let mut f = Fields::new(body, "schema");
+    let mut f = BodyReader::new(body, "schema");
     Ok(Schema { id: f.u16()?, name: f.string()?, encoding: f.string()?, data: f.prefixed()?.to_vec() })
 }
 
@@ -210,7 +210,7 @@ pub struct Channel {
 }
 
 pub(crate) fn channel(body: &[u8]) -> Result<Channel, String> {
-    let mut f = Fields::new(body, "channel");
+    let mut f = BodyReader::new(body, "channel");
     Ok(Channel {
         id: f.u16()?,
         schema_id: f.u16()?,
@@ -237,7 +237,7 @@ pub struct Message {
 
 /// A message record: every byte after its fixed fields is its data.
 pub(crate) fn message(body: &[u8]) -> Result<Message, String> {
-    let mut f = Fields::new(body, "message");
+    let mut f = BodyReader::new(body, "message");
     Ok(Message { channel_id: f.u16()?, sequence: f.u32()?, log_time: f.u64()?, publish_time: f.u64()?, data: f.rest().to_vec() })
 }
 
@@ -253,7 +253,7 @@ pub(crate) struct Chunk<'a> {
 }
 
 pub(crate) fn chunk(body: &[u8]) -> Result<Chunk<'_>, String> {
-    let mut f = Fields::new(body, "chunk");
+    let mut f = BodyReader::new(body, "chunk");
     let message_start_time = f.u64()?;
     let message_end_time = f.u64()?;
     let uncompressed_size = f.u64()?;
@@ -316,13 +316,13 @@ pub struct Metadata {
 }
 
 pub(crate) fn metadata(body: &[u8]) -> Result<Metadata, String> {
-    let mut f = Fields::new(body, "metadata");
+    let mut f = BodyReader::new(body, "metadata");
     Ok(Metadata { name: f.string()?, metadata: f.string_map()? })
 }
 
 /// The data section CRC of a data end record.
 pub(crate) fn data_end_crc(body: &[u8]) -> Result<u32, String> {
-    Fields::new(body, "data end").u32()
+    BodyReader::new(body, "data end").u32()
 }
 
 /// Footer record.
@@ -337,7 +337,7 @@ pub struct Footer {
 }
 
 pub(crate) fn footer(body: &[u8]) -> Result<Footer, String> {
-    let mut f = Fields::new(body, "footer");
+    let mut f = BodyReader::new(body, "footer");
     Ok(Footer { summary_start: f.u64()?, summary_offset_start: f.u64()?, summary_crc: f.u32()? })
 }
 
@@ -357,7 +357,7 @@ pub struct Attachment {
 }
 
 pub(crate) fn attachment(body: &[u8]) -> Result<Attachment, String> {
-    let mut f = Fields::new(body, "attachment");
+    let mut f = BodyReader::new(body, "attachment");
     let (log_time, create_time, name, media_type) = (f.u64()?, f.u64()?, f.string()?, f.string()?);
     let len = f.u64()?;
     let len = usize::try_from(len).map_err(|_| format!("attachment record: data length {len} too large"))?;
@@ -381,9 +381,9 @@ pub struct MessageIndex {
 }
 
 pub(crate) fn message_index(body: &[u8]) -> Result<MessageIndex, String> {
-    let mut f = Fields::new(body, "message index");
+    let mut f = BodyReader::new(body, "message index");
     let channel_id = f.u16()?;
-    let mut inner = Fields::new(f.prefixed()?, "message index");
+    let mut inner = BodyReader::new(f.prefixed()?, "message index");
     let mut records = Vec::new();
     while inner.pos < inner.buf.len() {
         records.push((inner.u64()?, inner.u64()?));
@@ -415,7 +415,7 @@ pub struct ChunkIndex {
 }
 
 pub(crate) fn chunk_index(body: &[u8]) -> Result<ChunkIndex, String> {
-    let mut f = Fields::new(body, "chunk index");
+    let mut f = BodyReader::new(body, "chunk index");
     let (message_start_time, message_end_time, chunk_start_offset, chunk_length) = (f.u64()?, f.u64()?, f.u64()?, f.u64()?);
     let message_index_offsets = f.channel_map()?;
     Ok(ChunkIndex {
@@ -451,7 +451,7 @@ pub struct AttachmentIndex {
 }
 
 pub(crate) fn attachment_index(body: &[u8]) -> Result<AttachmentIndex, String> {
-    let mut f = Fields::new(body, "attachment index");
+    let mut f = BodyReader::new(body, "attachment index");
     Ok(AttachmentIndex {
         offset: f.u64()?,
         length: f.u64()?,
@@ -487,7 +487,7 @@ pub struct Statistics {
 }
 
 pub(crate) fn statistics(body: &[u8]) -> Result<Statistics, String> {
-    let mut f = Fields::new(body, "statistics");
+    let mut f = BodyReader::new(body, "statistics");
     let (message_count, schema_count, channel_count) = (f.u64()?, f.u16()?, f.u32()?);
     let (attachment_count, metadata_count, chunk_count) = (f.u32()?, f.u32()?, f.u32()?);
     let (message_start_time, message_end_time) = (f.u64()?, f.u64()?);
@@ -517,7 +517,7 @@ pub struct MetadataIndex {
 }
 
 pub(crate) fn metadata_index(body: &[u8]) -> Result<MetadataIndex, String> {
-    let mut f = Fields::new(body, "metadata index");
+    let mut f = BodyReader::new(body, "metadata index");
     Ok(MetadataIndex { offset: f.u64()?, length: f.u64()?, name: f.string()? })
 }
 
@@ -533,7 +533,7 @@ pub struct SummaryOffset {
 }
 
 pub(crate) fn summary_offset(body: &[u8]) -> Result<SummaryOffset, String> {
-    let mut f = Fields::new(body, "summary offset");
+    let mut f = BodyReader::new(body, "summary offset");
     let [group_opcode] = f.array::<1>()?;
     Ok(SummaryOffset { group_opcode, group_start: f.u64()?, group_length: f.u64()? })
 }
