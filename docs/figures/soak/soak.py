@@ -11,6 +11,9 @@ schedule drawn from SEED:
   hostile_burst    500 garbage payloads on the robot's command key and 500 on its
                    buttons key, from holders of the controller's and the handle's identity
   disk_full        the next episode records onto a file that is /dev/full
+  disk_full_mid    the next episode's lab may write files of at most 256 KiB (`ulimit -f`,
+                   SIGXFSZ ignored: a write past it fails as on a full disk), so its
+                   recording fills a few seconds into the run and the lab ends the episode
 
 Reports per episode: the outcome, the lab's ticks, the commands and predictions, the
 fallbacks, the ticks recorded in the MCAP (read with Python `mcap`), the largest
@@ -38,7 +41,8 @@ import threading
 import time
 
 V_LIN_MAX, V_LIN_BACK_MAX, V_ANG_MAX = 0.5, 0.3, 0.8  # pia_forcemodel::Params defaults
-KINDS = ["kill_service", "stop_controller", "drop_link", "hostile_burst", "disk_full"]
+KINDS = ["kill_service", "stop_controller", "drop_link", "hostile_burst", "disk_full", "disk_full_mid"]
+MID_RUN_LIMIT_KIB = 256
 
 
 def free_port():
@@ -177,8 +181,11 @@ def main():
     logs = os.path.join(work, "logs")
     os.makedirs(logs, exist_ok=True)
 
-    def spawn(name, args):
-        return subprocess.Popen([pia] + args, stdout=open(os.path.join(logs, f"{name}.log"), "ab"), stderr=subprocess.STDOUT)
+    def spawn(name, args, file_limit_kib=None):
+        cmd = [pia] + args
+        if file_limit_kib is not None:
+            cmd = ["bash", "-c", f"trap '' XFSZ; ulimit -f {file_limit_kib}; exec \"$0\" \"$@\""] + cmd
+        return subprocess.Popen(cmd, stdout=open(os.path.join(logs, f"{name}.log"), "ab"), stderr=subprocess.STDOUT)
 
     serve_n = [0]
 
@@ -194,6 +201,7 @@ def main():
     order = []  # every kind once in each round, shuffled: the schedule covers them all
     faults, episodes, rss = [], [], {"serve": [], "control": []}
     disk_full_next = False
+    disk_full_mid_next = False
     last_rss = 0.0
     run_name = None
     ep = 0
@@ -205,12 +213,15 @@ def main():
         if full:
             os.symlink("/dev/full", os.path.join(out, run_name))
             disk_full_next = False
+        full_mid = disk_full_mid_next
+        disk_full_mid_next = False
         control = spawn(f"control-{ep:04d}", ["control", "--robot", "tiago", "--scenario", "6", "--condition", "predictor",
                                               "--sim-time", "--zenoh-config", f"{secure}/control.json5",
                                               "--report", os.path.join(out, "control.json")])
         lab = spawn(f"lab-{ep:04d}", ["sim", "--live", "--robot", "tiago", "--scenario", "6", "--volunteer", "1",
                                       "--condition", "predictor", "--zenoh-config", f"{secure}/robot.json5",
-                                      "--listen", f"tls/127.0.0.1:{Q}", "--out", out, "--timeout-s", "60"])
+                                      "--listen", f"tls/127.0.0.1:{Q}", "--out", out, "--timeout-s", "60"],
+                    file_limit_kib=MID_RUN_LIMIT_KIB if full_mid else None)
         ep_faults = []
         t_ep = time.monotonic()
         hung = False
@@ -247,6 +258,9 @@ def main():
                 elif kind == "disk_full":
                     disk_full_next = True
                     detail["applies_to_episode"] = ep + 1
+                elif kind == "disk_full_mid":
+                    disk_full_mid_next = True
+                    detail["applies_to_episode"] = ep + 1
                 f = {"t_s": round(now - start, 1), "kind": kind, "episode": ep, **detail}
                 faults.append(f)
                 ep_faults.append(kind)
@@ -260,7 +274,7 @@ def main():
             control.kill()
             control.wait()
         e = {"episode": ep, "lab_exit": lab_rc, "hung": hung, "faults": ep_faults, "disk_full": full,
-             "wall_s": round(time.monotonic() - t_ep, 1)}
+             "disk_full_mid": full_mid, "wall_s": round(time.monotonic() - t_ep, 1)}
         if lab_rc != 0:
             lines = open(os.path.join(logs, f"lab-{ep:04d}.log"), errors="replace").read().strip().splitlines()
             e["lab_error"] = lines[-1][-400:] if lines else ""
@@ -328,7 +342,10 @@ def main():
         "recorded_commands": tot("recorded_commands"), "predictions": tot("predictions"), "fallbacks": tot("fallbacks"),
         "watchdog_ticks": tot("watchdog_ticks"), "bad_commands": tot("bad_commands"),
         "episodes_losing_recorded_ticks": [{k: e.get(k) for k in ["episode", "ticks", "recorded_ticks", "commands",
-                                            "recorded_diagnostics", "faults", "disk_full", "recording_read"]} for e in lost],
+                                            "recorded_diagnostics", "faults", "disk_full", "disk_full_mid", "record_error",
+                                            "recording_read"]} for e in lost],
+        "episodes_filled_mid_run": [{k: e.get(k) for k in ["episode", "outcome", "ticks", "recorded_ticks", "lab_exit",
+                                     "record_error", "lab_error"]} for e in episodes if e.get("disk_full_mid")],
         "limits": {"v_lin_max": V_LIN_MAX, "v_lin_back_max": V_LIN_BACK_MAX, "v_ang_max": V_ANG_MAX},
         "max_forward_mps": max((e.get("max_forward_mps", 0) for e in episodes), default=0),
         "max_backward_mps": max((e.get("max_backward_mps", 0) for e in episodes), default=0),
