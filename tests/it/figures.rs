@@ -177,3 +177,22 @@ fn the_readme_s_results_are_the_committed_figures() {
     let (lo, hi) = six.iter().fold((f64::INFINITY, 0.0f64), |(l, h), s| (l.min(*s), h.max(*s)));
     says(&format!("by {:.0}–{:.0} %", 100.0 * lo, 100.0 * hi));
 }
+
+/// The ablation table of `docs/predictor-ablation.md` and `rows.json` are what `rows.py`
+/// makes from the committed campaigns' `cv.json` now: a campaign rerun, or a row typed by
+/// hand, fails here until the table and the file are made again.
+#[test]
+fn the_ablation_table_is_the_committed_campaigns() {
+    let script = root().join("docs/figures/predictor-rows/rows.py");
+    let run = |args: &[&str]| {
+        let o = std::process::Command::new("python3").arg(&script).args(args).output().expect("python3 runs rows.py");
+        assert!(o.status.success(), "rows.py {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let table = run(&["--markdown"]);
+    assert!(table.lines().count() >= 6, "{table}");
+    let page = std::fs::read_to_string(root().join("docs/predictor-ablation.md")).unwrap();
+    assert!(page.contains(table.trim_end()), "docs/predictor-ablation.md's table is not rows.py's:\n{table}");
+    let made: Value = serde_json::from_str(&run(&[])).unwrap();
+    assert_eq!(made, json("docs/figures/predictor-rows/rows.json"), "rows.json is not what rows.py makes");
+}

@@ -12,6 +12,7 @@ parameters and the mean training time of a fold.
 """
 import json
 import os
+import re
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -68,7 +69,8 @@ def markdown(rows):
             f"{min(r['per_seed_vs_ridge_1s_pct']):+.1f} to {max(r['per_seed_vs_ridge_1s_pct']):+.1f} % | "
             + (f"{r['vs_mlp_1s_pct']:+.1f} % [{r['vs_mlp_1s_ci95_pct'][0]:+.1f}, {r['vs_mlp_1s_ci95_pct'][1]:+.1f}] | " if r["vs_mlp_1s_pct"] is not None else "— | ")
             + f"{r['mean_steps']:,} | {r['parameters']:,} | {r['mean_train_minutes'] or '< 1 (not timed)'} |")
-    return "\n".join(out)
+    # The page writes a negative number with the minus sign (U+2212), not a hyphen.
+    return re.sub(r"-(?=\d)", "\u2212", "\n".join(out))
 
 
 if __name__ == "__main__":
