@@ -1,7 +1,7 @@
-//! pia's training windows, built from the run logs `pia-recordings` reads: windows in the layout of the authors' public
-//! human-force dataset (10 Hz; 20 past frames of a 100 × 100 local occupancy
-//! grid, human force, SFM force, velocity and distance to the goal; targets
-//! the next 10 frames' human force and velocity):
+//! pia's training windows, built from the run logs `pia-recordings` reads, in the layout
+//! of the authors' public human-force dataset (10 Hz; 20 past frames of a 100 × 100 local
+//! occupancy grid, human force, SFM force, velocity and distance to the goal; targets the
+//! next 10 frames' human force and velocity):
 //!
 //! - [`WindowConfig`] (serde, every key optional; [`GapPolicy`], split
 //!   fractions and seed, topics, eq. 10's sensor parameters, the laser mount).
@@ -24,7 +24,6 @@
 //! - [`import_h5`] reads a file of the public dataset (pure-Rust HDF5).
 //! - [`build_dir`] and [`import_h5_to_dir`] are the CLI's steps; both
 //!   return a [`WindowReport`]. Every failure is a [`WindowError`].
-//!
 
 mod frames;
 mod h5;
