@@ -20,6 +20,7 @@ ROWS = [
     ("CNN-LSTM, the default (epoch and λ picked by the validation volunteers)", "predictor-mlp/cv.json", "cnn_lstm"),
     ("CNN-LSTM picked by the validation windows' MAE (the default before)", "predictor-cv/cv.json", "cnn_lstm"),
     ("CNN-LSTM without the map (every grid read as empty)", "predictor-nomap/cv.json", "cnn_lstm"),
+    ("CNN-LSTM with a map encoder that keeps layout (pooled over 3 × 3 regions)", "predictor-pool/cv.json", "cnn_lstm"),
     ("MLP baseline: one hidden layer over the ridge's inputs, no map", "predictor-mlp/cv.json", "mlp"),
 ]
 STEPS = {"0.1 s": 0, "0.5 s": 4, "1 s": 9}
@@ -81,5 +82,5 @@ if __name__ == "__main__":
         print(json.dumps({"what": "the ablation rows of docs/predictor-ablation.md, one pia cv campaign each",
                           "command": "docs/figures/predictor-rows/rows.py > docs/figures/predictor-rows/rows.json",
                           "machine": "made from committed files (each campaign's machine in its cv.json's page)",
-                          "date": "2026-12-24",
+                          "date": "2026-12-25",
                           "rows": rows}, indent=1))
