@@ -497,6 +497,8 @@ pub fn train(
     device: &Device,
     on_epoch: &mut dyn FnMut(&EpochReport, usize),
 ) -> Result<TrainReport, TrainError> {
+    // A config from a file or a flag: sizes the network cannot be built with are an error.
+    cfg.model.check_sizes().map_err(|e| TrainError::Data(format!("the model's sizes: {e}")))?;
     let train_idx = src.indices(Split::Train);
     let mut val_idx = src.indices(Split::Val);
     if cfg.max_val_windows > 0 && val_idx.len() > cfg.max_val_windows {

@@ -3,39 +3,9 @@
 //! Python `rosbags` 0.11 and `mcap` 1.6): the same recording gives the same windows in
 //! every form, and a folder of bags builds like a folder of MCAP files.
 
-use std::path::{Path, PathBuf};
-
 use pia_dataset::*;
 
-const FORMS: [&str; 7] = [
-    "rosbag2_mcap",
-    "rosbag2_sqlite3",
-    "rosbag2_sqlite3_file_zstd",
-    "rosbag2_mcap_message_zstd",
-    "rosbag2_split",
-    "zstd_chunks.mcap",
-    "lz4_chunks.mcap",
-];
-
-/// The bags are `pia-recordings`'s test fixtures.
-pub(crate) fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../recordings/tests/fixtures/bags").join(name)
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pia-bag-windows-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
-    }
-}
+use crate::common::{FORMS, bag as fixture, copy_dir, tmp};
 
 fn only_train() -> WindowConfig {
     WindowConfig { train_fraction: 1.0, val_fraction: 0.0, test_fraction: 0.0, ..WindowConfig::default() }

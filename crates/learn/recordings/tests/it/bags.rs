@@ -4,39 +4,10 @@
 //! the one reader: the same recording gives the same messages in every form (and the
 //! same windows: `pia-dataset`'s `bag_windows.rs`).
 
-use std::path::{Path, PathBuf};
-
 use pia_msgs::Topics;
 use pia_recordings::*;
 
-const FORMS: [&str; 7] = [
-    "rosbag2_mcap",
-    "rosbag2_sqlite3",
-    "rosbag2_sqlite3_file_zstd",
-    "rosbag2_mcap_message_zstd",
-    "rosbag2_split",
-    "zstd_chunks.mcap",
-    "lz4_chunks.mcap",
-];
-
-fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/bags").join(name)
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pia-bags-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
-    }
-}
+use crate::common::{FORMS, bag as fixture, copy_dir, tmp};
 
 #[test]
 fn every_form_reads_to_the_same_messages() {

@@ -3,9 +3,45 @@
 
 use std::collections::BTreeMap;
 use std::io::Cursor;
+use std::path::{Path, PathBuf};
 
 use pia_msgs::*;
 use pia_recordings::{Recorder, RecorderOptions, RunMessage, RunMetadata, Stamped};
+
+/// The forms a ROS 2 lab records in, as `tests/fixtures/bags/make_bags.py` (Python
+/// `rosbags` 0.11 and `mcap` 1.6) wrote the same recording in each.
+pub const FORMS: [&str; 7] = [
+    "rosbag2_mcap",
+    "rosbag2_sqlite3",
+    "rosbag2_sqlite3_file_zstd",
+    "rosbag2_mcap_message_zstd",
+    "rosbag2_split",
+    "zstd_chunks.mcap",
+    "lz4_chunks.mcap",
+];
+
+/// One of the bags (`pia-recordings`'s fixtures; the path also holds from `pia-dataset`,
+/// its sibling folder, whose tests share this file).
+pub fn bag(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../recordings/tests/fixtures/bags").join(name)
+}
+
+/// A fresh folder under the system's temporary one, named for the test and the process.
+pub fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("pia-bags-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Copies a folder's files (a rosbag2 folder has no subfolders).
+pub fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+    }
+}
 
 pub const MS: u64 = 1_000_000;
 pub const SECOND: u64 = 1_000_000_000;

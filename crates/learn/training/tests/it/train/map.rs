@@ -61,3 +61,19 @@ fn a_map_pooled_by_region_learns_where_the_obstacle_is() {
     let (pooled, global) = (skill(2), skill(1));
     assert!(pooled < 0.5 && global > 0.9, "pooled {pooled} vs global {global} × the ridge");
 }
+
+#[test]
+fn sizes_the_network_cannot_be_built_with_are_an_error_not_a_panic() {
+    let src = HiddenPush(Synthetic { n: 40 });
+    for (what, change) in [
+        ("map_pool 0", (|c: &mut pia_training::TrainConfig| c.model.map_pool = 0) as fn(&mut pia_training::TrainConfig)),
+        ("map_pool finer than the encoder's output", |c| c.model.map_pool = 3),
+        ("hidden 0", |c| c.model.hidden = 0),
+    ] {
+        let out_tmp = tmp("sizes");
+        let mut c = cfg(1);
+        change(&mut c);
+        let e = train(&src, &norm(), 1, &c, &out_tmp.path().join("out"), false, &Device::flex(), &mut |_, _| {}).unwrap_err();
+        assert!(e.to_string().contains("the model's sizes"), "{what}: {e}");
+    }
+}
