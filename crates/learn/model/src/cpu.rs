@@ -12,7 +12,8 @@
 //! - **second and third**: direct stride-2 convolutions, channels-last, with the
 //!   output channels in SIMD registers and a few output positions per block (one
 //!   fused multiply-add per weight and output, no im2col, no packing per call);
-//! - **global average pooling** fused into the third convolution;
+//! - **average pooling** of the third convolution's output, global or over
+//!   `map_pool`² regions (`kernels::pool_into`, the training encoder's too);
 //! - **LSTM**: the four gates' input projection for all steps, then one fused
 //!   recurrent projection per step, on host vectors; the linear head;
 //! - frames, and windows of a batch, in parallel with rayon.
@@ -287,7 +288,7 @@ impl CpuCnnLstm {
         out
     }
 
-    /// Runs the LSTM and the head over per-step features `[batch, steps, features() + 8]`
+    /// Runs the LSTM and the head over per-step features `[batch, steps, features() + SCALARS]`
     /// (row-major) and returns `[batch, horizon, per_step]`.
     pub fn forward_features(&self, features: &[f32], batch: usize, steps: usize) -> Result<Vec<f32>, ModelError> {
         let d = self.gates_x.d_in;
