@@ -1,6 +1,7 @@
 //! The CPU kernels the encoder's inference path and its training share: the
-//! instruction-set switch, convolutions packed channels-last, and the direct
-//! stride-2 convolution (see [`crate::CpuCnnLstm`] for how they are used).
+//! instruction-set switch, convolutions packed channels-last, the direct stride-2
+//! convolution, and the average pooling over regions with its gradient (see
+//! [`crate::CpuCnnLstm`] for how they are used).
 //!
 //! Every kernel is generic over a [`pulp::Simd`] and runs inside [`Isa::run`]; the
 //! tests of both crates run each of them on every instruction set the machine has.
