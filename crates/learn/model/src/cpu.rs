@@ -403,7 +403,7 @@ impl WithSimd for Encode<'_> {
         let (bg3, _) = S::as_simd_f32s(&net.background[1]);
         c[..s3 * s3 * nv3].chunks_exact_mut(nv3).for_each(|px| px.copy_from_slice(&bg3[..nv3]));
         conv_layer_at(simd, l3, &scratch.b, row_b, s3, c, s3, Some(&scratch.list));
-        pool_into(&scratch.c, s3, l3.cout_pad, l3.cout, net.map_pool, out);
+        pool_into(simd, &scratch.c, s3, l3.cout_pad, l3.cout, net.map_pool, out);
     }
 }
 

@@ -321,15 +321,18 @@ pub fn pool_band(i: usize, side: usize, pool: usize) -> std::ops::Range<usize> {
 /// Average-pools a channels-last `side × side` activation (`stride` values per cell,
 /// the first `cout` of them channels) into `pool × pool` regions of
 /// [`pool_band`]s, region-major: `out[(ry · pool + rx) · cout + c]` (`pool` 1 is global
-/// average pooling). Each region's cells are summed in row-major order, then scaled.
-pub fn pool_into(act: &[f32], side: usize, stride: usize, cout: usize, pool: usize, out: &mut [f32]) {
+/// average pooling). Each region's cells are summed in row-major order with
+/// [`add_into`] (the channels in SIMD lanes: it runs on every frame a prediction tick
+/// encodes), then scaled.
+#[inline(always)]
+pub fn pool_into<S: Simd>(simd: S, act: &[f32], side: usize, stride: usize, cout: usize, pool: usize, out: &mut [f32]) {
     for (region, o) in out.chunks_exact_mut(cout).enumerate().take(pool * pool) {
         let (rows, cols) = (pool_band(region / pool, side, pool), pool_band(region % pool, side, pool));
         let scale = 1.0 / (rows.len() * cols.len()).max(1) as f32;
         o.fill(0.0);
         for y in rows {
             for px in act[(y * side + cols.start) * stride..(y * side + cols.end) * stride].chunks_exact(stride) {
-                o.iter_mut().zip(px).for_each(|(o, v)| *o += v);
+                add_into(simd, o, &px[..cout]);
             }
         }
         o.iter_mut().for_each(|v| *v *= scale);

@@ -379,7 +379,7 @@ impl WithSimd for Forward<'_> {
         conv_layer_at(simd, l1, a0, row0, s1, &mut b[(p2 * row1 + p2) * nv1..], row1, None);
         let (c, _) = S::as_mut_simd_f32s(a2);
         conv_layer_at(simd, l2, a1, row1, s2, c, s2, None);
-        pool_into(a2, s2, l2.cout_pad, l2.cout, enc.map_pool, out);
+        pool_into(simd, a2, s2, l2.cout_pad, l2.cout, enc.map_pool, out);
     }
 }
 
