@@ -170,7 +170,7 @@ impl CnnLstmConfig {
         if let Some(k) = self.kernels.iter().find(|&&k| k > self.map_cells.max(1)) {
             return Err(format!("a {k} × {k} kernel on a {0} × {0} grid", self.map_cells));
         }
-        let side = self.kernels.iter().fold(self.map_cells, |n, &k| n.saturating_add(2 * (k / 2)).saturating_sub(k) / 2 + 1);
+        let side = self.kernels.iter().try_fold(self.map_cells, |n, &k| crate::kernels::conv_side(n, k)).unwrap_or(0);
         if self.map_pool == 0 || self.map_pool > side {
             return Err(format!("map_pool {} must be 1 to the encoder's output side, {side}", self.map_pool));
         }

@@ -27,7 +27,7 @@ use rayon::prelude::*;
 
 use crate::cnn_lstm::CnnLstm;
 use crate::error::ModelError;
-use crate::kernels::{Isa, LANE_PAD, PackedConv, add_into, conv_layer_at, pack_conv, pool_into};
+use crate::kernels::{Isa, LANE_PAD, PackedConv, add_into, conv_layer_at, conv_side, pack_conv, pool_into};
 
 /// A linear layer packed `w[i][o]` with `o` padded to [`LANE_PAD`].
 #[derive(Debug, Clone)]
@@ -169,10 +169,9 @@ impl CpuCnnLstm {
         let c1 = pack_conv(&model.conv1, 1, 1, false)?;
         let c2 = pack_conv(&model.conv2, c1.cout, c1.cout_pad, true)?;
         let c3 = pack_conv(&model.conv3, c2.cout, c2.cout_pad, true)?;
-        let side = |n: usize, k: usize| (n + 2 * (k / 2)).checked_sub(k).map(|v| v / 2 + 1);
-        let s1 = side(cells, c1.k)?;
-        let s2 = side(s1, c2.k)?;
-        let s3 = side(s2, c3.k)?;
+        let s1 = conv_side(cells, c1.k)?;
+        let s2 = conv_side(s1, c2.k)?;
+        let s3 = conv_side(s2, c3.k)?;
         let bias_row = c1.b.repeat(s1);
         let empty1: Vec<f32> = c1.b.iter().map(|b| b.max(0.0)).collect();
         let bg2 = constant_output(&c2, &empty1);

@@ -311,6 +311,12 @@ fn conv_any<S: Simd>(simd: S, g: &Geometry, input: &[f32], w: &[S::f32s], b: &[S
     }
 }
 
+/// The output side of a stride-2 convolution with kernel `k` (padding `k / 2`) over
+/// `n` cells; `None` when the kernel does not fit or the side overflows.
+pub fn conv_side(n: usize, k: usize) -> Option<usize> {
+    n.checked_add(2 * (k / 2))?.checked_sub(k).map(|v| v / 2 + 1)
+}
+
 /// Band `i` of `pool` equal-as-can-be bands over `side` cells (rows or columns): the
 /// cells `i·side/pool .. (i+1)·side/pool`, so the bands tile the side without overlap
 /// (each is non-empty when `pool ≤ side`).

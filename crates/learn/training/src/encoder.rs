@@ -23,7 +23,7 @@
 
 use burn::nn::conv::Conv2d;
 use pia_model::CnnLstm;
-use pia_model::kernels::{Geometry, Isa, PackedConv, add_into, conv_layer_at, pack_conv, pool_backward, pool_into};
+use pia_model::kernels::{Geometry, Isa, PackedConv, add_into, conv_layer_at, conv_side, pack_conv, pool_backward, pool_into};
 use pulp::{Simd, WithSimd};
 use rayon::prelude::*;
 
@@ -89,10 +89,9 @@ impl CpuEncoder {
             map_input: model.reads_map(),
             map_pool: model.map_pool(),
         };
-        let side = |n: usize, k: usize| (n + 2 * (k / 2)).checked_sub(k).map(|v| v / 2 + 1);
-        let s0 = side(cells, enc.conv[0].k)?;
-        let s1 = side(s0, enc.conv[1].k)?;
-        let s2 = side(s1, enc.conv[2].k)?;
+        let s0 = conv_side(cells, enc.conv[0].k)?;
+        let s1 = conv_side(s0, enc.conv[1].k)?;
+        let s2 = conv_side(s1, enc.conv[2].k)?;
         if cells == 0 || !(1..=s2).contains(&enc.map_pool) {
             return None;
         }

@@ -281,12 +281,14 @@ pub enum CvEvent {
 
 /// Settings added after trainings were saved whose value then was the only behaviour
 /// there was, which is their default: a saved config without one trained with it
-/// (section, key, the value as JSON).
-const ALWAYS_WAS: [(&str, &str, &str); 2] = [("model", "map_input", "true"), ("model", "map_pool", "1")];
+/// (section, key, value).
+fn always_was() -> [(&'static str, &'static str, serde_json::Value); 2] {
+    [("model", "map_input", serde_json::Value::Bool(true)), ("model", "map_pool", serde_json::Value::from(1))]
+}
 
 /// A finished fold is kept only if its model was trained as this campaign trains: a
 /// `train_config.json` beside it that differs in a setting (or lacks one, made before the
-/// setting existed, unless [`ALWAYS_WAS`] says what it then was) is refused, so one
+/// setting existed, unless [`always_was`] says what it then was) is refused, so one
 /// campaign never mixes two trainings. A fold whose model folder has no config (a result
 /// brought in by hand) is taken as it is.
 fn same_training(model_dir: &Path, tc: &TrainConfig) -> Result<(), VerdictError> {
@@ -294,10 +296,9 @@ fn same_training(model_dir: &Path, tc: &TrainConfig) -> Result<(), VerdictError>
     let Ok(text) = std::fs::read_to_string(&path) else { return Ok(()) };
     let mut saved: serde_json::Value =
         serde_json::from_str(&text).map_err(|source| VerdictError::Json { path: path.clone(), source })?;
-    for (section, key, was) in ALWAYS_WAS {
+    for (section, key, was) in always_was() {
         if let Some(s) = saved.get_mut(section).and_then(|s| s.as_object_mut()) {
-            // A literal of this file: Null (which no config matches) only if one is mistyped.
-            s.entry(key).or_insert_with(|| serde_json::from_str(was).unwrap_or_default());
+            s.entry(key).or_insert(was);
         }
     }
     let now = serde_json::to_value(tc).map_err(|source| VerdictError::Json { path: path.clone(), source })?;
