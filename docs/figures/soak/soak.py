@@ -166,7 +166,14 @@ def main():
     ap.add_argument("--fault-every-s", type=float, default=30.0, help="mean seconds between faults")
     ap.add_argument("--out", default=f"docs/figures/soak/soak-{datetime.date.today().isoformat()}.json")
     ap.add_argument("--keep", help="keep the work folder here (logs, runs)")
+    ap.add_argument("--kinds", default=",".join(KINDS),
+                    help="the fault kinds to inject, comma-separated (default: all six); without kill_service the "
+                         "service runs the whole soak as one process, so its memory is measured over all of it")
     a = ap.parse_args()
+    kinds = [k for k in a.kinds.split(",") if k]
+    unknown = sorted(set(kinds) - set(KINDS))
+    if unknown or not kinds:
+        ap.error(f"--kinds {a.kinds!r}: expected a comma-separated subset of {','.join(KINDS)}")
     rng = random.Random(a.seed)
     random.seed(a.seed)
     work = a.keep or tempfile.mkdtemp(prefix="pia-soak-")
@@ -238,7 +245,7 @@ def main():
                 rss["control"].append([t, rss_kb(control.pid)])
             if now >= next_fault and now < deadline:
                 if not order:
-                    order = KINDS[:]
+                    order = kinds[:]
                     rng.shuffle(order)
                 kind = order.pop()
                 detail = {}
@@ -333,7 +340,10 @@ def main():
     cpu = subprocess.run(["sh", "-c", "grep -m1 'model name' /proc/cpuinfo | cut -d: -f2"], capture_output=True,
                          text=True).stdout.strip()
     doc = {
-        "command": f"docs/figures/soak/soak.py --minutes {a.minutes:g} --seed {a.seed} --pia {a.pia}",
+        "command": f"docs/figures/soak/soak.py --minutes {a.minutes:g} --seed {a.seed} --pia {a.pia}"
+                   + ("" if kinds == KINDS else f" --kinds {','.join(kinds)}"),
+        "fault_kinds": kinds,
+        "service_starts": serve_n[0],
         "date": datetime.date.today().isoformat(),
         "machine": {"cpus": os.cpu_count(), "cpu": cpu, "kernel": platform.release()},
         "wall_s": round(wall, 1), "episodes": len(episodes), "faults": len(faults),

@@ -17,7 +17,7 @@
 //! - the [`Split`] a window belongs to, with its on-disk code.
 //!
 //! It also owns the frame: what one time step of the 10 Hz grid is, below the
-//! recordings — the window config ([`WindowConfig`], its gap policy and splits), the
+//! recordings — the window config ([`WindowConfig`], its gap policy ([`match_grid`], [`repair_gaps`]) and splits), the
 //! frame's scalars ([`frame_scalars`]) and its bit-packed occupancy map
 //! ([`rasterise`], [`occupied_cells`], [`unpack_grid`]). The recordings crate builds its windows with it
 //! and the predictor service its live frames, so serving needs no recording format
@@ -44,9 +44,11 @@ use thiserror::Error;
 
 mod config;
 mod grid;
+mod matching;
 
 pub use config::{GapPolicy, WINDOW_INDEX_BYTES, WindowConfig};
 pub use grid::{OdomSample, frame_scalars, occupied_cells, rasterise, unpack_grid};
+pub use matching::{match_grid, repair_gaps};
 
 /// File name of the copy of a window set's manifest that training writes beside the
 /// model (so a server builds frames the way the training windows were built).

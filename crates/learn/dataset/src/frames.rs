@@ -13,7 +13,7 @@ use pia_recordings::RunMessage;
 pub const STAMP_SKEW_NS: u64 = 60_000_000_000;
 use crate::window_error::WindowError;
 use pia_recordings::{ReadError, RunReader};
-use pia_window::{GapPolicy, N_SCALARS, OdomSample, WindowConfig, frame_scalars, rasterise};
+use pia_window::{GapPolicy, N_SCALARS, OdomSample, WindowConfig, frame_scalars, match_grid, rasterise, repair_gaps};
 
 /// A run's frames: one per grid time from the first odometry message to the last.
 #[derive(Debug, Default)]
@@ -66,48 +66,6 @@ const SCAN: usize = 1;
 const WRENCH: usize = 2;
 const ENV: usize = 3;
 const GOAL: usize = 4;
-
-/// For each grid time, the index of the message that counts for it: the
-/// newest at or before `g + skew`, if it is not older than `g − skew`
-/// (`latched`: however old).
-fn match_grid(times: &[u64], t0: u64, dt: u64, n: usize, skew: u64, latched: bool) -> Vec<Option<usize>> {
-    let mut out = Vec::with_capacity(n);
-    let mut next = 0usize; // first message after g + skew
-    for k in 0..n {
-        let g = t0 + k as u64 * dt;
-        while next < times.len() && times[next] <= g + skew {
-            next += 1;
-        }
-        let m = next.checked_sub(1).filter(|&i| latched || times[i] + skew >= g);
-        out.push(m);
-    }
-    out
-}
-
-/// Holds the last message through gaps of at most `max` frames that follow a
-/// message; returns which frames were filled.
-fn repair(matches: &mut [Option<usize>], max: usize) -> Vec<bool> {
-    let mut filled = vec![false; matches.len()];
-    let mut k = 0;
-    while k < matches.len() {
-        if matches[k].is_some() {
-            k += 1;
-            continue;
-        }
-        let start = k;
-        while k < matches.len() && matches[k].is_none() {
-            k += 1;
-        }
-        if start > 0 && k - start <= max {
-            let held = matches[start - 1];
-            for i in start..k {
-                matches[i] = held;
-                filled[i] = true;
-            }
-        }
-    }
-    filled
-}
 
 fn finite2(v: &Vec2) -> bool {
     v.x.is_finite() && v.y.is_finite()
@@ -282,7 +240,7 @@ pub(crate) fn extract(
         (Some(a), Some(b)) => (a.t, b.t),
         _ => return Err(WindowError::MissingTopic { topic: topics.odom.clone(), run: run.to_owned() }),
     };
-    let n64 = (t_end - t0 + skew) / dt + 1;
+    let n64 = (t_end - t0).saturating_add(skew) / dt + 1;
     if n64 > MAX_RUN_FRAMES {
         return Err(WindowError::TooManyFrames { run: run.to_owned(), frames: n64, max: MAX_RUN_FRAMES });
     }
@@ -302,7 +260,7 @@ pub(crate) fn extract(
         let missing = m.iter().filter(|x| x.is_none()).count() as u64;
         *frames.missing.entry(names[i].clone()).or_default() += missing;
         if cfg.gap_policy == GapPolicy::Repair {
-            for (k, filled) in repair(m, cfg.max_repair_frames).into_iter().enumerate() {
+            for (k, filled) in repair_gaps(m, cfg.max_repair_frames).into_iter().enumerate() {
                 frames.repaired[k] |= filled;
             }
         }
@@ -329,29 +287,4 @@ pub(crate) fn extract(
         frames.complete[k] = true;
     }
     Ok(frames)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn grid_matching_with_skew_and_latch() {
-        // Messages at 0, 100, 300 ms (200 dropped), 390 ms; grid every 100 ms, skew 50.
-        let t = [0, 100, 300, 390];
-        let m = match_grid(&t, 0, 100, 5, 50, false);
-        assert_eq!(m, [Some(0), Some(1), None, Some(2), Some(3)]);
-        let m = match_grid(&[0], 0, 100, 3, 50, true);
-        assert_eq!(m, [Some(0), Some(0), Some(0)]);
-        // A message 60 ms late counts for neither neighbour.
-        assert_eq!(match_grid(&[0, 160], 0, 100, 2, 50, false), [Some(0), None]);
-    }
-
-    #[test]
-    fn repair_holds_short_gaps_after_a_message() {
-        let mut m = vec![None, Some(0), None, None, Some(1), None, None, None, Some(2)];
-        let filled = repair(&mut m, 2);
-        assert_eq!(m, [None, Some(0), Some(0), Some(0), Some(1), None, None, None, Some(2)]);
-        assert_eq!(filled.iter().filter(|f| **f).count(), 2);
-    }
 }

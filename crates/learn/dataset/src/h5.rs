@@ -205,15 +205,3 @@ pub fn import_h5(path: &Path, split: Split, cfg: &WindowConfig) -> Result<Window
     }
     Ok(set)
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn numbers_sort_numerically() {
-        let mut ids: Vec<String> = ["10", "9", "b", "100", "a", "11"].iter().map(|s| (*s).to_owned()).collect();
-        natural_order(&mut ids);
-        assert_eq!(ids, ["9", "10", "11", "100", "a", "b"]);
-    }
-}

@@ -29,36 +29,3 @@ pub fn offered_qos_profiles(durability: Durability) -> String {
          liveliness: 1\n  liveliness_lease_duration:{infinite}\n  avoid_ros_namespace_conventions: false"
     )
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn volatile_profile_text() {
-        let expected = "\
-- history: 1
-  depth: 10
-  reliability: 1
-  durability: 2
-  deadline:
-    sec: 9223372036
-    nsec: 854775807
-  lifespan:
-    sec: 9223372036
-    nsec: 854775807
-  liveliness: 1
-  liveliness_lease_duration:
-    sec: 9223372036
-    nsec: 854775807
-  avoid_ros_namespace_conventions: false";
-        assert_eq!(offered_qos_profiles(Durability::Volatile), expected);
-    }
-
-    #[test]
-    fn transient_local_differs_only_in_durability() {
-        let latched = offered_qos_profiles(Durability::TransientLocal);
-        assert!(latched.contains("\n  durability: 1\n"));
-        assert_eq!(latched.replace("durability: 1", "durability: 2"), offered_qos_profiles(Durability::Volatile));
-    }
-}

@@ -3,13 +3,14 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
-/// The recordings' test helpers (a run written, a scan), shared with `pia-recordings`'s tests.
 mod bag_windows;
+/// The recordings' test helpers (a run written, a scan), shared with `pia-recordings`'s tests.
 #[path = "../../../recordings/tests/it/common/mod.rs"]
 mod common;
 mod h5_import;
 mod recompute;
 mod sheet;
 mod sim_windows;
+mod splits;
 mod windows;
 mod windows_support;
