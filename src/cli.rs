@@ -60,8 +60,8 @@ pub enum Command {
         seed: u64,
         /// Buttons and robot role: paper (the scenario's own condition), baseline, buttons, leader,
         /// follower (predictor, both and ask need a model: `pia ab`).
-        #[arg(long, value_enum, default_value_t = pia_sim::ConditionName::Paper)]
-        condition: pia_sim::ConditionName,
+        #[arg(long, value_enum, default_value_t = pia_sim::Condition::Paper)]
+        condition: pia_sim::Condition,
         /// Output folder (created); MCAPs, manifest.json, config.toml and cohort.json go there.
         #[arg(long, default_value = "data")]
         out: PathBuf,

@@ -32,8 +32,8 @@ pub struct DemoArgs {
     #[arg(long, default_value_t = 4096)]
     pub max_train_windows: usize,
     /// The live run's condition: predictor, both or ask.
-    #[arg(long, value_enum, default_value_t = pia_sim::ConditionName::Both)]
-    pub condition: pia_sim::ConditionName,
+    #[arg(long, value_enum, default_value_t = pia_sim::Condition::Both)]
+    pub condition: pia_sim::Condition,
     /// The loopback port the live processes meet at (0: a free one).
     #[arg(long, default_value_t = 0)]
     pub port: u16,
@@ -99,7 +99,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
             PathBuf::from(format!("pia-demo-{secs}"))
         }
     };
-    use pia_sim::ConditionName::{Ask, Both, Predictor};
+    use pia_sim::Condition::{Ask, Both, Predictor};
     anyhow::ensure!(matches!(a.condition, Predictor | Both | Ask), "--condition must be predictor, both or ask");
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let (data, windows, model, eval, live) =
@@ -111,7 +111,7 @@ pub fn demo(a: &DemoArgs) -> Result<()> {
         volunteers: a.volunteers,
         runs: a.runs,
         seed: a.seed,
-        condition: pia_sim::ConditionName::Baseline,
+        condition: pia_sim::Condition::Baseline,
         out: data.clone(),
         jobs: std::thread::available_parallelism().map_or(1, |n| n.get()),
         config: crate::simulate::SimConfig::load(None)?,

@@ -10,7 +10,7 @@ use clap::Args;
 use pia_live::{ControlOptions, KeysFlag, Mode, RobotKeys, RosDistro, ServeOptions, SimLiveOptions, ZenohOptions};
 use pia_msgs::Topics;
 use pia_recordings::{EpisodeRecorder, RunMetadata};
-use pia_sim::{ConditionName, RunCondition, RunId, Scenario, World, cohort};
+use pia_sim::{Condition, RunCondition, RunId, Scenario, World, cohort};
 use serde::Serialize;
 
 /// How a process joins Zenoh (every live command takes these).
@@ -178,8 +178,8 @@ pub struct ControlArgs {
     /// What is merged: baseline (force model alone), predictor, buttons, both, ask (both,
     /// and the robot asks the person on `<robot>/pia/request` near a decision point when
     /// the prediction cannot tell the route); or paper, leader, follower.
-    #[arg(long, value_enum, default_value_t = ConditionName::Both)]
-    pub condition: ConditionName,
+    #[arg(long, value_enum, default_value_t = Condition::Both)]
+    pub condition: Condition,
     /// With `--condition ask`: ask when the most likely route's probability under the
     /// predicted force's distribution is below 1 − this (0 ≤ it < 1; default 0.3, or the
     /// config's `[episode.node] ask_threshold`). A prediction without a covariance (a
@@ -205,7 +205,7 @@ pub struct ControlArgs {
     pub view: pia_view::ViewArgs,
 }
 
-/// Runs `pia control`.
+/// Runs `pia control`: its node set up by pia-control alone, as the lab's runs set theirs up.
 pub fn control(a: &ControlArgs) -> Result<()> {
     let name = a.condition;
     let mut sim_cfg = crate::simulate::SimConfig::load(a.config.as_deref())?;
@@ -215,12 +215,14 @@ pub fn control(a: &ControlArgs) -> Result<()> {
     }
     let ros = a.scenario == "ros";
     anyhow::ensure!(ros || !a.global_map_goal, "--global-map-goal takes the map and goal from ROS: use it with --scenario ros");
-    let node = if ros {
-        pia_sim::ros_controller_node(&RunCondition::without_scenario(name), &sim_cfg.episode)?
+    let (params, node_cfg) = (&sim_cfg.episode.params, sim_cfg.episode.node_config());
+    let setup = if ros {
+        pia_control::RunCondition::without_scenario(name).node_setup(params, &node_cfg)
     } else {
-        let scn = Scenario::load(&a.scenario)?;
-        pia_sim::controller_node(&scn, &RunCondition::resolve(name, &scn), &sim_cfg.episode)?
+        let scn = pia_control::Scenario::load(&a.scenario)?;
+        scn.node_setup(&pia_control::RunCondition::resolve(name, &scn), params, &node_cfg)?
     };
+    let node = setup.build()?;
     let topics = load_topics(a.topics.as_deref())?;
     let mut keys = RobotKeys::styled(&a.robot, &topics, a.zenoh.key_style())?;
     if a.global_map_goal {
@@ -228,8 +230,11 @@ pub fn control(a: &ControlArgs) -> Result<()> {
     }
     let session = a.zenoh.options(false)?.open_for_robot(&a.robot)?;
     let stop = stop_flag(Arc::default());
-    let fixed =
-        if ros { pia_view::ViewStatic::default() } else { pia_view::ViewStatic::of_scenario(&Scenario::load(&a.scenario)?)? };
+    let fixed = if ros {
+        pia_view::ViewStatic::default()
+    } else {
+        pia_view::ViewStatic::of_scenario(&pia_control::Scenario::load(&a.scenario)?)?
+    };
     let view = a.view.start(a.zenoh.zenoh_config.as_deref(), &topics, fixed, false)?.map(Arc::new);
     let tap = view.clone().map(|v| pia_live::Tap(Arc::new(move |t, m| v.send(t, m))));
     let opts = ControlOptions { sim_time: a.sim_time, ros_inputs: ros, tap, ..Default::default() };
@@ -266,8 +271,8 @@ pub struct SimArgs {
     #[arg(long)]
     pub run_seed: Option<u64>,
     /// The condition (which buttons the volunteer has; the controller's own flag says what it merges): baseline, predictor, buttons, both, ask, paper, leader or follower.
-    #[arg(long, value_enum, default_value_t = ConditionName::Both)]
-    pub condition: ConditionName,
+    #[arg(long, value_enum, default_value_t = Condition::Both)]
+    pub condition: Condition,
     /// 0: lock-step with the controller (as fast as the processes go, repeatable); else the real-time factor.
     #[arg(long, default_value_t = 0.0)]
     pub rate: f64,

@@ -27,6 +27,7 @@
 pub mod ask;
 mod node;
 mod publish;
+mod scenario;
 mod setup;
 mod step;
 
@@ -34,6 +35,7 @@ pub use node::{
     Condition, ControlNode, Fallback, FrameIds, NodeConfig, NodeConfigError, NodeCounters, NodeError, TickOutput,
     UnknownCondition,
 };
-pub use publish::{MAP_FRAME, env_force_msg, goal_pose, tick_diagnostics};
+pub use publish::{MAP_FRAME, env_force_msg, goal_pose, occupancy_grid, tick_diagnostics};
+pub use scenario::{ButtonSet, RunCondition, Scenario, ScenarioCondition, ScenarioError, Sign, Task};
 pub use setup::{NodeSetup, SetupError};
 pub use step::{Step, StepError};

@@ -1,8 +1,5 @@
 //! The controller node state machine.
 
-use std::fmt;
-use std::str::FromStr;
-
 use nalgebra::Vector3;
 use pia_forcemodel::{
     Button, ButtonPress, Command, Controller, Diagnostics, Effect, HumanInput, Inputs, LIMITS, Map, MapSpec, ObstacleInput,
@@ -16,76 +13,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::ask::{AskSettings, Asker};
 
-pub use pia_msgs::Fallback;
+pub use pia_msgs::{Condition, Fallback, UnknownCondition};
 mod inputs;
-
-/// What the controller merges (the paper's round 2, Sec. 5.3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default, PartialOrd, Ord)]
-#[serde(rename_all = "snake_case")]
-pub enum Condition {
-    /// The force model alone: no predictor, no buttons.
-    #[default]
-    Baseline,
-    /// The force model conditioned by the predictor's hint.
-    Predictor,
-    /// The force model with explicit intentions from the buttons.
-    Buttons,
-    /// Both: the predictor first, the explicit route choice overriding after a second.
-    Both,
-    /// Both, and the robot asks the person (a `pia_msgs/IntentionRequest`) near a
-    /// decision point when the prediction cannot tell which route they want.
-    Ask,
-}
-
-impl Condition {
-    /// Every condition in the paper's order.
-    pub const ALL: [Condition; 5] =
-        [Condition::Baseline, Condition::Predictor, Condition::Buttons, Condition::Both, Condition::Ask];
-
-    /// True if the predictor's output is merged.
-    pub fn uses_predictor(&self) -> bool {
-        matches!(self, Condition::Predictor | Condition::Both | Condition::Ask)
-    }
-
-    /// True if the robot asks when the prediction cannot tell the route.
-    pub fn asks(&self) -> bool {
-        matches!(self, Condition::Ask)
-    }
-
-    /// True if button presses are merged.
-    pub fn uses_buttons(&self) -> bool {
-        matches!(self, Condition::Buttons | Condition::Both | Condition::Ask)
-    }
-
-    /// The snake_case name.
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            Condition::Baseline => "baseline",
-            Condition::Predictor => "predictor",
-            Condition::Buttons => "buttons",
-            Condition::Both => "both",
-            Condition::Ask => "ask",
-        }
-    }
-}
-
-impl fmt::Display for Condition {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-/// An unknown condition name.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown condition {0:?}: expected baseline, predictor, buttons, both or ask")]
-pub struct UnknownCondition(pub String);
-
-impl FromStr for Condition {
-    type Err = UnknownCondition;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Condition::ALL.iter().copied().find(|c| c.as_str() == s).ok_or_else(|| UnknownCondition(s.into()))
-    }
-}
 
 /// ROS frame names the node reads and writes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -191,6 +120,12 @@ impl NodeConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(NodeConfigError { field, reason: format!("{v} must be finite and at least 0") });
             }
+        }
+        if self.condition == Condition::Paper {
+            return Err(NodeConfigError {
+                field: "condition",
+                reason: "paper is each scenario's own condition: name the condition it resolves to (baseline, buttons, leader or follower)".into(),
+            });
         }
         if !(0.0..1.0).contains(&self.ask_threshold) {
             return Err(NodeConfigError { field: "ask_threshold", reason: format!("{} must be in [0, 1)", self.ask_threshold) });

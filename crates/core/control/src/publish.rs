@@ -3,10 +3,10 @@
 //! goal in force (`/pia/goal`). The simulator records exactly these, the live
 //! controller puts them on the wire.
 
-use pia_forcemodel::{Diagnostics, Effect, Vec2};
+use pia_forcemodel::{Diagnostics, Effect, Map, Vec2};
 use pia_msgs::{
-    ControllerState, DIAGNOSTICS_SCHEMA_VERSION, Fallback, Header, PoseStamped, Quaternion, TickDiagnostics, Time,
-    Vector3 as RosVector3, Velocity, Wrench, WrenchStamped,
+    ControllerState, DIAGNOSTICS_SCHEMA_VERSION, Fallback, Header, OccupancyGrid, Point, Pose, PoseStamped, Quaternion,
+    TickDiagnostics, Time, Vector3 as RosVector3, Velocity, Wrench, WrenchStamped,
 };
 
 /// The frame the node's world-frame outputs are in.
@@ -88,5 +88,27 @@ pub fn goal_pose(goal: Vec2, t: f64) -> PoseStamped {
     g.pose.position.x = goal.x;
     g.pose.position.y = goal.y;
     g.pose.orientation = Quaternion::from_yaw(0.0);
+    g
+}
+
+/// The map as map_server would publish it (`nav_msgs/OccupancyGrid`, frame `map`):
+/// the stage at `resolution` [m/cell] from its origin, a cell occupied (100) when its
+/// centre is within half a cell of a solid, free (0) otherwise.
+pub fn occupancy_grid(map: &Map, resolution: f64, t: f64) -> OccupancyGrid {
+    let spec = map.spec();
+    let r = if resolution.is_finite() && resolution > 0.0 { resolution } else { 0.05 };
+    let (w, h) = ((spec.width_m / r).ceil().max(1.0) as usize, (spec.height_m / r).ceil().max(1.0) as usize);
+    let [x0, y0] = spec.origin;
+    let mut data = Vec::with_capacity(w * h);
+    for j in 0..h {
+        for i in 0..w {
+            let c = Vec2::new(x0 + (i as f64 + 0.5) * r, y0 + (j as f64 + 0.5) * r);
+            data.push(if map.distance_to_solid(&c) <= r / 2.0 { 100 } else { 0 });
+        }
+    }
+    let mut g = OccupancyGrid { header: Header::new(stamp(t), MAP_FRAME), data, ..OccupancyGrid::default() };
+    g.info.resolution = r as f32;
+    (g.info.width, g.info.height) = (w as u32, h as u32);
+    g.info.origin = Pose { position: Point::new(x0, y0, 0.0), orientation: Quaternion::from_yaw(0.0) };
     g
 }

@@ -4,9 +4,9 @@
 //! and goal to ROS); the simulated lab fills one from a scenario and a condition. Both
 //! then build the same [`ControlNode`].
 
-use pia_forcemodel::{Map, Params, ParamsError, Vec2};
+use pia_forcemodel::{Map, Params, ParamsError, RobotRole, Vec2};
 
-use crate::node::{ControlNode, NodeConfig, NodeConfigError};
+use crate::node::{Condition, ControlNode, NodeConfig, NodeConfigError};
 
 /// A controller node's parameters, node settings, map and goal.
 #[derive(Debug, Clone, Default)]
@@ -43,12 +43,19 @@ pub enum SetupError {
 
 impl NodeSetup {
     /// The node, after validating the parameters, the node settings (at the
-    /// parameters' control rate) and the goal.
+    /// parameters' control rate) and the goal. A `leader` or `follower` condition sets the
+    /// robot's role in the parameters (and merges as `baseline`); `paper` is refused.
     ///
     /// # Errors
     /// [`SetupError`] for parameters or settings that do not validate, or a goal that
     /// is not finite.
-    pub fn build(self) -> Result<ControlNode, SetupError> {
+    pub fn build(mut self) -> Result<ControlNode, SetupError> {
+        // Round 1's conditions are the robot's role, with the force model alone.
+        match self.node.condition {
+            Condition::Leader => self.params.situation.robot_role = RobotRole::Leader,
+            Condition::Follower => self.params.situation.robot_role = RobotRole::Follower,
+            _ => {}
+        }
         self.params.validate()?;
         self.node.validate(self.params.controller.rate_hz)?;
         if let Some(g) = self.goal

@@ -9,12 +9,12 @@ use std::io::Cursor;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use pia_msgs::{RunMessage, Topics};
 use pia_recordings::{Recorder, RecorderOptions, RunMetadata};
-use pia_sim::{ConditionName, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, Traits, Volunteer, run_episode};
+use pia_sim::{Condition, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, Traits, Volunteer, run_episode};
 
 fn bench(c: &mut Criterion) {
     let scn = Scenario::load("6").unwrap();
     let v = Volunteer { id: "typical".into(), seed: 3, traits: Traits::typical(&TraitRanges::default()) };
-    let cond = RunCondition::resolve(ConditionName::Baseline, &scn);
+    let cond = RunCondition::resolve(Condition::Baseline, &scn);
     let id = RunId { volunteer: v.id.clone(), condition: "baseline".into(), seed: 3 };
     let opts = EpisodeOptions::default();
     // One run to know its simulated duration.

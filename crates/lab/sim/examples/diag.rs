@@ -18,7 +18,7 @@ fn main() {
     let vols = cohort(vi + 1, cseed, &TraitRanges::default()).unwrap();
     let v = &vols[vi];
     let scn = Scenario::builtins().unwrap().into_iter().find(|s| s.name == name).unwrap();
-    let cond = RunCondition::resolve(ConditionName::Paper, &scn);
+    let cond = RunCondition::resolve(Condition::Paper, &scn);
     let id = RunId { volunteer: v.id.clone(), condition: cond.label(&scn), seed: run_seed(v.seed, 1, &scn.name) };
     let (mut robot, mut human) = (pia_forcemodel::Pose2::default(), pia_forcemodel::Vec2::zeros());
     let r = run_episode(&scn, v, &cond, &id, &opts, None, &mut |t, m| {

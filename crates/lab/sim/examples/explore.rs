@@ -4,7 +4,7 @@ use pia_sim::*;
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let n: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(3);
-    let cond_name: ConditionName = args.get(2).map(|s| s.parse().unwrap()).unwrap_or(ConditionName::Paper);
+    let cond_name: Condition = args.get(2).map(|s| s.parse().unwrap()).unwrap_or(Condition::Paper);
     let only: Option<String> = args.get(3).cloned();
     let vols = cohort(n, 7, &TraitRanges::default()).unwrap();
     for scn in Scenario::builtins().unwrap() {

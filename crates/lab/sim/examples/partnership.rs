@@ -30,7 +30,7 @@ fn main() {
         if only.as_ref().is_some_and(|o| *o != scn.name) {
             continue;
         }
-        let cond = RunCondition::resolve(ConditionName::Paper, &scn);
+        let cond = RunCondition::resolve(Condition::Paper, &scn);
         let mut pooled = RunPlausibility::default();
         let mut parts = Vec::new();
         let (mut goals, mut coll, mut total, mut sim_s) = (0, 0, 0, 0.0);

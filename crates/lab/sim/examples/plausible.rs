@@ -19,7 +19,7 @@ fn main() {
         if only.as_ref().is_some_and(|o| *o != scn.name) {
             continue;
         }
-        let cond = RunCondition::resolve(ConditionName::Paper, &scn);
+        let cond = RunCondition::resolve(Condition::Paper, &scn);
         let mut pooled = RunPlausibility::default();
         let (mut goals, mut total, mut sim_s) = (0, 0, 0.0);
         let t0 = std::time::Instant::now();

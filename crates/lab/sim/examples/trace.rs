@@ -12,7 +12,7 @@ fn main() {
     let typical = Volunteer { id: "typical".into(), seed: 11, traits: Traits::typical(&TraitRanges::default()) };
     let v = if std::env::var_os("TYPICAL").is_some() { &typical } else { &vols[vi] };
     let scn = Scenario::builtins().unwrap().into_iter().find(|s| s.name == name).unwrap();
-    let cond = RunCondition::resolve(ConditionName::Paper, &scn);
+    let cond = RunCondition::resolve(Condition::Paper, &scn);
     let seed = if std::env::var_os("TYPICAL").is_some() { v.seed } else { run_seed(v.seed, 1, &scn.name) };
     let id = RunId { volunteer: v.id.clone(), condition: cond.label(&scn), seed };
     let mut rows: Vec<String> = Vec::new();

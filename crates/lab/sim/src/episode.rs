@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use nalgebra::Vector3;
-use pia_control::{ControlNode, NodeConfig, NodeCounters, NodeSetup};
+use pia_control::{ControlNode, NodeConfig, NodeCounters};
 use pia_forcemodel::{Diagnostics, Params, Pose2, RobotRole, Role, Vec2};
 use pia_msgs::{
     ButtonCommand, ForcePrediction, Header, IntentionRequest, LaserScan, Odometry, PoseStamped, RunInfo, RunMessage, StringMsg,
@@ -22,10 +22,10 @@ use crate::human::Human;
 use crate::pair::{Contact, Pair, PairConfig};
 use crate::partnership::{BaseForceSample, RoleSample, RunPartnership, SpeedSample};
 use crate::plausibility::{ForceSample, MotionSample, RunPlausibility};
-use crate::scenario::{RunCondition, Scenario};
 use crate::sensors::{self, SensorConfig, frames, ros_time};
+use pia_control::{RunCondition, Scenario};
 mod run;
-pub use run::{controller_node, node_setup, ros_controller_node, run_episode};
+pub use run::{controller_node, run_episode};
 
 /// What a predictor sees at a tick (the sim's hook for the learned predictor).
 #[derive(Debug, Clone, Copy)]
@@ -86,6 +86,16 @@ pub struct EpisodeOptions {
     pub timeout_s: Option<f64>,
     /// `false` runs the robot alone: no human, no bar, no force (the "robot alone" check).
     pub human_present: bool,
+}
+
+impl EpisodeOptions {
+    /// The node's settings as the lab runs it: [`EpisodeOptions::node`] with the laser
+    /// where the simulated sensors mount it (`sensors.laser_mount`), so the controller
+    /// reads the scans it is given (its condition is set by the run's, through
+    /// [`RunCondition::node_setup`]).
+    pub fn node_config(&self) -> NodeConfig {
+        NodeConfig { laser_mount: self.sensors.laser_mount, ..self.node.clone() }
+    }
 }
 
 impl Default for EpisodeOptions {

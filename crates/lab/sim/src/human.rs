@@ -35,7 +35,7 @@ use rand_distr::{Distribution, Normal};
 use crate::body::{Body, WalkLimits, away_from_solids};
 use crate::cohort::Traits;
 use crate::pair::{BETA_BEHIND, BETA_SIDE, Pair};
-use crate::scenario::{ButtonSet, Scenario};
+use pia_control::{ButtonSet, Scenario};
 mod walk;
 
 /// A press the human decided on, due at a time.

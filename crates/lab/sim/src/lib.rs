@@ -7,11 +7,11 @@
 //! Zenoh publisher, a test). It does no I/O itself except reading scenario files.
 //!
 //! ```
-//! use pia_sim::{EpisodeOptions, RunCondition, ConditionName, RunId, Scenario, TraitRanges, cohort, run_episode};
+//! use pia_sim::{Condition, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, cohort, run_episode};
 //!
 //! let scn = Scenario::load("1")?;
 //! let v = &cohort(1, 7, &TraitRanges::default())?[0];
-//! let cond = RunCondition::resolve(ConditionName::Paper, &scn);
+//! let cond = RunCondition::resolve(Condition::Paper, &scn);
 //! let id = RunId { volunteer: v.id.clone(), condition: cond.label(&scn), seed: 1 };
 //! let mut n = 0;
 //! let r = run_episode(&scn, v, &cond, &id, &EpisodeOptions::default(), None, &mut |_, _| n += 1)?;
@@ -27,14 +27,13 @@ mod human;
 mod pair;
 mod partnership;
 mod plausibility;
-mod scenario;
 mod sensors;
 
 pub use body::{Body, WalkLimits};
 pub use cohort::{MAX_DECISIONS, Range, TraitRanges, Traits, Volunteer, cohort, run_seed};
 pub use episode::{
     EpisodeOptions, EpisodeResult, Observation, Outcome, PredictorHook, RequestTally, RunId, Sensed, World, controller_node,
-    force_measures, node_setup, ros_controller_node, run_episode,
+    force_measures, run_episode,
 };
 pub use error::SimError;
 pub use human::{FORCE_RATE, HAPTIC_DELAY_S, Human, INTENT_S, POSTURE_S};
@@ -42,8 +41,7 @@ pub use pair::{BETA_BEHIND, BETA_SIDE, Contact, Pair, PairConfig};
 pub use partnership::{
     BaseForceSample, MOVING_MPS, OPPOSING_N, PartnershipSummary, RoleSample, RunPartnership, SPEED_CUT_HZ, SpeedSample,
 };
+pub use pia_control::{ButtonSet, RunCondition, Scenario, ScenarioCondition, ScenarioError, Sign, Task, occupancy_grid};
+pub use pia_msgs::{Condition, UnknownCondition};
 pub use plausibility::{ForceSample, MotionSample, PlausibilitySummary, RunPlausibility, quantile};
-pub use scenario::{ButtonSet, ConditionName, RunCondition, Scenario, ScenarioCondition, Sign, Task};
-pub use sensors::{
-    SensorConfig, frames, lidar, occupancy_grid, odometry, pose_stamped, ros_time, tf, tf_static, transmitted_force, wrist_ft,
-};
+pub use sensors::{SensorConfig, frames, lidar, odometry, pose_stamped, ros_time, tf, tf_static, transmitted_force, wrist_ft};

@@ -5,8 +5,8 @@
 use nalgebra::{Rotation3, Vector3};
 use pia_forcemodel::{Map, Pose2, Vec2, ray_segment};
 use pia_msgs::{
-    Header, LaserScan, OccupancyGrid, Odometry, Point, Pose, PoseStamped, Quaternion, TFMessage, Time, Transform,
-    TransformStamped, Twist, Vector3 as RosVector3, Wrench, WrenchStamped,
+    Header, LaserScan, Odometry, Point, Pose, PoseStamped, Quaternion, TFMessage, Time, Transform, TransformStamped, Twist,
+    Vector3 as RosVector3, Wrench, WrenchStamped,
 };
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -204,28 +204,6 @@ pub fn odometry(pair: &Pair, t: f64) -> Odometry {
     o
 }
 
-/// The map as map_server would publish it (`nav_msgs/OccupancyGrid`, frame `map`):
-/// the stage at `resolution` [m/cell] from its origin, a cell occupied (100) when its
-/// centre is within half a cell of a solid, free (0) otherwise.
-pub fn occupancy_grid(map: &Map, resolution: f64, t: f64) -> OccupancyGrid {
-    let spec = map.spec();
-    let r = if resolution.is_finite() && resolution > 0.0 { resolution } else { 0.05 };
-    let (w, h) = ((spec.width_m / r).ceil().max(1.0) as usize, (spec.height_m / r).ceil().max(1.0) as usize);
-    let [x0, y0] = spec.origin;
-    let mut data = Vec::with_capacity(w * h);
-    for j in 0..h {
-        for i in 0..w {
-            let c = Vec2::new(x0 + (i as f64 + 0.5) * r, y0 + (j as f64 + 0.5) * r);
-            data.push(if map.distance_to_solid(&c) <= r / 2.0 { 100 } else { 0 });
-        }
-    }
-    let mut g = OccupancyGrid { header: Header::new(ros_time(t), frames::MAP), data, ..OccupancyGrid::default() };
-    g.info.resolution = r as f32;
-    (g.info.width, g.info.height) = (w as u32, h as u32);
-    g.info.origin = pose_msg(&Pose2::new(x0, y0, 0.0));
-    g
-}
-
 /// A planar pose as `geometry_msgs/Pose`.
 pub fn pose_msg(p: &Pose2) -> Pose {
     Pose { position: Point::new(p.x, p.y, 0.0), orientation: Quaternion::from_yaw(p.yaw) }
@@ -270,30 +248,6 @@ mod tests {
 
     fn map() -> Map {
         Map::from_toml_str("[map]\nwidth_m = 10.0\nheight_m = 10.0\nwall_thickness_m = 0.0\n").unwrap()
-    }
-
-    /// The published grid, read back as a ROS map, has the walls where the map has them.
-    #[test]
-    fn the_occupancy_grid_round_trips_to_the_same_walls() {
-        let m = Map::from_toml_str("[map]\nwidth_m = 6.0\nheight_m = 4.0\nwalls = [[3.0, 0.0, 3.0, 3.0]]\n").unwrap();
-        let g = occupancy_grid(&m, 0.05, 1.0);
-        assert_eq!((g.info.width, g.info.height, g.data.len()), (120, 80, 9600));
-        assert_eq!(g.header.frame_id, "map");
-        let view = pia_forcemodel::OccupancyView {
-            width: 120,
-            height: 80,
-            resolution: f64::from(g.info.resolution),
-            origin: [0.0; 3],
-            cells: &g.data,
-            occupied_threshold: 65,
-        };
-        let back = Map::new(pia_forcemodel::MapSpec::from_occupancy(&view).unwrap()).unwrap();
-        for p in [Vec2::new(3.0, 1.0), Vec2::new(3.0, 2.9), Vec2::new(0.01, 2.0)] {
-            assert_eq!(back.distance_to_solid(&p), 0.0, "{p}");
-        }
-        for p in [Vec2::new(1.5, 1.0), Vec2::new(3.0, 3.5), Vec2::new(4.5, 2.0)] {
-            assert!((back.distance_to_solid(&p) - m.distance_to_solid(&p)).abs() < 0.1, "{p}");
-        }
     }
 
     #[test]

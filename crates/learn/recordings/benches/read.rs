@@ -18,13 +18,13 @@ use std::path::{Path, PathBuf};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use pia_msgs::Topics;
 use pia_recordings::{Recorder, RecorderOptions, RunMetadata, RunReader};
-use pia_sim::{ConditionName, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, cohort, run_episode};
+use pia_sim::{Condition, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, cohort, run_episode};
 
 /// Eight simulated runs of Exp. 6 one after the other (log times shifted), as one
 /// recording of a session: about 9 MB, the size where chunking matters.
 fn simulated_run() -> Vec<u8> {
     let scn = Scenario::load("6").unwrap();
-    let cond = RunCondition::resolve(ConditionName::Paper, &scn);
+    let cond = RunCondition::resolve(Condition::Paper, &scn);
     let opts = EpisodeOptions { timeout_s: Some(120.0), ..EpisodeOptions::default() };
     let topics = Topics::default();
     let vols = cohort(8, 5, &TraitRanges::default()).unwrap();

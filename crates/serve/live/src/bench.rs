@@ -140,11 +140,11 @@ pub type TickPayloads = Vec<(&'static str, Vec<u8>)>;
 /// # Errors
 /// [`LiveError::Sim`] if the simulation fails, [`LiveError::NoCompleteTick`] if it gives no complete tick.
 pub fn recorded_ticks(ticks: usize) -> Result<Vec<TickPayloads>, LiveError> {
-    let scn = pia_sim::Scenario::load("6").map_err(LiveError::from)?;
+    let scn = pia_sim::Scenario::load("6").map_err(|e| LiveError::from(pia_sim::SimError::from(e)))?;
     let vol =
         pia_sim::Volunteer { id: "bench".into(), seed: 1, traits: pia_sim::Traits::typical(&pia_sim::TraitRanges::default()) };
-    let cond = pia_sim::RunCondition::resolve(pia_sim::ConditionName::Baseline, &scn);
-    let id = pia_sim::RunId { volunteer: "bench".into(), condition: "baseline".into(), seed: 1 };
+    let cond = pia_sim::RunCondition::resolve(pia_sim::Condition::Baseline, &scn);
+    let id = pia_sim::RunId { volunteer: "bench".into(), condition: pia_sim::Condition::Baseline.as_str().into(), seed: 1 };
     let mut by_tick: BTreeMap<u64, TickPayloads> = BTreeMap::new();
     let mut sink = |t: u64, m: RunMessage| {
         let name = match &m {

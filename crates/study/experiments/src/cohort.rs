@@ -11,7 +11,7 @@ use std::time::Instant;
 use pia_msgs::Topics;
 use pia_recordings::{EpisodeRecorder, RunMetadata};
 use pia_sim::{
-    ConditionName, EpisodeOptions, EpisodeResult, PartnershipSummary, PlausibilitySummary, RunCondition, RunId, RunPartnership,
+    Condition, EpisodeOptions, EpisodeResult, PartnershipSummary, PlausibilitySummary, RunCondition, RunId, RunPartnership,
     RunPlausibility, Scenario, SimError, TraitRanges, Volunteer, cohort, run_episode,
 };
 use serde::{Deserialize, Serialize};
@@ -58,7 +58,7 @@ pub struct SimulateJob {
     /// Seed of the cohort and of every run.
     pub seed: u64,
     /// The condition of every run.
-    pub condition: ConditionName,
+    pub condition: Condition,
     /// Output folder.
     pub out: PathBuf,
     /// Worker threads.

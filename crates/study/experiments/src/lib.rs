@@ -16,21 +16,21 @@ pub mod study;
 pub mod verdict;
 pub mod viz;
 
-/// The round-2 conditions' labels as the runs carry them ([`pia_sim::ConditionName`]'s
+/// The round-2 conditions' labels as the runs carry them ([`pia_sim::Condition`]'s
 /// names; a paper condition's label is its scenario's, `exp3`).
 pub mod labels {
-    use pia_sim::ConditionName;
+    use pia_sim::Condition;
 
     /// No predictor, no buttons.
-    pub const BASELINE: &str = ConditionName::Baseline.as_str();
+    pub const BASELINE: &str = Condition::Baseline.as_str();
     /// The predictor alone.
-    pub const PREDICTOR: &str = ConditionName::Predictor.as_str();
+    pub const PREDICTOR: &str = Condition::Predictor.as_str();
     /// The buttons alone.
-    pub const BUTTONS: &str = ConditionName::Buttons.as_str();
+    pub const BUTTONS: &str = Condition::Buttons.as_str();
     /// Both.
-    pub const BOTH: &str = ConditionName::Both.as_str();
+    pub const BOTH: &str = Condition::Both.as_str();
     /// Both, and the robot asks when unsure.
-    pub const ASK: &str = ConditionName::Ask.as_str();
+    pub const ASK: &str = Condition::Ask.as_str();
 }
 
 pub use inspect::{Inspection, TopicLine, inspect, render as render_inspection};

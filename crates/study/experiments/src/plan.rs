@@ -19,7 +19,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
-use pia_sim::{ConditionName, EpisodeOptions, RunCondition, Scenario, TraitRanges};
+use pia_sim::{Condition, EpisodeOptions, RunCondition, Scenario, TraitRanges};
 use serde::{Deserialize, Serialize};
 
 /// The shipped plans, by name.
@@ -228,7 +228,7 @@ impl Plan {
             if !names.insert(c.name.as_str()) {
                 return Err(self.invalid(format!("condition {:?} listed twice", c.name)));
             }
-            ConditionName::from_str(&c.condition).map_err(|e| self.invalid(format!("condition {:?}: {e}", c.name)))?;
+            Condition::from_str(&c.condition).map_err(|e| self.invalid(format!("condition {:?}: {e}", c.name)))?;
             Scenario::load(&c.scenario).map_err(|e| self.invalid(format!("condition {:?}: {e}", c.name)))?;
         }
         match self.order {
@@ -294,7 +294,7 @@ impl Plan {
     pub fn resolve(&self, condition: &str) -> Result<(Scenario, RunCondition), PlanError> {
         let c = self.condition(condition).ok_or_else(|| self.invalid(format!("no condition {condition:?}")))?;
         let scn = Scenario::load(&c.scenario).map_err(|e| self.invalid(e.to_string()))?;
-        let name = ConditionName::from_str(&c.condition).map_err(|e| self.invalid(e.to_string()))?;
+        let name = Condition::from_str(&c.condition).map_err(|e| self.invalid(e.to_string()))?;
         let rc = RunCondition::resolve(name, &scn);
         Ok((scn, rc))
     }

@@ -13,13 +13,13 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use pia_msgs::RunMessage;
-use pia_sim::{ConditionName, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, Traits, Volunteer, run_episode};
+use pia_sim::{Condition, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, Traits, Volunteer, run_episode};
 use pia_view::{View, ViewOptions, ViewStatic};
 
 fn ticks() -> Vec<Vec<(u64, RunMessage)>> {
     let scn = Scenario::load("6").unwrap();
     let v = Volunteer { id: "typical".into(), seed: 3, traits: Traits::typical(&TraitRanges::default()) };
-    let cond = RunCondition::resolve(ConditionName::Baseline, &scn);
+    let cond = RunCondition::resolve(Condition::Baseline, &scn);
     let id = RunId { volunteer: v.id.clone(), condition: "baseline".into(), seed: 3 };
     let mut by_tick: BTreeMap<u64, Vec<(u64, RunMessage)>> = BTreeMap::new();
     run_episode(&scn, &v, &cond, &id, &EpisodeOptions::default(), None, &mut |t, m| by_tick.entry(t).or_default().push((t, m)))

@@ -44,10 +44,10 @@ impl ViewStatic {
     ///
     /// # Errors
     /// The scenario's map does not build.
-    pub fn of_scenario(scn: &pia_sim::Scenario) -> Result<ViewStatic, pia_sim::SimError> {
+    pub fn of_scenario(scn: &pia_control::Scenario) -> Result<ViewStatic, pia_control::ScenarioError> {
         let map = scn.build_map()?;
         let decisions = map.spec().decisions.iter().map(|d| d.at).collect();
-        Ok(ViewStatic { map: Some(pia_sim::occupancy_grid(&map, 0.05, 0.0)), decisions })
+        Ok(ViewStatic { map: Some(pia_control::occupancy_grid(&map, 0.05, 0.0)), decisions })
     }
 }
 
@@ -74,7 +74,7 @@ pub enum ExportError {
         scenario: String,
         /// Why.
         #[source]
-        source: pia_sim::SimError,
+        source: pia_control::ScenarioError,
     },
     /// The view could not be written.
     #[error(transparent)]
@@ -91,7 +91,7 @@ impl ExportArgs {
     pub fn run(&self) -> Result<Exported, ExportError> {
         let run = pia_recordings::RunReader::open(&self.run)?;
         let scenario = run.metadata().map(|m| m.scenario.clone()).unwrap_or_default();
-        let fixed = match pia_sim::Scenario::load(&scenario) {
+        let fixed = match pia_control::Scenario::load(&scenario) {
             Ok(scn) => ViewStatic::of_scenario(&scn).map_err(|source| ExportError::Map { scenario, source })?,
             Err(_) => ViewStatic::default(),
         };

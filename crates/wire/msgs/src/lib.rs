@@ -44,6 +44,7 @@
 mod builtin_interfaces;
 mod cdr;
 mod clock_guard;
+mod condition;
 mod diagnostics;
 mod geometry_msgs;
 mod keys;
@@ -60,6 +61,7 @@ mod topic_message;
 pub use builtin_interfaces::{Time, TimeError};
 pub use cdr::{CDR_LE_HEADER, CdrError, ENCAPSULATION_HEADER_LEN, from_cdr, to_cdr};
 pub use clock_guard::{ClockGuard, ClockJump};
+pub use condition::{Condition, UnknownCondition};
 pub use diagnostics::{
     Configuration, ControllerState, DIAGNOSTICS_SCHEMA_VERSION, Fallback, PlanStatus, Role, StopReason, TickDiagnostics, Velocity,
 };

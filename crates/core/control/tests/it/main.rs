@@ -6,4 +6,5 @@
 mod ask;
 mod common;
 mod node;
+mod scenarios;
 mod step;

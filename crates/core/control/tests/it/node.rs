@@ -393,3 +393,23 @@ fn a_node_setup_builds_the_node_or_says_what_is_wrong() {
     let e = NodeSetup { node, ..NodeSetup::default() }.build().unwrap_err();
     assert!(matches!(e, SetupError::Node(_)), "{e}");
 }
+
+#[test]
+fn round_one_conditions_set_the_role_and_paper_is_refused() {
+    use pia_control::{Condition, NodeSetup, SetupError};
+    use pia_forcemodel::RobotRole;
+    let built = |condition| {
+        let node = NodeConfig { condition, ..NodeConfig::default() };
+        NodeSetup { node, ..NodeSetup::default() }.build()
+    };
+    let role = |c| built(c).unwrap().controller().params().situation.robot_role;
+    assert_eq!(role(Condition::Leader), RobotRole::Leader);
+    assert_eq!(role(Condition::Follower), RobotRole::Follower);
+    assert_eq!(role(Condition::Both), Params::default().situation.robot_role);
+    for c in [Condition::Leader, Condition::Follower] {
+        assert!(!c.uses_predictor() && !c.uses_buttons(), "{c} merges as baseline");
+    }
+    let e = built(Condition::Paper).unwrap_err();
+    assert!(matches!(&e, SetupError::Node(n) if n.field == "condition"), "{e}");
+    assert!(e.to_string().contains("scenario's own condition"), "{e}");
+}

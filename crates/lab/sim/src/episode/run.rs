@@ -1,38 +1,17 @@
-//! One episode end to end: the controller node a run uses (from a scenario, or a robot's own graph without one) and `run_episode`, the world and the node stepped at 10 Hz until the run ends.
+//! One episode end to end: the controller node a run uses (from its scenario) and `run_episode`, the world and the node stepped at 10 Hz until the run ends.
 
 use super::*;
 
-/// The controller node a run uses: the scenario's map and goal, the condition's
-/// robot role and node condition, the sensors' laser mount. The live controller
-/// process builds its node with this too, so both run the same controller.
+/// The controller node a run uses: the scenario's node setup
+/// ([`Scenario::node_setup`]: its map and goal, the condition's robot role and what it
+/// merges) with the node's settings of [`EpisodeOptions::node_config`]. `pia control`
+/// builds its node from the same setup, through `pia-control` alone.
 ///
 /// # Errors
-/// [`SimError::Scenario`] for a map that does not build or invalid parameters.
+/// [`SimError::Scenario`] for a map that does not build; [`SimError::Params`] or
+/// [`SimError::Setup`] for parameters or settings that do not validate.
 pub fn controller_node(scn: &Scenario, condition: &RunCondition, opts: &EpisodeOptions) -> Result<ControlNode, SimError> {
-    let mut setup = node_setup(condition, opts);
-    setup.map = Some(scn.build_map()?);
-    setup.goal = Some(scn.goal());
-    Ok(setup.build()?)
-}
-
-/// The controller node of a robot without a scenario (`--scenario ros`): no map and no
-/// goal until ROS sends them (it stands still until it has a goal).
-///
-/// # Errors
-/// [`SimError`] for parameters that do not validate.
-pub fn ros_controller_node(condition: &RunCondition, opts: &EpisodeOptions) -> Result<ControlNode, SimError> {
-    Ok(node_setup(condition, opts).build()?)
-}
-
-/// The plain [`NodeSetup`] of a condition (no map, no goal): the condition's robot
-/// role and node condition, the sensors' laser mount.
-pub fn node_setup(condition: &RunCondition, opts: &EpisodeOptions) -> NodeSetup {
-    let mut params = opts.params.clone();
-    params.situation.robot_role = condition.robot_role;
-    let mut node = opts.node.clone();
-    node.condition = condition.node_condition();
-    node.laser_mount = opts.sensors.laser_mount;
-    NodeSetup { params, node, map: None, goal: None }
+    Ok(scn.node_setup(condition, &opts.params, &opts.node_config())?.build()?)
 }
 
 /// Runs one episode, handing every message to `sink` in time order.

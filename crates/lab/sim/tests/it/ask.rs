@@ -5,7 +5,7 @@
 
 use pia_msgs::RunMessage;
 use pia_sim::{
-    ConditionName, EpisodeOptions, EpisodeResult, RunCondition, RunId, Scenario, TraitRanges, Traits, Volunteer, run_episode,
+    Condition, EpisodeOptions, EpisodeResult, RunCondition, RunId, Scenario, TraitRanges, Traits, Volunteer, run_episode,
 };
 
 /// Predicts a push straight ahead with a wide sideways spread: never sure of the route.
@@ -28,7 +28,7 @@ impl pia_sim::PredictorHook for Unsure {
     }
 }
 
-fn run(condition: ConditionName, traits: impl Fn(&mut Traits)) -> (EpisodeResult, Vec<RunMessage>) {
+fn run(condition: Condition, traits: impl Fn(&mut Traits)) -> (EpisodeResult, Vec<RunMessage>) {
     let scn = Scenario::load("6").unwrap();
     let mut t = Traits::typical(&TraitRanges::default());
     traits(&mut t);
@@ -53,7 +53,7 @@ fn replies(msgs: &[RunMessage]) -> Vec<&pia_msgs::ButtonCommand> {
 
 #[test]
 fn a_ready_volunteer_answers_every_request_with_their_route() {
-    let (r, msgs) = run(ConditionName::Ask, |t| {
+    let (r, msgs) = run(Condition::Ask, |t| {
         t.button_readiness = 1.0;
         t.wrong_button_rate = 0.0;
         t.button_delay_s = 0.5;
@@ -85,20 +85,20 @@ fn a_ready_volunteer_answers_every_request_with_their_route() {
 #[test]
 fn answers_follow_the_traits_never_late_and_wrong() {
     // Never ready: nothing is answered, every request is ignored, no press at all.
-    let (r, msgs) = run(ConditionName::Ask, |t| t.button_readiness = 0.0);
+    let (r, msgs) = run(Condition::Ask, |t| t.button_readiness = 0.0);
     assert!(r.requests.made > 0);
     assert_eq!((r.requests.answered, r.requests.late, r.requests.ignored), (0, 0, r.requests.made));
     assert_eq!(r.node.lapsed, u64::from(r.requests.made));
     assert!(replies(&msgs).is_empty());
     // Slow (their own delay past the 3 s deadline): answered, but late.
-    let (r, _) = run(ConditionName::Ask, |t| {
+    let (r, _) = run(Condition::Ask, |t| {
         t.button_readiness = 1.0;
         t.button_delay_s = 6.0;
     });
     assert!(r.requests.late > 0 && r.requests.answered == 0, "{:?}", r.requests);
     assert_eq!(r.node.late_answers, u64::from(r.requests.late));
     // Always pressing the wrong button: the answer is never the route they walk.
-    let (r, msgs) = run(ConditionName::Ask, |t| {
+    let (r, msgs) = run(Condition::Ask, |t| {
         t.button_readiness = 1.0;
         t.wrong_button_rate = 1.0;
         t.button_delay_s = 0.5;
@@ -109,7 +109,7 @@ fn answers_follow_the_traits_never_late_and_wrong() {
 
 #[test]
 fn both_never_asks_even_when_unsure() {
-    let (r, msgs) = run(ConditionName::Both, |_| {});
+    let (r, msgs) = run(Condition::Both, |_| {});
     assert!(requests(&msgs).is_empty());
     assert_eq!((r.requests.made, r.node.requests), (0, 0));
 }

@@ -10,7 +10,7 @@
 
 use pia_forcemodel::Params;
 use pia_sim::{
-    ConditionName, EpisodeOptions, Outcome, PartnershipSummary, RunCondition, RunId, Scenario, TraitRanges, cohort, run_episode,
+    Condition, EpisodeOptions, Outcome, PartnershipSummary, RunCondition, RunId, Scenario, TraitRanges, cohort, run_episode,
     run_seed,
 };
 
@@ -22,7 +22,7 @@ struct Cohort {
 
 fn measure(scn: &Scenario, opts: &EpisodeOptions) -> Cohort {
     let vols = cohort(5, 11, &TraitRanges::default()).unwrap();
-    let cond = RunCondition::resolve(ConditionName::Paper, scn);
+    let cond = RunCondition::resolve(Condition::Paper, scn);
     let (mut parts, mut goals, mut collisions) = (Vec::new(), 0, 0);
     for v in &vols {
         let id = RunId { volunteer: v.id.clone(), condition: cond.label(scn), seed: run_seed(v.seed, 1, &scn.name) };

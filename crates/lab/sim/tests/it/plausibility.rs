@@ -8,8 +8,8 @@
 use pia_forcemodel::Vec2;
 use pia_msgs::RunMessage;
 use pia_sim::{
-    ConditionName, EpisodeOptions, ForceSample, MotionSample, RunCondition, RunId, RunPlausibility, Scenario, TraitRanges,
-    cohort, run_seed,
+    Condition, EpisodeOptions, ForceSample, MotionSample, RunCondition, RunId, RunPlausibility, Scenario, TraitRanges, cohort,
+    run_seed,
 };
 
 /// The motion and force samples of a run, from its messages.
@@ -41,7 +41,7 @@ fn the_volunteer_walks_and_pushes_within_human_bounds_in_every_scenario() {
     let vols = cohort(20, 21, &TraitRanges::default()).unwrap();
     for scn in Scenario::builtins().unwrap() {
         let map = scn.build_map().unwrap();
-        let cond = RunCondition::resolve(ConditionName::Paper, &scn);
+        let cond = RunCondition::resolve(Condition::Paper, &scn);
         let mut pooled = RunPlausibility::default();
         for v in &vols {
             let seed = run_seed(v.seed, 1, &scn.name);
@@ -83,7 +83,7 @@ fn the_body_follows_the_pair_and_the_force_is_bounded_by_strength() {
     // A weak and a strong volunteer: the wrist never reads more than their strength
     // plus what the bar's own inertia and the sensor add.
     let scn = Scenario::load("6").unwrap();
-    let cond = RunCondition::resolve(ConditionName::Baseline, &scn);
+    let cond = RunCondition::resolve(Condition::Baseline, &scn);
     for (strength, seed) in [(10.0, 3), (25.0, 4)] {
         let ranges = TraitRanges { strength_n: [strength, strength], ..TraitRanges::default() };
         let v = &cohort(1, seed, &ranges).unwrap()[0];

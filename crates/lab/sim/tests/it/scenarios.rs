@@ -5,7 +5,7 @@
 use pia_forcemodel::Vec2;
 use pia_msgs::RunMessage;
 use pia_sim::{
-    ConditionName, EpisodeOptions, EpisodeResult, Outcome, RunCondition, RunId, Scenario, TraitRanges, Traits, Volunteer, cohort,
+    Condition, EpisodeOptions, EpisodeResult, Outcome, RunCondition, RunId, Scenario, TraitRanges, Traits, Volunteer, cohort,
     run_episode,
 };
 
@@ -16,7 +16,7 @@ fn typical() -> Volunteer {
 fn run_with(
     scn: &Scenario,
     v: &Volunteer,
-    cond: ConditionName,
+    cond: Condition,
     opts: &EpisodeOptions,
     seed: u64,
 ) -> (EpisodeResult, Vec<(u64, RunMessage)>) {
@@ -27,7 +27,7 @@ fn run_with(
     (r, msgs)
 }
 
-fn run(scn: &Scenario, v: &Volunteer, cond: ConditionName) -> (EpisodeResult, Vec<(u64, RunMessage)>) {
+fn run(scn: &Scenario, v: &Volunteer, cond: Condition) -> (EpisodeResult, Vec<(u64, RunMessage)>) {
     run_with(scn, v, cond, &EpisodeOptions::default(), v.seed)
 }
 
@@ -40,7 +40,7 @@ fn paper() -> EpisodeOptions {
 fn every_scenario_is_solved_by_the_robot_alone() {
     let alone = EpisodeOptions { human_present: false, ..EpisodeOptions::default() };
     for scn in Scenario::builtins().unwrap() {
-        let (r, _) = run_with(&scn, &typical(), ConditionName::Leader, &alone, 1);
+        let (r, _) = run_with(&scn, &typical(), Condition::Leader, &alone, 1);
         assert_eq!(r.outcome, Outcome::Goal, "{}: {:?} after {:.1} s", scn.name, r.outcome, r.duration_s);
         assert!(r.duration_s < 60.0, "{} took {:.1} s", scn.name, r.duration_s);
         assert!(r.max_force_n < 2.0, "{}: no human, only sensor noise: {}", scn.name, r.max_force_n);
@@ -52,7 +52,7 @@ fn every_scenario_is_solved_with_a_cooperative_human() {
     // Exp. 5 is measured over a cohort below: its 0.9 m corridor is walked behind the
     // robot, where the pair is not always stable (see docs/simulated-human.md).
     for scn in Scenario::builtins().unwrap().into_iter().filter(|s| s.name != "exp5") {
-        let (r, _) = run(&scn, &typical(), ConditionName::Paper);
+        let (r, _) = run(&scn, &typical(), Condition::Paper);
         assert_eq!(r.outcome, Outcome::Goal, "{}: {:?} after {:.1} s, routes {:?}", scn.name, r.outcome, r.duration_s, r.routes);
         assert!(r.duration_s < scn.task.timeout_s, "{}", scn.name);
     }
@@ -76,7 +76,7 @@ fn exp3_without_buttons_the_human_pushes_harder_after_the_sign() {
     // the simulated human; pia's controller follows a push sooner, and for some the
     // force after the sign is then lower: docs/partnership.md).
     for v in &vols {
-        let (r, msgs) = run_with(&scn, v, ConditionName::Paper, &paper(), v.seed);
+        let (r, msgs) = run_with(&scn, v, Condition::Paper, &paper(), v.seed);
         let Some(ts) = r.sign_seen_s else { continue };
         assert_eq!(r.button_presses, 0, "no buttons in Exp. 3");
         let f = force_series(&msgs);
@@ -111,7 +111,7 @@ fn exp4_one_not_this_path_press_makes_the_robot_replan() {
     let mut v = typical();
     v.traits.button_readiness = 1.0;
     v.traits.wrong_button_rate = 0.0;
-    let (r, msgs) = run(&scn, &v, ConditionName::Paper);
+    let (r, msgs) = run(&scn, &v, Condition::Paper);
     let (tp, _) = r.presses.iter().find(|(_, b)| b == "not_this_path").expect("the human presses not_this_path").clone();
     assert_eq!(r.presses.iter().filter(|(_, b)| b == "not_this_path").count(), 1);
     let wps = waypoints(&msgs);
@@ -155,11 +155,11 @@ fn exp5_the_narrow_corridor_needs_the_configuration_change() {
         let (mut chose_short, mut corridor, mut corridor_goal, mut faster) = (0, 0, 0, 0);
         for v in &vols {
             // Without buttons the human cannot ask to walk behind: the corridor is not taken.
-            let (r, msgs) = run_with(&scn, v, ConditionName::Baseline, &opts, v.seed);
+            let (r, msgs) = run_with(&scn, v, Condition::Baseline, &opts, v.seed);
             assert!(!entered_corridor(&msgs), "{controller} {}: no configuration change, no corridor", v.id);
             assert_eq!(r.routes, vec!["long".to_string()], "{controller} {}: {:?} {:?}", v.id, r.outcome, r.routes);
             // With the round-1 buttons the human asks, walks behind, and the pair takes it.
-            let (r2, msgs2) = run_with(&scn, v, ConditionName::Paper, &opts, v.seed);
+            let (r2, msgs2) = run_with(&scn, v, Condition::Paper, &opts, v.seed);
             if r2.routes != vec!["short".to_string()] {
                 continue; // they preferred the long way round
             }
@@ -191,11 +191,11 @@ fn exp5_the_narrow_corridor_needs_the_configuration_change() {
 fn same_seed_same_messages_other_seed_other_messages() {
     let scn = Scenario::load("6").unwrap();
     let v = &cohort(2, 5, &TraitRanges::default()).unwrap()[1];
-    let (a, ma) = run_with(&scn, v, ConditionName::Baseline, &EpisodeOptions::default(), 42);
-    let (b, mb) = run_with(&scn, v, ConditionName::Baseline, &EpisodeOptions::default(), 42);
+    let (a, ma) = run_with(&scn, v, Condition::Baseline, &EpisodeOptions::default(), 42);
+    let (b, mb) = run_with(&scn, v, Condition::Baseline, &EpisodeOptions::default(), 42);
     assert_eq!(ma, mb);
     assert_eq!(a, b);
-    let (_, mc) = run_with(&scn, v, ConditionName::Baseline, &EpisodeOptions::default(), 43);
+    let (_, mc) = run_with(&scn, v, Condition::Baseline, &EpisodeOptions::default(), 43);
     assert_ne!(ma, mc);
     // time order within the stream
     assert!(ma.windows(2).all(|w| w[0].0 <= w[1].0));
@@ -204,7 +204,7 @@ fn same_seed_same_messages_other_seed_other_messages() {
 #[test]
 fn runs_report_their_measures_consistently() {
     let scn = Scenario::load("6").unwrap();
-    let (r, msgs) = run(&scn, &typical(), ConditionName::Baseline);
+    let (r, msgs) = run(&scn, &typical(), Condition::Baseline);
     let f = force_series(&msgs);
     let mean = f.iter().map(|x| x.1).sum::<f64>() / f.len() as f64;
     assert!((r.mean_force_n - mean).abs() < 1e-9);
@@ -241,7 +241,7 @@ impl pia_sim::PredictorHook for LeftPusher {
 fn the_predictor_hook_reaches_the_controller_and_the_log() {
     let scn = Scenario::load("6").unwrap();
     let v = typical();
-    let c = RunCondition::resolve(ConditionName::Predictor, &scn);
+    let c = RunCondition::resolve(Condition::Predictor, &scn);
     let id = RunId { volunteer: v.id.clone(), condition: "predictor".into(), seed: 5 };
     let mut msgs = Vec::new();
     let mut p = LeftPusher;
@@ -253,7 +253,7 @@ fn the_predictor_hook_reaches_the_controller_and_the_log() {
     let hinted = msgs.iter().any(|(_, m)| matches!(m, RunMessage::Diagnostics(d) if !d.data.contains("\"hint\":null")));
     assert!(hinted);
     // without the predictor condition the hook is not called
-    let c0 = RunCondition::resolve(ConditionName::Baseline, &scn);
+    let c0 = RunCondition::resolve(Condition::Baseline, &scn);
     let r0 = run_episode(&scn, &v, &c0, &id, &EpisodeOptions::default(), Some(&mut p), &mut |_, _| {}).unwrap();
     assert_eq!(r0.node.prediction_used, 0);
 }

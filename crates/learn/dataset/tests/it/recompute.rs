@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use pia_dataset::*;
 use pia_msgs::Topics;
 use pia_recordings::*;
-use pia_sim::{ConditionName, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, cohort, run_episode};
+use pia_sim::{Condition, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, cohort, run_episode};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("pia-recompute-{name}-{}", std::process::id()));
@@ -22,7 +22,7 @@ fn tmp(name: &str) -> PathBuf {
 /// Three baseline runs of Exp. 6 (no buttons: no virtual obstacles a bag could not tell), 12 s each.
 fn simulate(dir: &Path) -> (Vec<PathBuf>, Scenario) {
     let scn = Scenario::load("6").unwrap();
-    let cond = RunCondition::resolve(ConditionName::Baseline, &scn);
+    let cond = RunCondition::resolve(Condition::Baseline, &scn);
     let opts = EpisodeOptions { timeout_s: Some(12.0), ..EpisodeOptions::default() };
     let topics = Topics::default();
     let mut paths = Vec::new();

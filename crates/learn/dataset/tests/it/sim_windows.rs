@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use pia_dataset::*;
 use pia_msgs::Topics;
 use pia_recordings::*;
-use pia_sim::{ConditionName, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, cohort, run_episode};
+use pia_sim::{Condition, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, cohort, run_episode};
 use windows_support::temp_dir;
 
 struct Recorded {
@@ -22,7 +22,7 @@ struct Recorded {
 
 fn simulate(dir: &std::path::Path) -> Vec<Recorded> {
     let scn = Scenario::load("6").unwrap();
-    let cond = RunCondition::resolve(ConditionName::Paper, &scn);
+    let cond = RunCondition::resolve(Condition::Paper, &scn);
     let mut opts = EpisodeOptions { timeout_s: Some(5.0), ..EpisodeOptions::default() };
     // Lose more LiDAR frames than the default 0.5 % so that gaps occur in a short run.
     opts.sensors.frame_drop = 0.05;

@@ -9,7 +9,7 @@ use pia_inference::{InputError, InputKind, Service, ServiceConfig};
 use pia_model::{Artifact, CnnLstmConfig};
 use pia_msgs::{RosMessage, RunMessage, Topics, WrenchStamped};
 use pia_recordings::{Recorder, RecorderOptions, RunMetadata};
-use pia_sim::{ConditionName, EpisodeOptions, RunCondition, RunId, Scenario, cohort};
+use pia_sim::{Condition, EpisodeOptions, RunCondition, RunId, Scenario, cohort};
 
 fn service(cells: usize, window: WindowConfig) -> Service {
     let device = Device::flex();
@@ -230,7 +230,7 @@ fn windows_of(messages: &[(u64, RunMessage)], dir: &std::path::Path) -> (WindowS
 fn run_messages() -> Vec<(u64, RunMessage)> {
     let scn = Scenario::load("6").unwrap();
     let v = &cohort(1, 5, &Default::default()).unwrap()[0];
-    let cond = RunCondition::resolve(ConditionName::Baseline, &scn);
+    let cond = RunCondition::resolve(Condition::Baseline, &scn);
     let id = RunId { volunteer: v.id.clone(), condition: "baseline".into(), seed: 11 };
     let mut messages = Vec::new();
     pia_sim::run_episode(&scn, v, &cond, &id, &EpisodeOptions::default(), None, &mut |t, m| messages.push((t, m))).unwrap();

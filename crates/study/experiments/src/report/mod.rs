@@ -47,7 +47,7 @@ pub enum ReportError {
         name: String,
         /// Why it does not load.
         #[source]
-        source: pia_sim::SimError,
+        source: pia_sim::ScenarioError,
     },
 }
 

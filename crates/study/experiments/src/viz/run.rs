@@ -553,7 +553,7 @@ mod tests {
 
     use pia_msgs::Twist;
     use pia_recordings::{Recorder, RecorderOptions, RunMetadata};
-    use pia_sim::{ConditionName, EpisodeOptions, RunCondition, RunId, TraitRanges, cohort, run_episode};
+    use pia_sim::{Condition, EpisodeOptions, RunCondition, RunId, TraitRanges, cohort, run_episode};
 
     use super::*;
 
@@ -571,7 +571,7 @@ mod tests {
             let path = dir.join("run.mcap");
             let scn = Scenario::load("4").unwrap();
             let v = &cohort(1, 7, &TraitRanges::default()).unwrap()[0];
-            let cond = RunCondition::resolve(ConditionName::Paper, &scn);
+            let cond = RunCondition::resolve(Condition::Paper, &scn);
             let id = RunId { volunteer: v.id.clone(), condition: cond.label(&scn), seed: 1 };
             let meta = RunMetadata {
                 scenario: scn.name.clone(),

@@ -1,15 +1,46 @@
 //! The scenarios of Fig. 7 as editable data files (`scenarios/*.toml`) and the
-//! experimental conditions a run can be given.
+//! experimental conditions a run can be given: the arena (walls, boxes, decision points),
+//! the task (start, goal, time limit) and the paper's condition, below the lab, so that a
+//! controller is set up from a scenario without the simulator ([`Scenario::node_setup`]).
+//! The signs and the commit radius are the simulated person's (the lab reads them; the
+//! robot cannot read signs).
 
-use std::fmt;
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 
-use pia_control::Condition;
-use pia_forcemodel::{Map, MapSpec, RobotRole, Vec2};
+use pia_forcemodel::{Map, MapSpec, Params, RobotRole, Vec2};
 use serde::{Deserialize, Serialize};
 
-use crate::error::SimError;
+use crate::node::{Condition, NodeConfig};
+use crate::setup::NodeSetup;
+
+/// A scenario that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// A scenario that cannot be used (unknown name, inconsistent values).
+    #[error("scenario: {0}")]
+    Invalid(String),
+    /// A scenario file that cannot be read, or is not a bounded regular file.
+    #[error("scenario")]
+    File(#[source] pia_files::FileError),
+    /// A scenario file that is not a scenario (TOML, fields).
+    #[error("scenario {}: {source}", path.display())]
+    Toml {
+        /// The file (empty for a built-in text).
+        path: PathBuf,
+        /// What the parser said.
+        #[source]
+        source: Box<toml::de::Error>,
+    },
+    /// A scenario's map that does not build.
+    #[error("scenario {scenario}: its map")]
+    Map {
+        /// The scenario.
+        scenario: String,
+        /// Why.
+        #[source]
+        source: pia_forcemodel::MapError,
+    },
+}
 
 /// Which explicit-intention buttons the handle offers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
@@ -97,26 +128,25 @@ const BUILTIN: [(&str, &str); 6] = [
 
 impl Scenario {
     /// Parses and validates a scenario file's text.
-    pub fn from_toml_str(text: &str) -> Result<Self, SimError> {
-        let s: Scenario =
-            toml::from_str(text).map_err(|e| SimError::ScenarioToml { path: PathBuf::new(), source: Box::new(e) })?;
+    pub fn from_toml_str(text: &str) -> Result<Self, ScenarioError> {
+        let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Toml { path: PathBuf::new(), source: Box::new(e) })?;
         s.validate()?;
         Ok(s)
     }
 
     /// Reads a scenario file.
-    pub fn from_file(path: &Path) -> Result<Self, SimError> {
+    pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
         // A scenario holds its map: the map's cap.
-        let text = pia_files::read_text(path, pia_files::Kind::Map).map_err(SimError::ScenarioFile)?;
+        let text = pia_files::read_text(path, pia_files::Kind::Map).map_err(ScenarioError::File)?;
         Self::from_toml_str(&text).map_err(|e| match e {
-            SimError::ScenarioToml { source, .. } => SimError::ScenarioToml { path: path.to_owned(), source },
-            SimError::Scenario(m) => SimError::Scenario(format!("{}: {m}", path.display())),
+            ScenarioError::Toml { source, .. } => ScenarioError::Toml { path: path.to_owned(), source },
+            ScenarioError::Invalid(m) => ScenarioError::Invalid(format!("{}: {m}", path.display())),
             e => e,
         })
     }
 
     /// A built-in scenario by number (`1`…`6`) or name (`exp1`…`exp6`), else a file path.
-    pub fn load(which: &str) -> Result<Self, SimError> {
+    pub fn load(which: &str) -> Result<Self, ScenarioError> {
         let name =
             if which.len() == 1 && which.chars().all(|c| c.is_ascii_digit()) { format!("exp{which}") } else { which.to_string() };
         if let Some((_, text)) = BUILTIN.iter().find(|(n, _)| *n == name) {
@@ -126,17 +156,29 @@ impl Scenario {
         if p.exists() {
             return Self::from_file(p);
         }
-        Err(SimError::Scenario(format!("no scenario {which:?}: use 1–6, exp1–exp6, or a path to a scenario file")))
+        Err(ScenarioError::Invalid(format!("no scenario {which:?}: use 1–6, exp1–exp6, or a path to a scenario file")))
     }
 
     /// Every built-in scenario.
-    pub fn builtins() -> Result<Vec<Self>, SimError> {
+    pub fn builtins() -> Result<Vec<Self>, ScenarioError> {
         BUILTIN.iter().map(|(_, t)| Self::from_toml_str(t)).collect()
     }
 
     /// The map, validated.
-    pub fn build_map(&self) -> Result<Map, SimError> {
-        Map::new(self.map.clone()).map_err(|source| SimError::Map { scenario: self.name.clone(), source })
+    pub fn build_map(&self) -> Result<Map, ScenarioError> {
+        Map::new(self.map.clone()).map_err(|source| ScenarioError::Map { scenario: self.name.clone(), source })
+    }
+
+    /// The controller's [`NodeSetup`] in this scenario: `condition`'s
+    /// ([`RunCondition::node_setup`]) with the scenario's map and goal.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Map`] for a map that does not build.
+    pub fn node_setup(&self, condition: &RunCondition, params: &Params, node: &NodeConfig) -> Result<NodeSetup, ScenarioError> {
+        let mut setup = condition.node_setup(params, node);
+        setup.map = Some(self.build_map()?);
+        setup.goal = Some(self.goal());
+        Ok(setup)
     }
 
     /// Start pose.
@@ -150,8 +192,8 @@ impl Scenario {
         Vec2::from(self.task.goal)
     }
 
-    fn validate(&self) -> Result<(), SimError> {
-        let bad = |m: String| Err(SimError::Scenario(format!("{}: {m}", self.name)));
+    fn validate(&self) -> Result<(), ScenarioError> {
+        let bad = |m: String| Err(ScenarioError::Invalid(format!("{}: {m}", self.name)));
         if self.task.start.iter().chain(&self.task.goal).any(|v| !v.is_finite()) {
             return bad("task.start and task.goal must be finite".into());
         }
@@ -183,7 +225,7 @@ impl Scenario {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct RunCondition {
     /// The name written in manifests and tables.
-    pub name: ConditionName,
+    pub name: Condition,
     /// Buttons available.
     pub buttons: ButtonSet,
     /// The robot's role.
@@ -192,80 +234,11 @@ pub struct RunCondition {
     pub predictor: bool,
 }
 
-/// How a condition is named on the command line and in results.
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
-#[serde(rename_all = "snake_case")]
-pub enum ConditionName {
-    /// The paper's condition for the scenario (Exp. 1–6).
-    Paper,
-    /// Round 2 baseline: no predictor, no buttons.
-    Baseline,
-    /// Round 2: predictor, no buttons.
-    Predictor,
-    /// Round 2: buttons, no predictor.
-    Buttons,
-    /// Round 2: both.
-    Both,
-    /// Both, and the robot asks when unsure.
-    Ask,
-    /// The robot leads (Exp. 1).
-    Leader,
-    /// The robot follows (Exp. 2).
-    Follower,
-}
-
-impl ConditionName {
-    /// Every name.
-    pub const ALL: [ConditionName; 8] = [
-        ConditionName::Paper,
-        ConditionName::Baseline,
-        ConditionName::Predictor,
-        ConditionName::Buttons,
-        ConditionName::Both,
-        ConditionName::Ask,
-        ConditionName::Leader,
-        ConditionName::Follower,
-    ];
-
-    /// The snake_case name (a run's condition label, but for [`ConditionName::Paper`],
-    /// whose label is its scenario's).
-    pub const fn as_str(&self) -> &'static str {
-        match self {
-            ConditionName::Paper => "paper",
-            ConditionName::Baseline => "baseline",
-            ConditionName::Predictor => "predictor",
-            ConditionName::Buttons => "buttons",
-            ConditionName::Both => "both",
-            ConditionName::Ask => "ask",
-            ConditionName::Leader => "leader",
-            ConditionName::Follower => "follower",
-        }
-    }
-}
-
-impl fmt::Display for ConditionName {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for ConditionName {
-    type Err = SimError;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        ConditionName::ALL.iter().copied().find(|c| c.as_str() == s).ok_or_else(|| {
-            SimError::Scenario(format!(
-                "unknown condition {s:?}: expected paper, baseline, predictor, buttons, both, ask, leader or follower"
-            ))
-        })
-    }
-}
-
 impl RunCondition {
     /// Resolves a condition name for a scenario. `buttons`/`both` use the scenario's
     /// button set (round 2's left/middle/right where the scenario has decision
     /// points with those options, else round 1).
-    pub fn resolve(name: ConditionName, scenario: &Scenario) -> Self {
+    pub fn resolve(name: Condition, scenario: &Scenario) -> Self {
         let own = scenario.condition;
         let button_set = if own.buttons != ButtonSet::None {
             own.buttons
@@ -276,35 +249,35 @@ impl RunCondition {
         };
         let c = |buttons, robot_role, predictor| RunCondition { name, buttons, robot_role, predictor };
         match name {
-            ConditionName::Paper => c(own.buttons, own.robot_role, false),
-            ConditionName::Baseline => c(ButtonSet::None, RobotRole::Collaborative, false),
-            ConditionName::Predictor => c(ButtonSet::None, RobotRole::Collaborative, true),
-            ConditionName::Buttons => c(button_set, RobotRole::Collaborative, false),
-            ConditionName::Both | ConditionName::Ask => c(button_set, RobotRole::Collaborative, true),
-            ConditionName::Leader => c(ButtonSet::None, RobotRole::Leader, false),
-            ConditionName::Follower => c(ButtonSet::None, RobotRole::Follower, false),
+            Condition::Paper => c(own.buttons, own.robot_role, false),
+            Condition::Baseline => c(ButtonSet::None, RobotRole::Collaborative, false),
+            Condition::Predictor => c(ButtonSet::None, RobotRole::Collaborative, true),
+            Condition::Buttons => c(button_set, RobotRole::Collaborative, false),
+            Condition::Both | Condition::Ask => c(button_set, RobotRole::Collaborative, true),
+            Condition::Leader => c(ButtonSet::None, RobotRole::Leader, false),
+            Condition::Follower => c(ButtonSet::None, RobotRole::Follower, false),
         }
     }
 
     /// The condition `name` for a robot without a scenario (`--scenario ros`: the goal
     /// and the map come from ROS): as [`RunCondition::resolve`], with round 1's buttons
     /// where the condition has buttons, and `paper` as `baseline`.
-    pub fn without_scenario(name: ConditionName) -> Self {
+    pub fn without_scenario(name: Condition) -> Self {
         let c = |buttons, robot_role, predictor| RunCondition { name, buttons, robot_role, predictor };
         match name {
-            ConditionName::Paper | ConditionName::Baseline => c(ButtonSet::None, RobotRole::Collaborative, false),
-            ConditionName::Predictor => c(ButtonSet::None, RobotRole::Collaborative, true),
-            ConditionName::Buttons => c(ButtonSet::Round1, RobotRole::Collaborative, false),
-            ConditionName::Both | ConditionName::Ask => c(ButtonSet::Round1, RobotRole::Collaborative, true),
-            ConditionName::Leader => c(ButtonSet::None, RobotRole::Leader, false),
-            ConditionName::Follower => c(ButtonSet::None, RobotRole::Follower, false),
+            Condition::Paper | Condition::Baseline => c(ButtonSet::None, RobotRole::Collaborative, false),
+            Condition::Predictor => c(ButtonSet::None, RobotRole::Collaborative, true),
+            Condition::Buttons => c(ButtonSet::Round1, RobotRole::Collaborative, false),
+            Condition::Both | Condition::Ask => c(ButtonSet::Round1, RobotRole::Collaborative, true),
+            Condition::Leader => c(ButtonSet::None, RobotRole::Leader, false),
+            Condition::Follower => c(ButtonSet::None, RobotRole::Follower, false),
         }
     }
 
     /// The controller node's condition (what it merges).
     pub fn node_condition(&self) -> Condition {
         match (self.predictor, self.buttons != ButtonSet::None) {
-            (true, true) if self.name == ConditionName::Ask => Condition::Ask,
+            (true, true) if self.name == Condition::Ask => Condition::Ask,
             (false, false) => Condition::Baseline,
             (true, false) => Condition::Predictor,
             (false, true) => Condition::Buttons,
@@ -312,58 +285,22 @@ impl RunCondition {
         }
     }
 
+    /// The plain [`NodeSetup`] of this condition (no map, no goal): `params` with the
+    /// condition's robot role, `node` with what the condition merges
+    /// ([`RunCondition::node_condition`]).
+    pub fn node_setup(&self, params: &Params, node: &NodeConfig) -> NodeSetup {
+        let mut params = params.clone();
+        params.situation.robot_role = self.robot_role;
+        let mut node = node.clone();
+        node.condition = self.node_condition();
+        NodeSetup { params, node, map: None, goal: None }
+    }
+
     /// The label for manifests: the scenario's name for `paper`, else the condition's.
     pub fn label(&self, scenario: &Scenario) -> String {
         match self.name {
-            ConditionName::Paper => scenario.name.clone(),
+            Condition::Paper => scenario.name.clone(),
             n => n.as_str().to_string(),
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn builtins_parse_and_validate() {
-        let all = Scenario::builtins().unwrap();
-        assert_eq!(all.len(), 6);
-        assert_eq!(Scenario::load("6").unwrap().name, "exp6");
-        assert_eq!(Scenario::load("exp3").unwrap().signs.len(), 2);
-        let e = Scenario::load("9").unwrap_err();
-        assert!(e.to_string().contains("no scenario"));
-    }
-
-    #[test]
-    fn exp6_has_at_least_eight_routes() {
-        let s = Scenario::load("exp6").unwrap();
-        let routes: usize = s.map.decisions.iter().map(|d| d.options.len()).product();
-        assert!(routes >= 8, "{routes}");
-        assert!(s.map.decisions.len() >= 2);
-    }
-
-    #[test]
-    fn bad_scenarios_are_named() {
-        let mut text = include_str!("../../../../scenarios/exp3.toml")
-            .replace("decision = 0\noption = \"left\"", "decision = 4\noption = \"left\"");
-        let e = Scenario::from_toml_str(&text).unwrap_err();
-        assert!(e.to_string().contains("signs[0].decision"), "{e}");
-        text = include_str!("../../../../scenarios/exp1.toml").replace("start = [0.8, 2.85, 0.0]", "start = [3.0, 2.85, 0.0]");
-        let e = Scenario::from_toml_str(&text).unwrap_err();
-        assert!(e.to_string().contains("task.start"), "{e}");
-    }
-
-    #[test]
-    fn conditions_resolve() {
-        let s6 = Scenario::load("6").unwrap();
-        let b = RunCondition::resolve(ConditionName::Buttons, &s6);
-        assert_eq!(b.buttons, ButtonSet::Round2);
-        assert_eq!(b.node_condition(), Condition::Buttons);
-        assert_eq!(RunCondition::resolve(ConditionName::Both, &s6).node_condition(), Condition::Both);
-        let s4 = Scenario::load("4").unwrap();
-        let p = RunCondition::resolve(ConditionName::Paper, &s4);
-        assert_eq!((p.buttons, p.label(&s4)), (ButtonSet::Round1, "exp4".to_string()));
-        assert_eq!(RunCondition::resolve(ConditionName::Leader, &s4).robot_role, RobotRole::Leader);
     }
 }
