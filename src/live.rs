@@ -216,11 +216,10 @@ pub fn control(a: &ControlArgs) -> Result<()> {
     let ros = a.scenario == "ros";
     anyhow::ensure!(ros || !a.global_map_goal, "--global-map-goal takes the map and goal from ROS: use it with --scenario ros");
     let (params, node_cfg) = (&sim_cfg.episode.params, sim_cfg.episode.node_config());
-    let setup = if ros {
-        pia_control::RunCondition::without_scenario(name).node_setup(params, &node_cfg)
-    } else {
-        let scn = pia_control::Scenario::load(&a.scenario)?;
-        scn.node_setup(&pia_control::RunCondition::resolve(name, &scn), params, &node_cfg)?
+    let scn = if ros { None } else { Some(pia_control::Scenario::load(&a.scenario)?) };
+    let setup = match &scn {
+        None => pia_control::RunCondition::without_scenario(name).node_setup(params, &node_cfg),
+        Some(s) => s.node_setup(&pia_control::RunCondition::resolve(name, s), params, &node_cfg)?,
     };
     let node = setup.build()?;
     let topics = load_topics(a.topics.as_deref())?;
@@ -230,11 +229,7 @@ pub fn control(a: &ControlArgs) -> Result<()> {
     }
     let session = a.zenoh.options(false)?.open_for_robot(&a.robot)?;
     let stop = stop_flag(Arc::default());
-    let fixed = if ros {
-        pia_view::ViewStatic::default()
-    } else {
-        pia_view::ViewStatic::of_scenario(&pia_control::Scenario::load(&a.scenario)?)?
-    };
+    let fixed = scn.as_ref().map(pia_view::ViewStatic::of_scenario).transpose()?.unwrap_or_default();
     let view = a.view.start(a.zenoh.zenoh_config.as_deref(), &topics, fixed, false)?.map(Arc::new);
     let tap = view.clone().map(|v| pia_live::Tap(Arc::new(move |t, m| v.send(t, m))));
     let opts = ControlOptions { sim_time: a.sim_time, ros_inputs: ros, tap, ..Default::default() };

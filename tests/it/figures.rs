@@ -196,3 +196,85 @@ fn the_ablation_table_is_the_committed_campaigns() {
     let made: Value = serde_json::from_str(&run(&[])).unwrap();
     assert_eq!(made, json("docs/figures/predictor-rows/rows.json"), "rows.json is not what rows.py makes");
 }
+
+/// `1234567` as the docs write it: `1,234,567`.
+fn thousands(n: u64) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// A page's text with its whitespace folded (a figure may be wrapped across lines).
+fn page(rel: &str) -> String {
+    std::fs::read_to_string(root().join(rel)).unwrap().split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// `docs/ci.md`'s table of clean-clone runs is `docs/figures/ci/runs.json`: each measured
+/// run's row names its commit, its wall time in seconds and minutes, the size of `target/`
+/// after it, and, where the row counts them, its test binaries.
+#[test]
+fn the_ci_page_s_runs_are_runs_json() {
+    let text = std::fs::read_to_string(root().join("docs/ci.md")).unwrap();
+    let runs = json("docs/figures/ci/runs.json")["runs"].as_array().unwrap().clone();
+    let mut checked = 0;
+    for r in runs.iter().filter(|r| r["target"].is_string()) {
+        let commit = r["commit"].as_str().unwrap();
+        let row = text
+            .lines()
+            .find(|l| l.starts_with('|') && l.contains(&format!("`{commit}`")))
+            .unwrap_or_else(|| panic!("docs/ci.md has no row for run {commit}"));
+        let seconds = r["seconds"].as_u64().unwrap();
+        let says = |s: String| assert!(row.contains(&s), "docs/ci.md's row for {commit} does not say {s:?}: {row}");
+        says(format!("{} s ({:.1} min)", thousands(seconds), seconds as f64 / 60.0));
+        says(format!("{} GB", r["target"].as_str().unwrap().trim_end_matches('G')));
+        if let Some(n) = r["test_binaries"].as_u64()
+            && row.contains("test binaries")
+        {
+            says(format!("{n} test binaries"));
+        }
+        checked += 1;
+    }
+    assert!(checked >= 10, "{checked} runs checked");
+}
+
+/// `docs/hardening.md`'s soak tables are the soak files it names: wall time and episodes,
+/// faults, ticks and commands, the largest commanded speeds and the service's resident
+/// memory (MiB, as `soak.py` fits its growth), recomputed from each file.
+#[test]
+fn the_soak_tables_are_the_soak_files() {
+    let text = page("docs/hardening.md");
+    let mut files: Vec<String> = text
+        .split(|c: char| c.is_whitespace() || c == '`' || c == '(' || c == ')' || c == ';' || c == ',')
+        .filter(|w| w.starts_with("docs/figures/soak/soak-") && w.ends_with(".json"))
+        .map(str::to_owned)
+        .collect();
+    files.sort();
+    files.dedup();
+    assert!(files.len() >= 2, "{files:?}");
+    for file in &files {
+        let d = json(file);
+        let says = |s: String| assert!(text.contains(&s), "docs/hardening.md does not say {s:?}, which {file} holds");
+        let wall = d["wall_s"].as_f64().unwrap();
+        says(format!("{} s ({:.1} min), {} episodes", thousands(wall.round() as u64), wall / 60.0, d["episodes"]));
+        says(format!("**{}**", d["faults"]));
+        let (ticks, recorded) = (d["ticks"].as_u64().unwrap(), d["recorded_ticks"].as_u64().unwrap());
+        assert_eq!(ticks, recorded, "{file}: a tick lost from the recordings");
+        says(format!("{},", thousands(ticks)));
+        says(format!("{} commands taken", thousands(d["commands"].as_u64().unwrap())));
+        says(format!("forward at most {:.2} m/s", d["max_forward_mps"].as_f64().unwrap()));
+        says(format!("backward {:.2}", d["max_backward_mps"].as_f64().unwrap()));
+        says(format!("turning {:.2} rad/s", d["max_turn_radps"].as_f64().unwrap()));
+        let rss: Vec<f64> =
+            d["rss_kb"]["serve"].as_array().unwrap().iter().filter_map(|p| p[1].as_f64()).filter(|kb| *kb > 0.0).collect();
+        let (lo, hi) = rss.iter().fold((f64::INFINITY, 0.0f64), |(l, h), kb| (l.min(*kb / 1024.0), h.max(*kb / 1024.0)));
+        let growth = d["rss_growth_mb_per_h"]["serve"].as_f64().unwrap();
+        let signed = format!("{growth:+.1}").replace('-', "−");
+        says(format!("the service {lo:.1}–{hi:.1} MiB, fitted growth {signed} MiB/h"));
+    }
+}
