@@ -278,3 +278,18 @@ fn the_soak_tables_are_the_soak_files() {
         says(format!("the service {lo:.1}–{hi:.1} MiB, fitted growth {signed} MiB/h"));
     }
 }
+
+/// The inputs table of `docs/predictor-ablation.md` is what `inputs.py --table` makes
+/// from the committed `inputs.json`: a rerun of the measurement, or a cell typed by hand,
+/// fails here until the page says the new figures.
+#[test]
+fn the_inputs_table_is_the_committed_measurement() {
+    let script = root().join("docs/figures/predictor-inputs/inputs.py");
+    let data = root().join("docs/figures/predictor-inputs/inputs.json");
+    let o = std::process::Command::new("python3").arg(&script).arg("--table").arg(&data).output().expect("python3 runs inputs.py");
+    assert!(o.status.success(), "inputs.py --table: {}", String::from_utf8_lossy(&o.stderr));
+    let table = String::from_utf8(o.stdout).unwrap();
+    assert_eq!(table.lines().count(), 7, "{table}");
+    let page = std::fs::read_to_string(root().join("docs/predictor-ablation.md")).unwrap();
+    assert!(page.contains(table.trim_end()), "docs/predictor-ablation.md's inputs table is not inputs.py's:\n{table}");
+}
