@@ -286,7 +286,8 @@ fn the_soak_tables_are_the_soak_files() {
 fn the_inputs_table_is_the_committed_measurement() {
     let script = root().join("docs/figures/predictor-inputs/inputs.py");
     let data = root().join("docs/figures/predictor-inputs/inputs.json");
-    let o = std::process::Command::new("python3").arg(&script).arg("--table").arg(&data).output().expect("python3 runs inputs.py");
+    let o =
+        std::process::Command::new("python3").arg(&script).arg("--table").arg(&data).output().expect("python3 runs inputs.py");
     assert!(o.status.success(), "inputs.py --table: {}", String::from_utf8_lossy(&o.stderr));
     let table = String::from_utf8(o.stdout).unwrap();
     assert_eq!(table.lines().count(), 7, "{table}");

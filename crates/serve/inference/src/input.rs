@@ -1,6 +1,6 @@
 //! What the predictor service takes and refuses: the typed inputs per robot, and its errors.
 
-use pia_msgs::{CdrError, Clock, LaserScan, Odometry, PoseStamped, RosMessage, RunMessage, TopicKind, WrenchStamped};
+use pia_msgs::{CdrError, Clock, RunMessage, TopicKind};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -58,71 +58,32 @@ impl InputKind {
     }
 }
 
-/// One typed input of a robot, as its transport decoded it.
+/// One input of a robot inside the service: a robot topic's message (typed once, as
+/// every transport and reader decodes it: [`RunMessage`], [`TopicKind::decode`]) or the
+/// robot's clock, which is not a robot topic.
 #[derive(Debug, Clone, PartialEq)]
-pub enum ServiceInput {
-    /// The LiDAR scan.
-    Scan(LaserScan),
-    /// The wrist F/T reading.
-    WristFt(WrenchStamped),
-    /// The base's odometry.
-    Odom(Box<Odometry>),
-    /// The controller's environment force for a tick (map frame): triggers the tick's frame.
-    EnvForce(WrenchStamped),
-    /// The goal (latched).
-    Goal(PoseStamped),
+pub(crate) enum Input {
+    /// One of the robot topics the service reads ([`InputKind::of`]).
+    Topic(InputKind, RunMessage),
     /// The robot's simulated clock.
     Clock(Clock),
 }
 
-impl ServiceInput {
+impl Input {
     /// Its kind.
-    pub fn kind(&self) -> InputKind {
+    pub(crate) fn kind(&self) -> InputKind {
         match self {
-            ServiceInput::Scan(_) => InputKind::Scan,
-            ServiceInput::WristFt(_) => InputKind::WristFt,
-            ServiceInput::Odom(_) => InputKind::Odom,
-            ServiceInput::EnvForce(_) => InputKind::EnvForce,
-            ServiceInput::Goal(_) => InputKind::Goal,
-            ServiceInput::Clock(_) => InputKind::Clock,
+            Input::Topic(kind, _) => *kind,
+            Input::Clock(_) => InputKind::Clock,
         }
     }
+}
 
-    /// Decodes a CDR payload of `kind` (what a transport adapter does before
-    /// [`Service::on_input`]; a payload that fails goes to [`Service::refuse_payload`]).
-    /// A robot topic's payload is decoded by [`TopicKind::decode`], the one decoder every
-    /// transport and reader calls; the clock, which is not a robot topic, by its own type.
-    ///
-    /// # Errors
-    /// The decoder's [`CdrError`].
-    pub fn decode(kind: InputKind, payload: &[u8]) -> Result<ServiceInput, CdrError> {
-        let Some(topic) = kind.topic_kind() else {
-            return Ok(ServiceInput::Clock(Clock::decode(payload)?));
-        };
-        ServiceInput::take(topic.decode(payload)?)
-            .ok_or_else(|| CdrError::Message(format!("{topic:?} is not an input of the service")))
-    }
-
-    /// The input a run's message is for the service (`None` for the messages it does not read).
-    pub fn from_run_message(msg: &RunMessage) -> Option<ServiceInput> {
+impl InputKind {
+    /// The input a robot topic's message is (`None` for the messages the service does not read).
+    pub fn of(msg: &RunMessage) -> Option<InputKind> {
         let kind = msg.kind()?;
-        if !InputKind::ALL.iter().any(|k| k.topic_kind() == Some(kind)) {
-            return None; // not read, so not copied
-        }
-        ServiceInput::take(msg.clone())
-    }
-
-    /// The input a run's message is, by value (`None` when the service does not read it):
-    /// the one place a robot topic's message becomes a service input.
-    fn take(msg: RunMessage) -> Option<ServiceInput> {
-        Some(match msg {
-            RunMessage::Scan(s) => ServiceInput::Scan(s),
-            RunMessage::WristFt(w) => ServiceInput::WristFt(w),
-            RunMessage::Odom(o) => ServiceInput::Odom(o),
-            RunMessage::EnvForce(w) => ServiceInput::EnvForce(w),
-            RunMessage::Goal(g) => ServiceInput::Goal(g),
-            _ => return None,
-        })
+        InputKind::ALL.into_iter().find(|k| k.topic_kind() == Some(kind))
     }
 }
 

@@ -4,7 +4,8 @@
 //! grid) and its features kept in the robot's 20-frame ring, so a tick costs one
 //! frame's convolutions plus the LSTM — not twenty. Robots due in the same tick
 //! are predicted in one batched LSTM pass. The transport (Zenoh) is an adapter
-//! around [`Service`] (it decodes each sample into a typed [`ServiceInput`];
+//! around [`Service`] (it decodes each sample into the robot topic's typed message,
+//! `pia_msgs::RunMessage`, or the robot's clock;
 //! `pia_msgs/ForcePrediction` out, frames built with the training windows' own
 //! transform); this crate does no I/O and reads time only from its injected
 //! [`ServiceClock`].
@@ -17,7 +18,7 @@ mod service;
 mod streaming;
 
 pub use bundle::{Bundle, BundleError};
-pub use input::{InputError, InputKind, ServiceError, ServiceInput};
+pub use input::{InputError, InputKind, ServiceError};
 pub use service::{
     AssembledFrame, MAX_INPUT_BYTES, Service, ServiceClock, ServiceConfig, ServiceCounters, TickResolution, WindowFrame,
     to_message,

@@ -1,5 +1,6 @@
-//! The predictor service's I/O-free core: typed messages in ([`ServiceInput`]; the
-//! transport decodes them, as the controller's does), frames on the 10 Hz grid built
+//! The predictor service's I/O-free core: typed messages in (each robot topic's
+//! [`RunMessage`], [`Service::on_message`], and its clock, [`Service::on_clock`]; the
+//! transport decodes them with the one decoder, as the controller's does), frames on the 10 Hz grid built
 //! with the training windows' own transform ([`pia_window::frame_scalars`],
 //! [`pia_window::rasterise`] straight to the occupied cells the encoder reads), the
 //! [`StreamingPredictor`], and `pia_msgs/ForcePrediction` out. Time comes from the
@@ -19,13 +20,13 @@ use std::time::Instant;
 use nalgebra::Vector3;
 use pia_forcemodel::{Pose2, Vec2};
 use pia_model::{Artifact, HORIZON, Prediction};
-use pia_msgs::{CdrError, ClockGuard, ForcePrediction, Header, LaserScan, Time};
+use pia_msgs::{CdrError, Clock, ClockGuard, ForcePrediction, Header, LaserScan, RosMessage, RunMessage, Time};
 use pia_window::{OdomSample, WindowConfig, frame_scalars, rasterise};
 use serde::{Deserialize, Serialize};
 
 pub use crate::clock::ServiceClock;
 pub use crate::counters::{ServiceCounters, TickResolution};
-use crate::input::{InputError, InputKind, ServiceError, ServiceInput};
+use crate::input::{Input, InputError, InputKind, ServiceError};
 use crate::streaming::{InferenceError, StreamingPredictor};
 mod frames;
 

@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use pia_inference::{InputKind, MAX_INPUT_BYTES, Service, ServiceCounters, ServiceInput};
+use pia_inference::{InputKind, MAX_INPUT_BYTES, Service, ServiceCounters};
 use pia_msgs::rmw::Qos;
 use pia_msgs::{Clock, ForcePrediction, KeyStyle, MessageSchema, RosMessage, TopicKind, Topics};
 use serde::{Deserialize, Serialize};
@@ -386,11 +386,8 @@ pub fn run_service(
                     if kind == InputKind::EnvForce && due.contains(&robot) {
                         publish_now(&graph, &mut service, &mut due, opts, &mut out, (&fleet, &watchdog, &mut handover))?;
                     }
-                    // Decoding is the transport's: the service takes typed messages.
-                    let taken = match ServiceInput::decode(kind, &payload) {
-                        Ok(input) => service.on_input(&robot, input),
-                        Err(e) => Err(service.refuse_payload(&robot, kind, e)),
-                    };
+                    // Decoded by the one decoder every transport and reader calls.
+                    let taken = service.on_payload(&robot, kind, &payload);
                     match taken {
                         // A real-time robot's tick whose input waited past a period: the
                         // service is behind and the robot's next tick is already queued.

@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use pia_inference::{Service, ServiceConfig, ServiceInput};
+use pia_inference::{Service, ServiceConfig};
 use pia_msgs::{ForcePrediction, RunMessage, Topics};
 use pia_recordings::{EpisodeRecorder, RunMetadata, RunOutcome};
 use pia_sim::{EpisodeResult, Observation, PredictorHook, RunCondition, RunId, Scenario, SimError, Volunteer};
@@ -364,8 +364,10 @@ impl PredictorHook for ServiceHook {
             return;
         }
         // In process the messages stay typed: no CDR between the lab and the service.
-        let Some(input) = ServiceInput::from_run_message(msg) else { return };
-        match self.service.on_input(&self.robot, input) {
+        if pia_inference::InputKind::of(msg).is_none() {
+            return; // not read, so not copied
+        }
+        match self.service.on_message(&self.robot, msg.clone()) {
             Ok(true) => self.predict_now(),
             Ok(false) => {}
             Err(_) => self.counters.refused_inputs += 1,

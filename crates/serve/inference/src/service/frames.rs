@@ -3,12 +3,30 @@
 use super::*;
 
 impl Service {
-    /// Takes one input of `robot`. Returns `true` when it completed the robot's
-    /// frame for a tick (the robot is due for a prediction).
+    /// Takes one message of `robot`'s topics. Returns `true` when it completed the robot's
+    /// frame for a tick (the robot is due for a prediction). A message of a topic the
+    /// service does not read ([`InputKind::of`]) is `Ok(false)`: not counted, not kept.
     ///
     /// # Errors
     /// [`InputError`] for a refused input (counted; the robot's state is kept).
-    pub fn on_input(&mut self, robot: &str, input: ServiceInput) -> Result<bool, InputError> {
+    pub fn on_message(&mut self, robot: &str, msg: RunMessage) -> Result<bool, InputError> {
+        match InputKind::of(&msg) {
+            Some(kind) => self.on_input(robot, Input::Topic(kind, msg)),
+            None => Ok(false),
+        }
+    }
+
+    /// Takes a reading of `robot`'s simulated clock (`<robot>/clock`): as
+    /// [`Service::on_message`]; for a lock-step robot it says every sensor message up to
+    /// that time has been sent.
+    ///
+    /// # Errors
+    /// [`InputError`] for a refused reading (counted).
+    pub fn on_clock(&mut self, robot: &str, clock: Clock) -> Result<bool, InputError> {
+        self.on_input(robot, Input::Clock(clock))
+    }
+
+    fn on_input(&mut self, robot: &str, input: Input) -> Result<bool, InputError> {
         self.counters.received += 1;
         self.admit(robot)?;
         self.check_stamp(robot, &input)?;
@@ -56,14 +74,12 @@ impl Service {
     /// Checks an input's stamp against the robot's clock as this service follows it: a
     /// valid time, not ahead by more than the tolerance. A `/clock` reading moves that
     /// clock only by plausible steps.
-    pub(super) fn check_stamp(&mut self, robot: &str, input: &ServiceInput) -> Result<(), InputError> {
+    pub(super) fn check_stamp(&mut self, robot: &str, input: &Input) -> Result<(), InputError> {
         let kind = input.kind().as_str();
         let stamp = match input {
-            ServiceInput::Scan(m) => m.header.stamp,
-            ServiceInput::WristFt(m) | ServiceInput::EnvForce(m) => m.header.stamp,
-            ServiceInput::Odom(m) => m.header.stamp,
-            ServiceInput::Goal(m) => m.header.stamp,
-            ServiceInput::Clock(c) => c.clock,
+            // Every topic the service reads is stamped.
+            Input::Topic(_, m) => m.stamp().unwrap_or_default(),
+            Input::Clock(c) => c.clock,
         };
         if let Err(source) = stamp.validate() {
             self.counters.bad_stamps += 1;
@@ -75,7 +91,7 @@ impl Service {
             self.robots.insert(robot.to_string(), RobotState::default());
         }
         let Some(state) = self.robots.get_mut(robot) else { return Ok(()) };
-        if let ServiceInput::Clock(c) = input {
+        if let Input::Clock(c) = input {
             let guard = state.clock_guard.get_or_insert_with(|| ClockGuard::new(step, 3));
             return match guard.accept(c.clock.to_secs_f64()) {
                 Ok(_) => Ok(()),
@@ -85,7 +101,7 @@ impl Service {
                 }
             };
         }
-        if matches!(input, ServiceInput::Goal(_)) {
+        if matches!(input, Input::Topic(InputKind::Goal, _)) {
             return Ok(()); // latched: its stamp orders nothing
         }
         let reference = match state.clock_guard.as_ref().and_then(ClockGuard::now) {
@@ -151,23 +167,29 @@ impl Service {
         InputError::BadCdr { robot: robot.into(), kind: kind.as_str(), source }
     }
 
-    /// Decodes a CDR payload of `robot`'s `kind` key ([`ServiceInput::decode`]) and
-    /// takes it ([`Service::on_input`]) or refuses it ([`Service::refuse_payload`]):
-    /// what a transport adapter does with each sample.
+    /// Decodes a CDR payload of `robot`'s `kind` key (a robot topic's by
+    /// [`TopicKind::decode`](pia_msgs::TopicKind::decode), the one decoder every transport
+    /// and reader calls; the clock by its own type) and takes it ([`Service::on_message`],
+    /// [`Service::on_clock`]) or refuses it ([`Service::refuse_payload`]): what a
+    /// transport adapter does with each sample.
     ///
     /// # Errors
-    /// As [`Service::on_input`]; [`InputError::BadCdr`] for a payload that does not decode.
+    /// As [`Service::on_message`]; [`InputError::BadCdr`] for a payload that does not decode.
     pub fn on_payload(&mut self, robot: &str, kind: InputKind, payload: &[u8]) -> Result<bool, InputError> {
         if payload.len() > MAX_INPUT_BYTES {
             return Err(self.refuse_oversize(robot, kind, payload.len()));
         }
-        match ServiceInput::decode(kind, payload) {
+        let decoded = match kind.topic_kind() {
+            Some(topic) => topic.decode(payload).map(|m| Input::Topic(kind, m)),
+            None => Clock::decode(payload).map(Input::Clock),
+        };
+        match decoded {
             Ok(input) => self.on_input(robot, input),
             Err(e) => Err(self.refuse_payload(robot, kind, e)),
         }
     }
 
-    pub(super) fn store(&mut self, robot: &str, input: ServiceInput) -> Result<bool, InputError> {
+    pub(super) fn store(&mut self, robot: &str, input: Input) -> Result<bool, InputError> {
         let name = input.kind().as_str();
         let nonfinite = |field: &str| InputError::NonFinite { robot: robot.into(), kind: name, field: field.into() };
         let order = |stamp: i64, newest: u64| InputError::OutOfOrder {
@@ -186,7 +208,7 @@ impl Service {
         let state = self.robots.entry(robot.to_string()).or_default();
         state.last_seen = Some(self.clock.now());
         match input {
-            ServiceInput::Scan(s) => {
+            Input::Topic(_, RunMessage::Scan(s)) => {
                 if !(s.angle_min.is_finite() && s.angle_increment.is_finite()) {
                     return Err(nonfinite("angle"));
                 }
@@ -194,7 +216,7 @@ impl Service {
                 push_bounded(&mut state.scans, (t, s));
                 self.try_pending(robot, false)
             }
-            ServiceInput::WristFt(w) => {
+            Input::Topic(_, RunMessage::WristFt(w)) => {
                 let f = &w.wrench.force;
                 if !finite(&[f.x, f.y, f.z]) {
                     return Err(nonfinite("force"));
@@ -203,7 +225,7 @@ impl Service {
                 push_bounded(&mut state.wrench, (t, Vector3::new(f.x, f.y, f.z)));
                 self.try_pending(robot, false)
             }
-            ServiceInput::Odom(o) => {
+            Input::Topic(_, RunMessage::Odom(o)) => {
                 let p = &o.pose.pose;
                 let pose = Pose2::new(p.position.x, p.position.y, p.orientation.yaw());
                 let (linear, angular) = (o.twist.twist.linear.x, o.twist.twist.angular.z);
@@ -214,7 +236,7 @@ impl Service {
                 push_bounded(&mut state.odom, OdomSample { t, pose, linear, angular });
                 self.try_pending(robot, false)
             }
-            ServiceInput::Goal(g) => {
+            Input::Topic(_, RunMessage::Goal(g)) => {
                 let v = Vec2::new(g.pose.position.x, g.pose.position.y);
                 if !finite(&[v.x, v.y]) {
                     return Err(nonfinite("position"));
@@ -224,7 +246,7 @@ impl Service {
                 state.goal = Some((t, v));
                 self.try_pending(robot, false)
             }
-            ServiceInput::EnvForce(w) => {
+            Input::Topic(_, RunMessage::EnvForce(w)) => {
                 let e = Vec2::new(w.wrench.force.x, w.wrench.force.y);
                 let stamp = stamp_ns(&w.header.stamp);
                 let checked = if finite(&[e.x, e.y]) { check_order(stamp, state.env_newest) } else { Err(nonfinite("force")) };
@@ -247,11 +269,13 @@ impl Service {
                 let now = self.try_pending(robot, false)?;
                 Ok(now || earlier.unwrap_or(false))
             }
-            ServiceInput::Clock(c) => {
+            Input::Clock(c) => {
                 let t = check_order(stamp_ns(&c.clock), state.clock)?;
                 state.clock = Some(t);
                 self.try_pending(robot, false)
             }
+            // A topic the service does not read never becomes an `Input` ([`InputKind::of`]).
+            Input::Topic(..) => Ok(false),
         }
     }
 

@@ -390,10 +390,10 @@ fn the_injected_clock_decides_who_is_quiet_without_waiting() {
     let mut w = WrenchStamped::default();
     w.header.stamp = pia_msgs::Time::new(1, 0);
     // Typed input, as the transport hands it over.
-    svc.on_input("a", pia_inference::ServiceInput::WristFt(w.clone())).unwrap();
+    svc.on_message("a", pia_msgs::RunMessage::WristFt(w.clone())).unwrap();
     ms.store(4_000, Ordering::Relaxed);
     w.header.stamp = pia_msgs::Time::new(2, 0);
-    svc.on_input("b", pia_inference::ServiceInput::WristFt(w.clone())).unwrap();
+    svc.on_message("b", pia_msgs::RunMessage::WristFt(w.clone())).unwrap();
     assert!(svc.forget_quiet().is_empty(), "4 s of the clock: nobody is quiet yet");
     ms.store(5_500, Ordering::Relaxed);
     assert_eq!(svc.forget_quiet(), vec!["a".to_string()], "a was last heard 5.5 s ago by the clock, b 1.5 s ago");
