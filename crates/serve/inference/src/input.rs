@@ -62,6 +62,9 @@ impl InputKind {
 /// every transport and reader decodes it: [`RunMessage`], [`TopicKind::decode`]) or the
 /// robot's clock, which is not a robot topic.
 #[derive(Debug, Clone, PartialEq)]
+// Short-lived (one input from its arrival to its store), never kept: a box per input would
+// cost an allocation on the serving path for no memory saved.
+#[allow(clippy::large_enum_variant)]
 pub(crate) enum Input {
     /// One of the robot topics the service reads ([`InputKind::of`]).
     Topic(InputKind, RunMessage),
