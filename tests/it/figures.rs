@@ -294,3 +294,35 @@ fn the_inputs_table_is_the_committed_measurement() {
     let page = std::fs::read_to_string(root().join("docs/predictor-ablation.md")).unwrap();
     assert!(page.contains(table.trim_end()), "docs/predictor-ablation.md's inputs table is not inputs.py's:\n{table}");
 }
+
+/// `docs/performance.md`'s force-model and simulated-lab tables are
+/// `docs/figures/criterion/criterion.json`: each criterion figure, the real-time factor,
+/// the recording throughputs and the timed `pia simulate`, as the page rounds them.
+#[test]
+fn the_performance_tables_are_the_criterion_file() {
+    let text = page("docs/performance.md");
+    let d = json("docs/figures/criterion/criterion.json");
+    let b = &d["benches"];
+    let says = |s: String| assert!(text.contains(&s), "docs/performance.md does not say {s:?}, which criterion.json holds");
+    let us = |k: &str| b[k]["typical_ns"].as_f64().unwrap() / 1e3;
+    let step = us("controller_step_666_beams_planner_cached");
+    says(format!("| {step:.1} µs ({:.2} % of the 100 ms cycle", step / 1e3));
+    says(format!("| {:.1} µs |", us("controller_step_666_beams_planner_cached_paper_strict")));
+    says(format!("| {:.1} µs |", us("perception_666_beams")));
+    says(format!("| {:.0} µs |", us("controller_step_with_replan")));
+    says(format!("| {:.2} µs |", us("controller_step_points_no_map")));
+    let sim = &b["simulate/exp6_baseline_run_no_sink"];
+    let messages = thousands(sim["messages"].as_u64().unwrap());
+    says(format!("({:.1} simulated s, {messages} messages;", sim["simulated_s"].as_f64().unwrap()));
+    says(format!(
+        "| {:.1} ms → {:.0}× real time",
+        us("simulate/exp6_baseline_run_no_sink") / 1e3,
+        sim["real_time_factor"].as_f64().unwrap()
+    ));
+    let rec = &b["record/exp6_run_to_mcap_in_memory"];
+    says(format!("| {:.0} MiB/s ({:.2} MB per", rec["mib_per_s"].as_f64().unwrap(), rec["bytes"].as_f64().unwrap() / 1e6));
+    let file = &b["recording_600s_run_file"];
+    says(format!("| {} MB/s write, {} MB/s read and decode", file["write_mb_per_s"], file["read_decode_mb_per_s"]));
+    let cli = &b["pia_simulate_13x3"];
+    says(format!("({} runs, MCAPs written) | {:.1} s wall", cli["runs"], cli["wall_s"].as_f64().unwrap()));
+}
