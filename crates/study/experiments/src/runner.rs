@@ -364,9 +364,7 @@ impl PredictorHook for ServiceHook {
             return;
         }
         // In process the messages stay typed: no CDR between the lab and the service.
-        if pia_inference::InputKind::of(msg).is_none() {
-            return; // not read, so not copied
-        }
+        let Some(_) = pia_inference::InputKind::of(msg) else { return }; // not read, so not copied
         match self.service.on_message(&self.robot, msg.clone()) {
             Ok(true) => self.predict_now(),
             Ok(false) => {}
