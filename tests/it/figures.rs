@@ -326,3 +326,73 @@ fn the_performance_tables_are_the_criterion_file() {
     let cli = &b["pia_simulate_13x3"];
     says(format!("({} runs, MCAPs written) | {:.1} s wall", cli["runs"], cli["wall_s"].as_f64().unwrap()));
 }
+
+/// `docs/fleet.md`'s table of `pia bench fleet` runs is `docs/figures/bench_fleet.json`, and
+/// `docs/performance.md`'s tables of `pia bench live` at 1, 10 and 100 robots and at
+/// 100–750 are `docs/figures/bench_live.json` and `bench_live_fleet.json`: each run's
+/// row, as the page rounds it.
+#[test]
+fn the_bench_tables_are_their_files() {
+    let fleet = std::fs::read_to_string(root().join("docs/fleet.md")).unwrap();
+    let runs = json("docs/figures/bench_fleet.json").as_array().unwrap().clone();
+    assert!(runs.len() >= 4, "{runs:?}");
+    for r in &runs {
+        let n = |k: &str| r[k].as_u64().unwrap();
+        let preds: Vec<String> = r["predictions"].as_array().unwrap().iter().map(|p| thousands(p.as_u64().unwrap())).collect();
+        let row = format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} / {:.2} ms | {:.0} ms |",
+            r["services"],
+            r["options"]["robots"],
+            thousands(n("ticks")),
+            preds.join(" / "),
+            n("duplicates"),
+            n("missed"),
+            n("unanswered"),
+            n("handed_over"),
+            n("inputs_lost"),
+            r["latency_p50_ms"].as_f64().unwrap(),
+            r["latency_p99_ms"].as_f64().unwrap(),
+            r["handover_s"].as_f64().unwrap() * 1e3,
+        );
+        assert!(fleet.contains(&row), "docs/fleet.md has no row {row:?}, which bench_fleet.json holds");
+    }
+    let perf = std::fs::read_to_string(root().join("docs/performance.md")).unwrap();
+    for r in json("docs/figures/bench_live.json").as_array().unwrap() {
+        let ms = |k: &str| r[k].as_f64().unwrap();
+        let row = format!(
+            "| {} | {} | {} | (not counted then) | {} | {:.2} ms | {:.2} ms | {:.2} ms | {:.2} / {:.2} ms |",
+            r["options"]["robots"],
+            thousands(r["ticks"].as_u64().unwrap()),
+            r["missed"],
+            r["service_counters"]["repaired"],
+            ms("latency_p50_ms"),
+            ms("latency_p99_ms"),
+            ms("latency_max_ms"),
+            ms("inference_p50_ms"),
+            ms("inference_p99_ms"),
+        );
+        assert!(perf.contains(&row), "docs/performance.md has no row {row:?}, which bench_live.json holds");
+    }
+    // Many robots: three significant figures (two decimals under 10 ms, one above), the
+    // inputs lost in bold where there were any.
+    let sig = |v: f64| if v < 10.0 { format!("{v:.2}") } else { format!("{v:.1}") };
+    for r in json("docs/figures/bench_live_fleet.json").as_array().unwrap() {
+        let ms = |k: &str| sig(r[k].as_f64().unwrap());
+        let lost = r["inputs_lost"].as_u64().unwrap();
+        let lost = if lost == 0 { "0".to_owned() } else { format!("**{}**", thousands(lost)) };
+        let row = format!(
+            "| {} | {} | {} | {lost} of {} | {} | {} ms | {} ms | {} ms | {} / {} ms |",
+            r["options"]["robots"],
+            thousands(r["ticks"].as_u64().unwrap()),
+            r["missed"],
+            thousands(r["inputs_sent"].as_u64().unwrap()),
+            thousands(r["service_counters"]["repaired"].as_u64().unwrap()),
+            ms("latency_p50_ms"),
+            ms("latency_p99_ms"),
+            ms("latency_max_ms"),
+            ms("inference_p50_ms"),
+            ms("inference_p99_ms"),
+        );
+        assert!(perf.contains(&row), "docs/performance.md has no row {row:?}, which bench_live_fleet.json holds");
+    }
+}
