@@ -44,10 +44,12 @@ use thiserror::Error;
 
 mod config;
 mod grid;
+mod inputs;
 mod matching;
 
 pub use config::{GapPolicy, WINDOW_INDEX_BYTES, WindowConfig};
 pub use grid::{OdomSample, frame_scalars, occupied_cells, rasterise, unpack_grid};
+pub use inputs::{InputGroup, partner_inputs, plan_inputs};
 pub use matching::{match_grid, repair_gaps};
 
 /// File name of the copy of a window set's manifest that training writes beside the
