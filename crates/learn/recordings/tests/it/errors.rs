@@ -171,17 +171,7 @@ fn another_message_encoding_is_wrong_encoding() {
 #[test]
 fn an_unknown_chunk_compression_is_an_mcap_error_and_a_bad_frame_is_damage() {
     // Magic, a header, and a chunk record that says zstd.
-    fn record(opcode: u8, body: &[u8]) -> Vec<u8> {
-        let mut out = vec![opcode];
-        out.extend((body.len() as u64).to_le_bytes());
-        out.extend(body);
-        out
-    }
-    fn string(s: &str) -> Vec<u8> {
-        let mut out = (s.len() as u32).to_le_bytes().to_vec();
-        out.extend(s.as_bytes());
-        out
-    }
+    use crate::common::{mcap_record as record, mcap_string as string};
     let mut bytes = mcap::MAGIC.to_vec();
     bytes.extend(record(0x01, &[string("ros2"), string("test")].concat()));
     let data = [1u8, 2, 3, 4];

@@ -6,20 +6,9 @@
 
 use pia_recordings::records::{Header, McapRecord, RecordDamage, records};
 
+use crate::common::{mcap_record as record, mcap_string as string};
+
 const MAGIC: &[u8] = b"\x89MCAP0\r\n";
-
-fn record(opcode: u8, body: &[u8]) -> Vec<u8> {
-    let mut out = vec![opcode];
-    out.extend_from_slice(&(body.len() as u64).to_le_bytes());
-    out.extend_from_slice(body);
-    out
-}
-
-fn string(s: &str) -> Vec<u8> {
-    let mut out = (s.len() as u32).to_le_bytes().to_vec();
-    out.extend_from_slice(s.as_bytes());
-    out
-}
 
 fn header() -> Vec<u8> {
     record(0x01, &[string("ros2"), string("x")].concat())

@@ -234,3 +234,19 @@ pub fn timeline(topics: &Topics, seconds: u64) -> Vec<Stamped> {
     }
     out
 }
+
+/// One MCAP record as the specification frames it: the opcode, the body's length (u64 LE),
+/// the body (for tests that write records by hand).
+pub fn mcap_record(opcode: u8, body: &[u8]) -> Vec<u8> {
+    let mut out = vec![opcode];
+    out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    out.extend_from_slice(body);
+    out
+}
+
+/// An MCAP string: its length (u32 LE), then its bytes.
+pub fn mcap_string(s: &str) -> Vec<u8> {
+    let mut out = (s.len() as u32).to_le_bytes().to_vec();
+    out.extend_from_slice(s.as_bytes());
+    out
+}
