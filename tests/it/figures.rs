@@ -104,7 +104,7 @@ fn interval(ci: &Value) -> String {
 /// moves a figure fails here until the README says the new one.
 #[test]
 fn the_readme_s_results_are_the_committed_figures() {
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap().split_whitespace().collect::<Vec<_>>().join(" ");
+    let readme = page("README.md");
     let says = |text: &str| assert!(readme.contains(text), "the README does not say {text:?}, which its figure file holds");
     let outcomes = |file: &str| {
         let runs = json(file)["runs"].as_array().unwrap().clone();
