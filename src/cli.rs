@@ -1,6 +1,6 @@
 //! Command-line flags (stage one: raw flags) and their dispatch.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -144,14 +144,14 @@ pub enum Command {
     /// Subscribes `<robot>/{scan, wrist_right_ft, mobile_base_controller/odom, pia/env_force, pia/goal}`,
     /// publishes `<robot>/pia/prediction`, answers `pia/predict` queries (a JSON window), and holds the
     /// liveliness token `pia/predictor/<name>/<zid>`. Bad input is counted and dropped, never fatal.
-    Serve(crate::live::ServeArgs),
+    Serve(pia_robot::ServeArgs),
     /// The controller process on Zenoh: the force model at 10 Hz, merged with the buttons and the fresh prediction.
     ///
     /// Subscribes `<robot>/{scan, mobile_base_controller/odom, wrist_right_ft, pia/buttons, pia/prediction}`,
     /// publishes `<robot>/cmd_vel` (geometry_msgs/Twist, CDR), `<robot>/pia/env_force`, `<robot>/pia/goal`
     /// and `<robot>/pia/diagnostics`. No scan or odometry for 300 ms: zero velocity; a prediction older than
     /// 200 ms or a predictor whose liveliness is lost: the force model alone.
-    Control(crate::live::ControlArgs),
+    Control(pia_robot::ControlArgs),
     /// The main job end to end on embedded defaults: simulate, build windows, train, evaluate, then run live over Zenoh.
     ///
     /// Simulates a cohort in scenario 6, trains a small CNN-LSTM, evaluates it against persistence and the
@@ -263,10 +263,7 @@ pub enum DatasetAction {
     },
 }
 
-/// Reads a TOML file (a bounded regular file) into `T`.
-pub fn toml_file<T: serde::de::DeserializeOwned>(p: &Path) -> Result<T> {
-    toml::from_str(&pia_files::read_text(p, pia_files::Kind::Config)?).with_context(|| format!("in {}", p.display()))
-}
+pub use pia_robot::toml_file;
 
 /// Loads and validates a parameter file, or the defaults.
 pub fn load_params(path: Option<&PathBuf>) -> Result<Params> {
@@ -353,8 +350,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Ab(a) => crate::ab::ab(&a),
         Command::Bench { which: BenchWhich::Live(a) } => crate::live::bench_live(&a),
         Command::Bench { which: BenchWhich::Fleet(a) } => crate::live::bench_fleet(&a),
-        Command::Serve(a) => crate::live::serve(&a),
-        Command::Control(a) => crate::live::control(&a),
+        Command::Serve(a) => Ok(pia_robot::serve(&a)?),
+        Command::Control(a) => Ok(pia_robot::control(&a)?),
         Command::Sim(a) => {
             let r = crate::live::sim(&a)?;
             outln!(

@@ -65,6 +65,7 @@ fn devices_pipes_and_folders_given_as_files_are_refused_by_every_command() {
         case(&["dataset", "build", "--runs", "examples", "--out", out, "--config"], "a device", dev);
         case(&["ab", "--out", out, "--plan"], "a device", dev);
         case(&["control", "--topics"], "a device", dev);
+        case(&["control", "--config"], "a device", dev);
         case(&["control", "--zenoh-config"], "a device", dev);
         case(&["sim", "--out", out, "--topics"], "a device", dev);
         v

@@ -89,6 +89,7 @@ fn generated_seeds() -> Vec<(Target, String, Vec<u8>)> {
         ("topics.toml", 4, toml::to_string(&pia_msgs::Topics::default()).unwrap().into_bytes()),
         ("plan_round1.toml", 5, text("docs/ab_round1/plan.toml")),
         ("cohort.toml", 6, toml::to_string(&pia_experiments::cohort::SimConfig::default()).unwrap().into_bytes()),
+        ("control.toml", 7, toml::to_string(&pia_control::ControlConfig::default()).unwrap().into_bytes()),
     ];
     for (name, code, bytes) in configs {
         out.push((Target::Config, name.to_owned(), std::iter::once(code).chain(bytes).collect()));

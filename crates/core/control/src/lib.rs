@@ -25,12 +25,14 @@
 //! ```
 
 pub mod ask;
+mod config;
 mod node;
 mod publish;
 mod scenario;
 mod setup;
 mod step;
 
+pub use config::{ControlConfig, ControlConfigError};
 pub use node::{
     Condition, ControlNode, Fallback, FrameIds, NodeConfig, NodeConfigError, NodeCounters, NodeError, TickOutput,
     UnknownCondition,

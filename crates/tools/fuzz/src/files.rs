@@ -142,7 +142,8 @@ pub(crate) fn sheet(data: &[u8]) -> Result<(), String> {
 }
 
 /// A TOML config, the first byte choosing which: force-model parameters, a scenario's
-/// map, a scenario, a window config, topics, an A/B plan, a cohort's simulation config.
+/// map, a scenario, a window config, topics, an A/B plan, a cohort's simulation config, a
+/// controller's config.
 pub(crate) fn config(data: &[u8]) -> Result<(), String> {
     let Some((&kind, text)) = data.split_first() else { return Ok(()) };
     let Ok(text) = std::str::from_utf8(text) else { return Ok(()) };
@@ -157,17 +158,18 @@ pub(crate) fn config(data: &[u8]) -> Result<(), String> {
 /// The scratch folder cannot be written (the cohort config is read from a file).
 pub fn parse_config(kind: u8, text: &str) -> Result<Result<(), String>, String> {
     let e = |e: &dyn std::fmt::Display| e.to_string();
-    Ok(match kind % 7 {
+    Ok(match kind % 8 {
         0 => pia_forcemodel::Params::from_toml_str(text).map(drop).map_err(|x| e(&x)),
         1 => pia_forcemodel::Map::from_toml_str(text).map(drop).map_err(|x| e(&x)),
         2 => pia_sim::Scenario::from_toml_str(text).map(drop).map_err(|x| e(&x)),
         3 => toml::from_str::<pia_dataset::WindowConfig>(text).map_err(|x| e(&x)).and_then(|c| c.validate().map_err(|x| e(&x))),
         4 => toml::from_str::<pia_msgs::Topics>(text).map(drop).map_err(|x| e(&x)),
         5 => pia_experiments::Plan::from_toml_str(text, "fuzz").map(drop).map_err(|x| e(&x)),
-        _ => {
+        6 => {
             let path = one_file("cohort.toml", text.as_bytes())?;
             pia_experiments::cohort::SimConfig::load(Some(&path)).map(drop).map_err(|x| e(&x))
         }
+        _ => pia_control::ControlConfig::from_toml_str(text).map(drop).map_err(|x| e(&x)),
     })
 }
 

@@ -38,7 +38,7 @@ pub enum Target {
     H5,
     /// A lab's log sheet (CSV).
     Sheet,
-    /// A TOML config (the first byte picks which of seven).
+    /// A TOML config (the first byte picks which of eight).
     Config,
     /// A model artifact folder, packed.
     Model,

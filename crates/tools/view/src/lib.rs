@@ -18,6 +18,8 @@
 //! call services or set parameters. It binds to the loopback unless told otherwise and
 //! serves TLS (`wss://`) when given a certificate.
 
+#[cfg(feature = "args")]
+pub mod args;
 #[cfg(feature = "cli")]
 pub mod cli;
 pub mod scene;
@@ -36,8 +38,10 @@ use foxglove::{Channel, Context, PartialMetadata, RawChannel, Schema, WebSocketS
 use pia_msgs::{ForcePrediction, OccupancyGrid, RosMessage, RunMessage, TickDiagnostics, TopicKind, Topics};
 use serde::Serialize;
 
+#[cfg(feature = "args")]
+pub use args::ViewArgs;
 #[cfg(feature = "cli")]
-pub use cli::{ExportArgs, ExportError, Exported, ViewArgs};
+pub use cli::{ExportArgs, ExportError, Exported};
 pub use scene::{Planar, SceneInput};
 
 /// The address `--view` binds to when given without one (Foxglove's default).
