@@ -12,6 +12,7 @@ mod fuzz_targets;
 mod learn_cli;
 mod live_e2e;
 mod live_rmw;
+mod readme;
 mod robot;
 mod simulate_cli;
 mod step_cli;
