@@ -4,7 +4,7 @@ use pia_forcemodel::{HumanParams, Params};
 use pia_msgs::Topics;
 use serde::{Deserialize, Serialize};
 
-use crate::ConfigError;
+use crate::{ConfigError, InputGroup};
 
 use crate::N_SCALARS;
 
@@ -78,6 +78,12 @@ pub struct WindowConfig {
     /// from its scan and odometry by the force model (the controller's perception and
     /// eq. 3–7, see the windows' report); `false` makes the missing topic an error.
     pub recompute_env_force: bool,
+    /// Optional inputs each frame gets beside its twelve scalars, from topics a robot
+    /// has ([`InputGroup`]: the partner's position from the human-pose topic, the
+    /// controller's plan from its diagnostics). Empty by default, and then not written,
+    /// so a set or model without them reads and writes as before.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub inputs: Vec<InputGroup>,
 }
 
 impl Default for WindowConfig {
@@ -100,6 +106,7 @@ impl Default for WindowConfig {
             human: HumanParams::default(),
             laser_mount: pia_forcemodel::TIAGO.laser_mount,
             recompute_env_force: true,
+            inputs: Vec::new(),
         }
     }
 }
@@ -155,6 +162,9 @@ impl WindowConfig {
         if let Some(v) = self.laser_mount.iter().find(|v| !v.is_finite()) {
             return bad("laser_mount", format!("{v}; must be finite"));
         }
+        if let Some(g) = self.inputs.iter().enumerate().find_map(|(i, g)| self.inputs[..i].contains(g).then_some(g)) {
+            return bad("inputs", format!("{g} given twice"));
+        }
         let params = Params { human: self.human.clone(), ..Params::default() };
         params.validate().map_err(|source| ConfigError::Params { field: "human", source })?;
         let h = &self.human;
@@ -175,9 +185,15 @@ impl WindowConfig {
         self.map_bits().div_ceil(8)
     }
 
-    /// Bytes of one stored frame: its packed map and [`N_SCALARS`] f32 (1298 for 100 × 100).
+    /// Bytes of one stored frame: its packed map, [`N_SCALARS`] f32 and its optional
+    /// inputs' f32 (1298 for 100 × 100 without inputs).
     pub fn frame_bytes(&self) -> usize {
-        self.map_bytes() + N_SCALARS * 4
+        self.map_bytes() + (N_SCALARS + self.input_width()) * 4
+    }
+
+    /// How many optional inputs a frame gets ([`WindowConfig::inputs`]).
+    pub fn input_width(&self) -> usize {
+        crate::input_width(&self.inputs)
     }
 
     /// Bytes of one window besides its frames: the index entry and its
@@ -216,9 +232,10 @@ impl WindowConfig {
         (self.max_skew_s * 1e9).round() as u64
     }
 
-    /// Whether `other` has the same window layout (frames, grid, map).
+    /// Whether `other` has the same window layout (frames, grid, map, optional inputs).
     pub fn same_layout(&self, other: &WindowConfig) -> bool {
-        self.past == other.past
+        self.inputs == other.inputs
+            && self.past == other.past
             && self.future == other.future
             && self.dt_s == other.dt_s
             && self.map_cells == other.map_cells
@@ -241,13 +258,20 @@ mod tests {
 
     #[test]
     fn bad_values_name_their_field() {
-        let cases: [(&str, WindowConfig); 6] = [
+        let cases: [(&str, WindowConfig); 7] = [
             ("past", WindowConfig { past: 0, ..WindowConfig::default() }),
             ("stride", WindowConfig { stride: 0, ..WindowConfig::default() }),
             ("map_resolution_m", WindowConfig { map_resolution_m: f64::NAN, ..WindowConfig::default() }),
             ("max_skew_s", WindowConfig { max_skew_s: 0.2, ..WindowConfig::default() }),
             ("train_fraction", WindowConfig { val_fraction: 0.5, ..WindowConfig::default() }),
             ("laser_mount", WindowConfig { laser_mount: [f64::INFINITY, 0.0, 0.0], ..WindowConfig::default() }),
+            (
+                "inputs",
+                WindowConfig {
+                    inputs: vec![InputGroup::Partner, InputGroup::Plan, InputGroup::Partner],
+                    ..WindowConfig::default()
+                },
+            ),
         ];
         for (field, cfg) in cases {
             match cfg.validate() {
@@ -255,6 +279,18 @@ mod tests {
                 other => panic!("{field}: {other:?}"),
             }
         }
+    }
+
+    #[test]
+    fn inputs_are_read_and_written_only_when_given() {
+        let plain = serde_json::to_string(&WindowConfig::default()).unwrap();
+        assert!(!plain.contains("inputs"), "a config without inputs is written as before: {plain}");
+        let cfg: WindowConfig = from_json(r#"{"inputs": ["partner", "plan"]}"#);
+        assert_eq!(cfg.inputs, [InputGroup::Partner, InputGroup::Plan]);
+        assert_eq!((cfg.input_width(), cfg.frame_bytes()), (5, 1298 + 20));
+        assert!(serde_json::to_string(&cfg).unwrap().contains(r#""inputs":["partner","plan"]"#));
+        assert!(!cfg.same_layout(&WindowConfig::default()), "a model with inputs cannot take windows without them");
+        assert!(serde_json::from_str::<WindowConfig>(r#"{"inputs": ["route"]}"#).is_err());
     }
 
     #[test]

@@ -93,6 +93,80 @@ pub fn plan_inputs(robot: &Pose2, waypoint: Vec2, path: &[Vec2]) -> Result<[f32;
     Ok([w.x as f32, w.y as f32, length as f32])
 }
 
+/// The inputs a frame gets from `groups`, in order: each group's
+/// [`InputGroup::names`] after the previous group's.
+pub fn input_names(groups: &[InputGroup]) -> Vec<&'static str> {
+    groups.iter().flat_map(|g| g.names().iter().copied()).collect()
+}
+
+/// How many inputs a frame gets from `groups`.
+pub fn input_width(groups: &[InputGroup]) -> usize {
+    groups.iter().map(|g| g.width()).sum()
+}
+
+/// Mean and standard deviation of each optional input, on the training split's distinct
+/// past frames, as [`crate::Normalisation`] has them for the twelve scalars
+/// (`normalised = (raw − mean) / std`; a deviation below [`crate::MIN_STD`] divides by 1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InputNormalisation {
+    /// Mean per input, in [`input_names`] order.
+    pub mean: Vec<f32>,
+    /// Population standard deviation per input.
+    pub std: Vec<f32>,
+    /// Frames the statistics were computed on.
+    pub frames: u64,
+}
+
+impl InputNormalisation {
+    /// Statistics of `frames` (each a frame's `width` raw inputs); `None` without frames.
+    pub fn from_frames<'a>(width: usize, frames: impl IntoIterator<Item = &'a [f32]>) -> Option<InputNormalisation> {
+        let mut n = 0u64;
+        let (mut sum, mut sum_sq) = (vec![0f64; width], vec![0f64; width]);
+        let mut shift: Option<Vec<f64>> = None;
+        for f in frames {
+            // Shifted sums (by the first frame) keep the variance accurate.
+            let s = shift.get_or_insert_with(|| f.iter().map(|v| f64::from(*v)).collect());
+            for j in 0..width {
+                let d = f64::from(f[j]) - s[j];
+                sum[j] += d;
+                sum_sq[j] += d * d;
+            }
+            n += 1;
+        }
+        let s = shift?;
+        let nf = n as f64;
+        let (mut mean, mut std) = (vec![0f32; width], vec![0f32; width]);
+        for j in 0..width {
+            let m = sum[j] / nf;
+            mean[j] = (s[j] + m) as f32;
+            let sd = (sum_sq[j] / nf - m * m).max(0.0).sqrt() as f32;
+            std[j] = if sd >= crate::MIN_STD { sd } else { 1.0 };
+        }
+        Some(InputNormalisation { mean, std, frames: n })
+    }
+
+    /// The width it normalises.
+    pub fn width(&self) -> usize {
+        self.mean.len()
+    }
+
+    /// `(raw − mean) / std` per input, into `out` (both of [`width`](Self::width)).
+    pub fn apply_into(&self, raw: &[f32], out: &mut [f32]) {
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = (raw[j] - self.mean[j]) / self.std[j];
+        }
+    }
+
+    /// Whether both vectors have `width` entries, every statistic finite and every
+    /// deviation positive.
+    pub fn is_valid_for(&self, width: usize) -> bool {
+        self.mean.len() == width
+            && self.std.len() == width
+            && self.mean.iter().all(|m| m.is_finite())
+            && self.std.iter().all(|s| s.is_finite() && *s > 0.0)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -119,6 +193,21 @@ mod tests {
         // No path: nothing left to walk along it.
         assert_eq!(plan_inputs(&robot, Vec2::new(0.0, -2.0), &[]).unwrap(), [0.0, -2.0, 0.0]);
         assert_eq!(plan_inputs(&robot, Vec2::zeros(), &[Vec2::new(1.0, f64::NAN)]), Err("plan path"));
+    }
+
+    #[test]
+    fn the_inputs_statistics_are_each_input_s_mean_and_deviation() {
+        let frames = [[1.0f32, 5.0], [3.0, 5.0]];
+        let n = InputNormalisation::from_frames(2, frames.iter().map(|f| &f[..])).unwrap();
+        assert_eq!((n.mean.clone(), n.std.clone(), n.frames), (vec![2.0, 5.0], vec![1.0, 1.0], 2));
+        let mut out = [0f32; 2];
+        n.apply_into(&[3.0, 7.0], &mut out);
+        assert_eq!(out, [1.0, 2.0], "a constant input is divided by 1, not by 0");
+        assert!(n.is_valid_for(2) && !n.is_valid_for(3));
+        assert!(InputNormalisation::from_frames(2, std::iter::empty()).is_none());
+        let groups = [InputGroup::Plan, InputGroup::Partner];
+        assert_eq!(input_width(&groups), 5);
+        assert_eq!(input_names(&groups), ["plan_waypoint_x", "plan_waypoint_y", "plan_length", "partner_x", "partner_y"]);
     }
 
     #[test]

@@ -49,7 +49,7 @@ mod matching;
 
 pub use config::{GapPolicy, WINDOW_INDEX_BYTES, WindowConfig};
 pub use grid::{OdomSample, frame_scalars, occupied_cells, rasterise, unpack_grid};
-pub use inputs::{InputGroup, partner_inputs, plan_inputs};
+pub use inputs::{InputGroup, InputNormalisation, input_names, input_width, partner_inputs, plan_inputs};
 pub use matching::{match_grid, repair_gaps};
 
 /// File name of the copy of a window set's manifest that training writes beside the

@@ -13,7 +13,10 @@ use pia_recordings::RunMessage;
 pub const STAMP_SKEW_NS: u64 = 60_000_000_000;
 use crate::window_error::WindowError;
 use pia_recordings::{ReadError, RunReader};
-use pia_window::{GapPolicy, N_SCALARS, OdomSample, WindowConfig, frame_scalars, match_grid, rasterise, repair_gaps};
+use pia_window::{
+    GapPolicy, InputGroup, N_SCALARS, OdomSample, WindowConfig, frame_scalars, match_grid, partner_inputs, plan_inputs,
+    rasterise, repair_gaps,
+};
 
 /// A run's frames: one per grid time from the first odometry message to the last.
 #[derive(Debug, Default)]
@@ -24,6 +27,8 @@ pub(crate) struct RunFrames {
     pub maps: Vec<u8>,
     /// Raw scalars per frame (zero for incomplete frames).
     pub scalars: Vec<[f32; N_SCALARS]>,
+    /// `n × width` raw optional inputs ([`WindowConfig::inputs`]; zero for incomplete frames).
+    pub inputs: Vec<f32>,
     /// Every topic present (possibly by repair).
     pub complete: Vec<bool>,
     /// Some topic held over from an earlier frame.
@@ -56,6 +61,8 @@ struct Series {
     env: Vec<(u64, Vec2)>,
     goal: Vec<(u64, Vec2)>,
     human: Vec<(u64, Vec2)>,
+    /// The controller's plan per diagnostics message: waypoint and path (map frame).
+    plan: Vec<(u64, Vec2, Vec<Vec2>)>,
 }
 
 /// The most grid frames of one run (about 28 h at 10 Hz; 1.25 GB of maps while it is read).
@@ -93,9 +100,11 @@ pub(crate) fn extract(
     map: Option<&pia_forcemodel::Map>,
 ) -> Result<RunFrames, WindowError> {
     let topics = &cfg.topics;
-    // Decode only the five topics the windows need: the others stay
-    // undecoded, so a robot's other types (a TwistStamped cmd_vel, ...) cannot fail a build.
+    // Decode only the topics the windows need (the diagnostics only for the plan's
+    // inputs): the others stay undecoded, so a robot's other types (a TwistStamped
+    // cmd_vel, ...) cannot fail a build.
     let mut wanted = topics.clone();
+    let plan_wanted = cfg.inputs.contains(&InputGroup::Plan);
     for (i, t) in [
         &mut wanted.cmd_vel,
         &mut wanted.tf,
@@ -104,9 +113,9 @@ pub(crate) fn extract(
         &mut wanted.prediction,
         &mut wanted.robot_pose,
         &mut wanted.run_info,
-        &mut wanted.diagnostics,
     ]
     .into_iter()
+    .chain((!plan_wanted).then_some(&mut wanted.diagnostics))
     .enumerate()
     {
         *t = format!("\u{0}pia-dataset-unused-{i}");
@@ -203,6 +212,23 @@ pub(crate) fn extract(
                 }
                 series.goal.push((t, v));
             }
+            RunMessage::Diagnostics(d) => match pia_msgs::TickDiagnostics::from_json(&d.data) {
+                Err(_) => frames.undecodable += 1,
+                // A tick the controller stopped before it planned has no plan: a gap.
+                Ok(d) => {
+                    if let Some(state) = d.state
+                        && let Some([x, y]) = state.waypoint
+                    {
+                        let path: Vec<Vec2> = state.path.iter().map(|p| Vec2::new(p[0], p[1])).collect();
+                        let all: Vec<f64> = path.iter().flat_map(|p| [p.x, p.y]).chain([x, y]).collect();
+                        if limits.coordinates(&all) {
+                            series.plan.push((t, Vec2::new(x, y), path));
+                        } else {
+                            frames.implausible += 1;
+                        }
+                    }
+                }
+            },
             _ => {}
         }
     }
@@ -232,8 +258,12 @@ pub(crate) fn extract(
         (&topics.env_force, series.env.is_empty()),
         (&topics.goal, series.goal.is_empty()),
     ];
-    if let Some((topic, _)) = required.iter().find(|(_, empty)| *empty) {
-        return Err(WindowError::MissingTopic { topic: (*topic).clone(), run: run.to_owned() });
+    let inputs_required = cfg.inputs.iter().map(|g| match g {
+        InputGroup::Partner => (&topics.human_pose, series.human.is_empty()),
+        InputGroup::Plan => (&topics.diagnostics, series.plan.is_empty()),
+    });
+    if let Some((topic, _)) = required.into_iter().chain(inputs_required).find(|(_, empty)| *empty) {
+        return Err(WindowError::MissingTopic { topic: topic.clone(), run: run.to_owned() });
     }
     let (dt, skew) = (cfg.dt_ns(), cfg.skew_ns());
     let (t0, t_end) = match (series.odom.first(), series.odom.last()) {
@@ -255,6 +285,16 @@ pub(crate) fn extract(
     let names = [&topics.odom, &topics.scan, &topics.wrist_ft, &topics.env_force, &topics.goal];
     let mut matches: Vec<Vec<Option<usize>>> =
         times.iter().enumerate().map(|(i, ts)| match_grid(ts, t0, dt, n, skew, i == GOAL)).collect();
+    let mut names: Vec<&String> = names.to_vec();
+    // The optional inputs' topics, matched and repaired as the others (after them).
+    for g in &cfg.inputs {
+        let (topic, ts): (&String, Vec<u64>) = match g {
+            InputGroup::Partner => (&topics.human_pose, series.human.iter().map(|h| h.0).collect()),
+            InputGroup::Plan => (&topics.diagnostics, series.plan.iter().map(|p| p.0).collect()),
+        };
+        matches.push(match_grid(&ts, t0, dt, n, skew, false));
+        names.push(topic);
+    }
     frames.repaired = vec![false; n];
     for (i, m) in matches.iter_mut().enumerate() {
         let missing = m.iter().filter(|x| x.is_none()).count() as u64;
@@ -269,6 +309,8 @@ pub(crate) fn extract(
     frames.n = n;
     frames.maps = vec![0u8; n * map_bytes];
     frames.scalars = vec![[0f32; N_SCALARS]; n];
+    let width = cfg.input_width();
+    frames.inputs = vec![0f32; n * width];
     frames.complete = vec![false; n];
     let per_frame: Vec<[Option<usize>; 5]> = (0..n).map(|k| std::array::from_fn(|i| matches[i][k])).collect();
     for (k, m) in per_frame.iter().enumerate() {
@@ -280,6 +322,22 @@ pub(crate) fn extract(
         let bad = |field: &str| WindowError::NonFinite { run: run.to_owned(), at: at(), field: field.to_owned() };
         let o = series.odom[io];
         let prev = io.checked_sub(1).map(|i| &series.odom[i]);
+        // The optional inputs, each group's in turn (a frame missing one is incomplete).
+        let mut extra = Vec::with_capacity(width);
+        for (g, m) in cfg.inputs.iter().zip(&matches[5..]) {
+            let Some(i) = m[k] else { break };
+            match g {
+                InputGroup::Partner => extra.extend(partner_inputs(&o.pose, series.human[i].1).map_err(bad)?),
+                InputGroup::Plan => {
+                    let (_, waypoint, path) = &series.plan[i];
+                    extra.extend(plan_inputs(&o.pose, *waypoint, path).map_err(bad)?);
+                }
+            }
+        }
+        if extra.len() < width {
+            continue;
+        }
+        frames.inputs[k * width..(k + 1) * width].copy_from_slice(&extra);
         let values = frame_scalars(&o, prev, series.wrench[iw].1, series.env[ie].1, series.goal[ig].1, cfg).map_err(bad)?;
         frames.scalars[k] = values;
         let bits = &mut frames.maps[k * map_bytes..(k + 1) * map_bytes];

@@ -96,6 +96,15 @@ struct Case {
 /// that breaks the layout is named at the field.
 pub fn import_h5(path: &Path, split: Split, cfg: &WindowConfig) -> Result<WindowSet, WindowError> {
     cfg.validate()?;
+    if !cfg.inputs.is_empty() {
+        // The public dataset records neither the partner's position nor a plan.
+        return Err(pia_window::ConfigError::Invalid {
+            field: "inputs".into(),
+            reason: "the public HDF5 files hold no optional inputs (the partner's position, the plan): import without them"
+                .into(),
+        }
+        .into());
+    }
     // The HDF5 reader opens the file itself: a bounded regular file first.
     pia_files::check(path, pia_files::Kind::Recording)?;
     let h5 = |what: &str, source: BoxError| WindowError::H5 { path: path.to_owned(), what: what.to_owned(), source };

@@ -43,7 +43,8 @@ pub use pipeline::{WindowReport, build_dir, build_from_sheet, build_from_sheet_w
 pub use sheet::{Sheet, SheetRow};
 pub use split::Splits;
 pub use store::{
-    BINARY_FILE, DATASET_MANIFEST_FILE, LAYOUT_VERSION, MANIFEST_FILE, MAP_INDEX_DOC, MemoryUse, WindowManifest, read_manifest,
+    BINARY_FILE, DATASET_MANIFEST_FILE, INPUTS_FILE, LAYOUT_VERSION, MANIFEST_FILE, MAP_INDEX_DOC, MemoryUse, WindowManifest,
+    read_manifest,
 };
 pub use window_error::WindowError;
 pub use window_set::{Batch, Counts, RunSummary, Window, WindowSet};

@@ -15,6 +15,20 @@
 //! | windows × future × 2 × 4 | future velocity (f32) |
 //! | 4 | CRC-32 (IEEE) of every byte before it |
 //!
+//! # `inputs.bin` (only for a set with optional inputs, [`WindowConfig::inputs`])
+//!
+//! | bytes | field |
+//! |---|---|
+//! | 8 | magic `PIAINP\0\n` |
+//! | 4 | layout version (u32) |
+//! | 4 | inputs per frame (u32, the manifest's `input_names`) |
+//! | 8 | frames (u64, as `windows.bin`'s) |
+//! | frames × inputs × 4 | raw inputs (f32), frame by frame in `windows.bin`'s order |
+//! | 4 | CRC-32 (IEEE) of every byte before it |
+//!
+//! A set without inputs has no `inputs.bin` and its manifest no `input_names`: it is
+//! written byte for byte as before they existed.
+//!
 //! Loading checks the magic, the version, the header against the manifest,
 //! the length the header implies, the CRC, and every window's frame and run
 //! index, so a damaged or cut file is a [`WindowError::Corrupt`] naming
@@ -27,7 +41,7 @@ use serde::{Deserialize, Serialize};
 use crate::split::Splits;
 use crate::window_error::WindowError;
 use crate::window_set::{Counts, RunSummary, Window, WindowSet};
-use pia_window::Normalisation;
+use pia_window::{InputNormalisation, Normalisation};
 use pia_window::{N_SCALARS, SCALAR_FEATURES, Split, WINDOW_INDEX_BYTES, WindowConfig};
 
 /// Version of the on-disk window layout (manifest and binary file): the
@@ -43,7 +57,12 @@ pub use pia_window::DATASET_MANIFEST_FILE;
 /// File name of the binary frames and windows in a window set's folder.
 pub const BINARY_FILE: &str = "windows.bin";
 
+/// File name of the optional inputs of a set that has them, beside [`BINARY_FILE`].
+pub const INPUTS_FILE: &str = "inputs.bin";
+
 const MAGIC: [u8; 8] = *b"PIAWIN\0\n";
+const INPUTS_MAGIC: [u8; 8] = *b"PIAINP\0\n";
+const INPUTS_HEADER_BYTES: usize = 8 + 4 + 4 + 8;
 const HEADER_BYTES: usize = 8 + 4 + 4 * 5 + 8 * 2;
 
 /// How the maps are indexed, written into the manifest for readers.
@@ -85,6 +104,12 @@ pub struct WindowManifest {
     pub map_index: String,
     /// Normalisation statistics (training split), if any.
     pub normalisation: Option<Normalisation>,
+    /// The optional inputs of each frame, in order, in [`INPUTS_FILE`] (none: no file).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub input_names: Vec<String>,
+    /// The optional inputs' statistics (training split).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_normalisation: Option<InputNormalisation>,
     /// The volunteers of each split.
     pub splits: Splits,
     /// Every run (or imported file).
@@ -174,6 +199,8 @@ impl WindowSet {
             scalar_features: SCALAR_FEATURES.iter().map(|s| (*s).to_owned()).collect(),
             map_index: MAP_INDEX_DOC.into(),
             normalisation: self.normalisation.clone(),
+            input_names: pia_window::input_names(&self.config.inputs).into_iter().map(str::to_owned).collect(),
+            input_normalisation: self.input_normalisation.clone(),
             splits: self.splits.clone(),
             runs: self.runs.clone(),
             counts: self.counts(),
@@ -227,8 +254,24 @@ impl WindowSet {
         out
     }
 
+    /// The bytes of `inputs.bin` (see the module's documentation).
+    pub(crate) fn inputs_binary(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(INPUTS_HEADER_BYTES + self.inputs.len() * 4 + 4);
+        out.extend_from_slice(&INPUTS_MAGIC);
+        out.extend_from_slice(&LAYOUT_VERSION.to_le_bytes());
+        out.extend_from_slice(&(self.config.input_width() as u32).to_le_bytes());
+        out.extend_from_slice(&(self.scalars.len() as u64).to_le_bytes());
+        for v in &self.inputs {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        let crc = crc32fast::hash(&out);
+        out.extend_from_slice(&crc.to_le_bytes());
+        out
+    }
+
     /// Writes the set into the folder `dir` (created if needed):
-    /// [`MANIFEST_FILE`] and [`BINARY_FILE`], replacing any set there.
+    /// [`MANIFEST_FILE`] and [`BINARY_FILE`] (and [`INPUTS_FILE`] for a set with optional
+    /// inputs), replacing any set there.
     ///
     /// # Errors
     /// [`WindowError::Io`] naming the path.
@@ -236,6 +279,12 @@ impl WindowSet {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let bin = dir.join(BINARY_FILE);
         std::fs::write(&bin, self.to_binary()).map_err(io(&bin))?;
+        let inputs = dir.join(INPUTS_FILE);
+        if self.config.input_width() > 0 {
+            std::fs::write(&inputs, self.inputs_binary()).map_err(io(&inputs))?;
+        } else if inputs.exists() {
+            std::fs::remove_file(&inputs).map_err(io(&inputs))?;
+        }
         let path = dir.join(MANIFEST_FILE);
         let text =
             serde_json::to_string_pretty(&self.manifest()).map_err(|source| WindowError::Json { path: path.clone(), source })?;
@@ -254,7 +303,54 @@ impl WindowSet {
         manifest.config.validate()?;
         let path: PathBuf = dir.join(&manifest.binary_file);
         let bytes = pia_files::read(&path, pia_files::Kind::Recording)?;
-        WindowSet::from_binary(&bytes, &path, manifest)
+        let mut set = WindowSet::from_binary(&bytes, &path, manifest.clone())?;
+        if set.config.input_width() > 0 {
+            let path = dir.join(INPUTS_FILE);
+            let bytes = pia_files::read(&path, pia_files::Kind::Recording)?;
+            set.read_inputs(&bytes, &path, &manifest)?;
+        }
+        Ok(set)
+    }
+
+    /// Reads `inputs.bin`'s bytes into the set, checked against the manifest and the
+    /// frames already read.
+    fn read_inputs(&mut self, bytes: &[u8], path: &Path, m: &WindowManifest) -> Result<(), WindowError> {
+        let bad = |detail: String| corrupt(path, detail);
+        let width = self.config.input_width();
+        let names: Vec<&str> = pia_window::input_names(&self.config.inputs);
+        if m.input_names.iter().map(String::as_str).ne(names.iter().copied()) {
+            return Err(bad(format!("the manifest names the inputs {:?}, its config's groups give {names:?}", m.input_names)));
+        }
+        if !m.input_normalisation.as_ref().is_none_or(|n| n.is_valid_for(width)) {
+            return Err(bad(format!("the manifest's input normalisation is not {width} finite means and positive deviations")));
+        }
+        let mut cur = Cursor { bytes, pos: 0, path };
+        if cur.take(8, "magic")? != INPUTS_MAGIC {
+            return Err(bad("it does not start with the magic PIAINP (not a pia inputs file)".into()));
+        }
+        let (version, w, frames) = (cur.u32("header")?, cur.u32("header")?, cur.u64("header")?);
+        if version != LAYOUT_VERSION {
+            return Err(WindowError::LayoutVersion {
+                path: path.to_owned(),
+                found: u64::from(version),
+                expected: LAYOUT_VERSION,
+            });
+        }
+        if w as usize != width || frames != self.scalars.len() as u64 {
+            return Err(bad(format!("{w} inputs × {frames} frames, the set has {width} × {}", self.scalars.len())));
+        }
+        let want_len = INPUTS_HEADER_BYTES as u128 + u128::from(frames) * width as u128 * 4 + 4;
+        if want_len != bytes.len() as u128 {
+            return Err(bad(format!("{} bytes, but its header needs {want_len}", bytes.len())));
+        }
+        let body = bytes.len() - 4;
+        let saved = u32::from_le_bytes([bytes[body], bytes[body + 1], bytes[body + 2], bytes[body + 3]]);
+        if saved != crc32fast::hash(&bytes[..body]) {
+            return Err(bad("CRC mismatch: the file was changed or damaged".into()));
+        }
+        self.inputs = cur.f32s(frames as usize * width, "inputs")?;
+        self.input_normalisation = m.input_normalisation.clone();
+        Ok(())
     }
 
     /// The loader on bytes in memory: a manifest's JSON and its `windows.bin`, checked as
@@ -265,6 +361,12 @@ impl WindowSet {
     pub fn from_bytes(manifest: &[u8], binary: &[u8]) -> Result<WindowSet, WindowError> {
         let m = parse_manifest(manifest, PathBuf::from(MANIFEST_FILE))?;
         m.config.validate()?;
+        if m.config.input_width() > 0 {
+            return Err(corrupt(
+                Path::new(MANIFEST_FILE),
+                format!("a set with optional inputs has its {INPUTS_FILE} beside it: load it from its folder"),
+            ));
+        }
         WindowSet::from_binary(binary, Path::new(BINARY_FILE), m)
     }
 
@@ -356,6 +458,8 @@ impl WindowSet {
             runs: m.runs,
             splits: m.splits,
             normalisation: m.normalisation,
+            inputs: Vec::new(),
+            input_normalisation: None,
         })
     }
 }

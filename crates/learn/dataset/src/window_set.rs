@@ -10,7 +10,7 @@ use crate::split::Splits;
 use crate::window_error::WindowError;
 use pia_recordings::RunReader;
 use pia_window::{HUMAN_FORCE, Normalisation, VELOCITY, pair_of};
-use pia_window::{N_SCALARS, Split, WindowConfig};
+use pia_window::{InputNormalisation, N_SCALARS, Split, WindowConfig};
 mod batch;
 mod subsets;
 
@@ -176,6 +176,8 @@ pub struct WindowSet {
     pub(crate) maps: Vec<u8>,
     /// Raw scalars per frame.
     pub(crate) scalars: Vec<[f32; N_SCALARS]>,
+    /// `frames × input_width` raw optional inputs ([`WindowConfig::inputs`]; empty without).
+    pub(crate) inputs: Vec<f32>,
     pub(crate) windows: Vec<Window>,
     /// `windows × future × 2`.
     pub(crate) future_force: Vec<f32>,
@@ -184,6 +186,8 @@ pub struct WindowSet {
     pub(crate) runs: Vec<RunSummary>,
     pub(crate) splits: Splits,
     pub(crate) normalisation: Option<Normalisation>,
+    /// The optional inputs' statistics on the same frames (`None` without inputs).
+    pub(crate) input_normalisation: Option<InputNormalisation>,
 }
 
 impl std::fmt::Debug for WindowSet {
@@ -223,12 +227,14 @@ impl WindowSet {
             config,
             maps: Vec::new(),
             scalars: Vec::new(),
+            inputs: Vec::new(),
             windows: Vec::new(),
             future_force: Vec::new(),
             future_velocity: Vec::new(),
             runs: Vec::new(),
             splits: Splits::default(),
             normalisation: None,
+            input_normalisation: None,
         }
     }
 
@@ -340,6 +346,7 @@ impl WindowSet {
             w.split = set.runs[w.run as usize].split;
         }
         set.normalisation = set.compute_normalisation();
+        set.input_normalisation = set.compute_input_normalisation();
         Ok(set)
     }
 
@@ -382,6 +389,8 @@ impl WindowSet {
             new_index[k] = u32::try_from(self.scalars.len()).map_err(|_| self.too_many(&summary.file))?;
             self.maps.extend_from_slice(&f.maps[k * map_bytes..(k + 1) * map_bytes]);
             self.scalars.push(f.scalars[k]);
+            let w = self.config.input_width();
+            self.inputs.extend_from_slice(&f.inputs[k * w..(k + 1) * w]);
         }
         for &s in &kept {
             self.windows.push(Window { first_frame: new_index[s], run, split: summary.split });
@@ -408,14 +417,41 @@ impl WindowSet {
         WindowError::TooManyFrames { run: run.to_owned(), frames: self.scalars.len() as u64, max: u64::from(u32::MAX) }
     }
 
-    /// Normalisation over the distinct past frames of the training windows.
-    pub(crate) fn compute_normalisation(&self) -> Option<Normalisation> {
+    /// Which stored frames are past frames of a training window.
+    fn training_frames(&self) -> Vec<bool> {
         let mut used = vec![false; self.scalars.len()];
         for w in self.windows.iter().filter(|w| w.split == Split::Train) {
             let first = w.first_frame as usize;
             used[first..first + self.config.past].fill(true);
         }
+        used
+    }
+
+    /// Normalisation over the distinct past frames of the training windows.
+    pub(crate) fn compute_normalisation(&self) -> Option<Normalisation> {
+        let used = self.training_frames();
         Normalisation::from_frames(self.scalars.iter().zip(&used).filter(|(_, u)| **u).map(|(s, _)| s))
+    }
+
+    /// The optional inputs' statistics over the same frames; `None` without inputs.
+    pub(crate) fn compute_input_normalisation(&self) -> Option<InputNormalisation> {
+        let width = self.config.input_width();
+        if width == 0 {
+            return None;
+        }
+        let used = self.training_frames();
+        InputNormalisation::from_frames(width, self.inputs.chunks_exact(width).zip(&used).filter(|(_, u)| **u).map(|(s, _)| s))
+    }
+
+    /// The optional inputs' statistics (the training split's, as
+    /// [`normalisation`](WindowSet::normalisation)); `None` for a set without inputs.
+    pub fn input_normalisation(&self) -> Option<&InputNormalisation> {
+        self.input_normalisation.as_ref()
+    }
+
+    /// How many optional inputs each frame has ([`WindowConfig::inputs`]).
+    pub fn input_width(&self) -> usize {
+        self.config.input_width()
     }
 
     /// The same set with `normalisation` (e.g. a training set's, for a
@@ -552,6 +588,17 @@ impl WindowSet {
     /// [`WindowError::WindowIndex`] past the end.
     pub fn raw_past_scalars(&self, index: usize) -> Result<Vec<[f32; N_SCALARS]>, WindowError> {
         Ok(self.past_frames(index)?.to_vec())
+    }
+
+    /// The raw optional inputs of window `index`'s past frames, oldest first:
+    /// `past × input_width` values, each frame's in [`pia_window::input_names`] order
+    /// (empty for a set without inputs).
+    ///
+    /// # Errors
+    /// [`WindowError::WindowIndex`] past the end.
+    pub fn raw_past_inputs(&self, index: usize) -> Result<&[f32], WindowError> {
+        let (first, w) = (self.get(index)?.first_frame as usize, self.config.input_width());
+        Ok(&self.inputs[first * w..(first + self.config.past) * w])
     }
 
     /// The human force at frame C \[N\] of window `index`'s past frames, oldest

@@ -105,6 +105,13 @@ impl WindowSource for pia_dataset::WindowSet {
                 pia_model::HORIZON
             )));
         }
+        if cfg.input_width() > 0 {
+            // Never read past: a set's inputs are not yet in the model's scalars.
+            return Err(TrainError::Data(format!(
+                "windows with the optional inputs {:?}: the model takes a frame's twelve scalars only, so far (build the set without `inputs`)",
+                cfg.inputs
+            )));
+        }
         buf.batch = b;
         // The grids as their occupied cells, read from the packed bits: no dense grid
         // (Burn's path makes its own from the cells, `pia_model::dense_maps`).

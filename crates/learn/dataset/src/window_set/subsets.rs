@@ -9,14 +9,14 @@ impl WindowSet {
     ///
     /// # Errors
     /// [`WindowError::Incompatible`] for another window layout (past,
-    /// future, dt, map size or resolution); [`WindowError::VolunteerInTwoSplits`].
+    /// future, dt, map size or resolution, optional inputs); [`WindowError::VolunteerInTwoSplits`].
     pub fn merge(a: WindowSet, b: WindowSet) -> Result<WindowSet, WindowError> {
         let mut a = a;
         if !a.config.same_layout(&b.config) {
             let (x, y) = (&a.config, &b.config);
             return Err(WindowError::Incompatible {
                 detail: format!(
-                    "past/future {}/{} vs {}/{}, dt {} vs {} s, map {} x {} m vs {} x {} m",
+                    "past/future {}/{} vs {}/{}, dt {} vs {} s, map {} x {} m vs {} x {} m, inputs {:?} vs {:?}",
                     x.past,
                     x.future,
                     y.past,
@@ -26,7 +26,9 @@ impl WindowSet {
                     x.map_cells,
                     x.map_resolution_m,
                     y.map_cells,
-                    y.map_resolution_m
+                    y.map_resolution_m,
+                    x.inputs,
+                    y.inputs
                 ),
             });
         }
@@ -50,6 +52,7 @@ impl WindowSet {
         u32::try_from(a.scalars.len() + b.scalars.len()).map_err(|_| too_many())?;
         a.maps.extend_from_slice(&b.maps);
         a.scalars.extend_from_slice(&b.scalars);
+        a.inputs.extend_from_slice(&b.inputs);
         a.windows.extend(b.windows.iter().map(|w| Window {
             first_frame: w.first_frame + frame_offset,
             run: w.run + run_offset,
@@ -59,6 +62,7 @@ impl WindowSet {
         a.future_velocity.extend_from_slice(&b.future_velocity);
         a.runs.extend(b.runs);
         a.normalisation = a.compute_normalisation().or(a.normalisation).or(b.normalisation);
+        a.input_normalisation = a.compute_input_normalisation().or(a.input_normalisation).or(b.input_normalisation);
         Ok(a)
     }
 
@@ -88,6 +92,7 @@ impl WindowSet {
         }
         self.splits = splits;
         self.normalisation = self.compute_normalisation();
+        self.input_normalisation = self.compute_input_normalisation();
         if self.normalisation.is_none() {
             let c = &self.config;
             return Err(WindowError::EmptySplit {
@@ -119,12 +124,13 @@ impl WindowSet {
             let first = self.windows[i].first_frame as usize;
             used[first..first + past].fill(true);
         }
-        let map_bytes = self.config.map_bytes();
+        let (map_bytes, width) = (self.config.map_bytes(), self.config.input_width());
         let mut new_index = vec![0u32; self.scalars.len()];
         for f in (0..self.scalars.len()).filter(|&f| used[f]) {
             new_index[f] = out.scalars.len() as u32;
             out.maps.extend_from_slice(&self.maps[f * map_bytes..(f + 1) * map_bytes]);
             out.scalars.push(self.scalars[f]);
+            out.inputs.extend_from_slice(&self.inputs[f * width..(f + 1) * width]);
         }
         let n = self.config.future * 2;
         for &i in &keep {
@@ -139,6 +145,7 @@ impl WindowSet {
             out.splits.get_mut(split).retain(|v| v != volunteer);
         }
         out.normalisation = out.compute_normalisation().or(self.normalisation);
+        out.input_normalisation = out.compute_input_normalisation().or(self.input_normalisation);
         out
     }
 }

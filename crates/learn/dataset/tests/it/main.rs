@@ -8,6 +8,7 @@ mod bag_windows;
 #[path = "../../../recordings/tests/it/common/mod.rs"]
 mod common;
 mod h5_import;
+mod inputs;
 mod recompute;
 mod sheet;
 mod sim_windows;

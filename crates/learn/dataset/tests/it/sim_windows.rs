@@ -13,14 +13,14 @@ use pia_recordings::*;
 use pia_sim::{Condition, EpisodeOptions, RunCondition, RunId, Scenario, TraitRanges, cohort, run_episode};
 use windows_support::temp_dir;
 
-struct Recorded {
-    path: PathBuf,
+pub(crate) struct Recorded {
+    pub(crate) path: PathBuf,
     odom: u64,
     scans: u64,
     env: u64,
 }
 
-fn simulate(dir: &std::path::Path) -> Vec<Recorded> {
+pub(crate) fn simulate(dir: &std::path::Path) -> Vec<Recorded> {
     let scn = Scenario::load("6").unwrap();
     let cond = RunCondition::resolve(Condition::Paper, &scn);
     let mut opts = EpisodeOptions { timeout_s: Some(5.0), ..EpisodeOptions::default() };
