@@ -396,3 +396,125 @@ fn the_bench_tables_are_their_files() {
         assert!(perf.contains(&row), "docs/performance.md has no row {row:?}, which bench_live_fleet.json holds");
     }
 }
+
+/// A skill cell as `pia cv`'s `cv.md` writes it: `+17.2 % [+11.3, +22.2]`.
+fn skill_cell(s: &Value) -> String {
+    let (v, ci) = (s["value"].as_f64().unwrap(), &s["ci95"]);
+    let lo_hi = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+    format!("{:+.1} % [{:+.1}, {:+.1}]", 100.0 * v, 100.0 * lo_hi.0, 100.0 * lo_hi.1)
+}
+
+/// Whether a table cell is a skill with its interval.
+fn is_skill_cell(c: &str) -> bool {
+    let Some((v, ci)) = c.split_once(" % [") else { return false };
+    let num = |s: &str| s.len() >= 4 && (s.starts_with('+') || s.starts_with('-')) && s[1..].parse::<f64>().is_ok();
+    let Some((lo, hi)) = ci.strip_suffix(']').and_then(|x| x.split_once(", ")) else { return false };
+    num(v) && num(lo) && num(hi)
+}
+
+/// Every cross-validation row a page of the docs quotes (predictor, base, then the skill
+/// at 0.1, 0.5 and 1 s with intervals) is a row of a committed campaign's `cv.json`, and
+/// every campaign's `cv.md` is its `cv.json`: a figure typed by hand, or left behind by a
+/// rerun, fails here.
+#[test]
+fn every_cross_validation_row_the_docs_quote_is_a_committed_campaign_s() {
+    let mut rendered = BTreeSet::new();
+    let mut campaigns = 0;
+    let mut files = Vec::new();
+    files_under(&root().join("docs/figures"), "json", &mut files);
+    for file in files {
+        let cv: Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+        let Some(rows) = cv["rows"].as_array().filter(|r| r.first().is_some_and(|r| r["skill"][0]["ci95"].is_array())) else {
+            continue;
+        };
+        campaigns += 1;
+        let md = std::fs::read_to_string(file.with_extension("md")).unwrap_or_default();
+        for row in rows {
+            let s = &row["skill"];
+            let line = format!(
+                "| {} | {} | {} | {} | {} |",
+                row["model"].as_str().unwrap(),
+                row["base"].as_str().unwrap(),
+                skill_cell(&s[0]),
+                skill_cell(&s[4]),
+                skill_cell(&s[9])
+            );
+            assert!(md.is_empty() || md.contains(&line), "{}'s .md lacks its row {line}", rel(&file));
+            rendered.insert(line);
+        }
+    }
+    assert!(campaigns >= 6, "{campaigns} campaigns");
+    let mut quoted = 0;
+    let mut pages = vec![root().join("README.md")];
+    files_under(&root().join("docs"), "md", &mut pages);
+    for page in &pages {
+        for line in std::fs::read_to_string(page).unwrap().lines() {
+            let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+            if cells.len() < 7 || !cells[3..6].iter().all(|c| is_skill_cell(c)) {
+                continue;
+            }
+            let row = format!("| {} |", cells[1..6].join(" | "));
+            assert!(rendered.contains(&row), "{}: {row} is in no committed cv.json", rel(page));
+            quoted += 1;
+        }
+    }
+    assert!(quoted >= 30, "{quoted} rows quoted");
+}
+
+/// A skill with its interval as the prose tables write it: `+8.3 % [−4.2, +19.2]` (the
+/// minus sign typeset), bold when `bold`.
+fn typeset_skill(s: &Value, bold: bool) -> String {
+    let f = |v: f64| format!("{:+.1}", 100.0 * v).replace('-', "−");
+    let value = format!("{} %", f(s["value"].as_f64().unwrap()));
+    let value = if bold { format!("**{value}**") } else { value };
+    format!("{value} [{}, {}]", f(s["ci95"][0].as_f64().unwrap()), f(s["ci95"][1].as_f64().unwrap()))
+}
+
+/// The mean over volunteers of `predictor`'s MAE at 1 s in an `evaluation.json`.
+fn mean_mae_1s(ev: &Value, predictor: &str) -> f64 {
+    let vols = ev["per_volunteer"].as_array().unwrap();
+    vols.iter().map(|v| v["mae_n"][predictor][9].as_f64().unwrap()).sum::<f64>() / vols.len() as f64
+}
+
+/// The fresh cohorts' tables and the six scenarios' table in `docs/predictor-ablation.md`
+/// are their committed `evaluation.json` files: each row's MAE at 1 s (the mean over
+/// volunteers), the CNN-LSTM's skill against it with its interval, and the volunteers it
+/// serves better.
+#[test]
+fn the_fresh_cohorts_and_the_six_scenarios_tables_are_their_evaluation_files() {
+    let text = page("docs/predictor-ablation.md");
+    let says = |row: String| assert!(text.contains(&row), "docs/predictor-ablation.md lacks {row}");
+    for file in [
+        "docs/figures/predictor-fresh/evaluation.json",
+        "docs/figures/predictor-fresh-2026-12-23/evaluation.json",
+        "docs/figures/predictor-select/fresh6b_evaluation.json",
+    ] {
+        let ev = json(file);
+        says(format!("| CNN-LSTM | {:.2} N | — | — |", mean_mae_1s(&ev, "cnn_lstm")));
+        for (name, base, bold) in [("ridge", "linear", true), ("persistence", "persistence", true), ("drift", "drift", false)] {
+            let s = &ev["skill"]["cnn_lstm"][base][9];
+            says(format!(
+                "| {name} | {:.2} N | {} | {} / {} |",
+                mean_mae_1s(&ev, base),
+                typeset_skill(s, bold),
+                s["better"],
+                s["volunteers"]
+            ));
+        }
+    }
+    for e in 1..=6 {
+        let ev = json(&format!("docs/figures/predictor-six/evaluation_exp{e}.json"));
+        let (ridge, pers) = (&ev["skill"]["cnn_lstm"]["linear"][9], &ev["skill"]["cnn_lstm"]["persistence"][9]);
+        says(format!(
+            "| exp{e} ({}) | {:.2} N | {:.2} N | {:.2} N | {} | {} | {} / {} |",
+            thousands(ev["windows"].as_u64().unwrap()),
+            mean_mae_1s(&ev, "cnn_lstm"),
+            mean_mae_1s(&ev, "linear"),
+            mean_mae_1s(&ev, "persistence"),
+            typeset_skill(ridge, true),
+            typeset_skill(pers, false),
+            ridge["better"],
+            ridge["volunteers"]
+        ));
+    }
+}
