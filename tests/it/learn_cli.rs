@@ -177,6 +177,44 @@ fn windows_baselines_training_and_evaluation_end_to_end() {
     assert!(err.contains("layout 7") && err.contains(&format!("layout {}", pia_dataset::LAYOUT_VERSION)), "{err}");
 }
 
+/// Windows with the inputs a robot has (the partner's position, the controller's plan):
+/// built, fitted and trained on through the binary, and refused where they cannot be read
+/// (a model without them, the live service, which does not compute them yet).
+#[test]
+fn windows_with_a_robot_s_inputs_train_evaluate_and_are_refused_where_they_cannot_be_read() {
+    let d_tmp = tmp("inputs");
+    let d = d_tmp.path().to_path_buf();
+    let (runs, win, plain, model) = (d.join("runs"), d.join("windows"), d.join("plain"), d.join("model"));
+    ok(&["simulate", "--scenario", "1", "--volunteers", "4", "--runs", "1", "--seed", "5", "--out", s(&runs)]);
+    std::fs::write(d.join("inputs.toml"), "inputs = [\"partner\", \"plan\"]\n").unwrap();
+    ok(&["dataset", "build", "--runs", s(&runs), "--out", s(&win), "--config", s(&d.join("inputs.toml"))]);
+    ok(&["dataset", "build", "--runs", s(&runs), "--out", s(&plain)]);
+    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(win.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["input_names"].as_array().unwrap().len(), 5);
+    assert!(win.join("inputs.bin").is_file() && !plain.join("inputs.bin").exists());
+    let eval = d.join("eval");
+    ok(&["evaluate", "--baselines-only", "--data", s(&win), "--split", "test", "--out", s(&eval)]);
+    let train = ["--epochs", "1", "--max-train-windows", "48", "--max-val-windows", "32", "--batch-size", "16", "--seed", "11"];
+    ok(&[&["train", "--data", s(&win), "--out", s(&model)][..], &train[..]].concat());
+    let art: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(model.join("artifact.json")).unwrap()).unwrap();
+    assert_eq!(art["inputs"], serde_json::json!(["partner", "plan"]));
+    assert_eq!(art["input_normalisation"]["mean"].as_array().unwrap().len(), 5);
+    let cfg: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(model.join("model_config.json")).unwrap()).unwrap();
+    assert_eq!(cfg["scalar_features"], 17);
+    ok(&["evaluate", "--model", s(&model), "--data", s(&win), "--split", "all", "--out", s(&eval)]);
+    let ev: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(eval.join("evaluation.json")).unwrap()).unwrap();
+    assert!(ev["predictors"]["cnn_lstm"]["mae_n"][9].as_f64().unwrap().is_finite());
+    assert_eq!(ev["per_volunteer"].as_array().unwrap().len(), 4);
+    let refused = |args: &[&str], says: &str| {
+        let o = pia(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(says), "pia {args:?}: {err}");
+    };
+    refused(&["evaluate", "--model", s(&model), "--data", s(&plain), "--split", "all", "--out", s(&eval)], "inputs");
+    refused(&["serve", "--model", s(&model), "--connect", "tcp/127.0.0.1:9"], "optional inputs");
+}
+
 #[test]
 fn import_h5_and_bad_input() {
     let d_tmp = tmp("h5");

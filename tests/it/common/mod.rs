@@ -81,6 +81,8 @@ fn save_model(name: &str, uncertainty: bool, model_id: &str) -> PathBuf {
         residual: pia_model::ResidualBase::Persistence,
         covariance_scale: None,
         covariance: None,
+        inputs: Vec::new(),
+        input_normalisation: None,
         notes: Value::Null,
     };
     Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();

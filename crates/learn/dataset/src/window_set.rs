@@ -142,7 +142,7 @@ pub struct Batch {
     pub size: usize,
     /// `B × past × map_cells × map_cells`, 0 or 1.
     pub maps: Vec<f32>,
-    /// `B × past × N_SCALARS`, normalised.
+    /// `B × past × width`, normalised: each frame's scalars, then its optional inputs.
     pub scalars: Vec<f32>,
     /// `B × future × 2` future human force \[N\], not normalised.
     pub targets: Vec<f32>,
@@ -458,6 +458,13 @@ impl WindowSet {
     /// validation or test set imported alone).
     pub fn with_normalisation(mut self, normalisation: &Normalisation) -> WindowSet {
         self.normalisation = Some(normalisation.clone());
+        self
+    }
+
+    /// The same set with the optional inputs' statistics `normalisation` (a model's, for
+    /// windows it was not trained on: see [`with_normalisation`](WindowSet::with_normalisation)).
+    pub fn with_input_normalisation(mut self, normalisation: Option<&InputNormalisation>) -> WindowSet {
+        self.input_normalisation = normalisation.cloned();
         self
     }
 

@@ -52,7 +52,15 @@ fn bench(c: &mut Criterion) {
             let past: Vec<f32> = vec![0.5; batch * PAST * 2];
             g.throughput(Throughput::Elements(batch as u64));
             g.bench_with_input(BenchmarkId::new(format!("predictor_full_window_{threads}t"), batch), &batch, |b, &batch| {
-                let w = WindowBatch { cells: None, batch, map_cells: cells, maps: &maps, scalars: &scal, past_force: &past };
+                let w = WindowBatch {
+                    cells: None,
+                    batch,
+                    map_cells: cells,
+                    maps: &maps,
+                    scalars: &scal,
+                    width: pia_model::SCALARS,
+                    past_force: &past,
+                };
                 pool.install(|| b.iter(|| black_box(predictor.predict(&w).unwrap())))
             });
         }
@@ -76,7 +84,15 @@ fn bench(c: &mut Criterion) {
             let past: Vec<f32> = vec![0.5; PAST * 2];
             let scal: Vec<f32> = vec![0.1; PAST * SCALARS];
             let maps: Vec<f32> = Vec::new();
-            let w = WindowBatch { cells: None, batch: 1, map_cells: cells, maps: &maps, scalars: &scal, past_force: &past };
+            let w = WindowBatch {
+                cells: None,
+                batch: 1,
+                map_cells: cells,
+                maps: &maps,
+                scalars: &scal,
+                width: pia_model::SCALARS,
+                past_force: &past,
+            };
             pool.install(|| {
                 b.iter(|| {
                     let enc = uncertain.encode_grid(&frame, cells).unwrap();

@@ -70,7 +70,15 @@ fn cpu_path() {
     let maps: Vec<f32> = (0..PAST * cells * cells).map(|i| if i % 37 == 0 { 1.0 } else { 0.0 }).collect();
     let scalars: Vec<f32> = (0..PAST * SCALARS).map(|i| (i % 5) as f32 * 0.1).collect();
     let past = vec![0.5f32; PAST * 2];
-    let window = WindowBatch { cells: None, batch: 1, map_cells: cells, maps: &maps, scalars: &scalars, past_force: &past };
+    let window = WindowBatch {
+        cells: None,
+        batch: 1,
+        map_cells: cells,
+        maps: &maps,
+        scalars: &scalars,
+        width: pia_model::SCALARS,
+        past_force: &past,
+    };
     let frame: Vec<usize> = (0..cells * cells).filter(|i| i % 37 == 0).collect();
     let frames = vec![frame; PAST];
     let feats: Vec<f32> = (0..PAST * (cpu.features() + SCALARS)).map(|i| (i % 7) as f32 * 0.1).collect();

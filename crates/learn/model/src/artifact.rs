@@ -50,6 +50,14 @@ pub struct ArtifactMeta {
     /// Absent: predictions without a covariance (a model trained before it existed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub covariance: Option<crate::StepCovariance>,
+    /// The optional inputs each frame gives the network beside its scalars, in the
+    /// window config's order (`pia_window::InputGroup`); empty, and then not written:
+    /// none (every model before they existed).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inputs: Vec<pia_window::InputGroup>,
+    /// Their normalisation (the training split's), for windows of another set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_normalisation: Option<pia_window::InputNormalisation>,
     /// Anything else worth keeping (training summary, dataset manifest digest).
     #[serde(default)]
     pub notes: serde_json::Value,
@@ -94,6 +102,8 @@ impl Artifact {
             residual: ResidualBase::Persistence,
             covariance_scale: None,
             covariance: None,
+            inputs: Vec::new(),
+            input_normalisation: None,
             notes: serde_json::Value::Null,
         };
         let predictor = CnnLstmPredictor::new(config.init(device), config.map_cells, norm, device.clone());
@@ -148,15 +158,23 @@ impl Artifact {
         if config.map_cells != meta.map_cells {
             return Err(err(dir, format!("model_config.json says {} cells, artifact.json {}", config.map_cells, meta.map_cells)));
         }
-        let contract = (pia_window::N_SCALARS, pia_window::PAST, pia_window::HORIZON);
+        let width = pia_window::N_SCALARS + pia_window::input_width(&meta.inputs);
+        let contract = (width, pia_window::PAST, pia_window::HORIZON);
         if (config.scalar_features, config.past, config.horizon) != contract {
             return Err(err(
                 dir,
                 format!(
-                    "model_config.json has {} scalar features, {} past and {} predicted steps; the window contract has {:?}",
-                    config.scalar_features, config.past, config.horizon, contract
+                    "model_config.json has {} scalar features, {} past and {} predicted steps; the window contract with its inputs {:?} has {:?}",
+                    config.scalar_features, config.past, config.horizon, meta.inputs, contract
                 ),
             ));
+        }
+        let inputs_normalised = match &meta.input_normalisation {
+            None => meta.inputs.is_empty(),
+            Some(n) => n.is_valid_for(pia_window::input_width(&meta.inputs)) && !meta.inputs.is_empty(),
+        };
+        if !inputs_normalised {
+            return Err(err(dir, format!("artifact.json's inputs {:?} and their normalisation do not agree", meta.inputs)));
         }
         let model = config
             .init(device)

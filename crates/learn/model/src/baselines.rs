@@ -81,11 +81,17 @@ pub const LINEAR_FEATURES: usize = PAST * 2 + SCALARS + 1;
 pub const HISTORY_FEATURES: usize = PAST * 2 + PAST * SCALARS + 1;
 
 impl LinearFeatures {
-    /// How many features.
+    /// How many features, for windows of the contract's [`SCALARS`] a frame.
     pub fn count(self) -> usize {
+        self.count_for(SCALARS)
+    }
+
+    /// How many features, for windows of `width` values a frame ([`WindowBatch::width`]:
+    /// the scalars and any optional inputs).
+    pub fn count_for(self, width: usize) -> usize {
         match self {
-            LinearFeatures::LastFrame => LINEAR_FEATURES,
-            LinearFeatures::History => HISTORY_FEATURES,
+            LinearFeatures::LastFrame => PAST * 2 + width + 1,
+            LinearFeatures::History => PAST * 2 + PAST * width + 1,
         }
     }
 
@@ -105,7 +111,8 @@ impl LinearFeatures {
             LinearFeatures::LastFrame => PAST - 1..PAST,
             LinearFeatures::History => 0..PAST,
         };
-        let scalars = &batch.scalars[(i * PAST + frames.start) * SCALARS..(i * PAST + frames.end) * SCALARS];
+        let w = batch.width;
+        let scalars = &batch.scalars[(i * PAST + frames.start) * w..(i * PAST + frames.end) * w];
         for (o, v) in out[PAST * 2..].iter_mut().zip(scalars) {
             *o = f64::from(*v);
         }
@@ -119,6 +126,7 @@ impl LinearFeatures {
 #[derive(Debug, Clone)]
 pub struct LinearArFit {
     features: LinearFeatures,
+    width: usize,
     xtx: DMatrix<f64>,
     xty: DMatrix<f64>,
     n: usize,
@@ -131,10 +139,16 @@ impl Default for LinearArFit {
 }
 
 impl LinearArFit {
-    /// An empty fit over `features`.
+    /// An empty fit over `features` of windows of the contract's [`SCALARS`] a frame.
     pub fn new(features: LinearFeatures) -> Self {
-        let f = features.count();
-        Self { features, xtx: DMatrix::zeros(f, f), xty: DMatrix::zeros(f, HORIZON * 2), n: 0 }
+        Self::for_width(features, SCALARS)
+    }
+
+    /// An empty fit over `features` of windows of `width` values a frame (the scalars
+    /// and the set's optional inputs).
+    pub fn for_width(features: LinearFeatures, width: usize) -> Self {
+        let f = features.count_for(width);
+        Self { features, width, xtx: DMatrix::zeros(f, f), xty: DMatrix::zeros(f, HORIZON * 2), n: 0 }
     }
 
     /// Adds a batch with its targets `B × 10 × 2` (future force, N).
@@ -142,8 +156,8 @@ impl LinearArFit {
         if targets.len() != batch.batch * HORIZON * 2 {
             return Err(ModelError::Shape(format!("targets have {} values for {} windows", targets.len(), batch.batch)));
         }
-        check_inputs(batch)?;
-        let f = self.features.count();
+        check_inputs(batch, self.width)?;
+        let f = self.features.count_for(self.width);
         let mut x = vec![0.0; f];
         for i in 0..batch.batch {
             self.features.write(batch, i, &mut x);
@@ -166,7 +180,7 @@ impl LinearArFit {
 
     /// Solves `(XᵀX + λ n I) W = XᵀY` (`λ` per window; the constant is penalised too).
     pub fn finish(&self, ridge: f64) -> Result<LinearAr, ModelError> {
-        let f = self.features.count();
+        let f = self.features.count_for(self.width);
         // Fewer windows than features are fine with a penalty, none are not.
         if self.n == 0 || (self.n < f && ridge == 0.0) {
             return Err(ModelError::Fit(format!("{} windows are too few for {} features without a ridge", self.n, f)));
@@ -180,15 +194,32 @@ impl LinearArFit {
         let a = a + DMatrix::identity(f, f) * (ridge * self.n as f64).max(1e-12);
         let chol = a.cholesky().ok_or_else(|| ModelError::Fit("the normal equations are not positive definite".into()))?;
         let w = chol.solve(&self.xty);
-        Ok(LinearAr { weights: w.iter().copied().collect(), samples: self.n, features: self.features, ridge: Some(ridge) })
+        Ok(LinearAr {
+            weights: w.iter().copied().collect(),
+            samples: self.n,
+            features: self.features,
+            ridge: Some(ridge),
+            width: self.width,
+        })
     }
 }
 
-fn check_inputs(batch: &WindowBatch<'_>) -> Result<(), ModelError> {
-    if batch.past_force.len() != batch.batch * PAST * 2 || batch.scalars.len() != batch.batch * PAST * SCALARS {
+fn check_inputs(batch: &WindowBatch<'_>, width: usize) -> Result<(), ModelError> {
+    if batch.width != width {
+        return Err(ModelError::Shape(format!("windows of {} values a frame; the linear model takes {width}", batch.width)));
+    }
+    if batch.past_force.len() != batch.batch * PAST * 2 || batch.scalars.len() != batch.batch * PAST * width {
         return Err(ModelError::Shape("past_force or scalars do not match the batch size".into()));
     }
     Ok(())
+}
+
+fn contract_width() -> usize {
+    SCALARS
+}
+
+fn is_contract_width(w: &usize) -> bool {
+    *w == SCALARS
 }
 
 /// A linear autoregressive predictor: future force minus the last force as a linear
@@ -205,12 +236,16 @@ pub struct LinearAr {
     /// The ridge λ it was fitted with, where known.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ridge: Option<f64>,
+    /// Values per frame it reads: the contract's [`SCALARS`] (not written then), or
+    /// those and the optional inputs of the windows it was fitted on.
+    #[serde(default = "contract_width", skip_serializing_if = "is_contract_width")]
+    pub width: usize,
 }
 
 impl LinearAr {
     /// Checks the weights: `features × 20` of them, all finite.
     pub fn check(&self) -> Result<(), ModelError> {
-        let want = self.features.count() * HORIZON * 2;
+        let want = self.features.count_for(self.width) * HORIZON * 2;
         if self.weights.len() != want {
             return Err(ModelError::Shape(format!("linear model has {} weights, expected {want}", self.weights.len())));
         }
@@ -227,11 +262,11 @@ impl Predictor for LinearAr {
     }
 
     fn predict(&self, batch: &WindowBatch<'_>) -> Result<Vec<Prediction>, ModelError> {
-        let f = self.features.count();
+        let f = self.features.count_for(self.width);
         if self.weights.len() != f * HORIZON * 2 {
             return Err(ModelError::Shape(format!("linear model has {} weights", self.weights.len())));
         }
-        check_inputs(batch)?;
+        check_inputs(batch, self.width)?;
         let mut x = vec![0.0; f];
         Ok((0..batch.batch)
             .map(|i| {
@@ -254,7 +289,7 @@ mod tests {
     use super::*;
 
     fn batch_of<'a>(past: &'a [f32], scalars: &'a [f32], maps: &'a [f32], b: usize) -> WindowBatch<'a> {
-        WindowBatch { cells: None, batch: b, map_cells: 1, maps, scalars, past_force: past }
+        WindowBatch { cells: None, batch: b, map_cells: 1, maps, scalars, width: SCALARS, past_force: past }
     }
 
     #[test]

@@ -299,7 +299,15 @@ mod tests {
         let past: Vec<f32> = (0..crate::PAST).flat_map(|_| [2.0, -1.0]).collect();
         let scalars = vec![0.0; crate::PAST * crate::SCALARS];
         let maps = vec![0.0; crate::PAST * 4];
-        let batch = WindowBatch { cells: None, batch: 1, map_cells: 2, maps: &maps, scalars: &scalars, past_force: &past };
+        let batch = WindowBatch {
+            cells: None,
+            batch: 1,
+            map_cells: 2,
+            maps: &maps,
+            scalars: &scalars,
+            width: crate::SCALARS,
+            past_force: &past,
+        };
         let out = cal.predict(&batch).unwrap();
         assert_eq!(out[0].force[4], [2.0, -1.0]);
         assert_eq!(out[0].covariance.unwrap()[4], [1.1, 1.0, 2.1]);

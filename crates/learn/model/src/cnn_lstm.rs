@@ -255,6 +255,15 @@ impl CnnLstm {
         Tensor::cat(regions, 1)
     }
 
+    /// The values per step it reads beside the map's features: the window contract's
+    /// scalars, plus any optional inputs it was built for ([`CnnLstmConfig::scalar_features`],
+    /// read back from the gates' input width, so every saved model knows its own).
+    pub fn scalar_inputs(&self) -> usize {
+        let [d_in, _] = self.gates_x.weight.val().dims();
+        let [channels, ..] = self.conv3.weight.val().dims();
+        d_in.saturating_sub(channels * self.map_pool * self.map_pool)
+    }
+
     /// Runs the LSTM over per-step features `[B, T, C + S]` and returns the head's
     /// output `[B, horizon, per_step]`.
     pub fn forward_features(&self, features: Tensor<3>) -> Tensor<3> {
@@ -463,7 +472,15 @@ mod tests {
         let out: Vec<f32> = (0..HORIZON).flat_map(|_| [0.5, -1.0, 2f32.ln(), 0.5, 0.0]).collect();
         let past: Vec<f32> = (0..PAST).flat_map(|_| [1.0, 1.0]).collect();
         let (maps, scalars) = (vec![0.0; PAST * 4], vec![0.0; PAST * SCALARS]);
-        let batch = WindowBatch { cells: None, batch: 1, map_cells: 2, maps: &maps, scalars: &scalars, past_force: &past };
+        let batch = WindowBatch {
+            cells: None,
+            batch: 1,
+            map_cells: 2,
+            maps: &maps,
+            scalars: &scalars,
+            width: crate::SCALARS,
+            past_force: &past,
+        };
         let p = &decode_output(out, &batch, 5, &norm)[0];
         assert_eq!(p.force[3], [2.0, -2.0]);
         let c = p.covariance.expect("a covariance")[3];

@@ -192,7 +192,7 @@ impl CpuCnnLstm {
         let hidden = model.hidden;
         if cells == 0
             || !(1..=s3).contains(&model.map_pool)
-            || gates_x.d_in != c3.cout * model.map_pool * model.map_pool + crate::SCALARS
+            || gates_x.d_in < c3.cout * model.map_pool * model.map_pool + crate::SCALARS
             || hidden == 0
             || gates_x.d_out != 4 * hidden
             || gates_h.d_in != hidden
@@ -287,7 +287,8 @@ impl CpuCnnLstm {
         out
     }
 
-    /// Runs the LSTM and the head over per-step features `[batch, steps, features() + SCALARS]`
+    /// Runs the LSTM and the head over per-step features `[batch, steps, features() + width]`
+    /// (`width`: the model's scalars and optional inputs)
     /// (row-major) and returns `[batch, horizon, per_step]`.
     pub fn forward_features(&self, features: &[f32], batch: usize, steps: usize) -> Result<Vec<f32>, ModelError> {
         let d = self.gates_x.d_in;

@@ -31,8 +31,11 @@ pub struct WindowBatch<'a> {
     /// path reads these, and another backend makes its dense grids from them when `maps`
     /// is empty. `None`: the cells are read from `maps`.
     pub cells: Option<&'a [Vec<usize>]>,
-    /// `B × PAST × SCALARS`, normalised with the training statistics.
+    /// `B × PAST × width`, normalised with the training statistics: each frame's
+    /// [`SCALARS`] scalars, then its optional inputs (`pia_window::InputGroup`), if any.
     pub scalars: &'a [f32],
+    /// Values per frame in `scalars`: [`SCALARS`], plus the window set's optional inputs.
+    pub width: usize,
     /// `B × 20 × 2`, the raw past human force [N] (frame C).
     pub past_force: &'a [f32],
 }
@@ -51,10 +54,13 @@ impl WindowBatch<'_> {
                 return Err(ModelError::Shape(format!("occupied cell {bad} is outside the {0} × {0} grid", self.map_cells)));
             }
         }
+        if self.width < SCALARS {
+            return Err(ModelError::Shape(format!("{} values a frame, fewer than the {SCALARS} scalars", self.width)));
+        }
         let maps_want = if self.cells.is_some() && self.maps.is_empty() { 0 } else { dense };
         let want = [
             ("maps", maps_want, self.maps.len()),
-            ("scalars", b * PAST * SCALARS, self.scalars.len()),
+            ("scalars", b * PAST * self.width, self.scalars.len()),
             ("past_force", b * PAST * 2, self.past_force.len()),
         ];
         for (name, expect, got) in want {
@@ -397,10 +403,11 @@ pub fn occupied_frames(maps: &[f32], cells: usize) -> Option<Vec<Vec<usize>>> {
 }
 
 /// Each step's LSTM input: its frame's encoded features (`features` per frame) then
-/// its scalars, for `encoded` `[steps, features]` and `scalars` `[steps, SCALARS]`.
-pub fn step_features(encoded: &[f32], features: usize, scalars: &[f32]) -> Vec<f32> {
+/// its scalars, for `encoded` `[steps, features]` and `scalars` `[steps, width]`
+/// ([`WindowBatch::width`]).
+pub fn step_features(encoded: &[f32], features: usize, scalars: &[f32], width: usize) -> Vec<f32> {
     let mut out = Vec::with_capacity(encoded.len() + scalars.len());
-    for (e, s) in encoded.chunks_exact(features.max(1)).zip(scalars.chunks_exact(SCALARS)) {
+    for (e, s) in encoded.chunks_exact(features.max(1)).zip(scalars.chunks_exact(width.max(1))) {
         out.extend_from_slice(e);
         out.extend_from_slice(s);
     }
@@ -437,7 +444,7 @@ pub fn dense_maps(batch: &WindowBatch<'_>) -> Vec<f32> {
 pub fn batch_tensors(batch: &WindowBatch<'_>, device: &Device) -> (Tensor<4>, Tensor<3>) {
     let (b, n) = (batch.batch, batch.map_cells);
     let maps = Tensor::<4>::from_data(TensorData::new(dense_maps(batch), [b, PAST, n, n]), device);
-    let scalars = Tensor::<3>::from_data(TensorData::new(batch.scalars.to_vec(), [b, PAST, SCALARS]), device);
+    let scalars = Tensor::<3>::from_data(TensorData::new(batch.scalars.to_vec(), [b, PAST, batch.width]), device);
     (maps, scalars)
 }
 
@@ -453,6 +460,13 @@ impl Predictor for CnnLstmPredictor {
     fn predict(&self, batch: &WindowBatch<'_>) -> Result<Vec<Prediction>, ModelError> {
         batch.check()?;
         self.check_horizon()?;
+        if batch.width != self.model.scalar_inputs() {
+            return Err(ModelError::Shape(format!(
+                "windows of {} values a frame; the network takes {}",
+                batch.width,
+                self.model.scalar_inputs()
+            )));
+        }
         if batch.batch == 0 {
             return Ok(Vec::new());
         }
@@ -461,7 +475,7 @@ impl Predictor for CnnLstmPredictor {
             && let Some(frames) = batch_cells(batch)
         {
             let enc = cpu.encode(&frames);
-            let features = step_features(&enc, cpu.features(), batch.scalars);
+            let features = step_features(&enc, cpu.features(), batch.scalars, batch.width);
             let (values, k) = self.forward_features(features, batch.batch)?;
             return self.decode(values, batch, k);
         }

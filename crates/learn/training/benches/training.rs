@@ -48,7 +48,7 @@ fn bench(c: &mut Criterion) {
             let m = model.take().unwrap();
             assert!(enc.load(&m));
             let k = enc.features();
-            let feats = pia_model::step_features(&enc.forward(&maps).unwrap(), k, &scal);
+            let feats = pia_model::step_features(&enc.forward(&maps).unwrap(), k, &scal, pia_model::SCALARS);
             let x = Tensor::<3>::from_data(TensorData::new(feats, [batch, PAST, k + SCALARS]), &device).require_grad();
             let t = Tensor::<3>::from_data(TensorData::new(target.clone(), [batch, HORIZON, 2]), &device);
             let loss = (m.forward_features(x.clone()) - t).powf_scalar(2.0).mean();

@@ -46,7 +46,7 @@ pub fn fit_ridge(
     grid: &[f64],
     by: SelectBy,
 ) -> Result<TunedRidge, TrainError> {
-    let mut fit = LinearArFit::new(features);
+    let mut fit = LinearArFit::for_width(features, src.frame_width());
     let mut buf = BatchBuffers::default();
     for chunk in train.chunks(256) {
         src.fill(chunk, &mut buf)?;

@@ -53,7 +53,10 @@ impl Default for MlpConfig {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mlp {
     hidden: usize,
-    /// `hidden × MLP_INPUTS`, row-major.
+    /// Inputs per window: [`MLP_INPUTS`] for windows of the contract's scalars, more with
+    /// the set's optional inputs (the ridge's history features without the constant).
+    inputs: usize,
+    /// `hidden × inputs`, row-major.
     w1: Vec<f32>,
     b1: Vec<f32>,
     /// `OUTPUTS × hidden`, row-major.
@@ -67,8 +70,8 @@ pub struct Mlp {
     pub epochs: usize,
 }
 
-/// One window's inputs into `x` ([`MLP_INPUTS`] long): the ridge's features
-/// (`ridge`, [`HISTORY_FEATURES`] long, is their buffer), the forces in `force_scale`.
+/// One window's inputs into `x` (the ridge's history features but the constant): the
+/// ridge's features (`ridge` is their buffer), the forces in `force_scale`.
 fn features(batch: &WindowBatch<'_>, i: usize, force_scale: f32, ridge: &mut [f64], x: &mut [f32]) {
     LinearFeatures::History.write(batch, i, ridge);
     for (j, (x, r)) in x.iter_mut().zip(ridge.iter()).enumerate() {
@@ -77,12 +80,13 @@ fn features(batch: &WindowBatch<'_>, i: usize, force_scale: f32, ridge: &mut [f6
 }
 
 impl Mlp {
-    fn new(hidden: usize, force_scale: f32, rng: &mut ChaCha8Rng) -> Self {
+    fn new(hidden: usize, inputs: usize, force_scale: f32, rng: &mut ChaCha8Rng) -> Self {
         // He-uniform first layer; the output layer at zero, so epoch 0 is persistence.
-        let bound = (6.0 / MLP_INPUTS as f32).sqrt();
-        let w1 = (0..hidden * MLP_INPUTS).map(|_| rng.random_range(-bound..bound)).collect();
+        let bound = (6.0 / inputs as f32).sqrt();
+        let w1 = (0..hidden * inputs).map(|_| rng.random_range(-bound..bound)).collect();
         Self {
             hidden,
+            inputs,
             w1,
             b1: vec![0.0; hidden],
             w2: vec![0.0; OUTPUTS * hidden],
@@ -101,7 +105,7 @@ impl Mlp {
     /// The hidden layer's pre-activations into `h` and the outputs into `y`.
     fn forward(&self, x: &[f32], h: &mut [f32], y: &mut [f32]) {
         for (j, hj) in h.iter_mut().enumerate() {
-            let row = &self.w1[j * MLP_INPUTS..(j + 1) * MLP_INPUTS];
+            let row = &self.w1[j * self.inputs..(j + 1) * self.inputs];
             *hj = self.b1[j] + row.iter().zip(x).map(|(w, v)| w * v).sum::<f32>();
         }
         for (o, yo) in y.iter_mut().enumerate() {
@@ -122,7 +126,8 @@ impl Mlp {
     /// Every weight finite and the sizes as `hidden` says.
     fn check(&self) -> Result<(), ModelError> {
         let h = self.hidden;
-        let sizes = [(self.w1.len(), h * MLP_INPUTS), (self.b1.len(), h), (self.w2.len(), OUTPUTS * h), (self.b2.len(), OUTPUTS)];
+        let sizes =
+            [(self.w1.len(), h * self.inputs), (self.b1.len(), h), (self.w2.len(), OUTPUTS * h), (self.b2.len(), OUTPUTS)];
         if h == 0 || sizes.iter().any(|(got, want)| got != want) || !(self.force_scale.is_finite() && self.force_scale > 0.0) {
             return Err(ModelError::Shape(format!("an MLP of {h} hidden units with weights of sizes {sizes:?}")));
         }
@@ -141,10 +146,14 @@ impl Predictor for Mlp {
 
     fn predict(&self, batch: &WindowBatch<'_>) -> Result<Vec<Prediction>, ModelError> {
         self.check()?;
-        if batch.past_force.len() != batch.batch * PAST * 2 || batch.scalars.len() != batch.batch * PAST * SCALARS {
+        if batch.past_force.len() != batch.batch * PAST * 2 || batch.scalars.len() != batch.batch * PAST * batch.width {
             return Err(ModelError::Shape("past_force or scalars do not match the batch size".into()));
         }
-        let (mut ridge, mut x) = (vec![0.0; HISTORY_FEATURES], vec![0.0; MLP_INPUTS]);
+        let ridge_len = LinearFeatures::History.count_for(batch.width);
+        if ridge_len - 1 != self.inputs {
+            return Err(ModelError::Shape(format!("windows of {} values a frame; the MLP was fitted on others", batch.width)));
+        }
+        let (mut ridge, mut x) = (vec![0.0; ridge_len], vec![0.0; self.inputs]);
         let (mut h, mut y) = (vec![0.0; self.hidden], [0.0f32; OUTPUTS]);
         Ok((0..batch.batch)
             .map(|i| {
@@ -180,6 +189,8 @@ impl Adam {
 
 /// Windows as inputs, scaled residual targets, the targets in N and each last force.
 struct Rows {
+    /// Inputs per window.
+    n_in: usize,
     x: Vec<f32>,
     t: Vec<f32>,
     targets_n: Vec<f32>,
@@ -188,21 +199,23 @@ struct Rows {
 
 fn rows(src: &dyn WindowSource, windows: &[usize], force_scale: Option<f32>) -> Result<(Rows, f32), TrainError> {
     let mut buf = BatchBuffers::default();
-    let mut ridge = vec![0.0; HISTORY_FEATURES];
+    let ridge_len = LinearFeatures::History.count_for(src.frame_width());
+    let (mut ridge, n_in) = (vec![0.0; ridge_len], ridge_len - 1);
     let (mut x, mut targets_n, mut last) = (Vec::new(), Vec::new(), Vec::new());
     let mut raw = Vec::new();
     for chunk in windows.chunks(256) {
         src.fill(chunk, &mut buf)?;
         let view = buf.view(src.map_cells());
         let n = chunk.len();
-        if view.past_force.len() != n * PAST * 2 || view.scalars.len() != n * PAST * SCALARS || buf.targets.len() != n * OUTPUTS {
+        let shape_ok = view.width == src.frame_width() && view.scalars.len() == n * PAST * view.width;
+        if view.past_force.len() != n * PAST * 2 || !shape_ok || buf.targets.len() != n * OUTPUTS {
             return Err(TrainError::Data("a batch's forces or scalars do not match its windows".into()));
         }
         for i in 0..chunk.len() {
             let l = view.last_force(i);
             last.push(l);
             let start = x.len();
-            x.resize(start + MLP_INPUTS, 0.0);
+            x.resize(start + n_in, 0.0);
             features(&view, i, 1.0, &mut ridge, &mut x[start..]);
             targets_n.extend_from_slice(&buf.targets[i * OUTPUTS..(i + 1) * OUTPUTS]);
             raw.extend((0..OUTPUTS).map(|o| buf.targets[i * OUTPUTS + o] - l[o % 2]));
@@ -217,11 +230,11 @@ fn rows(src: &dyn WindowSource, windows: &[usize], force_scale: Option<f32>) -> 
         (raw.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / n).sqrt().max(1e-3)
     });
     // The force inputs were written unscaled: scale them now.
-    for w in x.chunks_mut(MLP_INPUTS) {
+    for w in x.chunks_mut(n_in) {
         w[..PAST * 2].iter_mut().for_each(|v| *v /= scale);
     }
     let t = raw.iter().map(|v| v / scale).collect();
-    Ok((Rows { x, t, targets_n, last }, scale))
+    Ok((Rows { n_in, x, t, targets_n, last }, scale))
 }
 
 /// The validation figure at 1 s of `mlp` over `val` (`rows` of those windows).
@@ -229,7 +242,7 @@ fn figure(mlp: &Mlp, src: &dyn WindowSource, val: &[usize], rows: &Rows, by: Sel
     let mut errors = GroupedErrors::default();
     let (mut h, mut y) = (vec![0.0; mlp.hidden], [0.0f32; OUTPUTS]);
     for (i, &w) in val.iter().enumerate() {
-        mlp.forward(&rows.x[i * MLP_INPUTS..(i + 1) * MLP_INPUTS], &mut h, &mut y);
+        mlp.forward(&rows.x[i * rows.n_in..(i + 1) * rows.n_in], &mut h, &mut y);
         let p = mlp.prediction(&y, rows.last[i]);
         errors.add(src.volunteer_run(w), step_error(&p, &rows.targets_n[i * OUTPUTS..(i + 1) * OUTPUTS], 0, HORIZON - 1));
     }
@@ -253,7 +266,7 @@ pub fn fit_mlp(src: &dyn WindowSource, train: &[usize], val: &[usize], cfg: &Mlp
     let (tr, scale) = rows(src, train, None)?;
     let (va, _) = rows(src, val, Some(scale))?;
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-    let mut mlp = Mlp::new(cfg.hidden, scale, &mut rng);
+    let mut mlp = Mlp::new(cfg.hidden, tr.n_in, scale, &mut rng);
     let mut best = (figure(&mlp, src, val, &va, by)?, mlp.clone());
     let (hd, n) = (cfg.hidden, train.len());
     let mut opt = [Adam::new(mlp.w1.len()), Adam::new(hd), Adam::new(mlp.w2.len()), Adam::new(OUTPUTS)];
@@ -267,7 +280,7 @@ pub fn fit_mlp(src: &dyn WindowSource, train: &[usize], val: &[usize], cfg: &Mlp
             g.iter_mut().for_each(|g| g.fill(0.0));
             let inv = 1.0 / (batch.len() * OUTPUTS) as f32;
             for &i in batch {
-                let x = &tr.x[i * MLP_INPUTS..(i + 1) * MLP_INPUTS];
+                let x = &tr.x[i * tr.n_in..(i + 1) * tr.n_in];
                 mlp.forward(x, &mut h, &mut y);
                 dh.fill(0.0);
                 for o in 0..OUTPUTS {
@@ -280,7 +293,7 @@ pub fn fit_mlp(src: &dyn WindowSource, train: &[usize], val: &[usize], cfg: &Mlp
                 }
                 for j in (0..hd).filter(|&j| h[j] > 0.0) {
                     g[1][j] += dh[j];
-                    for (gw, xv) in g[0][j * MLP_INPUTS..(j + 1) * MLP_INPUTS].iter_mut().zip(x) {
+                    for (gw, xv) in g[0][j * tr.n_in..(j + 1) * tr.n_in].iter_mut().zip(x) {
                         *gw += dh[j] * xv;
                     }
                 }

@@ -5,7 +5,7 @@ pub use pia_dataset::Split;
 use crate::error::TrainError;
 
 /// Reusable buffers of one batch (row-major, see [`pia_model::WindowBatch`]).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct BatchBuffers {
     /// Windows in the batch.
     pub batch: usize,
@@ -15,14 +15,31 @@ pub struct BatchBuffers {
     /// these straight from its bit-packed grids, [`pia_window::occupied_cells`], and no
     /// dense `maps`); empty when the grids are the dense `maps`.
     pub cells: Vec<Vec<usize>>,
-    /// `B × PAST × SCALARS`, normalised.
+    /// `B × PAST × width`, normalised: each frame's scalars, then its optional inputs.
     pub scalars: Vec<f32>,
+    /// Values per frame in `scalars` ([`WindowSource::frame_width`]).
+    pub width: usize,
     /// `B × 20 × 2` raw past human force [N].
     pub past_force: Vec<f32>,
     /// `B × 10 × 2` future human force [N].
     pub targets: Vec<f32>,
     /// `B × 10 × 2` future velocity.
     pub future_velocity: Vec<f32>,
+}
+
+impl Default for BatchBuffers {
+    fn default() -> Self {
+        Self {
+            batch: 0,
+            maps: Vec::new(),
+            cells: Vec::new(),
+            scalars: Vec::new(),
+            width: pia_model::SCALARS,
+            past_force: Vec::new(),
+            targets: Vec::new(),
+            future_velocity: Vec::new(),
+        }
+    }
 }
 
 impl BatchBuffers {
@@ -34,6 +51,7 @@ impl BatchBuffers {
             maps: &self.maps,
             cells: (!self.cells.is_empty()).then_some(self.cells.as_slice()),
             scalars: &self.scalars,
+            width: self.width,
             past_force: &self.past_force,
         }
     }
@@ -43,6 +61,19 @@ impl BatchBuffers {
 pub trait WindowSource {
     /// Grid side, cells.
     fn map_cells(&self) -> usize;
+    /// Values per frame its batches' scalars hold: the contract's scalars, plus any
+    /// optional inputs (`pia_dataset::InputGroup`) the windows carry.
+    fn frame_width(&self) -> usize {
+        pia_model::SCALARS
+    }
+    /// The optional inputs its frames carry, in order (none by default).
+    fn inputs(&self) -> Vec<pia_dataset::InputGroup> {
+        Vec::new()
+    }
+    /// Their statistics on the training split (none without inputs).
+    fn input_normalisation(&self) -> Option<pia_dataset::InputNormalisation> {
+        None
+    }
     /// The windows of a split.
     fn indices(&self, split: Split) -> Vec<usize>;
     /// Fills `buf` with the given windows (resizing its vectors).
@@ -75,6 +106,18 @@ impl WindowSource for pia_dataset::WindowSet {
         self.config().map_cells
     }
 
+    fn frame_width(&self) -> usize {
+        pia_dataset::WindowSet::frame_width(self)
+    }
+
+    fn inputs(&self) -> Vec<pia_dataset::InputGroup> {
+        self.config().inputs.clone()
+    }
+
+    fn input_normalisation(&self) -> Option<pia_dataset::InputNormalisation> {
+        pia_dataset::WindowSet::input_normalisation(self).cloned()
+    }
+
     fn indices(&self, split: Split) -> Vec<usize> {
         pia_dataset::WindowSet::indices(self, split)
     }
@@ -105,19 +148,13 @@ impl WindowSource for pia_dataset::WindowSet {
                 pia_model::HORIZON
             )));
         }
-        if cfg.input_width() > 0 {
-            // Never read past: a set's inputs are not yet in the model's scalars.
-            return Err(TrainError::Data(format!(
-                "windows with the optional inputs {:?}: the model takes a frame's twelve scalars only, so far (build the set without `inputs`)",
-                cfg.inputs
-            )));
-        }
         buf.batch = b;
+        buf.width = pia_dataset::WindowSet::frame_width(self);
         // The grids as their occupied cells, read from the packed bits: no dense grid
         // (Burn's path makes its own from the cells, `pia_model::dense_maps`).
         buf.maps.clear();
         self.fill_cells(windows, &mut buf.cells)?;
-        buf.scalars.resize(b * pia_model::PAST * pia_model::SCALARS, 0.0);
+        buf.scalars.resize(b * pia_model::PAST * buf.width, 0.0);
         buf.targets.resize(b * pia_model::HORIZON * 2, 0.0);
         buf.future_velocity.resize(b * pia_model::HORIZON * 2, 0.0);
         self.fill_batch(windows, &mut buf.maps, &mut buf.scalars, &mut buf.targets, &mut buf.future_velocity)?;

@@ -13,8 +13,7 @@ use burn::optim::{AdamWConfig, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
 use pia_model::{
     ARTIFACT_VERSION, Artifact, ArtifactMeta, CORRELATION_LIMIT, CnnLstm, CnnLstmConfig, CnnLstmPredictor, HORIZON,
-    LOG_SCALE_LIMIT, LinearAr, LinearFeatures, Normalisation, OutputLayout, Predictor, ResidualBase, SCALARS, WindowBatch,
-    batch_tensors,
+    LOG_SCALE_LIMIT, LinearAr, LinearFeatures, Normalisation, OutputLayout, Predictor, ResidualBase, WindowBatch, batch_tensors,
 };
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -447,8 +446,8 @@ fn forward(
         Some(cells) => enc.forward_cells(cells)?,
         None => enc.forward(view.maps)?,
     };
-    let feats = pia_model::step_features(&encoded, c, view.scalars);
-    let x = Tensor::<3>::from_data(TensorData::new(feats, [view.batch, pia_model::PAST, c + SCALARS]), ad).require_grad();
+    let feats = pia_model::step_features(&encoded, c, view.scalars, view.width);
+    let x = Tensor::<3>::from_data(TensorData::new(feats, [view.batch, pia_model::PAST, c + view.width]), ad).require_grad();
     Ok((model.forward_features(x.clone()), Some(x)))
 }
 
@@ -466,8 +465,8 @@ pub fn encoder_grads(
     let g: Vec<f32> =
         g.into_data().try_to_vec::<f32>().map_err(|e| TrainError::Data(format!("the features' gradient: {e:?}")))?;
     let mut params = GradientsParams::from_grads(grads, model);
-    let c = encoder.features();
-    let g_feat: Vec<f32> = g.chunks_exact(c + SCALARS).flat_map(|row| row[..c].iter().copied()).collect();
+    let (c, [_, _, per_step]) = (encoder.features(), features.dims());
+    let g_feat: Vec<f32> = g.chunks_exact(per_step.max(1)).flat_map(|row| row[..c].iter().copied()).collect();
     let EncoderGrads { weight, bias } = encoder.backward(&g_feat)?;
     for ((conv, w), b) in model.convolutions().into_iter().zip(weight).zip(bias) {
         let dims = conv.weight.val().dims();
@@ -497,6 +496,21 @@ pub fn train(
     device: &Device,
     on_epoch: &mut dyn FnMut(&EpochReport, usize),
 ) -> Result<TrainReport, TrainError> {
+    // The network reads what each frame of the windows holds: the scalars, and the
+    // optional inputs where the set has them (saved so in train_config.json).
+    let inputs = src.inputs();
+    if pia_dataset::N_SCALARS + pia_dataset::input_width(&inputs) != src.frame_width()
+        || src.input_normalisation().is_some_and(|n| !n.is_valid_for(pia_dataset::input_width(&inputs)))
+        || (!inputs.is_empty() && src.input_normalisation().is_none())
+    {
+        return Err(TrainError::Data(format!(
+            "the windows carry {} values a frame and the optional inputs {inputs:?}, without their statistics or not of their width",
+            src.frame_width()
+        )));
+    }
+    let mut sized = cfg.clone();
+    sized.model.scalar_features = src.frame_width();
+    let cfg = &sized;
     // A config from a file or a flag: sizes the network cannot be built with are an error.
     cfg.model.check_sizes().map_err(|e| TrainError::Data(format!("the model's sizes: {e}")))?;
     let train_idx = src.indices(Split::Train);
@@ -584,6 +598,8 @@ pub fn train(
             residual: cfg.residual_base,
             covariance_scale: None,
             covariance: None,
+            inputs: src.inputs(),
+            input_normalisation: src.input_normalisation(),
             notes: serde_json::json!({ "val_mae_n": val_mae, "val_mae_1s_n": val_1s, "epoch": epoch }),
         };
         Ok(Artifact::save(out, model, &cfg.model, &meta, Some(&linear))?)

@@ -231,6 +231,15 @@ impl Service {
                 pia_window::DT_S
             )));
         }
+        // A model that reads the optional inputs (the partner's position, the plan) needs
+        // them computed live from the robot's topics, which the service does not do yet:
+        // refused, never served with inputs it would have to make up.
+        if !artifact.meta.inputs.is_empty() || !window.inputs.is_empty() {
+            return Err(ServiceError::WindowMismatch(format!(
+                "the model reads the optional inputs {:?} (its windows' {:?}): the service computes a frame's twelve scalars only, so far",
+                artifact.meta.inputs, window.inputs
+            )));
+        }
         let cells = window.map_cells;
         let model_id = artifact.meta.model_id.clone();
         Ok(Self {

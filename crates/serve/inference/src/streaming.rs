@@ -263,8 +263,15 @@ impl StreamingPredictor {
             }
         }
         let (values, k) = self.predictor.forward_features(feats, b)?;
-        let view =
-            WindowBatch { cells: None, batch: b, map_cells: self.cells, maps: &[], scalars: &scalars, past_force: &past_force };
+        let view = WindowBatch {
+            cells: None,
+            batch: b,
+            map_cells: self.cells,
+            maps: &[],
+            scalars: &scalars,
+            width: pia_model::SCALARS,
+            past_force: &past_force,
+        };
         let preds = self.predictor.decode(values, &view, k)?;
         self.stats.predictions += b as u64;
         let adaptation = &mut self.adaptation;

@@ -8,8 +8,10 @@ impl WindowSet {
     /// - `maps`: `B × past × map_cells × map_cells`, 1.0 occupied, 0.0 free, or empty for
     ///   no dense grids (read the cells with [`fill_cells`](WindowSet::fill_cells))
     ///   (cell order as [`occupied_cells`](WindowSet::occupied_cells));
-    /// - `scalars`: `B × past × N_SCALARS`, normalised ([`normalisation`](WindowSet::normalisation)),
-    ///   [`SCALAR_FEATURES`](crate::SCALAR_FEATURES) order;
+    /// - `scalars`: `B × past × width` ([`frame_width`](WindowSet::frame_width)): each frame's
+    ///   scalars normalised ([`normalisation`](WindowSet::normalisation)),
+    ///   [`SCALAR_FEATURES`](crate::SCALAR_FEATURES) order, then its optional inputs
+    ///   normalised ([`input_normalisation`](WindowSet::input_normalisation)), if any;
     /// - `targets`: `B × future × 2`, the future human force \[N\], not normalised;
     /// - `future_velocity`: `B × future × 2` (m/s, rad/s), not normalised.
     ///
@@ -17,7 +19,8 @@ impl WindowSet {
     ///
     /// # Errors
     /// [`WindowError::BatchShape`] for a buffer of the wrong length,
-    /// [`WindowError::WindowIndex`], [`WindowError::NoNormalisation`].
+    /// [`WindowError::WindowIndex`], [`WindowError::NoNormalisation`] (also for a set with
+    /// inputs but not their statistics).
     pub fn fill_batch(
         &self,
         windows: &[usize],
@@ -31,7 +34,7 @@ impl WindowSet {
         let dense = !maps.is_empty();
         for (buffer, expected, found) in [
             ("maps", if dense { b * past * bits } else { 0 }, maps.len()),
-            ("scalars", b * past * N_SCALARS, scalars.len()),
+            ("scalars", b * past * self.frame_width(), scalars.len()),
             ("targets", b * future * 2, targets.len()),
             ("future_velocity", b * future * 2, future_velocity.len()),
         ] {
@@ -40,6 +43,12 @@ impl WindowSet {
             }
         }
         let norm = self.normalisation.as_ref().ok_or(WindowError::NoNormalisation)?;
+        let (width, inputs) = (self.frame_width(), self.config.input_width());
+        let input_norm = match (inputs, self.input_normalisation.as_ref()) {
+            (0, _) => None,
+            (_, None) => return Err(WindowError::NoNormalisation),
+            (_, Some(n)) => Some(n),
+        };
         let map_bytes = self.config.map_bytes();
         for (i, &index) in windows.iter().enumerate() {
             let first = self.get(index)?.first_frame as usize;
@@ -49,8 +58,11 @@ impl WindowSet {
                     let packed = &self.maps[f * map_bytes..(f + 1) * map_bytes];
                     pia_window::unpack_grid(packed, &mut maps[(i * past + k) * bits..(i * past + k + 1) * bits]);
                 }
-                let s = (i * past + k) * N_SCALARS;
+                let s = (i * past + k) * width;
                 scalars[s..s + N_SCALARS].copy_from_slice(&norm.apply(&self.scalars[f]));
+                if let Some(n) = input_norm {
+                    n.apply_into(&self.inputs[f * inputs..(f + 1) * inputs], &mut scalars[s + N_SCALARS..s + width]);
+                }
             }
             let n = future * 2;
             targets[i * n..(i + 1) * n].copy_from_slice(&self.future_force[index * n..(index + 1) * n]);
@@ -81,6 +93,12 @@ impl WindowSet {
         Ok(())
     }
 
+    /// Values per frame in a batch's `scalars`: the [`N_SCALARS`] scalars, then the set's
+    /// optional inputs ([`input_width`](WindowSet::input_width)).
+    pub fn frame_width(&self) -> usize {
+        N_SCALARS + self.config.input_width()
+    }
+
     /// [`fill_batch`](WindowSet::fill_batch) into new buffers.
     ///
     /// # Errors
@@ -90,7 +108,7 @@ impl WindowSet {
         let mut batch = Batch {
             size: b,
             maps: vec![0.0; b * past * self.config.map_bits()],
-            scalars: vec![0.0; b * past * N_SCALARS],
+            scalars: vec![0.0; b * past * self.frame_width()],
             targets: vec![0.0; b * future * 2],
             future_velocity: vec![0.0; b * future * 2],
         };

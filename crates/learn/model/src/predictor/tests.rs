@@ -21,7 +21,15 @@ fn output_shape_and_residual_decoding() {
     let cfg = CnnLstmConfig::new().with_map_cells(20);
     let model = cfg.init(&device);
     let (maps, scalars, past) = inputs(3, 20);
-    let batch = WindowBatch { cells: None, batch: 3, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+    let batch = WindowBatch {
+        cells: None,
+        batch: 3,
+        map_cells: 20,
+        maps: &maps,
+        scalars: &scalars,
+        width: crate::SCALARS,
+        past_force: &past,
+    };
     let (m, s) = batch_tensors(&batch, &device);
     let out = model.forward(m, s);
     assert_eq!(out.dims(), [3, HORIZON, 2]);
@@ -40,7 +48,15 @@ fn a_batch_of_cells_predicts_as_its_dense_grids_on_either_path() {
     let model = CnnLstmConfig::new().with_map_cells(20).init(&device);
     let (maps, scalars, past) = inputs(2, 20);
     let lists: Vec<Vec<usize>> = maps.chunks(400).map(|g| (0..400).filter(|&i| g[i] == 1.0).collect()).collect();
-    let dense = WindowBatch { cells: None, batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+    let dense = WindowBatch {
+        cells: None,
+        batch: 2,
+        map_cells: 20,
+        maps: &maps,
+        scalars: &scalars,
+        width: crate::SCALARS,
+        past_force: &past,
+    };
     let sparse = WindowBatch { cells: Some(&lists), maps: &[], ..dense };
     // Burn's path makes the dense grids from the cells.
     assert_eq!(dense_maps(&sparse), maps);
@@ -62,7 +78,15 @@ fn the_predictor_runs_the_cpu_path_and_it_equals_burns() {
     let cfg = CnnLstmConfig::new().with_map_cells(20).with_predict_velocity(true);
     let model = cfg.init(&device);
     let (maps, scalars, past) = inputs(3, 20);
-    let batch = WindowBatch { cells: None, batch: 3, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+    let batch = WindowBatch {
+        cells: None,
+        batch: 3,
+        map_cells: 20,
+        maps: &maps,
+        scalars: &scalars,
+        width: crate::SCALARS,
+        past_force: &past,
+    };
     let (m, s) = batch_tensors(&batch, &device);
     let burn: Vec<f32> = model.forward(m, s).into_data().try_to_vec().unwrap();
     let burn = decode_output(burn, &batch, 4, &norm());
@@ -96,7 +120,7 @@ fn the_predictor_runs_the_cpu_path_and_it_equals_burns() {
 fn linear_model() -> LinearAr {
     use crate::baselines::LINEAR_FEATURES;
     let weights = (0..LINEAR_FEATURES * HORIZON * 2).map(|i| ((i % 11) as f64 - 5.0) * 0.01).collect();
-    LinearAr { weights, samples: 100, features: Default::default(), ridge: None }
+    LinearAr { weights, samples: 100, features: Default::default(), ridge: None, width: SCALARS }
 }
 
 #[test]
@@ -104,7 +128,15 @@ fn a_zero_head_over_a_linear_base_is_the_linear_model_and_over_persistence_holds
     let device = Device::flex();
     let model = CnnLstmConfig::new().with_map_cells(20).init(&device).with_zero_head();
     let (maps, scalars, past) = inputs(3, 20);
-    let batch = WindowBatch { cells: None, batch: 3, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+    let batch = WindowBatch {
+        cells: None,
+        batch: 3,
+        map_cells: 20,
+        maps: &maps,
+        scalars: &scalars,
+        width: crate::SCALARS,
+        past_force: &past,
+    };
     let linear = linear_model();
     let want = linear.predict(&batch).unwrap();
     let p = CnnLstmPredictor::new(model.clone(), 20, norm(), device.clone()).with_linear_base(linear.clone()).unwrap();
@@ -139,7 +171,15 @@ fn velocity_head_has_four_outputs_per_step() {
     let cfg = CnnLstmConfig::new().with_map_cells(20).with_predict_velocity(true);
     let model = cfg.init(&device);
     let (maps, scalars, past) = inputs(2, 20);
-    let batch = WindowBatch { cells: None, batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+    let batch = WindowBatch {
+        cells: None,
+        batch: 2,
+        map_cells: 20,
+        maps: &maps,
+        scalars: &scalars,
+        width: crate::SCALARS,
+        past_force: &past,
+    };
     let (m, s) = batch_tensors(&batch, &device);
     assert_eq!(model.forward(m, s).dims(), [2, HORIZON, 4]);
 }
@@ -155,6 +195,8 @@ fn test_meta() -> ArtifactMeta {
         residual: ResidualBase::Persistence,
         covariance_scale: None,
         covariance: None,
+        inputs: Vec::new(),
+        input_normalisation: None,
         notes: serde_json::Value::Null,
     }
 }
@@ -170,7 +212,15 @@ fn an_artifacts_calibration_is_attached_and_checked() {
     let meta = ArtifactMeta { covariance: Some(cov), ..test_meta() };
     Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();
     let (maps, scalars, past) = inputs(2, 20);
-    let batch = WindowBatch { cells: None, batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+    let batch = WindowBatch {
+        cells: None,
+        batch: 2,
+        map_cells: 20,
+        maps: &maps,
+        scalars: &scalars,
+        width: crate::SCALARS,
+        past_force: &past,
+    };
     let a = Artifact::load(&dir, 1, &device).unwrap();
     assert!(a.predictor.predict(&batch).unwrap().iter().all(|p| p.covariance == Some(cov)));
     // One that is not positive definite, or a scale of 0, is refused with the file named.
@@ -194,7 +244,15 @@ fn save_load_gives_identical_predictions_and_layout_is_checked() {
     let meta = test_meta();
     Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();
     let (maps, scalars, past) = inputs(2, 20);
-    let batch = WindowBatch { cells: None, batch: 2, map_cells: 20, maps: &maps, scalars: &scalars, past_force: &past };
+    let batch = WindowBatch {
+        cells: None,
+        batch: 2,
+        map_cells: 20,
+        maps: &maps,
+        scalars: &scalars,
+        width: crate::SCALARS,
+        past_force: &past,
+    };
     let before = CnnLstmPredictor::new(model, 20, norm(), device.clone()).predict(&batch).unwrap();
     let a = Artifact::load(&dir, 1, &device).unwrap();
     assert_eq!(a.predictor.predict(&batch).unwrap(), before);

@@ -96,7 +96,7 @@ fn check(cfg: CnnLstmConfig, batch: usize, seed: u64) {
     for isa in Isa::available() {
         let mut enc = CpuEncoder::from_model(&model, cells).expect("the kernels take this encoder").with_isa(isa);
         let c = enc.features();
-        let x = pia_model::step_features(&enc.forward(&m).unwrap(), c, &scalars);
+        let x = pia_model::step_features(&enc.forward(&m).unwrap(), c, &scalars, pia_model::SCALARS);
         let x = Tensor::<3>::from_data(TensorData::new(x, [batch, PAST, c + SCALARS]), &ad).require_grad();
         let ours_loss = loss(model.forward_features(x.clone()), &target, &ad);
         let value = ours_loss.clone().into_scalar::<f32>();

@@ -14,6 +14,8 @@ use pia_training::{BatchBuffers, Split, TrainConfig, WindowSource, evaluate, tra
 
 use crate::common;
 
+/// The optional inputs a robot has, beside the scalars.
+mod inputs;
 /// The map's ablations: without it, and pooled by region.
 mod map;
 

@@ -32,7 +32,15 @@ fn frame(seed: usize, k: usize) -> (Vec<f32>, [f32; SCALARS]) {
 /// The same network as a residual over a linear model (the training default).
 fn predictor_over_linear() -> CnnLstmPredictor {
     let weights = (0..LINEAR_FEATURES * HORIZON * 2).map(|i| ((i % 13) as f64 - 6.0) * 0.02).collect();
-    predictor().with_linear_base(LinearAr { weights, samples: 100, features: Default::default(), ridge: None }).unwrap()
+    predictor()
+        .with_linear_base(LinearAr {
+            weights,
+            samples: 100,
+            features: Default::default(),
+            ridge: None,
+            width: pia_model::SCALARS,
+        })
+        .unwrap()
 }
 
 #[test]
@@ -70,7 +78,15 @@ fn streaming_equals_the_full_window(p: CnnLstmPredictor) {
             past.extend([s[0], s[1]]);
         }
         let full = p
-            .predict(&WindowBatch { cells: None, batch: 1, map_cells: CELLS, maps: &maps, scalars: &scalars, past_force: &past })
+            .predict(&WindowBatch {
+                cells: None,
+                batch: 1,
+                map_cells: CELLS,
+                maps: &maps,
+                scalars: &scalars,
+                width: pia_model::SCALARS,
+                past_force: &past,
+            })
             .unwrap();
         let got = &both.iter().find(|(r, _, _)| r == robot).unwrap().2;
         for k in 0..10 {

@@ -269,6 +269,13 @@ pub fn evaluate(
                     )));
                 }
             }
+            if a.meta.inputs != set.config().inputs {
+                return Err(VerdictError::Refused(format!(
+                    "the model reads the optional inputs {:?}, the windows have {:?}",
+                    a.meta.inputs,
+                    set.config().inputs
+                )));
+            }
             check_statistics(&a.meta.normalisation, &set, &idx)?;
             let linear = match &a.linear {
                 Some(l) => l.clone(),
@@ -280,7 +287,8 @@ pub fn evaluate(
                 linear_features: linear.features,
                 ridge: None,
             };
-            (set.with_normalisation(&a.meta.normalisation), linear, p)
+            let set = set.with_normalisation(&a.meta.normalisation).with_input_normalisation(a.meta.input_normalisation.as_ref());
+            (set, linear, p)
         }
         None => {
             if selection == Selection::All {

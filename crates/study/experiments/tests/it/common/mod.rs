@@ -29,6 +29,8 @@ pub fn tiny_model_with(dir: &Path, uncertainty: bool) {
         residual: pia_model::ResidualBase::Persistence,
         covariance_scale: None,
         covariance: None,
+        inputs: Vec::new(),
+        input_normalisation: None,
         notes: serde_json::Value::Null,
     };
     Artifact::save(dir, &model, &cfg, &meta, None).unwrap();
