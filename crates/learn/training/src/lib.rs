@@ -15,6 +15,7 @@ mod error;
 mod evaluate;
 mod metrics;
 mod mlp;
+mod schedule;
 mod source;
 mod train;
 
@@ -27,5 +28,6 @@ pub use error::TrainError;
 pub use evaluate::{Evaluation, PredictorEval, WindowErrors, evaluate, evaluate_adapted, evaluate_windows};
 pub use metrics::{DIRECTION_MIN_N, GroupedErrors, HorizonMetrics, MetricsAccumulator, SelectBy, step_error};
 pub use mlp::{MLP_INPUTS, Mlp, MlpConfig, fit_mlp};
+pub use schedule::Schedule;
 pub use source::{BatchBuffers, Split, WindowSource};
-pub use train::{EpochReport, Keep, Schedule, TrainConfig, TrainReport, batch_loss, encoder_grads, train};
+pub use train::{EpochReport, Keep, TrainConfig, TrainReport, batch_loss, encoder_grads, train};
