@@ -11,7 +11,10 @@ averages each volunteer's error over the seeds first: the two differ in the seco
 decimal. `fold_seed_pairs_won` counts the (fold, seed) trainings whose held-out skill
 is positive.
 
-    compare.py A_CV_JSON B_CV_JSON [--labels windows,volunteers] > compare.json
+    compare.py A_CV_JSON B_CV_JSON [--labels windows,volunteers] [--cross] > compare.json
+
+`--cross` (campaigns that differ in the windows' inputs, so in the ridge and the MLP too)
+adds B's network and B's MLP against A's ridge and A's MLP, and B's MLP against B's ridge.
 """
 import argparse
 import json
@@ -45,6 +48,7 @@ def main():
     ap.add_argument("a")
     ap.add_argument("b")
     ap.add_argument("--labels", default="windows,volunteers")
+    ap.add_argument("--cross", action="store_true")
     args = ap.parse_args()
     la, lb = args.labels.split(",")
     A = {(r["fold"], r["seed"]): r for r in json.load(open(args.a))["results"]}
@@ -65,6 +69,10 @@ def main():
             logs[v["volunteer"]]["b_vs_persistence"].append(math.log(m(v, "cnn_lstm") / m(v, "persistence")))
             logs[v["volunteer"]]["a_vs_linear"].append(math.log(m(w, "cnn_lstm") / m(w, "linear")))
             logs[v["volunteer"]]["b_vs_linear"].append(math.log(m(v, "cnn_lstm") / m(v, "linear")))
+            if args.cross:
+                for mb, ma in (("cnn_lstm", "linear"), ("mlp", "linear"), ("mlp", "mlp"), ("cnn_lstm", "mlp")):
+                    logs[v["volunteer"]][f"cross:{lb} {mb} vs {la} {ma}"].append(math.log(m(v, mb) / m(w, ma)))
+                logs[v["volunteer"]][f"cross:{lb} mlp vs {lb} linear"].append(math.log(m(v, "mlp") / m(v, "linear")))
         rows.append({
             "fold": key[0], "seed": key[1],
             **{lab: {"kept_epoch": r["best_epoch"], "epochs": r["epochs"], "steps": r["steps"], "ridge": r["ridge"],
@@ -89,6 +97,13 @@ def main():
                 "ci95": [round(100 * (1 - math.exp(hi)), 2), round(100 * (1 - math.exp(lo)), 2)],
                 "fold_seed_pairs_won": sum(1 for r in rows if r[lab][f"skill_vs_{'ridge' if base == 'linear' else base}_1s_pct"] > 0),
                 "of": len(rows)}
+    for k in sorted({k for p in per_vol.values() for k in p if k.startswith("cross:")}):
+        xs = [p[k] for p in per_vol.values()]
+        lo, hi = boot(xs)
+        summary[k[len("cross:"):].replace(" ", "_") + "_skill_1s_pct"] = {
+            "value": round(100 * (1 - math.exp(mean(xs))), 2),
+            "ci95": [round(100 * (1 - math.exp(hi)), 2), round(100 * (1 - math.exp(lo)), 2)],
+            "volunteers": len(xs), "better": sum(1 for x in xs if x < 0)}
     out = {
         "what": f"the same folds, validation volunteers and seeds trained with two choices: {la} (A) and {lb} (B); "
                 "per volunteer, the log ratios are averaged over the seeds first",

@@ -1,4 +1,4 @@
-//! Reading a recording, in file bytes per second (issue 13's goal: ≥ 300 MB/s):
+//! Reading a recording, in file bytes per second (the goal: ≥ 300 MB/s):
 //! eight simulated runs in one recording (pia's own MCAP, every topic the lab records and pia's),
 //! stored as uncompressed MCAP, zstd-chunked MCAP (written by the `mcap` crate, as
 //! Foxglove and the mcap CLI write it), rosbag2 sqlite3 (`.db3` with rosbag2's
