@@ -518,3 +518,39 @@ fn the_fresh_cohorts_and_the_six_scenarios_tables_are_their_evaluation_files() {
         ));
     }
 }
+
+/// `docs/partnership.md`'s tables and `docs/simulated-human.md`'s are what
+/// `partnership_table.py` renders from the committed per-run files now: every row it
+/// renders from each file is on the page, so a rerun or a figure typed by hand fails here.
+#[test]
+fn the_partnership_tables_are_the_committed_runs() {
+    let script = root().join("docs/figures/partnership_table.py");
+    let render = |args: &[&str]| {
+        let o =
+            std::process::Command::new("python3").arg(&script).args(args).output().expect("python3 runs partnership_table.py");
+        assert!(o.status.success(), "partnership_table.py {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let page = std::fs::read_to_string(root().join("docs/partnership.md")).unwrap();
+    let mut files = Vec::new();
+    files_under(&root().join("docs/figures"), "json", &mut files);
+    let files: Vec<String> =
+        files.iter().map(|f| rel(f)).filter(|f| f.contains("/partnership-") && f.contains("-seed")).collect();
+    assert!(files.len() >= 9, "{files:?}");
+    let mut rows = 0;
+    for file in &files {
+        for line in render(&[&root().join(file).to_string_lossy()]).lines().filter(|l| l.starts_with("| exp")) {
+            assert!(page.contains(line), "docs/partnership.md lacks {file}'s row {line}");
+            rows += 1;
+        }
+    }
+    assert!(rows >= 9 * 6, "{rows} rows");
+    let human = std::fs::read_to_string(root().join("docs/simulated-human.md")).unwrap();
+    let seed7 = root().join("docs/figures/partnership-pia-seed7.json");
+    let table = render(&["--human", &seed7.to_string_lossy()]);
+    let lines: Vec<&str> = table.lines().filter(|l| l.starts_with("| ") && !l.starts_with("|---")).collect();
+    assert!(lines.len() >= 6, "{table}");
+    for line in lines {
+        assert!(human.contains(line), "docs/simulated-human.md lacks the row {line}");
+    }
+}

@@ -249,33 +249,14 @@ impl Normalisation {
     }
 
     /// Statistics of `frames` (each a frame's raw scalars); `None` without frames.
+    /// (The optional inputs' statistics, [`InputNormalisation::from_frames`], by the
+    /// same shifted sums.)
     pub fn from_frames<'a>(frames: impl IntoIterator<Item = &'a Scalars>) -> Option<Normalisation> {
-        let mut n = 0u64;
-        let mut sum = [0f64; N_SCALARS];
-        let mut sum_sq = [0f64; N_SCALARS];
-        let mut shift: Option<[f64; N_SCALARS]> = None;
-        for f in frames {
-            // Shifted sums (by the first frame) keep the variance accurate.
-            let s = *shift.get_or_insert_with(|| f.map(f64::from));
-            for j in 0..N_SCALARS {
-                let d = f64::from(f[j]) - s[j];
-                sum[j] += d;
-                sum_sq[j] += d * d;
-            }
-            n += 1;
-        }
-        let s = shift?;
-        let nf = n as f64;
-        let mut mean = [0f32; N_SCALARS];
-        let mut std = [0f32; N_SCALARS];
-        for j in 0..N_SCALARS {
-            let m = sum[j] / nf;
-            mean[j] = (s[j] + m) as f32;
-            let var = (sum_sq[j] / nf - m * m).max(0.0);
-            let sd = var.sqrt() as f32;
-            std[j] = if sd >= MIN_STD { sd } else { 1.0 };
-        }
-        Some(Normalisation { mean, std, frames: n })
+        let n = InputNormalisation::from_frames(N_SCALARS, frames.into_iter().map(|f| &f[..]))?;
+        let (mut mean, mut std) = ([0f32; N_SCALARS], [0f32; N_SCALARS]);
+        mean.copy_from_slice(&n.mean);
+        std.copy_from_slice(&n.std);
+        Some(Normalisation { mean, std, frames: n.frames })
     }
 
     /// `(raw − mean) / std` per feature.
