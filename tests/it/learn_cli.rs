@@ -212,6 +212,15 @@ fn windows_with_a_robot_s_inputs_train_evaluate_and_are_refused_where_they_canno
         assert!(!o.status.success() && err.contains(says), "pia {args:?}: {err}");
     };
     refused(&["evaluate", "--model", s(&model), "--data", s(&plain), "--split", "all", "--out", s(&eval)], "inputs");
+    // A cross-validation over them resumes: its folds were trained as it trains them.
+    let cv = d.join("cv");
+    let args = |seeds| [&["cv", "--data", s(&win), "--out", s(&cv), "--folds", "2", "--seeds", seeds][..], &train[..6]].concat();
+    ok(&args("1"));
+    let first = std::fs::read_to_string(cv.join("cv.json")).unwrap();
+    ok(&args("1,2"));
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(cv.join("cv.json")).unwrap()).unwrap();
+    assert_eq!(r["results"].as_array().unwrap().len(), 4, "the first seed's folds kept, the second's trained");
+    assert!(first.contains("\"mlp\""), "the MLP fitted over the inputs too");
     refused(&["serve", "--model", s(&model), "--connect", "tcp/127.0.0.1:9"], "optional inputs");
 }
 

@@ -164,6 +164,17 @@ impl std::fmt::Display for EpochReport {
     }
 }
 
+impl TrainConfig {
+    /// This config with the network sized for windows of `width` values a frame (the
+    /// twelve scalars and any optional inputs): what [`train`] trains and saves as
+    /// `train_config.json`, so a campaign that resumes compares against this.
+    pub fn for_width(&self, width: usize) -> TrainConfig {
+        let mut c = self.clone();
+        c.model.scalar_features = width;
+        c
+    }
+}
+
 /// The whole run's summary (saved as `training.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrainReport {
@@ -476,8 +487,7 @@ pub fn train(
             src.frame_width()
         )));
     }
-    let mut sized = cfg.clone();
-    sized.model.scalar_features = src.frame_width();
+    let sized = cfg.for_width(src.frame_width());
     let cfg = &sized;
     // A config from a file or a flag: sizes the network cannot be built with are an error.
     cfg.model.check_sizes().map_err(|e| TrainError::Data(format!("the model's sizes: {e}")))?;

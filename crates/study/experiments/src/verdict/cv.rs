@@ -331,6 +331,9 @@ pub fn cross_validate(
     device: &Device,
     on_event: &mut dyn FnMut(CvEvent),
 ) -> Result<CvReport, VerdictError> {
+    // Trained as `train` trains it: the network sized by the windows (their inputs too).
+    let sized = train_cfg.for_width(set.frame_width());
+    let train_cfg = &sized;
     let volunteers: Vec<String> = {
         let mut v: Vec<String> = set.runs().iter().map(|r| r.volunteer.clone()).collect();
         v.sort();
