@@ -554,3 +554,54 @@ fn the_partnership_tables_are_the_committed_runs() {
         assert!(human.contains(line), "docs/simulated-human.md lacks the row {line}");
     }
 }
+
+/// The network with the partner and the plan (`docs/predictor-ablation.md`): the paired
+/// table is `compare.json`'s (each row's skill at 1 s with its interval, and the
+/// volunteers better served), and the campaign's rows are a committed `cv.json`'s (checked
+/// above with every quoted row).
+#[test]
+fn the_inputs_network_table_is_its_paired_comparison() {
+    let text = page("docs/predictor-ablation.md");
+    let cmp = json("docs/figures/predictor-inputs-net/compare.json");
+    let summary = cmp["summary"].as_object().unwrap();
+    let f = |v: f64| format!("{v:+.1}").replace('-', "−");
+    let mut rows = 0;
+    for (key, label) in [
+        ("inputs_cnn_lstm_vs_plain_linear_skill_1s_pct", "the CNN-LSTM with them vs the plain ridge"),
+        ("inputs_cnn_lstm_vs_plain_mlp_skill_1s_pct", "the CNN-LSTM with them vs the plain MLP"),
+        ("inputs_mlp_vs_plain_linear_skill_1s_pct", "the MLP with them vs the plain ridge"),
+        ("inputs_mlp_vs_plain_mlp_skill_1s_pct", "the MLP with them vs the plain MLP"),
+        ("inputs_mlp_vs_inputs_linear_skill_1s_pct", "the MLP with them vs the ridge with them"),
+    ] {
+        let s = &summary[key];
+        let (v, ci) = (s["value"].as_f64().unwrap(), &s["ci95"]);
+        let row = format!(
+            "| {label} | {} % [{}, {}] | {} / {} |",
+            f(v),
+            f(ci[0].as_f64().unwrap()),
+            f(ci[1].as_f64().unwrap()),
+            s["better"],
+            s["volunteers"]
+        );
+        assert!(text.contains(&row), "docs/predictor-ablation.md lacks {row}");
+        rows += 1;
+    }
+    for (key, label) in [
+        ("cnn_lstm_error_change_inputs_vs_plain_pct", "the CNN-LSTM's error with them vs without"),
+        ("linear_error_change_inputs_vs_plain_pct", "the ridge's error with them vs without"),
+    ] {
+        let s = &summary[key];
+        let (v, ci) = (s["value"].as_f64().unwrap(), &s["ci95"]);
+        let row = format!(
+            "| {label} | {} % [{}, {}] | {} / {} |",
+            f(v),
+            f(ci[0].as_f64().unwrap()),
+            f(ci[1].as_f64().unwrap()),
+            s["volunteers_better_with_inputs"],
+            s["volunteers"]
+        );
+        assert!(text.contains(&row), "docs/predictor-ablation.md lacks {row}");
+        rows += 1;
+    }
+    assert_eq!(rows, 7);
+}
