@@ -566,12 +566,19 @@ fn the_inputs_network_table_is_its_paired_comparison() {
     let summary = cmp["summary"].as_object().unwrap();
     let f = |v: f64| format!("{v:+.1}").replace('-', "−");
     let mut rows = 0;
-    for (key, label) in [
-        ("inputs_cnn_lstm_vs_plain_linear_skill_1s_pct", "the CNN-LSTM with them vs the plain ridge"),
-        ("inputs_cnn_lstm_vs_plain_mlp_skill_1s_pct", "the CNN-LSTM with them vs the plain MLP"),
-        ("inputs_mlp_vs_plain_linear_skill_1s_pct", "the MLP with them vs the plain ridge"),
-        ("inputs_mlp_vs_plain_mlp_skill_1s_pct", "the MLP with them vs the plain MLP"),
-        ("inputs_mlp_vs_inputs_linear_skill_1s_pct", "the MLP with them vs the ridge with them"),
+    // The skills count the volunteers `better`; the error changes those better with the inputs.
+    for (key, label, better) in [
+        ("inputs_cnn_lstm_vs_plain_linear_skill_1s_pct", "the CNN-LSTM with them vs the plain ridge", "better"),
+        ("inputs_cnn_lstm_vs_plain_mlp_skill_1s_pct", "the CNN-LSTM with them vs the plain MLP", "better"),
+        ("inputs_mlp_vs_plain_linear_skill_1s_pct", "the MLP with them vs the plain ridge", "better"),
+        ("inputs_mlp_vs_plain_mlp_skill_1s_pct", "the MLP with them vs the plain MLP", "better"),
+        ("inputs_mlp_vs_inputs_linear_skill_1s_pct", "the MLP with them vs the ridge with them", "better"),
+        (
+            "cnn_lstm_error_change_inputs_vs_plain_pct",
+            "the CNN-LSTM's error with them vs without",
+            "volunteers_better_with_inputs",
+        ),
+        ("linear_error_change_inputs_vs_plain_pct", "the ridge's error with them vs without", "volunteers_better_with_inputs"),
     ] {
         let s = &summary[key];
         let (v, ci) = (s["value"].as_f64().unwrap(), &s["ci95"]);
@@ -580,24 +587,7 @@ fn the_inputs_network_table_is_its_paired_comparison() {
             f(v),
             f(ci[0].as_f64().unwrap()),
             f(ci[1].as_f64().unwrap()),
-            s["better"],
-            s["volunteers"]
-        );
-        assert!(text.contains(&row), "docs/predictor-ablation.md lacks {row}");
-        rows += 1;
-    }
-    for (key, label) in [
-        ("cnn_lstm_error_change_inputs_vs_plain_pct", "the CNN-LSTM's error with them vs without"),
-        ("linear_error_change_inputs_vs_plain_pct", "the ridge's error with them vs without"),
-    ] {
-        let s = &summary[key];
-        let (v, ci) = (s["value"].as_f64().unwrap(), &s["ci95"]);
-        let row = format!(
-            "| {label} | {} % [{}, {}] | {} / {} |",
-            f(v),
-            f(ci[0].as_f64().unwrap()),
-            f(ci[1].as_f64().unwrap()),
-            s["volunteers_better_with_inputs"],
+            s[better],
             s["volunteers"]
         );
         assert!(text.contains(&row), "docs/predictor-ablation.md lacks {row}");

@@ -324,7 +324,7 @@ pub(crate) fn extract(
         let prev = io.checked_sub(1).map(|i| &series.odom[i]);
         // The optional inputs, each group's in turn (a frame missing one is incomplete).
         let mut extra = Vec::with_capacity(width);
-        for (g, m) in cfg.inputs.iter().zip(&matches[5..]) {
+        for (g, m) in cfg.inputs.iter().zip(&matches[GOAL + 1..]) {
             let Some(i) = m[k] else { break };
             match g {
                 InputGroup::Partner => extra.extend(partner_inputs(&o.pose, series.human[i].1).map_err(bad)?),
