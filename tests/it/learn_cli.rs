@@ -178,10 +178,10 @@ fn windows_baselines_training_and_evaluation_end_to_end() {
 }
 
 /// Windows with the inputs a robot has (the partner's position, the controller's plan):
-/// built, fitted and trained on through the binary, and refused where they cannot be read
-/// (a model without them, the live service, which does not compute them yet).
+/// built, fitted and trained on through the binary, served in the loop, and refused where
+/// they cannot be read (windows without them).
 #[test]
-fn windows_with_a_robot_s_inputs_train_evaluate_and_are_refused_where_they_cannot_be_read() {
+fn windows_with_a_robot_s_inputs_train_evaluate_serve_and_are_refused_where_they_cannot_be_read() {
     let d_tmp = tmp("inputs");
     let d = d_tmp.path().to_path_buf();
     let (runs, win, plain, model) = (d.join("runs"), d.join("windows"), d.join("plain"), d.join("model"));
@@ -221,7 +221,17 @@ fn windows_with_a_robot_s_inputs_train_evaluate_and_are_refused_where_they_canno
     let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(cv.join("cv.json")).unwrap()).unwrap();
     assert_eq!(r["results"].as_array().unwrap().len(), 4, "the first seed's folds kept, the second's trained");
     assert!(first.contains("\"mlp\""), "the MLP fitted over the inputs too");
-    refused(&["serve", "--model", s(&model), "--connect", "tcp/127.0.0.1:9"], "optional inputs");
+    // Served in the loop (the A/B runner's service computes the inputs from the run's
+    // topics): the predictor's runs are predicted every tick once a window is full.
+    let ab = d.join("ab");
+    ok(&["ab", "--plan", "round2", "--volunteers", "1", "--model", s(&model), "--out", s(&ab)]);
+    let table = std::fs::read_to_string(ab.join("results.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = table.lines().map(|l| l.split(',').collect()).collect();
+    let col = |name: &str| rows[0].iter().position(|c| *c == name).unwrap();
+    let predicted: Vec<&Vec<&str>> = rows[1..].iter().filter(|r| r[col("condition")] == "predictor").collect();
+    assert_eq!(predicted.len(), 1, "{table}");
+    let n = predicted[0][col("predictions")].parse::<u64>().unwrap();
+    assert!(n > 50, "{n} predictions: {table}");
 }
 
 #[test]

@@ -12,6 +12,7 @@
 
 use crate::common;
 
+use std::path::Path;
 use std::process::Command;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -36,14 +37,26 @@ fn scenario_6_in_lock_step_on_loopback_peers_equals_the_in_process_run() {
     lock_step_equals_the_in_process_run(Lab::new("goal"));
 }
 
+/// A model that reads the partner's position and the controller's plan: the service
+/// subscribes to their topics too, waits for each tick's plan, and the run is the
+/// in-process run's, prediction for prediction.
+#[test]
+fn a_model_with_the_partner_and_the_plan_in_lock_step_equals_the_in_process_run() {
+    lock_step_with(Lab::new("goal-inputs"), model_with_inputs(), "e2e-inputs");
+}
+
 /// The three processes in lock-step repeat the in-process run of the same seed measure
 /// for measure, and every count is exact: nothing is lost or waited out on the wire.
 fn lock_step_equals_the_in_process_run(lab: Lab) {
+    lock_step_with(lab, model(), "e2e-untrained");
+}
+
+fn lock_step_with(lab: Lab, model: &Path, model_id: &str) {
     let mut s = lab.sim("tiago", 0, "predictor", &["--wait-for-predictor"]);
     let predictions = lab.watch(&lab.keys_of("tiago").keys.prediction).joined();
-    let mut p = lab.serve(&[]);
+    let mut p = lab.serve_model(model, &[]);
     let mut c = lab.control("tiago", "predictor");
-    let (reference, ref_predictions) = in_process(0, "predictor");
+    let (reference, ref_predictions) = in_process_with(model, 0, "predictor");
     assert!(s.wait(PATIENCE), "sim failed: see {}", lab.dir.display());
     c.interrupt();
     p.interrupt();
@@ -75,7 +88,7 @@ fn lock_step_equals_the_in_process_run(lab: Lab) {
     let preds: Vec<&ForcePrediction> =
         msgs.iter().filter_map(|(_, m)| if let RunMessage::Prediction(p) = m { Some(p) } else { None }).collect();
     assert_eq!(preds.len() as u64, ref_predictions);
-    assert!(preds.iter().all(|p| p.model_id == "e2e-untrained" && p.force_x.len() == 10));
+    assert!(preds.iter().all(|p| p.model_id == model_id && p.force_x.len() == 10));
     assert_eq!(msgs.iter().filter(|(_, m)| matches!(m, RunMessage::CmdVel(_))).count() as u64, ticks);
 }
 

@@ -57,7 +57,26 @@ pub fn model_uncertain() -> &'static Path {
     DIR.get_or_init(|| save_model("live-e2e-model-uncertain", true, "e2e-untrained"))
 }
 
+/// An untrained CNN-LSTM that reads the partner's position and the robot's plan beside
+/// each frame's scalars, with the window config that makes them (`dataset_manifest.json`).
+pub fn model_with_inputs() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = save_model_as("live-e2e-model-inputs", false, "e2e-inputs", true);
+        let manifest = serde_json::json!({
+            "layout_version": pia_dataset::LAYOUT_VERSION,
+            "config": { "inputs": ["partner", "plan"] },
+        });
+        std::fs::write(dir.join(pia_dataset::DATASET_MANIFEST_FILE), manifest.to_string()).unwrap();
+        dir
+    })
+}
+
 fn save_model(name: &str, uncertainty: bool, model_id: &str) -> PathBuf {
+    save_model_as(name, uncertainty, model_id, false)
+}
+
+fn save_model_as(name: &str, uncertainty: bool, model_id: &str, with_inputs: bool) -> PathBuf {
     use burn::tensor::Device;
     use pia_model::{ARTIFACT_VERSION, Artifact, ArtifactMeta, CnnLstmConfig, Normalisation};
     // Shared by every test of this process (a static is never dropped): under the
@@ -66,7 +85,12 @@ fn save_model(name: &str, uncertainty: bool, model_id: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let device = Device::flex();
-    let cfg = CnnLstmConfig::new().with_uncertainty(uncertainty);
+    let mut cfg = CnnLstmConfig::new().with_uncertainty(uncertainty);
+    let inputs = if with_inputs { vec![pia_dataset::InputGroup::Partner, pia_dataset::InputGroup::Plan] } else { Vec::new() };
+    cfg.scalar_features += pia_dataset::input_width(&inputs);
+    // Metres in the base frame, and the plan's length left.
+    let input_normalisation =
+        with_inputs.then(|| pia_dataset::InputNormalisation { mean: vec![0.0; 5], std: vec![2.0, 2.0, 3.0, 3.0, 5.0], frames: 0 });
     let model = if uncertainty { cfg.init(&device).with_zero_head() } else { cfg.init(&device) };
     let meta = ArtifactMeta {
         artifact_version: ARTIFACT_VERSION,
@@ -81,8 +105,8 @@ fn save_model(name: &str, uncertainty: bool, model_id: &str) -> PathBuf {
         residual: pia_model::ResidualBase::Persistence,
         covariance_scale: None,
         covariance: None,
-        inputs: Vec::new(),
-        input_normalisation: None,
+        inputs,
+        input_normalisation,
         notes: Value::Null,
     };
     Artifact::save(&dir, &model, &cfg, &meta, None).unwrap();

@@ -196,9 +196,13 @@ pub(crate) fn extract(
                 series.env.push((t, v));
             }
             RunMessage::HumanPose(p) => {
+                // Optional (a tracker loses people): a position that is not one is
+                // counted and left out, and its frames are gaps like any lost message's.
                 let v = Vec2::new(p.pose.position.x, p.pose.position.y);
-                if finite2(&v) {
+                if limits.coordinates(&[v.x, v.y]) {
                     series.human.push((t, v));
+                } else {
+                    frames.implausible += 1;
                 }
             }
             RunMessage::Goal(g) => {

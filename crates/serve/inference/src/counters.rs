@@ -11,6 +11,10 @@ pub struct ServiceCounters {
     pub bad_cdr: u64,
     /// Messages with NaN or infinite values where a number is required.
     pub non_finite: u64,
+    /// Messages with values no robot reports (`pia_forcemodel::LIMITS`: a coordinate past
+    /// 10 km, a force past 1 kN, a speed past the limits), as the windows refuse them.
+    #[serde(default)]
+    pub implausible: u64,
     /// Messages older than the newest of their kind for the robot (late or out of order).
     pub out_of_order: u64,
     /// Messages from a robot beyond `max_robots`.

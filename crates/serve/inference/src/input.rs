@@ -1,6 +1,7 @@
 //! What the predictor service takes and refuses: the typed inputs per robot, and its errors.
 
-use pia_msgs::{CdrError, Clock, RunMessage, TopicKind};
+use pia_forcemodel::Vec2;
+use pia_msgs::{CdrError, Clock, RunMessage, Time, TopicKind};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -25,12 +26,40 @@ pub enum InputKind {
     /// been sent (the lab publishes the clock after a tick's sensors), so a tick
     /// waits for no wall time.
     Clock,
+    /// `geometry_msgs/PoseStamped`: the partner's position in the odometry frame (a leg
+    /// tracker's, motion capture's); read only for a model with the partner's inputs
+    /// (`pia_window::InputGroup::Partner`).
+    HumanPose,
+    /// `std_msgs/String`: the controller's `pia_msgs::TickDiagnostics`, its plan; read
+    /// only for a model with the plan's inputs (`pia_window::InputGroup::Plan`). It
+    /// comes from the controller after the tick's environment force, as the goal does.
+    Diagnostics,
 }
 
 impl InputKind {
     /// Every kind.
-    pub const ALL: [InputKind; 6] =
+    pub const ALL: [InputKind; 8] = [
+        InputKind::Scan,
+        InputKind::WristFt,
+        InputKind::Odom,
+        InputKind::EnvForce,
+        InputKind::Goal,
+        InputKind::Clock,
+        InputKind::HumanPose,
+        InputKind::Diagnostics,
+    ];
+
+    /// The kinds every model reads (the frame's twelve scalars and its grid, and the clock).
+    pub const BASE: [InputKind; 6] =
         [InputKind::Scan, InputKind::WristFt, InputKind::Odom, InputKind::EnvForce, InputKind::Goal, InputKind::Clock];
+
+    /// The kind an optional input group is computed from.
+    pub fn of_group(group: pia_window::InputGroup) -> InputKind {
+        match group {
+            pia_window::InputGroup::Partner => InputKind::HumanPose,
+            pia_window::InputGroup::Plan => InputKind::Diagnostics,
+        }
+    }
 
     /// The robot topic this input is (`None` for the clock, which is not one of
     /// [`pia_msgs::Topics`]).
@@ -41,6 +70,8 @@ impl InputKind {
             InputKind::Odom => TopicKind::Odom,
             InputKind::EnvForce => TopicKind::EnvForce,
             InputKind::Goal => TopicKind::Goal,
+            InputKind::HumanPose => TopicKind::HumanPose,
+            InputKind::Diagnostics => TopicKind::Diagnostics,
             InputKind::Clock => return None,
         })
     }
@@ -54,6 +85,8 @@ impl InputKind {
             InputKind::EnvForce => "env_force",
             InputKind::Goal => "goal",
             InputKind::Clock => "clock",
+            InputKind::HumanPose => "human_pose",
+            InputKind::Diagnostics => "diagnostics",
         }
     }
 }
@@ -70,6 +103,9 @@ pub(crate) enum Input {
     Topic(InputKind, RunMessage),
     /// The robot's simulated clock.
     Clock(Clock),
+    /// The controller's plan at one tick, read from its diagnostics: the tick's time,
+    /// and its waypoint and route (`None`: the controller stopped before it planned).
+    Plan(Time, Option<(Vec2, Vec<Vec2>)>),
 }
 
 impl Input {
@@ -78,6 +114,7 @@ impl Input {
         match self {
             Input::Topic(kind, _) => *kind,
             Input::Clock(_) => InputKind::Clock,
+            Input::Plan(..) => InputKind::Diagnostics,
         }
     }
 }
@@ -93,6 +130,16 @@ impl InputKind {
 /// Why one input was refused (the service keeps running; the refusal is counted).
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum InputError {
+    /// A message that decodes but whose content does not (the diagnostics' JSON).
+    #[error("robot {robot}: {kind} does not parse: {reason}")]
+    Unparsable {
+        /// The robot.
+        robot: String,
+        /// The key's input.
+        kind: &'static str,
+        /// What the parser said.
+        reason: String,
+    },
     /// The payload is not the key's message type.
     #[error("robot {robot}: {kind} payload does not decode")]
     BadCdr {
@@ -107,6 +154,16 @@ pub enum InputError {
     /// A NaN or infinite value.
     #[error("robot {robot}: {kind} has a non-finite {field}")]
     NonFinite {
+        /// The robot.
+        robot: String,
+        /// The key's input.
+        kind: &'static str,
+        /// Which value.
+        field: String,
+    },
+    /// A value no robot reports (past `pia_forcemodel::LIMITS`).
+    #[error("robot {robot}: {kind} has an implausible {field} (past pia's limits); refused")]
+    Implausible {
         /// The robot.
         robot: String,
         /// The key's input.

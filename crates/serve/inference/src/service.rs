@@ -21,7 +21,7 @@ use nalgebra::Vector3;
 use pia_forcemodel::{Pose2, Vec2};
 use pia_model::{Artifact, HORIZON, Prediction};
 use pia_msgs::{CdrError, Clock, ClockGuard, ForcePrediction, Header, LaserScan, RosMessage, RunMessage, Time};
-use pia_window::{OdomSample, WindowConfig, frame_scalars, rasterise};
+use pia_window::{InputGroup, OdomSample, WindowConfig, frame_scalars, partner_inputs, plan_inputs, rasterise};
 use serde::{Deserialize, Serialize};
 
 pub use crate::clock::ServiceClock;
@@ -96,6 +96,12 @@ struct RobotState {
     last_env: Option<Vec2>,
     last_seen: Option<Instant>,
     newest: Option<AssembledFrame>,
+    /// The partner's positions (odometry frame) by stamp, for a model with the partner's inputs.
+    human: VecDeque<(u64, Vec2)>,
+    /// The controller's plans by tick (waypoint, route), for a model with the plan's inputs.
+    plans: VecDeque<(u64, Vec2, Vec<Vec2>)>,
+    /// The newest tick whose diagnostics came, with a plan or without.
+    diag_newest: Option<u64>,
     /// The input kinds seen (bit per [`InputKind`]).
     kinds: u8,
     /// The robot's `/clock` as followed (plausible steps only).
@@ -114,18 +120,55 @@ impl RobotState {
         self.kinds & FULL_SET == FULL_SET
     }
 
-    /// The odometry, wrist reading and scan for the tick at `t`: the newest of each at
-    /// or before `t + skew`, and not older than `t − limit`; else the topic missing.
-    fn picks(&self, t: u64, skew: u64, limit: u64) -> Result<(usize, usize, usize), &'static str> {
+    /// The messages of the tick at `t`: the newest odometry, wrist reading and scan (and
+    /// partner position, for `groups` with the partner) at or before `t + skew`, and not
+    /// older than `t − limit`; the plan likewise within `plan_limit`. Else what is missing.
+    fn picks(&self, groups: &[InputGroup], t: u64, skew: u64, limit: u64, plan_limit: u64) -> Result<Picks, Missing> {
         fn pick<T>(q: &VecDeque<T>, time: impl Fn(&T) -> u64, t: u64, skew: u64, limit: u64) -> Option<usize> {
             let i = q.iter().rposition(|m| time(m) <= t + skew)?;
             (time(&q[i]) + limit >= t).then_some(i)
         }
-        let io = pick(&self.odom, |o| o.t, t, skew, limit).ok_or("odometry")?;
-        let iw = pick(&self.wrench, |w| w.0, t, skew, limit).ok_or("wrist force")?;
-        let is = pick(&self.scans, |s| s.0, t, skew, limit).ok_or("scan")?;
-        Ok((io, iw, is))
+        let sensor = |found: Option<usize>, what| found.ok_or(Missing::Sensor(what));
+        let odom = sensor(pick(&self.odom, |o| o.t, t, skew, limit), "odometry")?;
+        let wrench = sensor(pick(&self.wrench, |w| w.0, t, skew, limit), "wrist force")?;
+        let scan = sensor(pick(&self.scans, |s| s.0, t, skew, limit), "scan")?;
+        let human = match groups.contains(&InputGroup::Partner) {
+            true => Some(sensor(pick(&self.human, |h| h.0, t, skew, limit), "partner position")?),
+            false => None,
+        };
+        let plan = match groups.contains(&InputGroup::Plan) {
+            true => Some(pick(&self.plans, |p| p.0, t, skew, plan_limit).ok_or(Missing::Plan)?),
+            false => None,
+        };
+        Ok(Picks { odom, wrench, scan, human, plan })
     }
+
+    /// True once the plan of the tick at `t` can no longer come: its diagnostics (or a
+    /// later tick's) are in.
+    fn plan_final(&self, t: u64, skew: u64) -> bool {
+        self.diag_newest.is_some_and(|d| d + skew >= t)
+    }
+}
+
+/// The indices of one tick's messages in a robot's queues.
+#[derive(Debug, Clone, Copy)]
+struct Picks {
+    odom: usize,
+    wrench: usize,
+    scan: usize,
+    /// The partner's position, for a model with the partner's inputs.
+    human: Option<usize>,
+    /// The plan, for a model with the plan's inputs.
+    plan: Option<usize>,
+}
+
+/// What a tick lacks.
+#[derive(Debug, Clone, Copy)]
+enum Missing {
+    /// A message from the robot.
+    Sensor(&'static str),
+    /// The controller's plan (its diagnostics).
+    Plan,
 }
 
 /// The newest frame assembled for a robot, as the model saw it (for checks and diagnostics).
@@ -137,6 +180,9 @@ pub struct AssembledFrame {
     pub scalars: [f32; pia_model::SCALARS],
     /// The bit-packed occupancy grid (cell `ix · cells + iy`, as the windows store it).
     pub packed: Vec<u8>,
+    /// The optional inputs, raw (the window config's `inputs`, in
+    /// [`pia_window::input_names`] order; empty for a model without them).
+    pub inputs: Vec<f32>,
 }
 
 impl AssembledFrame {
@@ -231,13 +277,31 @@ impl Service {
                 pia_window::DT_S
             )));
         }
-        // A model that reads the optional inputs (the partner's position, the plan) needs
-        // them computed live from the robot's topics, which the service does not do yet:
-        // refused, never served with inputs it would have to make up.
-        if !artifact.meta.inputs.is_empty() || !window.inputs.is_empty() {
+        // The optional inputs (the partner's position, the plan) are the model's: its
+        // windows' config must make the same, and it must carry their statistics.
+        if artifact.meta.inputs != window.inputs {
             return Err(ServiceError::WindowMismatch(format!(
-                "the model reads the optional inputs {:?} (its windows' {:?}): the service computes a frame's twelve scalars only, so far",
+                "the model reads the optional inputs {:?}, its window config makes {:?}",
                 artifact.meta.inputs, window.inputs
+            )));
+        }
+        let input_norm = match (&artifact.meta.input_normalisation, window.inputs.is_empty()) {
+            (_, true) => None,
+            (Some(n), false) if n.is_valid_for(window.input_width()) => Some(n.clone()),
+            (_, false) => {
+                return Err(ServiceError::WindowMismatch(format!(
+                    "the model reads the optional inputs {:?} without valid statistics for their {} values",
+                    window.inputs,
+                    window.input_width()
+                )));
+            }
+        };
+        let width = pia_model::SCALARS + window.input_width();
+        if artifact.predictor.model().scalar_inputs() != width {
+            return Err(ServiceError::WindowMismatch(format!(
+                "the network reads {} values a frame; the frame with its inputs {:?} has {width}",
+                artifact.predictor.model().scalar_inputs(),
+                window.inputs
             )));
         }
         let cells = window.map_cells;
@@ -247,7 +311,7 @@ impl Service {
             bits: vec![0; window.map_bytes()],
             window,
             model_id,
-            stream: StreamingPredictor::new(artifact.predictor, cells).with_adaptation_rate(rate),
+            stream: StreamingPredictor::new(artifact.predictor, cells).with_inputs(input_norm)?.with_adaptation_rate(rate),
             robots: BTreeMap::new(),
             counters: ServiceCounters::default(),
             encode_ms: BTreeMap::new(),
@@ -270,6 +334,20 @@ impl Service {
     /// How long a robot's window takes to fill: its past frames' span.
     pub fn window_span(&self) -> std::time::Duration {
         std::time::Duration::from_nanos(self.window.dt_ns() * self.window.past as u64)
+    }
+
+    /// The input kinds this service reads: the frame's scalars, its grid and the clock,
+    /// and those of the model's optional inputs ([`InputKind::of_group`]). A transport
+    /// subscribes to these; the others are not read ([`Service::on_message`]).
+    pub fn input_kinds(&self) -> Vec<InputKind> {
+        let mut kinds = InputKind::BASE.to_vec();
+        kinds.extend(self.window.inputs.iter().map(|g| InputKind::of_group(*g)));
+        kinds
+    }
+
+    /// True if this service reads `kind` ([`Service::input_kinds`]).
+    pub fn reads(&self, kind: InputKind) -> bool {
+        InputKind::BASE.contains(&kind) || self.window.inputs.iter().any(|g| InputKind::of_group(*g) == kind)
     }
 
     /// The model's id (in every prediction).
@@ -380,7 +458,7 @@ impl Service {
         let mut result = Ok(());
         for (k, f) in frames.iter().enumerate() {
             let stamp = (k as u64 + 1) * self.window.dt_ns();
-            if let Err(e) = self.stream.push_occupied(QUERY, stamp, &f.occupied, f.scalars) {
+            if let Err(e) = self.stream.push_occupied_with(QUERY, stamp, &f.occupied, f.scalars, &f.inputs) {
                 result = Err(e);
                 break;
             }
@@ -394,7 +472,8 @@ impl Service {
     }
 
     /// Answers a query's payload: a JSON window, `{"frames": [{"occupied": [...],
-    /// "scalars": [...]}, ...]}` oldest first (see [`predict_window`](Self::predict_window)).
+    /// "scalars": [...]}, ...]}` oldest first, each frame with its `"inputs": [...]` for a
+    /// model with optional inputs (see [`predict_window`](Self::predict_window)).
     ///
     /// # Errors
     /// [`ServiceError::BadQuery`] for a payload that is not such a window; as
@@ -439,6 +518,10 @@ pub struct WindowFrame {
     pub occupied: Vec<usize>,
     /// Raw scalars in the window contract's [`Feature`](pia_window::Feature) order.
     pub scalars: [f32; pia_model::SCALARS],
+    /// The model's optional inputs, raw, in [`pia_window::input_names`] order (absent:
+    /// none, for a model without them).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inputs: Vec<f32>,
 }
 
 /// A prediction as its wire message.

@@ -84,13 +84,17 @@ pub struct FrameInput<'a> {
     pub grid: &'a [f32],
     /// Raw scalars, in the window contract's [`Feature`](pia_window::Feature) order.
     pub scalars: [f32; SCALARS],
+    /// The optional inputs, raw, in [`pia_window::input_names`] order (empty for a model
+    /// without them).
+    pub inputs: &'a [f32],
 }
 
 #[derive(Debug, Clone)]
 struct Frame {
     stamp_ns: u64,
     features: Vec<f32>,
-    scalars_norm: [f32; SCALARS],
+    /// The frame's scalars and then its optional inputs, normalised (the predictor's width).
+    values_norm: Vec<f32>,
     force: [f32; 2],
 }
 
@@ -115,6 +119,8 @@ pub struct StreamingPredictor {
     predictor: CnnLstmPredictor,
     cells: usize,
     feature_dim: usize,
+    /// The optional inputs' statistics (`None`: a model without them).
+    input_norm: Option<pia_window::InputNormalisation>,
     robots: BTreeMap<String, VecDeque<Frame>>,
     adaptation: BTreeMap<String, AdaptiveScale>,
     adaptation_rate: f64,
@@ -130,11 +136,37 @@ impl StreamingPredictor {
             predictor,
             cells,
             feature_dim,
+            input_norm: None,
             robots: BTreeMap::new(),
             adaptation: BTreeMap::new(),
             adaptation_rate: pia_model::ADAPTATION_RATE,
             stats: StreamStats::default(),
         }
+    }
+
+    /// The same predictor for a network that reads optional inputs beside each frame's
+    /// scalars, normalised with `norm` (the model's training statistics; `None`: none).
+    ///
+    /// # Errors
+    /// [`InferenceError::Window`] when the network reads another number of values a frame.
+    pub fn with_inputs(mut self, norm: Option<pia_window::InputNormalisation>) -> Result<Self, InferenceError> {
+        let width = SCALARS + norm.as_ref().map_or(0, pia_window::InputNormalisation::width);
+        let reads = self.predictor.model().scalar_inputs();
+        if reads != width {
+            return Err(InferenceError::Window(format!("the network reads {reads} values a frame, the frames give {width}")));
+        }
+        self.input_norm = norm;
+        self.robots.clear();
+        Ok(self)
+    }
+
+    /// Values per frame the network reads: the [`SCALARS`] scalars and the optional inputs.
+    pub fn width(&self) -> usize {
+        SCALARS + self.input_width()
+    }
+
+    fn input_width(&self) -> usize {
+        self.input_norm.as_ref().map_or(0, pia_window::InputNormalisation::width)
     }
 
     /// The same predictor with each robot's covariances adapted at `rate` (0: the
@@ -176,7 +208,7 @@ impl StreamingPredictor {
         if frame.grid.iter().any(|v| !v.is_finite()) {
             return self.reject(InferenceError::NotFinite { robot: robot.into(), stamp_ns: frame.stamp_ns });
         }
-        self.push_checked(robot, frame.stamp_ns, frame.scalars, |p, cells| p.encode_grid(frame.grid, cells))
+        self.push_checked(robot, frame.stamp_ns, frame.scalars, frame.inputs, |p, cells| p.encode_grid(frame.grid, cells))
     }
 
     /// Encodes one new frame of `robot` given as its occupied cells (`ix · cells + iy`),
@@ -188,11 +220,28 @@ impl StreamingPredictor {
         occupied: &[usize],
         scalars: [f32; SCALARS],
     ) -> Result<(), InferenceError> {
+        self.push_occupied_with(robot, stamp_ns, occupied, scalars, &[])
+    }
+
+    /// [`push_occupied`](Self::push_occupied) with the frame's optional inputs, raw (the
+    /// model's, in [`pia_window::input_names`] order).
+    ///
+    /// # Errors
+    /// As [`push_occupied`](Self::push_occupied); [`InferenceError::Window`] for inputs
+    /// of another number than the model's.
+    pub fn push_occupied_with(
+        &mut self,
+        robot: &str,
+        stamp_ns: u64,
+        occupied: &[usize],
+        scalars: [f32; SCALARS],
+        inputs: &[f32],
+    ) -> Result<(), InferenceError> {
         let expected = self.cells * self.cells;
         if let Some(&c) = occupied.iter().find(|&&c| c >= expected) {
             return self.reject(InferenceError::GridSize { robot: robot.into(), found: c + 1, expected });
         }
-        self.push_checked(robot, stamp_ns, scalars, |p, cells| p.encode_occupied(occupied, cells))
+        self.push_checked(robot, stamp_ns, scalars, inputs, |p, cells| p.encode_occupied(occupied, cells))
     }
 
     fn reject(&mut self, e: InferenceError) -> Result<(), InferenceError> {
@@ -205,9 +254,16 @@ impl StreamingPredictor {
         robot: &str,
         stamp_ns: u64,
         scalars: [f32; SCALARS],
+        inputs: &[f32],
         encode: impl FnOnce(&CnnLstmPredictor, usize) -> Result<Vec<f32>, pia_model::ModelError>,
     ) -> Result<(), InferenceError> {
-        if scalars.iter().any(|v| !v.is_finite()) {
+        if inputs.len() != self.input_width() {
+            let (given, wanted) = (inputs.len(), self.input_width());
+            return self.reject(InferenceError::Window(format!(
+                "robot {robot}: a frame with {given} optional inputs, the model reads {wanted}"
+            )));
+        }
+        if scalars.iter().chain(inputs).any(|v| !v.is_finite()) {
             return self.reject(InferenceError::NotFinite { robot: robot.into(), stamp_ns });
         }
         if let Some(newest) = self.robots.get(robot).and_then(|w| w.back())
@@ -218,13 +274,18 @@ impl StreamingPredictor {
         }
         // The convolutions run once per frame, here (on the CPU, the packed host path).
         let features = encode(&self.predictor, self.cells)?;
-        let scalars_norm = self.predictor.norm().apply(&scalars);
+        let mut values_norm = Vec::with_capacity(self.width());
+        values_norm.extend_from_slice(&self.predictor.norm().apply(&scalars));
+        if let Some(n) = &self.input_norm {
+            values_norm.resize(SCALARS + n.width(), 0.0);
+            n.apply_into(inputs, &mut values_norm[SCALARS..]);
+        }
         let w = self.robots.entry(robot.to_string()).or_default();
         if w.len() == PAST {
             w.pop_front();
         }
         let force = pia_window::pair_of(&scalars, pia_window::HUMAN_FORCE);
-        w.push_back(Frame { stamp_ns, features, scalars_norm, force });
+        w.push_back(Frame { stamp_ns, features, values_norm, force });
         // A robot's adaptation is made with its first frame (the name is copied once, not every frame).
         if !self.adaptation.contains_key(robot) {
             let a = AdaptiveScale::new(self.adaptation_rate, (pia_window::DT_S * 1e9) as u64, 0.9);
@@ -246,18 +307,19 @@ impl StreamingPredictor {
             return Ok(Vec::new());
         }
         let b = ready.len();
-        let d = self.feature_dim + SCALARS;
+        let width = SCALARS + self.input_norm.as_ref().map_or(0, pia_window::InputNormalisation::width);
+        let d = self.feature_dim + width;
         let mut feats = Vec::with_capacity(b * PAST * d);
         let mut past_force = Vec::with_capacity(b * PAST * 2);
         // Only a residual over the linear model reads the scalars again when decoding.
         let over_linear = self.predictor.residual_base() == ResidualBase::Linear;
-        let mut scalars = Vec::with_capacity(if over_linear { b * PAST * SCALARS } else { 0 });
+        let mut scalars = Vec::with_capacity(if over_linear { b * PAST * width } else { 0 });
         for (_, w) in &ready {
             for f in w.iter() {
                 feats.extend_from_slice(&f.features);
-                feats.extend_from_slice(&f.scalars_norm);
+                feats.extend_from_slice(&f.values_norm);
                 if over_linear {
-                    scalars.extend_from_slice(&f.scalars_norm);
+                    scalars.extend_from_slice(&f.values_norm);
                 }
                 past_force.extend_from_slice(&f.force);
             }
@@ -269,7 +331,7 @@ impl StreamingPredictor {
             map_cells: self.cells,
             maps: &[],
             scalars: &scalars,
-            width: pia_model::SCALARS,
+            width,
             past_force: &past_force,
         };
         let preds = self.predictor.decode(values, &view, k)?;

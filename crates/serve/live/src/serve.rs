@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 
 use pia_inference::{InputKind, MAX_INPUT_BYTES, Service, ServiceCounters};
 use pia_msgs::rmw::Qos;
-use pia_msgs::{Clock, ForcePrediction, KeyStyle, MessageSchema, RosMessage, TopicKind, Topics};
+use pia_msgs::{Clock, ForcePrediction, KeyStyle, MessageSchema, RosMessage, Topics};
 use serde::{Deserialize, Serialize};
 use zenoh::qos::CongestionControl;
 use zenoh::query::Query;
@@ -75,16 +75,16 @@ const MAX_FAREWELL_BYTES: usize = 1 << 20;
 /// (rmw_zenoh): invented robot names cannot grow its tokens.
 const MAX_ANNOUNCED_ROBOTS: usize = 256;
 
-/// The inputs the service subscribes to per robot: kind, topic, ROS type.
-fn inputs(t: &Topics) -> [(InputKind, &str, &'static MessageSchema); 6] {
-    [
-        (InputKind::Scan, t.scan.as_str(), TopicKind::Scan.schema()),
-        (InputKind::WristFt, &t.wrist_ft, TopicKind::WristFt.schema()),
-        (InputKind::Odom, &t.odom, TopicKind::Odom.schema()),
-        (InputKind::EnvForce, &t.env_force, TopicKind::EnvForce.schema()),
-        (InputKind::Goal, &t.goal, TopicKind::Goal.schema()),
-        (InputKind::Clock, CLOCK_SUFFIX, &<Clock as RosMessage>::SCHEMA),
-    ]
+/// The inputs the service subscribes to per robot, those of `kinds` (what its model
+/// reads, [`Service::input_kinds`]): kind, topic, ROS type.
+fn inputs<'a>(t: &'a Topics, kinds: &[InputKind]) -> Vec<(InputKind, &'a str, &'static MessageSchema)> {
+    kinds
+        .iter()
+        .map(|&kind| match kind.topic_kind() {
+            Some(topic) => (kind, topic.topic(t), topic.schema()),
+            None => (kind, CLOCK_SUFFIX, &<Clock as RosMessage>::SCHEMA),
+        })
+        .collect()
 }
 
 /// `/robot/topic`, the fully qualified name.
@@ -179,12 +179,12 @@ struct Outputs {
 
 /// Declares `robot`'s input keys once (see [`Outputs`]); a key that cannot be declared
 /// is left to Zenoh's matching, which still delivers it.
-fn declare_inputs(session: &Session, out: &mut Outputs, robot: &str, opts: &ServeOptions) {
+fn declare_inputs(session: &Session, out: &mut Outputs, robot: &str, opts: &ServeOptions, kinds: &[InputKind]) {
     if out.inputs.contains_key(robot) {
         return;
     }
     let mut keys = Vec::new();
-    for (_, topic, schema) in inputs(&opts.topics) {
+    for (_, topic, schema) in inputs(&opts.topics, kinds) {
         let Ok(key) = opts.style.key(Some(robot), topic, Some(schema)) else { continue };
         match session.declare_keyexpr(key).wait() {
             Ok(k) => keys.push(k),
@@ -215,8 +215,10 @@ pub fn run_service(
     let mut subscribers = Vec::new();
     let graph = Graph::new(session, opts.style, "/", "pia_predictor")?;
     let mut announced = BTreeSet::new();
+    // What the model reads: a model with the partner's or the plan's inputs adds their topics.
+    let kinds = service.input_kinds();
     for r in &opts.robots {
-        announce(&graph, &mut announced, r, opts);
+        announce(&graph, &mut announced, r, opts, &kinds);
     }
     // Every robot (`*`: one key chunk) or the ones asked for; the pattern reads the robot back.
     let exprs_of = |topic: &str, schema: Option<&MessageSchema>| -> Result<(pia_msgs::RobotPattern, Vec<String>), LiveError> {
@@ -228,7 +230,7 @@ pub fn run_service(
         };
         Ok((pattern, exprs))
     };
-    for (kind, topic, schema) in inputs(&opts.topics) {
+    for (kind, topic, schema) in inputs(&opts.topics, &kinds) {
         let (pattern, exprs) = exprs_of(topic, Some(schema))?;
         for expr in exprs {
             let tx = tx.clone();
@@ -380,7 +382,7 @@ pub fn run_service(
                         service.count_not_kept();
                         continue;
                     }
-                    declare_inputs(session, &mut out, &robot, opts);
+                    declare_inputs(session, &mut out, &robot, opts, &kinds);
                     // A robot's next tick in the same pass: predict the one due before its window
                     // moves on, so every tick gets its prediction.
                     if kind == InputKind::EnvForce && due.contains(&robot) {
@@ -412,7 +414,7 @@ pub fn run_service(
                     }
                 }
                 Event::Hello { robot, payload } => {
-                    announce(&graph, &mut announced, &robot, opts);
+                    announce(&graph, &mut announced, &robot, opts, &kinds);
                     answer_hello(&graph, &mut service, &robot, &payload, opts);
                 }
                 Event::Query(q) => answer_query(&mut service, &q),
@@ -499,12 +501,12 @@ fn publisher<'a>(
 }
 
 /// Announces on the ROS 2 graph (rmw_zenoh) the service's subscriptions for `robot`, once.
-fn announce(graph: &Graph, announced: &mut BTreeSet<String>, robot: &str, opts: &ServeOptions) {
+fn announce(graph: &Graph, announced: &mut BTreeSet<String>, robot: &str, opts: &ServeOptions, kinds: &[InputKind]) {
     if graph.style() == KeyStyle::Bridge || announced.contains(robot) || announced.len() >= MAX_ANNOUNCED_ROBOTS {
         return;
     }
     announced.insert(robot.to_owned());
-    for (_, topic, schema) in inputs(&opts.topics) {
+    for (_, topic, schema) in inputs(&opts.topics, kinds) {
         if let Err(e) = graph.subscribed(Some((full(robot, topic), schema)), Qos::DEFAULT) {
             tracing::warn!(%robot, %e, "announcing a subscription failed");
         }

@@ -364,7 +364,10 @@ impl PredictorHook for ServiceHook {
             return;
         }
         // In process the messages stay typed: no CDR between the lab and the service.
-        let Some(_) = pia_inference::InputKind::of(msg) else { return }; // not read, so not copied
+        // Not read (a topic no model reads, or an optional input this model lacks): not copied.
+        if !pia_inference::InputKind::of(msg).is_some_and(|k| self.service.reads(k)) {
+            return;
+        }
         match self.service.on_message(&self.robot, msg.clone()) {
             Ok(true) => self.predict_now(),
             Ok(false) => {}

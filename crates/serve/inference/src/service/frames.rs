@@ -11,9 +11,40 @@ impl Service {
     /// [`InputError`] for a refused input (counted; the robot's state is kept).
     pub fn on_message(&mut self, robot: &str, msg: RunMessage) -> Result<bool, InputError> {
         match InputKind::of(&msg) {
-            Some(kind) => self.on_input(robot, Input::Topic(kind, msg)),
-            None => Ok(false),
+            Some(kind) if self.reads(kind) => match msg {
+                RunMessage::Diagnostics(d) => self.on_diagnostics(robot, &d.data),
+                msg => self.on_input(robot, Input::Topic(kind, msg)),
+            },
+            _ => Ok(false),
         }
+    }
+
+    /// The controller's diagnostics of one tick: its time and its plan, for a model with
+    /// the plan's inputs.
+    fn on_diagnostics(&mut self, robot: &str, json: &str) -> Result<bool, InputError> {
+        let kind = InputKind::Diagnostics.as_str();
+        let parsed = pia_msgs::TickDiagnostics::from_json(json);
+        let d = match parsed {
+            Ok(d) => d,
+            Err(e) => {
+                self.counters.received += 1;
+                self.counters.bad_cdr += 1;
+                return Err(InputError::Unparsable { robot: robot.into(), kind, reason: e.to_string() });
+            }
+        };
+        let stamp = match Time::from_secs_f64(d.t) {
+            Ok(t) => t,
+            Err(source) => {
+                self.counters.received += 1;
+                self.counters.bad_stamps += 1;
+                return Err(InputError::BadStamp { robot: robot.into(), kind, source });
+            }
+        };
+        let plan = d.state.and_then(|s| {
+            let [x, y] = s.waypoint?;
+            Some((Vec2::new(x, y), s.path.iter().map(|p| Vec2::new(p[0], p[1])).collect()))
+        });
+        self.on_input(robot, Input::Plan(stamp, plan))
     }
 
     /// Takes a reading of `robot`'s simulated clock (`<robot>/clock`): as
@@ -39,6 +70,7 @@ impl Service {
         }
         match &r {
             Err(InputError::NonFinite { .. }) => self.counters.non_finite += 1,
+            Err(InputError::Implausible { .. }) => self.counters.implausible += 1,
             Err(InputError::OutOfOrder { .. }) => self.counters.out_of_order += 1,
             _ => {}
         }
@@ -80,6 +112,7 @@ impl Service {
             // Every topic the service reads is stamped.
             Input::Topic(_, m) => m.stamp().unwrap_or_default(),
             Input::Clock(c) => c.clock,
+            Input::Plan(t, _) => *t,
         };
         if let Err(source) = stamp.validate() {
             self.counters.bad_stamps += 1;
@@ -179,11 +212,15 @@ impl Service {
         if payload.len() > MAX_INPUT_BYTES {
             return Err(self.refuse_oversize(robot, kind, payload.len()));
         }
+        if !self.reads(kind) {
+            return Ok(false);
+        }
         let decoded = match kind.topic_kind() {
             Some(topic) => topic.decode(payload).map(|m| Input::Topic(kind, m)),
             None => Clock::decode(payload).map(Input::Clock),
         };
         match decoded {
+            Ok(Input::Topic(_, RunMessage::Diagnostics(d))) => self.on_diagnostics(robot, &d.data),
             Ok(input) => self.on_input(robot, input),
             Err(e) => Err(self.refuse_payload(robot, kind, e)),
         }
@@ -192,6 +229,10 @@ impl Service {
     pub(super) fn store(&mut self, robot: &str, input: Input) -> Result<bool, InputError> {
         let name = input.kind().as_str();
         let nonfinite = |field: &str| InputError::NonFinite { robot: robot.into(), kind: name, field: field.into() };
+        // As the windows refuse them (`pia_dataset`'s extraction), so a frame the model
+        // serves never holds a value no training window could.
+        let limits = pia_forcemodel::LIMITS;
+        let implausible = |field: &str| InputError::Implausible { robot: robot.into(), kind: name, field: field.into() };
         let order = |stamp: i64, newest: u64| InputError::OutOfOrder {
             robot: robot.into(),
             kind: name,
@@ -221,6 +262,9 @@ impl Service {
                 if !finite(&[f.x, f.y, f.z]) {
                     return Err(nonfinite("force"));
                 }
+                if !limits.forces(&[f.x, f.y, f.z]) {
+                    return Err(implausible("force"));
+                }
                 let t = check_order(stamp_ns(&w.header.stamp), state.wrench.back().map(|x| x.0))?;
                 push_bounded(&mut state.wrench, (t, Vector3::new(f.x, f.y, f.z)));
                 self.try_pending(robot, false)
@@ -232,6 +276,10 @@ impl Service {
                 if !finite(&[pose.x, pose.y, pose.yaw, linear, angular]) {
                     return Err(nonfinite("pose or twist"));
                 }
+                if !limits.coordinates(&[pose.x, pose.y]) || linear.abs() > limits.linear_mps || angular.abs() > limits.angular_rps
+                {
+                    return Err(implausible("pose or twist"));
+                }
                 let t = check_order(stamp_ns(&o.header.stamp), state.odom.back().map(|x| x.t))?;
                 push_bounded(&mut state.odom, OdomSample { t, pose, linear, angular });
                 self.try_pending(robot, false)
@@ -241,6 +289,9 @@ impl Service {
                 if !finite(&[v.x, v.y]) {
                     return Err(nonfinite("position"));
                 }
+                if !limits.coordinates(&[v.x, v.y]) {
+                    return Err(implausible("position"));
+                }
                 // The goal is latched: a re-sent goal with an older stamp still replaces it.
                 let t = u64::try_from(stamp_ns(&g.header.stamp)).unwrap_or(0);
                 state.goal = Some((t, v));
@@ -249,7 +300,11 @@ impl Service {
             Input::Topic(_, RunMessage::EnvForce(w)) => {
                 let e = Vec2::new(w.wrench.force.x, w.wrench.force.y);
                 let stamp = stamp_ns(&w.header.stamp);
-                let checked = if finite(&[e.x, e.y]) { check_order(stamp, state.env_newest) } else { Err(nonfinite("force")) };
+                let checked = match (finite(&[e.x, e.y]), limits.forces(&[e.x, e.y])) {
+                    (false, _) => Err(nonfinite("force")),
+                    (true, false) => Err(implausible("force")),
+                    (true, true) => check_order(stamp, state.env_newest),
+                };
                 let t = match checked {
                     Ok(t) => t,
                     Err(err) => {
@@ -272,6 +327,32 @@ impl Service {
             Input::Clock(c) => {
                 let t = check_order(stamp_ns(&c.clock), state.clock)?;
                 state.clock = Some(t);
+                self.try_pending(robot, false)
+            }
+            Input::Topic(_, RunMessage::HumanPose(p)) => {
+                let v = Vec2::new(p.pose.position.x, p.pose.position.y);
+                if !finite(&[v.x, v.y]) {
+                    return Err(nonfinite("position"));
+                }
+                if !limits.coordinates(&[v.x, v.y]) {
+                    return Err(implausible("position"));
+                }
+                let t = check_order(stamp_ns(&p.header.stamp), state.human.back().map(|x| x.0))?;
+                push_bounded(&mut state.human, (t, v));
+                self.try_pending(robot, false)
+            }
+            Input::Plan(stamp, plan) => {
+                if let Some((w, path)) = &plan
+                    && (!limits.coordinates(&[w.x, w.y]) || path.iter().any(|p| !limits.coordinates(&[p.x, p.y])))
+                {
+                    return Err(implausible("plan"));
+                }
+                let t = check_order(stamp_ns(&stamp), state.diag_newest)?;
+                state.diag_newest = Some(t);
+                // A tick the controller stopped before it planned has no plan: a gap, held over as the windows hold it.
+                if let Some((w, path)) = plan {
+                    push_bounded(&mut state.plans, (t, w, path));
+                }
                 self.try_pending(robot, false)
             }
             // A topic the service does not read never becomes an `Input` ([`InputKind::of`]).
@@ -337,11 +418,16 @@ impl Service {
         let repair_ns = dt * self.window.max_repair_frames as u64 + skew;
         let limit = if repairable && fin.sensors { repair_ns } else { skew };
         let Some(state) = self.robots.get_mut(robot) else { return Ok(None) };
-        let (picked, goal) = match (state.picks(t, skew, limit), state.goal) {
+        // The plan comes from the controller after its environment force, as the goal does.
+        let plan_final = fin.goal || state.plan_final(t, skew);
+        let plan_limit = if repairable && plan_final { repair_ns } else { skew };
+        let groups = &self.window.inputs;
+        let (picked, goal) = match (state.picks(groups, t, skew, limit, plan_limit), state.goal) {
             (Ok(p), Some((_, goal))) => (p, goal),
             (r, _) => {
                 let (missing, last) = match r {
-                    Err(topic) => (topic, fin.sensors),
+                    Err(Missing::Sensor(topic)) => (topic, fin.sensors),
+                    Err(Missing::Plan) => ("plan", plan_final),
                     Ok(_) => ("goal", fin.goal),
                 };
                 if !last {
@@ -360,7 +446,7 @@ impl Service {
             let skipped = (t - last + dt / 2) / dt - 1;
             let fill = match state.last_env {
                 Some(held) if repairable && skipped as usize <= self.window.max_repair_frames => (1..=skipped)
-                    .map(|m| state.picks(last + m * dt, skew, repair_ns).map(|p| (last + m * dt, p)))
+                    .map(|m| state.picks(groups, last + m * dt, skew, repair_ns, repair_ns).map(|p| (last + m * dt, p)))
                     .collect::<Result<Vec<_>, _>>()
                     .ok()
                     .map(|ticks| (held, ticks)),
@@ -386,37 +472,45 @@ impl Service {
         Ok(Some(()))
     }
 
-    /// Encodes and pushes `robot`'s frame at `t` from the sensor messages at `(odometry,
-    /// wrist, scan)` ([`RobotState::picks`]); true if one of them was held over (older
-    /// than the skew).
-    pub(super) fn push_frame(
-        &mut self,
-        robot: &str,
-        t: u64,
-        env: Vec2,
-        goal: Vec2,
-        (io, iw, is): (usize, usize, usize),
-    ) -> Result<bool, InputError> {
+    /// Encodes and pushes `robot`'s frame at `t` from the messages `picked`
+    /// ([`RobotState::picks`]); true if one of them was held over (older than the skew).
+    pub(super) fn push_frame(&mut self, robot: &str, t: u64, env: Vec2, goal: Vec2, picked: Picks) -> Result<bool, InputError> {
         let skew = self.window.skew_ns();
         let Some(state) = self.robots.get_mut(robot) else { return Ok(false) };
-        let held = state.odom[io].t + skew < t || state.wrench[iw].0 + skew < t || state.scans[is].0 + skew < t;
+        let Picks { odom: io, wrench: iw, scan: is, human, plan } = picked;
+        let old = |stamp: u64| stamp + skew < t;
+        let held = old(state.odom[io].t)
+            || old(state.wrench[iw].0)
+            || old(state.scans[is].0)
+            || human.is_some_and(|i| old(state.human[i].0))
+            || plan.is_some_and(|i| old(state.plans[i].0));
         let odom = state.odom[io];
         let prev = io.checked_sub(1).map(|i| state.odom[i]);
-        let scalars = frame_scalars(&odom, prev.as_ref(), state.wrench[iw].1, env, goal, &self.window)
-            .map_err(|field| InputError::BadFrame { robot: robot.into(), stamp_ns: t, field: field.into() })?;
+        let bad = |field: &str| InputError::BadFrame { robot: robot.into(), stamp_ns: t, field: field.into() };
+        let scalars = frame_scalars(&odom, prev.as_ref(), state.wrench[iw].1, env, goal, &self.window).map_err(bad)?;
+        // The optional inputs, each group's in the window config's order, as the windows compute them.
+        let mut inputs = Vec::with_capacity(self.window.input_width());
+        for g in &self.window.inputs {
+            match (g, human, plan) {
+                (InputGroup::Partner, Some(i), _) => inputs.extend(partner_inputs(&odom.pose, state.human[i].1).map_err(bad)?),
+                (InputGroup::Plan, _, Some(i)) => {
+                    let (_, waypoint, path) = &state.plans[i];
+                    inputs.extend(plan_inputs(&odom.pose, *waypoint, path).map_err(bad)?);
+                }
+                // Picked for every group the window has ([`RobotState::picks`]).
+                _ => return Err(bad(g.as_str())),
+            }
+        }
         self.bits.fill(0);
-        rasterise(&state.scans[is].1, &self.window, &mut self.bits).map_err(|field| InputError::BadFrame {
-            robot: robot.into(),
-            stamp_ns: t,
-            field: field.into(),
-        })?;
+        rasterise(&state.scans[is].1, &self.window, &mut self.bits).map_err(bad)?;
         state.last_frame = Some(t);
         state.last_env = Some(env);
-        let frame = AssembledFrame { stamp_ns: t, scalars, packed: self.bits.clone() };
+        let frame = AssembledFrame { stamp_ns: t, scalars, packed: self.bits.clone(), inputs };
         let occupied = frame.occupied_cells();
-        state.newest = Some(frame);
         let start = self.clock.now();
-        self.stream.push_occupied(robot, t, &occupied, scalars)?;
+        let pushed = self.stream.push_occupied_with(robot, t, &occupied, scalars, &frame.inputs);
+        state.newest = Some(frame);
+        pushed?;
         self.encode_ms.insert(robot.to_string(), self.clock.now().saturating_duration_since(start).as_secs_f64() * 1e3);
         self.counters.frames += 1;
         Ok(held)

@@ -144,3 +144,39 @@ fn invented_robot_names_never_push_out_a_robot_with_a_full_sensor_set() {
     assert!(matches!(e, InputError::TooManyRobots { .. }), "{e}");
     assert_eq!(svc.counters().refused_robots, 1);
 }
+
+/// Values no robot reports (a pose 100 km away, 50 m/s, a 10 kN push) are refused and
+/// counted on every topic, as the windows refuse them: a frame the model serves never
+/// holds what no training window could.
+#[test]
+fn implausible_values_are_refused_and_counted_as_the_windows_refuse_them() {
+    let mut svc = service(ServiceConfig::default(), 1000.0);
+    let stamp = Time::from_secs_f64(1000.0).unwrap();
+    let mut far = Odometry { header: Header::new(stamp, "odom"), ..Odometry::default() };
+    far.pose.pose.position.x = 1.0e5;
+    let mut fast = Odometry { header: Header::new(stamp, "odom"), ..Odometry::default() };
+    fast.twist.twist.linear.x = 50.0;
+    let mut push = wrench(1000.0);
+    push.wrench.force.x = 1.0e4;
+    let mut goal = PoseStamped { header: Header::new(stamp, "map"), ..PoseStamped::default() };
+    goal.pose.position.y = -2.0e4;
+    let hostile = [
+        RunMessage::Odom(Box::new(far)),
+        RunMessage::Odom(Box::new(fast)),
+        RunMessage::WristFt(push.clone()),
+        RunMessage::EnvForce(push),
+        RunMessage::Goal(goal),
+    ];
+    for (k, m) in hostile.into_iter().enumerate() {
+        let e = svc.on_message("r", m).unwrap_err();
+        assert!(matches!(e, InputError::Implausible { .. }), "{e}");
+        assert_eq!(svc.counters().implausible, k as u64 + 1);
+    }
+    // The refused environment force's tick is answered all the same.
+    assert!(svc.take_resolved().iter().any(|r| !r.frame && r.reason.as_deref().is_some_and(|s| s.contains("implausible"))));
+    // The same values within the limits are taken.
+    for m in full_set(1000.0) {
+        assert!(svc.on_message("r", m).is_ok());
+    }
+    assert_eq!((svc.counters().implausible, svc.counters().frames), (5, 1));
+}

@@ -5,5 +5,6 @@
 
 mod bundle;
 mod hostile;
+mod inputs;
 mod service;
 mod streaming;

@@ -126,7 +126,7 @@ fn a_lost_force_odometry_or_wrist_message_is_held_as_the_windows_hold_it() {
         let frames: Vec<pia_inference::WindowFrame> = scalars
             .iter()
             .enumerate()
-            .map(|(k, s)| pia_inference::WindowFrame { occupied: set.occupied_cells(w, k).unwrap(), scalars: *s })
+            .map(|(k, s)| pia_inference::WindowFrame { occupied: set.occupied_cells(w, k).unwrap(), scalars: *s, inputs: Vec::new() })
             .collect();
         let want = svc.predict_window(&frames).unwrap().force_x;
         assert!(served.contains(&want), "window {w} of {}: no served prediction matches", set.len());
@@ -208,6 +208,15 @@ fn a_robot_that_goes_quiet_is_forgotten() {
 
 /// `messages` recorded as one run (`dir/run.mcap`) and built into windows, all in one split.
 fn windows_of(messages: &[(u64, RunMessage)], dir: &std::path::Path) -> (WindowSet, WindowConfig) {
+    windows_with(messages, dir, Vec::new())
+}
+
+/// [`windows_of`] with the optional `inputs`.
+pub(crate) fn windows_with(
+    messages: &[(u64, RunMessage)],
+    dir: &std::path::Path,
+    inputs: Vec<pia_dataset::InputGroup>,
+) -> (WindowSet, WindowConfig) {
     let path = dir.join("run.mcap");
     let topics = Topics::default();
     let meta = RunMetadata {
@@ -222,12 +231,12 @@ fn windows_of(messages: &[(u64, RunMessage)], dir: &std::path::Path) -> (WindowS
         rec.write_run(&topics, *t, m).unwrap();
     }
     rec.finish().unwrap();
-    let cfg = WindowConfig { train_fraction: 1.0, val_fraction: 0.0, test_fraction: 0.0, ..WindowConfig::default() };
+    let cfg = WindowConfig { train_fraction: 1.0, val_fraction: 0.0, test_fraction: 0.0, inputs, ..WindowConfig::default() };
     (WindowSet::build_from_runs(&[&path], &cfg).unwrap(), cfg)
 }
 
 /// One recorded run of scenario 6: every message with its log time.
-fn run_messages() -> Vec<(u64, RunMessage)> {
+pub(crate) fn run_messages() -> Vec<(u64, RunMessage)> {
     let scn = Scenario::load("6").unwrap();
     let v = &cohort(1, 5, &Default::default()).unwrap()[0];
     let cond = RunCondition::resolve(Condition::Baseline, &scn);

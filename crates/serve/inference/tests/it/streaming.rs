@@ -55,10 +55,10 @@ fn streaming_equals_the_full_window(p: CnnLstmPredictor) {
     // 25 frames for robot a (the window slides), 20 for b.
     for k in 0..25 {
         let (g, s) = frame(0, k);
-        sp.push_frame("a", &FrameInput { stamp_ns: (k as u64 + 1) * 100_000_000, grid: &g, scalars: s }).unwrap();
+        sp.push_frame("a", &FrameInput { stamp_ns: (k as u64 + 1) * 100_000_000, grid: &g, scalars: s, inputs: &[] }).unwrap();
         if k >= 5 {
             let (g, s) = frame(1, k);
-            sp.push_frame("b", &FrameInput { stamp_ns: (k as u64 + 1) * 100_000_000, grid: &g, scalars: s }).unwrap();
+            sp.push_frame("b", &FrameInput { stamp_ns: (k as u64 + 1) * 100_000_000, grid: &g, scalars: s, inputs: &[] }).unwrap();
         }
         if k < 19 {
             assert!(sp.predict(&["a"]).unwrap().is_empty(), "no prediction before 20 frames");
@@ -110,22 +110,22 @@ fn streaming_equals_the_full_window(p: CnnLstmPredictor) {
 fn bad_frames_are_rejected_and_counted_and_quiet_robots_forgotten() {
     let mut sp = StreamingPredictor::new(predictor(), CELLS);
     let (g, s) = frame(0, 0);
-    sp.push_frame("a", &FrameInput { stamp_ns: 200, grid: &g, scalars: s }).unwrap();
-    let e = sp.push_frame("a", &FrameInput { stamp_ns: 100, grid: &g, scalars: s }).unwrap_err();
+    sp.push_frame("a", &FrameInput { stamp_ns: 200, grid: &g, scalars: s, inputs: &[] }).unwrap();
+    let e = sp.push_frame("a", &FrameInput { stamp_ns: 100, grid: &g, scalars: s, inputs: &[] }).unwrap_err();
     assert!(matches!(e, InferenceError::OutOfOrder { .. }));
     let mut nan = s;
     nan[3] = f32::NAN;
     assert!(matches!(
-        sp.push_frame("a", &FrameInput { stamp_ns: 300, grid: &g, scalars: nan }),
+        sp.push_frame("a", &FrameInput { stamp_ns: 300, grid: &g, scalars: nan, inputs: &[] }),
         Err(InferenceError::NotFinite { .. })
     ));
     assert!(matches!(
-        sp.push_frame("a", &FrameInput { stamp_ns: 300, grid: &g[1..], scalars: s }),
+        sp.push_frame("a", &FrameInput { stamp_ns: 300, grid: &g[1..], scalars: s, inputs: &[] }),
         Err(InferenceError::GridSize { .. })
     ));
     assert_eq!(sp.stats().rejected, 3);
     assert_eq!(sp.stats().frames, 1);
-    sp.push_frame("b", &FrameInput { stamp_ns: 5_000_000_000, grid: &g, scalars: s }).unwrap();
+    sp.push_frame("b", &FrameInput { stamp_ns: 5_000_000_000, grid: &g, scalars: s, inputs: &[] }).unwrap();
     assert_eq!(sp.forget_quiet(5_100_000_000, 2_000_000_000), vec!["a".to_string()]);
     assert_eq!(sp.robots(), vec!["b".to_string()]);
 }
@@ -140,7 +140,7 @@ fn frames_given_as_occupied_cells_predict_as_dense_grids() {
     for k in 0..20 {
         let (g, s) = frame(0, k);
         let t = (k as u64 + 1) * 100_000_000;
-        dense.push_frame("a", &FrameInput { stamp_ns: t, grid: &g, scalars: s }).unwrap();
+        dense.push_frame("a", &FrameInput { stamp_ns: t, grid: &g, scalars: s, inputs: &[] }).unwrap();
         let occupied: Vec<usize> = g.iter().enumerate().filter(|(_, v)| **v == 1.0).map(|(i, _)| i).collect();
         sparse.push_occupied("a", t, &occupied, s).unwrap();
     }
@@ -171,7 +171,7 @@ fn each_robots_covariance_adapts_to_its_own_misses_and_only_from_the_past() {
                 s[pia_window::HUMAN_FORCE.start] = push * k as f32;
                 s[pia_window::HUMAN_FORCE.start + 1] = -push * k as f32;
             }
-            sp.push_frame(robot, &FrameInput { stamp_ns: (k + 1) * dt, grid: &g, scalars: s }).unwrap();
+            sp.push_frame(robot, &FrameInput { stamp_ns: (k + 1) * dt, grid: &g, scalars: s, inputs: &[] }).unwrap();
             last = sp.predict(&[robot]).unwrap().pop();
         }
         last
