@@ -84,6 +84,57 @@ pub struct WindowConfig {
     /// so a set or model without them reads and writes as before.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub inputs: Vec<InputGroup>,
+    /// In which base frame a window's future human forces (its targets) are expressed
+    /// ([`TargetFrame`]): each future tick's own (the default, and then not written) or
+    /// the window's last tick's.
+    #[serde(skip_serializing_if = "TargetFrame::is_own")]
+    pub target_frame: TargetFrame,
+}
+
+/// The base frame a window's future human forces are expressed in.
+///
+/// The human force at frame C is measured in the base frame of its tick; over the
+/// 1 s horizon the robot turns (10.7° on average in scenario 6,
+/// `docs/predictor-ablation.md`, "The target's frame"), so a future force in its own
+/// tick's frame mixes the partner's intent with the robot's own turning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TargetFrame {
+    /// Each future force in its own tick's base frame, as it will be measured.
+    #[default]
+    Own,
+    /// Every future force in the base frame of the window's last tick (the time *t*
+    /// the prediction is made at), rotated by the robot's yaw since then.
+    AtT,
+}
+
+impl TargetFrame {
+    /// True for [`TargetFrame::Own`] (the default: not written).
+    pub fn is_own(&self) -> bool {
+        *self == TargetFrame::Own
+    }
+
+    /// The snake_case name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TargetFrame::Own => "own",
+            TargetFrame::AtT => "at_t",
+        }
+    }
+
+    /// `force` (the base frame at a tick of heading `(cos, sin)`) in this frame, for a
+    /// window whose last tick has heading `(cos_t, sin_t)`: itself for [`TargetFrame::Own`],
+    /// rotated by the yaw turned since *t* for [`TargetFrame::AtT`].
+    pub fn express(self, force: [f32; 2], heading: [f32; 2], heading_t: [f32; 2]) -> [f32; 2] {
+        match self {
+            TargetFrame::Own => force,
+            TargetFrame::AtT => {
+                // R(ψ_k − ψ_t): cos = c_k c_t + s_k s_t, sin = s_k c_t − c_k s_t.
+                let (c, s) = (heading[0] * heading_t[0] + heading[1] * heading_t[1], heading[1] * heading_t[0] - heading[0] * heading_t[1]);
+                [c * force[0] - s * force[1], s * force[0] + c * force[1]]
+            }
+        }
+    }
 }
 
 impl Default for WindowConfig {
@@ -107,6 +158,7 @@ impl Default for WindowConfig {
             laser_mount: pia_forcemodel::TIAGO.laser_mount,
             recompute_env_force: true,
             inputs: Vec::new(),
+            target_frame: TargetFrame::Own,
         }
     }
 }
@@ -232,9 +284,11 @@ impl WindowConfig {
         (self.max_skew_s * 1e9).round() as u64
     }
 
-    /// Whether `other` has the same window layout (frames, grid, map, optional inputs).
+    /// Whether `other` has the same window layout (frames, grid, map, optional inputs,
+    /// the targets' frame).
     pub fn same_layout(&self, other: &WindowConfig) -> bool {
         self.inputs == other.inputs
+            && self.target_frame == other.target_frame
             && self.past == other.past
             && self.future == other.future
             && self.dt_s == other.dt_s
@@ -279,6 +333,26 @@ mod tests {
                 other => panic!("{field}: {other:?}"),
             }
         }
+    }
+
+    #[test]
+    fn the_targets_frame_is_written_only_when_not_the_default_and_rotates_by_the_yaw_turned() {
+        let plain = serde_json::to_string(&WindowConfig::default()).unwrap();
+        assert!(!plain.contains("target_frame"), "{plain}");
+        let cfg: WindowConfig = from_json(r#"{"target_frame": "at_t"}"#);
+        assert_eq!(cfg.target_frame, TargetFrame::AtT);
+        assert!(!cfg.same_layout(&WindowConfig::default()), "a model of one target cannot score the other");
+        assert!(serde_json::from_str::<WindowConfig>(r#"{"target_frame": "map"}"#).is_err());
+        // At t the robot faces +x; a tick later it has turned 90° left and is pushed
+        // forward (+x in its own frame): at t that push points along +y.
+        let (at_t, later) = ([1.0, 0.0], [0.0, 1.0]);
+        let f = TargetFrame::AtT.express([2.0, 0.0], later, at_t);
+        assert!((f[0]).abs() < 1e-6 && (f[1] - 2.0).abs() < 1e-6, "{f:?}");
+        assert_eq!(TargetFrame::Own.express([2.0, 0.0], later, at_t), [2.0, 0.0]);
+        // No turn: the same force.
+        let h = [0.6, 0.8];
+        let g = TargetFrame::AtT.express([1.0, -3.0], h, h);
+        assert!((g[0] - 1.0).abs() < 1e-6 && (g[1] + 3.0).abs() < 1e-6, "{g:?}");
     }
 
     #[test]

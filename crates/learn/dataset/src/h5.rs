@@ -105,6 +105,14 @@ pub fn import_h5(path: &Path, split: Split, cfg: &WindowConfig) -> Result<Window
         }
         .into());
     }
+    if !cfg.target_frame.is_own() {
+        // Its targets are each future tick's force as measured, in that tick's frame.
+        return Err(pia_window::ConfigError::Invalid {
+            field: "target_frame".into(),
+            reason: "the public HDF5 files hold each future force in its own tick's frame, without the poses to turn it: import with the default".into(),
+        }
+        .into());
+    }
     // The HDF5 reader opens the file itself: a bounded regular file first.
     pia_files::check(path, pia_files::Kind::Recording)?;
     let h5 = |what: &str, source: BoxError| WindowError::H5 { path: path.to_owned(), what: what.to_owned(), source };

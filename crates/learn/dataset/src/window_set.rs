@@ -9,7 +9,7 @@ use crate::frames::{self, RunFrames};
 use crate::split::Splits;
 use crate::window_error::WindowError;
 use pia_recordings::RunReader;
-use pia_window::{HUMAN_FORCE, Normalisation, VELOCITY, pair_of};
+use pia_window::{Feature, HUMAN_FORCE, Normalisation, VELOCITY, pair_of};
 use pia_window::{InputNormalisation, N_SCALARS, Split, WindowConfig};
 mod batch;
 mod subsets;
@@ -392,11 +392,16 @@ impl WindowSet {
             let w = self.config.input_width();
             self.inputs.extend_from_slice(&f.inputs[k * w..(k + 1) * w]);
         }
+        let frame = self.config.target_frame;
+        let heading = |v: &[f32; N_SCALARS]| [v[Feature::PoseCosYaw.index()], v[Feature::PoseSinYaw.index()]];
         for &s in &kept {
             self.windows.push(Window { first_frame: new_index[s], run, split: summary.split });
+            // The targets in the base frame the config names: their own tick's, or the last past tick's.
+            let heading_t = heading(&f.scalars[s + past - 1]);
             for k in s + past..s + total {
                 let v = &f.scalars[k];
-                self.future_force.extend_from_slice(&v[HUMAN_FORCE]);
+                let force = [v[HUMAN_FORCE.start], v[HUMAN_FORCE.start + 1]];
+                self.future_force.extend_from_slice(&frame.express(force, heading(v), heading_t));
                 self.future_velocity.extend_from_slice(&v[VELOCITY]);
             }
         }

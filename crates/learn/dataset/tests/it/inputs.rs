@@ -148,3 +148,51 @@ fn subsets_keep_each_window_s_inputs_with_its_frames() {
     let plain = WindowSet::build_from_runs(&paths, &WindowConfig::default()).unwrap();
     assert!(matches!(WindowSet::merge(set, plain), Err(WindowError::Incompatible { .. })));
 }
+
+/// `target_frame = "at_t"`: every future force turned into the base frame of the
+/// window's last tick. The same force (its norm), turned by exactly the yaw the robot
+/// turned since then; the last past frame's own force is unchanged; saved and loaded
+/// with the config, and a model of one target cannot score the other's windows.
+#[test]
+fn targets_in_the_frame_at_t_are_each_future_force_turned_by_the_yaw_since_t() {
+    let (dir, paths) = runs("target-frame");
+    let own = WindowSet::build_from_runs(&paths, &WindowConfig::default()).unwrap();
+    let cfg = WindowConfig { target_frame: TargetFrame::AtT, ..WindowConfig::default() };
+    let at_t = WindowSet::build_from_runs(&paths, &cfg).unwrap();
+    assert_eq!(own.len(), at_t.len());
+    let (cos, sin) = (pia_window::Feature::PoseCosYaw.index(), pia_window::Feature::PoseSinYaw.index());
+    let yaw = |s: &[f32; N_SCALARS]| f64::from(s[sin]).atan2(f64::from(s[cos]));
+    let mut turned = 0.0f64;
+    for w in 0..own.len() {
+        assert_eq!(own.raw_past_scalars(w).unwrap(), at_t.raw_past_scalars(w).unwrap(), "the inputs are the same");
+        let (a, b) = (own.future_force(w).unwrap(), at_t.future_force(w).unwrap());
+        // The yaw at t, and at each future tick (the next window's frames hold them).
+        let past = own.raw_past_scalars(w).unwrap();
+        let psi_t = yaw(&past[19]);
+        for k in 0..10 {
+            // Window w + k + 1 ends at tick t + k + 1 when it starts k + 1 frames later in the same run.
+            let next = w + k + 1;
+            if next >= own.len()
+                || own.window(next).unwrap().run != own.window(w).unwrap().run
+                || own.window(next).unwrap().first_frame != own.window(w).unwrap().first_frame + k as u32 + 1
+            {
+                continue;
+            }
+            let later = own.raw_past_scalars(next).unwrap()[19];
+            let dpsi = yaw(&later) - psi_t;
+            let (c, s) = (dpsi.cos() as f32, dpsi.sin() as f32);
+            let want = [c * a[k][0] - s * a[k][1], s * a[k][0] + c * a[k][1]];
+            assert!((want[0] - b[k][0]).abs() < 1e-3 && (want[1] - b[k][1]).abs() < 1e-3, "window {w} step {k}: {want:?} vs {:?}", b[k]);
+            turned = turned.max(dpsi.sin().abs());
+        }
+    }
+    assert!(turned > 0.1, "the robot turns in these runs: the frames differ ({turned})");
+    let out = dir.join("at_t");
+    at_t.save(&out).unwrap();
+    let manifest = std::fs::read_to_string(out.join(MANIFEST_FILE)).unwrap();
+    assert!(manifest.contains(r#""target_frame": "at_t""#) || manifest.contains(r#""target_frame":"at_t""#), "{manifest}");
+    assert_eq!(WindowSet::load(&out).unwrap(), at_t);
+    let plain = dir.join("own");
+    own.save(&plain).unwrap();
+    assert!(!std::fs::read_to_string(plain.join(MANIFEST_FILE)).unwrap().contains("target_frame"));
+}

@@ -253,6 +253,13 @@ pub fn evaluate(
                     .map_err(|e| VerdictError::Refused(format!("{}: {e}", m.display())))?;
                 let trained: pia_dataset::WindowManifest =
                     serde_json::from_str(&text).map_err(|source| VerdictError::Json { path: m.clone(), source })?;
+                if trained.config.target_frame != set.config().target_frame {
+                    return Err(VerdictError::Refused(format!(
+                        "the model predicts the future forces in the {} frame, the windows' targets are in the {} frame",
+                        trained.config.target_frame.as_str(),
+                        set.config().target_frame.as_str()
+                    )));
+                }
                 if !trained.config.same_layout(set.config()) {
                     return Err(VerdictError::Refused(format!(
                         "the windows' layout (past {}, future {}, dt {} s, map {} cells of {} m) is not the model's (past {}, future {}, dt {} s, map {} cells of {} m)",
