@@ -595,3 +595,73 @@ fn the_inputs_network_table_is_its_paired_comparison() {
     }
     assert_eq!(rows, 7);
 }
+
+/// The opening summary of `docs/predictor-ablation.md`, recomputed from the committed
+/// campaigns: the verdict, the fresh cohort, the ablations and the inputs, each figure
+/// from its own file. A rerun that moves one fails here until the summary says the new one.
+#[test]
+fn the_ablation_page_s_summary_is_the_committed_figures() {
+    let text = page("docs/predictor-ablation.md");
+    let summary = text.split("\n## ").next().unwrap().replace('\n', " ");
+    let says = |t: &str| assert!(summary.contains(t), "the summary of docs/predictor-ablation.md does not say {t:?}");
+    // Figures written with the typographic minus, as the page does.
+    let minus = |s: String| s.replace('-', "−");
+    let row = |file: &str, model: &str, base: &str| -> Value {
+        json(file)["rows"].as_array().unwrap().iter().find(|r| r["model"] == model && r["base"] == base).unwrap().clone()
+    };
+    let select = "docs/figures/predictor-select/cv.json";
+    let verdict = row(select, "cnn_lstm", "linear");
+    says(&format!("**{}**", skill_cell(&verdict["skill"][9])));
+    says(&format!("**{}** better than persistence", pct(&row(select, "cnn_lstm", "persistence")["skill"][9]["value"])));
+    says(&format!("winning {} of 6 folds", verdict["folds_won"]));
+    let fresh = json("docs/figures/predictor-select/fresh6b_evaluation.json");
+    says(&format!(
+        "**{}** and **{}**",
+        skill_cell(&fresh["skill"]["cnn_lstm"]["linear"][9]),
+        pct(&fresh["skill"]["cnn_lstm"]["persistence"][9]["value"])
+    ));
+    // The ablations: each campaign's own skill, and the paired error change.
+    let change = |file: &str, key: &str| {
+        let s = &json(file)["summary"][key];
+        let ci = &s["ci95"];
+        minus(format!(
+            "{:+.1} % [{:+.1}, {:+.1}]",
+            s["value"].as_f64().unwrap(),
+            ci[0].as_f64().unwrap(),
+            ci[1].as_f64().unwrap()
+        ))
+    };
+    let skill_of = |file: &str, model: &str| pct(&row(file, model, "linear")["skill"][9]["value"]);
+    says(&format!(
+        "({}; its error {})",
+        skill_of("docs/figures/predictor-nomap/cv.json", "cnn_lstm"),
+        change("docs/figures/predictor-nomap/compare.json", "cnn_lstm_error_change_nomap_vs_map_pct")
+    ));
+    says(&format!(
+        "({}; its error {} against global pooling)",
+        skill_of("docs/figures/predictor-pool/cv.json", "cnn_lstm"),
+        change("docs/figures/predictor-pool/compare.json", "cnn_lstm_error_change_pool3_vs_global_pct")
+    ));
+    says(&format!("an MLP over the same scalars reaches {}", skill_of("docs/figures/predictor-mlp/cv.json", "mlp")));
+    // The inputs, measured with the MLP (numpy), then built in and cross-validated.
+    let inputs = json("docs/figures/predictor-inputs/inputs.json");
+    let measured = |name: &str| {
+        inputs["rows"].as_array().unwrap().iter().find(|r| r["inputs"] == name && r["base"] == "mlp").unwrap().clone()
+    };
+    let both = measured("mlp+partner+route");
+    let ci = &both["ci95"][9];
+    says(&format!(
+        "**{} [{:+.1}, {:+.1}]** to an MLP",
+        pct(&both["skill"][9]),
+        100.0 * ci[0].as_f64().unwrap(),
+        100.0 * ci[1].as_f64().unwrap()
+    ));
+    says(&format!("the route the pair will take ({})", pct(&measured("mlp+oracle")["skill"][9])));
+    let net = |key: &str| json("docs/figures/predictor-inputs-net/compare.json")["summary"][key]["value"].as_f64().unwrap();
+    says(&format!("worth {:+.1} % to pia's MLP", net("inputs_mlp_vs_plain_mlp_skill_1s_pct")));
+    says(&format!("({:+.1} % against the ridge)", net("inputs_mlp_vs_plain_linear_skill_1s_pct")));
+    says(&format!(
+        "(its error {})",
+        change("docs/figures/predictor-inputs-net/compare.json", "cnn_lstm_error_change_inputs_vs_plain_pct")
+    ));
+}

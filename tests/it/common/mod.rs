@@ -89,8 +89,11 @@ fn save_model_as(name: &str, uncertainty: bool, model_id: &str, with_inputs: boo
     let inputs = if with_inputs { vec![pia_dataset::InputGroup::Partner, pia_dataset::InputGroup::Plan] } else { Vec::new() };
     cfg.scalar_features += pia_dataset::input_width(&inputs);
     // Metres in the base frame, and the plan's length left.
-    let input_normalisation =
-        with_inputs.then(|| pia_dataset::InputNormalisation { mean: vec![0.0; 5], std: vec![2.0, 2.0, 3.0, 3.0, 5.0], frames: 0 });
+    let input_normalisation = with_inputs.then(|| pia_dataset::InputNormalisation {
+        mean: vec![0.0; 5],
+        std: vec![2.0, 2.0, 3.0, 3.0, 5.0],
+        frames: 0,
+    });
     let model = if uncertainty { cfg.init(&device).with_zero_head() } else { cfg.init(&device) };
     let meta = ArtifactMeta {
         artifact_version: ARTIFACT_VERSION,

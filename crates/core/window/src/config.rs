@@ -130,7 +130,10 @@ impl TargetFrame {
             TargetFrame::Own => force,
             TargetFrame::AtT => {
                 // R(ψ_k − ψ_t): cos = c_k c_t + s_k s_t, sin = s_k c_t − c_k s_t.
-                let (c, s) = (heading[0] * heading_t[0] + heading[1] * heading_t[1], heading[1] * heading_t[0] - heading[0] * heading_t[1]);
+                let (c, s) = (
+                    heading[0] * heading_t[0] + heading[1] * heading_t[1],
+                    heading[1] * heading_t[0] - heading[0] * heading_t[1],
+                );
                 [c * force[0] - s * force[1], s * force[0] + c * force[1]]
             }
         }

@@ -37,7 +37,9 @@ mod window_set;
 
 pub use h5::import_h5;
 pub use pia_window::{ConfigError, OdomSample, frame_scalars, rasterise, unpack_grid};
-pub use pia_window::{GapPolicy, TargetFrame, N_PUBLIC_SCALARS, N_SCALARS, SCALAR_FEATURES, Split, WINDOW_INDEX_BYTES, WindowConfig};
+pub use pia_window::{
+    GapPolicy, N_PUBLIC_SCALARS, N_SCALARS, SCALAR_FEATURES, Split, TargetFrame, WINDOW_INDEX_BYTES, WindowConfig,
+};
 pub use pia_window::{InputGroup, InputNormalisation, MIN_STD, Normalisation, input_width};
 pub use pipeline::{WindowReport, build_dir, build_from_sheet, build_from_sheet_with_maps, import_h5_to_dir};
 pub use sheet::{Sheet, SheetRow};

@@ -182,7 +182,11 @@ fn targets_in_the_frame_at_t_are_each_future_force_turned_by_the_yaw_since_t() {
             let dpsi = yaw(&later) - psi_t;
             let (c, s) = (dpsi.cos() as f32, dpsi.sin() as f32);
             let want = [c * a[k][0] - s * a[k][1], s * a[k][0] + c * a[k][1]];
-            assert!((want[0] - b[k][0]).abs() < 1e-3 && (want[1] - b[k][1]).abs() < 1e-3, "window {w} step {k}: {want:?} vs {:?}", b[k]);
+            assert!(
+                (want[0] - b[k][0]).abs() < 1e-3 && (want[1] - b[k][1]).abs() < 1e-3,
+                "window {w} step {k}: {want:?} vs {:?}",
+                b[k]
+            );
             turned = turned.max(dpsi.sin().abs());
         }
     }

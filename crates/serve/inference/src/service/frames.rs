@@ -276,7 +276,9 @@ impl Service {
                 if !finite(&[pose.x, pose.y, pose.yaw, linear, angular]) {
                     return Err(nonfinite("pose or twist"));
                 }
-                if !limits.coordinates(&[pose.x, pose.y]) || linear.abs() > limits.linear_mps || angular.abs() > limits.angular_rps
+                if !limits.coordinates(&[pose.x, pose.y])
+                    || linear.abs() > limits.linear_mps
+                    || angular.abs() > limits.angular_rps
                 {
                     return Err(implausible("pose or twist"));
                 }

@@ -126,7 +126,11 @@ fn a_lost_force_odometry_or_wrist_message_is_held_as_the_windows_hold_it() {
         let frames: Vec<pia_inference::WindowFrame> = scalars
             .iter()
             .enumerate()
-            .map(|(k, s)| pia_inference::WindowFrame { occupied: set.occupied_cells(w, k).unwrap(), scalars: *s, inputs: Vec::new() })
+            .map(|(k, s)| pia_inference::WindowFrame {
+                occupied: set.occupied_cells(w, k).unwrap(),
+                scalars: *s,
+                inputs: Vec::new(),
+            })
             .collect();
         let want = svc.predict_window(&frames).unwrap().force_x;
         assert!(served.contains(&want), "window {w} of {}: no served prediction matches", set.len());

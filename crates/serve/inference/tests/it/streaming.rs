@@ -58,7 +58,8 @@ fn streaming_equals_the_full_window(p: CnnLstmPredictor) {
         sp.push_frame("a", &FrameInput { stamp_ns: (k as u64 + 1) * 100_000_000, grid: &g, scalars: s, inputs: &[] }).unwrap();
         if k >= 5 {
             let (g, s) = frame(1, k);
-            sp.push_frame("b", &FrameInput { stamp_ns: (k as u64 + 1) * 100_000_000, grid: &g, scalars: s, inputs: &[] }).unwrap();
+            sp.push_frame("b", &FrameInput { stamp_ns: (k as u64 + 1) * 100_000_000, grid: &g, scalars: s, inputs: &[] })
+                .unwrap();
         }
         if k < 19 {
             assert!(sp.predict(&["a"]).unwrap().is_empty(), "no prediction before 20 frames");
