@@ -194,7 +194,13 @@ impl AssembledFrame {
     }
 }
 
+/// The messages of each kind kept per robot.
 const KEEP: usize = 8;
+
+/// The most points of a plan's route the service takes (pia's planner gives a few
+/// dozen; a route of more is refused, counted as `implausible`): with the eight plans a
+/// robot, at most 128 kB of routes each.
+pub const MAX_PLAN_POINTS: usize = 1024;
 
 /// Which missing messages of a tick can no longer come.
 #[derive(Debug, Clone, Copy)]

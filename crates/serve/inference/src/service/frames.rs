@@ -40,6 +40,13 @@ impl Service {
                 return Err(InputError::BadStamp { robot: robot.into(), kind, source });
             }
         };
+        // A route of more points than any planner gives is refused unread: a robot's
+        // memory is bounded whatever its peers send.
+        if let Some(n) = d.state.as_ref().map(|s| s.path.len()).filter(|n| *n > MAX_PLAN_POINTS) {
+            self.counters.received += 1;
+            self.counters.implausible += 1;
+            return Err(InputError::Implausible { robot: robot.into(), kind, field: format!("plan of {n} points") });
+        }
         let plan = d.state.and_then(|s| {
             let [x, y] = s.waypoint?;
             Some((Vec2::new(x, y), s.path.iter().map(|p| Vec2::new(p[0], p[1])).collect()))

@@ -226,6 +226,11 @@ fn an_implausible_partner_or_plan_is_refused_and_counted() {
     v["t"] = serde_json::json!(-5.0);
     let e = feed(&mut svc, &RunMessage::Diagnostics(StringMsg { data: v.to_string() })).unwrap_err();
     assert!(matches!(e, InputError::BadStamp { .. }), "{e}");
+    // A route of more points than any planner gives: refused unread.
+    v["t"] = serde_json::json!(stamp.to_secs_f64());
+    v["path"] = serde_json::json!(vec![[1.0, 2.0]; pia_inference::MAX_PLAN_POINTS + 1]);
+    let e = feed(&mut svc, &RunMessage::Diagnostics(StringMsg { data: v.to_string() })).unwrap_err();
+    assert!(e.to_string().contains("plan of 1025 points"), "{e}");
     let c = svc.counters();
-    assert_eq!((c.implausible, c.bad_stamps, c.frames), (2, 1, 0), "{c:?}");
+    assert_eq!((c.implausible, c.bad_stamps, c.frames), (3, 1, 0), "{c:?}");
 }
