@@ -665,3 +665,69 @@ fn the_ablation_page_s_summary_is_the_committed_figures() {
         change("docs/figures/predictor-inputs-net/compare.json", "cnn_lstm_error_change_inputs_vs_plain_pct")
     ));
 }
+
+/// The targets' frame table of `docs/predictor-ablation.md` is its three paired
+/// comparisons (`docs/figures/predictor-frame/`): the campaign trained at t against the
+/// own-frame networks as the controller reads them, those against their own targets, and
+/// the two campaigns each against its own targets.
+#[test]
+fn the_targets_frame_table_is_its_paired_comparisons() {
+    let text = page("docs/predictor-ablation.md");
+    let f = |v: f64| format!("{v:+.1}").replace('-', "−");
+    let mut rows = 0;
+    for (file, key, label, better) in [
+        (
+            "compare.json",
+            "cnn_lstm_error_change_at_t_vs_own_as_read_pct",
+            "the network trained at t vs the own-frame network, both against the targets at t",
+            "volunteers_better_with_at_t",
+        ),
+        (
+            "compare.json",
+            "linear_error_change_at_t_vs_own_as_read_pct",
+            "the ridge fitted at t vs the own-frame ridge, both against the targets at t",
+            "volunteers_better_with_at_t",
+        ),
+        (
+            "compare_as_read.json",
+            "cnn_lstm_error_change_own_as_read_vs_own_pct",
+            "the own-frame network against the targets at t vs against its own",
+            "volunteers_better_with_own_as_read",
+        ),
+        (
+            "compare_as_read.json",
+            "linear_error_change_own_as_read_vs_own_pct",
+            "the own-frame ridge against the targets at t vs against its own",
+            "volunteers_better_with_own_as_read",
+        ),
+        (
+            "compare_own_targets.json",
+            "cnn_lstm_error_change_at_t_vs_own_pct",
+            "the network at t against its targets vs the own-frame network against its own",
+            "volunteers_better_with_at_t",
+        ),
+        (
+            "compare_own_targets.json",
+            "linear_error_change_at_t_vs_own_pct",
+            "the ridge at t against its targets vs the own-frame ridge against its own",
+            "volunteers_better_with_at_t",
+        ),
+    ] {
+        let s = &json(&format!("docs/figures/predictor-frame/{file}"))["summary"][key];
+        let (v, ci) = (s["value"].as_f64().unwrap(), &s["ci95"]);
+        let row = format!(
+            "| {label} | {} % [{}, {}] | {} / {} |",
+            f(v),
+            f(ci[0].as_f64().unwrap()),
+            f(ci[1].as_f64().unwrap()),
+            s[better],
+            s["volunteers"]
+        );
+        assert!(text.contains(&row), "docs/predictor-ablation.md lacks {row}");
+        rows += 1;
+    }
+    assert_eq!(rows, 6);
+    // The replication: the fold models, scored again as they are, give the campaign's own figures.
+    let read = json("docs/figures/predictor-frame/as_read.json");
+    assert!(read["replication_max_rel_diff_1s"].as_f64().unwrap() < 1e-6, "as_read.py did not replicate cv.json");
+}
