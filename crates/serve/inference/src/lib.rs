@@ -20,7 +20,7 @@ mod streaming;
 pub use bundle::{Bundle, BundleError};
 pub use input::{InputError, InputKind, ServiceError};
 pub use service::{
-    AssembledFrame, MAX_INPUT_BYTES, MAX_PLAN_POINTS, Service, ServiceClock, ServiceConfig, ServiceCounters, TickResolution, WindowFrame,
-    to_message,
+    AssembledFrame, MAX_INPUT_BYTES, MAX_PLAN_POINTS, Service, ServiceClock, ServiceConfig, ServiceCounters, TickResolution,
+    WindowFrame, to_message,
 };
 pub use streaming::{FrameInput, InferenceError, ModelFailure, StreamStats, StreamingPredictor};
