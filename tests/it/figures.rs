@@ -86,17 +86,17 @@ fn every_figure_file_the_docs_name_exists() {
     assert_eq!(missing, Vec::<String>::new(), "figure files the docs name that are not in the repository");
 }
 
-fn json(rel: &str) -> Value {
+pub(crate) fn json(rel: &str) -> Value {
     serde_json::from_str(&std::fs::read_to_string(root().join(rel)).unwrap_or_else(|e| panic!("{rel}: {e}"))).unwrap()
 }
 
 /// A skill (a fraction) as the README writes it: `+17.2 %`.
-fn pct(v: &Value) -> String {
+pub(crate) fn pct(v: &Value) -> String {
     format!("{:+.1} %", 100.0 * v.as_f64().unwrap())
 }
 
 /// `[+11.3, +22.2]`.
-fn interval(ci: &Value) -> String {
+pub(crate) fn interval(ci: &Value) -> String {
     format!("[{:+.1}, {:+.1}]", 100.0 * ci[0].as_f64().unwrap(), 100.0 * ci[1].as_f64().unwrap())
 }
 
@@ -211,7 +211,7 @@ fn thousands(n: u64) -> String {
 }
 
 /// A page's text with its whitespace folded (a figure may be wrapped across lines).
-fn page(rel: &str) -> String {
+pub(crate) fn page(rel: &str) -> String {
     std::fs::read_to_string(root().join(rel)).unwrap().split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
@@ -398,7 +398,7 @@ fn the_bench_tables_are_their_files() {
 }
 
 /// A skill cell as `pia cv`'s `cv.md` writes it: `+17.2 % [+11.3, +22.2]`.
-fn skill_cell(s: &Value) -> String {
+pub(crate) fn skill_cell(s: &Value) -> String {
     let (v, ci) = (s["value"].as_f64().unwrap(), &s["ci95"]);
     let lo_hi = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
     format!("{:+.1} % [{:+.1}, {:+.1}]", 100.0 * v, 100.0 * lo_hi.0, 100.0 * lo_hi.1)
@@ -553,181 +553,4 @@ fn the_partnership_tables_are_the_committed_runs() {
     for line in lines {
         assert!(human.contains(line), "docs/simulated-human.md lacks the row {line}");
     }
-}
-
-/// The network with the partner and the plan (`docs/predictor-ablation.md`): the paired
-/// table is `compare.json`'s (each row's skill at 1 s with its interval, and the
-/// volunteers better served), and the campaign's rows are a committed `cv.json`'s (checked
-/// above with every quoted row).
-#[test]
-fn the_inputs_network_table_is_its_paired_comparison() {
-    let text = page("docs/predictor-ablation.md");
-    let cmp = json("docs/figures/predictor-inputs-net/compare.json");
-    let summary = cmp["summary"].as_object().unwrap();
-    let f = |v: f64| format!("{v:+.1}").replace('-', "−");
-    let mut rows = 0;
-    // The skills count the volunteers `better`; the error changes those better with the inputs.
-    for (key, label, better) in [
-        ("inputs_cnn_lstm_vs_plain_linear_skill_1s_pct", "the CNN-LSTM with them vs the plain ridge", "better"),
-        ("inputs_cnn_lstm_vs_plain_mlp_skill_1s_pct", "the CNN-LSTM with them vs the plain MLP", "better"),
-        ("inputs_mlp_vs_plain_linear_skill_1s_pct", "the MLP with them vs the plain ridge", "better"),
-        ("inputs_mlp_vs_plain_mlp_skill_1s_pct", "the MLP with them vs the plain MLP", "better"),
-        ("inputs_mlp_vs_inputs_linear_skill_1s_pct", "the MLP with them vs the ridge with them", "better"),
-        (
-            "cnn_lstm_error_change_inputs_vs_plain_pct",
-            "the CNN-LSTM's error with them vs without",
-            "volunteers_better_with_inputs",
-        ),
-        ("linear_error_change_inputs_vs_plain_pct", "the ridge's error with them vs without", "volunteers_better_with_inputs"),
-    ] {
-        let s = &summary[key];
-        let (v, ci) = (s["value"].as_f64().unwrap(), &s["ci95"]);
-        let row = format!(
-            "| {label} | {} % [{}, {}] | {} / {} |",
-            f(v),
-            f(ci[0].as_f64().unwrap()),
-            f(ci[1].as_f64().unwrap()),
-            s[better],
-            s["volunteers"]
-        );
-        assert!(text.contains(&row), "docs/predictor-ablation.md lacks {row}");
-        rows += 1;
-    }
-    assert_eq!(rows, 7);
-}
-
-/// The opening summary of `docs/predictor-ablation.md`, recomputed from the committed
-/// campaigns: the verdict, the fresh cohort, the ablations and the inputs, each figure
-/// from its own file. A rerun that moves one fails here until the summary says the new one.
-#[test]
-fn the_ablation_page_s_summary_is_the_committed_figures() {
-    let text = page("docs/predictor-ablation.md");
-    let summary = text.split("\n## ").next().unwrap().replace('\n', " ");
-    let says = |t: &str| assert!(summary.contains(t), "the summary of docs/predictor-ablation.md does not say {t:?}");
-    // Figures written with the typographic minus, as the page does.
-    let minus = |s: String| s.replace('-', "−");
-    let row = |file: &str, model: &str, base: &str| -> Value {
-        json(file)["rows"].as_array().unwrap().iter().find(|r| r["model"] == model && r["base"] == base).unwrap().clone()
-    };
-    let select = "docs/figures/predictor-select/cv.json";
-    let verdict = row(select, "cnn_lstm", "linear");
-    says(&format!("**{}**", skill_cell(&verdict["skill"][9])));
-    says(&format!("**{}** better than persistence", pct(&row(select, "cnn_lstm", "persistence")["skill"][9]["value"])));
-    says(&format!("winning {} of 6 folds", verdict["folds_won"]));
-    let fresh = json("docs/figures/predictor-select/fresh6b_evaluation.json");
-    says(&format!(
-        "**{}** and **{}**",
-        skill_cell(&fresh["skill"]["cnn_lstm"]["linear"][9]),
-        pct(&fresh["skill"]["cnn_lstm"]["persistence"][9]["value"])
-    ));
-    // The ablations: each campaign's own skill, and the paired error change.
-    let change = |file: &str, key: &str| {
-        let s = &json(file)["summary"][key];
-        let ci = &s["ci95"];
-        minus(format!(
-            "{:+.1} % [{:+.1}, {:+.1}]",
-            s["value"].as_f64().unwrap(),
-            ci[0].as_f64().unwrap(),
-            ci[1].as_f64().unwrap()
-        ))
-    };
-    let skill_of = |file: &str, model: &str| pct(&row(file, model, "linear")["skill"][9]["value"]);
-    says(&format!(
-        "({}; its error {})",
-        skill_of("docs/figures/predictor-nomap/cv.json", "cnn_lstm"),
-        change("docs/figures/predictor-nomap/compare.json", "cnn_lstm_error_change_nomap_vs_map_pct")
-    ));
-    says(&format!(
-        "({}; its error {} against global pooling)",
-        skill_of("docs/figures/predictor-pool/cv.json", "cnn_lstm"),
-        change("docs/figures/predictor-pool/compare.json", "cnn_lstm_error_change_pool3_vs_global_pct")
-    ));
-    says(&format!("an MLP over the same scalars reaches {}", skill_of("docs/figures/predictor-mlp/cv.json", "mlp")));
-    // The inputs, measured with the MLP (numpy), then built in and cross-validated.
-    let inputs = json("docs/figures/predictor-inputs/inputs.json");
-    let measured = |name: &str| {
-        inputs["rows"].as_array().unwrap().iter().find(|r| r["inputs"] == name && r["base"] == "mlp").unwrap().clone()
-    };
-    let both = measured("mlp+partner+route");
-    let ci = &both["ci95"][9];
-    says(&format!(
-        "**{} [{:+.1}, {:+.1}]** to an MLP",
-        pct(&both["skill"][9]),
-        100.0 * ci[0].as_f64().unwrap(),
-        100.0 * ci[1].as_f64().unwrap()
-    ));
-    says(&format!("the route the pair will take ({})", pct(&measured("mlp+oracle")["skill"][9])));
-    let net = |key: &str| json("docs/figures/predictor-inputs-net/compare.json")["summary"][key]["value"].as_f64().unwrap();
-    says(&format!("worth {:+.1} % to pia's MLP", net("inputs_mlp_vs_plain_mlp_skill_1s_pct")));
-    says(&format!("({:+.1} % against the ridge)", net("inputs_mlp_vs_plain_linear_skill_1s_pct")));
-    says(&format!(
-        "(its error {})",
-        change("docs/figures/predictor-inputs-net/compare.json", "cnn_lstm_error_change_inputs_vs_plain_pct")
-    ));
-}
-
-/// The targets' frame table of `docs/predictor-ablation.md` is its three paired
-/// comparisons (`docs/figures/predictor-frame/`): the campaign trained at t against the
-/// own-frame networks as the controller reads them, those against their own targets, and
-/// the two campaigns each against its own targets.
-#[test]
-fn the_targets_frame_table_is_its_paired_comparisons() {
-    let text = page("docs/predictor-ablation.md");
-    let f = |v: f64| format!("{v:+.1}").replace('-', "−");
-    let mut rows = 0;
-    for (file, key, label, better) in [
-        (
-            "compare.json",
-            "cnn_lstm_error_change_at_t_vs_own_as_read_pct",
-            "the network trained at t vs the own-frame network, both against the targets at t",
-            "volunteers_better_with_at_t",
-        ),
-        (
-            "compare.json",
-            "linear_error_change_at_t_vs_own_as_read_pct",
-            "the ridge fitted at t vs the own-frame ridge, both against the targets at t",
-            "volunteers_better_with_at_t",
-        ),
-        (
-            "compare_as_read.json",
-            "cnn_lstm_error_change_own_as_read_vs_own_pct",
-            "the own-frame network against the targets at t vs against its own",
-            "volunteers_better_with_own_as_read",
-        ),
-        (
-            "compare_as_read.json",
-            "linear_error_change_own_as_read_vs_own_pct",
-            "the own-frame ridge against the targets at t vs against its own",
-            "volunteers_better_with_own_as_read",
-        ),
-        (
-            "compare_own_targets.json",
-            "cnn_lstm_error_change_at_t_vs_own_pct",
-            "the network at t against its targets vs the own-frame network against its own",
-            "volunteers_better_with_at_t",
-        ),
-        (
-            "compare_own_targets.json",
-            "linear_error_change_at_t_vs_own_pct",
-            "the ridge at t against its targets vs the own-frame ridge against its own",
-            "volunteers_better_with_at_t",
-        ),
-    ] {
-        let s = &json(&format!("docs/figures/predictor-frame/{file}"))["summary"][key];
-        let (v, ci) = (s["value"].as_f64().unwrap(), &s["ci95"]);
-        let row = format!(
-            "| {label} | {} % [{}, {}] | {} / {} |",
-            f(v),
-            f(ci[0].as_f64().unwrap()),
-            f(ci[1].as_f64().unwrap()),
-            s[better],
-            s["volunteers"]
-        );
-        assert!(text.contains(&row), "docs/predictor-ablation.md lacks {row}");
-        rows += 1;
-    }
-    assert_eq!(rows, 6);
-    // The replication: the fold models, scored again as they are, give the campaign's own figures.
-    let read = json("docs/figures/predictor-frame/as_read.json");
-    assert!(read["replication_max_rel_diff_1s"].as_f64().unwrap() < 1e-6, "as_read.py did not replicate cv.json");
 }

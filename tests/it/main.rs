@@ -7,6 +7,7 @@ mod ab_cli;
 mod common;
 mod config_files;
 mod figures;
+mod figures_predictor;
 mod fleet_cli;
 mod fuzz_targets;
 mod learn_cli;

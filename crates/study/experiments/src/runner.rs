@@ -365,9 +365,7 @@ impl PredictorHook for ServiceHook {
         }
         // In process the messages stay typed: no CDR between the lab and the service.
         // Not read (a topic no model reads, or an optional input this model lacks): not copied.
-        if !pia_inference::InputKind::of(msg).is_some_and(|k| self.service.reads(k)) {
-            return;
-        }
+        let Some(_) = pia_inference::InputKind::of(msg).filter(|k| self.service.reads(*k)) else { return };
         match self.service.on_message(&self.robot, msg.clone()) {
             Ok(true) => self.predict_now(),
             Ok(false) => {}
