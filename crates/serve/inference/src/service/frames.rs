@@ -233,6 +233,12 @@ impl Service {
         }
     }
 
+    /// Checks `input` (finite, plausible as the windows require, in order) and stores it
+    /// in `robot`'s queues, then tries the robot's pending tick.
+    ///
+    /// Why it is long: one `match` over the eight inputs, each arm the same three steps
+    /// (check the values, check the order, store) for its own message, so that every
+    /// refusal of every kind is made and counted in one place.
     pub(super) fn store(&mut self, robot: &str, input: Input) -> Result<bool, InputError> {
         let name = input.kind().as_str();
         let nonfinite = |field: &str| InputError::NonFinite { robot: robot.into(), kind: name, field: field.into() };
