@@ -5,6 +5,20 @@ use serde_json::Value;
 
 use crate::figures::{json, page, pct, skill_cell};
 
+/// A paired comparison's row as the page writes it: `| label | +x.x % [lo, hi] | n / N |`
+/// (the typographic minus; `better` names the field counting the volunteers).
+fn paired_row(s: &Value, label: &str, better: &str) -> String {
+    let f = |v: &Value| format!("{:+.1}", v.as_f64().unwrap()).replace('-', "−");
+    format!(
+        "| {label} | {} % [{}, {}] | {} / {} |",
+        f(&s["value"]),
+        f(&s["ci95"][0]),
+        f(&s["ci95"][1]),
+        s[better],
+        s["volunteers"]
+    )
+}
+
 /// The network with the partner and the plan (`docs/predictor-ablation.md`): the paired
 /// table is `compare.json`'s (each row's skill at 1 s with its interval, and the
 /// volunteers better served), and the campaign's rows are a committed `cv.json`'s (checked
@@ -14,7 +28,6 @@ fn the_inputs_network_table_is_its_paired_comparison() {
     let text = page("docs/predictor-ablation.md");
     let cmp = json("docs/figures/predictor-inputs-net/compare.json");
     let summary = cmp["summary"].as_object().unwrap();
-    let f = |v: f64| format!("{v:+.1}").replace('-', "−");
     let mut rows = 0;
     // The skills count the volunteers `better`; the error changes those better with the inputs.
     for (key, label, better) in [
@@ -31,15 +44,7 @@ fn the_inputs_network_table_is_its_paired_comparison() {
         ("linear_error_change_inputs_vs_plain_pct", "the ridge's error with them vs without", "volunteers_better_with_inputs"),
     ] {
         let s = &summary[key];
-        let (v, ci) = (s["value"].as_f64().unwrap(), &s["ci95"]);
-        let row = format!(
-            "| {label} | {} % [{}, {}] | {} / {} |",
-            f(v),
-            f(ci[0].as_f64().unwrap()),
-            f(ci[1].as_f64().unwrap()),
-            s[better],
-            s["volunteers"]
-        );
+        let row = paired_row(s, label, better);
         assert!(text.contains(&row), "docs/predictor-ablation.md lacks {row}");
         rows += 1;
     }
@@ -123,7 +128,6 @@ fn the_ablation_page_s_summary_is_the_committed_figures() {
 #[test]
 fn the_targets_frame_table_is_its_paired_comparisons() {
     let text = page("docs/predictor-ablation.md");
-    let f = |v: f64| format!("{v:+.1}").replace('-', "−");
     let mut rows = 0;
     for (file, key, label, better) in [
         (
@@ -164,15 +168,7 @@ fn the_targets_frame_table_is_its_paired_comparisons() {
         ),
     ] {
         let s = &json(&format!("docs/figures/predictor-frame/{file}"))["summary"][key];
-        let (v, ci) = (s["value"].as_f64().unwrap(), &s["ci95"]);
-        let row = format!(
-            "| {label} | {} % [{}, {}] | {} / {} |",
-            f(v),
-            f(ci[0].as_f64().unwrap()),
-            f(ci[1].as_f64().unwrap()),
-            s[better],
-            s["volunteers"]
-        );
+        let row = paired_row(s, label, better);
         assert!(text.contains(&row), "docs/predictor-ablation.md lacks {row}");
         rows += 1;
     }
