@@ -119,6 +119,11 @@ fn the_ablation_page_s_summary_is_the_committed_figures() {
         "(its error {})",
         change("docs/figures/predictor-inputs-net/compare.json", "cnn_lstm_error_change_inputs_vs_plain_pct")
     ));
+    // The targets' frame: trained at t against the own-frame networks, both read at t; then the fresh cohort.
+    let frame = change("docs/figures/predictor-frame/compare.json", "cnn_lstm_error_change_at_t_vs_own_as_read_pct");
+    says(&format!("(its error **{frame}**)"));
+    let fresh = change("docs/figures/predictor-frame/fresh.json", "cnn_lstm_error_change_at_t_vs_own_read_at_t_pct");
+    says(&format!("scored once, no differently ({fresh})"));
 }
 
 /// The targets' frame table of `docs/predictor-ablation.md` is its three paired
