@@ -284,7 +284,8 @@ impl Service {
             )));
         }
         // The optional inputs (the partner's position, the plan) are the model's: its
-        // windows' config must make the same, and it must carry their statistics.
+        // windows' config must make the same, and it must carry their statistics (the
+        // network's width is checked against them by `StreamingPredictor::with_inputs`).
         if artifact.meta.inputs != window.inputs {
             return Err(ServiceError::WindowMismatch(format!(
                 "the model reads the optional inputs {:?}, its window config makes {:?}",
@@ -302,14 +303,6 @@ impl Service {
                 )));
             }
         };
-        let width = pia_model::SCALARS + window.input_width();
-        if artifact.predictor.model().scalar_inputs() != width {
-            return Err(ServiceError::WindowMismatch(format!(
-                "the network reads {} values a frame; the frame with its inputs {:?} has {width}",
-                artifact.predictor.model().scalar_inputs(),
-                window.inputs
-            )));
-        }
         let cells = window.map_cells;
         let model_id = artifact.meta.model_id.clone();
         Ok(Self {

@@ -307,7 +307,7 @@ impl StreamingPredictor {
             return Ok(Vec::new());
         }
         let b = ready.len();
-        let width = SCALARS + self.input_norm.as_ref().map_or(0, pia_window::InputNormalisation::width);
+        let width = self.width();
         let d = self.feature_dim + width;
         let mut feats = Vec::with_capacity(b * PAST * d);
         let mut past_force = Vec::with_capacity(b * PAST * 2);

@@ -246,6 +246,12 @@ impl Service {
         // serves never holds a value no training window could.
         let limits = pia_forcemodel::LIMITS;
         let implausible = |field: &str| InputError::Implausible { robot: robot.into(), kind: name, field: field.into() };
+        // A position (the goal's, the partner's): finite, then within the limits.
+        let position = |x: f64, y: f64| match (finite(&[x, y]), limits.coordinates(&[x, y])) {
+            (false, _) => Err(nonfinite("position")),
+            (true, false) => Err(implausible("position")),
+            (true, true) => Ok(Vec2::new(x, y)),
+        };
         let order = |stamp: i64, newest: u64| InputError::OutOfOrder {
             robot: robot.into(),
             kind: name,
@@ -300,13 +306,7 @@ impl Service {
                 self.try_pending(robot, false)
             }
             Input::Topic(_, RunMessage::Goal(g)) => {
-                let v = Vec2::new(g.pose.position.x, g.pose.position.y);
-                if !finite(&[v.x, v.y]) {
-                    return Err(nonfinite("position"));
-                }
-                if !limits.coordinates(&[v.x, v.y]) {
-                    return Err(implausible("position"));
-                }
+                let v = position(g.pose.position.x, g.pose.position.y)?;
                 // The goal is latched: a re-sent goal with an older stamp still replaces it.
                 let t = u64::try_from(stamp_ns(&g.header.stamp)).unwrap_or(0);
                 state.goal = Some((t, v));
@@ -345,13 +345,7 @@ impl Service {
                 self.try_pending(robot, false)
             }
             Input::Topic(_, RunMessage::HumanPose(p)) => {
-                let v = Vec2::new(p.pose.position.x, p.pose.position.y);
-                if !finite(&[v.x, v.y]) {
-                    return Err(nonfinite("position"));
-                }
-                if !limits.coordinates(&[v.x, v.y]) {
-                    return Err(implausible("position"));
-                }
+                let v = position(p.pose.position.x, p.pose.position.y)?;
                 let t = check_order(stamp_ns(&p.header.stamp), state.human.back().map(|x| x.0))?;
                 push_bounded(&mut state.human, (t, v));
                 self.try_pending(robot, false)
