@@ -257,7 +257,8 @@ pub enum DatasetAction {
         /// Output windows folder (added to if it exists).
         #[arg(long, value_name = "DIR", default_value = "windows")]
         out: PathBuf,
-        /// Window config as TOML.
+        /// Window config as TOML. Without `target_frame` in it (or without a file) the
+        /// targets are imported in their own ticks' frames (`own`), as the files hold them.
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
     },
@@ -334,7 +335,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 }
             }
             DatasetAction::ImportH5 { file, split, out, config } => {
-                crate::learn::dataset_import(&file, split, &out, &crate::learn::window_config(config.as_deref())?)
+                crate::learn::dataset_import(&file, split, &out, &crate::learn::import_window_config(config.as_deref())?)
             }
         },
         Command::Train(a) => crate::learn::train_cmd(&a.data, &a.out, &a.config()?, a.resume, a.device),

@@ -23,6 +23,25 @@ pub fn window_config(path: Option<&Path>) -> Result<WindowConfig> {
     Ok(cfg)
 }
 
+/// The window config of `pia dataset import-h5`: [`window_config`], except that a config
+/// that does not name `target_frame` (or none given) imports the targets as the public
+/// files hold them, each in its own tick's frame (`own`); a config that asks for `at_t`
+/// is refused by the import, naming why.
+pub fn import_window_config(path: Option<&Path>) -> Result<WindowConfig> {
+    let mut cfg = window_config(path)?;
+    let named = match path {
+        None => false,
+        Some(p) => {
+            let table: toml::Table = crate::cli::toml_file(p)?;
+            table.contains_key("target_frame")
+        }
+    };
+    if !named {
+        cfg.target_frame = pia_dataset::TargetFrame::Own;
+    }
+    Ok(cfg)
+}
+
 /// `pia dataset build`.
 pub fn dataset_build(runs: &Path, out: &Path, cfg: &WindowConfig) -> Result<()> {
     let report = pia_dataset::build_dir(runs, out, cfg)?;

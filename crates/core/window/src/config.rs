@@ -85,9 +85,10 @@ pub struct WindowConfig {
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub inputs: Vec<InputGroup>,
     /// In which base frame a window's future human forces (its targets) are expressed
-    /// ([`TargetFrame`]): each future tick's own (the default, and then not written) or
-    /// the window's last tick's.
-    #[serde(skip_serializing_if = "TargetFrame::is_own")]
+    /// ([`TargetFrame`]): the window's last tick's (`at_t`, the default since
+    /// 2026-12-25) or each future tick's own (`own`). Always written; in a stored config
+    /// (a window set's or a model's manifest, [`deserialize_stored`]) an absent key is
+    /// `own`, the only frame before the key existed.
     pub target_frame: TargetFrame,
 }
 
@@ -161,8 +162,38 @@ impl Default for WindowConfig {
             laser_mount: pia_forcemodel::TIAGO.laser_mount,
             recompute_env_force: true,
             inputs: Vec::new(),
-            target_frame: TargetFrame::Own,
+            target_frame: TargetFrame::AtT,
         }
+    }
+}
+
+/// Reads a [`WindowConfig`] stored in an artifact (a window set's or a model's
+/// manifest) as a user's config is read, except that an absent `target_frame` is
+/// [`TargetFrame::Own`]: every artifact written before the key existed holds its
+/// targets in their own frames, so it reads as what it holds, not as today's default.
+///
+/// For `#[serde(deserialize_with = "pia_window::deserialize_stored")]`.
+///
+/// # Errors
+/// The deserialiser's, for a config that is not an object or breaks a field.
+pub fn deserialize_stored<'de, D: serde::Deserializer<'de>>(d: D) -> Result<WindowConfig, D::Error> {
+    let mut value = serde_json::Value::deserialize(d)?;
+    stored_defaults(&mut value);
+    serde_json::from_value(value).map_err(serde::de::Error::custom)
+}
+
+/// [`deserialize_stored`] on a JSON value already read (a model bundle's manifest).
+///
+/// # Errors
+/// serde_json's, naming the field.
+pub fn from_stored(mut value: serde_json::Value) -> Result<WindowConfig, serde_json::Error> {
+    stored_defaults(&mut value);
+    serde_json::from_value(value)
+}
+
+fn stored_defaults(value: &mut serde_json::Value) {
+    if let Some(obj) = value.as_object_mut() {
+        obj.entry("target_frame").or_insert_with(|| TargetFrame::Own.as_str().into());
     }
 }
 
@@ -339,12 +370,26 @@ mod tests {
     }
 
     #[test]
-    fn the_targets_frame_is_written_only_when_not_the_default_and_rotates_by_the_yaw_turned() {
-        let plain = serde_json::to_string(&WindowConfig::default()).unwrap();
-        assert!(!plain.contains("target_frame"), "{plain}");
-        let cfg: WindowConfig = from_json(r#"{"target_frame": "at_t"}"#);
-        assert_eq!(cfg.target_frame, TargetFrame::AtT);
-        assert!(!cfg.same_layout(&WindowConfig::default()), "a model of one target cannot score the other");
+    fn the_targets_frame_is_at_t_by_default_own_in_an_old_artifact_and_rotates_by_the_yaw_turned() {
+        let plain = serde_json::to_value(WindowConfig::default()).unwrap();
+        assert_eq!(plain["target_frame"], "at_t", "always written: {plain}");
+        // A user's config without the key gets today's default.
+        let user: WindowConfig = from_json(r#"{"stride": 2}"#);
+        assert_eq!(user.target_frame, TargetFrame::AtT);
+        // A stored config without it (written before the key existed) is what it holds.
+        let old = from_stored(serde_json::json!({"stride": 2})).unwrap();
+        assert_eq!((old.target_frame, old.stride), (TargetFrame::Own, 2));
+        let kept = from_stored(serde_json::json!({"target_frame": "at_t"})).unwrap();
+        assert_eq!(kept.target_frame, TargetFrame::AtT);
+        // Written and read back as stored: unchanged either way.
+        for frame in [TargetFrame::Own, TargetFrame::AtT] {
+            let cfg = WindowConfig { target_frame: frame, ..WindowConfig::default() };
+            assert_eq!(from_stored(serde_json::to_value(&cfg).unwrap()).unwrap(), cfg);
+        }
+        assert!(from_stored(serde_json::json!({"target_frame": "map"})).is_err());
+        assert!(from_stored(serde_json::json!({"nonsense": 1})).is_err(), "unknown keys are still refused");
+        let own = WindowConfig { target_frame: TargetFrame::Own, ..WindowConfig::default() };
+        assert!(!own.same_layout(&WindowConfig::default()), "a model of one target cannot score the other");
         assert!(serde_json::from_str::<WindowConfig>(r#"{"target_frame": "map"}"#).is_err());
         // At t the robot faces +x; a tick later it has turned 90° left and is pushed
         // forward (+x in its own frame): at t that push points along +y.

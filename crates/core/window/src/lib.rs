@@ -47,7 +47,7 @@ mod grid;
 mod inputs;
 mod matching;
 
-pub use config::{GapPolicy, TargetFrame, WINDOW_INDEX_BYTES, WindowConfig};
+pub use config::{GapPolicy, TargetFrame, WINDOW_INDEX_BYTES, WindowConfig, deserialize_stored, from_stored};
 pub use grid::{OdomSample, frame_scalars, occupied_cells, rasterise, unpack_grid};
 pub use inputs::{InputGroup, InputNormalisation, input_names, input_width, partner_inputs, plan_inputs};
 pub use matching::{match_grid, repair_gaps};

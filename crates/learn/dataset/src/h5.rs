@@ -109,7 +109,7 @@ pub fn import_h5(path: &Path, split: Split, cfg: &WindowConfig) -> Result<Window
         // Its targets are each future tick's force as measured, in that tick's frame.
         return Err(pia_window::ConfigError::Invalid {
             field: "target_frame".into(),
-            reason: "the public HDF5 files hold each future force in its own tick's frame, without the poses to turn it: import with the default".into(),
+            reason: "the public HDF5 files hold each future force in its own tick's frame, without the poses to turn it: import with `target_frame = \"own\"`".into(),
         }
         .into());
     }

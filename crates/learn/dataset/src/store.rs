@@ -96,7 +96,9 @@ pub struct WindowManifest {
     pub binary_file: String,
     /// Its size (bytes).
     pub binary_bytes: u64,
-    /// The config the windows were built with.
+    /// The config the windows were built with (an absent `target_frame` is `own`:
+    /// [`pia_window::deserialize_stored`]).
+    #[serde(deserialize_with = "pia_window::deserialize_stored")]
     pub config: WindowConfig,
     /// The scalar features, in order.
     pub scalar_features: Vec<String>,

@@ -63,7 +63,9 @@ impl Bundle {
     /// Loads the artifact in `dir` (for the window contract's layout) on `device`, and
     /// the `config` of its `dataset_manifest.json` (which `pia train` writes beside it).
     /// A manifest that names another window layout is refused by its version; a folder
-    /// without one gets the default config and [`Bundle::manifest`] `None`.
+    /// without one gets the default config with the targets in their own frames (what a
+    /// config that does not say means in an artifact, [`pia_window::from_stored`]) and
+    /// [`Bundle::manifest`] `None`.
     ///
     /// # Errors
     /// [`BundleError`] naming the file and what is wrong with it.
@@ -76,7 +78,8 @@ impl Bundle {
         let path = dir.join(DATASET_MANIFEST_FILE);
         let Some(text) = pia_files::read_text_if_exists(&path, pia_files::Kind::Document).map_err(BundleError::ManifestIo)?
         else {
-            return Ok(Bundle { artifact, window: WindowConfig::default(), manifest: None });
+            let window = WindowConfig { target_frame: pia_window::TargetFrame::Own, ..WindowConfig::default() };
+            return Ok(Bundle { artifact, window, manifest: None });
         };
         let value: serde_json::Value = serde_json::from_str(&text).map_err(|source| BundleError::ManifestJson {
             path: path.clone(),
@@ -93,7 +96,7 @@ impl Bundle {
         }
         let config =
             value.get("config").ok_or_else(|| BundleError::Manifest { path: path.clone(), reason: "no `config`".into() })?;
-        let window = serde_json::from_value::<WindowConfig>(config.clone()).map_err(|source| BundleError::ManifestJson {
+        let window = pia_window::from_stored(config.clone()).map_err(|source| BundleError::ManifestJson {
             path: path.clone(),
             what: "its `config`",
             source,

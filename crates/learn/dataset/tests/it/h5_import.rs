@@ -42,9 +42,21 @@ fn cells(j: usize) -> Vec<usize> {
     v
 }
 
+/// The public files hold each future force in its own tick's frame: an import says so.
+fn own() -> WindowConfig {
+    WindowConfig { target_frame: TargetFrame::Own, ..WindowConfig::default() }
+}
+
+#[test]
+fn the_default_targets_frame_is_refused_naming_the_field_and_what_to_give() {
+    let err = import_h5(&fixture("public_layout.h5"), Split::Train, &WindowConfig::default()).unwrap_err();
+    let text = err.to_string();
+    assert!(text.contains("target_frame") && text.contains(r#"target_frame = "own""#), "{text}");
+}
+
 #[test]
 fn public_layout_reads_back_exactly() {
-    let set = import_h5(&fixture("public_layout.h5"), Split::Train, &WindowConfig::default()).unwrap();
+    let set = import_h5(&fixture("public_layout.h5"), Split::Train, &own()).unwrap();
     assert_eq!(set.len(), 3);
     let run = &set.runs()[0];
     assert_eq!(run.case_ids, ["9", "10", "11"], "numeric order of the case ids");
@@ -78,7 +90,7 @@ fn public_layout_reads_back_exactly() {
 
 #[test]
 fn a_test_file_takes_the_training_normalisation() {
-    let cfg = WindowConfig::default();
+    let cfg = own();
     let train = import_h5(&fixture("public_layout.h5"), Split::Train, &cfg).unwrap();
     let test = import_h5(&fixture("public_layout.h5"), Split::Test, &cfg).unwrap();
     assert_eq!(test.len_split(Split::Test), 3);
@@ -90,7 +102,7 @@ fn a_test_file_takes_the_training_normalisation() {
 
 #[test]
 fn a_wrong_shape_names_the_case_the_dataset_and_the_shape() {
-    let err = import_h5(&fixture("bad_shape.h5"), Split::Test, &WindowConfig::default()).unwrap_err();
+    let err = import_h5(&fixture("bad_shape.h5"), Split::Test, &own()).unwrap_err();
     match &err {
         WindowError::H5Shape { case, dataset, found, expected, .. } => {
             assert_eq!(case, "0");
@@ -102,7 +114,7 @@ fn a_wrong_shape_names_the_case_the_dataset_and_the_shape() {
     let msg = err.to_string();
     assert!(msg.contains("/0/X/Human_force") && msg.contains("[19, 2]") && msg.contains("bad_shape.h5"), "{msg}");
     // A config with other window sizes than the file's: the first dataset read says so.
-    let cfg = WindowConfig { past: 19, ..WindowConfig::default() };
+    let cfg = WindowConfig { past: 19, ..own() };
     let err = import_h5(&fixture("public_layout.h5"), Split::Train, &cfg).unwrap_err();
     assert!(
         matches!(&err, WindowError::H5Shape { dataset, found, .. } if dataset == "/9/X/Map" && found == &[20, 100, 100]),
@@ -112,9 +124,9 @@ fn a_wrong_shape_names_the_case_the_dataset_and_the_shape() {
 
 #[test]
 fn missing_and_non_hdf5_files_are_named_errors() {
-    let err = import_h5(&fixture("nothing_here.h5"), Split::Val, &WindowConfig::default()).unwrap_err();
+    let err = import_h5(&fixture("nothing_here.h5"), Split::Val, &own()).unwrap_err();
     assert!(matches!(&err, WindowError::File(f) if f.is_not_found() && f.path().ends_with("nothing_here.h5")), "{err:?}");
-    let err = import_h5(&fixture("make_h5.py"), Split::Val, &WindowConfig::default()).unwrap_err();
+    let err = import_h5(&fixture("make_h5.py"), Split::Val, &own()).unwrap_err();
     assert!(matches!(err, WindowError::H5 { .. }), "{err:?}");
 }
 
@@ -122,7 +134,7 @@ fn missing_and_non_hdf5_files_are_named_errors() {
 fn imports_into_one_folder_make_one_set_and_a_reimport_replaces() {
     let dir = temp_dir("h5dir");
     let out = dir.join("windows");
-    let cfg = WindowConfig::default();
+    let cfg = own();
     let train_file = dir.join("train_dataset.h5");
     let test_file = dir.join("test_dataset.h5");
     std::fs::copy(fixture("public_layout.h5"), &train_file).unwrap();
@@ -153,7 +165,7 @@ fn imports_into_one_folder_make_one_set_and_a_reimport_replaces() {
 
 #[test]
 fn one_file_in_two_splits_cannot_be_merged() {
-    let cfg = WindowConfig::default();
+    let cfg = own();
     let train = import_h5(&fixture("public_layout.h5"), Split::Train, &cfg).unwrap();
     let test = import_h5(&fixture("public_layout.h5"), Split::Test, &cfg).unwrap();
     let err = WindowSet::merge(train, test).unwrap_err();

@@ -156,9 +156,10 @@ fn subsets_keep_each_window_s_inputs_with_its_frames() {
 #[test]
 fn targets_in_the_frame_at_t_are_each_future_force_turned_by_the_yaw_since_t() {
     let (dir, paths) = runs("target-frame");
-    let own = WindowSet::build_from_runs(&paths, &WindowConfig::default()).unwrap();
-    let cfg = WindowConfig { target_frame: TargetFrame::AtT, ..WindowConfig::default() };
-    let at_t = WindowSet::build_from_runs(&paths, &cfg).unwrap();
+    let own_cfg = WindowConfig { target_frame: TargetFrame::Own, ..WindowConfig::default() };
+    let own = WindowSet::build_from_runs(&paths, &own_cfg).unwrap();
+    let at_t = WindowSet::build_from_runs(&paths, &WindowConfig::default()).unwrap();
+    assert_eq!(at_t.config().target_frame, TargetFrame::AtT, "the default");
     assert_eq!(own.len(), at_t.len());
     let (cos, sin) = (pia_window::Feature::PoseCosYaw.index(), pia_window::Feature::PoseSinYaw.index());
     let yaw = |s: &[f32; N_SCALARS]| f64::from(s[sin]).atan2(f64::from(s[cos]));
@@ -198,5 +199,13 @@ fn targets_in_the_frame_at_t_are_each_future_force_turned_by_the_yaw_since_t() {
     assert_eq!(WindowSet::load(&out).unwrap(), at_t);
     let plain = dir.join("own");
     own.save(&plain).unwrap();
-    assert!(!std::fs::read_to_string(plain.join(MANIFEST_FILE)).unwrap().contains("target_frame"));
+    let path = plain.join(MANIFEST_FILE);
+    let mut value: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(value["config"]["target_frame"], "own", "always written");
+    // A set written before the key existed has none: it loads as what it holds, own.
+    value["config"].as_object_mut().unwrap().remove("target_frame");
+    std::fs::write(&path, serde_json::to_string_pretty(&value).unwrap()).unwrap();
+    let old = WindowSet::load(&plain).unwrap();
+    assert_eq!(old.config().target_frame, TargetFrame::Own);
+    assert_eq!(old, own);
 }

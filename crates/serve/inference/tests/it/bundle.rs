@@ -5,7 +5,7 @@ use std::path::Path;
 use burn::tensor::Device;
 use pia_inference::{Bundle, BundleError};
 use pia_model::{Artifact, CnnLstmConfig};
-use pia_window::{DATASET_MANIFEST_FILE, WindowConfig};
+use pia_window::{DATASET_MANIFEST_FILE, TargetFrame, WindowConfig};
 
 use std::error::Error as _;
 
@@ -24,11 +24,16 @@ fn the_manifest_beside_the_model_gives_the_window_config() {
     assert!(matches!(Bundle::load(&tmp, &device), Err(BundleError::Missing(_))));
     saved(&tmp);
     let b = Bundle::load(&tmp, &device).expect("no manifest");
-    assert_eq!((b.window.clone(), b.manifest.clone()), (WindowConfig::default(), None));
+    // A folder that does not say holds a model of the only targets before the key: own.
+    let own = WindowConfig { target_frame: TargetFrame::Own, ..WindowConfig::default() };
+    assert_eq!((b.window.clone(), b.manifest.clone()), (own, None));
     let m = tmp.join(DATASET_MANIFEST_FILE);
     std::fs::write(&m, r#"{"layout_version": 2, "config": {"map_cells": 20, "map_resolution_m": 0.25}}"#).expect("write");
     let b = Bundle::load(&tmp, &device).expect("manifest");
     assert_eq!((b.window.map_cells, b.window.map_resolution_m, b.manifest), (20, 0.25, Some(m.clone())));
+    assert_eq!(b.window.target_frame, TargetFrame::Own, "a manifest written before the key existed");
+    std::fs::write(&m, r#"{"layout_version": 2, "config": {"target_frame": "at_t"}}"#).expect("write");
+    assert_eq!(Bundle::load(&tmp, &device).expect("at t").window.target_frame, TargetFrame::AtT);
     for (text, needle) in [
         (r#"{"layout_version": 1, "config": {}}"#, "window layout 1"),
         (r#"{"layout_version": 2}"#, "no `config`"),
