@@ -242,6 +242,15 @@ fn import_h5_and_bad_input() {
     let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/learn/dataset/tests/fixtures/public_layout.h5");
     let out = ok(&["dataset", "import-h5", s(&fixture), "--split", "train", "--out", s(&win)]);
     assert!(out.contains("windows"), "{out}");
+    // The files' targets are each in its own tick's frame: without the key, that is what
+    // the import writes; a config asking for the frame at t is refused, naming the key.
+    let manifest = std::fs::read_to_string(win.join("manifest.json")).unwrap();
+    assert!(manifest.contains(r#""target_frame": "own""#), "{manifest}");
+    let cfg = d.join("at_t.toml");
+    std::fs::write(&cfg, "target_frame = \"at_t\"\n").unwrap();
+    let o = pia(&["dataset", "import-h5", s(&fixture), "--split", "val", "--out", s(&win), "--config", s(&cfg)]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("target_frame"), "{}", String::from_utf8_lossy(&o.stderr));
     let bad = Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/learn/dataset/tests/fixtures/bad_shape.h5");
     let o = pia(&["dataset", "import-h5", s(&bad), "--split", "test", "--out", s(&d.join("w2"))]);
     assert!(!o.status.success());
