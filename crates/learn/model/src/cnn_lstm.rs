@@ -56,6 +56,12 @@ pub struct CnnLstmConfig {
     /// where; 3 keeps whether they are ahead, beside or behind, left or right.
     #[config(default = 1)]
     pub map_pool: usize,
+    /// The head also reads the last step's scalars and optional inputs directly, beside
+    /// the LSTM's final state (a skip past the recurrence: a value of the newest frame,
+    /// such as the partner's position, reaches the forecast through one linear layer
+    /// however the LSTM mixes it). Off by default and in configs written before it.
+    #[config(default = false)]
+    pub head_skip: bool,
 }
 
 /// Where each output of a predicted step is, in the network's `[B, horizon, per_step]`:
@@ -149,7 +155,8 @@ impl CnnLstmConfig {
         let maps = u(self.channels[2]).saturating_mul(u(self.map_pool).saturating_mul(u(self.map_pool)));
         let (h, d_in) = (u(self.hidden), maps.saturating_add(u(self.scalar_features)));
         let gates = d_in.saturating_add(1).saturating_add(h).saturating_mul(h.saturating_mul(4));
-        let head = h.saturating_add(1).saturating_mul(u(self.horizon).saturating_mul(u(self.outputs_per_step())));
+        let head_in = h.saturating_add(if self.head_skip { u(self.scalar_features) } else { 0 });
+        let head = head_in.saturating_add(1).saturating_mul(u(self.horizon).saturating_mul(u(self.outputs_per_step())));
         total.saturating_add(gates).saturating_add(head)
     }
 
@@ -192,14 +199,16 @@ impl CnnLstmConfig {
         };
         let d_in = self.channels[2] * self.map_pool * self.map_pool + self.scalar_features;
         let h = self.hidden;
+        let head_skip = if self.head_skip { self.scalar_features } else { 0 };
         CnnLstm {
             conv1: conv(0, 1),
             conv2: conv(1, self.channels[0]),
             conv3: conv(2, self.channels[1]),
             gates_x: LinearConfig::new(d_in, 4 * h).init(device),
             gates_h: LinearConfig::new(h, 4 * h).with_bias(false).init(device),
-            head: LinearConfig::new(h, self.horizon * self.outputs_per_step()).init(device),
+            head: LinearConfig::new(h + head_skip, self.horizon * self.outputs_per_step()).init(device),
             hidden: h,
+            head_skip,
             horizon: self.horizon,
             per_step: self.outputs_per_step(),
             map_input: self.map_input,
@@ -220,6 +229,9 @@ pub struct CnnLstm {
     pub(crate) gates_h: Linear,
     pub(crate) head: Linear,
     pub(crate) hidden: usize,
+    /// [`CnnLstmConfig::head_skip`]: how many of the last step's values (its scalars and
+    /// optional inputs, the features' last columns) the head reads beside the state; 0: none.
+    pub(crate) head_skip: usize,
     pub(crate) horizon: usize,
     pub(crate) per_step: usize,
     /// [`CnnLstmConfig::map_input`]: `false` encodes every grid as an empty one.
@@ -267,8 +279,10 @@ impl CnnLstm {
     /// Runs the LSTM over per-step features `[B, T, C + S]` and returns the head's
     /// output `[B, horizon, per_step]`.
     pub fn forward_features(&self, features: Tensor<3>) -> Tensor<3> {
-        let [b, t, _] = features.dims();
+        let [b, t, d] = features.dims();
         let hdim = self.hidden;
+        let skip = self.head_skip.min(d);
+        let last = (skip > 0 && t > 0).then(|| features.clone().slice(s![.., t - 1..t, d - skip..d]).reshape([b, skip]));
         let xg = self.gates_x.forward(features); // [B, T, 4H]
         let device = xg.device();
         let mut h: Tensor<2> = Tensor::zeros([b, hdim], &device);
@@ -282,7 +296,11 @@ impl CnnLstm {
             c = f * c + i * gg;
             h = o * tanh(c.clone());
         }
-        let out = self.head.forward(h.clone()).reshape([b, self.horizon, self.per_step]);
+        let head_in = |h: Tensor<2>| match &last {
+            Some(x) => Tensor::cat(vec![h, x.clone()], 1),
+            None => h,
+        };
+        let out = self.head.forward(head_in(h.clone())).reshape([b, self.horizon, self.per_step]);
         match self.layout().cholesky_at() {
             None => out,
             // The covariance's columns read the trunk's features detached: its
@@ -290,7 +308,8 @@ impl CnnLstm {
             // is made from (measured: with the trunk shared, the quick start's model
             // lost 40 % at 1 s). At inference the two are the same numbers.
             Some(c) => {
-                let cov = self.head.forward(h.detach()).reshape([b, self.horizon, self.per_step]).slice(s![.., .., c..c + 3]);
+                let cov =
+                    self.head.forward(head_in(h).detach()).reshape([b, self.horizon, self.per_step]).slice(s![.., .., c..c + 3]);
                 let cov = cov.mul_scalar(COVARIANCE_GAIN);
                 Tensor::cat(vec![out.slice(s![.., .., 0..c]), cov], 2)
             }
@@ -363,6 +382,11 @@ impl CnnLstm {
     pub fn reads_map(&self) -> bool {
         self.map_input
     }
+
+    /// How many of the last step's values its head reads directly ([`CnnLstmConfig::head_skip`]; 0: none).
+    pub fn head_skip(&self) -> usize {
+        self.head_skip
+    }
 }
 
 #[cfg(test)]
@@ -384,6 +408,47 @@ mod tests {
         }
         assert_eq!(OutputLayout::from_per_step(3), None);
         assert_eq!(CnnLstmConfig::new().with_uncertainty(true).with_predict_velocity(true).outputs_per_step(), 7);
+    }
+
+    #[test]
+    fn the_head_skip_reads_the_last_step_s_values_and_is_counted() {
+        let device = Device::flex();
+        device.seed(6);
+        for cfg in [
+            CnnLstmConfig::new().with_map_cells(20),
+            CnnLstmConfig::new().with_map_cells(20).with_head_skip(true),
+            CnnLstmConfig::new().with_map_cells(20).with_scalar_features(17).with_head_skip(true).with_uncertainty(true),
+        ] {
+            let model = cfg.init(&device);
+            assert_eq!(cfg.parameter_count(), model.num_params() as u64, "{cfg:?}");
+            assert_eq!(model.head_skip(), if cfg.head_skip { cfg.scalar_features } else { 0 });
+        }
+        // The head's weights on the state set to zero: what is left is the skip, so the
+        // forecast moves with the last step's values and not with an earlier step's.
+        let cfg = CnnLstmConfig::new().with_map_cells(20).with_head_skip(true);
+        let mut model = cfg.init(&device);
+        let [d_in, d_out] = model.head.weight.dims();
+        let mut w: Vec<f32> = model.head.weight.val().into_data().try_to_vec().unwrap();
+        w[..cfg.hidden * d_out].iter_mut().for_each(|v| *v = 0.0);
+        let w = Tensor::<2>::from_data(burn::tensor::TensorData::new(w, [d_in, d_out]), &device);
+        model.head.weight = burn::module::Param::from_tensor(w);
+        let feats = 32 + SCALARS;
+        let base: Vec<f32> = (0..PAST * feats).map(|i| ((i % 13) as f32 - 6.0) / 4.0).collect();
+        let run = |x: &[f32]| -> Vec<f32> {
+            let t = Tensor::<3>::from_data(burn::tensor::TensorData::new(x.to_vec(), [1, PAST, feats]), &device);
+            model.forward_features(t).into_data().try_to_vec().unwrap()
+        };
+        let cpu = crate::CpuCnnLstm::from_model(&model, 20).expect("packs");
+        let (mut last, mut earlier) = (base.clone(), base.clone());
+        last[PAST * feats - 1] += 1.0; // the last step's last scalar
+        earlier[(PAST - 2) * feats + feats - 1] += 1.0; // the step before's
+        let (b, l, e) = (run(&base), run(&last), run(&earlier));
+        assert_ne!(b, l, "the last step's value reaches the forecast");
+        assert_eq!(b, e, "an earlier step's reaches it only through the state, zeroed here");
+        for x in [&base, &last, &earlier] {
+            let c = cpu.forward_features(x, 1, PAST).unwrap();
+            assert!(c.iter().zip(run(x)).all(|(a, b)| (a - b).abs() <= 1e-5 * (1.0 + b.abs())), "the CPU path agrees");
+        }
     }
 
     #[test]

@@ -56,6 +56,8 @@ pub struct CpuCnnLstm {
     gates_h: DenseLayer,
     head: DenseLayer,
     hidden: usize,
+    /// The last step's values the head reads beside the state ([`CnnLstm::head_skip`]).
+    head_skip: usize,
     horizon: usize,
     per_step: usize,
     /// Without it every grid is encoded as the empty one (the no-map ablation).
@@ -197,7 +199,8 @@ impl CpuCnnLstm {
             || gates_x.d_out != 4 * hidden
             || gates_h.d_in != hidden
             || gates_h.d_out != 4 * hidden
-            || head.d_in != hidden
+            || head.d_in != hidden + model.head_skip
+            || model.head_skip > gates_x.d_in - c3.cout * model.map_pool * model.map_pool
             || head.d_out != model.horizon * model.per_step
             || head.d_out == 0
         {
@@ -213,6 +216,7 @@ impl CpuCnnLstm {
             gates_h,
             head,
             hidden,
+            head_skip: model.head_skip,
             horizon: model.horizon,
             per_step: model.per_step,
             map_input: model.map_input,
@@ -534,6 +538,11 @@ impl WithSimd for Lstm<'_> {
             }
         }
         let mut y = vec![0.0f32; net.head.d_out_pad];
+        if net.head_skip > 0 {
+            // The head reads the last step's scalars and inputs beside the state.
+            let last = &window[window.len() - net.head_skip..];
+            h.extend_from_slice(last);
+        }
         dense(simd, &h, &net.head, &net.head.b, &mut y);
         let n = out.len();
         out.copy_from_slice(&y[..n]);
@@ -603,6 +612,10 @@ mod tests {
             CnnLstmConfig::new().with_map_cells(20).with_channels([6, 12, 20]).with_hidden(30).with_predict_velocity(true),
             // The uncertainty head: its covariance outputs carry COVARIANCE_GAIN.
             CnnLstmConfig::new().with_map_cells(20).with_uncertainty(true).with_predict_velocity(true),
+            // The head reading the last step's values beside the state, with optional
+            // inputs (17 a step) and the uncertainty head.
+            CnnLstmConfig::new().with_map_cells(20).with_head_skip(true),
+            CnnLstmConfig::new().with_map_cells(20).with_scalar_features(17).with_head_skip(true).with_uncertainty(true),
         ];
         for cfg in configs {
             let cells = cfg.map_cells;
