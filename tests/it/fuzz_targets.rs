@@ -153,10 +153,22 @@ fn every_seed_reads_whole() {
     }
     for bytes in read_dir_files(&dir("corpus", Target::H5)) {
         let file = unpack_to(&[]).join("public.h5");
-        std::fs::write(&file, bytes).unwrap();
-        let set = pia_dataset::import_h5(&file, pia_dataset::Split::Train, &pia_dataset::WindowConfig::default()).unwrap();
+        std::fs::write(&file, &bytes).unwrap();
+        let own = pia_dataset::WindowConfig { target_frame: pia_dataset::TargetFrame::Own, ..Default::default() };
+        let set = pia_dataset::import_h5(&file, pia_dataset::Split::Train, &own).unwrap();
         assert_eq!(set.len(), 1);
+        // The target imports it (not refused at the config), so mutations reach the reader.
+        assert_eq!(pia_fuzz::files::h5_imported_windows(&bytes).unwrap(), 1);
     }
+    // The window loader's seeds each load whole; the one with optional inputs through its
+    // inputs.bin (made by corpus/make_window_seeds.sh).
+    let mut with_inputs = 0;
+    for bytes in read_dir_files(&dir("corpus", Target::Window)) {
+        let set = pia_fuzz::window_seed(&bytes).unwrap();
+        assert!(set.len() > 10, "{} windows", set.len());
+        with_inputs += usize::from(set.input_width() == 5);
+    }
+    assert_eq!(with_inputs, 1, "the seed with the partner and the plan");
     for bytes in read_dir_files(&dir("corpus", Target::Sheet)) {
         let d = unpack_to(&[]);
         for f in ["sheet.csv", "run1.mcap", "run2.mcap"] {

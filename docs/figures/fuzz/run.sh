@@ -2,9 +2,10 @@
 # A mutational fuzz campaign of every target (the stable driver, release build), written
 # with the machine, the date and the command to docs/figures/fuzz/campaign-<date>.json.
 # usage: docs/figures/fuzz/run.sh EXECS SECONDS [TARGET...]   (run from the repository's root)
+# OUT=FILE names the log (default: campaign-<date>.json, replaced if it exists).
 set -euo pipefail
 EXECS=${1:-1000000}; SECONDS_CAP=${2:-600}; shift 2 || true
-OUT=docs/figures/fuzz/campaign-$(date -u +%F).json
+OUT=${OUT:-docs/figures/fuzz/campaign-$(date -u +%F).json}
 TARGETS=(); for t in "$@"; do TARGETS+=(--target "$t"); done
 cargo build --release -p pia-fuzz
 W=$(mktemp); trap 'rm -f "$W"' EXIT

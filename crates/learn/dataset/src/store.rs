@@ -361,15 +361,30 @@ impl WindowSet {
     /// # Errors
     /// As [`WindowSet::load`].
     pub fn from_bytes(manifest: &[u8], binary: &[u8]) -> Result<WindowSet, WindowError> {
+        WindowSet::from_bytes_with_inputs(manifest, binary, None)
+    }
+
+    /// [`from_bytes`](WindowSet::from_bytes) with the set's `inputs.bin` too, for a set
+    /// with optional inputs (errors name the file at fault).
+    ///
+    /// # Errors
+    /// As [`WindowSet::load`]; [`WindowError::Corrupt`] for a set with inputs given none.
+    pub fn from_bytes_with_inputs(manifest: &[u8], binary: &[u8], inputs: Option<&[u8]>) -> Result<WindowSet, WindowError> {
         let m = parse_manifest(manifest, PathBuf::from(MANIFEST_FILE))?;
         m.config.validate()?;
-        if m.config.input_width() > 0 {
-            return Err(corrupt(
-                Path::new(MANIFEST_FILE),
-                format!("a set with optional inputs has its {INPUTS_FILE} beside it: load it from its folder"),
-            ));
-        }
-        WindowSet::from_binary(binary, Path::new(BINARY_FILE), m)
+        let width = m.config.input_width();
+        let Some(inputs) = inputs.filter(|_| width > 0) else {
+            if width > 0 {
+                return Err(corrupt(
+                    Path::new(MANIFEST_FILE),
+                    format!("a set with optional inputs has its {INPUTS_FILE} beside it: load it from its folder"),
+                ));
+            }
+            return WindowSet::from_binary(binary, Path::new(BINARY_FILE), m);
+        };
+        let mut set = WindowSet::from_binary(binary, Path::new(BINARY_FILE), m.clone())?;
+        set.read_inputs(inputs, Path::new(INPUTS_FILE), &m)?;
+        Ok(set)
     }
 
     fn from_binary(bytes: &[u8], path: &Path, m: WindowManifest) -> Result<WindowSet, WindowError> {

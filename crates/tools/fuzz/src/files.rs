@@ -122,13 +122,23 @@ pub(crate) fn sqlite(data: &[u8]) -> Result<(), String> {
 
 /// The public dataset's HDF5 layout, imported into windows; a set that imports answers its windows.
 pub(crate) fn h5(data: &[u8]) -> Result<(), String> {
+    h5_imported_windows(data).map(|_| ())
+}
+
+/// The windows an HDF5 input imports into, each answered (0 for a file the importer
+/// refuses with an error; `Err` only for a window that does not answer).
+///
+/// # Errors
+/// The scratch file not written, or a window of an imported set that does not answer.
+pub fn h5_imported_windows(data: &[u8]) -> Result<usize, String> {
     let path = one_file("public.h5", data)?;
-    if let Ok(set) = pia_dataset::import_h5(&path, pia_dataset::Split::Train, &pia_dataset::WindowConfig::default()) {
-        for w in 0..set.len().min(16) {
-            set.raw_past_scalars(w).map_err(|e| format!("window {w} of an imported set: {e}"))?;
-        }
+    // The public files' targets are each in its own tick's frame (the default, at t, is refused).
+    let cfg = pia_dataset::WindowConfig { target_frame: pia_dataset::TargetFrame::Own, ..Default::default() };
+    let Ok(set) = pia_dataset::import_h5(&path, pia_dataset::Split::Train, &cfg) else { return Ok(0) };
+    for w in 0..set.len().min(16) {
+        set.raw_past_scalars(w).map_err(|e| format!("window {w} of an imported set: {e}"))?;
     }
-    Ok(())
+    Ok(set.len())
 }
 
 /// A lab's log sheet (CSV), beside two (empty) recordings its rows may name.

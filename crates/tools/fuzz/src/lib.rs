@@ -26,7 +26,8 @@ pub enum Target {
     /// The recording readers: MCAP bytes (plain, zstd or lz4 chunks) as a run with every
     /// message decoded, record by record, and through the summary's indexes.
     Mcap,
-    /// The window-set loader: a manifest and its binary (the first 4 bytes give the manifest's length).
+    /// The window-set loader: a manifest and its binary (the first 4 bytes give the manifest's
+    /// length); for a set with optional inputs the binary is a u32 length, `windows.bin`, then `inputs.bin`.
     Window,
     /// `pia step`'s situation document, then one controller step on it.
     Step,
@@ -166,10 +167,44 @@ fn window(data: &[u8]) -> Result<(), String> {
     let Some((len, rest)) = data.split_first_chunk::<4>() else { return Ok(()) };
     let len = (u32::from_le_bytes(*len) as usize).min(rest.len());
     let (manifest, binary) = rest.split_at(len);
+    // A set without optional inputs: the rest is its windows.bin.
     if let Ok(set) = pia_dataset::WindowSet::from_bytes(manifest, binary) {
-        // A set that loads answers every window.
-        for w in 0..set.len().min(64) {
-            set.raw_past_scalars(w).map_err(|e| format!("window {w} of a loaded set: {e}"))?;
+        answers(&set)?;
+    }
+    // A set with them: the rest is a u32 length, its windows.bin, then its inputs.bin.
+    if let Some((blen, rest)) = binary.split_first_chunk::<4>() {
+        let blen = (u32::from_le_bytes(*blen) as usize).min(rest.len());
+        let (windows, inputs) = rest.split_at(blen);
+        if let Ok(set) = pia_dataset::WindowSet::from_bytes_with_inputs(manifest, windows, Some(inputs)) {
+            answers(&set)?;
+        }
+    }
+    Ok(())
+}
+
+/// The window set an input of the `window` target holds, read as the target reads it: a
+/// set without optional inputs, or one with them (a seed's check that it loads whole).
+///
+/// # Errors
+/// Both readings' errors.
+pub fn window_seed(data: &[u8]) -> Result<pia_dataset::WindowSet, String> {
+    let (len, rest) = data.split_first_chunk::<4>().ok_or("no manifest length")?;
+    let (manifest, binary) = rest.split_at((u32::from_le_bytes(*len) as usize).min(rest.len()));
+    pia_dataset::WindowSet::from_bytes(manifest, binary).or_else(|plain| {
+        let (blen, rest) = binary.split_first_chunk::<4>().ok_or(format!("{plain}; no windows.bin length"))?;
+        let (windows, inputs) = rest.split_at((u32::from_le_bytes(*blen) as usize).min(rest.len()));
+        pia_dataset::WindowSet::from_bytes_with_inputs(manifest, windows, Some(inputs))
+            .map_err(|e| format!("{plain}; read with inputs: {e}"))
+    })
+}
+
+/// A set that loads answers every window (its scalars, its inputs, its targets).
+fn answers(set: &pia_dataset::WindowSet) -> Result<(), String> {
+    for w in 0..set.len().min(64) {
+        set.raw_past_scalars(w).map_err(|e| format!("window {w} of a loaded set: {e}"))?;
+        set.future_force(w).map_err(|e| format!("window {w}'s targets: {e}"))?;
+        if set.input_width() > 0 {
+            set.raw_past_inputs(w).map_err(|e| format!("window {w}'s inputs: {e}"))?;
         }
     }
     Ok(())

@@ -107,8 +107,13 @@ fn a_damaged_missing_or_mismatched_inputs_file_is_refused_by_name() {
     refused("plan_len");
     std::fs::write(&m, &text).unwrap();
     assert_eq!(WindowSet::load(&out).unwrap(), set);
-    // In memory, a manifest with inputs is refused: its inputs are a file of their own.
-    assert!(WindowSet::from_bytes(text.as_bytes(), &std::fs::read(out.join(BINARY_FILE)).unwrap()).is_err());
+    // In memory, a manifest with inputs needs its inputs.bin, and reads as from the folder.
+    let windows = std::fs::read(out.join(BINARY_FILE)).unwrap();
+    let e = WindowSet::from_bytes(text.as_bytes(), &windows).unwrap_err().to_string();
+    assert!(e.contains(INPUTS_FILE), "{e}");
+    assert_eq!(WindowSet::from_bytes_with_inputs(text.as_bytes(), &windows, Some(&good)).unwrap(), set);
+    let e = WindowSet::from_bytes_with_inputs(text.as_bytes(), &windows, Some(&good[..good.len() - 9])).unwrap_err();
+    assert!(e.to_string().contains(INPUTS_FILE) && e.to_string().contains("bytes"), "{e}");
 }
 
 #[test]
