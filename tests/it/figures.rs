@@ -327,6 +327,36 @@ fn the_performance_tables_are_the_criterion_file() {
     says(format!("({} runs, MCAPs written) | {:.1} s wall", cli["runs"], cli["wall_s"].as_f64().unwrap()));
 }
 
+/// `docs/performance.md`'s serving-tick table (with and without the optional inputs) is
+/// the range of `docs/figures/serving_tick.json`'s runs, per model and thread count.
+#[test]
+fn the_serving_tick_table_is_its_runs() {
+    let text = page("docs/performance.md");
+    let d = json("docs/figures/serving_tick.json");
+    let mut means: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
+    for run in d["runs"].as_array().unwrap() {
+        if let Some(printed) = run["printed_low_mid_high_us"].as_object() {
+            for (bench, v) in printed {
+                means.entry(bench.clone()).or_default().push(v[1].as_f64().unwrap());
+            }
+        }
+        for r in run["results"].as_array().into_iter().flatten() {
+            means.entry(r["bench"].as_str().unwrap().to_owned()).or_default().push(r["mean_us"].as_f64().unwrap());
+        }
+    }
+    let range = |k: &str| {
+        let xs = &means[k];
+        assert_eq!(xs.len(), 4, "{k}: four runs");
+        let (lo, hi) = xs.iter().fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+        assert!(hi < d["goal_us"].as_f64().unwrap(), "{k}: {hi} µs, over the goal");
+        format!("{lo:.0}–{hi:.0} µs")
+    };
+    for (model, key) in [("the twelve scalars a frame", "plain"), ("with the partner's position and the plan (17 a frame)", "inputs")] {
+        let row = format!("| {model} | {} | {} |", range(&format!("{key}_1t")), range(&format!("{key}_2t")));
+        assert!(text.contains(&row), "docs/performance.md does not say {row:?}");
+    }
+}
+
 /// `docs/fleet.md`'s table of `pia bench fleet` runs is `docs/figures/bench_fleet.json`, and
 /// `docs/performance.md`'s tables of `pia bench live` at 1, 10 and 100 robots and at
 /// 100–750 are `docs/figures/bench_live.json` and `bench_live_fleet.json`: each run's
