@@ -351,7 +351,9 @@ fn the_serving_tick_table_is_its_runs() {
         assert!(hi < d["goal_us"].as_f64().unwrap(), "{k}: {hi} µs, over the goal");
         format!("{lo:.0}–{hi:.0} µs")
     };
-    for (model, key) in [("the twelve scalars a frame", "plain"), ("with the partner's position and the plan (17 a frame)", "inputs")] {
+    for (model, key) in
+        [("the twelve scalars a frame", "plain"), ("with the partner's position and the plan (17 a frame)", "inputs")]
+    {
         let row = format!("| {model} | {} | {} |", range(&format!("{key}_1t")), range(&format!("{key}_2t")));
         assert!(text.contains(&row), "docs/performance.md does not say {row:?}");
     }
