@@ -538,11 +538,8 @@ impl WithSimd for Lstm<'_> {
             }
         }
         let mut y = vec![0.0f32; net.head.d_out_pad];
-        if net.head_skip > 0 {
-            // The head reads the last step's scalars and inputs beside the state.
-            let last = &window[window.len() - net.head_skip..];
-            h.extend_from_slice(last);
-        }
+        // With a head skip, the head reads the last step's scalars and inputs beside the state.
+        h.extend_from_slice(&window[window.len() - net.head_skip..]);
         dense(simd, &h, &net.head, &net.head.b, &mut y);
         let n = out.len();
         out.copy_from_slice(&y[..n]);
@@ -586,11 +583,7 @@ mod tests {
 
     fn dense_maps(frames: &[Vec<usize>], cells: usize) -> Vec<f32> {
         let mut m = vec![0.0f32; frames.len() * cells * cells];
-        for (k, occ) in frames.iter().enumerate() {
-            for &i in occ {
-                m[k * cells * cells + i] = 1.0;
-            }
-        }
+        frames.iter().enumerate().for_each(|(k, occ)| occ.iter().for_each(|&i| m[k * cells * cells + i] = 1.0));
         m
     }
 
@@ -612,8 +605,7 @@ mod tests {
             CnnLstmConfig::new().with_map_cells(20).with_channels([6, 12, 20]).with_hidden(30).with_predict_velocity(true),
             // The uncertainty head: its covariance outputs carry COVARIANCE_GAIN.
             CnnLstmConfig::new().with_map_cells(20).with_uncertainty(true).with_predict_velocity(true),
-            // The head reading the last step's values beside the state, with optional
-            // inputs (17 a step) and the uncertainty head.
+            // The head reading the last step's values beside the state; with inputs (17 a step).
             CnnLstmConfig::new().with_map_cells(20).with_head_skip(true),
             CnnLstmConfig::new().with_map_cells(20).with_scalar_features(17).with_head_skip(true).with_uncertainty(true),
         ];
