@@ -143,18 +143,29 @@ def read_run(mcap_path):
 
 
 def hostile_burst(secure):
+    """500 garbage payloads from each identity; returns (sent, sessions that could not connect)."""
     import zenoh
 
-    sent = 0
+    sent, unconnected = 0, 0
     for role, key in (("control", "tiago/cmd_vel"), ("handle", "tiago/pia/buttons")):
-        s = zenoh.open(zenoh.Config.from_file(os.path.join(secure, f"{role}.json5")))
+        conf = zenoh.Config.from_file(os.path.join(secure, f"{role}.json5"))
+        # The roles' configs retry forever (timeout -1), as a robot's should. A lab that
+        # ends its episode while the burst connects must not hold the soak (2026-12-25:
+        # it did, for 5 minutes): give up after 5 s and count it.
+        conf.insert_json5("connect/timeout_ms", "5000")
+        conf.insert_json5("connect/exit_on_failure", "true")
+        try:
+            s = zenoh.open(conf)
+        except zenoh.ZError:
+            unconnected += 1
+            continue
         try:
             for i in range(500):
                 s.put(key, os.urandom(random.randint(0, 96)))
                 sent += 1
         finally:
             s.close()
-    return sent
+    return sent, unconnected
 
 
 def main():
@@ -261,7 +272,7 @@ def main():
                 elif kind == "drop_link":
                     detail["connections_cut"] = proxy.drop()
                 elif kind == "hostile_burst":
-                    detail["payloads"] = hostile_burst(secure)
+                    detail["payloads"], detail["sessions_unconnected"] = hostile_burst(secure)
                 elif kind == "disk_full":
                     disk_full_next = True
                     detail["applies_to_episode"] = ep + 1
