@@ -368,23 +368,27 @@ impl WindowSet {
     /// with optional inputs (errors name the file at fault).
     ///
     /// # Errors
-    /// As [`WindowSet::load`]; [`WindowError::Corrupt`] for a set with inputs given none.
+    /// As [`WindowSet::load`]; [`WindowError::Corrupt`] for a set with inputs given none,
+    /// or inputs given for a set without them.
     pub fn from_bytes_with_inputs(manifest: &[u8], binary: &[u8], inputs: Option<&[u8]>) -> Result<WindowSet, WindowError> {
         let m = parse_manifest(manifest, PathBuf::from(MANIFEST_FILE))?;
         m.config.validate()?;
-        let width = m.config.input_width();
-        let Some(inputs) = inputs.filter(|_| width > 0) else {
-            if width > 0 {
-                return Err(corrupt(
-                    Path::new(MANIFEST_FILE),
-                    format!("a set with optional inputs has its {INPUTS_FILE} beside it: load it from its folder"),
-                ));
+        match (m.config.input_width(), inputs) {
+            (0, None) => WindowSet::from_binary(binary, Path::new(BINARY_FILE), m),
+            (0, Some(_)) => Err(corrupt(
+                Path::new(INPUTS_FILE),
+                "given, but the manifest's config names no optional inputs: it is another set's".into(),
+            )),
+            (_, None) => Err(corrupt(
+                Path::new(MANIFEST_FILE),
+                format!("a set with optional inputs has its {INPUTS_FILE} beside it: load it from its folder"),
+            )),
+            (_, Some(inputs)) => {
+                let mut set = WindowSet::from_binary(binary, Path::new(BINARY_FILE), m.clone())?;
+                set.read_inputs(inputs, Path::new(INPUTS_FILE), &m)?;
+                Ok(set)
             }
-            return WindowSet::from_binary(binary, Path::new(BINARY_FILE), m);
-        };
-        let mut set = WindowSet::from_binary(binary, Path::new(BINARY_FILE), m.clone())?;
-        set.read_inputs(inputs, Path::new(INPUTS_FILE), &m)?;
-        Ok(set)
+        }
     }
 
     fn from_binary(bytes: &[u8], path: &Path, m: WindowManifest) -> Result<WindowSet, WindowError> {

@@ -114,6 +114,14 @@ fn a_damaged_missing_or_mismatched_inputs_file_is_refused_by_name() {
     assert_eq!(WindowSet::from_bytes_with_inputs(text.as_bytes(), &windows, Some(&good)).unwrap(), set);
     let e = WindowSet::from_bytes_with_inputs(text.as_bytes(), &windows, Some(&good[..good.len() - 9])).unwrap_err();
     assert!(e.to_string().contains(INPUTS_FILE) && e.to_string().contains("bytes"), "{e}");
+    // Inputs given for a set without them are another set's: refused, not dropped.
+    let plain = WindowSet::build_from_runs(&paths, &WindowConfig::default()).unwrap();
+    let bare = dir.join("bare");
+    plain.save(&bare).unwrap();
+    let (m, w) = (std::fs::read(bare.join(MANIFEST_FILE)).unwrap(), std::fs::read(bare.join(BINARY_FILE)).unwrap());
+    assert_eq!(WindowSet::from_bytes_with_inputs(&m, &w, None).unwrap(), plain);
+    let e = WindowSet::from_bytes_with_inputs(&m, &w, Some(&good)).unwrap_err().to_string();
+    assert!(e.contains(INPUTS_FILE) && e.contains("names no optional inputs"), "{e}");
 }
 
 #[test]
