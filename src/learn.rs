@@ -28,17 +28,18 @@ pub fn window_config(path: Option<&Path>) -> Result<WindowConfig> {
 /// files hold them, each in its own tick's frame (`own`); a config that asks for `at_t`
 /// is refused by the import, naming why.
 pub fn import_window_config(path: Option<&Path>) -> Result<WindowConfig> {
-    let mut cfg = window_config(path)?;
-    let named = match path {
-        None => false,
+    let (mut cfg, named) = match path {
+        None => (WindowConfig::default(), false),
         Some(p) => {
             let table: toml::Table = crate::cli::toml_file(p)?;
-            table.contains_key("target_frame")
+            let named = table.contains_key("target_frame");
+            (table.try_into().with_context(|| format!("in {}", p.display()))?, named)
         }
     };
     if !named {
         cfg.target_frame = pia_dataset::TargetFrame::Own;
     }
+    cfg.validate()?;
     Ok(cfg)
 }
 

@@ -177,9 +177,7 @@ impl Default for WindowConfig {
 /// # Errors
 /// The deserialiser's, for a config that is not an object or breaks a field.
 pub fn deserialize_stored<'de, D: serde::Deserializer<'de>>(d: D) -> Result<WindowConfig, D::Error> {
-    let mut value = serde_json::Value::deserialize(d)?;
-    stored_defaults(&mut value);
-    serde_json::from_value(value).map_err(serde::de::Error::custom)
+    from_stored(serde_json::Value::deserialize(d)?).map_err(serde::de::Error::custom)
 }
 
 /// [`deserialize_stored`] on a JSON value already read (a model bundle's manifest).
@@ -187,14 +185,10 @@ pub fn deserialize_stored<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Wind
 /// # Errors
 /// serde_json's, naming the field.
 pub fn from_stored(mut value: serde_json::Value) -> Result<WindowConfig, serde_json::Error> {
-    stored_defaults(&mut value);
-    serde_json::from_value(value)
-}
-
-fn stored_defaults(value: &mut serde_json::Value) {
     if let Some(obj) = value.as_object_mut() {
         obj.entry("target_frame").or_insert_with(|| TargetFrame::Own.as_str().into());
     }
+    serde_json::from_value(value)
 }
 
 /// The largest `map_cells` accepted (a 1000 × 1000 grid is 125 kB per frame).

@@ -164,20 +164,16 @@ pub(crate) fn every_message_answers(run: &pia_recordings::RunReader) -> Result<(
 }
 
 fn window(data: &[u8]) -> Result<(), String> {
-    let Some((len, rest)) = data.split_first_chunk::<4>() else { return Ok(()) };
-    let len = (u32::from_le_bytes(*len) as usize).min(rest.len());
-    let (manifest, binary) = rest.split_at(len);
+    let Some((manifest, binary)) = prefixed(data) else { return Ok(()) };
     // A set without optional inputs: the rest is its windows.bin.
     if let Ok(set) = pia_dataset::WindowSet::from_bytes(manifest, binary) {
         answers(&set)?;
     }
     // A set with them: the rest is a u32 length, its windows.bin, then its inputs.bin.
-    if let Some((blen, rest)) = binary.split_first_chunk::<4>() {
-        let blen = (u32::from_le_bytes(*blen) as usize).min(rest.len());
-        let (windows, inputs) = rest.split_at(blen);
-        if let Ok(set) = pia_dataset::WindowSet::from_bytes_with_inputs(manifest, windows, Some(inputs)) {
-            answers(&set)?;
-        }
+    if let Some((windows, inputs)) = prefixed(binary)
+        && let Ok(set) = pia_dataset::WindowSet::from_bytes_with_inputs(manifest, windows, Some(inputs))
+    {
+        answers(&set)?;
     }
     Ok(())
 }
@@ -188,14 +184,19 @@ fn window(data: &[u8]) -> Result<(), String> {
 /// # Errors
 /// Both readings' errors.
 pub fn window_seed(data: &[u8]) -> Result<pia_dataset::WindowSet, String> {
-    let (len, rest) = data.split_first_chunk::<4>().ok_or("no manifest length")?;
-    let (manifest, binary) = rest.split_at((u32::from_le_bytes(*len) as usize).min(rest.len()));
+    let (manifest, binary) = prefixed(data).ok_or("no manifest length")?;
     pia_dataset::WindowSet::from_bytes(manifest, binary).or_else(|plain| {
-        let (blen, rest) = binary.split_first_chunk::<4>().ok_or(format!("{plain}; no windows.bin length"))?;
-        let (windows, inputs) = rest.split_at((u32::from_le_bytes(*blen) as usize).min(rest.len()));
+        let (windows, inputs) = prefixed(binary).ok_or(format!("{plain}; no windows.bin length"))?;
         pia_dataset::WindowSet::from_bytes_with_inputs(manifest, windows, Some(inputs))
             .map_err(|e| format!("{plain}; read with inputs: {e}"))
     })
+}
+
+/// `data` split after the part its first 4 bytes (u32 LE) give the length of (cut at its
+/// end); `None` for fewer than 4 bytes.
+fn prefixed(data: &[u8]) -> Option<(&[u8], &[u8])> {
+    let (len, rest) = data.split_first_chunk::<4>()?;
+    Some(rest.split_at((u32::from_le_bytes(*len) as usize).min(rest.len())))
 }
 
 /// A set that loads answers every window (its scalars, its inputs, its targets).
